@@ -1,0 +1,378 @@
+"""Stream functions of steady two-dimensional incompressible flows, defined once.
+
+A flow is one symbolic (sympy) stream function ``Phi(x, y; params)``. Every consumer is
+generated from that single expression:
+
+* heyoka expressions, with the named parameters as ``hy.par[i]`` so that a parameter sweep
+  never recompiles an integrator (:meth:`StreamFunction.heyoka_phi`);
+* vectorized numpy evaluation of ``Phi``, ``U`` and ``grad U`` (:meth:`StreamFunction.phi`,
+  :meth:`StreamFunction.velocity`, :meth:`StreamFunction.velocity_gradient`);
+* numba-callable kernels for the flexible solver (:meth:`StreamFunction.numba_kernels`).
+
+Conventions (as in Hu, Chu, Shelley & Zhang): lengths are in units of the filament length ``L``,
+velocities in units of ``U0``; the velocity is ``U = (dPhi/dy, -dPhi/dx)``.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import numpy as np
+import sympy as sp
+
+__all__ = ["X", "Y", "StreamFunction", "CellularFlow"]
+
+#: The sympy symbols a stream function is written in.
+X, Y = sp.symbols("x y", real=True)
+
+
+def _finite_float(name: str, value: Any) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a finite real number, got {value!r}") from None
+    if not math.isfinite(v):
+        raise ValueError(f"{name} must be a finite real number, got {value!r}")
+    return v
+
+
+def _fourier_modes(expr: sp.Expr) -> list[tuple[complex, float, float]]:
+    """Write a trigonometric polynomial in x, y as ``sum_j c_j exp(i (a_j x + b_j y))``.
+
+    Returns the list of ``(c_j, a_j, b_j)``; raises ValueError where the expression is not a
+    finite sum of exponentials with arguments linear in ``x`` and ``y``.
+    """
+    expanded = sp.expand(sp.expand_trig(expr).rewrite(sp.exp), power_exp=True)
+    expanded = sp.powsimp(sp.expand(expanded), combine="exp")
+    modes: list[tuple[complex, float, float]] = []
+    for term in sp.Add.make_args(expanded):
+        coeff_parts, exponent = [], sp.Integer(0)
+        for factor in sp.Mul.make_args(term):
+            if isinstance(factor, sp.exp) or (factor.is_Pow and factor.base is sp.E):
+                exponent += factor.exp if factor.is_Pow else factor.args[0]
+            else:
+                coeff_parts.append(factor)
+        coeff = sp.Mul(*coeff_parts)
+        if coeff.free_symbols & {X, Y}:
+            raise ValueError("not a trigonometric polynomial in x, y")
+        exponent = sp.expand(exponent / sp.I)
+        a, b = exponent.coeff(X), exponent.coeff(Y)
+        rest = sp.simplify(exponent - a * X - b * Y)
+        if (a.free_symbols | b.free_symbols) & {X, Y}:
+            raise ValueError("exponent not linear in x, y")
+        c = complex(coeff * sp.exp(sp.I * rest))
+        modes.append((c, float(a), float(b)))
+    return modes
+
+
+class StreamFunction:
+    """A steady 2-D flow given by a symbolic stream function ``Phi(x, y; params)``.
+
+    Parameters
+    ----------
+    expr
+        A sympy expression (or a string sympy can parse) in the symbols ``x`` and ``y``
+        (:data:`chaosfil.flows.X`, :data:`chaosfil.flows.Y`) and the named parameters.
+    wavenumber, amplitude
+        Optional bounds used to choose quadrature node counts: ``wavenumber`` bounds the modulus
+        of every wave vector of ``Phi`` (units 1/L) and ``amplitude`` bounds ``max |Phi|``
+        (units U0 L). For trigonometric polynomials both are computed exactly from the Fourier
+        modes of ``expr``; other flows must pass them.
+    name
+        A label used in results and reprs.
+    **params
+        Values of the named parameters (finite reals). They become ``hy.par[i]`` in heyoka in the
+        order of :attr:`param_names`.
+
+    Notes
+    -----
+    The velocity is ``U = (dPhi/dy, -dPhi/dx)`` (Hu et al. 2022, Eq. 1 convention).
+    """
+
+    def __init__(
+        self,
+        expr: sp.Expr | str,
+        *,
+        wavenumber: float | None = None,
+        amplitude: float | None = None,
+        name: str | None = None,
+        **params: float,
+    ) -> None:
+        self.params: dict[str, float] = {k: _finite_float(k, v) for k, v in params.items()}
+        self._symbols = {k: sp.Symbol(k, real=True) for k in self.params}
+        local = {"x": X, "y": Y, **self._symbols}
+        self.expr: sp.Expr = sp.sympify(expr, locals=local) if isinstance(expr, str) else expr
+        self.expr = self.expr.subs({sp.Symbol(k): s for k, s in self._symbols.items()})
+        unknown = {str(s) for s in self.expr.free_symbols} - {"x", "y", *self.params}
+        if unknown:
+            raise ValueError(
+                f"expr uses symbols {sorted(unknown)} that are neither x, y nor a named "
+                f"parameter; pass their values as keyword arguments"
+            )
+        self.name = name or "StreamFunction"
+        self._wavenumber = None if wavenumber is None else _finite_float("wavenumber", wavenumber)
+        self._amplitude = None if amplitude is None else _finite_float("amplitude", amplitude)
+
+    # ----------------------------------------------------------------- identity
+    @property
+    def param_names(self) -> tuple[str, ...]:
+        """Parameter names in ``hy.par`` order."""
+        return tuple(self.params)
+
+    @property
+    def param_values(self) -> np.ndarray:
+        """Parameter values as a float64 array in :attr:`param_names` order."""
+        return np.array([self.params[k] for k in self.param_names], dtype=float)
+
+    @property
+    def structure_key(self) -> str:
+        """A key that is equal for two flows that differ only in parameter values."""
+        return sp.srepr(self.expr) + "|" + ",".join(self.param_names)
+
+    def __repr__(self) -> str:
+        ps = ", ".join(f"{k}={v!r}" for k, v in self.params.items())
+        return f"{self.name}({ps})"
+
+    def to_dict(self) -> dict[str, Any]:
+        """A netCDF/TOML-safe description of the flow."""
+        return {"kind": "stream_function", "expr": str(self.expr), **self.params}
+
+    # -------------------------------------------------------------- symbolic
+    def _numeric(self, e: sp.Expr) -> sp.Expr:
+        return e.subs({self._symbols[k]: v for k, v in self.params.items()})
+
+    @functools.cached_property
+    def _modes(self) -> list[tuple[complex, float, float]] | None:
+        try:
+            return _fourier_modes(self._numeric(self.expr))
+        except (ValueError, TypeError, AttributeError):
+            return None
+
+    @property
+    def wavenumber(self) -> float:
+        """Largest modulus of a wave vector of Phi (units 1/L)."""
+        if self._wavenumber is not None:
+            return self._wavenumber
+        if self._modes is None:
+            raise ValueError(
+                f"{self.name}: cannot bound the wavenumber of a non-trigonometric stream function; "
+                "pass wavenumber= (and amplitude=) to StreamFunction"
+            )
+        return max((math.hypot(a, b) for _, a, b in self._modes), default=0.0)
+
+    @property
+    def amplitude(self) -> float:
+        """An upper bound on ``max |Phi|`` (units U0 L)."""
+        if self._amplitude is not None:
+            return self._amplitude
+        if self._modes is None:
+            raise ValueError(
+                f"{self.name}: cannot bound max|Phi| of a non-trigonometric stream function; "
+                "pass amplitude= to StreamFunction"
+            )
+        return float(sum(abs(c) for c, _, _ in self._modes))
+
+    @functools.cached_property
+    def derivatives(self) -> dict[str, sp.Expr]:
+        """Symbolic ``phi``, ``u``, ``v`` and the velocity gradient ``u_x, u_y, v_x, v_y``."""
+        phi = self.expr
+        u, v = sp.diff(phi, Y), -sp.diff(phi, X)
+        return {
+            "phi": phi, "u": u, "v": v,
+            "u_x": sp.diff(u, X), "u_y": sp.diff(u, Y),
+            "v_x": sp.diff(v, X), "v_y": sp.diff(v, Y),
+            "phi_x": sp.diff(phi, X), "phi_y": sp.diff(phi, Y),
+        }
+
+    # ---------------------------------------------------------------- heyoka
+    def heyoka_phi(self, x: Any, y: Any, pars: Mapping[str, Any] | None = None,
+                   which: str = "phi") -> Any:
+        """The heyoka expression of ``Phi`` (or of one of :attr:`derivatives`) at ``(x, y)``.
+
+        ``x`` and ``y`` are heyoka expressions; ``pars`` maps parameter names to heyoka
+        expressions, by default ``hy.par[i]`` in :attr:`param_names` order.
+        """
+        import heyoka as hy
+
+        template = _heyoka_template(self.structure_key, self.derivatives[which], self.param_names)
+        if pars is None:
+            pars = {k: hy.par[i] for i, k in enumerate(self.param_names)}
+        return hy.subs(template, {"x": x, "y": y, **{f"_p_{k}": pars[k] for k in self.param_names}})
+
+    # ----------------------------------------------------------------- numpy
+    @functools.cached_property
+    def _lambdified(self) -> dict[str, Callable[..., Any]]:
+        syms = [X, Y, *(self._symbols[k] for k in self.param_names)]
+        return {k: sp.lambdify(syms, e, modules="numpy") for k, e in self.derivatives.items()}
+
+    def _eval(self, which: str, x: Any, y: Any) -> np.ndarray:
+        x, y = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+        out = self._lambdified[which](x, y, *self.param_values)
+        return np.broadcast_to(np.asarray(out, dtype=float), x.shape).copy()
+
+    def phi(self, x: Any, y: Any) -> np.ndarray:
+        """Stream function ``Phi(x, y)`` (units U0 L), vectorized over broadcast ``x, y``."""
+        return self._eval("phi", x, y)
+
+    def velocity(self, x: Any, y: Any) -> np.ndarray:
+        """Velocity ``U = (dPhi/dy, -dPhi/dx)`` (units U0), shape ``broadcast(x, y).shape + (2,)``."""
+        return np.stack([self._eval("u", x, y), self._eval("v", x, y)], axis=-1)
+
+    def velocity_gradient(self, x: Any, y: Any) -> np.ndarray:
+        """``grad U`` with ``[..., i, j] = dU_i/dx_j`` (units U0/L), shape ``(..., 2, 2)``."""
+        g = [self._eval(k, x, y) for k in ("u_x", "u_y", "v_x", "v_y")]
+        return np.stack(g, axis=-1).reshape(*g[0].shape, 2, 2)
+
+    # ----------------------------------------------------------------- numba
+    def numba_kernels(self) -> tuple[Callable[..., Any], Callable[..., Any]]:
+        """Numba-compiled scalar kernels ``(velocity, velocity_gradient)``.
+
+        ``velocity(x, y, p) -> (u, v)`` and ``velocity_gradient(x, y, p) -> (u_x, u_y, v_x, v_y)``
+        take floats ``x, y`` and the parameter array ``p`` (:attr:`param_values` order) and are
+        callable from other ``@njit`` code. They are compiled once per flow structure, so flows
+        that differ only in parameter values share them.
+        """
+        return _numba_kernels(self.structure_key, self)
+
+
+@functools.lru_cache(maxsize=64)
+def _heyoka_template(key: str, expr: sp.Expr, param_names: tuple[str, ...]) -> Any:
+    import heyoka as hy
+
+    syms = {s: hy.expression(f"_p_{s.name}") for s in expr.free_symbols if s.name in param_names}
+    return hy.from_sympy(expr, syms)
+
+
+_NUMBA_CACHE: dict[str, tuple[Callable[..., Any], Callable[..., Any]]] = {}
+
+
+def _numba_kernels(key: str, flow: StreamFunction) -> tuple[Callable[..., Any], Callable[..., Any]]:
+    if key in _NUMBA_CACHE:
+        return _NUMBA_CACHE[key]
+    import numba
+
+    d = flow.derivatives
+    psyms = [flow._symbols[k] for k in flow.param_names]
+    p = sp.IndexedBase("p")
+    sub = {s: p[i] for i, s in enumerate(psyms)}
+    from sympy.printing.pycode import PythonCodePrinter
+
+    printer = PythonCodePrinter({"fully_qualified_modules": True})
+
+    def body(names: list[str]) -> str:
+        exprs = [d[n].subs(sub) for n in names]
+        reps, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("_c"))
+        lines = [f"    {s} = {printer.doprint(e)}" for s, e in reps]
+        lines.append("    return (" + ", ".join(printer.doprint(e) for e in reduced) + ",)")
+        return "\n".join(lines)
+
+    src = (
+        f"def _velocity(x, y, p):\n{body(['u', 'v'])}\n"
+        f"def _velocity_gradient(x, y, p):\n{body(['u_x', 'u_y', 'v_x', 'v_y'])}\n"
+    )
+    namespace: dict[str, Any] = {"math": math}
+    exec(compile(src, f"<chaosfil flow kernel {flow.name}>", "exec"), namespace)
+    kernels = (
+        numba.njit(cache=False, fastmath=False)(namespace["_velocity"]),
+        numba.njit(cache=False, fastmath=False)(namespace["_velocity_gradient"]),
+    )
+    _NUMBA_CACHE[key] = kernels
+    return kernels
+
+
+class CellularFlow(StreamFunction):
+    """The cellular vortical flow of Hu et al. (2022), optionally perturbed.
+
+    ``Phi = sin(pi g x) sin(pi g y)/(pi g) + eps Phi_p`` with ``g = gamma = L/W`` and
+    ``Phi_p = sin[pi g xi (alpha x + beta y)] sin[pi g xi (alpha x - beta y)]/(pi g)``
+    (supplement, Eq. S12). Vortices have side ``W = 1/gamma``; stagnation points sit at
+    ``(n, m) W``; the unit periodic cell (four vortices) has side ``2W``.
+
+    Parameters
+    ----------
+    gamma
+        Relative filament length ``L/W`` (> 0, finite).
+    eps
+        Perturbation magnitude (finite; ``0`` drops the perturbation term from every generated
+        model, so the unperturbed flow pays nothing for it).
+    xi, alpha, beta
+        Perturbation scale and direction (the supplement's ``2/3, 1/2, sqrt(3)/2``).
+    """
+
+    def __init__(
+        self,
+        gamma: float,
+        eps: float = 0.0,
+        xi: float = 2.0 / 3.0,
+        alpha: float = 0.5,
+        beta: float = math.sqrt(3.0) / 2.0,
+    ) -> None:
+        gamma = _finite_float("gamma", gamma)
+        if gamma <= 0:
+            raise ValueError(f"gamma must be a finite number > 0, got {gamma!r}")
+        eps = _finite_float("eps", eps)
+        g = sp.Symbol("gamma", real=True)
+        k = sp.pi * g
+        expr = sp.sin(k * X) * sp.sin(k * Y) / k
+        params: dict[str, float] = {"gamma": gamma}
+        if eps != 0.0:
+            e, xs, a, b = sp.symbols("eps xi alpha beta", real=True)
+            expr += e * sp.sin(k * xs * (a * X + b * Y)) * sp.sin(k * xs * (a * X - b * Y)) / k
+            params.update(eps=eps, xi=_finite_float("xi", xi), alpha=_finite_float("alpha", alpha),
+                          beta=_finite_float("beta", beta))
+        super().__init__(expr, name="CellularFlow", **params)
+        self.gamma, self.eps = gamma, eps
+        self.xi, self.alpha, self.beta = float(xi), float(alpha), float(beta)
+
+    @property
+    def W(self) -> float:
+        """Vortex side ``W = 1/gamma`` (units L)."""
+        return 1.0 / self.gamma
+
+    @property
+    def wavenumber(self) -> float:
+        k = math.pi * self.gamma
+        w = math.sqrt(2.0) * k
+        if self.eps != 0.0:
+            kx = k * abs(self.xi)
+            w = max(w, 2 * kx * abs(self.alpha), 2 * kx * abs(self.beta))
+        return w
+
+    @property
+    def amplitude(self) -> float:
+        return (1.0 + abs(self.eps)) / (math.pi * self.gamma)
+
+    def with_gamma(self, gamma: float) -> CellularFlow:
+        """The same flow at another ``gamma``."""
+        return CellularFlow(gamma, self.eps, self.xi, self.alpha, self.beta)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": "cellular", "gamma": self.gamma, "eps": self.eps, "xi": self.xi,
+                "alpha": self.alpha, "beta": self.beta}
+
+    def __repr__(self) -> str:
+        if self.eps == 0.0:
+            return f"CellularFlow(gamma={self.gamma!r})"
+        return (f"CellularFlow(gamma={self.gamma!r}, eps={self.eps!r}, xi={self.xi!r}, "
+                f"alpha={self.alpha!r}, beta={self.beta!r})")
+
+
+def flow_from_dict(d: Mapping[str, Any]) -> StreamFunction:
+    """Inverse of ``to_dict`` for the flows defined here."""
+    d = dict(d)
+    kind = d.pop("kind", "cellular")
+    if kind == "cellular":
+        allowed = {"gamma", "eps", "xi", "alpha", "beta"}
+        bad = set(d) - allowed
+        if bad:
+            raise ValueError(f"unknown flow keys {sorted(bad)}; allowed: {sorted(allowed)}")
+        if "gamma" not in d:
+            raise ValueError("flow.gamma is required (a finite number > 0)")
+        return CellularFlow(**d)
+    if kind == "stream_function":
+        expr = d.pop("expr")
+        return StreamFunction(expr, **d)
+    raise ValueError(f"flow.kind must be 'cellular' or 'stream_function', got {kind!r}")
