@@ -1,0 +1,69 @@
+"""Gauss–Legendre quadrature on the filament, ``s in [-1/2, 1/2]``, and its node-count rule.
+
+The integrand of ``H = int Phi(r_c + s p) ds`` is, for a trigonometric-polynomial flow, a sum of
+``c_j exp(i omega_j s)`` with ``|omega_j| <= kmax`` (the flow's largest wavenumber). For
+``f(s) = exp(i omega s)`` on an interval of length 1 the n-point Gauss–Legendre remainder obeys
+(Abramowitz & Stegun 25.4.30; Davis & Rabinowitz, *Methods of Numerical Integration*, 2nd ed., §2.7)
+
+    |E_n| <= 2 (n!)^4 / ((2n + 1) ((2n)!)^3) omega^(2n)
+
+(the factor 2 covers the real and imaginary parts). :func:`node_count` takes the smallest ``n``
+for which the implied error of the rigid vector field (velocity and angular velocity) is below
+the requested tolerance.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import numpy as np
+
+__all__ = ["gauss_legendre", "gl_error_bound", "field_error_bound", "node_count", "MAX_NODES"]
+
+#: Largest node count the rule will return.
+MAX_NODES = 96
+
+
+@functools.lru_cache(maxsize=128)
+def _gl(n: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    x, w = np.polynomial.legendre.leggauss(n)
+    return tuple(0.5 * x), tuple(0.5 * w)
+
+
+def gauss_legendre(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Nodes ``s_i`` in ``(-1/2, 1/2)`` and weights ``w_i`` (summing to 1) of n-point GL."""
+    if not (isinstance(n, int | np.integer) and 1 <= n <= MAX_NODES):
+        raise ValueError(f"n (quadrature nodes) must be an integer in [1, {MAX_NODES}], got {n!r}")
+    s, w = _gl(int(n))
+    return np.array(s), np.array(w)
+
+
+def gl_error_bound(n: int, omega: float) -> float:
+    """Bound on the n-point GL error for ``int_{-1/2}^{1/2} exp(i omega s) ds``."""
+    lg = (4 * math.lgamma(n + 1) - math.log(2 * n + 1) - 3 * math.lgamma(2 * n + 1)
+          + 2 * n * math.log(max(abs(omega), 1e-300)))
+    return 2.0 * math.exp(lg) if lg < 700 else math.inf
+
+
+def field_error_bound(n: int, wavenumber: float, amplitude: float) -> float:
+    """Bound on the quadrature error of the rigid field ``(xdot, ydot, thetadot)``.
+
+    ``xdot, ydot`` integrate ``grad Phi`` (modes of size ``<= amplitude * wavenumber``) and
+    ``thetadot = 12 H - ...`` integrates ``Phi`` with weight 12; ``amplitude`` bounds the sum of
+    the moduli of the Fourier coefficients of ``Phi``.
+    """
+    return amplitude * max(wavenumber, 12.0) * gl_error_bound(n, wavenumber)
+
+
+def node_count(wavenumber: float, amplitude: float, tol: float) -> int:
+    """Smallest n whose :func:`field_error_bound` is at most ``tol`` (at least 2 nodes)."""
+    if not (math.isfinite(tol) and tol > 0):
+        raise ValueError(f"tol must be a finite number > 0, got {tol!r}")
+    for n in range(2, MAX_NODES + 1):
+        if field_error_bound(n, wavenumber, amplitude) <= tol:
+            return n
+    raise ValueError(
+        f"no Gauss-Legendre rule with <= {MAX_NODES} nodes reaches tol={tol:g} for wavenumber "
+        f"{wavenumber:g}; lower the wavenumber (gamma) or loosen tol"
+    )

@@ -1,0 +1,350 @@
+"""The rigid-filament vector field (Hu et al. 2022, Eqs. 3–4) and its heyoka integrators.
+
+State ``Z = (x, y, theta)``: centre of mass in units of L, orientation in radians (the rod
+``r(s) = r_c + s (cos theta, sin theta)``, ``s in [-1/2, 1/2]``). With ``H = int Phi(r(s)) ds``,
+
+    xdot = dH/dy,   ydot = -dH/dx,   thetadot = 12 H - 6 (Phi(r(1/2)) + Phi(r(-1/2))).
+
+``H`` and ``grad H`` are computed by Gauss–Legendre quadrature (:mod:`chaosfil.quadrature`, node
+count from the flow's wavenumber and the tolerance) or, for the unperturbed cellular flow, by the
+closed form
+
+    H = [cos k(x-y) sinc(k(c-s)/2) - cos k(x+y) sinc(k(c+s)/2)] / (2k),  k = pi gamma,
+
+written with a Taylor branch near the removable singularity so that it and every derivative stay
+finite at ``theta = pi/4`` (the Poincaré section). Flow parameters are ``hy.par``: a sweep reuses
+one compiled integrator per (model structure, method, nodes, tolerance, kind).
+"""
+
+from __future__ import annotations
+
+import copy
+import functools
+import math
+from collections.abc import Sequence
+from typing import Any, Literal
+
+import numpy as np
+
+from chaosfil.flows import CellularFlow, StreamFunction
+from chaosfil.quadrature import gauss_legendre, node_count
+
+__all__ = ["rigid_rhs", "rigid_field", "closed_form_available", "Method", "theta_rate_bound"]
+
+Method = Literal["auto", "quadrature", "closed"]
+
+#: Smallest quadrature tolerance the node rule is asked for (the field is then exact to rounding).
+_FIELD_TOL_FLOOR = 1e-20
+
+
+def closed_form_available(flow: StreamFunction) -> bool:
+    """True when the closed-form H applies (the unperturbed :class:`CellularFlow`)."""
+    return isinstance(flow, CellularFlow) and flow.eps == 0.0
+
+
+def resolve_method(flow: StreamFunction, method: Method) -> str:
+    """``"closed"`` or ``"quadrature"`` for ``method`` in {"auto", "quadrature", "closed"}."""
+    if method not in ("auto", "quadrature", "closed"):
+        raise ValueError(f"method must be 'auto', 'quadrature' or 'closed', got {method!r}")
+    if method == "closed" and not closed_form_available(flow):
+        raise ValueError("method='closed' needs the unperturbed CellularFlow (eps=0); "
+                         f"got {flow!r}; use method='quadrature'")
+    if method == "auto":
+        return "closed" if closed_form_available(flow) else "quadrature"
+    return method
+
+
+def nodes_for(flow: StreamFunction, tol: float) -> int:
+    """Gauss–Legendre node count for ``flow`` whose field error is below ``tol``."""
+    return node_count(flow.wavenumber, flow.amplitude, max(min(tol, 1e-2), _FIELD_TOL_FLOOR))
+
+
+def theta_rate_bound(flow: StreamFunction) -> float:
+    """Upper bound on ``|thetadot|`` (rad per L/U0): ``24 max|Phi|``."""
+    return 24.0 * flow.amplitude
+
+
+# --------------------------------------------------------------------------- expressions
+def _safe_sinc(z: Any) -> Any:
+    """``sin(z)/z`` finite with finite Taylor coefficients of every order near ``z = 0``."""
+    import heyoka as hy
+
+    z2 = z * z
+    near = hy.lt(z2, 1e-4)
+    # Taylor polynomial of sin(z)/z to z^8 (truncation error < z^10/4e7 < 3e-28 on the branch)
+    poly = 1.0 + z2 * (-1.0 / 6 + z2 * (1.0 / 120 + z2 * (-1.0 / 5040 + z2 * (1.0 / 362880))))
+    return hy.select(near, poly, hy.sin(z) / hy.select(near, 1.0, z))
+
+
+def _closed_form_field(flow: CellularFlow, x: Any, y: Any, th: Any) -> list[Any]:
+    import heyoka as hy
+
+    g = hy.par[0]
+    k = math.pi * g
+    c, s = hy.cos(th), hy.sin(th)
+    sa, sb = _safe_sinc(k * (c - s) * 0.5), _safe_sinc(k * (c + s) * 0.5)
+    dm, dp = k * (x - y), k * (x + y)
+    h = (hy.cos(dm) * sa - hy.cos(dp) * sb) / (2.0 * k)
+    h_x = (hy.sin(dp) * sb - hy.sin(dm) * sa) * 0.5
+    h_y = (hy.sin(dm) * sa + hy.sin(dp) * sb) * 0.5
+    phi_p = flow.heyoka_phi(x + 0.5 * c, y + 0.5 * s)
+    phi_m = flow.heyoka_phi(x - 0.5 * c, y - 0.5 * s)
+    return [h_y, -h_x, 12.0 * h - 6.0 * (phi_p + phi_m)]
+
+
+def _quadrature_field(flow: StreamFunction, x: Any, y: Any, th: Any, n: int) -> list[Any]:
+    import heyoka as hy
+
+    nodes, weights = gauss_legendre(n)
+    c, s = hy.cos(th), hy.sin(th)
+    h = h_x = h_y = 0.0
+    for si, wi in zip(nodes, weights, strict=True):
+        xi, yi = x + float(si) * c, y + float(si) * s
+        h = h + float(wi) * flow.heyoka_phi(xi, yi)
+        h_x = h_x + float(wi) * flow.heyoka_phi(xi, yi, which="phi_x")
+        h_y = h_y + float(wi) * flow.heyoka_phi(xi, yi, which="phi_y")
+    phi_p = flow.heyoka_phi(x + 0.5 * c, y + 0.5 * s)
+    phi_m = flow.heyoka_phi(x - 0.5 * c, y - 0.5 * s)
+    return [h_y, -h_x, 12.0 * h - 6.0 * (phi_p + phi_m)]
+
+
+def rigid_field(flow: StreamFunction, method: Method = "auto", n_nodes: int | None = None,
+                tol: float = 1e-15) -> tuple[list[Any], list[Any], dict[str, Any]]:
+    """Heyoka variables ``[x, y, theta]``, field expressions and a model description.
+
+    The description (``method``, ``n_nodes``) goes into results; flow parameters are
+    ``hy.par[i]`` in ``flow.param_names`` order.
+    """
+    import heyoka as hy
+
+    x, y, th = hy.make_vars("x", "y", "theta")
+    m = resolve_method(flow, method)
+    if m == "closed":
+        exprs, n = _closed_form_field(flow, x, y, th), 0  # type: ignore[arg-type]
+    else:
+        n = int(n_nodes) if n_nodes is not None else nodes_for(flow, tol)
+        exprs = _quadrature_field(flow, x, y, th, n)
+    return [x, y, th], exprs, {"method": m, "n_nodes": n}
+
+
+# --------------------------------------------------------------------- compiled objects
+@functools.lru_cache(maxsize=32)
+def _cfunc(key: str, method: str, n: int, flow_ref: int) -> Any:
+    import heyoka as hy
+
+    flow = _FLOW_REFS[flow_ref]
+    vars_, exprs, _ = rigid_field(flow, method, n if method == "quadrature" else None)
+    return hy.cfunc(exprs, vars_)
+
+
+_FLOW_REFS: dict[int, StreamFunction] = {}
+
+
+def _remember(flow: StreamFunction) -> int:
+    ref = hash(flow.structure_key)
+    _FLOW_REFS.setdefault(ref, flow)
+    return ref
+
+
+def rigid_rhs(flow: StreamFunction, Z: Any, method: Method = "auto",
+              n_nodes: int | None = None, tol: float = 1e-15) -> np.ndarray:
+    """The rigid vector field ``F(Z)`` (units: L/(L/U0) for x, y; rad/(L/U0) for theta).
+
+    Parameters
+    ----------
+    flow
+        The background flow.
+    Z
+        States ``(..., 3)`` = ``(x, y, theta)``; x, y in units of L, theta in radians.
+    method
+        ``"closed"`` (unperturbed cellular flow only), ``"quadrature"`` (Gauss–Legendre) or
+        ``"auto"`` (closed form where it applies).
+    n_nodes
+        Quadrature nodes; by default the smallest count whose error bound is below ``tol``.
+    tol
+        Target field accuracy used by the node rule.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(..., 3)`` array ``(xdot, ydot, thetadot)``, evaluated by the same compiled heyoka
+        expressions the integrators use (Hu et al. 2022, Eqs. 3–4).
+    """
+    Z = np.asarray(Z, dtype=float)
+    if Z.shape[-1:] != (3,):
+        raise ValueError(f"Z must have shape (..., 3) = (x, y, theta), got {Z.shape}")
+    if not np.all(np.isfinite(Z)):
+        raise ValueError("Z must be finite")
+    m = resolve_method(flow, method)
+    n = 0 if m == "closed" else (int(n_nodes) if n_nodes is not None else nodes_for(flow, tol))
+    cf = _cfunc(flow.structure_key, m, n, _remember(flow))
+    flat = Z.reshape(-1, 3).T.copy()
+    pars = np.repeat(flow.param_values[:, None], flat.shape[1], axis=1)
+    out = cf(flat, pars=pars) if flow.param_names else cf(flat)
+    return np.asarray(out).T.reshape(Z.shape)
+
+
+class IntegratorCache:
+    """Compiled heyoka integrators, built once per key and deep-copied for use.
+
+    Keys: (flow structure, method, nodes, tolerance, batch size, fp type, variational).
+    heyoka's on-disk JIT cache makes a rebuild in a new process cheap as well.
+    """
+
+    def __init__(self) -> None:
+        self._store: dict[tuple[Any, ...], Any] = {}
+
+    def get(self, flow: StreamFunction, method: str, n: int, tol: float, batch: int | None,
+            fp_type: Any = float, compact_mode: bool = False) -> Any:
+        import heyoka as hy
+
+        key = (flow.structure_key, method, n, tol, batch, np.dtype(fp_type).str, compact_mode)
+        if key not in self._store:
+            vars_, exprs, _ = rigid_field(flow, method, n if method == "quadrature" else None)
+            sys = list(zip(vars_, exprs, strict=True))
+            npar = len(flow.param_names)
+            if batch is None:
+                ta = hy.taylor_adaptive(sys, np.zeros(3, dtype=fp_type), tol=fp_type(tol),
+                                        pars=np.ones(npar, dtype=fp_type), fp_type=fp_type,
+                                        compact_mode=compact_mode)
+            else:
+                ta = hy.taylor_adaptive_batch(sys, np.zeros((3, batch)), tol=tol,
+                                              pars=np.ones((npar, batch)),
+                                              compact_mode=compact_mode)
+            self._store[key] = ta
+        return copy.deepcopy(self._store[key])
+
+
+INTEGRATORS = IntegratorCache()
+
+
+def _unwrap_from(prev: np.ndarray, wrapped: np.ndarray) -> np.ndarray:
+    """Unwrap angles ``wrapped (T, ...)`` continuing from the unwrapped ``prev (...)``."""
+    seq = np.concatenate([prev[None], wrapped], axis=0)
+    d = np.diff(seq, axis=0)
+    d = (d + np.pi) % (2 * np.pi) - np.pi
+    return prev[None] + np.cumsum(d, axis=0)
+
+
+def sample_times(t_end: float, dt_sample: float) -> np.ndarray:
+    """Sampling grid ``0, dt, 2 dt, ..., t_end`` (t_end included, the last step may be short)."""
+    n = int(math.floor(t_end / dt_sample + 1e-9))
+    t = np.arange(n + 1) * dt_sample
+    if t_end - t[-1] > 1e-9 * dt_sample:
+        t = np.append(t, t_end)
+    return t
+
+
+def _propagate_batch(ta: Any, Z0: np.ndarray, pars: np.ndarray, times: np.ndarray,
+                     sub: int) -> tuple[np.ndarray, list[str], int]:
+    """Propagate one batch (or scalar) integrator over ``times`` with ``sub`` internal points
+    per output interval, unwrapping theta. Returns ``(states (T, 3, B), statuses, steps)``."""
+    import heyoka as hy
+
+    batch = Z0.shape[1]
+    scalar = not hasattr(ta, "batch_size")
+    if scalar:
+        ta.time = Z0.dtype.type(0)
+    else:
+        ta.set_time(np.zeros(batch))
+    ta.state[:] = Z0[:, 0] if scalar else Z0
+    ta.pars[:] = pars[:, 0] if scalar else pars
+    out = np.empty((times.size, 3, batch), dtype=Z0.dtype)
+    out[0] = Z0
+    theta_prev = Z0[2].copy()
+    reducer = hy.callback.angle_reducer([hy.expression("theta")])
+    ta.state[2] = ta.state[2] % (2 * np.pi)
+    status, steps = ["success"] * batch, 0
+    chunk = max(1, 4096 // sub)
+    for i0 in range(0, times.size - 1, chunk):
+        i1 = min(i0 + chunk, times.size - 1)
+        fine = np.linspace(times[i0], times[i1], (i1 - i0) * sub + 1)
+        if scalar:
+            res = ta.propagate_grid(fine, callback=reducer)
+            vals = res[-1][:, :, None]
+            outcomes = [res[0]]
+            steps += int(res[3])
+        else:
+            res = ta.propagate_grid(np.repeat(fine[:, None], batch, axis=1), callback=reducer)
+            vals = res[-1]
+            outcomes = [r[0] for r in ta.propagate_res]
+            steps += int(max(r[3] for r in ta.propagate_res))
+        fine_theta = _unwrap_from(theta_prev, vals[1:, 2, :])
+        theta_prev = fine_theta[-1]
+        sel = slice(sub - 1, None, sub)
+        out[i0 + 1:i1 + 1, :2] = vals[1:][sel, :2]
+        out[i0 + 1:i1 + 1, 2] = fine_theta[sel]
+        bad = [k for k, o in enumerate(outcomes) if o != hy.taylor_outcome.time_limit
+               and o != hy.taylor_outcome.success]
+        if bad or not np.all(np.isfinite(vals)):
+            for k in range(batch):
+                if (scalar and bad) or k in bad or not np.all(np.isfinite(vals[..., k])):
+                    status[k] = f"failed near t={times[i0]:g}: {outcomes[0 if scalar else k]}"
+            out[i1 + 1:] = np.nan
+            break
+    return out, status, steps
+
+
+def integrate(flow: StreamFunction, ic: np.ndarray, times: np.ndarray, tol: float,
+              method: Method = "auto", n_nodes: int | None = None, fp_type: Any = float,
+              workers: int = 2, progress: bool = False) -> dict[str, Any]:
+    """Integrate rigid filaments from ``ic (N, 3)`` and sample them at ``times``.
+
+    Returns a dict with ``states (N, T, 3)`` (theta unwrapped), ``status`` (N,), ``steps``,
+    ``method`` and ``n_nodes``. Members run as SIMD batches of heyoka's recommended size on a
+    pool of ``workers`` threads (heyoka releases the GIL while propagating); ``fp_type`` other
+    than float64 (e.g. ``numpy.longdouble`` for references) uses scalar integrators.
+    """
+    from concurrent.futures import ThreadPoolExecutor
+
+    import heyoka as hy
+
+    from chaosfil._progress import progress_bar
+
+    m = resolve_method(flow, method)
+    n = 0 if m == "closed" else (int(n_nodes) if n_nodes is not None else nodes_for(flow, tol))
+    ic = np.asarray(ic, dtype=float)
+    nmem = ic.shape[0]
+    scalar = fp_type is not float or nmem == 1
+    batch = 1 if scalar else int(hy.recommended_simd_size())
+    # internal sampling so that theta moves by < pi/2 between points: exact unwrapping
+    dt_out = float(np.max(np.diff(times))) if times.size > 1 else 1.0
+    sub = max(1, math.ceil(dt_out * theta_rate_bound(flow) / (0.5 * math.pi)))
+    pars_all = flow.param_values
+    template = INTEGRATORS.get(flow, m, n, tol, None if scalar else batch, fp_type,
+                               compact_mode=fp_type is not float)
+
+    def job(start: int) -> tuple[int, np.ndarray, list[str], int]:
+        ta = copy.deepcopy(template)
+        idx = np.minimum(np.arange(start, start + batch), nmem - 1)
+        Z0 = ic[idx].T.astype(fp_type)
+        pars = np.repeat(pars_all[:, None], batch, axis=1).astype(fp_type)
+        states, status, steps = _propagate_batch(ta, Z0, pars, times.astype(fp_type), sub)
+        return start, states, status, steps
+
+    states = np.empty((nmem, times.size, 3))
+    status = np.empty(nmem, dtype=object)
+    total_steps = 0
+    starts = list(range(0, nmem, batch))
+    with ThreadPoolExecutor(max_workers=max(1, workers)) as pool, \
+            progress_bar(len(starts), "rigid filaments", progress) as bar:
+        for start, st, stt, steps in pool.map(job, starts):
+            k = min(batch, nmem - start)
+            states[start:start + k] = np.moveaxis(st[:, :, :k], 2, 0)
+            status[start:start + k] = stt[:k]
+            total_steps += steps
+            bar.update(1)
+    return {"states": states, "status": status.astype(str), "steps": total_steps,
+            "method": m, "n_nodes": n}
+
+
+def reference_states(flow: StreamFunction, ic: Sequence[float], times: np.ndarray,
+                     tol: float = 1e-18) -> np.ndarray:
+    """A long-double (``numpy.longdouble``) heyoka reference trajectory ``(T, 3)``.
+
+    Uses quadrature with nodes for ``tol`` (not the closed form), so it is independent of the
+    fast path; on x86-64 long double carries 64 mantissa bits (~1e-19).
+    """
+    res = integrate(flow, np.asarray(ic, dtype=float)[None], times, tol=tol,
+                    method="quadrature", fp_type=np.longdouble, workers=1)
+    return res["states"][0]
