@@ -132,6 +132,13 @@ class StreamFunction:
         """A key that is equal for two flows that differ only in parameter values."""
         return sp.srepr(self.expr) + "|" + ",".join(self.param_names)
 
+    def __eq__(self, other: object) -> bool:
+        return (isinstance(other, StreamFunction) and type(self) is type(other)
+                and self.to_dict() == other.to_dict())
+
+    def __hash__(self) -> int:
+        return hash((type(self).__name__, repr(sorted(self.to_dict().items()))))
+
     def __repr__(self) -> str:
         ps = ", ".join(f"{k}={v!r}" for k, v in self.params.items())
         return f"{self.name}({ps})"
@@ -218,7 +225,7 @@ class StreamFunction:
         return self._eval("phi", x, y)
 
     def velocity(self, x: Any, y: Any) -> np.ndarray:
-        """Velocity ``U = (dPhi/dy, -dPhi/dx)`` (units U0), shape ``broadcast(x, y).shape + (2,)``."""
+        """Velocity ``U = (dPhi/dy, -dPhi/dx)`` (units U0), shape ``(..., 2)``."""
         return np.stack([self._eval("u", x, y), self._eval("v", x, y)], axis=-1)
 
     def velocity_gradient(self, x: Any, y: Any) -> np.ndarray:
