@@ -12,7 +12,7 @@ and result I/O (:func:`write_netcdf`, :func:`read_netcdf`).
 from chaosfil.flows import CellularFlow, StreamFunction
 from chaosfil.results import read_netcdf, write_netcdf
 from chaosfil.rigid import rigid_rhs
-from chaosfil.run import run
+from chaosfil.runner import run
 from chaosfil.scene import RandomIC, Rigid, Scene
 
 __version__ = "0.1.0"

@@ -1,0 +1,116 @@
+"""Scenes: validation, TOML round trip, what run() builds, provenance and NetCDF round trip."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import chaosfil as cf
+from chaosfil import rigid
+from chaosfil.scene import Scene
+
+
+def test_toml_round_trip_all_ic_kinds(tmp_path):
+    scenes = [
+        Scene(cf.CellularFlow(0.7), ic=cf.RandomIC(5, seed=3), t_end=3.0, dt_sample=0.5),
+        Scene(cf.CellularFlow(1.1, eps=0.05), ic=np.array([[0.1, 0.2, 0.3], [0.0, 0.0, 1.0]]),
+              t_end=2.0, tol=1e-8, filament=cf.Rigid(method="quadrature", n_nodes=12)),
+        Scene(cf.StreamFunction("a*sin(x)*sin(y)", a=2.0), ic=(0.1, 0.2, 0.3), t_end=1.0),
+    ]
+    for s in scenes:
+        path = tmp_path / "s.toml"
+        s.to_toml(path)
+        assert Scene.from_toml(path) == s, f"file round trip changed {s}"
+        assert Scene.from_toml(s.to_toml()) == s, "text round trip changed the scene"
+
+
+@pytest.mark.parametrize("kw, name", [
+    ({"t_end": 0.0}, "t_end"), ({"t_end": math.inf}, "t_end"), ({"tol": 0.0}, "tol"),
+    ({"tol": 0.05}, "tol"), ({"dt_sample": -1.0}, "dt_sample"), ({"dt_sample": 50.0}, "dt_sample"),
+    ({"ic": (0.0, math.nan, 0.0)}, "ic"), ({"ic": np.zeros((3, 2))}, "ic"),
+    ({"observe": ["nonsense"]}, "observe"), ({"observe": []}, "observe"),
+])
+def test_bad_scene_names_parameter(kw, name):
+    base = {"flow": cf.CellularFlow(1.0), "t_end": 10.0}
+    base.update(kw)
+    with pytest.raises(ValueError, match=name):
+        Scene(**base)
+
+
+@pytest.mark.parametrize("g", [0.0, -1.0, math.nan, math.inf])
+def test_bad_gamma(g):
+    with pytest.raises(ValueError, match="gamma"):
+        cf.CellularFlow(g)
+
+
+def test_unknown_toml_keys_are_errors():
+    with pytest.raises(ValueError, match="unknown scene keys"):
+        Scene.from_toml('t_end = 1.0\nspeed = 2\n[flow]\ngamma = 1.0\n')
+    with pytest.raises(ValueError, match="unknown flow keys"):
+        Scene.from_toml('t_end = 1.0\n[flow]\ngamma = 1.0\ngama = 2\n')
+    with pytest.raises(ValueError, match="unknown ic keys"):
+        Scene.from_toml('t_end = 1.0\n[flow]\ngamma = 1.0\n[ic]\nkind = "random"\nm = 3\n')
+
+
+def test_random_ic_is_per_member_and_in_the_unit_cell():
+    flow = cf.CellularFlow(0.8)
+    a = cf.RandomIC(10, seed=7).states(flow)
+    b = cf.RandomIC(4, seed=7).states(flow)
+    np.testing.assert_array_equal(a[:4], b, err_msg="member states must not depend on n")
+    assert np.all(np.abs(a[:, :2]) <= flow.W), "states must lie in [-W, W]^2"
+    assert np.all((a[:, 2] >= 0) & (a[:, 2] < 2 * np.pi)), "theta must lie in [0, 2 pi)"
+    assert not np.allclose(a, cf.RandomIC(10, seed=8).states(flow)), "seed must matter"
+
+
+def test_run_trajectory_schema_and_provenance(tmp_path):
+    flow = cf.CellularFlow(1.0)
+    scene = Scene(flow, ic=cf.RandomIC(6, seed=0), t_end=4.0, dt_sample=0.5, tol=1e-10)
+    ds = cf.run(scene)
+    assert ds.x.dims == ("member", "time") and ds.sizes == {"member": 6, "time": 9}
+    assert ds.time.attrs["units"] == "L/U0" and ds.x.attrs["units"] == "L"
+    assert set(ds.data_vars) == {"x", "y", "theta", "status", "cell_x", "cell_y"}, \
+        "trajectory observable must add exactly its documented variables"
+    assert np.all(ds.status.values == "success")
+    assert Scene.from_toml(ds.attrs["scene"]) == scene, "attrs must carry the whole scene"
+    assert ds.attrs["version_heyoka"] and ds.attrs["tol"] == 1e-10
+    # initial samples are the initial states; cells are consistent with positions
+    np.testing.assert_array_equal(ds.x.values[:, 0], scene.initial_states()[:, 0])
+    W = flow.W
+    assert np.all(np.abs(ds.x - (2 * W) * ds.cell_x) <= W + 1e-12), "cell index inconsistent"
+    path = cf.write_netcdf(ds, tmp_path / "r.nc")
+    back = cf.read_netcdf(path)
+    np.testing.assert_array_equal(back.x.values, ds.x.values)
+    assert back.attrs["scene"] == ds.attrs["scene"], "NetCDF must keep the scene"
+
+
+def test_run_matches_direct_integration():
+    """run() is a thin layer: it returns what rigid.integrate computes for the same inputs."""
+    flow = cf.CellularFlow(1.4)
+    scene = Scene(flow, ic=(0.1, 0.05, 0.3), t_end=5.0, dt_sample=1.0, tol=1e-12)
+    ds = cf.run(scene)
+    direct = rigid.integrate(flow, scene.initial_states(), np.arange(6.0), 1e-12)
+    np.testing.assert_allclose(ds.x.values, direct["states"][..., 0], rtol=0, atol=1e-13)
+
+
+def test_only_observed_quantities_are_built(monkeypatch):
+    """Observing 'trajectory' must not touch the variational, event or flexible machinery."""
+    import chaosfil.runner as runmod
+
+    called = []
+    for name in ("_msd", "_poincare", "_lyapunov"):
+        monkeypatch.setitem(runmod._DERIVED, name[1:],
+                            lambda *a, _n=name: called.append(_n))
+    cf.run(Scene(cf.CellularFlow(1.0), t_end=1.0))
+    assert called == [], f"unrequested observables were computed: {called}"
+    built = []
+    real = rigid.IntegratorCache.get
+
+    def spy(self, flow, method, n, tol, batch, fp_type=float, compact_mode=False):
+        built.append((method, n))
+        return real(self, flow, method, n, tol, batch, fp_type, compact_mode)
+
+    monkeypatch.setattr(rigid.IntegratorCache, "get", spy)
+    cf.run(Scene(cf.CellularFlow(1.0, eps=0.0), t_end=1.0))
+    assert built == [("closed", 0)], "eps = 0 must use the closed form, no quadrature model"
