@@ -21,6 +21,7 @@ from __future__ import annotations
 import copy
 import functools
 import math
+import threading
 from collections.abc import Sequence
 from typing import Any, Literal
 
@@ -314,8 +315,12 @@ def integrate(flow: StreamFunction, ic: np.ndarray, times: np.ndarray, tol: floa
     template = INTEGRATORS.get(flow, m, n, tol, None if scalar else batch, fp_type,
                                compact_mode=fp_type is not float)
 
+    local = threading.local()  # one integrator per worker thread, reused across its batches
+
     def job(start: int) -> tuple[int, np.ndarray, list[str], int]:
-        ta = copy.deepcopy(template)
+        ta = getattr(local, "ta", None)
+        if ta is None:
+            ta = local.ta = copy.deepcopy(template)
         idx = np.minimum(np.arange(start, start + batch), nmem - 1)
         Z0 = ic[idx].T.astype(fp_type)
         pars = np.repeat(pars_all[:, None], batch, axis=1).astype(fp_type)
