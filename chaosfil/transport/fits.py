@@ -1,0 +1,312 @@
+"""Maximum-likelihood fits of step-length distributions and Akaike model selection.
+
+:func:`fit_step_lengths` fits the candidate models of Hu et al., Eq. (S11) (see
+:mod:`chaosfil.transport.models`) by maximum likelihood on ``l >= l_min`` (``<= l_max``), and
+ranks them by AICc and Akaike weights (Burnham & Anderson 2002); :class:`StepLengthFit` holds
+the result, a text table and the C(l) plot of Fig. 2a.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from chaosfil.transport import _stats
+from chaosfil.transport._validate import finite_array, positive_float
+from chaosfil.transport.models import FAMILIES, WRW, Model, get_model
+
+__all__ = ["fit_step_lengths", "StepLengthFit", "MIN_STEPS", "WRW_TIERS", "DEGENERATE_TOL",
+           "default_models"]
+
+#: Fewest step lengths (inside the support) that we fit: asymptotic SEs and AICc need n >> k.
+MIN_STEPS = 10
+#: A WRW tier whose maximised log-likelihood exceeds the exponential's by less than this has
+#: collapsed onto the exponential (q -> inf, tier 0 only); see :func:`fit_step_lengths`.
+DEGENERATE_TOL = 1e-3
+#: WRW tiers that ``"wrw"`` expands to. ``J = 0`` is left out: it is identical to
+#: ``exponential`` and would split that model's Akaike weight in two (ask for "wrw_J0").
+WRW_TIERS = tuple(range(1, 9))
+
+
+def default_models(truncated: bool) -> tuple[str, ...]:
+    """Candidates used by default: the paper's simulation set (power law, exponential, WRW)
+    for an unbounded domain, its experiment set (truncated power law and exponential) when
+    ``l_max`` is given."""
+    if truncated:
+        return ("truncated_power_law", "truncated_exponential")
+    return ("power_law", "exponential", "wrw")
+
+
+def _expand(models: Iterable[str]) -> list[str]:
+    if isinstance(models, str):
+        models = [models]
+    out: list[str] = []
+    for m in models:
+        names = [f"wrw_J{j}" for j in WRW_TIERS] if m == "wrw" else [m]
+        for nm in names:
+            get_model(nm)  # validates the name
+            if nm not in out:
+                out.append(nm)
+    if not out:
+        raise ValueError("models must name at least one model")
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class StepLengthFit:
+    """Result of :func:`fit_step_lengths`.
+
+    Attributes
+    ----------
+    best
+        Family of the best candidate (lowest AICc): one of ``power_law``,
+        ``truncated_power_law``, ``exponential``, ``truncated_exponential``, ``wrw``.
+    best_candidate
+        The best candidate itself (``wrw_J3`` rather than ``wrw``).
+    weights
+        Akaike weight of every candidate (``wrw_J1``..``wrw_J8`` separately) except the
+        degenerate ones; sums to 1.
+    degenerate
+        WRW tiers whose fit collapsed onto the exponential (no gain in log-likelihood); they
+        are left out of ``weights`` when ``exponential`` is a candidate (their ``params``,
+        ``loglik``, ``aicc`` are still reported).
+    family_weights
+        Weights summed per family (``wrw`` = sum over its tiers).
+    params
+        Candidate name -> ``{param: value, param_se: standard error}``: ``beta`` for power
+        laws, ``b`` for exponentials, ``q``, ``b``, ``J`` for ``wrw_J{J}``. Key ``wrw`` is the
+        best WRW tier (if any was fitted).
+    loglik, aic, aicc, k
+        Per candidate: maximised log-likelihood, AIC, AICc, number of free parameters.
+    n, n_excluded
+        Step lengths fitted, and those left out (outside ``[l_min, l_max]``).
+    l_min, l_max
+        Support used (``l_max = inf`` when no truncated model was fitted and none was given).
+    data
+        The sorted step lengths fitted.
+    criterion
+        ``"AICc"``: the criterion the weights come from.
+    """
+
+    best: str
+    best_candidate: str
+    weights: dict[str, float]
+    family_weights: dict[str, float]
+    params: dict[str, dict[str, float]]
+    loglik: dict[str, float]
+    aic: dict[str, float]
+    aicc: dict[str, float]
+    k: dict[str, int]
+    n: int
+    n_excluded: int
+    l_min: float
+    l_max: float
+    data: np.ndarray = field(repr=False)
+    theta: dict[str, np.ndarray] = field(repr=False)
+    degenerate: tuple[str, ...] = ()
+    criterion: str = "AICc"
+
+    def ccdf(self, name: str, l: Any) -> np.ndarray:
+        """Fitted ``C(l) = P(L >= l)`` of candidate ``name`` (``wrw`` = best tier) at ``l``."""
+        key = self._key(name)
+        return get_model(key).ccdf(np.asarray(l, dtype=float), self.theta[key], self.l_min,
+                                   self.l_max)
+
+    def _key(self, name: str) -> str:
+        if name == "wrw" and "wrw" in self.params:
+            return f"wrw_J{int(self.params['wrw']['J'])}"
+        if name not in self.theta:
+            raise ValueError(f"no fitted model {name!r}; fitted: {sorted(self.theta)}")
+        return name
+
+    def rows(self) -> list[dict[str, Any]]:
+        """One dict per candidate, sorted by AICc: model, k, params, loglik, aic, aicc,
+        delta_aicc, weight."""
+        best = min(self.aicc.values())
+        names = sorted(self.aicc, key=self.aicc.get)
+        return [{"model": m, "k": self.k[m], "params": self.params[m], "loglik": self.loglik[m],
+                 "aic": self.aic[m], "aicc": self.aicc[m], "delta_aicc": self.aicc[m] - best,
+                 "weight": self.weights.get(m, float("nan"))} for m in names]
+
+    def table(self) -> str:
+        """A plain-text table of :meth:`rows`."""
+        def fmt(p: dict[str, float]) -> str:
+            parts = [f"{k}={p[k]:.4g}±{p[k + '_se']:.2g}" for k in ("beta", "q", "b")
+                     if k in p and np.isfinite(p[k])]
+            return ", ".join(parts + ([f"J={int(p['J'])}"] if "J" in p else []))
+        head = (f"{'model':<22} {'k':>2} {'parameters (± SE)':<36} {'lnL':>12} {'AICc':>12} "
+                f"{'dAICc':>9} {'weight':>7}")
+        lines = [f"n = {self.n} steps in [{self.l_min:g}, {self.l_max:g}] "
+                 f"({self.n_excluded} excluded); weights from {self.criterion}", head,
+                 "-" * len(head)]
+        for r in self.rows():
+            lines.append(f"{r['model']:<22} {r['k']:>2} {fmt(r['params']):<36} "
+                         f"{r['loglik']:>12.3f} {r['aicc']:>12.3f} {r['delta_aicc']:>9.3f} "
+                         f"{r['weight']:>7.3f}")
+        if self.degenerate:
+            lines.append(f"weight nan: {', '.join(self.degenerate)} collapsed onto the "
+                         f"exponential (no likelihood gain) and are not weighted")
+        return "\n".join(lines)
+
+    def plot(self, ax: Any = None, models: Sequence[str] | None = None) -> Any:
+        """Empirical ``C(l)`` (points) with fitted CCDFs (lines), log-log, as Fig. 2a.
+
+        ``models``: candidates to draw (default: each family's best candidate). Returns the
+        matplotlib Axes.
+        """
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots()
+        l = self.data
+        c = 1.0 - np.arange(l.size) / l.size  # P(L >= l_(i)) for sorted l
+        ax.loglog(l, c, ".", ms=3, color="0.3", label=f"data (n={self.n})")
+        if models is None:
+            models = [max((m for m in self.weights if get_model(m).family == f),
+                          key=self.weights.get) for f in FAMILIES
+                      if any(get_model(m).family == f for m in self.weights)]
+        grid = np.geomspace(self.l_min, l.max(), 300)
+        for m in models:
+            key = self._key(m)
+            ax.loglog(grid, self.ccdf(key, grid), label=f"{key} (w={self.weights[key]:.2f})")
+        ax.set_xlabel("step length l")
+        ax.set_ylabel("C(l)")
+        ax.legend(fontsize="small")
+        return ax
+
+    def __repr__(self) -> str:
+        return (f"StepLengthFit(best={self.best!r}, best_candidate={self.best_candidate!r}, "
+                f"weight={self.weights[self.best_candidate]:.3f}, n={self.n})")
+
+
+def _param_dict(model: Model, theta: np.ndarray, se: np.ndarray) -> dict[str, float]:
+    if isinstance(model, WRW):
+        q_se = np.nan if model.J == 0 else float(se[0])
+        return {"q": float(theta[0]), "q_se": q_se, "b": float(theta[1]),
+                "b_se": float(se[-1]), "J": model.J}
+    name = model.param_names[0]
+    return {name: float(theta[0]), f"{name}_se": float(se[0])}
+
+
+def fit_step_lengths(l: Any, l_min: float, l_max: float | None = None,
+                     models: Iterable[str] | None = None) -> StepLengthFit:
+    """Fit step-length distributions by maximum likelihood and rank them by Akaike weights.
+
+    Parameters
+    ----------
+    l
+        Step lengths (1-D, finite; length units, ``L`` for chaosfil), e.g. from
+        :func:`step_lengths`. Values below ``l_min`` (or above ``l_max``) are excluded: the fit
+        is conditional on the support, as in Clauset, Shalizi & Newman (2009).
+    l_min
+        Lower bound of every model (``> 0``, length units); the paper uses the turning-point
+        threshold.
+    l_max
+        Upper bound of the truncated models (``> l_min``). Default: ``max(l)`` if a truncated
+        model is requested, else unbounded.
+    models
+        Candidate names: ``power_law``, ``truncated_power_law``, ``exponential``,
+        ``truncated_exponential``, ``wrw`` (= tiers ``wrw_J1``..``wrw_J8``) or ``wrw_J{J}``.
+        Default: ``("power_law", "exponential", "wrw")`` (simulations) when ``l_max`` is
+        None, ``("truncated_power_law", "truncated_exponential")`` (bounded experiments)
+        when it is given.
+
+    Returns
+    -------
+    StepLengthFit
+        ``best``, ``weights``, ``params``, ``table()``, ``plot()``, ...
+
+    Raises
+    ------
+    ValueError
+        ``l_min <= 0``; ``l_max <= l_min``; non-finite or non-1-D ``l``; fewer than
+        :data:`MIN_STEPS` steps inside the support; all steps equal; unknown model name.
+
+    Notes
+    -----
+    MLEs: closed form for ``power_law`` (``beta = n / sum ln(l/l_min)``, Clauset et al. 2009,
+    Eq. 3.1) and ``exponential`` (``b = 1/mean(l - l_min)``); the truncated models solve their
+    score equation (``E[z] = mean(z)``, monotone in the rate) by Brent's method; each WRW tier
+    maximises its likelihood over ``(ln(q-1), ln b)`` by BFGS with the analytic gradient (box
+    ``|ln(q-1)| <= 15``, every rate ``b^(j+1)`` in ``e^[-40, 40]``), started from the best point
+    of a coarse grid and from the previous tier's optimum. Standard errors come from the
+    observed Fisher information (numerical Hessian of the log-likelihood at the MLE).
+    ``l_min`` and ``l_max`` are fixed, not counted in ``k``.
+
+    WRW tiers that collapse onto the exponential (``q`` driven to its bound, so that tier 0
+    carries all the weight; log-likelihood gain over ``exponential`` below
+    :data:`DEGENERATE_TOL`) are the exponential with an uninformative extra parameter; counting
+    them would hand most of the exponential's weight to up to eight copies of itself. Following
+    Arnold (2010) they are left out of the weights when ``exponential`` is a candidate and
+    listed in ``degenerate``.
+
+    Model selection uses AICc, ``AIC + 2k(k+1)/(n-k-1)`` (Burnham & Anderson 2002, Sec. 2.4),
+    which tends to AIC for large ``n`` and is preferred when ``n/k < 40`` (experiments with a
+    few hundred steps). Weights: ``w_i ∝ exp(-Delta_i / 2)`` over all candidates fitted.
+    Truncated and untruncated models should not be mixed with ``l_max = max(l)``: on the same
+    support the truncated density is larger at every ``l``, so it wins by construction.
+
+    References
+    ----------
+    Clauset, Shalizi & Newman, SIAM Rev. 51, 661 (2009), doi:10.1137/070710111.
+    Burnham & Anderson, *Model Selection and Multimodel Inference*, 2nd ed., Springer (2002).
+    Arnold, J. Wildl. Manage. 74, 1175 (2010), doi:10.2193/2009-367 (uninformative
+    parameters). Edwards et al., Nature 449, 1044 (2007). Hu, Chu, Shelley & Zhang, Eq. (S11).
+    """
+    data = finite_array("l", l, ndim=1)
+    l_min = positive_float("l_min", l_min)
+    names = _expand(default_models(l_max is not None) if models is None else models)
+    truncated = any(get_model(m).truncated for m in names)
+    if l_max is not None:
+        l_max = positive_float("l_max", l_max)
+        if l_max <= l_min:
+            raise ValueError(f"l_max must be > l_min={l_min:g}, got {l_max:g}")
+    inside = data[(data >= l_min) & (data <= (np.inf if l_max is None else l_max))]
+    if inside.size < MIN_STEPS:
+        raise ValueError(f"need at least {MIN_STEPS} step lengths in [l_min, l_max] to fit, got "
+                         f"{inside.size} (of {data.size})")
+    if l_max is None:
+        l_max = float(inside.max()) if truncated else np.inf
+    if np.all(inside == inside[0]):
+        raise ValueError("all step lengths are equal; no distribution can be fitted")
+    x = np.sort(inside)
+    n = x.size
+    theta, params, ll, a, ac, k = {}, {}, {}, {}, {}, {}
+    warm = None
+    for name in names:
+        m = get_model(name)
+        th = m.mle(x, l_min, l_max, start=warm) if isinstance(m, WRW) else m.mle(x, l_min, l_max)
+        if isinstance(m, WRW) and m.J > 0:
+            warm = th
+        phi = m.to_free(th, l_min, l_max)
+
+        def loglik_free(p, m=m):
+            return m.loglik(x, m.from_free(p, l_min, l_max), l_min, l_max)
+
+        grad = None
+        if m.loglik_grad_free(x[:1], phi, l_min, l_max) is not None:
+            def grad(p, m=m):
+                return m.loglik_grad_free(x, p, l_min, l_max)
+
+        se = _stats.standard_errors(loglik_free, phi, m.dtheta_dphi(phi, l_min, l_max), grad)
+        theta[name], params[name] = th, _param_dict(m, th, se)
+        ll[name], k[name] = m.loglik(x, th, l_min, l_max), m.k
+        a[name], ac[name] = _stats.aic(ll[name], m.k), _stats.aicc(ll[name], m.k, n)
+    degenerate: tuple[str, ...] = ()
+    if "exponential" in ll:
+        degenerate = tuple(nm for nm in names if get_model(nm).family == "wrw"
+                           and ll[nm] - ll["exponential"] < DEGENERATE_TOL)
+    weights = _stats.akaike_weights({nm: v for nm, v in ac.items() if nm not in degenerate})
+    fam = {f: sum(weights.get(nm, 0.0) for nm in names if get_model(nm).family == f)
+           for f in FAMILIES if any(get_model(nm).family == f for nm in names)}
+    best_c = max(weights, key=weights.get)
+    tiers = [nm for nm in names if get_model(nm).family == "wrw"]
+    if tiers:
+        params["wrw"] = dict(params[min(tiers, key=ac.get)])
+    return StepLengthFit(best=get_model(best_c).family, best_candidate=best_c, weights=weights,
+                         family_weights=fam, params=params, loglik=ll, aic=a, aicc=ac, k=k,
+                         n=n, n_excluded=int(data.size - n), l_min=l_min, l_max=float(l_max),
+                         data=x, theta=theta, degenerate=degenerate)
