@@ -6,18 +6,30 @@ velocities on U0, time on L/U0, angles in radians.
 
 Public API: flows (:class:`CellularFlow`, :class:`StreamFunction`), the rigid field
 (:func:`rigid_rhs`), scenes (:class:`Scene`, :class:`Rigid`, :class:`RandomIC`, :func:`run`)
-and result I/O (:func:`write_netcdf`, :func:`read_netcdf`).
+result I/O (:func:`write_netcdf`, :func:`read_netcdf`), transport statistics (:func:`msd`,
+:func:`msd_exponent`, :func:`turning_points`, :func:`step_lengths`, :func:`fit_step_lengths`,
+:func:`read_tracks_csv`) and the transport-state classifier (:func:`classify`).
 """
 
+from chaosfil.classify import classify
 from chaosfil.flows import CellularFlow, StreamFunction
 from chaosfil.results import read_netcdf, write_netcdf
 from chaosfil.rigid import rigid_rhs
 from chaosfil.runner import run
 from chaosfil.scene import RandomIC, Rigid, Scene
+from chaosfil.transport import (
+    fit_step_lengths,
+    msd,
+    msd_exponent,
+    read_tracks_csv,
+    step_lengths,
+    turning_points,
+)
 
 __version__ = "0.1.0"
 
 __all__ = [
     "CellularFlow", "StreamFunction", "rigid_rhs", "Scene", "Rigid", "RandomIC", "run",
-    "read_netcdf", "write_netcdf", "__version__",
+    "read_netcdf", "write_netcdf", "msd", "msd_exponent", "turning_points", "step_lengths",
+    "fit_step_lengths", "read_tracks_csv", "classify", "__version__",
 ]
