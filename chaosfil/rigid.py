@@ -67,13 +67,22 @@ def theta_rate_bound(flow: StreamFunction) -> float:
 
 # --------------------------------------------------------------------------- expressions
 def _safe_sinc(z: Any) -> Any:
-    """``sin(z)/z`` finite with finite Taylor coefficients of every order near ``z = 0``."""
+    """``sin(z)/z`` finite, with well-conditioned Taylor coefficients of every order.
+
+    For ``z^2 < 1`` the Taylor polynomial ``sum_{n<=11} (-1)^n z^(2n)/(2n+1)!`` (truncation
+    below ``z^24/25! < 7e-26``) replaces the quotient: heyoka's division recurrence for
+    ``sin(z)/z`` is ill-conditioned while ``|z|`` is small compared with its change over a step,
+    which spoils high-order coefficients (and the variational equations) long before ``z = 0``.
+    The divisor is guarded so that neither branch is ever evaluated at ``z = 0``.
+    """
     import heyoka as hy
 
     z2 = z * z
-    near = hy.lt(z2, 1e-4)
-    # Taylor polynomial of sin(z)/z to z^8 (truncation error < z^10/4e7 < 3e-28 on the branch)
-    poly = 1.0 + z2 * (-1.0 / 6 + z2 * (1.0 / 120 + z2 * (-1.0 / 5040 + z2 * (1.0 / 362880))))
+    near = hy.lt(z2, 1.0)
+    coeffs = [(-1.0) ** n / math.factorial(2 * n + 1) for n in range(12)]
+    poly = coeffs[-1]
+    for c in reversed(coeffs[:-1]):
+        poly = c + z2 * poly
     return hy.select(near, poly, hy.sin(z) / hy.select(near, 1.0, z))
 
 
