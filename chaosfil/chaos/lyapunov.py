@@ -1,0 +1,636 @@
+"""Lyapunov spectra from variational equations with QR re-orthonormalisation.
+
+The algorithm (:func:`_benettin`, ~30 lines) talks to the system only through the small
+:class:`TangentIntegrator` interface (``reinit``, ``step``, ``deviations``, ``set_deviations``,
+``pop_div``, ``status``), after ChaosTools.jl's ``lyapunovspectrum``. Two kinds of system plug
+into it: a :class:`~chaosfil.scene.Scene` with a rigid filament (its field from
+:func:`chaosfil.rigid.rigid_field`) and any autonomous ODE given as heyoka
+``(variable, expression)`` pairs; any other object implementing the interface (a map, a
+test stand-in) works as well.
+
+Conventions: exponents in units of 1/time (U0/L for the filament), sorted as they come out of
+the QR (descending for a generic trajectory); ``history[..., i, :]`` is the running estimate
+after ``i + 1`` intervals ``tau`` of averaging; ``div_mean`` is the time average of
+``div F = tr(dF/dZ)`` over the same trajectory and interval, integrated as one extra ODE
+variable (independent of the tangent map, so ``sum(exponents) == div_mean`` is a check on the
+integration, Liouville's formula ``d/dt log det M = tr J``).
+
+References
+----------
+Benettin, Galgani, Giorgilli & Strelcyn (1980), Meccanica 15, 9–20, doi:10.1007/BF02128236.
+Shimada & Nagashima (1979), Prog. Theor. Phys. 61, 1605, doi:10.1143/PTP.61.1605.
+Ramasubramanian & Sriram (2000), Physica D 139, 72–86, doi:10.1016/S0167-2789(99)00234-1.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import time
+from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+import xarray as xr
+
+from chaosfil._progress import progress_bar
+
+__all__ = ["lyapunov_spectrum", "lyapunov_dataset", "LyapunovResult", "TangentIntegrator"]
+
+#: Default integrator tolerance for ODE systems given as (variable, expression) pairs.
+DEFAULT_TOL = 1e-12
+#: Work (members x time, in time units) below which the variational system is built in
+#: compact mode: its cold compile (10–30 s non-compact, ~1 s compact) would dominate.
+_COMPACT_WORK = 3e4
+
+
+# ------------------------------------------------------------------------------ result
+@dataclass(frozen=True)
+class LyapunovResult:
+    """A Lyapunov spectrum with its convergence history.
+
+    Attributes
+    ----------
+    exponents
+        Final estimates, ``(k,)`` for one initial condition or ``(N, k)`` for an ensemble
+        (units 1/time; U0/L for the filament). NaN for members whose integration failed.
+    history
+        Running estimates after each stored QR instant, ``(n_hist, k)`` or ``(N, n_hist, k)``.
+    times
+        ``(n_hist,)`` averaging time (since the end of the transient) of each history row.
+    div_mean
+        Time average of ``div F`` on the same trajectory and interval, ``()`` or ``(N,)``.
+    tau
+        Re-orthonormalisation interval.
+    t_transient
+        Time integrated before averaging started (tangent vectors reset afterwards).
+    n_tau
+        Number of averaging intervals (averaging time ``n_tau * tau``).
+    status
+        ``(N,)`` integration outcome per member (``"success"`` or the failure).
+    initial_states
+        ``(N, d)`` initial conditions.
+    steps
+        Integrator steps taken (summed over integrators; a SIMD batch counts once per step).
+    seconds
+        Wall time of the computation.
+    mean, stderr
+        Ensemble mean and standard error ``std(ddof=1)/sqrt(N_ok)`` of the exponents, ``(k,)``;
+        ``None`` for a single initial condition.
+    """
+
+    exponents: np.ndarray
+    history: np.ndarray
+    times: np.ndarray
+    div_mean: np.ndarray
+    tau: float
+    t_transient: float
+    n_tau: int
+    status: np.ndarray
+    initial_states: np.ndarray
+    steps: int = 0
+    seconds: float = 0.0
+    mean: np.ndarray | None = None
+    stderr: np.ndarray | None = None
+
+    @property
+    def success(self) -> bool:
+        """True when every member integrated to the end."""
+        return bool(np.all(self.status == "success"))
+
+
+# ----------------------------------------------------------------------------- interface
+@runtime_checkable
+class TangentIntegrator(Protocol):
+    """What :func:`lyapunov_spectrum` needs from a system (``N`` members, dimension ``d``,
+    ``k`` tangent vectors). Implementations take arrays and never raise on a failed member:
+    they report it in :meth:`status` and return NaN for it."""
+
+    dimension: int
+    n_deviations: int
+
+    def reinit(self, u0: np.ndarray) -> None:
+        """Set states ``u0 (N, d)``, time 0, deviations to the first ``k`` unit vectors."""
+
+    def step(self, dt: float) -> None:
+        """Advance states and deviations by ``dt``."""
+
+    def deviations(self) -> np.ndarray:
+        """Tangent vectors as columns, ``(N, d, k)`` (a copy)."""
+
+    def set_deviations(self, q: np.ndarray) -> None:
+        """Replace the tangent vectors by ``q (N, d, k)``."""
+
+    def pop_div(self) -> np.ndarray:
+        """``(N,)`` integral of ``div F`` since the last call (NaN when not tracked)."""
+
+    def status(self) -> np.ndarray:
+        """``(N,)`` strings, ``"success"`` or the failure."""
+
+
+# ----------------------------------------------------------------------------- algorithm
+def _reset_transient(tg: TangentIntegrator, t_transient: float, tau: float) -> None:
+    """Integrate ``t_transient`` in chunks of ``tau``, resetting the deviations each time."""
+    n, d, k = tg.deviations().shape
+    eye = np.broadcast_to(np.eye(d)[:, :k], (n, d, k))
+    n_full = int(math.floor(t_transient / tau * (1 + 1e-12)))
+    rest = t_transient - n_full * tau
+    for dt in [tau] * n_full + ([rest] if rest > 1e-12 * tau else []):
+        tg.step(dt)
+        tg.set_deviations(eye)
+    tg.pop_div()
+
+
+def _benettin(tg: TangentIntegrator, u0: np.ndarray, n_tau: int, tau: float,
+              t_transient: float, keep: np.ndarray,
+              show_progress: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Benettin et al. (1980) with Householder QR every ``tau``: running estimates at the QR
+    instants ``keep`` ``(N, n_keep, k)``, final exponents ``(N, k)`` and ``div_mean (N,)``."""
+    tg.reinit(u0)
+    _reset_transient(tg, t_transient, tau)
+    n, k = u0.shape[0], tg.n_deviations
+    logs, div = np.zeros((n, k)), np.zeros(n)
+    hist = np.empty((n, keep.size, k))
+    j = 0
+    with progress_bar(n_tau, "Lyapunov (tau intervals)", show_progress) as bar:
+        for i in range(n_tau):
+            tg.step(tau)
+            q, r = np.linalg.qr(tg.deviations())
+            diag = np.diagonal(r, axis1=-2, axis2=-1)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                logs += np.log(np.abs(diag))
+            tg.set_deviations(q * np.where(diag < 0, -1.0, 1.0)[:, None, :])
+            div += tg.pop_div()
+            if j < keep.size and keep[j] == i:
+                hist[:, j] = logs / ((i + 1) * tau)
+                j += 1
+            bar.update(1)
+    return hist, logs / (n_tau * tau), div / (n_tau * tau)
+
+
+# --------------------------------------------------------------------- heyoka tangent maps
+@dataclass(frozen=True)
+class _OdeSpec:
+    """An autonomous ODE ready for the variational builder."""
+
+    variables: list[Any]
+    exprs: list[Any]
+    pars: np.ndarray              # (npars,) or (N, npars)
+    key: tuple[Any, ...]          # identifies the compiled structure (not parameter values)
+    angle: int | None = None      # index of a 2 pi angle kept reduced by heyoka's reducer
+    period: float | None = None   # lattice period of the first two variables (x, y), if any
+
+
+_TEMPLATES: dict[tuple[Any, ...], Any] = {}
+
+
+def _divergence(spec: _OdeSpec) -> Any:
+    import heyoka as hy
+
+    return sum((hy.diff(e, v) for e, v in zip(spec.exprs, spec.variables, strict=True)),
+               hy.expression(0.0))
+
+
+def _template(spec: _OdeSpec, k: int, tol: float, batch: int | None, compact: bool,
+              div: bool) -> Any:
+    """The compiled variational integrator (built once per structure, deep-copied for use).
+
+    State layout: ``[Z (d), M (d*k, row-major: M[i, j] = dZ_i/dZ0_j), w]`` with
+    ``w' = div F`` (``w`` only when ``div``; heyoka's forward-mode variational equations,
+    ``hy.var_ode_sys``).
+    """
+    import heyoka as hy
+
+    key = (spec.key, k, tol, batch, compact, div)
+    if key not in _TEMPLATES:
+        d = len(spec.variables)
+        sys = list(zip(spec.variables, spec.exprs, strict=True))
+        args = hy.var_args.vars if k == d else list(spec.variables[:k])
+        vsys = list(hy.var_ode_sys(sys, args, order=1).sys)
+        if div:
+            vsys.append((hy.expression("_chaosfil_div"), _divergence(spec)))
+        nv, npar = len(vsys), spec.pars.shape[-1]
+        if batch is None:
+            ta = hy.taylor_adaptive(vsys, np.zeros(nv), tol=tol, pars=np.ones(npar),
+                                    compact_mode=compact)
+        else:
+            ta = hy.taylor_adaptive_batch(vsys, np.zeros((nv, batch)), tol=tol,
+                                          pars=np.ones((npar, batch)), compact_mode=compact)
+        _TEMPLATES[key] = ta
+    return copy.deepcopy(_TEMPLATES[key])
+
+
+class _HeyokaTangent:
+    """:class:`TangentIntegrator` over heyoka variational integrators: one scalar integrator
+    for one member, SIMD batches of ``hy.recommended_simd_size()`` lanes on ``workers``
+    threads for an ensemble (heyoka releases the GIL while propagating)."""
+
+    def __init__(self, spec: _OdeSpec, n: int, k: int, tol: float, compact: bool,
+                 workers: int, div: bool = True) -> None:
+        import heyoka as hy
+
+        self.spec, self.n, self.dimension, self.n_deviations = spec, n, len(spec.variables), k
+        self.lanes = 1 if n == 1 else int(hy.recommended_simd_size())
+        n_int = -(-n // self.lanes)
+        batch = None if n == 1 else self.lanes
+        self._div = div
+        self._tas = [_template(spec, k, tol, batch, compact, div) for _ in range(n_int)]
+        self._cb = (None if spec.angle is None else
+                    hy.callback.angle_reducer([spec.variables[spec.angle]]))
+        self._workers = max(1, min(workers, n_int))
+        self._pool = ThreadPoolExecutor(self._workers) if self._workers > 1 else None
+        self._status = np.full(n, "success", dtype=object)
+        self.steps = 0
+
+    # -- layout helpers: every integrator's state seen as (nvars, lanes)
+    def _views(self) -> list[np.ndarray]:
+        return [ta.state.reshape(ta.state.shape[0], -1) for ta in self._tas]
+
+    def _gather(self, rows: slice) -> np.ndarray:
+        out = np.concatenate([v[rows].T for v in self._views()], axis=0)
+        return out[:self.n]
+
+    def _scatter(self, rows: slice, values: np.ndarray) -> None:
+        """Write ``values (N, nrows)`` into ``rows``; padding lanes repeat the last member."""
+        idx = np.minimum(np.arange(len(self._tas) * self.lanes), self.n - 1)
+        vals = values[idx]
+        for i, v in enumerate(self._views()):
+            v[rows] = vals[i * self.lanes:(i + 1) * self.lanes].T
+
+    @property
+    def _dev_rows(self) -> slice:
+        d = self.dimension
+        return slice(d, d + d * self.n_deviations)
+
+    # -- interface
+    def reinit(self, u0: np.ndarray) -> None:
+        d, k = self.dimension, self.n_deviations
+        idx = np.minimum(np.arange(len(self._tas) * self.lanes), self.n - 1)
+        pars = np.broadcast_to(self.spec.pars, (self.n, self.spec.pars.shape[-1]))
+        for i, ta in enumerate(self._tas):
+            lanes = idx[i * self.lanes:(i + 1) * self.lanes]
+            if not hasattr(ta, "batch_size"):
+                ta.time = 0.0
+                if pars.shape[1]:
+                    ta.pars[:] = pars[lanes[0]]
+            else:
+                ta.set_time(np.zeros(self.lanes))
+                if pars.shape[1]:
+                    ta.pars[:] = pars[lanes].T
+        eye = np.broadcast_to(np.eye(d)[:, :k].ravel(), (self.n, d * k))
+        self._scatter(slice(0, d), u0)
+        self._scatter(self._dev_rows, eye)
+        if self._div:
+            self._scatter(slice(-1, None), np.zeros((self.n, 1)))
+        self._reduce()
+        self._initial = [v.copy() for v in self._views()]
+
+    def _reduce(self) -> None:
+        """Map x, y into the lattice cell [-P/2, P/2) (the field is P-periodic there)."""
+        p = self.spec.period
+        if p is None:
+            return
+        for v in self._views():
+            v[:2] -= p * np.floor(v[:2] / p + 0.5)
+
+    def _propagate(self, which: Sequence[int], dt: float) -> list[tuple[int, list[Any], int]]:
+        """Propagate integrators ``which`` by ``dt``: ``(index, lane outcomes, steps)`` each."""
+        out = []
+        for i in which:
+            ta = self._tas[i]
+            res = ta.propagate_for(dt, callback=self._cb)
+            lanes = ta.propagate_res if hasattr(ta, "batch_size") else [res]
+            out.append((i, [r[0] for r in lanes], int(max(r[3] for r in lanes))))
+        return out
+
+    def step(self, dt: float) -> None:
+        import heyoka as hy
+
+        groups = [range(i, len(self._tas), self._workers) for i in range(self._workers)]
+        if self._pool is None:
+            reports = [self._propagate(groups[0], dt)]
+        else:
+            reports = list(self._pool.map(lambda g: self._propagate(g, dt), groups))
+        good = (hy.taylor_outcome.time_limit, hy.taylor_outcome.success)
+        for i, outcomes, steps in (r for rep in reports for r in rep):
+            self.steps += steps
+            for lane, o in enumerate(outcomes):
+                m = i * self.lanes + lane
+                if o not in good:
+                    if m < self.n and self._status[m] == "success":
+                        t = float(np.ravel(self._tas[i].time)[lane])
+                        self._status[m] = f"failed near t={t:g}: {o}"
+                    self._park(i, lane)
+        self._reduce()
+
+    def _park(self, i: int, lane: int) -> None:
+        """Put a failed lane back on its (finite) initial state at a finite time, so that the
+        batch keeps propagating; its results are discarded (status says why)."""
+        ta = self._tas[i]
+        ta.state.reshape(ta.state.shape[0], -1)[:, lane] = self._initial[i][:, lane]
+        t = np.array(np.ravel(ta.time), dtype=float)
+        good = np.isfinite(t)
+        t[lane] = t[good].max() if good.any() else 0.0
+        if hasattr(ta, "batch_size"):
+            ta.set_time(t)
+        else:
+            ta.time = float(t[0])
+
+    def deviations(self) -> np.ndarray:
+        m = self._gather(self._dev_rows).reshape(self.n, self.dimension, self.n_deviations)
+        m[self._status != "success"] = np.nan
+        return m
+
+    def set_deviations(self, q: np.ndarray) -> None:
+        q = np.nan_to_num(np.asarray(q).reshape(self.n, -1), nan=0.0)
+        self._scatter(self._dev_rows, q)
+
+    def pop_div(self) -> np.ndarray:
+        if not self._div:
+            return np.full(self.n, np.nan)
+        w = self._gather(slice(-1, None))[:, 0].copy()
+        self._scatter(slice(-1, None), np.zeros((self.n, 1)))
+        w[self._status != "success"] = np.nan
+        return w
+
+    def status(self) -> np.ndarray:
+        return self._status.astype(str)
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown()
+
+
+# ---------------------------------------------------------------------------- systems
+def _scene_spec(scene: Any) -> _OdeSpec:
+    """The rigid-filament field of ``scene`` (chaosfil.rigid), theta reduced, x, y reduced to
+    the lattice cell (side 2W) for the unperturbed cellular flow."""
+    from chaosfil.rigid import closed_form_available, rigid_field
+
+    if not scene.is_rigid:
+        raise ValueError("lyapunov_spectrum needs a rigid filament (Scene.filament=Rigid()); got "
+                         f"{type(scene.filament).__name__}")
+    flow = scene.flow
+    vars_, exprs, info = rigid_field(flow, scene.filament.method, scene.filament.n_nodes,
+                                     scene.tol)
+    period = 2.0 / flow.gamma if closed_form_available(flow) else None
+    key = ("rigid", flow.structure_key, info["method"], info["n_nodes"], period is not None)
+    return _OdeSpec(vars_, exprs, flow.param_values, key, angle=2, period=period)
+
+
+def _ode_spec(system: Sequence[Any], pars: Any) -> _OdeSpec:
+    try:
+        variables = [v for v, _ in system]
+        exprs = [e for _, e in system]
+    except (TypeError, ValueError):
+        raise ValueError("system must be a Scene or a list of heyoka (variable, expression) "
+                         f"pairs; got {type(system).__name__}") from None
+    if not variables:
+        raise ValueError("system must have at least one (variable, expression) pair")
+    p = np.zeros(0) if pars is None else np.asarray(pars, dtype=float)
+    if p.ndim not in (1, 2) or not np.all(np.isfinite(p)):
+        raise ValueError(f"pars must be finite with shape (npars,) or (N, npars), got shape "
+                         f"{p.shape}")
+    key = ("ode", tuple(str(v) for v in variables), tuple(str(e) for e in exprs), p.shape[-1])
+    return _OdeSpec(variables, exprs, p, key)
+
+
+# ------------------------------------------------------------------------------ public API
+def _validate_times(t_end: Any, tau: Any, t_transient: Any) -> tuple[float, float, float, int]:
+    def num(name: str, v: Any) -> float:
+        try:
+            x = float(v)
+        except (TypeError, ValueError):
+            raise ValueError(f"{name} must be a number, got {v!r}") from None
+        if not math.isfinite(x):
+            raise ValueError(f"{name} must be finite, got {v!r}")
+        return x
+
+    tau_, tt, te = num("tau", tau), num("t_transient", t_transient), num("t_end", t_end)
+    if tau_ <= 0:
+        raise ValueError(f"tau must be > 0, got {tau!r}")
+    if tt < 0:
+        raise ValueError(f"t_transient must be >= 0, got {t_transient!r}")
+    if te - tt <= tau_:
+        raise ValueError(f"t_end must exceed t_transient + tau = {tt + tau_:g} (at least two "
+                         f"re-orthonormalisations), got t_end={t_end!r}")
+    n_tau = int(math.floor((te - tt) / tau_ * (1 + 1e-12)))
+    return te, tau_, tt, n_tau
+
+
+def _validate_ic(ic: Any, d: int) -> tuple[np.ndarray, bool]:
+    z = np.asarray(ic, dtype=float)
+    single = z.ndim == 1
+    z = z[None] if single else z
+    if z.ndim != 2 or z.shape[1] != d or z.shape[0] == 0:
+        raise ValueError(f"ic must be one state of shape ({d},) or an ensemble (N, {d}); got "
+                         f"shape {np.shape(ic)}")
+    if not np.all(np.isfinite(z)):
+        raise ValueError("ic must be finite (no NaN or inf)")
+    return z, single
+
+
+def _history_index(n_tau: int, n_history: int | None) -> np.ndarray:
+    if n_history is None or n_history >= n_tau:
+        return np.arange(n_tau)
+    if int(n_history) < 1:
+        raise ValueError(f"n_history must be >= 1 or None, got {n_history!r}")
+    return np.unique(np.round(np.linspace(0, n_tau - 1, int(n_history)))).astype(int)
+
+
+def lyapunov_spectrum(system: Any, ic: Any = None, t_end: float | None = None, tau: float = 1.0,
+                      t_transient: float = 0.0, tol: float | None = None, pars: Any = None,
+                      show_progress: bool = False, *, k: int | None = None,
+                      workers: int = 2, compact_mode: bool | None = None,
+                      n_history: int | None = None, div: bool = True) -> LyapunovResult:
+    """Lyapunov spectrum of an autonomous flow from its variational equations.
+
+    ``lyapunov_spectrum(scene)`` or ``lyapunov_spectrum(sys, ic, t_end)`` → :class:`LyapunovResult`.
+
+    Parameters
+    ----------
+    system
+        A :class:`~chaosfil.scene.Scene` with a rigid filament, a list of heyoka
+        ``(variable, expression)`` pairs (autonomous ODE; parameters as ``hy.par[i]``), or an
+        object implementing :class:`TangentIntegrator`.
+    ic
+        One state ``(d,)`` or an ensemble ``(N, d)``; ``None`` takes the scene's initial states
+        (ensemble layout). Filament states are ``(x, y, theta)`` in units of L and radians.
+    t_end
+        End time (units of time, L/U0 for the filament); averaging runs over
+        ``[t_transient, t_end]`` in ``n_tau = floor((t_end - t_transient)/tau)`` intervals.
+        ``None`` takes ``scene.t_end``.
+    tau = 1.0
+        Re-orthonormalisation interval (the paper's ``tau``).
+    t_transient = 0.0
+        Time integrated before averaging (ChaosTools' ``Ttr``).
+    tol = None
+        heyoka tolerance; ``None`` takes ``scene.tol``, or ``1e-12`` for an ODE list.
+    pars = None
+        Parameter values ``(npars,)`` or per member ``(N, npars)`` for an ODE list (a scene
+        uses its flow's parameters).
+    show_progress = False
+        A progress bar over the tau intervals.
+    k = None
+        Number of exponents (the first ``k``); ``None`` means all ``d``. With ``k < d`` only
+        ``k`` tangent vectors are integrated (cheaper; ``lambda_1`` alone needs ``k = 1``).
+    workers = 2
+        Threads for ensembles (SIMD batches of ``hy.recommended_simd_size()`` lanes).
+    compact_mode = None
+        heyoka compact mode for the variational system; ``None`` chooses compact mode when
+        ``N * t_end < 3e4`` (a cold non-compact compile takes 10–30 s; afterwards heyoka's disk
+        cache makes it ~0.1 s and its steps are ~3x faster).
+    n_history = None
+        Keep the running estimate at this many evenly spaced QR instants (the last included);
+        ``None`` keeps all ``n_tau`` (memory ``8 N n_tau k`` bytes).
+    div = True
+        Integrate ``div F`` (one more ODE variable, ~20–40% more work); ``False`` gives
+        ``div_mean = NaN``.
+
+    Returns
+    -------
+    LyapunovResult
+        ``exponents (k,)`` or ``(N, k)``, ``history``, ``times``, ``div_mean``, and for an
+        ensemble ``mean``/``stderr`` over members.
+
+    Raises
+    ------
+    ValueError
+        ``tau <= 0``, ``t_transient < 0``, ``t_end <= t_transient + tau``, an ``ic`` of the
+        wrong shape or non-finite, a bad ``tol``/``k``/``pars``, a flexible filament.
+
+    Notes
+    -----
+    Method: Benettin et al. (1980) / Shimada & Nagashima (1979) — the tangent vectors (columns
+    of ``M``, initially the first ``k`` unit vectors) obey ``M' = J M`` (heyoka
+    ``var_ode_sys``, forward mode, order 1); every ``tau`` they are replaced by the ``Q`` of a
+    Householder QR with the signs of ``diag R`` absorbed (``Q R``, ``R_ii > 0``) and
+    ``log R_ii`` is accumulated: ``lambda_i = sum log R_ii / (n_tau tau)``. The paper used
+    Gram–Schmidt (same ``Q`` and ``R`` in exact arithmetic) and RK4. ``div F`` is integrated
+    as an extra ODE variable and reset every ``tau``. For the filament, theta is kept in
+    ``[0, 2 pi)`` by heyoka's angle reducer and, for the unperturbed cellular flow, ``x, y``
+    in ``[-W, W)`` between intervals (the field is periodic; tangent vectors are unchanged),
+    so heyoka's error control stays absolute at any ``t_end``.
+
+    References
+    ----------
+    Benettin et al. (1980), Meccanica 15, 9, doi:10.1007/BF02128236;
+    Shimada & Nagashima (1979), Prog. Theor. Phys. 61, 1605, doi:10.1143/PTP.61.1605;
+    Ramasubramanian & Sriram (2000), Physica D 139, 72, doi:10.1016/S0167-2789(99)00234-1.
+    """
+    from chaosfil.scene import Scene
+
+    t0 = time.perf_counter()
+    if isinstance(system, Scene):
+        spec = _scene_spec(system)
+        ic = system.initial_states() if ic is None else ic
+        t_end = system.t_end if t_end is None else t_end
+        tol = system.tol if tol is None else tol
+    elif isinstance(system, TangentIntegrator):
+        spec = None
+    else:
+        spec = _ode_spec(system, pars)
+    if ic is None or t_end is None:
+        raise ValueError("ic and t_end are required unless system is a Scene")
+    te, tau_, tt, n_tau = _validate_times(t_end, tau, t_transient)
+    d = system.dimension if spec is None else len(spec.variables)
+    z0, single = _validate_ic(ic, d)
+    k_ = d if k is None else int(k)
+    if not 1 <= k_ <= d:
+        raise ValueError(f"k must be in [1, {d}], got {k!r}")
+    tol_ = DEFAULT_TOL if tol is None else float(tol)
+    if not 0 < tol_ <= 1e-2:
+        raise ValueError(f"tol must be in (0, 1e-2], got {tol!r}")
+    if spec is not None and spec.pars.ndim == 2 and spec.pars.shape[0] != z0.shape[0]:
+        raise ValueError(f"pars of shape (N, npars) needs N = {z0.shape[0]} rows, got "
+                         f"{spec.pars.shape[0]}")
+    keep = _history_index(n_tau, n_history)
+    if spec is None:
+        tg: Any = system
+    else:
+        compact = (z0.shape[0] * te < _COMPACT_WORK) if compact_mode is None else compact_mode
+        tg = _HeyokaTangent(spec, z0.shape[0], k_, tol_, bool(compact), workers, div)
+    try:
+        hist, expo, div = _benettin(tg, z0, n_tau, tau_, tt, keep, show_progress)
+    finally:
+        if hasattr(tg, "close"):
+            tg.close()
+    return _result(tg, z0, single, hist, expo, div, (keep + 1) * tau_, tau_, tt, n_tau,
+                   time.perf_counter() - t0)
+
+
+def _result(tg: Any, z0: np.ndarray, single: bool, hist: np.ndarray, expo: np.ndarray,
+            div: np.ndarray, times: np.ndarray, tau: float, tt: float, n_tau: int,
+            seconds: float) -> LyapunovResult:
+    status = np.asarray(tg.status()).astype(str)
+    bad = status != "success"
+    expo[bad], hist[bad], div[bad] = np.nan, np.nan, np.nan
+    common = {"times": times, "tau": tau, "t_transient": tt, "n_tau": n_tau, "status": status,
+              "initial_states": z0, "steps": int(getattr(tg, "steps", 0)), "seconds": seconds}
+    if single:
+        return LyapunovResult(expo[0], hist[0], div_mean=np.asarray(div[0]), **common)
+    ok = ~bad
+    n_ok = int(ok.sum())
+    mean = expo[ok].mean(axis=0) if n_ok else np.full(expo.shape[1], np.nan)
+    stderr = (expo[ok].std(axis=0, ddof=1) / math.sqrt(n_ok) if n_ok > 1
+              else np.full(expo.shape[1], np.nan))
+    return LyapunovResult(expo, hist, div_mean=div, mean=mean, stderr=stderr, **common)
+
+
+def lyapunov_dataset(scene: Any, tau: float = 1.0, t_transient: float = 0.0,
+                     **kwargs: Any) -> xr.Dataset:
+    """The ``"lyapunov"`` observable of a scene as an ``xarray.Dataset``.
+
+    Parameters
+    ----------
+    scene
+        A :class:`~chaosfil.scene.Scene` with a rigid filament (its ``t_end``, ``tol`` and
+        initial states are used).
+    tau = 1.0, t_transient = 0.0
+        As in :func:`lyapunov_spectrum` (units L/U0).
+    **kwargs
+        ``k``, ``workers``, ``compact_mode``, ``n_history``, ``div``, ``show_progress`` of
+        :func:`lyapunov_spectrum`.
+
+    Returns
+    -------
+    xarray.Dataset
+        ``lyapunov_exponents (member, exponent)``, ``lyapunov_history (member, tau_time,
+        exponent)``, ``div_mean (member)``, ``lyapunov_status (member)``,
+        ``lyapunov_mean``/``lyapunov_stderr (exponent)``; coords ``member``, ``exponent``
+        (1 = largest), ``tau_time`` (averaging time, L/U0); attrs ``lyapunov_tau``,
+        ``lyapunov_t_transient``, ``lyapunov_n_tau``, ``lyapunov_steps``, ``lyapunov_method``.
+    """
+    res = lyapunov_spectrum(scene, tau=tau, t_transient=t_transient, **kwargs)
+    n, k = res.exponents.shape
+    rate = {"units": "U0/L"}
+    return xr.Dataset(
+        {
+            "lyapunov_exponents": (("member", "exponent"), res.exponents,
+                                   {**rate, "long_name": "Lyapunov exponent"}),
+            "lyapunov_history": (("member", "tau_time", "exponent"), res.history,
+                                 {**rate, "long_name": "running Lyapunov estimate"}),
+            "div_mean": ("member", res.div_mean,
+                         {**rate, "long_name": "time average of div F on the trajectory"}),
+            "lyapunov_status": ("member", res.status, {"long_name": "integration outcome"}),
+            "lyapunov_mean": ("exponent", res.mean, {**rate, "long_name": "ensemble mean"}),
+            "lyapunov_stderr": ("exponent", res.stderr,
+                                {**rate, "long_name": "standard error of the ensemble mean"}),
+        },
+        coords={
+            "member": ("member", np.arange(n), {"long_name": "ensemble member"}),
+            "exponent": ("exponent", np.arange(1, k + 1),
+                         {"long_name": "exponent index (1 = largest)"}),
+            "tau_time": ("tau_time", res.times,
+                         {"units": "L/U0", "long_name": "averaging time since the transient"}),
+        },
+        attrs={
+            "lyapunov_tau": res.tau, "lyapunov_t_transient": res.t_transient,
+            "lyapunov_n_tau": res.n_tau,
+            "lyapunov_steps": res.steps, "lyapunov_seconds": res.seconds,
+            "lyapunov_method": "Benettin QR every tau on heyoka variational equations; "
+                               "div F integrated as an extra ODE variable",
+        },
+    )

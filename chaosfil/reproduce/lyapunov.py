@@ -1,0 +1,164 @@
+"""Table S2 (Lyapunov spectra), Fig. 3a (lambda_1 vs gamma) and Fig. 3b–e (mechanism).
+
+Table S2 is reproduced three ways per gamma:
+
+* the paper's protocol — one trajectory from ``(0.1 W, 0.1 W, pi/6)`` over ``T = J tau`` with
+  the paper's ``J`` and ``tau`` (a finite-time number that no integrator can match digit for
+  digit: trajectories separate like ``e^{lambda_1 t}``, ``e^{0.39 * 190} ~ 1e32``);
+* the finite-time distribution at the same ``T`` over random initial conditions in the unit
+  cell (where the paper's value falls in it);
+* a long-time ensemble mean with its standard error.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from chaosfil.chaos.lyapunov import LyapunovResult, lyapunov_spectrum
+from chaosfil.flows import CellularFlow
+from chaosfil.reproduce.report import Row, Section
+from chaosfil.scene import RandomIC, Scene
+
+__all__ = ["PAPER_TABLE_S2", "paper_protocol", "ensemble", "table_s2", "fig3a", "plot_fig3a",
+           "make", "Sizes"]
+
+#: Supplement, Table S2: gamma -> (J, tau, (lambda_1, lambda_2, lambda_3)); IC (0.1W, 0.1W, pi/6).
+PAPER_TABLE_S2: dict[float, tuple[int, float, tuple[float, float, float]]] = {
+    0.7: (1070, 0.36, (0.22032, -0.00035, -0.23374)),
+    1.0: (750, 0.25, (0.39158, 0.00045, -0.42781)),
+    1.4: (540, 0.18, (0.71167, 0.00051, -0.73723)),
+}
+
+
+@dataclass(frozen=True)
+class Sizes:
+    """Ensemble sizes: ``quick`` for CI, the default for the paper's sizes."""
+
+    n_table: int = 100            # members of the finite-time and long-time ensembles
+    t_long: float = 2e4           # long-time ensemble T (L/U0)
+    fig3a_gammas: tuple[float, ...] = tuple(np.round(np.arange(0.5, 1.61, 0.05), 2))
+    fig3a_n: int = 400            # the paper's 400 ICs
+    fig3a_t: float = 2e4          # the paper's 2e4
+    mech_gammas: tuple[float, ...] = tuple(np.round(np.arange(0.3, 1.61, 0.1), 2))
+    cv_members: int = 32
+    cv_t_end: float = 500.0
+
+    @classmethod
+    def quick(cls) -> Sizes:
+        return cls(n_table=8, t_long=400.0, fig3a_gammas=(0.5, 0.7, 0.9, 1.1, 1.3, 1.5),
+                   fig3a_n=8, fig3a_t=300.0, mech_gammas=(0.3, 0.6, 0.9, 1.2, 1.5),
+                   cv_members=6, cv_t_end=100.0)
+
+
+def _paper_ic(gamma: float) -> tuple[float, float, float]:
+    w = 1.0 / gamma
+    return (0.1 * w, 0.1 * w, math.pi / 6)
+
+
+def paper_protocol(gamma: float, tol: float = 1e-10) -> LyapunovResult:
+    """One trajectory from the paper's IC over ``T = J tau`` with the paper's ``tau``."""
+    j, tau, _ = PAPER_TABLE_S2[gamma]
+    sc = Scene(CellularFlow(gamma), ic=_paper_ic(gamma), t_end=j * tau, tol=tol)
+    return lyapunov_spectrum(sc, ic=np.array(_paper_ic(gamma)), tau=tau)
+
+
+def ensemble(gamma: float, n: int, t_end: float, tau: float = 1.0, tol: float = 1e-10,
+             seed: int = 0, **kw: Any) -> LyapunovResult:
+    """Spectra of ``n`` random rigid filaments in the unit cell (``RandomIC(n, seed)``)."""
+    sc = Scene(CellularFlow(gamma), ic=RandomIC(n, seed), t_end=t_end, tol=tol)
+    return lyapunov_spectrum(sc, tau=tau, **kw)
+
+
+def table_s2(sizes: Sizes, tol: float = 1e-10) -> dict[float, dict[str, Any]]:
+    """Per gamma: ``protocol`` (single trajectory), ``finite`` (ensemble at ``T = J tau``) and
+    ``long`` (ensemble at ``sizes.t_long``) :class:`LyapunovResult`, and the paper's values."""
+    out = {}
+    for g, (j, tau, paper) in PAPER_TABLE_S2.items():
+        out[g] = {
+            "paper": np.array(paper), "J": j, "tau": tau,
+            "protocol": paper_protocol(g, tol),
+            "finite": ensemble(g, sizes.n_table, j * tau, tau=tau, tol=tol, n_history=1),
+            "long": ensemble(g, sizes.n_table, sizes.t_long, tau=tau, tol=tol, n_history=200),
+        }
+    return out
+
+
+def fig3a(gammas: Sequence[float], n: int, t_end: float, tau: float = 1.0, tol: float = 1e-8,
+          seed: int = 0, show_progress: bool = False) -> dict[str, np.ndarray]:
+    """lambda_1 vs gamma (Fig. 3a): ``k = 1`` tangent vector, no div F, per gamma an ensemble
+    of ``n`` random ICs. Returns arrays ``gamma``, ``mean``, ``stderr``, ``std``."""
+    rows = []
+    for g in gammas:
+        r = ensemble(g, n, t_end, tau=tau, tol=tol, seed=seed, k=1, div=False, n_history=1,
+                     show_progress=show_progress)
+        e = r.exponents[:, 0]
+        rows.append((g, r.mean[0], r.stderr[0], np.nanstd(e, ddof=1)))
+    a = np.array(rows)
+    return {"gamma": a[:, 0], "mean": a[:, 1], "stderr": a[:, 2], "std": a[:, 3]}
+
+
+def plot_fig3a(data: dict[str, np.ndarray],
+               table: dict[float, dict[str, Any]] | None = None) -> Any:
+    """Fig. 3a: ensemble-mean lambda_1 with the member spread (bars, as in the paper) and the
+    standard error (caps); Table S2's single-trajectory values as stars."""
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5, 3.6), layout="constrained")
+    ax.errorbar(data["gamma"], data["mean"], yerr=data["std"], fmt="o-", ms=4, lw=1,
+                capsize=0, alpha=0.5, label="ensemble mean ± spread (std)")
+    ax.errorbar(data["gamma"], data["mean"], yerr=data["stderr"], fmt="none", capsize=3,
+                color="C0", label="± standard error")
+    if table:
+        gs = sorted(table)
+        ax.plot(gs, [table[g]["paper"][0] for g in gs], "k*", ms=9, label="paper, Table S2")
+    ax.set(xlabel=r"$\gamma = L/W$", ylabel=r"$\lambda_1$ ($U_0/L$)", title="Fig. 3a")
+    ax.legend(fontsize=8)
+    return fig
+
+
+def _rows(table: dict[float, dict[str, Any]], sizes: Sizes) -> list[Row]:
+    rows = []
+    for g, t in table.items():
+        fin = t["finite"].exponents[:, 0]
+        pct = 100.0 * np.mean(fin < t["paper"][0])
+        gap = t["protocol"].exponents.sum() - t["protocol"].div_mean
+        for i in range(3):
+            lg = t["long"]
+            rows.append(Row(
+                quantity=f"λ{i + 1}, γ = {g} (J = {t['J']}, τ = {t['tau']})",
+                paper=f"{t['paper'][i]:.5f}",
+                ours=f"{t['protocol'].exponents[i]:.5f} (protocol); {lg.mean[i]:.4f} ± "
+                     f"{lg.stderr[i]:.4f} (T = {sizes.t_long:g}, n = {sizes.n_table})",
+                note=(f"paper λ1 at the {pct:.0f}th percentile of finite-time λ1 at T = Jτ "
+                      f"(n = {sizes.n_table})" if i == 0 else
+                      f"sum − div_mean = {gap:.1e}" if i == 2 else ""),
+            ))
+    return rows
+
+
+def make(out: Path, quick: bool) -> Section:
+    """Table S2 rows (paper vs ours), ``fig3a.png`` and ``fig3b-e.png`` in ``out``."""
+    from chaosfil.mechanism import figure_mechanism
+
+    sizes = Sizes.quick() if quick else Sizes()
+    out = Path(out)
+    table = table_s2(sizes)
+    fig = plot_fig3a(fig3a(sizes.fig3a_gammas, sizes.fig3a_n, sizes.fig3a_t), table)
+    fig.savefig(out / "fig3a.png", dpi=120)
+    fig = figure_mechanism(sizes.mech_gammas, cv_members=sizes.cv_members,
+                           cv_t_end=sizes.cv_t_end)
+    fig.savefig(out / "fig3b-e.png", dpi=120)
+    text = ("Lyapunov spectra from heyoka variational equations with QR every τ "
+            "(chaosfil.chaos.lyapunov). 'protocol' = the paper's IC (0.1W, 0.1W, π/6), J and τ: "
+            "one finite-time trajectory, not reproducible digit for digit; the ensemble mean "
+            f"is over {sizes.n_table} random ICs in the unit cell. Fig. 3a: λ1 from "
+            f"{sizes.fig3a_n} ICs × T = {sizes.fig3a_t:g} per γ (tol 1e-8, τ = 1). Fig. 3b–e: "
+            "Var(U[r]) (exact quadrature) and C_v along trajectories; u_c maps at θ = 3π/4.")
+    return Section(title="Lyapunov spectra and mechanism (Table S2, Fig. 3)",
+                   figures=["fig3a.png", "fig3b-e.png"], rows=_rows(table, sizes), text=text)

@@ -1,0 +1,267 @@
+"""Tests of chaosfil.chaos.lyapunov: analytic values, invariants and published values.
+
+Sorted as in pynamicalsys: exact analytic exponents (linear systems), invariants (sum of the
+spectrum = time-averaged divergence, the zero exponent of an autonomous flow, finiteness through
+the closed form's removable singularity), published values (Lorenz), and input validation.
+"""
+
+from __future__ import annotations
+
+import math
+
+import heyoka as hy
+import numpy as np
+import pytest
+import scipy.linalg
+
+from chaosfil import CellularFlow, RandomIC, Rigid, Scene, read_netcdf, write_netcdf
+from chaosfil.chaos.lyapunov import LyapunovResult, lyapunov_dataset, lyapunov_spectrum
+
+# A block upper-triangular matrix: a scaled rotation (0.3 +- 2i) coupled non-normally to a
+# contracting direction (-0.8). Its tangent map e^{At} stays block upper triangular with an
+# orthogonal-times-scalar top block, so the QR of e^{At} Q (Q block diagonal) has
+# R_11 = R_22 = e^{0.3 t}, R_33 = e^{-0.8 t} for every interval: the finite-time exponents are
+# exact (no 1/T bias) and only integration error is left.
+A = np.array([[0.3, -2.0, 0.5], [2.0, 0.3, 0.7], [0.0, 0.0, -0.8]])
+A_EXPONENTS = np.array([0.3, 0.3, -0.8])
+
+
+def linear_system() -> list[tuple[object, object]]:
+    v = hy.make_vars("x", "y", "z")
+    return [(v[i], sum(float(A[i, j]) * v[j] for j in range(3))) for i in range(3)]
+
+
+class LinearStandIn:
+    """A pure-numpy TangentIntegrator for Z' = A Z (exact matrix exponential): checks the
+    algorithm independently of heyoka (ChaosTools' habit of test stand-ins)."""
+
+    dimension, n_deviations = 3, 3
+
+    def reinit(self, u0: np.ndarray) -> None:
+        self.n = u0.shape[0]
+        self.m = np.broadcast_to(np.eye(3), (self.n, 3, 3)).copy()
+
+    def step(self, dt: float) -> None:
+        self.m = scipy.linalg.expm(A * dt) @ self.m
+        self._div = getattr(self, "_div", 0.0) + np.trace(A) * dt
+
+    def deviations(self) -> np.ndarray:
+        return self.m.copy()
+
+    def set_deviations(self, q: np.ndarray) -> None:
+        self.m = np.array(q)
+
+    def pop_div(self) -> np.ndarray:
+        d, self._div = getattr(self, "_div", 0.0), 0.0
+        return np.full(self.n, d)
+
+    def status(self) -> np.ndarray:
+        return np.full(self.n, "success")
+
+
+def rigid_scene(gamma: float = 1.0, t_end: float = 200.0, tol: float = 1e-10,
+                method: str = "auto", ic: object = None) -> Scene:
+    W = 1.0 / gamma
+    ic = (0.1 * W, 0.1 * W, math.pi / 6) if ic is None else ic
+    return Scene(CellularFlow(gamma), filament=Rigid(method=method), ic=ic, t_end=t_end,
+                 tol=tol, observe=("lyapunov",))
+
+
+# ------------------------------------------------------------------------- analytic values
+@pytest.mark.parametrize("kind", ["heyoka-scalar", "heyoka-batch-threads", "numpy-stand-in"])
+def test_linear_system_exact_exponents(kind: str) -> None:
+    # tolerance 1e-8: the estimates are exact per interval (see A), heyoka at tol 1e-12 over
+    # 40 intervals leaves ~1e-11; expm is exact to ~1e-15.
+    system = {"heyoka-scalar": linear_system(), "heyoka-batch-threads": linear_system(),
+              "numpy-stand-in": LinearStandIn()}[kind]
+    ic = np.zeros(3) if kind == "heyoka-scalar" else np.zeros((5, 3))
+    res = lyapunov_spectrum(system, ic, t_end=20.0, tau=0.5)
+    expo = np.atleast_2d(res.exponents)
+    np.testing.assert_allclose(expo, np.broadcast_to(A_EXPONENTS, expo.shape), rtol=0,
+                               atol=1e-8, err_msg=f"{kind}: exponents of Z' = A Z")
+    np.testing.assert_allclose(res.div_mean, np.trace(A), atol=1e-8,
+                               err_msg=f"{kind}: div_mean must be tr A")
+    assert res.history.shape[-2:] == (40, 3), f"{kind}: history rows = n_tau, {res.history.shape}"
+    np.testing.assert_allclose(res.times, 0.5 * np.arange(1, 41), err_msg="averaging times")
+    if ic.ndim == 2:
+        np.testing.assert_allclose(res.mean, A_EXPONENTS, atol=1e-8, err_msg="ensemble mean")
+        assert res.stderr.shape == (3,), "stderr per exponent"
+
+
+def test_linear_first_k_exponents_only() -> None:
+    # k tangent vectors: the first k of the spectrum (0.3, 0.3 | -0.8), same 1e-8 argument
+    for k in (1, 2):
+        res = lyapunov_spectrum(linear_system(), np.zeros(3), 10.0, tau=0.5, k=k)
+        np.testing.assert_allclose(res.exponents, A_EXPONENTS[:k], atol=1e-8,
+                                   err_msg=f"first {k} exponents")
+
+
+def test_transient_and_history_decimation() -> None:
+    res = lyapunov_spectrum(linear_system(), np.zeros(3), 20.0, tau=0.5, t_transient=5.0,
+                            n_history=7)
+    assert res.n_tau == 30, f"(t_end - t_transient)/tau = 30 intervals, got {res.n_tau}"
+    assert res.history.shape == (7, 3) and res.times[-1] == pytest.approx(15.0), \
+        "decimated history keeps the last instant"
+    np.testing.assert_allclose(res.exponents, A_EXPONENTS, atol=1e-8, err_msg="with transient")
+
+
+def test_without_div_variable() -> None:
+    res = lyapunov_spectrum(linear_system(), np.zeros(3), 10.0, tau=0.5, div=False)
+    np.testing.assert_allclose(res.exponents, A_EXPONENTS, atol=1e-8, err_msg="div=False")
+    assert np.isnan(res.div_mean), "div_mean is NaN when div F is not integrated"
+
+
+# ------------------------------------------------------------------------ published values
+def test_lorenz_published_spectrum() -> None:
+    # Lorenz (10, 28, 8/3): 0.9056, 0, -14.5723 (Sprott, Chaos and Time-Series Analysis, 2003).
+    # One trajectory over T = 1000: the finite-time spread of lambda_1 between initial
+    # conditions is ~0.5% (measured over 5 ICs), inside the 2% asked for; the zero exponent's
+    # finite-time bias is O(1/T) ~ 1e-3, so |lambda_2| < 0.02 (2% of lambda_1 rounded up).
+    lor = [(hy.expression("x"), 10.0 * (hy.expression("y") - hy.expression("x"))),
+           (hy.expression("y"), hy.expression("x") * (28.0 - hy.expression("z"))
+            - hy.expression("y")),
+           (hy.expression("z"), hy.expression("x") * hy.expression("y")
+            - 8.0 / 3.0 * hy.expression("z"))]
+    res = lyapunov_spectrum(lor, [1.0, 1.0, 20.0], 1010.0, tau=0.5, t_transient=10.0, tol=1e-10)
+    l1, l2, l3 = res.exponents
+    assert l1 == pytest.approx(0.9056, rel=0.02), f"lambda_1 = {l1}"
+    assert abs(l2) < 0.02, f"lambda_2 = {l2} should vanish"
+    assert l3 == pytest.approx(-14.5723, rel=0.02), f"lambda_3 = {l3}"
+    # div F = -(10 + 1 + 8/3) exactly; the spectrum sums to it up to integration error
+    assert res.exponents.sum() == pytest.approx(-41.0 / 3.0, abs=1e-8), "sum = div F"
+
+
+# ------------------------------------------------------------------------------ invariants
+def test_rigid_sum_equals_div_mean() -> None:
+    # Liouville: sum log R_ii over an interval = integral of div F, computed independently as
+    # an extra ODE variable; both to heyoka's tol 1e-10 per step, so 1e-6 is a loose bound.
+    res = lyapunov_spectrum(rigid_scene(1.0, t_end=200.0), tau=0.25)
+    assert res.success, res.status
+    s, dm = res.exponents.sum(axis=1), res.div_mean
+    np.testing.assert_allclose(s, dm, rtol=0, atol=1e-6, err_msg="sum of exponents vs div_mean")
+    assert dm[0] < 0, f"phase-space contraction in the chaotic sea expected, div_mean={dm}"
+    assert res.exponents[0, 0] > 0.1, f"gamma = 1 is chaotic: lambda_1 = {res.exponents[0, 0]}"
+
+
+def test_rigid_zero_exponent_T5000() -> None:
+    # The flow direction F(Z) is neutral; its finite-time estimate is
+    # log(|F(Z_T)|/|F(Z_0)|)/T + O(1/T) angle terms, bounded by C/T with C = O(1-10):
+    # |lambda_2| < 5e-3 at T = 5000 (issue 3, item 7).
+    res = lyapunov_spectrum(rigid_scene(1.0, t_end=5000.0, tol=1e-10), tau=1.0)
+    assert res.success, res.status
+    l2 = res.exponents[0, 1]
+    assert abs(l2) < 5e-3, f"zero exponent lambda_2 = {l2} at T = 5000"
+    np.testing.assert_allclose(res.exponents.sum(), res.div_mean[0], atol=1e-6,
+                               err_msg="sum = div_mean at T = 5000")
+
+
+def test_closed_form_through_theta_pi_4_stays_finite() -> None:
+    # theta = pi/4 exactly makes the sinc argument k(cos - sin)/2 zero: the closed form's
+    # removable singularity. The variational equations must stay finite there and agree with
+    # Gauss–Legendre quadrature (exact to rounding with 16 nodes at gamma = 1): over T = 4 the
+    # tangent map grows by < e^2, so both paths agree to ~1e-8 (tolerance 1e-12).
+    ics = np.array([[0.1, 0.2, math.pi / 4], [0.0, 0.0, math.pi / 4], [0.3, -0.1, 5 * math.pi / 4]])
+    out = {}
+    for method in ("closed", "quadrature"):
+        sc = rigid_scene(1.0, t_end=4.0, tol=1e-12, method=method, ic=ics)
+        res = lyapunov_spectrum(sc, tau=0.5)
+        assert res.success and np.all(np.isfinite(res.history)), f"{method}: {res.status}"
+        out[method] = res
+    np.testing.assert_allclose(out["closed"].history, out["quadrature"].history, atol=1e-7,
+                               err_msg="closed form vs quadrature through theta = pi/4")
+
+
+def test_ensemble_batch_matches_scalar_early() -> None:
+    # Same IC through the scalar integrator and a SIMD lane: equal to ~1e-12 at T = 10, before
+    # chaos (lambda_1 ~ 0.4) amplifies rounding differences (e^4 ~ 55).
+    sc = rigid_scene(1.0, t_end=10.0)
+    z0 = np.array([[0.1, 0.1, math.pi / 6], [0.2, -0.3, 1.0], [0.4, 0.1, 2.0]])
+    ens = lyapunov_spectrum(sc, z0, tau=0.5)
+    one = lyapunov_spectrum(sc, z0[1], tau=0.5)
+    np.testing.assert_allclose(ens.exponents[1], one.exponents, atol=1e-8,
+                               err_msg="batch lane vs scalar integrator")
+    assert one.exponents.shape == (3,) and ens.exponents.shape == (3, 3), "layouts"
+    assert isinstance(ens, LyapunovResult) and ens.mean.shape == (3,)
+
+
+@pytest.mark.slow
+def test_rigid_T1e5_no_overflow() -> None:
+    # 1e5 intervals: deviations renormalised every tau, theta and x, y reduced, so nothing
+    # grows; the sum rule holds over the whole run.
+    res = lyapunov_spectrum(rigid_scene(1.4, t_end=1e5, tol=1e-10), tau=1.0, n_history=100)
+    assert res.success and np.all(np.isfinite(res.history)), res.status
+    assert res.exponents[0, 0] > 0.3, f"gamma = 1.4 strongly chaotic, got {res.exponents}"
+    assert abs(res.exponents[0, 1]) < 1e-3, f"zero exponent at T = 1e5: {res.exponents[0, 1]}"
+    np.testing.assert_allclose(res.exponents.sum(), res.div_mean[0], atol=1e-6,
+                               err_msg="sum = div_mean at T = 1e5")
+
+
+# --------------------------------------------------------------------------------- dataset
+def test_dataset_schema_and_netcdf_round_trip(tmp_path) -> None:
+    sc = Scene(CellularFlow(1.0), ic=RandomIC(n=3, seed=1), t_end=20.0, tol=1e-8,
+               observe=("lyapunov",))
+    ds = lyapunov_dataset(sc, tau=0.5)
+    assert ds["lyapunov_exponents"].dims == ("member", "exponent")
+    assert ds["lyapunov_history"].dims == ("member", "tau_time", "exponent")
+    assert ds["div_mean"].dims == ("member",)
+    assert ds["tau_time"].attrs["units"] == "L/U0" and ds["div_mean"].attrs["units"] == "U0/L"
+    assert ds.attrs["lyapunov_tau"] == 0.5 and ds.attrs["lyapunov_n_tau"] == 40
+    back = read_netcdf(write_netcdf(ds, tmp_path / "ly.nc"))
+    np.testing.assert_array_equal(back["lyapunov_exponents"].values,
+                                  ds["lyapunov_exponents"].values, err_msg="netCDF round trip")
+
+
+# --------------------------------------------------------------------------------- errors
+@pytest.mark.parametrize(("kwargs", "match"), [
+    ({"tau": 0.0}, "tau"),
+    ({"tau": -1.0}, "tau"),
+    ({"t_end": 0.5, "tau": 1.0}, "t_end"),
+    ({"t_end": 1.0, "tau": 1.0}, "t_end"),
+    ({"t_transient": -1.0}, "t_transient"),
+    ({"ic": np.zeros((2, 4))}, "ic"),
+    ({"ic": np.zeros((3, 3, 1))}, "ic"),
+    ({"ic": [np.nan, 0.0, 0.0]}, "ic"),
+    ({"k": 4}, "k"),
+    ({"tol": 0.1}, "tol"),
+])
+def test_bad_input_names_parameter(kwargs: dict, match: str) -> None:
+    base = {"ic": np.zeros(3), "t_end": 10.0, "tau": 0.5}
+    base.update(kwargs)
+    with pytest.raises(ValueError, match=match):
+        lyapunov_spectrum(linear_system(), **base)
+
+
+def test_not_a_system() -> None:
+    with pytest.raises(ValueError, match="system"):
+        lyapunov_spectrum(42, np.zeros(3), 10.0)
+
+
+def test_failed_member_is_reported_not_raised() -> None:
+    # x' = x^2 blows up at t = 1/x0 for x0 > 0; the other members (x0 < 0) decay like
+    # -1/(t - 1/x0). The failing lane shares a SIMD batch with the healthy ones.
+    x, y = hy.make_vars("x", "y")
+    sys = [(x, x * x), (y, -1.0 * y)]
+    ic = np.array([[1.0, 1.0], [-1.0, 1.0], [-2.0, 1.0]])
+    res = lyapunov_spectrum(sys, ic, 3.0, tau=0.5, tol=1e-10)
+    assert res.status[0].startswith("failed") and not res.success, res.status
+    assert np.all(np.isnan(res.exponents[0])), "failed member -> NaN"
+    assert np.all(res.status[1:] == "success"), res.status
+    np.testing.assert_allclose(res.exponents[1:, 1], -1.0, atol=1e-9, err_msg="y' = -y")
+    np.testing.assert_allclose(res.mean, np.nanmean(res.exponents[1:], axis=0),
+                               err_msg="mean over healthy members")
+
+
+def test_run_observable_lyapunov() -> None:
+    # chaosfil.run dispatches "lyapunov" to chaosfil.chaos.lyapunov_dataset (package __init__
+    # owned by the chaos package); only the variational system is built.
+    import chaosfil.chaos
+
+    if not hasattr(chaosfil.chaos, "lyapunov_dataset"):
+        pytest.skip("chaosfil.chaos does not export lyapunov_dataset yet")
+    from chaosfil import run
+
+    sc = Scene(CellularFlow(1.4), ic=RandomIC(2, seed=5), t_end=10.0, tol=1e-8,
+               observe=("lyapunov",), options={"lyapunov": {"tau": 0.5}})
+    ds = run(sc)
+    assert "lyapunov_exponents" in ds and "x" not in ds, "only the observed quantity"
+    assert ds.attrs["lyapunov_tau"] == 0.5
