@@ -73,7 +73,14 @@ def _msd(scene: Scene, samples: xr.Dataset) -> xr.Dataset:
 def _poincare(scene: Scene, samples: xr.Dataset | None) -> xr.Dataset:
     from chaosfil.chaos import poincare_section
 
-    return poincare_section(scene, **scene.options.get("poincare", {}))
+    ds = poincare_section(scene, **scene.options.get("poincare", {}))
+    # in a scene's result the crossing variables are prefixed so that they cannot clash with the
+    # trajectory's x, y, theta (poincare_section itself keeps the plain names); the per-member
+    # status goes on the scene's member dim
+    names = {v: f"section_{v}" for v in ds.data_vars if not v.startswith("section_")}
+    names.update(member="crossing_member", member_status="section_status")
+    ds = ds.rename(names).rename_dims(section_member="member")
+    return ds.assign_coords(member=np.arange(ds.sizes["member"]))
 
 
 def _lyapunov(scene: Scene, samples: xr.Dataset | None) -> xr.Dataset:

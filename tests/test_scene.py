@@ -114,3 +114,21 @@ def test_only_observed_quantities_are_built(monkeypatch):
     monkeypatch.setattr(rigid.IntegratorCache, "get", spy)
     cf.run(Scene(cf.CellularFlow(1.0, eps=0.0), t_end=1.0))
     assert built == [("closed", 0)], "eps = 0 must use the closed form, no quadrature model"
+
+
+def test_all_rigid_observables_merge_into_one_dataset():
+    """Every rigid observable in one scene: one Dataset, documented names, no clashes."""
+    scene = Scene(cf.CellularFlow(1.0), ic=cf.RandomIC(2, seed=0), t_end=30.0,
+                  observe=["trajectory", "poincare", "lyapunov", "msd"],
+                  options={"msd": {}, "lyapunov": {"tau": 1.0}})
+    ds = cf.run(scene)
+    for v in ("x", "theta", "section_x", "section_t", "crossing_member", "section_status",
+              "lyapunov_exponents", "msd"):
+        assert v in ds.data_vars, f"{v} missing from the merged result"
+    assert ds.section_x.dims == ("crossing",) and ds.x.dims == ("member", "time")
+    # crossings lie on the trajectory's section: theta = pi/4 (mod pi) to 1e-12 (issue 3)
+    dev = np.abs((ds.section_theta.values - np.pi / 4 + np.pi / 2) % np.pi - np.pi / 2)
+    assert dev.max() <= 1e-12, f"crossings off the section by {dev.max():.2e}"
+    lam = ds.lyapunov_exponents.values
+    np.testing.assert_allclose(lam.sum(axis=1), ds.div_mean.values, atol=1e-6,
+                               err_msg="sum of exponents must equal the mean divergence")

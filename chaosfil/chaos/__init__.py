@@ -1,7 +1,11 @@
 """Chaos analyses of the rigid model (and of any autonomous heyoka ODE).
 
 * :func:`lyapunov_spectrum`, :func:`lyapunov_dataset` — variational equations with QR every tau
-  (``docs/chaos_lyapunov.md``).
+  (``docs/chaos_lyapunov.md``);
+* :func:`poincare_section`, :func:`section_crossings` — event-based sections at
+  ``theta = angle (mod pi)``; :func:`check_reversibility` — the reversing symmetry ``G``;
+  :func:`sticking_times`, :func:`fit_sticking` — stickiness to islands
+  (``docs/chaos_sections.md``).
 """
 
 from chaosfil.chaos.lyapunov import (
@@ -10,5 +14,12 @@ from chaosfil.chaos.lyapunov import (
     lyapunov_dataset,
     lyapunov_spectrum,
 )
+from chaosfil.chaos.poincare import poincare_section, section_crossings, to_cell
+from chaosfil.chaos.sticking import PowerLawFit, fit_sticking, sticking_times
+from chaosfil.chaos.symmetry import SWAP, Involution, ReversibilityResult, check_reversibility
 
-__all__ = ["LyapunovResult", "TangentIntegrator", "lyapunov_dataset", "lyapunov_spectrum"]
+__all__ = [
+    "LyapunovResult", "TangentIntegrator", "lyapunov_dataset", "lyapunov_spectrum",
+    "poincare_section", "section_crossings", "to_cell", "check_reversibility", "Involution",
+    "SWAP", "ReversibilityResult", "sticking_times", "fit_sticking", "PowerLawFit",
+]

@@ -1,0 +1,481 @@
+"""Poincaré sections of the rigid filament at ``theta = angle (mod pi)`` by heyoka events.
+
+The section is the surface ``theta = angle + n pi`` (``n`` integer) of the phase space
+``Z = (x, y, theta)``: a rod and the same rod turned by ``pi`` are one configuration and the
+field is ``pi``-periodic in ``theta``. Crossings are found by a non-terminal heyoka event on
+``g(Z) = sin(theta - angle)``, which vanishes exactly on the section with simple roots
+(``dg/dtheta = cos(theta - angle) = +-1`` there; no double root, unlike ``1 - cos``), and their
+states are read from the Taylor dense output of the step that contains them (Biscani & Izzo
+2021), then projected onto the section by one Newton step along the flow, so that
+``|theta - angle| mod pi`` of the (reduced) crossing state is at the rounding level (checked
+``<= 1e-12``) even at large times, where ``ulp(t)`` limits the root time itself.
+
+Conventions
+-----------
+* Lengths in units of the filament length ``L``; time in ``L/U0``; angles in radians.
+* ``direction`` refers to the sign of ``thetadot`` at the crossing (``"positive"``: theta
+  increasing through the section), not to the sign of ``dg/dt`` (which alternates between the
+  lines ``angle + 2 n pi`` and ``angle + (2 n + 1) pi``).
+* ``x_cell, y_cell``: the crossing mapped to the fundamental unit cell of the cellular flow, the
+  square ``[-W, W)^2`` centred on the stagnation point at the origin (four vortices, side ``2W``,
+  ``W = 1/gamma``), **in units of W**, so both lie in ``[-1, 1)``; this is the cell that
+  :func:`chaosfil.results.cell_index` numbers 0. The flow is ``2W``-periodic in x and y, so the
+  dynamics is the same in every cell. (The paper's Fig. S3 axes carry no units; its zoom
+  ``[-0.2, 0.2]^2`` and sticking box ``[-0.1, 0.1]^2`` are read here in units of W -- see
+  ``docs/chaos_sections.md`` for the evidence.)
+* ``theta`` is the unwrapped orientation at the crossing. Inside the integrator theta is reduced
+  to ``[0, 2 pi)`` after every step (heyoka's error control is absolute only while
+  ``|state| < 1``, relative beyond); the number of turns is recovered from the sequence of
+  crossings: between two consecutive crossings theta stays inside one strip
+  ``(angle + n pi, angle + (n+1) pi)``, so the line index changes by 0 or by the previous
+  crossing direction, and the parity of the line is known from the reduced value. A sequence
+  that violates this (a lost or doubled crossing) is counted in ``attrs["inconsistent"]``.
+
+References
+----------
+F. Biscani and D. Izzo, "Revisiting high-order Taylor methods for astrodynamics and celestial
+mechanics", MNRAS 504, 2614 (2021), doi:10.1093/mnras/stab1032 (heyoka; event detection).
+Y.-N. Hu, H. Chu, M. J. Shelley and J. Zhang, supplement, Fig. S3 (Poincaré maps at
+``theta_c = pi/4`` mapped to the fundamental unit cell).
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from chaosfil.flows import CellularFlow, StreamFunction
+from chaosfil.rigid import nodes_for, resolve_method, rigid_field
+from chaosfil.scene import Scene
+
+__all__ = ["poincare_section", "section_crossings", "to_cell", "DIRECTIONS"]
+
+#: Allowed values of ``direction`` and the sign of thetadot each keeps (0: both).
+DIRECTIONS: dict[str, int] = {"any": 0, "positive": 1, "negative": -1}
+
+#: Crossings of the same line with the same direction closer than this (L/U0) are one crossing.
+_DUPLICATE_DT = 1e-10
+
+#: Half-width (L/U0) of the central difference of the dense output used for thetadot.
+_FD_H = 1e-6
+
+
+# ----------------------------------------------------------------------------- validation
+def _finite(name: str, value: Any) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a finite real number, got {value!r}") from None
+    if not math.isfinite(v):
+        raise ValueError(f"{name} must be a finite real number, got {value!r}")
+    return v
+
+
+def _opt_int(name: str, value: Any, minimum: int = 1) -> int | None:
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
+        raise ValueError(f"{name} must be None or an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def _direction(value: Any) -> int:
+    if value not in DIRECTIONS:
+        raise ValueError(f"direction must be one of {sorted(DIRECTIONS)}, got {value!r}")
+    return DIRECTIONS[value]
+
+
+def _states(name: str, value: Any) -> np.ndarray:
+    z = np.asarray(value, dtype=float)
+    if z.ndim == 1:
+        z = z[None]
+    if z.ndim != 2 or z.shape[1] != 3 or z.shape[0] == 0:
+        raise ValueError(f"{name} must be (x, y, theta) or an (N, 3) array, got shape "
+                         f"{np.shape(value)}")
+    if not np.all(np.isfinite(z)):
+        raise ValueError(f"{name} must be finite (no NaN or inf)")
+    return z
+
+
+def to_cell(coord: Any, W: float) -> np.ndarray:
+    """Map positions (units L) into the fundamental cell ``[-W, W)``, returned in units of W.
+
+    Parameters
+    ----------
+    coord
+        Positions in units of L (any shape).
+    W
+        Vortex size ``W = 1/gamma`` (units L, > 0).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``((coord/W + 1) mod 2) - 1``, in ``[-1, 1)`` (units of W).
+    """
+    W = _finite("W", W)
+    if W <= 0:
+        raise ValueError(f"W must be > 0, got {W!r}")
+    u = np.asarray(coord, dtype=float) / W
+    out = np.mod(u + 1.0, 2.0) - 1.0
+    return np.where(out >= 1.0, out - 2.0, out)  # guard the rounding edge of mod
+
+
+# ------------------------------------------------------------------------------ kernels
+class _Crossings:
+    """Event callback: records time, dense-output state and ``d_sgn`` of each root.
+
+    Deep-copied with its integrator (heyoka copies callbacks with ``deepcopy``), so each copy
+    has its own lists: read them from ``ta.nt_events[0].callback``.
+    """
+
+    def __init__(self, angle: float) -> None:
+        self.angle = float(angle)
+        self.t: list[float] = []
+        self.z: list[np.ndarray] = []
+        self.sgn: list[int] = []
+        self.dev: list[float] = []
+
+    def __call__(self, ta: Any, t: float, d_sgn: Any) -> None:
+        z = ta.update_d_output(t).copy()
+        # Project onto the section along the flow: z <- z - F(z) dev / thetadot, F by a central
+        # difference of the dense output. This is a Newton step in state space; unlike a step
+        # in t it is not limited by ulp(t) (3.6e-12 at t = 2e4, times |thetadot| ~ 10).
+        dev = math.remainder(float(z[2]) - self.angle, math.pi)
+        self.dev.append(abs(dev))
+        if dev != 0.0:
+            zp = ta.update_d_output(t + _FD_H).copy()
+            zm = ta.update_d_output(t - _FD_H)
+            rate = (zp - zm) / (2 * _FD_H)
+            if rate[2] != 0.0 and abs(dev / rate[2]) < 1e-6:
+                z = z - rate * (dev / rate[2])
+        self.t.append(float(t))
+        self.z.append(z)
+        self.sgn.append(int(d_sgn))
+
+
+_TEMPLATES: dict[tuple[Any, ...], Any] = {}
+
+
+def _template(flow: StreamFunction, method: str, n: int, tol: float) -> Any:
+    """A compiled integrator with the section event; ``pars = flow params + [angle]``."""
+    import heyoka as hy
+
+    key = (flow.structure_key, method, n, tol)
+    if key not in _TEMPLATES:
+        vars_, exprs, _ = rigid_field(flow, method, n if method == "quadrature" else None)
+        npar = len(flow.param_names)
+        ev = hy.nt_event(hy.sin(vars_[2] - hy.par[npar]), _Crossings(0.0),
+                         direction=hy.event_direction.any)
+        _TEMPLATES[key] = hy.taylor_adaptive(
+            list(zip(vars_, exprs, strict=True)), np.zeros(3), tol=tol,
+            pars=np.ones(npar + 1), nt_events=[ev])
+    return _TEMPLATES[key]
+
+
+def _unwrap(theta_red: np.ndarray, sgn: np.ndarray, theta0: float, angle: float,
+            tdir: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
+    """Thetadot signs, unwrapped theta, line indices and the count of inconsistent steps.
+
+    ``theta_red`` are reduced dense-output angles on lines ``angle + m pi`` (m small), ``sgn``
+    heyoka's ``d_sgn`` (sign of ``d g/dt`` in physical time, also when integrating backward,
+    ``g = sin(theta - angle)``), ``tdir`` the direction of integration (+1/-1): the strip rule
+    runs in integration order with ``s * tdir``. Returns ``keep`` (a
+    mask dropping tangencies), ``s`` (sign of thetadot), ``theta`` (unwrapped), ``line`` (``n``
+    with ``theta ~ angle + n pi``) and the number of transitions that contradict the strip rule.
+    """
+    m = np.rint((theta_red - angle) / math.pi).astype(np.int64)
+    parity_sign = np.where(m % 2 == 0, 1, -1)
+    s = sgn * parity_sign  # sign of thetadot: dg/dt = cos(theta - angle) thetadot
+    si = s * tdir  # sign of the change of theta in integration order
+    k = theta_red.size
+    line = np.zeros(k, dtype=np.int64)
+    keep = np.ones(k, dtype=bool)
+    bad = 0
+    j = math.floor((theta0 - angle) / math.pi)  # strip (angle + j pi, angle + (j+1) pi)
+    prev_line, prev_s = None, 0
+    for i in range(k):
+        if si[i] == 0:  # exact tangency: touches without crossing
+            keep[i] = False
+            continue
+        if prev_line is None:
+            cand = j + 1 if si[i] > 0 else j
+            if (cand - m[i]) % 2:  # start exactly on a line: the other strip boundary
+                cand = j if si[i] > 0 else j + 1
+                bad += 0 if abs(theta0 - (angle + cand * math.pi)) < 1e-9 else 1
+        else:
+            same = (prev_line - m[i]) % 2 == 0
+            cand = prev_line if same else prev_line + prev_s
+            expected_s = -prev_s if same else prev_s
+            if si[i] != expected_s:
+                bad += 1
+        line[i] = cand
+        prev_line, prev_s = cand, int(si[i])
+    theta = theta_red + 2 * math.pi * np.rint((angle + line * math.pi - theta_red) / (2 * math.pi))
+    return keep, s, theta, line, bad
+
+
+def _dedupe(t: np.ndarray, s: np.ndarray, m: np.ndarray) -> np.ndarray:
+    """Mask that drops a root reported twice (same line parity and direction, ~same time)."""
+    keep = np.ones(t.size, dtype=bool)
+    for i in range(1, t.size):
+        if abs(t[i] - t[i - 1]) < _DUPLICATE_DT and s[i] == s[i - 1] and m[i] == m[i - 1]:
+            keep[i] = False
+    return keep
+
+
+def _kept(cb: _Crossings, t_transient: float, want: int) -> int:
+    """Crossings recorded so far that pass the transient and direction filters."""
+    if not cb.t:
+        return 0
+    z = np.asarray(cb.z)
+    m = np.rint((z[:, 2] - cb.angle) / math.pi).astype(np.int64)
+    s = np.asarray(cb.sgn) * np.where(m % 2 == 0, 1, -1)
+    ok = np.abs(np.asarray(cb.t)) >= t_transient
+    return int(np.sum(ok & ((s == want) if want else True)))
+
+
+def _one_member(template: Any, z0: np.ndarray, pars: np.ndarray, t_end: float,
+                max_crossings: int | None, chunk: float, t_transient: float = 0.0,
+                want: int = 0) -> dict[str, Any]:
+    import heyoka as hy
+
+    ta = copy.deepcopy(template)
+    ta.time = 0.0
+    ta.state[:] = z0
+    ta.state[2] = z0[2] % (2 * math.pi)
+    ta.pars[:] = pars
+    ta.nt_events[0].callback.angle = float(pars[-1])
+    ta.reset_cooldowns()
+    reducer = hy.callback.angle_reducer([hy.expression("theta")])
+    cb = ta.nt_events[0].callback
+    outcome, steps = "success", 0
+    sign = 1.0 if t_end >= 0 else -1.0
+    t_stop = 0.0
+    while True:
+        t_stop = t_end if max_crossings is None else sign * min(abs(t_end), abs(t_stop) + chunk)
+        res = ta.propagate_until(t_stop, callback=reducer)
+        steps += int(res[3])
+        if res[0] not in (hy.taylor_outcome.time_limit, hy.taylor_outcome.success):
+            outcome = f"failed near t={ta.time:g}: {res[0]}"
+            break
+        if t_stop == t_end or (max_crossings is not None
+                               and _kept(cb, t_transient, want) >= max_crossings):
+            break
+    return {"t": np.array(cb.t, dtype=float), "z": np.array(cb.z, dtype=float).reshape(-1, 3),
+            "root_dev": max(cb.dev, default=0.0),
+            "sgn": np.array(cb.sgn, dtype=np.int64), "status": outcome, "steps": steps}
+
+
+def section_crossings(flow: StreamFunction, ic: Any, t_end: float, *, angle: float = math.pi / 4,
+                      direction: str = "any", t_transient: float = 0.0,
+                      max_crossings: int | None = None, tol: float = 1e-10,
+                      method: str = "auto", n_nodes: int | None = None, workers: int = 2,
+                      show_progress: bool = False) -> xr.Dataset:
+    """Crossings of ``theta = angle (mod pi)`` for rigid filaments started from ``ic``.
+
+    The scene-free form of :func:`poincare_section`; ``t_end < 0`` integrates backward in time
+    (used by the reversibility check).
+
+    Parameters
+    ----------
+    flow
+        The background flow (:class:`~chaosfil.flows.StreamFunction`).
+    ic
+        Initial states ``(x, y, theta)`` or ``(N, 3)`` (units L, rad).
+    t_end
+        Final time (units L/U0, nonzero; negative: backward).
+    angle, direction, t_transient, max_crossings, show_progress
+        As in :func:`poincare_section` (``t_transient`` counts ``|t|``).
+    tol
+        heyoka tolerance (in (0, 1e-2]).
+    method, n_nodes
+        Model of the rigid field (see :func:`chaosfil.rigid.rigid_field`).
+    workers
+        Threads over members (heyoka releases the GIL while propagating).
+
+    Returns
+    -------
+    xarray.Dataset
+        See :func:`poincare_section`.
+    """
+    from chaosfil._progress import progress_bar
+
+    if not isinstance(flow, StreamFunction):
+        raise ValueError(f"flow must be a chaosfil StreamFunction, got {type(flow).__name__}")
+    z0 = _states("ic", ic)
+    t_end = _finite("t_end", t_end)
+    if t_end == 0:
+        raise ValueError("t_end must be nonzero (units L/U0), got 0")
+    angle = _finite("angle", angle)
+    want = _direction(direction)
+    t_transient = _finite("t_transient", t_transient)
+    if not 0 <= t_transient < abs(t_end):
+        raise ValueError(f"t_transient must be in [0, |t_end|={abs(t_end):g}), got {t_transient!r}")
+    max_crossings = _opt_int("max_crossings", max_crossings)
+    tol = _finite("tol", tol)
+    if not 0 < tol <= 1e-2:
+        raise ValueError(f"tol must be in (0, 1e-2], got {tol!r}")
+    workers = _opt_int("workers", workers) or 1
+    m = resolve_method(flow, method)  # type: ignore[arg-type]
+    n = 0 if m == "closed" else (int(n_nodes) if n_nodes is not None else nodes_for(flow, tol))
+    template = _template(flow, m, n, tol)
+    pars = np.append(flow.param_values, angle)
+    chunk = max(10.0, abs(t_end) / 50)
+
+    def job(i: int) -> dict[str, Any]:
+        return _one_member(template, z0[i], pars, t_end, max_crossings, chunk, t_transient,
+                           want)
+
+    cols: dict[str, list[np.ndarray]] = {
+        k: [] for k in ("t", "x", "y", "theta", "member", "dir", "line", "dev")}
+    status, steps, bad_total, dup_total, root_dev = [], 0, 0, 0, 0.0
+    with ThreadPoolExecutor(max_workers=workers) as pool, \
+            progress_bar(z0.shape[0], "poincare section", show_progress) as bar:
+        for i, r in enumerate(pool.map(job, range(z0.shape[0]))):
+            t, z, sgn = r["t"], r["z"], r["sgn"]
+            status.append(r["status"])
+            steps += r["steps"]
+            root_dev = max(root_dev, r["root_dev"])
+            mline = np.rint((z[:, 2] - angle) / math.pi).astype(np.int64) if t.size else sgn
+            s_raw = sgn * np.where(mline % 2 == 0, 1, -1)
+            ok = _dedupe(t, s_raw, mline)
+            dup_total += int((~ok).sum())
+            t, z, sgn = t[ok], z[ok], sgn[ok]
+            keep, s, theta, line, bad = _unwrap(z[:, 2], sgn, float(z0[i, 2]), angle,
+                                                1 if t_end > 0 else -1)
+            bad_total += bad
+            sel = keep & (np.abs(t) >= t_transient) & ((s == want) if want else True)
+            if max_crossings is not None:
+                sel &= np.cumsum(sel) <= max_crossings
+            cols["t"].append(t[sel])
+            cols["x"].append(z[sel, 0])
+            cols["y"].append(z[sel, 1])
+            cols["theta"].append(theta[sel])
+            cols["member"].append(np.full(int(sel.sum()), i, dtype=np.int64))
+            cols["dir"].append(s[sel].astype(np.int8))
+            cols["line"].append(line[sel])
+            cols["dev"].append(np.abs(np.remainder(z[sel, 2] - angle + math.pi / 2, math.pi)
+                                      - math.pi / 2))
+            bar.update(1)
+    ds = _dataset(flow, cols, angle, direction, t_transient, status, steps, bad_total,
+                  dup_total, m, n, tol, z0.shape[0], t_end)
+    ds.attrs["max_root_deviation"] = root_dev
+    return ds
+
+
+def _dataset(flow: StreamFunction, cols: dict[str, list[np.ndarray]], angle: float,
+             direction: str, t_transient: float, status: Sequence[str], steps: int, bad: int,
+             dup: int, method: str, n: int, tol: float, n_members: int, t_end: float
+             ) -> xr.Dataset:
+    c = {k: (np.concatenate(v) if v else np.empty(0)) for k, v in cols.items()}
+    W = flow.W if isinstance(flow, CellularFlow) else math.nan
+    if isinstance(flow, CellularFlow):
+        xc, yc = to_cell(c["x"], W), to_cell(c["y"], W)
+    else:
+        xc = yc = np.full(c["x"].shape, np.nan)
+    dev = c["dev"]
+    d = ("crossing",)
+    ds = xr.Dataset(
+        {
+            "t": (d, c["t"], {"units": "L/U0", "long_name": "crossing time"}),
+            "x": (d, c["x"], {"units": "L", "long_name": "CoM x at the crossing"}),
+            "y": (d, c["y"], {"units": "L", "long_name": "CoM y at the crossing"}),
+            "theta": (d, c["theta"], {"units": "rad",
+                                      "long_name": "orientation at the crossing (unwrapped)"}),
+            "x_cell": (d, xc, {"units": "W", "long_name":
+                               "CoM x mapped to the fundamental cell [-W, W), units of W"}),
+            "y_cell": (d, yc, {"units": "W", "long_name":
+                               "CoM y mapped to the fundamental cell [-W, W), units of W"}),
+            "member": (d, c["member"].astype(np.int64), {"long_name": "ensemble member"}),
+            "direction": (d, c["dir"].astype(np.int8),
+                          {"long_name": "sign of dtheta/dt at the crossing"}),
+            "line": (d, c["line"].astype(np.int64),
+                     {"long_name": "section line n: theta = angle + n pi at the crossing"}),
+            "member_status": (("section_member",), np.asarray(status, dtype=str),
+                              {"long_name": "integration outcome per member"}),
+        },
+        attrs={
+            "section_angle": angle, "section_direction": direction,
+            "section_t_transient": t_transient, "section_t_end": t_end,
+            "section": "theta = angle (mod pi); heyoka nt_event sin(theta - angle)",
+            "cell": "fundamental cell [-W, W)^2 around the origin, x_cell/y_cell in units of W",
+            "W": W, "n_members": n_members, "steps": steps, "inconsistent": bad,
+            "duplicates_dropped": dup, "max_section_deviation": float(dev.max()) if dev.size
+            else 0.0, "method": method, "n_nodes": n, "tol": tol,
+        },
+    )
+    return ds
+
+
+def poincare_section(scene: Scene, angle: float = math.pi / 4, direction: str = "any",
+                     t_transient: float = 0.0, max_crossings: int | None = None,
+                     show_progress: bool = False) -> xr.Dataset:
+    """Poincaré section ``theta = angle (mod pi)`` of the scene's rigid filaments.
+
+    Call form: ``poincare_section(scene; angle=pi/4, direction="any", t_transient=0,
+    max_crossings=None, show_progress=False) -> Dataset``. Integrates every member of
+    ``scene`` from ``0`` to ``scene.t_end`` with heyoka (tolerance ``scene.tol``, the model of
+    ``scene.filament``), detecting the section by a non-terminal event.
+
+    Parameters
+    ----------
+    scene
+        A :class:`~chaosfil.scene.Scene` with a :class:`~chaosfil.scene.Rigid` filament.
+    angle = pi/4
+        Section angle (rad); the section is ``theta = angle + n pi``.
+    direction = "any"
+        ``"any"``, ``"positive"`` (thetadot > 0 at the crossing) or ``"negative"``.
+    t_transient = 0.0
+        Crossings before this time (units L/U0) are dropped; in ``[0, t_end)``.
+    max_crossings = None
+        Keep at most this many crossings per member (integration stops once reached).
+    show_progress = False
+        A progress bar over members.
+
+    Returns
+    -------
+    xarray.Dataset
+        Along dim ``crossing`` (members one after the other, each in time order): ``t``
+        (L/U0), ``x``, ``y`` (L), ``theta`` (rad, unwrapped), ``x_cell``, ``y_cell`` (the
+        crossing in the fundamental cell ``[-W, W)^2``, units of W, in ``[-1, 1)``; NaN for
+        flows other than :class:`~chaosfil.flows.CellularFlow`), ``member`` (int),
+        ``direction`` (sign of thetadot, int8); along ``section_member``: ``member_status``.
+        ``attrs``: section settings, ``W``, ``steps``, ``max_section_deviation`` (max of
+        ``|theta - angle| mod pi`` of the reported, reduced state), ``max_root_deviation``
+        (the same at heyoka's root, before the projection), ``inconsistent`` (crossing
+        transitions that contradict
+        continuity of theta; 0 means none lost or doubled), ``duplicates_dropped``.
+
+    Raises
+    ------
+    ValueError
+        For a non-rigid filament or an invalid argument (the message names it).
+
+    Notes
+    -----
+    Crossings are roots of ``sin(theta - angle)`` found by heyoka's event detection on the Taylor
+    polynomial of each step (Biscani & Izzo 2021), so crossings between output samples and
+    grazing crossings (theta turning close to the section) are found without a sampling grid;
+    the state is the dense output at the root, projected onto the section by one Newton step
+    along the flow. The time ``t`` is the root as found (its own rounding, ``ulp(t)``, is
+    ~4e-12 at ``t = 2e4``). ``theta`` (unwrapped) carries the rounding of its magnitude,
+    ``ulp(|theta|)``; ``line`` gives the exact section line.
+    """
+    if not isinstance(scene, Scene):
+        raise ValueError(f"scene must be a chaosfil Scene, got {type(scene).__name__}")
+    if not scene.is_rigid:
+        raise ValueError("poincare_section needs a rigid filament (scene.filament = Rigid()), "
+                         f"got {type(scene.filament).__name__}")
+    if not isinstance(show_progress, bool):
+        raise ValueError(f"show_progress must be True or False, got {show_progress!r}")
+    return section_crossings(
+        scene.flow, scene.initial_states(), scene.t_end, angle=angle, direction=direction,
+        t_transient=t_transient, max_crossings=max_crossings, tol=scene.tol,
+        method=scene.filament.method, n_nodes=scene.filament.n_nodes,
+        show_progress=show_progress)

@@ -1,0 +1,499 @@
+"""Sticking times near the regular islands and their power-law tail (Fig. S4).
+
+The boxes are squares of half-side ``h W`` around lattice points ``(n W, m W)``:
+``|x/W - n| < h`` and ``|y/W - m| < h`` (``W = 1/gamma``; default ``h = 0.1``, the
+supplement's ``[-0.1, 0.1] x [-0.1, 0.1]`` read in units of W, see ``docs/chaos_sections.md``).
+Two definitions of a visit (``definition=``):
+
+* ``"section"`` (default): in the Poincaré section ``theta = pi/4 (mod pi)`` -- the regular
+  islands live there. A visit is a maximal run of consecutive crossings of one trajectory that
+  fall inside one box; it lasts from the first crossing inside to the next crossing outside.
+  This is the stickiness of phase space that the supplement links to long Lévy steps, and its
+  distribution is heavy-tailed at ``gamma = 0.7`` (Fig. S4).
+* ``"continuous"``: a maximal interval of time during which the centre of mass is inside a
+  box, whatever theta. These residences last about one time unit and are *not* heavy-tailed
+  (the rod sweeps through the box), so this is not the paper's quantity; it is offered for
+  comparison.
+
+The sticking time is the duration of a visit (supplement, after Ariel et al. 2020). Which
+lattice points carry a box:
+
+* ``"even"`` (default): ``n + m`` even -- every image of the origin under the symmetries of the
+  dynamics (translations by ``(W, W)`` and ``(W, -W)`` leave ``Phi_0`` and hence the field
+  unchanged), so each box has the same island chain as the origin of the fundamental cell;
+* ``"cell"``: ``n, m`` both even -- the origin of every ``2W`` unit cell (the literal reading
+  of "the region [-0.1, 0.1]^2" of the fundamental cell);
+* ``"all"``: every stagnation point (``n + m`` odd are the time-reversed images, ``Phi -> -Phi``).
+
+For ``"section"`` the crossings come from :func:`chaosfil.chaos.poincare.poincare_section`
+(or a section Dataset passed in). For ``"continuous"`` from a :class:`~chaosfil.scene.Scene`
+the entry and exit times are roots of heyoka non-terminal events
+``cos(2 pi x/W) - cos(2 pi h)`` and the same in y (simple roots exactly at ``|x/W - n| = h``,
+positive inside), so durations carry no sampling error and nothing is stored but the visits;
+from a trajectory Dataset (``x, y`` on ``(member, time)``) they are linearly interpolated
+between samples.
+
+The tail is fitted by the continuous power-law maximum-likelihood estimator (Clauset, Shalizi
+& Newman 2009): for ``t >= t_min``, ``P(T > t) = (t/t_min)^(-beta)``,
+``beta_hat = n / sum log(t_i / t_min)``, standard error ``beta_hat / sqrt(n)``; ``t_min``
+minimises the Kolmogorov–Smirnov distance when not given.
+
+References
+----------
+A. Clauset, C. R. Shalizi and M. E. J. Newman, "Power-law distributions in empirical data",
+SIAM Rev. 51, 661 (2009), doi:10.1137/070710111.
+G. Ariel, A. Be'er and A. Reynolds, "Chaotic model for Lévy walks in swarming bacteria",
+Phys. Rev. Lett. 118, 228102 (2017); G. Ariel et al. (2020), the supplement's Ref. [Ariel20].
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from chaosfil.chaos.poincare import _finite, _opt_int
+from chaosfil.flows import CellularFlow
+from chaosfil.rigid import nodes_for, resolve_method, rigid_field
+from chaosfil.scene import Scene
+
+__all__ = ["sticking_times", "fit_sticking", "ccdf", "PowerLawFit", "LATTICES"]
+
+#: Lattice choices for the boxes (see the module docstring).
+LATTICES = ("even", "cell", "all")
+
+
+class _Boundary:
+    """Event callback: time, d_sgn and the dense-output state of each boundary root."""
+
+    def __init__(self) -> None:
+        self.t: list[float] = []
+        self.sgn: list[int] = []
+        self.z: list[np.ndarray] = []
+
+    def __call__(self, ta: Any, t: float, d_sgn: Any) -> None:
+        self.t.append(float(t))
+        self.sgn.append(int(d_sgn))
+        self.z.append(ta.update_d_output(t)[:2].copy())
+
+
+_TEMPLATES: dict[tuple[Any, ...], Any] = {}
+
+
+def _template(flow: CellularFlow, method: str, n: int, tol: float) -> Any:
+    import heyoka as hy
+
+    key = (flow.structure_key, method, n, tol)
+    if key not in _TEMPLATES:
+        vars_, exprs, _ = rigid_field(flow, method, n if method == "quadrature" else None)
+        npar = len(flow.param_names)
+        two_pi_g = 2 * math.pi * hy.par[0]  # 2 pi / W with W = 1/gamma (par[0] = gamma)
+        ch = hy.cos(2 * math.pi * hy.par[npar])
+        evs = [hy.nt_event(hy.cos(two_pi_g * v) - ch, _Boundary(),
+                           direction=hy.event_direction.any) for v in vars_[:2]]
+        _TEMPLATES[key] = hy.taylor_adaptive(list(zip(vars_, exprs, strict=True)), np.zeros(3),
+                                             tol=tol, pars=np.ones(npar + 1), nt_events=evs)
+    return _TEMPLATES[key]
+
+
+def _lattice_ok(n: np.ndarray, m: np.ndarray, lattice: str) -> np.ndarray:
+    if lattice == "even":
+        return (n + m) % 2 == 0
+    if lattice == "cell":
+        return (n % 2 == 0) & (m % 2 == 0)
+    return np.ones(np.shape(n), dtype=bool)
+
+
+def _visits_from_events(z0: np.ndarray, W: float, h: float, lattice: str, t_end: float,
+                        ev: list[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> list[tuple]:
+    """Visits ``(t_in, t_out, n, m, left_censored, right_censored)`` of one member."""
+    times = np.concatenate([e[0] for e in ev])
+    order = np.argsort(times, kind="stable")
+    which = np.concatenate([np.full(e[0].size, k) for k, e in enumerate(ev)])[order]
+    sgn = np.concatenate([e[1] for e in ev])[order]
+    pos = np.concatenate([e[2].reshape(-1, 2) for e in ev])[order]
+    times = times[order]
+    u = z0[:2] / W
+    near = [abs(u[0] - round(u[0])) < h, abs(u[1] - round(u[1])) < h]
+    cell = [round(u[0]), round(u[1])]
+
+    def inside() -> bool:
+        return near[0] and near[1] and bool(_lattice_ok(np.array(cell[0]), np.array(cell[1]),
+                                                        lattice))
+
+    out, t_in, state = [], (0.0 if inside() else None), inside()
+    for t, k, s, p in zip(times, which, sgn, pos, strict=True):
+        if s == 0:
+            continue  # tangency: touches the boundary without crossing
+        near[k] = s > 0
+        cell[k] = round(p[k] / W)
+        new = inside()
+        if new and not state:
+            t_in = t
+        elif state and not new:
+            out.append((t_in, t, cell[0], cell[1], t_in == 0.0, False))
+        state = new
+    if state:
+        out.append((t_in, t_end, cell[0], cell[1], t_in == 0.0, True))
+    return out
+
+
+def _from_scene(scene: Scene, h: float, lattice: str, show_progress: bool
+                ) -> tuple[list[list[tuple]], dict[str, Any]]:
+    import heyoka as hy
+
+    from chaosfil._progress import progress_bar
+
+    flow = scene.flow
+    if not isinstance(flow, CellularFlow) or flow.eps != 0.0:
+        raise ValueError("sticking_times from a Scene needs the unperturbed CellularFlow "
+                         f"(its lattice W = 1/gamma defines the boxes), got {flow!r}")
+    if not scene.is_rigid:
+        raise ValueError("sticking_times from a Scene needs a rigid filament; pass a trajectory "
+                         "Dataset for other filaments")
+    m = resolve_method(flow, scene.filament.method)  # type: ignore[arg-type]
+    n = 0 if m == "closed" else (scene.filament.n_nodes or nodes_for(flow, scene.tol))
+    template = _template(flow, m, n, scene.tol)
+    z0s = scene.initial_states()
+    pars = np.append(flow.param_values, h)
+
+    def job(i: int) -> tuple[list[tuple], str]:
+        ta = copy.deepcopy(template)
+        ta.time = 0.0
+        ta.state[:] = z0s[i]
+        ta.state[2] = z0s[i, 2] % (2 * math.pi)
+        ta.pars[:] = pars
+        res = ta.propagate_until(scene.t_end,
+                                 callback=hy.callback.angle_reducer([hy.expression("theta")]))
+        ok = res[0] in (hy.taylor_outcome.time_limit, hy.taylor_outcome.success)
+        ev = [(np.array(e.callback.t), np.array(e.callback.sgn), np.array(e.callback.z))
+              for e in ta.nt_events]
+        return (_visits_from_events(z0s[i], flow.W, h, lattice, scene.t_end, ev),
+                "success" if ok else f"failed: {res[0]}")
+
+    visits, status = [], []
+    with ThreadPoolExecutor(max_workers=2) as pool, \
+            progress_bar(len(z0s), "sticking times", show_progress) as bar:
+        for v, st in pool.map(job, range(len(z0s))):
+            visits.append(v)
+            status.append(st)
+            bar.update(1)
+    return visits, {"source": "heyoka events", "method": m, "n_nodes": n, "tol": scene.tol,
+                    "W": flow.W, "t_end": scene.t_end, "failed_members": sum(
+                        s != "success" for s in status)}
+
+
+def _from_tracks(ds: xr.Dataset, W: float, h: float, lattice: str) -> list[list[tuple]]:
+    t = np.asarray(ds["time"].values, dtype=float)
+    visits = []
+    for x, y in zip(np.atleast_2d(ds["x"].values), np.atleast_2d(ds["y"].values), strict=True):
+        u, v = x / W, y / W
+        n, m = np.rint(u), np.rint(v)
+        f = np.maximum(np.abs(u - n), np.abs(v - m)) - h  # < 0 inside the nearest box
+        ins = (f < 0) & _lattice_ok(n.astype(np.int64), m.astype(np.int64), lattice)
+        edges = np.flatnonzero(np.diff(ins.astype(np.int8)))
+        mv = []
+        t_in = 0.0 if ins[0] else None
+        box = (int(n[0]), int(m[0]))
+        for i in edges:  # transition between samples i and i + 1
+            j = i + 1 if not ins[i] else i  # the inside sample fixes the box
+            nb, mb = n[j], m[j]
+            fa = max(abs(u[i] - nb), abs(v[i] - mb)) - h
+            fb = max(abs(u[i + 1] - nb), abs(v[i + 1] - mb)) - h
+            frac = fa / (fa - fb) if fa != fb else 0.5
+            tc = t[i] + (t[i + 1] - t[i]) * min(max(frac, 0.0), 1.0)
+            if not ins[i]:
+                t_in, box = tc, (int(nb), int(mb))
+            else:
+                mv.append((t_in, tc, box[0], box[1], t_in == t[0], False))
+        if ins[-1]:
+            mv.append((t_in, t[-1], box[0], box[1], t_in == t[0], True))
+        visits.append(mv)
+    return visits
+
+
+def _from_section(ds: xr.Dataset, W: float, h: float, lattice: str) -> list[list[tuple]]:
+    t_end = float(ds.attrs.get("section_t_end", np.nan))
+    members = ds["member"].values
+    n_members = int(ds.attrs.get("n_members", members.max() + 1 if members.size else 0))
+    visits: list[list[tuple]] = [[] for _ in range(n_members)]
+    for i in range(n_members):
+        sel = members == i
+        t = ds["t"].values[sel]
+        u, v = ds["x"].values[sel] / W, ds["y"].values[sel] / W
+        n, m = np.rint(u), np.rint(v)
+        ins = ((np.maximum(np.abs(u - n), np.abs(v - m)) < h)
+               & _lattice_ok(n.astype(np.int64), m.astype(np.int64), lattice))
+        k = 0
+        while k < t.size:
+            if not ins[k]:
+                k += 1
+                continue
+            j = k
+            while j + 1 < t.size and ins[j + 1] and n[j + 1] == n[k] and m[j + 1] == m[k]:
+                j += 1
+            right = j + 1 >= t.size
+            t_out = (t_end if np.isfinite(t_end) else t[j]) if right else t[j + 1]
+            visits[i].append((t[k], t_out, int(n[k]), int(m[k]), k == 0, right))
+            k = j + 1
+    return visits
+
+
+def sticking_times(source: Scene | xr.Dataset, half_width: float = 0.1, lattice: str = "even",
+                   definition: str = "section", t_transient: float = 0.0,
+                   include_censored: bool = False, W: float | None = None,
+                   angle: float = math.pi / 4, show_progress: bool = False) -> xr.Dataset:
+    """Visits to small boxes around the lattice points (islands), and their durations.
+
+    Call form: ``sticking_times(source; half_width=0.1, lattice="even", definition="section")
+    -> Dataset``.
+
+    Parameters
+    ----------
+    source
+        A rigid-filament :class:`~chaosfil.scene.Scene` of the unperturbed
+        :class:`~chaosfil.flows.CellularFlow` (integrated to ``scene.t_end``); or a section
+        Dataset from :func:`~chaosfil.chaos.poincare.poincare_section` (dim ``crossing``;
+        ``definition="section"``); or a trajectory Dataset with ``x, y`` on
+        ``(member, time)`` (units L) as returned by :func:`chaosfil.run`
+        (``definition="continuous"``, times interpolated between samples).
+    half_width = 0.1
+        Box half-side ``h`` in units of W, in ``(0, 0.5)``.
+    lattice = "even"
+        Which lattice points carry a box: ``"even"``, ``"cell"`` or ``"all"`` (module docstring).
+    definition = "section"
+        ``"section"`` (runs of Poincaré crossings inside a box; the paper's stickiness) or
+        ``"continuous"`` (residence of the centre of mass in a box, any theta).
+    t_transient = 0.0
+        Visits entering before this time (units L/U0) are dropped.
+    include_censored = False
+        Keep visits cut by the start (inside at ``t = 0``) or the end of the run; they are
+        flagged in ``censored`` and are lower bounds of the true sticking time.
+    W = None
+        Vortex size (units L) for a Dataset source; default ``attrs["W"]`` of a section or
+        ``attrs["scene"]`` of a :func:`chaosfil.run` result.
+    angle = pi/4
+        Section angle for ``definition="section"`` from a Scene.
+    show_progress = False
+        Progress bar over members (Scene source).
+
+    Returns
+    -------
+    xarray.Dataset
+        Along dim ``visit``: ``duration`` (L/U0), ``t_enter``, ``t_exit`` (L/U0), ``member``,
+        ``box_x``, ``box_y`` (lattice indices ``n, m`` of the box centre ``(n W, m W)``) and
+        ``censored`` (0 none, 1 left, 2 right, 3 both). ``attrs``: ``half_width`` (units W),
+        ``lattice``, ``W``, ``source``.
+
+    Raises
+    ------
+    ValueError
+        For an invalid argument (the message names it).
+    """
+    h = _finite("half_width", half_width)
+    if not 0 < h < 0.5:
+        raise ValueError(f"half_width must be in (0, 0.5) (units of W), got {half_width!r}")
+    if lattice not in LATTICES:
+        raise ValueError(f"lattice must be one of {LATTICES}, got {lattice!r}")
+    t_transient = _finite("t_transient", t_transient)
+    if t_transient < 0:
+        raise ValueError(f"t_transient must be >= 0 (units L/U0), got {t_transient!r}")
+    if definition not in ("section", "continuous"):
+        raise ValueError(f"definition must be 'section' or 'continuous', got {definition!r}")
+    if isinstance(source, Scene) and definition == "section":
+        from chaosfil.chaos.poincare import poincare_section
+
+        if not isinstance(source.flow, CellularFlow) or source.flow.eps != 0.0:
+            raise ValueError("sticking_times from a Scene needs the unperturbed CellularFlow "
+                             f"(its lattice W = 1/gamma defines the boxes), got {source.flow!r}")
+        sec = poincare_section(source, angle=angle, show_progress=show_progress)
+        visits = _from_section(sec, source.flow.W, h, lattice)
+        attrs = {"source": "Poincare section (heyoka events)", "W": source.flow.W,
+                 "section_angle": angle, "t_end": source.t_end}
+    elif isinstance(source, Scene):
+        visits, attrs = _from_scene(source, h, lattice, show_progress)
+    elif isinstance(source, xr.Dataset) and "crossing" in source.dims:
+        if definition != "section":
+            raise ValueError("a section Dataset (dim 'crossing') supports only "
+                             "definition='section'")
+        W = _finite("W", source.attrs.get("W", np.nan) if W is None else W)
+        if W <= 0:
+            raise ValueError(f"W must be > 0 (units L), got {W!r}")
+        visits = _from_section(source, W, h, lattice)
+        attrs = {"source": "Poincare section Dataset", "W": W}
+    elif isinstance(source, xr.Dataset):
+        if definition != "continuous":
+            raise ValueError("a trajectory Dataset (dims member, time) supports only "
+                             "definition='continuous'; pass a Scene or a section Dataset for "
+                             "'section'")
+        if not {"x", "y", "time"} <= set(source.variables):
+            raise ValueError("source Dataset must have x, y on (member, time) and a time "
+                             f"coordinate; got variables {sorted(source.variables)}")
+        if W is None:
+            if "scene" not in source.attrs:
+                raise ValueError("W (vortex size, units L) is required for a Dataset without "
+                                 "attrs['scene']")
+            flow = Scene.from_toml(source.attrs["scene"]).flow
+            if not isinstance(flow, CellularFlow):
+                raise ValueError("W is required for a flow other than CellularFlow")
+            W = flow.W
+        W = _finite("W", W)
+        if W <= 0:
+            raise ValueError(f"W must be > 0 (units L), got {W!r}")
+        visits = _from_tracks(source, W, h, lattice)
+        attrs = {"source": "sampled trajectories (linear interpolation)", "W": W}
+    else:
+        raise ValueError(f"source must be a Scene or a trajectory Dataset, got "
+                         f"{type(source).__name__}")
+    rows = [(*v, i) for i, mv in enumerate(visits) for v in mv]
+    arr = {k: np.array([r[j] for r in rows]) for j, k in enumerate(
+        ("t_enter", "t_exit", "box_x", "box_y", "left", "right", "member"))}
+    if not rows:
+        arr = {k: np.empty(0) for k in arr}
+    cens = arr["left"].astype(np.int8) + 2 * arr["right"].astype(np.int8)
+    keep = arr["t_enter"] >= t_transient
+    if not include_censored:
+        keep &= cens == 0
+    d = ("visit",)
+    ds = xr.Dataset(
+        {
+            "duration": (d, (arr["t_exit"] - arr["t_enter"])[keep],
+                         {"units": "L/U0", "long_name": "sticking time (visit duration)"}),
+            "t_enter": (d, arr["t_enter"][keep], {"units": "L/U0", "long_name": "entry time"}),
+            "t_exit": (d, arr["t_exit"][keep], {"units": "L/U0", "long_name": "exit time"}),
+            "member": (d, arr["member"][keep].astype(np.int64), {"long_name": "ensemble member"}),
+            "box_x": (d, arr["box_x"][keep].astype(np.int64),
+                      {"long_name": "box centre n (x = n W)"}),
+            "box_y": (d, arr["box_y"][keep].astype(np.int64),
+                      {"long_name": "box centre m (y = m W)"}),
+            "censored": (d, cens[keep].astype(np.int8),
+                         {"long_name": "0 complete, 1 started inside, 2 cut by the end, 3 both"}),
+        },
+        attrs={"half_width": h, "half_width_units": "W", "lattice": lattice,
+               "definition": definition,
+               "t_transient": t_transient, "n_members": len(visits), **attrs},
+    )
+    return ds
+
+
+# ---------------------------------------------------------------------------- fitting
+def ccdf(values: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Empirical complementary CDF ``P(T >= t)`` at the sorted sample ``t``.
+
+    Returns ``(t_sorted, p)`` with ``p[i] = (n - i)/n``, so the first point is 1 and the last
+    ``1/n`` (a log–log plot shows every point).
+    """
+    v = np.sort(_positive_array("values", values))
+    return v, (v.size - np.arange(v.size)) / v.size
+
+
+def _positive_array(name: str, values: Any) -> np.ndarray:
+    if isinstance(values, xr.Dataset):
+        values = values["duration"].values
+    try:
+        v = np.asarray(values, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be an array of positive numbers") from None
+    if v.size == 0 or not np.all(np.isfinite(v)) or np.any(v <= 0):
+        raise ValueError(f"{name} must be a non-empty array of finite numbers > 0, got "
+                         f"{v.size} values")
+    return v
+
+
+@dataclass
+class PowerLawFit:
+    """Continuous power-law tail ``P(T > t) = (t/t_min)^(-beta)`` for ``t >= t_min``.
+
+    ``beta`` is the CCDF exponent (the density decays as ``t^-(1+beta)``); ``stderr`` its
+    asymptotic standard error ``beta/sqrt(n_tail)``; ``ks`` the Kolmogorov–Smirnov distance of
+    the tail to the fit.
+    """
+
+    beta: float
+    stderr: float
+    t_min: float
+    n_tail: int
+    n_total: int
+    ks: float
+
+    @property
+    def alpha(self) -> float:
+        """Density exponent ``1 + beta``."""
+        return 1.0 + self.beta
+
+    def ccdf(self, t: Any) -> np.ndarray:
+        """The fitted CCDF of the whole sample, ``(n_tail/n_total) (t/t_min)^-beta``."""
+        t = np.asarray(t, dtype=float)
+        return (self.n_tail / self.n_total) * (t / self.t_min) ** (-self.beta)
+
+    def __str__(self) -> str:
+        return (f"beta = {self.beta:.3f} +- {self.stderr:.3f} (t >= {self.t_min:.3g}, "
+                f"{self.n_tail}/{self.n_total} visits, KS {self.ks:.3f})")
+
+
+def _mle(tail: np.ndarray, t_min: float) -> tuple[float, float]:
+    logs = np.log(tail / t_min)
+    s = float(logs.sum())
+    beta = tail.size / s if s > 0 else math.inf
+    t = np.sort(tail)
+    emp = np.arange(t.size) / t.size  # empirical CDF just below each point
+    model = 1.0 - (t / t_min) ** (-beta)
+    ks = float(max(np.max(np.abs(model - emp)), np.max(np.abs(model - emp - 1.0 / t.size))))
+    return beta, ks
+
+
+def fit_sticking(values: Any, t_min: float | None = None, min_tail: int = 50) -> PowerLawFit:
+    """Power-law MLE of the sticking-time tail (Clauset, Shalizi & Newman 2009).
+
+    Parameters
+    ----------
+    values
+        Sticking times (units L/U0, > 0) or a :func:`sticking_times` Dataset.
+    t_min = None
+        Lower cutoff (units L/U0); ``None`` chooses the sample value that minimises the KS
+        distance among those leaving at least ``min_tail`` points in the tail.
+    min_tail = 50
+        Smallest tail size considered when choosing ``t_min`` (and required when it is given:
+        fewer points cannot support a tail fit).
+
+    Returns
+    -------
+    PowerLawFit
+        ``beta = n / sum log(t_i/t_min)``, ``stderr = beta/sqrt(n)``.
+
+    Raises
+    ------
+    ValueError
+        Bad values, ``t_min`` outside the data, or too few tail points.
+    """
+    v = _positive_array("values", values)
+    min_tail = _opt_int("min_tail", min_tail, 2)
+    if t_min is not None:
+        t_min = _finite("t_min", t_min)
+        tail = v[v >= t_min]
+        if t_min <= 0 or tail.size < min_tail:
+            raise ValueError(f"t_min must be > 0 and leave >= min_tail={min_tail} values in the "
+                             f"tail; got t_min={t_min!r} with {tail.size} values")
+        beta, ks = _mle(tail, t_min)
+    else:
+        if v.size < min_tail:
+            raise ValueError(f"values must hold at least min_tail={min_tail} sticking times, "
+                             f"got {v.size}")
+        s = np.sort(v)
+        cands = np.unique(s[: s.size - min_tail + 1])
+        if cands.size > 400:  # log-spaced subset: the KS minimum is flat near its optimum
+            cands = np.unique(np.quantile(cands, np.linspace(0, 1, 400), method="nearest"))
+        best = None
+        for c in cands:
+            b, k = _mle(s[s >= c], c)
+            if best is None or k < best[2]:
+                best = (c, b, k)
+        t_min, beta, ks = best  # type: ignore[misc]
+        tail = v[v >= t_min]
+    return PowerLawFit(float(beta), float(beta / math.sqrt(tail.size)), float(t_min),
+                       int(tail.size), int(v.size), float(ks))

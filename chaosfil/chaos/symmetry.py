@@ -1,0 +1,580 @@
+"""Reversibility checks of the rigid-filament dynamics: symbolic, numeric and statistical.
+
+A flow ``Zdot = F(Z)`` is *reversible* under an involution ``G`` (``G o G = id``) when
+``(t, Z) -> (-t, G Z)`` maps solutions to solutions, i.e. ``DG F(Z) = -F(G Z)``
+(Roberts & Quispel 1992). For the rigid filament in the cellular flow the paper's involution is
+``G: (x, y, theta) -> (y, x, pi/2 - theta)`` (``DG = [[0,1,0],[1,0,0],[0,0,-1]]``): the swap
+``x <-> y`` maps the rod ``r(s) = r_c + s (cos theta, sin theta)`` onto the rod at angle
+``pi/2 - theta`` point by point, and ``Phi_0`` is swap-invariant, so ``H`` and ``thetadot`` are
+invariant while ``grad H`` swaps -- which is the identity above. Because each quadrature node
+maps to itself, Gauss–Legendre quadrature keeps the identity exactly for any node count.
+The perturbed flow of the supplement (``eps != 0``) is *not* reversible under ``G``:
+``Phi_p = [cos(2 k xi beta y) - cos(2 k xi alpha x)]/(2k)`` is swap-invariant only if
+``alpha = beta`` (the supplement's ``alpha = 1/2, beta = sqrt(3)/2``).
+
+Three checks, each with a pass/fail, the measured number and the bound it is held to:
+
+(a) ``identity``: ``F(G Z) + DG F(Z) = 0`` by sympy for the model in use (closed form or
+    quadrature with its nodes), with the flow parameters symbolic; where sympy cannot reduce it
+    to 0 the residual is evaluated at random points with 30 digits (mpmath).
+(b) ``round_trip``: integrate ``T`` forward, apply ``G``, integrate ``T`` forward again; the
+    result must be ``G Z0``. The bound is first-order error propagation of heyoka's local
+    error ``tol`` through the tangent maps measured along the same round trip (variational
+    equations, products of per-segment matrices): ``C * sum_j N_j eps_j ||M(t_j -> 2T)||``.
+    The finite-time Lyapunov growth ``log ||M(0 -> T)|| / T`` is reported.
+(c) ``section``: ``mode="reversed"`` (default, exact consequence of reversibility): the
+    Poincaré section of a forward ensemble from a G-invariant distribution of initial states
+    and the G-image of the section of an independent *backward* ensemble have the same law;
+    ``mode="self"`` compares a forward section with its own G-image, which reversibility alone
+    does not imply when ``div F != 0`` (attractor vs repeller), so it is only approximate. The
+    statistic is a binned chi-square distance of the two point sets; its p-value comes from a
+    permutation test over whole members (label permutation, or per-member random G flips for
+    ``"self"``), valid although points of one trajectory are correlated.
+
+References
+----------
+J. A. G. Roberts and G. R. W. Quispel, "Chaos and time-reversal symmetry. Order and chaos in
+reversible dynamical systems", Phys. Rep. 216, 63 (1992), doi:10.1016/0370-1573(92)90163-T.
+P. Good, *Permutation, Parametric, and Bootstrap Tests of Hypotheses*, 3rd ed., Springer (2005).
+Y.-N. Hu, H. Chu, M. J. Shelley and J. Zhang, supplement (reversal symmetry paragraph).
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import sympy as sp
+
+from chaosfil.chaos.poincare import _finite, _opt_int, section_crossings
+from chaosfil.flows import CellularFlow, StreamFunction, X, Y
+from chaosfil.quadrature import gauss_legendre
+from chaosfil.rigid import INTEGRATORS, nodes_for, resolve_method, rigid_field
+from chaosfil.scene import Scene
+
+__all__ = ["Involution", "SWAP", "CheckResult", "ReversibilityResult", "check_reversibility",
+           "symbolic_field", "THETA"]
+
+#: The sympy symbol of the orientation used by :func:`symbolic_field`.
+THETA = sp.Symbol("theta", real=True)
+
+#: Safety factor of the round-trip bound (heyoka's tol is a local error estimate, not a bound).
+_SAFETY = 10.0
+
+
+@dataclass(frozen=True)
+class Involution:
+    """A phase-space involution ``G`` given numerically and symbolically.
+
+    Parameters
+    ----------
+    name
+        A label.
+    apply
+        ``apply(Z) -> G Z`` on arrays ``(..., 3)`` of states ``(x, y, theta)`` (units L, rad).
+    symbolic
+        ``symbolic(x, y, theta) -> (x', y', theta')`` with sympy expressions; its Jacobian is
+        ``DG`` in the identity ``DG F(Z) = -F(G Z)``.
+    """
+
+    name: str
+    apply: Callable[[np.ndarray], np.ndarray]
+    symbolic: Callable[[Any, Any, Any], Sequence[Any]]
+
+    def jacobian(self) -> sp.Matrix:
+        """``DG`` as a sympy matrix in ``(X, Y, THETA)``."""
+        img = sp.Matrix(list(self.symbolic(X, Y, THETA)))
+        return img.jacobian(sp.Matrix([X, Y, THETA]))
+
+
+def _swap(z: np.ndarray) -> np.ndarray:
+    z = np.asarray(z, dtype=float)
+    out = np.empty_like(z)
+    out[..., 0], out[..., 1], out[..., 2] = z[..., 1], z[..., 0], math.pi / 2 - z[..., 2]
+    return out
+
+
+#: The paper's involution ``G: (x, y, theta) -> (y, x, pi/2 - theta)``.
+SWAP = Involution("G: (x, y, theta) -> (y, x, pi/2 - theta)", _swap,
+                  lambda x, y, t: (y, x, sp.pi / 2 - t))
+
+
+@dataclass
+class CheckResult:
+    """Outcome of one check: ``passed``, the measured ``value``, the ``bound`` and details."""
+
+    name: str
+    passed: bool
+    value: float
+    bound: float
+    message: str
+    details: dict[str, Any] = field(default_factory=dict)
+
+    def __str__(self) -> str:
+        flag = "PASS" if self.passed else "FAIL"
+        return f"[{flag}] {self.name}: {self.message}"
+
+
+@dataclass
+class ReversibilityResult:
+    """The checks run by :func:`check_reversibility`, keyed by name."""
+
+    involution: str
+    model: dict[str, Any]
+    checks: dict[str, CheckResult]
+
+    @property
+    def passed(self) -> bool:
+        """True when every check run passed."""
+        return all(c.passed for c in self.checks.values())
+
+    def __getitem__(self, name: str) -> CheckResult:
+        return self.checks[name]
+
+    def __str__(self) -> str:
+        head = f"reversibility under {self.involution} ({self.model}):"
+        return "\n".join([head, *(f"  {c}" for c in self.checks.values())])
+
+
+# ------------------------------------------------------------------------- (a) identity
+def symbolic_field(flow: StreamFunction, method: str = "auto", n_nodes: int | None = None,
+                   tol: float = 1e-15) -> tuple[list[sp.Expr], dict[str, Any]]:
+    """The rigid field ``F = (xdot, ydot, thetadot)`` as sympy expressions in ``X, Y, THETA``.
+
+    The flow parameters stay symbolic. ``"closed"`` uses the closed-form H (with
+    ``sinc z = sin z / z``); ``"quadrature"`` uses n-point Gauss–Legendre with nodes and weights
+    symmetrised (``s_i = -s_{n-1-i}``, equal weights) exactly as sympy Floats.
+    """
+    m = resolve_method(flow, method)  # type: ignore[arg-type]
+    c, s = sp.cos(THETA), sp.sin(THETA)
+    phi = flow.expr
+
+    def at(e: sp.Expr, sc: Any) -> sp.Expr:
+        return e.xreplace({X: X + sc * c, Y: Y + sc * s})
+
+    if m == "closed":
+        g = flow._symbols["gamma"]
+        k = sp.pi * g
+
+        def sinc(z: sp.Expr) -> sp.Expr:
+            return sp.sin(z) / z
+
+        h = (sp.cos(k * (X - Y)) * sinc(k * (c - s) / 2)
+             - sp.cos(k * (X + Y)) * sinc(k * (c + s) / 2)) / (2 * k)
+        fx, fy = sp.diff(h, Y), -sp.diff(h, X)
+        n = 0
+    else:
+        n = int(n_nodes) if n_nodes is not None else nodes_for(flow, tol)
+        nodes, weights = gauss_legendre(n)
+        sn = 0.5 * (nodes - nodes[::-1])
+        wn = 0.5 * (weights + weights[::-1])
+        px, py = sp.diff(phi, X), sp.diff(phi, Y)
+        h = sum(sp.Float(w, 30) * at(phi, sp.Float(si, 30)) for si, w in zip(sn, wn, strict=True))
+        fx = sum(sp.Float(w, 30) * at(py, sp.Float(si, 30)) for si, w in zip(sn, wn, strict=True))
+        fy = -sum(sp.Float(w, 30) * at(px, sp.Float(si, 30)) for si, w in zip(sn, wn, strict=True))
+    half = sp.Rational(1, 2)
+    ft = 12 * h - 6 * (at(phi, half) + at(phi, -half))
+    return [fx, fy, ft], {"method": m, "n_nodes": n}
+
+
+#: Largest residual (sympy operation count) handed to ``simplify`` (it is slow on big sums).
+_SIMPLIFY_OPS = 4000
+
+
+def _residual_max(flow: StreamFunction, residual: Sequence[sp.Expr], rng: np.random.Generator,
+                  n_points: int = 20) -> tuple[float, list[float] | None]:
+    """Max modulus of the residual at random states, parameters substituted, 30 digits."""
+    import mpmath
+
+    pars = [flow._symbols[k] for k in flow.param_names]
+    f = sp.lambdify((X, Y, THETA, *pars), list(residual), modules="mpmath")
+    W = flow.W if isinstance(flow, CellularFlow) else 1.0
+    worst, where = 0.0, None
+    with mpmath.workdps(30):
+        pv = [mpmath.mpf(repr(float(v))) for v in flow.param_values]
+        for _ in range(n_points):
+            pt = [rng.uniform(-W, W), rng.uniform(-W, W), rng.uniform(0, 2 * math.pi)]
+            vals = f(*(mpmath.mpf(repr(float(v))) for v in pt), *pv)
+            m = max(float(abs(mpmath.mpmathify(v))) for v in vals)
+            if m > worst or where is None:
+                worst, where = m, pt
+    return worst, where
+
+
+def _identity_check(flow: StreamFunction, inv: Involution, method: str, n_nodes: int | None,
+                    tol: float, rng: np.random.Generator) -> CheckResult:
+    F, model = symbolic_field(flow, method, n_nodes, tol)
+    img = list(inv.symbolic(X, Y, THETA))
+    DG = inv.jacobian()
+    sub = dict(zip((X, Y, THETA), img, strict=True))
+    FG = [e.xreplace(sub) for e in F]
+    res = [FG[i] + sum(DG[i, j] * F[j] for j in range(3)) for i in range(3)]
+    # screen numerically first (cheap): a counterexample settles it without expanding
+    worst, where = _residual_max(flow, res, rng)
+    bound = 1e-20  # 30-digit evaluation of O(1) terms: rounding is far below this
+    if worst <= bound:
+        reduced = [sp.expand(r) for r in res]
+        if any(r != 0 for r in reduced) and sum(map(sp.count_ops, reduced)) <= _SIMPLIFY_OPS:
+            reduced = [sp.simplify(r) for r in reduced]
+        if all(r == 0 for r in reduced):
+            return CheckResult("identity", True, 0.0, 0.0,
+                               "F(GZ) + DG F(Z) reduces to 0 exactly in sympy (flow "
+                               "parameters symbolic)", {"model": model, "proof": "sympy"})
+    ok = worst <= bound
+    msg = (f"residual not reduced to 0 symbolically; max |F(GZ) + DG F(Z)| = {worst:.3e} at 20 "
+           f"random states (30 digits) {'<=' if ok else '>'} {bound:g}")
+    return CheckResult("identity", ok, worst, bound, msg,
+                       {"model": model, "proof": "numeric" if ok else "counterexample",
+                        "worst_state": where})
+
+
+# ----------------------------------------------------------------------- (b) round trip
+def _wrap(d: np.ndarray) -> np.ndarray:
+    return (d + math.pi) % (2 * math.pi) - math.pi
+
+
+def _distance(a: np.ndarray, b: np.ndarray) -> float:
+    d = np.abs(np.asarray(a, float) - np.asarray(b, float))
+    d[..., 2] = np.abs(_wrap(np.asarray(a, float)[..., 2] - np.asarray(b, float)[..., 2]))
+    return float(d.max())
+
+
+def _variational_template(flow: StreamFunction, method: str, n: int, tol: float) -> Any:
+    import heyoka as hy
+
+    key = ("var", flow.structure_key, method, n, tol)
+    if key not in _VAR_CACHE:
+        vars_, exprs, _ = rigid_field(flow, method, n if method == "quadrature" else None)
+        vsys = hy.var_ode_sys(list(zip(vars_, exprs, strict=True)), hy.var_args.vars, order=1)
+        _VAR_CACHE[key] = hy.taylor_adaptive(vsys, np.zeros(3), tol=tol, compact_mode=True,
+                                             pars=np.ones(len(flow.param_names)))
+    return copy.deepcopy(_VAR_CACHE[key])
+
+
+_VAR_CACHE: dict[tuple[Any, ...], Any] = {}
+
+
+def _round_trip_one(flow: StreamFunction, inv: Involution, z0: np.ndarray, T: float,
+                    method: str, n: int, tol: float, n_seg: int) -> dict[str, Any]:
+    import heyoka as hy
+
+    red = hy.callback.angle_reducer([hy.expression("theta")])
+    pars = flow.param_values
+    ta = INTEGRATORS.get(flow, method, n, tol, None)
+    ta.pars[:] = pars
+    tv = _variational_template(flow, method, n, tol)
+    tv.pars[:] = pars
+    DG = np.array(inv.jacobian().subs({X: 0, Y: 0, THETA: 0}), dtype=float)
+    dt = T / n_seg
+    segs, steps, scale = [], [], []
+    z = np.array(z0, dtype=float)
+    for leg in range(2):
+        if leg == 1:
+            z = inv.apply(z)
+            segs.append(DG)
+            steps.append(0)
+            scale.append(0.0)
+        ta.time = 0.0
+        ta.state[:] = z
+        for j in range(n_seg):
+            # plain integrator: the trajectory and its step count
+            r = ta.propagate_until((j + 1) * dt, callback=red)
+            if r[0] != hy.taylor_outcome.time_limit:
+                raise RuntimeError(f"round trip integration failed: {r[0]}")
+            # variational integrator: the tangent map of this segment, restarted at identity
+            tv.time = 0.0
+            tv.state[:3] = z
+            tv.state[3:] = np.eye(3).ravel()
+            rv = tv.propagate_until(dt)
+            if rv[0] != hy.taylor_outcome.time_limit:
+                raise RuntimeError(f"variational integration failed: {rv[0]}")
+            segs.append(np.array(tv.state[3:]).reshape(3, 3))
+            steps.append(int(r[3]))
+            z_new = np.array(ta.state)
+            scale.append(max(1.0, float(np.abs(z_new).max()), float(np.abs(z).max())))
+            z = z_new
+    err = _distance(z, inv.apply(np.asarray(z0, float)))
+    # tangent map from the start of segment j to the end: products from the right end
+    tail = np.eye(3)
+    weights = np.zeros(len(segs))
+    for j in range(len(segs) - 1, -1, -1):
+        tail = tail @ segs[j]
+        weights[j] = np.linalg.norm(tail, 2)
+    # a local error committed inside segment j is propagated by at most ~||M(t_j -> end)||
+    eps = (tol + 2.3e-16) * np.asarray(scale)
+    bound = _SAFETY * float(np.sum(np.asarray(steps) * eps * np.maximum(weights, 1.0)))
+    leg1 = np.eye(3)
+    for S in segs[:n_seg]:
+        leg1 = S @ leg1
+    lam = math.log(np.linalg.norm(leg1, 2)) / T
+    return {"error": err, "bound": bound, "ftle": lam, "steps": int(sum(steps)),
+            "growth": float(weights[0])}
+
+
+def _round_trip_check(flow: StreamFunction, inv: Involution, ics: np.ndarray, T: float,
+                      method: str, n: int, tol: float) -> CheckResult:
+    n_seg = max(4, math.ceil(T))
+    out = [_round_trip_one(flow, inv, z, T, method, n, tol, n_seg) for z in ics]
+    err = np.array([o["error"] for o in out])
+    bnd = np.array([o["bound"] for o in out])
+    ratio = err / bnd
+    ok = bool(np.all(err <= bnd))
+    worst = int(np.argmax(ratio))
+    msg = (f"{len(out)} round trips of 2 x {T:g} L/U0: max error/bound = {ratio.max():.3g} "
+           f"(error {err[worst]:.3e}, bound {bnd[worst]:.3e}); finite-time Lyapunov growth "
+           f"{np.mean([o['ftle'] for o in out]):.3f} per L/U0")
+    return CheckResult("round_trip", ok, float(err[worst]), float(bnd[worst]), msg,
+                       {"errors": err.tolist(), "bounds": bnd.tolist(),
+                        "ftle": [o["ftle"] for o in out], "growth": [o["growth"] for o in out],
+                        "T": T, "tol": tol})
+
+
+# ------------------------------------------------------------------------- (c) section
+def _hist(xc: np.ndarray, yc: np.ndarray, dr: np.ndarray, member: np.ndarray, n_members: int,
+          bins: int) -> np.ndarray:
+    """Per-member counts ``(n_members, bins * bins * 2)`` over ``[-1, 1)^2 x {-1, +1}``."""
+    ix = np.clip(((xc + 1.0) * 0.5 * bins).astype(np.int64), 0, bins - 1)
+    iy = np.clip(((yc + 1.0) * 0.5 * bins).astype(np.int64), 0, bins - 1)
+    idd = (dr > 0).astype(np.int64)
+    flat = (ix * bins + iy) * 2 + idd
+    out = np.zeros((n_members, bins * bins * 2))
+    np.add.at(out, (member, flat), 1.0)
+    return out
+
+
+def _swap_bins(h: np.ndarray, bins: int) -> np.ndarray:
+    """Counts of the swap image ``(x, y) -> (y, x)``: the bin grid is swap-symmetric."""
+    return h.reshape(-1, bins, bins, 2).transpose(0, 2, 1, 3).reshape(h.shape)
+
+
+def _chi2_distance(a: np.ndarray, b: np.ndarray) -> float:
+    pa, pb = a / max(a.sum(), 1.0), b / max(b.sum(), 1.0)
+    s = pa + pb
+    m = s > 0
+    return float(np.sum((pa[m] - pb[m]) ** 2 / s[m]))
+
+
+def _section_coords(W: float, ds: Any, inv: Involution | None) -> tuple[np.ndarray, ...]:
+    z = np.stack([ds["x"].values, ds["y"].values, ds["theta"].values], axis=-1)
+    if inv is not None:
+        z = inv.apply(z)
+    from chaosfil.chaos.poincare import to_cell
+
+    return to_cell(z[:, 0], W), to_cell(z[:, 1], W), ds["direction"].values, ds["member"].values
+
+
+def _section_check(flow: StreamFunction, inv: Involution, angle: float, T: float, n: int,
+                   mode: str, tol: float, method: str, n_nodes: int | None, bins: int,
+                   alpha: float, n_perm: int, rng: np.random.Generator, workers: int,
+                   W: float) -> CheckResult:
+    from chaosfil.scene import RandomIC
+
+    # the section must be G-invariant: theta = angle (mod pi) maps onto itself
+    probe = inv.apply(np.array([[0.1, 0.2, angle], [0.3, -0.2, angle + math.pi]]))
+    dev = np.abs(np.remainder(probe[:, 2] - angle + math.pi / 2, math.pi) - math.pi / 2)
+    if dev.max() > 1e-12:
+        raise ValueError(f"angle={angle!r}: the section theta = angle (mod pi) is not mapped "
+                         f"onto itself by {inv.name}; use an invariant angle (pi/4 for G)")
+    box = (-W, W, -W, W)
+    icA = RandomIC(n, seed=int(rng.integers(2**31)), box=box).states(flow)
+    kw = dict(angle=angle, tol=tol, method=method, n_nodes=n_nodes, workers=workers)
+    dsA = section_crossings(flow, icA, T, **kw)
+    xa, ya, da, ma = _section_coords(W, dsA, None)
+    hA = _hist(xa, ya, da, ma, n, bins)
+    if mode == "reversed":
+        icB = RandomIC(n, seed=int(rng.integers(2**31)), box=box).states(flow)
+        dsB = section_crossings(flow, icB, -T, **kw)
+        xb, yb, db, mb = _section_coords(W, dsB, inv)
+        # image orbit Z'(t') = G Z(-t'): its dtheta'/dt' equals the physical dtheta/dt of the
+        # backward crossing (the `direction` variable), so directions carry over unchanged
+        hB = _hist(xb, yb, db, mb, n, bins)
+        pooled = np.concatenate([hA, hB])
+        stat = _chi2_distance(hA.sum(0), hB.sum(0))
+        null = np.empty(n_perm)
+        for i in range(n_perm):
+            p = rng.permutation(2 * n)
+            null[i] = _chi2_distance(pooled[p[:n]].sum(0), pooled[p[n:]].sum(0))
+        counts = (int(hA.sum()), int(hB.sum()))
+    elif mode == "self":
+        hG = _swap_bins(hA, bins) if inv is SWAP else _hist(
+            *_section_coords(W, dsA, inv)[:2], da, ma, n, bins)
+        stat = _chi2_distance(hA.sum(0), hG.sum(0))
+        null = np.empty(n_perm)
+        for i in range(n_perm):
+            f = rng.random(n) < 0.5
+            a = np.where(f[:, None], hG, hA).sum(0)
+            b = np.where(f[:, None], hA, hG).sum(0)
+            null[i] = _chi2_distance(a, b)
+        counts = (int(hA.sum()), int(hG.sum()))
+    else:
+        raise ValueError(f"section_mode must be 'reversed' or 'self', got {mode!r}")
+    p_value = (1.0 + float(np.sum(null >= stat))) / (n_perm + 1.0)
+    ok = p_value > alpha
+    msg = (f"mode={mode}: chi-square distance {stat:.4g} of {counts[0]} vs {counts[1]} crossings "
+           f"({n} members each, T = {T:g}); permutation p = {p_value:.3g} "
+           f"{'>' if ok else '<='} alpha = {alpha:g}")
+    return CheckResult("section", ok, p_value, alpha, msg,
+                       {"statistic": stat, "null_median": float(np.median(null)),
+                        "crossings": counts, "mode": mode, "bins": bins})
+
+
+# ---------------------------------------------------------------------------- public
+def check_reversibility(flow_or_scene: StreamFunction | Scene, involution: Involution | None = None,
+                        *, checks: Sequence[str] = ("identity", "round_trip", "section"),
+                        method: str | None = None, n_nodes: int | None = None,
+                        tol: float = 1e-13, ic: Any = None, n_round_trips: int = 4,
+                        t_round_trip: float = 10.0, angle: float = math.pi / 4,
+                        section_mode: str = "reversed", n_section: int = 32,
+                        t_section: float = 200.0, section_tol: float = 1e-10, bins: int = 8,
+                        alpha: float = 0.01, n_permutations: int = 999,
+                        cell: float | None = None, seed: int = 0,
+                        workers: int = 2) -> ReversibilityResult:
+    """Check the reversal symmetry ``(t, Z) -> (-t, G Z)`` of the rigid-filament model.
+
+    Call form: ``check_reversibility(flow_or_scene, involution=SWAP; ...) -> result`` with
+    ``result.passed`` and ``result["identity" | "round_trip" | "section"]``.
+
+    Parameters
+    ----------
+    flow_or_scene
+        A :class:`~chaosfil.flows.StreamFunction` or a rigid-filament
+        :class:`~chaosfil.scene.Scene` (its flow, model and initial states are used).
+    involution = None
+        An :class:`Involution`; ``None`` is the paper's ``G`` (:data:`SWAP`).
+    checks = ("identity", "round_trip", "section")
+        Which checks to run.
+    method = None, n_nodes = None
+        The model (``"auto"``, ``"closed"``, ``"quadrature"``); ``None``: the scene's filament,
+        or ``"auto"``.
+    tol = 1e-13
+        heyoka tolerance of the round trips (the bound scales with it).
+    ic = None
+        Round-trip initial states ``(N, 3)`` (units L, rad); ``None``: the scene's first
+        ``n_round_trips`` states, or random states in the cell.
+    n_round_trips = 4, t_round_trip = 10.0
+        Number of round trips and the duration ``T`` of each leg (units L/U0).
+    angle = pi/4
+        Section angle; the section must be mapped onto itself by the involution.
+    section_mode = "reversed"
+        ``"reversed"`` (forward ensemble vs G-image of a backward ensemble; exact) or ``"self"``
+        (forward section vs its own G-image; approximate when ``div F != 0``).
+    n_section = 32, t_section = 200.0, section_tol = 1e-10
+        Members per ensemble, their duration (L/U0) and tolerance.
+    bins = 8
+        Bins per axis of the fundamental cell (units of W) for the chi-square distance.
+    alpha = 0.01, n_permutations = 999
+        Significance level and permutation count of the section test.
+    cell = None
+        Half-side ``W`` (units L) of the square ``[-W, W)^2`` that holds the random initial
+        states and into which crossings are folded for binning; ``None``: ``flow.W`` of a
+        :class:`~chaosfil.flows.CellularFlow` (required for other flows). Use the flow's true
+        period: folding a flow with another period washes out differences (less power).
+    seed = 0
+        Seed of the random states and permutations.
+    workers = 2
+        Threads for the section ensembles.
+
+    Returns
+    -------
+    ReversibilityResult
+        ``checks`` maps each name to a :class:`CheckResult` (``passed``, ``value``, ``bound``,
+        ``message``, ``details``); ``passed`` is their conjunction.
+
+    Raises
+    ------
+    ValueError
+        For invalid arguments, a flexible filament, an ``involution`` whose numeric and
+        symbolic forms disagree or that is not an involution.
+    """
+    if isinstance(flow_or_scene, Scene):
+        if not flow_or_scene.is_rigid:
+            raise ValueError("check_reversibility needs a rigid filament scene")
+        flow = flow_or_scene.flow
+        method = method or flow_or_scene.filament.method
+        n_nodes = n_nodes if n_nodes is not None else flow_or_scene.filament.n_nodes
+        if ic is None:
+            ic = flow_or_scene.initial_states()[:n_round_trips]
+    elif isinstance(flow_or_scene, StreamFunction):
+        flow = flow_or_scene
+    else:
+        raise ValueError(f"flow_or_scene must be a StreamFunction or Scene, got "
+                         f"{type(flow_or_scene).__name__}")
+    inv = SWAP if involution is None else involution
+    if not isinstance(inv, Involution):
+        raise ValueError(f"involution must be a chaosfil.chaos.symmetry.Involution, got "
+                         f"{type(inv).__name__}")
+    known = ("identity", "round_trip", "section")
+    if isinstance(checks, str) or not checks or any(c not in known for c in checks):
+        raise ValueError(f"checks must be a non-empty list from {known}, got {checks!r}")
+    if section_mode not in ("reversed", "self"):
+        raise ValueError(f"section_mode must be 'reversed' or 'self', got {section_mode!r}")
+    tol, angle = _finite("tol", tol), _finite("angle", angle)
+    if not 0 < tol <= 1e-2:
+        raise ValueError(f"tol must be in (0, 1e-2], got {tol!r}")
+    t_round_trip = _finite("t_round_trip", t_round_trip)
+    t_section = _finite("t_section", t_section)
+    if t_round_trip <= 0 or t_section <= 0:
+        raise ValueError("t_round_trip and t_section must be > 0 (units L/U0), got "
+                         f"{t_round_trip!r}, {t_section!r}")
+    alpha = _finite("alpha", alpha)
+    if not 0 < alpha < 1:
+        raise ValueError(f"alpha must be in (0, 1), got {alpha!r}")
+    n_round_trips = _opt_int("n_round_trips", n_round_trips)
+    n_section = _opt_int("n_section", n_section, 2)
+    bins = _opt_int("bins", bins, 1)
+    n_permutations = _opt_int("n_permutations", n_permutations, 19)
+    method = method or "auto"
+    m = resolve_method(flow, method)  # type: ignore[arg-type]
+    n = 0 if m == "closed" else (int(n_nodes) if n_nodes is not None else nodes_for(flow, tol))
+    rng = np.random.default_rng(seed)
+    if cell is not None:
+        W = _finite("cell", cell)
+        if W <= 0:
+            raise ValueError(f"cell must be > 0 (units L), got {cell!r}")
+    elif isinstance(flow, CellularFlow):
+        W = flow.W
+    elif "section" in checks or ic is None:
+        raise ValueError("cell (half-side W of the fundamental square, units L) is required "
+                         f"for a flow other than CellularFlow, got None for {flow!r}")
+    else:
+        W = 1.0
+    _validate_involution(inv, rng)
+    if ic is None:
+        ic = np.c_[rng.uniform(-W, W, (n_round_trips, 2)), rng.uniform(0, 2 * math.pi,
+                                                                       n_round_trips)]
+    ics = np.atleast_2d(np.asarray(ic, dtype=float))
+    if ics.shape[1] != 3 or not np.all(np.isfinite(ics)):
+        raise ValueError(f"ic must be finite states of shape (N, 3), got shape {ics.shape}")
+    out: dict[str, CheckResult] = {}
+    if "identity" in checks:
+        out["identity"] = _identity_check(flow, inv, m, n_nodes, tol, rng)
+    if "round_trip" in checks:
+        out["round_trip"] = _round_trip_check(flow, inv, ics, t_round_trip, m, n, tol)
+    if "section" in checks:
+        out["section"] = _section_check(flow, inv, angle, t_section, n_section, section_mode,
+                                        _finite("section_tol", section_tol), m, n_nodes, bins,
+                                        alpha, n_permutations, rng, workers, W)
+    return ReversibilityResult(inv.name, {"flow": repr(flow), "method": m, "n_nodes": n}, out)
+
+
+def _validate_involution(inv: Involution, rng: np.random.Generator) -> None:
+    """The numeric and symbolic forms must agree and square to the identity (mod 2 pi)."""
+    z = np.c_[rng.uniform(-2, 2, (5, 2)), rng.uniform(0, 2 * math.pi, 5)]
+    try:
+        gz = np.asarray(inv.apply(z.copy()), dtype=float)
+        ggz = np.asarray(inv.apply(gz.copy()), dtype=float)
+    except Exception as e:  # user callable
+        raise ValueError(f"involution.apply failed on a (5, 3) array: {e}") from None
+    if gz.shape != z.shape:
+        raise ValueError(f"involution.apply must map (N, 3) to (N, 3), got {gz.shape}")
+    if _distance(ggz, z) > 1e-12:
+        raise ValueError(f"involution {inv.name!r} is not an involution: G(G(Z)) != Z")
+    f = sp.lambdify((X, Y, THETA), list(inv.symbolic(X, Y, THETA)), "numpy")
+    sym = np.array([np.broadcast_to(np.asarray(v, float), (5,)) for v in f(*z.T)]).T
+    if _distance(sym, gz) > 1e-12:
+        raise ValueError(f"involution {inv.name!r}: apply and symbolic disagree "
+                         f"(max difference {_distance(sym, gz):.3g})")
