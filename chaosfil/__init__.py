@@ -5,13 +5,15 @@ structures moving across cellular vortical flows". Units: lengths on the filamen
 velocities on U0, time on L/U0, angles in radians.
 
 Public API: flows (:class:`CellularFlow`, :class:`StreamFunction`), the rigid field
-(:func:`rigid_rhs`), scenes (:class:`Scene`, :class:`Rigid`, :class:`RandomIC`, :func:`run`)
+(:func:`rigid_rhs`), scenes (:class:`Scene`, :class:`Rigid`, :class:`Flexible`,
+:class:`RandomIC`, :func:`run`)
 result I/O (:func:`write_netcdf`, :func:`read_netcdf`), transport statistics (:func:`msd`,
 :func:`msd_exponent`, :func:`turning_points`, :func:`step_lengths`, :func:`fit_step_lengths`,
 :func:`read_tracks_csv`) and the transport-state classifier (:func:`classify`).
 """
 
 from chaosfil.classify import classify
+from chaosfil.flexible import Flexible
 from chaosfil.flows import CellularFlow, StreamFunction
 from chaosfil.results import read_netcdf, write_netcdf
 from chaosfil.rigid import rigid_rhs
@@ -29,7 +31,7 @@ from chaosfil.transport import (
 __version__ = "0.1.0"
 
 __all__ = [
-    "CellularFlow", "StreamFunction", "rigid_rhs", "Scene", "Rigid", "RandomIC", "run",
+    "CellularFlow", "StreamFunction", "rigid_rhs", "Scene", "Rigid", "Flexible", "RandomIC", "run",
     "read_netcdf", "write_netcdf", "msd", "msd_exponent", "turning_points", "step_lengths",
     "fit_step_lengths", "read_tracks_csv", "classify", "__version__",
 ]

@@ -54,9 +54,16 @@ def sample_trajectories(scene: Scene, progress: bool = False) -> xr.Dataset:
         )
     else:
         from chaosfil.flexible import simulate
+        from chaosfil.flexible.simulate import STATUS_NAMES
 
         ds = simulate(scene.flow, scene.filament, z0, scene.t_end, scene.dt_sample,
                       progress=progress)
+        # one status convention for every filament: a string per member (the solver's flag
+        # code is kept as status_code)
+        code = ds.status.values.astype(int)
+        ds = ds.rename(status="status_code")
+        ds["status"] = ("member", np.array(STATUS_NAMES)[code],
+                        {"long_name": "integration outcome"})
     if isinstance(scene.flow, CellularFlow):
         for c in ("x", "y"):
             ds[f"cell_{c}"] = (("member", "time"), cell_index(ds[c].values, scene.flow.W),

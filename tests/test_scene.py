@@ -132,3 +132,14 @@ def test_all_rigid_observables_merge_into_one_dataset():
     lam = ds.lyapunov_exponents.values
     np.testing.assert_allclose(lam.sum(axis=1), ds.div_mean.values, atol=1e-6,
                                err_msg="sum of exponents must equal the mean divergence")
+
+
+def test_flexible_scene_runs_with_the_common_schema():
+    scene = Scene(cf.CellularFlow(1.0), filament=cf.Flexible(50.0, n=31),
+                  ic=cf.RandomIC(2, seed=0), t_end=2.0, dt_sample=0.5)
+    assert Scene.from_toml(scene.to_toml()) == scene
+    ds = cf.run(scene)
+    assert ds.x.dims == ("member", "time") and ds.sizes["time"] == 5
+    assert ds.status.values.tolist() == ["ok", "ok"], ds.message.values
+    assert np.all(ds.length_error.values < 1e-12), "inextensibility must hold to round-off"
+    np.testing.assert_allclose(ds.x.values[:, 0], scene.initial_states()[:, 0], atol=1e-12)

@@ -1,0 +1,96 @@
+"""The flexible filament as a scene object: :class:`Flexible`."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+#: Supported range of the effective flexibility ``eta``.
+ETA_RANGE = (1e-3, 1e4)
+#: Supported range of the number of grid points.
+N_RANGE = (11, 2001)
+
+
+@dataclass(frozen=True)
+class Flexible:
+    """An inextensible elastic filament of unit length in a Stokes flow.
+
+    Parameters
+    ----------
+    eta
+        Effective flexibility ``eta = 8 pi mu U0 L^3 / (c B)`` (dimensionless), supported in
+        ``[1e-3, 1e4]``: small is stiff (rigid limit), large is floppy.
+    n
+        Number of grid points along the arclength ``s in [-1/2, 1/2]`` (``ds = 1/(n-1)``,
+        units L), in ``[11, 2001]``; ``n = 101`` is the paper's ``ds = 1e-2``.
+    dt
+        Time step (units L/U0), or ``None`` to choose it from the stability limits of the
+        explicit terms (see :func:`chaosfil.flexible.stability.choose_dt`). A given ``dt`` is
+        rounded down so that the sampling interval is a whole number of steps.
+    adapt
+        If true (default), a run whose ``dt`` exceeds the explicit stability limit, or that
+        produces non-finite values, redoes the offending sampling interval with ``dt`` halved
+        (and lengthens it again when allowed), reporting this in the result's ``status`` and
+        ``message``. If false, such a run is refused: ``simulate`` raises ``ValueError`` when the
+        initial state already violates the limit, and a member that violates it later is
+        stopped with status ``unstable``.
+
+    Raises
+    ------
+    ValueError
+        Naming the parameter and its allowed range.
+
+    Notes
+    -----
+    Model: ``eta (r_t - U) = (I + r_s r_s)(-r_ssss + (T r_s)_s)`` in the tangent-angle form of
+    Tornberg & Shelley (2004), *J. Comput. Phys.* 196, 8-40; see ``docs/flexible.md``.
+    """
+
+    eta: float
+    n: int = 101
+    dt: float | None = None
+    adapt: bool = True
+
+    def __post_init__(self) -> None:
+        try:
+            eta = float(self.eta)
+        except (TypeError, ValueError):
+            raise ValueError(f"eta must be a real number in [{ETA_RANGE[0]:g}, "
+                             f"{ETA_RANGE[1]:g}], got {self.eta!r}") from None
+        if not (math.isfinite(eta) and ETA_RANGE[0] <= eta <= ETA_RANGE[1]):
+            raise ValueError(f"eta must be a real number in [{ETA_RANGE[0]:g}, "
+                             f"{ETA_RANGE[1]:g}], got {self.eta!r}")
+        if isinstance(self.n, bool) or not isinstance(self.n, int | float) or \
+                self.n != int(self.n) or not N_RANGE[0] <= int(self.n) <= N_RANGE[1]:
+            raise ValueError(f"n must be an integer in [{N_RANGE[0]}, {N_RANGE[1]}], "
+                             f"got {self.n!r}")
+        if self.dt is not None:
+            try:
+                dt = float(self.dt)
+            except (TypeError, ValueError):
+                dt = math.nan
+            if not (math.isfinite(dt) and dt > 0):
+                raise ValueError(f"dt must be None or a finite number > 0 (units L/U0), "
+                                 f"got {self.dt!r}")
+            object.__setattr__(self, "dt", dt)
+        if self.adapt not in (True, False) or isinstance(self.adapt, float):
+            raise ValueError(f"adapt must be True or False, got {self.adapt!r}")
+        object.__setattr__(self, "adapt", bool(self.adapt))
+        object.__setattr__(self, "eta", eta)
+        object.__setattr__(self, "n", int(self.n))
+
+    @property
+    def ds(self) -> float:
+        """Grid spacing ``1/(n-1)`` (units L)."""
+        return 1.0 / (self.n - 1)
+
+    def to_dict(self) -> dict[str, float | int | str]:
+        """A netCDF/TOML-safe description; ``Flexible(**d)`` (without ``kind``) rebuilds it.
+
+        ``dt`` is left out when automatic (neither format has a null); ``adapt`` is 0/1.
+        """
+        d: dict[str, float | int | str] = {"kind": "flexible", "eta": self.eta, "n": self.n,
+                                           "adapt": int(self.adapt)}
+        if self.dt is not None:
+            d["dt"] = self.dt
+        return d

@@ -1,0 +1,124 @@
+"""Issue 5, item 4: stability over eta, dt limits, self-monitoring, and bad input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import xarray as xr
+from flexible_helpers import strain_flow
+
+from chaosfil.flexible import Flexible, simulate
+from chaosfil.flexible import _driver as D
+from chaosfil.flexible.operators import null_weights
+from chaosfil.flexible.stability import choose_dt, dt_limits, strain_rate_bound
+from chaosfil.flows import CellularFlow
+
+
+@pytest.mark.parametrize("eta", [1e-3, 1e-2, 1.0, 100.0, 1e3, 1e4])
+def test_whole_eta_range_stays_finite(eta):
+    """gamma = 1.2, automatic dt: finite outputs, status ok/adapted, length to rounding."""
+    ds = simulate(CellularFlow(1.2), Flexible(eta), [[0.1, 0.2, 0.7], [0.5, 0.5, 2.0]], 2.0,
+                  0.5)
+    msg = list(ds.message.values)
+    assert (ds.status.values <= 1).all(), f"eta={eta}: {msg}"
+    for v in ("x", "y", "theta", "max_tension"):
+        assert np.isfinite(ds[v].values).all(), f"eta={eta}: {v} not finite ({msg})"
+    assert (ds.length_error.values < 1e-13).all(), "length preserved"
+    # the tension never exceeds its expected scale by much (max principle, flow part)
+    a = strain_rate_bound(CellularFlow(1.2))
+    assert (ds.max_tension.values < 2 * eta * a / 16 + 100).all(), f"eta={eta}: tension scale"
+
+
+def test_automatic_dt_respects_the_limits():
+    """dt = min(1e-2, 0.5 * min(2/(3a), 16 eta / (9 (eta a / 16)^2)))."""
+    a = np.pi * 1.2
+    for eta in (1.0, 1e3, 1e4):
+        lim = min(2 / (3 * a), 16 * eta / (9 * (eta * a / 16) ** 2))
+        assert choose_dt(eta, a, 0.0) == pytest.approx(min(1e-2, 0.5 * lim)), f"eta={eta}"
+    assert dt_limits(1.0, a, 0.0)[0] == pytest.approx(2 / (3 * a)), "flow-term limit"
+
+
+def test_too_large_dt_is_adapted_with_a_message():
+    flow, fil = CellularFlow(1.2), Flexible(1e3, dt=0.05)
+    with pytest.warns(UserWarning, match="exceeds the explicit stability limit"):
+        ds = simulate(flow, fil, [[0.1, 0.2, 0.7]], 1.0, 0.1)
+    assert float(ds.dt[0]) < 0.5 * min(dt_limits(1e3, np.pi * 1.2, 0.0)) + 1e-15, "dt reduced"
+    assert int(ds.status[0]) <= 1 and np.isfinite(ds.x.values).all()
+
+
+def test_too_large_dt_is_refused_without_adapt():
+    fil = Flexible(1e3, dt=0.05, adapt=False)
+    with pytest.raises(ValueError, match=r"dt=0.05 exceeds the explicit stability limit"):
+        simulate(CellularFlow(1.2), fil, [[0.1, 0.2, 0.7]], 1.0, 0.1)
+
+
+def _kernel_run(adapt: bool, dt: float):
+    """Drive the kernel directly with a dt above the tension limit (pure strain, eta a = 1e3:
+    limit 16 eta / (9 (eta a/16)^2) = 0.455), as a mid-run violation would."""
+    flow, n, eta, dt_sample, nsamp = strain_flow(1.0), 51, 1e3, 0.6, 5
+    k = D.kernels_for(flow)
+    out = [np.zeros(nsamp + 1) for _ in range(3)]
+    shp = np.zeros((1, 1))
+    diag = np.zeros(D.N_DIAG)
+    th0 = np.pi / 2 + 1e-3 * np.linspace(-1, 1, n) ** 3
+    k["run_member"](th0, 0.0, 0.0, flow.param_values, eta, dt_sample, nsamp,
+                    round(dt_sample / dt), 6, adapt, np.ascontiguousarray(null_weights(n)),
+                    False, *out, shp, shp, shp, diag)
+    return out, diag
+
+
+def test_monitor_stops_or_adapts_a_run_past_the_limit():
+    out, diag = _kernel_run(False, 0.6)
+    assert diag[D.D_STATUS] == D.UNSTABLE, "fixed dt past the limit: stopped"
+    assert diag[D.D_REASON] == D.R_DTLIMIT, "reason: the explicit limit"
+    assert np.isnan(out[0][1:]).all() and out[0][0] == 0.0, "no samples after the stop"
+    out, diag = _kernel_run(True, 0.6)
+    assert diag[D.D_STATUS] == D.ADAPTED, "adaptive: dt reduced"
+    assert diag[D.D_DTMIN] <= 0.5 * 0.4551 and np.isfinite(out[2]).all()
+
+
+def test_messages_and_netcdf_round_trip(tmp_path):
+    ds = simulate(CellularFlow(1.0), Flexible(10.0, n=31), [[0.1, 0.1, 0.5]] * 2, 0.5, 0.25,
+                  keep_shapes=True)
+    assert list(ds.message.values) == ["ok", "ok"] and ds.attrs["success"] == 1
+    path = tmp_path / "flex.nc"
+    ds.to_netcdf(path)
+    back = xr.load_dataset(path)
+    xr.testing.assert_identical(back.drop_vars("message"), ds.drop_vars("message"))
+    assert list(back.message.values) == ["ok", "ok"], "strings survive netCDF"
+
+
+@pytest.mark.parametrize("kwargs,match", [
+    ({"eta": 0.0}, r"eta must be a real number in \[0.001, 10000\]"),
+    ({"eta": 2e4}, r"eta must be"),
+    ({"eta": float("nan")}, r"eta must be"),
+    ({"eta": 1.0, "n": 5}, r"n must be an integer in \[11, 2001\]"),
+    ({"eta": 1.0, "n": 50.5}, r"n must be an integer"),
+    ({"eta": 1.0, "dt": -1e-3}, r"dt must be None or a finite number > 0"),
+    ({"eta": 1.0, "adapt": "yes"}, r"adapt must be True or False"),
+])
+def test_bad_filament(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        Flexible(**kwargs)
+
+
+@pytest.mark.parametrize("args,match", [
+    (([[0, 0]], 1.0, 0.1), r"ic must have shape \(N, 3\)"),
+    (([[0, 0, np.nan]], 1.0, 0.1), r"ic must be finite"),
+    (([[0, 0, 0]], -1.0, 0.1), r"t_end must be a finite number > 0"),
+    (([[0, 0, 0]], 1.0, 0.3), r"whole multiple of dt_sample"),
+    (([[0, 0, 0]], 1.0, 2.0), r"dt_sample must be in \(0, t_end\]"),
+])
+def test_bad_simulate_input(args, match):
+    with pytest.raises(ValueError, match=match):
+        simulate(CellularFlow(1.0), Flexible(1.0, n=21), *args)
+
+
+def test_bad_shape_and_types():
+    with pytest.raises(ValueError, match=r"theta0 must be finite with shape \(21,\)"):
+        simulate(CellularFlow(1.0), Flexible(1.0, n=21), [[0, 0, 0]], 1.0, 0.5,
+                 theta0=np.zeros(20))
+    with pytest.raises(ValueError, match="filament must be"):
+        simulate(CellularFlow(1.0), 1.0, [[0, 0, 0]], 1.0, 0.5)
+    with pytest.raises(ValueError, match="flow must be"):
+        simulate("cellular", Flexible(1.0), [[0, 0, 0]], 1.0, 0.5)
