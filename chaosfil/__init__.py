@@ -9,12 +9,17 @@ Public API: flows (:class:`CellularFlow`, :class:`StreamFunction`), the rigid fi
 :class:`RandomIC`, :func:`run`)
 result I/O (:func:`write_netcdf`, :func:`read_netcdf`), transport statistics (:func:`msd`,
 :func:`msd_exponent`, :func:`turning_points`, :func:`step_lengths`, :func:`fit_step_lengths`,
-:func:`read_tracks_csv`) and the transport-state classifier (:func:`classify`).
+:func:`read_tracks_csv`), the transport-state classifier (:func:`classify`), ensembles
+(:func:`run_ensemble`, :func:`open_ensemble`, :func:`sweep`), the (gamma, eta) phase diagram
+(:func:`phase_diagram`) and dispersal histograms (:func:`dispersal`).
 """
 
 from chaosfil.classify import classify
+from chaosfil.dispersal import dispersal
+from chaosfil.ensemble import open_ensemble, run_ensemble, sweep
 from chaosfil.flexible import Flexible
 from chaosfil.flows import CellularFlow, StreamFunction
+from chaosfil.phase_diagram import phase_diagram
 from chaosfil.results import read_netcdf, write_netcdf
 from chaosfil.rigid import rigid_rhs
 from chaosfil.runner import run
@@ -33,5 +38,6 @@ __version__ = "0.1.0"
 __all__ = [
     "CellularFlow", "StreamFunction", "rigid_rhs", "Scene", "Rigid", "Flexible", "RandomIC", "run",
     "read_netcdf", "write_netcdf", "msd", "msd_exponent", "turning_points", "step_lengths",
-    "fit_step_lengths", "read_tracks_csv", "classify", "__version__",
+    "fit_step_lengths", "read_tracks_csv", "classify", "run_ensemble", "open_ensemble", "sweep",
+    "dispersal", "phase_diagram", "__version__",
 ]

@@ -97,9 +97,9 @@ def _closed_form_field(flow: CellularFlow, x: Any, y: Any, th: Any) -> list[Any]
     h = (hy.cos(dm) * sa - hy.cos(dp) * sb) / (2.0 * k)
     h_x = (hy.sin(dp) * sb - hy.sin(dm) * sa) * 0.5
     h_y = (hy.sin(dm) * sa + hy.sin(dp) * sb) * 0.5
-    phi_p = flow.heyoka_phi(x + 0.5 * c, y + 0.5 * s)
-    phi_m = flow.heyoka_phi(x - 0.5 * c, y - 0.5 * s)
-    return [h_y, -h_x, 12.0 * h - 6.0 * (phi_p + phi_m)]
+    # Phi(r(1/2)) + Phi(r(-1/2)) by product-to-sum, reusing the arguments of H
+    ends = (hy.cos(dm) * hy.cos(0.5 * k * (c - s)) - hy.cos(dp) * hy.cos(0.5 * k * (c + s))) / k
+    return [h_y, -h_x, 12.0 * h - 6.0 * ends]
 
 
 def _quadrature_field(flow: StreamFunction, x: Any, y: Any, th: Any, n: int) -> list[Any]:
@@ -315,7 +315,7 @@ def integrate(flow: StreamFunction, ic: np.ndarray, times: np.ndarray, tol: floa
     n = 0 if m == "closed" else (int(n_nodes) if n_nodes is not None else nodes_for(flow, tol))
     ic = np.asarray(ic, dtype=float)
     nmem = ic.shape[0]
-    scalar = fp_type is not float or nmem == 1
+    scalar = fp_type is not float  # one member still runs in a (padded) batch: same bits
     batch = 1 if scalar else int(hy.recommended_simd_size())
     # internal sampling so that theta moves by < pi/2 between points: exact unwrapping
     dt_out = float(np.max(np.diff(times))) if times.size > 1 else 1.0

@@ -97,18 +97,23 @@ class RandomIC:
                                  f"x_min < x_max and y_min < y_max; got {self.box!r}")
             object.__setattr__(self, "box", b)
 
-    def states(self, flow: StreamFunction) -> np.ndarray:
-        """The ``(n, 3)`` initial states for ``flow``."""
+    def states(self, flow: StreamFunction, start: int = 0, stop: int | None = None) -> np.ndarray:
+        """The initial states of members ``start..stop-1`` (default all ``n``), shape
+        ``(stop - start, 3)``; member ``i`` depends only on ``(seed, i)``."""
+        stop = self.n if stop is None else stop
+        if not 0 <= start <= stop <= self.n:
+            raise ValueError(f"member range must satisfy 0 <= start <= stop <= n={self.n}; got "
+                             f"({start}, {stop})")
         if self.box is not None:
             x0, x1, y0, y1 = self.box
         elif isinstance(flow, CellularFlow):
             x0, x1, y0, y1 = -flow.W, flow.W, -flow.W, flow.W
         else:
             raise ValueError("ic.box is required for a flow other than CellularFlow")
-        out = np.empty((self.n, 3))
-        for i in range(self.n):
+        out = np.empty((stop - start, 3))
+        for k, i in enumerate(range(start, stop)):
             u = np.random.default_rng([int(self.seed), i]).random(3)
-            out[i] = (x0 + (x1 - x0) * u[0], y0 + (y1 - y0) * u[1], 2 * math.pi * u[2])
+            out[k] = (x0 + (x1 - x0) * u[0], y0 + (y1 - y0) * u[1], 2 * math.pi * u[2])
         return out
 
     def to_dict(self) -> dict[str, Any]:

@@ -1,0 +1,572 @@
+"""Dispersal of many rigid filaments (Hu et al. 2022, Fig. 4) as streaming histograms.
+
+:func:`dispersal` integrates ``n`` rigid filaments started uniformly in the unit cell
+``[-W, W]^2`` at the origin with ``theta`` uniform in ``[0, 2 pi)``
+(:class:`~chaosfil.scene.RandomIC`, so member ``i`` is the same filament whatever ``n``,
+``chunk`` or ``workers``) and keeps, at each snapshot time, only a 2-D histogram of the
+centre of mass and its power sums: no trajectory is stored. The analyses work on that result:
+
+- :func:`diagonal_profile` — the PDF along the diagonals ``d_1`` (Fig. 4d);
+- :func:`fit_levy_walk` — Eq. 5, ``P(d1, t) ∝ (1 - d1/(c t))^(-1/beta) L_beta^sigma(d1)``;
+- :func:`isotropy` — covariance isotropy, Gaussianity and ``Var ∝ t`` (Fig. 4c);
+- :func:`compare_histograms`, :func:`symmetry_test` — two-sample chi-square tests on counts;
+- :func:`angular_mass` — mass along the diagonals and the axes relative to isotropy.
+
+Units: time in L/U0; positions of the result (bin edges, centres, moments) in units of
+``W = 1/gamma`` (the vortex side), as in the paper's figure.
+
+Method: the closed-form rigid field (``method="closed"``, exact for the unperturbed cellular
+flow) in heyoka SIMD batch integrators from :data:`chaosfil.rigid.INTEGRATORS`, with
+``hy.callback.angle_reducer`` as the step callback so theta stays in ``[0, 2 pi)`` and the
+error control stays absolute in theta; batches run on ``workers`` threads (heyoka releases
+the GIL). Every lane of a batch integrator has its own step size, so a member's result does
+not depend on which batch or thread it ran in.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import time
+from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from chaosfil._progress import progress_bar
+from chaosfil.flows import CellularFlow
+from chaosfil.results import provenance
+from chaosfil.rigid import INTEGRATORS
+from chaosfil.scene import RandomIC
+
+__all__ = ["dispersal", "diagonal_profile", "fit_levy_walk", "isotropy",
+           "compare_histograms", "symmetry_test", "coarsen", "angular_mass", "MOMENTS",
+           "DEFAULT_TOL"]
+
+#: Power sums kept per snapshot: sum over members of x^a y^b (x, y in units of W).
+MOMENTS: tuple[str, ...] = ("1", "x", "y", "xx", "yy", "xy", "xxxx", "yyyy", "xxyy")
+_POWERS = {m: (m.count("x"), m.count("y")) for m in MOMENTS}
+
+#: Default tolerance: chosen by ``benchmarks/dispersal.py`` (PDFs unchanged at 1e-6, 1e-9).
+DEFAULT_TOL = 1e-3
+
+
+# ----------------------------------------------------------------------------- validation
+def _check_int(name: str, value: Any, low: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low:
+        raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
+    return int(value)
+
+
+def _check_pos(name: str, value: Any) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, got {value!r}") from None
+    if not math.isfinite(v) or v <= 0:
+        raise ValueError(f"{name} must be finite and > 0, got {value!r}")
+    return v
+
+
+def _snapshot_times(times: Sequence[float], t_end: float) -> np.ndarray:
+    try:
+        t = np.unique(np.append(np.asarray(times, dtype=float).ravel(), t_end))
+    except (TypeError, ValueError):
+        raise ValueError(f"times must be a sequence of numbers, got {times!r}") from None
+    if not np.all(np.isfinite(t)) or t[0] <= 0 or t[-1] > t_end:
+        raise ValueError(f"times must be finite and in (0, t_end={t_end:g}], got {times!r}")
+    return t
+
+
+def _bin_edges(bins: Any, gamma: float, t_end: float) -> np.ndarray:
+    """Bin edges in units of W: a width (float) over the reachable square, or explicit edges.
+
+    ``|v_c| <= max|U| = 1``, so no filament gets farther than ``t_end`` (L) = ``gamma t_end``
+    (W) from its start in ``[-W, W]^2``: the default range holds every member.
+    """
+    if np.ndim(bins) == 0:
+        width = _check_pos("bins", bins)
+        nhalf = 8 * math.ceil((gamma * t_end + 1.0) / width / 8)  # so coarsen(2, 4, 8) stays
+        edges = np.linspace(-nhalf * width, nhalf * width, 2 * nhalf + 1)  # symmetric
+    else:
+        edges = np.asarray(bins, dtype=float)
+        if edges.ndim != 1 or edges.size < 2 or not np.all(np.isfinite(edges)) or \
+                np.any(np.diff(edges) <= 0):
+            raise ValueError("bins must be a bin width (> 0, units W) or a 1-D strictly "
+                             f"increasing array of >= 2 finite edges; got {bins!r}")
+    return edges
+
+
+# ------------------------------------------------------------------------------- kernels
+class _Accumulator:
+    """Streaming 2-D histograms and power sums, per snapshot time."""
+
+    def __init__(self, edges: np.ndarray, n_times: int) -> None:
+        self.edges = edges
+        nb = edges.size - 1
+        self.counts = np.zeros((n_times, nb, nb), dtype=np.int64)
+        self.outside = np.zeros(n_times, dtype=np.int64)
+        self.sums = np.zeros((n_times, len(MOMENTS)))
+
+    def add(self, pos: np.ndarray) -> None:
+        """Add positions ``pos (m, T, 2)`` in units of W (non-finite rows are skipped)."""
+        nb = self.edges.size - 1
+        for j in range(pos.shape[1]):
+            x, y = pos[:, j, 0], pos[:, j, 1]
+            ok = np.isfinite(x) & np.isfinite(y)
+            x, y = x[ok], y[ok]
+            ix = np.searchsorted(self.edges, x, side="right") - 1
+            iy = np.searchsorted(self.edges, y, side="right") - 1
+            inside = (ix >= 0) & (ix < nb) & (iy >= 0) & (iy < nb)
+            self.outside[j] += int(np.count_nonzero(~inside))
+            flat = ix[inside] * nb + iy[inside]
+            self.counts[j] += np.bincount(flat, minlength=nb * nb).reshape(nb, nb)
+            for k, m in enumerate(MOMENTS):
+                a, b = _POWERS[m]
+                self.sums[j, k] += float(np.sum(x ** a * y ** b))
+
+
+def _run_batches(ta: Any, z0: np.ndarray, times: np.ndarray, gamma: float, which: range,
+                 batch: int, out: np.ndarray) -> int:
+    """Propagate batches ``which`` of ``z0 (m, 3)`` with integrator ``ta``; write CoM (L) into
+    ``out (m, T, 2)`` (NaN for a failed member). Returns the step count (max over lanes)."""
+    import heyoka as hy
+
+    reducer = hy.callback.angle_reducer([hy.expression("theta")])
+    m, steps = z0.shape[0], 0
+    for b in which:
+        idx = np.minimum(np.arange(b * batch, (b + 1) * batch), m - 1)  # pad with the last
+        ta.set_time(np.zeros(batch))
+        ta.state[:] = z0[idx].T
+        ta.pars[:] = gamma
+        good = np.ones(batch, dtype=bool)
+        for j, t in enumerate(times):
+            ta.propagate_until(float(t), callback=reducer)
+            res = ta.propagate_res
+            good &= np.array([r[0] == hy.taylor_outcome.time_limit for r in res])
+            steps += max(int(r[3]) for r in res)
+            xy = ta.state[:2].T.copy()
+            xy[~(good & np.all(np.isfinite(xy), axis=1))] = np.nan
+            k = min(batch, m - b * batch)
+            out[b * batch:b * batch + k, j] = xy[:k]
+            if not good.any():
+                out[b * batch:b * batch + k, j + 1:] = np.nan
+                break
+    return steps
+
+
+# ------------------------------------------------------------------------------ public API
+def dispersal(gamma: float, n: int = 10**6, t_end: float = 500.0,
+              times: Sequence[float] = (250.0, 500.0), bins: Any = 1.0,
+              tol: float = DEFAULT_TOL, chunk: int = 2**16, seed: int = 0,
+              batch: int | None = None, workers: int = 2, progress: bool = True) -> xr.Dataset:
+    """Streaming 2-D histograms ``P(x, y, t)`` of ``n`` rigid filaments (Fig. 4).
+
+    Parameters
+    ----------
+    gamma
+        ``L/W`` of the cellular flow (> 0).
+    n
+        Number of filaments (>= 1); members uniform in ``[-W, W]^2``, theta uniform in
+        ``[0, 2 pi)``, member ``i`` drawn from ``default_rng([seed, i])`` (:class:`RandomIC`).
+    t_end
+        Final time (L/U0, > 0); always a snapshot.
+    times
+        Snapshot times (L/U0) in ``(0, t_end]``; default ``(250, 500)`` as in Fig. 4d.
+    bins
+        Bin width in units of W (default 1 W, edges on the vortex boundaries ``x = k W``)
+        over ``[-R, R]^2`` with ``R >= gamma t_end + 1`` (every member fits, since
+        ``|v_c| <= 1``; ``R/width`` is rounded up to a multiple of 8 so that :func:`coarsen`
+        by 2, 4, 8 keeps the edges symmetric), or explicit increasing edges (units W) for both
+        axes.
+    tol
+        heyoka tolerance (default :data:`DEFAULT_TOL`; see ``docs/accuracy.md``, section
+        "dispersal", for the evidence that the PDFs do not change at tighter tolerance).
+    chunk
+        Members integrated between histogram updates (memory ``~ 48 chunk len(times)`` bytes).
+    seed
+        Seed of the initial conditions (>= 0).
+    batch
+        SIMD batch size; default ``2 * hy.recommended_simd_size()`` (8 here, measured 30 %
+        faster than 4 on this AVX-512 machine).
+    workers
+        Threads over batches (>= 1); default 2, both cores.
+    progress
+        Show a tqdm bar over chunks.
+
+    Returns
+    -------
+    xarray.Dataset
+        ``counts (time, x, y)`` int64 and ``density (time, x, y)`` (1/W^2, normalised by
+        ``n``), coordinates ``x, y`` (bin centres, W) and ``time`` (L/U0), ``x_edges`` and
+        ``y_edges`` (W), ``outside (time)`` (members beyond the edges), ``failed (time)``
+        (members whose integration failed; excluded), ``moments (time, moment)`` (sums of
+        ``x^a y^b`` over members in units of W^(a+b), ``moment`` in :data:`MOMENTS`) and
+        attrs ``gamma, n, seed, tol, method, batch, steps, wall_seconds, cpu_seconds`` plus
+        provenance. ``counts.sum() + outside + failed == n`` at every time.
+
+    Raises
+    ------
+    ValueError
+        For a bad parameter, naming it.
+    """
+    gamma = _check_pos("gamma", gamma)
+    n = _check_int("n", n, 1)
+    t_end = _check_pos("t_end", t_end)
+    tol = _check_pos("tol", tol)
+    if tol > 1e-2:
+        raise ValueError(f"tol must be in (0, 1e-2], got {tol!r}")
+    chunk = _check_int("chunk", chunk, 1)
+    seed = _check_int("seed", seed, 0)
+    workers = _check_int("workers", workers, 1)
+    t = _snapshot_times(times, t_end)
+    edges = _bin_edges(bins, gamma, t_end)
+
+    import heyoka as hy
+
+    batch = 2 * int(hy.recommended_simd_size()) if batch is None else _check_int("batch", batch, 1)
+    flow = CellularFlow(gamma)
+    wall0, cpu0 = time.perf_counter(), time.process_time()
+    z0_all = RandomIC(n, seed).states(flow)
+    ic_seconds = time.perf_counter() - wall0
+    template = INTEGRATORS.get(flow, "closed", 0, tol, batch)
+    tas = [copy.deepcopy(template) for _ in range(workers)]
+    acc = _Accumulator(edges, t.size)
+    failed = np.zeros(t.size, dtype=np.int64)
+    steps = 0
+    starts = range(0, n, chunk)
+    with ThreadPoolExecutor(max_workers=workers) as pool, \
+            progress_bar(len(starts), f"dispersal gamma={gamma:g}", progress) as bar:
+        for s in starts:
+            z0 = z0_all[s:s + chunk]
+            out = np.empty((z0.shape[0], t.size, 2))
+            nbat = -(-z0.shape[0] // batch)
+            jobs = [pool.submit(_run_batches, tas[w], z0, t, gamma, range(w, nbat, workers),
+                                batch, out) for w in range(workers)]
+            steps += sum(j.result() for j in jobs)
+            failed += np.count_nonzero(~np.all(np.isfinite(out), axis=2), axis=0)
+            acc.add(out / flow.W)
+            bar.update(1)
+    return _build(acc, failed, t, gamma, n, seed, tol, batch, steps,
+                  time.perf_counter() - wall0, time.process_time() - cpu0, ic_seconds)
+
+
+def _build(acc: _Accumulator, failed: np.ndarray, t: np.ndarray, gamma: float, n: int,
+           seed: int, tol: float, batch: int, steps: int, wall: float, cpu: float,
+           ic_seconds: float) -> xr.Dataset:
+    e = acc.edges
+    centres = 0.5 * (e[1:] + e[:-1])
+    area = np.outer(np.diff(e), np.diff(e))
+    ds = xr.Dataset(
+        {
+            "counts": (("time", "x", "y"), acc.counts, {"long_name": "filaments per bin"}),
+            "density": (("time", "x", "y"), acc.counts / (n * area),
+                        {"units": "1/W^2", "long_name": "P(x, y, t), normalised by n"}),
+            "x_edges": ("x_edge", e, {"units": "W", "long_name": "bin edges in x"}),
+            "y_edges": ("y_edge", e.copy(), {"units": "W", "long_name": "bin edges in y"}),
+            "outside": ("time", acc.outside, {"long_name": "filaments beyond the bin edges"}),
+            "failed": ("time", failed, {"long_name": "filaments whose integration failed"}),
+            "moments": (("time", "moment"), acc.sums,
+                        {"units": "W^(a+b)", "long_name": "sum over filaments of x^a y^b"}),
+        },
+        coords={
+            "time": ("time", t, {"units": "L/U0", "long_name": "time"}),
+            "x": ("x", centres, {"units": "W", "long_name": "CoM x (bin centre)"}),
+            "y": ("y", centres.copy(), {"units": "W", "long_name": "CoM y (bin centre)"}),
+            "moment": ("moment", list(MOMENTS), {"long_name": "monomial x^a y^b"}),
+        },
+        attrs={"gamma": gamma, "n": n, "seed": seed, "tol": tol, "method": "closed",
+               "batch": batch, "steps": steps, "wall_seconds": wall, "cpu_seconds": cpu,
+               "ic_seconds": ic_seconds, "ic": "uniform in [-W, W]^2, theta in [0, 2 pi)"},
+    )
+    ds.attrs.update(provenance())
+    return ds
+
+
+# ------------------------------------------------------------------------------ analyses
+def coarsen(ds: xr.Dataset, factor: int) -> xr.Dataset:
+    """Merge ``factor x factor`` bins (counts summed, density recomputed; the edge count
+    minus one must be a multiple of ``factor``)."""
+    factor = _check_int("factor", factor, 1)
+    nb = ds.sizes["x"]
+    if nb % factor:
+        raise ValueError(f"factor must divide the number of bins ({nb}), got {factor}")
+    counts = ds["counts"].coarsen(x=factor, y=factor).sum()
+    e = ds["x_edges"].values[::factor]
+    centres = 0.5 * (e[1:] + e[:-1])
+    counts = counts.assign_coords(x=centres, y=centres)
+    area = np.outer(np.diff(e), np.diff(e))
+    out = ds.drop_vars(["counts", "density", "x_edges", "y_edges", "x", "y"])
+    out["counts"] = counts
+    out["density"] = counts / (ds.attrs["n"] * area)
+    out["x_edges"] = ("x_edge", e)
+    out["y_edges"] = ("y_edge", e.copy())
+    for c in ("x", "y"):
+        out[c].attrs.update(ds[c].attrs)
+    return out
+
+
+def _chi2(a: np.ndarray, b: np.ndarray, min_count: int) -> dict[str, float]:
+    """Two-sample chi-square for Poisson counts of equal totals, bins with ``a + b >=
+    min_count``; also max |a - b| / sqrt(a + b) (a z-score per bin)."""
+    from scipy import stats
+
+    a, b = np.asarray(a, float).ravel(), np.asarray(b, float).ravel()
+    keep = (a + b) >= min_count
+    z = (a[keep] - b[keep]) / np.sqrt(a[keep] + b[keep])
+    chi2, dof = float(np.sum(z * z)), int(keep.sum())
+    return {"chi2": chi2, "dof": dof, "chi2_per_dof": chi2 / max(dof, 1),
+            "p_value": float(stats.chi2.sf(chi2, dof)) if dof else float("nan"),
+            "max_abs_z": float(np.max(np.abs(z))) if dof else float("nan")}
+
+
+def compare_histograms(a: xr.Dataset, b: xr.Dataset, time: float | None = None,
+                       min_count: int = 10) -> dict[str, float]:
+    """Chi-square test that two :func:`dispersal` results sample the same PDF.
+
+    Uses ``(a_i - b_i)^2 / (a_i + b_i)`` over bins with ``a_i + b_i >= min_count`` (the
+    two-sample statistic for Poisson counts with equal totals, chi-square with ``dof`` = bins
+    under the null), at ``time`` (default the last). Both must have the same ``n`` and edges.
+    Returns ``chi2, dof, chi2_per_dof, p_value, max_abs_z``.
+    """
+    if a.attrs["n"] != b.attrs["n"] or not np.array_equal(a["x_edges"], b["x_edges"]):
+        raise ValueError("a and b must have the same n and bin edges")
+    tt = float(a.time[-1]) if time is None else float(time)
+    return _chi2(a["counts"].sel(time=tt).values, b["counts"].sel(time=tt).values, min_count)
+
+
+def symmetry_test(ds: xr.Dataset, kind: str, time: float | None = None,
+                  min_count: int = 10) -> dict[str, float]:
+    """Chi-square test of ``P(x, y) = P(S(x, y))`` for a mirror ``S`` of the histogram.
+
+    ``kind``: ``"x"`` (x -> -x), ``"y"`` (y -> -y), ``"xy"`` (point inversion) or ``"swap"``
+    (x <-> y). The cellular flow is invariant under x -> -x and y -> -y (with theta ->
+    pi - theta, resp. -theta), so the first three hold exactly in distribution for the
+    symmetric initial ensemble; x <-> y maps the flow to its reverse (a reversing symmetry,
+    t -> -t), so it need not hold. Edges must be symmetric about 0. Each unordered bin pair
+    is counted once.
+    """
+    e = ds["x_edges"].values
+    if not np.allclose(e, -e[::-1]):
+        raise ValueError("symmetry_test needs bin edges symmetric about 0")
+    tt = float(ds.time[-1]) if time is None else float(time)
+    c = ds["counts"].sel(time=tt).values
+    maps = {"x": c[::-1, :], "y": c[:, ::-1], "xy": c[::-1, ::-1], "swap": c.T}
+    if kind not in maps:
+        raise ValueError(f"kind must be one of {sorted(maps)}, got {kind!r}")
+    m = maps[kind]
+    i, j = np.indices(c.shape)
+    pi, pj = {"x": (c.shape[0] - 1 - i, j), "y": (i, c.shape[1] - 1 - j),
+              "xy": (c.shape[0] - 1 - i, c.shape[1] - 1 - j), "swap": (j, i)}[kind]
+    once = (i * c.shape[1] + j) < (pi * c.shape[1] + pj)  # each pair once, fixed bins dropped
+    return _chi2(c[once], m[once], min_count)
+
+
+def diagonal_profile(ds: xr.Dataset) -> xr.Dataset:
+    """The PDF along the diagonals, ``P(d1, t)`` (Fig. 4d), from the 2-D histogram.
+
+    Takes the bins centred on ``y = x`` and ``y = -x`` (square bins, edges symmetric about 0)
+    and averages the four half-branches (equal by the flow's mirror symmetries). ``d1 =
+    sqrt(2) |x|`` (W). Returns ``density (time, d1)`` (1/W^2, the 2-D PDF on the diagonal),
+    ``counts (time, d1)`` summed over the four half-branches, and ``d1``.
+    """
+    e = ds["x_edges"].values
+    if not np.allclose(e, -e[::-1]) or not np.allclose(np.diff(e), np.diff(e)[0]):
+        raise ValueError("diagonal_profile needs uniform bin edges symmetric about 0")
+    c = ds["counts"].values
+    nb = c.shape[1]
+    i = np.arange(nb)
+    diag, anti = c[:, i, i], c[:, i, nb - 1 - i]
+    half = nb // 2
+    lo, hi = np.arange(half)[::-1], np.arange(nb - half, nb)  # outward from the centre
+    four = diag[:, lo] + diag[:, hi] + anti[:, lo] + anti[:, hi]
+    xc = ds["x"].values[hi]
+    width = float(e[1] - e[0])
+    dens = four / (4.0 * ds.attrs["n"] * width * width)
+    return xr.Dataset(
+        {"density": (("time", "d1"), dens, {"units": "1/W^2", "long_name": "P on the diagonal"}),
+         "counts": (("time", "d1"), four, {"long_name": "counts, four half-branches"})},
+        coords={"time": ds["time"], "d1": ("d1", math.sqrt(2) * xc,
+                                           {"units": "W", "long_name": "distance along d1"})},
+        attrs={"gamma": ds.attrs["gamma"], "n": ds.attrs["n"], "bin_width": width})
+
+
+_FFT_N, _FFT_DU = 2**18, 0.02
+
+
+def _stable_pdf(x: np.ndarray, beta: float, sigma: float) -> np.ndarray:
+    """Symmetric Lévy stable density ``L_beta^sigma(x)``, characteristic function
+    ``exp(-|sigma k|^beta)`` (``scipy.stats.levy_stable(beta, 0, scale=sigma)``).
+
+    ``f(u) = (1/pi) int_0^inf cos(k u) exp(-k^beta) dk`` by one FFT on ``2^18`` points with
+    ``du = 0.02``: the trapezoid sum is exact up to aliasing (period ``2 pi/dk ~ 5200``, which
+    the heavy tail feels: measured relative error vs scipy < 7e-3 at ``beta = 0.7``, < 2e-3 at
+    ``beta >= 1``, for ``|x|/sigma <= 120``) and the cut at ``k_max ~ 157`` (``exp(-157^0.7) <
+    1e-15``); linear interpolation in ``u`` adds < 1e-4. About 30 ms, against ~0.5 s for 100
+    points of scipy's.
+    """
+    dk = 2 * math.pi / (_FFT_N * _FFT_DU)
+    phi = np.exp(-(np.arange(_FFT_N // 2 + 1) * dk) ** beta)
+    f = np.fft.irfft(phi, n=_FFT_N)[: _FFT_N // 2] * _FFT_N * dk / (2 * math.pi)
+    u = np.abs(np.asarray(x, dtype=float)) / sigma
+    return np.interp(u, np.arange(_FFT_N // 2) * _FFT_DU, f, right=0.0) / sigma
+
+
+def _eq5_shape(d1: np.ndarray, beta: float, sigma: float, ct: float) -> np.ndarray:
+    """``(1 - d1/(c t))^(-1/beta) L_beta^sigma(d1)`` for ``0 <= d1 < c t`` (0 beyond)."""
+    out = np.zeros_like(d1)
+    inside = d1 < ct
+    out[inside] = (1.0 - d1[inside] / ct) ** (-1.0 / beta) * _stable_pdf(d1[inside], beta, sigma)
+    return out
+
+
+def _fit_eq5(d: np.ndarray, k: np.ndarray, d_far: float,
+             d_cap: float) -> tuple[float, float, float]:
+    """Poisson MLE of ``(beta, sigma, c t)`` for counts ``k`` at ``d`` (amplitude profiled)."""
+    from scipy.optimize import minimize
+
+    pos = k > 0
+
+    def unpack(p: np.ndarray) -> tuple[float, float, float]:
+        beta = 0.7 + 1.3 / (1.0 + math.exp(-p[0]))
+        return beta, math.exp(p[1]), d_far + (d_cap - d_far) / (1.0 + math.exp(-p[2]))
+
+    def nll(p: np.ndarray) -> float:
+        shape = _eq5_shape(d, *unpack(p))
+        if not np.all(np.isfinite(shape)) or shape.sum() <= 0:
+            return 1e300
+        mu = shape * k.sum() / shape.sum()
+        if np.any(mu[pos] <= 0):
+            return 1e300
+        return float(np.sum(mu) - np.sum(k[pos] * np.log(mu[pos])))
+
+    start = np.array([0.0, math.log(max(d_far / 4, 1.0)), -2.0])
+    best = minimize(nll, start, method="Nelder-Mead",
+                    options={"xatol": 1e-4, "fatol": 1e-6, "maxiter": 2000})
+    return unpack(best.x)
+
+
+def fit_levy_walk(ds: xr.Dataset, times: Sequence[float] | None = None,
+                  d_min: float = 2.0) -> xr.Dataset:
+    """Fit Eq. 5 to the diagonal PDF, ``P(d1, t) = A (1 - d1/(c t))^(-1/beta) L_beta^sigma(d1)``.
+
+    ``L_beta^sigma`` is the symmetric 1-D Lévy stable density (``scipy.stats.levy_stable``,
+    ``alpha = beta``, skewness 0, scale ``sigma``). Poisson maximum likelihood on the
+    diagonal counts of :func:`diagonal_profile` (bins with ``d1 >= d_min`` W; the centre
+    carries the unit cell's initial spread), ``A`` profiled out, ``beta in (0.7, 2)``,
+    ``sigma > 0`` and ``c t`` between the farthest occupied bin and the largest possible
+    displacement ``gamma t + sqrt(2)`` W (``|v_c| <= 1``; ``sqrt(2)``: the start cell). Each
+    time is fitted on its own, so the paper's ``sigma ∝ t^(1/beta)`` and a common ``c`` are
+    checks, not constraints.
+
+    Returns
+    -------
+    xarray.Dataset
+        ``beta, sigma (W), c (W per L/U0), amplitude, deviance_per_dof (time)`` and the
+        fitted ``model (time, d1)`` (1/W^2) beside the data ``density (time, d1)``.
+    """
+    prof = diagonal_profile(ds)
+    tt = prof.time.values if times is None else np.asarray(times, dtype=float)
+    d = prof.d1.values
+    keys = ("beta", "sigma", "c", "amplitude", "deviance_per_dof")
+    res: dict[str, list[float]] = {k: [] for k in keys}
+    models = []
+    for t in tt:
+        k = prof.counts.sel(time=t).values.astype(float)
+        use = (d >= d_min) & (np.arange(d.size) <= np.flatnonzero(k)[-1])
+        dd, kk = d[use], k[use]
+        d_far = dd[kk > 0].max() + 0.5 * prof.attrs["bin_width"]
+        d_cap = max(ds.attrs["gamma"] * t + math.sqrt(2), d_far * (1 + 1e-6))
+
+        beta, sigma, ct = _fit_eq5(dd, kk, d_far, d_cap)
+        shape = _eq5_shape(dd, beta, sigma, ct)
+        amp = kk.sum() / shape.sum()
+        mu = amp * shape
+        pos = kk > 0
+        dev = 2 * float(np.sum(mu - kk) + np.sum(kk[pos] * np.log(kk[pos] / mu[pos])))
+        scale = float(prof.density.sel(time=t).values[use][pos][0] / kk[pos][0])
+        full = np.zeros_like(d)
+        full[use] = mu * scale
+        models.append(full)
+        for key, v in zip(keys, (beta, sigma, ct / t, amp * scale,
+                                 dev / max(int(use.sum()) - 4, 1)), strict=True):
+            res[key].append(v)
+    units = {"beta": "1", "sigma": "W", "c": "W/(L/U0)", "amplitude": "1/W^2",
+             "deviance_per_dof": "1"}
+    out = xr.Dataset({k: ("time", np.array(v), {"units": units[k]}) for k, v in res.items()},
+                     coords={"time": tt, "d1": prof.d1})
+    out["model"] = (("time", "d1"), np.array(models), {"units": "1/W^2"})
+    out["density"] = prof.density.sel(time=tt)
+    out.attrs = {"gamma": ds.attrs["gamma"], "d_min": d_min,
+                 "method": "Poisson MLE (Nelder-Mead) on diagonal counts"}
+    return out
+
+
+def isotropy(ds: xr.Dataset) -> xr.Dataset:
+    """Isotropy, Gaussianity and diffusive growth from the streamed power sums.
+
+    Per time, with ``M = <r r^T>`` (about the origin, units W^2) and standard errors from the
+    fourth moments: ``z_aniso = (<x^2> - <y^2>)/se`` and ``z_xy = <xy>/se`` (both ~N(0, 1) if
+    isotropic), the kurtosis ``<r^4>/<r^2>^2`` (2 for an isotropic 2-D Gaussian) and
+    ``var_ratio`` = ``<r^2>(t)/<r^2>(t_0)`` against ``time_ratio = t/t_0`` (t_0 the first
+    snapshot; its error ``var_ratio_se`` treats the two times as independent, which
+    overstates it since they share trajectories).
+    """
+    s = ds["moments"]
+    n = s.sel(moment="1")
+
+    def mean(m: str) -> xr.DataArray:
+        return s.sel(moment=m, drop=True) / n
+
+    xx, yy, xy = mean("xx"), mean("yy"), mean("xy")
+    x4, y4, x2y2 = mean("xxxx"), mean("yyyy"), mean("xxyy")
+    r2, r4 = xx + yy, x4 + y4 + 2 * x2y2
+    se_d = np.sqrt((x4 - 2 * x2y2 + y4 - (xx - yy) ** 2) / n)
+    se_xy = np.sqrt((x2y2 - xy ** 2) / n)
+    se_r2 = np.sqrt((r4 - r2 ** 2) / n)
+    r2_0, se0 = r2.isel(time=0), se_r2.isel(time=0)
+    ratio = r2 / r2_0
+    out = xr.Dataset({
+        "msd_x": xx, "msd_y": yy, "cov_xy": xy, "msd": r2,
+        "z_aniso": (xx - yy) / se_d, "z_xy": xy / se_xy,
+        "kurtosis": r4 / r2 ** 2,
+        "var_ratio": ratio,
+        "var_ratio_se": ratio * np.sqrt((se_r2 / r2) ** 2 + (se0 / r2_0) ** 2),
+        "time_ratio": ds["time"] / ds["time"].isel(time=0),
+    })
+    for v in ("msd_x", "msd_y", "cov_xy", "msd"):
+        out[v].attrs["units"] = "W^2"
+    out.attrs = {"gamma": ds.attrs["gamma"], "n": ds.attrs["n"]}
+    return out
+
+
+def angular_mass(ds: xr.Dataset, r_min: float = 3.0, half_width: float = 11.25) -> xr.Dataset:
+    """Probability mass in angular sectors, relative to an isotropic PDF (= 1).
+
+    Bins whose centre is farther than ``r_min`` (W) from the origin are sorted by their polar
+    angle into sectors of ``+- half_width`` degrees around the four diagonals (``diagonal``),
+    around the four axes (``axes``) and the rest (``between``); each mass is divided by its
+    sector's share of the circle. A 4-branch diagonal star has ``diagonal >> 1 > axes``; the
+    8-branch star has both above ``between``; an isotropic PDF has all three ~1.
+    """
+    if not 0 < half_width < 22.5:
+        raise ValueError(f"half_width must be in (0, 22.5) degrees, got {half_width!r}")
+    X, Y = np.meshgrid(ds["x"].values, ds["y"].values, indexing="ij")
+    far = np.hypot(X, Y) > r_min
+    phi = np.degrees(np.arctan2(Y, X)) % 90.0  # the PDF's mirror symmetries: mod 90 degrees
+    diag = far & (np.abs(phi - 45.0) <= half_width)
+    axes = far & ((phi <= half_width) | (phi >= 90.0 - half_width))
+    between = far & ~diag & ~axes
+    c = ds["counts"].values.astype(float)
+    total = c[:, far].sum(axis=1)
+    share = half_width / 45.0  # each of diagonal/axes covers 8 half_width of 360 degrees
+    out = xr.Dataset({
+        "diagonal": ("time", c[:, diag].sum(axis=1) / total / share),
+        "axes": ("time", c[:, axes].sum(axis=1) / total / share),
+        "between": ("time", c[:, between].sum(axis=1) / total / (1 - 2 * share)),
+        "n_far": ("time", total),
+    }, coords={"time": ds["time"]})
+    out.attrs = {"r_min": r_min, "half_width_deg": half_width, "gamma": ds.attrs["gamma"]}
+    return out

@@ -1,0 +1,159 @@
+"""The checkpointed ensemble store: a directory with a manifest, one NetCDF per chunk and a log.
+
+Layout::
+
+    store/
+      manifest.json          the plan: scenes (TOML), chunk size, chunks, versions, format
+      chunks/s000-c00000.nc  one finished chunk (written to a temporary name, then os.replace)
+      log.jsonl              one JSON line per event: {"event": "start"|"done", "chunk", "pid", ...}
+
+A chunk file exists only once it is complete (atomic rename), so the set of files is the
+checkpoint: a run killed at any instant resumes with exactly the unfinished chunks.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import os
+import socket
+import warnings
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import xarray as xr
+
+from chaosfil.ensemble._plan import Chunk
+from chaosfil.results import provenance, read_netcdf, write_netcdf
+from chaosfil.scene import Scene
+
+__all__ = ["Store", "FORMAT", "read_log"]
+
+FORMAT = "chaosfil-ensemble/1"
+_VERSION_KEYS = ("version_chaosfil", "version_heyoka", "version_numpy")
+
+
+def _now() -> str:
+    return _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%dT%H:%M:%S.%fZ")
+
+
+def _atomic_write_text(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    with open(tmp, "w") as f:
+        f.write(text)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+class Store:
+    """An ensemble store at ``path`` for ``scenes`` split into ``chunks`` of ``chunk_size``.
+
+    Opening an existing store checks that it was made for the same scenes and chunk size and
+    refuses it otherwise (``ValueError``); different package versions only warn, since results
+    then need not be bitwise those of the first run.
+    """
+
+    def __init__(self, path: str | Path, scenes: Sequence[Scene], chunk_size: int,
+                 chunks: Sequence[Chunk], is_sweep: bool = False) -> None:
+        self.path = Path(path)
+        self.chunks = list(chunks)
+        self.manifest = {
+            "format": FORMAT,
+            "scenes": [s.to_toml() for s in scenes],
+            "chunk_size": int(chunk_size),
+            "n_members": [s.n_members for s in scenes],
+            "chunks": [[c.scene, c.index, c.start, c.stop] for c in self.chunks],
+        }
+        self.chunk_dir = self.path / "chunks"
+        self.log_path = self.path / "log.jsonl"
+        mpath = self.path / "manifest.json"
+        if mpath.exists():
+            self._check(json.loads(mpath.read_text()))
+        else:
+            if self.path.exists() and any(self.path.iterdir()):
+                raise ValueError(f"store {self.path} exists, is not empty and has no "
+                                 "manifest.json: not a chaosfil ensemble store")
+            self.chunk_dir.mkdir(parents=True, exist_ok=True)
+            prov = provenance()
+            self.manifest["versions"] = {k: prov[k] for k in _VERSION_KEYS}
+            self.manifest["created_utc"] = _now()
+            self.manifest["is_sweep"] = bool(is_sweep)
+            _atomic_write_text(mpath, json.dumps(self.manifest, indent=1))
+        for stale in self.chunk_dir.glob(".*.tmp-*"):
+            stale.unlink(missing_ok=True)  # a chunk being written when a run was killed
+
+    def _check(self, old: dict[str, Any]) -> None:
+        if old.get("format") != FORMAT:
+            raise ValueError(f"store {self.path} has format {old.get('format')!r}, expected "
+                             f"{FORMAT!r}")
+        for key in ("scenes", "chunk_size", "n_members", "chunks"):
+            if old.get(key) != self.manifest[key]:
+                what = "scene list" if key in ("scenes", "n_members", "chunks") else key
+                detail = ""
+                if key == "scenes":
+                    olds, news = old["scenes"], self.manifest["scenes"]
+                    diff = [i for i in range(max(len(olds), len(news)))
+                            if i >= len(olds) or i >= len(news) or olds[i] != news[i]]
+                    detail = f" (scenes differ at index {diff[0]}; store has {len(olds)}, " \
+                             f"request has {len(news)})"
+                elif key == "chunk_size":
+                    detail = f" (store: {old[key]}, request: {self.manifest[key]})"
+                raise ValueError(f"store {self.path} was made for a different {what}{detail}; "
+                                 "resume with the same scenes and chunk_size, or use a new "
+                                 "store path")
+        now = provenance()
+        changed = {k: (v, now[k]) for k, v in old.get("versions", {}).items() if now.get(k) != v}
+        if changed:
+            warnings.warn(f"store {self.path} was started with other package versions "
+                          f"{changed}: resumed chunks need not be bitwise identical",
+                          stacklevel=3)
+        self.manifest.update({k: old[k] for k in ("versions", "created_utc") if k in old})
+
+    # ------------------------------------------------------------------ chunks
+    def chunk_path(self, chunk: Chunk) -> Path:
+        return self.chunk_dir / f"{chunk.name}.nc"
+
+    def is_done(self, chunk: Chunk) -> bool:
+        return self.chunk_path(chunk).exists()
+
+    def pending(self) -> list[Chunk]:
+        """Chunks without a finished file, in plan order."""
+        return [c for c in self.chunks if not self.is_done(c)]
+
+    def write(self, chunk: Chunk, ds: xr.Dataset) -> Path:
+        """Write ``ds`` as ``chunk`` atomically (temporary file, fsync, ``os.replace``)."""
+        final = self.chunk_path(chunk)
+        tmp = final.with_name(f".{final.name}.tmp-{os.getpid()}")
+        write_netcdf(ds, tmp)
+        with open(tmp, "rb") as f:
+            os.fsync(f.fileno())
+        os.replace(tmp, final)
+        return final
+
+    def read(self, chunk: Chunk) -> xr.Dataset:
+        return read_netcdf(self.chunk_path(chunk))
+
+    # --------------------------------------------------------------------- log
+    def log(self, event: str, chunk: Chunk, **extra: Any) -> None:
+        """Append one JSON line (``event`` is ``"start"`` or ``"done"``) to ``log.jsonl``."""
+        rec = {"event": event, "chunk": chunk.name, "pid": os.getpid(),
+               "host": socket.gethostname(), "utc": _now(), **extra}
+        with open(self.log_path, "a") as f:
+            f.write(json.dumps(rec) + "\n")
+            f.flush()
+
+
+def read_log(store: str | Path) -> list[dict[str, Any]]:
+    """The events of ``store/log.jsonl`` (a line torn by a kill is skipped)."""
+    path = Path(store) / "log.jsonl"
+    if not path.exists():
+        return []
+    out = []
+    for line in path.read_text().splitlines():
+        try:
+            out.append(json.loads(line))
+        except json.JSONDecodeError:
+            continue
+    return out
