@@ -1,0 +1,171 @@
+"""The (gamma, eta) phase diagram of transport states (Hu et al. 2022, Fig. 5a).
+
+For each ``(gamma, eta)`` an ensemble of filaments from random initial conditions in the unit
+cell is simulated — the rigid heyoka model where ``eta = 0``, the flexible solver otherwise —
+and every member is classified by :func:`chaosfil.classify.classify`. A point where members
+reach different states (e.g. ballistic and trapped, depending on initial conditions) is marked
+as coexisting.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from chaosfil.classify import STATES, Rules, classify
+from chaosfil.flows import CellularFlow
+from chaosfil.scene import RandomIC, Rigid, Scene
+
+__all__ = ["phase_diagram", "phase_scenes", "plot_phase_diagram"]
+
+
+def _check_axis(name: str, values: Sequence[float], allow_zero: bool) -> np.ndarray:
+    v = np.asarray(values, dtype=float).ravel()
+    if v.size == 0 or not np.all(np.isfinite(v)):
+        raise ValueError(f"{name} must be a non-empty sequence of finite numbers, got {values!r}")
+    if np.any(v < 0) or (not allow_zero and np.any(v == 0)):
+        bound = ">= 0 (0 = rigid)" if allow_zero else "> 0"
+        raise ValueError(f"{name} must be {bound}, got {values!r}")
+    return v
+
+
+def phase_scenes(gammas: Sequence[float], etas: Sequence[float], n_ic: int, t_end: float,
+                 dt_sample: float = 1.0, tol: float = 1e-8, seed: int = 0,
+                 n_points: int = 51) -> list[Scene]:
+    """The scenes of a phase diagram, gamma-major: one per ``(gamma, eta)``.
+
+    ``eta = 0`` gives a :class:`~chaosfil.scene.Rigid` filament, ``eta > 0`` a
+    ``Flexible(eta, n=n_points)`` one. Initial conditions are ``RandomIC(n_ic, seed)``, the same
+    draws in units of W at every point.
+    """
+    g = _check_axis("gammas", gammas, allow_zero=False)
+    e = _check_axis("etas", etas, allow_zero=True)
+    scenes = []
+    for gamma in g:
+        for eta in e:
+            if eta == 0:
+                fil: Any = Rigid()
+            else:
+                from chaosfil.flexible import Flexible
+
+                fil = Flexible(float(eta), n=n_points)
+            scenes.append(Scene(CellularFlow(float(gamma)), filament=fil,
+                                ic=RandomIC(n_ic, seed), t_end=t_end, dt_sample=dt_sample,
+                                tol=tol))
+    return scenes
+
+
+def phase_diagram(gammas: Sequence[float], etas: Sequence[float], n_ic: int, t_end: float, *,
+                  dt_sample: float = 1.0, tol: float = 1e-8, seed: int = 0, n_points: int = 51,
+                  rules: Rules | None = None, window: tuple[float, float] | None = None,
+                  store: str | Path | None = None, client: Any = None,
+                  progress: bool = False) -> xr.Dataset:
+    """Classify filaments over a ``(gamma, eta)`` grid.
+
+    Parameters
+    ----------
+    gammas, etas
+        Relative lengths ``gamma = L/W`` (> 0) and flexibilities ``eta`` (>= 0; 0 = rigid).
+    n_ic
+        Initial conditions per point (``RandomIC(n_ic, seed)``).
+    t_end, dt_sample
+        Duration and sampling interval (units L/U0).
+    tol
+        Rigid-integrator tolerance.
+    n_points
+        Grid points of a flexible filament.
+    rules, window
+        Passed to :func:`chaosfil.classify.classify`.
+    store, client
+        With ``store`` (a folder) the ensembles run through :func:`chaosfil.ensemble`'s
+        checkpointed engine — resumable, and on a Dask cluster when ``client`` is given;
+        without it they run in-process.
+
+    Returns
+    -------
+    xarray.Dataset
+        ``fraction (gamma, eta, state)``: fraction of members in each of
+        :data:`~chaosfil.classify.STATES`; ``dominant (gamma, eta)`` the most frequent state;
+        ``coexisting (gamma, eta)`` true where more than one state holds at least 10 % of the
+        members; ``nu_median (gamma, eta)`` median MSD exponent of the untrapped members;
+        ``state_member (gamma, eta, member)`` every member's state.
+    """
+    rules = Rules() if rules is None else rules
+    scenes = phase_scenes(gammas, etas, n_ic, t_end, dt_sample, tol, seed, n_points)
+    g = np.asarray(gammas, dtype=float)
+    e = np.asarray(etas, dtype=float)
+    results = _simulate(scenes, store, client, progress)
+    frac = np.zeros((g.size, e.size, len(STATES)))
+    nu_med = np.full((g.size, e.size), np.nan)
+    members = np.empty((g.size, e.size, n_ic), dtype=object)
+    for k, ds in enumerate(results):
+        i, j = divmod(k, e.size)
+        c = classify(ds, gamma=float(g[i]), rules=rules, window=window)
+        st = c.state.values
+        members[i, j] = st
+        frac[i, j] = [np.mean(st == s) for s in STATES]
+        free = c.nu.values[st != "trapped"]
+        if free.size:
+            nu_med[i, j] = float(np.median(free))
+    dominant = np.array(STATES)[np.argmax(frac, axis=-1)]
+    coexist = (frac >= 0.1).sum(axis=-1) > 1
+    return xr.Dataset(
+        {
+            "fraction": (("gamma", "eta", "state"), frac,
+                         {"long_name": "fraction of members in each state"}),
+            "dominant": (("gamma", "eta"), dominant.astype(str)),
+            "coexisting": (("gamma", "eta"), coexist,
+                           {"long_name": ">1 state with >= 10% of the members"}),
+            "nu_median": (("gamma", "eta"), nu_med,
+                          {"long_name": "median MSD exponent of untrapped members"}),
+            "state_member": (("gamma", "eta", "member"), members.astype(str)),
+        },
+        coords={"gamma": ("gamma", g, {"long_name": "L/W"}),
+                "eta": ("eta", e, {"long_name": "effective flexibility (0 = rigid)"}),
+                "state": ("state", list(STATES)), "member": ("member", np.arange(n_ic))},
+        attrs={"n_ic": n_ic, "t_end": t_end, "dt_sample": dt_sample, "tol": tol, "seed": seed,
+               "n_points": n_points, "rules": json.dumps(rules.__dict__)},
+    )
+
+
+def _simulate(scenes: list[Scene], store: str | Path | None, client: Any,
+              progress: bool) -> list[xr.Dataset]:
+    if store is None and client is None:
+        from chaosfil.runner import run
+
+        return [run(s, progress=progress) for s in scenes]
+    from chaosfil.ensemble import run_ensemble
+
+    if store is None:
+        raise ValueError("a Dask client needs a store folder (store=...) for the results")
+    return [run_ensemble(s, Path(store) / f"point{k:04d}", client=client, progress=progress)
+            for k, s in enumerate(scenes)]
+
+
+_COLORS = {"trapped": "tab:gray", "brownian": "tab:green", "levy": "tab:blue",
+           "ballistic": "tab:red"}
+
+
+def plot_phase_diagram(pd: xr.Dataset, ax: Any = None) -> Any:
+    """Fig. 5a: dominant state per point (colour), coexisting states circled."""
+    from chaosfil.plots import figure
+
+    if ax is None:
+        _, axes = figure()
+        ax = axes[0, 0]
+    e = pd.eta.values
+    e_plot = np.where(e == 0, np.min(e[e > 0]) / 10 if np.any(e > 0) else 1e-2, e)
+    for s in STATES:
+        gi, ej = np.nonzero(pd.dominant.values == s)
+        ax.scatter(pd.gamma.values[gi], e_plot[ej], c=_COLORS[s], s=60, label=s, marker="s")
+    gi, ej = np.nonzero(pd.coexisting.values)
+    ax.scatter(pd.gamma.values[gi], e_plot[ej], facecolors="none", edgecolors="k", s=160,
+               label="coexisting")
+    ax.set(yscale="log", xlabel=r"$\gamma$", ylabel=r"$\eta$ (bottom row: rigid)")
+    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.02, 0.5))
+    return ax
