@@ -31,12 +31,36 @@ def _gl(n: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
     return tuple(0.5 * x), tuple(0.5 * w)
 
 
-def gauss_legendre(n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Nodes ``s_i`` in ``(-1/2, 1/2)`` and weights ``w_i`` (summing to 1) of n-point GL."""
+def _refine(x: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Newton steps on ``P_n(x) = 0`` in the precision of ``x``; returns nodes and weights on
+    ``[-1, 1]`` (``w = 2 / ((1 - x^2) P_n'(x)^2)``)."""
+    one = x.dtype.type(1)
+    for _ in range(3):
+        p0, p1 = np.ones_like(x), x.copy()
+        for k in range(2, n + 1):
+            p0, p1 = p1, ((2 * k - 1) * x * p1 - (k - 1) * p0) / k
+        dp = n * (x * p1 - p0) / (x * x - one)
+        x = x - p1 / dp
+    p0, p1 = np.ones_like(x), x.copy()
+    for k in range(2, n + 1):
+        p0, p1 = p1, ((2 * k - 1) * x * p1 - (k - 1) * p0) / k
+    dp = n * (x * p1 - p0) / (x * x - one)
+    return x, 2 / ((one - x * x) * dp * dp)
+
+
+def gauss_legendre(n: int, dtype: type = float) -> tuple[np.ndarray, np.ndarray]:
+    """Nodes ``s_i`` in ``(-1/2, 1/2)`` and weights ``w_i`` (summing to 1) of n-point GL.
+
+    ``dtype=numpy.longdouble`` refines numpy's float64 rule by Newton steps on the Legendre
+    recurrence in long double, for long-double reference integrations.
+    """
     if not (isinstance(n, int | np.integer) and 1 <= n <= MAX_NODES):
         raise ValueError(f"n (quadrature nodes) must be an integer in [1, {MAX_NODES}], got {n!r}")
     s, w = _gl(int(n))
-    return np.array(s), np.array(w)
+    if np.dtype(dtype) == np.float64:
+        return np.array(s), np.array(w)
+    x, wx = _refine(2 * np.array(s, dtype=dtype), int(n))
+    return x / 2, wx / 2
 
 
 def gl_error_bound(n: int, omega: float) -> float:

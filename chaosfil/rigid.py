@@ -90,7 +90,7 @@ def _closed_form_field(flow: CellularFlow, x: Any, y: Any, th: Any) -> list[Any]
     import heyoka as hy
 
     g = hy.par[0]
-    k = math.pi * g
+    k = hy.pi * g
     c, s = hy.cos(th), hy.sin(th)
     sa, sb = _safe_sinc(k * (c - s) * 0.5), _safe_sinc(k * (c + s) * 0.5)
     dm, dp = k * (x - y), k * (x + y)
@@ -102,24 +102,29 @@ def _closed_form_field(flow: CellularFlow, x: Any, y: Any, th: Any) -> list[Any]
     return [h_y, -h_x, 12.0 * h - 6.0 * ends]
 
 
-def _quadrature_field(flow: StreamFunction, x: Any, y: Any, th: Any, n: int) -> list[Any]:
+def _quadrature_field(flow: StreamFunction, x: Any, y: Any, th: Any, n: int,
+                      fp_type: Any = float) -> list[Any]:
     import heyoka as hy
 
-    nodes, weights = gauss_legendre(n)
+    nodes, weights = gauss_legendre(n, fp_type)
+    # constants carry the integrator's precision (float64 nodes would cap a long-double
+    # reference at ~1e-14)
+    const = float if fp_type is float else (lambda v: hy.expression(fp_type(v)))
     c, s = hy.cos(th), hy.sin(th)
     h = h_x = h_y = 0.0
     for si, wi in zip(nodes, weights, strict=True):
-        xi, yi = x + float(si) * c, y + float(si) * s
-        h = h + float(wi) * flow.heyoka_phi(xi, yi)
-        h_x = h_x + float(wi) * flow.heyoka_phi(xi, yi, which="phi_x")
-        h_y = h_y + float(wi) * flow.heyoka_phi(xi, yi, which="phi_y")
+        xi, yi = x + const(si) * c, y + const(si) * s
+        h = h + const(wi) * flow.heyoka_phi(xi, yi)
+        h_x = h_x + const(wi) * flow.heyoka_phi(xi, yi, which="phi_x")
+        h_y = h_y + const(wi) * flow.heyoka_phi(xi, yi, which="phi_y")
     phi_p = flow.heyoka_phi(x + 0.5 * c, y + 0.5 * s)
     phi_m = flow.heyoka_phi(x - 0.5 * c, y - 0.5 * s)
     return [h_y, -h_x, 12.0 * h - 6.0 * (phi_p + phi_m)]
 
 
 def rigid_field(flow: StreamFunction, method: Method = "auto", n_nodes: int | None = None,
-                tol: float = 1e-15) -> tuple[list[Any], list[Any], dict[str, Any]]:
+                tol: float = 1e-15, fp_type: Any = float
+                ) -> tuple[list[Any], list[Any], dict[str, Any]]:
     """Heyoka variables ``[x, y, theta]``, field expressions and a model description.
 
     The description (``method``, ``n_nodes``) goes into results; flow parameters are
@@ -133,7 +138,7 @@ def rigid_field(flow: StreamFunction, method: Method = "auto", n_nodes: int | No
         exprs, n = _closed_form_field(flow, x, y, th), 0  # type: ignore[arg-type]
     else:
         n = int(n_nodes) if n_nodes is not None else nodes_for(flow, tol)
-        exprs = _quadrature_field(flow, x, y, th, n)
+        exprs = _quadrature_field(flow, x, y, th, n, fp_type)
     return [x, y, th], exprs, {"method": m, "n_nodes": n}
 
 
@@ -195,34 +200,70 @@ def rigid_rhs(flow: StreamFunction, Z: Any, method: Method = "auto",
 
 
 class IntegratorCache:
-    """Compiled heyoka integrators, built once per key and deep-copied for use.
+    """Compiled heyoka integrators, built once per key and copied for use.
 
-    Keys: (flow structure, method, nodes, tolerance, batch size, fp type, variational).
-    heyoka's on-disk JIT cache makes a rebuild in a new process cheap as well.
+    Keys: (flow structure, method, nodes, tolerance, batch size, fp type, compact mode).
+    :meth:`get` returns a private deep copy; :meth:`thread_copy` returns the calling thread's
+    own copy, made once and reused by every later call on that thread (the caller resets
+    state, time and parameters). heyoka's on-disk JIT cache makes a rebuild in a new process
+    cheap as well.
     """
 
     def __init__(self) -> None:
         self._store: dict[tuple[Any, ...], Any] = {}
+        self._lock = threading.Lock()
+        self._local = threading.local()
 
-    def get(self, flow: StreamFunction, method: str, n: int, tol: float, batch: int | None,
-            fp_type: Any = float, compact_mode: bool = False) -> Any:
+    def _template(self, flow: StreamFunction, method: str, n: int, tol: float,
+                  batch: int | None, fp_type: Any, compact_mode: bool) -> tuple[Any, Any]:
         import heyoka as hy
 
         key = (flow.structure_key, method, n, tol, batch, np.dtype(fp_type).str, compact_mode)
-        if key not in self._store:
-            vars_, exprs, _ = rigid_field(flow, method, n if method == "quadrature" else None)
-            sys = list(zip(vars_, exprs, strict=True))
-            npar = len(flow.param_names)
-            if batch is None:
-                ta = hy.taylor_adaptive(sys, np.zeros(3, dtype=fp_type), tol=fp_type(tol),
-                                        pars=np.ones(npar, dtype=fp_type), fp_type=fp_type,
-                                        compact_mode=compact_mode)
-            else:
-                ta = hy.taylor_adaptive_batch(sys, np.zeros((3, batch)), tol=tol,
-                                              pars=np.ones((npar, batch)),
-                                              compact_mode=compact_mode)
-            self._store[key] = ta
-        return copy.deepcopy(self._store[key])
+        with self._lock:
+            if key not in self._store:
+                vars_, exprs, _ = rigid_field(flow, method, n if method == "quadrature" else None,
+                                              fp_type=fp_type)
+                sys = list(zip(vars_, exprs, strict=True))
+                npar = len(flow.param_names)
+                if batch is None:
+                    ta = hy.taylor_adaptive(sys, np.zeros(3, dtype=fp_type), tol=fp_type(tol),
+                                            pars=np.ones(npar, dtype=fp_type), fp_type=fp_type,
+                                            compact_mode=compact_mode)
+                else:
+                    ta = hy.taylor_adaptive_batch(sys, np.zeros((3, batch)), tol=tol,
+                                                  pars=np.ones((npar, batch)),
+                                                  compact_mode=compact_mode)
+                self._store[key] = ta
+            return key, self._store[key]
+
+    def get(self, flow: StreamFunction, method: str, n: int, tol: float, batch: int | None,
+            fp_type: Any = float, compact_mode: bool = False) -> Any:
+        """A private deep copy of the compiled integrator for this key."""
+        return copy.deepcopy(self._template(flow, method, n, tol, batch, fp_type,
+                                            compact_mode)[1])
+
+    def thread_copy(self, flow: StreamFunction, method: str, n: int, tol: float,
+                    batch: int | None, fp_type: Any = float, compact_mode: bool = False) -> Any:
+        """The calling thread's reusable copy of the compiled integrator for this key."""
+        key, tpl = self._template(flow, method, n, tol, batch, fp_type, compact_mode)
+        mine = self._local.__dict__.setdefault("copies", {})
+        if key not in mine:
+            mine[key] = copy.deepcopy(tpl)
+        return mine[key]
+
+
+_POOLS: dict[int, Any] = {}
+
+
+def _pool(workers: int) -> Any:
+    """A persistent thread pool of ``workers`` threads (kept so that their integrator copies
+    survive between calls)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    if workers not in _POOLS:
+        _POOLS[workers] = ThreadPoolExecutor(max_workers=workers,
+                                             thread_name_prefix="chaosfil-rigid")
+    return _POOLS[workers]
 
 
 INTEGRATORS = IntegratorCache()
@@ -305,8 +346,6 @@ def integrate(flow: StreamFunction, ic: np.ndarray, times: np.ndarray, tol: floa
     pool of ``workers`` threads (heyoka releases the GIL while propagating); ``fp_type`` other
     than float64 (e.g. ``numpy.longdouble`` for references) uses scalar integrators.
     """
-    from concurrent.futures import ThreadPoolExecutor
-
     import heyoka as hy
 
     from chaosfil._progress import progress_bar
@@ -321,15 +360,11 @@ def integrate(flow: StreamFunction, ic: np.ndarray, times: np.ndarray, tol: floa
     dt_out = float(np.max(np.diff(times))) if times.size > 1 else 1.0
     sub = max(1, math.ceil(dt_out * theta_rate_bound(flow) / (0.5 * math.pi)))
     pars_all = flow.param_values
-    template = INTEGRATORS.get(flow, m, n, tol, None if scalar else batch, fp_type,
-                               compact_mode=fp_type is not float)
-
-    local = threading.local()  # one integrator per worker thread, reused across its batches
+    key = (flow, m, n, tol, None if scalar else batch, fp_type, fp_type is not float)
+    INTEGRATORS.thread_copy(*key)  # compile once, on this thread, before the pool starts
 
     def job(start: int) -> tuple[int, np.ndarray, list[str], int]:
-        ta = getattr(local, "ta", None)
-        if ta is None:
-            ta = local.ta = copy.deepcopy(template)
+        ta = INTEGRATORS.thread_copy(*key)  # this worker's copy, reused across calls
         idx = np.minimum(np.arange(start, start + batch), nmem - 1)
         Z0 = ic[idx].T.astype(fp_type)
         pars = np.repeat(pars_all[:, None], batch, axis=1).astype(fp_type)
@@ -340,9 +375,8 @@ def integrate(flow: StreamFunction, ic: np.ndarray, times: np.ndarray, tol: floa
     status = np.empty(nmem, dtype=object)
     total_steps = 0
     starts = list(range(0, nmem, batch))
-    with ThreadPoolExecutor(max_workers=max(1, workers)) as pool, \
-            progress_bar(len(starts), "rigid filaments", progress) as bar:
-        for start, st, stt, steps in pool.map(job, starts):
+    with progress_bar(len(starts), "rigid filaments", progress) as bar:
+        for start, st, stt, steps in _pool(max(1, workers)).map(job, starts):
             k = min(batch, nmem - start)
             states[start:start + k] = np.moveaxis(st[:, :, :k], 2, 0)
             status[start:start + k] = stt[:k]

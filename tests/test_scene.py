@@ -105,15 +105,16 @@ def test_only_observed_quantities_are_built(monkeypatch):
     cf.run(Scene(cf.CellularFlow(1.0), t_end=1.0))
     assert called == [], f"unrequested observables were computed: {called}"
     built = []
-    real = rigid.IntegratorCache.get
+    real = rigid.IntegratorCache._template
 
-    def spy(self, flow, method, n, tol, batch, fp_type=float, compact_mode=False):
-        built.append((method, n))
+    def spy(self, flow, method, n, tol, batch, fp_type, compact_mode):
+        built.append((method, n, compact_mode))
         return real(self, flow, method, n, tol, batch, fp_type, compact_mode)
 
-    monkeypatch.setattr(rigid.IntegratorCache, "get", spy)
+    monkeypatch.setattr(rigid.IntegratorCache, "_template", spy)
     cf.run(Scene(cf.CellularFlow(1.0, eps=0.0), t_end=1.0))
-    assert built == [("closed", 0)], "eps = 0 must use the closed form, no quadrature model"
+    assert set(built) == {("closed", 0, False)}, \
+        f"eps = 0 must use only the closed-form plain integrator, got {set(built)}"
 
 
 def test_all_rigid_observables_merge_into_one_dataset():
