@@ -23,20 +23,12 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
+from chaosfil._validate import finite_float
+
 __all__ = ["X", "Y", "StreamFunction", "CellularFlow"]
 
 #: The sympy symbols a stream function is written in.
 X, Y = sp.symbols("x y", real=True)
-
-
-def _finite_float(name: str, value: Any) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a finite real number, got {value!r}") from None
-    if not math.isfinite(v):
-        raise ValueError(f"{name} must be a finite real number, got {value!r}")
-    return v
 
 
 def _fourier_modes(expr: sp.Expr) -> list[tuple[complex, float, float]]:
@@ -101,7 +93,7 @@ class StreamFunction:
         name: str | None = None,
         **params: float,
     ) -> None:
-        self.params: dict[str, float] = {k: _finite_float(k, v) for k, v in params.items()}
+        self.params: dict[str, float] = {k: finite_float(k, v) for k, v in params.items()}
         self._symbols = {k: sp.Symbol(k, real=True) for k in self.params}
         local = {"x": X, "y": Y, **self._symbols}
         self.expr: sp.Expr = sp.sympify(expr, locals=local) if isinstance(expr, str) else expr
@@ -113,8 +105,8 @@ class StreamFunction:
                 f"parameter; pass their values as keyword arguments"
             )
         self.name = name or "StreamFunction"
-        self._wavenumber = None if wavenumber is None else _finite_float("wavenumber", wavenumber)
-        self._amplitude = None if amplitude is None else _finite_float("amplitude", amplitude)
+        self._wavenumber = None if wavenumber is None else finite_float("wavenumber", wavenumber)
+        self._amplitude = None if amplitude is None else finite_float("amplitude", amplitude)
 
     # ----------------------------------------------------------------- identity
     @property
@@ -317,10 +309,10 @@ class CellularFlow(StreamFunction):
         alpha: float = 0.5,
         beta: float = math.sqrt(3.0) / 2.0,
     ) -> None:
-        gamma = _finite_float("gamma", gamma)
+        gamma = finite_float("gamma", gamma)
         if gamma <= 0:
             raise ValueError(f"gamma must be a finite number > 0, got {gamma!r}")
-        eps = _finite_float("eps", eps)
+        eps = finite_float("eps", eps)
         g = sp.Symbol("gamma", real=True)
         k = sp.pi * g
         expr = sp.sin(k * X) * sp.sin(k * Y) / k
@@ -328,8 +320,8 @@ class CellularFlow(StreamFunction):
         if eps != 0.0:
             e, xs, a, b = sp.symbols("eps xi alpha beta", real=True)
             expr += e * sp.sin(k * xs * (a * X + b * Y)) * sp.sin(k * xs * (a * X - b * Y)) / k
-            params.update(eps=eps, xi=_finite_float("xi", xi), alpha=_finite_float("alpha", alpha),
-                          beta=_finite_float("beta", beta))
+            params.update(eps=eps, xi=finite_float("xi", xi), alpha=finite_float("alpha", alpha),
+                          beta=finite_float("beta", beta))
         super().__init__(expr, name="CellularFlow", **params)
         self.gamma, self.eps = gamma, eps
         self.xi, self.alpha, self.beta = float(xi), float(alpha), float(beta)

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from chaosfil._validate import state_array
 from chaosfil.flows import CellularFlow, StreamFunction, flow_from_dict
 
 __all__ = ["Scene", "Rigid", "RandomIC", "OBSERVABLES"]
@@ -219,15 +220,7 @@ class Scene:
         if bad_opts:
             raise ValueError(f"options given for observables not observed: {sorted(bad_opts)}")
         if not isinstance(self.ic, RandomIC):
-            z = np.asarray(self.ic, dtype=float)
-            if z.ndim == 1:
-                z = z[None]
-            if z.ndim != 2 or z.shape[1] != 3 or z.shape[0] == 0:
-                raise ValueError(f"ic must be (x, y, theta), an (N, 3) array or RandomIC; got "
-                                 f"shape {np.shape(self.ic)}")
-            if not np.all(np.isfinite(z)):
-                raise ValueError("ic must be finite (no NaN or inf in the initial states)")
-            object.__setattr__(self, "ic", z)
+            object.__setattr__(self, "ic", state_array("ic", self.ic))
         object.__setattr__(self, "t_end", t_end)
         object.__setattr__(self, "dt_sample", dt)
         object.__setattr__(self, "tol", tol)

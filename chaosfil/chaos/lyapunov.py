@@ -36,6 +36,7 @@ import numpy as np
 import xarray as xr
 
 from chaosfil._progress import progress_bar
+from chaosfil._validate import finite_float
 
 __all__ = ["lyapunov_spectrum", "lyapunov_dataset", "LyapunovResult", "TangentIntegrator"]
 
@@ -399,16 +400,8 @@ def _ode_spec(system: Sequence[Any], pars: Any) -> _OdeSpec:
 
 # ------------------------------------------------------------------------------ public API
 def _validate_times(t_end: Any, tau: Any, t_transient: Any) -> tuple[float, float, float, int]:
-    def num(name: str, v: Any) -> float:
-        try:
-            x = float(v)
-        except (TypeError, ValueError):
-            raise ValueError(f"{name} must be a number, got {v!r}") from None
-        if not math.isfinite(x):
-            raise ValueError(f"{name} must be finite, got {v!r}")
-        return x
-
-    tau_, tt, te = num("tau", tau), num("t_transient", t_transient), num("t_end", t_end)
+    tau_, tt = finite_float("tau", tau), finite_float("t_transient", t_transient)
+    te = finite_float("t_end", t_end)
     if tau_ <= 0:
         raise ValueError(f"tau must be > 0, got {tau!r}")
     if tt < 0:

@@ -50,6 +50,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
+from chaosfil._validate import finite_float, state_array
 from chaosfil.flows import CellularFlow, StreamFunction
 from chaosfil.rigid import nodes_for, resolve_method, rigid_field
 from chaosfil.scene import Scene
@@ -67,16 +68,6 @@ _FD_H = 1e-6
 
 
 # ----------------------------------------------------------------------------- validation
-def _finite(name: str, value: Any) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a finite real number, got {value!r}") from None
-    if not math.isfinite(v):
-        raise ValueError(f"{name} must be a finite real number, got {value!r}")
-    return v
-
-
 def _opt_int(name: str, value: Any, minimum: int = 1) -> int | None:
     if value is None:
         return None
@@ -89,18 +80,6 @@ def _direction(value: Any) -> int:
     if value not in DIRECTIONS:
         raise ValueError(f"direction must be one of {sorted(DIRECTIONS)}, got {value!r}")
     return DIRECTIONS[value]
-
-
-def _states(name: str, value: Any) -> np.ndarray:
-    z = np.asarray(value, dtype=float)
-    if z.ndim == 1:
-        z = z[None]
-    if z.ndim != 2 or z.shape[1] != 3 or z.shape[0] == 0:
-        raise ValueError(f"{name} must be (x, y, theta) or an (N, 3) array, got shape "
-                         f"{np.shape(value)}")
-    if not np.all(np.isfinite(z)):
-        raise ValueError(f"{name} must be finite (no NaN or inf)")
-    return z
 
 
 def to_cell(coord: Any, W: float) -> np.ndarray:
@@ -118,7 +97,7 @@ def to_cell(coord: Any, W: float) -> np.ndarray:
     numpy.ndarray
         ``((coord/W + 1) mod 2) - 1``, in ``[-1, 1)`` (units of W).
     """
-    W = _finite("W", W)
+    W = finite_float("W", W)
     if W <= 0:
         raise ValueError(f"W must be > 0, got {W!r}")
     u = np.asarray(coord, dtype=float) / W
@@ -308,17 +287,17 @@ def section_crossings(flow: StreamFunction, ic: Any, t_end: float, *, angle: flo
 
     if not isinstance(flow, StreamFunction):
         raise ValueError(f"flow must be a chaosfil StreamFunction, got {type(flow).__name__}")
-    z0 = _states("ic", ic)
-    t_end = _finite("t_end", t_end)
+    z0 = state_array("ic", ic)
+    t_end = finite_float("t_end", t_end)
     if t_end == 0:
         raise ValueError("t_end must be nonzero (units L/U0), got 0")
-    angle = _finite("angle", angle)
+    angle = finite_float("angle", angle)
     want = _direction(direction)
-    t_transient = _finite("t_transient", t_transient)
+    t_transient = finite_float("t_transient", t_transient)
     if not 0 <= t_transient < abs(t_end):
         raise ValueError(f"t_transient must be in [0, |t_end|={abs(t_end):g}), got {t_transient!r}")
     max_crossings = _opt_int("max_crossings", max_crossings)
-    tol = _finite("tol", tol)
+    tol = finite_float("tol", tol)
     if not 0 < tol <= 1e-2:
         raise ValueError(f"tol must be in (0, 1e-2], got {tol!r}")
     workers = _opt_int("workers", workers) or 1

@@ -57,7 +57,8 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from chaosfil.chaos.poincare import _finite, _opt_int
+from chaosfil._validate import finite_float
+from chaosfil.chaos.poincare import _opt_int
 from chaosfil.flows import CellularFlow
 from chaosfil.rigid import nodes_for, resolve_method, rigid_field
 from chaosfil.scene import Scene
@@ -295,12 +296,12 @@ def sticking_times(source: Scene | xr.Dataset, half_width: float = 0.1, lattice:
     ValueError
         For an invalid argument (the message names it).
     """
-    h = _finite("half_width", half_width)
+    h = finite_float("half_width", half_width)
     if not 0 < h < 0.5:
         raise ValueError(f"half_width must be in (0, 0.5) (units of W), got {half_width!r}")
     if lattice not in LATTICES:
         raise ValueError(f"lattice must be one of {LATTICES}, got {lattice!r}")
-    t_transient = _finite("t_transient", t_transient)
+    t_transient = finite_float("t_transient", t_transient)
     if t_transient < 0:
         raise ValueError(f"t_transient must be >= 0 (units L/U0), got {t_transient!r}")
     if definition not in ("section", "continuous"):
@@ -321,7 +322,7 @@ def sticking_times(source: Scene | xr.Dataset, half_width: float = 0.1, lattice:
         if definition != "section":
             raise ValueError("a section Dataset (dim 'crossing') supports only "
                              "definition='section'")
-        W = _finite("W", source.attrs.get("W", np.nan) if W is None else W)
+        W = finite_float("W", source.attrs.get("W", np.nan) if W is None else W)
         if W <= 0:
             raise ValueError(f"W must be > 0 (units L), got {W!r}")
         visits = _from_section(source, W, h, lattice)
@@ -342,7 +343,7 @@ def sticking_times(source: Scene | xr.Dataset, half_width: float = 0.1, lattice:
             if not isinstance(flow, CellularFlow):
                 raise ValueError("W is required for a flow other than CellularFlow")
             W = flow.W
-        W = _finite("W", W)
+        W = finite_float("W", W)
         if W <= 0:
             raise ValueError(f"W must be > 0 (units L), got {W!r}")
         visits = _from_tracks(source, W, h, lattice)
@@ -474,7 +475,7 @@ def fit_sticking(values: Any, t_min: float | None = None, min_tail: int = 50) ->
     v = _positive_array("values", values)
     min_tail = _opt_int("min_tail", min_tail, 2)
     if t_min is not None:
-        t_min = _finite("t_min", t_min)
+        t_min = finite_float("t_min", t_min)
         tail = v[v >= t_min]
         if t_min <= 0 or tail.size < min_tail:
             raise ValueError(f"t_min must be > 0 and leave >= min_tail={min_tail} values in the "

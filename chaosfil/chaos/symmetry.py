@@ -50,7 +50,8 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
-from chaosfil.chaos.poincare import _finite, _opt_int, section_crossings
+from chaosfil._validate import finite_float
+from chaosfil.chaos.poincare import _opt_int, section_crossings
 from chaosfil.flows import CellularFlow, StreamFunction, X, Y
 from chaosfil.quadrature import gauss_legendre
 from chaosfil.rigid import INTEGRATORS, nodes_for, resolve_method, rigid_field
@@ -512,15 +513,15 @@ def check_reversibility(flow_or_scene: StreamFunction | Scene, involution: Invol
         raise ValueError(f"checks must be a non-empty list from {known}, got {checks!r}")
     if section_mode not in ("reversed", "self"):
         raise ValueError(f"section_mode must be 'reversed' or 'self', got {section_mode!r}")
-    tol, angle = _finite("tol", tol), _finite("angle", angle)
+    tol, angle = finite_float("tol", tol), finite_float("angle", angle)
     if not 0 < tol <= 1e-2:
         raise ValueError(f"tol must be in (0, 1e-2], got {tol!r}")
-    t_round_trip = _finite("t_round_trip", t_round_trip)
-    t_section = _finite("t_section", t_section)
+    t_round_trip = finite_float("t_round_trip", t_round_trip)
+    t_section = finite_float("t_section", t_section)
     if t_round_trip <= 0 or t_section <= 0:
         raise ValueError("t_round_trip and t_section must be > 0 (units L/U0), got "
                          f"{t_round_trip!r}, {t_section!r}")
-    alpha = _finite("alpha", alpha)
+    alpha = finite_float("alpha", alpha)
     if not 0 < alpha < 1:
         raise ValueError(f"alpha must be in (0, 1), got {alpha!r}")
     n_round_trips = _opt_int("n_round_trips", n_round_trips)
@@ -532,7 +533,7 @@ def check_reversibility(flow_or_scene: StreamFunction | Scene, involution: Invol
     n = 0 if m == "closed" else (int(n_nodes) if n_nodes is not None else nodes_for(flow, tol))
     rng = np.random.default_rng(seed)
     if cell is not None:
-        W = _finite("cell", cell)
+        W = finite_float("cell", cell)
         if W <= 0:
             raise ValueError(f"cell must be > 0 (units L), got {cell!r}")
     elif isinstance(flow, CellularFlow):
@@ -556,7 +557,7 @@ def check_reversibility(flow_or_scene: StreamFunction | Scene, involution: Invol
         out["round_trip"] = _round_trip_check(flow, inv, ics, t_round_trip, m, n, tol)
     if "section" in checks:
         out["section"] = _section_check(flow, inv, angle, t_section, n_section, section_mode,
-                                        _finite("section_tol", section_tol), m, n_nodes, bins,
+                                        finite_float("section_tol", section_tol), m, n_nodes, bins,
                                         alpha, n_permutations, rng, workers, W)
     return ReversibilityResult(inv.name, {"flow": repr(flow), "method": m, "n_nodes": n}, out)
 

@@ -14,8 +14,8 @@ from typing import Any
 
 import numpy as np
 
+from chaosfil._validate import finite_array, positive_float
 from chaosfil.transport import _stats
-from chaosfil.transport._validate import finite_array, positive_float
 from chaosfil.transport.models import FAMILIES, WRW, Model, get_model
 
 __all__ = ["fit_step_lengths", "StepLengthFit", "MIN_STEPS", "WRW_TIERS", "DEGENERATE_TOL",

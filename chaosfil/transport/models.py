@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import optimize
 
-from chaosfil.transport._validate import positive_float, positive_int
+from chaosfil._validate import positive_float, positive_int
 from chaosfil.transport._wrw_kernel import wrw_loglik_terms, wrw_logpdf
 
 __all__ = ["Model", "ExpOnScale", "WRW", "get_model", "FAMILIES", "sample_step_lengths"]

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from chaosfil.transport._validate import finite_array, positive_float, positive_int
+from chaosfil._validate import finite_array, positive_float, positive_int
 from chaosfil.transport.tracks import Tracks, as_tracks
 
 __all__ = ["msd", "msd_exponent", "MSDExponent", "default_window", "LAGS_PER_DECADE"]

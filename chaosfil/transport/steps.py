@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from chaosfil.transport._validate import finite_array, positive_float
+from chaosfil._validate import finite_array, positive_float
 from chaosfil.transport.tracks import as_tracks
 
 __all__ = ["turning_points", "step_lengths", "default_l_min", "L_MIN_FACTOR"]

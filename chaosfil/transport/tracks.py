@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from chaosfil.transport._validate import finite_array, positive_float
+from chaosfil._validate import finite_array, positive_float
 
 __all__ = ["Tracks", "as_tracks", "read_tracks_csv"]
 

@@ -1,4 +1,4 @@
-"""Shared validators for :mod:`chaosfil.transport` (private).
+"""Shared input validators of chaosfil (private).
 
 Each raises ``ValueError`` whose message names the parameter, the allowed range and the value
 received, so that user-facing functions never have to format their own messages.
@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["finite_float", "positive_float", "finite_array", "positive_int"]
+__all__ = ["finite_float", "positive_float", "finite_array", "positive_int", "state_array"]
 
 
 def finite_float(name: str, value: Any) -> float:
@@ -57,3 +57,16 @@ def finite_array(name: str, value: Any, ndim: int | tuple[int, ...] = 1) -> np.n
         raise ValueError(f"{name} must contain only finite values, got {bad} non-finite "
                          f"value(s) (NaN or inf)")
     return a
+
+
+def state_array(name: str, value: Any) -> np.ndarray:
+    """One state ``(x, y, theta)`` or an ``(N, 3)`` array of them, finite, as ``(N, 3)``."""
+    z = np.asarray(value, dtype=float)
+    if z.ndim == 1:
+        z = z[None]
+    if z.ndim != 2 or z.shape[1] != 3 or z.shape[0] == 0:
+        raise ValueError(f"{name} must be (x, y, theta), an (N, 3) array or RandomIC; got "
+                         f"shape {np.shape(value)}")
+    if not np.all(np.isfinite(z)):
+        raise ValueError(f"{name} must be finite (no NaN or inf in the initial states)")
+    return z
