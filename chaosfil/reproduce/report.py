@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 #: Modules of :mod:`chaosfil.reproduce`, in report order. Each has ``make(out, quick)``.
-MODULES: tuple[str, ...] = ("trajectories", "lyapunov", "poincare", "dispersal",
+MODULES: tuple[str, ...] = ("trajectories", "transport", "lyapunov", "poincare", "dispersal",
                            "phase_diagram")
 
 

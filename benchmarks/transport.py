@@ -1,0 +1,185 @@
+"""What one Fig. 2b point costs, and which tolerance its statistics need.
+
+One Fig. 2b point = 400 rigid filaments × T = 2e4 sampled every 1 (the paper's sizes), reduced to
+the MSD exponent ``nu`` with its 95 % bootstrap interval. On chaotic trajectories individual
+tracks computed at different tolerances separate after a few Lyapunov times, so the tolerance
+study compares *statistics*: ``nu`` and its interval, the Akaike weights of the step-length fits,
+and a two-sample Kolmogorov–Smirnov test between the step-length samples. A second table checks
+the sampling interval of the turning points.
+
+Run ``python -m benchmarks.transport [--quick]`` from the repository root; writes the section
+``transport`` of ``docs/accuracy.md``. Times are wall clock and process CPU (all threads); the
+machine's load average is printed beside them, since other jobs share the cores.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+from typing import Any
+
+from scipy import stats
+
+from benchmarks._report import write_section
+from chaosfil.reproduce.transport import Ensemble, fit_steps, pooled_steps, simulate
+
+#: Threshold factor (l_min = f W) of the step-length statistics compared here (the smallest one
+#: above the sqrt(2) W pile-up; see chaosfil/reproduce/transport.py).
+FACTOR = 1.5
+
+
+def _load() -> float:
+    return os.getloadavg()[0]
+
+
+def _timed(fn: Any, *a: Any, **kw: Any) -> tuple[Any, float, float, float]:
+    """``(result, wall s, CPU s, load average at the end)``."""
+    w0, c0 = time.perf_counter(), time.process_time()
+    out = fn(*a, **kw)
+    return out, time.perf_counter() - w0, time.process_time() - c0, _load()
+
+
+def _fit_cells(ens: Ensemble) -> tuple[str, str]:
+    fit = fit_steps(ens, FACTOR)
+    fw = ", ".join(f"{k} {v:.2f}" for k, v in fit.family_weights.items())
+    return f"{fit.best_candidate} ({fit.weights[fit.best_candidate]:.2f})", f"{fw}; n = {fit.n}"
+
+
+def tolerance_table(gammas: tuple[float, ...], n: int, t_end: float,
+                    tols: tuple[float, ...]) -> tuple[str, str]:
+    """Statistics vs tolerance: same ICs, dt_sample 0.2 (steps) and 1 (MSD).
+
+    Returns the Markdown table and a one-paragraph verdict computed from it."""
+    rows = ["| γ | tol | ν [95 % CI] | best fit (weight) | family weights; steps | "
+            "KS p vs tightest | wall s | CPU s | load |", "|---|---|---|---|---|---|---|---|---|"]
+    verdict = []
+    for g in gammas:
+        res = {}
+        for tol in tols:
+            res[tol] = _timed(simulate, g, n, t_end, tol=tol, dt_sample=0.2, dt_msd=1.0,
+                              factors=(FACTOR,))
+        ref = pooled_steps(res[min(tols)][0], FACTOR)
+        for tol in tols:
+            ens, wall, cpu, load = res[tol]
+            best, fw = _fit_cells(ens)
+            p = stats.ks_2samp(pooled_steps(ens, FACTOR), ref).pvalue
+            rows.append(f"| {g} | {tol:.0e} | {ens.nu.nu:.3f} [{ens.nu.ci[0]:.3f}, "
+                        f"{ens.nu.ci[1]:.3f}] | {best} | {fw} | "
+                        f"{'—' if tol == min(tols) else f'{p:.2f}'} | {wall:.1f} | {cpu:.1f} | "
+                        f"{load:.1f} |")
+            print(rows[-1], flush=True)
+        ref_ens = res[min(tols)][0]
+        lo, hi = ref_ens.nu.ci
+        inside = all(lo <= res[t][0].nu.nu <= hi for t in tols)
+        dnu = max(abs(res[t][0].nu.nu - ref_ens.nu.nu) for t in tols)
+        fams = {fit_steps(res[t][0], FACTOR).best for t in tols}
+        p_min = min(stats.ks_2samp(pooled_steps(res[t][0], FACTOR), ref).pvalue
+                    for t in tols if t != min(tols))
+        cpu = {t: res[t][2] for t in tols}
+        verdict.append(f"γ = {g}: largest |Δν| = {dnu:.3f}; every ν "
+                       f"{'inside' if inside else 'NOT inside'} the 95 % CI of the tightest "
+                       f"tolerance [{lo:.3f}, {hi:.3f}]; best family "
+                       f"{'/'.join(sorted(fams))}{' at every tolerance' if len(fams) == 1 else ''}"
+                       f"; smallest KS p = {p_min:.2f}; CPU "
+                       + ", ".join(f"{cpu[t]:.1f} s at {t:.0e}" for t in tols) + ".")
+    return "\n".join(rows), " ".join(verdict)
+
+
+def sampling_table(gamma: float, n: int, t_end: float, dts: tuple[float, ...],
+                   tol: float) -> str:
+    """Step-length statistics vs the sampling interval of the turning points."""
+    rows = ["| dt_sample | best fit (weight) | family weights; steps | wall s |",
+            "|---|---|---|---|"]
+    for dt in dts:
+        ens, wall, _, _ = _timed(simulate, gamma, n, t_end, tol=tol, dt_sample=dt, dt_msd=None,
+                                 factors=(FACTOR,))
+        best, fw = _fit_cells(ens)
+        rows.append(f"| {dt:g} | {best} | {fw} | {wall:.1f} |")
+        print(rows[-1], flush=True)
+    return "\n".join(rows)
+
+
+def point_cost(gamma: float, n: int, t_end: float, tol: float) -> tuple[Ensemble, float, float,
+                                                                        float]:
+    """Wall and CPU of one Fig. 2b point (run + MSD + bootstrap), dt_sample = 1."""
+    simulate(gamma, 8, 20.0, tol=tol, dt_msd=None)  # compile / load the JIT cache
+    return _timed(simulate, gamma, n, t_end, tol=tol, dt_sample=1.0, dt_msd=1.0)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="small sizes (a smoke test)")
+    a = ap.parse_args()
+    n_pt, t_pt = (48, 2000.0) if a.quick else (400, 2e4)
+    n_tol, t_tol = (24, 2000.0) if a.quick else (100, 1e4)
+    tols = (1e-6, 1e-8, 1e-10)
+    t0, load0 = time.perf_counter(), _load()
+    print(f"load average {load0:.1f} at start", flush=True)
+    ens, wall, cpu, load = point_cost(1.0, n_pt, t_pt, 1e-8)
+    frac = n_pt * t_pt / (400 * 2e4)
+    cost = (f"One Fig. 2b point: γ = 1.0, {n_pt} tracks × T = {t_pt:g}, dt_sample 1, tol 1e-8, "
+            f"closed-form field, SIMD batches of 4 on 2 threads, including the MSD (FFT) and "
+            f"1000 bootstrap resamples: **wall {wall:.0f} s, CPU {cpu:.0f} s** (load average "
+            f"{load:.1f} on 2 cores at the end); on two otherwise idle cores about CPU/2 = "
+            f"{cpu / 2:.0f} s. ν = {ens.nu.nu:.3f} [{ens.nu.ci[0]:.3f}, {ens.nu.ci[1]:.3f}].")
+    if frac < 1:
+        cost += (f" This is {frac:.1%} of the paper's point; extrapolated linearly in "
+                 f"tracks × T: wall {wall / frac / 60:.1f} min as measured, "
+                 f"{cpu / 2 / frac / 60:.1f} min idle.")
+    print(cost, flush=True)
+    tol_md, verdict = tolerance_table((1.0, 1.4), n_tol, t_tol, tols)
+    samp_md = sampling_table(1.0, n_tol, t_tol / 2, (0.1, 0.2, 0.5, 1.0), 1e-8)
+    md = f"""## Transport statistics (benchmarks/transport.py)
+
+*{time.strftime('%Y-%m-%d %H:%M')} · {platform.processor() or platform.machine()}, \
+{os.cpu_count()} cores · load average {load0:.1f} at the start, {_load():.1f} at the end (the \
+machine is shared).* Rerun: `/work/venv/bin/python -m benchmarks.transport` \
+(`--quick` for a smoke test).
+
+### Cost of one Fig. 2b point
+
+{cost}
+
+Target: ≤ 5 min per γ. A Fig. 2a γ (turning points need `dt_sample` 0.2) costs about the same:
+theta must move less than π/2 between internal samples, so the integrator is sampled about every
+0.2 either way (`chaosfil.rigid.integrate`), and only the step-length reduction is added.
+
+### Statistics vs tolerance
+
+Same {n_tol} random ICs × T = {t_tol:g} per row, turning points on samples every 0.2 with
+l_min = {FACTOR} W, MSD on samples every 1, fit window τ ∈ [10, T/10]. Tracks at different
+tolerances separate after a few Lyapunov times (λ₁ ≈ 0.4–0.7), so each row is in effect a new
+draw of the same statistics: the check is that ν moves by less than its bootstrap interval,
+the fit ranking does not change, and the KS test does not distinguish the step-length samples
+(p is the two-sample Kolmogorov–Smirnov p-value against the tightest tolerance).
+
+{tol_md}
+
+{verdict}
+
+Verdict: where every ν lies inside the tightest tolerance's interval, the family is the same and
+the KS p-values exceed 0.05 (all stated above), the statistics do not resolve a difference
+between 1e-6 and 1e-10 — the differences are those between two draws of chaotic tracks. The
+reproduction uses tol 1e-8 (`chaosfil.reproduce.transport.TOL`) as a margin, at a CPU cost
+between those of 1e-6 and 1e-10.
+
+### Step lengths vs sampling interval
+
+γ = 1.0, {n_tol} tracks × T = {t_tol / 2:g}, tol 1e-8, l_min = {FACTOR} W. Turning points are
+extrema of the sampled x(t), y(t); a grid as coarse as the time to cross a vortex (~1) aliases
+the undulations inside cells into spurious extrema (more, shorter steps), so Fig. 2a and S6 use
+0.2, where the step count and the fits no longer change with the grid.
+
+{samp_md}
+
+_total {time.perf_counter() - t0:.0f} s_
+"""
+    if not a.quick:
+        write_section("transport", md)
+    print(md)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,449 @@
+"""Fig. 2a–b, Fig. S6 and Fig. S8: MSD exponents and step-length statistics of rigid filaments.
+
+* Fig. 2b — MSD exponent ``nu`` vs ``gamma`` (0.5–1.6) with 95 % bootstrap intervals over
+  initial conditions, and the inset ``1.075 <= gamma <= 1.095`` where the paper finds
+  ``nu ≈ 2``;
+* Fig. 2a — ``C(l)`` of turning-point step lengths for ``gamma = 0.7, 1.0, 1.4`` with the
+  maximum-likelihood fits of Eq. (S11) and their Akaike weights;
+* Fig. S6 — how the fits change with the number of trajectories ``N_p`` and with ``T_max``
+  (``gamma = 1.0``);
+* Fig. S8 — ``nu`` vs the perturbation ``eps`` of the flow (``CellularFlow(gamma, eps)``) for
+  ``gamma = 0.9, 0.95, 1.08, 1.09``.
+
+Everything statistical is :mod:`chaosfil.transport` (``msd_exponent``, ``step_lengths``,
+``fit_step_lengths``); the trajectories come from :func:`chaosfil.run`. This module only
+chooses sizes, runs ensembles in member chunks (so that the paper's sizes fit in memory),
+pools, plots and compares. Units: lengths in ``L``, time in ``L/U0``, ``W = 1/gamma``.
+
+Turning-point threshold. The supplement takes ``l_min`` "slightly larger than the vortex size
+W" and fits on ``l >= l_min``. With the default ``l_min = 1.1 W`` our step lengths pile up
+between ``W`` and ``sqrt(2) W`` (the undulations of a filament riding a diagonal conveyor belt,
+one vortex diagonal apart), and that pile-up decides the fits; we therefore report the fits at
+several thresholds ``l_min = f W`` (:attr:`Sizes.factors`) and say which reproduce the paper.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from chaosfil.flows import CellularFlow
+from chaosfil.plots import figure, save
+from chaosfil.reproduce.report import Row, Section
+from chaosfil.rigid import nodes_for
+from chaosfil.runner import run
+from chaosfil.scene import RandomIC, Rigid, Scene
+from chaosfil.transport import MSDExponent, fit_step_lengths, msd_exponent, step_lengths
+from chaosfil.transport.fits import StepLengthFit
+
+__all__ = ["PAPER", "TOL", "Sizes", "Ensemble", "simulate", "pooled_steps", "fit_steps",
+           "fig2b", "fig2a", "figs6", "figs8", "plot_fig2b", "plot_fig2a", "plot_figs6",
+           "plot_figs8", "paper_rows", "make"]
+
+#: Integrator tolerance of every run here: statistics at 1e-6, 1e-8, 1e-10 agree within their
+#: bootstrap intervals (benchmarks/transport.py, docs/accuracy.md section "transport").
+TOL = 1e-8
+
+#: The paper's statements (main text, Fig. 2 and its discussion; supplement, Figs. S6, S8).
+PAPER: dict[str, str] = {
+    "fig2b": "Lévy walks (1 < nu < 2) below gamma ≈ 1.15, Brownian (nu ≈ 1) above; nu falls "
+             "with gamma",
+    "inset": "nearly ballistic, nu ≈ 2, at gamma ≈ 1.08–1.09",
+    "fig2a": "power law at small gamma (0.7), WRW at intermediate (1.0), exponential at large "
+             "gamma (1.4)",
+    "s6": "gamma = 1: best WRW tier grows with statistics: J = 3 at N_p = 50; J = 4–5 at "
+          "N_p = 200; little change at larger N_p; J = 4 bulk / 5 tail at T_max = 1e5",
+    "s8": "nu falls fast with eps for gamma = 1.08, 1.09; slowly for gamma = 0.9, 0.95",
+}
+
+#: Paper's colours in Fig. 2a: blue power law, red WRW, green exponential.
+_COLOURS = {"power_law": "tab:blue", "wrw": "tab:red", "exponential": "tab:green"}
+
+
+@dataclass(frozen=True)
+class Sizes:
+    """Ensemble sizes; the defaults are the paper's (400 tracks × 2e4 per gamma).
+
+    Attributes
+    ----------
+    n, t_end
+        Tracks per gamma and their duration (``L/U0``) for Figs. 2a–b and S8.
+    gammas, inset
+        ``gamma`` values of Fig. 2b and of its inset.
+    step_gammas
+        ``gamma`` values of Fig. 2a (step lengths; run at ``dt_steps``).
+    factors
+        Turning-point thresholds ``l_min = f W`` fitted in Fig. 2a; ``figure_factors`` are
+        drawn.
+    s6_np, s6_t, s6_tmax, s6_factor
+        Fig. S6 (``gamma = 1``): numbers of trajectories at ``s6_t``, then the largest
+        ``N_p`` at ``s6_tmax``; threshold factor.
+    s8_gammas, s8_eps, s8_n, s8_t
+        Fig. S8: gammas, perturbation magnitudes, tracks per point and their duration.
+    dt_msd, dt_steps
+        Sampling interval (``L/U0``) of the MSD and of the turning points.
+    """
+
+    n: int = 400
+    t_end: float = 2e4
+    gammas: tuple[float, ...] = tuple(float(g) for g in np.round(np.arange(0.5, 1.601, 0.05), 3))
+    inset: tuple[float, ...] = tuple(float(g) for g in np.round(np.arange(1.075, 1.0951, 0.0025),
+                                                                 4))
+    step_gammas: tuple[float, ...] = (0.7, 1.0, 1.4)
+    factors: tuple[float, ...] = (1.1, 1.5, 2.0)
+    figure_factors: tuple[float, ...] = (1.1, 1.5)
+    s6_np: tuple[int, ...] = (50, 200, 400)
+    s6_t: float = 2e4
+    s6_tmax: float = 1e5
+    s6_factor: float = 1.5
+    s8_gammas: tuple[float, ...] = (0.9, 0.95, 1.08, 1.09)
+    s8_eps: tuple[float, ...] = (0.0, 0.0025, 0.005, 0.01, 0.02, 0.05, 0.1)
+    s8_n: int = 400
+    s8_t: float = 2e4
+    dt_msd: float = 1.0
+    dt_steps: float = 0.2
+
+    @classmethod
+    def quick(cls) -> Sizes:
+        """CI sizes (about a minute on two shared cores): 24 tracks × T = 2000 (Fig. S8:
+        16 × 1000), two thresholds."""
+        return cls(n=24, t_end=2000.0, gammas=(0.5, 0.7, 0.9, 1.0, 1.2, 1.4, 1.6),
+                   inset=(1.075, 1.085, 1.09, 1.095), factors=(1.1, 1.5), s6_np=(6, 12, 24),
+                   s6_t=2000.0, s6_tmax=4000.0, s8_eps=(0.0, 0.005, 0.05), s8_n=16,
+                   s8_t=1000.0)
+
+
+@dataclass
+class Ensemble:
+    """Statistics of one ensemble of rigid filaments (one Fig. 2b / S8 point).
+
+    Attributes
+    ----------
+    gamma, eps, n, t_end, tol, dt_sample
+        What was run (``n`` random ICs in the unit cell, ``RandomIC(n, seed)``).
+    nu
+        :class:`~chaosfil.transport.MSDExponent` of the tracks sampled every ``dt_msd``
+        (``None`` when not asked for).
+    steps
+        ``(f, T)`` -> per-member step lengths (units ``L``) with ``l_min = f W`` of the tracks
+        cut at time ``T``.
+    n_failed
+        Members whose integration did not succeed (used as far as they went).
+    seconds
+        Wall time of the runs (s).
+    """
+
+    gamma: float
+    eps: float
+    n: int
+    t_end: float
+    tol: float
+    dt_sample: float
+    nu: MSDExponent | None
+    steps: dict[tuple[float, float], list[np.ndarray]] = field(default_factory=dict)
+    n_failed: int = 0
+    seconds: float = 0.0
+
+
+def _chunk_size(n_samples: int) -> int:
+    """Members per run so that one chunk holds ~4e6 samples (~200 MB with all variables),
+    a multiple of 8 (two threads × SIMD batch 4)."""
+    return max(8, int(4e6 // max(n_samples, 1)) // 8 * 8)
+
+
+def simulate(gamma: float, n: int, t_end: float, *, eps: float = 0.0, tol: float = TOL,
+             seed: int = 0, dt_sample: float = 1.0, dt_msd: float | None = 1.0,
+             factors: Iterable[float] = (), step_times: Iterable[float] | None = None,
+             n_nodes: int | None = None, chunk: int | None = None) -> Ensemble:
+    """Run ``n`` rigid filaments and reduce them to ``nu`` and step lengths, chunk by chunk.
+
+    Parameters
+    ----------
+    gamma, eps
+        ``CellularFlow(gamma, eps)``: ``gamma = L/W`` (> 0), perturbation magnitude (Eq. S12).
+    n, t_end
+        Number of tracks (random ICs in the unit cell ``[-W, W]^2``, ``theta`` uniform) and their
+        duration (``L/U0``).
+    tol
+        Integrator tolerance (default :data:`TOL`).
+    seed
+        ``RandomIC`` seed; member ``i`` depends only on ``(seed, i)``, so chunking is exact.
+    dt_sample
+        Sampling interval of the run (``L/U0``); turning points are found on this grid.
+    dt_msd
+        Sampling interval of the MSD (a multiple of ``dt_sample``); ``None``: no MSD.
+    factors
+        Turning-point thresholds ``l_min = f W`` for which step lengths are kept.
+    step_times
+        Times ``T <= t_end`` at which the tracks are cut for the step lengths (default
+        ``(t_end,)``).
+    n_nodes
+        Gauss–Legendre nodes for the perturbed flow (``None``: chosen from ``tol``); pass one
+        value for a sweep over ``eps`` so that one compiled integrator serves all.
+    chunk
+        Members per :func:`chaosfil.run` call (default: ~4e6 samples per chunk).
+
+    Returns
+    -------
+    Ensemble
+    """
+    flow = CellularFlow(gamma, eps=eps)
+    factors = tuple(factors)
+    times = tuple(step_times) if step_times is not None else (float(t_end),)
+    filament = Rigid() if eps == 0.0 else Rigid(method="quadrature", n_nodes=n_nodes)
+    z0 = RandomIC(n, seed).states(flow)
+    n_samples = int(round(t_end / dt_sample)) + 1
+    size = chunk or _chunk_size(n_samples)
+    sub = 1 if dt_msd is None else int(round(dt_msd / dt_sample))
+    if dt_msd is not None and abs(sub * dt_sample - dt_msd) > 1e-9 * dt_msd:
+        raise ValueError(f"dt_msd={dt_msd:g} must be a multiple of dt_sample={dt_sample:g}")
+    xs, ys, failed = [], [], 0
+    steps: dict[tuple[float, float], list[np.ndarray]] = {(f, t): [] for f in factors
+                                                          for t in times}
+    t0 = time.perf_counter()
+    for i0 in range(0, n, size):
+        sc = Scene(flow, filament=filament, ic=z0[i0:i0 + size], t_end=t_end,
+                   dt_sample=dt_sample, tol=tol)
+        ds = run(sc)
+        x, y = ds.x.values, ds.y.values
+        failed += int(np.sum(ds.status.values != "success"))
+        if dt_msd is not None:
+            xs.append(x[:, ::sub])
+            ys.append(y[:, ::sub])
+        for t in times:
+            k = int(round(t / dt_sample)) + 1
+            for f in factors:
+                steps[(f, t)] += [step_lengths(xi[:k], yi[:k], l_min=f * flow.W)
+                                  for xi, yi in zip(x, y, strict=True)]
+    seconds = time.perf_counter() - t0
+    nu = (msd_exponent((np.concatenate(xs), np.concatenate(ys)), dt=dt_msd)
+          if dt_msd is not None else None)
+    return Ensemble(gamma=gamma, eps=eps, n=n, t_end=t_end, tol=tol, dt_sample=dt_sample, nu=nu,
+                    steps=steps, n_failed=failed, seconds=seconds)
+
+
+def pooled_steps(ens: Ensemble, factor: float, n: int | None = None,
+                 t: float | None = None) -> np.ndarray:
+    """Step lengths (units ``L``) of the first ``n`` members cut at ``t``, pooled."""
+    key = (factor, ens.t_end if t is None else t)
+    return np.concatenate(ens.steps[key][:n])
+
+
+def fit_steps(ens: Ensemble, factor: float, n: int | None = None,
+              t: float | None = None) -> StepLengthFit:
+    """Eq. (S11) fits (power law, exponential, WRW J = 1..8) on ``l >= factor W``."""
+    return fit_step_lengths(pooled_steps(ens, factor, n, t), factor / ens.gamma)
+
+
+# --------------------------------------------------------------------------- figures
+def fig2b(sizes: Sizes, tol: float = TOL, seed: int = 0) -> dict[float, Ensemble]:
+    """One :class:`Ensemble` per gamma of ``sizes.gammas`` and ``sizes.inset``; the gammas
+    of Fig. 2a are sampled every ``dt_steps`` and keep their step lengths."""
+    out = {}
+    for g in sorted(set(sizes.gammas) | set(sizes.inset)):
+        steps = g in sizes.step_gammas
+        out[g] = simulate(g, sizes.n, sizes.t_end, tol=tol, seed=seed,
+                          dt_sample=sizes.dt_steps if steps else sizes.dt_msd,
+                          dt_msd=sizes.dt_msd, factors=sizes.factors if steps else ())
+    return out
+
+
+def fig2a(ensembles: dict[float, Ensemble],
+          sizes: Sizes) -> dict[tuple[float, float], StepLengthFit]:
+    """``(gamma, f)`` -> fit, for the gammas of Fig. 2a and every threshold factor."""
+    return {(g, f): fit_steps(ensembles[g], f) for g in sizes.step_gammas for f in sizes.factors}
+
+
+def figs6(sizes: Sizes, tol: float = TOL, seed: int = 0,
+          gamma: float = 1.0) -> dict[str, StepLengthFit]:
+    """Fig. S6: fits for the first ``N_p`` members at ``s6_t`` and for the largest ``N_p`` at
+    ``s6_tmax``, from one run of ``max(s6_np)`` tracks to ``s6_tmax``."""
+    n = max(sizes.s6_np)
+    ens = simulate(gamma, n, sizes.s6_tmax, tol=tol, seed=seed, dt_sample=sizes.dt_steps,
+                   dt_msd=None, factors=(sizes.s6_factor,),
+                   step_times=(sizes.s6_t, sizes.s6_tmax))
+    out = {f"N_p = {k}, T_max = {sizes.s6_t:g}": fit_steps(ens, sizes.s6_factor, k, sizes.s6_t)
+           for k in sizes.s6_np}
+    out[f"N_p = {n}, T_max = {sizes.s6_tmax:g}"] = fit_steps(ens, sizes.s6_factor, n,
+                                                             sizes.s6_tmax)
+    return out
+
+
+def figs8(sizes: Sizes, base: dict[float, Ensemble] | None = None, tol: float = TOL,
+          seed: int = 0) -> dict[float, list[Ensemble]]:
+    """Fig. S8: per gamma, one :class:`Ensemble` per ``eps`` (perturbed flow by Gauss–Legendre
+    quadrature with one node count for the whole sweep). ``eps = 0`` is taken from ``base``
+    (Fig. 2b) when it has the same sizes."""
+    n_nodes = max(nodes_for(CellularFlow(g, eps=e), tol) for g in sizes.s8_gammas
+                  for e in sizes.s8_eps if e != 0.0)
+    out: dict[float, list[Ensemble]] = {}
+    for g in sizes.s8_gammas:
+        row = []
+        for e in sizes.s8_eps:
+            b = (base or {}).get(g)
+            if e == 0.0 and b is not None and b.n == sizes.s8_n and b.t_end == sizes.s8_t:
+                row.append(b)
+            else:
+                row.append(simulate(g, sizes.s8_n, sizes.s8_t, eps=e, tol=tol, seed=seed,
+                                    dt_sample=sizes.dt_msd, dt_msd=sizes.dt_msd,
+                                    n_nodes=n_nodes))
+        out[g] = row
+    return out
+
+
+def _errorbar(ax: Any, x: Sequence[float], ens: Sequence[Ensemble], **kw: Any) -> None:
+    nu = np.array([e.nu.nu for e in ens])
+    ci = np.array([e.nu.ci for e in ens])
+    ax.errorbar(x, nu, yerr=[nu - ci[:, 0], ci[:, 1] - nu], capsize=2, ms=4, lw=1, **kw)
+
+
+def plot_fig2b(ensembles: dict[float, Ensemble], sizes: Sizes) -> Any:
+    """Fig. 2b: ``nu(gamma)`` with 95 % bootstrap intervals; inset ``1.075–1.095``."""
+    fig, axes = figure(size=(5.5, 4.0))
+    ax = axes[0, 0]
+    gs = sorted(ensembles)
+    _errorbar(ax, gs, [ensembles[g] for g in gs], fmt="o-", color="k")
+    ax.axhspan(1.0, 2.0, color="tab:blue", alpha=0.07, label="Lévy, 1 < ν < 2")
+    for v in (1.0, 2.0):
+        ax.axhline(v, color="0.6", lw=0.7, ls="--")
+    ax.axvline(1.15, color="tab:red", lw=0.8, ls=":", label="paper: transition γ ≈ 1.15")
+    ax.set(xlabel=r"$\gamma = L/W$", ylabel=r"$\nu$", ylim=(0.8, 2.15),
+           title=f"Fig. 2b: {sizes.n} tracks × T = {sizes.t_end:g} per γ")
+    ax.legend(fontsize=7, loc="lower left")
+    ins = ax.inset_axes([0.6, 0.6, 0.37, 0.35])
+    gi = [g for g in gs if sizes.inset[0] <= g <= sizes.inset[-1]]
+    _errorbar(ins, gi, [ensembles[g] for g in gi], fmt="s-", color="tab:purple")
+    ins.axhline(2.0, color="0.6", lw=0.7, ls="--")
+    ins.set_ylim(1.0, 2.1)
+    ins.tick_params(labelsize=6)
+    ins.set_title("inset 1.075–1.095", fontsize=7)
+    return fig
+
+
+def _draw_fit(ax: Any, fit: StepLengthFit, title: str) -> None:
+    fit.plot(ax=ax)
+    for line in ax.get_lines()[1:]:
+        fam = next((f for f in _COLOURS if line.get_label().startswith(f)), None)
+        if fam:
+            line.set_color(_COLOURS[fam])
+    ax.legend(fontsize=6)
+    ax.set_ylim(0.3 / fit.n, 1.5)
+    ax.set_xlabel("step length l (L)")
+    ax.set_title(title, fontsize=8)
+
+
+def plot_fig2a(fits: dict[tuple[float, float], StepLengthFit], sizes: Sizes) -> Any:
+    """Fig. 2a: ``C(l)`` with each family's best fit, one column per gamma, one row per
+    threshold of ``sizes.figure_factors``."""
+    fig, axes = figure(ncols=len(sizes.step_gammas), nrows=len(sizes.figure_factors),
+                       size=(3.6, 3.0))
+    for r, f in enumerate(sizes.figure_factors):
+        for c, g in enumerate(sizes.step_gammas):
+            fit = fits[(g, f)]
+            _draw_fit(axes[r, c], fit, f"γ = {g}, l_min = {f:g} W: best {fit.best_candidate} "
+                                       f"(w = {fit.weights[fit.best_candidate]:.2f})")
+    return fig
+
+
+def plot_figs6(fits: dict[str, StepLengthFit]) -> Any:
+    """Fig. S6: ``C(l)`` with fits per (``N_p``, ``T_max``), ``gamma = 1``."""
+    fig, axes = figure(ncols=len(fits), size=(3.4, 3.0))
+    for ax, (label, fit) in zip(axes[0], fits.items(), strict=True):
+        _draw_fit(ax, fit, f"{label}\nbest {fit.best_candidate} "
+                           f"(w = {fit.weights[fit.best_candidate]:.2f})")
+    return fig
+
+
+def plot_figs8(s8: dict[float, list[Ensemble]], sizes: Sizes) -> Any:
+    """Fig. S8c: ``nu`` vs ``eps`` per gamma (symlog eps axis, 95 % bootstrap intervals)."""
+    fig, axes = figure(size=(5.0, 3.6))
+    ax = axes[0, 0]
+    for i, (g, row) in enumerate(s8.items()):
+        _errorbar(ax, [e.eps for e in row], row, fmt="o-", color=f"C{i}", label=f"γ = {g}")
+    positive = [e for e in sizes.s8_eps if e > 0]
+    ax.set_xscale("symlog", linthresh=min(positive) if positive else 1e-3)
+    ax.axhline(2.0, color="0.6", lw=0.7, ls="--")
+    ax.axhline(1.0, color="0.6", lw=0.7, ls="--")
+    ax.set(xlabel=r"perturbation $\epsilon$", ylabel=r"$\nu$", ylim=(0.8, 2.15),
+           title=f"Fig. S8c: {sizes.s8_n} tracks × T = {sizes.s8_t:g}")
+    ax.legend(fontsize=8)
+    return fig
+
+
+# --------------------------------------------------------------------------- report
+def _nu(e: Ensemble) -> str:
+    return f"{e.nu.nu:.2f} [{e.nu.ci[0]:.2f}, {e.nu.ci[1]:.2f}]"
+
+
+def _winner(fit: StepLengthFit) -> str:
+    """Best family with its summed weight (and the best WRW tier when WRW wins)."""
+    fam = fit.best
+    tier = f", {fit.best_candidate} {fit.weights[fit.best_candidate]:.2f}" if fam == "wrw" else ""
+    return f"{fam} (w = {fit.family_weights[fam]:.2f}{tier})"
+
+
+def paper_rows(ens: dict[float, Ensemble], fits: dict[tuple[float, float], StepLengthFit],
+               s6: dict[str, StepLengthFit], s8: dict[float, list[Ensemble]],
+               sizes: Sizes) -> list[Row]:
+    """The paper's statements beside ours (Fig. 2b, inset, Fig. 2a per threshold, S6, S8)."""
+    main = [g for g in sorted(ens) if g in sizes.gammas]
+    below = [g for g in main if g < 1.15]
+    above = [g for g in main if g > 1.15]
+    lo = [g for g in below if not 1 < ens[g].nu.nu < 2]
+    rows = [
+        Row("Fig. 2b: ν below γ = 1.15", PAPER["fig2b"],
+            ", ".join(f"{g}: {ens[g].nu.nu:.2f}" for g in below),
+            "all Lévy (1 < ν < 2)" if not lo else f"outside (1, 2) at γ = {lo}"),
+        Row("Fig. 2b: ν above γ = 1.15", "Brownian, ν ≈ 1",
+            ", ".join(f"{g}: {_nu(ens[g])}" for g in above),
+            f"95 % bootstrap CI over the {sizes.n} ICs"),
+    ]
+    ins = [g for g in sorted(ens) if sizes.inset[0] <= g <= sizes.inset[-1]]
+    peak = max(ins, key=lambda g: ens[g].nu.nu)
+    rows.append(Row("Fig. 2b inset: ν for 1.075 ≤ γ ≤ 1.095", PAPER["inset"],
+                    ", ".join(f"{g}: {_nu(ens[g])}" for g in ins),
+                    f"largest at γ = {peak}"))
+    for f in sizes.factors:
+        rows.append(Row(f"Fig. 2a: best fit, l_min = {f:g} W", PAPER["fig2a"],
+                        "; ".join(f"γ = {g}: {_winner(fits[(g, f)])}" for g in sizes.step_gammas),
+                        "n steps: " + ", ".join(str(fits[(g, f)].n) for g in sizes.step_gammas)))
+    rows.append(Row(f"Fig. S6 (γ = 1, l_min = {sizes.s6_factor:g} W)", PAPER["s6"],
+                    "; ".join(f"{k}: {_winner(v)}" for k, v in s6.items()), ""))
+    for g, row in s8.items():
+        rows.append(Row(f"Fig. S8: ν(ε), γ = {g}", PAPER["s8"],
+                        ", ".join(f"ε = {e.eps:g}: {e.nu.nu:.2f}" for e in row),
+                        f"drop {row[0].nu.nu - row[-1].nu.nu:+.2f} over ε ≤ {row[-1].eps:g}"))
+    return rows
+
+
+def make(out: Path, quick: bool) -> Section:
+    """Figs. 2a, 2b, S6, S8 as PNGs in ``out`` and the paper-vs-ours rows."""
+    sizes = Sizes.quick() if quick else Sizes()
+    out = Path(out)
+    ens = fig2b(sizes)
+    fits = fig2a(ens, sizes)
+    s6 = figs6(sizes)
+    s8 = figs8(sizes, base=ens)
+    names = [save(plot_fig2b(ens, sizes), out / "fig2b_nu.png"),
+             save(plot_fig2a(fits, sizes), out / "fig2a_steps.png"),
+             save(plot_figs6(s6), out / "figS6_statistics.png"),
+             save(plot_figs8(s8, sizes), out / "figS8_perturbation.png")]
+    failed = sum(e.n_failed for e in ens.values()) + sum(e.n_failed for r in s8.values()
+                                                         for e in r)
+    text = (f"Rigid filaments, {sizes.n} random ICs in the unit cell × T = {sizes.t_end:g} "
+            f"per γ (paper: 400 × 2e4), closed-form field, tol {TOL:g}; Fig. S8 with "
+            f"{sizes.s8_n} ICs × T = {sizes.s8_t:g} per ε, perturbed flow by Gauss–Legendre "
+            f"quadrature. ν: slope of "
+            f"the ensemble-averaged time-averaged MSD (sampled every {sizes.dt_msd:g}) over "
+            f"τ ∈ [10, T/10], 95 % bootstrap interval over ICs (`msd_exponent`). Steps: "
+            f"turning points on samples every {sizes.dt_steps:g}, l_min = f W, fits on "
+            f"l ≥ l_min (`fit_step_lengths`: power law, exponential, WRW J = 1..8; AICc "
+            f"weights). Fig. S6: first N_p of {max(sizes.s6_np)} tracks, γ = 1. "
+            f"Failed integrations: {failed}.")
+    return Section(title="Transport: MSD exponents and step lengths (Fig. 2a–b, S6, S8)",
+                   figures=names, rows=paper_rows(ens, fits, s6, s8, sizes), text=text)
