@@ -10,6 +10,7 @@ from pathlib import Path
 
 #: Modules of :mod:`chaosfil.reproduce`, in report order. Each has ``make(out, quick)``.
 MODULES: tuple[str, ...] = ("trajectories", "transport", "lyapunov", "poincare", "dispersal",
+                           "flexible",
                            "phase_diagram")
 
 
