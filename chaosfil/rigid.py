@@ -66,33 +66,42 @@ def theta_rate_bound(flow: StreamFunction) -> float:
 
 
 # --------------------------------------------------------------------------- expressions
-def _safe_sinc(z: Any) -> Any:
+#: Taylor branch of sinc: (z^2 bound, polynomial degree in z^2) for integrator tolerances
+#: >= 1e-8 and below. Truncation at the branch edge: (1e-2)^4/9! = 3e-14 and 1/25! = 6e-26.
+_SINC_BRANCHES = ((1e-8, 1e-2, 3), (0.0, 1.0, 11))
+
+
+def _safe_sinc(z: Any, tol: float = 0.0) -> Any:
     """``sin(z)/z`` finite, with well-conditioned Taylor coefficients of every order.
 
-    For ``z^2 < 1`` the Taylor polynomial ``sum_{n<=11} (-1)^n z^(2n)/(2n+1)!`` (truncation
-    below ``z^24/25! < 7e-26``) replaces the quotient: heyoka's division recurrence for
-    ``sin(z)/z`` is ill-conditioned while ``|z|`` is small compared with its change over a step,
-    which spoils high-order coefficients (and the variational equations) long before ``z = 0``.
-    The divisor is guarded so that neither branch is ever evaluated at ``z = 0``.
+    Near ``z = 0`` the Taylor polynomial ``sum_{n<=d} (-1)^n z^(2n)/(2n+1)!`` replaces the
+    quotient. For tight tolerances (< 1e-8) the branch is wide (``z^2 < 1``, ``d = 11``):
+    heyoka's division recurrence for ``sin(z)/z`` is ill-conditioned while ``|z|`` is small
+    compared with its change over a step, which spoils high-order coefficients (and the
+    variational equations) at the 1e-14 level long before ``z = 0``. For looser tolerances that
+    level is irrelevant and a narrow branch (``z^2 < 1e-2``, ``d = 3``) costs ~15 % less. The
+    divisor is guarded so that neither branch is ever evaluated at ``z = 0``.
     """
     import heyoka as hy
 
+    r2, deg = next((r, d) for t, r, d in _SINC_BRANCHES if tol >= t)
     z2 = z * z
-    near = hy.lt(z2, 1.0)
-    coeffs = [(-1.0) ** n / math.factorial(2 * n + 1) for n in range(12)]
+    near = hy.lt(z2, r2)
+    coeffs = [(-1.0) ** n / math.factorial(2 * n + 1) for n in range(deg + 1)]
     poly = coeffs[-1]
     for c in reversed(coeffs[:-1]):
         poly = c + z2 * poly
     return hy.select(near, poly, hy.sin(z) / hy.select(near, 1.0, z))
 
 
-def _closed_form_field(flow: CellularFlow, x: Any, y: Any, th: Any) -> list[Any]:
+def _closed_form_field(flow: CellularFlow, x: Any, y: Any, th: Any,
+                       tol: float = 0.0) -> list[Any]:
     import heyoka as hy
 
     g = hy.par[0]
     k = hy.pi * g
     c, s = hy.cos(th), hy.sin(th)
-    sa, sb = _safe_sinc(k * (c - s) * 0.5), _safe_sinc(k * (c + s) * 0.5)
+    sa, sb = _safe_sinc(k * (c - s) * 0.5, tol), _safe_sinc(k * (c + s) * 0.5, tol)
     dm, dp = k * (x - y), k * (x + y)
     h = (hy.cos(dm) * sa - hy.cos(dp) * sb) / (2.0 * k)
     h_x = (hy.sin(dp) * sb - hy.sin(dm) * sa) * 0.5
@@ -127,15 +136,17 @@ def rigid_field(flow: StreamFunction, method: Method = "auto", n_nodes: int | No
                 ) -> tuple[list[Any], list[Any], dict[str, Any]]:
     """Heyoka variables ``[x, y, theta]``, field expressions and a model description.
 
-    The description (``method``, ``n_nodes``) goes into results; flow parameters are
-    ``hy.par[i]`` in ``flow.param_names`` order.
+    ``tol`` is the integrator tolerance the field is built for: it picks the quadrature node
+    count (when ``n_nodes`` is None) and the Taylor branch of the closed form's sinc; ``fp_type``
+    sets the precision of the quadrature constants. The description (``method``, ``n_nodes``)
+    goes into results; flow parameters are ``hy.par[i]`` in ``flow.param_names`` order.
     """
     import heyoka as hy
 
     x, y, th = hy.make_vars("x", "y", "theta")
     m = resolve_method(flow, method)
     if m == "closed":
-        exprs, n = _closed_form_field(flow, x, y, th), 0  # type: ignore[arg-type]
+        exprs, n = _closed_form_field(flow, x, y, th, tol), 0  # type: ignore[arg-type]
     else:
         n = int(n_nodes) if n_nodes is not None else nodes_for(flow, tol)
         exprs = _quadrature_field(flow, x, y, th, n, fp_type)
@@ -222,7 +233,7 @@ class IntegratorCache:
         with self._lock:
             if key not in self._store:
                 vars_, exprs, _ = rigid_field(flow, method, n if method == "quadrature" else None,
-                                              fp_type=fp_type)
+                                              tol=tol, fp_type=fp_type)
                 sys = list(zip(vars_, exprs, strict=True))
                 npar = len(flow.param_names)
                 if batch is None:

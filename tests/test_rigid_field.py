@@ -390,3 +390,30 @@ def test_translation_exact_closed_form():
     assert _all_zero(one), f"F(Z + (W, 0)) != -F(Z): {one}"
     # negative control: a half-lattice shift is no symmetry
     assert _numerically_nonzero(F[0].subs(X, X + W / 2) - F[0]), "control should fail"
+
+
+@pytest.mark.parametrize("tol", [1e-6, 1e-12])
+def test_closed_form_branch_for_each_tolerance_matches_quadrature(tol):
+    """The sinc branch depends on the integrator tolerance (narrow, degree 3, for tol >= 1e-8;
+    wide, degree 11, below): both must give the field to rounding, in particular across the
+    branch edges z^2 = 1e-2 and z^2 = 1 near theta = pi/4 (z = k (cos - sin) / 2)."""
+    import heyoka as hy
+
+    flow = CellularFlow(1.0)
+    k = np.pi
+    # thetas whose z^2 sits just inside and outside both branch edges, and on the section
+    edges = []
+    for z2 in (1e-2, 1.0):
+        for f in (0.999, 1.001):
+            z = np.sqrt(z2 * f)
+            # cos(th) - sin(th) = -sqrt(2) sin(th - pi/4)
+            edges.append(np.pi / 4 - np.arcsin(z * np.sqrt(2) / k))
+    thetas = np.array(edges + [np.pi / 4, np.pi / 4 + 1e-12])
+    Z = np.stack([np.full(thetas.size, 0.21), np.full(thetas.size, -0.37), thetas], axis=1)
+    vars_, exprs, _ = rigid_field(flow, "closed", tol=tol)
+    cf = hy.cfunc(exprs, vars_)
+    got = np.asarray(cf(Z.T.copy(), pars=np.full((1, Z.shape[0]), 1.0))).T
+    want = rigid_rhs(flow, Z, method="quadrature", tol=1e-16)
+    # 1e-13: the same bound as the closed form vs quadrature elsewhere in this file
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-13,
+                               err_msg=f"closed form built for tol={tol:g} is off near pi/4")
