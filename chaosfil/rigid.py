@@ -297,10 +297,23 @@ def sample_times(t_end: float, dt_sample: float) -> np.ndarray:
     return t
 
 
+def _fine_grids(times: np.ndarray, sub: int, batch: int | None) -> list[tuple[int, int, Any]]:
+    """The internal sampling grids, chunk by chunk: ``(i0, i1, grid)`` with ``sub`` points per
+    output interval between ``times[i0]`` and ``times[i1]`` (repeated over a batch's lanes)."""
+    chunk = max(1, 4096 // sub)
+    out = []
+    for i0 in range(0, times.size - 1, chunk):
+        i1 = min(i0 + chunk, times.size - 1)
+        fine = np.linspace(times[i0], times[i1], (i1 - i0) * sub + 1)
+        out.append((i0, i1, fine if batch is None else np.repeat(fine[:, None], batch, axis=1)))
+    return out
+
+
 def _propagate_batch(ta: Any, Z0: np.ndarray, pars: np.ndarray, times: np.ndarray,
-                     sub: int) -> tuple[np.ndarray, list[str], int]:
-    """Propagate one batch (or scalar) integrator over ``times`` with ``sub`` internal points
-    per output interval, unwrapping theta. Returns ``(states (T, 3, B), statuses, steps)``."""
+                     grids: list[tuple[int, int, Any]], sub: int,
+                     reducer: Any) -> tuple[np.ndarray, list[str], int]:
+    """Propagate one batch (or scalar) integrator over ``times`` on the internal ``grids``
+    (:func:`_fine_grids`), unwrapping theta. Returns ``(states (T, 3, B), statuses, steps)``."""
     import heyoka as hy
 
     batch = Z0.shape[1]
@@ -314,33 +327,25 @@ def _propagate_batch(ta: Any, Z0: np.ndarray, pars: np.ndarray, times: np.ndarra
     out = np.empty((times.size, 3, batch), dtype=Z0.dtype)
     out[0] = Z0
     theta_prev = Z0[2].copy()
-    reducer = hy.callback.angle_reducer([hy.expression("theta")])
     ta.state[2] = ta.state[2] % (2 * np.pi)
     status, steps = ["success"] * batch, 0
-    chunk = max(1, 4096 // sub)
-    for i0 in range(0, times.size - 1, chunk):
-        i1 = min(i0 + chunk, times.size - 1)
-        fine = np.linspace(times[i0], times[i1], (i1 - i0) * sub + 1)
+    ok = (hy.taylor_outcome.time_limit, hy.taylor_outcome.success)
+    sel = slice(sub - 1, None, sub)
+    for i0, i1, grid in grids:
+        res = ta.propagate_grid(grid, callback=reducer)
         if scalar:
-            res = ta.propagate_grid(fine, callback=reducer)
-            vals = res[-1][:, :, None]
-            outcomes = [res[0]]
-            steps += int(res[3])
+            vals, outcomes, steps = res[-1][:, :, None], [res[0]], steps + int(res[3])
         else:
-            res = ta.propagate_grid(np.repeat(fine[:, None], batch, axis=1), callback=reducer)
-            vals = res[-1]
-            outcomes = [r[0] for r in ta.propagate_res]
+            vals, outcomes = res[-1], [r[0] for r in ta.propagate_res]
             steps += int(max(r[3] for r in ta.propagate_res))
         fine_theta = _unwrap_from(theta_prev, vals[1:, 2, :])
         theta_prev = fine_theta[-1]
-        sel = slice(sub - 1, None, sub)
         out[i0 + 1:i1 + 1, :2] = vals[1:][sel, :2]
         out[i0 + 1:i1 + 1, 2] = fine_theta[sel]
-        bad = [k for k, o in enumerate(outcomes) if o != hy.taylor_outcome.time_limit
-               and o != hy.taylor_outcome.success]
-        if bad or not np.all(np.isfinite(vals)):
+        finite = np.isfinite(vals).all(axis=(0, 1))
+        if not finite.all() or any(o not in ok for o in outcomes):
             for k in range(batch):
-                if (scalar and bad) or k in bad or not np.all(np.isfinite(vals[..., k])):
+                if not finite[k] or outcomes[0 if scalar else k] not in ok:
                     status[k] = f"failed near t={times[i0]:g}: {outcomes[0 if scalar else k]}"
             out[i1 + 1:] = np.nan
             break
@@ -353,9 +358,10 @@ def integrate(flow: StreamFunction, ic: np.ndarray, times: np.ndarray, tol: floa
     """Integrate rigid filaments from ``ic (N, 3)`` and sample them at ``times``.
 
     Returns a dict with ``states (N, T, 3)`` (theta unwrapped), ``status`` (N,), ``steps``,
-    ``method`` and ``n_nodes``. Members run as SIMD batches of heyoka's recommended size on a
-    pool of ``workers`` threads (heyoka releases the GIL while propagating); ``fp_type`` other
-    than float64 (e.g. ``numpy.longdouble`` for references) uses scalar integrators.
+    ``method`` and ``n_nodes``. Members run in batches of twice heyoka's recommended SIMD size
+    on a persistent pool of ``workers`` threads (heyoka releases the GIL while propagating a
+    grid); ``fp_type`` other than float64 (e.g. ``numpy.longdouble`` for references) uses
+    scalar integrators.
     """
     import heyoka as hy
 
@@ -366,33 +372,44 @@ def integrate(flow: StreamFunction, ic: np.ndarray, times: np.ndarray, tol: floa
     ic = np.asarray(ic, dtype=float)
     nmem = ic.shape[0]
     scalar = fp_type is not float  # one member still runs in a (padded) batch: same bits
-    batch = 1 if scalar else int(hy.recommended_simd_size())
+    # two SIMD vectors per lane group: measured 1.3-1.8x faster than one on small ensembles
+    # (fewer Python-level batches) and on long runs (dispersal)
+    batch = 1 if scalar else 2 * int(hy.recommended_simd_size())
     # internal sampling so that theta moves by < pi/2 between points: exact unwrapping
     dt_out = float(np.max(np.diff(times))) if times.size > 1 else 1.0
     sub = max(1, math.ceil(dt_out * theta_rate_bound(flow) / (0.5 * math.pi)))
     pars_all = flow.param_values
     key = (flow, m, n, tol, None if scalar else batch, fp_type, fp_type is not float)
     INTEGRATORS.thread_copy(*key)  # compile once, on this thread, before the pool starts
-
-    def job(start: int) -> tuple[int, np.ndarray, list[str], int]:
-        ta = INTEGRATORS.thread_copy(*key)  # this worker's copy, reused across calls
-        idx = np.minimum(np.arange(start, start + batch), nmem - 1)
-        Z0 = ic[idx].T.astype(fp_type)
-        pars = np.repeat(pars_all[:, None], batch, axis=1).astype(fp_type)
-        states, status, steps = _propagate_batch(ta, Z0, pars, times.astype(fp_type), sub)
-        return start, states, status, steps
-
+    t_fp = times.astype(fp_type)
+    grids = _fine_grids(t_fp, sub, None if scalar else batch)
+    pars = np.repeat(pars_all[:, None], batch, axis=1).astype(fp_type)
     states = np.empty((nmem, times.size, 3))
     status = np.empty(nmem, dtype=object)
-    total_steps = 0
     starts = list(range(0, nmem, batch))
-    with progress_bar(len(starts), "rigid filaments", progress) as bar:
-        for start, st, stt, steps in _pool(max(1, workers)).map(job, starts):
+    # each task is a run of consecutive batches, so that Python overhead is paid per task
+    per_task = max(1, min(16, len(starts) // (4 * max(1, workers))))
+    tasks = [starts[i:i + per_task] for i in range(0, len(starts), per_task)]
+
+    def job(task: list[int]) -> int:
+        ta = INTEGRATORS.thread_copy(*key)  # this worker's copy, reused across calls
+        reducer = hy.callback.angle_reducer([hy.expression("theta")])
+        steps = 0
+        for start in task:
+            idx = np.minimum(np.arange(start, start + batch), nmem - 1)
+            st, stt, nst = _propagate_batch(ta, ic[idx].T.astype(fp_type), pars, t_fp, grids,
+                                            sub, reducer)
             k = min(batch, nmem - start)
             states[start:start + k] = np.moveaxis(st[:, :, :k], 2, 0)
             status[start:start + k] = stt[:k]
+            steps += nst
+        return steps
+
+    total_steps = 0
+    with progress_bar(len(starts), "rigid filaments", progress) as bar:
+        for task, steps in zip(tasks, _pool(max(1, workers)).map(job, tasks), strict=True):
             total_steps += steps
-            bar.update(1)
+            bar.update(len(task))
     return {"states": states, "status": status.astype(str), "steps": total_steps,
             "method": m, "n_nodes": n}
 
