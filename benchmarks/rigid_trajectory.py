@@ -631,7 +631,7 @@ def headline_text(h: dict[str, Any], il: dict[str, Any], n: int, gamma: float = 
                 f"(fastest runs {il['ratio_min_best_integrate']:.0f}x, CPU time "
                 f"{il['ratio_cpu_best_integrate']:.0f}x, sweep {h['ratio_integrate']:.0f}x)"
                 f"{'' if ri >= 100 else ', below the target'}"
-                f"; the difference is per-call overhead in `integrate`, explained below.")
+                f"; the difference is what `integrate` adds per call, explained below.")
     return txt
 
 
@@ -700,18 +700,14 @@ def markdown(main: list[Result], info: dict, others: dict[float, tuple[list[Resu
         "`integrate` and the direct driver run the same compiled integrator with the same "
         "steps (their errors are identical). Against the *reused* direct driver, `integrate` "
         f"costs a median {ovh * 1e3:.0f} ms more wall time and {ovh_cpu * 1e3:.0f} ms more CPU "
-        "time per call over the tolerance sweep. That is per-call set-up, not integration: each "
-        "call deep-copies the cached integrator (`INTEGRATORS.get` returns a copy, and each "
-        f"worker thread copies it again); one `copy.deepcopy` of a batch integrator costs "
-        f"{probe['deepcopy_ms']:.2f} ms ({probe['deepcopy_cpu_ms']:.2f} ms CPU) and copies do "
-        f"not overlap (two threads copying at once are {probe['copy_speedup_2thr']:.2f}x as fast "
-        "as one); then a fresh thread pool, and a dense-output grid of ~50 points per batch "
-        "(the internal sampling that makes the theta unwrapping exact). The direct driver with "
-        "fresh copies sits in between. At this ensemble size the integration itself costs little "
-        "and hardly depends on the tolerance (the Taylor order grows as tol shrinks; the number "
-        "of steps barely changes), so the fixed costs decide the ratio. (Before commit c2ebb0c, "
-        "made while this study ran, `integrate` deep-copied once per SIMD batch, 65 copies per "
-        "call here, ~0.13 s on the idle machine against ~0.02 s of integration.)",
+        "time per call over the tolerance sweep. That is what it does beyond propagating to T: "
+        "a dense-output grid of ~50 points per batch (the internal sampling that makes the "
+        "theta unwrapping exact), the unwrapping itself and per-lane status checks, in Python "
+        "between heyoka calls (each worker thread keeps its own integrator copy between calls, "
+        f"so the {probe['deepcopy_ms']:.2f} ms `copy.deepcopy` of a batch integrator is paid "
+        "once per thread, not per call). At this ensemble size the integration itself costs "
+        "little and hardly depends on the tolerance (the Taylor order grows as tol shrinks; the "
+        "number of steps barely changes), so fixed costs weigh on the ratio.",
         "",
         "### Notes",
         "",
@@ -721,11 +717,10 @@ def markdown(main: list[Result], info: dict, others: dict[float, tuple[list[Resu
         f"{info['simpson_field_diff']:.1e}. Its cost is 101 nodes x 4 trig calls x 4 stages per "
         "step; an implementation using angle-addition recurrences along the rod would be a few "
         "times cheaper, but it would no longer be the straightforward method described.",
-        "- `chaosfil.rigid.reference_states` is not accurate to long-double precision: the "
-        "Gauss–Legendre nodes and weights enter its long-double expressions as float64 constants "
-        "(`float(si)`, `float(wi)` in `_quadrature_field`), so its field is only float64-exact, "
-        "and chaos over T = 10 amplifies that to the floor quoted above. The rows at tol <= 1e-14 "
-        "sit on that floor.",
+        "- `chaosfil.rigid.reference_states` builds its long-double expressions with long-double "
+        "Gauss–Legendre nodes and weights (Newton-refined in long double); its agreement with "
+        "an independent reference with exact (mpmath) constants is quoted above and sets the "
+        "floor of the error column.",
         "- DOP853 (scipy) pays Python overhead per step; its rows are timed on a subset and scaled "
         "(see the note column).",
     ]

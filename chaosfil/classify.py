@@ -50,12 +50,17 @@ class Rules:
     trap_fraction
         A track that spends at least this fraction of its time in one vortex is trapped
         (default 0.9).
+    trap_after
+        The trapping evidence (excursion, vortex fraction) is taken over the track after this
+        fraction of its duration (default 0.5): a filament may wander before it is caught by a
+        vortex, and the state is about the long-time behaviour.
     """
 
     brownian_max: float = 1.12
     ballistic_min: float = 1.8
     trap_radius: float = 2.0
     trap_fraction: float = 0.9
+    trap_after: float = 0.5
 
     def __post_init__(self) -> None:
         if not 0 < self.brownian_max < self.ballistic_min:
@@ -65,6 +70,8 @@ class Rules:
             raise ValueError(f"rules.trap_radius must be > 0, got {self.trap_radius!r}")
         if not 0 < self.trap_fraction <= 1:
             raise ValueError(f"rules.trap_fraction must be in (0, 1], got {self.trap_fraction!r}")
+        if not 0 <= self.trap_after < 1:
+            raise ValueError(f"rules.trap_after must be in [0, 1), got {self.trap_after!r}")
 
 
 def _vortex_side(tracks: Any, W: float | None, gamma: float | None) -> float:
@@ -126,7 +133,8 @@ def classify(result_or_tracks: Any, *, W: float | None = None, gamma: float | No
         ``nu_high`` (95 % interval from the spread of ``nu`` over ``n_blocks`` consecutive
         blocks of the track, Student t), ``excursion`` (largest distance of the CoM from its
         time average, units of W), ``vortex_fraction`` (fraction of samples in the most visited
-        vortex ``(floor(x/W), floor(y/W))``) and ``rule`` (the rule that decided). ``attrs``
+        vortex ``(floor(x/W), floor(y/W))``) — both over the part of the track after
+        ``rules.trap_after`` of its duration — and ``rule`` (the rule that decided). ``attrs``
         hold the rules (JSON), ``W`` and the window.
 
     Notes
@@ -150,8 +158,10 @@ def classify(result_or_tracks: Any, *, W: float | None = None, gamma: float | No
                                            "vortex_fraction")}
     state, rule = np.empty(n, dtype=object), np.empty(n, dtype=object)
     for i, (ti, xi, yi) in enumerate(zip(tr.t, tr.x, tr.y, strict=True)):
-        exc = float(np.max(np.hypot(xi - xi.mean(), yi - yi.mean()))) / w
-        cells = np.floor(xi / w).astype(np.int64) * 1_000_003 + np.floor(yi / w).astype(np.int64)
+        late = ti >= ti[0] + rules.trap_after * (ti[-1] - ti[0])
+        xl, yl = xi[late], yi[late]
+        exc = float(np.max(np.hypot(xl - xl.mean(), yl - yl.mean()))) / w
+        cells = np.floor(xl / w).astype(np.int64) * 1_000_003 + np.floor(yl / w).astype(np.int64)
         frac = float(np.max(np.unique(cells, return_counts=True)[1])) / cells.size
         out["excursion"][i], out["vortex_fraction"][i] = exc, frac
         if exc <= rules.trap_radius or frac >= rules.trap_fraction:

@@ -33,6 +33,8 @@ OBSERVABLES: dict[str, str] = {
 }
 
 _METHODS = ("auto", "quadrature", "closed")
+#: Members per random block of :class:`RandomIC`.
+_IC_BLOCK = 4096
 
 
 @dataclass(frozen=True)
@@ -75,8 +77,10 @@ class RandomIC:
     n
         Number of members (>= 1).
     seed
-        Seed of ``numpy.random.default_rng``; member ``i``'s state depends only on
-        ``(seed, i)``, not on ``n`` or on how a sweep is split.
+        Seed: member ``i`` is row ``i mod 4096`` of the ``(4096, 3)`` uniform draws of
+        ``numpy.random.default_rng([seed, i // 4096])``, so its state depends only on
+        ``(seed, i)``, not on ``n`` or on how a sweep is split (and a million states take
+        milliseconds).
     box
         ``(x_min, x_max, y_min, y_max)`` in units of L; ``None`` means the unit cell of a
         :class:`CellularFlow` centred at the origin, ``[-W, W]^2`` with ``W = 1/gamma``.
@@ -111,11 +115,13 @@ class RandomIC:
             x0, x1, y0, y1 = -flow.W, flow.W, -flow.W, flow.W
         else:
             raise ValueError("ic.box is required for a flow other than CellularFlow")
-        out = np.empty((stop - start, 3))
-        for k, i in enumerate(range(start, stop)):
-            u = np.random.default_rng([int(self.seed), i]).random(3)
-            out[k] = (x0 + (x1 - x0) * u[0], y0 + (y1 - y0) * u[1], 2 * math.pi * u[2])
-        return out
+        u = np.empty((stop - start, 3))
+        for b in range(start // _IC_BLOCK, -(-stop // _IC_BLOCK)):
+            lo, hi = max(start, b * _IC_BLOCK), min(stop, (b + 1) * _IC_BLOCK)
+            draws = np.random.default_rng([int(self.seed), b]).random((_IC_BLOCK, 3))
+            u[lo - start:hi - start] = draws[lo - b * _IC_BLOCK:hi - b * _IC_BLOCK]
+        return np.stack([x0 + (x1 - x0) * u[:, 0], y0 + (y1 - y0) * u[:, 1],
+                         2 * math.pi * u[:, 2]], axis=1)
 
     def to_dict(self) -> dict[str, Any]:
         d: dict[str, Any] = {"kind": "random", "n": int(self.n), "seed": int(self.seed)}

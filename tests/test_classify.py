@@ -145,3 +145,14 @@ def test_unknown_vortex_side_is_an_error():
     x = np.cumsum(np.ones((1, 500)), axis=1)
     with pytest.raises(ValueError, match="vortex side"):
         classify((x, x), dt=1.0)
+
+
+def test_wander_then_trapped_uses_the_late_track():
+    """A filament that travels 30 W and is then caught by a vortex is trapped (default
+    trap_after = 0.5); judged on the whole track it would not be."""
+    t = np.arange(0.0, T + DT / 2, DT)
+    x = np.where(t < 0.3 * T, 30.0 * t / (0.3 * T), 30.5 + 0.3 * np.cos(2 * t))
+    y = np.where(t < 0.3 * T, 0.5 + 0 * t, 0.5 + 0.3 * np.sin(2 * t))
+    assert classify((x[None], y[None]), W=1.0, dt=DT).state.values[0] == "trapped"
+    whole = classify((x[None], y[None]), W=1.0, dt=DT, rules=Rules(trap_after=0.0))
+    assert whole.state.values[0] != "trapped", whole.rule.values[0]
