@@ -147,7 +147,8 @@ def _template(flow: StreamFunction, method: str, n: int, tol: float) -> Any:
 
     key = (flow.structure_key, method, n, tol)
     if key not in _TEMPLATES:
-        vars_, exprs, _ = rigid_field(flow, method, n if method == "quadrature" else None)
+        vars_, exprs, _ = rigid_field(flow, method, n if method == "quadrature" else None,
+                                      tol=tol)
         npar = len(flow.param_names)
         ev = hy.nt_event(hy.sin(vars_[2] - hy.par[npar]), _Crossings(0.0),
                          direction=hy.event_direction.any)

@@ -91,7 +91,8 @@ def _template(flow: CellularFlow, method: str, n: int, tol: float) -> Any:
 
     key = (flow.structure_key, method, n, tol)
     if key not in _TEMPLATES:
-        vars_, exprs, _ = rigid_field(flow, method, n if method == "quadrature" else None)
+        vars_, exprs, _ = rigid_field(flow, method, n if method == "quadrature" else None,
+                                      tol=tol)
         npar = len(flow.param_names)
         two_pi_g = 2 * math.pi * hy.par[0]  # 2 pi / W with W = 1/gamma (par[0] = gamma)
         ch = hy.cos(2 * math.pi * hy.par[npar])
