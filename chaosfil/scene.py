@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 import tomllib
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -312,7 +312,3 @@ class Scene:
         except tomllib.TOMLDecodeError as e:
             raise ValueError(f"scene TOML is not valid: {e}") from None
 
-
-def describe_observables(names: Sequence[str]) -> str:
-    """One line per observable: what it builds."""
-    return "\n".join(f"{n}: {OBSERVABLES[n]}" for n in names)
