@@ -19,7 +19,6 @@ one compiled integrator per (model structure, method, nodes, tolerance, kind).
 from __future__ import annotations
 
 import copy
-import functools
 import math
 import threading
 from collections.abc import Sequence
@@ -30,7 +29,8 @@ import numpy as np
 from chaosfil.flows import CellularFlow, StreamFunction
 from chaosfil.quadrature import gauss_legendre, node_count
 
-__all__ = ["rigid_rhs", "rigid_field", "closed_form_available", "Method", "theta_rate_bound"]
+__all__ = ["rigid_rhs", "rigid_field", "closed_form_available", "event_integrator", "Method",
+           "theta_rate_bound"]
 
 Method = Literal["auto", "quadrature", "closed"]
 
@@ -154,22 +154,43 @@ def rigid_field(flow: StreamFunction, method: Method = "auto", n_nodes: int | No
 
 
 # --------------------------------------------------------------------- compiled objects
-@functools.lru_cache(maxsize=32)
-def _cfunc(key: str, method: str, n: int, flow_ref: int) -> Any:
+_CFUNCS: dict[tuple[str, str, int], Any] = {}
+
+
+def _cfunc(flow: StreamFunction, method: str, n: int) -> Any:
+    """The compiled field of ``flow``'s structure (parameters are runtime inputs)."""
     import heyoka as hy
 
-    flow = _FLOW_REFS[flow_ref]
-    vars_, exprs, _ = rigid_field(flow, method, n if method == "quadrature" else None)
-    return hy.cfunc(exprs, vars_)
+    key = (flow.structure_key, method, n)
+    if key not in _CFUNCS:
+        vars_, exprs, _ = rigid_field(flow, method, n if method == "quadrature" else None)
+        _CFUNCS[key] = hy.cfunc(exprs, vars_)
+    return _CFUNCS[key]
 
 
-_FLOW_REFS: dict[int, StreamFunction] = {}
+_EVENT_TEMPLATES: dict[tuple[Any, ...], Any] = {}
 
 
-def _remember(flow: StreamFunction) -> int:
-    ref = hash(flow.structure_key)
-    _FLOW_REFS.setdefault(ref, flow)
-    return ref
+def event_integrator(flow: StreamFunction, method: str, n: int, tol: float, tag: str,
+                     make_events: Any) -> Any:
+    """A scalar integrator of the rigid field with non-terminal events, compiled once per
+    (flow structure, method, nodes, tolerance, ``tag``).
+
+    ``make_events(vars_, npar)`` returns the ``hy.nt_event`` list; the events may use one extra
+    parameter ``hy.par[npar]`` after the flow's (so ``pars`` has ``npar + 1`` entries).
+    Callers deep-copy the returned template (its event callbacks are copied with it).
+    """
+    import heyoka as hy
+
+    key = (flow.structure_key, method, n, tol, tag)
+    if key not in _EVENT_TEMPLATES:
+        vars_, exprs, _ = rigid_field(flow, method, n if method == "quadrature" else None,
+                                      tol=tol)
+        npar = len(flow.param_names)
+        _EVENT_TEMPLATES[key] = hy.taylor_adaptive(
+            list(zip(vars_, exprs, strict=True)), np.zeros(3), tol=tol,
+            pars=np.ones(npar + 1), nt_events=make_events(vars_, npar))
+    return _EVENT_TEMPLATES[key]
 
 
 def rigid_rhs(flow: StreamFunction, Z: Any, method: Method = "auto",
@@ -203,7 +224,7 @@ def rigid_rhs(flow: StreamFunction, Z: Any, method: Method = "auto",
         raise ValueError("Z must be finite")
     m = resolve_method(flow, method)
     n = 0 if m == "closed" else (int(n_nodes) if n_nodes is not None else nodes_for(flow, tol))
-    cf = _cfunc(flow.structure_key, m, n, _remember(flow))
+    cf = _cfunc(flow, m, n)
     flat = Z.reshape(-1, 3).T.copy()
     pars = np.repeat(flow.param_values[:, None], flat.shape[1], axis=1)
     out = cf(flat, pars=pars) if flow.param_names else cf(flat)

@@ -52,7 +52,7 @@ import xarray as xr
 
 from chaosfil._validate import finite_float, state_array
 from chaosfil.flows import CellularFlow, StreamFunction
-from chaosfil.rigid import nodes_for, resolve_method, rigid_field
+from chaosfil.rigid import event_integrator, nodes_for, resolve_method
 from chaosfil.scene import Scene
 
 __all__ = ["poincare_section", "section_crossings", "to_cell", "DIRECTIONS"]
@@ -138,24 +138,15 @@ class _Crossings:
         self.sgn.append(int(d_sgn))
 
 
-_TEMPLATES: dict[tuple[Any, ...], Any] = {}
-
-
 def _template(flow: StreamFunction, method: str, n: int, tol: float) -> Any:
     """A compiled integrator with the section event; ``pars = flow params + [angle]``."""
     import heyoka as hy
 
-    key = (flow.structure_key, method, n, tol)
-    if key not in _TEMPLATES:
-        vars_, exprs, _ = rigid_field(flow, method, n if method == "quadrature" else None,
-                                      tol=tol)
-        npar = len(flow.param_names)
-        ev = hy.nt_event(hy.sin(vars_[2] - hy.par[npar]), _Crossings(0.0),
-                         direction=hy.event_direction.any)
-        _TEMPLATES[key] = hy.taylor_adaptive(
-            list(zip(vars_, exprs, strict=True)), np.zeros(3), tol=tol,
-            pars=np.ones(npar + 1), nt_events=[ev])
-    return _TEMPLATES[key]
+    def events(vars_: list[Any], npar: int) -> list[Any]:
+        return [hy.nt_event(hy.sin(vars_[2] - hy.par[npar]), _Crossings(0.0),
+                            direction=hy.event_direction.any)]
+
+    return event_integrator(flow, method, n, tol, "section", events)
 
 
 def _unwrap(theta_red: np.ndarray, sgn: np.ndarray, theta0: float, angle: float,

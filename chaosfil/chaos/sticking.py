@@ -60,7 +60,7 @@ import xarray as xr
 from chaosfil._validate import finite_float
 from chaosfil.chaos.poincare import _opt_int
 from chaosfil.flows import CellularFlow
-from chaosfil.rigid import nodes_for, resolve_method, rigid_field
+from chaosfil.rigid import event_integrator, nodes_for, resolve_method
 from chaosfil.scene import Scene
 
 __all__ = ["sticking_times", "fit_sticking", "ccdf", "PowerLawFit", "LATTICES"]
@@ -83,24 +83,17 @@ class _Boundary:
         self.z.append(ta.update_d_output(t)[:2].copy())
 
 
-_TEMPLATES: dict[tuple[Any, ...], Any] = {}
-
-
 def _template(flow: CellularFlow, method: str, n: int, tol: float) -> Any:
+    """A compiled integrator with box-boundary events; ``pars = flow params + [half side]``."""
     import heyoka as hy
 
-    key = (flow.structure_key, method, n, tol)
-    if key not in _TEMPLATES:
-        vars_, exprs, _ = rigid_field(flow, method, n if method == "quadrature" else None,
-                                      tol=tol)
-        npar = len(flow.param_names)
+    def events(vars_: list[Any], npar: int) -> list[Any]:
         two_pi_g = 2 * math.pi * hy.par[0]  # 2 pi / W with W = 1/gamma (par[0] = gamma)
         ch = hy.cos(2 * math.pi * hy.par[npar])
-        evs = [hy.nt_event(hy.cos(two_pi_g * v) - ch, _Boundary(),
-                           direction=hy.event_direction.any) for v in vars_[:2]]
-        _TEMPLATES[key] = hy.taylor_adaptive(list(zip(vars_, exprs, strict=True)), np.zeros(3),
-                                             tol=tol, pars=np.ones(npar + 1), nt_events=evs)
-    return _TEMPLATES[key]
+        return [hy.nt_event(hy.cos(two_pi_g * v) - ch, _Boundary(),
+                            direction=hy.event_direction.any) for v in vars_[:2]]
+
+    return event_integrator(flow, method, n, tol, "sticking-boxes", events)
 
 
 def _lattice_ok(n: np.ndarray, m: np.ndarray, lattice: str) -> np.ndarray:
