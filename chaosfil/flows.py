@@ -234,7 +234,9 @@ class StreamFunction:
         callable from other ``@njit`` code. They are compiled once per flow structure, so flows
         that differ only in parameter values share them.
         """
-        return _numba_kernels(self.structure_key, self)
+        from chaosfil._flow_kernels import numba_kernels
+
+        return numba_kernels(self.structure_key, self)
 
 
 @functools.lru_cache(maxsize=64)
@@ -243,43 +245,6 @@ def _heyoka_template(key: str, expr: sp.Expr, param_names: tuple[str, ...]) -> A
 
     syms = {s: hy.expression(f"_p_{s.name}") for s in expr.free_symbols if s.name in param_names}
     return hy.from_sympy(expr, syms)
-
-
-_NUMBA_CACHE: dict[str, tuple[Callable[..., Any], Callable[..., Any]]] = {}
-
-
-def _numba_kernels(key: str, flow: StreamFunction) -> tuple[Callable[..., Any], Callable[..., Any]]:
-    if key in _NUMBA_CACHE:
-        return _NUMBA_CACHE[key]
-    import numba
-
-    d = flow.derivatives
-    psyms = [flow._symbols[k] for k in flow.param_names]
-    p = sp.IndexedBase("p")
-    sub = {s: p[i] for i, s in enumerate(psyms)}
-    from sympy.printing.pycode import PythonCodePrinter
-
-    printer = PythonCodePrinter({"fully_qualified_modules": True})
-
-    def body(names: list[str]) -> str:
-        exprs = [d[n].subs(sub) for n in names]
-        reps, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("_c"))
-        lines = [f"    {s} = {printer.doprint(e)}" for s, e in reps]
-        lines.append("    return (" + ", ".join(printer.doprint(e) for e in reduced) + ",)")
-        return "\n".join(lines)
-
-    src = (
-        f"def _velocity(x, y, p):\n{body(['u', 'v'])}\n"
-        f"def _velocity_gradient(x, y, p):\n{body(['u_x', 'u_y', 'v_x', 'v_y'])}\n"
-    )
-    namespace: dict[str, Any] = {"math": math}
-    exec(compile(src, f"<chaosfil flow kernel {flow.name}>", "exec"), namespace)
-    kernels = (
-        numba.njit(cache=False, fastmath=False)(namespace["_velocity"]),
-        numba.njit(cache=False, fastmath=False)(namespace["_velocity_gradient"]),
-    )
-    _NUMBA_CACHE[key] = kernels
-    return kernels
 
 
 class CellularFlow(StreamFunction):
