@@ -11,7 +11,6 @@ Units: positions in L (or any unit, with ``W`` in the same unit), time in L/U0.
 from __future__ import annotations
 
 import json
-import tomllib
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -19,6 +18,7 @@ import numpy as np
 import xarray as xr
 from scipy import stats
 
+from chaosfil.flows import CellularFlow
 from chaosfil.transport import as_tracks, msd_exponent
 from chaosfil.transport.msd import default_window
 
@@ -86,9 +86,11 @@ def _vortex_side(tracks: Any, W: float | None, gamma: float | None) -> float:
             raise ValueError(f"W must be finite and > 0, got {W!r}")
         return float(W)
     if isinstance(tracks, xr.Dataset) and "scene" in tracks.attrs:
-        flow = tomllib.loads(tracks.attrs["scene"]).get("flow", {})
-        if flow.get("kind", "cellular") == "cellular" and "gamma" in flow:
-            return 1.0 / float(flow["gamma"])
+        from chaosfil.scene import Scene
+
+        flow = Scene.from_result(tracks).flow
+        if isinstance(flow, CellularFlow):
+            return flow.W
     raise ValueError("the vortex side is unknown: pass W= (same units as the tracks) or gamma=")
 
 

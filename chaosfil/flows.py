@@ -23,7 +23,14 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
-from chaosfil._validate import finite_float
+from chaosfil import limits
+from chaosfil._validate import describe, real
+from chaosfil.expressions import (
+    check_expression,
+    check_param_name,
+    expression_text,
+    parse_expression,
+)
 
 __all__ = ["X", "Y", "StreamFunction", "CellularFlow"]
 
@@ -66,8 +73,11 @@ class StreamFunction:
     Parameters
     ----------
     expr
-        A sympy expression (or a string sympy can parse) in the symbols ``x`` and ``y``
-        (:data:`chaosfil.flows.X`, :data:`chaosfil.flows.Y`) and the named parameters.
+        A formula as text in the safe language of :mod:`chaosfil.expressions` (numbers, ``x``,
+        ``y``, the named parameters, ``pi``, ``E``, ``+ - * / **`` and ``sin cos tan exp log
+        sqrt sinh cosh tanh``), or a sympy expression built from the same pieces in the symbols
+        ``x`` and ``y`` (:data:`chaosfil.flows.X`, :data:`chaosfil.flows.Y`) and the parameters.
+        Text is never evaluated as code.
     wavenumber, amplitude
         Optional bounds used to choose quadrature node counts: ``wavenumber`` bounds the modulus
         of every wave vector of ``Phi`` (units 1/L) and ``amplitude`` bounds ``max |Phi|``
@@ -76,8 +86,14 @@ class StreamFunction:
     name
         A label used in results and reprs.
     **params
-        Values of the named parameters (finite reals). They become ``hy.par[i]`` in heyoka in the
-        order of :attr:`param_names`.
+        Values of the named parameters (reals in :data:`chaosfil.limits.PARAM`). They become
+        ``hy.par[i]`` in heyoka in the order of :attr:`param_names`.
+
+    Raises
+    ------
+    ValueError
+        One line naming the field (``flow.expr``, ``flow.<param>``, ...) for a formula outside the
+        language, an undeclared name, a value out of range, or a velocity that is not finite.
 
     Notes
     -----
@@ -93,20 +109,38 @@ class StreamFunction:
         name: str | None = None,
         **params: float,
     ) -> None:
-        self.params: dict[str, float] = {k: finite_float(k, v) for k, v in params.items()}
+        names = [check_param_name(k, "flow parameter") for k in params]
+        self.params: dict[str, float] = {
+            k: real(f"flow.{k}", v, *limits.PARAM) for k, v in zip(names, params.values(),
+                                                                strict=True)}
         self._symbols = {k: sp.Symbol(k, real=True) for k in self.params}
-        local = {"x": X, "y": Y, **self._symbols}
-        self.expr: sp.Expr = sp.sympify(expr, locals=local) if isinstance(expr, str) else expr
-        self.expr = self.expr.subs({sp.Symbol(k): s for k, s in self._symbols.items()})
-        unknown = {str(s) for s in self.expr.free_symbols} - {"x", "y", *self.params}
-        if unknown:
-            raise ValueError(
-                f"expr uses symbols {sorted(unknown)} that are neither x, y nor a named "
-                f"parameter; pass their values as keyword arguments"
-            )
+        if isinstance(expr, str):
+            self.expr: sp.Expr = parse_expression(expr, names, field="flow.expr")
+        else:
+            self.expr = check_expression(expr, names, field="flow.expr")
+        if name is not None and not (isinstance(name, str) and name.isprintable()
+                                     and 0 < len(name) <= 64):
+            raise ValueError(f"flow.name must be printable text of 1 to 64 characters, got "
+                             f"{describe(name)}")
         self.name = name or "StreamFunction"
-        self._wavenumber = None if wavenumber is None else finite_float("wavenumber", wavenumber)
-        self._amplitude = None if amplitude is None else finite_float("amplitude", amplitude)
+        self._wavenumber = None if wavenumber is None else real(
+            "flow.wavenumber", wavenumber, *limits.WAVENUMBER, lo_open=True)
+        self._amplitude = None if amplitude is None else real(
+            "flow.amplitude", amplitude, *limits.AMPLITUDE, lo_open=True)
+        self._check_finite()
+
+    def _check_finite(self) -> None:
+        """Refuse a flow whose velocity is not finite at a few generic points of the plane."""
+        pts = np.array([[0.3141, -0.2718], [-0.5772, 0.6931], [1.4142, 1.7321]])
+        with np.errstate(all="ignore"):
+            for k in ("phi", "u", "v"):
+                vals = self._eval(k, pts[:, 0], pts[:, 1])
+                bad = np.flatnonzero(~np.isfinite(vals))
+                if bad.size:
+                    x, y = pts[bad[0]]
+                    raise ValueError(f"flow.expr must be finite in the plane, but "
+                                     f"{'Phi' if k == 'phi' else k} is {vals[bad[0]]} at "
+                                     f"(x, y) = ({x}, {y})")
 
     # ----------------------------------------------------------------- identity
     @property
@@ -136,8 +170,15 @@ class StreamFunction:
         return f"{self.name}({ps})"
 
     def to_dict(self) -> dict[str, Any]:
-        """A netCDF/TOML-safe description of the flow."""
-        return {"kind": "stream_function", "expr": str(self.expr), **self.params}
+        """A netCDF/TOML-safe description of the flow (``flow_from_dict`` rebuilds it)."""
+        d: dict[str, Any] = {"kind": "stream_function", "expr": expression_text(self.expr)}
+        if self.name != "StreamFunction":
+            d["name"] = self.name
+        if self._wavenumber is not None:
+            d["wavenumber"] = self._wavenumber
+        if self._amplitude is not None:
+            d["amplitude"] = self._amplitude
+        return {**d, **self.params}
 
     # -------------------------------------------------------------- symbolic
     def _numeric(self, e: sp.Expr) -> sp.Expr:
@@ -244,7 +285,12 @@ def _heyoka_template(key: str, expr: sp.Expr, param_names: tuple[str, ...]) -> A
     import heyoka as hy
 
     syms = {s: hy.expression(f"_p_{s.name}") for s in expr.free_symbols if s.name in param_names}
-    return hy.from_sympy(expr, syms)
+    # heyoka takes only dyadic rationals and knows pi but not E: give it the others as floats
+    numbers = {a: sp.Float(a, 30) for a in expr.atoms(sp.Rational)
+               if int(a.q) & (int(a.q) - 1)}
+    if expr.has(sp.E):
+        numbers[sp.E] = sp.Float(sp.E, 30)
+    return hy.from_sympy(expr.xreplace(numbers), syms)
 
 
 class CellularFlow(StreamFunction):
@@ -258,12 +304,19 @@ class CellularFlow(StreamFunction):
     Parameters
     ----------
     gamma
-        Relative filament length ``L/W`` (> 0, finite).
+        Relative filament length ``L/W``, in :data:`chaosfil.limits.GAMMA` (``[0.01, 100]``).
     eps
-        Perturbation magnitude (finite; ``0`` drops the perturbation term from every generated
-        model, so the unperturbed flow pays nothing for it).
+        Perturbation magnitude in :data:`chaosfil.limits.EPS` (``[-10, 10]``); ``0`` drops the
+        perturbation term from every generated model, so the unperturbed flow pays nothing for
+        it.
     xi, alpha, beta
-        Perturbation scale and direction (the supplement's ``2/3, 1/2, sqrt(3)/2``).
+        Perturbation scale and direction (the supplement's ``2/3, 1/2, sqrt(3)/2``), in
+        :data:`chaosfil.limits.XI` and :data:`chaosfil.limits.DIRECTION`.
+
+    Raises
+    ------
+    ValueError
+        Naming the parameter (``flow.gamma``, ...), its range and the value received.
     """
 
     def __init__(
@@ -274,10 +327,11 @@ class CellularFlow(StreamFunction):
         alpha: float = 0.5,
         beta: float = math.sqrt(3.0) / 2.0,
     ) -> None:
-        gamma = finite_float("gamma", gamma)
-        if gamma <= 0:
-            raise ValueError(f"gamma must be a finite number > 0, got {gamma!r}")
-        eps = finite_float("eps", eps)
+        gamma = real("flow.gamma", gamma, *limits.GAMMA)
+        eps = real("flow.eps", eps, *limits.EPS)
+        xi = real("flow.xi", xi, *limits.XI)
+        alpha = real("flow.alpha", alpha, *limits.DIRECTION)
+        beta = real("flow.beta", beta, *limits.DIRECTION)
         g = sp.Symbol("gamma", real=True)
         k = sp.pi * g
         expr = sp.sin(k * X) * sp.sin(k * Y) / k
@@ -285,11 +339,13 @@ class CellularFlow(StreamFunction):
         if eps != 0.0:
             e, xs, a, b = sp.symbols("eps xi alpha beta", real=True)
             expr += e * sp.sin(k * xs * (a * X + b * Y)) * sp.sin(k * xs * (a * X - b * Y)) / k
-            params.update(eps=eps, xi=finite_float("xi", xi), alpha=finite_float("alpha", alpha),
-                          beta=finite_float("beta", beta))
+            params.update(eps=eps, xi=xi, alpha=alpha, beta=beta)
         super().__init__(expr, name="CellularFlow", **params)
         self.gamma, self.eps = gamma, eps
-        self.xi, self.alpha, self.beta = float(xi), float(alpha), float(beta)
+        self.xi, self.alpha, self.beta = xi, alpha, beta
+
+    def _check_finite(self) -> None:
+        """Nothing to check: a sum of sines with validated parameters is finite everywhere."""
 
     @property
     def W(self) -> float:
@@ -324,8 +380,16 @@ class CellularFlow(StreamFunction):
                 f"alpha={self.alpha!r}, beta={self.beta!r})")
 
 
-def flow_from_dict(d: Mapping[str, Any]) -> StreamFunction:
-    """Inverse of ``to_dict`` for the flows defined here."""
+def flow_from_dict(d: Any) -> StreamFunction:
+    """Inverse of ``to_dict`` for the flows defined here (the ``[flow]`` table of a scene file).
+
+    ``kind = "cellular"`` (default) takes ``gamma`` (required), ``eps``, ``xi``, ``alpha``,
+    ``beta``; ``kind = "stream_function"`` takes ``expr`` (required), optional ``name``,
+    ``wavenumber``, ``amplitude``, and every other key as a parameter of ``expr``.
+    """
+    if not isinstance(d, Mapping):
+        raise ValueError(f"flow must be a table (e.g. kind = 'cellular', gamma = 1.0), got "
+                         f"{describe(d)}")
     d = dict(d)
     kind = d.pop("kind", "cellular")
     if kind == "cellular":
@@ -334,9 +398,15 @@ def flow_from_dict(d: Mapping[str, Any]) -> StreamFunction:
         if bad:
             raise ValueError(f"unknown flow keys {sorted(bad)}; allowed: {sorted(allowed)}")
         if "gamma" not in d:
-            raise ValueError("flow.gamma is required (a finite number > 0)")
+            raise ValueError(f"flow.gamma is required (a real number in "
+                             f"[{limits.GAMMA[0]:g}, {limits.GAMMA[1]:g}])")
         return CellularFlow(**d)
     if kind == "stream_function":
+        if "expr" not in d:
+            raise ValueError("flow.expr is required for kind = 'stream_function' (a formula in "
+                             "x, y and the parameters, e.g. expr = 'a*sin(x)*sin(y)', a = 1.0)")
         expr = d.pop("expr")
+        if not isinstance(expr, str):
+            raise ValueError(f"flow.expr must be a string formula, got {describe(expr)}")
         return StreamFunction(expr, **d)
-    raise ValueError(f"flow.kind must be 'cellular' or 'stream_function', got {kind!r}")
+    raise ValueError(f"flow.kind must be 'cellular' or 'stream_function', got {describe(kind)}")

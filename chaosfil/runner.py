@@ -113,9 +113,16 @@ def run(scene: Scene, progress: bool = False) -> xr.Dataset:
         cellular flow) on dims ``(member, time)``; other observables add their own variables and
         dims (see ``docs/scenes.md``). ``attrs`` hold the scene as TOML (``scene``), the
         tolerance, the model (method, nodes) and package versions.
+
+    Raises
+    ------
+    ValueError
+        Before anything is allocated, when what the run would store does not fit in memory
+        (:meth:`Scene.check_memory`).
     """
     if not isinstance(scene, Scene):
         raise ValueError(f"run expects a chaosfil.Scene, got {type(scene).__name__}")
+    scene.check_memory()
     samples = (sample_trajectories(scene, progress)
                if any(o in scene.observe for o in _NEEDS_SAMPLES) else None)
     parts = []

@@ -12,17 +12,18 @@ from __future__ import annotations
 
 import math
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from chaosfil._validate import state_array
+from chaosfil import limits
+from chaosfil._validate import boolean, choice, describe, finite_array, integer, real, state_array
 from chaosfil.flows import CellularFlow, StreamFunction, flow_from_dict
 
-__all__ = ["Scene", "Rigid", "RandomIC", "OBSERVABLES"]
+__all__ = ["Scene", "Rigid", "RandomIC", "OBSERVABLES", "OPTIONS"]
 
 #: Observables a scene may ask for, with what each builds.
 OBSERVABLES: dict[str, str] = {
@@ -35,6 +36,13 @@ OBSERVABLES: dict[str, str] = {
 _METHODS = ("auto", "quadrature", "closed")
 #: Members per random block of :class:`RandomIC`.
 _IC_BLOCK = 4096
+#: Bytes stored per member and sample of a trajectory: x, y, theta (float64), cell_x, cell_y
+#: (int64).
+_SAMPLE_BYTES = 40
+#: Peak memory of a run over what it stores (copies while merging and writing results).
+_PEAK_FACTOR = 2
+#: Largest scene file read (bytes).
+MAX_FILE_BYTES = 64 * 2**20
 
 
 @dataclass(frozen=True)
@@ -47,19 +55,18 @@ class Rigid:
         ``"auto"`` (closed-form H where it applies, i.e. the unperturbed cellular flow),
         ``"quadrature"`` (Gauss–Legendre) or ``"closed"``.
     n_nodes
-        Gauss–Legendre node count; ``None`` chooses it from the flow's wavenumber and ``tol``.
+        Gauss–Legendre node count, an integer in :data:`chaosfil.limits.N_NODES`; ``None``
+        chooses it from the flow's wavenumber and ``tol``.
     """
 
     method: str = "auto"
     n_nodes: int | None = None
 
     def __post_init__(self) -> None:
-        if self.method not in _METHODS:
-            raise ValueError(f"filament.method must be one of {_METHODS}, got {self.method!r}")
-        if self.n_nodes is not None and not (isinstance(self.n_nodes, int) and
-                                             1 <= self.n_nodes <= 96):
-            raise ValueError(f"filament.n_nodes must be an integer in [1, 96], got "
-                             f"{self.n_nodes!r}")
+        choice("filament.method", self.method, _METHODS)
+        if self.n_nodes is not None:
+            object.__setattr__(self, "n_nodes",
+                               integer("filament.n_nodes", self.n_nodes, *limits.N_NODES))
 
     def to_dict(self) -> dict[str, Any]:
         d: dict[str, Any] = {"kind": "rigid", "method": self.method}
@@ -75,14 +82,15 @@ class RandomIC:
     Parameters
     ----------
     n
-        Number of members (>= 1).
+        Number of members, an integer in :data:`chaosfil.limits.MEMBERS`.
     seed
-        Seed: member ``i`` is row ``i mod 4096`` of the ``(4096, 3)`` uniform draws of
-        ``numpy.random.default_rng([seed, i // 4096])``, so its state depends only on
-        ``(seed, i)``, not on ``n`` or on how a sweep is split (and a million states take
-        milliseconds).
+        Seed, an integer in :data:`chaosfil.limits.SEED`: member ``i`` is row ``i mod 4096`` of
+        the ``(4096, 3)`` uniform draws of ``numpy.random.default_rng([seed, i // 4096])``, so
+        its state depends only on ``(seed, i)``, not on ``n`` or on how a sweep is split (and a
+        million states take milliseconds).
     box
-        ``(x_min, x_max, y_min, y_max)`` in units of L; ``None`` means the unit cell of a
+        ``(x_min, x_max, y_min, y_max)`` in units of L (each within
+        ``+-``:data:`chaosfil.limits.COORD`); ``None`` means the unit cell of a
         :class:`CellularFlow` centred at the origin, ``[-W, W]^2`` with ``W = 1/gamma``.
     """
 
@@ -91,15 +99,17 @@ class RandomIC:
     box: tuple[float, float, float, float] | None = None
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.n, int | np.integer) and self.n >= 1):
-            raise ValueError(f"ic.n must be an integer >= 1, got {self.n!r}")
-        if not isinstance(self.seed, int | np.integer) or self.seed < 0:
-            raise ValueError(f"ic.seed must be an integer >= 0, got {self.seed!r}")
+        object.__setattr__(self, "n", integer("ic.n", self.n, *limits.MEMBERS))
+        object.__setattr__(self, "seed", integer("ic.seed", self.seed, *limits.SEED))
         if self.box is not None:
-            b = tuple(float(v) for v in self.box)
-            if len(b) != 4 or not all(map(math.isfinite, b)) or b[0] >= b[1] or b[2] >= b[3]:
-                raise ValueError("ic.box must be (x_min, x_max, y_min, y_max), finite, with "
-                                 f"x_min < x_max and y_min < y_max; got {self.box!r}")
+            if not isinstance(self.box, list | tuple | np.ndarray) or len(self.box) != 4:
+                raise ValueError(f"ic.box must be (x_min, x_max, y_min, y_max), got "
+                                 f"{describe(self.box)}")
+            b = tuple(real(f"ic.box[{i}]", v, -limits.COORD, limits.COORD)
+                      for i, v in enumerate(self.box))
+            if b[0] >= b[1] or b[2] >= b[3]:
+                raise ValueError("ic.box must be (x_min, x_max, y_min, y_max) with x_min < x_max "
+                                 f"and y_min < y_max; got {self.box!r}")
             object.__setattr__(self, "box", b)
 
     def states(self, flow: StreamFunction, start: int = 0, stop: int | None = None) -> np.ndarray:
@@ -130,51 +140,147 @@ class RandomIC:
         return d
 
 
-def _positive(name: str, value: Any, upper: float | None = None) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number, got {value!r}") from None
-    if not math.isfinite(v) or v <= 0 or (upper is not None and v > upper):
-        rng = f"(0, {upper:g}]" if upper is not None else "(0, inf)"
-        raise ValueError(f"{name} must be finite and in {rng}, got {value!r}")
-    return v
+# ------------------------------------------------------------------ scene-file tables
+def _table(name: str, value: Any) -> dict[str, Any]:
+    if not isinstance(value, Mapping):
+        raise ValueError(f"{name} must be a table, got {describe(value)}")
+    return dict(value)
 
 
-def _filament_from_dict(d: Mapping[str, Any]) -> Any:
-    d = dict(d)
+def _known_keys(name: str, d: Mapping[str, Any], allowed: Sequence[str]) -> None:
+    bad = sorted(set(d) - set(allowed))
+    if bad:
+        raise ValueError(f"unknown {name} keys {bad}; allowed: {sorted(allowed)}")
+
+
+def _filament_from_dict(d: Any) -> Any:
+    d = _table("filament", d)
     kind = d.pop("kind", "rigid")
     if kind == "rigid":
-        bad = set(d) - {"method", "n_nodes"}
-        if bad:
-            raise ValueError(f"unknown filament keys {sorted(bad)}; allowed: ['method', 'n_nodes']")
+        _known_keys("filament", d, ("method", "n_nodes"))
         return Rigid(**d)
     if kind == "flexible":
         from chaosfil.flexible import Flexible
 
+        _known_keys("filament", d, ("eta", "n", "dt", "adapt"))
+        if "eta" not in d:
+            raise ValueError(f"filament.eta is required for kind = 'flexible' (a real number in "
+                             f"[{limits.ETA[0]:g}, {limits.ETA[1]:g}])")
         return Flexible(**d)
-    raise ValueError(f"filament.kind must be 'rigid' or 'flexible', got {kind!r}")
+    raise ValueError(f"filament.kind must be 'rigid' or 'flexible', got {describe(kind)}")
 
 
-def _ic_from_dict(d: Mapping[str, Any]) -> Any:
-    d = dict(d)
+def _ic_from_dict(d: Any) -> Any:
+    d = _table("ic", d)
     kind = d.pop("kind", "random")
     if kind == "random":
-        bad = set(d) - {"n", "seed", "box"}
-        if bad:
-            raise ValueError(f"unknown ic keys {sorted(bad)}; allowed: ['box', 'n', 'seed']")
-        return RandomIC(**{k: (tuple(v) if k == "box" else v) for k, v in d.items()})
+        _known_keys("ic", d, ("n", "seed", "box"))
+        if "n" not in d:
+            raise ValueError(f"ic.n is required for kind = 'random' (an integer in "
+                             f"[{limits.MEMBERS[0]}, {limits.MEMBERS[1]}])")
+        return RandomIC(**d)
     if kind == "states":
-        bad = set(d) - {"states"}
-        if bad:
-            raise ValueError(f"unknown ic keys {sorted(bad)}; allowed: ['states']")
-        return np.asarray(d["states"], dtype=float)
-    raise ValueError(f"ic.kind must be 'random' or 'states', got {kind!r}")
+        _known_keys("ic", d, ("states",))
+        if "states" not in d:
+            raise ValueError("ic.states is required for kind = 'states' (an array of "
+                             "[x, y, theta] rows)")
+        return d["states"]
+    raise ValueError(f"ic.kind must be 'random' or 'states', got {describe(kind)}")
+
+
+# ------------------------------------------------------------------ observable options
+def _lags(name: str, v: Any, t_end: float) -> list[float]:
+    a = finite_array(name, v, 1)
+    if a.size == 0 or a.size > limits.MAX_LAGS or np.any(a < 0) or np.any(a > t_end):
+        raise ValueError(f"{name} must be 1 to {limits.MAX_LAGS} lags in [0, t_end={t_end:g}], "
+                         f"got {a.size} values in [{a.min(initial=0):g}, {a.max(initial=0):g}]")
+    return a.tolist()
+
+
+def _direction(name: str, v: Any, t_end: float) -> str:
+    from chaosfil.chaos.poincare import DIRECTIONS
+
+    return choice(name, v, sorted(DIRECTIONS))
+
+
+def _transient(name: str, v: Any, t_end: float) -> float:
+    return real(name, v, 0.0, t_end, hi_open=True)
+
+
+def _flag(name: str, v: Any, t_end: float) -> bool:
+    return boolean(name, v)
+
+
+def _ranged(check: Callable[..., Any], bounds: tuple[Any, Any]) -> Callable[[str, Any, float], Any]:
+    return lambda name, v, t_end: check(name, v, *bounds)
+
+
+#: Options each observable accepts, with their validators ``(name, value, t_end) -> value``.
+OPTIONS: dict[str, dict[str, Callable[[str, Any, float], Any]]] = {
+    "trajectory": {},
+    "msd": {"lags": _lags},
+    "poincare": {
+        "angle": _ranged(real, limits.ANGLE), "direction": _direction,
+        "t_transient": _transient, "max_crossings": _ranged(integer, limits.MAX_CROSSINGS),
+        "show_progress": _flag,
+    },
+    "lyapunov": {
+        "tau": lambda name, v, t_end: real(name, v, limits.TAU[0], min(limits.TAU[1], t_end)),
+        "t_transient": _transient, "k": _ranged(integer, limits.EXPONENTS),
+        "workers": _ranged(integer, limits.WORKERS), "compact_mode": _flag,
+        "n_history": _ranged(integer, limits.N_HISTORY), "div": _flag, "show_progress": _flag,
+    },
+}
+
+
+def _options(options: Any, observe: tuple[str, ...], t_end: float) -> dict[str, dict[str, Any]]:
+    options = _table("options", options)
+    out: dict[str, dict[str, Any]] = {}
+    for obs, opts in options.items():
+        if obs not in observe:
+            raise ValueError(f"options given for {obs!r}, which is not observed (observe = "
+                             f"{list(observe)})")
+        opts = _table(f"options.{obs}", opts)
+        _known_keys(f"options.{obs}", opts, tuple(OPTIONS[obs]))
+        out[obs] = {k: OPTIONS[obs][k](f"options.{obs}.{k}", v, t_end) for k, v in opts.items()}
+    return out
+
+
+def _observe(value: Any) -> tuple[str, ...]:
+    obs = (value,) if isinstance(value, str) else value
+    if not isinstance(obs, list | tuple) or not obs or \
+            not all(isinstance(o, str) and o in OBSERVABLES for o in obs):
+        raise ValueError(f"observe must be a non-empty list from {sorted(OBSERVABLES)}, got "
+                         f"{describe(value)}")
+    if len(set(obs)) != len(obs):
+        raise ValueError(f"observe lists an observable twice: {list(obs)}")
+    return tuple(obs)
+
+
+def _read_text(path: Path) -> str:
+    try:
+        size = path.stat().st_size
+        if not path.is_file():
+            raise ValueError(f"scene file {str(path)!r} is not a regular file")
+        if size > MAX_FILE_BYTES:
+            raise ValueError(f"scene file {str(path)!r} is {size} bytes; the limit is "
+                             f"{MAX_FILE_BYTES} (64 MiB)")
+        return path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ValueError(f"scene file {str(path)!r} does not exist") from None
+    except UnicodeDecodeError:
+        raise ValueError(f"scene file {str(path)!r} is not UTF-8 text") from None
+    except OSError as e:
+        raise ValueError(f"scene file {str(path)!r} cannot be read: {e.strerror or e}") from None
 
 
 @dataclass(frozen=True, eq=False)
 class Scene:
     """What to simulate and what to observe.
+
+    Every field is checked on construction, with the same rules whether the scene is built in
+    Python or read from a file (:meth:`from_toml`); the ranges are those of
+    :mod:`chaosfil.limits`, listed in ``docs/scenes.md``.
 
     Parameters
     ----------
@@ -184,19 +290,32 @@ class Scene:
         :class:`Rigid` (default) or ``chaosfil.Flexible(eta, n)``.
     ic
         One state ``(x, y, theta)``, an ``(N, 3)`` array, or :class:`RandomIC`. x, y in units of
-        L, theta in radians.
+        L, theta in radians, each within ``+-``:data:`chaosfil.limits.COORD`.
     t_end
-        Final time (units L/U0, > 0).
+        Final time (units L/U0) in :data:`chaosfil.limits.T_END`.
     dt_sample
-        Sampling interval of trajectories and MSD (units L/U0, in (0, t_end]); default
-        ``min(0.1, t_end)``.
+        Sampling interval of trajectories and MSD (units L/U0), in
+        :data:`chaosfil.limits.DT_SAMPLE` and at most ``t_end``; default ``min(0.1, t_end)``.
     tol
-        Integrator tolerance, in (0, 1e-2] (heyoka: absolute while |state| < 1, relative above;
-        theta is kept reduced internally so the control stays absolute).
+        Integrator tolerance in :data:`chaosfil.limits.TOL` (float64's machine epsilon to 1e-2;
+        heyoka: absolute while |state| < 1, relative above; theta is kept reduced internally so
+        the control stays absolute).
     observe
-        Names from :data:`OBSERVABLES`; default ``("trajectory",)``.
+        Names from :data:`OBSERVABLES`, each at most once; default ``("trajectory",)``.
     options
-        Per-observable keyword options, e.g. ``{"poincare": {"angle": 0.785}}``.
+        Per-observable keyword options, e.g. ``{"poincare": {"angle": 0.785}}``; the options
+        each observable accepts and their ranges are in :data:`OPTIONS`.
+
+    Raises
+    ------
+    ValueError
+        One line naming the field, its allowed range or type, and the value received.
+
+    Notes
+    -----
+    What a run will store is checked by :meth:`check_memory` when it starts (``chaosfil.run``,
+    ``chaosfil run``), not here, so that a scene too large for one process can still be split
+    into chunks by :func:`chaosfil.run_ensemble`.
     """
 
     flow: StreamFunction
@@ -209,29 +328,38 @@ class Scene:
     options: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
+        from chaosfil.flexible import Flexible
+
         if not isinstance(self.flow, StreamFunction):
             raise ValueError(f"flow must be a chaosfil StreamFunction/CellularFlow, got "
                              f"{type(self.flow).__name__}")
-        t_end = _positive("t_end", self.t_end)
-        dt = min(0.1, t_end) if self.dt_sample is None else _positive("dt_sample", self.dt_sample)
-        if dt > t_end:
-            raise ValueError(f"dt_sample must be in (0, t_end={t_end:g}], got {dt!r}")
-        tol = _positive("tol", self.tol, upper=1e-2)
-        obs = (self.observe,) if isinstance(self.observe, str) else tuple(self.observe)
-        unknown = [o for o in obs if o not in OBSERVABLES]
-        if unknown or not obs:
-            raise ValueError(f"observe must be a non-empty list from {sorted(OBSERVABLES)}, got "
-                             f"{list(obs)!r}")
-        bad_opts = set(self.options) - set(obs)
-        if bad_opts:
-            raise ValueError(f"options given for observables not observed: {sorted(bad_opts)}")
+        if not isinstance(self.filament, Rigid | Flexible):
+            raise ValueError(f"filament must be chaosfil.Rigid or chaosfil.Flexible, got "
+                             f"{type(self.filament).__name__}")
+        t_end = real("t_end", self.t_end, *limits.T_END)
+        if self.dt_sample is None:
+            dt = min(0.1, t_end)
+        else:
+            dt = real("dt_sample", self.dt_sample, limits.DT_SAMPLE[0], min(t_end,
+                                                                            limits.DT_SAMPLE[1]))
+        tol = real("tol", self.tol, *limits.TOL)
+        obs = _observe(self.observe)
+        if isinstance(self.filament, Flexible):
+            rigid_only = [o for o in obs if o in ("poincare", "lyapunov")]
+            if rigid_only:
+                raise ValueError(f"observe {rigid_only} needs a rigid filament; a flexible one "
+                                 f"supports 'trajectory' and 'msd'")
         if not isinstance(self.ic, RandomIC):
-            object.__setattr__(self, "ic", state_array("ic", self.ic))
+            z = state_array("ic", self.ic, bound=limits.COORD)
+            if z.shape[0] > limits.MEMBERS[1]:
+                raise ValueError(f"ic holds {z.shape[0]} states; the limit is "
+                                 f"{limits.MEMBERS[1]}")
+            object.__setattr__(self, "ic", z)
         object.__setattr__(self, "t_end", t_end)
         object.__setattr__(self, "dt_sample", dt)
         object.__setattr__(self, "tol", tol)
         object.__setattr__(self, "observe", obs)
-        object.__setattr__(self, "options", {k: dict(v) for k, v in self.options.items()})
+        object.__setattr__(self, "options", _options(self.options, obs, t_end))
 
     def __eq__(self, other: object) -> bool:
         return isinstance(other, Scene) and self.to_dict() == other.to_dict()
@@ -247,10 +375,18 @@ class Scene:
 
     @property
     def n_members(self) -> int:
+        """Number of ensemble members."""
         return self.ic.n if isinstance(self.ic, RandomIC) else int(np.shape(self.ic)[0])
 
     @property
+    def n_samples(self) -> int:
+        """Samples per member of the sampled observables: ``0, dt_sample, ..., t_end``."""
+        n = math.floor(self.t_end / self.dt_sample + 1e-9) + 1
+        return n + (self.t_end - (n - 1) * self.dt_sample > 1e-9 * self.dt_sample)
+
+    @property
     def is_rigid(self) -> bool:
+        """Whether the filament is :class:`Rigid`."""
         return isinstance(self.filament, Rigid)
 
     def replace(self, **changes: Any) -> Scene:
@@ -258,6 +394,69 @@ class Scene:
         d = {k: getattr(self, k) for k in self.__dataclass_fields__}
         d.update(changes)
         return Scene(**d)
+
+    # ---------------------------------------------------------------- resources
+    def memory_estimate(self) -> dict[str, int]:
+        """Bytes a run of this scene stores, by observable (peak about twice the total).
+
+        ``trajectory`` and ``msd`` share the samples (40 bytes per member and sample);
+        ``lyapunov`` keeps a history of ``k`` exponents per member at most every ``tau``;
+        ``poincare`` keeps at most ``max_crossings`` per member when that is set (its size is
+        otherwise not known in advance and not counted).
+        """
+        n = self.n_members
+        out: dict[str, int] = {"initial states": 24 * n}
+        if "trajectory" in self.observe or "msd" in self.observe:
+            out["samples"] = _SAMPLE_BYTES * n * self.n_samples
+        if "lyapunov" in self.observe:
+            o = self.options.get("lyapunov", {})
+            n_tau = int((self.t_end - o.get("t_transient", 0.0)) / o.get("tau", 1.0))
+            hist = min(n_tau, o.get("n_history", n_tau))
+            out["lyapunov history"] = 8 * n * max(hist, 1) * o.get("k", 3)
+        if "poincare" in self.observe and "max_crossings" in self.options.get("poincare", {}):
+            out["section crossings"] = 64 * n * self.options["poincare"]["max_crossings"]
+        return out
+
+    def check_memory(self, budget: int | None = None) -> int:
+        """The estimated peak bytes of a run; ``ValueError`` if over ``budget``.
+
+        ``budget`` defaults to :func:`chaosfil.limits.memory_budget` (half the machine's
+        memory). The message says how much the request needs and what to change.
+        """
+        budget = limits.memory_budget() if budget is None else budget
+        est = self.memory_estimate()
+        peak = _PEAK_FACTOR * sum(est.values())
+        if peak > budget:
+            parts = ", ".join(f"{k} {_gib(v)}" for k, v in est.items() if v)
+            raise ValueError(
+                f"this scene needs about {_gib(peak)} of memory ({parts}; x{_PEAK_FACTOR} at "
+                f"peak) but a run may use {_gib(budget)} (half of this machine's memory): raise "
+                f"dt_sample, shorten t_end, use fewer members, or split it with "
+                f"chaosfil.run_ensemble(scene, store, lazy=True)")
+        return peak
+
+    def summary(self) -> str:
+        """What a run of this scene builds and stores, as lines of text (``--dry-run``)."""
+        est = self.memory_estimate()
+        fil = self.filament.to_dict()
+        lines = [
+            f"flow: {self.flow!r}",
+            "filament: " + ", ".join(f"{k}={v}" for k, v in fil.items()),
+            f"members: {self.n_members} ("
+            + (f"RandomIC seed {self.ic.seed}" if isinstance(self.ic, RandomIC)
+               else "explicit states") + ")",
+            f"time: 0 to {self.t_end:g} L/U0, tol {self.tol:g}",
+        ]
+        if "samples" in est:
+            lines.append(f"samples: {self.n_samples} per member, every {self.dt_sample:g} L/U0")
+        for o in self.observe:
+            opts = self.options.get(o, {})
+            extra = f" ({', '.join(f'{k}={v}' for k, v in opts.items())})" if opts else ""
+            lines.append(f"observe {o}: {OBSERVABLES[o]}{extra}")
+        lines.append("memory: about " + _gib(_PEAK_FACTOR * sum(est.values())) + " at peak ("
+                     + ", ".join(f"{k} {_gib(v)}" for k, v in est.items()) + "); budget "
+                     + _gib(limits.memory_budget()))
+        return "\n".join(lines)
 
     # ------------------------------------------------------------ TOML round trip
     def to_dict(self) -> dict[str, Any]:
@@ -274,23 +473,21 @@ class Scene:
         return d
 
     @classmethod
-    def from_dict(cls, d: Mapping[str, Any]) -> Scene:
-        allowed = {"t_end", "dt_sample", "tol", "observe", "flow", "filament", "ic", "options"}
-        unknown = set(d) - allowed
-        if unknown:
-            raise ValueError(f"unknown scene keys {sorted(unknown)}; allowed: {sorted(allowed)}")
+    def from_dict(cls, d: Any) -> Scene:
+        """The scene described by ``d`` (the tables of a scene file); strict about keys and
+        types: numbers must be numbers, integers integers, booleans booleans."""
+        d = _table("scene", d)
+        allowed = ("t_end", "dt_sample", "tol", "observe", "flow", "filament", "ic", "options")
+        _known_keys("scene", d, allowed)
         if "flow" not in d:
             raise ValueError("a scene needs a [flow] table (e.g. kind = 'cellular', gamma = 1.0)")
-        kw: dict[str, Any] = {k: d[k] for k in ("t_end", "dt_sample", "tol") if k in d}
-        if "observe" in d:
-            kw["observe"] = tuple(d["observe"])
+        kw: dict[str, Any] = {k: d[k] for k in ("t_end", "dt_sample", "tol", "observe", "options")
+                              if k in d}
         kw["flow"] = flow_from_dict(d["flow"])
         if "filament" in d:
             kw["filament"] = _filament_from_dict(d["filament"])
         if "ic" in d:
             kw["ic"] = _ic_from_dict(d["ic"])
-        if "options" in d:
-            kw["options"] = d["options"]
         return cls(**kw)
 
     def to_toml(self, path: str | Path | None = None) -> str:
@@ -304,11 +501,60 @@ class Scene:
 
     @classmethod
     def from_toml(cls, source: str | Path) -> Scene:
-        """Read a scene from a TOML file path or TOML text."""
-        is_path = isinstance(source, Path) or "=" not in str(source)
-        text = Path(source).read_text() if is_path else str(source)
+        """Read a scene from a TOML file path or TOML text.
+
+        A :class:`~pathlib.Path`, or a string without ``=`` and newlines, is a file path (at most
+        64 MiB of UTF-8); any other string is TOML text. Every error is one ``ValueError``.
+        """
+        is_path = isinstance(source, Path) or not ("=" in str(source) or "\n" in str(source))
+        return cls._from_text(_read_text(Path(source)) if is_path else str(source))
+
+    @classmethod
+    def _from_text(cls, text: str) -> Scene:
         try:
-            return cls.from_dict(tomllib.loads(text))
+            data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as e:
             raise ValueError(f"scene TOML is not valid: {e}") from None
+        except RecursionError:
+            raise ValueError("scene TOML is nested too deeply") from None
+        return cls.from_dict(data)
 
+
+    @classmethod
+    def from_result(cls, source: Any) -> Scene:
+        """The scene that produced a chaosfil result: an ``xarray.Dataset`` or a NetCDF path.
+
+        Reads the result's ``scene`` attribute (TOML text) with the same checks as a scene
+        file. ``ValueError`` if the file cannot be read as NetCDF or holds no chaosfil scene.
+        """
+        import xarray as xr
+
+        if isinstance(source, xr.Dataset):
+            text = source.attrs.get("scene")
+            where = "the Dataset"
+        else:
+            path = Path(source)
+            where = f"{str(path)!r}"
+            if not path.is_file():
+                raise ValueError(f"result file {where} does not exist or is not a file")
+            try:
+                with xr.open_dataset(path, decode_cf=False) as ds:
+                    text = ds.attrs.get("scene")
+            except Exception as e:  # noqa: BLE001 - any reader failure means "not a result"
+                raise ValueError(f"result file {where} is not a readable NetCDF file "
+                                 f"({type(e).__name__})") from None
+        if not isinstance(text, str) or not text.strip():
+            raise ValueError(f"{where} is not a chaosfil result: it has no 'scene' attribute "
+                             f"holding the scene as TOML")
+        try:
+            return cls._from_text(text)
+        except ValueError as e:
+            raise ValueError(f"the scene stored in {where} is not valid: {e}") from None
+
+
+def _gib(n: float) -> str:
+    """Bytes as a short human-readable size."""
+    for unit, size in (("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
+        if n >= size:
+            return f"{n / size:.1f} {unit}"
+    return f"{int(n)} B"

@@ -240,7 +240,7 @@ def test_bad_perturbation_parameter_names_it(name):
 
 
 def test_unknown_symbols_raise():
-    with pytest.raises(ValueError, match=r"\['b'\]"):
+    with pytest.raises(ValueError, match=r"flow.expr: 'b' is not allowed: unknown name"):
         StreamFunction("a*x*y + b*x", a=1.0)
     with pytest.raises(ValueError, match="z"):
         StreamFunction(sp.sin(sp.Symbol("z")) * sp.Symbol("x"))

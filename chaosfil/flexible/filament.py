@@ -2,13 +2,10 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
-#: Supported range of the effective flexibility ``eta``.
-ETA_RANGE = (1e-3, 1e4)
-#: Supported range of the number of grid points.
-N_RANGE = (11, 2001)
+from chaosfil import limits
+from chaosfil._validate import boolean, integer, real
 
 
 @dataclass(frozen=True)
@@ -24,13 +21,14 @@ class Flexible:
         Number of grid points along the arclength ``s in [-1/2, 1/2]`` (``ds = 1/(n-1)``,
         units L), in ``[11, 2001]``; ``n = 101`` is the paper's ``ds = 1e-2``.
     dt
-        Time step (units L/U0), or ``None`` to choose it from the stability limits of the
-        explicit terms (see :func:`chaosfil.flexible.stability.choose_dt`). A given ``dt`` is
-        rounded down so that the sampling interval is a whole number of steps.
+        Time step (units L/U0) in :data:`chaosfil.limits.FLEX_DT` (``[1e-6, 0.1]``), or ``None``
+        to choose it from the stability limits of the explicit terms (see
+        :func:`chaosfil.flexible.stability.choose_dt`). A given ``dt`` is rounded down so that
+        the sampling interval is a whole number of steps.
     adapt
-        If true (default), a run whose ``dt`` exceeds the explicit stability limit, or that
-        produces non-finite values, redoes the offending sampling interval with ``dt`` halved
-        (and lengthens it again when allowed), reporting this in the result's ``status`` and
+        A boolean. If true (default), a run whose ``dt`` exceeds the explicit stability limit,
+        or that produces non-finite values, redoes the offending sampling interval with ``dt``
+        halved (and lengthens it again when allowed), reporting this in the result's ``status`` and
         ``message``. If false, such a run is refused: ``simulate`` raises ``ValueError`` when the
         initial state already violates the limit, and a member that violates it later is
         stopped with status ``unstable``.
@@ -52,32 +50,11 @@ class Flexible:
     adapt: bool = True
 
     def __post_init__(self) -> None:
-        try:
-            eta = float(self.eta)
-        except (TypeError, ValueError):
-            raise ValueError(f"eta must be a real number in [{ETA_RANGE[0]:g}, "
-                             f"{ETA_RANGE[1]:g}], got {self.eta!r}") from None
-        if not (math.isfinite(eta) and ETA_RANGE[0] <= eta <= ETA_RANGE[1]):
-            raise ValueError(f"eta must be a real number in [{ETA_RANGE[0]:g}, "
-                             f"{ETA_RANGE[1]:g}], got {self.eta!r}")
-        if isinstance(self.n, bool) or not isinstance(self.n, int | float) or \
-                self.n != int(self.n) or not N_RANGE[0] <= int(self.n) <= N_RANGE[1]:
-            raise ValueError(f"n must be an integer in [{N_RANGE[0]}, {N_RANGE[1]}], "
-                             f"got {self.n!r}")
+        object.__setattr__(self, "eta", real("filament.eta", self.eta, *limits.ETA))
+        object.__setattr__(self, "n", integer("filament.n", self.n, *limits.FLEX_N))
         if self.dt is not None:
-            try:
-                dt = float(self.dt)
-            except (TypeError, ValueError):
-                dt = math.nan
-            if not (math.isfinite(dt) and dt > 0):
-                raise ValueError(f"dt must be None or a finite number > 0 (units L/U0), "
-                                 f"got {self.dt!r}")
-            object.__setattr__(self, "dt", dt)
-        if self.adapt not in (True, False) or isinstance(self.adapt, float):
-            raise ValueError(f"adapt must be True or False, got {self.adapt!r}")
-        object.__setattr__(self, "adapt", bool(self.adapt))
-        object.__setattr__(self, "eta", eta)
-        object.__setattr__(self, "n", int(self.n))
+            object.__setattr__(self, "dt", real("filament.dt", self.dt, *limits.FLEX_DT))
+        object.__setattr__(self, "adapt", boolean("filament.adapt", self.adapt))
 
     @property
     def ds(self) -> float:
@@ -87,10 +64,10 @@ class Flexible:
     def to_dict(self) -> dict[str, float | int | str]:
         """A netCDF/TOML-safe description; ``Flexible(**d)`` (without ``kind``) rebuilds it.
 
-        ``dt`` is left out when automatic (neither format has a null); ``adapt`` is 0/1.
+        ``dt`` is left out when automatic (neither format has a null).
         """
         d: dict[str, float | int | str] = {"kind": "flexible", "eta": self.eta, "n": self.n,
-                                           "adapt": int(self.adapt)}
+                                           "adapt": self.adapt}
         if self.dt is not None:
             d["dt"] = self.dt
         return d

@@ -94,8 +94,8 @@ def test_messages_and_netcdf_round_trip(tmp_path):
     ({"eta": float("nan")}, r"eta must be"),
     ({"eta": 1.0, "n": 5}, r"n must be an integer in \[11, 2001\]"),
     ({"eta": 1.0, "n": 50.5}, r"n must be an integer"),
-    ({"eta": 1.0, "dt": -1e-3}, r"dt must be None or a finite number > 0"),
-    ({"eta": 1.0, "adapt": "yes"}, r"adapt must be True or False"),
+    ({"eta": 1.0, "dt": -1e-3}, r"dt must be a real number in \[1e-06, 0.1\]"),
+    ({"eta": 1.0, "adapt": "yes"}, r"adapt must be true or false, got 'yes' \(str\)"),
 ])
 def test_bad_filament(kwargs, match):
     with pytest.raises(ValueError, match=match):
