@@ -1,8 +1,10 @@
 """Flow-specific numba kernels: the right-hand side and the time-stepping loop of one filament.
 
-These close over a flow's numba kernels (:meth:`chaosfil.flows.StreamFunction.numba_kernels`),
-so they are compiled once per flow *structure* and reused for every parameter value, filament
-and member. Arrays only, no user-facing errors; outcome codes go into ``diag``.
+The kernels themselves are in :file:`_stepper.py`, a template that calls a flow's numba
+kernels (:meth:`chaosfil.flows.StreamFunction.numba_kernels`): :func:`kernels_for` generates
+one module from it per flow *structure* (reused for every parameter value, filament and member)
+and numba caches its compiled code on disk, so a second process compiles nothing. Arrays only,
+no user-facing errors; outcome codes go into ``diag``.
 
 Scheme (Tornberg & Shelley 2004, J. Comput. Phys. 196, 8-40, as used by Hu et al.): tangent
 angle form, second-order finite differences, IMEX BDF2 with ``theta_ssss`` implicit and every
@@ -13,14 +15,10 @@ velocity, and the shape is rebuilt from ``theta``.
 
 from __future__ import annotations
 
-import math
+import hashlib
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
-
-import numpy as np
-from numba import njit
-
-from chaosfil.flexible import _kernels as K
 
 # Workspace rows (each of length n + 4).
 _C, _S, _X, _Y, _TE, _T1, _T2, _T3, _T, _TS, _R, _WK, _U, _V, _UTT, _UNT, _B, _NEW = range(18)
@@ -44,261 +42,38 @@ SAFETY = 0.5
 
 
 _CACHE: dict[str, dict[str, Callable[..., Any]]] = {}
+_TEMPLATE = Path(__file__).with_name("_stepper.py")
+_PLACEHOLDER = "velocity = gradient = None\n"
+#: Modules whose numba code or constants the stepper compiles in: their text is part of the
+#: generated source (as hashes), so that a change to any of them makes a new cached module.
+_DEPENDENCIES = ("_driver.py", "_kernels.py", "_stencils.py", "_stepper.py")
 
 
 def kernels_for(flow: Any) -> dict[str, Callable[..., Any]]:
-    """The compiled ``rates``, ``point_velocity`` and ``run_member`` kernels for ``flow``."""
+    """The compiled ``rates``, ``point_velocity``, ``dt_limit`` and ``run_member`` kernels.
+
+    One set per flow *structure*, generated from :file:`_stepper.py` and cached on disk
+    (:func:`chaosfil._flow_kernels.generated_module`).
+    """
     key = flow.structure_key
     if key not in _CACHE:
-        _CACHE[key] = _build(*flow.numba_kernels())
+        from chaosfil._flow_kernels import generated_module, kernel_module
+
+        mod = generated_module("flexible", stepper_source(kernel_module(key, flow).__name__))
+        _CACHE[key] = {k: getattr(mod, k) for k in ("rates", "point_velocity", "dt_limit",
+                                                     "run_member")}
     return _CACHE[key]
 
 
-def _build(velocity: Callable[..., Any], gradient: Callable[..., Any]) -> dict[str, Any]:
-    @njit(nogil=True)
-    def rates(th, xc, yc, p, eta, ds, w, g, vel):  # pragma: no cover - compiled
-        """Fill ``g`` (explicit part of theta_t) and ``vel`` (CoM velocity).
-
-        Returns ``(max|T|, max|T + 9 theta_s^2|, max strain rate, max|dtheta|)``; the
-        tension and derivatives are left in the workspace ``w``.
-        """
-        n = th.size
-        c, s, x, y = w[_C, :n], w[_S, :n], w[_X, :n], w[_Y, :n]
-        t1, t2, t3 = w[_T1, :n], w[_T2, :n], w[_T3, :n]
-        tens, tsd, rhs = w[_T, :n], w[_TS, :n], w[_R, :n]
-        uu, vv, utt, unt = w[_U, :n], w[_V, :n], w[_UTT, :n], w[_UNT, :n]
-        maxd = K.rebuild(th, xc, yc, ds, c, s, x, y)
-        K.fill_ghosts(th, w[_TE])
-        K.derivatives(w[_TE], ds, t1, t2, t3)
-        a2 = 0.0
-        for j in range(n):
-            u, v = velocity(x[j], y[j], p)
-            ux, uy, vx, vy = gradient(x[j], y[j], p)
-            uu[j] = u
-            vv[j] = v
-            gx = ux * c[j] + uy * s[j]  # U_s = grad U . t
-            gy = vx * c[j] + vy * s[j]
-            utt[j] = c[j] * gx + s[j] * gy
-            unt[j] = -s[j] * gx + c[j] * gy
-            e1 = 0.5 * (ux - vy)
-            e2 = 0.5 * (uy + vx)
-            sr = e1 * e1 + e2 * e2
-            if sr > a2:
-                a2 = sr
-        rhs[0] = 0.0
-        for j in range(1, n - 1):
-            a, b, d = t1[j], t2[j], t3[j]
-            rhs[j] = -eta * utt[j] - 6.0 * b * b - 7.0 * a * d + a * a * a * a
-        K.tension_solve(t1, rhs, ds, tens, w[_WK, :n])
-        K.centred_first(tens, ds, tsd)
-        inv = 1.0 / eta
-        tmax = 0.0
-        teff = 0.0
-        fx = 0.0
-        fy = 0.0
-        for j in range(n):
-            a, b, tj = t1[j], t2[j], tens[j]
-            g[j] = unt[j] + inv * (9.0 * a * a * b + 3.0 * tsd[j] * a + tj * b)
-            q = abs(tj)
-            if q > tmax or q != q:
-                tmax = q
-            q = abs(tj + 9.0 * a * a)
-            if q > teff or q != q:
-                teff = q
-            f = tj * a + 1.5 * a * a * a  # force-free CoM correction, along n = (-s, c)
-            wq = 0.5 if (j == 0 or j == n - 1) else 1.0
-            fx -= wq * f * s[j]
-            fy += wq * f * c[j]
-        vel[0] = K.trapezoid_mean(uu, ds) - inv * fx * ds
-        vel[1] = K.trapezoid_mean(vv, ds) - inv * fy * ds
-        return tmax, teff, math.sqrt(a2), maxd
-
-    @njit(nogil=True)
-    def point_velocity(th, xc, yc, p, eta, ds, w, g, vel, rt):  # pragma: no cover
-        """``rates`` plus the point velocity ``r_t`` (n, 2) of Tornberg & Shelley's Eq.
-
-        ``eta r_t = eta U + 2 (T_s + 3 th_s th_ss) t + (T th_s + th_s^3 - th_sss) n``.
-        """
-        out = rates(th, xc, yc, p, eta, ds, w, g, vel)
-        n = th.size
-        inv = 1.0 / eta
-        for j in range(n):
-            a, b, d = w[_T1, j], w[_T2, j], w[_T3, j]
-            ft = 2.0 * (w[_TS, j] + 3.0 * a * b)
-            fn = w[_T, j] * a + a * a * a - d
-            cj, sj = w[_C, j], w[_S, j]
-            rt[j, 0] = w[_U, j] + inv * (ft * cj - fn * sj)
-            rt[j, 1] = w[_V, j] + inv * (ft * sj + fn * cj)
-        return out
-
-    @njit(nogil=True)
-    def dt_limit(eta, teff, amax):  # pragma: no cover - compiled
-        """Explicit-term limits: ``2/(3a)`` and ``16 eta / (9 T_ref^2)``, ``T_ref`` at least
-        the expected tension scale ``eta a / 16``."""
-        tref = max(teff, eta * amax / 16.0)
-        lim = 1e300
-        if amax > 0.0:
-            lim = 2.0 / (3.0 * amax)
-        if tref > 0.0:
-            lim = min(lim, 16.0 * eta / (9.0 * tref * tref))
-        return lim
-
-    @njit(nogil=True)
-    def run_member(theta0, xc0, yc0, p, eta, dt_sample, nsamp, m0, kmax, adapt, wnull,
-                   keep, out_x, out_y, out_th, out_sx, out_sy, out_st, diag):  # pragma: no cover
-        """Advance one filament over ``nsamp`` sample intervals; see module docstring.
-
-        ``dt = dt_sample / (m0 2^k)`` with ``0 <= k <= kmax``; an interval whose start-of-step
-        checks fail (dt above the explicit limit, non-finite values, under-resolved shape) is
-        redone from its start with ``k + 1`` (``adapt``) or ends the run (not ``adapt``).
-        """
-        n = theta0.size
-        ds = 1.0 / (n - 1)
-        w = np.zeros((N_WORK, n + 4))
-        d4 = K.d4_band(n)
-        lu1 = np.empty((5, n))
-        lu2 = np.empty((5, n))
-        th = theta0.copy()
-        thp = np.empty(n)
-        gp = np.empty(n)
-        g = np.empty(n)
-        th_save = np.empty(n)
-        vel = np.zeros(2)
-        velp = np.zeros(2)
-        rhs = w[_B, :n]
-        new = np.empty(n)
-        cw, sw, xw, yw = w[_C, :n], w[_S, :n], w[_X, :n], w[_Y, :n]
-        xc, yc = xc0, yc0
-        xcp, ycp = xc0, yc0
-        k = 0
-        dt = dt_sample / m0
-        K.band_factor(d4, 1.0, dt / (eta * ds ** 4), lu1)
-        K.band_factor(d4, 3.0, 2.0 * dt / (eta * ds ** 4), lu2)
-        diag[D_STATUS] = OK
-        diag[D_DTMIN] = dt
-        diag[D_DTLIM] = 1e300
-        diag[D_TMAX] = 0.0
-        diag[D_TEFF] = 0.0
-        diag[D_LENERR] = 0.0
-        steps = 0
-        rollbacks = 0
-        first = True
-        for isamp in range(nsamp + 1):
-            # record sample isamp
-            K.rebuild(th, xc, yc, ds, cw, sw, xw, yw)
-            out_x[isamp] = xc
-            out_y[isamp] = yc
-            out_th[isamp] = K.end_to_end_angle(th, xw, yw, ds)
-            err = abs(K.polygon_length(xw, yw) - 1.0)
-            if err > diag[D_LENERR]:
-                diag[D_LENERR] = err
-            if keep:
-                for j in range(n):
-                    out_sx[isamp, j] = xw[j]
-                    out_sy[isamp, j] = yw[j]
-                    out_st[isamp, j] = th[j]
-            if isamp == nsamp:
-                break
-            for j in range(n):
-                th_save[j] = th[j]
-            xs, ys = xc, yc
-            while True:
-                m = m0 * (1 << k)
-                ok = True
-                reason = R_NONE
-                limmin = 1e300
-                for _ in range(m):
-                    tmax, teff, amax, maxd = rates(th, xc, yc, p, eta, ds, w, g, vel)
-                    lim = dt_limit(eta, teff, amax)
-                    if lim < limmin:
-                        limmin = lim
-                    if not (math.isfinite(tmax) and math.isfinite(vel[0])
-                            and math.isfinite(vel[1])):
-                        ok, reason = False, R_NONFINITE
-                        break
-                    if maxd > MAX_DTHETA:
-                        ok, reason = False, R_RESOLUTION
-                        break
-                    if dt > lim:
-                        ok, reason = False, R_DTLIMIT
-                        break
-                    if tmax > diag[D_TMAX]:
-                        diag[D_TMAX] = tmax
-                    if teff > diag[D_TEFF]:
-                        diag[D_TEFF] = teff
-                    if first:
-                        for j in range(n):
-                            rhs[j] = th[j] + dt * g[j]
-                        K.solve_projected(lu1, 1.0, wnull, rhs, new)
-                        xn = xc + dt * vel[0]
-                        yn = yc + dt * vel[1]
-                        first = False
-                    else:
-                        for j in range(n):
-                            rhs[j] = 4.0 * th[j] - thp[j] + 2.0 * dt * (2.0 * g[j] - gp[j])
-                        K.solve_projected(lu2, 3.0, wnull, rhs, new)
-                        xn = (4.0 * xc - xcp + 2.0 * dt * (2.0 * vel[0] - velp[0])) / 3.0
-                        yn = (4.0 * yc - ycp + 2.0 * dt * (2.0 * vel[1] - velp[1])) / 3.0
-                    thp, th, new = th, new, thp  # rotate buffers: no copies
-                    gp, g = g, gp
-                    velp[0] = vel[0]
-                    velp[1] = vel[1]
-                    xcp, ycp = xc, yc
-                    xc, yc = xn, yn
-                    steps += 1
-                if ok:  # the interval's last update is not followed by a rates check
-                    acc = xc + yc
-                    for j in range(n):
-                        acc += th[j]
-                    if not math.isfinite(acc):
-                        ok, reason = False, R_NONFINITE
-                if limmin < diag[D_DTLIM]:
-                    diag[D_DTLIM] = limmin
-                if ok:
-                    break
-                # reject the interval: back to its start, restart BDF2 with Euler
-                rollbacks += 1
-                for j in range(n):
-                    th[j] = th_save[j]
-                xc, yc = xs, ys
-                first = True
-                diag[D_REASON] = reason
-                knew = k + 1
-                while dt_sample / (m0 * (1 << knew)) > SAFETY * limmin and knew <= kmax:
-                    knew += 1
-                if (not adapt) or knew > kmax:
-                    diag[D_STATUS] = UNSTABLE if not adapt else FAILED
-                    diag[D_TFAIL] = isamp * dt_sample
-                    diag[D_STEPS] = steps
-                    diag[D_ROLLBACK] = rollbacks
-                    diag[D_DTLAST] = dt
-                    for i in range(isamp + 1, nsamp + 1):
-                        out_x[i] = np.nan
-                        out_y[i] = np.nan
-                        out_th[i] = np.nan
-                        if keep:
-                            for j in range(n):
-                                out_sx[i, j] = np.nan
-                                out_sy[i, j] = np.nan
-                                out_st[i, j] = np.nan
-                    return
-                k = knew
-                dt = dt_sample / (m0 * (1 << k))
-                diag[D_STATUS] = ADAPTED
-                if dt < diag[D_DTMIN]:
-                    diag[D_DTMIN] = dt
-                K.band_factor(d4, 1.0, dt / (eta * ds ** 4), lu1)
-                K.band_factor(d4, 3.0, 2.0 * dt / (eta * ds ** 4), lu2)
-            # lengthen dt again (never beyond the initial one) once the limit allows it
-            if k > 0 and 2.0 * dt <= SAFETY * limmin:
-                k -= 1
-                dt = dt_sample / (m0 * (1 << k))
-                first = True
-                K.band_factor(d4, 1.0, dt / (eta * ds ** 4), lu1)
-                K.band_factor(d4, 3.0, 2.0 * dt / (eta * ds ** 4), lu2)
-        diag[D_STEPS] = steps
-        diag[D_ROLLBACK] = rollbacks
-        diag[D_DTLAST] = dt
-
-    return {"rates": rates, "point_velocity": point_velocity, "run_member": run_member,
-            "dt_limit": dt_limit}
+def stepper_source(flow_module: str) -> str:
+    """The stepper template with its flow kernels imported from module ``flow_module``."""
+    template = _TEMPLATE.read_text()
+    if template.count(_PLACEHOLDER) != 1:
+        raise RuntimeError(f"{_TEMPLATE} must contain the line {_PLACEHOLDER!r} exactly once")
+    here = _TEMPLATE.parent
+    deps = "".join(
+        f"#   {name} sha256 {hashlib.sha256((here / name).read_bytes()).hexdigest()}\n"
+        for name in _DEPENDENCIES)
+    head = "# Generated by chaosfil from chaosfil/flexible/_stepper.py; do not edit. Built from:\n"
+    return head + deps + template.replace(
+        _PLACEHOLDER, f"from {flow_module} import velocity, velocity_gradient as gradient\n")

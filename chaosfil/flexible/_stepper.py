@@ -1,0 +1,311 @@
+"""Template of the flexible solver's per-flow kernels: right-hand side and stepping loop.
+
+Not imported as such: :func:`chaosfil.flexible._driver.kernels_for` reads this file as text,
+replaces the marked import with the generated module of one flow's velocity kernels
+(:mod:`chaosfil._flow_kernels`) and imports the result as a generated module, so that numba can
+cache the compiled stepper on disk (a closure over per-flow kernels cannot be cached). Keep the
+marked lines exactly as they are. Arrays only, no user-facing errors; outcome codes go into
+``diag``. Scheme: see :mod:`chaosfil.flexible._driver`.
+"""
+
+import math
+
+import numpy as np
+from numba import njit
+
+from chaosfil.flexible import _kernels as K
+from chaosfil.flexible._driver import (
+    _B,
+    _C,
+    _R,
+    _S,
+    _T,
+    _T1,
+    _T2,
+    _T3,
+    _TE,
+    _TS,
+    _U,
+    _UNT,
+    _UTT,
+    _V,
+    _WK,
+    _X,
+    _Y,
+    ADAPTED,
+    D_DTLAST,
+    D_DTLIM,
+    D_DTMIN,
+    D_LENERR,
+    D_REASON,
+    D_ROLLBACK,
+    D_STATUS,
+    D_STEPS,
+    D_TEFF,
+    D_TFAIL,
+    D_TMAX,
+    FAILED,
+    MAX_DTHETA,
+    N_WORK,
+    OK,
+    R_DTLIMIT,
+    R_NONE,
+    R_NONFINITE,
+    R_RESOLUTION,
+    SAFETY,
+    UNSTABLE,
+)
+
+#: The flow's kernels: this line is replaced by an import from the flow's generated module.
+velocity = gradient = None
+
+_CACHE = True
+
+
+@njit(cache=_CACHE, nogil=True)
+def rates(th, xc, yc, p, eta, ds, w, g, vel):  # pragma: no cover - compiled
+    """Fill ``g`` (explicit part of theta_t) and ``vel`` (CoM velocity).
+
+    Returns ``(max|T|, max|T + 9 theta_s^2|, max strain rate, max|dtheta|)``; the
+    tension and derivatives are left in the workspace ``w``.
+    """
+    n = th.size
+    c, s, x, y = w[_C, :n], w[_S, :n], w[_X, :n], w[_Y, :n]
+    t1, t2, t3 = w[_T1, :n], w[_T2, :n], w[_T3, :n]
+    tens, tsd, rhs = w[_T, :n], w[_TS, :n], w[_R, :n]
+    uu, vv, utt, unt = w[_U, :n], w[_V, :n], w[_UTT, :n], w[_UNT, :n]
+    maxd = K.rebuild(th, xc, yc, ds, c, s, x, y)
+    K.fill_ghosts(th, w[_TE])
+    K.derivatives(w[_TE], ds, t1, t2, t3)
+    a2 = 0.0
+    for j in range(n):
+        u, v = velocity(x[j], y[j], p)
+        ux, uy, vx, vy = gradient(x[j], y[j], p)
+        uu[j] = u
+        vv[j] = v
+        gx = ux * c[j] + uy * s[j]  # U_s = grad U . t
+        gy = vx * c[j] + vy * s[j]
+        utt[j] = c[j] * gx + s[j] * gy
+        unt[j] = -s[j] * gx + c[j] * gy
+        e1 = 0.5 * (ux - vy)
+        e2 = 0.5 * (uy + vx)
+        sr = e1 * e1 + e2 * e2
+        if sr > a2:
+            a2 = sr
+    rhs[0] = 0.0
+    for j in range(1, n - 1):
+        a, b, d = t1[j], t2[j], t3[j]
+        rhs[j] = -eta * utt[j] - 6.0 * b * b - 7.0 * a * d + a * a * a * a
+    K.tension_solve(t1, rhs, ds, tens, w[_WK, :n])
+    K.centred_first(tens, ds, tsd)
+    inv = 1.0 / eta
+    tmax = 0.0
+    teff = 0.0
+    fx = 0.0
+    fy = 0.0
+    for j in range(n):
+        a, b, tj = t1[j], t2[j], tens[j]
+        g[j] = unt[j] + inv * (9.0 * a * a * b + 3.0 * tsd[j] * a + tj * b)
+        q = abs(tj)
+        if q > tmax or q != q:
+            tmax = q
+        q = abs(tj + 9.0 * a * a)
+        if q > teff or q != q:
+            teff = q
+        f = tj * a + 1.5 * a * a * a  # force-free CoM correction, along n = (-s, c)
+        wq = 0.5 if (j == 0 or j == n - 1) else 1.0
+        fx -= wq * f * s[j]
+        fy += wq * f * c[j]
+    vel[0] = K.trapezoid_mean(uu, ds) - inv * fx * ds
+    vel[1] = K.trapezoid_mean(vv, ds) - inv * fy * ds
+    return tmax, teff, math.sqrt(a2), maxd
+
+
+@njit(cache=_CACHE, nogil=True)
+def point_velocity(th, xc, yc, p, eta, ds, w, g, vel, rt):  # pragma: no cover
+    """``rates`` plus the point velocity ``r_t`` (n, 2) of Tornberg & Shelley's Eq.
+
+    ``eta r_t = eta U + 2 (T_s + 3 th_s th_ss) t + (T th_s + th_s^3 - th_sss) n``.
+    """
+    out = rates(th, xc, yc, p, eta, ds, w, g, vel)
+    n = th.size
+    inv = 1.0 / eta
+    for j in range(n):
+        a, b, d = w[_T1, j], w[_T2, j], w[_T3, j]
+        ft = 2.0 * (w[_TS, j] + 3.0 * a * b)
+        fn = w[_T, j] * a + a * a * a - d
+        cj, sj = w[_C, j], w[_S, j]
+        rt[j, 0] = w[_U, j] + inv * (ft * cj - fn * sj)
+        rt[j, 1] = w[_V, j] + inv * (ft * sj + fn * cj)
+    return out
+
+
+@njit(cache=_CACHE, nogil=True)
+def dt_limit(eta, teff, amax):  # pragma: no cover - compiled
+    """Explicit-term limits: ``2/(3a)`` and ``16 eta / (9 T_ref^2)``, ``T_ref`` at least
+    the expected tension scale ``eta a / 16``."""
+    tref = max(teff, eta * amax / 16.0)
+    lim = 1e300
+    if amax > 0.0:
+        lim = 2.0 / (3.0 * amax)
+    if tref > 0.0:
+        lim = min(lim, 16.0 * eta / (9.0 * tref * tref))
+    return lim
+
+
+@njit(cache=_CACHE, nogil=True)
+def run_member(theta0, xc0, yc0, p, eta, dt_sample, nsamp, m0, kmax, adapt, wnull,
+               keep, out_x, out_y, out_th, out_sx, out_sy, out_st, diag):  # pragma: no cover
+    """Advance one filament over ``nsamp`` sample intervals; see module docstring.
+
+    ``dt = dt_sample / (m0 2^k)`` with ``0 <= k <= kmax``; an interval whose start-of-step
+    checks fail (dt above the explicit limit, non-finite values, under-resolved shape) is
+    redone from its start with ``k + 1`` (``adapt``) or ends the run (not ``adapt``).
+    """
+    n = theta0.size
+    ds = 1.0 / (n - 1)
+    w = np.zeros((N_WORK, n + 4))
+    d4 = K.d4_band(n)
+    lu1 = np.empty((5, n))
+    lu2 = np.empty((5, n))
+    th = theta0.copy()
+    thp = np.empty(n)
+    gp = np.empty(n)
+    g = np.empty(n)
+    th_save = np.empty(n)
+    vel = np.zeros(2)
+    velp = np.zeros(2)
+    rhs = w[_B, :n]
+    new = np.empty(n)
+    cw, sw, xw, yw = w[_C, :n], w[_S, :n], w[_X, :n], w[_Y, :n]
+    xc, yc = xc0, yc0
+    xcp, ycp = xc0, yc0
+    k = 0
+    dt = dt_sample / m0
+    K.band_factor(d4, 1.0, dt / (eta * ds ** 4), lu1)
+    K.band_factor(d4, 3.0, 2.0 * dt / (eta * ds ** 4), lu2)
+    diag[D_STATUS] = OK
+    diag[D_DTMIN] = dt
+    diag[D_DTLIM] = 1e300
+    diag[D_TMAX] = 0.0
+    diag[D_TEFF] = 0.0
+    diag[D_LENERR] = 0.0
+    steps = 0
+    rollbacks = 0
+    first = True
+    for isamp in range(nsamp + 1):
+        # record sample isamp
+        K.rebuild(th, xc, yc, ds, cw, sw, xw, yw)
+        out_x[isamp] = xc
+        out_y[isamp] = yc
+        out_th[isamp] = K.end_to_end_angle(th, xw, yw, ds)
+        err = abs(K.polygon_length(xw, yw) - 1.0)
+        if err > diag[D_LENERR]:
+            diag[D_LENERR] = err
+        if keep:
+            for j in range(n):
+                out_sx[isamp, j] = xw[j]
+                out_sy[isamp, j] = yw[j]
+                out_st[isamp, j] = th[j]
+        if isamp == nsamp:
+            break
+        for j in range(n):
+            th_save[j] = th[j]
+        xs, ys = xc, yc
+        while True:
+            m = m0 * (1 << k)
+            ok = True
+            reason = R_NONE
+            limmin = 1e300
+            for _ in range(m):
+                tmax, teff, amax, maxd = rates(th, xc, yc, p, eta, ds, w, g, vel)
+                lim = dt_limit(eta, teff, amax)
+                if lim < limmin:
+                    limmin = lim
+                if not (math.isfinite(tmax) and math.isfinite(vel[0])
+                        and math.isfinite(vel[1])):
+                    ok, reason = False, R_NONFINITE
+                    break
+                if maxd > MAX_DTHETA:
+                    ok, reason = False, R_RESOLUTION
+                    break
+                if dt > lim:
+                    ok, reason = False, R_DTLIMIT
+                    break
+                if tmax > diag[D_TMAX]:
+                    diag[D_TMAX] = tmax
+                if teff > diag[D_TEFF]:
+                    diag[D_TEFF] = teff
+                if first:
+                    for j in range(n):
+                        rhs[j] = th[j] + dt * g[j]
+                    K.solve_projected(lu1, 1.0, wnull, rhs, new)
+                    xn = xc + dt * vel[0]
+                    yn = yc + dt * vel[1]
+                    first = False
+                else:
+                    for j in range(n):
+                        rhs[j] = 4.0 * th[j] - thp[j] + 2.0 * dt * (2.0 * g[j] - gp[j])
+                    K.solve_projected(lu2, 3.0, wnull, rhs, new)
+                    xn = (4.0 * xc - xcp + 2.0 * dt * (2.0 * vel[0] - velp[0])) / 3.0
+                    yn = (4.0 * yc - ycp + 2.0 * dt * (2.0 * vel[1] - velp[1])) / 3.0
+                thp, th, new = th, new, thp  # rotate buffers: no copies
+                gp, g = g, gp
+                velp[0] = vel[0]
+                velp[1] = vel[1]
+                xcp, ycp = xc, yc
+                xc, yc = xn, yn
+                steps += 1
+            if ok:  # the interval's last update is not followed by a rates check
+                acc = xc + yc
+                for j in range(n):
+                    acc += th[j]
+                if not math.isfinite(acc):
+                    ok, reason = False, R_NONFINITE
+            if limmin < diag[D_DTLIM]:
+                diag[D_DTLIM] = limmin
+            if ok:
+                break
+            # reject the interval: back to its start, restart BDF2 with Euler
+            rollbacks += 1
+            for j in range(n):
+                th[j] = th_save[j]
+            xc, yc = xs, ys
+            first = True
+            diag[D_REASON] = reason
+            knew = k + 1
+            while dt_sample / (m0 * (1 << knew)) > SAFETY * limmin and knew <= kmax:
+                knew += 1
+            if (not adapt) or knew > kmax:
+                diag[D_STATUS] = UNSTABLE if not adapt else FAILED
+                diag[D_TFAIL] = isamp * dt_sample
+                diag[D_STEPS] = steps
+                diag[D_ROLLBACK] = rollbacks
+                diag[D_DTLAST] = dt
+                for i in range(isamp + 1, nsamp + 1):
+                    out_x[i] = np.nan
+                    out_y[i] = np.nan
+                    out_th[i] = np.nan
+                    if keep:
+                        for j in range(n):
+                            out_sx[i, j] = np.nan
+                            out_sy[i, j] = np.nan
+                            out_st[i, j] = np.nan
+                return
+            k = knew
+            dt = dt_sample / (m0 * (1 << k))
+            diag[D_STATUS] = ADAPTED
+            if dt < diag[D_DTMIN]:
+                diag[D_DTMIN] = dt
+            K.band_factor(d4, 1.0, dt / (eta * ds ** 4), lu1)
+            K.band_factor(d4, 3.0, 2.0 * dt / (eta * ds ** 4), lu2)
+        # lengthen dt again (never beyond the initial one) once the limit allows it
+        if k > 0 and 2.0 * dt <= SAFETY * limmin:
+            k -= 1
+            dt = dt_sample / (m0 * (1 << k))
+            first = True
+            K.band_factor(d4, 1.0, dt / (eta * ds ** 4), lu1)
+            K.band_factor(d4, 3.0, 2.0 * dt / (eta * ds ** 4), lu2)
+    diag[D_STEPS] = steps
+    diag[D_ROLLBACK] = rollbacks
+    diag[D_DTLAST] = dt
