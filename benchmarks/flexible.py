@@ -1,8 +1,8 @@
 """Flexible-filament solver: cost per step, parallel throughput, accuracy vs dt and n.
 
 Run from the repository root: ``python -m benchmarks.flexible`` (add ``--quick`` for fewer
-repeats). Writes the ``flexible`` section of ``docs/accuracy.md`` and
-``docs/flexible_accuracy.png``.
+repeats, ``--cold-only`` for the cold-start table alone). Writes the ``flexible`` and
+``flexible-cache`` sections of ``docs/accuracy.md`` and ``docs/flexible_accuracy.png``.
 
 Units: lengths in L, time in L/U0. Timings are medians over repeats of whole runs
 (``simulate`` with one member, thousands of steps), so Python overhead is < 2 %.
@@ -13,7 +13,9 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -64,6 +66,96 @@ def throughput(members: int, workers: int, repeats: int, n: int = 101) -> tuple[
     return float(ds.steps.sum()) / float(np.median(times)), float(np.median(busy))
 
 
+# One fresh interpreter: import, build the flow, run one filament for one sample interval.
+_COLD = r"""
+import sys, time
+t0 = time.perf_counter()
+from chaosfil.flexible import Flexible, simulate
+from chaosfil.flows import CellularFlow
+t1 = time.perf_counter()
+ds = simulate(CellularFlow(1.0, eps=float(sys.argv[1])), Flexible(10.0, n=101, dt=1e-2),
+              [[0.1, 0.2, 0.5]], 0.01, 0.01)
+t2 = time.perf_counter()
+print(t1 - t0, t2 - t1, float(ds.x[0, -1]).hex())
+"""
+
+
+def _cold_process(eps: float, cache: str) -> tuple[float, float, float, str]:
+    """(process wall, import, first ``simulate`` call) in seconds, and the result's bits."""
+    env = {**os.environ, "CHAOSFIL_CACHE_DIR": cache,
+           "PYTHONPATH": str(Path(__file__).resolve().parent.parent)}
+    t0 = time.perf_counter()
+    out = subprocess.run([sys.executable, "-c", _COLD, str(eps)], env=env, check=True,
+                         capture_output=True, text=True).stdout.split()
+    wall = time.perf_counter() - t0
+    return wall, float(out[0]), float(out[1]), out[2]
+
+
+def cold_start(repeats: int) -> dict[tuple[float, str], tuple[float, float]]:
+    """Median (process wall, first ``simulate``) seconds per flow and cache state.
+
+    States, interleaved in every repeat: ``none`` (disk cache off, as before the cache:
+    every process compiles), ``first`` (a fresh empty cache directory) and ``second`` (a new
+    process on the directory the ``first`` one filled). All must give the same bits.
+    """
+    runs: dict[tuple[float, str], list[tuple[float, float]]] = {}
+    for _ in range(repeats):
+        for eps in (0.0, 0.3):
+            with tempfile.TemporaryDirectory() as tmp:
+                res = {"none": _cold_process(eps, ""), "first": _cold_process(eps, tmp),
+                       "second": _cold_process(eps, tmp)}
+            if len({r[3] for r in res.values()}) != 1:
+                raise RuntimeError(f"cold-start runs disagree: {res}")
+            for state, (wall, _, first, _) in res.items():
+                runs.setdefault((eps, state), []).append((wall, first))
+    return {k: (float(np.median([v[0] for v in vs])), float(np.median([v[1] for v in vs])))
+            for k, vs in runs.items()}
+
+
+def cold_section(repeats: int) -> str:
+    load0 = os.getloadavg()[0]
+    res = cold_start(repeats)
+    load1 = os.getloadavg()[0]
+    rows = []
+    for eps, label in ((0.0, "cellular, eps = 0"), (0.3, "perturbed, eps = 0.3 (5 parameters)")):
+        none, first, second = (res[(eps, s)] for s in ("none", "first", "second"))
+        rows += [
+            f"| {label} | disk cache off (= before) | {none[0]:.2f} | {none[1]:.2f} |",
+            f"| | first process, empty cache | {first[0]:.2f} | {first[1]:.2f} |",
+            f"| | second process | {second[0]:.2f} | {second[1]:.2f} |",
+            f"| | ratio off / second | {none[0] / second[0]:.1f}x | "
+            f"{none[1] / second[1]:.1f}x |",
+        ]
+    return "\n".join([
+        "### Cold start: compiled kernels cached on disk",
+        "",
+        f"Machine: {_cpu()}, {os.cpu_count()} cores; load average {load0:.1f} -> {load1:.1f}. "
+        f"Medians of {repeats} repeats, the three states interleaved in each; "
+        "`python -m benchmarks.flexible --cold-only`. One fresh interpreter per run: import "
+        "chaosfil, then `simulate` one filament (n = 101, gamma = 1, eta = 10) for one sample "
+        "interval; \"first simulate\" is the time of that call (code generation, compiling or "
+        "loading the kernels, and the step itself), \"process\" the whole interpreter run. "
+        "The numba kernels that do not depend on the flow were already in their cache in all "
+        "states. All runs of a flow give the same bits. Before the cache every process was "
+        "in the \"disk cache off\" state (issue 10 quoted 10–20 s per flow and process, "
+        "measured under heavier load).",
+        "",
+        "| flow | kernel cache | process wall (s) | first simulate (s) |",
+        "|---|---|---|---|",
+        *rows,
+    ])
+
+
+def _cpu() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
 def _state(n: int, dt: float) -> np.ndarray:
     """(x_c, y_c, theta) at t = 1 of the convergence problem (straight start, eta = 30)."""
     ds = simulate(FLOW, Flexible(30.0, n=n, dt=dt), IC, 1.0, 0.5)
@@ -110,8 +202,14 @@ def _plot(grid: dict[tuple[int, float], float], path: Path) -> bool:
 def main(argv: list[str] | None = None) -> str:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--quick", action="store_true", help="fewer repeats")
+    ap.add_argument("--cold-only", action="store_true", help="only the cold-start table")
     args = ap.parse_args(argv)
     reps = 3 if args.quick else 7
+    cold = cold_section(3 if args.quick else 5)
+    write_section("flexible-cache", cold)
+    print(cold)
+    if args.cold_only:
+        return cold
     load0 = os.getloadavg()[0]
     step = {n: us_per_step(n, reps) for n in (51, 101, 201)}
     members = 64

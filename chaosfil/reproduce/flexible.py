@@ -568,6 +568,7 @@ def make(out: Path, quick: bool) -> Section:
         f"ensembles ({sizes.s7_members} each) at t = "
         f"{', '.join(f'{t:g}' for t in sizes.s7_times)}; grey lines = axes and diagonals. "
         f"Timings (CPU / wall, CPU counts both worker threads; the first part includes "
-        f"~10 s of numba compilation): {clock}."
+        f"numba compilation, 3-5 s per flow structure unless its kernels are already in the "
+        f"disk cache): {clock}."
     )
     return Section("Flexible filaments: Videos 1–5, Fig. S2a, Fig. S7", figs, rows, text)
