@@ -5,7 +5,10 @@
 * :func:`end_velocity_correlation` — ``C_v = < v_hat(-1/2) . v_hat(1/2) >`` along
   trajectories (Fig. 3b, right).
 * :func:`uc_map` — ``u_c(x, y; theta)``, the x-velocity of the centre of mass (Fig. 3c–e).
-* :func:`figure_mechanism` — the four panels.
+
+The four-panel figure of the paper (Fig. 3b–e) is drawn by
+:func:`chaosfil.reproduce.lyapunov.figure_mechanism` (``chaosfil.mechanism.figure_mechanism``
+still finds it, deprecated).
 
 Units: lengths in L, velocities in U0, angles in radians; ``W = 1/gamma``. The rod is
 ``r(s) = r_c + s p``, ``p = (cos theta, sin theta)``, ``s in [-1/2, 1/2]``.
@@ -21,7 +24,7 @@ every entry of ``grad U`` has mean square ``k^2/4``, hence
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+import warnings
 from typing import Any, Literal
 
 import numpy as np
@@ -31,8 +34,7 @@ from chaosfil.flows import CellularFlow, StreamFunction
 from chaosfil.quadrature import gauss_legendre
 from chaosfil.rigid import nodes_for, rigid_rhs
 
-__all__ = ["velocity_variance", "end_velocity_correlation", "uc_map", "figure_mechanism",
-           "small_gamma_variance"]
+__all__ = ["velocity_variance", "end_velocity_correlation", "uc_map", "small_gamma_variance"]
 
 
 def _as_flow(gamma_or_flow: float | CellularFlow) -> CellularFlow:
@@ -198,41 +200,13 @@ def uc_map(flow: float | StreamFunction, theta: float = 3 * math.pi / 4, n: int 
     )
 
 
-def figure_mechanism(gammas: Sequence[float] = tuple(np.round(np.arange(0.3, 1.61, 0.1), 2)),
-                     map_gammas: Sequence[float] = (0.3, 0.9, 1.4),
-                     cv_members: int = 16, cv_t_end: float = 200.0, theta: float = 3 * math.pi / 4,
-                     seed: int = 0) -> Any:
-    """Fig. 3b–e: ``Var(U[r])`` and ``C_v`` vs gamma, and ``u_c`` maps at ``theta``.
+def __getattr__(name: str) -> Any:
+    # paper-specific figure code moved under chaosfil.reproduce; keep the old name working
+    if name == "figure_mechanism":
+        warnings.warn("chaosfil.mechanism.figure_mechanism moved to "
+                      "chaosfil.reproduce.lyapunov.figure_mechanism", DeprecationWarning,
+                      stacklevel=2)
+        from chaosfil.reproduce.lyapunov import figure_mechanism
 
-    ``C_v`` uses ``cv_members`` random rigid filaments in the unit cell (seed ``seed``)
-    sampled every 0.1 up to ``cv_t_end`` (tol 1e-8); error bars are standard errors over
-    members. Returns a matplotlib ``Figure``.
-    """
-    import matplotlib.pyplot as plt
-
-    from chaosfil.scene import RandomIC, Scene
-
-    var = [velocity_variance(g) for g in gammas]
-    cvs = [end_velocity_correlation(Scene(CellularFlow(g), ic=RandomIC(cv_members, seed),
-                                          t_end=cv_t_end, tol=1e-8)) for g in gammas]
-    fig = plt.figure(figsize=(13, 3.6), layout="constrained")
-    axs = fig.subplots(1, 1 + len(map_gammas))
-    ax = axs[0]
-    ax.plot(gammas, var, "o-", color="C0")
-    gg = np.linspace(0, max(gammas), 100)
-    ax.plot(gg, small_gamma_variance(gg), ":", color="C0", label=r"$\pi^2\gamma^2/24$")
-    ax.set(xlabel=r"$\gamma$", ylabel=r"Var$(\mathbf{U}[\mathbf{r}])$", title="(b)")
-    ax.legend(loc="upper left", fontsize=8)
-    ax2 = ax.twinx()
-    ax2.errorbar(gammas, [float(c.mean()) for c in cvs],
-                 yerr=[float(c.std(ddof=1) / math.sqrt(c.size)) for c in cvs],
-                 fmt="s-", color="C3", ms=4)
-    ax2.set_ylabel(r"$C_v$", color="C3")
-    for a, g, lab in zip(axs[1:], map_gammas, "cde", strict=False):
-        m = uc_map(g, theta)
-        lim = float(np.abs(m).max())
-        a.pcolormesh(m["x"] / (1 / g), m["y"] / (1 / g), m, cmap="RdBu_r", vmin=-lim, vmax=lim,
-                     shading="auto", rasterized=True)
-        a.set(aspect="equal", xlabel="x/W", ylabel="y/W",
-              title=rf"({lab}) $u_c$, $\gamma={g}$, $\theta_c={theta / math.pi:.3g}\pi$")
-    return fig
+        return figure_mechanism
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

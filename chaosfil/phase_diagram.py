@@ -4,12 +4,15 @@ For each ``(gamma, eta)`` an ensemble of filaments from random initial condition
 cell is simulated — the rigid heyoka model where ``eta = 0``, the flexible solver otherwise —
 and every member is classified by :func:`chaosfil.classify.classify`. A point where members
 reach different states (e.g. ballistic and trapped, depending on initial conditions) is marked
-as coexisting.
+as coexisting. The paper's figure of it (Fig. 5a) is drawn by
+:func:`chaosfil.reproduce.phase_diagram.plot_phase_diagram` (``chaosfil.phase_diagram.
+plot_phase_diagram`` still finds it, deprecated).
 """
 
 from __future__ import annotations
 
 import json
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -21,7 +24,7 @@ from chaosfil.classify import STATES, Rules, classify
 from chaosfil.flows import CellularFlow
 from chaosfil.scene import RandomIC, Rigid, Scene
 
-__all__ = ["phase_diagram", "phase_scenes", "plot_phase_diagram"]
+__all__ = ["phase_diagram", "phase_scenes"]
 
 
 def _check_axis(name: str, values: Sequence[float], allow_zero: bool) -> np.ndarray:
@@ -147,25 +150,13 @@ def _simulate(scenes: list[Scene], store: str | Path | None, client: Any,
             for k, s in enumerate(scenes)]
 
 
-_COLORS = {"trapped": "tab:gray", "brownian": "tab:green", "levy": "tab:blue",
-           "ballistic": "tab:red"}
+def __getattr__(name: str) -> Any:
+    # paper-specific figure code moved under chaosfil.reproduce; keep the old name working
+    if name == "plot_phase_diagram":
+        warnings.warn("chaosfil.phase_diagram.plot_phase_diagram moved to "
+                      "chaosfil.reproduce.phase_diagram.plot_phase_diagram", DeprecationWarning,
+                      stacklevel=2)
+        from chaosfil.reproduce.phase_diagram import plot_phase_diagram
 
-
-def plot_phase_diagram(pd: xr.Dataset, ax: Any = None) -> Any:
-    """Fig. 5a: dominant state per point (colour), coexisting states circled."""
-    from chaosfil.plots import figure
-
-    if ax is None:
-        _, axes = figure()
-        ax = axes[0, 0]
-    e = pd.eta.values
-    e_plot = np.where(e == 0, np.min(e[e > 0]) / 10 if np.any(e > 0) else 1e-2, e)
-    for s in STATES:
-        gi, ej = np.nonzero(pd.dominant.values == s)
-        ax.scatter(pd.gamma.values[gi], e_plot[ej], c=_COLORS[s], s=60, label=s, marker="s")
-    gi, ej = np.nonzero(pd.coexisting.values)
-    ax.scatter(pd.gamma.values[gi], e_plot[ej], facecolors="none", edgecolors="k", s=160,
-               label="coexisting")
-    ax.set(yscale="log", xlabel=r"$\gamma$", ylabel=r"$\eta$ (bottom row: rigid)")
-    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.02, 0.5))
-    return ax
+        return plot_phase_diagram
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

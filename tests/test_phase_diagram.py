@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import xarray as xr
 
 import chaosfil as cf
 from chaosfil.phase_diagram import phase_scenes
@@ -48,3 +49,37 @@ def test_bad_axes(kw, name):
     args = {"gammas": [1.0], "etas": [0.0]} | kw
     with pytest.raises(ValueError, match=name):
         cf.phase_diagram(args["gammas"], args["etas"], n_ic=1, t_end=10.0)
+
+
+def test_plot_marks_every_point_once_and_circles_coexisting():
+    """Fig. 5a drawing (moved to chaosfil.reproduce.phase_diagram): one square per point in its
+    dominant state's colour, a circle at each coexisting point, the rigid row below eta > 0."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from chaosfil.classify import STATES
+    from chaosfil.reproduce.phase_diagram import plot_phase_diagram
+
+    g, e = np.array([0.9, 1.2]), np.array([0.0, 50.0, 1000.0])
+    dominant = np.array([["levy", "ballistic", "trapped"], ["brownian", "ballistic", "trapped"]])
+    coexist = np.array([[False, True, False], [False, False, False]])
+    pd = xr.Dataset({"dominant": (("gamma", "eta"), dominant),
+                     "coexisting": (("gamma", "eta"), coexist)},
+                    coords={"gamma": g, "eta": e})
+    ax = plot_phase_diagram(pd)
+    offsets = {c.get_label(): np.asarray(c.get_offsets()) for c in ax.collections}
+    for s in STATES:
+        want = sorted((float(g[i]), float(e[j])) for i, j in zip(*np.nonzero(dominant == s),
+                                                                 strict=True))
+        got = sorted((float(x), float(y)) for x, y in offsets[s])
+        want = [(x, y if y > 0 else 5.0) for x, y in want]  # rigid row: a decade below 50
+        assert sorted(want) == got, f"{s}: {got} vs {want}"
+    np.testing.assert_allclose(offsets["coexisting"], [[0.9, 50.0]])
+
+
+def test_old_figure_name_still_works():
+    from chaosfil.reproduce.phase_diagram import plot_phase_diagram
+
+    with pytest.warns(DeprecationWarning, match="moved to chaosfil.reproduce.phase_diagram"):
+        from chaosfil.phase_diagram import plot_phase_diagram as old
+    assert old is plot_phase_diagram

@@ -1,7 +1,8 @@
 """Flexible filaments: the supplement's Videos 1-5, Fig. S2a (buckling) and Fig. S7 (sorting).
 
 * **Videos 1-5** — the five named states of Fig. 5a (trapped, ballistic along x, ballistic along
-  a diagonal, Lévy walk, Brownian walk), run by :func:`chaosfil.flexible.states.run_video_cases`;
+  a diagonal, Lévy walk, Brownian walk), run by
+  :func:`chaosfil.reproduce.video_cases.run_video_cases`;
   CoM tracks, a strip of filament shapes of one member, the ensemble MSD exponent
   (:func:`chaosfil.transport.msd_exponent`, 95 % bootstrap interval over tracks, explicit window)
   and the per-track state from :func:`chaosfil.classify`.
@@ -33,10 +34,10 @@ import xarray as xr
 
 from chaosfil.classify import classify
 from chaosfil.flexible import Flexible, simulate
-from chaosfil.flexible.states import VIDEO_CASES, VideoCase, run_video_cases
 from chaosfil.flows import CellularFlow
 from chaosfil.plots import cell_grid, figure, save
 from chaosfil.reproduce.report import Row, Section
+from chaosfil.reproduce.video_cases import VIDEO_CASES, VideoCase, run_video_cases
 from chaosfil.transport import MSDExponent, msd_exponent
 
 __all__ = ["Sizes", "QUICK", "FULL", "S2A", "S7_CASES", "VideoResult", "run_videos",
@@ -155,7 +156,7 @@ class VideoResult:
     Attributes
     ----------
     case
-        The :class:`chaosfil.flexible.states.VideoCase`.
+        The :class:`chaosfil.reproduce.video_cases.VideoCase`.
     tracks
         :func:`run_video_cases` output (CoM in ``L``, time in ``L/U0``).
     shapes
@@ -187,7 +188,7 @@ def run_videos(sizes: Sizes, cases: Sequence[VideoCase] = VIDEO_CASES) -> list[V
     sizes
         Run sizes (``video_*``, ``shape_t_end``, ``n``, ``seed``).
     cases
-        Which cases (default all five of :data:`chaosfil.flexible.states.VIDEO_CASES`).
+        Which cases (default all five of :data:`chaosfil.reproduce.video_cases.VIDEO_CASES`).
 
     Returns
     -------

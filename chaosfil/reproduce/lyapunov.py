@@ -22,11 +22,17 @@ import numpy as np
 
 from chaosfil.chaos.lyapunov import LyapunovResult, lyapunov_spectrum
 from chaosfil.flows import CellularFlow
+from chaosfil.mechanism import (
+    end_velocity_correlation,
+    small_gamma_variance,
+    uc_map,
+    velocity_variance,
+)
 from chaosfil.reproduce.report import Row, Section
 from chaosfil.scene import RandomIC, Scene
 
 __all__ = ["PAPER_TABLE_S2", "paper_protocol", "ensemble", "table_s2", "fig3a", "plot_fig3a",
-           "make", "Sizes"]
+           "figure_mechanism", "make", "Sizes"]
 
 #: Supplement, Table S2: gamma -> (J, tau, (lambda_1, lambda_2, lambda_3)); IC (0.1W, 0.1W, pi/6).
 PAPER_TABLE_S2: dict[float, tuple[int, float, tuple[float, float, float]]] = {
@@ -142,10 +148,48 @@ def _rows(table: dict[float, dict[str, Any]], sizes: Sizes) -> list[Row]:
     return rows
 
 
+def figure_mechanism(gammas: Sequence[float] = tuple(np.round(np.arange(0.3, 1.61, 0.1), 2)),
+                     map_gammas: Sequence[float] = (0.3, 0.9, 1.4),
+                     cv_members: int = 16, cv_t_end: float = 200.0, theta: float = 3 * math.pi / 4,
+                     seed: int = 0) -> Any:
+    """Fig. 3b–e: ``Var(U[r])`` and ``C_v`` vs gamma, and ``u_c`` maps at ``theta``.
+
+    The quantities are :func:`chaosfil.mechanism.velocity_variance`,
+    :func:`~chaosfil.mechanism.end_velocity_correlation` and :func:`~chaosfil.mechanism.uc_map`.
+    ``C_v`` uses ``cv_members`` random rigid filaments in the unit cell (seed ``seed``)
+    sampled every 0.1 up to ``cv_t_end`` (tol 1e-8); error bars are standard errors over
+    members. Returns a matplotlib ``Figure``.
+    """
+    import matplotlib.pyplot as plt
+
+    var = [velocity_variance(g) for g in gammas]
+    cvs = [end_velocity_correlation(Scene(CellularFlow(g), ic=RandomIC(cv_members, seed),
+                                          t_end=cv_t_end, tol=1e-8)) for g in gammas]
+    fig = plt.figure(figsize=(13, 3.6), layout="constrained")
+    axs = fig.subplots(1, 1 + len(map_gammas))
+    ax = axs[0]
+    ax.plot(gammas, var, "o-", color="C0")
+    gg = np.linspace(0, max(gammas), 100)
+    ax.plot(gg, small_gamma_variance(gg), ":", color="C0", label=r"$\pi^2\gamma^2/24$")
+    ax.set(xlabel=r"$\gamma$", ylabel=r"Var$(\mathbf{U}[\mathbf{r}])$", title="(b)")
+    ax.legend(loc="upper left", fontsize=8)
+    ax2 = ax.twinx()
+    ax2.errorbar(gammas, [float(c.mean()) for c in cvs],
+                 yerr=[float(c.std(ddof=1) / math.sqrt(c.size)) for c in cvs],
+                 fmt="s-", color="C3", ms=4)
+    ax2.set_ylabel(r"$C_v$", color="C3")
+    for a, g, lab in zip(axs[1:], map_gammas, "cde", strict=False):
+        m = uc_map(g, theta)
+        lim = float(np.abs(m).max())
+        a.pcolormesh(m["x"] / (1 / g), m["y"] / (1 / g), m, cmap="RdBu_r", vmin=-lim, vmax=lim,
+                     shading="auto", rasterized=True)
+        a.set(aspect="equal", xlabel="x/W", ylabel="y/W",
+              title=rf"({lab}) $u_c$, $\gamma={g}$, $\theta_c={theta / math.pi:.3g}\pi$")
+    return fig
+
+
 def make(out: Path, quick: bool) -> Section:
     """Table S2 rows (paper vs ours), ``fig3a.png`` and ``fig3b-e.png`` in ``out``."""
-    from chaosfil.mechanism import figure_mechanism
-
     sizes = Sizes.quick() if quick else Sizes()
     out = Path(out)
     table = table_s2(sizes)

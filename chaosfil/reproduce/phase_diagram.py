@@ -3,12 +3,17 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+import xarray as xr
 
-from chaosfil.phase_diagram import phase_diagram, plot_phase_diagram
+from chaosfil.classify import STATES
+from chaosfil.phase_diagram import phase_diagram
 from chaosfil.plots import figure, save
 from chaosfil.reproduce.report import Row, Section
+
+__all__ = ["SIZES", "plot_phase_diagram", "make"]
 
 #: (gammas, etas, n_ic, t_end, n_points, MSD fit window) per mode.
 SIZES = {
@@ -17,6 +22,33 @@ SIZES = {
             (0.0, 0.1, 0.5, 1.0, 5.0, 10.0, 30.0, 50.0, 100.0, 300.0, 1000.0), 32, 2e4, 101,
             None),
 }
+
+
+_COLORS = {"trapped": "tab:gray", "brownian": "tab:green", "levy": "tab:blue",
+           "ballistic": "tab:red"}
+
+
+def plot_phase_diagram(pd: xr.Dataset, ax: Any = None) -> Any:
+    """Fig. 5a: dominant state per point (colour), coexisting states circled.
+
+    ``pd`` is a :func:`chaosfil.phase_diagram` result; draws into ``ax`` (a new figure's axes
+    by default) and returns it. The rigid row (``eta = 0``) is drawn a decade below the
+    smallest ``eta > 0`` on the log axis.
+    """
+    if ax is None:
+        _, axes = figure()
+        ax = axes[0, 0]
+    e = pd.eta.values
+    e_plot = np.where(e == 0, np.min(e[e > 0]) / 10 if np.any(e > 0) else 1e-2, e)
+    for s in STATES:
+        gi, ej = np.nonzero(pd.dominant.values == s)
+        ax.scatter(pd.gamma.values[gi], e_plot[ej], c=_COLORS[s], s=60, label=s, marker="s")
+    gi, ej = np.nonzero(pd.coexisting.values)
+    ax.scatter(pd.gamma.values[gi], e_plot[ej], facecolors="none", edgecolors="k", s=160,
+               label="coexisting")
+    ax.set(yscale="log", xlabel=r"$\gamma$", ylabel=r"$\eta$ (bottom row: rigid)")
+    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.02, 0.5))
+    return ax
 
 
 def _states_where(pd, cond) -> str:

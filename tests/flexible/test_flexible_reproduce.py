@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from chaosfil.flexible.states import VIDEO_CASES
 from chaosfil.reproduce import flexible as F
+from chaosfil.reproduce.video_cases import VIDEO_CASES
 
 #: Tiny sizes: coarse grid, two filaments, short tracks (times in L/U0).
 TINY = F.Sizes(n=41, video_t_end=100.0, video_members=2, video_dt_sample=0.5,
