@@ -18,6 +18,7 @@ import importlib.util
 import os
 import sys
 import tempfile
+import threading
 import types
 import warnings
 from collections.abc import Callable
@@ -41,6 +42,9 @@ CACHE_LINE = "_CACHE = True\n"
 _MODULES: dict[str, types.ModuleType] = {}
 _KERNELS: dict[str, types.ModuleType] = {}
 _WARNED = False
+#: Held while a generated module is written and imported: a second thread must not see it
+#: half-initialised in ``sys.modules``.
+LOCK = threading.RLock()
 
 
 def cache_dir() -> Path | None:
@@ -127,21 +131,22 @@ def generated_module(stem: str, source: str) -> types.ModuleType:
         raise ValueError(f"generated source must contain the line {CACHE_LINE!r}")
     digest = hashlib.sha256(source.encode()).hexdigest()[:24]
     name = f"_chaosfil_{stem}_{digest}"
-    if name in _MODULES:
-        return _MODULES[name]
-    folder = cache_dir()
-    module = None
-    if folder is not None:
-        try:
-            path = folder / f"{stem}_{digest}.py"
-            _write_once(path, source)
-            module = _import_file(name, path)
-        except (OSError, RuntimeError) as err:  # RuntimeError: numba finds no cache locator
-            _warn_once(folder, err)
-    if module is None:
-        module = _in_memory(name, source)
-    _MODULES[name] = module
-    return module
+    with LOCK:
+        if name in _MODULES:
+            return _MODULES[name]
+        folder = cache_dir()
+        module = None
+        if folder is not None:
+            try:
+                path = folder / f"{stem}_{digest}.py"
+                _write_once(path, source)
+                module = _import_file(name, path)
+            except (OSError, RuntimeError) as err:  # RuntimeError: numba finds no locator
+                _warn_once(folder, err)
+        if module is None:
+            module = _in_memory(name, source)
+        _MODULES[name] = module
+        return module
 
 
 def _warn_once(folder: Path, err: BaseException) -> None:
@@ -190,9 +195,10 @@ def flow_source(flow: StreamFunction) -> str:
 
 def kernel_module(key: str, flow: StreamFunction) -> types.ModuleType:
     """The generated module of ``flow``'s kernels (one per flow structure ``key``)."""
-    if key not in _KERNELS:
-        _KERNELS[key] = generated_module("flow", flow_source(flow))
-    return _KERNELS[key]
+    with LOCK:
+        if key not in _KERNELS:
+            _KERNELS[key] = generated_module("flow", flow_source(flow))
+        return _KERNELS[key]
 
 
 def numba_kernels(key: str, flow: StreamFunction) -> tuple[Callable[..., Any], Callable[..., Any]]:

@@ -56,13 +56,17 @@ def kernels_for(flow: Any) -> dict[str, Callable[..., Any]]:
     (:func:`chaosfil._flow_kernels.generated_module`).
     """
     key = flow.structure_key
-    if key not in _CACHE:
-        from chaosfil._flow_kernels import generated_module, kernel_module
+    if key in _CACHE:
+        return _CACHE[key]
+    from chaosfil._flow_kernels import LOCK, generated_module, kernel_module
 
-        mod = generated_module("flexible", stepper_source(kernel_module(key, flow).__name__))
-        _CACHE[key] = {k: getattr(mod, k) for k in ("rates", "point_velocity", "dt_limit",
-                                                     "run_member")}
-    return _CACHE[key]
+    with LOCK:
+        if key not in _CACHE:
+            flow_module = kernel_module(key, flow).__name__
+            mod = generated_module("flexible", stepper_source(flow_module))
+            _CACHE[key] = {k: getattr(mod, k) for k in ("rates", "point_velocity", "dt_limit",
+                                                         "run_member")}
+        return _CACHE[key]
 
 
 def stepper_source(flow_module: str) -> str:

@@ -136,3 +136,16 @@ def test_empty_cache_dir_disables_the_disk_cache(tmp_path, monkeypatch):
 def test_generated_source_needs_the_cache_switch():
     with pytest.raises(ValueError, match="_CACHE = True"):
         FK.generated_module("unit", "VALUE = 1\n")
+
+
+def test_concurrent_threads_get_one_module(tmp_path, monkeypatch):
+    """Two threads asking for the same new module at once get the same, fully imported one
+    (the module body sleeps, so without the lock both would import it)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    monkeypatch.setenv(FK.CACHE_ENV, str(tmp_path))
+    src = ("import time\n" + FK.CACHE_LINE + "time.sleep(0.3)\nVALUE = {}\n").format(
+        repr("threads " + str(tmp_path)))
+    with ThreadPoolExecutor(2) as pool:
+        a, b = pool.map(lambda _: FK.generated_module("unit", src), range(2))
+    assert a is b and a.VALUE.startswith("threads"), (a, b)
