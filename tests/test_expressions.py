@@ -263,9 +263,9 @@ def test_arbitrary_text_gives_an_expression_or_one_value_error(text):
 
 # ------------------------------------------------------------------ the package source
 _RISKY = re.compile(r"\b(eval|exec|sympify|parse_expr)\s*\(|\bpickle\b|\bsp\.S\(|\bsympy\.S\(")
-#: The one reviewed use: the numba kernel source printed from a checked sympy expression.
-_ALLOWED = {("_flow_kernels.py", 'exec(compile(src, f"<chaosfil flow kernel {flow.name}>", '
-                                 '"exec"), namespace)')}
+#: The one reviewed use: the in-memory fallback that runs numba kernel source printed from a
+#: checked sympy expression (chaosfil._flow_kernels), never user text.
+_ALLOWED = {("_flow_kernels.py", "exec(code, module.__dict__)")}
 
 
 def test_no_code_evaluation_of_text_in_the_package():
