@@ -1,0 +1,30 @@
+"""Periodic orbits of the rigid filament and chaos-indicator maps.
+
+* :func:`periodic_orbit` — Newton shooting on the Poincaré map for orbits that close up to a
+  lattice shift or another symmetry of the flow, with Floquet multipliers;
+* :func:`symmetric_orbits` — whole families of symmetric orbits from a reversing involution
+  (DeVogelaere's method), without a guess;
+* :func:`continue_orbit` — continuation in gamma with stability and bifurcations;
+* :func:`indicator_map` — FLI, MEGNO or FTLE on a grid of the section plane;
+* :func:`flow_symmetries`, :func:`reversing_involutions`, :func:`lattice_vectors` — the
+  symmetries these use, found and confirmed symbolically.
+
+Units: lengths in L, time in L/U0, angles in radians; ``W = 1/gamma``.
+"""
+
+from chaosfil.orbits.continuation import continue_orbit
+from chaosfil.orbits.indicators import KINDS, indicator_map
+from chaosfil.orbits.shooting import PeriodicOrbit, periodic_orbit, reduce_state
+from chaosfil.orbits.symmetric import symmetric_orbits
+from chaosfil.orbits.symmetries import (
+    FlowSymmetry,
+    flow_symmetries,
+    lattice_vectors,
+    reversing_involutions,
+)
+
+__all__ = [
+    "PeriodicOrbit", "periodic_orbit", "symmetric_orbits", "continue_orbit", "indicator_map",
+    "KINDS", "FlowSymmetry", "flow_symmetries", "lattice_vectors", "reversing_involutions",
+    "reduce_state",
+]

@@ -1,0 +1,317 @@
+"""Periodic orbits by Newton shooting on the Poincaré map, closing up to a flow symmetry.
+
+An orbit is periodic *up to a symmetry* ``S`` when its ``m``-th crossing of the section
+``theta = angle (mod pi)`` is ``P^m(Z0) = S(Z0)``. With ``S`` a lattice translation
+``(x, y, theta) -> (x + p W, y + q W, theta + j pi)`` this is a running (``(p, q) != 0``) or
+closed orbit of the filament; with another symmetry ``S`` of the flow (a rotation or reflection
+found by :func:`~chaosfil.orbits.flow_symmetries`) the orbit closes after ``r`` such legs, where
+``S^r`` is a translation. Newton's method solves ``P^m(u) - S(u) = 0`` for the section
+coordinates ``u = (x0, y0)``, with the Jacobian ``DP^m - DS`` from the variational equations
+and the crossing-time correction (Parker & Chua 1989, Sec. 4.2).
+
+Floquet multipliers come from the monodromy matrix ``M(T)`` of one full period; one of them is
+1 (the flow direction), the other two are the eigenvalues of the full-period section map, and
+their product is ``exp(int_0^T div F dt)`` (Liouville), integrated as its own variable.
+
+Reference: T. S. Parker and L. O. Chua, *Practical Numerical Algorithms for Chaotic Systems*,
+Springer (1989), doi:10.1007/978-1-4612-3486-9.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from chaosfil._validate import finite_array, integer, real
+from chaosfil.flows import CellularFlow
+from chaosfil.orbits._section import SectionFlow
+from chaosfil.orbits.symmetries import FlowSymmetry, flow_symmetries, lattice_vectors
+
+__all__ = ["PeriodicOrbit", "periodic_orbit"]
+
+#: Distance from the unit circle below which a multiplier counts as on it.
+UNIT_MARGIN = 1e-6
+#: Mismatch (units of W, theta modulo pi in rad) below which a crossing is taken as the guess's
+#: return up to a symmetry.
+MATCH_TOL = 0.15
+
+
+@dataclass
+class PeriodicOrbit:
+    """A periodic orbit of the rigid filament, closing up to a lattice shift.
+
+    Attributes
+    ----------
+    state
+        ``(x, y, theta)`` on the section (units L, rad).
+    period
+        Time to close up to ``shift`` (units L/U0).
+    shift
+        ``(dx, dy, winding)``: the lattice vector (units L) and the theta winding in units of
+        pi, ``Z(period) = Z(0) + (dx, dy, winding * pi)``.
+    lattice
+        The lattice vector in units of W, ``(p, q)``.
+    mean_velocity
+        ``(dx, dy) / period`` (units U0).
+    multipliers
+        Floquet multipliers (3, complex) of the monodromy matrix over ``period``.
+    section_multipliers
+        The two non-trivial multipliers: eigenvalues of the full-period section map.
+    stable
+        True when both non-trivial multipliers lie inside the unit circle by more than
+        :data:`UNIT_MARGIN` (the orbit attracts).
+    elliptic
+        True when the non-trivial multipliers are a complex pair on the unit circle (within
+        :data:`UNIT_MARGIN`): neutrally stable, as symmetric orbits of a reversible flow are.
+    residual
+        ``|P^m(u) - S(u)|`` at the solution (units L).
+    crossings
+        Section crossings per leg ``m``; ``legs`` legs make one period.
+    symmetry
+        The symmetry ``S`` that one leg closes up to.
+    div_integral
+        ``int_0^period div F dt`` (its exponential is the product of the multipliers).
+    monodromy
+        ``M(period)`` (3, 3).
+    flow, tol, method, section_angle
+        What it was computed for.
+    """
+
+    state: np.ndarray
+    period: float
+    shift: tuple[float, float, int]
+    lattice: tuple[int, int]
+    mean_velocity: np.ndarray
+    multipliers: np.ndarray
+    section_multipliers: np.ndarray
+    stable: bool
+    elliptic: bool
+    residual: float
+    crossings: int
+    legs: int
+    symmetry: FlowSymmetry
+    div_integral: float
+    monodromy: np.ndarray
+    flow: CellularFlow
+    tol: float
+    method: str
+    section_angle: float
+    history: list[float] = field(default_factory=list)
+
+    @property
+    def speed(self) -> float:
+        """``|mean_velocity|`` (units U0)."""
+        return float(np.hypot(*self.mean_velocity))
+
+    def __repr__(self) -> str:
+        mu = ", ".join(f"{abs(m):.4g}" for m in self.section_multipliers)
+        return (f"PeriodicOrbit(gamma={self.flow.gamma:g}, state={np.round(self.state, 6)}, "
+                f"period={self.period:.6g}, lattice={self.lattice}, winding={self.shift[2]}, "
+                f"speed={self.speed:.4g}, |multipliers|=({mu}), stable={self.stable})")
+
+
+# ------------------------------------------------------------------ closing symmetry
+def _section_symmetries(flow: CellularFlow, angle: float) -> list[FlowSymmetry]:
+    """Non-reversing symmetries that map the section onto itself (the identity first)."""
+    syms = [s for s in flow_symmetries(flow) if not s.reversing and s.preserves_section(angle)]
+    return sorted(syms, key=lambda s: not s.is_translation)
+
+
+def _nearest_lattice(flow: CellularFlow, d: np.ndarray) -> tuple[int, int]:
+    """The lattice vector (units of W) nearest to ``d`` (units of W)."""
+    lat = lattice_vectors(flow)
+    return tuple(int(v) for v in lat[np.argmin(np.sum((lat - d) ** 2, axis=1))])  # type: ignore
+
+
+def _compose(flow: CellularFlow, g: FlowSymmetry, pq: tuple[int, int]) -> FlowSymmetry:
+    """``T_(p,q) o g``."""
+    return FlowSymmetry(g.R, (g.offset[0] + pq[0], g.offset[1] + pq[1]), g.sign,
+                        g.theta_offset, False, flow.W)
+
+
+def _match(flow: CellularFlow, z0: np.ndarray, segs: list[Any], angle: float
+           ) -> tuple[int, FlowSymmetry, float]:
+    """The crossing that returns closest to ``S(z0)`` for a section symmetry ``S``; of returns
+    within ten times the closest mismatch (or 1e-6 W), the first: a multiple of the period
+    also returns, a little closer where the orbit attracts."""
+    W = flow.W
+    found = []
+    for k, seg in enumerate(segs, start=1):
+        for g in _section_symmetries(flow, angle):
+            pq = _nearest_lattice(flow, (seg.Z[:2] - g.apply(z0)[:2]) / W)
+            S = _compose(flow, g, pq)
+            found.append((float(np.hypot(*(seg.Z[:2] - S.apply(z0)[:2])) / W), k, S))
+    e_min = min(f[0] for f in found)
+    if e_min >= MATCH_TOL:
+        k_min = next(f[1] for f in found if f[0] == e_min)
+        raise ValueError(f"the guess does not return near a symmetric image of itself within "
+                         f"the {len(segs)} crossings searched (closest mismatch {e_min:.3g} W "
+                         f"at crossing {k_min}); give a better guess or a longer max_period")
+    e, k, S = min((f for f in found if f[0] <= max(10 * e_min, 1e-6)), key=lambda f: f[1])
+    return k, S, e
+
+
+def reduce_state(flow: CellularFlow, z: np.ndarray, angle: float) -> np.ndarray:
+    """``z`` moved by lattice translations ``(2W, 0)``, ``(0, 2W)`` into ``[-W, W)^2`` and by
+    multiples of pi (the same rod) to ``theta`` in ``[angle - pi/2, angle + pi/2)``."""
+    W = flow.W
+    out = np.array(z, dtype=float)
+    out[:2] = (out[:2] + W) % (2 * W) - W
+    out[2] = angle + math.remainder(out[2] - angle, math.pi)
+    return out
+
+
+# ------------------------------------------------------------------ Newton
+def _residual(sf: SectionFlow, u: np.ndarray, theta0: float, m: int, S: FlowSymmetry,
+              max_time: float) -> tuple[np.ndarray, np.ndarray, Any]:
+    z0 = np.array([u[0], u[1], theta0])
+    segs = sf.crossings(z0, m, max_time)
+    if len(segs) < m:
+        raise ValueError(f"the orbit from {np.round(z0, 6)} crosses the section only "
+                         f"{len(segs)} times before max_period")
+    seg = segs[-1]
+    DP = sf.section_jacobian(seg)
+    R = seg.Z[:2] - S.apply(z0)[:2]
+    J = DP[:2, :2] - S.matrix
+    return R, J, seg
+
+
+def _newton(sf: SectionFlow, u: np.ndarray, theta0: float, m: int, S: FlowSymmetry,
+            max_time: float, xtol: float, max_iter: int) -> tuple[np.ndarray, Any, list[float]]:
+    R, J, seg = _residual(sf, u, theta0, m, S, max_time)
+    history = [float(np.linalg.norm(R))]
+    for _ in range(max_iter):
+        if history[-1] < xtol:
+            return u, seg, history
+        try:
+            step = np.linalg.solve(J, -R)
+        except np.linalg.LinAlgError:
+            raise ValueError("Newton's Jacobian is singular (a fold or a degenerate orbit)"
+                             ) from None
+        lam = 1.0
+        while lam > 1e-4:
+            try:
+                R2, J2, seg2 = _residual(sf, u + lam * step, theta0, m, S, max_time)
+            except ValueError:
+                R2 = None
+            if R2 is not None and np.linalg.norm(R2) < (1 - 0.5 * lam) * history[-1]:
+                break
+            lam /= 2
+        else:
+            break
+        u, R, J, seg = u + lam * step, R2, J2, seg2
+        history.append(float(np.linalg.norm(R)))
+    if history[-1] < xtol:
+        return u, seg, history
+    raise ValueError(f"Newton did not converge: residual {history[-1]:.3g} L after "
+                     f"{len(history) - 1} steps (target {xtol:g})")
+
+
+def _legs(S: FlowSymmetry, z0: np.ndarray) -> tuple[int, np.ndarray]:
+    """Smallest ``r`` with ``S^r`` a translation, and ``S^r(z0) - z0``."""
+    z = z0.copy()
+    for r in range(1, 9):
+        z = S.apply(z)
+        M = np.linalg.matrix_power(S.jacobian, r)
+        if np.allclose(M, np.eye(3)):
+            return r, z - z0
+    raise ValueError(f"{S.describe()} has no power that is a translation")
+
+
+# ------------------------------------------------------------------ public
+def periodic_orbit(flow: CellularFlow, guess: Any, *, section_angle: float = math.pi / 4,
+                   max_period: float = 200.0, tol: float = 1e-12, method: str = "auto",
+                   crossings: int | None = None, xtol: float = 1e-10, max_iter: int = 40
+                   ) -> PeriodicOrbit:
+    """A periodic orbit of the rigid filament near ``guess``, closing up to a flow symmetry.
+
+    Parameters
+    ----------
+    flow
+        A :class:`~chaosfil.flows.CellularFlow`.
+    guess
+        A state ``(x, y, theta)`` (units L, rad) on or near the orbit, e.g. the late state of
+        a trajectory that has settled on it. A guess off the section is first carried to it.
+    section_angle = pi/4
+        The section ``theta = section_angle (mod pi)`` (rad).
+    max_period = 200.0
+        Longest time searched for the return (units L/U0).
+    tol = 1e-12
+        heyoka tolerance of the shooting integrations.
+    method = "auto"
+        Field model, as :class:`~chaosfil.scene.Rigid`.
+    crossings = None
+        Crossings per leg ``m``; ``None`` takes the first crossing that returns within
+        :data:`MATCH_TOL` (units of W) of a symmetric image of the start.
+    xtol = 1e-10
+        Newton stops when ``|P^m(u) - S(u)| < xtol`` (units L).
+    max_iter = 40
+        Newton steps at most.
+
+    Returns
+    -------
+    PeriodicOrbit
+
+    Raises
+    ------
+    ValueError
+        Bad input, no return found, or Newton failing (the message says which).
+    """
+    if not isinstance(flow, CellularFlow):
+        raise ValueError(f"periodic_orbit needs a chaosfil.CellularFlow, got "
+                         f"{type(flow).__name__}")
+    z = finite_array("guess", guess, 1)
+    if z.shape != (3,):
+        raise ValueError(f"guess must be one state (x, y, theta), got shape {z.shape}")
+    angle = real("section_angle", section_angle, -2 * math.pi, 2 * math.pi)
+    max_period = real("max_period", max_period, 0.0, 1e6, lo_open=True)
+    tol = real("tol", tol, 1e-16, 1e-6)
+    xtol = real("xtol", xtol, 0.0, 1.0, lo_open=True)
+    max_iter = integer("max_iter", max_iter, 1, 1000)
+    sf = SectionFlow(flow, tol, method, angle)
+    if abs(math.sin(z[2] - angle)) < 1e-12:
+        z0 = reduce_state(flow, z, angle)
+    else:
+        first = sf.crossings(z, 1, max_period)
+        if not first:
+            raise ValueError(f"the guess does not reach the section theta = {angle:g} (mod pi) "
+                             f"within max_period = {max_period:g}")
+        z0 = reduce_state(flow, first[0].Z, angle)
+    if crossings is None:
+        segs = sf.crossings(z0, 64, max_period)
+        m, S, _ = _match(flow, z0, segs, angle)
+    else:
+        m = integer("crossings", crossings, 1, 10_000)
+        segs = sf.crossings(z0, m, max_period)
+        if len(segs) < m:
+            raise ValueError(f"only {len(segs)} crossings within max_period")
+        g = _section_symmetries(flow, angle)[0]
+        S = _compose(flow, g, _nearest_lattice(flow, (segs[-1].Z[:2] - z0[:2]) / flow.W))
+    u, seg, history = _newton(sf, z0[:2].copy(), z0[2], m, S, max_period, xtol, max_iter)
+    return _characterise(sf, np.array([u[0], u[1], z0[2]]), seg.t, m, S, history)
+
+
+def _characterise(sf: SectionFlow, z0: np.ndarray, t_leg: float, m: int, S: FlowSymmetry,
+                  history: list[float]) -> PeriodicOrbit:
+    flow = sf.flow
+    r, d = _legs(S, z0)
+    period = r * t_leg
+    full = sf.until(z0, period)
+    winding = int(round((full.Z[2] - z0[2]) / math.pi))
+    shift = (float(d[0]), float(d[1]), winding)
+    lattice = (int(round(d[0] / flow.W)), int(round(d[1] / flow.W)))
+    mult = np.linalg.eigvals(full.M)
+    DP = sf.section_jacobian(full)
+    sec = np.linalg.eigvals(DP[:2, :2])
+    return PeriodicOrbit(
+        state=z0, period=period, shift=shift, lattice=lattice,
+        mean_velocity=np.array(d[:2]) / period, multipliers=mult, section_multipliers=sec,
+        stable=bool(np.all(np.abs(sec) < 1.0 - UNIT_MARGIN)),
+        elliptic=bool(np.all(np.abs(np.abs(sec) - 1.0) < UNIT_MARGIN)
+                      and np.any(np.abs(sec.imag) > UNIT_MARGIN)),
+        residual=history[-1], crossings=m, legs=r,
+        symmetry=S, div_integral=full.div_integral, monodromy=full.M, flow=flow, tol=sf.tol,
+        method=sf.method, section_angle=sf.angle, history=history)

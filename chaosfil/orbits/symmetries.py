@@ -1,0 +1,261 @@
+"""Symmetries and reversing symmetries of the rigid-filament dynamics in a cellular flow.
+
+A map ``S: (x, y, theta) -> (R r + c W, s theta + phi)`` with ``R`` in the dihedral group of the
+square (rotations by multiples of pi/2 and reflections across axes and diagonals), ``c`` an
+offset in units of the vortex side ``W``, and the rod's direction carried along by ``R``
+(``s = det R``) is a *symmetry* of ``Zdot = F(Z)`` when ``DS F(Z) = F(S Z)`` and a *reversing
+symmetry* when ``DS F(Z) = -F(S Z)`` (Lamb & Roberts 1998). Angles are modulo pi: a rod at
+``theta`` and at ``theta + pi`` is the same rod.
+
+:func:`flow_symmetries` finds them for a :class:`~chaosfil.flows.CellularFlow` by screening every
+candidate with the compiled field at random states, then confirms each survivor on the
+symbolic field (:func:`chaosfil.chaos.symmetry.symbolic_field`) evaluated with 30 digits at
+other random states; the pure translations among them are the lattice of
+:func:`lattice_vectors`.
+
+Reference: J. S. W. Lamb and J. A. G. Roberts, "Time-reversal symmetry in dynamical systems: a
+survey", Physica D 112, 1 (1998), doi:10.1016/S0167-2789(97)00199-1.
+"""
+
+from __future__ import annotations
+
+import functools
+import itertools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import sympy as sp
+
+from chaosfil.flows import CellularFlow
+
+__all__ = ["FlowSymmetry", "flow_symmetries", "lattice_vectors", "reversing_involutions"]
+
+#: Offsets tried, in units of W (representatives modulo the lattice are among them).
+_OFFSETS = (0.0, 0.5, 1.0, 1.5)
+#: Relative residual below which the numeric screen keeps a candidate.
+_SCREEN_TOL = 1e-9
+#: Residual (30-digit evaluation) below which the symbolic confirmation accepts it.
+_CONFIRM_TOL = 1e-20
+
+
+def _point_group() -> list[tuple[np.ndarray, int, float]]:
+    """``(R, s, phi)``: the 8 orthogonal maps of the square and their action on theta."""
+    out = []
+    for k in range(4):
+        a = k * math.pi / 2
+        rot = np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]]).round()
+        out.append((rot, 1, a))
+        b = k * math.pi / 4
+        ref = np.array([[math.cos(2 * b), math.sin(2 * b)],
+                        [math.sin(2 * b), -math.cos(2 * b)]]).round()
+        out.append((ref, -1, 2 * b))
+    return out
+
+
+@dataclass(frozen=True)
+class FlowSymmetry:
+    """``S: (x, y, theta) -> (R (x, y) + offset W, sign theta + theta_offset)``.
+
+    Attributes
+    ----------
+    R
+        The 2x2 orthogonal matrix (integer entries).
+    offset
+        Translation in units of W.
+    sign, theta_offset
+        Action on the orientation: ``theta -> sign * theta + theta_offset`` (rad, modulo pi).
+    reversing
+        True for a reversing symmetry (``DS F = -F o S``), False for a symmetry.
+    W
+        Vortex side of the flow it was found for (units L).
+    """
+
+    R: tuple[tuple[int, int], tuple[int, int]]
+    offset: tuple[float, float]
+    sign: int
+    theta_offset: float
+    reversing: bool
+    W: float
+
+    @property
+    def matrix(self) -> np.ndarray:
+        """``R`` as a float array."""
+        return np.array(self.R, dtype=float)
+
+    @property
+    def jacobian(self) -> np.ndarray:
+        """``DS``, the 3x3 linear part."""
+        out = np.zeros((3, 3))
+        out[:2, :2] = self.matrix
+        out[2, 2] = self.sign
+        return out
+
+    @property
+    def is_translation(self) -> bool:
+        """True when ``S`` only translates (``R = I``, theta unchanged modulo pi)."""
+        return (self.R == ((1, 0), (0, 1)) and self.sign == 1
+                and abs(math.remainder(self.theta_offset, math.pi)) < 1e-12)
+
+    @property
+    def is_involution(self) -> bool:
+        """True when ``S o S`` is the identity (angles modulo pi)."""
+        z = np.array([[0.123, -0.456, 0.789]])
+        zz = self.apply(self.apply(z))
+        return bool(np.allclose(zz[:, :2], z[:, :2], atol=1e-12) and
+                    abs(math.remainder(zz[0, 2] - z[0, 2], math.pi)) < 1e-12)
+
+    def apply(self, Z: np.ndarray) -> np.ndarray:
+        """``S Z`` for states ``(..., 3)``."""
+        Z = np.asarray(Z, dtype=float)
+        out = np.empty_like(Z)
+        out[..., :2] = Z[..., :2] @ self.matrix.T + np.asarray(self.offset) * self.W
+        out[..., 2] = self.sign * Z[..., 2] + self.theta_offset
+        return out
+
+    def preserves_section(self, angle: float) -> bool:
+        """True when ``S`` maps the section ``theta = angle (mod pi)`` onto itself."""
+        return abs(math.remainder(self.sign * angle + self.theta_offset - angle, math.pi)) < 1e-12
+
+    def describe(self) -> str:
+        """A readable formula, e.g. ``(x, y, theta) -> (y, x + W, pi/2 - theta)``."""
+        names = ("x", "y")
+        parts = []
+        for i in range(2):
+            terms = [("" if r == 1 else "-") + names[j] for j, r in enumerate(self.R[i]) if r]
+            c = self.offset[i]
+            if c:
+                terms.append(f"{c:+g} W".replace("+", "+ ").replace("-", "- ").strip())
+            parts.append(" ".join(terms).replace("  ", " "))
+        th = ("" if self.sign == 1 else "-") + "theta"
+        phi = self.theta_offset
+        if abs(phi) > 1e-12:
+            th = f"{phi / math.pi:g} pi {'+' if self.sign == 1 else '-'} theta"
+        kind = "reversing" if self.reversing else "symmetry"
+        return f"{kind}: (x, y, theta) -> ({parts[0]}, {parts[1]}, {th})"
+
+
+def _candidates(W: float) -> list[FlowSymmetry]:
+    out = []
+    for (R, s, phi), cx, cy in itertools.product(_point_group(), _OFFSETS, _OFFSETS):
+        Rt = tuple(tuple(int(v) for v in row) for row in R)
+        for rev in (False, True):
+            out.append(FlowSymmetry(Rt, (cx, cy), s, phi, rev, W))  # type: ignore[arg-type]
+    return out
+
+
+def _screen(flow: CellularFlow, cands: list[FlowSymmetry], rng: np.random.Generator
+            ) -> list[FlowSymmetry]:
+    from chaosfil.rigid import rigid_rhs
+
+    W = flow.W
+    Z = np.column_stack([rng.uniform(-2 * W, 2 * W, (16, 2)), rng.uniform(-math.pi, math.pi, 16)])
+    F = rigid_rhs(flow, Z, method="quadrature", n_nodes=24)
+    scale = float(np.max(np.abs(F)))
+    keep = []
+    for c in cands:
+        lhs = F @ c.jacobian.T
+        rhs = rigid_rhs(flow, c.apply(Z), method="quadrature", n_nodes=24)
+        if np.max(np.abs(lhs - (-rhs if c.reversing else rhs))) < _SCREEN_TOL * scale:
+            keep.append(c)
+    return keep
+
+
+def _confirm(flow: CellularFlow, c: FlowSymmetry, rng: np.random.Generator) -> bool:
+    """The identity ``DS F(Z) = +-F(S Z)`` on the symbolic field, 30 digits, fresh states."""
+    from chaosfil.chaos.symmetry import THETA, _residual_max, symbolic_field
+    from chaosfil.flows import X, Y
+
+    F, _ = symbolic_field(flow, method="auto", tol=1e-14)
+    R, W = c.matrix, sp.Symbol("_W")
+    # offsets are exact binary fractions and theta offsets multiples of pi/4: keep them exact
+    off = [sp.Rational(v) for v in c.offset]
+    phi = sp.Rational(round(4 * c.theta_offset / math.pi), 4) * sp.pi
+    img = [int(R[0, 0]) * X + int(R[0, 1]) * Y + off[0] * W,
+           int(R[1, 0]) * X + int(R[1, 1]) * Y + off[1] * W,
+           c.sign * THETA + phi]
+    gamma = flow._symbols["gamma"]
+    moved = [f.xreplace({X: img[0], Y: img[1], THETA: img[2]}).xreplace({W: 1 / gamma})
+             for f in F]
+    DS = c.jacobian
+    sig = -1 if c.reversing else 1
+    residual = [sum(int(DS[i, j]) * F[j] for j in range(3)) - sig * moved[i] for i in range(3)]
+    worst, _ = _residual_max(flow, residual, rng, n_points=6)
+    return worst < _CONFIRM_TOL
+
+
+@functools.lru_cache(maxsize=32)
+def _find(flow: CellularFlow) -> tuple[FlowSymmetry, ...]:
+    rng = np.random.default_rng(20261215)
+    found = _screen(flow, _candidates(flow.W), rng)
+    unique: dict[tuple, FlowSymmetry] = {}
+    for c in found:
+        key = (c.R, c.offset, c.sign, round(math.remainder(c.theta_offset, math.pi), 12),
+               c.reversing)
+        unique.setdefault(key, c)
+    return tuple(c for c in unique.values() if _confirm(flow, c, rng))
+
+
+def flow_symmetries(flow: CellularFlow) -> list[FlowSymmetry]:
+    """All symmetries and reversing symmetries of the rigid field with offsets in
+    ``{0, W/2, W, 3W/2}^2`` (representatives; compose with :func:`lattice_vectors` for the rest).
+
+    Parameters
+    ----------
+    flow
+        A :class:`~chaosfil.flows.CellularFlow` (perturbed or not).
+
+    Returns
+    -------
+    list of FlowSymmetry
+        Each confirmed on the symbolic field; the identity is included.
+    """
+    if not isinstance(flow, CellularFlow):
+        raise ValueError(f"flow_symmetries needs a chaosfil.CellularFlow (its vortex side W sets "
+                         f"the lattice), got {type(flow).__name__}")
+    return list(_find(flow))
+
+
+@functools.lru_cache(maxsize=32)
+def _lattice(flow: CellularFlow) -> tuple[tuple[int, int], ...]:
+    cands = [FlowSymmetry(((1, 0), (0, 1)), (float(p), float(q)), 1, 0.0, False, flow.W)
+             for p, q in itertools.product(range(-8, 9), repeat=2)]
+    found = _screen(flow, cands, np.random.default_rng(7))
+    return tuple(sorted((int(c.offset[0]), int(c.offset[1])) for c in found))
+
+
+def lattice_vectors(flow: CellularFlow) -> np.ndarray:
+    """Integer pairs ``(p, q)``, ``|p|, |q| <= 8``, whose translation by ``(p W, q W)`` is a
+    symmetry of the field, shape ``(n, 2)``: the lattice that orbits may close up to (for the
+    unperturbed flow, ``p + q`` even: generated by ``(1, 1)`` and ``(2, 0)``)."""
+    if not isinstance(flow, CellularFlow):
+        raise ValueError(f"lattice_vectors needs a chaosfil.CellularFlow, got "
+                         f"{type(flow).__name__}")
+    return np.array(_lattice(flow), dtype=int)
+
+
+def reversing_involutions(flow: CellularFlow, section_angle: float = math.pi / 4
+                          ) -> list[FlowSymmetry]:
+    """Reversing symmetries that are involutions and map the section onto itself, each a
+    reflection whose fixed line meets the section (the families DeVogelaere's method uses)."""
+    return [c for c in flow_symmetries(flow)
+            if c.reversing and c.is_involution and c.sign == -1
+            and c.preserves_section(section_angle) and _fixed_line(c, section_angle) is not None]
+
+
+def _fixed_line(c: FlowSymmetry, angle: float) -> tuple[np.ndarray, np.ndarray] | None:
+    """``(point, direction)`` of ``Fix(S)`` on the section plane (units L), or None."""
+    th = c.sign * angle + c.theta_offset
+    if abs(math.remainder(th - angle, math.pi)) > 1e-12:
+        return None
+    R = c.matrix
+    w, v = np.linalg.eig(R)
+    if not np.any(np.isclose(w, 1.0)):
+        return None
+    d = np.real(v[:, np.argmin(np.abs(w - 1.0))])
+    off = np.asarray(c.offset) * c.W
+    # (R - I) r = -off has solutions iff off is orthogonal to the fixed direction of R
+    if abs(float(d @ off)) > 1e-12:
+        return None
+    point = np.linalg.lstsq(R - np.eye(2), -off, rcond=None)[0]
+    return point, d / np.linalg.norm(d)
