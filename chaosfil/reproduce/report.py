@@ -1,27 +1,93 @@
-"""The report page of ``chaosfil reproduce``: sections with figures and paper-vs-ours rows."""
+"""The report page of ``chaosfil reproduce``: sections with figures and paper-vs-ours rows.
+
+Each row carries the paper's value (a number, or the feature of a figure that is compared),
+ours with its uncertainty, the criterion that compares them
+(:mod:`chaosfil.reproduce.criteria`) and the verdict that criterion computes. Caveats in a
+row's note are computed from the data by the section that builds the row.
+"""
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
+import math
+import sys
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
-#: Modules of :mod:`chaosfil.reproduce`, in report order. Each has ``make(out, quick)``.
+from chaosfil.reproduce.criteria import VERDICTS, Criterion, show
+
+__all__ = ["MODULES", "Row", "Section", "Progress", "render", "run_all", "describe_sizes",
+           "mode_of", "GOF_PENDING"]
+
+#: Modules of :mod:`chaosfil.reproduce`, in report order. Each has ``make(out, quick)`` and a
+#: ``SIZES = {"quick": ..., "full": ...}`` table of its run sizes.
 MODULES: tuple[str, ...] = ("trajectories", "transport", "lyapunov", "poincare", "dispersal",
-                           "flexible",
-                           "phase_diagram")
+                           "flexible", "phase_diagram")
+
+#: Placeholder of the goodness-of-fit column of the Fig. 2a / S6 rows (issue 11, item 4: a KS
+#: distance with a bootstrap p-value from ``chaosfil.transport.fit_step_lengths``). Replace by
+#: the fit's own statistic when it exists.
+GOF_PENDING = "not yet computed"
+
+
+def mode_of(quick: bool) -> str:
+    """``"quick"`` or ``"full"``: the key of the ``SIZES`` tables."""
+    return "quick" if quick else "full"
 
 
 @dataclass
 class Row:
-    """One quantity: what the paper reports beside what chaosfil measured."""
+    """One compared quantity.
+
+    Attributes
+    ----------
+    quantity
+        What is compared (with its units).
+    paper
+        The paper's value with its stated uncertainty, or the feature of its figure.
+    ours
+        Our measurement with its uncertainty: an :class:`~chaosfil.reproduce.criteria.Estimate`
+        or a mapping of them (what ``criterion`` takes).
+    criterion
+        The rule that turns ``ours`` into the verdict.
+    note
+        Computed caveats and context (empty when none applies).
+    text
+        How ``ours`` reads in the table (default :func:`~chaosfil.reproduce.criteria.show`).
+    gof
+        Goodness of fit of the best model (Fig. 2a and S6 rows only); ``None`` elsewhere.
+    """
 
     quantity: str
     paper: str
-    ours: str
+    ours: Any
+    criterion: Criterion
     note: str = ""
+    text: str = ""
+    gof: str | None = None
+
+    @property
+    def verdict(self) -> str:
+        """``agrees`` / ``differs`` / ``inconclusive at this size`` (from ``criterion``)."""
+        v = self.criterion.verdict(self.ours)
+        if v not in VERDICTS:
+            raise ValueError(f"criterion {self.criterion!r} returned {v!r}")
+        return v
+
+    @property
+    def ours_text(self) -> str:
+        return self.text or show(self.ours)
+
+    def cells(self) -> list[str]:
+        """Table cells: quantity, paper, ours, criterion, verdict (with its detail), note."""
+        why = self.criterion.explain(self.ours)
+        verdict = f"**{self.verdict}**" + (f" ({why})" if why else "")
+        return [self.quantity, self.paper, self.ours_text, self.criterion.describe(), verdict,
+                self.note]
 
 
 @dataclass
@@ -33,20 +99,95 @@ class Section:
     rows: list[Row] = field(default_factory=list)
     text: str = ""
     seconds: float = 0.0
+    sizes: Any = None  # the sizes the section ran at (a dataclass), listed in the header
+
+
+def _value(v: Any) -> str:
+    if isinstance(v, float):
+        return f"{v:g}"
+    if isinstance(v, tuple) and len(v) > 6 and all(isinstance(x, int | float) for x in v):
+        return f"{v[0]:g}…{v[-1]:g} ({len(v)} values)"
+    if isinstance(v, tuple):
+        return "(" + ", ".join(_value(x) for x in v) + ")"
+    return str(v)
+
+
+def describe_sizes(sizes: Any) -> str:
+    """``name = value`` list of a sizes dataclass (long numeric tuples shortened)."""
+    if sizes is None:
+        return ""
+    if dataclasses.is_dataclass(sizes):
+        items = [(f.name, getattr(sizes, f.name)) for f in dataclasses.fields(sizes)]
+    else:
+        items = list(dict(sizes).items())
+    return ", ".join(f"{k} = {_value(v)}" for k, v in items)
+
+
+def _cell(s: str) -> str:
+    return str(s).replace("|", "\\|").replace("\n", " ")
 
 
 def render(sections: Sequence[Section], quick: bool) -> str:
-    """The Markdown report page."""
-    mode = "quick (reduced sizes)" if quick else "full (the paper's sizes)"
+    """The Markdown report page: header (mode, sizes, verdict counts), then the sections."""
+    mode = "quick (reduced sizes)" if quick else "full (the paper's sizes where affordable)"
     out = [f"# chaosfil reproduction of Hu, Chu, Shelley & Zhang — {mode}", ""]
+    out += ["Each row compares one quantity: the paper's value (or the feature of its figure "
+            "that is compared), ours with its uncertainty, the criterion, and the verdict the "
+            "criterion computes from them: **agrees**, **differs**, or **inconclusive at this "
+            "size** (our interval straddles the criterion's boundary, or the sample is below "
+            "the criterion's stated minimum). Verdicts hold at the sizes run; a quick-mode "
+            "verdict is a smoke test, the full mode settles what it can.", ""]
+    counts = {v: sum(r.verdict == v for s in sections for r in s.rows) for v in VERDICTS}
+    out += ["Verdicts: " + ", ".join(f"{n} {v}" for v, n in counts.items()) + ".", ""]
+    out += ["| section | agrees | differs | inconclusive | time (s) |", "|---|---|---|---|---|"]
+    for s in sections:
+        c = [sum(r.verdict == v for r in s.rows) for v in VERDICTS]
+        out.append(f"| {_cell(s.title)} | {c[0]} | {c[1]} | {c[2]} | {s.seconds:.0f} |")
+    out += ["", "Run sizes (set per mode in each module's `SIZES` table; times in L/U0):", ""]
+    out += [f"- {s.title}: {describe_sizes(s.sizes)}" for s in sections if s.sizes is not None]
+    out.append("")
     for s in sections:
         out += [f"## {s.title}", "", s.text, ""] if s.text else [f"## {s.title}", ""]
         out += [f"![{f}]({f})" for f in s.figures]
         if s.rows:
-            out += ["", "| quantity | paper | chaosfil | note |", "|---|---|---|---|"]
-            out += [f"| {r.quantity} | {r.paper} | {r.ours} | {r.note} |" for r in s.rows]
+            gof = any(r.gof is not None for r in s.rows)
+            head = ["quantity", "paper", "chaosfil", "criterion", "verdict", "note"]
+            if gof:
+                head.insert(3, "goodness of fit")
+            out += ["", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+            for r in s.rows:
+                cells = r.cells()
+                if gof:
+                    cells.insert(3, r.gof if r.gof is not None else "")
+                out.append("| " + " | ".join(_cell(c) for c in cells) + " |")
         out += ["", f"_computed in {s.seconds:.1f} s_", ""]
     return "\n".join(out)
+
+
+class Progress:
+    """Periodic progress lines on stderr for a section's long loops.
+
+    ``Progress("transport", total)``; ``step(label)`` after each unit of work prints
+    ``[chaosfil reproduce] transport 3/40 label (12.3 s; elapsed 45 s, ~560 s left)``.
+    The estimate of the time left assumes the remaining units cost the mean so far.
+    """
+
+    def __init__(self, name: str, total: int, stream: Any = None) -> None:
+        self.name, self.total, self.done = name, max(int(total), 1), 0
+        self.stream = stream
+        self._t0 = self._last = time.perf_counter()
+
+    def step(self, label: str = "") -> None:
+        """One unit done: print a line."""
+        self.done += 1
+        now = time.perf_counter()
+        lap, elapsed = now - self._last, now - self._t0
+        self._last = now
+        left = elapsed / self.done * (self.total - self.done)
+        eta = f", ~{left:.0f} s left" if self.done < self.total and math.isfinite(left) else ""
+        print(f"[chaosfil reproduce] {self.name} {self.done}/{self.total} {label} "
+              f"({lap:.1f} s; elapsed {elapsed:.0f} s{eta})",
+              file=self.stream or sys.stderr, flush=True)
 
 
 def run_all(out: Path, quick: bool = True, only: Sequence[str] | None = None) -> Path:
@@ -61,6 +202,8 @@ def run_all(out: Path, quick: bool = True, only: Sequence[str] | None = None) ->
         t0 = time.perf_counter()
         sec = mod.make(out, quick)
         sec.seconds = time.perf_counter() - t0
+        if sec.sizes is None:
+            sec.sizes = mod.SIZES[mode_of(quick)]
         sections.append(sec)
         print(f"[chaosfil reproduce] {sec.title}: {sec.seconds:.1f} s", flush=True)
     page = out / "report.md"

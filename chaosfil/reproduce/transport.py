@@ -24,6 +24,7 @@ several thresholds ``l_min = f W`` (:attr:`Sizes.factors`) and say which reprodu
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
@@ -34,16 +35,26 @@ import numpy as np
 
 from chaosfil.flows import CellularFlow
 from chaosfil.plots import figure, save
-from chaosfil.reproduce.report import Row, Section
+from chaosfil.reproduce.criteria import (
+    Best,
+    Each,
+    Estimate,
+    Interval,
+    Ranking,
+    Sign,
+    Threshold,
+)
+from chaosfil.reproduce.report import GOF_PENDING, Progress, Row, Section, mode_of
 from chaosfil.rigid import nodes_for
 from chaosfil.runner import run
 from chaosfil.scene import RandomIC, Rigid, Scene
 from chaosfil.transport import MSDExponent, fit_step_lengths, msd_exponent, step_lengths
 from chaosfil.transport.fits import StepLengthFit
 
-__all__ = ["PAPER", "TOL", "Sizes", "Ensemble", "simulate", "pooled_steps", "fit_steps",
+__all__ = ["PAPER", "TOL", "Sizes", "SIZES", "Ensemble", "simulate", "pooled_steps", "fit_steps",
            "fig2b", "fig2a", "figs6", "figs8", "plot_fig2b", "plot_fig2a", "plot_figs6",
-           "plot_figs8", "paper_rows", "make"]
+           "plot_figs8", "nu_rows", "fig2a_rows", "s6_rows", "s8_rows", "tier_set", "max_tier",
+           "paper_rows", "make"]
 
 #: Integrator tolerance of every run here: statistics at 1e-6, 1e-8, 1e-10 agree within their
 #: bootstrap intervals (benchmarks/transport.py, docs/accuracy.md section "transport").
@@ -118,6 +129,10 @@ class Sizes:
                    s8_t=1000.0)
 
 
+#: Run sizes per mode, used by :func:`make` (the report header lists them).
+SIZES: dict[str, Sizes] = {"quick": Sizes.quick(), "full": Sizes()}
+
+
 @dataclass
 class Ensemble:
     """Statistics of one ensemble of rigid filaments (one Fig. 2b / S8 point).
@@ -159,7 +174,8 @@ def _chunk_size(n_samples: int) -> int:
 def simulate(gamma: float, n: int, t_end: float, *, eps: float = 0.0, tol: float = TOL,
              seed: int = 0, dt_sample: float = 1.0, dt_msd: float | None = 1.0,
              factors: Iterable[float] = (), step_times: Iterable[float] | None = None,
-             n_nodes: int | None = None, chunk: int | None = None) -> Ensemble:
+             n_nodes: int | None = None, chunk: int | None = None,
+             progress: Progress | None = None) -> Ensemble:
     """Run ``n`` rigid filaments and reduce them to ``nu`` and step lengths, chunk by chunk.
 
     Parameters
@@ -187,6 +203,8 @@ def simulate(gamma: float, n: int, t_end: float, *, eps: float = 0.0, tol: float
         value for a sweep over ``eps`` so that one compiled integrator serves all.
     chunk
         Members per :func:`chaosfil.run` call (default: ~4e6 samples per chunk).
+    progress
+        If given, one :meth:`~chaosfil.reproduce.report.Progress.step` per chunk.
 
     Returns
     -------
@@ -220,6 +238,8 @@ def simulate(gamma: float, n: int, t_end: float, *, eps: float = 0.0, tol: float
             for f in factors:
                 steps[(f, t)] += [step_lengths(xi[:k], yi[:k], l_min=f * flow.W)
                                   for xi, yi in zip(x, y, strict=True)]
+        if progress is not None:
+            progress.step(f"members {i0 + 1}-{min(i0 + size, n)} of {n}")
     seconds = time.perf_counter() - t0
     nu = (msd_exponent((np.concatenate(xs), np.concatenate(ys)), dt=dt_msd)
           if dt_msd is not None else None)
@@ -245,11 +265,14 @@ def fig2b(sizes: Sizes, tol: float = TOL, seed: int = 0) -> dict[float, Ensemble
     """One :class:`Ensemble` per gamma of ``sizes.gammas`` and ``sizes.inset``; the gammas
     of Fig. 2a are sampled every ``dt_steps`` and keep their step lengths."""
     out = {}
-    for g in sorted(set(sizes.gammas) | set(sizes.inset)):
+    gammas = sorted(set(sizes.gammas) | set(sizes.inset))
+    bar = Progress("transport, Fig. 2b (ensembles)", len(gammas))
+    for g in gammas:
         steps = g in sizes.step_gammas
         out[g] = simulate(g, sizes.n, sizes.t_end, tol=tol, seed=seed,
                           dt_sample=sizes.dt_steps if steps else sizes.dt_msd,
                           dt_msd=sizes.dt_msd, factors=sizes.factors if steps else ())
+        bar.step(f"γ = {g:g}: {sizes.n} tracks × T = {sizes.t_end:g}, ν = {out[g].nu.nu:.2f}")
     return out
 
 
@@ -260,17 +283,18 @@ def fig2a(ensembles: dict[float, Ensemble],
 
 
 def figs6(sizes: Sizes, tol: float = TOL, seed: int = 0,
-          gamma: float = 1.0) -> dict[str, StepLengthFit]:
-    """Fig. S6: fits for the first ``N_p`` members at ``s6_t`` and for the largest ``N_p`` at
-    ``s6_tmax``, from one run of ``max(s6_np)`` tracks to ``s6_tmax``."""
+          gamma: float = 1.0) -> dict[tuple[int, float], StepLengthFit]:
+    """Fig. S6: ``(N_p, T_max)`` -> fit, for the first ``N_p`` members at ``s6_t`` and for the
+    largest ``N_p`` at ``s6_tmax``, from one run of ``max(s6_np)`` tracks to ``s6_tmax``."""
     n = max(sizes.s6_np)
+    size = _chunk_size(int(round(sizes.s6_tmax / sizes.dt_steps)) + 1)
+    bar = Progress(f"transport, Fig. S6 ({n} tracks × T = {sizes.s6_tmax:g}, chunks)",
+                   -(-n // size))
     ens = simulate(gamma, n, sizes.s6_tmax, tol=tol, seed=seed, dt_sample=sizes.dt_steps,
                    dt_msd=None, factors=(sizes.s6_factor,),
-                   step_times=(sizes.s6_t, sizes.s6_tmax))
-    out = {f"N_p = {k}, T_max = {sizes.s6_t:g}": fit_steps(ens, sizes.s6_factor, k, sizes.s6_t)
-           for k in sizes.s6_np}
-    out[f"N_p = {n}, T_max = {sizes.s6_tmax:g}"] = fit_steps(ens, sizes.s6_factor, n,
-                                                             sizes.s6_tmax)
+                   step_times=(sizes.s6_t, sizes.s6_tmax), chunk=size, progress=bar)
+    out = {(k, sizes.s6_t): fit_steps(ens, sizes.s6_factor, k, sizes.s6_t) for k in sizes.s6_np}
+    out[(n, sizes.s6_tmax)] = fit_steps(ens, sizes.s6_factor, n, sizes.s6_tmax)
     return out
 
 
@@ -282,6 +306,8 @@ def figs8(sizes: Sizes, base: dict[float, Ensemble] | None = None, tol: float = 
     n_nodes = max(nodes_for(CellularFlow(g, eps=e), tol) for g in sizes.s8_gammas
                   for e in sizes.s8_eps if e != 0.0)
     out: dict[float, list[Ensemble]] = {}
+    bar = Progress(f"transport, Fig. S8 ({sizes.s8_n} tracks × T = {sizes.s8_t:g} per point)",
+                   len(sizes.s8_gammas) * len(sizes.s8_eps))
     for g in sizes.s8_gammas:
         row = []
         for e in sizes.s8_eps:
@@ -292,6 +318,7 @@ def figs8(sizes: Sizes, base: dict[float, Ensemble] | None = None, tol: float = 
                 row.append(simulate(g, sizes.s8_n, sizes.s8_t, eps=e, tol=tol, seed=seed,
                                     dt_sample=sizes.dt_msd, dt_msd=sizes.dt_msd,
                                     n_nodes=n_nodes))
+            bar.step(f"γ = {g:g}, ε = {e:g}: ν = {row[-1].nu.nu:.2f}")
         out[g] = row
     return out
 
@@ -350,11 +377,11 @@ def plot_fig2a(fits: dict[tuple[float, float], StepLengthFit], sizes: Sizes) -> 
     return fig
 
 
-def plot_figs6(fits: dict[str, StepLengthFit]) -> Any:
+def plot_figs6(fits: dict[tuple[int, float], StepLengthFit]) -> Any:
     """Fig. S6: ``C(l)`` with fits per (``N_p``, ``T_max``), ``gamma = 1``."""
     fig, axes = figure(ncols=len(fits), size=(3.4, 3.0))
-    for ax, (label, fit) in zip(axes[0], fits.items(), strict=True):
-        _draw_fit(ax, fit, f"{label}\nbest {fit.best_candidate} "
+    for ax, ((k, t), fit) in zip(axes[0], fits.items(), strict=True):
+        _draw_fit(ax, fit, f"N_p = {k}, T_max = {t:g}\nbest {fit.best_candidate} "
                            f"(w = {fit.weights[fit.best_candidate]:.2f})")
     return fig
 
@@ -376,54 +403,246 @@ def plot_figs8(s8: dict[float, list[Ensemble]], sizes: Sizes) -> Any:
 
 
 # --------------------------------------------------------------------------- report
-def _nu(e: Ensemble) -> str:
-    return f"{e.nu.nu:.2f} [{e.nu.ci[0]:.2f}, {e.nu.ci[1]:.2f}]"
+#: How the paper's words are read, stated in each row's criterion: Lévy walk ``1 < nu < 2``;
+#: Brownian ``nu ≈ 1`` as ``0.9 < nu < 1.1``; "nearly ballistic, nu ≈ 2" as ``nu > 1.8``;
+#: the transition at ``gamma ≈ 1.15``; the inset's peak window ``1.08 <= gamma <= 1.09``.
+LEVY = (1.0, 2.0)
+BROWNIAN = (0.9, 1.1)
+NEARLY_BALLISTIC = 1.8
+GAMMA_C = 1.15
+PEAK_WINDOW = (1.08, 1.09)
+#: Fig. 2a: the paper's best family per gamma.
+FIG2A_PAPER = {0.7: ("power_law", "power law (blue)"), 1.0: ("wrw", "WRW (red)"),
+               1.4: ("exponential", "exponential (green)")}
+#: Fig. S6 (gamma = 1, T_max = 2e4 unless said): N_p -> the paper's best WRW tiers. The panel
+#: (c) "N_p further increases" has no stated N_p; "little change" is read as J in 4..5 for
+#: any N_p > 200. T_max = 1e5: "bulk 4-tier, tail 5-tier".
+S6_PAPER_T = 2e4
+S6_PAPER_TMAX = 1e5
+S6_PAPER = {50: (3, 3, "3-tier WRW"), 200: (4, 5, "4- and 5-tier WRW")}
+S6_PAPER_MORE = (4, 5, "little change from 4–5 tiers")
+S6_PAPER_LONG = (4, 5, "bulk 4-tier, tail 5-tier WRW")
+#: Fig. S8: gammas where nu falls fast with eps, and where slowly.
+S8_FAST = (1.08, 1.09)
+S8_SLOW = (0.9, 0.95)
+#: Akaike weight above which a family counts as the clear best (criterion of Fig. 2a).
+STRONG = 0.9
+#: Probability mass of the WRW tiers' Akaike-weight confidence set.
+TIER_MASS = 0.95
 
 
-def _winner(fit: StepLengthFit) -> str:
-    """Best family with its summed weight (and the best WRW tier when WRW wins)."""
+def _est(nu: Any, n: int | None = None) -> Estimate:
+    """ν with its 95 % bootstrap interval."""
+    return Estimate(float(nu.nu), float(nu.ci[0]), float(nu.ci[1]), n)
+
+
+def _se(e: Estimate) -> float:
+    """Standard error from a 95 % interval (Gaussian reading)."""
+    lo, hi = e.interval
+    return (hi - lo) / (2 * 1.96)
+
+
+def _slope(x: Sequence[float], ests: Sequence[Estimate]) -> Estimate:
+    """Least-squares slope of the estimates against ``x`` with a 95 % interval propagated
+    from their own (independent, Gaussian-read) intervals."""
+    x = np.asarray(x, float)
+    y = np.array([e.value for e in ests])
+    s = np.array([_se(e) for e in ests])
+    dx = x - x.mean()
+    slope = float(np.sum(dx * (y - y.mean())) / np.sum(dx * dx))
+    se = float(np.sqrt(np.sum(dx * dx * s * s)) / np.sum(dx * dx))
+    return Estimate(slope, slope - 1.96 * se, slope + 1.96 * se, len(x))
+
+
+def _diff(a: Estimate, b: Estimate) -> Estimate:
+    """``a - b`` with the 95 % intervals combined in quadrature (independent reading)."""
+    se = math.hypot(_se(a), _se(b))
+    d = a.value - b.value
+    return Estimate(d, d - 1.96 * se, d + 1.96 * se)
+
+
+def tier_set(fit: StepLengthFit, mass: float = TIER_MASS) -> Estimate:
+    """Best WRW tier ``J`` and the smallest set of tiers holding ``mass`` of the WRW tiers'
+    Akaike weight (renormalised among them): ``Estimate(J_best, min J, max J)``."""
+    w = {int(k.split("J")[1]): v for k, v in fit.weights.items() if k.startswith("wrw_J")}
+    if not w or sum(w.values()) <= 0:
+        return Estimate(float("nan"), fmt="d")
+    tot = sum(w.values())
+    order = sorted(w, key=w.get, reverse=True)
+    keep, acc = [], 0.0
+    for j in order:
+        keep.append(j)
+        acc += w[j] / tot
+        if acc >= mass:
+            break
+    return Estimate(float(order[0]), float(min(keep)), float(max(keep)), fit.n, fmt=".0f")
+
+
+def max_tier(fit: StepLengthFit) -> int:
+    """Largest WRW tier among the candidates (including degenerate ones)."""
+    names = set(fit.weights) | set(getattr(fit, "degenerate", ()) or ())
+    tiers = [int(k.split("J")[1]) for k in names if str(k).startswith("wrw_J")]
+    return max(tiers) if tiers else 0
+
+
+def _gof(fit: StepLengthFit) -> str:
+    """Goodness of fit of the best model: placeholder column.
+
+    GOF-COLUMN (issue 11, item 4): another change adds a KS distance with a bootstrap p-value
+    (Clauset, Shalizi & Newman 2009) to ``fit_step_lengths``; show it here, and let a best
+    model whose p-value rejects it turn the Fig. 2a verdict to ``differs``.
+    """
+    return GOF_PENDING
+
+
+def _family_text(fit: StepLengthFit) -> str:
     fam = fit.best
-    tier = f", {fit.best_candidate} {fit.weights[fit.best_candidate]:.2f}" if fam == "wrw" else ""
-    return f"{fam} (w = {fit.family_weights[fam]:.2f}{tier})"
+    tier = f", tier {fit.best_candidate.split('_')[-1]}" if fam == "wrw" else ""
+    return (f"{fam} (w = {fit.family_weights[fam]:.2f}{tier}); "
+            + ", ".join(f"{k} {v:.2f}" for k, v in sorted(fit.family_weights.items())
+                        if k != fam) + f"; {fit.n} steps")
+
+
+def nu_rows(ens: dict[float, Ensemble], sizes: Sizes) -> list[Row]:
+    """Fig. 2b and its inset: ν regimes below/above γ_c, the trend, the inset's peak."""
+    main = [g for g in sorted(ens) if g in sizes.gammas]
+    est = {g: _est(ens[g].nu, ens[g].n) for g in ens}
+    below = {f"γ {g:g}": est[g] for g in main if g < GAMMA_C}
+    above = {f"γ {g:g}": est[g] for g in main if g > GAMMA_C}
+    rows = []
+    how = f"{sizes.n} tracks × T = {sizes.t_end:g} per γ, 95 % bootstrap interval over tracks"
+    if below:
+        rows.append(Row(f"Fig. 2b: ν for γ < {GAMMA_C:g}", "Lévy walks, 1 < ν < 2", below,
+                        Each(Interval(*LEVY)), note=how))
+    if above:
+        crit = Each(Interval(*BROWNIAN))
+        high = [k for k, e in above.items() if e.interval[0] >= BROWNIAN[1]]
+        note = how
+        if high and sizes.t_end < 2e4:
+            note += (f"; {', '.join(high)} lie above ν = {BROWNIAN[1]:g} with tracks of "
+                     f"T = {sizes.t_end:g} < 2e4 (the paper's): the MSD is fitted up to lag "
+                     f"T/10 = {sizes.t_end / 10:g}, where a super-diffusive transient may "
+                     "remain")
+        rows.append(Row(f"Fig. 2b: ν for γ > {GAMMA_C:g}", "Brownian walks, ν ≈ 1", above, crit,
+                        note=note))
+    if len(main) >= 3:
+        sl = _slope(main, [est[g] for g in main])
+        rows.append(Row("Fig. 2b: slope dν/dγ over the main grid", "ν decreases as γ increases",
+                        sl, Sign(positive=False),
+                        note=f"least squares over γ = {main[0]:g}–{main[-1]:g} (inset "
+                             "window excluded), interval from the per-γ intervals"))
+    ins = [g for g in sorted(ens) if sizes.inset and sizes.inset[0] <= g <= sizes.inset[-1]]
+    inwin = [g for g in ins if PEAK_WINDOW[0] - 1e-9 <= g <= PEAK_WINDOW[1] + 1e-9]
+    outwin = [g for g in ins if g not in inwin]
+    if inwin:
+        peak = max(inwin, key=lambda g: est[g].value)
+        if outwin:
+            ours = {f"γ {peak:g}": est[peak], **{f"γ {g:g}": est[g] for g in outwin}}
+            rows.append(Row(f"Fig. 2b inset: largest ν among γ = {ins[0]:g}–{ins[-1]:g}",
+                            f"peak at γ ≈ {PEAK_WINDOW[0]:g}–{PEAK_WINDOW[1]:g}", ours,
+                            Ranking((f"γ {peak:g}", tuple(f"γ {g:g}" for g in outwin))),
+                            note=f"γ {peak:g}: the largest ν inside the paper's window"))
+        rows.append(Row(f"Fig. 2b inset: ν at γ = {peak:g} (largest in the window)",
+                        "nearly ballistic, ν ≈ 2", est[peak], Threshold(NEARLY_BALLISTIC),
+                        note=how))
+    return rows
+
+
+def fig2a_rows(fits: dict[tuple[float, float], StepLengthFit], sizes: Sizes) -> list[Row]:
+    """Fig. 2a: the best family per (γ, l_min) against the paper's (Akaike weights)."""
+    rows = []
+    for f in sizes.factors:
+        for g in sizes.step_gammas:
+            fit = fits[(g, f)]
+            fam, paper = FIG2A_PAPER.get(g, (None, None))
+            if fam is None:
+                continue
+            note = []
+            if fit.best == "wrw" and int(fit.best_candidate.split("J")[1]) == max_tier(fit):
+                note.append(f"best WRW tier is the largest fitted (J = {max_tier(fit)})")
+            rows.append(Row(f"Fig. 2a: best model of C(l), γ = {g:g}, l_min = {f:g} W",
+                            paper, dict(fit.family_weights), Best(fam, STRONG),
+                            text=_family_text(fit), note="; ".join(note), gof=_gof(fit)))
+    return rows
+
+
+def s6_rows(s6: dict[tuple[int, float], StepLengthFit], sizes: Sizes) -> list[Row]:
+    """Fig. S6 (γ = 1): best WRW tier per (N_p, T_max) where the paper states one, and the
+    growth of the tier with statistics."""
+    rows = []
+    tiers = {k: tier_set(v) for k, v in s6.items()}
+    n_max = max(k for k, _ in s6)
+    for (k, t), fit in s6.items():
+        if t == S6_PAPER_T and k in S6_PAPER:
+            lo, hi, paper = S6_PAPER[k]
+        elif t == S6_PAPER_T and k > max(S6_PAPER):
+            lo, hi, paper = S6_PAPER_MORE
+        elif t == S6_PAPER_TMAX and k == n_max:
+            lo, hi, paper = S6_PAPER_LONG
+        else:
+            continue
+        note = [f"best family {fit.best} (w = {fit.family_weights[fit.best]:.2f})"]
+        if int(tiers[(k, t)].value) == max_tier(fit):
+            note.append(f"at the largest fitted tier J = {max_tier(fit)}: more tiers might "
+                        "fit better")
+        rows.append(Row(f"Fig. S6: best WRW tier J, N_p = {k}, T_max = {t:g}, "
+                        f"l_min = {sizes.s6_factor:g} W", paper, tiers[(k, t)],
+                        Interval(lo - 0.5, hi + 0.5, fmt=".1f"),
+                        text=f"J = {tiers[(k, t)].value:.0f}, {TIER_MASS:.0%} set of tiers "
+                             f"{tiers[(k, t)].interval[0]:.0f}–{tiers[(k, t)].interval[1]:.0f}",
+                        note="; ".join(note), gof=_gof(fit)))
+    keys = list(s6)
+    first, last = keys[0], keys[-1]
+    if first != last:
+        la = f"N_p = {last[0]}, T_max = {last[1]:g}"
+        lb = f"N_p = {first[0]}, T_max = {first[1]:g}"
+        ours = {la: tiers[last], lb: tiers[first]}
+        note = ""
+        if any(int(t.value) == max_tier(s6[k]) for k, t in tiers.items() if t.finite):
+            note = f"some best tiers are at the largest fitted tier J = {max_tier(s6[last])}"
+        rows.append(Row("Fig. S6: best WRW tier, most vs least statistics",
+                        "higher tiers with more statistics (J = 3 → 4–5)", ours,
+                        Ranking((la, lb)),
+                        text="; ".join(f"{k}: J = {v.value:.0f} (set {v.interval[0]:.0f}–"
+                                       f"{v.interval[1]:.0f})" for k, v in ours.items()),
+                        note=note, gof=_gof(s6[last])))
+    return rows
+
+
+def s8_rows(s8: dict[float, list[Ensemble]], sizes: Sizes) -> list[Row]:
+    """Fig. S8: the drop of ν from ε = 0, fast at γ = 1.08, 1.09 and slow at 0.9, 0.95."""
+    rows = []
+    fast = [g for g in S8_FAST if g in s8]
+    slow = [g for g in S8_SLOW if g in s8]
+    eps = [e for e in sizes.s8_eps if e > 0]
+    if not fast or not slow or not eps or 0.0 not in sizes.s8_eps:
+        return rows
+    i0 = list(sizes.s8_eps).index(0.0)
+    for e in sorted({eps[0], eps[-1]}):
+        j = list(sizes.s8_eps).index(e)
+        ours = {f"γ {g:g}": _diff(_est(s8[g][i0].nu), _est(s8[g][j].nu)) for g in fast + slow}
+        rows.append(Row(f"Fig. S8: drop ν(0) − ν(ε) at ε = {e:g}",
+                        f"ν falls fast with ε at γ = {', '.join(map(str, S8_FAST))}, slowly at "
+                        f"{', '.join(map(str, S8_SLOW))}", ours,
+                        Ranking((tuple(f"γ {g:g}" for g in fast),
+                                 tuple(f"γ {g:g}" for g in slow))),
+                        note=f"{sizes.s8_n} tracks × T = {sizes.s8_t:g} per point; the two "
+                             "ν intervals combined as independent (the same ICs make them "
+                             "correlated, so this overstates the spread)"))
+    return rows
 
 
 def paper_rows(ens: dict[float, Ensemble], fits: dict[tuple[float, float], StepLengthFit],
-               s6: dict[str, StepLengthFit], s8: dict[float, list[Ensemble]],
+               s6: dict[tuple[int, float], StepLengthFit], s8: dict[float, list[Ensemble]],
                sizes: Sizes) -> list[Row]:
-    """The paper's statements beside ours (Fig. 2b, inset, Fig. 2a per threshold, S6, S8)."""
-    main = [g for g in sorted(ens) if g in sizes.gammas]
-    below = [g for g in main if g < 1.15]
-    above = [g for g in main if g > 1.15]
-    lo = [g for g in below if not 1 < ens[g].nu.nu < 2]
-    rows = [
-        Row("Fig. 2b: ν below γ = 1.15", PAPER["fig2b"],
-            ", ".join(f"{g}: {ens[g].nu.nu:.2f}" for g in below),
-            "all Lévy (1 < ν < 2)" if not lo else f"outside (1, 2) at γ = {lo}"),
-        Row("Fig. 2b: ν above γ = 1.15", "Brownian, ν ≈ 1",
-            ", ".join(f"{g}: {_nu(ens[g])}" for g in above),
-            f"95 % bootstrap CI over the {sizes.n} ICs"),
-    ]
-    ins = [g for g in sorted(ens) if sizes.inset[0] <= g <= sizes.inset[-1]]
-    peak = max(ins, key=lambda g: ens[g].nu.nu)
-    rows.append(Row("Fig. 2b inset: ν for 1.075 ≤ γ ≤ 1.095", PAPER["inset"],
-                    ", ".join(f"{g}: {_nu(ens[g])}" for g in ins),
-                    f"largest at γ = {peak}"))
-    for f in sizes.factors:
-        rows.append(Row(f"Fig. 2a: best fit, l_min = {f:g} W", PAPER["fig2a"],
-                        "; ".join(f"γ = {g}: {_winner(fits[(g, f)])}" for g in sizes.step_gammas),
-                        "n steps: " + ", ".join(str(fits[(g, f)].n) for g in sizes.step_gammas)))
-    rows.append(Row(f"Fig. S6 (γ = 1, l_min = {sizes.s6_factor:g} W)", PAPER["s6"],
-                    "; ".join(f"{k}: {_winner(v)}" for k, v in s6.items()), ""))
-    for g, row in s8.items():
-        rows.append(Row(f"Fig. S8: ν(ε), γ = {g}", PAPER["s8"],
-                        ", ".join(f"ε = {e.eps:g}: {e.nu.nu:.2f}" for e in row),
-                        f"drop {row[0].nu.nu - row[-1].nu.nu:+.2f} over ε ≤ {row[-1].eps:g}"))
-    return rows
+    """All rows of the section (Fig. 2b, inset, Fig. 2a per threshold, S6, S8)."""
+    return nu_rows(ens, sizes) + fig2a_rows(fits, sizes) + s6_rows(s6, sizes) + s8_rows(s8,
+                                                                                         sizes)
 
 
 def make(out: Path, quick: bool) -> Section:
     """Figs. 2a, 2b, S6, S8 as PNGs in ``out`` and the paper-vs-ours rows."""
-    sizes = Sizes.quick() if quick else Sizes()
+    sizes = SIZES[mode_of(quick)]
     out = Path(out)
     ens = fig2b(sizes)
     fits = fig2a(ens, sizes)
@@ -443,7 +662,11 @@ def make(out: Path, quick: bool) -> Section:
             f"τ ∈ [10, T/10], 95 % bootstrap interval over ICs (`msd_exponent`). Steps: "
             f"turning points on samples every {sizes.dt_steps:g}, l_min = f W, fits on "
             f"l ≥ l_min (`fit_step_lengths`: power law, exponential, WRW J = 1..8; AICc "
-            f"weights). Fig. S6: first N_p of {max(sizes.s6_np)} tracks, γ = 1. "
-            f"Failed integrations: {failed}.")
+            f"weights; a best family needs w ≥ {STRONG:g} to count). Fig. S6: first N_p of "
+            f"{max(sizes.s6_np)} tracks, γ = 1; the WRW tier's uncertainty is the smallest "
+            f"set of tiers holding {TIER_MASS:.0%} of the WRW Akaike weight. The Akaike weight "
+            f"ranks models; it does not say the best one fits (goodness-of-fit column pending)."
+            + (f" Failed integrations: {failed}." if failed else " No integration failed."))
     return Section(title="Transport: MSD exponents and step lengths (Fig. 2a–b, S6, S8)",
-                   figures=names, rows=paper_rows(ens, fits, s6, s8, sizes), text=text)
+                   figures=names, rows=paper_rows(ens, fits, s6, s8, sizes), text=text,
+                   sizes=sizes)

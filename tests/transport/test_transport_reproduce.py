@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from chaosfil.reproduce import transport as T
+from chaosfil.reproduce.criteria import VERDICTS
 from chaosfil.reproduce.report import Section
 
 
@@ -26,15 +27,16 @@ def _tiny() -> T.Sizes:
 
 
 def test_make_writes_figures_and_finite_rows(tmp_path, monkeypatch):
-    monkeypatch.setattr(T.Sizes, "quick", classmethod(lambda cls: _tiny()))
+    monkeypatch.setitem(T.SIZES, "quick", _tiny())
     sec = T.make(tmp_path, quick=True)
     assert isinstance(sec, Section)
     assert len(sec.figures) == 4, f"expected 4 figures, got {sec.figures}"
     for name in sec.figures:
         f = tmp_path / name
         assert f.exists() and f.stat().st_size > 1000, f"{name} missing or empty"
-    assert sec.rows and all(r.paper and r.ours for r in sec.rows), "rows need paper and ours"
-    assert "nan" not in " ".join(r.ours for r in sec.rows).lower(), "a row shows NaN"
+    assert sec.rows and all(r.paper and r.ours_text for r in sec.rows), "rows need paper, ours"
+    assert "nan" not in " ".join(r.ours_text for r in sec.rows).lower(), "a row shows NaN"
+    assert all(r.verdict in VERDICTS for r in sec.rows)
     assert "8 random ICs" in sec.text, "sizes must be stated in the text"
 
 
