@@ -35,7 +35,7 @@ from typing import Any
 
 __all__ = ["AGREES", "DIFFERS", "INCONCLUSIVE", "VERDICTS", "Estimate", "Criterion", "Interval",
            "Threshold", "Sign", "Contains", "Ranking", "Best", "Each", "wilson", "combine",
-           "show"]
+           "show", "slope", "difference", "spread"]
 
 AGREES = "agrees"
 DIFFERS = "differs"
@@ -108,6 +108,46 @@ def wilson(k: int, n: int, z: float = 1.96) -> Estimate:
     c = (p + z * z / (2 * n)) / d
     h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
     return Estimate(p, max(0.0, c - h), min(1.0, c + h), n)
+
+
+def _se(e: Estimate) -> float:
+    """Standard error read from an interval taken as a Gaussian 95 % interval (0 if none)."""
+    lo, hi = e.interval
+    return (hi - lo) / (2 * 1.96)
+
+
+def slope(x: Sequence[float], ests: Sequence[Estimate]) -> Estimate:
+    """Least-squares slope of the estimates against ``x``, with a 95 % interval propagated
+    from their own intervals (read as independent Gaussian 95 % intervals; points without
+    an interval count as exact, so the slope of exact values has no interval)."""
+    xs = [float(v) for v in x]
+    ys = [e.value for e in ests]
+    ss = [_se(e) for e in ests]
+    xm, ym = sum(xs) / len(xs), sum(ys) / len(ys)
+    sxx = sum((a - xm) ** 2 for a in xs)
+    b = sum((a - xm) * (y - ym) for a, y in zip(xs, ys, strict=True)) / sxx
+    se = math.sqrt(sum((a - xm) ** 2 * s * s for a, s in zip(xs, ss, strict=True))) / sxx
+    return Estimate(b, b - 1.96 * se, b + 1.96 * se, len(xs), fmt=".3f")
+
+
+def difference(a: Estimate, b: Estimate) -> Estimate:
+    """``a - b`` with the two 95 % intervals combined in quadrature (independent reading)."""
+    se = math.hypot(_se(a), _se(b))
+    d = a.value - b.value
+    return Estimate(d, d - 1.96 * se, d + 1.96 * se, fmt=a.fmt)
+
+
+def spread(values: Sequence[float], q: float = 0.95, fmt: str = ".2f") -> Estimate:
+    """Median and central ``q`` range of a sample (the spread of values, not an error of the
+    median); non-finite values are dropped, ``n`` counts the finite ones."""
+    import numpy as np
+
+    v = np.asarray(values, float)
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return Estimate(float("nan"), float("nan"), float("nan"), 0, fmt)
+    lo, med, hi = np.percentile(v, [50 * (1 - q), 50, 50 * (1 + q)])
+    return Estimate(float(med), float(lo), float(hi), int(v.size), fmt)
 
 
 def show(ours: Any) -> str:

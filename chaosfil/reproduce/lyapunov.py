@@ -28,11 +28,28 @@ from chaosfil.mechanism import (
     uc_map,
     velocity_variance,
 )
-from chaosfil.reproduce.report import Row, Section
+from chaosfil.reproduce.criteria import (
+    Contains,
+    Estimate,
+    Ranking,
+    Sign,
+    Threshold,
+    slope,
+    spread,
+)
+from chaosfil.reproduce.report import Progress, Row, Section, mode_of
 from chaosfil.scene import RandomIC, Scene
 
 __all__ = ["PAPER_TABLE_S2", "paper_protocol", "ensemble", "table_s2", "fig3a", "plot_fig3a",
-           "figure_mechanism", "make", "Sizes"]
+           "mechanism_data", "figure_mechanism", "table_rows", "fig3_rows", "make", "Sizes",
+           "SIZES", "TOL_TABLE", "TOL_FIG3"]
+
+#: Integrator tolerance of Table S2 (protocol and ensembles) and of Fig. 3a / C_v.
+TOL_TABLE = 1e-10
+TOL_FIG3 = 1e-8
+#: Finite-time values needed before their central 95 % range is trusted to contain or exclude
+#: the paper's single-trajectory value (the 2.5 % tails need >= 1 value each on average).
+MIN_FINITE = 40
 
 #: Supplement, Table S2: gamma -> (J, tau, (lambda_1, lambda_2, lambda_3)); IC (0.1W, 0.1W, pi/6).
 PAPER_TABLE_S2: dict[float, tuple[int, float, tuple[float, float, float]]] = {
@@ -62,29 +79,35 @@ class Sizes:
                    cv_members=6, cv_t_end=100.0)
 
 
+#: Run sizes per mode, used by :func:`make` (the report header lists them).
+SIZES: dict[str, Sizes] = {"quick": Sizes.quick(), "full": Sizes()}
+
+
 def _paper_ic(gamma: float) -> tuple[float, float, float]:
     w = 1.0 / gamma
     return (0.1 * w, 0.1 * w, math.pi / 6)
 
 
-def paper_protocol(gamma: float, tol: float = 1e-10) -> LyapunovResult:
+def paper_protocol(gamma: float, tol: float = TOL_TABLE) -> LyapunovResult:
     """One trajectory from the paper's IC over ``T = J tau`` with the paper's ``tau``."""
     j, tau, _ = PAPER_TABLE_S2[gamma]
     sc = Scene(CellularFlow(gamma), ic=_paper_ic(gamma), t_end=j * tau, tol=tol)
     return lyapunov_spectrum(sc, ic=np.array(_paper_ic(gamma)), tau=tau)
 
 
-def ensemble(gamma: float, n: int, t_end: float, tau: float = 1.0, tol: float = 1e-10,
+def ensemble(gamma: float, n: int, t_end: float, tau: float = 1.0, tol: float = TOL_TABLE,
              seed: int = 0, **kw: Any) -> LyapunovResult:
     """Spectra of ``n`` random rigid filaments in the unit cell (``RandomIC(n, seed)``)."""
     sc = Scene(CellularFlow(gamma), ic=RandomIC(n, seed), t_end=t_end, tol=tol)
     return lyapunov_spectrum(sc, tau=tau, **kw)
 
 
-def table_s2(sizes: Sizes, tol: float = 1e-10) -> dict[float, dict[str, Any]]:
+def table_s2(sizes: Sizes, tol: float = TOL_TABLE) -> dict[float, dict[str, Any]]:
     """Per gamma: ``protocol`` (single trajectory), ``finite`` (ensemble at ``T = J tau``) and
     ``long`` (ensemble at ``sizes.t_long``) :class:`LyapunovResult`, and the paper's values."""
     out = {}
+    bar = Progress(f"lyapunov, Table S2 ({sizes.n_table} ICs, T = Jτ and {sizes.t_long:g})",
+                   len(PAPER_TABLE_S2))
     for g, (j, tau, paper) in PAPER_TABLE_S2.items():
         out[g] = {
             "paper": np.array(paper), "J": j, "tau": tau,
@@ -92,19 +115,24 @@ def table_s2(sizes: Sizes, tol: float = 1e-10) -> dict[float, dict[str, Any]]:
             "finite": ensemble(g, sizes.n_table, j * tau, tau=tau, tol=tol, n_history=1),
             "long": ensemble(g, sizes.n_table, sizes.t_long, tau=tau, tol=tol, n_history=200),
         }
+        bar.step(f"γ = {g:g}")
     return out
 
 
-def fig3a(gammas: Sequence[float], n: int, t_end: float, tau: float = 1.0, tol: float = 1e-8,
-          seed: int = 0, show_progress: bool = False) -> dict[str, np.ndarray]:
+def fig3a(gammas: Sequence[float], n: int, t_end: float, tau: float = 1.0,
+          tol: float = TOL_FIG3, seed: int = 0, show_progress: bool = False,
+          progress: Progress | None = None) -> dict[str, np.ndarray]:
     """lambda_1 vs gamma (Fig. 3a): ``k = 1`` tangent vector, no div F, per gamma an ensemble
-    of ``n`` random ICs. Returns arrays ``gamma``, ``mean``, ``stderr``, ``std``."""
+    of ``n`` random ICs. Returns arrays ``gamma``, ``mean``, ``stderr``, ``std``.
+    ``progress``: one step per gamma."""
     rows = []
     for g in gammas:
         r = ensemble(g, n, t_end, tau=tau, tol=tol, seed=seed, k=1, div=False, n_history=1,
                      show_progress=show_progress)
         e = r.exponents[:, 0]
         rows.append((g, r.mean[0], r.stderr[0], np.nanstd(e, ddof=1)))
+        if progress is not None:
+            progress.step(f"γ = {g:g}: λ1 = {r.mean[0]:.3f}")
     a = np.array(rows)
     return {"gamma": a[:, 0], "mean": a[:, 1], "stderr": a[:, 2], "std": a[:, 3]}
 
@@ -128,43 +156,99 @@ def plot_fig3a(data: dict[str, np.ndarray],
     return fig
 
 
-def _rows(table: dict[float, dict[str, Any]], sizes: Sizes) -> list[Row]:
+def table_rows(table: dict[float, dict[str, Any]], sizes: Sizes) -> list[Row]:
+    """Table S2: the paper's single-trajectory value against the central 95 % of our
+    finite-time values at the same ``T = J tau`` over random ICs (one row per exponent), and
+    the sum rule ``sum lambda = <div F>`` of the protocol runs."""
     rows = []
+    gaps = []
     for g, t in table.items():
-        fin = t["finite"].exponents[:, 0]
-        pct = 100.0 * np.mean(fin < t["paper"][0])
-        gap = t["protocol"].exponents.sum() - t["protocol"].div_mean
+        gaps.append(abs(float(t["protocol"].exponents.sum() - t["protocol"].div_mean)))
         for i in range(3):
+            fin = spread(t["finite"].exponents[:, i], fmt=".4f")
             lg = t["long"]
             rows.append(Row(
-                quantity=f"λ{i + 1}, γ = {g} (J = {t['J']}, τ = {t['tau']})",
-                paper=f"{t['paper'][i]:.5f}",
-                ours=f"{t['protocol'].exponents[i]:.5f} (protocol); {lg.mean[i]:.4f} ± "
-                     f"{lg.stderr[i]:.4f} (T = {sizes.t_long:g}, n = {sizes.n_table})",
-                note=(f"paper λ1 at the {pct:.0f}th percentile of finite-time λ1 at T = Jτ "
-                      f"(n = {sizes.n_table})" if i == 0 else
-                      f"sum − div_mean = {gap:.1e}" if i == 2 else ""),
-            ))
+                quantity=f"λ{i + 1} (U0/L), γ = {g:g}, T = Jτ = {t['J']} × {t['tau']:g}",
+                paper=f"{t['paper'][i]:.5f} (one trajectory from (0.1W, 0.1W, π/6))",
+                ours=fin, criterion=Contains(float(t["paper"][i]), min_n=MIN_FINITE, fmt=".5f"),
+                text=(f"finite-time, {fin.n} random ICs: median {fin.value:.4f}, central 95 % "
+                      f"[{fin.interval[0]:.4f}, {fin.interval[1]:.4f}]; the paper's IC: "
+                      f"{t['protocol'].exponents[i]:.5f}; long-time mean "
+                      f"{lg.mean[i]:.4f} ± {lg.stderr[i]:.4f} (T = {sizes.t_long:g})"),
+                note=("the paper's value is one finite-time trajectory: it is compared to the "
+                      "spread of finite-time values, not to the long-time mean")
+                if i == 0 else ""))
+    rows.append(Row("Σλ − ⟨div F⟩ of the three protocol runs (U0/L)",
+                    "0 (an identity of the spectrum, not a number of the paper)",
+                    Estimate(max(gaps), fmt=".1e"), Threshold(1e-8, above=False),
+                    note=f"largest of the three; integrator tolerance {TOL_TABLE:g}"))
     return rows
+
+
+def fig3_rows(data3a: dict[str, np.ndarray], mech: dict[str, np.ndarray],
+              sizes: Sizes) -> list[Row]:
+    """Fig. 3a (λ1 grows with γ) and Fig. 3b (Var(U[r]) grows, C_v falls with γ)."""
+    rows = []
+    lam = [Estimate.from_se(m, s) for m, s in zip(data3a["mean"], data3a["stderr"],
+                                                  strict=True)]
+    rows.append(Row("Fig. 3a: slope dλ1/dγ of the ensemble mean (U0/L)",
+                    "λ grows with γ (Brownian walks more chaotic than Lévy walks)",
+                    slope(data3a["gamma"], lam), Sign(positive=True),
+                    note=f"least squares over γ = {data3a['gamma'][0]:g}–"
+                         f"{data3a['gamma'][-1]:g}, {sizes.fig3a_n} ICs × T = "
+                         f"{sizes.fig3a_t:g} per γ; interval from ±2 standard errors"))
+    gs = [float(g) for g in mech["gamma"]]
+    var = {f"γ {g:g}": Estimate(float(v), fmt=".3f") for g, v in zip(gs, mech["var"],
+                                                                      strict=True)}
+    rows.append(Row("Fig. 3b: Var(U[r]) (U0²) against γ", "increases with γ", var,
+                    Ranking(tuple(reversed(list(var)))),
+                    note="exact quadrature over the unit cell and θ (no statistical error): "
+                         "the criterion asks for a strictly increasing sequence"))
+    cv = [Estimate.from_se(m, s) for m, s in zip(mech["cv"], mech["cv_se"], strict=True)]
+    rows.append(Row("Fig. 3b: slope dC_v/dγ", "C_v decreases with γ", slope(gs, cv),
+                    Sign(positive=False),
+                    note=f"{sizes.cv_members} random filaments × T = {sizes.cv_t_end:g} per γ; "
+                         "interval from ±2 standard errors over members"))
+    return rows
+
+
+def mechanism_data(gammas: Sequence[float], cv_members: int = 16, cv_t_end: float = 200.0,
+                   seed: int = 0, progress: Progress | None = None) -> dict[str, np.ndarray]:
+    """Fig. 3b numbers: ``gamma``, ``var`` (Var(U[r]), U0^2, exact quadrature), ``cv`` and
+    ``cv_se`` (C_v and its standard error over ``cv_members`` random rigid filaments sampled
+    every 0.1 up to ``cv_t_end``, tol :data:`TOL_FIG3`)."""
+    var, cv, se = [], [], []
+    for g in gammas:
+        var.append(velocity_variance(g))
+        c = end_velocity_correlation(Scene(CellularFlow(g), ic=RandomIC(cv_members, seed),
+                                           t_end=cv_t_end, tol=TOL_FIG3))
+        cv.append(float(c.mean()))
+        se.append(float(c.std(ddof=1) / math.sqrt(c.size)))
+        if progress is not None:
+            progress.step(f"γ = {g:g}")
+    return {"gamma": np.asarray(gammas, float), "var": np.array(var), "cv": np.array(cv),
+            "cv_se": np.array(se)}
 
 
 def figure_mechanism(gammas: Sequence[float] = tuple(np.round(np.arange(0.3, 1.61, 0.1), 2)),
                      map_gammas: Sequence[float] = (0.3, 0.9, 1.4),
                      cv_members: int = 16, cv_t_end: float = 200.0, theta: float = 3 * math.pi / 4,
-                     seed: int = 0) -> Any:
+                     seed: int = 0, data: dict[str, np.ndarray] | None = None) -> Any:
     """Fig. 3b–e: ``Var(U[r])`` and ``C_v`` vs gamma, and ``u_c`` maps at ``theta``.
 
     The quantities are :func:`chaosfil.mechanism.velocity_variance`,
     :func:`~chaosfil.mechanism.end_velocity_correlation` and :func:`~chaosfil.mechanism.uc_map`.
     ``C_v`` uses ``cv_members`` random rigid filaments in the unit cell (seed ``seed``)
     sampled every 0.1 up to ``cv_t_end`` (tol 1e-8); error bars are standard errors over
-    members. Returns a matplotlib ``Figure``.
+    members. ``data``: a :func:`mechanism_data` result to draw instead of computing it.
+    Returns a matplotlib ``Figure``.
     """
     import matplotlib.pyplot as plt
 
-    var = [velocity_variance(g) for g in gammas]
-    cvs = [end_velocity_correlation(Scene(CellularFlow(g), ic=RandomIC(cv_members, seed),
-                                          t_end=cv_t_end, tol=1e-8)) for g in gammas]
+    if data is None:
+        data = mechanism_data(gammas, cv_members, cv_t_end, seed)
+    gammas = [float(g) for g in data["gamma"]]
+    var = data["var"]
     fig = plt.figure(figsize=(13, 3.6), layout="constrained")
     axs = fig.subplots(1, 1 + len(map_gammas))
     ax = axs[0]
@@ -174,9 +258,7 @@ def figure_mechanism(gammas: Sequence[float] = tuple(np.round(np.arange(0.3, 1.6
     ax.set(xlabel=r"$\gamma$", ylabel=r"Var$(\mathbf{U}[\mathbf{r}])$", title="(b)")
     ax.legend(loc="upper left", fontsize=8)
     ax2 = ax.twinx()
-    ax2.errorbar(gammas, [float(c.mean()) for c in cvs],
-                 yerr=[float(c.std(ddof=1) / math.sqrt(c.size)) for c in cvs],
-                 fmt="s-", color="C3", ms=4)
+    ax2.errorbar(gammas, data["cv"], yerr=data["cv_se"], fmt="s-", color="C3", ms=4)
     ax2.set_ylabel(r"$C_v$", color="C3")
     for a, g, lab in zip(axs[1:], map_gammas, "cde", strict=False):
         m = uc_map(g, theta)
@@ -190,19 +272,31 @@ def figure_mechanism(gammas: Sequence[float] = tuple(np.round(np.arange(0.3, 1.6
 
 def make(out: Path, quick: bool) -> Section:
     """Table S2 rows (paper vs ours), ``fig3a.png`` and ``fig3b-e.png`` in ``out``."""
-    sizes = Sizes.quick() if quick else Sizes()
+    sizes = SIZES[mode_of(quick)]
     out = Path(out)
     table = table_s2(sizes)
-    fig = plot_fig3a(fig3a(sizes.fig3a_gammas, sizes.fig3a_n, sizes.fig3a_t), table)
+    data3a = fig3a(sizes.fig3a_gammas, sizes.fig3a_n, sizes.fig3a_t,
+                   progress=Progress(f"lyapunov, Fig. 3a ({sizes.fig3a_n} ICs × T = "
+                                     f"{sizes.fig3a_t:g})", len(sizes.fig3a_gammas)))
+    fig = plot_fig3a(data3a, table)
     fig.savefig(out / "fig3a.png", dpi=120)
-    fig = figure_mechanism(sizes.mech_gammas, cv_members=sizes.cv_members,
-                           cv_t_end=sizes.cv_t_end)
+    mech = mechanism_data(sizes.mech_gammas, sizes.cv_members, sizes.cv_t_end,
+                          progress=Progress("lyapunov, Fig. 3b (C_v)", len(sizes.mech_gammas)))
+    fig = figure_mechanism(sizes.mech_gammas, data=mech)
     fig.savefig(out / "fig3b-e.png", dpi=120)
+    import matplotlib.pyplot as plt
+
+    plt.close("all")
     text = ("Lyapunov spectra from heyoka variational equations with QR every τ "
-            "(chaosfil.chaos.lyapunov). 'protocol' = the paper's IC (0.1W, 0.1W, π/6), J and τ: "
-            "one finite-time trajectory, not reproducible digit for digit; the ensemble mean "
-            f"is over {sizes.n_table} random ICs in the unit cell. Fig. 3a: λ1 from "
-            f"{sizes.fig3a_n} ICs × T = {sizes.fig3a_t:g} per γ (tol 1e-8, τ = 1). Fig. 3b–e: "
-            "Var(U[r]) (exact quadrature) and C_v along trajectories; u_c maps at θ = 3π/4.")
+            f"(chaosfil.chaos.lyapunov), tol {TOL_TABLE:g}. The paper's Table S2 values are "
+            "single finite-time trajectories from (0.1W, 0.1W, π/6) over T = Jτ; chaos makes "
+            "such a number irreproducible digit for digit (trajectories separate like "
+            "e^{λ1 t}), so each is compared to the central 95 % of our finite-time values at "
+            f"the same T over {sizes.n_table} random ICs in the unit cell. Fig. 3a: λ1 from "
+            f"{sizes.fig3a_n} ICs × T = {sizes.fig3a_t:g} per γ (tol {TOL_FIG3:g}, τ = 1). "
+            "Fig. 3b–e: Var(U[r]) (exact quadrature) and C_v along trajectories; u_c maps at "
+            "θ = 3π/4.")
     return Section(title="Lyapunov spectra and mechanism (Table S2, Fig. 3)",
-                   figures=["fig3a.png", "fig3b-e.png"], rows=_rows(table, sizes), text=text)
+                   figures=["fig3a.png", "fig3b-e.png"],
+                   rows=table_rows(table, sizes) + fig3_rows(data3a, mech, sizes), text=text,
+                   sizes=sizes)

@@ -12,6 +12,7 @@ lattice points at ``gamma = 0.7`` with the power-law MLE.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -21,18 +22,35 @@ import xarray as xr
 from chaosfil.chaos.poincare import poincare_section
 from chaosfil.chaos.sticking import PowerLawFit, ccdf, fit_sticking, sticking_times
 from chaosfil.flows import CellularFlow
-from chaosfil.reproduce.report import Row, Section
+from chaosfil.reproduce.criteria import Estimate, Ranking, Sign, Threshold
+from chaosfil.reproduce.report import Progress, Row, Section, mode_of
 from chaosfil.scene import RandomIC, Scene
 
-__all__ = ["make", "compute", "plot_s3", "plot_s4", "SIZES", "empty_fraction"]
+__all__ = ["make", "compute", "plot_s3", "plot_s4", "Sizes", "SIZES", "TOL", "empty_fraction",
+           "island_estimate", "power_vs_exponential", "mean_visit", "section_rows"]
 
 GAMMAS = (0.7, 1.0, 1.4)
+#: Integrator tolerance of the sections (heyoka; crossings found by event detection).
+TOL = 1e-10
 
-#: (members, t_end in L/U0) per mode. Full: 40 trajectories of 2e4 (the paper's run length).
-SIZES = {"quick": (6, 1500.0), "full": (40, 2.0e4)}
+
+@dataclass(frozen=True)
+class Sizes:
+    """Members (random ICs in the unit cell) and their duration ``t_end`` (L/U0) per gamma;
+    ``min_tail``: fewest visits in a sticking-time tail to fit it."""
+
+    members: int
+    t_end: float
+    min_tail: int = 30
+    seed: int = 7
 
 
-def empty_fraction(ds: xr.Dataset, points_per_bin: float = 20.0) -> float:
+#: Run sizes per mode. Full: 40 trajectories of 2e4 (the paper's run length).
+SIZES: dict[str, Sizes] = {"quick": Sizes(6, 1500.0), "full": Sizes(40, 2.0e4)}
+
+
+def empty_fraction(ds: xr.Dataset, points_per_bin: float = 20.0,
+                   bins: int | None = None) -> float:
     """Fraction of the fundamental cell the section never visits.
 
     The cell ``[-1, 1)^2`` (units of W) is cut into ``b x b`` bins with
@@ -40,30 +58,78 @@ def empty_fraction(ds: xr.Dataset, points_per_bin: float = 20.0) -> float:
     would leave a bin empty with probability ``exp(-points_per_bin)`` (~2e-9); the returned
     fraction of empty bins therefore measures regions the chaotic sea does not enter (regular
     islands, or places where theta never equals the section angle), not sampling noise.
+    ``bins`` fixes ``b`` instead (to compare subsets of one section at the same resolution).
     """
     n = ds.sizes["crossing"]
-    b = max(2, int(math.sqrt(n / points_per_bin)))
+    b = bins if bins is not None else max(2, int(math.sqrt(n / points_per_bin)))
     h, _, _ = np.histogram2d(ds.x_cell.values, ds.y_cell.values, bins=b,
                              range=[[-1, 1], [-1, 1]])
     return float(np.mean(h == 0))
 
 
-def compute(quick: bool = True, seed: int = 7) -> dict[str, Any]:
-    """Sections for each gamma and the sticking times at gamma = 0.7 (Figs. S3, S4)."""
-    n, t_end = SIZES["quick" if quick else "full"]
+def island_estimate(ds: xr.Dataset, points_per_bin: float = 20.0) -> Estimate:
+    """:func:`empty_fraction` of the whole section ``± |f_even - f_odd|``, the difference of
+    its two halves (even and odd members on the same bins; each half has
+    ``points_per_bin / 2`` expected points per bin), about two standard errors of the whole if
+    the members are independent; ``n`` the number of crossings."""
+    n = ds.sizes["crossing"]
+    b = max(2, int(math.sqrt(n / points_per_bin)))
+    full = empty_fraction(ds, bins=b)
+    m = ds.member.values
+    halves = [empty_fraction(ds.isel(crossing=np.flatnonzero(m % 2 == k)), bins=b)
+              for k in (0, 1) if np.any(m % 2 == k)]
+    d = abs(halves[0] - halves[1]) if len(halves) == 2 else float("nan")
+    return Estimate(full, full - d, full + d, n, fmt=".3f")
+
+
+def power_vs_exponential(durations: np.ndarray, t_min: float) -> Estimate:
+    """Vuong's normalised log-likelihood ratio, power law against exponential, on the tail
+    ``t >= t_min`` (both fitted there by maximum likelihood): the mean per-visit
+    log-likelihood ratio with its 95 % interval (``mean ± 1.96 sd / sqrt(n)``); positive
+    favours the power law (Clauset, Shalizi & Newman 2009, Sec. 5)."""
+    t = np.asarray(durations, float)
+    t = t[t >= t_min]
+    n = t.size
+    if n < 2:
+        return Estimate(float("nan"), n=n)
+    beta = n / np.sum(np.log(t / t_min))
+    lp = np.log(beta / t_min) - (beta + 1) * np.log(t / t_min)
+    rate = 1.0 / max(np.mean(t - t_min), 1e-300)
+    le = np.log(rate) - rate * (t - t_min)
+    r = lp - le
+    m, s = float(np.mean(r)), float(np.std(r, ddof=1))
+    h = 1.96 * s / math.sqrt(n)
+    return Estimate(m, m - h, m + h, n)
+
+
+def mean_visit(durations: np.ndarray) -> Estimate:
+    """Mean sticking time per visit (L/U0) ± 2 standard errors, ``n`` visits."""
+    d = np.asarray(durations, float)
+    if d.size < 2:
+        return Estimate(float(d.mean()) if d.size else float("nan"), n=d.size)
+    return Estimate.from_se(float(d.mean()), float(d.std(ddof=1) / math.sqrt(d.size)), d.size)
+
+
+def compute(quick: bool = True, seed: int | None = None) -> dict[str, Any]:
+    """Sections for each gamma and the sticking times (Figs. S3, S4) at ``SIZES``."""
+    sz = SIZES[mode_of(quick)]
+    seed = sz.seed if seed is None else seed
     sections = {}
+    bar = Progress(f"poincare ({sz.members} ICs × T = {sz.t_end:g})", len(GAMMAS))
     for g in GAMMAS:
-        sc = Scene(CellularFlow(g), ic=RandomIC(n, seed=seed), t_end=t_end, tol=1e-10,
+        sc = Scene(CellularFlow(g), ic=RandomIC(sz.members, seed=seed), t_end=sz.t_end, tol=TOL,
                    observe=("poincare",))
         sections[g] = poincare_section(sc)
+        bar.step(f"γ = {g:g}: {sections[g].sizes['crossing']} crossings")
     st = {g: sticking_times(sections[g]) for g in GAMMAS}
     fits: dict[float, PowerLawFit | None] = {}
     for g in GAMMAS:
         try:
-            fits[g] = fit_sticking(st[g], min_tail=30)
+            fits[g] = fit_sticking(st[g], min_tail=sz.min_tail)
         except ValueError:
             fits[g] = None
-    return {"sections": sections, "sticking": st, "fits": fits, "n": n, "t_end": t_end}
+    return {"sections": sections, "sticking": st, "fits": fits, "n": sz.members,
+            "t_end": sz.t_end, "sizes": sz}
 
 
 def plot_s3(sections: dict[float, xr.Dataset], path: Path | None = None) -> Any:
@@ -114,37 +180,65 @@ def plot_s4(st: xr.Dataset, fit: PowerLawFit | None, path: Path | None = None) -
     return fig
 
 
+def section_rows(res: dict[str, Any]) -> list[Row]:
+    """Rows from a :func:`compute` result: islands, sticking tail, sticking 0.7 vs 1.4, and
+    the accuracy of the section."""
+    rows = []
+    holes = {f"γ {g:g}": island_estimate(res["sections"][g]) for g in GAMMAS}
+    rows.append(Row("unvisited fraction of the fundamental cell in the section",
+                    "regular islands at γ = 0.7; none at 1.4", holes,
+                    Ranking(("γ 0.7", "γ 1.4")),
+                    text="; ".join(f"{k}: {v}" for k, v in holes.items()),
+                    note="bins with ≥ 20 expected points per bin; interval: ± the difference "
+                         "between the two halves of the members (same bins); also counts "
+                         "places θ never reaches π/4, so it is not 0 without islands"))
+    f = res["fits"][0.7]
+    d07 = res["sticking"][0.7].duration.values
+    if f is not None:
+        lr = power_vs_exponential(d07, f.t_min)
+        rows.append(Row("sticking-time CCDF tail at γ = 0.7: power law vs exponential",
+                        "approximately a power law (no exponent given)", lr, Sign(True),
+                        text=f"mean log-likelihood ratio per visit {lr} (t ≥ {f.t_min:.3g}, "
+                             f"{lr.n} visits); power-law β = {f.beta:.2f} ± {f.stderr:.2f}, "
+                             f"KS distance {f.ks:.3f}",
+                        note="Vuong's test: > 0 favours the power law; longest visit "
+                             f"{d07.max():.0f} L/U0"))
+    else:
+        rows.append(Row("sticking-time CCDF tail at γ = 0.7: power law vs exponential",
+                        "approximately a power law (no exponent given)",
+                        Estimate(float("nan"), n=d07.size), Sign(True),
+                        text=f"{d07.size} visits: too few to fit a tail "
+                             f"(needs {res['sizes'].min_tail})"))
+    mv = {f"γ {g:g}": mean_visit(res["sticking"][g].duration.values) for g in (0.7, 1.4)}
+    rows.append(Row("mean time per visit to the [-0.1, 0.1]² W boxes (L/U0)",
+                    "sticking at γ = 0.7; no sticking regions at 1.4", mv,
+                    Ranking(("γ 0.7", "γ 1.4")),
+                    text="; ".join(f"{k}: {v} ({v.n} visits)" for k, v in mv.items()),
+                    note="section visits (consecutive crossings inside a box, n + m even); "
+                         "interval ± 2 standard errors"))
+    raw = max(float(ds.attrs["max_root_deviation"]) for ds in res["sections"].values())
+    bad = sum(int(ds.attrs["inconsistent"]) for ds in res["sections"].values())
+    dev = max(float(ds.attrs["max_section_deviation"]) for ds in res["sections"].values())
+    tol = 10 * TOL
+    rows.append(Row("section accuracy: heyoka's event root, max |θ − π/4| mod π",
+                    "— (accuracy check, not a number of the paper)",
+                    Estimate(raw, fmt=".1e"), Threshold(tol, above=False),
+                    note=f"integrator tol {TOL:g}; after projection {dev:.1e}"
+                         + (f"; {bad} inconsistent crossing sequences (lost or doubled "
+                            "crossings)" if bad else "")))
+    return rows
+
+
 def make(out: Path, quick: bool) -> Section:
-    """Figs. S3/S4 into ``out`` and the rows: islands, sticking-time exponent."""
+    """Figs. S3/S4 into ``out`` and the rows: islands, sticking-time tail."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     res = compute(quick)
     plot_s3(res["sections"], out / "fig_s3_poincare.png")
     plot_s4(res["sticking"][0.7], res["fits"][0.7], out / "fig_s4_sticking.png")
-    rows = []
-    holes = {g: empty_fraction(res["sections"][g]) for g in GAMMAS}
-    rows.append(Row("islands (unvisited fraction of the cell in the section)",
-                    "islands at 0.7; none at 1.4",
-                    ", ".join(f"{g}: {holes[g]:.3f}" for g in GAMMAS),
-                    "bins with >= 20 expected points; also counts places theta never hits pi/4"))
-    for g in GAMMAS:
-        f = res["fits"][g]
-        d = res["sticking"][g].duration.values
-        ours = (f"beta = {f.beta:.2f} +- {f.stderr:.2f} (t >= {f.t_min:.3g}, n = {f.n_tail})"
-                if f is not None else "too few visits to fit")
-        rows.append(Row(f"sticking-time CCDF tail, gamma = {g}",
-                        "approximately a power law at 0.7 (no exponent given)" if g == 0.7
-                        else "no sticking regions at 1.4" if g == 1.4 else "-",
-                        ours + (f"; longest {d.max():.0f}" if d.size else ""),
-                        "section visits to [-0.1, 0.1]^2 W boxes, n+m even"))
-    dev = max(float(ds.attrs["max_section_deviation"]) for ds in res["sections"].values())
-    raw = max(float(ds.attrs["max_root_deviation"]) for ds in res["sections"].values())
-    bad = sum(int(ds.attrs["inconsistent"]) for ds in res["sections"].values())
-    rows.append(Row("section accuracy |theta - pi/4| mod pi", "-",
-                    f"{dev:.1e} (heyoka root before projection: {raw:.1e})",
-                    f"{bad} inconsistent crossing sequences (lost/doubled crossings)"))
     text = (f"{res['n']} trajectories of {res['t_end']:g} L/U0 per gamma, random initial "
-            "states in the unit cell, heyoka tol 1e-10; crossings by events, mapped to "
+            f"states in the unit cell, heyoka tol {TOL:g}; crossings by events, mapped to "
             "[-W, W)^2 in units of W.")
     return Section("Poincaré sections and sticking times (Figs. S3, S4)",
-                   ["fig_s3_poincare.png", "fig_s4_sticking.png"], rows, text)
+                   ["fig_s3_poincare.png", "fig_s4_sticking.png"], section_rows(res), text,
+                   sizes=res["sizes"])

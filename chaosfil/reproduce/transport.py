@@ -24,7 +24,6 @@ several thresholds ``l_min = f W`` (:attr:`Sizes.factors`) and say which reprodu
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
@@ -43,6 +42,8 @@ from chaosfil.reproduce.criteria import (
     Ranking,
     Sign,
     Threshold,
+    difference,
+    slope,
 )
 from chaosfil.reproduce.report import GOF_PENDING, Progress, Row, Section, mode_of
 from chaosfil.rigid import nodes_for
@@ -436,31 +437,6 @@ def _est(nu: Any, n: int | None = None) -> Estimate:
     return Estimate(float(nu.nu), float(nu.ci[0]), float(nu.ci[1]), n)
 
 
-def _se(e: Estimate) -> float:
-    """Standard error from a 95 % interval (Gaussian reading)."""
-    lo, hi = e.interval
-    return (hi - lo) / (2 * 1.96)
-
-
-def _slope(x: Sequence[float], ests: Sequence[Estimate]) -> Estimate:
-    """Least-squares slope of the estimates against ``x`` with a 95 % interval propagated
-    from their own (independent, Gaussian-read) intervals."""
-    x = np.asarray(x, float)
-    y = np.array([e.value for e in ests])
-    s = np.array([_se(e) for e in ests])
-    dx = x - x.mean()
-    slope = float(np.sum(dx * (y - y.mean())) / np.sum(dx * dx))
-    se = float(np.sqrt(np.sum(dx * dx * s * s)) / np.sum(dx * dx))
-    return Estimate(slope, slope - 1.96 * se, slope + 1.96 * se, len(x))
-
-
-def _diff(a: Estimate, b: Estimate) -> Estimate:
-    """``a - b`` with the 95 % intervals combined in quadrature (independent reading)."""
-    se = math.hypot(_se(a), _se(b))
-    d = a.value - b.value
-    return Estimate(d, d - 1.96 * se, d + 1.96 * se)
-
-
 def tier_set(fit: StepLengthFit, mass: float = TIER_MASS) -> Estimate:
     """Best WRW tier ``J`` and the smallest set of tiers holding ``mass`` of the WRW tiers'
     Akaike weight (renormalised among them): ``Estimate(J_best, min J, max J)``."""
@@ -526,7 +502,7 @@ def nu_rows(ens: dict[float, Ensemble], sizes: Sizes) -> list[Row]:
         rows.append(Row(f"Fig. 2b: ν for γ > {GAMMA_C:g}", "Brownian walks, ν ≈ 1", above, crit,
                         note=note))
     if len(main) >= 3:
-        sl = _slope(main, [est[g] for g in main])
+        sl = slope(main, [est[g] for g in main])
         rows.append(Row("Fig. 2b: slope dν/dγ over the main grid", "ν decreases as γ increases",
                         sl, Sign(positive=False),
                         note=f"least squares over γ = {main[0]:g}–{main[-1]:g} (inset "
@@ -620,7 +596,7 @@ def s8_rows(s8: dict[float, list[Ensemble]], sizes: Sizes) -> list[Row]:
     i0 = list(sizes.s8_eps).index(0.0)
     for e in sorted({eps[0], eps[-1]}):
         j = list(sizes.s8_eps).index(e)
-        ours = {f"γ {g:g}": _diff(_est(s8[g][i0].nu), _est(s8[g][j].nu)) for g in fast + slow}
+        ours = {f"γ {g:g}": difference(_est(s8[g][i0].nu), _est(s8[g][j].nu)) for g in fast + slow}
         rows.append(Row(f"Fig. S8: drop ν(0) − ν(ε) at ε = {e:g}",
                         f"ν falls fast with ε at γ = {', '.join(map(str, S8_FAST))}, slowly at "
                         f"{', '.join(map(str, S8_SLOW))}", ours,
