@@ -21,6 +21,7 @@ Units: lengths in ``L`` internally, plotted in units of the vortex side ``W = 1/
 
 from __future__ import annotations
 
+import math
 import time
 import warnings
 from collections import Counter
@@ -36,12 +37,14 @@ from chaosfil.classify import classify
 from chaosfil.flexible import Flexible, simulate
 from chaosfil.flows import CellularFlow
 from chaosfil.plots import cell_grid, figure, save
-from chaosfil.reproduce.report import Row, Section
+from chaosfil.reproduce.criteria import Estimate, Ranking, Threshold, wilson
+from chaosfil.reproduce.report import Progress, Row, Section, mode_of
 from chaosfil.reproduce.video_cases import VIDEO_CASES, VideoCase, run_video_cases
 from chaosfil.transport import MSDExponent, msd_exponent
 
-__all__ = ["Sizes", "QUICK", "FULL", "S2A", "S7_CASES", "VideoResult", "run_videos",
-           "plot_videos", "run_s2a", "buckling_events", "plot_s2a", "run_s7",
+__all__ = ["Sizes", "QUICK", "FULL", "SIZES", "S2A", "S7_CASES", "VideoResult", "run_videos",
+           "plot_videos", "video_rows", "s2a_scan_starts", "run_s2a", "buckling_events",
+           "plot_s2a", "s2a_rows", "s7_rows", "run_s7",
            "direction_fractions", "plot_s7", "make"]
 
 
@@ -63,7 +66,9 @@ class Sizes:
     shape_t_end
         End of that rerun.
     s2a_t_end
-        Duration of the Fig. S2a run.
+        Duration of the Fig. S2a scan and run.
+    s2a_scan
+        Number of random starts scanned for Fig. S2a (:func:`run_s2a`).
     s7_members, s7_t_end, s7_times
         Filaments per ``(gamma, eta)`` of Fig. S7, duration, and the three snapshot times.
     seed
@@ -81,6 +86,7 @@ class Sizes:
     s7_members: int
     s7_t_end: float
     s7_times: tuple[float, float, float]
+    s2a_scan: int = 32
     seed: int = 0
 
 
@@ -94,11 +100,14 @@ FULL = Sizes(n=101, video_t_end=2e4, video_members=16, video_dt_sample=0.5,
              video_window=(10.0, 2000.0), shape_span=12.0, shape_t_end=300.0, s2a_t_end=80.0,
              s7_members=200, s7_t_end=1000.0, s7_times=(0.1, 100.0, 1000.0))
 
-#: Fig. S2a: gamma, eta and the straight start ``(x_c, y_c, theta_c)`` (units L, rad). The
-#: start, next to the separatrix y = 0, was picked from a scan of 32 random starts within
-#: 0.06 W of it (t = 300, n = 51; 24 of them crossed vortices) as the one crossing most often
-#: by t = 80: 7 vortex changes, 8 vortices visited, at n = 51 and at n = 101 alike.
-S2A: dict[str, Any] = {"gamma": 0.3, "eta": 1000.0, "ic": (0.718, 0.073, 2.414)}
+#: Run sizes per mode, used by :func:`make` (the report header lists them).
+SIZES: dict[str, Sizes] = {"quick": QUICK, "full": FULL}
+
+#: Fig. S2a: gamma, eta, and the band of the scan: straight starts with CoM uniform in
+#: ``x in [0, W]``, ``|y| <= band W`` (next to the separatrix y = 0) and angle uniform in
+#: ``[0, pi)``. :func:`run_s2a` runs ``Sizes.s2a_scan`` of them to ``Sizes.s2a_t_end`` and
+#: draws the one with the most vortex changes (ties: the first drawn).
+S2A: dict[str, Any] = {"gamma": 0.3, "eta": 1000.0, "band": 0.06}
 
 #: Fig. S7: (gamma, eta, colour of the paper's figure).
 S7_CASES: tuple[tuple[float, float, str], ...] = (
@@ -280,40 +289,92 @@ def _cmap() -> Any:
     return matplotlib.colormaps["viridis"]
 
 
+#: Video case -> the ``chaosfil.classify`` state the paper names, and its MSD exponent.
+_VIDEO_STATE = {"trapped": ("trapped", "no long-range transport"),
+                "ballistic_x": ("ballistic", "ν ≈ 2"),
+                "ballistic_diagonal": ("ballistic", "ν ≈ 2"),
+                "levy": ("levy", "1 < ν < 2"), "brownian": ("brownian", "ν ≈ 1")}
+#: The paper's track length for the states of Fig. 5a.
+PAPER_T = 2e4
+
+
 def video_rows(results: Sequence[VideoResult], sizes: Sizes) -> list[Row]:
-    """Paper's state vs ours, one row per case."""
+    """Per case: the fraction of tracks ``classify`` puts in the paper's state (95 % Wilson
+    interval above 1/2 agrees); for the two ballistic cases, the direction of travel."""
     rows = []
+    by = {r.case.name: r for r in results}
+    overlap = ""
+    if "levy" in by and "brownian" in by:
+        a, b = by["levy"].nu.ci, by["brownian"].nu.ci
+        if a[0] <= b[1] and b[0] <= a[1]:
+            overlap = (f"the Lévy (γ {by['levy'].case.gamma:g}) and Brownian (γ "
+                       f"{by['brownian'].case.gamma:g}) cases are not separated: their ν "
+                       "intervals overlap"
+                       + (f" (tracks of T = {sizes.video_t_end:g}; the paper's {PAPER_T:g})"
+                          if sizes.video_t_end < PAPER_T else ""))
     for r in results:
         c = r.case
-        lo, hi = r.nu.ci
-        counts = ", ".join(f"{v}/{len(r.states.member)} {s}"
-                           for s, v in r.state_counts.most_common())
-        note = [f"{len(r.tracks.member)} tracks of T = {sizes.video_t_end:g}, n = {sizes.n}; "
-                f"MSD window {sizes.video_window[0]:g}–{sizes.video_window[1]:g}"]
-        if c.name in ("levy", "brownian") and sizes.video_t_end < 2e4:
-            note.append("Lévy vs Brownian is not separated at this track length (paper: 2e4); "
-                        "both read as super-diffusive here")
-        st = _status_note(r.tracks)
-        if st:
-            note.append(st)
-        paper_nu = {"trapped": "no long-range transport", "ballistic": "nu ≈ 2",
-                    "levy": "1 < nu < 2", "brownian": "nu ≈ 1"}
-        key = "ballistic" if c.name.startswith("ballistic") else c.name
-        rows.append(Row(f"Video {c.video}: gamma {c.gamma:g}, eta {c.eta:g}",
-                        f"{c.state} ({paper_nu[key]})",
-                        f"nu = {r.nu.nu:.2f} [{lo:.2f}, {hi:.2f}]; classify: {counts}",
-                        "; ".join(note)))
+        state, paper_nu = _VIDEO_STATE[c.name]
+        st = [str(v) for v in r.states.state.values]
+        share = wilson(sum(v == state for v in st), len(st))
+        counts = ", ".join(f"{v}/{len(st)} {k}" for k, v in r.state_counts.most_common())
+        note = [f"{len(st)} tracks of T = {sizes.video_t_end:g}, n = {sizes.n}; MSD window "
+                f"{sizes.video_window[0]:g}–{sizes.video_window[1]:g}"]
+        if overlap and c.name in ("levy", "brownian"):
+            note.append(overlap)
+        stn = _status_note(r.tracks)
+        if stn:
+            note.append(stn)
+        rows.append(Row(f"Video {c.video} (γ {c.gamma:g}, η {c.eta:g}): fraction of tracks "
+                        f"classified {state}", f"{c.state} ({paper_nu})", share, Threshold(0.5),
+                        text=f"{share} ({counts}); ensemble ν = {r.nu.nu:.2f} "
+                             f"[{r.nu.ci[0]:.2f}, {r.nu.ci[1]:.2f}]",
+                        note="; ".join(note)))
+        if c.name.startswith("ballistic"):
+            d = direction_fractions(r.tracks, c.gamma, float(r.tracks.time.values[-1]))
+            diag = wilson(int(round(d["diagonal"] * d["moved"])) if d["moved"] else 0,
+                          d["moved"])
+            along = c.name == "ballistic_diagonal"
+            rows.append(Row(f"Video {c.video}: fraction of displacements within π/8 of a "
+                            "diagonal", "along a diagonal" if along else "along x (an axis)",
+                            diag, Threshold(0.5, above=along),
+                            text=f"{diag} ({d['moved']} of {len(st)} tracks moved ≥ "
+                                 f"{S7_MIN_DISPLACEMENT:g} W)",
+                            note="displacement from the start to the end of the track"))
     return rows
 
 
 # ---------------------------------------------------------------------------------- Fig. S2a
 
 
+def s2a_scan_starts(sizes: Sizes) -> np.ndarray:
+    """The ``(s2a_scan, 3)`` straight starts ``(x_c, y_c, theta_c)`` (L, rad) of the Fig. S2a
+    scan (:data:`S2A`; ``numpy.random.default_rng(seed)``)."""
+    W, m = 1.0 / S2A["gamma"], sizes.s2a_scan
+    rng = np.random.default_rng(sizes.seed)
+    return np.column_stack([rng.uniform(0, W, m), rng.uniform(-S2A["band"] * W,
+                                                               S2A["band"] * W, m),
+                            rng.uniform(0, np.pi, m)])
+
+
 def run_s2a(sizes: Sizes) -> xr.Dataset:
-    """The Fig. S2a filament (:data:`S2A`) with shapes, sampled every 0.5 ``L/U0``."""
+    """The Fig. S2a filament with shapes, sampled every 0.5 ``L/U0``, chosen by a scan.
+
+    The :func:`s2a_scan_starts` are run to ``s2a_t_end``; the start with the most vortex
+    changes (ties: the first) is run again with ``keep_shapes``. ``attrs``: ``scan_crossings``
+    (vortex changes of every scanned start), ``chosen`` (its index) and ``ic``.
+    """
     flow = CellularFlow(S2A["gamma"])
-    return _quiet_simulate(flow, Flexible(S2A["eta"], n=sizes.n), [S2A["ic"]], sizes.s2a_t_end, 0.5,
-                           keep_shapes=True)
+    fil = Flexible(S2A["eta"], n=sizes.n)
+    ic = s2a_scan_starts(sizes)
+    scan = _quiet_simulate(flow, fil, ic, sizes.s2a_t_end, 0.5)
+    W = flow.W
+    changes = np.array([_crossings(scan.x.values[i] / W, scan.y.values[i] / W)
+                        for i in range(ic.shape[0])])
+    k = int(np.argmax(changes))
+    ds = _quiet_simulate(flow, fil, ic[k:k + 1], sizes.s2a_t_end, 0.5, keep_shapes=True)
+    ds.attrs.update(scan_crossings=changes, chosen=k, ic=ic[k])
+    return ds
 
 
 def buckling_events(ds: xr.Dataset, gamma: float = S2A["gamma"],
@@ -350,7 +411,8 @@ def buckling_events(ds: xr.Dataset, gamma: float = S2A["gamma"],
 
 def _crossings(x: np.ndarray, y: np.ndarray) -> int:
     """Number of vortex changes of a track given in units of W."""
-    cx, cy = np.floor(x), np.floor(y)
+    ok = np.isfinite(x) & np.isfinite(y)
+    cx, cy = np.floor(x[ok]), np.floor(y[ok])
     return int(np.count_nonzero((np.diff(cx) != 0) | (np.diff(cy) != 0)))
 
 
@@ -403,22 +465,56 @@ def plot_s2a(ds: xr.Dataset, events: dict[str, np.ndarray], path: Path,
     return save(fig, path)
 
 
+#: Mean distance (units W) of a point uniform in a vortex cell from its nearest corner (the
+#: stagnation points): ``(sqrt(2) + asinh(1)) / 6``.
+UNIFORM_DISTANCE = (math.sqrt(2) + math.asinh(1.0)) / 6
+
+
+def _median_ci(v: np.ndarray, n_boot: int = 2000, seed: int = 0, fmt: str = ".2f") -> Estimate:
+    """Median with a 95 % bootstrap percentile interval (``n`` values)."""
+    v = np.asarray(v, float)
+    if v.size < 2:
+        return Estimate(float(np.median(v)) if v.size else float("nan"), n=v.size, fmt=fmt)
+    rng = np.random.default_rng(seed)
+    meds = np.median(rng.choice(v, size=(n_boot, v.size)), axis=1)
+    lo, hi = np.percentile(meds, [2.5, 97.5])
+    return Estimate(float(np.median(v)), float(lo), float(hi), v.size, fmt)
+
+
 def s2a_rows(ds: xr.Dataset, events: dict[str, np.ndarray], sizes: Sizes) -> list[Row]:
-    """Buckling near stagnation points and vortex crossings of the Fig. S2a run."""
+    """Vortex crossings of the scanned starts and buckling near the stagnation points of the
+    drawn run (Fig. S2a)."""
     W = 1.0 / S2A["gamma"]
     x, y = ds.x.values[0] / W, ds.y.values[0] / W
-    d = events["distance"]
-    note = f"n = {sizes.n}, T = {sizes.s2a_t_end:g}; " + (_status_note(ds) or "status ok")
+    scan = np.asarray(ds.attrs["scan_crossings"])
+    cross = wilson(int(np.count_nonzero(scan > 0)), scan.size)
+    mine = _crossings(x, y)
+    note = [f"n = {sizes.n}, T = {sizes.s2a_t_end:g}; drawn: start {int(ds.attrs['chosen'])} "
+            f"of the scan (the most vortex changes, {int(scan.max())}; {mine} in the rerun with "
+            f"shapes, {len(set(zip(np.floor(x), np.floor(y), strict=True)))} vortices "
+            "visited)"]
+    if mine != int(scan.max()):
+        note.append("the rerun with shapes does not repeat the scanned track")
+    stn = _status_note(ds)
+    if stn:
+        note.append(stn)
+    pk = _median_ci(events["distance"])
+    mean = float(events["mean_distance"])
+    ours = {"at buckling peaks (median)": pk, "over the track (mean)": Estimate(mean)}
     return [
-        Row("vortex crossings (gamma 0.3, eta 1000)", "crosses vortices (Fig. S2a)",
-            f"{_crossings(x, y)} vortex changes in T = {sizes.s2a_t_end:g}, "
-            f"{len(set(zip(np.floor(x), np.floor(y), strict=True)))} vortices visited", note),
-        Row("buckling near stagnation points", "buckles when approaching stagnation points",
-            f"{d.size} peaks of max_s abs(theta_s) > 1/L; CoM within {np.median(d):.2f} W (median) "
-            f"of a stagnation point at the peaks vs {float(events['mean_distance']):.2f} W on "
-            f"average over the track",
-            f"largest curvature {events['curvature'].max():.1f}/L; uniform positions in a cell "
-            "average 0.38 W"),
+        Row(f"Fig. S2a (γ {S2A['gamma']:g}, η {S2A['eta']:g}): fraction of starts within "
+            f"{S2A['band']:g} W of a separatrix that change vortex by t = {sizes.s2a_t_end:g}",
+            "crosses vortices", cross, Threshold(0.0),
+            text=f"{cross} ({int(np.count_nonzero(scan > 0))} of {scan.size}; vortex changes "
+                 f"per start: median {np.median(scan):.0f}, max {scan.max()})",
+            note="; ".join(note)),
+        Row("Fig. S2a: CoM distance from the nearest stagnation point (W)",
+            "buckles when approaching stagnation points", ours,
+            Ranking(("over the track (mean)", "at buckling peaks (median)")),
+            text=f"{pk.n} peaks of max_s |θ_s| > 1/L: median {pk}; track mean {mean:.2f}",
+            note=f"uniform positions in a cell average {UNIFORM_DISTANCE:.3f} W; largest "
+                 f"curvature {events['curvature'].max():.1f}/L; 95 % bootstrap interval of the "
+                 "median"),
     ]
 
 
@@ -496,32 +592,45 @@ def plot_s7(runs: Sequence[xr.Dataset], sizes: Sizes, path: Path) -> str:
     return save(fig, path)
 
 
+def _displacements(ds: xr.Dataset, gamma: float, t: float) -> np.ndarray:
+    i = int(np.argmin(np.abs(ds.time.values - t)))
+    W = 1.0 / gamma
+    r = np.hypot(ds.x.values[:, i] - ds.x.values[:, 0], ds.y.values[:, i] - ds.y.values[:, 0])
+    r = r / W
+    return r[np.isfinite(r)]
+
+
 def s7_rows(runs: Sequence[xr.Dataset], sizes: Sizes) -> list[Row]:
-    """Diagonal vs axis transport per ``gamma`` (each ``eta`` apart) and the dispersal fronts."""
+    """Fig. S7: direction of transport per (γ, η) (diagonals for γ > 1, axes for γ <= 1), and
+    larger η ahead (median displacement) at each γ."""
     t = sizes.s7_times[-1]
-    fr = [direction_fractions(ds, g, t) for ds, (g, _, _) in zip(runs, S7_CASES, strict=True)]
     rows = []
-    for long in (True, False):
-        idx = [k for k, (g, _, _) in enumerate(S7_CASES) if (g > 1) == long]
-        per = "; ".join(f"eta {S7_CASES[k][1]:g}: {fr[k]['diagonal']:.2f} diagonal / "
-                        f"{1 - fr[k]['diagonal']:.2f} axis ({fr[k]['moved']} of "
-                        f"{sizes.s7_members})" for k in idx)
-        rows.append(Row(f"fraction of displacements within pi/8 of a diagonal vs an axis, "
-                        f"gamma {'1.1 (> 1)' if long else '1 (<= 1)'}, t = {t:g}",
-                        "diagonals" if long else "±x and ±y axes",
-                        per,
-                        f"counted: filaments displaced >= {S7_MIN_DISPLACEMENT:g} W from the "
-                        "start (the rest are trapped or still meandering); 0.5 = no preferred "
-                        "direction. Where eta 10 is near 0.5 it is still meandering (paper: the "
-                        "meandering time falls as eta grows)"))
-    med = ", ".join(f"({g:g}, {eta:g}): {f['median']:.1f} W"
-                    for f, (g, eta, _) in zip(fr, S7_CASES, strict=True))
-    stat = "; ".join(f"({g:g}, {eta:g}) {_status_note(ds)}"
-                     for ds, (g, eta, _) in zip(runs, S7_CASES, strict=True) if _status_note(ds))
-    rows.append(Row(f"median displacement at t = {t:g}, (gamma, eta)",
-                    "larger eta occupies the dispersal fronts (shorter meandering time)", med,
-                    f"{sizes.s7_members} filaments each, n = {sizes.n}, T = {sizes.s7_t_end:g}"
-                    + (f"; {stat}" if stat else "")))
+    med = {}
+    for ds, (g, eta, _) in zip(runs, S7_CASES, strict=True):
+        f = direction_fractions(ds, g, t)
+        k = int(round(f["diagonal"] * f["moved"])) if f["moved"] else 0
+        diag = wilson(k, f["moved"])
+        long = g > 1
+        med[(g, eta)] = _median_ci(_displacements(ds, g, t), fmt=".1f")
+        note = [f"counted: filaments displaced ≥ {S7_MIN_DISPLACEMENT:g} W from the start "
+                f"({f['moved']} of {ds.sizes['member']})"]
+        stn = _status_note(ds)
+        if stn:
+            note.append(stn)
+        rows.append(Row(f"Fig. S7 (γ {g:g}, η {eta:g}): fraction of displacements within π/8 "
+                        f"of a diagonal at t = {t:g}",
+                        "along diagonals (γ > 1)" if long else "along ±x and ±y (γ ≤ 1)", diag,
+                        Threshold(0.5, above=long), note="; ".join(note)))
+    for g in sorted({c[0] for c in S7_CASES}):
+        etas = sorted(e for gg, e, _ in S7_CASES if gg == g)
+        if len(etas) < 2:
+            continue
+        ours = {f"η {e:g}": med[(g, e)] for e in reversed(etas)}
+        rows.append(Row(f"Fig. S7 (γ {g:g}): median displacement at t = {t:g} (W)",
+                        "larger η occupies the dispersal fronts (shorter meandering time)",
+                        ours, Ranking(tuple(ours)),
+                        note=f"{sizes.s7_members} filaments each, n = {sizes.n}; 95 % bootstrap "
+                             "interval of the median"))
     return rows
 
 
@@ -536,26 +645,30 @@ def make(out: Path, quick: bool) -> Section:
     out
         Output folder (PNG files are written there).
     quick
-        :data:`QUICK` sizes (< 90 s) or :data:`FULL` (the paper's grid and lengths; about
-        1 h of CPU, see ``docs/flexible.md``).
+        ``SIZES["quick"]`` (< 90 s) or ``SIZES["full"]`` (the paper's grid and lengths;
+        about 1 h of CPU, see ``docs/flexible.md``).
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    sizes = QUICK if quick else FULL
+    sizes = SIZES[mode_of(quick)]
     clock = _Clock()
+    bar = Progress(f"flexible (n = {sizes.n})", 3)
     videos = run_videos(sizes)
     figs = [plot_videos(videos, sizes, out / "flexible_videos.png")]
     rows = video_rows(videos, sizes)
     clock.lap("videos")
+    bar.step(f"Videos 1–5: {sizes.video_members} tracks × T = {sizes.video_t_end:g} per case")
     s2a = run_s2a(sizes)
     ev = buckling_events(s2a)
     figs.append(plot_s2a(s2a, ev, out / "flexible_figS2a.png"))
     rows += s2a_rows(s2a, ev, sizes)
     clock.lap("Fig. S2a")
+    bar.step(f"Fig. S2a: scan of {sizes.s2a_scan} starts, T = {sizes.s2a_t_end:g}")
     s7 = run_s7(sizes)
     figs.append(plot_s7(s7, sizes, out / "flexible_figS7.png"))
     rows += s7_rows(s7, sizes)
     clock.lap("Fig. S7")
+    bar.step(f"Fig. S7: {sizes.s7_members} filaments × T = {sizes.s7_t_end:g} per case")
     text = (
         "Flexible filaments (supplement Videos 1–5, Fig. S2a, Fig. S7; `chaosfil.flexible`). "
         f"Grid n = {sizes.n} (ds = {1 / (sizes.n - 1):.3g}; paper 0.01). Video cases: "
@@ -564,12 +677,15 @@ def make(out: Path, quick: bool) -> Section:
         "of member 0 over the streamlines (dark to light = time, green = CoM). The MSD exponent "
         "is the ensemble fit over the stated window with a 95 % bootstrap interval over tracks; "
         "the state counts are `chaosfil.classify` per track over the same window. Fig. S2a: "
-        "numbered shapes (time order) at the strongest buckling events and evenly between, over "
+        f"{sizes.s2a_scan} straight starts with the CoM uniform in x ∈ [0, W], |y| ≤ "
+        f"{S2A['band']:g} W (next to the separatrix y = 0) and the angle uniform are run to "
+        f"t = {sizes.s2a_t_end:g}; the one with the most vortex changes is drawn: numbered "
+        "shapes (time order) at the strongest buckling events and evenly between, over "
         "the streamlines; green = CoM path. Fig. S7: CoM positions of the four (gamma, eta) "
         f"ensembles ({sizes.s7_members} each) at t = "
         f"{', '.join(f'{t:g}' for t in sizes.s7_times)}; grey lines = axes and diagonals. "
         f"Timings (CPU / wall, CPU counts both worker threads; the first part includes "
-        f"numba compilation, 3-5 s per flow structure unless its kernels are already in the "
-        f"disk cache): {clock}."
+        f"numba compilation unless the kernels are already in the disk cache): {clock}."
     )
-    return Section("Flexible filaments: Videos 1–5, Fig. S2a, Fig. S7", figs, rows, text)
+    return Section("Flexible filaments: Videos 1–5, Fig. S2a, Fig. S7", figs, rows, text,
+                   sizes=sizes)

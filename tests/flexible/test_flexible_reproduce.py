@@ -13,12 +13,13 @@ import pytest
 import xarray as xr
 
 from chaosfil.reproduce import flexible as F
+from chaosfil.reproduce.criteria import VERDICTS
 from chaosfil.reproduce.video_cases import VIDEO_CASES
 
 #: Tiny sizes: coarse grid, two filaments, short tracks (times in L/U0).
 TINY = F.Sizes(n=41, video_t_end=100.0, video_members=2, video_dt_sample=0.5,
                video_window=(2.0, 20.0), shape_span=5.0, shape_t_end=20.0, s2a_t_end=20.0,
-               s7_members=4, s7_t_end=20.0, s7_times=(0.1, 10.0, 20.0))
+               s7_members=4, s7_t_end=20.0, s7_times=(0.1, 10.0, 20.0), s2a_scan=4)
 
 
 @pytest.fixture(scope="module")
@@ -80,11 +81,12 @@ def test_direction_fractions():
 
 def test_make_writes_figures_and_rows(tmp_path: Path, monkeypatch):
     """``make`` at tiny size writes its three PNGs and one row per quantity."""
-    monkeypatch.setattr(F, "QUICK", dataclasses.replace(TINY))
+    monkeypatch.setitem(F.SIZES, "quick", dataclasses.replace(TINY))
     sec = F.make(tmp_path, quick=True)
     assert sec.figures == ["flexible_videos.png", "flexible_figS2a.png", "flexible_figS7.png"]
     for name in sec.figures:
         assert (tmp_path / name).stat().st_size > 10_000
-    assert len(sec.rows) == len(VIDEO_CASES) + 2 + 3
-    assert all("|" not in f"{r.quantity}{r.paper}{r.ours}{r.note}" for r in sec.rows)
-    assert "Lévy vs Brownian is not separated" in sec.rows[3].note
+    # videos (+1 direction row per ballistic case), S2a (2), S7 (4 directions + 2 fronts)
+    assert len(sec.rows) == len(VIDEO_CASES) + 2 + 2 + 4 + 2
+    assert all(r.verdict in VERDICTS for r in sec.rows)
+    assert sec.sizes == TINY
