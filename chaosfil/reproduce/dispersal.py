@@ -105,10 +105,11 @@ def sector_mass(ds: xr.Dataset, r_min: float = R_MIN,
     """Mass of the last snapshot in the diagonal, axis and in-between sectors beyond ``r_min``
     (W), relative to an isotropic PDF with the same radial profile (= 1).
 
-    The isotropic reference of a bin is the mean count of the far bins in its ring (rings one
-    bin wide), so the square grid's uneven share of bins per sector does not bias the
-    ratios. Intervals: ±1.96 binomial standard errors of each sector's count among the
-    ``n_far`` filaments beyond ``r_min`` (the reference taken as exact); ``n`` = ``n_far``.
+    The isotropic reference of a bin is the radial profile of the far bins (mean count per
+    bin in rings one bin wide, interpolated at the bin's radius), so the square grid's uneven
+    share of bins per sector does not bias the ratios. Intervals: ±1.96 binomial standard
+    errors of each sector's count among the ``n_far`` filaments beyond ``r_min`` (the
+    reference taken as exact); ``n`` = ``n_far``.
     """
     c = ds["counts"].isel(time=-1).values.astype(float)
     X, Y = np.meshgrid(ds["x"].values, ds["y"].values, indexing="ij")
@@ -118,7 +119,12 @@ def sector_mass(ds: xr.Dataset, r_min: float = R_MIN,
     ring = np.floor(r / width).astype(int)
     sums = np.bincount(ring[far], weights=c[far])
     cnt = np.bincount(ring[far])
-    iso = np.where(far, (sums / np.maximum(cnt, 1))[np.minimum(ring, sums.size - 1)], 0.0)
+    rr = np.bincount(ring[far], weights=r[far])
+    used = cnt > 0
+    # radial profile: mean count per bin of each ring, at the ring's mean radius; each bin's
+    # isotropic reference interpolates it at the bin's own radius (a ring-constant reference
+    # would favour the axis bins, which sit at the inner edge of their rings)
+    iso = np.where(far, np.interp(r, rr[used] / cnt[used], sums[used] / cnt[used]), 0.0)
     phi = np.degrees(np.arctan2(Y, X)) % 90.0
     sel = {"diagonals": far & (np.abs(phi - 45.0) <= half_width),
            "axes": far & ((phi <= half_width) | (phi >= 90.0 - half_width))}
