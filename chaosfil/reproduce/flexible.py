@@ -189,7 +189,8 @@ class VideoResult:
         return Counter(str(s) for s in self.states.state.values)
 
 
-def run_videos(sizes: Sizes, cases: Sequence[VideoCase] = VIDEO_CASES) -> list[VideoResult]:
+def run_videos(sizes: Sizes, cases: Sequence[VideoCase] = VIDEO_CASES,
+               progress: Progress | None = None) -> list[VideoResult]:
     """Run the video cases at ``sizes`` and fit / classify their tracks.
 
     Parameters
@@ -198,6 +199,8 @@ def run_videos(sizes: Sizes, cases: Sequence[VideoCase] = VIDEO_CASES) -> list[V
         Run sizes (``video_*``, ``shape_t_end``, ``n``, ``seed``).
     cases
         Which cases (default all five of :data:`chaosfil.reproduce.video_cases.VIDEO_CASES`).
+    progress
+        One step per case run, if given.
 
     Returns
     -------
@@ -208,7 +211,8 @@ def run_videos(sizes: Sizes, cases: Sequence[VideoCase] = VIDEO_CASES) -> list[V
         warnings.simplefilter("ignore", UserWarning)  # trapped filaments adapt dt
         res = run_video_cases(t_end=sizes.video_t_end, members=sizes.video_members, n=sizes.n,
                               dt_sample=sizes.video_dt_sample, seed=sizes.seed,
-                              cases=tuple(cases))
+                              cases=tuple(cases),
+                              progress=None if progress is None else progress.step)
     out = []
     for case in cases:
         ds = res[case.name]
@@ -521,7 +525,7 @@ def s2a_rows(ds: xr.Dataset, events: dict[str, np.ndarray], sizes: Sizes) -> lis
 # ----------------------------------------------------------------------------------- Fig. S7
 
 
-def run_s7(sizes: Sizes) -> list[xr.Dataset]:
+def run_s7(sizes: Sizes, progress: Progress | None = None) -> list[xr.Dataset]:
     """One ensemble per :data:`S7_CASES`: random straight starts in ``[-W/2, W/2]^2``.
 
     Orientations are uniform in ``[0, pi)``; ``numpy.random.default_rng(seed + k)`` for the
@@ -535,6 +539,9 @@ def run_s7(sizes: Sizes) -> list[xr.Dataset]:
         ds = _quiet_simulate(CellularFlow(g), Flexible(eta, n=sizes.n), ic, sizes.s7_t_end, 0.1)
         ds.attrs.update(gamma=g, eta=eta)
         out.append(ds)
+        if progress is not None:
+            progress.step(f"Fig. S7 (γ {g:g}, η {eta:g}): {m} filaments × T = "
+                          f"{sizes.s7_t_end:g}")
     return out
 
 
@@ -652,23 +659,21 @@ def make(out: Path, quick: bool) -> Section:
     out.mkdir(parents=True, exist_ok=True)
     sizes = SIZES[mode_of(quick)]
     clock = _Clock()
-    bar = Progress(f"flexible (n = {sizes.n})", 3)
-    videos = run_videos(sizes)
+    bar = Progress(f"flexible (n = {sizes.n})", len(VIDEO_CASES) + 1 + len(S7_CASES))
+    videos = run_videos(sizes, progress=bar)
     figs = [plot_videos(videos, sizes, out / "flexible_videos.png")]
     rows = video_rows(videos, sizes)
     clock.lap("videos")
-    bar.step(f"Videos 1–5: {sizes.video_members} tracks × T = {sizes.video_t_end:g} per case")
     s2a = run_s2a(sizes)
     ev = buckling_events(s2a)
     figs.append(plot_s2a(s2a, ev, out / "flexible_figS2a.png"))
     rows += s2a_rows(s2a, ev, sizes)
     clock.lap("Fig. S2a")
     bar.step(f"Fig. S2a: scan of {sizes.s2a_scan} starts, T = {sizes.s2a_t_end:g}")
-    s7 = run_s7(sizes)
+    s7 = run_s7(sizes, progress=bar)
     figs.append(plot_s7(s7, sizes, out / "flexible_figS7.png"))
     rows += s7_rows(s7, sizes)
     clock.lap("Fig. S7")
-    bar.step(f"Fig. S7: {sizes.s7_members} filaments × T = {sizes.s7_t_end:g} per case")
     text = (
         "Flexible filaments (supplement Videos 1–5, Fig. S2a, Fig. S7; `chaosfil.flexible`). "
         f"Grid n = {sizes.n} (ds = {1 / (sizes.n - 1):.3g}; paper 0.01). Video cases: "

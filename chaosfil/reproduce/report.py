@@ -135,8 +135,9 @@ def render(sections: Sequence[Section], quick: bool) -> str:
             "that is compared), ours with its uncertainty, the criterion, and the verdict the "
             "criterion computes from them: **agrees**, **differs**, or **inconclusive at this "
             "size** (our interval straddles the criterion's boundary, or the sample is below "
-            "the criterion's stated minimum). Verdicts hold at the sizes run; a quick-mode "
-            "verdict is a smoke test, the full mode settles what it can.", ""]
+            "the criterion's stated minimum). Verdicts hold at the sizes run, listed below."
+            + (" Quick mode runs reduced sizes: its verdicts are a smoke test of the pipeline; "
+               "`--full` settles what its sizes can." if quick else ""), ""]
     counts = {v: sum(r.verdict == v for s in sections for r in s.rows) for v in VERDICTS}
     out += ["Verdicts: " + ", ".join(f"{n} {v}" for v, n in counts.items()) + ".", ""]
     out += ["| section | agrees | differs | inconclusive | time (s) |", "|---|---|---|---|---|"]

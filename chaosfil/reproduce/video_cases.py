@@ -14,6 +14,7 @@ re-exports it, deprecated); the solver is :func:`chaosfil.flexible.simulate`.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -47,7 +48,8 @@ VIDEO_CASES = (
 
 def run_video_cases(t_end: float = 300.0, members: int = 4, n: int = 51,
                     dt_sample: float = 0.5, seed: int = 0,
-                    cases: tuple[VideoCase, ...] = VIDEO_CASES) -> dict[str, xr.Dataset]:
+                    cases: tuple[VideoCase, ...] = VIDEO_CASES,
+                    progress: Callable[[str], None] | None = None) -> dict[str, xr.Dataset]:
     """Run each case and return ``{name: Dataset}`` of CoM tracks.
 
     Parameters
@@ -61,6 +63,8 @@ def run_video_cases(t_end: float = 300.0, members: int = 4, n: int = 51,
         Grid points per filament (51: ``ds = 0.02``, twice the paper's, for speed).
     seed, cases
         Generator seed; which cases to run.
+    progress
+        Called with the case name after each case (e.g. a progress line).
 
     Returns
     -------
@@ -84,4 +88,6 @@ def run_video_cases(t_end: float = 300.0, members: int = 4, n: int = 51,
         ds.attrs.update(case=case.name, state=case.state, gamma=case.gamma, video=case.video,
                         msd_exponent=nu)
         out[case.name] = ds
+        if progress is not None:
+            progress(case.name)
     return out
