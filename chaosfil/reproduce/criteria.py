@@ -214,7 +214,7 @@ class Interval(Criterion):
     def describe(self) -> str:
         lo = _num(self.lo, self.fmt)
         hi = _num(self.hi, self.fmt)
-        return f"interval inside ({lo}, {hi})" + self._size_text()
+        return f"in ({lo}, {hi}), whole interval" + self._size_text()
 
 
 @dataclass(frozen=True)
@@ -240,7 +240,7 @@ class Threshold(Criterion):
         return INCONCLUSIVE
 
     def describe(self) -> str:
-        return (f"interval {'above' if self.above else 'below'} {_num(self.value, self.fmt)}"
+        return (f"{'>' if self.above else '<'} {_num(self.value, self.fmt)}, whole interval"
                 + self._size_text())
 
 
@@ -255,7 +255,7 @@ class Sign(Criterion):
         return Threshold(0.0, self.positive, min_n=self.min_n).verdict(ours)
 
     def describe(self) -> str:
-        return f"interval {'> 0' if self.positive else '< 0'}" + self._size_text()
+        return f"{'> 0' if self.positive else '< 0'}, whole interval" + self._size_text()
 
 
 @dataclass(frozen=True)
