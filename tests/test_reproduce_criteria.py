@@ -100,7 +100,8 @@ def test_each_and_combine():
     assert c.verdict({"x": E(1.2, 1.4), "y": E(1.5, 1.6)}) == AGREES
     ours = {"x": E(1.2, 1.4), "y": E(2.5, 2.6), "z": E(1.9, 2.1)}
     assert c.verdict(ours) == DIFFERS
-    assert "differs: y" in c.explain(ours) and "z" in c.explain(ours)
+    assert c.explain(ours) == "differs at y; open at z"
+    assert c.explain({"x": E(2.5, 2.6), "y": E(2.7, 2.8)}) == ""  # all the same: nothing to add
     assert c.verdict({"x": E(1.2, 1.4), "z": E(1.9, 2.1)}) == INCONCLUSIVE
     assert combine([]) == INCONCLUSIVE
     assert set(VERDICTS) == {AGREES, DIFFERS, INCONCLUSIVE}

@@ -200,6 +200,7 @@ class Interval(Criterion):
     hi: float
     fmt: str = "g"
     min_n: int | None = None
+    label: str = ""
 
     def verdict(self, ours: Estimate) -> str:
         if self._too_small(ours):
@@ -212,6 +213,8 @@ class Interval(Criterion):
         return INCONCLUSIVE
 
     def describe(self) -> str:
+        if self.label:
+            return self.label + self._size_text()
         lo = _num(self.lo, self.fmt)
         hi = _num(self.hi, self.fmt)
         return f"in ({lo}, {hi}), whole interval" + self._size_text()
@@ -374,11 +377,12 @@ class Each(Criterion):
         return combine([self.criterion.verdict(v) for v in ours.values()])
 
     def explain(self, ours: Mapping[Any, Any]) -> str:
-        by = {}
+        by: dict[str, list[str]] = {}
         for k, v in ours.items():
             by.setdefault(self.criterion.verdict(v), []).append(str(k))
-        parts = [f"{name}: {self.label}{', '.join(by[name])}" for name in (DIFFERS, INCONCLUSIVE)
-                 if name in by]
+        parts = [f"{word} at {self.label}{', '.join(by[name])}"
+                 for name, word in ((DIFFERS, "differs"), (INCONCLUSIVE, "open"))
+                 if name in by and len(by) > 1]
         return "; ".join(parts)
 
     def describe(self) -> str:

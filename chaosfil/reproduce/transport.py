@@ -563,7 +563,9 @@ def s6_rows(s6: dict[tuple[int, float], StepLengthFit], sizes: Sizes) -> list[Ro
                         "fit better")
         rows.append(Row(f"Fig. S6: best WRW tier J, N_p = {k}, T_max = {t:g}, "
                         f"l_min = {sizes.s6_factor:g} W", paper, tiers[(k, t)],
-                        Interval(lo - 0.5, hi + 0.5, fmt=".1f"),
+                        Interval(lo - 0.5, hi + 0.5,
+                                 label=f"{TIER_MASS:.0%} tier set within J = "
+                                       + (f"{lo}" if lo == hi else f"{lo}–{hi}")),
                         text=f"J = {tiers[(k, t)].value:.0f}, {TIER_MASS:.0%} set of tiers "
                              f"{tiers[(k, t)].interval[0]:.0f}–{tiers[(k, t)].interval[1]:.0f}",
                         note="; ".join(note), gof=_gof(fit)))
