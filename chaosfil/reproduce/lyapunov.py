@@ -159,6 +159,15 @@ def plot_fig3a(data: dict[str, np.ndarray],
     return fig
 
 
+def _percentile_note(values: np.ndarray, paper: float) -> str:
+    """Where the paper's value falls among our finite-time values (a percentile)."""
+    v = np.asarray(values, float)
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return "no finite-time value"
+    return f"the paper's value is at the {100.0 * np.mean(v < paper):.0f}th percentile of ours"
+
+
 def table_rows(table: dict[float, dict[str, Any]], sizes: Sizes) -> list[Row]:
     """Table S2: the paper's single-trajectory value against the central 95 % of our
     finite-time values at the same ``T = J tau`` over random ICs (one row per exponent), and
@@ -178,9 +187,7 @@ def table_rows(table: dict[float, dict[str, Any]], sizes: Sizes) -> list[Row]:
                       f"[{fin.interval[0]:.4f}, {fin.interval[1]:.4f}]; the paper's IC: "
                       f"{t['protocol'].exponents[i]:.5f}; long-time mean "
                       f"{lg.mean[i]:.4f} ± {lg.stderr[i]:.4f} (T = {sizes.t_long:g})"),
-                note=("the paper's value is one finite-time trajectory: it is compared to the "
-                      "spread of finite-time values, not to the long-time mean")
-                if i == 0 else ""))
+                note=_percentile_note(t["finite"].exponents[:, i], float(t["paper"][i]))))
     rows.append(Row("Σλ − ⟨div F⟩ of the three protocol runs (U0/L)",
                     "0 (an identity of the spectrum, not a number of the paper)",
                     Estimate(max(gaps), fmt=".1e"), Threshold(1e-8, above=False),
