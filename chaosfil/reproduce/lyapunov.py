@@ -102,14 +102,15 @@ def ensemble(gamma: float, n: int, t_end: float, tau: float = 1.0, tol: float = 
     return lyapunov_spectrum(sc, tau=tau, **kw)
 
 
-def table_s2(sizes: Sizes, tol: float = TOL_TABLE,
-             show_progress: bool = False) -> dict[float, dict[str, Any]]:
+def table_s2(sizes: Sizes, tol: float = TOL_TABLE, show_progress: bool = False,
+             progress: bool = False) -> dict[float, dict[str, Any]]:
     """Per gamma: ``protocol`` (single trajectory), ``finite`` (ensemble at ``T = J tau``) and
     ``long`` (ensemble at ``sizes.t_long``) :class:`LyapunovResult`, and the paper's values.
-    A progress line per gamma; ``show_progress``: also a bar over the long ensemble."""
+    ``progress``: a line on stderr per gamma; ``show_progress``: a bar over the long
+    ensemble."""
     out = {}
     bar = Progress(f"lyapunov, Table S2 ({sizes.n_table} ICs, T = Jτ and {sizes.t_long:g})",
-                   len(PAPER_TABLE_S2))
+                   len(PAPER_TABLE_S2), show=progress)
     for g, (j, tau, paper) in PAPER_TABLE_S2.items():
         out[g] = {
             "paper": np.array(paper), "J": j, "tau": tau,
@@ -284,7 +285,7 @@ def make(out: Path, quick: bool) -> Section:
     """Table S2 rows (paper vs ours), ``fig3a.png`` and ``fig3b-e.png`` in ``out``."""
     sizes = SIZES[mode_of(quick)]
     out = Path(out)
-    table = table_s2(sizes, show_progress=not quick)
+    table = table_s2(sizes, show_progress=not quick, progress=True)
     data3a = fig3a(sizes.fig3a_gammas, sizes.fig3a_n, sizes.fig3a_t, show_progress=not quick,
                    progress=Progress(f"lyapunov, Fig. 3a ({sizes.fig3a_n} ICs × T = "
                                      f"{sizes.fig3a_t:g})", len(sizes.fig3a_gammas)))

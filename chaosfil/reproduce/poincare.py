@@ -110,12 +110,14 @@ def mean_visit(durations: np.ndarray) -> Estimate:
     return Estimate.from_se(float(d.mean()), float(d.std(ddof=1) / math.sqrt(d.size)), d.size)
 
 
-def compute(quick: bool = True, seed: int | None = None) -> dict[str, Any]:
-    """Sections for each gamma and the sticking times (Figs. S3, S4) at ``SIZES``."""
+def compute(quick: bool = True, seed: int | None = None,
+            progress: bool = False) -> dict[str, Any]:
+    """Sections for each gamma and the sticking times (Figs. S3, S4) at ``SIZES``;
+    ``progress``: a line on stderr per gamma."""
     sz = SIZES[mode_of(quick)]
     seed = sz.seed if seed is None else seed
     sections = {}
-    bar = Progress(f"poincare ({sz.members} ICs × T = {sz.t_end:g})", len(GAMMAS))
+    bar = Progress(f"poincare ({sz.members} ICs × T = {sz.t_end:g})", len(GAMMAS), show=progress)
     for g in GAMMAS:
         sc = Scene(CellularFlow(g), ic=RandomIC(sz.members, seed=seed), t_end=sz.t_end, tol=TOL,
                    observe=("poincare",))
@@ -233,7 +235,7 @@ def make(out: Path, quick: bool) -> Section:
     """Figs. S3/S4 into ``out`` and the rows: islands, sticking-time tail."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    res = compute(quick)
+    res = compute(quick, progress=True)
     plot_s3(res["sections"], out / "fig_s3_poincare.png")
     plot_s4(res["sticking"][0.7], res["fits"][0.7], out / "fig_s4_sticking.png")
     text = (f"{res['n']} trajectories of {res['t_end']:g} L/U0 per gamma, random initial "

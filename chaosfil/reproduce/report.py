@@ -170,12 +170,13 @@ class Progress:
 
     ``Progress("transport", total)``; ``step(label)`` after each unit of work prints
     ``[chaosfil reproduce] transport 3/40 label (12.3 s; elapsed 45 s, ~560 s left)``.
-    The estimate of the time left assumes the remaining units cost the mean so far.
+    The estimate of the time left assumes the remaining units cost the mean so far;
+    ``show=False`` keeps it silent (library calls outside the report).
     """
 
-    def __init__(self, name: str, total: int, stream: Any = None) -> None:
+    def __init__(self, name: str, total: int, stream: Any = None, show: bool = True) -> None:
         self.name, self.total, self.done = name, max(int(total), 1), 0
-        self.stream = stream
+        self.stream, self.show = stream, show
         self._t0 = self._last = time.perf_counter()
 
     def step(self, label: str = "") -> None:
@@ -184,6 +185,8 @@ class Progress:
         now = time.perf_counter()
         lap, elapsed = now - self._last, now - self._t0
         self._last = now
+        if not self.show:
+            return
         left = elapsed / self.done * (self.total - self.done)
         eta = f", ~{left:.0f} s left" if self.done < self.total and math.isfinite(left) else ""
         print(f"[chaosfil reproduce] {self.name} {self.done}/{self.total} {label} "

@@ -262,12 +262,14 @@ def fit_steps(ens: Ensemble, factor: float, n: int | None = None,
 
 
 # --------------------------------------------------------------------------- figures
-def fig2b(sizes: Sizes, tol: float = TOL, seed: int = 0) -> dict[float, Ensemble]:
+def fig2b(sizes: Sizes, tol: float = TOL, seed: int = 0,
+          progress: bool = False) -> dict[float, Ensemble]:
     """One :class:`Ensemble` per gamma of ``sizes.gammas`` and ``sizes.inset``; the gammas
-    of Fig. 2a are sampled every ``dt_steps`` and keep their step lengths."""
+    of Fig. 2a are sampled every ``dt_steps`` and keep their step lengths. ``progress``: a
+    line on stderr per ensemble."""
     out = {}
     gammas = sorted(set(sizes.gammas) | set(sizes.inset))
-    bar = Progress("transport, Fig. 2b (ensembles)", len(gammas))
+    bar = Progress("transport, Fig. 2b (ensembles)", len(gammas), show=progress)
     for g in gammas:
         steps = g in sizes.step_gammas
         out[g] = simulate(g, sizes.n, sizes.t_end, tol=tol, seed=seed,
@@ -283,14 +285,15 @@ def fig2a(ensembles: dict[float, Ensemble],
     return {(g, f): fit_steps(ensembles[g], f) for g in sizes.step_gammas for f in sizes.factors}
 
 
-def figs6(sizes: Sizes, tol: float = TOL, seed: int = 0,
-          gamma: float = 1.0) -> dict[tuple[int, float], StepLengthFit]:
+def figs6(sizes: Sizes, tol: float = TOL, seed: int = 0, gamma: float = 1.0,
+          progress: bool = False) -> dict[tuple[int, float], StepLengthFit]:
     """Fig. S6: ``(N_p, T_max)`` -> fit, for the first ``N_p`` members at ``s6_t`` and for the
-    largest ``N_p`` at ``s6_tmax``, from one run of ``max(s6_np)`` tracks to ``s6_tmax``."""
+    largest ``N_p`` at ``s6_tmax``, from one run of ``max(s6_np)`` tracks to ``s6_tmax``.
+    ``progress``: a line on stderr per chunk of members."""
     n = max(sizes.s6_np)
     size = _chunk_size(int(round(sizes.s6_tmax / sizes.dt_steps)) + 1)
     bar = Progress(f"transport, Fig. S6 ({n} tracks × T = {sizes.s6_tmax:g}, chunks)",
-                   -(-n // size))
+                   -(-n // size), show=progress)
     ens = simulate(gamma, n, sizes.s6_tmax, tol=tol, seed=seed, dt_sample=sizes.dt_steps,
                    dt_msd=None, factors=(sizes.s6_factor,),
                    step_times=(sizes.s6_t, sizes.s6_tmax), chunk=size, progress=bar)
@@ -300,15 +303,15 @@ def figs6(sizes: Sizes, tol: float = TOL, seed: int = 0,
 
 
 def figs8(sizes: Sizes, base: dict[float, Ensemble] | None = None, tol: float = TOL,
-          seed: int = 0) -> dict[float, list[Ensemble]]:
+          seed: int = 0, progress: bool = False) -> dict[float, list[Ensemble]]:
     """Fig. S8: per gamma, one :class:`Ensemble` per ``eps`` (perturbed flow by Gauss–Legendre
     quadrature with one node count for the whole sweep). ``eps = 0`` is taken from ``base``
-    (Fig. 2b) when it has the same sizes."""
+    (Fig. 2b) when it has the same sizes. ``progress``: a line on stderr per point."""
     n_nodes = max(nodes_for(CellularFlow(g, eps=e), tol) for g in sizes.s8_gammas
                   for e in sizes.s8_eps if e != 0.0)
     out: dict[float, list[Ensemble]] = {}
     bar = Progress(f"transport, Fig. S8 ({sizes.s8_n} tracks × T = {sizes.s8_t:g} per point)",
-                   len(sizes.s8_gammas) * len(sizes.s8_eps))
+                   len(sizes.s8_gammas) * len(sizes.s8_eps), show=progress)
     for g in sizes.s8_gammas:
         row = []
         for e in sizes.s8_eps:
@@ -622,10 +625,10 @@ def make(out: Path, quick: bool) -> Section:
     """Figs. 2a, 2b, S6, S8 as PNGs in ``out`` and the paper-vs-ours rows."""
     sizes = SIZES[mode_of(quick)]
     out = Path(out)
-    ens = fig2b(sizes)
+    ens = fig2b(sizes, progress=True)
     fits = fig2a(ens, sizes)
-    s6 = figs6(sizes)
-    s8 = figs8(sizes, base=ens)
+    s6 = figs6(sizes, progress=True)
+    s8 = figs8(sizes, base=ens, progress=True)
     names = [save(plot_fig2b(ens, sizes), out / "fig2b_nu.png"),
              save(plot_fig2a(fits, sizes), out / "fig2a_steps.png"),
              save(plot_figs6(s6), out / "figS6_statistics.png"),
