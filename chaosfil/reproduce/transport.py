@@ -645,9 +645,11 @@ def make(out: Path, quick: bool) -> Section:
             f"l ≥ l_min (`fit_step_lengths`: power law, exponential, WRW J = 1..8; AICc "
             f"weights; a best family needs w ≥ {STRONG:g} to count). Fig. S6: first N_p of "
             f"{max(sizes.s6_np)} tracks, γ = 1; the WRW tier's uncertainty is the smallest "
-            f"set of tiers holding {TIER_MASS:.0%} of the WRW Akaike weight. The Akaike weight "
-            f"ranks models; it does not say the best one fits (goodness-of-fit column pending)."
+            f"set of tiers holding {TIER_MASS:.0%} of the WRW Akaike weight."
             + (f" Failed integrations: {failed}." if failed else " No integration failed."))
+    rows = paper_rows(ens, fits, s6, s8, sizes)
+    if any(r.gof == GOF_PENDING for r in rows):
+        text += (" The Akaike weight ranks models; it does not say the best one fits: the "
+                 "goodness-of-fit column is not computed yet.")
     return Section(title="Transport: MSD exponents and step lengths (Fig. 2a–b, S6, S8)",
-                   figures=names, rows=paper_rows(ens, fits, s6, s8, sizes), text=text,
-                   sizes=sizes)
+                   figures=names, rows=rows, text=text, sizes=sizes)
