@@ -363,6 +363,9 @@ def _draw_fit(ax: Any, fit: StepLengthFit, title: str) -> None:
         if fam:
             line.set_color(_COLOURS[fam])
     ax.legend(fontsize=6)
+    from matplotlib.ticker import NullFormatter
+
+    ax.xaxis.set_minor_formatter(NullFormatter())  # minor log labels overlap on short ranges
     ax.set_ylim(0.3 / fit.n, 1.5)
     ax.set_xlabel("step length l (L)")
     ax.set_title(title, fontsize=8)
