@@ -511,3 +511,22 @@ def test_render_lists_verdicts_sizes_and_a_gof_column():
 @pytest.mark.parametrize("module", [T, L, P, D, TR, PD, F])
 def test_every_module_has_both_sizes(module):
     assert set(module.SIZES) == {"quick", "full"}
+
+
+def test_s6_rows_without_any_wrw_tier_are_inconclusive():
+    s = _sizes()
+    no_wrw = SimpleNamespace(best="power_law", best_candidate="power_law",
+                             weights={"power_law": 1.0, "exponential": 0.0},
+                             family_weights={"power_law": 1.0, "exponential": 0.0}, n=100,
+                             degenerate=())
+    rows = T.s6_rows({(50, 2e4): no_wrw, (400, 1e5): no_wrw}, s)
+    assert rows and all(r.verdict == INCONCLUSIVE for r in rows)
+
+
+def test_sector_mass_without_far_filaments_is_inconclusive():
+    rng = np.random.default_rng(6)
+    ds = _dispersal([_gauss(1000, 1.0, rng)] * 2, 1.4)  # nobody beyond R_MIN
+    m = D.sector_mass(ds)
+    assert all(not e.finite for e in m.values())
+    row = D.dispersal_rows({1.4: ds, 0.7: ds}, _fit_ds(), 1000)[0]
+    assert row.verdict == INCONCLUSIVE

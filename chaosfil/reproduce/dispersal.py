@@ -117,6 +117,9 @@ def sector_mass(ds: xr.Dataset, r_min: float = R_MIN,
     far = r > r_min
     width = float(ds["x_edges"].values[1] - ds["x_edges"].values[0])
     ring = np.floor(r / width).astype(int)
+    if not np.any(c[far] > 0):
+        nan = Estimate(float("nan"), n=0)
+        return {"diagonals": nan, "axes": nan, "between": nan}
     sums = np.bincount(ring[far], weights=c[far])
     cnt = np.bincount(ring[far])
     rr = np.bincount(ring[far], weights=r[far])

@@ -448,7 +448,7 @@ def tier_set(fit: StepLengthFit, mass: float = TIER_MASS) -> Estimate:
     Akaike weight (renormalised among them): ``Estimate(J_best, min J, max J)``."""
     w = {int(k.split("J")[1]): v for k, v in fit.weights.items() if k.startswith("wrw_J")}
     if not w or sum(w.values()) <= 0:
-        return Estimate(float("nan"), fmt="d")
+        return Estimate(float("nan"), fmt=".0f")
     tot = sum(w.values())
     order = sorted(w, key=w.get, reverse=True)
     keep, acc = [], 0.0
@@ -564,7 +564,7 @@ def s6_rows(s6: dict[tuple[int, float], StepLengthFit], sizes: Sizes) -> list[Ro
         else:
             continue
         note = [f"best family {fit.best} (w = {fit.family_weights[fit.best]:.2f})"]
-        if int(tiers[(k, t)].value) == max_tier(fit):
+        if tiers[(k, t)].finite and int(tiers[(k, t)].value) == max_tier(fit):
             note.append(f"at the largest fitted tier J = {max_tier(fit)}: more tiers might "
                         "fit better")
         rows.append(Row(f"Fig. S6: best WRW tier J, N_p = {k}, T_max = {t:g}, "
