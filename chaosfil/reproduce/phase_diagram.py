@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -132,9 +133,14 @@ def phase_rows(pd: xr.Dataset, sizes: Sizes) -> list[Row]:
 def make(out: Path, quick: bool) -> Section:
     """Run the sweep (rigid heyoka at eta = 0, flexible solver otherwise), classify, plot."""
     sz = SIZES[mode_of(quick)]
-    pd = phase_diagram(sz.gammas, sz.etas, sz.n_ic, sz.t_end, n_points=sz.n_points,
-                       window=sz.window, store=None if quick else out / "phase_diagram_store",
-                       progress=not quick)
+    with warnings.catch_warnings():
+        # console noise: the solver redoing a sampling interval at a smaller dt is routine for
+        # strongly bent (trapped) filaments; failures still show in the tracks' status
+        warnings.filterwarnings("ignore", message=".*adapted dt", category=UserWarning)
+        pd = phase_diagram(sz.gammas, sz.etas, sz.n_ic, sz.t_end, n_points=sz.n_points,
+                           window=sz.window,
+                           store=None if quick else out / "phase_diagram_store",
+                           progress=not quick)
     fig, axes = figure()
     plot_phase_diagram(pd, axes[0, 0])
     axes[0, 0].set_title(f"{sz.n_ic} ICs per point, T = {sz.t_end:g}")
