@@ -22,13 +22,14 @@ import xarray as xr
 from chaosfil.flows import CellularFlow
 from chaosfil.orbits import continue_orbit, periodic_orbit
 from chaosfil.plots import figure, save
-from chaosfil.reproduce.report import Row, Section
+from chaosfil.reproduce.criteria import Estimate, Threshold, wilson
+from chaosfil.reproduce.report import Progress, Row, Section, mode_of
 from chaosfil.runner import run
 from chaosfil.scene import RandomIC, Scene
 from chaosfil.transport import msd_exponent
 
-__all__ = ["SIZES", "START_GAMMA", "GUESSES", "OrbitSizes", "branches", "attracting_interval",
-           "nu_scan", "plot", "make"]
+__all__ = ["SIZES", "START_GAMMA", "GUESSES", "WINDOW", "OrbitSizes", "branches",
+           "attracting_interval", "nu_scan", "plot", "rows", "make"]
 
 #: Where the orbits are found, and section points of the two running orbits there (6 digits,
 #: read off settled trajectories; Newton refines them).
@@ -52,7 +53,7 @@ class OrbitSizes:
 
 #: Run sizes per mode, in one place.
 SIZES = {"quick": OrbitSizes(1.07, 1.10, 0.005, 16, 2000.0),
-         "full": OrbitSizes(1.06, 1.12, 0.0025, 100, 10000.0)}
+         "full": OrbitSizes(1.06, 1.12, 0.001, 64, 10000.0)}
 
 
 def _grid(s: OrbitSizes) -> tuple[np.ndarray, np.ndarray]:
@@ -129,34 +130,52 @@ def plot(br: dict[str, xr.Dataset], nu: xr.Dataset) -> object:
     return fig
 
 
+#: The paper's ballistic window (Fig. 2b inset): nu ≈ 2 at gamma ≈ 1.08-1.09.
+WINDOW = (1.08, 1.09)
+
+
+def rows(intervals: dict[str, tuple[float, float, float] | None],
+         ballistic: np.ndarray) -> list[Row]:
+    """Per running orbit: do the ends of its attracting interval enclose the paper's window,
+    and are the gammas measured ballistic here inside it."""
+    paper = f"ν ≈ 2 at γ ≈ {WINDOW[0]:g}–{WINDOW[1]:g} (Fig. 2b inset)"
+    out = []
+    for name, iv in intervals.items():
+        nan = Estimate(math.nan)
+        lo = nan if iv is None else Estimate(iv[0], iv[0] - iv[2], iv[0] + iv[2], fmt=".4f")
+        hi = nan if iv is None else Estimate(iv[1], iv[1] - iv[2], iv[1] + iv[2], fmt=".4f")
+        note = "attracts nowhere on the grid" if iv is None else ""
+        out.append(Row(f"orbit {name}: lower end of its attracting interval (γ)", paper, lo,
+                       Threshold(WINDOW[0], above=False, fmt=".3f"), note))
+        out.append(Row(f"orbit {name}: upper end of its attracting interval (γ)", paper, hi,
+                       Threshold(WINDOW[1], above=True, fmt=".3f"), note))
+        inside = 0 if iv is None else sum(iv[0] <= g <= iv[1] for g in ballistic)
+        frac = wilson(int(inside), int(ballistic.size))
+        out.append(Row(f"orbit {name}: share of the ballistic γ (ν > {BALLISTIC_NU:g} here) "
+                       f"inside its attracting interval", paper, frac,
+                       Threshold(0.5, above=True, min_n=3),
+                       f"{inside} of {ballistic.size}: γ = "
+                       + (", ".join(f"{g:g}" for g in ballistic) or "none")))
+    return out
+
+
 def make(out: Path, quick: bool) -> Section:
-    """The continuation figure and the attracting interval against the ballistic window."""
-    sizes = SIZES["quick" if quick else "full"]
+    """The continuation figure and the attracting intervals against the ballistic window."""
+    sizes = SIZES[mode_of(quick)]
+    progress = Progress("orbits", 2)
     br = branches(sizes)
+    progress.step("continuation of the running orbits")
     gammas = next(iter(br.values())).gamma.values
     nu = nu_scan(gammas, sizes)
+    progress.step("MSD exponents")
     name = save(plot(br, nu), Path(out) / "orbits_running.png")
     intervals = {k: attracting_interval(ds) for k, ds in br.items()}
     ballistic = gammas[nu.nu.values > BALLISTIC_NU]
-    rows = []
-    for k, iv in intervals.items():
-        ours = "attracts nowhere on the grid" if iv is None else \
-            f"attracting for γ in [{iv[0]:.4f}, {iv[1]:.4f}] (± {iv[2]:.4f})"
-        rows.append(Row(f"running orbit {k}", "ν ≈ 2 at γ ≈ 1.08–1.09 (Fig. 2b inset)", ours,
-                        _overlap_note(iv, ballistic)))
     text = (f"Orbits found at γ = {START_GAMMA} by Newton shooting from the section points "
             f"of settled trajectories, continued in steps of {sizes.step:g} over "
-            f"[{sizes.gamma_lo:g}, {sizes.gamma_hi:g}] (tol 1e-12). ν from {sizes.n} random "
-            f"starts × T = {sizes.t_end:g} per γ (tol 1e-8). Ballistic: ν > {BALLISTIC_NU:g}.")
+            f"[{sizes.gamma_lo:g}, {sizes.gamma_hi:g}]; an orbit attracts where both "
+            f"non-trivial Floquet multipliers lie inside the unit circle, and the ends of its "
+            f"interval are placed halfway to the first non-attracting neighbour (± half a "
+            f"step). ν from {sizes.n} random starts × T = {sizes.t_end:g} per γ.")
     return Section(title="Beyond the paper: running periodic orbits and the ballistic window",
-                   figures=[name], rows=rows, text=text)
-
-
-def _overlap_note(iv: tuple[float, float, float] | None, ballistic: np.ndarray) -> str:
-    if ballistic.size == 0:
-        return f"no γ on the grid has ν > {BALLISTIC_NU:g} at this size"
-    span = f"ν > {BALLISTIC_NU:g} at γ = {', '.join(f'{g:g}' for g in ballistic)}"
-    if iv is None:
-        return span
-    inside = [g for g in ballistic if iv[0] <= g <= iv[1]]
-    return (f"{span}; {len(inside)} of {ballistic.size} inside the attracting interval")
+                   figures=[name], rows=rows(intervals, ballistic), text=text)

@@ -26,7 +26,7 @@ __all__ = ["MODULES", "Row", "Section", "Progress", "render", "run_all", "descri
 #: Modules of :mod:`chaosfil.reproduce`, in report order. Each has ``make(out, quick)`` and a
 #: ``SIZES = {"quick": ..., "full": ...}`` table of its run sizes.
 MODULES: tuple[str, ...] = ("trajectories", "transport", "lyapunov", "poincare", "dispersal",
-                           "flexible", "phase_diagram")
+                           "flexible", "phase_diagram", "orbits")
 
 #: Placeholder of the goodness-of-fit column of the Fig. 2a / S6 rows (issue 11, item 4: a KS
 #: distance with a bootstrap p-value from ``chaosfil.transport.fit_step_lengths``). Replace by

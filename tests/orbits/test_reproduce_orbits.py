@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
-from chaosfil.reproduce.orbits import START_GAMMA, _overlap_note, attracting_interval
+from chaosfil.reproduce.criteria import AGREES, DIFFERS, INCONCLUSIVE
+from chaosfil.reproduce.orbits import START_GAMMA, attracting_interval, rows
 
 
 def _branch(stable):
@@ -21,8 +22,16 @@ def test_attracting_interval_is_read_from_the_stability_flags():
     assert lo == START_GAMMA - 0.01, "an attracting end of the grid is not extended"
 
 
-def test_overlap_note_follows_the_data():
-    iv = (1.08, 1.09, 0.0025)
-    assert "2 of 2 inside" in _overlap_note(iv, np.array([1.08, 1.085]))
-    assert "0 of 1 inside" in _overlap_note(iv, np.array([1.2]))
-    assert "no γ on the grid" in _overlap_note(iv, np.array([]))
+def test_verdicts_follow_the_data():
+    name = "along x"
+    window = np.round(np.arange(1.082, 1.0905, 0.001), 4)   # 9 ballistic gammas, all inside
+    good = rows({name: (1.0785, 1.0915, 0.0005)}, window)
+    assert [r.verdict for r in good] == [AGREES, AGREES, AGREES]
+    narrow = rows({name: (1.0888, 1.0913, 0.0012)}, np.array([1.085, 1.0875, 1.09]))
+    assert [r.verdict for r in narrow][:1] == [DIFFERS], "starts above 1.08: differs"
+    assert narrow[2].verdict != AGREES, "1 of 3 ballistic gammas inside"
+    edge = rows({name: (1.0795, 1.0913, 0.0012)}, np.array([1.085]))
+    assert edge[0].verdict == INCONCLUSIVE, "lower end within its uncertainty of 1.08"
+    assert edge[2].verdict == INCONCLUSIVE, "one ballistic gamma is too few to judge"
+    none = rows({name: None}, np.array([]))
+    assert {r.verdict for r in none} == {INCONCLUSIVE}
