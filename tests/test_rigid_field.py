@@ -82,12 +82,11 @@ def test_field_vs_scipy_quad(rng, oracles):
 
 
 def test_perturbed_field_vs_numpy_quadrature(rng):
-    """eps != 0 has no closed form: compare with a numpy GL-64 field of Phi_0 + eps Phi_p."""
+    """eps != 0: the Fourier closed form (now the default) and chaosfil's quadrature against
+    an independent numpy GL-64 field of Phi_0 + eps Phi_p (hand-derived gradient)."""
     gamma, eps, xi, a, b = 1.08, 0.2, 2 / 3, 0.5, math.sqrt(3) / 2
     f = CellularFlow(gamma, eps=eps)
-    assert not closed_form_available(f), "closed form claimed for eps != 0"
-    with pytest.raises(ValueError, match="closed"):
-        rigid_rhs(f, np.zeros(3), method="closed")
+    assert closed_form_available(f), "Phi_0 + eps Phi_p is a finite Fourier sum"
     k = math.pi * gamma
     Z = rng.uniform(-2, 2, (300, 3))
     t, w = np.polynomial.legendre.leggauss(64)
@@ -110,7 +109,9 @@ def test_perturbed_field_vs_numpy_quadrature(rng):
     ends = phi(x + np.cos(th) / 2, y + np.sin(th) / 2) + phi(x - np.cos(th) / 2,
                                                              y - np.sin(th) / 2)
     ref = np.stack([np.sum(w * py, -1), -np.sum(w * px, -1), 12 * H - 6 * ends], -1)
-    assert_field_close(rigid_rhs(f, Z), ref, f, "perturbed field vs numpy GL64")
+    for method in ("closed", "quadrature"):
+        assert_field_close(rigid_rhs(f, Z, method=method), ref, f,
+                           f"perturbed field ({method}) vs numpy GL64")
 
 
 def test_generic_stream_function_field_pure_strain():

@@ -1,0 +1,396 @@
+"""The one propagation engine: every heyoka integration of chaosfil runs here.
+
+An analysis never builds or drives an integrator. It hands the engine a *driver* (a small
+object with four hooks) and the members' initial states; the engine
+
+* takes the compiled form the driver asks for from the model (:mod:`chaosfil.rigid_model`, or
+  an :class:`OdeModel` for a user ODE) and keeps one copy of it per worker thread;
+* cuts the members into SIMD batches (twice heyoka's recommended SIMD size by default),
+  padding the last batch with copies of its last member;
+* sets time, state (theta reduced to ``[0, 2 pi)``) and parameters of each batch, keeps theta
+  reduced after every step (``hy.callback.angle_reducer``) so error control stays absolute;
+* applies **one success rule** to every call (:func:`lane_ok`): a lane succeeds while heyoka's
+  outcome is ``time_limit`` or ``success``, the lane reached the requested time and its state
+  is finite; a failed lane gets the status ``"failed near t=...: <outcome>"`` and is parked on
+  its initial state so the rest of its batch keeps going (its results are NaN);
+* runs batches on a persistent pool of worker threads (heyoka releases the GIL while it
+  propagates) and shows progress.
+
+Driver hooks (all optional except ``form``), called per batch on a worker thread:
+
+``form(model, batch)``
+    the compiled template to copy (e.g. ``model.plain(batch)``);
+``extra_pars``
+    attribute: parameters appended after the flow's (event thresholds), or ``()``;
+``begin(lanes)``
+    after time, state and parameters are set (reset event records, tangent vectors);
+``advance(lanes)``
+    the propagation plan: calls :meth:`Lanes.until`, :meth:`Lanes.grid` or :meth:`Lanes.step`
+    and does what the analysis needs between them (store samples, renormalise);
+``finish(lanes)``
+    read what the batch produced into the driver's own arrays (rows ``lanes.members``).
+
+Per-member outcomes come back as the status words ``"success"`` or ``"failed ..."``
+(:data:`SUCCESS`).
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import threading
+from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from typing import Any, Protocol
+
+import numpy as np
+
+__all__ = ["Engine", "Lanes", "Driver", "OdeModel", "lane_ok", "SUCCESS", "default_batch"]
+
+#: The status word of a member that integrated to the end.
+SUCCESS = "success"
+
+_POOLS: dict[int, ThreadPoolExecutor] = {}
+_POOLS_LOCK = threading.Lock()
+_LOCAL = threading.local()
+
+
+def _pool(workers: int) -> ThreadPoolExecutor:
+    """A persistent pool of ``workers`` threads (their integrator copies survive calls)."""
+    with _POOLS_LOCK:
+        if workers not in _POOLS:
+            _POOLS[workers] = ThreadPoolExecutor(max_workers=workers,
+                                                 thread_name_prefix="chaosfil-engine")
+        return _POOLS[workers]
+
+
+def default_batch() -> int:
+    """Lanes per batch: two SIMD vectors (measured 1.3–1.8x faster than one here)."""
+    import heyoka as hy
+
+    return 2 * int(hy.recommended_simd_size())
+
+
+def _ok_outcomes() -> tuple[Any, ...]:
+    import heyoka as hy
+
+    return (hy.taylor_outcome.time_limit, hy.taylor_outcome.success)
+
+
+def lane_ok(outcome: Any, t_reached: float, t_target: float, finite: bool) -> bool:
+    """The one success rule: an accepted outcome, the target time reached, a finite state."""
+    reached = abs(t_reached - t_target) <= 1e-12 * max(1.0, abs(t_target))
+    return outcome in _ok_outcomes() and reached and finite
+
+
+class Lanes:
+    """One integrator (a SIMD batch or a scalar) seen by a driver.
+
+    Attributes
+    ----------
+    ta
+        The heyoka integrator (the calling thread's copy).
+    members
+        ``(B,)`` member index of each lane (padding lanes repeat the last member).
+    n
+        Number of real (unpadded) lanes.
+    batch
+        Lanes ``B`` (1 for a scalar integrator).
+    state
+        ``(nvars, B)`` view of the integrator state.
+    status
+        ``(B,)`` ``None`` while a lane is healthy, else its failure message.
+    steps
+        Integrator steps taken (a SIMD step counts once).
+    t
+        The common time all healthy lanes have reached.
+    """
+
+    def __init__(self, ta: Any, members: np.ndarray, n: int, z0: np.ndarray,
+                 pars: np.ndarray, angle: int | None, t0: float = 0.0) -> None:
+        import heyoka as hy
+
+        self.ta, self.members, self.n = ta, members, n
+        self.scalar = not hasattr(ta, "batch_size")
+        self.batch = 1 if self.scalar else int(ta.batch_size)
+        self.status: list[str | None] = [None] * self.batch
+        self.steps = 0
+        self.t = t0
+        # the angle variable of the rigid model is named theta
+        self._cb = None if angle is None else hy.callback.angle_reducer(
+            [hy.expression("theta")])
+        self.z0 = z0
+        d = z0.shape[1]
+        fp = np.asarray(ta.state).dtype.type
+        if self.scalar:
+            ta.time = fp(t0)
+        else:
+            ta.set_time(np.full(self.batch, t0))
+        st = self.state
+        st[:] = 0
+        st[:d] = z0.T.astype(fp)
+        if angle is not None:
+            st[angle] = st[angle] % fp(2 * math.pi)
+        if pars.size:
+            if self.scalar:
+                ta.pars[:] = pars[0].astype(fp)
+            else:
+                ta.pars[:] = pars.T
+        self._initial: np.ndarray | None = None
+
+    @property
+    def state(self) -> np.ndarray:
+        s = self.ta.state
+        return s.reshape(s.shape[0], -1)
+
+    @property
+    def alive(self) -> np.ndarray:
+        """``(B,)`` True for lanes that have not failed."""
+        return np.array([s is None for s in self.status])
+
+    def remember(self) -> None:
+        """Keep the current full state as the parking state of failed lanes."""
+        self._initial = self.state.copy()
+
+    # -- propagation (the success rule is applied after each call)
+    def until(self, t: float) -> None:
+        """Propagate every lane to time ``t``."""
+        res = self.ta.propagate_until(t, callback=self._cb)
+        self._check(res, t)
+
+    def step(self, dt: float) -> None:
+        """Propagate every lane by ``dt``."""
+        self.until(self.t + dt)
+
+    def grid(self, times: np.ndarray) -> np.ndarray:
+        """Propagate over ``times`` (``times[0]`` is the current time); states at them,
+        ``(len(times), nvars, B)``."""
+        g = times if self.scalar else np.repeat(np.asarray(times)[:, None], self.batch, axis=1)
+        res = self.ta.propagate_grid(g, callback=self._cb)
+        vals = res[-1]
+        self._check(res, float(times[-1]))
+        return vals[:, :, None] if self.scalar else vals
+
+    def _check(self, res: Any, target: float) -> None:
+        ta = self.ta
+        if self.scalar:
+            lanes = [(res[0], float(ta.time), int(res[3]))]
+        else:
+            tt = np.ravel(ta.time)
+            lanes = [(r[0], float(tt[i]), int(r[3])) for i, r in enumerate(ta.propagate_res)]
+        self.steps += max(s for _, _, s in lanes)
+        finite = np.isfinite(self.state).all(axis=0)
+        bad = [i for i, (o, t, _) in enumerate(lanes)
+               if self.status[i] is None and not lane_ok(o, t, target, bool(finite[i]))]
+        self.t = target
+        for i in bad:
+            o, t, _ = lanes[i]
+            what = o if finite[i] or o not in _ok_outcomes() else "non-finite state"
+            self.status[i] = f"failed near t={t:g}: {what}"
+        if bad or any(s is not None for s in self.status):
+            self._park([i for i, s in enumerate(self.status) if s is not None], target)
+
+    def _park(self, lanes: Sequence[int], target: float) -> None:
+        """Put failed lanes back on their initial state at the common time."""
+        st = self.state
+        for i in lanes:
+            if self._initial is not None:
+                st[:, i] = self._initial[:, i]
+            else:
+                st[:, i] = np.nan_to_num(st[:, i], nan=0.0, posinf=0.0, neginf=0.0)
+        if self.scalar:
+            self.ta.time = target
+        else:
+            self.ta.set_time(np.full(self.batch, target))
+
+    def member_status(self) -> list[str]:
+        """Status words of the real lanes."""
+        return [SUCCESS if s is None else s for s in self.status[:self.n]]
+
+
+class Driver(Protocol):
+    """What an analysis gives the engine (see the module docstring)."""
+
+    def form(self, model: Any, batch: int | None) -> Any: ...
+
+    def advance(self, lanes: Lanes) -> None: ...
+
+
+class OdeModel:
+    """A user ODE (``(variable, expression)`` pairs) in the engine's model interface."""
+
+    _CACHE: dict[tuple[Any, ...], OdeModel] = {}
+
+    def __init__(self, variables: list[Any], exprs: list[Any], n_pars: int,
+                 key: tuple[Any, ...]) -> None:
+        self.variables, self.exprs, self.n_pars, self.key = variables, exprs, n_pars, key
+        self._forms: dict[tuple[Any, ...], Any] = {}
+        self._lock = threading.Lock()
+
+    @classmethod
+    def of(cls, variables: list[Any], exprs: list[Any], n_pars: int, tol: float) -> OdeModel:
+        key = (tuple(str(v) for v in variables), tuple(str(e) for e in exprs), n_pars,
+               float(tol))
+        if key not in cls._CACHE:
+            cls._CACHE[key] = cls(variables, exprs, n_pars, key)
+            cls._CACHE[key].tol = float(tol)
+        return cls._CACHE[key]
+
+    def variational(self, k: int, div: bool = False, batch: int | None = None,
+                    compact_mode: bool = True) -> Any:
+        import heyoka as hy
+
+        from chaosfil.rigid_model import variational_system
+
+        key = ("variational", k, div, batch, compact_mode)
+        with self._lock:
+            if key not in self._forms:
+                vsys = variational_system(self.variables, self.exprs, k=k, div=div)
+                nv = len(vsys)
+                if batch is None:
+                    ta = hy.taylor_adaptive(vsys, np.zeros(nv), tol=self.tol,
+                                            pars=np.ones(self.n_pars), compact_mode=compact_mode)
+                else:
+                    ta = hy.taylor_adaptive_batch(vsys, np.zeros((nv, batch)), tol=self.tol,
+                                                  pars=np.ones((self.n_pars, batch)),
+                                                  compact_mode=compact_mode)
+                self._forms[key] = ta
+            return self._forms[key]
+
+
+def _thread_copy(key: tuple[Any, ...], template: Any) -> Any:
+    """The calling thread's own copy of ``template`` (made once, reused by later calls)."""
+    mine = _LOCAL.__dict__.setdefault("copies", {})
+    ent = mine.get(key)
+    if ent is None or ent[0] is not template:
+        ent = (template, copy.deepcopy(template))
+        mine[key] = ent
+    return ent[1]
+
+
+class Engine:
+    """Propagate members of one model through a driver's plan.
+
+    Parameters
+    ----------
+    model
+        A :class:`~chaosfil.rigid_model.RigidModel` or an :class:`OdeModel`.
+    pars
+        Flow parameters ``(npar,)`` (shared) or ``(N, npar)`` (per member).
+    workers = 2
+        Worker threads (>= 1).
+    batch = None
+        Lanes per SIMD batch (default :func:`default_batch`); ``1`` with ``scalar=True`` runs
+        scalar integrators (any float type).
+    angle = 2
+        Index of the angle variable kept in ``[0, 2 pi)`` (``None``: none).
+    """
+
+    def __init__(self, model: Any, pars: Any, workers: int = 2, batch: int | None = None,
+                 scalar: bool = False, angle: int | None = 2) -> None:
+        self.model = model
+        self.pars = np.asarray(pars, dtype=float)
+        self.workers = max(1, int(workers))
+        self.scalar = scalar
+        self.batch = 1 if scalar else (default_batch() if batch is None else int(batch))
+        self.angle = angle
+
+    def run(self, z0: np.ndarray, driver: Any, progress: bool = False, label: str = "",
+            per_task: int | None = None, t0: float = 0.0) -> tuple[np.ndarray, int]:
+        """Run ``driver`` over members ``z0 (N, d)``; returns ``(status (N,), steps)``."""
+        from chaosfil._progress import progress_bar
+
+        z0 = np.asarray(z0)
+        nmem = z0.shape[0]
+        b = self.batch
+        form_batch = None if self.scalar else b
+        template = driver.form(self.model, form_batch)  # compile once, on this thread
+        key = (id(self.model), id(template))
+        extra = np.asarray(getattr(driver, "extra_pars", ()), dtype=float)
+        pars = self.pars
+        if pars.ndim == 1:
+            pars = np.broadcast_to(pars, (nmem, pars.size))
+        if extra.size:
+            pars = np.concatenate([pars, np.broadcast_to(extra, (nmem, extra.size))], axis=1)
+        starts = list(range(0, nmem, b))
+        if per_task is None:
+            per_task = max(1, min(16, len(starts) // (4 * self.workers)))
+        tasks = [starts[i:i + per_task] for i in range(0, len(starts), per_task)]
+        status = np.empty(nmem, dtype=object)
+
+        def job(task: list[int]) -> int:
+            ta = _thread_copy(key, template)
+            steps = 0
+            for s in task:
+                idx = np.minimum(np.arange(s, s + b), nmem - 1)
+                lanes = Lanes(ta, idx, min(b, nmem - s), z0[idx], pars[idx], self.angle, t0)
+                if hasattr(driver, "begin"):
+                    driver.begin(lanes)
+                lanes.remember()
+                driver.advance(lanes)
+                if hasattr(driver, "finish"):
+                    driver.finish(lanes)
+                status[s:s + lanes.n] = lanes.member_status()
+                steps += lanes.steps
+            return steps
+
+        total = 0
+        with progress_bar(len(starts), label or "rigid filaments", progress) as bar:
+            if self.workers == 1 or len(tasks) == 1:
+                results: Any = map(job, tasks)
+            else:
+                results = _pool(self.workers).map(job, tasks)
+            for task, steps in zip(tasks, results, strict=True):
+                total += steps
+                bar.update(len(task))
+        return status.astype(str), total
+
+
+# ------------------------------------------------------------------------ standard drivers
+def sample_grid_driver(times: np.ndarray, theta_rate: float, on_samples: Callable[..., None],
+                       fp_type: Any = float) -> Any:
+    """A driver that samples every lane at ``times`` with theta unwrapped.
+
+    Internally the grid is refined so that theta moves by less than ``pi/2`` between points
+    (``theta_rate`` bounds ``|thetadot|``), which makes unwrapping exact;
+    ``on_samples(lanes, i0, i1, block)`` receives the states at ``times[i0+1 : i1+1]`` as
+    ``block (i1 - i0, 3, B)`` (theta unwrapped).
+    """
+    return _SampleDriver(times, theta_rate, on_samples, fp_type)
+
+
+class _SampleDriver:
+    def __init__(self, times: np.ndarray, rate: float, on_samples: Callable[..., None],
+                 fp_type: Any) -> None:
+        self.times = np.asarray(times, dtype=fp_type)
+        self.fp_type = fp_type
+        dt_out = float(np.max(np.diff(times))) if times.size > 1 else 1.0
+        self.sub = max(1, math.ceil(dt_out * rate / (0.5 * math.pi)))
+        chunk = max(1, 4096 // self.sub)
+        self.chunks = []
+        for i0 in range(0, self.times.size - 1, chunk):
+            i1 = min(i0 + chunk, self.times.size - 1)
+            fine = np.linspace(self.times[i0], self.times[i1], (i1 - i0) * self.sub + 1)
+            self.chunks.append((i0, i1, fine))
+        self.on_samples = on_samples
+
+    def form(self, model: Any, batch: int | None) -> Any:
+        from chaosfil import rigid
+
+        # plain integrators go through rigid.INTEGRATORS (see its docstring)
+        return rigid.INTEGRATORS._template(model.flow, model.method, model.n_nodes, model.tol,
+                                           batch, self.fp_type, self.fp_type is not float)[1]
+
+    def advance(self, lanes: Lanes) -> None:
+        theta_prev = lanes.z0[:, 2].astype(self.fp_type)  # the unreduced start anchors theta
+        sel = slice(self.sub - 1, None, self.sub)
+        for i0, i1, fine in self.chunks:
+            vals = lanes.grid(fine)
+            seq = np.concatenate([theta_prev[None], vals[1:, 2, :]], axis=0)
+            d = (np.diff(seq, axis=0) + np.pi) % (2 * np.pi) - np.pi
+            th = theta_prev[None] + np.cumsum(d, axis=0)
+            theta_prev = th[-1]
+            block = np.empty((i1 - i0, 3, lanes.batch), dtype=vals.dtype)
+            block[:, :2] = vals[1:][sel, :2]
+            block[:, 2] = th[sel]
+            self.on_samples(lanes, i0, i1, block)

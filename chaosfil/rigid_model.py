@@ -1,0 +1,520 @@
+"""The rigid-filament model as one object: field definition, forms and the one cache.
+
+A :class:`RigidModel` is built once per (flow structure, method, node count, tolerance) by
+:func:`rigid_model` and owns the field of Hu et al. (2022), Eqs. 3–4,
+
+    xdot = dH/dy,   ydot = -dH/dx,   thetadot = 12 H - 6 (Phi(r(1/2)) + Phi(r(-1/2))),
+
+``H = int_{-1/2}^{1/2} Phi(r_c + s p) ds``, ``p = (cos theta, sin theta)``. The field is
+written **once**, in :func:`_closed_field` and :func:`_quadrature_field`, over a small table of
+operations (``cos``, ``sin``, ``sinc``, constants, ``Phi``); instantiating that table with
+heyoka gives the integrators, with sympy the symbolic form used by the reversibility checks
+(:meth:`RigidModel.sympy_field`), so the two cannot drift apart.
+
+Closed form (any stream function that is a finite sum of Fourier modes): with
+``Phi = sum_j c_j exp(i q_j . r)`` the rod integral of each mode is
+``exp(i q_j . r_c) sinc(q_j . p / 2)`` and the two ends sum to
+``2 exp(i q_j . r_c) cos(q_j . p / 2)``. Modes come in conjugate pairs ``(c, q), (c*, -q)``
+(``Phi`` is real); a pair contributes ``(C_r cos u - C_i sin u) sinc(w)`` to ``H`` with
+``u = q . r_c``, ``w = q . p / 2``, ``C = 2 c``. The amplitudes and wave vectors stay symbolic
+in the flow's parameters (``hy.par[i]`` in :attr:`StreamFunction.param_names` order), so one
+compiled integrator serves a whole parameter sweep; for the base cellular flow this is exactly
+``H = [cos k(x-y) sinc(k(c-s)/2) - cos k(x+y) sinc(k(c+s)/2)] / (2k)``.
+
+``sinc`` is written with a Taylor branch near its removable singularity (:func:`_safe_sinc`)
+whose width depends on the tolerance: every form of one model is built with the model's
+``tol`` and so picks the same branch.
+
+Forms, each compiled on first use and kept in the model (the one cache is
+:data:`_MODELS`, keyed by flow structure, method, nodes and tolerance):
+
+* :meth:`RigidModel.plain` — scalar or SIMD-batch integrator (optionally another float type);
+* :meth:`RigidModel.events` — batch integrator with non-terminal events (sections, boxes);
+* :meth:`RigidModel.variational` — batch/scalar variational system (Lyapunov, round trips);
+* :meth:`RigidModel.cfunc` — the compiled field (:func:`chaosfil.rigid.rigid_rhs`);
+* :meth:`RigidModel.sympy_field` — the same definition in sympy.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import sympy as sp
+
+from chaosfil.flows import CellularFlow, StreamFunction, X, Y
+from chaosfil.quadrature import gauss_legendre, node_count
+
+__all__ = ["RigidModel", "rigid_model", "closed_form_available", "resolve_method", "nodes_for",
+           "THETA", "METHODS"]
+
+#: The accepted ``method`` words.
+METHODS = ("auto", "quadrature", "closed")
+
+#: The sympy symbol of the orientation in :meth:`RigidModel.sympy_field`.
+THETA = sp.Symbol("theta", real=True)
+
+#: Smallest quadrature tolerance the node rule is asked for (the field is then exact to rounding).
+_FIELD_TOL_FLOOR = 1e-20
+
+#: Taylor branch of sinc: (tolerance threshold, z^2 bound, polynomial degree in z^2) for
+#: integrator tolerances >= 1e-8 and below. Truncation at the branch edge:
+#: (1e-2)^4/9! = 3e-14 and 1/25! = 6e-26.
+_SINC_BRANCHES = ((1e-8, 1e-2, 3), (0.0, 1.0, 11))
+
+
+# ------------------------------------------------------------------------- mode analysis
+@dataclass(frozen=True)
+class _Pair:
+    """One conjugate pair of Fourier modes of Phi: ``C_r cos(a x + b y) - C_i sin(a x + b y)``
+    (sympy expressions in the flow's parameter symbols)."""
+
+    cr: sp.Expr
+    ci: sp.Expr
+    a: sp.Expr
+    b: sp.Expr
+
+
+def _symbolic_modes(expr: sp.Expr) -> list[tuple[sp.Expr, sp.Expr, sp.Expr]]:
+    """``expr = sum_j c_j exp(i (a_j x + b_j y))`` with ``c, a, b`` symbolic in the parameters
+    (the symbolic twin of :func:`chaosfil.flows._fourier_modes`). Raises ValueError otherwise."""
+    expanded = sp.expand(sp.expand_trig(expr).rewrite(sp.exp), power_exp=True)
+    expanded = sp.powsimp(sp.expand(expanded), combine="exp")
+    modes: dict[tuple[sp.Expr, sp.Expr], sp.Expr] = {}
+    for term in sp.Add.make_args(expanded):
+        coeff_parts, exponent = [], sp.Integer(0)
+        for factor in sp.Mul.make_args(term):
+            if isinstance(factor, sp.exp) or (factor.is_Pow and factor.base is sp.E):
+                exponent += factor.exp if factor.is_Pow else factor.args[0]
+            else:
+                coeff_parts.append(factor)
+        coeff = sp.Mul(*coeff_parts)
+        if coeff.free_symbols & {X, Y}:
+            raise ValueError("not a trigonometric polynomial in x, y")
+        exponent = sp.expand(exponent / sp.I)
+        a, b = exponent.coeff(X), exponent.coeff(Y)
+        rest = sp.expand(exponent - a * X - b * Y)
+        if (a.free_symbols | b.free_symbols | rest.free_symbols) & {X, Y}:
+            raise ValueError("exponent not linear in x, y")
+        key = (sp.simplify(a), sp.simplify(b))
+        modes[key] = modes.get(key, sp.Integer(0)) + coeff * sp.exp(sp.I * rest)
+    return [(c, a, b) for (a, b), c in modes.items()]
+
+
+@functools.lru_cache(maxsize=64)
+def _pairs_for(structure_key: str, expr: sp.Expr) -> tuple[tuple[_Pair, ...], sp.Expr] | None:
+    """Conjugate mode pairs and the constant mode of ``expr``, or None (no closed form)."""
+    try:
+        modes = _symbolic_modes(expr)
+    except (ValueError, TypeError, AttributeError, NotImplementedError):
+        return None
+    const, pairs, used = sp.Integer(0), [], set()
+    for i, (c, a, b) in enumerate(modes):
+        if i in used:
+            continue
+        if a == 0 and b == 0:
+            const += c
+            used.add(i)
+            continue
+        j = next((j for j, (_, a2, b2) in enumerate(modes) if j not in used and j != i
+                  and sp.simplify(a + a2) == 0 and sp.simplify(b + b2) == 0), None)
+        if j is None:
+            return None  # not real-valued as written
+        used.update((i, j))
+        if sp.simplify(sp.expand_complex(modes[j][0] - sp.conjugate(c))) != 0:
+            return None
+        big = sp.expand_complex(2 * c)
+        pairs.append(_Pair(sp.simplify(sp.re(big)), sp.simplify(sp.im(big)), a, b))
+    const = sp.simplify(sp.expand_complex(const))
+    if sp.im(const) != 0:
+        return None
+    return tuple(pairs), sp.re(const)
+
+
+def _pairs(flow: StreamFunction) -> tuple[tuple[_Pair, ...], sp.Expr] | None:
+    return _pairs_for(flow.structure_key, flow.expr)
+
+
+def closed_form_available(flow: StreamFunction) -> bool:
+    """True when the closed-form H applies: ``Phi`` is a finite sum of Fourier modes."""
+    p = _pairs(flow)
+    return p is not None and len(p[0]) > 0
+
+
+def resolve_method(flow: StreamFunction, method: str) -> str:
+    """``"closed"`` or ``"quadrature"`` for ``method`` in :data:`METHODS`."""
+    if method not in METHODS:
+        raise ValueError(f"method must be 'auto', 'quadrature' or 'closed', got {method!r}")
+    avail = closed_form_available(flow)
+    if method == "closed" and not avail:
+        raise ValueError("method='closed' needs a stream function that is a finite sum of "
+                         f"Fourier modes; got {flow!r}; use method='quadrature'")
+    if method == "auto":
+        return "closed" if avail else "quadrature"
+    return method
+
+
+def nodes_for(flow: StreamFunction, tol: float) -> int:
+    """Gauss–Legendre node count for ``flow`` whose field error is below ``tol``."""
+    return node_count(flow.wavenumber, flow.amplitude, max(min(tol, 1e-2), _FIELD_TOL_FLOOR))
+
+
+# --------------------------------------------------------------------- the field, once
+@dataclass(frozen=True)
+class _Ops:
+    """The operations the field definition uses, for one backend (heyoka or sympy)."""
+
+    cos: Callable[[Any], Any]
+    sin: Callable[[Any], Any]
+    sinc: Callable[[Any], Any]
+    num: Callable[[float], Any]          # a numeric constant (quadrature nodes, weights)
+    par: Callable[[sp.Expr], Any]        # a sympy expression in the flow parameters
+    phi: Callable[[Any, Any, str], Any]  # Phi or one of flow.derivatives at (x, y)
+    half: Any                            # 1/2
+
+
+def _closed_field(ops: _Ops, x: Any, y: Any, th: Any, pairs: tuple[_Pair, ...],
+                  const: sp.Expr) -> list[Any]:
+    """The closed-form field from the conjugate mode pairs of Phi (module docstring)."""
+    c, s = ops.cos(th), ops.sin(th)
+    h = hx = hy_ = ends = None
+
+    def acc(total: Any, term: Any) -> Any:
+        return term if total is None else total + term
+
+    for p in pairs:
+        a, b = ops.par(p.a), ops.par(p.b)
+        if p.a == 0:
+            u, w = b * y, ops.half * (b * s)
+        elif p.b == 0:
+            u, w = a * x, ops.half * (a * c)
+        else:
+            u, w = a * x + b * y, ops.half * (a * c + b * s)
+        sw = ops.sinc(w)
+        cu, su = ops.cos(u), ops.sin(u)
+        val = dval = None
+        if p.cr != 0:
+            cr = ops.par(p.cr)
+            val, dval = acc(val, cr * cu), acc(dval, -(cr * su))
+        if p.ci != 0:
+            ci = ops.par(p.ci)
+            val, dval = acc(val, -(ci * su)), acc(dval, -(ci * cu))
+        if val is None:
+            continue
+        h = acc(h, val * sw)
+        if p.a != 0:
+            hx = acc(hx, a * (dval * sw))
+        if p.b != 0:
+            hy_ = acc(hy_, b * (dval * sw))
+        ends = acc(ends, val * ops.cos(w))
+    if const != 0:
+        h = acc(h, ops.par(const))
+        ends = acc(ends, ops.par(const))
+    zero = ops.num(0.0)
+    hx, hy_ = (zero if hx is None else hx), (zero if hy_ is None else hy_)
+    # ends holds (Phi(r+) + Phi(r-))/2 mode by mode: 2 cos(w) per mode, halved
+    return [hy_, -hx, 12 * h - 12 * ends]
+
+
+def _quadrature_field(ops: _Ops, x: Any, y: Any, th: Any, nodes: np.ndarray,
+                      weights: np.ndarray) -> list[Any]:
+    """The Gauss–Legendre field: ``H``, ``grad H`` as weighted sums over the rod."""
+    c, s = ops.cos(th), ops.sin(th)
+    h = h_x = h_y = 0
+    for si, wi in zip(nodes, weights, strict=True):
+        sn, wn = ops.num(si), ops.num(wi)
+        xi, yi = x + sn * c, y + sn * s
+        h = h + wn * ops.phi(xi, yi, "phi")
+        h_x = h_x + wn * ops.phi(xi, yi, "phi_x")
+        h_y = h_y + wn * ops.phi(xi, yi, "phi_y")
+    phi_p = ops.phi(x + ops.half * c, y + ops.half * s, "phi")
+    phi_m = ops.phi(x - ops.half * c, y - ops.half * s, "phi")
+    return [h_y, -h_x, 12 * h - 6 * (phi_p + phi_m)]
+
+
+def _safe_sinc(z: Any, tol: float = 0.0) -> Any:
+    """``sin(z)/z`` as a heyoka expression, finite with well-conditioned Taylor coefficients.
+
+    Near ``z = 0`` the Taylor polynomial ``sum_{n<=d} (-1)^n z^(2n)/(2n+1)!`` replaces the
+    quotient. For tight tolerances (< 1e-8) the branch is wide (``z^2 < 1``, ``d = 11``):
+    heyoka's division recurrence for ``sin(z)/z`` is ill-conditioned while ``|z|`` is small
+    compared with its change over a step, which spoils high-order coefficients (and the
+    variational equations) at the 1e-14 level long before ``z = 0``. For looser tolerances that
+    level is irrelevant and a narrow branch (``z^2 < 1e-2``, ``d = 3``) costs ~15 % less. The
+    divisor is guarded so that neither branch is ever evaluated at ``z = 0``.
+    """
+    import heyoka as hy
+
+    r2, deg = next((r, d) for t, r, d in _SINC_BRANCHES if tol >= t)
+    z2 = z * z
+    near = hy.lt(z2, r2)
+    coeffs = [(-1.0) ** n / math.factorial(2 * n + 1) for n in range(deg + 1)]
+    poly = coeffs[-1]
+    for co in reversed(coeffs[:-1]):
+        poly = co + z2 * poly
+    return hy.select(near, poly, hy.sin(z) / hy.select(near, 1.0, z))
+
+
+def _heyoka_ops(flow: StreamFunction, tol: float, fp_type: Any = float) -> _Ops:
+    import heyoka as hy
+
+    syms = {flow._symbols[k]: hy.par[i] for i, k in enumerate(flow.param_names)}
+    if fp_type is float:
+        num: Callable[[float], Any] = float
+    else:  # constants carry the integrator's precision (float64 nodes cap a long-double run)
+        def num(v: float) -> Any:
+            return hy.expression(fp_type(v))
+
+    def par(e: sp.Expr) -> Any:
+        return hy.from_sympy(sp.sympify(e), syms)
+
+    return _Ops(hy.cos, hy.sin, lambda z: _safe_sinc(z, tol), num, par,
+                lambda px, py, which: flow.heyoka_phi(px, py, which=which), 0.5)
+
+
+def _sympy_ops(flow: StreamFunction) -> _Ops:
+    def phi(px: Any, py: Any, which: str) -> Any:
+        return flow.derivatives[which].xreplace({X: px, Y: py})
+
+    return _Ops(sp.cos, sp.sin, lambda z: sp.sin(z) / z, lambda v: sp.Float(v, 30),
+                lambda e: e, phi, sp.Rational(1, 2))
+
+
+# ------------------------------------------------------------------------------- model
+@dataclass(eq=False)
+class RigidModel:
+    """The rigid field of one flow structure with one method, node count and tolerance.
+
+    Build it with :func:`rigid_model` (cached); parameter values are not part of the model
+    (they are ``hy.par``, set per integration from ``flow.param_values``).
+
+    Attributes
+    ----------
+    flow
+        A flow of this structure (the first one the model was built for).
+    method
+        ``"closed"`` or ``"quadrature"``.
+    n_nodes
+        Gauss–Legendre nodes (0 for the closed form).
+    tol
+        The integrator tolerance every form is built for (and picks the sinc branch).
+    """
+
+    flow: StreamFunction
+    method: str
+    n_nodes: int
+    tol: float
+    _forms: dict[tuple[Any, ...], Any] = field(default_factory=dict, repr=False)
+    _lock: threading.RLock = field(default_factory=threading.RLock, repr=False)
+
+    # -- description
+    @property
+    def info(self) -> dict[str, Any]:
+        """``{"method", "n_nodes"}`` as stored in results."""
+        return {"method": self.method, "n_nodes": self.n_nodes}
+
+    @property
+    def n_pars(self) -> int:
+        """Number of flow parameters (``hy.par[0 .. n_pars-1]``); extra event parameters
+        follow them."""
+        return len(self.flow.param_names)
+
+    def par_index(self, name: str) -> int:
+        """Index of the flow parameter ``name`` in ``hy.par``."""
+        try:
+            return self.flow.param_names.index(name)
+        except ValueError:
+            raise ValueError(f"flow {self.flow!r} has no parameter {name!r}; it has "
+                             f"{self.flow.param_names}") from None
+
+    @property
+    def periodic_cell(self) -> float | None:
+        """Lattice period (units L) in x and y of the field, if known (the unperturbed
+        cellular flow: ``2W``), else None."""
+        f = self.flow
+        return 2.0 / f.gamma if isinstance(f, CellularFlow) and f.eps == 0.0 else None
+
+    # -- the field
+    def _exprs(self, ops: _Ops, x: Any, y: Any, th: Any, fp_type: Any = float) -> list[Any]:
+        if self.method == "closed":
+            pairs, const = _pairs(self.flow)  # type: ignore[misc]
+            return _closed_field(ops, x, y, th, pairs, const)
+        nodes, weights = gauss_legendre(self.n_nodes, fp_type)
+        return _quadrature_field(ops, x, y, th, nodes, weights)
+
+    def heyoka_field(self, fp_type: Any = float) -> tuple[list[Any], list[Any]]:
+        """Heyoka variables ``[x, y, theta]`` and the field expressions."""
+        import heyoka as hy
+
+        key = ("field", np.dtype(fp_type).str)
+        with self._lock:
+            if key not in self._forms:
+                x, y, th = hy.make_vars("x", "y", "theta")
+                ops = _heyoka_ops(self.flow, self.tol, fp_type)
+                self._forms[key] = ([x, y, th], self._exprs(ops, x, y, th, fp_type))
+            return self._forms[key]
+
+    def sympy_field(self) -> list[sp.Expr]:
+        """The same field in sympy, in ``X, Y, THETA`` and the flow's parameter symbols.
+
+        Closed form: ``sinc z = sin z / z``. Quadrature: nodes and weights symmetrised
+        (``s_i = -s_{n-1-i}``, equal weights) as 30-digit Floats, so that each node maps to its
+        mirror exactly (the GL nodes are symmetric to rounding).
+        """
+        key = ("sympy",)
+        with self._lock:
+            if key not in self._forms:
+                ops = _sympy_ops(self.flow)
+                if self.method == "closed":
+                    pairs, const = _pairs(self.flow)  # type: ignore[misc]
+                    f = _closed_field(ops, X, Y, THETA, pairs, const)
+                else:
+                    nodes, weights = gauss_legendre(self.n_nodes)
+                    sn = 0.5 * (nodes - nodes[::-1])
+                    wn = 0.5 * (weights + weights[::-1])
+                    f = _quadrature_field(ops, X, Y, THETA, sn, wn)
+                self._forms[key] = f
+            return list(self._forms[key])
+
+    # -- compiled forms
+    def _system(self, fp_type: Any = float) -> list[tuple[Any, Any]]:
+        vars_, exprs = self.heyoka_field(fp_type)
+        return list(zip(vars_, exprs, strict=True))
+
+    def _build(self, key: tuple[Any, ...], make: Callable[[], Any]) -> Any:
+        with self._lock:
+            if key not in self._forms:
+                self._forms[key] = make()
+            return self._forms[key]
+
+    def plain(self, batch: int | None = None, fp_type: Any = float,
+              compact_mode: bool = False) -> Any:
+        """The compiled plain integrator (template: deep-copy it before use).
+
+        ``batch=None``: scalar ``taylor_adaptive`` (any ``fp_type``); else a SIMD
+        ``taylor_adaptive_batch`` of ``batch`` lanes (float64).
+        """
+        import heyoka as hy
+
+        def make() -> Any:
+            sys = self._system(fp_type)
+            if batch is None:
+                return hy.taylor_adaptive(sys, np.zeros(3, dtype=fp_type), tol=fp_type(self.tol),
+                                          pars=np.ones(self.n_pars, dtype=fp_type),
+                                          fp_type=fp_type, compact_mode=compact_mode)
+            return hy.taylor_adaptive_batch(sys, np.zeros((3, batch)), tol=self.tol,
+                                            pars=np.ones((self.n_pars, batch)),
+                                            compact_mode=compact_mode)
+
+        return self._build(("plain", batch, np.dtype(fp_type).str, compact_mode), make)
+
+    def events(self, tag: str, make_events: Callable[[list[Any], int], list[Any]],
+               n_extra: int = 1, batch: int | None = None) -> Any:
+        """A compiled integrator with non-terminal events, one per ``tag``.
+
+        ``make_events(vars_, npar)`` returns the ``hy.nt_event`` (scalar) or
+        ``hy.nt_event_batch`` (``batch`` lanes) list; events may use ``n_extra`` parameters
+        ``hy.par[npar:]`` after the flow's. Event callbacks are deep-copied with the template.
+        """
+        import heyoka as hy
+
+        def make() -> Any:
+            vars_, _ = self.heyoka_field()
+            evs = make_events(vars_, self.n_pars)
+            npar = self.n_pars + n_extra
+            if batch is None:
+                return hy.taylor_adaptive(self._system(), np.zeros(3), tol=self.tol,
+                                          pars=np.ones(npar), nt_events=evs)
+            return hy.taylor_adaptive_batch(self._system(), np.zeros((3, batch)), tol=self.tol,
+                                            pars=np.ones((npar, batch)), nt_events=evs)
+
+        return self._build(("events", tag, batch), make)
+
+    def variational(self, k: int = 3, div: bool = False, batch: int | None = None,
+                    compact_mode: bool = True) -> Any:
+        """The compiled variational integrator (template).
+
+        State layout ``[Z (3), M (3 k, row-major: M[i, j] = dZ_i/dZ0_j), w]`` with
+        ``w' = div F`` when ``div`` (heyoka ``var_ode_sys``, forward mode, order 1).
+        """
+        import heyoka as hy
+
+        def make() -> Any:
+            vsys = variational_system(*self.heyoka_field(), k=k, div=div)
+            nv = len(vsys)
+            if batch is None:
+                return hy.taylor_adaptive(vsys, np.zeros(nv), tol=self.tol,
+                                          pars=np.ones(self.n_pars), compact_mode=compact_mode)
+            return hy.taylor_adaptive_batch(vsys, np.zeros((nv, batch)), tol=self.tol,
+                                            pars=np.ones((self.n_pars, batch)),
+                                            compact_mode=compact_mode)
+
+        return self._build(("variational", k, div, batch, compact_mode), make)
+
+    def cfunc(self) -> Any:
+        """The compiled field ``F(Z; pars)`` (heyoka ``cfunc``; thread-safe)."""
+        import heyoka as hy
+
+        def make() -> Any:
+            vars_, exprs = self.heyoka_field()
+            return hy.cfunc(exprs, vars_)
+
+        return self._build(("cfunc",), make)
+
+
+def variational_system(variables: list[Any], exprs: list[Any], k: int | None = None,
+                       div: bool = False) -> list[tuple[Any, Any]]:
+    """``(variable, expression)`` pairs of the first-order variational system of an ODE.
+
+    ``k`` tangent vectors (the first ``k`` variables; ``None``: all); with ``div`` one more
+    variable integrating ``div F = tr(dF/dZ)``.
+    """
+    import heyoka as hy
+
+    d = len(variables)
+    sys = list(zip(variables, exprs, strict=True))
+    args = hy.var_args.vars if k in (None, d) else list(variables[:k])
+    vsys = list(hy.var_ode_sys(sys, args, order=1).sys)
+    if div:
+        tr = sum((hy.diff(e, v) for e, v in zip(exprs, variables, strict=True)),
+                 hy.expression(0.0))
+        vsys.append((hy.expression("_chaosfil_div"), tr))
+    return vsys
+
+
+#: The one cache: (flow structure, method, nodes, tolerance) -> RigidModel.
+_MODELS: dict[tuple[str, str, int, float], RigidModel] = {}
+_MODELS_LOCK = threading.Lock()
+
+
+def rigid_model(flow: StreamFunction, method: str = "auto", n_nodes: int | None = None,
+                tol: float = 1e-15) -> RigidModel:
+    """The :class:`RigidModel` of ``flow`` (cached by structure, method, nodes, tolerance).
+
+    Parameters
+    ----------
+    flow
+        The background flow.
+    method = "auto"
+        ``"closed"`` (Fourier closed form), ``"quadrature"`` (Gauss–Legendre) or ``"auto"``
+        (closed form where ``Phi`` is a finite sum of Fourier modes).
+    n_nodes = None
+        Quadrature nodes; ``None``: the smallest count whose error bound is below ``tol``.
+        Ignored for the closed form.
+    tol = 1e-15
+        The integrator tolerance the forms are built for.
+    """
+    if not isinstance(flow, StreamFunction):
+        raise ValueError(f"flow must be a chaosfil StreamFunction, got {type(flow).__name__}")
+    m = resolve_method(flow, method)
+    n = 0 if m == "closed" else (int(n_nodes) if n_nodes is not None else nodes_for(flow, tol))
+    key = (flow.structure_key, m, n, float(tol))
+    with _MODELS_LOCK:
+        if key not in _MODELS:
+            _MODELS[key] = RigidModel(flow, m, n, float(tol))
+        return _MODELS[key]
