@@ -258,6 +258,19 @@ class OdeModel:
             return self._forms[key]
 
 
+    def normalised_tangent(self, div: bool = False, batch: int | None = None,
+                           compact_mode: bool = False) -> Any:
+        from chaosfil.rigid_model import _compile, normalised_tangent_system
+
+        key = ("normalised", div, batch, compact_mode)
+        with self._lock:
+            if key not in self._forms:
+                self._forms[key] = _compile(
+                    normalised_tangent_system(self.variables, self.exprs, div=div), self.tol,
+                    self.n_pars, batch, compact_mode)
+            return self._forms[key]
+
+
 def _thread_copy(key: tuple[Any, ...], template: Any) -> Any:
     """The calling thread's own copy of ``template`` (made once, reused by later calls)."""
     mine = _LOCAL.__dict__.setdefault("copies", {})

@@ -456,6 +456,13 @@ class RigidModel:
 
         return self._build(("variational", k, div, batch, compact_mode), make)
 
+    def normalised_tangent(self, div: bool = False, batch: int | None = None,
+                           compact_mode: bool = False) -> Any:
+        """The compiled :func:`normalised_tangent_system` (lambda_1 without renormalising)."""
+        return self._build(("normalised", div, batch, compact_mode), lambda: _compile(
+            normalised_tangent_system(*self.heyoka_field(), div=div), self.tol, self.n_pars,
+            batch, compact_mode))
+
     def cfunc(self) -> Any:
         """The compiled field ``F(Z; pars)`` (heyoka ``cfunc``; thread-safe)."""
         import heyoka as hy
@@ -485,6 +492,55 @@ def variational_system(variables: list[Any], exprs: list[Any], k: int | None = N
                  hy.expression(0.0))
         vsys.append((hy.expression("_chaosfil_div"), tr))
     return vsys
+
+
+#: Length at which :func:`normalised_tangent_system` carries its tangent vector, and the
+#: scale of its log-growth variable. heyoka's error control is on the whole state; carrying
+#: the tangent part at 1e-2 makes its relative accuracy 100 tol (instead of tol) and saves
+#: ~25 % of the steps (measured, gamma = 1, tol 1e-8: 2052 vs 2687 steps).
+TANGENT_LENGTH = 1e-2
+
+
+def normalised_tangent_system(variables: list[Any], exprs: list[Any], div: bool = False,
+                              scale: float = TANGENT_LENGTH) -> list[tuple[Any, Any]]:
+    """The ODE with one tangent vector kept at constant length and its log growth rate.
+
+    State ``[Z (d), u (d), r]`` (and ``w`` with ``div``):
+    ``u' = J u - (u.Ju / u.u) u`` (so ``|u|`` is conserved), ``r' = scale u.Ju / u.u``, hence
+    ``r(t)/scale = log(|v(t)|/|v(0)|)`` for the solution ``v`` of the linear variational
+    equation ``v' = J v`` from ``v(0) = u(0)`` (the one-vector case of continuous QR; Dieci,
+    Russell & Van Vleck 1997, SIAM J. Numer. Anal. 34, 402, doi:10.1137/S0036142994277818).
+    Start ``u`` at length ``scale`` so that every extra variable is O(scale).
+    """
+    import heyoka as hy
+
+    d = len(variables)
+    vsys = variational_system(variables, exprs, k=1)
+    tan_vars = [v for v, _ in vsys[d:]]
+    ju = [e for _, e in vsys[d:]]
+    uju = sum((u * j for u, j in zip(tan_vars, ju, strict=True)), hy.expression(0.0))
+    uu = sum((u * u for u in tan_vars), hy.expression(0.0))
+    rate = uju / uu
+    out = list(vsys[:d])
+    out += [(u, j - rate * u) for u, j in zip(tan_vars, ju, strict=True)]
+    out.append((hy.expression("_chaosfil_rho"), scale * rate))
+    if div:
+        tr = sum((hy.diff(e, v) for e, v in zip(exprs, variables, strict=True)),
+                 hy.expression(0.0))
+        out.append((hy.expression("_chaosfil_div"), tr))
+    return out
+
+
+def _compile(sys: list[tuple[Any, Any]], tol: float, n_pars: int, batch: int | None,
+             compact_mode: bool) -> Any:
+    import heyoka as hy
+
+    nv = len(sys)
+    if batch is None:
+        return hy.taylor_adaptive(sys, np.zeros(nv), tol=tol, pars=np.ones(n_pars),
+                                  compact_mode=compact_mode)
+    return hy.taylor_adaptive_batch(sys, np.zeros((nv, batch)), tol=tol,
+                                    pars=np.ones((n_pars, batch)), compact_mode=compact_mode)
 
 
 #: The one cache: (flow structure, method, nodes, tolerance) -> RigidModel.

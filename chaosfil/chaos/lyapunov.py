@@ -24,11 +24,9 @@ Ramasubramanian & Sriram (2000), Physica D 139, 72–86, doi:10.1016/S0167-2789(
 
 from __future__ import annotations
 
-import copy
 import math
 import time
 from collections.abc import Sequence
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
@@ -37,6 +35,7 @@ import xarray as xr
 
 from chaosfil._progress import progress_bar
 from chaosfil._validate import finite_float
+from chaosfil.rigid_model import TANGENT_LENGTH
 
 __all__ = ["lyapunov_spectrum", "lyapunov_dataset", "LyapunovResult", "TangentIntegrator"]
 
@@ -158,8 +157,14 @@ def _benettin(tg: TangentIntegrator, u0: np.ndarray, n_tau: int, tau: float,
     with progress_bar(n_tau, "Lyapunov (tau intervals)", show_progress) as bar:
         for i in range(n_tau):
             tg.step(tau)
-            q, r = np.linalg.qr(tg.deviations())
-            diag = np.diagonal(r, axis1=-2, axis2=-1)
+            m = tg.deviations()
+            if k == 1:  # QR of one column: its norm (same Q and R, no LAPACK call)
+                diag = np.sqrt(np.einsum("nij,nij->nj", m, m))
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    q = m / diag[:, None, :]
+            else:
+                q, r = np.linalg.qr(m)
+                diag = np.diagonal(r, axis1=-2, axis2=-1)
             with np.errstate(divide="ignore", invalid="ignore"):
                 logs += np.log(np.abs(diag))
             tg.set_deviations(q * np.where(diag < 0, -1.0, 1.0)[:, None, :])
@@ -174,214 +179,216 @@ def _benettin(tg: TangentIntegrator, u0: np.ndarray, n_tau: int, tau: float,
 # --------------------------------------------------------------------- heyoka tangent maps
 @dataclass(frozen=True)
 class _OdeSpec:
-    """An autonomous ODE ready for the variational builder."""
+    """An autonomous ODE ready for the engine: its model (rigid or user ODE) and parameters."""
 
-    variables: list[Any]
-    exprs: list[Any]
+    model: Any                    # RigidModel or engine.OdeModel (given the tolerance)
+    dimension: int
     pars: np.ndarray              # (npars,) or (N, npars)
-    key: tuple[Any, ...]          # identifies the compiled structure (not parameter values)
     angle: int | None = None      # index of a 2 pi angle kept reduced by heyoka's reducer
     period: float | None = None   # lattice period of the first two variables (x, y), if any
 
 
-_TEMPLATES: dict[tuple[Any, ...], Any] = {}
+class _BatchTangent:
+    """:class:`TangentIntegrator` over one engine batch (its real lanes are the members).
 
+    State rows of the variational integrator: ``[Z (d), M (d k, row-major), w]``."""
 
-def _divergence(spec: _OdeSpec) -> Any:
-    import heyoka as hy
+    def __init__(self, lanes: Any, d: int, k: int, div: bool, period: float | None) -> None:
+        self.lanes, self.dimension, self.n_deviations = lanes, d, k
+        self._div, self._period = div, period
+        self._rows = slice(d, d + d * k)
 
-    return sum((hy.diff(e, v) for e, v in zip(spec.exprs, spec.variables, strict=True)),
-               hy.expression(0.0))
-
-
-def _template(spec: _OdeSpec, k: int, tol: float, batch: int | None, compact: bool,
-              div: bool) -> Any:
-    """The compiled variational integrator (built once per structure, deep-copied for use).
-
-    State layout: ``[Z (d), M (d*k, row-major: M[i, j] = dZ_i/dZ0_j), w]`` with
-    ``w' = div F`` (``w`` only when ``div``; heyoka's forward-mode variational equations,
-    ``hy.var_ode_sys``).
-    """
-    import heyoka as hy
-
-    key = (spec.key, k, tol, batch, compact, div)
-    if key not in _TEMPLATES:
-        d = len(spec.variables)
-        sys = list(zip(spec.variables, spec.exprs, strict=True))
-        args = hy.var_args.vars if k == d else list(spec.variables[:k])
-        vsys = list(hy.var_ode_sys(sys, args, order=1).sys)
-        if div:
-            vsys.append((hy.expression("_chaosfil_div"), _divergence(spec)))
-        nv, npar = len(vsys), spec.pars.shape[-1]
-        if batch is None:
-            ta = hy.taylor_adaptive(vsys, np.zeros(nv), tol=tol, pars=np.ones(npar),
-                                    compact_mode=compact)
-        else:
-            ta = hy.taylor_adaptive_batch(vsys, np.zeros((nv, batch)), tol=tol,
-                                          pars=np.ones((npar, batch)), compact_mode=compact)
-        _TEMPLATES[key] = ta
-    return copy.deepcopy(_TEMPLATES[key])
-
-
-class _HeyokaTangent:
-    """:class:`TangentIntegrator` over heyoka variational integrators: one scalar integrator
-    for one member, SIMD batches of ``hy.recommended_simd_size()`` lanes on ``workers``
-    threads for an ensemble (heyoka releases the GIL while propagating)."""
-
-    def __init__(self, spec: _OdeSpec, n: int, k: int, tol: float, compact: bool,
-                 workers: int, div: bool = True) -> None:
-        import heyoka as hy
-
-        self.spec, self.n, self.dimension, self.n_deviations = spec, n, len(spec.variables), k
-        self.lanes = 1 if n == 1 else int(hy.recommended_simd_size())
-        n_int = -(-n // self.lanes)
-        batch = None if n == 1 else self.lanes
-        self._div = div
-        self._tas = [_template(spec, k, tol, batch, compact, div) for _ in range(n_int)]
-        self._cb = (None if spec.angle is None else
-                    hy.callback.angle_reducer([spec.variables[spec.angle]]))
-        self._workers = max(1, min(workers, n_int))
-        self._pool = ThreadPoolExecutor(self._workers) if self._workers > 1 else None
-        self._status = np.full(n, "success", dtype=object)
-        self.steps = 0
-
-    # -- layout helpers: every integrator's state seen as (nvars, lanes)
-    def _views(self) -> list[np.ndarray]:
-        return [ta.state.reshape(ta.state.shape[0], -1) for ta in self._tas]
-
-    def _gather(self, rows: slice) -> np.ndarray:
-        out = np.concatenate([v[rows].T for v in self._views()], axis=0)
-        return out[:self.n]
-
-    def _scatter(self, rows: slice, values: np.ndarray) -> None:
-        """Write ``values (N, nrows)`` into ``rows``; padding lanes repeat the last member."""
-        idx = np.minimum(np.arange(len(self._tas) * self.lanes), self.n - 1)
-        vals = values[idx]
-        for i, v in enumerate(self._views()):
-            v[rows] = vals[i * self.lanes:(i + 1) * self.lanes].T
-
-    @property
-    def _dev_rows(self) -> slice:
-        d = self.dimension
-        return slice(d, d + d * self.n_deviations)
-
-    # -- interface
-    def reinit(self, u0: np.ndarray) -> None:
-        d, k = self.dimension, self.n_deviations
-        idx = np.minimum(np.arange(len(self._tas) * self.lanes), self.n - 1)
-        pars = np.broadcast_to(self.spec.pars, (self.n, self.spec.pars.shape[-1]))
-        for i, ta in enumerate(self._tas):
-            lanes = idx[i * self.lanes:(i + 1) * self.lanes]
-            if not hasattr(ta, "batch_size"):
-                ta.time = 0.0
-                if pars.shape[1]:
-                    ta.pars[:] = pars[lanes[0]]
-            else:
-                ta.set_time(np.zeros(self.lanes))
-                if pars.shape[1]:
-                    ta.pars[:] = pars[lanes].T
-        eye = np.broadcast_to(np.eye(d)[:, :k].ravel(), (self.n, d * k))
-        self._scatter(slice(0, d), u0)
-        self._scatter(self._dev_rows, eye)
+    def reinit(self, u0: np.ndarray) -> None:  # the engine has set states, time and pars
+        self.set_deviations(np.broadcast_to(np.eye(self.dimension)[:, :self.n_deviations],
+                                            (self.lanes.n, self.dimension, self.n_deviations)))
         if self._div:
-            self._scatter(slice(-1, None), np.zeros((self.n, 1)))
+            self.lanes.state[-1] = 0.0
         self._reduce()
-        self._initial = [v.copy() for v in self._views()]
+        self.lanes.remember()
 
     def _reduce(self) -> None:
         """Map x, y into the lattice cell [-P/2, P/2) (the field is P-periodic there)."""
-        p = self.spec.period
-        if p is None:
-            return
-        for v in self._views():
-            v[:2] -= p * np.floor(v[:2] / p + 0.5)
-
-    def _propagate(self, which: Sequence[int], dt: float) -> list[tuple[int, list[Any], int]]:
-        """Propagate integrators ``which`` by ``dt``: ``(index, lane outcomes, steps)`` each."""
-        out = []
-        for i in which:
-            ta = self._tas[i]
-            res = ta.propagate_for(dt, callback=self._cb)
-            lanes = ta.propagate_res if hasattr(ta, "batch_size") else [res]
-            out.append((i, [r[0] for r in lanes], int(max(r[3] for r in lanes))))
-        return out
+        p = self._period
+        if p is not None:
+            st = self.lanes.state
+            st[:2] -= p * np.floor(st[:2] / p + 0.5)
 
     def step(self, dt: float) -> None:
-        import heyoka as hy
-
-        groups = [range(i, len(self._tas), self._workers) for i in range(self._workers)]
-        if self._pool is None:
-            reports = [self._propagate(groups[0], dt)]
-        else:
-            reports = list(self._pool.map(lambda g: self._propagate(g, dt), groups))
-        good = (hy.taylor_outcome.time_limit, hy.taylor_outcome.success)
-        for i, outcomes, steps in (r for rep in reports for r in rep):
-            self.steps += steps
-            for lane, o in enumerate(outcomes):
-                m = i * self.lanes + lane
-                if o not in good:
-                    if m < self.n and self._status[m] == "success":
-                        t = float(np.ravel(self._tas[i].time)[lane])
-                        self._status[m] = f"failed near t={t:g}: {o}"
-                    self._park(i, lane)
+        self.lanes.step(dt)
         self._reduce()
 
-    def _park(self, i: int, lane: int) -> None:
-        """Put a failed lane back on its (finite) initial state at a finite time, so that the
-        batch keeps propagating; its results are discarded (status says why)."""
-        ta = self._tas[i]
-        ta.state.reshape(ta.state.shape[0], -1)[:, lane] = self._initial[i][:, lane]
-        t = np.array(np.ravel(ta.time), dtype=float)
-        good = np.isfinite(t)
-        t[lane] = t[good].max() if good.any() else 0.0
-        if hasattr(ta, "batch_size"):
-            ta.set_time(t)
-        else:
-            ta.time = float(t[0])
-
     def deviations(self) -> np.ndarray:
-        m = self._gather(self._dev_rows).reshape(self.n, self.dimension, self.n_deviations)
-        m[self._status != "success"] = np.nan
+        n = self.lanes.n
+        m = self.lanes.state[self._rows, :n].T.reshape(n, self.dimension, self.n_deviations)
+        m = m.copy()
+        m[~self.lanes.alive[:n]] = np.nan
         return m
 
     def set_deviations(self, q: np.ndarray) -> None:
-        q = np.nan_to_num(np.asarray(q).reshape(self.n, -1), nan=0.0)
-        self._scatter(self._dev_rows, q)
+        n, b = self.lanes.n, self.lanes.batch
+        q = np.nan_to_num(np.asarray(q).reshape(n, -1), nan=0.0)
+        idx = np.minimum(np.arange(b), n - 1)  # padding lanes repeat the last member
+        self.lanes.state[self._rows] = q[idx].T
 
     def pop_div(self) -> np.ndarray:
+        n = self.lanes.n
         if not self._div:
-            return np.full(self.n, np.nan)
-        w = self._gather(slice(-1, None))[:, 0].copy()
-        self._scatter(slice(-1, None), np.zeros((self.n, 1)))
-        w[self._status != "success"] = np.nan
+            return np.full(n, np.nan)
+        st = self.lanes.state
+        w = st[-1, :n].copy()
+        st[-1] = 0.0
+        w[~self.lanes.alive[:n]] = np.nan
         return w
 
     def status(self) -> np.ndarray:
-        return self._status.astype(str)
+        return np.asarray(self.lanes.member_status())
 
-    def close(self) -> None:
-        if self._pool is not None:
-            self._pool.shutdown()
+
+class _BenettinDriver:
+    """Engine driver: the whole Benettin loop for each batch on its worker thread (one task
+    per batch, so QR and renormalisation cost no thread hand-offs)."""
+
+    def __init__(self, spec: _OdeSpec, n: int, k: int, div: bool, compact: bool, n_tau: int,
+                 tau: float, tt: float, keep: np.ndarray) -> None:
+        self.spec, self.k, self.div, self.compact = spec, k, div, compact
+        self.n_tau, self.tau, self.tt, self.keep = n_tau, tau, tt, keep
+        self.hist = np.full((n, keep.size, k), np.nan)
+        self.expo = np.full((n, k), np.nan)
+        self.divm = np.full(n, np.nan)
+
+    def form(self, model: Any, batch: int | None) -> Any:
+        return model.variational(self.k, self.div, batch, self.compact)
+
+    def advance(self, lanes: Any) -> None:
+        tg = _BatchTangent(lanes, self.spec.dimension, self.k, self.div, self.spec.period)
+        hist, expo, div = _benettin(tg, lanes.z0[:lanes.n], self.n_tau, self.tau, self.tt,
+                                    self.keep, False)
+        rows = lanes.members[:lanes.n]
+        self.hist[rows], self.expo[rows], self.divm[rows] = hist, expo, div
+
+
+#: Length (time units) of the propagation chunks of the k = 1 path: x, y are reduced to the
+#: lattice cell and the log-growth variable is reset between chunks (so the state stays O(10)
+#: and heyoka's error control stays nearly absolute).
+_CHUNK = 10.0
+
+
+class _NormalisedDriver:
+    """Engine driver for ``k = 1``: the tangent vector is kept at unit length by the ODE itself
+    (:func:`chaosfil.rigid_model.normalised_tangent_system`) and ``rho = log |v|`` is
+    integrated, so no renormalisation is needed; the running estimate at each QR instant
+    ``t_i = t_transient + i tau`` is ``rho(t_i)/(t_i - t_transient)``, which equals Benettin's
+    sum of ``log R_11`` over the same intervals (exactly, in exact arithmetic)."""
+
+    def __init__(self, spec: _OdeSpec, n: int, div: bool, compact: bool, n_tau: int,
+                 tau: float, tt: float, keep: np.ndarray) -> None:
+        self.spec, self.div, self.compact = spec, div, compact
+        self.n_tau, self.tau, self.tt, self.keep = n_tau, tau, tt, keep
+        self.per_chunk = max(1, int(round(_CHUNK / tau)))
+        self.hist = np.full((n, keep.size, 1), np.nan)
+        self.expo = np.full((n, 1), np.nan)
+        self.divm = np.full(n, np.nan)
+
+    def form(self, model: Any, batch: int | None) -> Any:
+        return model.normalised_tangent(self.div, batch, self.compact)
+
+    def _reset(self, lanes: Any) -> None:
+        d, st = self.spec.dimension, lanes.state
+        st[d:2 * d] = 0.0
+        st[d] = TANGENT_LENGTH
+        st[2 * d:] = 0.0
+        p = self.spec.period
+        if p is not None:
+            st[:2] -= p * np.floor(st[:2] / p + 0.5)
+
+    def begin(self, lanes: Any) -> None:
+        self._reset(lanes)
+
+    def advance(self, lanes: Any) -> None:
+        d, p, tau = self.spec.dimension, self.spec.period, self.tau
+        st = lanes.state
+        chunk = self.per_chunk * tau
+        while lanes.t < self.tt:
+            lanes.until(min(self.tt, lanes.t + chunk))
+            if p is not None:
+                st[:2] -= p * np.floor(st[:2] / p + 0.5)
+        self._reset(lanes)
+        rho, div = np.zeros(lanes.batch), np.zeros(lanes.batch)
+        n, keep, j, i = lanes.n, self.keep, 0, 0
+        rows = lanes.members[:n]
+        while i < self.n_tau:
+            i1 = min(self.n_tau, i + self.per_chunk)
+            vals = lanes.grid(self.tt + tau * np.arange(i, i1 + 1))
+            while j < keep.size and keep[j] < i1:
+                r = rho + vals[keep[j] - i + 1, 2 * d] / TANGENT_LENGTH
+                self.hist[rows, j, 0] = r[:n] / ((keep[j] + 1) * tau)
+                j += 1
+            rho += vals[-1, 2 * d] / TANGENT_LENGTH
+            if self.div:
+                div += vals[-1, 2 * d + 1]
+            st[2 * d:] = 0.0
+            if p is not None:
+                st[:2] -= p * np.floor(st[:2] / p + 0.5)
+            u = st[d:2 * d]
+            u *= TANGENT_LENGTH / np.sqrt(np.sum(u * u, axis=0))  # |u| is conserved: drift only
+            i = i1
+        total = self.n_tau * tau
+        self.expo[rows, 0] = rho[:n] / total
+        self.divm[rows] = div[:n] / total if self.div else np.nan
+
+
+class _EngineTangent:
+    """Runs :func:`_benettin` batch by batch through the engine (see :class:`_BatchTangent`)."""
+
+    def __init__(self, spec: _OdeSpec, n: int, k: int, compact: bool, workers: int,
+                 div: bool) -> None:
+        self.spec, self.n, self.k, self.compact, self.workers, self.div = (
+            spec, n, k, compact, workers, div)
+        self.dimension, self.n_deviations = spec.dimension, k
+        self.steps = 0
+        self._status = np.full(n, "success", dtype=object)
+
+    def run(self, u0: np.ndarray, n_tau: int, tau: float, tt: float, keep: np.ndarray,
+            show_progress: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        import heyoka as hy
+
+        from chaosfil.engine import Engine, default_batch
+
+        n = u0.shape[0]
+        simd = int(hy.recommended_simd_size())
+        batch = None if n == 1 else (simd if n <= simd else default_batch())
+        eng = Engine(self.spec.model, self.spec.pars, workers=self.workers, batch=batch,
+                     scalar=n == 1, angle=self.spec.angle)
+        drv: Any
+        if self.k == 1:
+            drv = _NormalisedDriver(self.spec, n, self.div, self.compact, n_tau, tau, tt, keep)
+        else:
+            drv = _BenettinDriver(self.spec, n, self.k, self.div, self.compact, n_tau, tau, tt,
+                                  keep)
+        self._status, self.steps = eng.run(u0, drv, progress=show_progress,
+                                           label="Lyapunov (batches)", per_task=1)
+        return drv.hist, drv.expo, drv.divm
+
+    def status(self) -> np.ndarray:
+        return np.asarray(self._status).astype(str)
 
 
 # ---------------------------------------------------------------------------- systems
-def _scene_spec(scene: Any) -> _OdeSpec:
-    """The rigid-filament field of ``scene`` (chaosfil.rigid), theta reduced, x, y reduced to
-    the lattice cell (side 2W) for the unperturbed cellular flow."""
-    from chaosfil.rigid import closed_form_available, rigid_field
+def _scene_spec(scene: Any, tol: float) -> _OdeSpec:
+    """The rigid-filament model of ``scene``: theta reduced, x, y reduced to the lattice cell
+    (side 2W) where the field is known to be periodic (the unperturbed cellular flow)."""
+    from chaosfil.rigid_model import rigid_model
 
     if not scene.is_rigid:
         raise ValueError("lyapunov_spectrum needs a rigid filament (Scene.filament=Rigid()); got "
                          f"{type(scene.filament).__name__}")
-    flow = scene.flow
-    vars_, exprs, info = rigid_field(flow, scene.filament.method, scene.filament.n_nodes,
-                                     scene.tol)
-    period = 2.0 / flow.gamma if closed_form_available(flow) else None
-    key = ("rigid", flow.structure_key, info["method"], info["n_nodes"], period is not None)
-    return _OdeSpec(vars_, exprs, flow.param_values, key, angle=2, period=period)
+    model = rigid_model(scene.flow, scene.filament.method, scene.filament.n_nodes, tol)
+    return _OdeSpec(model, 3, scene.flow.param_values, angle=2, period=model.periodic_cell)
 
 
-def _ode_spec(system: Sequence[Any], pars: Any) -> _OdeSpec:
+def _ode_spec(system: Sequence[Any], pars: Any, tol: float) -> _OdeSpec:
+    from chaosfil.engine import OdeModel
+
     try:
         variables = [v for v, _ in system]
         exprs = [e for _, e in system]
@@ -394,8 +401,7 @@ def _ode_spec(system: Sequence[Any], pars: Any) -> _OdeSpec:
     if p.ndim not in (1, 2) or not np.all(np.isfinite(p)):
         raise ValueError(f"pars must be finite with shape (npars,) or (N, npars), got shape "
                          f"{p.shape}")
-    key = ("ode", tuple(str(v) for v in variables), tuple(str(e) for e in exprs), p.shape[-1])
-    return _OdeSpec(variables, exprs, p, key)
+    return _OdeSpec(OdeModel.of(variables, exprs, p.shape[-1], tol), len(variables), p)
 
 
 # ------------------------------------------------------------------------------ public API
@@ -516,41 +522,43 @@ def lyapunov_spectrum(system: Any, ic: Any = None, t_end: float | None = None, t
     from chaosfil.scene import Scene
 
     t0 = time.perf_counter()
+    kind = "ode"
     if isinstance(system, Scene):
-        spec = _scene_spec(system)
+        kind = "scene"
         ic = system.initial_states() if ic is None else ic
         t_end = system.t_end if t_end is None else t_end
         tol = system.tol if tol is None else tol
     elif isinstance(system, TangentIntegrator):
-        spec = None
-    else:
-        spec = _ode_spec(system, pars)
+        kind = "custom"
     if ic is None or t_end is None:
         raise ValueError("ic and t_end are required unless system is a Scene")
+    tol_ = DEFAULT_TOL if tol is None else float(tol)
+    if not 0 < tol_ <= 1e-2:
+        raise ValueError(f"tol must be in (0, 1e-2], got {tol!r}")
+    spec = (None if kind == "custom" else _scene_spec(system, tol_) if kind == "scene"
+            else _ode_spec(system, pars, tol_))
     te, tau_, tt, n_tau = _validate_times(t_end, tau, t_transient)
-    d = system.dimension if spec is None else len(spec.variables)
+    d = system.dimension if spec is None else spec.dimension
     z0, single = _validate_ic(ic, d)
     k_ = d if k is None else int(k)
     if not 1 <= k_ <= d:
         raise ValueError(f"k must be in [1, {d}], got {k!r}")
-    tol_ = DEFAULT_TOL if tol is None else float(tol)
-    if not 0 < tol_ <= 1e-2:
-        raise ValueError(f"tol must be in (0, 1e-2], got {tol!r}")
     if spec is not None and spec.pars.ndim == 2 and spec.pars.shape[0] != z0.shape[0]:
         raise ValueError(f"pars of shape (N, npars) needs N = {z0.shape[0]} rows, got "
                          f"{spec.pars.shape[0]}")
     keep = _history_index(n_tau, n_history)
     if spec is None:
         tg: Any = system
+        try:
+            hist, expo, div_ = _benettin(tg, z0, n_tau, tau_, tt, keep, show_progress)
+        finally:
+            if hasattr(tg, "close"):
+                tg.close()
     else:
         compact = (z0.shape[0] * te < _COMPACT_WORK) if compact_mode is None else compact_mode
-        tg = _HeyokaTangent(spec, z0.shape[0], k_, tol_, bool(compact), workers, div)
-    try:
-        hist, expo, div = _benettin(tg, z0, n_tau, tau_, tt, keep, show_progress)
-    finally:
-        if hasattr(tg, "close"):
-            tg.close()
-    return _result(tg, z0, single, hist, expo, div, (keep + 1) * tau_, tau_, tt, n_tau,
+        tg = _EngineTangent(spec, z0.shape[0], k_, bool(compact), workers, div)
+        hist, expo, div_ = tg.run(z0, n_tau, tau_, tt, keep, show_progress)
+    return _result(tg, z0, single, hist, expo, div_, (keep + 1) * tau_, tau_, tt, n_tau,
                    time.perf_counter() - t0)
 
 

@@ -41,10 +41,8 @@ Y.-N. Hu, H. Chu, M. J. Shelley and J. Zhang, supplement, Fig. S3 (Poincaré map
 
 from __future__ import annotations
 
-import copy
 import math
 from collections.abc import Sequence
-from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import numpy as np
@@ -52,7 +50,6 @@ import xarray as xr
 
 from chaosfil._validate import finite_float, state_array
 from chaosfil.flows import CellularFlow, StreamFunction
-from chaosfil.rigid import event_integrator, nodes_for, resolve_method
 from chaosfil.scene import Scene
 
 __all__ = ["poincare_section", "section_crossings", "to_cell", "DIRECTIONS"]
@@ -63,8 +60,6 @@ DIRECTIONS: dict[str, int] = {"any": 0, "positive": 1, "negative": -1}
 #: Crossings of the same line with the same direction closer than this (L/U0) are one crossing.
 _DUPLICATE_DT = 1e-10
 
-#: Half-width (L/U0) of the central difference of the dense output used for thetadot.
-_FD_H = 1e-6
 
 
 # ----------------------------------------------------------------------------- validation
@@ -107,46 +102,118 @@ def to_cell(coord: Any, W: float) -> np.ndarray:
 
 # ------------------------------------------------------------------------------ kernels
 class _Crossings:
-    """Event callback: records time, dense-output state and ``d_sgn`` of each root.
+    """Event callback: records lane, time, dense-output state and ``d_sgn`` of each root.
 
-    Deep-copied with its integrator (heyoka copies callbacks with ``deepcopy``), so each copy
-    has its own lists: read them from ``ta.nt_events[0].callback``.
+    Works for scalar (``cb(ta, t, d_sgn)``) and batch (``cb(ta, t, d_sgn, batch_idx)``)
+    integrators. Deep-copied with its integrator (heyoka copies callbacks with ``deepcopy``),
+    so each copy has its own lists: read them from ``ta.nt_events[0].callback``. The state is
+    projected onto the section after the run (:func:`_project`), vectorised.
     """
 
-    def __init__(self, angle: float) -> None:
-        self.angle = float(angle)
+    def __init__(self) -> None:
+        self.lane: list[int] = []
         self.t: list[float] = []
         self.z: list[np.ndarray] = []
         self.sgn: list[int] = []
-        self.dev: list[float] = []
 
-    def __call__(self, ta: Any, t: float, d_sgn: Any) -> None:
-        z = ta.update_d_output(t).copy()
-        # Project onto the section along the flow: z <- z - F(z) dev / thetadot, F by a central
-        # difference of the dense output. This is a Newton step in state space; unlike a step
-        # in t it is not limited by ulp(t) (3.6e-12 at t = 2e4, times |thetadot| ~ 10).
-        dev = math.remainder(float(z[2]) - self.angle, math.pi)
-        self.dev.append(abs(dev))
-        if dev != 0.0:
-            zp = ta.update_d_output(t + _FD_H).copy()
-            zm = ta.update_d_output(t - _FD_H)
-            rate = (zp - zm) / (2 * _FD_H)
-            if rate[2] != 0.0 and abs(dev / rate[2]) < 1e-6:
-                z = z - rate * (dev / rate[2])
+    def reset(self) -> None:
+        self.lane, self.t, self.z, self.sgn = [], [], [], []
+
+    def __call__(self, ta: Any, t: float, d_sgn: Any, batch_idx: int = 0) -> None:
+        if hasattr(ta, "batch_size"):
+            tv = np.array(ta.time, dtype=float)
+            tv[batch_idx] = t
+            z = ta.update_d_output(tv)[:, batch_idx].copy()
+        else:
+            z = ta.update_d_output(t).copy()
+        self.lane.append(int(batch_idx))
         self.t.append(float(t))
         self.z.append(z)
         self.sgn.append(int(d_sgn))
 
 
-def _template(flow: StreamFunction, method: str, n: int, tol: float) -> Any:
-    """A compiled integrator with the section event; ``pars = flow params + [angle]``."""
+def _template(flow: StreamFunction, method: str, n: int, tol: float,
+              batch: int | None = None) -> Any:
+    """The compiled integrator with the section event (``pars = flow params + [angle]``);
+    ``batch=None`` a scalar one, else SIMD lanes."""
+    from chaosfil.rigid_model import rigid_model
+
+    model = rigid_model(flow, method, n if method == "quadrature" else None, tol)
+    return model.events("section", _section_events(batch), batch=batch)
+
+
+def _section_events(batch: int | None) -> Any:
     import heyoka as hy
 
-    def events(vars_: list[Any], npar: int) -> list[Any]:
-        return [hy.nt_event(hy.sin(vars_[2] - hy.par[npar]), _Crossings(0.0),
-                            direction=hy.event_direction.any)]
+    make = hy.nt_event if batch is None else hy.nt_event_batch
 
-    return event_integrator(flow, method, n, tol, "section", events)
+    def events(vars_: list[Any], npar: int) -> list[Any]:
+        return [make(hy.sin(vars_[2] - hy.par[npar]), _Crossings(),
+                     direction=hy.event_direction.any)]
+
+    return events
+
+
+def _project(model: Any, pars: np.ndarray, z: np.ndarray, angle: float) -> np.ndarray:
+    """One Newton step along the flow onto ``theta = angle (mod pi)``: ``z - F(z) dev/thetadot``
+    (F from the model's compiled field; a step in state space is not limited by ``ulp(t)``)."""
+    if not z.size:
+        return z
+    dev = np.remainder(z[:, 2] - angle + math.pi / 2, math.pi) - math.pi / 2
+    cf = model.cfunc()
+    rate = np.asarray(cf(z.T.copy(), pars=np.repeat(pars[:, None], z.shape[0], axis=1))
+                      if pars.size else cf(z.T.copy())).T
+    with np.errstate(divide="ignore", invalid="ignore"):
+        step = dev / rate[:, 2]
+    ok = (dev != 0) & np.isfinite(step) & (np.abs(step) < 1e-6)
+    out = z.copy()
+    out[ok] -= rate[ok] * step[ok, None]
+    return out
+
+
+class _SectionDriver:
+    """Engine driver: integrate to ``t_end`` (in chunks when ``max_crossings`` is set) and
+    collect each lane's crossings."""
+
+    def __init__(self, model: Any, t_end: float, angle: float, max_crossings: int | None,
+                 t_transient: float, want: int, n: int) -> None:
+        self.model, self.t_end, self.angle = model, t_end, angle
+        self.extra_pars = (angle,)
+        self.max_crossings, self.t_transient, self.want = max_crossings, t_transient, want
+        self.chunk = max(10.0, abs(t_end) / 50)
+        self.out: list[dict[str, np.ndarray] | None] = [None] * n
+
+    def form(self, model: Any, batch: int | None) -> Any:
+        return model.events("section", _section_events(batch), batch=batch)
+
+    def begin(self, lanes: Any) -> None:
+        lanes.ta.nt_events[0].callback.reset()
+        lanes.ta.reset_cooldowns()
+
+    def advance(self, lanes: Any) -> None:
+        if self.max_crossings is None:
+            lanes.until(self.t_end)
+            return
+        sign = 1.0 if self.t_end >= 0 else -1.0
+        while True:
+            lanes.until(sign * min(abs(self.t_end), abs(lanes.t) + self.chunk))
+            if lanes.t == self.t_end:
+                return
+            cb = lanes.ta.nt_events[0].callback
+            counts = _kept(cb, self.angle, self.t_transient, self.want, lanes.batch)
+            if all(c >= self.max_crossings or not a
+                   for c, a in zip(counts[:lanes.n], lanes.alive[:lanes.n], strict=True)):
+                return
+
+    def finish(self, lanes: Any) -> None:
+        cb = lanes.ta.nt_events[0].callback
+        lane = np.asarray(cb.lane, dtype=np.int64)
+        t = np.asarray(cb.t, dtype=float)
+        z = np.asarray(cb.z, dtype=float).reshape(-1, 3)
+        sgn = np.asarray(cb.sgn, dtype=np.int64)
+        for i in range(lanes.n):
+            sel = lane == i
+            self.out[int(lanes.members[i])] = {"t": t[sel], "z": z[sel], "sgn": sgn[sel]}
 
 
 def _unwrap(theta_red: np.ndarray, sgn: np.ndarray, theta0: float, angle: float,
@@ -200,47 +267,16 @@ def _dedupe(t: np.ndarray, s: np.ndarray, m: np.ndarray) -> np.ndarray:
     return keep
 
 
-def _kept(cb: _Crossings, t_transient: float, want: int) -> int:
-    """Crossings recorded so far that pass the transient and direction filters."""
+def _kept(cb: _Crossings, angle: float, t_transient: float, want: int,
+          batch: int) -> np.ndarray:
+    """Per lane: crossings recorded so far that pass the transient and direction filters."""
     if not cb.t:
-        return 0
+        return np.zeros(batch, dtype=np.int64)
     z = np.asarray(cb.z)
-    m = np.rint((z[:, 2] - cb.angle) / math.pi).astype(np.int64)
+    m = np.rint((z[:, 2] - angle) / math.pi).astype(np.int64)
     s = np.asarray(cb.sgn) * np.where(m % 2 == 0, 1, -1)
-    ok = np.abs(np.asarray(cb.t)) >= t_transient
-    return int(np.sum(ok & ((s == want) if want else True)))
-
-
-def _one_member(template: Any, z0: np.ndarray, pars: np.ndarray, t_end: float,
-                max_crossings: int | None, chunk: float, t_transient: float = 0.0,
-                want: int = 0) -> dict[str, Any]:
-    import heyoka as hy
-
-    ta = copy.deepcopy(template)
-    ta.time = 0.0
-    ta.state[:] = z0
-    ta.state[2] = z0[2] % (2 * math.pi)
-    ta.pars[:] = pars
-    ta.nt_events[0].callback.angle = float(pars[-1])
-    ta.reset_cooldowns()
-    reducer = hy.callback.angle_reducer([hy.expression("theta")])
-    cb = ta.nt_events[0].callback
-    outcome, steps = "success", 0
-    sign = 1.0 if t_end >= 0 else -1.0
-    t_stop = 0.0
-    while True:
-        t_stop = t_end if max_crossings is None else sign * min(abs(t_end), abs(t_stop) + chunk)
-        res = ta.propagate_until(t_stop, callback=reducer)
-        steps += int(res[3])
-        if res[0] not in (hy.taylor_outcome.time_limit, hy.taylor_outcome.success):
-            outcome = f"failed near t={ta.time:g}: {res[0]}"
-            break
-        if t_stop == t_end or (max_crossings is not None
-                               and _kept(cb, t_transient, want) >= max_crossings):
-            break
-    return {"t": np.array(cb.t, dtype=float), "z": np.array(cb.z, dtype=float).reshape(-1, 3),
-            "root_dev": max(cb.dev, default=0.0),
-            "sgn": np.array(cb.sgn, dtype=np.int64), "status": outcome, "steps": steps}
+    ok = (np.abs(np.asarray(cb.t)) >= t_transient) & ((s == want) if want else True)
+    return np.bincount(np.asarray(cb.lane)[ok], minlength=batch)
 
 
 def section_crossings(flow: StreamFunction, ic: Any, t_end: float, *, angle: float = math.pi / 4,
@@ -275,8 +311,6 @@ def section_crossings(flow: StreamFunction, ic: Any, t_end: float, *, angle: flo
     xarray.Dataset
         See :func:`poincare_section`.
     """
-    from chaosfil._progress import progress_bar
-
     if not isinstance(flow, StreamFunction):
         raise ValueError(f"flow must be a chaosfil StreamFunction, got {type(flow).__name__}")
     z0 = state_array("ic", ic)
@@ -293,47 +327,46 @@ def section_crossings(flow: StreamFunction, ic: Any, t_end: float, *, angle: flo
     if not 0 < tol <= 1e-2:
         raise ValueError(f"tol must be in (0, 1e-2], got {tol!r}")
     workers = _opt_int("workers", workers) or 1
-    m = resolve_method(flow, method)  # type: ignore[arg-type]
-    n = 0 if m == "closed" else (int(n_nodes) if n_nodes is not None else nodes_for(flow, tol))
-    template = _template(flow, m, n, tol)
-    pars = np.append(flow.param_values, angle)
-    chunk = max(10.0, abs(t_end) / 50)
+    from chaosfil.engine import Engine
+    from chaosfil.rigid_model import rigid_model
 
-    def job(i: int) -> dict[str, Any]:
-        return _one_member(template, z0[i], pars, t_end, max_crossings, chunk, t_transient,
-                           want)
-
+    model = rigid_model(flow, method, n_nodes, tol)
+    m, n = model.method, model.n_nodes
+    drv = _SectionDriver(model, t_end, angle, max_crossings, t_transient, want, z0.shape[0])
+    status, steps = Engine(model, flow.param_values, workers=workers).run(
+        z0, drv, progress=show_progress, label="poincare section")
     cols: dict[str, list[np.ndarray]] = {
         k: [] for k in ("t", "x", "y", "theta", "member", "dir", "line", "dev")}
-    status, steps, bad_total, dup_total, root_dev = [], 0, 0, 0, 0.0
-    with ThreadPoolExecutor(max_workers=workers) as pool, \
-            progress_bar(z0.shape[0], "poincare section", show_progress) as bar:
-        for i, r in enumerate(pool.map(job, range(z0.shape[0]))):
-            t, z, sgn = r["t"], r["z"], r["sgn"]
-            status.append(r["status"])
-            steps += r["steps"]
-            root_dev = max(root_dev, r["root_dev"])
-            mline = np.rint((z[:, 2] - angle) / math.pi).astype(np.int64) if t.size else sgn
-            s_raw = sgn * np.where(mline % 2 == 0, 1, -1)
-            ok = _dedupe(t, s_raw, mline)
-            dup_total += int((~ok).sum())
-            t, z, sgn = t[ok], z[ok], sgn[ok]
-            keep, s, theta, line, bad = _unwrap(z[:, 2], sgn, float(z0[i, 2]), angle,
-                                                1 if t_end > 0 else -1)
-            bad_total += bad
-            sel = keep & (np.abs(t) >= t_transient) & ((s == want) if want else True)
-            if max_crossings is not None:
-                sel &= np.cumsum(sel) <= max_crossings
-            cols["t"].append(t[sel])
-            cols["x"].append(z[sel, 0])
-            cols["y"].append(z[sel, 1])
-            cols["theta"].append(theta[sel])
-            cols["member"].append(np.full(int(sel.sum()), i, dtype=np.int64))
-            cols["dir"].append(s[sel].astype(np.int8))
-            cols["line"].append(line[sel])
-            cols["dev"].append(np.abs(np.remainder(z[sel, 2] - angle + math.pi / 2, math.pi)
-                                      - math.pi / 2))
-            bar.update(1)
+    bad_total, dup_total, root_dev = 0, 0, 0.0
+    for i, r in enumerate(drv.out):
+        assert r is not None
+        t, z, sgn = r["t"], r["z"], r["sgn"]
+        if status[i] != "success":
+            t, z, sgn = t[:0], z[:0], sgn[:0]
+        if t.size:
+            root_dev = max(root_dev, float(np.max(np.abs(
+                np.remainder(z[:, 2] - angle + math.pi / 2, math.pi) - math.pi / 2))))
+        z = _project(model, flow.param_values, z, angle)
+        mline = np.rint((z[:, 2] - angle) / math.pi).astype(np.int64) if t.size else sgn
+        s_raw = sgn * np.where(mline % 2 == 0, 1, -1)
+        ok = _dedupe(t, s_raw, mline)
+        dup_total += int((~ok).sum())
+        t, z, sgn = t[ok], z[ok], sgn[ok]
+        keep, s, theta, line, bad = _unwrap(z[:, 2], sgn, float(z0[i, 2]), angle,
+                                            1 if t_end > 0 else -1)
+        bad_total += bad
+        sel = keep & (np.abs(t) >= t_transient) & ((s == want) if want else True)
+        if max_crossings is not None:
+            sel &= np.cumsum(sel) <= max_crossings
+        cols["t"].append(t[sel])
+        cols["x"].append(z[sel, 0])
+        cols["y"].append(z[sel, 1])
+        cols["theta"].append(theta[sel])
+        cols["member"].append(np.full(int(sel.sum()), i, dtype=np.int64))
+        cols["dir"].append(s[sel].astype(np.int8))
+        cols["line"].append(line[sel])
+        cols["dev"].append(np.abs(np.remainder(z[sel, 2] - angle + math.pi / 2, math.pi)
+                                  - math.pi / 2))
     ds = _dataset(flow, cols, angle, direction, t_transient, status, steps, bad_total,
                   dup_total, m, n, tol, z0.shape[0], t_end)
     ds.attrs["max_root_deviation"] = root_dev

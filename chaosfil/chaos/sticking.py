@@ -48,9 +48,7 @@ Phys. Rev. Lett. 118, 228102 (2017); G. Ariel et al. (2020), the supplement's Re
 
 from __future__ import annotations
 
-import copy
 import math
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any
 
@@ -60,7 +58,6 @@ import xarray as xr
 from chaosfil._validate import finite_float
 from chaosfil.chaos.poincare import _opt_int
 from chaosfil.flows import CellularFlow
-from chaosfil.rigid import event_integrator, nodes_for, resolve_method
 from chaosfil.scene import Scene
 
 __all__ = ["sticking_times", "fit_sticking", "ccdf", "PowerLawFit", "LATTICES"]
@@ -70,30 +67,76 @@ LATTICES = ("even", "cell", "all")
 
 
 class _Boundary:
-    """Event callback: time, d_sgn and the dense-output state of each boundary root."""
+    """Event callback (scalar or batch): lane, time, d_sgn and the dense-output position of
+    each boundary root."""
 
     def __init__(self) -> None:
+        self.reset()
+
+    def reset(self) -> None:
+        self.lane: list[int] = []
         self.t: list[float] = []
         self.sgn: list[int] = []
         self.z: list[np.ndarray] = []
 
-    def __call__(self, ta: Any, t: float, d_sgn: Any) -> None:
+    def __call__(self, ta: Any, t: float, d_sgn: Any, batch_idx: int = 0) -> None:
+        if hasattr(ta, "batch_size"):
+            tv = np.array(ta.time, dtype=float)
+            tv[batch_idx] = t
+            z = ta.update_d_output(tv)[:2, batch_idx].copy()
+        else:
+            z = ta.update_d_output(t)[:2].copy()
+        self.lane.append(int(batch_idx))
         self.t.append(float(t))
         self.sgn.append(int(d_sgn))
-        self.z.append(ta.update_d_output(t)[:2].copy())
+        self.z.append(z)
 
 
-def _template(flow: CellularFlow, method: str, n: int, tol: float) -> Any:
-    """A compiled integrator with box-boundary events; ``pars = flow params + [half side]``."""
+def _box_events(gamma_index: int, batch: int | None) -> Any:
+    """Events ``cos(2 pi v / W) - cos(2 pi h)`` for ``v = x, y``; ``W = 1/gamma`` with gamma
+    taken from the flow's parameter layout, ``h = hy.par[npar]``."""
     import heyoka as hy
 
-    def events(vars_: list[Any], npar: int) -> list[Any]:
-        two_pi_g = 2 * math.pi * hy.par[0]  # 2 pi / W with W = 1/gamma (par[0] = gamma)
-        ch = hy.cos(2 * math.pi * hy.par[npar])
-        return [hy.nt_event(hy.cos(two_pi_g * v) - ch, _Boundary(),
-                            direction=hy.event_direction.any) for v in vars_[:2]]
+    make = hy.nt_event if batch is None else hy.nt_event_batch
 
-    return event_integrator(flow, method, n, tol, "sticking-boxes", events)
+    def events(vars_: list[Any], npar: int) -> list[Any]:
+        two_pi_g = 2 * math.pi * hy.par[gamma_index]  # 2 pi / W
+        ch = hy.cos(2 * math.pi * hy.par[npar])
+        return [make(hy.cos(two_pi_g * v) - ch, _Boundary(), direction=hy.event_direction.any)
+                for v in vars_[:2]]
+
+    return events
+
+
+class _BoxDriver:
+    """Engine driver: integrate to ``t_end``; collect each lane's boundary roots."""
+
+    def __init__(self, t_end: float, h: float, n: int) -> None:
+        self.t_end, self.extra_pars = t_end, (h,)
+        self.out: list[list[tuple[np.ndarray, np.ndarray, np.ndarray]] | None] = [None] * n
+
+    def form(self, model: Any, batch: int | None) -> Any:
+        return model.events("sticking-boxes", _box_events(model.par_index("gamma"), batch),
+                            batch=batch)
+
+    def begin(self, lanes: Any) -> None:
+        for e in lanes.ta.nt_events:
+            e.callback.reset()
+        lanes.ta.reset_cooldowns()
+
+    def advance(self, lanes: Any) -> None:
+        lanes.until(self.t_end)
+
+    def finish(self, lanes: Any) -> None:
+        recs = []
+        for e in lanes.ta.nt_events:
+            cb = e.callback
+            recs.append((np.asarray(cb.lane, dtype=np.int64), np.asarray(cb.t, dtype=float),
+                         np.asarray(cb.sgn, dtype=np.int64),
+                         np.asarray(cb.z, dtype=float).reshape(-1, 2)))
+        for i in range(lanes.n):
+            self.out[int(lanes.members[i])] = [(t[ln == i], sg[ln == i], z[ln == i])
+                                               for ln, t, sg, z in recs]
 
 
 def _lattice_ok(n: np.ndarray, m: np.ndarray, lattice: str) -> np.ndarray:
@@ -140,10 +183,6 @@ def _visits_from_events(z0: np.ndarray, W: float, h: float, lattice: str, t_end:
 
 def _from_scene(scene: Scene, h: float, lattice: str, show_progress: bool
                 ) -> tuple[list[list[tuple]], dict[str, Any]]:
-    import heyoka as hy
-
-    from chaosfil._progress import progress_bar
-
     flow = scene.flow
     if not isinstance(flow, CellularFlow) or flow.eps != 0.0:
         raise ValueError("sticking_times from a Scene needs the unperturbed CellularFlow "
@@ -151,36 +190,20 @@ def _from_scene(scene: Scene, h: float, lattice: str, show_progress: bool
     if not scene.is_rigid:
         raise ValueError("sticking_times from a Scene needs a rigid filament; pass a trajectory "
                          "Dataset for other filaments")
-    m = resolve_method(flow, scene.filament.method)  # type: ignore[arg-type]
-    n = 0 if m == "closed" else (scene.filament.n_nodes or nodes_for(flow, scene.tol))
-    template = _template(flow, m, n, scene.tol)
+    from chaosfil.engine import Engine
+    from chaosfil.rigid_model import rigid_model
+
+    model = rigid_model(flow, scene.filament.method, scene.filament.n_nodes, scene.tol)
     z0s = scene.initial_states()
-    pars = np.append(flow.param_values, h)
-
-    def job(i: int) -> tuple[list[tuple], str]:
-        ta = copy.deepcopy(template)
-        ta.time = 0.0
-        ta.state[:] = z0s[i]
-        ta.state[2] = z0s[i, 2] % (2 * math.pi)
-        ta.pars[:] = pars
-        res = ta.propagate_until(scene.t_end,
-                                 callback=hy.callback.angle_reducer([hy.expression("theta")]))
-        ok = res[0] in (hy.taylor_outcome.time_limit, hy.taylor_outcome.success)
-        ev = [(np.array(e.callback.t), np.array(e.callback.sgn), np.array(e.callback.z))
-              for e in ta.nt_events]
-        return (_visits_from_events(z0s[i], flow.W, h, lattice, scene.t_end, ev),
-                "success" if ok else f"failed: {res[0]}")
-
-    visits, status = [], []
-    with ThreadPoolExecutor(max_workers=2) as pool, \
-            progress_bar(len(z0s), "sticking times", show_progress) as bar:
-        for v, st in pool.map(job, range(len(z0s))):
-            visits.append(v)
-            status.append(st)
-            bar.update(1)
-    return visits, {"source": "heyoka events", "method": m, "n_nodes": n, "tol": scene.tol,
-                    "W": flow.W, "t_end": scene.t_end, "failed_members": sum(
-                        s != "success" for s in status)}
+    drv = _BoxDriver(scene.t_end, h, len(z0s))
+    status, _ = Engine(model, flow.param_values).run(z0s, drv, progress=show_progress,
+                                                      label="sticking times")
+    visits = [(_visits_from_events(z0s[i], flow.W, h, lattice, scene.t_end, ev)  # type: ignore
+               if status[i] == "success" else []) for i, ev in enumerate(drv.out)]
+    return visits, {"source": "heyoka events", "method": model.method,
+                    "n_nodes": model.n_nodes, "tol": scene.tol, "W": flow.W,
+                    "t_end": scene.t_end,
+                    "failed_members": int(sum(s != "success" for s in status))}
 
 
 def _from_tracks(ds: xr.Dataset, W: float, h: float, lattice: str) -> list[list[tuple]]:

@@ -33,13 +33,21 @@ def _dense(flow, z0, t_end, reduce=True):
     does not see. Without it theta stays unwrapped (used over short spans only).
     """
     from chaosfil.chaos import poincare as P
+    from chaosfil.engine import default_batch
 
-    ta = copy.deepcopy(P._template(flow, "closed", 0, TOL))
-    ta.time, ta.state[:], ta.pars[:] = 0.0, z0, [*flow.param_values, A]
-    ta.state[2] = z0[2] % (2 * math.pi) if reduce else z0[2]
+    # production runs SIMD batches whose lanes integrate independently: lane 0 of the same
+    # batch form follows the same steps
+    b = default_batch()
+    ta = copy.deepcopy(P._template(flow, "closed", 0, TOL, b))
+    ta.set_time(np.zeros(b))
+    st = np.repeat(np.asarray(z0, float)[:, None], b, axis=1)
+    st[2] = z0[2] % (2 * math.pi) if reduce else z0[2]
+    ta.state[:] = st
+    ta.pars[:] = np.repeat(np.array([*flow.param_values, A])[:, None], b, axis=1)
     cb = hy.callback.angle_reducer([hy.expression("theta")]) if reduce else None
-    res = ta.propagate_until(t_end, c_output=True, callback=cb)
-    return res[4]
+    co = ta.propagate_until(t_end, c_output=True, callback=cb)
+    co = co[0] if isinstance(co, tuple) else co  # (c_output, callback)
+    return lambda t: co(np.full(b, t))[:, 0]
 
 
 def _brute_roots(co, t0, t1, dt=1e-3):
