@@ -11,15 +11,26 @@ result I/O (:func:`write_netcdf`, :func:`read_netcdf`), transport statistics (:f
 :func:`msd_exponent`, :func:`turning_points`, :func:`step_lengths`, :func:`fit_step_lengths`,
 :func:`read_tracks_csv`), the transport-state classifier (:func:`classify`), ensembles
 (:func:`run_ensemble`, :func:`open_ensemble`, :func:`sweep`), the (gamma, eta) phase diagram
-(:func:`phase_diagram`) and dispersal histograms (:func:`dispersal`).
+(:func:`phase_diagram`), dispersal histograms (:func:`dispersal`) and the chaos analyses
+(:func:`lyapunov_spectrum`, :func:`poincare_section`, :func:`check_reversibility`,
+:func:`sticking_times`; all of :mod:`chaosfil.chaos`).
+
+``chaosfil.dispersal``, ``chaosfil.classify`` and ``chaosfil.phase_diagram`` are the modules
+and, called, their main functions (:mod:`chaosfil._callable`), so no top-level name hides a
+module.
 """
 
-from chaosfil.classify import classify
-from chaosfil.dispersal import dispersal
+from chaosfil import chaos, classify, dispersal, phase_diagram
+from chaosfil._callable import callable_module
+from chaosfil.chaos import (
+    check_reversibility,
+    lyapunov_spectrum,
+    poincare_section,
+    sticking_times,
+)
 from chaosfil.ensemble import open_ensemble, run_ensemble, sweep
 from chaosfil.flexible import Flexible
 from chaosfil.flows import CellularFlow, StreamFunction
-from chaosfil.phase_diagram import phase_diagram
 from chaosfil.results import read_netcdf, write_netcdf
 from chaosfil.rigid import rigid_rhs
 from chaosfil.runner import run
@@ -33,11 +44,16 @@ from chaosfil.transport import (
     turning_points,
 )
 
+classify = callable_module("chaosfil.classify", classify.classify)
+phase_diagram = callable_module("chaosfil.phase_diagram", phase_diagram.phase_diagram)
+dispersal = callable_module("chaosfil.dispersal", dispersal.dispersal)
+
 __version__ = "0.1.0"
 
 __all__ = [
     "CellularFlow", "StreamFunction", "rigid_rhs", "Scene", "Rigid", "Flexible", "RandomIC", "run",
     "read_netcdf", "write_netcdf", "msd", "msd_exponent", "turning_points", "step_lengths",
     "fit_step_lengths", "read_tracks_csv", "classify", "run_ensemble", "open_ensemble", "sweep",
-    "dispersal", "phase_diagram", "__version__",
+    "dispersal", "phase_diagram", "lyapunov_spectrum", "poincare_section", "check_reversibility",
+    "sticking_times", "chaos", "__version__",
 ]

@@ -178,7 +178,8 @@ class Lanes:
         else:
             tt = np.ravel(ta.time)
             lanes = [(r[0], float(tt[i]), int(r[3])) for i, r in enumerate(ta.propagate_res)]
-        self.steps += max(s for _, _, s in lanes)
+        self.lane_steps = np.array([s for _, _, s in lanes])
+        self.steps += int(self.lane_steps.max())
         finite = np.isfinite(self.state).all(axis=0)
         bad = [i for i, (o, t, _) in enumerate(lanes)
                if self.status[i] is None and not lane_ok(o, t, target, bool(finite[i]))]

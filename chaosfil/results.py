@@ -8,6 +8,7 @@ coords with ``units`` and ``long_name``. attrs hold only netCDF-safe values (str
 from __future__ import annotations
 
 import datetime as _dt
+import functools
 import importlib.metadata as _md
 import platform
 from pathlib import Path
@@ -21,8 +22,10 @@ __all__ = ["provenance", "write_netcdf", "read_netcdf", "cell_index"]
 _PACKAGES = ("chaosfil", "heyoka", "numpy", "scipy", "numba", "sympy", "xarray")
 
 
-def provenance() -> dict[str, str]:
-    """Package versions, Python, platform and the UTC time (netCDF-safe strings)."""
+@functools.lru_cache(maxsize=1)
+def _static_provenance() -> tuple[tuple[str, str], ...]:
+    """Package versions, Python and platform, read once per process (parsing installed
+    metadata costs ~0.5 ms per package)."""
     out = {}
     for p in _PACKAGES:
         try:
@@ -31,6 +34,12 @@ def provenance() -> dict[str, str]:
             out[f"version_{p}"] = "not installed"
     out["python"] = platform.python_version()
     out["platform"] = platform.platform()
+    return tuple(out.items())
+
+
+def provenance() -> dict[str, str]:
+    """Package versions, Python, platform and the UTC time (netCDF-safe strings)."""
+    out = dict(_static_provenance())
     out["created_utc"] = _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
     return out
 

@@ -296,7 +296,8 @@ class RigidModel:
     Attributes
     ----------
     flow
-        A flow of this structure (the first one the model was built for).
+        A flow of this structure (the first one the model was built for). Only its structure
+        (expression, parameter names) is used: parameter *values* belong to each integration.
     method
         ``"closed"`` or ``"quadrature"``.
     n_nodes
@@ -331,13 +332,6 @@ class RigidModel:
         except ValueError:
             raise ValueError(f"flow {self.flow!r} has no parameter {name!r}; it has "
                              f"{self.flow.param_names}") from None
-
-    @property
-    def periodic_cell(self) -> float | None:
-        """Lattice period (units L) in x and y of the field, if known (the unperturbed
-        cellular flow: ``2W``), else None."""
-        f = self.flow
-        return 2.0 / f.gamma if isinstance(f, CellularFlow) and f.eps == 0.0 else None
 
     # -- the field
     def _exprs(self, ops: _Ops, x: Any, y: Any, th: Any, fp_type: Any = float) -> list[Any]:
@@ -472,6 +466,14 @@ class RigidModel:
             return hy.cfunc(exprs, vars_)
 
         return self._build(("cfunc",), make)
+
+
+def periodic_cell(flow: StreamFunction) -> float | None:
+    """Lattice period (units L) in x and y of the rigid field of ``flow``, where known (the
+    unperturbed cellular flow: ``2W``), else None."""
+    if isinstance(flow, CellularFlow) and flow.eps == 0.0:
+        return 2.0 / flow.gamma
+    return None
 
 
 def variational_system(variables: list[Any], exprs: list[Any], k: int | None = None,

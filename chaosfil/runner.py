@@ -1,8 +1,16 @@
 """``chaosfil.run``: turn a :class:`~chaosfil.scene.Scene` into an ``xarray.Dataset``.
 
 Each observable is one function of the scene; :func:`run` calls exactly those the scene
-observes (samples are taken once and shared by the observables that need them), so nothing is
-built or integrated that the scene does not call for.
+observes, so nothing is built or integrated that the scene does not call for. A scene is
+integrated once for its samples and its Poincaré section together (the section events ride on
+the sampling integration); the Lyapunov spectrum needs the variational system and is its own
+integration.
+
+Trajectory schema (rigid and flexible alike): ``x, y, theta`` on ``(member, time)``, the time
+grid :func:`chaosfil.rigid.sample_times` (``0, dt_sample, ..., t_end``, a short last step when
+``t_end`` is not a multiple of ``dt_sample``), ``status (member)`` with the words of
+:data:`STATUS_WORDS`, and ``steps (member)`` (integrator steps; for a rigid member the steps of
+its SIMD batch).
 """
 
 from __future__ import annotations
@@ -18,7 +26,16 @@ from chaosfil.flows import CellularFlow
 from chaosfil.results import cell_index, provenance
 from chaosfil.scene import Scene
 
-__all__ = ["run", "sample_trajectories"]
+__all__ = ["run", "sample_trajectories", "STATUS_WORDS"]
+
+#: The status words of a trajectory result: ``"success"`` (integrated to the end),
+#: ``"adapted"`` (flexible: finished after the solver reduced dt), ``"unstable"`` (flexible:
+#: stopped by the stability guard) and ``"failed ..."`` (a failure, with its reason and time).
+STATUS_WORDS = ("success", "adapted", "unstable", "failed")
+
+#: The flexible solver's flag words mapped onto :data:`STATUS_WORDS`.
+_FLEXIBLE_WORDS = {"ok": "success", "adapted": "adapted", "failed": "failed",
+                   "unstable": "unstable"}
 
 
 def _coords(n: int, times: np.ndarray) -> dict[str, Any]:
@@ -28,47 +45,66 @@ def _coords(n: int, times: np.ndarray) -> dict[str, Any]:
     }
 
 
+def _rigid_dataset(res: dict[str, Any], n: int, times: np.ndarray) -> xr.Dataset:
+    st = res["states"]
+    return xr.Dataset(
+        {
+            "x": (("member", "time"), st[..., 0], {"units": "L", "long_name": "CoM x"}),
+            "y": (("member", "time"), st[..., 1], {"units": "L", "long_name": "CoM y"}),
+            "theta": (("member", "time"), st[..., 2],
+                      {"units": "rad", "long_name": "orientation (unwrapped)"}),
+            "status": ("member", res["status"], {"long_name": "integration outcome"}),
+        },
+        coords=_coords(n, times),
+        # attrs["steps"]: the total, kept for readers of older results
+        attrs={"method": res["method"], "n_nodes": res["n_nodes"],
+               "steps": int(np.sum(res["steps"]))},
+    )
+
+
+def _with_cells(scene: Scene, ds: xr.Dataset) -> xr.Dataset:
+    if isinstance(scene.flow, CellularFlow):
+        for c in ("x", "y"):
+            ds[f"cell_{c}"] = (("member", "time"), cell_index(ds[c].values, scene.flow.W),
+                               {"long_name": f"unit-cell index along {c} (cell side 2W)"})
+    return ds
+
+
 def sample_trajectories(scene: Scene, progress: bool = False) -> xr.Dataset:
     """The sampled trajectories of ``scene``: ``x, y, theta`` with dims ``(member, time)``.
 
     ``x, y`` are the centre of mass (units L), ``theta`` the orientation, unwrapped in time
     (rad); ``cell_x, cell_y`` index the unit cell (side 2W, cell 0 = ``[-W, W)``) of a
-    :class:`CellularFlow`; ``status`` says per member whether integration succeeded.
+    :class:`CellularFlow`; ``status`` says per member whether integration succeeded
+    (:data:`STATUS_WORDS`) and ``steps`` how many steps it took.
     """
     times = rigid.sample_times(scene.t_end, scene.dt_sample)
     z0 = scene.initial_states()
     if scene.is_rigid:
         res = rigid.integrate(scene.flow, z0, times, scene.tol, method=scene.filament.method,
                               n_nodes=scene.filament.n_nodes, progress=progress)
-        st = res["states"]
-        ds = xr.Dataset(
-            {
-                "x": (("member", "time"), st[..., 0], {"units": "L", "long_name": "CoM x"}),
-                "y": (("member", "time"), st[..., 1], {"units": "L", "long_name": "CoM y"}),
-                "theta": (("member", "time"), st[..., 2],
-                          {"units": "rad", "long_name": "orientation (unwrapped)"}),
-                "status": ("member", res["status"], {"long_name": "integration outcome"}),
-            },
-            coords=_coords(z0.shape[0], times),
-            attrs={"method": res["method"], "n_nodes": res["n_nodes"], "steps": res["steps"]},
-        )
+        ds = _rigid_dataset(res, z0.shape[0], times)
     else:
         from chaosfil.flexible import simulate
         from chaosfil.flexible.simulate import STATUS_NAMES
 
         ds = simulate(scene.flow, scene.filament, z0, scene.t_end, scene.dt_sample,
                       progress=progress)
-        # one status convention for every filament: a string per member (the solver's flag
+        # one status convention for every filament: a word per member (the solver's flag
         # code is kept as status_code)
         code = ds.status.values.astype(int)
         ds = ds.rename(status="status_code")
-        ds["status"] = ("member", np.array(STATUS_NAMES)[code],
-                        {"long_name": "integration outcome"})
-    if isinstance(scene.flow, CellularFlow):
-        for c in ("x", "y"):
-            ds[f"cell_{c}"] = (("member", "time"), cell_index(ds[c].values, scene.flow.W),
-                               {"long_name": f"unit-cell index along {c} (cell side 2W)"})
-    return ds
+        words = np.array(STATUS_NAMES)
+        ds["status"] = ("member", words[code], {"long_name": "integration outcome"})
+    return _with_cells(scene, ds)
+
+
+def _section_vars(ds: xr.Dataset) -> xr.Dataset:
+    """A section Dataset renamed for a scene result (no clash with x, y, theta)."""
+    names = {v: f"section_{v}" for v in ds.data_vars if not v.startswith("section_")}
+    names.update(member="crossing_member", member_status="section_status")
+    ds = ds.rename(names).rename_dims(section_member="member")
+    return ds.assign_coords(member=np.arange(ds.sizes["member"]))
 
 
 def _msd(scene: Scene, samples: xr.Dataset) -> xr.Dataset:
@@ -80,14 +116,10 @@ def _msd(scene: Scene, samples: xr.Dataset) -> xr.Dataset:
 def _poincare(scene: Scene, samples: xr.Dataset | None) -> xr.Dataset:
     from chaosfil.chaos import poincare_section
 
-    ds = poincare_section(scene, **scene.options.get("poincare", {}))
     # in a scene's result the crossing variables are prefixed so that they cannot clash with the
     # trajectory's x, y, theta (poincare_section itself keeps the plain names); the per-member
     # status goes on the scene's member dim
-    names = {v: f"section_{v}" for v in ds.data_vars if not v.startswith("section_")}
-    names.update(member="crossing_member", member_status="section_status")
-    ds = ds.rename(names).rename_dims(section_member="member")
-    return ds.assign_coords(member=np.arange(ds.sizes["member"]))
+    return _section_vars(poincare_section(scene, **scene.options.get("poincare", {})))
 
 
 def _lyapunov(scene: Scene, samples: xr.Dataset | None) -> xr.Dataset:
@@ -103,29 +135,60 @@ _DERIVED: dict[str, Callable[[Scene, Any], xr.Dataset]] = {
 }
 
 
+def _samples_and_section(scene: Scene, progress: bool) -> tuple[xr.Dataset, xr.Dataset]:
+    """One integration for the samples and the section (see the module docstring)."""
+    from chaosfil.chaos.poincare import sampled_section
+
+    times = rigid.sample_times(scene.t_end, scene.dt_sample)
+    opts = dict(scene.options.get("poincare", {}))
+    opts.setdefault("show_progress", progress)
+    res, sec = sampled_section(scene, times, **opts)
+    samples = _with_cells(scene, _rigid_dataset(res, scene.initial_states().shape[0], times))
+    return samples, _section_vars(sec)
+
+
 def run(scene: Scene, progress: bool = False) -> xr.Dataset:
     """Simulate ``scene`` and compute its observables.
 
     Returns
     -------
     xarray.Dataset
-        With ``"trajectory"``: variables ``x, y, theta, status`` (and ``cell_x, cell_y`` for the
-        cellular flow) on dims ``(member, time)``; other observables add their own variables and
-        dims (see ``docs/scenes.md``). ``attrs`` hold the scene as TOML (``scene``), the
-        tolerance, the model (method, nodes) and package versions.
+        With ``"trajectory"``: variables ``x, y, theta`` on dims ``(member, time)``,
+        ``status`` and ``steps`` on ``member`` (and ``cell_x, cell_y`` for the cellular flow);
+        other observables add their own variables and dims (see ``docs/scenes.md``). ``attrs``
+        hold the scene as TOML (``scene``), the tolerance, the model (method, nodes) and
+        package versions.
     """
     if not isinstance(scene, Scene):
-        raise ValueError(f"run expects a chaosfil.Scene, got {type(scene).__name__}")
-    samples = (sample_trajectories(scene, progress)
-               if any(o in scene.observe for o in _NEEDS_SAMPLES) else None)
+        raise ValueError(f"run expects a chaosfil Scene, got {type(scene).__name__}")
+    needs = any(o in scene.observe for o in _NEEDS_SAMPLES)
+    poincare_opts = scene.options.get("poincare", {})
+    shared = (needs and scene.is_rigid and "poincare" in scene.observe
+              and poincare_opts.get("max_crossings") is None)
+    section = None
+    if shared:
+        samples, section = _samples_and_section(scene, progress)
+    else:
+        samples = sample_trajectories(scene, progress) if needs else None
     parts = []
     if "trajectory" in scene.observe:
         parts.append(samples)
     for name in scene.observe:
-        if name in _DERIVED:
+        if name == "poincare" and section is not None:
+            parts.append(section)
+        elif name in _DERIVED:
             parts.append(_DERIVED[name](scene, samples))
     ds = xr.merge(parts, combine_attrs="drop_conflicts") if len(parts) > 1 else parts[0]
     ds.attrs.update(provenance())
-    ds.attrs.update({"scene": scene.to_toml(), "tol": scene.tol,
+    ds.attrs.update({"scene": _scene_toml(scene), "tol": scene.tol,
                      "observe": ",".join(scene.observe)})
     return ds
+
+
+def _scene_toml(scene: Scene) -> str:
+    """``scene.to_toml()``, computed once per (immutable) scene object."""
+    text = scene.__dict__.get("_chaosfil_toml")
+    if text is None:
+        text = scene.to_toml()
+        object.__setattr__(scene, "_chaosfil_toml", text)
+    return text

@@ -377,13 +377,14 @@ class _EngineTangent:
 def _scene_spec(scene: Any, tol: float) -> _OdeSpec:
     """The rigid-filament model of ``scene``: theta reduced, x, y reduced to the lattice cell
     (side 2W) where the field is known to be periodic (the unperturbed cellular flow)."""
-    from chaosfil.rigid_model import rigid_model
+    from chaosfil.rigid_model import periodic_cell, rigid_model
 
     if not scene.is_rigid:
         raise ValueError("lyapunov_spectrum needs a rigid filament (Scene.filament=Rigid()); got "
                          f"{type(scene.filament).__name__}")
     model = rigid_model(scene.flow, scene.filament.method, scene.filament.n_nodes, tol)
-    return _OdeSpec(model, 3, scene.flow.param_values, angle=2, period=model.periodic_cell)
+    return _OdeSpec(model, 3, scene.flow.param_values, angle=2,
+                   period=periodic_cell(scene.flow))
 
 
 def _ode_spec(system: Sequence[Any], pars: Any, tol: float) -> _OdeSpec:

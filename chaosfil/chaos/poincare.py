@@ -52,7 +52,8 @@ from chaosfil._validate import finite_float, state_array
 from chaosfil.flows import CellularFlow, StreamFunction
 from chaosfil.scene import Scene
 
-__all__ = ["poincare_section", "section_crossings", "to_cell", "DIRECTIONS"]
+__all__ = ["poincare_section", "section_crossings", "sampled_section", "to_cell",
+           "DIRECTIONS"]
 
 #: Allowed values of ``direction`` and the sign of thetadot each keeps (0: both).
 DIRECTIONS: dict[str, int] = {"any": 0, "positive": 1, "negative": -1}
@@ -331,14 +332,24 @@ def section_crossings(flow: StreamFunction, ic: Any, t_end: float, *, angle: flo
     from chaosfil.rigid_model import rigid_model
 
     model = rigid_model(flow, method, n_nodes, tol)
-    m, n = model.method, model.n_nodes
     drv = _SectionDriver(model, t_end, angle, max_crossings, t_transient, want, z0.shape[0])
     status, steps = Engine(model, flow.param_values, workers=workers).run(
         z0, drv, progress=show_progress, label="poincare section")
+    return _assemble(flow, model, z0, drv.out, status, steps, angle, direction, t_transient,
+                     max_crossings, t_end)
+
+
+def _assemble(flow: StreamFunction, model: Any, z0: np.ndarray,
+              outs: Sequence[dict[str, np.ndarray] | None], status: Sequence[str],
+              steps: int, angle: float, direction: str,
+              t_transient: float, max_crossings: int | None, t_end: float) -> xr.Dataset:
+    """The section Dataset from each member's raw event records (project, dedupe, unwrap,
+    filter)."""
+    want = _direction(direction)
     cols: dict[str, list[np.ndarray]] = {
         k: [] for k in ("t", "x", "y", "theta", "member", "dir", "line", "dev")}
     bad_total, dup_total, root_dev = 0, 0, 0.0
-    for i, r in enumerate(drv.out):
+    for i, r in enumerate(outs):
         assert r is not None
         t, z, sgn = r["t"], r["z"], r["sgn"]
         if status[i] != "success":
@@ -368,9 +379,77 @@ def section_crossings(flow: StreamFunction, ic: Any, t_end: float, *, angle: flo
         cols["dev"].append(np.abs(np.remainder(z[sel, 2] - angle + math.pi / 2, math.pi)
                                   - math.pi / 2))
     ds = _dataset(flow, cols, angle, direction, t_transient, status, steps, bad_total,
-                  dup_total, m, n, tol, z0.shape[0], t_end)
+                  dup_total, model.method, model.n_nodes, model.tol, z0.shape[0], t_end)
     ds.attrs["max_root_deviation"] = root_dev
     return ds
+
+
+def sampled_section(scene: Scene, times: np.ndarray, angle: float = math.pi / 4,
+                    direction: str = "any", t_transient: float = 0.0,
+                    show_progress: bool = False) -> tuple[dict[str, Any], xr.Dataset]:
+    """Trajectory samples at ``times`` *and* the section ``theta = angle (mod pi)`` from one
+    integration of ``scene`` (the event integrator samples on the same grid as
+    :func:`chaosfil.rigid.integrate`; non-terminal events do not change the steps).
+
+    Returns ``(samples, section)``: ``samples`` as :func:`chaosfil.rigid.integrate` returns
+    them, ``section`` as :func:`poincare_section`.
+    """
+    from chaosfil.engine import Engine
+    from chaosfil.rigid import theta_rate_bound
+    from chaosfil.rigid_model import rigid_model
+
+    angle = finite_float("angle", angle)
+    _direction(direction)
+    t_transient = finite_float("t_transient", t_transient)
+    if not 0 <= t_transient < scene.t_end:
+        raise ValueError(f"t_transient must be in [0, t_end={scene.t_end:g}), got "
+                         f"{t_transient!r}")
+    flow = scene.flow
+    model = rigid_model(flow, scene.filament.method, scene.filament.n_nodes, scene.tol)
+    z0 = scene.initial_states()
+    drv = _SampledSectionDriver(model, times, theta_rate_bound(flow), angle, z0.shape[0])
+    status, steps = Engine(model, flow.param_values).run(z0, drv, progress=show_progress)
+    samples = {"states": drv.states, "status": status, "steps": drv.steps,
+               "method": model.method, "n_nodes": model.n_nodes}
+    sec = _assemble(flow, model, z0, drv.out, status, steps, angle, direction, t_transient, None,
+                    scene.t_end)
+    return samples, sec
+
+
+class _SampledSectionDriver:
+    """Sampling on a grid (as :func:`chaosfil.rigid.integrate`) with the section events on."""
+
+    def __init__(self, model: Any, times: np.ndarray, rate: float, angle: float,
+                 n: int) -> None:
+        from chaosfil.engine import sample_grid_driver
+
+        self.extra_pars = (angle,)
+        self.states = np.empty((n, times.size, 3))
+        self.steps = np.zeros(n, dtype=np.int64)
+        self.out: list[dict[str, np.ndarray] | None] = [None] * n
+        self._sampler = sample_grid_driver(times, rate, self._on_samples)
+        self._section = _SectionDriver(model, float(times[-1]), angle, None, 0.0, 0, n)
+        self._section.out = self.out
+
+    def _on_samples(self, lanes: Any, i0: int, i1: int, block: np.ndarray) -> None:
+        k = lanes.n
+        blk = block[:, :, :k].copy()
+        blk[:, :, ~lanes.alive[:k]] = np.nan
+        self.states[lanes.members[:k], i0 + 1:i1 + 1] = np.moveaxis(blk, 2, 0)
+
+    def form(self, model: Any, batch: int | None) -> Any:
+        return self._section.form(model, batch)
+
+    def begin(self, lanes: Any) -> None:
+        self._section.begin(lanes)
+        self.states[lanes.members[:lanes.n], 0] = lanes.z0[:lanes.n]
+
+    def advance(self, lanes: Any) -> None:
+        self._sampler.advance(lanes)
+
+    def finish(self, lanes: Any) -> None:
+        self._section.finish(lanes)
+        self.steps[lanes.members[:lanes.n]] = lanes.steps
 
 
 def _dataset(flow: StreamFunction, cols: dict[str, list[np.ndarray]], angle: float,

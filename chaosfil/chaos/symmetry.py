@@ -41,7 +41,6 @@ Y.-N. Hu, H. Chu, M. J. Shelley and J. Zhang, supplement (reversal symmetry para
 
 from __future__ import annotations
 
-import copy
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -53,8 +52,7 @@ import sympy as sp
 from chaosfil._validate import finite_float
 from chaosfil.chaos.poincare import _opt_int, section_crossings
 from chaosfil.flows import CellularFlow, StreamFunction, X, Y
-from chaosfil.quadrature import gauss_legendre
-from chaosfil.rigid import INTEGRATORS, nodes_for, resolve_method, rigid_field
+from chaosfil.rigid_model import rigid_model
 from chaosfil.scene import Scene
 
 __all__ = ["Involution", "SWAP", "CheckResult", "ReversibilityResult", "check_reversibility",
@@ -146,40 +144,14 @@ def symbolic_field(flow: StreamFunction, method: str = "auto", n_nodes: int | No
                    tol: float = 1e-15) -> tuple[list[sp.Expr], dict[str, Any]]:
     """The rigid field ``F = (xdot, ydot, thetadot)`` as sympy expressions in ``X, Y, THETA``.
 
-    The flow parameters stay symbolic. ``"closed"`` uses the closed-form H (with
-    ``sinc z = sin z / z``); ``"quadrature"`` uses n-point Gauss–Legendre with nodes and weights
-    symmetrised (``s_i = -s_{n-1-i}``, equal weights) exactly as sympy Floats.
+    The same definition as the integrators' (:meth:`chaosfil.rigid_model.RigidModel.sympy_field`,
+    instantiated with sympy operations), with the flow parameters symbolic: ``"closed"`` uses
+    the Fourier closed form (``sinc z = sin z / z``); ``"quadrature"`` uses n-point
+    Gauss–Legendre with nodes and weights symmetrised (``s_i = -s_{n-1-i}``, equal weights)
+    as 30-digit sympy Floats.
     """
-    m = resolve_method(flow, method)  # type: ignore[arg-type]
-    c, s = sp.cos(THETA), sp.sin(THETA)
-    phi = flow.expr
-
-    def at(e: sp.Expr, sc: Any) -> sp.Expr:
-        return e.xreplace({X: X + sc * c, Y: Y + sc * s})
-
-    if m == "closed":
-        g = flow._symbols["gamma"]
-        k = sp.pi * g
-
-        def sinc(z: sp.Expr) -> sp.Expr:
-            return sp.sin(z) / z
-
-        h = (sp.cos(k * (X - Y)) * sinc(k * (c - s) / 2)
-             - sp.cos(k * (X + Y)) * sinc(k * (c + s) / 2)) / (2 * k)
-        fx, fy = sp.diff(h, Y), -sp.diff(h, X)
-        n = 0
-    else:
-        n = int(n_nodes) if n_nodes is not None else nodes_for(flow, tol)
-        nodes, weights = gauss_legendre(n)
-        sn = 0.5 * (nodes - nodes[::-1])
-        wn = 0.5 * (weights + weights[::-1])
-        px, py = sp.diff(phi, X), sp.diff(phi, Y)
-        h = sum(sp.Float(w, 30) * at(phi, sp.Float(si, 30)) for si, w in zip(sn, wn, strict=True))
-        fx = sum(sp.Float(w, 30) * at(py, sp.Float(si, 30)) for si, w in zip(sn, wn, strict=True))
-        fy = -sum(sp.Float(w, 30) * at(px, sp.Float(si, 30)) for si, w in zip(sn, wn, strict=True))
-    half = sp.Rational(1, 2)
-    ft = 12 * h - 6 * (at(phi, half) + at(phi, -half))
-    return [fx, fy, ft], {"method": m, "n_nodes": n}
+    model = rigid_model(flow, method, n_nodes, tol)
+    return model.sympy_field(), model.info
 
 
 #: Largest residual (sympy operation count) handed to ``simplify`` (it is slow on big sums).
@@ -244,61 +216,54 @@ def _distance(a: np.ndarray, b: np.ndarray) -> float:
     return float(d.max())
 
 
-def _variational_template(flow: StreamFunction, method: str, n: int, tol: float) -> Any:
-    import heyoka as hy
+class _RoundTripDriver:
+    """Engine driver: ``T`` forward, ``G``, ``T`` forward again, in ``n_seg`` segments per leg
+    on the variational integrator (tangent map of each segment restarted at the identity)."""
 
-    key = ("var", flow.structure_key, method, n, tol)
-    if key not in _VAR_CACHE:
-        vars_, exprs, _ = rigid_field(flow, method, n if method == "quadrature" else None)
-        vsys = hy.var_ode_sys(list(zip(vars_, exprs, strict=True)), hy.var_args.vars, order=1)
-        _VAR_CACHE[key] = hy.taylor_adaptive(vsys, np.zeros(3), tol=tol, compact_mode=True,
-                                             pars=np.ones(len(flow.param_names)))
-    return copy.deepcopy(_VAR_CACHE[key])
+    def __init__(self, inv: Involution, T: float, n_seg: int, n: int) -> None:
+        self.inv, self.T, self.n_seg = inv, T, n_seg
+        self.out: list[dict[str, Any] | None] = [None] * n
+
+    def form(self, model: Any, batch: int | None) -> Any:
+        return model.variational(3, False, batch, True)
+
+    def advance(self, lanes: Any) -> None:
+        st, b = lanes.state, lanes.batch
+        DG = np.array(self.inv.jacobian().subs({X: 0, Y: 0, THETA: 0}), dtype=float)
+        dt = self.T / self.n_seg
+        segs: list[np.ndarray] = []
+        steps: list[np.ndarray] = []
+        scale: list[np.ndarray] = []
+        eye = np.eye(3).ravel()[:, None]
+        for leg in range(2):
+            if leg == 1:
+                st[:3] = self.inv.apply(st[:3].T.copy()).T
+                segs.append(np.broadcast_to(DG, (b, 3, 3)))
+                steps.append(np.zeros(b))
+                scale.append(np.zeros(b))
+            for _ in range(self.n_seg):
+                z = st[:3].copy()
+                st[3:12] = eye
+                lanes.step(dt)
+                segs.append(st[3:12].T.reshape(b, 3, 3).copy())
+                steps.append(lanes.lane_steps.astype(float))
+                scale.append(np.maximum(1.0, np.maximum(np.abs(st[:3]).max(axis=0),
+                                                        np.abs(z).max(axis=0))))
+        self._store(lanes, np.stack(segs, 1), np.stack(steps, 1), np.stack(scale, 1))
+
+    def _store(self, lanes: Any, segs: np.ndarray, steps: np.ndarray,
+               scale: np.ndarray) -> None:
+        for i in range(lanes.n):
+            self.out[int(lanes.members[i])] = {
+                "z": lanes.state[:3, i].copy(), "segs": segs[i], "steps": steps[i],
+                "scale": scale[i]}
 
 
-_VAR_CACHE: dict[tuple[Any, ...], Any] = {}
-
-
-def _round_trip_one(flow: StreamFunction, inv: Involution, z0: np.ndarray, T: float,
-                    method: str, n: int, tol: float, n_seg: int) -> dict[str, Any]:
-    import heyoka as hy
-
-    red = hy.callback.angle_reducer([hy.expression("theta")])
-    pars = flow.param_values
-    ta = INTEGRATORS.get(flow, method, n, tol, None)
-    ta.pars[:] = pars
-    tv = _variational_template(flow, method, n, tol)
-    tv.pars[:] = pars
-    DG = np.array(inv.jacobian().subs({X: 0, Y: 0, THETA: 0}), dtype=float)
-    dt = T / n_seg
-    segs, steps, scale = [], [], []
-    z = np.array(z0, dtype=float)
-    for leg in range(2):
-        if leg == 1:
-            z = inv.apply(z)
-            segs.append(DG)
-            steps.append(0)
-            scale.append(0.0)
-        ta.time = 0.0
-        ta.state[:] = z
-        for j in range(n_seg):
-            # plain integrator: the trajectory and its step count
-            r = ta.propagate_until((j + 1) * dt, callback=red)
-            if r[0] != hy.taylor_outcome.time_limit:
-                raise RuntimeError(f"round trip integration failed: {r[0]}")
-            # variational integrator: the tangent map of this segment, restarted at identity
-            tv.time = 0.0
-            tv.state[:3] = z
-            tv.state[3:] = np.eye(3).ravel()
-            rv = tv.propagate_until(dt)
-            if rv[0] != hy.taylor_outcome.time_limit:
-                raise RuntimeError(f"variational integration failed: {rv[0]}")
-            segs.append(np.array(tv.state[3:]).reshape(3, 3))
-            steps.append(int(r[3]))
-            z_new = np.array(ta.state)
-            scale.append(max(1.0, float(np.abs(z_new).max()), float(np.abs(z).max())))
-            z = z_new
-    err = _distance(z, inv.apply(np.asarray(z0, float)))
+def _round_trip_stats(r: dict[str, Any], z0: np.ndarray, inv: Involution, T: float,
+                      n_seg: int, tol: float) -> dict[str, Any]:
+    """Error of one round trip and its first-order bound (module docstring, check b)."""
+    segs, steps, scale = r["segs"], r["steps"], r["scale"]
+    err = _distance(r["z"], inv.apply(np.asarray(z0, float)))
     # tangent map from the start of segment j to the end: products from the right end
     tail = np.eye(3)
     weights = np.zeros(len(segs))
@@ -312,14 +277,21 @@ def _round_trip_one(flow: StreamFunction, inv: Involution, z0: np.ndarray, T: fl
     for S in segs[:n_seg]:
         leg1 = S @ leg1
     lam = math.log(np.linalg.norm(leg1, 2)) / T
-    return {"error": err, "bound": bound, "ftle": lam, "steps": int(sum(steps)),
+    return {"error": err, "bound": bound, "ftle": lam, "steps": int(np.sum(steps)),
             "growth": float(weights[0])}
 
 
 def _round_trip_check(flow: StreamFunction, inv: Involution, ics: np.ndarray, T: float,
                       method: str, n: int, tol: float) -> CheckResult:
+    from chaosfil.engine import Engine
+
     n_seg = max(4, math.ceil(T))
-    out = [_round_trip_one(flow, inv, z, T, method, n, tol, n_seg) for z in ics]
+    model = rigid_model(flow, method, n if method == "quadrature" else None, tol)
+    drv = _RoundTripDriver(inv, T, n_seg, len(ics))
+    status, _ = Engine(model, flow.param_values).run(ics, drv, label="round trips")
+    if any(st != "success" for st in status):
+        raise RuntimeError(f"round trip integration failed: {sorted(set(status))}")
+    out = [_round_trip_stats(r, z, inv, T, n_seg, tol) for r, z in zip(drv.out, ics, strict=True)]
     err = np.array([o["error"] for o in out])
     bnd = np.array([o["bound"] for o in out])
     ratio = err / bnd
@@ -529,8 +501,8 @@ def check_reversibility(flow_or_scene: StreamFunction | Scene, involution: Invol
     bins = _opt_int("bins", bins, 1)
     n_permutations = _opt_int("n_permutations", n_permutations, 19)
     method = method or "auto"
-    m = resolve_method(flow, method)  # type: ignore[arg-type]
-    n = 0 if m == "closed" else (int(n_nodes) if n_nodes is not None else nodes_for(flow, tol))
+    model = rigid_model(flow, method, n_nodes, tol)
+    m, n = model.method, model.n_nodes
     rng = np.random.default_rng(seed)
     if cell is not None:
         W = finite_float("cell", cell)
