@@ -389,7 +389,9 @@ def sampled_section(scene: Scene, times: np.ndarray, angle: float = math.pi / 4,
                     show_progress: bool = False) -> tuple[dict[str, Any], xr.Dataset]:
     """Trajectory samples at ``times`` *and* the section ``theta = angle (mod pi)`` from one
     integration of ``scene`` (the event integrator samples on the same grid as
-    :func:`chaosfil.rigid.integrate`; non-terminal events do not change the steps).
+    :func:`chaosfil.rigid.integrate`; its rounding differs from the plain integrator's at the
+    1e-14 level per step, so over chaotic times the two are different, equally accurate,
+    trajectories).
 
     Returns ``(samples, section)``: ``samples`` as :func:`chaosfil.rigid.integrate` returns
     them, ``section`` as :func:`poincare_section`.

@@ -1,0 +1,188 @@
+"""The rigid model object (chaosfil.rigid_model) and the propagation engine (chaosfil.engine).
+
+Oracles: Gauss–Legendre quadrature at a high node count (exact to rounding for these
+trigonometric polynomials), an independent numpy transcription of the base-flow closed form,
+the sympy form of the same definition, and cross-checks between analyses that now share one
+integration.
+"""
+
+from __future__ import annotations
+
+import math
+import pkgutil
+import types
+
+import numpy as np
+import pytest
+import sympy as sp
+
+import chaosfil as cf
+from chaosfil import CellularFlow, RandomIC, Scene, StreamFunction
+from chaosfil.flows import X, Y
+from chaosfil.rigid import rigid_rhs
+from chaosfil.rigid_model import THETA, closed_form_available, rigid_model
+
+#: GL with 48 nodes integrates modes of |q| <= ~10 on a unit rod to ~1e-16 (error ~ (|q|/2)^96/96!
+#: ... far below rounding); the closed form and GL then differ only by rounding, x12 on thetadot.
+GL_NODES = 48
+ATOL = 5e-14
+
+
+def _states(rng: np.random.Generator, n: int = 400) -> np.ndarray:
+    z = rng.uniform(-2.0, 2.0, (n, 3))
+    z[:20, 2] = math.pi / 4 + np.pi * rng.integers(-2, 3, 20)  # the sinc's removable point
+    z[20:40, 2] = 3 * math.pi / 4 + 1e-9 * rng.standard_normal(20)
+    return z
+
+
+@pytest.mark.parametrize("gamma, eps", [(0.9, 0.1), (1.08, 0.5), (1.4, 1.0), (0.7, -0.3)])
+def test_fourier_closed_form_matches_gauss_legendre_perturbed(rng, gamma, eps):
+    f = CellularFlow(gamma, eps=eps)
+    assert closed_form_available(f) and rigid_model(f).method == "closed", "auto -> closed"
+    z = _states(rng)
+    for tol in (1e-6, 1e-12):  # both sinc branches
+        closed = rigid_rhs(f, z, method="closed", tol=tol)
+        quad = rigid_rhs(f, z, method="quadrature", n_nodes=GL_NODES)
+        # the narrow branch (tol >= 1e-8) truncates the sinc series at 3e-14 (x12 on thetadot)
+        atol = 4e-13 if tol >= 1e-8 else ATOL
+        np.testing.assert_allclose(closed, quad, rtol=0, atol=atol,
+                                   err_msg=f"gamma={gamma}, eps={eps}, tol={tol}")
+
+
+def test_closed_form_for_eps_0_is_the_base_formula(rng):
+    """eps = 0: the Fourier form is the known closed form (independent numpy transcription)."""
+    for gamma in (0.7, 1.0, 1.37):
+        f = CellularFlow(gamma)
+        k = math.pi * gamma
+        z = _states(rng)
+        x, y, th = z.T
+        c, s = np.cos(th), np.sin(th)
+        sa, sb = np.sinc(k * (c - s) / (2 * np.pi)), np.sinc(k * (c + s) / (2 * np.pi))
+        dm, dp = k * (x - y), k * (x + y)
+        h = (np.cos(dm) * sa - np.cos(dp) * sb) / (2 * k)
+        hx = (np.sin(dp) * sb - np.sin(dm) * sa) / 2
+        hy = (np.sin(dm) * sa + np.sin(dp) * sb) / 2
+        ends = (np.cos(dm) * np.cos(k * (c - s) / 2) - np.cos(dp) * np.cos(k * (c + s) / 2)) / k
+        ref = np.stack([hy, -hx, 12 * h - 6 * ends], axis=-1)
+        np.testing.assert_allclose(rigid_rhs(f, z, method="closed"), ref, rtol=0, atol=ATOL,
+                                   err_msg=f"gamma={gamma}")
+
+
+def test_closed_form_takes_parameters_from_their_layout(rng):
+    """gamma is not par[0] here, and a phase and a constant mode appear: still exact."""
+    f = StreamFunction("A*sin(pi*g*x + 0.4)*cos(2*pi*g*y) + B*cos(pi*g*(x - y)) + 0.3",
+                       A=0.7, B=-0.2, g=1.2)
+    assert f.param_names == ("A", "B", "g") and closed_form_available(f)
+    z = _states(rng)
+    np.testing.assert_allclose(rigid_rhs(f, z, method="closed"),
+                               rigid_rhs(f, z, method="quadrature", n_nodes=GL_NODES),
+                               rtol=0, atol=ATOL, err_msg="closed form vs GL, generic layout")
+    m = rigid_model(f)
+    assert m.par_index("g") == 2
+    with pytest.raises(ValueError, match="gamma"):
+        m.par_index("gamma")
+
+
+def test_non_trigonometric_flow_has_no_closed_form():
+    f = StreamFunction("x*y", wavenumber=1.0, amplitude=1.0)
+    assert not closed_form_available(f)
+    assert rigid_model(f, tol=1e-10).method == "quadrature"
+    with pytest.raises(ValueError, match="closed"):
+        rigid_model(f, "closed")
+
+
+def test_sympy_form_is_the_same_definition(rng):
+    f = CellularFlow(1.1, eps=0.4)
+    syms = [f._symbols[k] for k in f.param_names]
+    z = _states(rng, 60)[40:]  # avoid the exact removable point (sin z / z in sympy)
+    for method in ("closed", "quadrature"):
+        m = rigid_model(f, method, tol=1e-12)
+        fn = sp.lambdify((X, Y, THETA, *syms), m.sympy_field())
+        got = np.array([np.array(fn(*zz, *f.param_values), dtype=float) for zz in z])
+        np.testing.assert_allclose(got, rigid_rhs(f, z, method=method, tol=1e-12), rtol=0,
+                                   atol=1e-13, err_msg=f"sympy vs heyoka, {method}")
+
+
+def test_one_model_per_structure_method_nodes_tolerance():
+    a, b = CellularFlow(1.0), CellularFlow(1.3)
+    assert rigid_model(a, tol=1e-8) is rigid_model(b, tol=1e-8), "parameters are hy.par"
+    assert rigid_model(a, tol=1e-8) is not rigid_model(a, tol=1e-10), "tolerance is a key"
+    q = rigid_model(a, "quadrature", tol=1e-8)
+    assert q.n_nodes > 0 and q is rigid_model(b, "quadrature", q.n_nodes, 1e-8)
+    # every compiled form of a model comes from its one field definition
+    m = rigid_model(a, tol=1e-8)
+    assert m.plain(8) is m.plain(8) and m.cfunc() is m.cfunc()
+
+
+def test_success_rule():
+    import heyoka as hy
+
+    from chaosfil.engine import lane_ok
+
+    tl, ok = hy.taylor_outcome.time_limit, hy.taylor_outcome.success
+    assert lane_ok(tl, 3.0, 3.0, True) and lane_ok(ok, 3.0, 3.0, True)
+    assert not lane_ok(ok, 2.0, 3.0, True), "an accepted outcome short of the target fails"
+    assert not lane_ok(tl, 3.0, 3.0, False), "a non-finite state fails"
+    assert not lane_ok(hy.taylor_outcome.err_nf_state, 3.0, 3.0, True)
+
+
+def test_run_shares_one_integration_for_samples_and_section():
+    """run() with trajectory + poincare integrates once (the section events ride on the
+    sampling run). The event integrator rounds differently from the plain one (~1e-14 per
+    step), so it is compared with the separate analyses before chaos amplifies that
+    (t <= 6: growth < e^3), and the crossings must lie between samples of its own run."""
+    from chaosfil.runner import sample_trajectories
+
+    sc = Scene(CellularFlow(0.9), ic=RandomIC(5, seed=3), t_end=40.0, dt_sample=0.5, tol=1e-10,
+               observe=("trajectory", "poincare"))
+    ds = cf.run(sc)
+    alone = sample_trajectories(sc)
+    early = ds.time.values <= 6.0
+    np.testing.assert_allclose(ds.theta.values[:, early], alone.theta.values[:, early],
+                               rtol=0, atol=1e-9, err_msg="shared samples vs plain run")
+    sec = cf.poincare_section(sc)
+    e1, e2 = ds.section_t.values <= 6.0, sec.t.values <= 6.0
+    np.testing.assert_allclose(ds.section_t.values[e1], sec.t.values[e2], rtol=0, atol=1e-9)
+    # every crossing's unwrapped theta lies between the run's own samples around it
+    for i in range(ds.sizes["member"]):
+        sel = ds.crossing_member.values == i
+        t_c, th_c = ds.section_t.values[sel], ds.section_theta.values[sel]
+        j = np.searchsorted(ds.time.values, t_c)
+        lo, hi = ds.theta.values[i, j - 1], ds.theta.values[i, j]
+        spread = 24 * sc.flow.amplitude * 0.5  # |thetadot| bound x dt_sample
+        assert np.all(np.abs(th_c - lo) <= spread + 1e-9) and np.all(
+            np.abs(th_c - hi) <= spread + 1e-9), f"member {i}: crossing off its trajectory"
+    assert ds.sizes["crossing"] > 20
+
+
+def test_lyapunov_k1_normalised_matches_benettin():
+    """k = 1 runs the normalised tangent system; k = 3 Benettin's QR: same lambda_1 before
+    chaos separates the two step sequences (T = 8, growth ~e^3)."""
+    sc = Scene(CellularFlow(1.0), ic=RandomIC(6, seed=2), t_end=8.0, tol=1e-12)
+    one = cf.lyapunov_spectrum(sc, tau=0.5, k=1)
+    three = cf.lyapunov_spectrum(sc, tau=0.5, k=3)
+    np.testing.assert_allclose(one.history[..., 0], three.history[..., 0], rtol=0, atol=1e-7,
+                               err_msg="running lambda_1, normalised vs QR")
+    assert one.success and three.success
+
+
+def test_top_level_names_do_not_hide_modules():
+    for name in ("lyapunov_spectrum", "poincare_section", "check_reversibility",
+                 "sticking_times"):
+        assert getattr(cf, name) is getattr(cf.chaos, name), name
+    subs = {m.name for m in pkgutil.iter_modules(cf.__path__)}
+    for name in subs & set(dir(cf)):
+        assert isinstance(getattr(cf, name), types.ModuleType), f"chaosfil.{name} hides a module"
+    assert callable(cf.dispersal) and callable(cf.classify) and callable(cf.phase_diagram)
+    from chaosfil.dispersal import coarsen  # the package keeps its contents
+
+    assert callable(coarsen)
+
+
+def test_provenance_versions_are_the_installed_ones():
+    import importlib.metadata as md
+
+    from chaosfil.results import provenance
+
+    p = provenance()
+    assert p["version_numpy"] == md.version("numpy") and "created_utc" in p
