@@ -103,34 +103,33 @@ def to_cell(coord: Any, W: float) -> np.ndarray:
 
 # ------------------------------------------------------------------------------ kernels
 class _Crossings:
-    """Event callback: records lane, time, dense-output state and ``d_sgn`` of each root.
+    """Event callback (scalar ``cb(ta, t, d_sgn)`` or batch ``cb(ta, t, d_sgn, batch_idx)``):
+    records lane, time, ``d_sgn`` and the dense-output state of each root (the projection onto
+    the section is done afterwards for all crossings at once, :func:`_project`).
 
-    Works for scalar (``cb(ta, t, d_sgn)``) and batch (``cb(ta, t, d_sgn, batch_idx)``)
-    integrators. Deep-copied with its integrator (heyoka copies callbacks with ``deepcopy``),
-    so each copy has its own lists: read them from ``ta.nt_events[0].callback``. The state is
-    projected onto the section after the run (:func:`_project`), vectorised.
+    Deep-copied with its integrator (heyoka copies callbacks with ``deepcopy``), so each copy
+    has its own lists: read them from ``ta.nt_events[0].callback``.
     """
 
     def __init__(self) -> None:
+        self.reset()
+
+    def reset(self) -> None:
         self.lane: list[int] = []
         self.t: list[float] = []
         self.z: list[np.ndarray] = []
         self.sgn: list[int] = []
 
-    def reset(self) -> None:
-        self.lane, self.t, self.z, self.sgn = [], [], [], []
-
     def __call__(self, ta: Any, t: float, d_sgn: Any, batch_idx: int = 0) -> None:
         if hasattr(ta, "batch_size"):
-            tv = np.array(ta.time, dtype=float)
+            tv = np.array(ta.time)  # the end of this step in every lane
             tv[batch_idx] = t
-            z = ta.update_d_output(tv)[:, batch_idx].copy()
+            self.z.append(ta.update_d_output(tv)[:3, batch_idx].copy())
         else:
-            z = ta.update_d_output(t).copy()
-        self.lane.append(int(batch_idx))
-        self.t.append(float(t))
-        self.z.append(z)
-        self.sgn.append(int(d_sgn))
+            self.z.append(ta.update_d_output(t)[:3].copy())
+        self.lane.append(batch_idx)
+        self.t.append(t)
+        self.sgn.append(d_sgn)
 
 
 def _template(flow: StreamFunction, method: str, n: int, tol: float,
@@ -174,7 +173,8 @@ def _project(model: Any, pars: np.ndarray, z: np.ndarray, angle: float) -> np.nd
 
 class _SectionDriver:
     """Engine driver: integrate to ``t_end`` (in chunks when ``max_crossings`` is set) and
-    collect each lane's crossings."""
+    collect each lane's crossings (per-batch records live on the integrator's own callback
+    copy, so concurrent batches never share them)."""
 
     def __init__(self, model: Any, t_end: float, angle: float, max_crossings: int | None,
                  t_transient: float, want: int, n: int) -> None:
@@ -200,8 +200,8 @@ class _SectionDriver:
             lanes.until(sign * min(abs(self.t_end), abs(lanes.t) + self.chunk))
             if lanes.t == self.t_end:
                 return
-            cb = lanes.ta.nt_events[0].callback
-            counts = _kept(cb, self.angle, self.t_transient, self.want, lanes.batch)
+            counts = _kept(lanes.ta.nt_events[0].callback, self.angle, self.t_transient,
+                           self.want, lanes.batch)
             if all(c >= self.max_crossings or not a
                    for c, a in zip(counts[:lanes.n], lanes.alive[:lanes.n], strict=True)):
                 return
@@ -275,9 +275,9 @@ def _kept(cb: _Crossings, angle: float, t_transient: float, want: int,
         return np.zeros(batch, dtype=np.int64)
     z = np.asarray(cb.z)
     m = np.rint((z[:, 2] - angle) / math.pi).astype(np.int64)
-    s = np.asarray(cb.sgn) * np.where(m % 2 == 0, 1, -1)
+    s = np.asarray(cb.sgn, dtype=np.int64) * np.where(m % 2 == 0, 1, -1)
     ok = (np.abs(np.asarray(cb.t)) >= t_transient) & ((s == want) if want else True)
-    return np.bincount(np.asarray(cb.lane)[ok], minlength=batch)
+    return np.bincount(np.asarray(cb.lane, dtype=np.int64)[ok], minlength=batch)
 
 
 def section_crossings(flow: StreamFunction, ic: Any, t_end: float, *, angle: float = math.pi / 4,

@@ -68,7 +68,7 @@ LATTICES = ("even", "cell", "all")
 
 class _Boundary:
     """Event callback (scalar or batch): lane, time, d_sgn and the dense-output position of
-    each boundary root."""
+    each boundary root (records live on the integrator's own callback copy)."""
 
     def __init__(self) -> None:
         self.reset()
@@ -81,15 +81,14 @@ class _Boundary:
 
     def __call__(self, ta: Any, t: float, d_sgn: Any, batch_idx: int = 0) -> None:
         if hasattr(ta, "batch_size"):
-            tv = np.array(ta.time, dtype=float)
+            tv = np.array(ta.time)
             tv[batch_idx] = t
-            z = ta.update_d_output(tv)[:2, batch_idx].copy()
+            self.z.append(ta.update_d_output(tv)[:2, batch_idx].copy())
         else:
-            z = ta.update_d_output(t)[:2].copy()
-        self.lane.append(int(batch_idx))
-        self.t.append(float(t))
-        self.sgn.append(int(d_sgn))
-        self.z.append(z)
+            self.z.append(ta.update_d_output(t)[:2].copy())
+        self.lane.append(batch_idx)
+        self.t.append(t)
+        self.sgn.append(d_sgn)
 
 
 def _box_events(gamma_index: int, batch: int | None) -> Any:

@@ -1,0 +1,213 @@
+"""What the one model / one engine change buys (issue 10), measured side by side in one process.
+
+Run ``python -m benchmarks.engine [--quick] [--fig3a-full]``; writes the section ``engine`` of
+``docs/accuracy.md``. Three measurements, each interleaved (alternating repeats, medians, same
+threads for both sides):
+
+1. ``chaosfil.run`` on 256 rigid members to T = 10 (gamma = 1) against the paper's method
+   (RK4 + Simpson 101 in numba, :mod:`benchmarks._paper_method`, 2 threads), at the loosest
+   tolerance whose median error (vs a long-double reference) is no worse than the paper's.
+2. Poincaré sections and sticking boxes (batch event integrators through the engine) against
+   plain integration of the same members to the same time, per filament-time-unit; the scalar
+   event integrators the package used before (same driver, ``scalar=True``) beside them.
+3. One Fig. 3a point: 400 ICs x T = 2e4, lambda_1 only (k = 1, tol 1e-8, tau = 1); measured at
+   T = 500 and extrapolated, or in full with ``--fig3a-full``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+import chaosfil as cf
+from benchmarks import _paper_method as pm
+from benchmarks._report import write_section
+from benchmarks.rigid_trajectory import initial_conditions, member_errors, references
+
+T_END = 10.0
+
+
+def _machine() -> str:
+    cpu = "unknown CPU"
+    try:
+        with open("/proc/cpuinfo") as fh:
+            cpu = next(ln.split(":", 1)[1].strip() for ln in fh if ln.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    return f"{os.cpu_count()} cores, {cpu}; load average {os.getloadavg()[0]:.2f}"
+
+
+def _interleave(fns: dict[str, Callable[[], Any]], rounds: int) -> dict[str, dict[str, float]]:
+    for f in fns.values():
+        f()  # warm-up (compilation)
+    wall: dict[str, list[float]] = {k: [] for k in fns}
+    cpu: dict[str, list[float]] = {k: [] for k in fns}
+    for _ in range(rounds):
+        for k, f in fns.items():
+            t0, c0 = time.perf_counter(), time.process_time()
+            f()
+            wall[k].append(time.perf_counter() - t0)
+            cpu[k].append(time.process_time() - c0)
+    return {k: {"wall": float(np.median(wall[k])), "min": float(np.min(wall[k])),
+                "cpu": float(np.median(cpu[k]))} for k in fns}
+
+
+# ----------------------------------------------------------------- 1. run vs the paper
+def run_vs_paper(n: int = 256, rounds: int = 15) -> str:
+    import numba
+
+    gamma = 1.0
+    flow = cf.CellularFlow(gamma)
+    ic = initial_conditions(n, gamma)
+    ref = references(flow, ic)
+    numba.set_num_threads(2)
+    s, w = pm.simpson_weights(101)
+    k = math.pi * gamma
+
+    def paper() -> np.ndarray:
+        return pm.rk4_ensemble(ic, k, T_END, 0.01, s, w)
+
+    paper()
+    err_paper = float(np.median(member_errors(paper(), ref)[0]))
+
+    def via_run(tol: float) -> np.ndarray:
+        ds = cf.run(cf.Scene(flow, ic=ic, t_end=T_END, dt_sample=T_END, tol=tol))
+        return np.stack([ds.x.values[:, -1], ds.y.values[:, -1], ds.theta.values[:, -1]], -1)
+
+    errs = {}
+    for tol in (1e-5, 1e-6, 1e-7, 1e-8, 1e-9):
+        via_run(tol)
+        errs[tol] = float(np.median(member_errors(via_run(tol), ref)[0]))
+    tol = max(t for t, e in errs.items() if e <= err_paper)
+    tm = _interleave({"paper": paper, "run": lambda: via_run(tol)}, rounds)
+    ratio = tm["paper"]["wall"] / tm["run"]["wall"]
+    ratio_min = tm["paper"]["min"] / tm["run"]["min"]
+    rows = "\n".join(f"| {t:.0e} | {e:.2e} | {'yes' if e <= err_paper else 'no'} |"
+                     for t, e in errs.items())
+    return f"""### 256 members to T = 10 through `chaosfil.run` vs the paper's method
+
+gamma = 1, {n} members uniform in the unit cell (seed of `benchmarks.rigid_trajectory`), error
+= median over members of max(|dx|, |dy|, |dtheta|) at T against the long-double reference.
+Paper's method: RK4 dt = 0.01 + Simpson 101, numba, 2 threads: median error {err_paper:.2e}.
+
+| run tol | median error | no worse than the paper's |
+|---|---|---|
+{rows}
+
+Interleaved x{rounds} at tol {tol:.0e} (the loosest that qualifies): paper
+{tm['paper']['wall'] * 1e3:.0f} ms (CPU {tm['paper']['cpu'] * 1e3:.0f} ms), `chaosfil.run`
+{tm['run']['wall'] * 1e3:.1f} ms (CPU {tm['run']['cpu'] * 1e3:.1f} ms):
+**{ratio:.0f}x** by medians ({ratio_min:.0f}x by minima). Before this change (issue 10,
+measured on the old main): 69x (paper 1125 ms, `run` 16.3 ms; 79x in a quieter run).
+"""
+
+
+# ---------------------------------------------------------------- 2. events vs plain
+def events_vs_plain(n: int = 64, t_end: float = 200.0, rounds: int = 5) -> str:
+    from chaosfil.chaos.poincare import _SectionDriver
+    from chaosfil.chaos.sticking import _BoxDriver
+    from chaosfil.engine import Engine
+    from chaosfil.rigid_model import rigid_model
+
+    out = []
+    for gamma in (0.7, 1.4):
+        flow = cf.CellularFlow(gamma)
+        sc = cf.Scene(flow, ic=cf.RandomIC(n, seed=5), t_end=t_end, tol=1e-10)
+        z0 = sc.initial_states()
+        model = rigid_model(flow, tol=1e-10)
+        pars = flow.param_values
+
+        class Plain:
+            def form(self, m: Any, b: Any) -> Any:
+                return m.plain(b)
+
+            def advance(self, lanes: Any) -> None:
+                lanes.until(t_end)
+
+        def plain() -> None:
+            Engine(model, pars).run(z0, Plain())
+
+        def section(scalar: bool = False) -> None:
+            Engine(model, pars, scalar=scalar).run(
+                z0, _SectionDriver(model, t_end, math.pi / 4, None, 0.0, 0, n))
+
+        def boxes(scalar: bool = False) -> None:
+            Engine(model, pars, scalar=scalar).run(z0, _BoxDriver(t_end, 0.1, n))
+
+        tm = _interleave({"plain": plain, "section": section, "boxes": boxes,
+                          "section_scalar": lambda: section(True),
+                          "boxes_scalar": lambda: boxes(True)}, rounds)
+        work = n * t_end
+        per = {k: v["cpu"] / work * 1e6 for k, v in tm.items()}
+        wall = {k: v["wall"] / work * 1e6 for k, v in tm.items()}
+        for k in ("section", "boxes", "section_scalar", "boxes_scalar"):
+            out.append(f"| {gamma} | {k.replace('_', ' ')} | {wall[k]:.2f} | {per[k]:.2f} | "
+                       f"{tm[k]['wall'] / tm['plain']['wall']:.2f} | "
+                       f"{tm[k]['cpu'] / tm['plain']['cpu']:.2f} |")
+        out.append(f"| {gamma} | plain | {wall['plain']:.2f} | {per['plain']:.2f} | 1 | 1 |")
+    rows = "\n".join(out)
+    return f"""### Event integrators vs plain integration
+
+{n} members (RandomIC seed 5) to T = {t_end:g}, tol 1e-10, closed form, interleaved x{rounds}
+(medians). *section*: `theta = pi/4 (mod pi)` events, *boxes*: the sticking-box boundary
+events, both on SIMD batches through the engine; *scalar*: the same drivers on scalar
+integrators (how the package ran them before: about 5x plain).
+
+| gamma | integrator | µs wall per filament·L/U0 | µs CPU per filament·L/U0 | × plain (wall) | × plain (CPU) |
+|---|---|---|---|---|---|
+{rows}
+"""
+
+
+# --------------------------------------------------------------------- 3. Fig. 3a point
+def fig3a_point(t_meas: float, n: int = 400, gamma: float = 1.0) -> str:
+    sc = cf.Scene(cf.CellularFlow(gamma), ic=cf.RandomIC(n, 11), t_end=t_meas, tol=1e-8)
+    kw = {"tau": 1.0, "k": 1, "div": False, "compact_mode": False, "workers": 2,
+          "n_history": 1}
+    cf.lyapunov_spectrum(sc.replace(ic=cf.RandomIC(8, 0), t_end=2.0), **kw)  # compile
+    t0, c0 = time.perf_counter(), time.process_time()
+    r = cf.lyapunov_spectrum(sc, **kw)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    scale = 2e4 / t_meas
+    what = "in full" if scale == 1 else f"at T = {t_meas:g}, extrapolated linearly in T"
+    return f"""### One Fig. 3a point
+
+{n} ICs × T = 2e4, gamma = {gamma}, lambda_1 only (k = 1: the normalised tangent system of
+`chaosfil.rigid_model.normalised_tangent_system`, no Python per tau), tol 1e-8, tau = 1,
+SIMD batches of 8 on 2 threads; measured {what}: wall {wall * scale:.1f} s, CPU
+{cpu * scale:.1f} s (CPU/2 = {cpu * scale / 2:.1f} s: the wall time on two otherwise idle
+cores). lambda_1 = {r.mean[0]:.4f} ± {r.stderr[0]:.4f}. Before (issue 10): 78 s at gamma = 1
+on a quiet machine (Benettin QR every tau in Python over batches of 4; this page's older
+section: 2.3 min as measured, 1.8 min CPU/2).
+"""
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--quick", action="store_true", help="small sizes, docs untouched")
+    ap.add_argument("--fig3a-full", action="store_true", help="the full 400 x 2e4 point")
+    a = ap.parse_args()
+    t0 = time.perf_counter()
+    parts = ["## One model, one engine (benchmarks/engine.py)", "",
+             f"Machine: {_machine()} at the start."]
+    parts += ["", run_vs_paper(rounds=5 if a.quick else 15)]
+    print(parts[-1], flush=True)
+    parts += ["", events_vs_plain(t_end=50.0 if a.quick else 200.0,
+                                  rounds=3 if a.quick else 5)]
+    print(parts[-1], flush=True)
+    parts += ["", fig3a_point(2e4 if a.fig3a_full else (50.0 if a.quick else 500.0))]
+    print(parts[-1], flush=True)
+    parts += ["", f"_total {time.perf_counter() - t0:.0f} s; load average "
+              f"{os.getloadavg()[0]:.2f} when done_"]
+    if not a.quick:
+        write_section("engine", "\n".join(parts))
+
+
+if __name__ == "__main__":
+    main()
