@@ -37,6 +37,7 @@ Per-member outcomes come back as the status words ``"success"`` or ``"failed ...
 from __future__ import annotations
 
 import copy
+import functools
 import math
 import threading
 from collections.abc import Callable, Sequence
@@ -71,10 +72,18 @@ def default_batch() -> int:
     return 2 * int(hy.recommended_simd_size())
 
 
+@functools.lru_cache(maxsize=1)
 def _ok_outcomes() -> tuple[Any, ...]:
     import heyoka as hy
 
     return (hy.taylor_outcome.time_limit, hy.taylor_outcome.success)
+
+
+def _reducer() -> Any:
+    """heyoka's angle reducer on the rigid model's ``theta`` (a stateless C++ step callback)."""
+    import heyoka as hy
+
+    return hy.callback.angle_reducer([hy.expression("theta")])
 
 
 def lane_ok(outcome: Any, t_reached: float, t_target: float, finite: bool) -> bool:
@@ -107,18 +116,15 @@ class Lanes:
     """
 
     def __init__(self, ta: Any, members: np.ndarray, n: int, z0: np.ndarray,
-                 pars: np.ndarray, angle: int | None, t0: float = 0.0) -> None:
-        import heyoka as hy
-
+                 pars: np.ndarray, angle: int | None, t0: float = 0.0,
+                 reducer: Any = None) -> None:
         self.ta, self.members, self.n = ta, members, n
         self.scalar = not hasattr(ta, "batch_size")
         self.batch = 1 if self.scalar else int(ta.batch_size)
         self.status: list[str | None] = [None] * self.batch
         self.steps = 0
         self.t = t0
-        # the angle variable of the rigid model is named theta
-        self._cb = None if angle is None else hy.callback.angle_reducer(
-            [hy.expression("theta")])
+        self._cb = None if angle is None else (reducer or _reducer())
         self.z0 = z0
         d = z0.shape[1]
         fp = np.asarray(ta.state).dtype.type
@@ -137,6 +143,7 @@ class Lanes:
             else:
                 ta.pars[:] = pars.T
         self._initial: np.ndarray | None = None
+        self._healthy = True
 
     @property
     def state(self) -> np.ndarray:
@@ -163,16 +170,26 @@ class Lanes:
         self.until(self.t + dt)
 
     def grid(self, times: np.ndarray) -> np.ndarray:
-        """Propagate over ``times`` (``times[0]`` is the current time); states at them,
-        ``(len(times), nvars, B)``."""
-        g = times if self.scalar else np.repeat(np.asarray(times)[:, None], self.batch, axis=1)
+        """Propagate over ``times`` (``times[0]`` is the current time; ``(T,)``, or already
+        ``(T, B)``); states at them, ``(T, nvars, B)``."""
+        g = times if (self.scalar or np.ndim(times) == 2) else np.repeat(
+            np.asarray(times)[:, None], self.batch, axis=1)
         res = self.ta.propagate_grid(g, callback=self._cb)
         vals = res[-1]
-        self._check(res, float(times[-1]))
+        self._check(res, float(np.ravel(times)[-1]))
         return vals[:, :, None] if self.scalar else vals
 
     def _check(self, res: Any, target: float) -> None:
         ta = self.ta
+        if not self.scalar and self._healthy:
+            # fast path: every lane reached the target with an accepted outcome
+            pr = ta.propagate_res
+            ok = _ok_outcomes()
+            if all(r[0] in ok for r in pr) and bool(np.all(ta.time == target)):
+                self.lane_steps = np.array([r[3] for r in pr])
+                self.steps += int(self.lane_steps.max())
+                self.t = target
+                return
         if self.scalar:
             lanes = [(res[0], float(ta.time), int(res[3]))]
         else:
@@ -184,6 +201,7 @@ class Lanes:
         bad = [i for i, (o, t, _) in enumerate(lanes)
                if self.status[i] is None and not lane_ok(o, t, target, bool(finite[i]))]
         self.t = target
+        self._healthy = not bad and all(s is None for s in self.status)
         for i in bad:
             o, t, _ = lanes[i]
             what = o if finite[i] or o not in _ok_outcomes() else "non-finite state"
@@ -334,10 +352,12 @@ class Engine:
 
         def job(task: list[int]) -> int:
             ta = _thread_copy(key, template)
+            red = None if self.angle is None else _reducer()
             steps = 0
             for s in task:
                 idx = np.minimum(np.arange(s, s + b), nmem - 1)
-                lanes = Lanes(ta, idx, min(b, nmem - s), z0[idx], pars[idx], self.angle, t0)
+                lanes = Lanes(ta, idx, min(b, nmem - s), z0[idx], pars[idx], self.angle, t0,
+                              red)
                 if hasattr(driver, "begin"):
                     driver.begin(lanes)
                 lanes.remember()
@@ -379,7 +399,9 @@ class _SampleDriver:
         self.times = np.asarray(times, dtype=fp_type)
         self.fp_type = fp_type
         dt_out = float(np.max(np.diff(times))) if times.size > 1 else 1.0
-        self.sub = max(1, math.ceil(dt_out * rate / (0.5 * math.pi)))
+        # |thetadot| <= rate, so theta moves by < 0.9 pi between fine points: unwrapping the
+        # reduced values (differences mapped into [-pi, pi)) is exact
+        self.sub = max(1, math.ceil(dt_out * rate / (0.9 * math.pi)))
         chunk = max(1, 4096 // self.sub)
         self.chunks = []
         for i0 in range(0, self.times.size - 1, chunk):
@@ -387,6 +409,7 @@ class _SampleDriver:
             fine = np.linspace(self.times[i0], self.times[i1], (i1 - i0) * self.sub + 1)
             self.chunks.append((i0, i1, fine))
         self.on_samples = on_samples
+        self._grids: dict[tuple[int, int], np.ndarray] = {}  # fine grids repeated over lanes
 
     def form(self, model: Any, batch: int | None) -> Any:
         from chaosfil import rigid
@@ -399,6 +422,12 @@ class _SampleDriver:
         theta_prev = lanes.z0[:, 2].astype(self.fp_type)  # the unreduced start anchors theta
         sel = slice(self.sub - 1, None, self.sub)
         for i0, i1, fine in self.chunks:
+            if not lanes.scalar:
+                key = (id(fine), lanes.batch)
+                g = self._grids.get(key)
+                if g is None:
+                    g = self._grids[key] = np.repeat(fine[:, None], lanes.batch, axis=1)
+                fine = g
             vals = lanes.grid(fine)
             seq = np.concatenate([theta_prev[None], vals[1:, 2, :]], axis=0)
             d = (np.diff(seq, axis=0) + np.pi) % (2 * np.pi) - np.pi

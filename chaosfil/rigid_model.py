@@ -136,8 +136,18 @@ def _pairs_for(structure_key: str, expr: sp.Expr) -> tuple[tuple[_Pair, ...], sp
     return tuple(pairs), sp.re(const)
 
 
+def structure_key(flow: StreamFunction) -> str:
+    """``flow.structure_key`` (``srepr`` of the expression, ~1 ms), computed once per flow
+    object (the expression of a flow never changes)."""
+    key = flow.__dict__.get("_chaosfil_structure_key")
+    if key is None:
+        key = flow.structure_key
+        flow.__dict__["_chaosfil_structure_key"] = key
+    return key
+
+
 def _pairs(flow: StreamFunction) -> tuple[tuple[_Pair, ...], sp.Expr] | None:
-    return _pairs_for(flow.structure_key, flow.expr)
+    return _pairs_for(structure_key(flow), flow.expr)
 
 
 def closed_form_available(flow: StreamFunction) -> bool:
@@ -571,7 +581,7 @@ def rigid_model(flow: StreamFunction, method: str = "auto", n_nodes: int | None 
         raise ValueError(f"flow must be a chaosfil StreamFunction, got {type(flow).__name__}")
     m = resolve_method(flow, method)
     n = 0 if m == "closed" else (int(n_nodes) if n_nodes is not None else nodes_for(flow, tol))
-    key = (flow.structure_key, m, n, float(tol))
+    key = (structure_key(flow), m, n, float(tol))
     with _MODELS_LOCK:
         if key not in _MODELS:
             _MODELS[key] = RigidModel(flow, m, n, float(tol))
