@@ -109,49 +109,57 @@ measured on the old main): 69x (paper 1125 ms, `run` 16.3 ms; 79x in a quieter r
 
 
 # ---------------------------------------------------------------- 2. events vs plain
-def events_vs_plain(n: int = 64, t_end: float = 200.0, rounds: int = 5) -> str:
+class _Plain:
+    """Plain integration to ``t_end`` (the baseline of the event rows)."""
+
+    def __init__(self, t_end: float) -> None:
+        self.t_end = t_end
+
+    def form(self, m: Any, b: Any) -> Any:
+        return m.plain(b)
+
+    def advance(self, lanes: Any) -> None:
+        lanes.until(self.t_end)
+
+
+def _events_one(gamma: float, n: int, t_end: float, rounds: int) -> list[str]:
     from chaosfil.chaos.poincare import _SectionDriver
     from chaosfil.chaos.sticking import _BoxDriver
     from chaosfil.engine import Engine
     from chaosfil.rigid_model import rigid_model
 
+    flow = cf.CellularFlow(gamma)
+    z0 = cf.Scene(flow, ic=cf.RandomIC(n, seed=5), t_end=t_end, tol=1e-10).initial_states()
+    model = rigid_model(flow, tol=1e-10)
+    pars = flow.param_values
+
+    def plain() -> None:
+        Engine(model, pars).run(z0, _Plain(t_end))
+
+    def section(scalar: bool = False) -> None:
+        Engine(model, pars, scalar=scalar).run(
+            z0, _SectionDriver(model, t_end, math.pi / 4, None, 0.0, 0, n))
+
+    def boxes(scalar: bool = False) -> None:
+        Engine(model, pars, scalar=scalar).run(z0, _BoxDriver(t_end, 0.1, n))
+
+    tm = _interleave({"plain": plain, "section": section, "boxes": boxes,
+                      "section_scalar": lambda: section(True),
+                      "boxes_scalar": lambda: boxes(True)}, rounds)
+    work = n * t_end
     out = []
-    for gamma in (0.7, 1.4):
-        flow = cf.CellularFlow(gamma)
-        sc = cf.Scene(flow, ic=cf.RandomIC(n, seed=5), t_end=t_end, tol=1e-10)
-        z0 = sc.initial_states()
-        model = rigid_model(flow, tol=1e-10)
-        pars = flow.param_values
+    for k in ("section", "boxes", "section_scalar", "boxes_scalar", "plain"):
+        out.append(f"| {gamma} | {k.replace('_', ' ')} | {tm[k]['wall'] / work * 1e6:.2f} | "
+                   f"{tm[k]['cpu'] / work * 1e6:.2f} | "
+                   f"{tm[k]['wall'] / tm['plain']['wall']:.2f} | "
+                   f"{tm[k]['cpu'] / tm['plain']['cpu']:.2f} |")
+    return out
 
-        class Plain:
-            def form(self, m: Any, b: Any) -> Any:
-                return m.plain(b)
 
-            def advance(self, lanes: Any) -> None:
-                lanes.until(t_end)
-
-        def plain() -> None:
-            Engine(model, pars).run(z0, Plain())
-
-        def section(scalar: bool = False) -> None:
-            Engine(model, pars, scalar=scalar).run(
-                z0, _SectionDriver(model, t_end, math.pi / 4, None, 0.0, 0, n))
-
-        def boxes(scalar: bool = False) -> None:
-            Engine(model, pars, scalar=scalar).run(z0, _BoxDriver(t_end, 0.1, n))
-
-        tm = _interleave({"plain": plain, "section": section, "boxes": boxes,
-                          "section_scalar": lambda: section(True),
-                          "boxes_scalar": lambda: boxes(True)}, rounds)
-        work = n * t_end
-        per = {k: v["cpu"] / work * 1e6 for k, v in tm.items()}
-        wall = {k: v["wall"] / work * 1e6 for k, v in tm.items()}
-        for k in ("section", "boxes", "section_scalar", "boxes_scalar"):
-            out.append(f"| {gamma} | {k.replace('_', ' ')} | {wall[k]:.2f} | {per[k]:.2f} | "
-                       f"{tm[k]['wall'] / tm['plain']['wall']:.2f} | "
-                       f"{tm[k]['cpu'] / tm['plain']['cpu']:.2f} |")
-        out.append(f"| {gamma} | plain | {wall['plain']:.2f} | {per['plain']:.2f} | 1 | 1 |")
-    rows = "\n".join(out)
+def events_vs_plain(n: int = 64, t_end: float = 200.0, rounds: int = 5) -> str:
+    rows = "\n".join(r for g in (0.7, 1.4) for r in _events_one(g, n, t_end, rounds))
+    head = ("| gamma | integrator | µs wall per filament·L/U0 | µs CPU per filament·L/U0 "
+            "| × plain (wall) | × plain (CPU) |")
     return f"""### Event integrators vs plain integration
 
 {n} members (RandomIC seed 5) to T = {t_end:g}, tol 1e-10, closed form, interleaved x{rounds}
@@ -159,7 +167,7 @@ def events_vs_plain(n: int = 64, t_end: float = 200.0, rounds: int = 5) -> str:
 events, both on SIMD batches through the engine; *scalar*: the same drivers on scalar
 integrators (how the package ran them before: about 5x plain).
 
-| gamma | integrator | µs wall per filament·L/U0 | µs CPU per filament·L/U0 | × plain (wall) | × plain (CPU) |
+{head}
 |---|---|---|---|---|---|
 {rows}
 """
@@ -195,7 +203,11 @@ def main() -> None:
     a = ap.parse_args()
     t0 = time.perf_counter()
     parts = ["## One model, one engine (benchmarks/engine.py)", "",
-             f"Machine: {_machine()} at the start."]
+             f"Machine: {_machine()} at the start.", "",
+             "The machine is shared with other jobs: when the load average exceeds the core "
+             "count, a process gets less than two cores and wall times (and wall ratios) "
+             "depend on what else runs; the CPU columns (process CPU time, all threads) are "
+             "the steadier measure. Both are given."]
     parts += ["", run_vs_paper(rounds=5 if a.quick else 15)]
     print(parts[-1], flush=True)
     parts += ["", events_vs_plain(t_end=50.0 if a.quick else 200.0,
