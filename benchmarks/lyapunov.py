@@ -101,8 +101,9 @@ def fig3a_point(n: int = 400, t_full: float = 2e4, t_meas: float = 250.0,
     r, wall, cpu = _timed(lyapunov_spectrum, sc, **kw)
     scale = t_full / t_meas
     load = os.getloadavg()[0]
-    text = (f"One Fig. 3a point = {n} ICs × T = {t_full:g} (γ = {GAMMA}, k = 1, tol {tol:g}, "
-            f"tau {tau:g}, non-compact, SIMD batches of 4 on 2 threads). Measured {n} ICs × "
+    text = (f"One Fig. 3a point = {n} ICs × T = {t_full:g} (γ = {GAMMA}, k = 1: normalised "
+            f"tangent system, tol {tol:g}, tau {tau:g}, non-compact, SIMD batches of 8 on 2 "
+            f"threads; see also section 'engine'). Measured {n} ICs × "
             f"T = {t_meas:g} ({100 / scale:.2g}% of the work): wall {wall:.1f} s, CPU "
             f"{cpu:.1f} s (load average {load:.1f} on {os.cpu_count()} cores). Extrapolated "
             f"(linear in T): wall {wall * scale / 60:.1f} min as measured; "
