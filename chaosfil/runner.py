@@ -54,6 +54,8 @@ def _rigid_dataset(res: dict[str, Any], n: int, times: np.ndarray) -> xr.Dataset
             "theta": (("member", "time"), st[..., 2],
                       {"units": "rad", "long_name": "orientation (unwrapped)"}),
             "status": ("member", res["status"], {"long_name": "integration outcome"}),
+            "steps": ("member", np.asarray(res["steps"], dtype=np.int64),
+                      {"long_name": "integrator steps (of the member's SIMD batch)"}),
         },
         coords=_coords(n, times),
         # attrs["steps"]: the total, kept for readers of older results
@@ -94,7 +96,7 @@ def sample_trajectories(scene: Scene, progress: bool = False) -> xr.Dataset:
         # code is kept as status_code)
         code = ds.status.values.astype(int)
         ds = ds.rename(status="status_code")
-        words = np.array(STATUS_NAMES)
+        words = np.array([_FLEXIBLE_WORDS.get(w, w) for w in STATUS_NAMES])
         ds["status"] = ("member", words[code], {"long_name": "integration outcome"})
     return _with_cells(scene, ds)
 
