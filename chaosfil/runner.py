@@ -45,7 +45,16 @@ def _coords(n: int, times: np.ndarray) -> dict[str, Any]:
     }
 
 
-def _rigid_dataset(res: dict[str, Any], n: int, times: np.ndarray) -> xr.Dataset:
+def _cell_vars(scene: Scene, x: np.ndarray, y: np.ndarray) -> dict[str, Any]:
+    if not isinstance(scene.flow, CellularFlow):
+        return {}
+    return {f"cell_{c}": (("member", "time"), cell_index(v, scene.flow.W),
+                          {"long_name": f"unit-cell index along {c} (cell side 2W)"})
+            for c, v in (("x", x), ("y", y))}
+
+
+def _rigid_dataset(res: dict[str, Any], n: int, times: np.ndarray,
+                   scene: Scene) -> xr.Dataset:
     st = res["states"]
     return xr.Dataset(
         {
@@ -56,6 +65,7 @@ def _rigid_dataset(res: dict[str, Any], n: int, times: np.ndarray) -> xr.Dataset
             "status": ("member", res["status"], {"long_name": "integration outcome"}),
             "steps": ("member", np.asarray(res["steps"], dtype=np.int64),
                       {"long_name": "integrator steps (of the member's SIMD batch)"}),
+            **_cell_vars(scene, st[..., 0], st[..., 1]),
         },
         coords=_coords(n, times),
         # attrs["steps"]: the total, kept for readers of older results
@@ -65,11 +75,8 @@ def _rigid_dataset(res: dict[str, Any], n: int, times: np.ndarray) -> xr.Dataset
 
 
 def _with_cells(scene: Scene, ds: xr.Dataset) -> xr.Dataset:
-    if isinstance(scene.flow, CellularFlow):
-        for c in ("x", "y"):
-            ds[f"cell_{c}"] = (("member", "time"), cell_index(ds[c].values, scene.flow.W),
-                               {"long_name": f"unit-cell index along {c} (cell side 2W)"})
-    return ds
+    cells = _cell_vars(scene, ds["x"].values, ds["y"].values)
+    return ds.assign(cells) if cells else ds
 
 
 def sample_trajectories(scene: Scene, progress: bool = False) -> xr.Dataset:
@@ -85,7 +92,7 @@ def sample_trajectories(scene: Scene, progress: bool = False) -> xr.Dataset:
     if scene.is_rigid:
         res = rigid.integrate(scene.flow, z0, times, scene.tol, method=scene.filament.method,
                               n_nodes=scene.filament.n_nodes, progress=progress)
-        ds = _rigid_dataset(res, z0.shape[0], times)
+        return _rigid_dataset(res, z0.shape[0], times, scene)
     else:
         from chaosfil.flexible import simulate
         from chaosfil.flexible.simulate import STATUS_NAMES
@@ -145,7 +152,7 @@ def _samples_and_section(scene: Scene, progress: bool) -> tuple[xr.Dataset, xr.D
     opts = dict(scene.options.get("poincare", {}))
     opts.setdefault("show_progress", progress)
     res, sec = sampled_section(scene, times, **opts)
-    samples = _with_cells(scene, _rigid_dataset(res, scene.initial_states().shape[0], times))
+    samples = _rigid_dataset(res, scene.initial_states().shape[0], times, scene)
     return samples, _section_vars(sec)
 
 
