@@ -88,6 +88,7 @@ def run_vs_paper(n: int = 256, rounds: int = 15) -> str:
     tm = _interleave({"paper": paper, "run": lambda: via_run(tol)}, rounds)
     ratio = tm["paper"]["wall"] / tm["run"]["wall"]
     ratio_min = tm["paper"]["min"] / tm["run"]["min"]
+    ratio_cpu = tm["paper"]["cpu"] / tm["run"]["cpu"]
     rows = "\n".join(f"| {t:.0e} | {e:.2e} | {'yes' if e <= err_paper else 'no'} |"
                      for t, e in errs.items())
     return f"""### 256 members to T = 10 through `chaosfil.run` vs the paper's method
@@ -103,8 +104,9 @@ Paper's method: RK4 dt = 0.01 + Simpson 101, numba, 2 threads: median error {err
 Interleaved x{rounds} at tol {tol:.0e} (the loosest that qualifies): paper
 {tm['paper']['wall'] * 1e3:.0f} ms (CPU {tm['paper']['cpu'] * 1e3:.0f} ms), `chaosfil.run`
 {tm['run']['wall'] * 1e3:.1f} ms (CPU {tm['run']['cpu'] * 1e3:.1f} ms):
-**{ratio:.0f}x** by medians ({ratio_min:.0f}x by minima). Before this change (issue 10,
-measured on the old main): 69x (paper 1125 ms, `run` 16.3 ms; 79x in a quieter run).
+**{ratio:.0f}x** by medians ({ratio_min:.0f}x by minima), **{ratio_cpu:.0f}x** by CPU time.
+Before this change (issue 10, measured on the old main): 69x (paper 1125 ms, `run`
+16.3 ms; 79x in a quieter run).
 """
 
 

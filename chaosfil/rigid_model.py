@@ -508,9 +508,11 @@ def variational_system(variables: list[Any], exprs: list[Any], k: int | None = N
 
 #: Length at which :func:`normalised_tangent_system` carries its tangent vector, and the
 #: scale of its log-growth variable. heyoka's error control is on the whole state; carrying
-#: the tangent part at 1e-2 makes its relative accuracy 100 tol (instead of tol) and saves
-#: ~25 % of the steps (measured, gamma = 1, tol 1e-8: 2052 vs 2687 steps).
-TANGENT_LENGTH = 1e-2
+#: the tangent part at 1e-3 makes its relative accuracy 1000 tol (1e-5 at the tol 1e-8 of
+#: Fig. 3a, far below the finite-time spread of lambda_1) and saves ~28 % of the steps
+#: (measured, gamma = 1, tol 1e-8, 64 ICs x T = 20: 1924 vs 2687 steps at length 1; 2052 at
+#: 1e-2).
+TANGENT_LENGTH = 1e-3
 
 
 def normalised_tangent_system(variables: list[Any], exprs: list[Any], div: bool = False,
