@@ -198,6 +198,29 @@ section: 2.3 min as measured, 1.8 min CPU/2).
 """
 
 
+def fig3a_paths(t_meas: float = 200.0, n: int = 400, rounds: int = 3) -> str:
+    """The k = 1 normalised tangent vs Benettin's QR every tau (the same engine, batches of 8),
+    interleaved: what removing the Python per tau buys, under the same load."""
+    from chaosfil.chaos import lyapunov as L
+
+    sc = cf.Scene(cf.CellularFlow(1.0), ic=cf.RandomIC(n, 11), t_end=t_meas, tol=1e-8)
+    kw = {"tau": 1.0, "k": 1, "div": False, "compact_mode": False, "n_history": 1}
+
+    def run(qr: bool) -> None:
+        L._FORCE_QR = qr
+        try:
+            cf.lyapunov_spectrum(sc, **kw)
+        finally:
+            L._FORCE_QR = False
+
+    tm = _interleave({"normalised": lambda: run(False), "qr": lambda: run(True)}, rounds)
+    return (f"Same work split ({n} ICs × T = {t_meas:g}), interleaved x{rounds}: normalised "
+            f"tangent {tm['normalised']['wall']:.2f} s wall / {tm['normalised']['cpu']:.2f} s "
+            f"CPU, QR every tau {tm['qr']['wall']:.2f} s / {tm['qr']['cpu']:.2f} s: "
+            f"**{tm['qr']['wall'] / tm['normalised']['wall']:.1f}x** (wall), "
+            f"{tm['qr']['cpu'] / tm['normalised']['cpu']:.1f}x (CPU).")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--quick", action="store_true", help="small sizes, docs untouched")
@@ -216,6 +239,8 @@ def main() -> None:
                                   rounds=3 if a.quick else 5)]
     print(parts[-1], flush=True)
     parts += ["", fig3a_point(2e4 if a.fig3a_full else (50.0 if a.quick else 500.0))]
+    print(parts[-1], flush=True)
+    parts += ["", fig3a_paths(t_meas=20.0 if a.quick else 200.0)]
     print(parts[-1], flush=True)
     parts += ["", f"_total {time.perf_counter() - t0:.0f} s; load average "
               f"{os.getloadavg()[0]:.2f} when done_"]

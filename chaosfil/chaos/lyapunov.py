@@ -267,6 +267,9 @@ class _BenettinDriver:
         self.hist[rows], self.expo[rows], self.divm[rows] = hist, expo, div
 
 
+#: Benchmarks set this to run k = 1 through the QR loop too (to compare the two paths).
+_FORCE_QR = False
+
 #: Length (time units) of the propagation chunks of the k = 1 path: x, y are reduced to the
 #: lattice cell and the log-growth variable is reset between chunks (so the state stays O(10)
 #: and heyoka's error control stays nearly absolute).
@@ -360,7 +363,7 @@ class _EngineTangent:
         eng = Engine(self.spec.model, self.spec.pars, workers=self.workers, batch=batch,
                      scalar=n == 1, angle=self.spec.angle)
         drv: Any
-        if self.k == 1:
+        if self.k == 1 and not _FORCE_QR:
             drv = _NormalisedDriver(self.spec, n, self.div, self.compact, n_tau, tau, tt, keep)
         else:
             drv = _BenettinDriver(self.spec, n, self.k, self.div, self.compact, n_tau, tau, tt,
