@@ -437,3 +437,94 @@ class _SampleDriver:
             block[:, :2] = vals[1:][sel, :2]
             block[:, 2] = th[sel]
             self.on_samples(lanes, i0, i1, block)
+
+
+# ------------------------------------------------------------------- samples on the way
+class SampledLanes:
+    """A :class:`Lanes` proxy that samples the trajectory while a driver propagates.
+
+    Every propagation call of the driver (:meth:`until`, :meth:`step`, :meth:`grid`) is run as
+    one ``propagate_grid`` that also holds the sample times and fine points (theta moves by
+    < 0.9 pi between points, so unwrapping is exact); changes the driver makes to ``x, y``
+    between calls (lattice reductions) are tracked as shifts and undone in the samples.
+    Everything else is the wrapped :class:`Lanes`.
+    """
+
+    def __init__(self, lanes: Lanes, times: np.ndarray, spacing: float,
+                 store: Callable[[Lanes, int, np.ndarray], None]) -> None:
+        self._lanes, self._times, self._spacing, self._store = lanes, times, spacing, store
+        self._last = lanes.z0[:, :2].T.astype(float).copy()  # unreduced start
+        self._shift = np.zeros((2, lanes.batch))
+        self._theta = lanes.z0[:, 2].astype(float).copy()
+        self._next = 1  # index of the next sample time
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._lanes, name)
+
+    def until(self, t: float) -> None:
+        self.grid(np.array([self._lanes.t, t]))
+
+    def step(self, dt: float) -> None:
+        self.until(self._lanes.t + dt)
+
+    def grid(self, times: np.ndarray) -> np.ndarray:
+        lanes = self._lanes
+        times = np.asarray(times, dtype=float)
+        t0, t1 = float(times[0]), float(times[-1])
+        st = lanes.state
+        self._shift += self._last - st[:2]  # what the driver moved since the last call
+        nfine = max(1, math.ceil((t1 - t0) / self._spacing))
+        j1 = int(np.searchsorted(self._times, t1, side="right"))
+        samples = self._times[self._next:j1]
+        pts = np.unique(np.concatenate([times, np.linspace(t0, t1, nfine + 1), samples]))
+        vals = lanes.grid(pts)
+        seq = np.concatenate([self._theta[None], vals[1:, 2, :]], axis=0)
+        d = (np.diff(seq, axis=0) + np.pi) % (2 * np.pi) - np.pi
+        th = self._theta[None] + np.cumsum(d, axis=0)
+        self._theta = th[-1]
+        if samples.size:
+            k = np.searchsorted(pts, samples)
+            block = np.empty((samples.size, 3, lanes.batch))
+            block[:, :2] = vals[k, :2] + self._shift[None]
+            block[:, 2] = th[k - 1]
+            self._store(lanes, self._next, block)
+            self._next = j1
+        self._last = st[:2].copy()
+        return vals[np.searchsorted(pts, times)]
+
+
+class SamplingDriver:
+    """Wrap a driver so that its propagation also samples the trajectory at ``times``
+    (``states (N, T, 3)``, theta unwrapped, x, y absolute; NaN for failed members)."""
+
+    def __init__(self, inner: Any, times: np.ndarray, theta_rate: float, n: int) -> None:
+        self.inner, self.times = inner, np.asarray(times, dtype=float)
+        self.spacing = 0.9 * math.pi / max(theta_rate, 1e-300)
+        self.states = np.full((n, self.times.size, 3), np.nan)
+        self.steps = np.zeros(n, dtype=np.int64)
+        self.extra_pars = getattr(inner, "extra_pars", ())
+
+    def form(self, model: Any, batch: int | None) -> Any:
+        return self.inner.form(model, batch)
+
+    def begin(self, lanes: Lanes) -> None:
+        self.states[lanes.members[:lanes.n], 0] = lanes.z0[:lanes.n]
+        if hasattr(self.inner, "begin"):
+            self.inner.begin(lanes)
+
+    def _store(self, lanes: Lanes, j0: int, block: np.ndarray) -> None:
+        k = lanes.n
+        blk = block[:, :, :k].copy()
+        blk[:, :, ~lanes.alive[:k]] = np.nan
+        self.states[lanes.members[:k], j0:j0 + blk.shape[0]] = np.moveaxis(blk, 2, 0)
+
+    def advance(self, lanes: Lanes) -> None:
+        proxy = SampledLanes(lanes, self.times, self.spacing, self._store)
+        self.inner.advance(proxy)
+        if proxy._next < self.times.size:  # the plan ended before the last sample time
+            proxy.until(float(self.times[-1]))
+
+    def finish(self, lanes: Lanes) -> None:
+        if hasattr(self.inner, "finish"):
+            self.inner.finish(lanes)
+        self.steps[lanes.members[:lanes.n]] = lanes.steps

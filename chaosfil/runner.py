@@ -3,8 +3,9 @@
 Each observable is one function of the scene; :func:`run` calls exactly those the scene
 observes, so nothing is built or integrated that the scene does not call for. A scene is
 integrated once for its samples and its Poincaré section together (the section events ride on
-the sampling integration); the Lyapunov spectrum needs the variational system and is its own
-integration.
+the sampling integration), or for its samples and its Lyapunov spectrum together (samples
+taken from the variational system's trajectory); a scene that observes samples, a section and
+a spectrum integrates twice (events and the variational system are separate forms).
 
 Trajectory schema (rigid and flexible alike): ``x, y, theta`` on ``(member, time)``, the time
 grid :func:`chaosfil.rigid.sample_times` (``0, dt_sample, ..., t_end``, a short last step when
@@ -156,6 +157,17 @@ def _samples_and_section(scene: Scene, progress: bool) -> tuple[xr.Dataset, xr.D
     return samples, _section_vars(sec)
 
 
+def _samples_and_lyapunov(scene: Scene, progress: bool) -> tuple[xr.Dataset, xr.Dataset]:
+    """One integration (the variational system's) for the samples and the spectrum."""
+    from chaosfil.chaos.lyapunov import sampled_lyapunov
+
+    times = rigid.sample_times(scene.t_end, scene.dt_sample)
+    opts = dict(scene.options.get("lyapunov", {}))
+    opts.setdefault("show_progress", progress)
+    res, lyap = sampled_lyapunov(scene, times, **opts)
+    return _rigid_dataset(res, scene.initial_states().shape[0], times, scene), lyap
+
+
 def run(scene: Scene, progress: bool = False) -> xr.Dataset:
     """Simulate ``scene`` and compute its observables.
 
@@ -174,9 +186,11 @@ def run(scene: Scene, progress: bool = False) -> xr.Dataset:
     poincare_opts = scene.options.get("poincare", {})
     shared = (needs and scene.is_rigid and "poincare" in scene.observe
               and poincare_opts.get("max_crossings") is None)
-    section = None
+    section = lyap = None
     if shared:
         samples, section = _samples_and_section(scene, progress)
+    elif needs and scene.is_rigid and "lyapunov" in scene.observe:
+        samples, lyap = _samples_and_lyapunov(scene, progress)
     else:
         samples = sample_trajectories(scene, progress) if needs else None
     parts = []
@@ -185,6 +199,8 @@ def run(scene: Scene, progress: bool = False) -> xr.Dataset:
     for name in scene.observe:
         if name == "poincare" and section is not None:
             parts.append(section)
+        elif name == "lyapunov" and lyap is not None:
+            parts.append(lyap)
         elif name in _DERIVED:
             parts.append(_DERIVED[name](scene, samples))
     ds = xr.merge(parts, combine_attrs="drop_conflicts") if len(parts) > 1 else parts[0]

@@ -186,3 +186,25 @@ def test_provenance_versions_are_the_installed_ones():
 
     p = provenance()
     assert p["version_numpy"] == md.version("numpy") and "created_utc" in p
+
+
+@pytest.mark.parametrize("k", [1, 3])
+def test_run_shares_one_integration_for_samples_and_lyapunov(k):
+    """trajectory + lyapunov: the samples come from the variational system's own trajectory
+    (lattice reductions undone). Against the plain run before chaos amplifies the different
+    rounding (t <= 8, tol 1e-12: growth ~e^3 x 1e-12); the exponents equal a separate
+    lyapunov_spectrum to rounding."""
+    from chaosfil.runner import sample_trajectories
+
+    sc = Scene(CellularFlow(1.0), ic=RandomIC(5, seed=3), t_end=30.0, dt_sample=0.5,
+               tol=1e-12, observe=("trajectory", "lyapunov"),
+               options={"lyapunov": {"tau": 1.0, "k": k}})
+    ds = cf.run(sc)
+    alone = sample_trajectories(sc)
+    early = ds.time.values <= 8.0
+    for v in ("x", "y", "theta"):
+        np.testing.assert_allclose(ds[v].values[:, early], alone[v].values[:, early], rtol=0,
+                                   atol=1e-9, err_msg=f"{v}: samples of the variational run")
+    assert np.all(ds.status.values == "success")
+    lam = cf.lyapunov_spectrum(sc, tau=1.0, k=k)
+    np.testing.assert_allclose(ds.lyapunov_exponents.values, lam.exponents, rtol=0, atol=1e-10)

@@ -37,7 +37,8 @@ from chaosfil._progress import progress_bar
 from chaosfil._validate import finite_float
 from chaosfil.rigid_model import TANGENT_LENGTH
 
-__all__ = ["lyapunov_spectrum", "lyapunov_dataset", "LyapunovResult", "TangentIntegrator"]
+__all__ = ["lyapunov_spectrum", "lyapunov_dataset", "sampled_lyapunov", "LyapunovResult",
+           "TangentIntegrator"]
 
 #: Default integrator tolerance for ODE systems given as (variable, expression) pairs.
 DEFAULT_TOL = 1e-12
@@ -350,6 +351,7 @@ class _EngineTangent:
         self.dimension, self.n_deviations = spec.dimension, k
         self.steps = 0
         self._status = np.full(n, "success", dtype=object)
+        self.samples: dict[str, Any] | None = None
 
     def run(self, u0: np.ndarray, n_tau: int, tau: float, tt: float, keep: np.ndarray,
             show_progress: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -368,9 +370,16 @@ class _EngineTangent:
         else:
             drv = _BenettinDriver(self.spec, n, self.k, self.div, self.compact, n_tau, tau, tt,
                                   keep)
+        inner = drv
+        if self.samples is not None:  # sample the trajectory on the way (chaosfil.run)
+            from chaosfil.engine import SamplingDriver
+
+            drv = SamplingDriver(inner, self.samples["times"], self.samples["theta_rate"], n)
         self._status, self.steps = eng.run(u0, drv, progress=show_progress,
                                            label="Lyapunov (batches)", per_task=1)
-        return drv.hist, drv.expo, drv.divm
+        if self.samples is not None:
+            self.samples.update(states=drv.states, steps=drv.steps, status=self.status())
+        return inner.hist, inner.expo, inner.divm
 
     def status(self) -> np.ndarray:
         return np.asarray(self._status).astype(str)
@@ -447,7 +456,8 @@ def lyapunov_spectrum(system: Any, ic: Any = None, t_end: float | None = None, t
                       t_transient: float = 0.0, tol: float | None = None, pars: Any = None,
                       show_progress: bool = False, *, k: int | None = None,
                       workers: int = 2, compact_mode: bool | None = None,
-                      n_history: int | None = None, div: bool = True) -> LyapunovResult:
+                      n_history: int | None = None, div: bool = True,
+                      _samples: dict[str, Any] | None = None) -> LyapunovResult:
     """Lyapunov spectrum of an autonomous flow from its variational equations.
 
     ``lyapunov_spectrum(scene)`` or ``lyapunov_spectrum(sys, ic, t_end)`` → :class:`LyapunovResult`.
@@ -561,6 +571,7 @@ def lyapunov_spectrum(system: Any, ic: Any = None, t_end: float | None = None, t
     else:
         compact = (z0.shape[0] * te < _COMPACT_WORK) if compact_mode is None else compact_mode
         tg = _EngineTangent(spec, z0.shape[0], k_, bool(compact), workers, div)
+        tg.samples = _samples
         hist, expo, div_ = tg.run(z0, n_tau, tau_, tt, keep, show_progress)
     return _result(tg, z0, single, hist, expo, div_, (keep + 1) * tau_, tau_, tt, n_tau,
                    time.perf_counter() - t0)
@@ -608,7 +619,33 @@ def lyapunov_dataset(scene: Any, tau: float = 1.0, t_transient: float = 0.0,
         (1 = largest), ``tau_time`` (averaging time, L/U0); attrs ``lyapunov_tau``,
         ``lyapunov_t_transient``, ``lyapunov_n_tau``, ``lyapunov_steps``, ``lyapunov_method``.
     """
-    res = lyapunov_spectrum(scene, tau=tau, t_transient=t_transient, **kwargs)
+    return _as_dataset(lyapunov_spectrum(scene, tau=tau, t_transient=t_transient, **kwargs))
+
+
+def sampled_lyapunov(scene: Any, times: np.ndarray, tau: float = 1.0,
+                     t_transient: float = 0.0,
+                     **kwargs: Any) -> tuple[dict[str, Any], xr.Dataset]:
+    """The ``"lyapunov"`` observable *and* the trajectory samples at ``times`` from one
+    integration (the variational system's own trajectory, sampled as
+    :func:`chaosfil.rigid.integrate` samples; x, y undo the lattice reductions).
+
+    Returns ``(samples, dataset)``: ``samples`` as :func:`chaosfil.rigid.integrate` returns
+    them, ``dataset`` as :func:`lyapunov_dataset`.
+    """
+    from chaosfil.rigid import theta_rate_bound
+    from chaosfil.rigid_model import rigid_model
+
+    samples: dict[str, Any] = {"times": np.asarray(times, dtype=float),
+                               "theta_rate": theta_rate_bound(scene.flow)}
+    res = lyapunov_spectrum(scene, tau=tau, t_transient=t_transient, _samples=samples,
+                            **kwargs)
+    model = rigid_model(scene.flow, scene.filament.method, scene.filament.n_nodes, scene.tol)
+    out = {"states": samples["states"], "status": samples["status"],
+           "steps": samples["steps"], "method": model.method, "n_nodes": model.n_nodes}
+    return out, _as_dataset(res)
+
+
+def _as_dataset(res: LyapunovResult) -> xr.Dataset:
     n, k = res.exponents.shape
     rate = {"units": "U0/L"}
     return xr.Dataset(
