@@ -289,7 +289,23 @@ def check_expression(expr: Any, params: Iterable[str] = (), *, field: str = "exp
     if max(terms, inner) > MAX_TERMS:
         raise ValueError(f"{field} is too large: expanded, it has up to {max(terms, inner)} "
                          f"terms (limit {MAX_TERMS})")
-    return expr
+    return _canonical(expr, symbols, field)
+
+
+def _canonical(expr: sp.Expr, symbols: Mapping[str, sp.Symbol], field: str) -> sp.Expr:
+    """The form that printing and parsing leave unchanged.
+
+    sympy's printed form does not always parse back to the same tree (``(a + b)/(-pi)`` prints
+    as ``-(a + b)/pi``, which parses as ``(-a - b)/pi``); print and parse until the tree stops
+    changing, so that a flow written to a scene file reads back identical.
+    """
+    for _ in range(4):
+        text = expression_text(expr)
+        again = _Builder(text, symbols, field).build(ast.parse(text, mode="eval").body, 0)
+        if again == expr:
+            return expr
+        expr = again
+    raise ValueError(f"{field}: the formula has no stable printed form ({expression_text(expr)!r})")
 
 
 class _Printer(StrPrinter):

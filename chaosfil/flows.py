@@ -285,12 +285,24 @@ def _heyoka_template(key: str, expr: sp.Expr, param_names: tuple[str, ...]) -> A
     import heyoka as hy
 
     syms = {s: hy.expression(f"_p_{s.name}") for s in expr.free_symbols if s.name in param_names}
-    # heyoka takes only dyadic rationals and knows pi but not E: give it the others as floats
+    return to_heyoka(expr, syms)
+
+
+def to_heyoka(expr: Any, symbols: Mapping[sp.Symbol, Any]) -> Any:
+    """A sympy expression (or a number) as a heyoka expression, ``symbols`` mapped as given.
+
+    heyoka converts only dyadic rationals and knows ``pi`` but not ``E``: the others become
+    30-digit floats first (rounded to the integrator's precision by heyoka).
+    """
+    import heyoka as hy
+
+    if not isinstance(expr, sp.Basic):
+        return hy.expression(float(expr))
     numbers = {a: sp.Float(a, 30) for a in expr.atoms(sp.Rational)
                if int(a.q) & (int(a.q) - 1)}
     if expr.has(sp.E):
         numbers[sp.E] = sp.Float(sp.E, 30)
-    return hy.from_sympy(expr.xreplace(numbers), syms)
+    return hy.from_sympy(expr.xreplace(numbers), dict(symbols))
 
 
 class CellularFlow(StreamFunction):

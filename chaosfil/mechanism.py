@@ -101,7 +101,7 @@ def _flow_from_tracks(tracks: xr.Dataset, flow: StreamFunction | None) -> Stream
         raise ValueError("pass flow=..., or tracks from chaosfil.run (with the scene in attrs)")
     from chaosfil.scene import Scene
 
-    return Scene.from_toml(tracks.attrs["scene"]).flow
+    return Scene.from_result(tracks).flow
 
 
 def end_velocity_correlation(tracks: xr.Dataset | Any, flow: StreamFunction | None = None,

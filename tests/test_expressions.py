@@ -277,3 +277,11 @@ def test_no_code_evaluation_of_text_in_the_package():
             if _RISKY.search(code) and (path.name, code) not in _ALLOWED:
                 hits.append(f"{path.relative_to(root)}: {code}")
     assert not hits, "code that may evaluate text:\n" + "\n".join(hits)
+
+
+def test_non_dyadic_constants_reach_the_closed_form():
+    f = cf.StreamFunction("sin(x/3 + E*y)/7", wavenumber=1.0, amplitude=1.0)
+    z = np.array([[0.3, -0.4, 0.2], [1.1, 0.5, -2.0]])
+    closed = cf.rigid_rhs(f, z, method="closed")
+    gl = cf.rigid_rhs(f, z, method="quadrature", n_nodes=24)
+    np.testing.assert_allclose(closed, gl, atol=1e-13)

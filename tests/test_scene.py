@@ -70,7 +70,7 @@ def test_run_trajectory_schema_and_provenance(tmp_path):
     ds = cf.run(scene)
     assert ds.x.dims == ("member", "time") and ds.sizes == {"member": 6, "time": 9}
     assert ds.time.attrs["units"] == "L/U0" and ds.x.attrs["units"] == "L"
-    assert set(ds.data_vars) == {"x", "y", "theta", "status", "cell_x", "cell_y"}, \
+    assert set(ds.data_vars) == {"x", "y", "theta", "status", "steps", "cell_x", "cell_y"}, \
         "trajectory observable must add exactly its documented variables"
     assert np.all(ds.status.values == "success")
     assert Scene.from_toml(ds.attrs["scene"]) == scene, "attrs must carry the whole scene"
@@ -141,6 +141,6 @@ def test_flexible_scene_runs_with_the_common_schema():
     assert Scene.from_toml(scene.to_toml()) == scene
     ds = cf.run(scene)
     assert ds.x.dims == ("member", "time") and ds.sizes["time"] == 5
-    assert ds.status.values.tolist() == ["ok", "ok"], ds.message.values
+    assert ds.status.values.tolist() == ["success", "success"], ds.message.values
     assert np.all(ds.length_error.values < 1e-12), "inextensibility must hold to round-off"
     np.testing.assert_allclose(ds.x.values[:, 0], scene.initial_states()[:, 0], atol=1e-12)
