@@ -106,8 +106,10 @@ def msd(tracks: Any, lags: Any = None, *, dt: float | None = None,
         ``delta^2(tau) = (T - tau)^-1 int_0^{T-tau} |r(t + tau) - r(t)|^2 dt`` (discrete sum),
         squared length units; ``NaN`` where ``tau`` exceeds the member's span.
         ``msd_mean`` (lag): ensemble average ``<delta^2(tau)>`` over the members that reach
-        ``tau``; ``n_members`` (lag): how many. Coordinates ``member`` (from the input) and
-        ``lag`` (time units), with ``lag_steps`` (lag in samples) beside ``lag``.
+        ``tau``; ``n_members`` (lag): how many; ``track_span`` (member): each member's observed
+        duration (time units; :func:`msd_exponent` takes its default window from it).
+        Coordinates ``member`` (from the input) and ``lag`` (time units), with ``lag_steps``
+        (lag in samples) beside ``lag``; ``attrs['dt']`` is the sampling interval.
 
     Raises
     ------
@@ -137,6 +139,9 @@ def msd(tracks: Any, lags: Any = None, *, dt: float | None = None,
                                        "units": "length^2"}),
             "n_members": ("lag", count.astype(np.int64),
                           {"long_name": "members whose span reaches the lag"}),
+            "track_span": ("member", tr.spans,
+                           {"long_name": "observed duration of the member's track",
+                            "units": "time"}),
         },
         coords={
             "member": ("member", tr.member, {"long_name": "ensemble member"}),
@@ -169,6 +174,8 @@ class MSDExponent:
         Tracks averaged, bootstrap resamples drawn.
     nu_boot
         The bootstrap replicates of ``nu`` (shape ``(n_boot,)``; empty for one track).
+    source
+        ``"tracks"`` or ``"msd"`` (a per-member MSD Dataset was given).
     """
 
     nu: float
@@ -180,6 +187,7 @@ class MSDExponent:
     n_members: int
     n_boot: int
     nu_boot: np.ndarray
+    source: str = "tracks"
 
     def __repr__(self) -> str:
         lo, hi = self.ci
@@ -210,14 +218,62 @@ def _slopes(logt: np.ndarray, logm: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     return slope, logm.mean(axis=-1) - slope * logt.mean()
 
 
+def _is_msd_dataset(obj: Any) -> bool:
+    """True for the ``"msd"`` observable's Dataset without the tracks (no ``x, y``)."""
+    return isinstance(obj, xr.Dataset) and "msd" in obj and not ("x" in obj and "y" in obj)
+
+
+def _from_msd_dataset(ds: xr.Dataset) -> tuple[np.ndarray, np.ndarray, float | None, float]:
+    """``(lags (L,), per-member MSD (N, L), dt or None, shortest span)`` of an MSD Dataset.
+
+    ``dt`` comes from ``attrs['dt']``, else from ``lag / lag_steps``; the span from the
+    ``track_span`` variable, else (files written before it existed) from the largest lag at
+    which each member's MSD is finite, which is the span itself on the default lag grid of
+    equal-length tracks and a lower bound otherwise.
+    """
+    var = ds["msd"]
+    if var.dims == ("lag",):
+        var = var.expand_dims("member")
+    if var.dims != ("member", "lag") or "lag" not in ds.coords:
+        raise ValueError(f"an MSD Dataset needs 'msd' on dims ('member', 'lag') and a coordinate "
+                         f"'lag' (as from chaosfil.transport.msd); got msd dims {var.dims}")
+    lag = np.asarray(ds["lag"].values, dtype=float)
+    per = np.asarray(var.values, dtype=float)
+    if per.shape[0] < 1 or lag.size < 1 or np.any(~np.isfinite(lag)) or np.any(np.diff(lag) <= 0):
+        raise ValueError("an MSD Dataset needs at least one member and strictly increasing, "
+                         "finite lags")
+    if np.any(np.isinf(per)) or np.any(per < 0):
+        raise ValueError("MSD values must be finite and >= 0 (NaN only beyond a member's span)")
+    dt: float | None = None
+    if "dt" in ds.attrs:
+        dt = positive_float("attrs['dt']", ds.attrs["dt"])
+    elif "lag_steps" in ds.coords:
+        k = np.asarray(ds["lag_steps"].values, dtype=float)
+        if np.any(k > 0):
+            dt = float(np.median(lag[k > 0] / k[k > 0]))
+    if "track_span" in ds:
+        span = float(np.min(finite_array("track_span", ds["track_span"].values, ndim=(0, 1))))
+    else:
+        have = np.isfinite(per)
+        if not np.all(have.any(axis=1)):
+            raise ValueError("a member of the MSD Dataset has no finite MSD at any lag")
+        span = float(np.min([lag[np.flatnonzero(h)[-1]] for h in have]))
+    return lag, per, dt, span
+
+
 def msd_exponent(tracks: Any, window: tuple[float, float] | None = None, *, n_boot: int = 1000,
                  seed: int | None = 0, dt: float | None = None, t: Any = None) -> MSDExponent:
     """MSD scaling exponent ``nu`` in ``<delta^2(tau)> ~ tau^nu``, with a bootstrap 95 % CI.
 
     Parameters
     ----------
-    tracks, dt, t
-        As for :func:`msd`.
+    tracks
+        Tracks in any form accepted by :func:`msd`, or the Dataset :func:`msd` returns (the
+        ``"msd"`` observable of :func:`chaosfil.run`: ``msd (member, lag)``, coordinate
+        ``lag``). A Dataset holding both tracks (``x, y``) and ``msd`` (a scene observing
+        ``trajectory`` and ``msd``) is read as tracks; see Notes.
+    dt, t
+        Time of array input, as for :func:`msd` (not with a Dataset).
     window
         ``(tau_min, tau_max)`` in time units, ``0 < tau_min < tau_max <= shortest span``.
         Default ``(max(10, 10 dt), T/10)`` with ``T`` the shortest track span; see Notes.
@@ -230,13 +286,14 @@ def msd_exponent(tracks: Any, window: tuple[float, float] | None = None, *, n_bo
     Returns
     -------
     MSDExponent
-        ``nu``, ``ci``, ``window`` and the lags/MSD used.
+        ``nu``, ``ci``, ``window`` and the lags/MSD used; ``source`` says whether tracks or a
+        per-member MSD were read.
 
     Raises
     ------
     ValueError
         Invalid window (bounds, or fewer than 3 lags inside), a zero MSD in the window, or
-        invalid tracks.
+        invalid tracks or MSD Dataset.
 
     Notes
     -----
@@ -244,6 +301,16 @@ def msd_exponent(tracks: Any, window: tuple[float, float] | None = None, *, n_bo
     log-spaced grid of :func:`msd` (20 per decade) inside the window, so that each decade of lag
     carries equal weight. The bootstrap resamples whole tracks with replacement, recomputes the
     ensemble average and refits; ``ci`` is the 2.5 and 97.5 percentiles.
+
+    MSD input: a track enters the fit only through its time-averaged MSD curve
+    ``delta^2_i(tau)``, so resampling tracks *is* resampling the members' MSD curves; the
+    per-member ``msd`` variable carries everything the estimate and its bootstrap need. The fit
+    uses the Dataset's own lags inside the window and its ``track_span`` (the shortest span sets
+    the default window). For an MSD computed on the default lags (``lags=None``, as the
+    ``"msd"`` observable does unless its ``lags`` option is set), this is the same lag grid,
+    the same per-member values and the same random draws as for the tracks themselves, so
+    ``nu``, ``ci`` and ``nu_boot`` are identical (tested). With other lags the fit is over those
+    lags (not equal weight per decade unless they are log-spaced).
 
     Default window: the lower bound ``10 L/U0`` skips the intra-cell motion (a filament crosses a
     vortex of size ``W = 1/gamma`` in ``~ W/U0 ~ 1-2`` time units for ``gamma >= 0.5``, and over
@@ -253,11 +320,22 @@ def msd_exponent(tracks: Any, window: tuple[float, float] | None = None, *, n_bo
     For the paper's tracks (``T = 2e4``) this is ``10 <= tau <= 2000``: two decades. The lower
     bound assumes chaosfil units; for tracks in other units pass ``window``.
     """
-    tr = as_tracks(tracks, dt=dt, t=t)
     n_boot = positive_int("n_boot", n_boot)
-    step = tr.uniform_dt()
-    span = float(tr.spans.min())
+    if _is_msd_dataset(tracks):
+        if dt is not None or t is not None:
+            raise ValueError("dt/t are only for array input; an MSD Dataset carries its lags")
+        lag_all, per_all, step, span = _from_msd_dataset(tracks)
+        source, tr = "msd", None
+    else:
+        tr = as_tracks(tracks, dt=dt, t=t)
+        step = tr.uniform_dt()
+        span = float(tr.spans.min())
+        lag_all = _default_lag_steps(int(tr.lengths.max()) - 1) * step
+        source, per_all = "tracks", None
     if window is None:
+        if step is None:
+            raise ValueError("the MSD Dataset has no sampling interval (attrs['dt'] or "
+                             "coordinate 'lag_steps'); pass window=(tau_min, tau_max)")
         lo, hi = default_window(span, step)
     else:
         if len(window) != 2:
@@ -266,18 +344,25 @@ def msd_exponent(tracks: Any, window: tuple[float, float] | None = None, *, n_bo
         if not lo < hi <= span * (1 + 1e-12):
             raise ValueError(f"window must satisfy 0 < tau_min < tau_max <= {span:g} (shortest "
                              f"track span); got ({lo:g}, {hi:g})")
-    steps = _default_lag_steps(int(tr.lengths.max()) - 1)
-    steps = steps[(steps * step >= lo * (1 - 1e-12)) & (steps * step <= hi * (1 + 1e-12))]
-    if steps.size < 3:
-        raise ValueError(f"window ({lo:g}, {hi:g}) holds {steps.size} lag(s) of the log grid; "
-                         f"need >= 3 (widen the window or sample more densely)")
-    per = _member_msd(tr, steps)
+    sel = (lag_all >= lo * (1 - 1e-12)) & (lag_all <= hi * (1 + 1e-12))
+    lags = lag_all[sel]
+    if lags.size < 3:
+        raise ValueError(f"window ({lo:g}, {hi:g}) holds {lags.size} lag(s) of the "
+                         f"{'log grid' if tr is not None else 'MSD Dataset'}; need >= 3 (widen "
+                         f"the window or sample more densely)")
+    if tr is not None:
+        per = _member_msd(tr, np.round(lags / step).astype(int))
+    else:
+        per = per_all[:, sel]
+        if not np.all(np.isfinite(per)):
+            raise ValueError("the MSD Dataset has NaN inside the window (a member's span ends "
+                             "there); shorten the window")
     mean = per.mean(axis=0)
     if np.any(mean <= 0):
         raise ValueError("MSD is zero at a lag in the window (stationary tracks?); nu undefined")
-    logt = np.log(steps * step)
+    logt = np.log(lags)
     nu, logk = _slopes(logt, np.log(mean))
-    n = len(tr)
+    n = per.shape[0]
     if n > 1:
         rng = np.random.default_rng(seed)
         idx = rng.integers(0, n, size=(n_boot, n))
@@ -289,6 +374,6 @@ def msd_exponent(tracks: Any, window: tuple[float, float] | None = None, *, n_bo
         ci = (float(np.percentile(nu_boot, 2.5)), float(np.percentile(nu_boot, 97.5)))
     else:
         nu_boot, ci = np.array([]), (float("nan"), float("nan"))
-    return MSDExponent(nu=float(nu), ci=ci, window=(lo, hi), lags=steps * step, msd=mean,
+    return MSDExponent(nu=float(nu), ci=ci, window=(lo, hi), lags=lags, msd=mean,
                        amplitude=float(np.exp(logk)), n_members=n, n_boot=n_boot,
-                       nu_boot=nu_boot)
+                       nu_boot=nu_boot, source=source)

@@ -128,3 +128,59 @@ def test_msd_errors(rng):
         msd((x, y))
     with pytest.raises(ValueError, match=r"MSD is zero"):
         msd_exponent((np.zeros(2000), np.zeros(2000)), dt=1.0)
+
+
+# ------------------------------------------------------------------ MSD Dataset as input
+def _assert_same_exponent(a, b, what):
+    assert a.nu == b.nu and a.ci == b.ci, f"{what}: nu {a.nu} {a.ci} vs {b.nu} {b.ci}"
+    np.testing.assert_array_equal(a.nu_boot, b.nu_boot, err_msg=f"{what}: bootstrap replicates")
+    np.testing.assert_array_equal(a.lags, b.lags, err_msg=f"{what}: lags")
+    assert a.window == b.window and a.n_members == b.n_members, what
+
+
+def test_msd_dataset_gives_the_same_nu_as_its_tracks(rng):
+    """Resampling tracks = resampling their MSD curves: same nu, CI and replicates."""
+    x, y = np.cumsum(rng.normal(size=(2, 30, 3000)), axis=2)
+    x[5:] += 0.02 * np.arange(3000) ** 1.2  # some members super-diffusive
+    ref = msd_exponent((x, y), dt=0.5, n_boot=300, seed=4)
+    ds = msd((x, y), dt=0.5)
+    res = msd_exponent(ds, n_boot=300, seed=4)
+    assert ref.source == "tracks" and res.source == "msd", "source recorded"
+    _assert_same_exponent(res, ref, "msd Dataset")
+    win = msd_exponent(ds, window=(20.0, 300.0), n_boot=50)
+    _assert_same_exponent(win, msd_exponent((x, y), dt=0.5, window=(20.0, 300.0), n_boot=50),
+                          "explicit window")
+    old = ds.drop_vars("track_span")  # a file written before track_span: span from the lags
+    _assert_same_exponent(msd_exponent(old, n_boot=300, seed=4), ref, "without track_span")
+
+
+def test_msd_dataset_of_tracks_of_different_lengths(rng, tmp_path):
+    x, y = np.cumsum(rng.normal(size=(2, 6, 2500)), axis=2)
+    x[2, 1800:] = y[2, 1800:] = np.nan  # member 2 observed for 1800 samples
+    ref = msd_exponent((x, y), dt=1.0, n_boot=200)
+    ds = msd((x, y), dt=1.0)
+    assert ds["track_span"].values.tolist() == [2499.0] * 2 + [1799.0] + [2499.0] * 3, "spans"
+    _assert_same_exponent(msd_exponent(ds, n_boot=200), ref, "different lengths")
+    path = tmp_path / "msd.nc"
+    ds.to_netcdf(path)
+    with xr.open_dataset(path) as back:
+        _assert_same_exponent(msd_exponent(back.load(), n_boot=200), ref, "netCDF round trip")
+    with pytest.raises(ValueError, match=r"tau_max <= 1799"):
+        msd_exponent(ds, window=(10.0, 2000.0))
+    with pytest.raises(ValueError, match=r"only for array input"):
+        msd_exponent(ds, dt=1.0)
+    with pytest.raises(ValueError, match=r"no sampling interval"):
+        msd_exponent(xr.Dataset({"msd": ds["msd"].drop_vars("lag_steps")}))
+
+
+def test_run_result_observing_msd_feeds_msd_exponent():
+    """cf.msd_exponent(cf.run(scene)) for a scene observing msd, and trajectory + msd."""
+    import chaosfil as cf
+
+    kw = {"ic": cf.RandomIC(6, seed=2), "t_end": 200.0, "dt_sample": 1.0, "tol": 1e-6}
+    only = cf.run(cf.Scene(cf.CellularFlow(1.0), observe=["msd"], **kw))
+    both = cf.run(cf.Scene(cf.CellularFlow(1.0), observe=["trajectory", "msd"], **kw))
+    a, b = cf.msd_exponent(only, n_boot=100), cf.msd_exponent(both, n_boot=100)
+    assert a.source == "msd" and b.source == "tracks", "msd-only read as MSD, both as tracks"
+    _assert_same_exponent(a, b, "msd observable vs trajectory")
+    assert a.window == (10.0, 20.0), f"default window from the span 200: {a.window}"
