@@ -55,3 +55,186 @@ def wrw_loglik_terms(v: np.ndarray, logw: np.ndarray, rates: np.ndarray):
         a += sa / s
         b += sb / s
     return ll, a, b
+
+
+@numba.njit(cache=True)
+def wrw_grid_loglik(v: np.ndarray, logw: np.ndarray, logr: np.ndarray) -> np.ndarray:
+    """``ln L`` at every point of an ``(s, t)`` grid: ``out[a, c] = sum_i log sum_j
+    exp(logw[a, j]) exp(logr[c, j] - exp(logr[c, j]) v_i)``.
+
+    ``logw`` (A, m): log tier weights per ``s``; ``logr`` (C, m): log rates per ``t``. The
+    exponentials depend on ``t`` only, so they are computed once per ``(t, v_i)`` and shared by
+    all ``s`` (``C n m`` exponentials instead of ``A C n m``); the log-sum-exp is shifted by
+    ``max_j (log r_j - r_j v_i)``, which leaves every weighted sum ``>= min_j w_j > 0``.
+    """
+    n, m = v.size, logr.shape[1]
+    na, nc = logw.shape[0], logr.shape[0]
+    w = np.exp(logw)
+    out = np.zeros((na, nc))
+    e = np.empty(m)
+    for c in range(nc):
+        for i in range(n):
+            cmax = -np.inf
+            for j in range(m):
+                e[j] = logr[c, j] - math.exp(logr[c, j]) * v[i]
+                cmax = max(cmax, e[j])
+            for j in range(m):
+                e[j] = math.exp(e[j] - cmax)
+            for a in range(na):
+                s = 0.0
+                for j in range(m):
+                    s += w[a, j] * e[j]
+                out[a, c] += cmax + math.log(s)
+    return out
+
+
+@numba.njit(cache=True)
+def _log_weights(s: float, m: int, out: np.ndarray) -> None:
+    """``out[j] = log w_j``, ``w_j ∝ q^-(j+1)``, ``q = 1 + e^s``, ``j = 0..m-1`` (sum 1)."""
+    lq = s + math.log1p(math.exp(-s)) if s > 0 else math.log1p(math.exp(s))
+    tot = 0.0
+    for j in range(m):
+        tot += math.exp(-j * lq)  # a_j - a_0 with a_j = -(j+1) ln q
+    lse = -lq + math.log(tot)
+    for j in range(m):
+        out[j] = -(j + 1) * lq - lse
+
+
+@numba.njit(cache=True)
+def _mean_nll_derivs(v: np.ndarray, s: float, t: float, m: int, lw: np.ndarray,
+                     rates: np.ndarray, g: np.ndarray, H: np.ndarray) -> float:
+    """Mean negative log-likelihood of the ``m = J + 1``-tier WRW at ``(s, t) = (ln(q-1),
+    ln b)``, its gradient (to ``g``) and its Hessian (to ``H``), in one pass over ``v``.
+
+    With ``c_j = log w_j(s) + (j+1) t - b^(j+1) v`` and responsibilities ``r_j``:
+    ``d log phi = sum_j r_j dc_j`` and ``d2 log phi = sum_j r_j d2c_j + Cov_r(dc)``, where
+    ``dc_j/ds = sig (m1 - (j+1))``, ``dc_j/dt = (j+1)(1 - b^(j+1) v)``,
+    ``d2c_j/ds2 = sig (1 - sig)(m1 - (j+1)) - sig^2 Var_w``, ``d2c_j/dt2 = -(j+1)^2 b^(j+1) v``,
+    ``d2c_j/dsdt = 0``; ``sig = (q-1)/q``, ``m1, Var_w`` the mean and variance of ``j+1``
+    under the tier weights ``w``.
+    """
+    _log_weights(s, m, lw)
+    logr = np.empty(m)
+    for j in range(m):
+        logr[j] = (j + 1) * t
+        rates[j] = math.exp(logr[j])
+    m1, m2 = 0.0, 0.0
+    for j in range(m):
+        w = math.exp(lw[j])
+        m1 += w * (j + 1)
+        m2 += w * (j + 1) ** 2
+    sig = 1.0 / (1.0 + math.exp(-s))
+    c = np.empty(m)
+    ll, gs, gt, hss, hst, htt = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    for i in range(v.size):
+        cmax = -np.inf
+        for j in range(m):
+            c[j] = lw[j] + logr[j] - rates[j] * v[i]
+            cmax = max(cmax, c[j])
+        z, ra, ra2, rb, rb2, rab, rt2 = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        for j in range(m):
+            e = math.exp(c[j] - cmax)
+            k = j + 1.0
+            bj = k * (1.0 - rates[j] * v[i])
+            z += e
+            ra += e * k
+            ra2 += e * k * k
+            rb += e * bj
+            rb2 += e * bj * bj
+            rab += e * k * bj
+            rt2 += e * k * k * rates[j] * v[i]
+        ra, ra2, rb, rb2, rab, rt2 = ra / z, ra2 / z, rb / z, rb2 / z, rab / z, rt2 / z
+        ll += cmax + math.log(z)
+        gs += sig * (m1 - ra)
+        gt += rb
+        hss += sig * (1.0 - sig) * (m1 - ra) + sig * sig * (ra2 - ra * ra)
+        hst += sig * (ra * rb - rab)
+        htt += rb2 - rb * rb - rt2
+    n = v.size
+    hss -= n * sig * sig * (m2 - m1 * m1)
+    g[0], g[1] = -gs / n, -gt / n
+    H[0, 0], H[0, 1], H[1, 0], H[1, 1] = -hss / n, -hst / n, -hst / n, -htt / n
+    return -ll / n
+
+
+@numba.njit(cache=True, parallel=True)
+def wrw_refit_ks(V: np.ndarray, phi0: np.ndarray, m: int, lo: np.ndarray, hi: np.ndarray,
+                 dec_tol: float, max_iter: int):
+    """Refit the ``m``-tier WRW to each (sorted) row of ``V = l - l_min`` and return its
+    Kolmogorov-Smirnov distance: ``(D (B,), phi (B, 2), converged (B,))``.
+
+    Projected Newton in ``phi = (s, t)`` inside the box ``[lo, hi]`` from ``phi0`` with the
+    analytic Hessian (:func:`_mean_nll_derivs`), shifted to positive definite where it is not,
+    and Armijo backtracking; converged when the squared Newton decrement ``-g . d`` of the mean
+    nll (twice the predicted decrease) is below ``dec_tol`` (its square root is the distance
+    to the optimum in units of ``sqrt(n)`` standard errors, so ``dec_tol = 1e-10 / n`` stops
+    within ~1e-5 standard errors of the MLE), or when the gradient of ``ln L`` is below 1e-5
+    (flat ridges towards ``q -> 1``, where Newton creeps).
+    """
+    B, n = V.shape
+    D = np.empty(B)
+    PHI = np.empty((B, 2))
+    ok = np.zeros(B, dtype=np.bool_)
+    for b in numba.prange(B):
+        v = V[b]
+        lw, rates = np.empty(m), np.empty(m)
+        g, gp, p = np.empty(2), np.empty(2), np.empty(2)
+        H, Hp = np.empty((2, 2)), np.empty((2, 2))
+        phi = phi0.copy()
+        f = _mean_nll_derivs(v, phi[0], phi[1], m, lw, rates, g, H)
+        conv = False
+        for _ in range(max_iter):
+            free0 = not ((phi[0] <= lo[0] and g[0] > 0) or (phi[0] >= hi[0] and g[0] < 0))
+            free1 = not ((phi[1] <= lo[1] and g[1] > 0) or (phi[1] >= hi[1] and g[1] < 0))
+            d0, d1 = 0.0, 0.0
+            if free0 and free1:
+                tr, det = H[0, 0] + H[1, 1], H[0, 0] * H[1, 1] - H[0, 1] * H[1, 0]
+                lmin = 0.5 * tr - math.sqrt(max(0.25 * tr * tr - det, 0.0))
+                sh = max(0.0, -lmin) + 1e-10 * (abs(H[0, 0]) + abs(H[1, 1])) + 1e-300
+                h00, h11 = H[0, 0] + sh, H[1, 1] + sh
+                det = h00 * h11 - H[0, 1] * H[1, 0]
+                d0 = -(h11 * g[0] - H[0, 1] * g[1]) / det
+                d1 = -(h00 * g[1] - H[1, 0] * g[0]) / det
+            elif free0:
+                d0 = -g[0] / (H[0, 0] if H[0, 0] > 0 else 1.0)
+            elif free1:
+                d1 = -g[1] / (H[1, 1] if H[1, 1] > 0 else 1.0)
+            dec = -(g[0] * d0 + g[1] * d1)  # Newton decrement^2: predicted decrease x 2
+            gmax = max(abs(g[0]) if free0 else 0.0, abs(g[1]) if free1 else 0.0)
+            # converged: within ~1e-5 SE of the optimum, or so flat (q -> 1 ridges, where the
+            # likelihood saturates in s) that a unit move changes ln L by < 1e-5
+            if dec < dec_tol or gmax * n < 1e-5:
+                conv = True
+                break
+            a = 1.0
+            moved = False
+            fn = f
+            while a > 1e-12:
+                p[0] = min(max(phi[0] + a * d0, lo[0]), hi[0])
+                p[1] = min(max(phi[1] + a * d1, lo[1]), hi[1])
+                fn = _mean_nll_derivs(v, p[0], p[1], m, lw, rates, gp, Hp)
+                if fn <= f + 1e-4 * (g[0] * (p[0] - phi[0]) + g[1] * (p[1] - phi[1])):
+                    moved = True
+                    break
+                a *= 0.5
+            if not moved:
+                conv = dec < 1e4 * dec_tol  # at the round-off floor of f
+                break
+            phi[0], phi[1], f = p[0], p[1], fn
+            g[0], g[1] = gp[0], gp[1]
+            for r in range(2):
+                for q in range(2):
+                    H[r, q] = Hp[r, q]
+        _mean_nll_derivs(v, phi[0], phi[1], m, lw, rates, g, H)  # weights and rates at phi
+        w = np.exp(lw)
+        dmax = 0.0
+        for i in range(n):
+            c = 0.0
+            for j in range(m):
+                c += w[j] * math.exp(-rates[j] * v[i])
+            F = 1.0 - c
+            dmax = max(dmax, (i + 1) / n - F, F - i / n)
+        D[b] = dmax
+        PHI[b, 0], PHI[b, 1] = phi[0], phi[1]
+        ok[b] = conv
+    return D, PHI, ok

@@ -14,12 +14,13 @@ from typing import Any
 
 import numpy as np
 
-from chaosfil._validate import finite_array, positive_float
+from chaosfil._validate import finite_array, positive_float, positive_int
 from chaosfil.transport import _stats
+from chaosfil.transport.gof import GOF_LEVEL, bootstrap_ks, model_ks, rng_for
 from chaosfil.transport.models import FAMILIES, WRW, Model, get_model
 
 __all__ = ["fit_step_lengths", "StepLengthFit", "MIN_STEPS", "WRW_TIERS", "DEGENERATE_TOL",
-           "default_models"]
+           "default_models", "GOF_LEVEL"]
 
 #: Fewest step lengths (inside the support) that we fit: asymptotic SEs and AICc need n >> k.
 MIN_STEPS = 10
@@ -89,6 +90,21 @@ class StepLengthFit:
         The sorted step lengths fitted.
     criterion
         ``"AICc"``: the criterion the weights come from.
+    ks
+        Candidate -> Kolmogorov-Smirnov distance ``sup_l |F_n(l) - F(l)|`` between the data
+        and the fitted model (every candidate, also without ``gof``).
+    p_value
+        Candidate -> parametric-bootstrap p-value of ``ks`` (Clauset, Shalizi & Newman 2009,
+        Sec. 4.1); NaN where not computed (``gof=False``; with ``gof=True`` only each
+        family's best candidate; degenerate WRW tiers never). Standard error
+        ``sqrt(p (1 - p) / n_boot)``.
+    n_boot
+        Bootstrap replicates per p-value (0 without ``gof``).
+    gof_failed
+        Candidate -> replicates whose refit did not converge (left out of its p-value).
+    best_fits
+        ``p_value[best_candidate] >= GOF_LEVEL`` (0.1, as Clauset et al.): ``False`` flags a
+        best model that does not fit the data; ``None`` without ``gof``.
     """
 
     best: str
@@ -108,6 +124,11 @@ class StepLengthFit:
     theta: dict[str, np.ndarray] = field(repr=False)
     degenerate: tuple[str, ...] = ()
     criterion: str = "AICc"
+    ks: dict[str, float] = field(default_factory=dict)
+    p_value: dict[str, float] = field(default_factory=dict)
+    n_boot: int = 0
+    gof_failed: dict[str, int] = field(default_factory=dict)
+    best_fits: bool | None = None
 
     def ccdf(self, name: str, l: Any) -> np.ndarray:
         """Fitted ``C(l) = P(L >= l)`` of candidate ``name`` (``wrw`` = best tier) at ``l``."""
@@ -124,12 +145,14 @@ class StepLengthFit:
 
     def rows(self) -> list[dict[str, Any]]:
         """One dict per candidate, sorted by AICc: model, k, params, loglik, aic, aicc,
-        delta_aicc, weight."""
+        delta_aicc, weight, ks, p_value."""
         best = min(self.aicc.values())
         names = sorted(self.aicc, key=self.aicc.get)
+        nan = float("nan")
         return [{"model": m, "k": self.k[m], "params": self.params[m], "loglik": self.loglik[m],
                  "aic": self.aic[m], "aicc": self.aicc[m], "delta_aicc": self.aicc[m] - best,
-                 "weight": self.weights.get(m, float("nan"))} for m in names]
+                 "weight": self.weights.get(m, nan), "ks": self.ks.get(m, nan),
+                 "p_value": self.p_value.get(m, nan)} for m in names]
 
     def table(self) -> str:
         """A plain-text table of :meth:`rows`."""
@@ -137,18 +160,33 @@ class StepLengthFit:
             parts = [f"{k}={p[k]:.4g}±{p[k + '_se']:.2g}" for k in ("beta", "q", "b")
                      if k in p and np.isfinite(p[k])]
             return ", ".join(parts + ([f"J={int(p['J'])}"] if "J" in p else []))
+        def pv(p: float) -> str:
+            return "—" if not np.isfinite(p) else f"{p:.3f}"
+
         head = (f"{'model':<22} {'k':>2} {'parameters (± SE)':<36} {'lnL':>12} {'AICc':>12} "
-                f"{'dAICc':>9} {'weight':>7}")
+                f"{'dAICc':>9} {'weight':>7} {'KS':>7} {'p':>6}")
+        gof = (f"; KS p-values from {self.n_boot} parametric-bootstrap refits"
+               if self.n_boot else "")
         lines = [f"n = {self.n} steps in [{self.l_min:g}, {self.l_max:g}] "
-                 f"({self.n_excluded} excluded); weights from {self.criterion}", head,
+                 f"({self.n_excluded} excluded); weights from {self.criterion}{gof}", head,
                  "-" * len(head)]
         for r in self.rows():
             lines.append(f"{r['model']:<22} {r['k']:>2} {fmt(r['params']):<36} "
                          f"{r['loglik']:>12.3f} {r['aicc']:>12.3f} {r['delta_aicc']:>9.3f} "
-                         f"{r['weight']:>7.3f}")
+                         f"{r['weight']:>7.3f} {r['ks']:>7.4f} {pv(r['p_value']):>6}")
         if self.degenerate:
             lines.append(f"weight nan: {', '.join(self.degenerate)} collapsed onto the "
                          f"exponential (no likelihood gain) and are not weighted")
+        if self.best_fits is not None:
+            p = self.p_value[self.best_candidate]
+            lines.append(f"best {self.best_candidate}: p = {p:.3f} "
+                         + (f">= {GOF_LEVEL:g}, not ruled out" if self.best_fits else
+                            f"< {GOF_LEVEL:g}: the best model does NOT fit the data "
+                            f"(Clauset et al. 2009)"))
+        failed = {m: f for m, f in self.gof_failed.items() if f}
+        if failed:
+            lines.append("refits not converged (left out of p): "
+                         + ", ".join(f"{m} {f}" for m, f in failed.items()))
         return "\n".join(lines)
 
     def plot(self, ax: Any = None, models: Sequence[str] | None = None) -> Any:
@@ -171,15 +209,18 @@ class StepLengthFit:
         grid = np.geomspace(self.l_min, l.max(), 300)
         for m in models:
             key = self._key(m)
-            ax.loglog(grid, self.ccdf(key, grid), label=f"{key} (w={self.weights[key]:.2f})")
+            p = self.p_value.get(key, float("nan"))
+            ax.loglog(grid, self.ccdf(key, grid), label=f"{key} (w={self.weights[key]:.2f}"
+                      + (f", p={p:.2f})" if np.isfinite(p) else ")"))
         ax.set_xlabel("step length l")
         ax.set_ylabel("C(l)")
         ax.legend(fontsize="small")
         return ax
 
     def __repr__(self) -> str:
+        fits = "" if self.best_fits is None else f", best_fits={self.best_fits}"
         return (f"StepLengthFit(best={self.best!r}, best_candidate={self.best_candidate!r}, "
-                f"weight={self.weights[self.best_candidate]:.3f}, n={self.n})")
+                f"weight={self.weights[self.best_candidate]:.3f}, n={self.n}{fits})")
 
 
 def _param_dict(model: Model, theta: np.ndarray, se: np.ndarray) -> dict[str, float]:
@@ -192,7 +233,8 @@ def _param_dict(model: Model, theta: np.ndarray, se: np.ndarray) -> dict[str, fl
 
 
 def fit_step_lengths(l: Any, l_min: float, l_max: float | None = None,
-                     models: Iterable[str] | None = None) -> StepLengthFit:
+                     models: Iterable[str] | None = None, *, gof: bool | str = False,
+                     n_boot: int = 1000, seed: int | None = 0) -> StepLengthFit:
     """Fit step-length distributions by maximum likelihood and rank them by Akaike weights.
 
     Parameters
@@ -213,6 +255,16 @@ def fit_step_lengths(l: Any, l_min: float, l_max: float | None = None,
         Default: ``("power_law", "exponential", "wrw")`` (simulations) when ``l_max`` is
         None, ``("truncated_power_law", "truncated_exponential")`` (bounded experiments)
         when it is given.
+    gof
+        Absolute goodness of fit by parametric bootstrap (see Notes): ``False`` (default, KS
+        distances only), ``True`` (p-values for each family's best candidate, i.e. every model
+        that :meth:`StepLengthFit.plot` draws and the best one) or ``"all"`` (every weighted
+        candidate, each WRW tier separately).
+    n_boot
+        Bootstrap replicates per p-value (default 1000: standard error of ``p`` at most 0.016).
+    seed
+        Seed of the bootstrap (default 0, reproducible); each candidate draws from its own
+        child stream, so its p-value does not depend on the other candidates.
 
     Returns
     -------
@@ -223,7 +275,8 @@ def fit_step_lengths(l: Any, l_min: float, l_max: float | None = None,
     ------
     ValueError
         ``l_min <= 0``; ``l_max <= l_min``; non-finite or non-1-D ``l``; fewer than
-        :data:`MIN_STEPS` steps inside the support; all steps equal; unknown model name.
+        :data:`MIN_STEPS` steps inside the support; all steps equal; unknown model name;
+        ``gof`` not one of ``False, True, "all"``; ``n_boot < 1``.
 
     Notes
     -----
@@ -249,6 +302,19 @@ def fit_step_lengths(l: Any, l_min: float, l_max: float | None = None,
     Truncated and untruncated models should not be mixed with ``l_max = max(l)``: on the same
     support the truncated density is larger at every ``l``, so it wins by construction.
 
+    Goodness of fit. An Akaike weight ranks the candidates against each other; it does not say
+    that the best one describes the data. ``ks`` is the Kolmogorov-Smirnov distance between the
+    data and each fitted model; its p-value (``gof``) follows Clauset, Shalizi & Newman (2009),
+    Sec. 4.1: ``n_boot`` synthetic samples of the same size ``n`` are drawn from the fitted
+    model on the fitted support ``[l_min, l_max]`` (``l_min``, ``l_max`` fixed, as in the
+    fit), the same model is refitted to each by maximum likelihood and its KS distance
+    computed; ``p`` is the fraction of synthetic distances ``>=`` the observed one. For data
+    from the model ``p`` is uniform on (0, 1); ``p < 0.1`` rules the model out
+    (``best_fits = False`` when this happens to the best candidate). With the large samples
+    of simulations even a good model is eventually ruled out by small systematic deviations,
+    so read ``p`` together with ``ks`` (the size of the deviation). See
+    :mod:`chaosfil.transport.gof` for the vectorised implementation.
+
     References
     ----------
     Clauset, Shalizi & Newman, SIAM Rev. 51, 661 (2009), doi:10.1137/070710111.
@@ -268,6 +334,9 @@ def fit_step_lengths(l: Any, l_min: float, l_max: float | None = None,
     if inside.size < MIN_STEPS:
         raise ValueError(f"need at least {MIN_STEPS} step lengths in [l_min, l_max] to fit, got "
                          f"{inside.size} (of {data.size})")
+    if gof not in (False, True, "all"):
+        raise ValueError(f"gof must be False, True or 'all', got {gof!r}")
+    n_boot = positive_int("n_boot", n_boot)
     if l_max is None:
         l_max = float(inside.max()) if truncated else np.inf
     if np.all(inside == inside[0]):
@@ -306,7 +375,22 @@ def fit_step_lengths(l: Any, l_min: float, l_max: float | None = None,
     tiers = [nm for nm in names if get_model(nm).family == "wrw"]
     if tiers:
         params["wrw"] = dict(params[min(tiers, key=ac.get)])
+    ks = {nm: model_ks(get_model(nm), x, theta[nm], l_min, float(l_max)) for nm in names}
+    p_value = {nm: float("nan") for nm in names}
+    failed: dict[str, int] = {}
+    best_fits = None
+    if gof:
+        todo = list(weights)
+        if gof is True:  # each family's best weighted candidate
+            todo = [max(c, key=weights.get) for f in fam
+                    if (c := [nm for nm in weights if get_model(nm).family == f])]
+        for nm in todo:
+            d, failed[nm] = bootstrap_ks(get_model(nm), theta[nm], n, l_min, float(l_max),
+                                         n_boot, rng_for(seed, nm))
+            p_value[nm] = float(np.mean(d >= ks[nm])) if d.size else float("nan")
+        best_fits = bool(p_value[best_c] >= GOF_LEVEL)
     return StepLengthFit(best=get_model(best_c).family, best_candidate=best_c, weights=weights,
                          family_weights=fam, params=params, loglik=ll, aic=a, aicc=ac, k=k,
                          n=n, n_excluded=int(data.size - n), l_min=l_min, l_max=float(l_max),
-                         data=x, theta=theta, degenerate=degenerate)
+                         data=x, theta=theta, degenerate=degenerate, ks=ks, p_value=p_value,
+                         n_boot=n_boot if gof else 0, gof_failed=failed, best_fits=best_fits)

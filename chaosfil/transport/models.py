@@ -34,7 +34,7 @@ import numpy as np
 from scipy import optimize
 
 from chaosfil._validate import positive_float, positive_int
-from chaosfil.transport._wrw_kernel import wrw_loglik_terms, wrw_logpdf
+from chaosfil.transport._wrw_kernel import wrw_grid_loglik, wrw_loglik_terms, wrw_logpdf
 
 __all__ = ["Model", "ExpOnScale", "WRW", "get_model", "FAMILIES", "sample_step_lengths"]
 
@@ -269,12 +269,37 @@ class WRW(Model):
         tb = (-40.0 / (self.J + 1), 40.0 / (self.J + 1))  # every rate b^(j+1) in e^[-40, 40]
         return [tb] if self.J == 0 else [(-15.0, 15.0), tb]
 
-    def _grid_start(self, sub: np.ndarray) -> np.ndarray:
-        """Best point of a coarse ``(s, t)`` grid (9 x 25) for the sample ``sub``."""
+    def _grid(self) -> tuple[np.ndarray, np.ndarray]:
+        """The coarse start grid: 9 values of ``s = ln(q-1)``, 25 of ``t = ln b``."""
         tb = self._bounds()[-1]
+        return (np.log(np.geomspace(0.02, 200.0, 9)),
+                np.linspace(tb[0] * 0.9, tb[1] * 0.9, 25))
+
+    def _grid_start(self, sub: np.ndarray) -> np.ndarray:
+        """Best point of the coarse ``(s, t)`` grid (9 x 25) for the sample ``sub``, all grid
+        log-likelihoods in one kernel call (:func:`wrw_grid_loglik`)."""
+        ss, ts = self._grid()
+        logw = np.array([self._log_weights(s) for s in ss])
+        logr = np.outer(ts, np.arange(1, self.J + 2))
+        ll = wrw_grid_loglik(np.ascontiguousarray(sub, dtype=float), logw, logr)
+        top = float(np.max(ll))
+        rows, cols = np.nonzero(ll >= top - 1e-12 * abs(top))  # maxima to rounding, s-major
+        if np.all(cols == cols[0]):
+            # one t column: if several s tie (at t = 0 every rate is 1 and s drops out of the
+            # likelihood) take the middle one rather than whichever rounding favours
+            a, c = rows[rows.size // 2], cols[0]
+        else:
+            a, c = np.unravel_index(int(np.argmax(ll)), ll.shape)
+        return np.array([ss[a], ts[c]])
+
+    def _grid_start_reference(self, sub: np.ndarray) -> np.ndarray:
+        """:meth:`_grid_start` as a Python loop over the grid, one likelihood call per point
+        (the implementation before the shared-exponential kernel; test oracle and benchmark
+        baseline)."""
+        ss, ts = self._grid()
         best, arg = -np.inf, None
-        for s in np.log(np.geomspace(0.02, 200.0, 9)):
-            for t in np.linspace(tb[0] * 0.9, tb[1] * 0.9, 25):
+        for s in ss:
+            for t in ts:
                 phi = np.array([s, t])
                 ll = float(np.sum(self._terms(sub, phi)[0]))
                 if ll > best:
