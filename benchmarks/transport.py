@@ -10,6 +10,12 @@ the sampling interval of the turning points.
 Run ``python -m benchmarks.transport [--quick]`` from the repository root; writes the section
 ``transport`` of ``docs/accuracy.md``. Times are wall clock and process CPU (all threads); the
 machine's load average is printed beside them, since other jobs share the cores.
+
+``python -m benchmarks.transport --fits`` measures only the step-length fits (section
+``transport-fits`` of ``docs/transport.md``): ``fit_step_lengths`` with the WRW start grid in
+one kernel against the per-point loop it replaced (``WRW._grid_start_reference``), interleaved
+in one process (medians of alternating repeats), with the largest change of any result, and
+the cost of the goodness-of-fit bootstrap (``gof=True``).
 """
 
 from __future__ import annotations
@@ -20,10 +26,13 @@ import platform
 import time
 from typing import Any
 
+import numpy as np
 from scipy import stats
 
-from benchmarks._report import write_section
+from benchmarks._report import DOCS, write_section
 from chaosfil.reproduce.transport import Ensemble, fit_steps, pooled_steps, simulate
+from chaosfil.transport import fit_step_lengths, sample_step_lengths
+from chaosfil.transport.models import WRW
 
 #: Threshold factor (l_min = f W) of the step-length statistics compared here (the smallest one
 #: above the sqrt(2) W pile-up; see chaosfil/reproduce/transport.py).
@@ -108,10 +117,89 @@ def point_cost(gamma: float, n: int, t_end: float, tol: float) -> tuple[Ensemble
     return _timed(simulate, gamma, n, t_end, tol=tol, dt_sample=1.0, dt_msd=1.0)
 
 
+def _cpu() -> str:
+    try:
+        with open("/proc/cpuinfo") as fh:
+            return next(ln.split(":", 1)[1].strip() for ln in fh if ln.startswith("model name"))
+    except (OSError, StopIteration):
+        return platform.processor() or platform.machine()
+
+
+def _fit_datasets(quick: bool) -> list[tuple[str, np.ndarray, float]]:
+    """(label, step lengths, l_min): synthetic samples and turning-point steps of rigid
+    filaments (24 tracks x T = 2000, the quick report's Fig. 2a sizes)."""
+    rng = np.random.default_rng(0)
+    out = [(f"WRW J=3 synthetic, n = {n}",
+            sample_step_lengths("wrw_J3", n, l_min=1.0, q=2.0, b=0.3, rng=rng), 1.0)
+           for n in ((300, 3000) if quick else (300, 3000, 30000))]
+    out.append(("power law synthetic, n = 3000",
+                sample_step_lengths("power_law", 3000, l_min=1.0, beta=1.2, rng=rng), 1.0))
+    for g in ((1.0,) if quick else (0.7, 1.0, 1.4)):
+        ens = simulate(g, 24, 2000.0, dt_sample=0.2, dt_msd=None, factors=(1.1, 1.5))
+        out += [(f"γ = {g}, l_min = {f} W (24 × 2000)", pooled_steps(ens, f), f / g)
+                for f in (1.1, 1.5)]
+    return out
+
+
+def _max_change(a: Any, b: Any) -> tuple[float, float]:
+    """Largest |Δ ln L| and |Δ weight| over the candidates of two fits."""
+    dll = max(abs(a.loglik[m] - b.loglik[m]) for m in a.loglik)
+    dw = max(abs(a.weights.get(m, 0.0) - b.weights.get(m, 0.0)) for m in a.loglik)
+    return dll, dw
+
+
+def fits_table(quick: bool, repeats: int = 5) -> str:
+    """Markdown: fit_step_lengths old grid vs new grid (interleaved), and with gof=True."""
+    new_grid, old_grid = WRW._grid_start, WRW._grid_start_reference
+    load0 = _load()
+    rows = ["| data | n fitted | before (loop grid) s | after (grid kernel) s | ratio | "
+            "max Δ ln L | max Δ weight | best | gof=True, 1000 refits, s | p of best |",
+            "|---|---|---|---|---|---|---|---|---|---|"]
+    for label, l, lm in _fit_datasets(quick):
+        times: dict[str, list[float]] = {"old": [], "new": []}
+        fits = {}
+        fit_step_lengths(l, lm)  # warm (JIT cache)
+        for _ in range(repeats):
+            for side, grid in (("old", old_grid), ("new", new_grid)):
+                WRW._grid_start = grid
+                t0 = time.perf_counter()
+                fits[side] = fit_step_lengths(l, lm)
+                times[side].append(time.perf_counter() - t0)
+        WRW._grid_start = new_grid
+        to, tn = float(np.median(times["old"])), float(np.median(times["new"]))
+        dll, dw = _max_change(fits["new"], fits["old"])
+        t0 = time.perf_counter()
+        g = fit_step_lengths(l, lm, gof=True, n_boot=1000)
+        tg = time.perf_counter() - t0
+        best = fits["new"].best_candidate + ("" if best_same(fits) else
+                                             f" (before: {fits['old'].best_candidate})")
+        rows.append(f"| {label} | {g.n} | {to:.3f} | {tn:.3f} | {to / tn:.1f}× | {dll:.1e} | "
+                    f"{dw:.1e} | {best} | {tg:.1f} | {g.p_value[g.best_candidate]:.3f} |")
+        print(rows[-1], flush=True)
+    head = (f"*{time.strftime('%Y-%m-%d %H:%M')} · {_cpu()}, {os.cpu_count()} cores · load "
+            f"average {load0:.1f} at the start, {_load():.1f} at the end (shared machine); "
+            f"medians of {repeats} alternating repeats per side in one process.* Rerun: "
+            f"`python -m benchmarks.transport --fits`.")
+    return head + "\n\n" + "\n".join(rows)
+
+
+def best_same(fits: dict[str, Any]) -> bool:
+    return fits["new"].best_candidate == fits["old"].best_candidate
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="small sizes (a smoke test)")
+    ap.add_argument("--fits", action="store_true",
+                    help="only the step-length fit timings (docs/transport.md)")
     a = ap.parse_args()
+    if a.fits:
+        md = "### Cost of the step-length fits (benchmarks/transport.py --fits)\n\n"
+        md += fits_table(a.quick)
+        if not a.quick:
+            write_section("transport-fits", md, page=DOCS / "transport.md")
+        print(md)
+        return
     n_pt, t_pt = (48, 2000.0) if a.quick else (400, 2e4)
     n_tol, t_tol = (24, 2000.0) if a.quick else (100, 1e4)
     tols = (1e-6, 1e-8, 1e-10)

@@ -12,6 +12,9 @@ import math
 import numba
 import numpy as np
 
+#: Largest Newton step of the bootstrap refits in ``(ln(q-1), ln b)`` (a factor e^2 in b).
+MAX_STEP = 2.0
+
 
 @numba.njit(cache=True)
 def wrw_logpdf(v: np.ndarray, logw: np.ndarray, rates: np.ndarray) -> np.ndarray:
@@ -165,11 +168,12 @@ def wrw_refit_ks(V: np.ndarray, phi0: np.ndarray, m: int, lo: np.ndarray, hi: np
 
     Projected Newton in ``phi = (s, t)`` inside the box ``[lo, hi]`` from ``phi0`` with the
     analytic Hessian (:func:`_mean_nll_derivs`), shifted to positive definite where it is not,
-    and Armijo backtracking; converged when the squared Newton decrement ``-g . d`` of the mean
-    nll (twice the predicted decrease) is below ``dec_tol`` (its square root is the distance
-    to the optimum in units of ``sqrt(n)`` standard errors, so ``dec_tol = 1e-10 / n`` stops
-    within ~1e-5 standard errors of the MLE), or when the gradient of ``ln L`` is below 1e-5
-    (flat ridges towards ``q -> 1``, where Newton creeps).
+    steps capped at :data:`MAX_STEP` and Armijo backtracking. Converged when the squared Newton
+    decrement ``-g . d`` of the mean nll (twice the predicted decrease) is below ``dec_tol``
+    (its square root is the distance to the optimum in units of ``sqrt(n)`` standard errors,
+    so ``dec_tol = 1e-10 / n`` stops within ~1e-5 standard errors of the MLE), when the
+    gradient of ``ln L`` is below 1e-5 (flat ridges towards ``q -> 1``, where Newton creeps),
+    or when ``f`` stops decreasing above round-off with the decrement below ``1e4 dec_tol``.
     """
     B, n = V.shape
     D = np.empty(B)
@@ -206,6 +210,9 @@ def wrw_refit_ks(V: np.ndarray, phi0: np.ndarray, m: int, lo: np.ndarray, hi: np
             if dec < dec_tol or gmax * n < 1e-5:
                 conv = True
                 break
+            big = max(abs(d0), abs(d1))
+            if big > MAX_STEP:  # flat directions (q -> 1): cap the step, not halve 20 times
+                d0, d1 = d0 * MAX_STEP / big, d1 * MAX_STEP / big
             a = 1.0
             moved = False
             fn = f
@@ -220,11 +227,15 @@ def wrw_refit_ks(V: np.ndarray, phi0: np.ndarray, m: int, lo: np.ndarray, hi: np
             if not moved:
                 conv = dec < 1e4 * dec_tol  # at the round-off floor of f
                 break
+            stalled = f - fn <= 4e-16 * abs(f)  # no decrease above round-off
             phi[0], phi[1], f = p[0], p[1], fn
             g[0], g[1] = gp[0], gp[1]
             for r in range(2):
                 for q in range(2):
                     H[r, q] = Hp[r, q]
+            if stalled:
+                conv = dec < 1e4 * dec_tol
+                break
         _mean_nll_derivs(v, phi[0], phi[1], m, lw, rates, g, H)  # weights and rates at phi
         w = np.exp(lw)
         dmax = 0.0
