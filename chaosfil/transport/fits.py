@@ -99,7 +99,12 @@ class StepLengthFit:
         family's best candidate; degenerate WRW tiers never). Standard error
         ``sqrt(p (1 - p) / n_boot)``.
     n_boot
-        Bootstrap replicates per p-value (0 without ``gof``).
+        Bootstrap replicates per p-value asked for (0 without ``gof``).
+    n_boot_used
+        Candidate -> replicates that entered its p-value (``n_boot`` minus failed refits, or
+        fewer with ``gof_stop``).
+    gof_stop
+        Whether the bootstrap stopped early once the verdict was settled.
     gof_failed
         Candidate -> replicates whose refit did not converge (left out of its p-value).
     best_fits
@@ -129,6 +134,8 @@ class StepLengthFit:
     n_boot: int = 0
     gof_failed: dict[str, int] = field(default_factory=dict)
     best_fits: bool | None = None
+    n_boot_used: dict[str, int] = field(default_factory=dict)
+    gof_stop: bool = False
 
     def ccdf(self, name: str, l: Any) -> np.ndarray:
         """Fitted ``C(l) = P(L >= l)`` of candidate ``name`` (``wrw`` = best tier) at ``l``."""
@@ -165,8 +172,10 @@ class StepLengthFit:
 
         head = (f"{'model':<22} {'k':>2} {'parameters (± SE)':<36} {'lnL':>12} {'AICc':>12} "
                 f"{'dAICc':>9} {'weight':>7} {'KS':>7} {'p':>6}")
-        gof = (f"; KS p-values from {self.n_boot} parametric-bootstrap refits"
-               if self.n_boot else "")
+        used = set(self.n_boot_used.values()) or {0}
+        refits = (f"{min(used)}-{max(used)} (early stop, at most {self.n_boot})"
+                  if self.gof_stop else f"{self.n_boot}")
+        gof = f"; KS p-values from {refits} parametric-bootstrap refits" if self.n_boot else ""
         lines = [f"n = {self.n} steps in [{self.l_min:g}, {self.l_max:g}] "
                  f"({self.n_excluded} excluded); weights from {self.criterion}{gof}", head,
                  "-" * len(head)]
@@ -234,7 +243,8 @@ def _param_dict(model: Model, theta: np.ndarray, se: np.ndarray) -> dict[str, fl
 
 def fit_step_lengths(l: Any, l_min: float, l_max: float | None = None,
                      models: Iterable[str] | None = None, *, gof: bool | str = False,
-                     n_boot: int = 1000, seed: int | None = 0) -> StepLengthFit:
+                     n_boot: int = 1000, seed: int | None = 0,
+                     gof_stop: bool = False) -> StepLengthFit:
     """Fit step-length distributions by maximum likelihood and rank them by Akaike weights.
 
     Parameters
@@ -265,6 +275,12 @@ def fit_step_lengths(l: Any, l_min: float, l_max: float | None = None,
     seed
         Seed of the bootstrap (default 0, reproducible); each candidate draws from its own
         child stream, so its p-value does not depend on the other candidates.
+    gof_stop
+        Stop a candidate's bootstrap once the verdict ``p < 0.1`` is settled: replicates in
+        batches of 25 until the 99 % Clopper-Pearson interval of ``p`` excludes 0.1, at most
+        ``n_boot`` (``n_boot_used`` records how many). A model far from the data (the usual
+        case for simulation-size samples) is ruled out after 75 refits instead of ``n_boot``;
+        ``p`` itself is then only as precise as its interval.
 
     Returns
     -------
@@ -378,6 +394,7 @@ def fit_step_lengths(l: Any, l_min: float, l_max: float | None = None,
     ks = {nm: model_ks(get_model(nm), x, theta[nm], l_min, float(l_max)) for nm in names}
     p_value = {nm: float("nan") for nm in names}
     failed: dict[str, int] = {}
+    used: dict[str, int] = {}
     best_fits = None
     if gof:
         todo = list(weights)
@@ -386,11 +403,14 @@ def fit_step_lengths(l: Any, l_min: float, l_max: float | None = None,
                     if (c := [nm for nm in weights if get_model(nm).family == f])]
         for nm in todo:
             d, failed[nm] = bootstrap_ks(get_model(nm), theta[nm], n, l_min, float(l_max),
-                                         n_boot, rng_for(seed, nm))
+                                         n_boot, rng_for(seed, nm),
+                                         stop_above=ks[nm] if gof_stop else None)
             p_value[nm] = float(np.mean(d >= ks[nm])) if d.size else float("nan")
+            used[nm] = int(d.size)
         best_fits = bool(p_value[best_c] >= GOF_LEVEL)
     return StepLengthFit(best=get_model(best_c).family, best_candidate=best_c, weights=weights,
                          family_weights=fam, params=params, loglik=ll, aic=a, aicc=ac, k=k,
                          n=n, n_excluded=int(data.size - n), l_min=l_min, l_max=float(l_max),
                          data=x, theta=theta, degenerate=degenerate, ks=ks, p_value=p_value,
-                         n_boot=n_boot if gof else 0, gof_failed=failed, best_fits=best_fits)
+                         n_boot=n_boot if gof else 0, gof_failed=failed, best_fits=best_fits,
+                         n_boot_used=used, gof_stop=bool(gof and gof_stop))

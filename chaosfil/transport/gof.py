@@ -25,17 +25,22 @@ from __future__ import annotations
 import zlib
 
 import numpy as np
-from scipy import optimize
+from scipy import optimize, stats
 
 from chaosfil.transport._wrw_kernel import wrw_refit_ks
 from chaosfil.transport.models import WRW, ExpOnScale, Model
 
-__all__ = ["ks_distance", "model_ks", "bootstrap_ks", "GOF_LEVEL", "rng_for"]
+__all__ = ["ks_distance", "model_ks", "bootstrap_ks", "decided", "GOF_LEVEL", "rng_for"]
 
 #: Clauset et al. (2009): a model is ruled out when ``p < 0.1``.
 GOF_LEVEL = 0.1
 #: Replicates per vectorised batch are chosen so that a batch holds about this many draws.
 BATCH_DRAWS = 1 << 21
+#: Early stop (``gof_stop``): batch size, and the error rate of the Clopper-Pearson interval
+#: that must exclude :data:`GOF_LEVEL` (with 0 exceedances from 51 replicates on, so after
+#: three batches).
+STOP_BATCH = 25
+STOP_ALPHA = 0.01
 
 
 def ks_distance(cdf_sorted: np.ndarray) -> np.ndarray:
@@ -107,15 +112,33 @@ def rng_for(seed: int | None, name: str) -> np.random.Generator:
                                                         spawn_key=(zlib.crc32(name.encode()),)))
 
 
+def decided(exceed: int, m: int, level: float = GOF_LEVEL, alpha: float = STOP_ALPHA) -> bool:
+    """True when the Clopper-Pearson ``1 - alpha`` interval of ``p`` from ``exceed`` of ``m``
+    replicates lies entirely below or above ``level`` (the decision ``p < level`` is settled).
+    """
+    if m == 0:
+        return False
+    lo = 0.0 if exceed == 0 else float(stats.beta.ppf(alpha / 2, exceed, m - exceed + 1))
+    hi = 1.0 if exceed == m else float(stats.beta.ppf(1 - alpha / 2, exceed + 1, m - exceed))
+    return hi < level or lo > level
+
+
 def bootstrap_ks(model: Model, theta: np.ndarray, n: int, l_min: float, l_max: float,
-                 n_boot: int, rng: np.random.Generator) -> tuple[np.ndarray, int]:
+                 n_boot: int, rng: np.random.Generator,
+                 stop_above: float | None = None) -> tuple[np.ndarray, int]:
     """KS distances of ``n_boot`` synthetic samples of size ``n`` drawn from ``model(theta)`` on
     ``[l_min, l_max]``, each refitted by maximum likelihood.
+
+    With ``stop_above`` (the observed distance) replicates are drawn in batches of at most
+    :data:`STOP_BATCH` and the loop stops as soon as :func:`decided` settles ``p < 0.1`` either
+    way, so fewer than ``n_boot`` may be returned.
 
     Returns ``(D, n_failed)``: the distances of the replicates whose refit converged, and how
     many did not (WRW only; they are left out of the p-value).
     """
     per = max(1, BATCH_DRAWS // n)
+    if stop_above is not None:
+        per = min(per, STOP_BATCH)
     out, failed = [], 0
     if isinstance(model, WRW):
         lo, hi = np.array(model._bounds()).T
@@ -145,4 +168,8 @@ def bootstrap_ks(model: Model, theta: np.ndarray, n: int, l_min: float, l_max: f
             z = l - l_min
             out.append(ks_distance(_exp_cdf(z, 1.0 / z.mean(axis=1, keepdims=True), np.inf,
                                             False)))
+        if stop_above is not None:
+            d = np.concatenate(out)
+            if decided(int(np.sum(d >= stop_above)), d.size):
+                break
     return np.concatenate(out), failed

@@ -33,7 +33,8 @@ PARAMS = ("beta", "b", "q")
 
 def scan_l_min(l: Any, l_mins: Any, l_max: float | None = None,
                models: Iterable[str] | None = None, *, gof: bool | str = False,
-               n_boot: int = 1000, seed: int | None = 0, progress: bool = False) -> xr.Dataset:
+               n_boot: int = 1000, seed: int | None = 0, gof_stop: bool = False,
+               progress: bool = False) -> xr.Dataset:
     """Fit the step lengths ``l`` above each lower bound in ``l_mins``.
 
     Parameters
@@ -43,7 +44,7 @@ def scan_l_min(l: Any, l_mins: Any, l_max: float | None = None,
     l_mins
         Lower bounds (length units, each ``> 0``; e.g. ``np.linspace(1.0, 1.6, 13) / gamma``
         for ``l_min`` from ``W`` to ``1.6 W``).
-    l_max, models, gof, n_boot, seed
+    l_max, models, gof, n_boot, seed, gof_stop
         As for :func:`fit_step_lengths`, the same at every ``l_min`` (so each candidate's
         bootstrap uses the same random stream at every ``l_min``).
     progress
@@ -59,8 +60,8 @@ def scan_l_min(l: Any, l_mins: Any, l_max: float | None = None,
         * ``best_fits`` (l_min, only with ``gof``): the best candidate's p-value ``>= 0.1``;
         * ``weight`` (l_min, candidate): Akaike weight (NaN for degenerate WRW tiers);
           ``family_weight`` (l_min, family); ``degenerate`` (l_min, candidate);
-        * ``loglik``, ``aicc``, ``ks``, ``p_value`` (l_min, candidate) (``p_value`` NaN where
-          not computed, see ``gof``);
+        * ``loglik``, ``aicc``, ``ks``, ``p_value``, ``n_boot_used`` (l_min, candidate)
+          (``p_value`` NaN where not computed, see ``gof``);
         * ``estimate``, ``estimate_se`` (l_min, candidate, param): MLEs and standard errors;
         * ``n``, ``n_excluded`` (l_min): steps fitted and left out.
 
@@ -83,6 +84,7 @@ def scan_l_min(l: Any, l_mins: Any, l_max: float | None = None,
     param, param_se = np.full((L, C, P), np.nan), np.full((L, C, P), np.nan)
     fam_w = np.full((L, F), np.nan)
     degenerate = np.zeros((L, C), dtype=bool)
+    used = np.zeros((L, C), dtype=np.int64)
     best, best_c = np.full(L, "", dtype=object), np.full(L, "", dtype=object)
     best_fits = np.zeros(L, dtype=bool)
     n = np.zeros(L, dtype=np.int64)
@@ -96,13 +98,14 @@ def scan_l_min(l: Any, l_mins: Any, l_max: float | None = None,
                 bar.update(1)
                 continue
             fit = fit_step_lengths(data, float(lm), l_max, names, gof=gof, n_boot=n_boot,
-                                   seed=seed)
+                                   seed=seed, gof_stop=gof_stop)
             for c, m in enumerate(names):
                 out["weight"][i, c] = fit.weights.get(m, np.nan)
                 out["loglik"][i, c] = fit.loglik[m]
                 out["aicc"][i, c] = fit.aicc[m]
                 out["ks"][i, c] = fit.ks[m]
                 out["p_value"][i, c] = fit.p_value[m]
+                used[i, c] = fit.n_boot_used.get(m, 0)
                 degenerate[i, c] = m in fit.degenerate
                 for k, pn in enumerate(PARAMS):
                     param[i, c, k] = fit.params[m].get(pn, np.nan)
@@ -128,6 +131,7 @@ def scan_l_min(l: Any, l_mins: Any, l_max: float | None = None,
             "p_value": (lc, out["p_value"],
                         {"long_name": "parametric-bootstrap p-value of ks (Clauset et al. "
                                       "2009)"}),
+            "n_boot_used": (lc, used, {"long_name": "bootstrap refits behind p_value"}),
             "estimate": (lcc, param, {"long_name": "maximum-likelihood estimate"}),
             "estimate_se": (lcc, param_se, {"long_name": "standard error of estimate"}),
             "n": ("l_min", n, {"long_name": "step lengths fitted"}),
@@ -138,6 +142,7 @@ def scan_l_min(l: Any, l_mins: Any, l_max: float | None = None,
                 "candidate": ("candidate", names), "family": ("family", fams),
                 "param": ("param", list(PARAMS))},
         attrs={"gof": str(gof), "n_boot": int(n_boot) if gof else 0,
+               "gof_stop": int(bool(gof_stop)),
                "seed": "none" if seed is None else int(seed), "gof_level": GOF_LEVEL,
                "criterion": "AICc", "l_max": hi},
     )

@@ -166,3 +166,25 @@ def test_grid_kernel_gives_the_reference_fit(name, params, monkeypatch):
             v, se = new.params[m].get(k, np.nan), new.params[m].get(k + "_se", np.nan)
             if np.isfinite(v) and np.isfinite(se) and m not in new.degenerate:
                 assert abs(v - old.params[m][k]) < 1e-2 * se, f"{m}.{k}: {v} vs {old.params[m][k]}"
+
+
+def test_early_stop_settles_the_same_verdict_with_fewer_refits():
+    """gof_stop: a clearly wrong model is ruled out after 75 refits, a right one accepted early;
+    the decision rule against the exact binomial interval."""
+    wrong = sample_step_lengths("exponential", 2000, l_min=1.0, b=0.01, rng=8)
+    full = fit_step_lengths(wrong, 1.0, models=["power_law"], gof=True, n_boot=1000)
+    fast = fit_step_lengths(wrong, 1.0, models=["power_law"], gof=True, n_boot=1000,
+                            gof_stop=True)
+    assert fast.n_boot_used["power_law"] == 75 and full.n_boot_used["power_law"] == 1000
+    assert fast.best_fits is full.best_fits is False, "same verdict"
+    assert "early stop" in fast.table() and "early stop" not in full.table()
+    right = sample_step_lengths("power_law", 2000, l_min=1.0, beta=1.3, rng=9)
+    ok = fit_step_lengths(right, 1.0, models=["power_law"], gof=True, n_boot=1000,
+                          gof_stop=True)
+    p = ok.p_value["power_law"]
+    m = ok.n_boot_used["power_law"]
+    assert m < 1000 or 0.05 < p < 0.2, "stops early unless p is near 0.1"
+    # the rule: Clopper-Pearson 99 % interval of k/m excludes 0.1
+    assert gof.decided(0, 51) and not gof.decided(0, 50), "0 of m: upper bound 1 - 0.005^(1/m)"
+    assert 1 - 0.005 ** (1 / 51) < 0.1 < 1 - 0.005 ** (1 / 50), "closed-form oracle"
+    assert gof.decided(25, 50) and not gof.decided(5, 50), "0.5 clear of 0.1; 0.1 is not"
