@@ -407,7 +407,8 @@ def fit_step_lengths(l: Any, l_min: float, l_max: float | None = None,
                                          stop_above=ks[nm] if gof_stop else None)
             p_value[nm] = float(np.mean(d >= ks[nm])) if d.size else float("nan")
             used[nm] = int(d.size)
-        best_fits = bool(p_value[best_c] >= GOF_LEVEL)
+        pb = p_value[best_c]
+        best_fits = bool(pb >= GOF_LEVEL) if np.isfinite(pb) else None  # None: no refit converged
     return StepLengthFit(best=get_model(best_c).family, best_candidate=best_c, weights=weights,
                          family_weights=fam, params=params, loglik=ll, aic=a, aicc=ac, k=k,
                          n=n, n_excluded=int(data.size - n), l_min=l_min, l_max=float(l_max),
