@@ -13,14 +13,17 @@ result I/O (:func:`write_netcdf`, :func:`read_netcdf`), transport statistics (:f
 (:func:`run_ensemble`, :func:`open_ensemble`, :func:`sweep`), the (gamma, eta) phase diagram
 (:func:`phase_diagram`), dispersal histograms (:func:`dispersal`) and the chaos analyses
 (:func:`lyapunov_spectrum`, :func:`poincare_section`, :func:`check_reversibility`,
-:func:`sticking_times`; all of :mod:`chaosfil.chaos`).
+:func:`sticking_times`; all of :mod:`chaosfil.chaos`), step-length fits over thresholds
+(:func:`scan_l_min`), and periodic orbits with chaos-indicator maps (:func:`periodic_orbit`,
+:func:`symmetric_orbits`, :func:`continue_orbit`, :func:`indicator_map`; all of
+:mod:`chaosfil.orbits`).
 
 ``chaosfil.dispersal``, ``chaosfil.classify`` and ``chaosfil.phase_diagram`` are the modules
 and, called, their main functions (:mod:`chaosfil._callable`), so no top-level name hides a
 module.
 """
 
-from chaosfil import chaos, classify, dispersal, phase_diagram
+from chaosfil import chaos, classify, dispersal, orbits, phase_diagram
 from chaosfil._callable import callable_module
 from chaosfil.chaos import (
     check_reversibility,
@@ -31,6 +34,7 @@ from chaosfil.chaos import (
 from chaosfil.ensemble import open_ensemble, run_ensemble, sweep
 from chaosfil.flexible import Flexible
 from chaosfil.flows import CellularFlow, StreamFunction
+from chaosfil.orbits import continue_orbit, indicator_map, periodic_orbit, symmetric_orbits
 from chaosfil.results import read_netcdf, write_netcdf
 from chaosfil.rigid import rigid_rhs
 from chaosfil.runner import run
@@ -40,6 +44,7 @@ from chaosfil.transport import (
     msd,
     msd_exponent,
     read_tracks_csv,
+    scan_l_min,
     step_lengths,
     turning_points,
 )
@@ -55,5 +60,6 @@ __all__ = [
     "read_netcdf", "write_netcdf", "msd", "msd_exponent", "turning_points", "step_lengths",
     "fit_step_lengths", "read_tracks_csv", "classify", "run_ensemble", "open_ensemble", "sweep",
     "dispersal", "phase_diagram", "lyapunov_spectrum", "poincare_section", "check_reversibility",
-    "sticking_times", "chaos", "__version__",
+    "sticking_times", "chaos", "scan_l_min", "periodic_orbit", "symmetric_orbits",
+    "continue_orbit", "indicator_map", "orbits", "__version__",
 ]

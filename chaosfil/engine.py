@@ -169,6 +169,21 @@ class Lanes:
         """Propagate every lane by ``dt``."""
         self.until(self.t + dt)
 
+    def until_event(self, t: float) -> bool:
+        """Scalar integrators with terminal events: propagate toward ``t``; True when a
+        terminal event stopped the step (the state is at the event, ``self.t`` its time),
+        False once ``t`` is reached (the success rule applies as for :meth:`until`)."""
+        if not self.scalar:
+            raise ValueError("until_event needs a scalar integrator (Engine(scalar=True))")
+        res = self.ta.propagate_until(t, callback=self._cb)
+        code = int(res[0])
+        if -(2**32) < code < 0:  # heyoka reports terminal event i as outcome -(i + 1)
+            self.steps += int(res[3])
+            self.t = float(self.ta.time)
+            return True
+        self._check(res, t)
+        return False
+
     def grid(self, times: np.ndarray) -> np.ndarray:
         """Propagate over ``times`` (``times[0]`` is the current time; ``(T,)``, or already
         ``(T, B)``); states at them, ``(T, nvars, B)``."""

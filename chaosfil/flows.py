@@ -153,9 +153,10 @@ class StreamFunction:
         """Parameter values as a float64 array in :attr:`param_names` order."""
         return np.array([self.params[k] for k in self.param_names], dtype=float)
 
-    @property
+    @functools.cached_property
     def structure_key(self) -> str:
-        """A key that is equal for two flows that differ only in parameter values."""
+        """A key that is equal for two flows that differ only in parameter values (computed
+        once per flow: the expression of a flow never changes)."""
         return sp.srepr(self.expr) + "|" + ",".join(self.param_names)
 
     def __eq__(self, other: object) -> bool:

@@ -28,7 +28,6 @@ from chaosfil.rigid_model import (
     nodes_for,
     resolve_method,
     rigid_model,
-    structure_key,
 )
 
 __all__ = ["rigid_rhs", "rigid_field", "closed_form_available", "Method", "theta_rate_bound",
@@ -109,7 +108,7 @@ class IntegratorCache:
     def _template(self, flow: StreamFunction, method: str, n: int, tol: float,
                   batch: int | None, fp_type: Any, compact_mode: bool) -> tuple[Any, Any]:
         model = rigid_model(flow, method, n if method == "quadrature" else None, tol)
-        key = (structure_key(flow), model.method, model.n_nodes, tol, batch,
+        key = (flow.structure_key, model.method, model.n_nodes, tol, batch,
                np.dtype(fp_type).str, compact_mode)
         return key, model.plain(batch, fp_type, compact_mode)
 

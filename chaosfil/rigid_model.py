@@ -136,18 +136,8 @@ def _pairs_for(structure_key: str, expr: sp.Expr) -> tuple[tuple[_Pair, ...], sp
     return tuple(pairs), sp.re(const)
 
 
-def structure_key(flow: StreamFunction) -> str:
-    """``flow.structure_key`` (``srepr`` of the expression, ~1 ms), computed once per flow
-    object (the expression of a flow never changes)."""
-    key = flow.__dict__.get("_chaosfil_structure_key")
-    if key is None:
-        key = flow.structure_key
-        flow.__dict__["_chaosfil_structure_key"] = key
-    return key
-
-
 def _pairs(flow: StreamFunction) -> tuple[tuple[_Pair, ...], sp.Expr] | None:
-    return _pairs_for(structure_key(flow), flow.expr)
+    return _pairs_for(flow.structure_key, flow.expr)
 
 
 def closed_form_available(flow: StreamFunction) -> bool:
@@ -467,6 +457,31 @@ class RigidModel:
             normalised_tangent_system(*self.heyoka_field(), div=div), self.tol, self.n_pars,
             batch, compact_mode))
 
+    def section_tangent(self, angle: float, variational: bool = True) -> Any:
+        """A scalar integrator that stops at every crossing of ``theta = angle (mod pi)``
+        (terminal event on ``sin(theta - angle)``), carrying ``int div F`` and, with
+        ``variational``, the first-order variational equations (compact mode).
+
+        State layout ``[Z (3), M (9, row-major: M[i, j] = dZ_i/dZ0_j), w]`` (``[Z, w]``
+        without ``variational``), ``w' = div F``. Used by the periodic-orbit shooting.
+        """
+        import heyoka as hy
+
+        def make() -> Any:
+            vars_, exprs = self.heyoka_field()
+            if variational:
+                sys = variational_system(vars_, exprs, k=3, div=True)
+            else:
+                tr = sum((hy.diff(e, v) for e, v in zip(exprs, vars_, strict=True)),
+                         hy.expression(0.0))
+                sys = [*zip(vars_, exprs, strict=True), (hy.expression("_chaosfil_div"), tr)]
+            event = hy.t_event(hy.sin(vars_[2] - float(angle)))
+            return hy.taylor_adaptive(sys, np.zeros(len(sys)), tol=self.tol,
+                                      pars=np.ones(self.n_pars), compact_mode=variational,
+                                      t_events=[event])
+
+        return self._build(("section", float(angle), bool(variational)), make)
+
     def cfunc(self) -> Any:
         """The compiled field ``F(Z; pars)`` (heyoka ``cfunc``; thread-safe)."""
         import heyoka as hy
@@ -583,7 +598,7 @@ def rigid_model(flow: StreamFunction, method: str = "auto", n_nodes: int | None 
         raise ValueError(f"flow must be a chaosfil StreamFunction, got {type(flow).__name__}")
     m = resolve_method(flow, method)
     n = 0 if m == "closed" else (int(n_nodes) if n_nodes is not None else nodes_for(flow, tol))
-    key = (structure_key(flow), m, n, float(tol))
+    key = (flow.structure_key, m, n, float(tol))
     with _MODELS_LOCK:
         if key not in _MODELS:
             _MODELS[key] = RigidModel(flow, m, n, float(tol))

@@ -52,7 +52,8 @@ class Rigid:
     Parameters
     ----------
     method
-        ``"auto"`` (closed-form H where it applies, i.e. the unperturbed cellular flow),
+        ``"auto"`` (the closed-form H wherever the stream function is a finite sum of Fourier
+        modes, as the cellular flow and its perturbation are; Gauss–Legendre otherwise),
         ``"quadrature"`` (Gauss–Legendre) or ``"closed"``.
     n_nodes
         Gauss–Legendre node count, an integer in :data:`chaosfil.limits.N_NODES`; ``None``
@@ -296,6 +297,9 @@ class Scene:
     dt_sample
         Sampling interval of trajectories and MSD (units L/U0), in
         :data:`chaosfil.limits.DT_SAMPLE` and at most ``t_end``; default ``min(0.1, t_end)``.
+        Samples are taken at ``0, dt_sample, 2 dt_sample, ..., t_end``: for a rigid filament
+        the last interval may be shorter, for a flexible one ``t_end`` must be a whole multiple
+        of ``dt_sample``.
     tol
         Integrator tolerance in :data:`chaosfil.limits.TOL` (float64's machine epsilon to 1e-2;
         heyoka: absolute while |state| < 1, relative above; theta is kept reduced internally so
@@ -345,6 +349,11 @@ class Scene:
         tol = real("tol", self.tol, *limits.TOL)
         obs = _observe(self.observe)
         if isinstance(self.filament, Flexible):
+            steps = round(t_end / dt)
+            if abs(steps * dt - t_end) > 1e-9 * t_end:
+                raise ValueError(f"t_end must be a whole multiple of dt_sample for a flexible "
+                                 f"filament (its solver samples every dt_sample exactly); got "
+                                 f"t_end = {t_end!r}, dt_sample = {dt!r}")
             rigid_only = [o for o in obs if o in ("poincare", "lyapunov")]
             if rigid_only:
                 raise ValueError(f"observe {rigid_only} needs a rigid filament; a flexible one "

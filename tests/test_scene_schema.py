@@ -249,6 +249,9 @@ def valid_scenes(draw):
     dt = draw(st.one_of(st.none(), st.floats(limits.DT_SAMPLE[0], t_end)))
     tol = draw(st.floats(*limits.TOL))
     if draw(st.booleans()):
+        # a flexible filament samples every dt_sample exactly: t_end = k dt_sample
+        dt = draw(st.floats(limits.DT_SAMPLE[0], 10.0))
+        t_end = dt * draw(st.integers(1, 1000))
         fil = cf.Flexible(draw(st.floats(*limits.ETA)), n=draw(st.integers(*limits.FLEX_N)),
                           dt=draw(st.one_of(st.none(), st.floats(*limits.FLEX_DT))),
                           adapt=draw(st.booleans()))
@@ -324,3 +327,10 @@ def test_gamma_of_a_tiny_value_is_refused_not_overflowed():
     with pytest.raises(ValueError, match="tol"):
         _scene(tol=1e-320)
     assert math.isclose(cf.CellularFlow(limits.GAMMA[0]).W, 100.0)
+
+
+def test_flexible_scenes_need_t_end_a_multiple_of_dt_sample():
+    Scene(FLOW, filament=cf.Flexible(1.0), t_end=2.0, dt_sample=0.5)
+    with pytest.raises(ValueError, match="whole multiple of dt_sample"):
+        Scene(FLOW, filament=cf.Flexible(1.0), t_end=2.05, dt_sample=0.5)
+    assert Scene(FLOW, t_end=2.05, dt_sample=0.5).n_samples == 6, "rigid: short last step"

@@ -1,40 +1,70 @@
 """The flow and its tangent map between crossings of the section ``theta = angle (mod pi)``.
 
-One scalar heyoka integrator per (flow structure, method, nodes, tolerance, angle) carries the
-rigid field (:func:`chaosfil.rigid.rigid_field`, built for that tolerance), the integral of
-``div F`` as a fourth variable, the first-order variational equations with respect to
-``(x, y, theta)`` (compact mode: they are large), and a terminal event at the section. It is the
-only place in :mod:`chaosfil.orbits` that drives an integrator.
+The model's ``section_tangent`` form (:meth:`chaosfil.rigid_model.RigidModel.section_tangent`:
+the rigid field, ``int div F`` as an extra variable, the first-order variational equations and
+a terminal event at the section) runs on the propagation engine (:mod:`chaosfil.engine`) with
+scalar lanes and theta left unreduced, so that the winding of an orbit can be read off.
 """
 
 from __future__ import annotations
 
-import copy
 import math
-import threading
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from chaosfil.engine import Engine, Lanes
 from chaosfil.flows import StreamFunction
-from chaosfil.rigid import rigid_field
+from chaosfil.rigid_model import rigid_model
 
-_TEMPLATES: dict[tuple[Any, ...], Any] = {}
 #: Crossings closer than this to the start (L/U0) are the start itself, seen again.
 _START_GAP = 1e-9
-_LOCK = threading.Lock()
 
 
 @dataclass
 class Segment:
-    """The state ``Z`` (3,), time ``t`` (L/U0), tangent map ``M = dZ(t)/dZ(0)`` (3, 3) and
-    ``div_integral = int_0^t div F`` at the end of an integration."""
+    """The state ``Z`` (3,), time ``t`` (L/U0), tangent map ``M = dZ(t)/dZ(0)`` (3, 3; NaN
+    without variational equations) and ``div_integral = int_0^t div F`` at the end of an
+    integration."""
 
     t: float
     Z: np.ndarray
     M: np.ndarray
     div_integral: float
+
+
+class _Plan:
+    """A driver: to the first ``k`` crossings (``k`` given) or to the time ``t_end``."""
+
+    def __init__(self, angle: float, variational: bool, k: int | None, t_end: float) -> None:
+        self.angle, self.variational, self.k, self.t_end = angle, variational, k, t_end
+        self.segments: list[Segment] = []
+        self.failed: str | None = None
+
+    def form(self, model: Any, batch: int | None) -> Any:
+        return model.section_tangent(self.angle, self.variational)
+
+    def begin(self, lanes: Lanes) -> None:
+        lanes.ta.reset_cooldowns()
+        if self.variational:
+            lanes.state[3:12, 0] = np.eye(3).ravel()
+
+    def _segment(self, lanes: Lanes) -> Segment:
+        st = lanes.state[:, 0]
+        M = st[3:12].reshape(3, 3).copy() if self.variational else np.full((3, 3), np.nan)
+        return Segment(float(lanes.ta.time), st[:3].copy(), M, float(st[-1]))
+
+    def advance(self, lanes: Lanes) -> None:
+        if self.k is None:
+            while lanes.until_event(self.t_end):
+                pass
+            self.segments.append(self._segment(lanes))
+        else:
+            while len(self.segments) < self.k and lanes.until_event(self.t_end):
+                if lanes.t > _START_GAP:
+                    self.segments.append(self._segment(lanes))
+        self.failed = lanes.status[0]
 
 
 class SectionFlow:
@@ -45,7 +75,7 @@ class SectionFlow:
     flow
         The stream function; its parameters are used as they are now.
     tol
-        heyoka tolerance (the field is built for it).
+        heyoka tolerance (the model is built for it).
     method
         ``"auto"``, ``"quadrature"`` or ``"closed"`` (as :class:`~chaosfil.scene.Rigid`).
     angle
@@ -59,55 +89,33 @@ class SectionFlow:
                  angle: float = math.pi / 4, variational: bool = True) -> None:
         self.flow, self.tol, self.angle = flow, float(tol), float(angle)
         self.variational = bool(variational)
-        vars_, exprs, info = rigid_field(flow, method, None, tol=self.tol)
-        self.method, self.n_nodes = info["method"], info["n_nodes"]
-        key = (flow.structure_key, self.method, self.n_nodes, self.tol, self.angle,
-               self.variational)
-        with _LOCK:
-            if key not in _TEMPLATES:
-                _TEMPLATES[key] = _build(vars_, exprs, self.tol, self.angle,
-                                         len(flow.param_names), self.variational)
-            self._ta = copy.deepcopy(_TEMPLATES[key])
-        self._ta.pars[:] = flow.param_values
+        self.model = rigid_model(flow, method, None, self.tol)
+        self.method, self.n_nodes = self.model.method, self.model.n_nodes
+        self._engine = Engine(self.model, flow.param_values, workers=1, scalar=True,
+                              angle=None)
 
-    def _reset(self, z0: np.ndarray) -> None:
-        ta = self._ta
-        ta.time = 0.0
-        ta.state[:4] = [z0[0], z0[1], z0[2], 0.0]
-        if self.variational:
-            ta.state[4:] = np.concatenate([np.eye(3), np.zeros((1, 3))]).ravel()
-        ta.reset_cooldowns()
-
-    def _segment(self) -> Segment:
-        st = self._ta.state
-        M = st[4:].reshape(4, 3)[:3].copy() if self.variational else np.full((3, 3), np.nan)
-        return Segment(float(self._ta.time), st[:3].copy(), M, float(st[3]))
+    def _run(self, z0: Any, k: int | None, t_end: float) -> list[Segment]:
+        plan = _Plan(self.angle, self.variational, k, t_end)
+        self._engine.run(np.asarray(z0, dtype=float)[None], plan)
+        if plan.failed is not None:
+            raise RuntimeError(f"integration from {np.round(z0, 6)} failed: {plan.failed}")
+        return plan.segments
 
     def crossings(self, z0: Any, k: int, max_time: float) -> list[Segment]:
         """The first ``k`` crossings of the section after ``t = 0`` from ``z0`` (a start on the
         section is not counted as a crossing); fewer if ``max_time`` comes first."""
-        self._reset(np.asarray(z0, dtype=float))
-        out: list[Segment] = []
-        while len(out) < k:
-            if not _event(self._ta.propagate_until(max_time)[0], self._ta.time):
-                break
-            if self._ta.time > _START_GAP:
-                out.append(self._segment())
-        return out
+        return self._run(z0, int(k), float(max_time))
 
     def until(self, z0: Any, t: float) -> Segment:
         """The state and tangent map at time ``t`` from ``z0`` (crossings do not stop it)."""
-        self._reset(np.asarray(z0, dtype=float))
-        while _event(self._ta.propagate_until(t)[0], self._ta.time):
-            pass
-        return self._segment()
+        return self._run(z0, None, float(t))[0]
 
     def rhs(self, Z: np.ndarray) -> np.ndarray:
         """The field ``F(Z)`` of this model (same method and nodes)."""
-        from chaosfil.rigid import rigid_rhs
-
-        return rigid_rhs(self.flow, Z, method=self.method,
-                         n_nodes=self.n_nodes or None, tol=self.tol)
+        cf = self.model.cfunc()
+        pars = self.flow.param_values[:, None]
+        z = np.asarray(Z, dtype=float).reshape(3, 1)
+        return np.asarray(cf(z, pars=pars) if pars.size else cf(z))[:, 0]
 
     def section_jacobian(self, seg: Segment) -> np.ndarray:
         """``dP/dZ0`` of the map to this crossing, with the crossing-time correction
@@ -117,33 +125,3 @@ class SectionFlow:
             raise RuntimeError("the orbit grazes the section (thetadot = 0 at a crossing)")
         proj = np.eye(3) - np.outer(F, [0.0, 0.0, 1.0]) / F[2]
         return proj @ seg.M
-
-
-def _event(outcome: Any, t: float) -> bool:
-    """True if a terminal event stopped the step; False at the time limit; raises otherwise.
-
-    heyoka reports terminal event ``i`` as outcome ``-(i + 1)`` and its own outcomes as values
-    below ``-2**32``."""
-    import heyoka as hy
-
-    code = int(outcome)
-    if -(2**32) < code < 0:
-        return True
-    if outcome == hy.taylor_outcome.time_limit:
-        return False
-    raise RuntimeError(f"integration failed ({outcome}) at t = {t:g}")
-
-
-def _build(vars_: list[Any], exprs: list[Any], tol: float, angle: float, npar: int,
-           variational: bool) -> Any:
-    import heyoka as hy
-
-    d = hy.make_vars("div_integral")
-    div = sum(hy.diff(e, v) for e, v in zip(exprs, vars_, strict=True))
-    sys = [*zip(vars_, exprs, strict=True), (d, div)]
-    event = hy.t_event(hy.sin(vars_[2] - angle))
-    if variational:
-        return hy.taylor_adaptive(hy.var_ode_sys(sys, list(vars_), order=1), np.zeros(4),
-                                  tol=tol, pars=np.ones(npar), compact_mode=True,
-                                  t_events=[event])
-    return hy.taylor_adaptive(sys, np.zeros(4), tol=tol, pars=np.ones(npar), t_events=[event])

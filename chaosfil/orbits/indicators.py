@@ -11,8 +11,11 @@ From ``L`` on a time grid:
   grows like ``lambda T / 2`` in chaos;
 * FTLE, ``L(T)/T``.
 
-``w(0) = (1, 1, 1)/sqrt(3)`` in ``(x, y, theta)`` (units L, L, rad). All starts run as lanes of
-heyoka batch integrators on a thread pool (``hy.ensemble_propagate_grid_batch``).
+``w(0) = (1, 1, 1)/sqrt(3)`` in ``(x, y, theta)`` (units L, L, rad). The model's normalised
+tangent form (:meth:`chaosfil.rigid_model.RigidModel.normalised_tangent`) carries ``u`` and
+``L``; all starts run as SIMD lanes on the propagation engine (:mod:`chaosfil.engine`), sampled
+on a time grid. The MEGNO integral comes from the samples of ``L`` by parts,
+``int_0^t s a(s) ds = t L(t) - int_0^t L ds``.
 
 References: C. Froeschlé, E. Lega and R. Gonczi, Celest. Mech. Dyn. Astron. 67, 41 (1997),
 doi:10.1023/A:1008276418601; P. M. Cincotta and C. Simó, Astron. Astrophys. Suppl. Ser. 147,
@@ -21,51 +24,50 @@ doi:10.1023/A:1008276418601; P. M. Cincotta and C. Simó, Astron. Astrophys. Sup
 
 from __future__ import annotations
 
-import copy
 import math
-import threading
 from typing import Any
 
 import numpy as np
 import xarray as xr
 
 from chaosfil._validate import choice, finite_array, integer, real
+from chaosfil.engine import Engine, Lanes
 from chaosfil.flows import StreamFunction
-from chaosfil.rigid import rigid_field
+from chaosfil.rigid_model import TANGENT_LENGTH, rigid_model
 
 __all__ = ["KINDS", "indicator_map"]
 
 #: Indicators :func:`indicator_map` computes.
 KINDS = ("fli", "megno", "ftle")
 
-_TEMPLATES: dict[tuple[Any, ...], Any] = {}
-_LOCK = threading.Lock()
 
+class _LogGrowth:
+    """A driver: carry one tangent vector and sample ``L = ln |w|`` at ``times``."""
 
-def _template(flow: StreamFunction, method: str, tol: float, batch: int) -> tuple[Any, dict]:
-    import heyoka as hy
+    def __init__(self, times: np.ndarray, n: int) -> None:
+        self.times = times
+        self.logw = np.full((n, times.size), np.nan)
+        self._grids: dict[int, np.ndarray] = {}
 
-    vars_, exprs, info = rigid_field(flow, method, None, tol=tol)
-    key = (flow.structure_key, info["method"], info["n_nodes"], tol, batch)
-    with _LOCK:
-        if key not in _TEMPLATES:
-            u = hy.make_vars("u_x", "u_y", "u_theta")
-            L, Y = hy.make_vars("log_w", "megno_int")
-            Ju = [sum(hy.diff(f, v) * uj for v, uj in zip(vars_, u, strict=True)) for f in exprs]
-            a = sum(ui * ji for ui, ji in zip(u, Ju, strict=True)) / sum(ui * ui for ui in u)
-            sys = [*zip(vars_, exprs, strict=True),
-                   *((ui, ji - a * ui) for ui, ji in zip(u, Ju, strict=True)),
-                   (L, a), (Y, hy.time * a)]
-            npar = len(flow.param_names)
-            _TEMPLATES[key] = hy.taylor_adaptive_batch(
-                sys, np.zeros((8, batch)), tol=tol, pars=np.ones((npar, batch)),
-                compact_mode=True)
-    return _TEMPLATES[key], info
+    def form(self, model: Any, batch: int | None) -> Any:
+        return model.normalised_tangent(div=False, batch=batch)
+
+    def begin(self, lanes: Lanes) -> None:
+        lanes.state[3:6] = TANGENT_LENGTH / math.sqrt(3.0)
+
+    def advance(self, lanes: Lanes) -> None:
+        g = self._grids.setdefault(lanes.batch, np.repeat(self.times[:, None], lanes.batch,
+                                                          axis=1))
+        vals = lanes.grid(g)
+        k = lanes.n
+        rows = vals[:, 6, :k].T / TANGENT_LENGTH
+        rows[~lanes.alive[:k]] = np.nan
+        self.logw[lanes.members[:k]] = rows
 
 
 def indicator_map(flow: StreamFunction, x: Any, y: Any, *, theta: float = math.pi / 4,
                   t_end: float, kind: str = "fli", tol: float = 1e-9, method: str = "auto",
-                  n_times: int = 200, workers: int = 2) -> xr.DataArray:
+                  n_times: int = 400, workers: int = 2) -> xr.DataArray:
     """A chaos indicator on the grid ``(y, x)`` of starts ``(x, y, theta)``.
 
     Parameters
@@ -84,8 +86,9 @@ def indicator_map(flow: StreamFunction, x: Any, y: Any, *, theta: float = math.p
         heyoka tolerance.
     method = "auto"
         Field model, as :class:`~chaosfil.scene.Rigid`.
-    n_times = 200
-        Samples of ``ln |w|`` on ``[0, t_end]`` (the FLI maximum and the MEGNO average use them).
+    n_times = 400
+        Samples of ``ln |w|`` on ``[0, t_end]`` (the FLI maximum and the MEGNO integrals use
+        them).
     workers = 2
         Threads.
 
@@ -93,10 +96,8 @@ def indicator_map(flow: StreamFunction, x: Any, y: Any, *, theta: float = math.p
     -------
     xarray.DataArray
         Dims ``(y, x)``; attrs ``kind``, ``t_end``, ``theta``, ``tol``, ``method``, ``n_nodes``
-        and the flow.
+        and the flow. A start whose integration fails is NaN.
     """
-    import heyoka as hy
-
     xs, ys = finite_array("x", x, 1), finite_array("y", y, 1)
     if xs.size == 0 or ys.size == 0:
         raise ValueError("x and y must each hold at least one value")
@@ -106,52 +107,31 @@ def indicator_map(flow: StreamFunction, x: Any, y: Any, *, theta: float = math.p
     tol = real("tol", tol, 1e-16, 1e-3)
     n_times = integer("n_times", n_times, 2, 100_000)
     workers = integer("workers", workers, 1, 256)
-    batch = int(hy.recommended_simd_size())
-    ta, info = _template(flow, method, tol, batch)
+    model = rigid_model(flow, method, None, tol)
     X, Y = np.meshgrid(xs, ys)
     starts = np.column_stack([X.ravel(), Y.ravel(), np.full(X.size, theta)])
-    n = starts.shape[0]
-    n_iter = -(-n // batch)
-    pad = np.concatenate([starts, np.repeat(starts[-1:], n_iter * batch - n, axis=0)])
-    grid = np.linspace(0.0, t_end, n_times)
-    w0 = np.full(3, 1.0 / math.sqrt(3.0))
-    pars = np.repeat(flow.param_values[:, None], batch, axis=1)
-
-    def gen(tab: Any, i: int) -> Any:
-        tab.set_time(np.zeros(batch))
-        st = np.zeros((8, batch))
-        st[:3] = pad[i * batch:(i + 1) * batch].T
-        st[3:6] = w0[:, None]
-        tab.state[:] = st
-        if pars.size:
-            tab.pars[:] = pars
-        return tab
-
-    res = hy.ensemble_propagate_grid_batch(copy.deepcopy(ta), grid, n_iter, gen,
-                                           algorithm="thread", max_workers=workers)
-    logw = np.empty((n_iter * batch, n_times))
-    yint = np.empty_like(logw)
-    for i, (*_, out) in enumerate(res):
-        if not np.all(np.isfinite(out)):
-            raise RuntimeError(f"indicator integration failed for starts {i * batch} to "
-                               f"{(i + 1) * batch - 1} (non-finite state)")
-        logw[i * batch:(i + 1) * batch] = out[:, 6, :].T
-        yint[i * batch:(i + 1) * batch] = out[:, 7, :].T
-    t = grid
+    t = np.linspace(0.0, t_end, n_times)
+    driver = _LogGrowth(t, starts.shape[0])
+    Engine(model, flow.param_values, workers=workers).run(starts, driver)
+    L = driver.logw
     if kind == "fli":
-        val = np.max(logw, axis=1)
+        val = np.max(L, axis=1)
     elif kind == "ftle":
-        val = logw[:, -1] / t_end
+        val = L[:, -1] / t_end
     else:
-        Yt = np.zeros_like(yint)
-        Yt[:, 1:] = 2.0 * yint[:, 1:] / t[1:]
+        # Y1(t) = int_0^t s a ds = t L(t) - int_0^t L ds; Y = 2 Y1 / t; <Y> = mean of Y
+        cum = np.concatenate([np.zeros((L.shape[0], 1)),
+                              np.cumsum(0.5 * (L[:, 1:] + L[:, :-1]) * np.diff(t), axis=1)],
+                             axis=1)
+        Yt = np.zeros_like(L)
+        Yt[:, 1:] = 2.0 * (t[1:] * L[:, 1:] - cum[:, 1:]) / t[1:]
         val = np.trapezoid(Yt, t, axis=1) / t_end
     names = {"fli": "fast Lyapunov indicator", "megno": "mean MEGNO <Y>",
              "ftle": "finite-time Lyapunov exponent"}
     return xr.DataArray(
-        val[:n].reshape(ys.size, xs.size), dims=("y", "x"),
+        val.reshape(ys.size, xs.size), dims=("y", "x"),
         coords={"y": ("y", ys, {"units": "L"}), "x": ("x", xs, {"units": "L"})},
         name=kind, attrs={"kind": kind, "long_name": names[kind],
                           "units": "U0/L" if kind == "ftle" else "1", "t_end": t_end,
-                          "theta": theta, "tol": tol, "method": info["method"],
-                          "n_nodes": info["n_nodes"], "flow": repr(flow)})
+                          "theta": theta, "tol": tol, "method": model.method,
+                          "n_nodes": model.n_nodes, "flow": repr(flow)})

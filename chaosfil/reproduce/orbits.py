@@ -28,7 +28,7 @@ from chaosfil.runner import run
 from chaosfil.scene import RandomIC, Scene
 from chaosfil.transport import msd_exponent
 
-__all__ = ["SIZES", "START_GAMMA", "GUESSES", "WINDOW", "OrbitSizes", "branches",
+__all__ = ["SIZES", "START_GAMMA", "GUESSES", "WINDOW", "OrbitSizes", "branches", "covers",
            "attracting_interval", "nu_scan", "plot", "rows", "make"]
 
 #: Where the orbits are found, and section points of the two running orbits there (6 digits,
@@ -73,6 +73,23 @@ def branches(sizes: OrbitSizes) -> dict[str, xr.Dataset]:
         parts = [continue_orbit(orbit, down).isel(gamma=slice(None, None, -1)), here,
                  continue_orbit(orbit, up)]
         out[name] = xr.concat(parts, dim="gamma")
+    return out
+
+
+def covers(br: dict[str, xr.Dataset]) -> dict[str, np.ndarray]:
+    """Per branch, the gammas where it is another branch's orbit traversed ``k >= 2`` times
+    (period ``k`` times the other's to 1e-6; its multipliers are then the other's to the
+    ``k``-th power): a branch that has merged into a multiple cover of a shorter orbit."""
+    out = {}
+    for name, ds in br.items():
+        mask = np.zeros(ds.sizes["gamma"], dtype=bool)
+        for other, od in br.items():
+            if other == name:
+                continue
+            ratio = ds.period.values / od.period.values
+            k = np.round(ratio)
+            mask |= (k >= 2) & (np.abs(ratio - k) < 1e-6 * k)
+        out[name] = mask
     return out
 
 
@@ -169,7 +186,9 @@ def make(out: Path, quick: bool) -> Section:
     nu = nu_scan(gammas, sizes)
     progress.step("MSD exponents")
     name = save(plot(br, nu), Path(out) / "orbits_running.png")
-    intervals = {k: attracting_interval(ds) for k, ds in br.items()}
+    cov = covers(br)
+    intervals = {k: attracting_interval(ds.assign(stable=ds.stable & ~cov[k]))
+                 for k, ds in br.items()}
     ballistic = gammas[nu.nu.values > BALLISTIC_NU]
     text = (f"Orbits found at γ = {START_GAMMA} by Newton shooting from the section points "
             f"of settled trajectories, continued in steps of {sizes.step:g} over "
@@ -177,5 +196,10 @@ def make(out: Path, quick: bool) -> Section:
             f"non-trivial Floquet multipliers lie inside the unit circle, and the ends of its "
             f"interval are placed halfway to the first non-attracting neighbour (± half a "
             f"step). ν from {sizes.n} random starts × T = {sizes.t_end:g} per γ.")
+    merged = [f"the orbit {k} is another branch's orbit traversed several times at γ = "
+              f"{', '.join(f'{g:g}' for g in gammas[m])} (not counted as its own attracting "
+              f"range)" for k, m in cov.items() if m.any()]
+    if merged:
+        text += " Beyond its own range, " + "; ".join(merged) + "."
     return Section(title="Beyond the paper: running periodic orbits and the ballistic window",
                    figures=[name], rows=rows(intervals, ballistic), text=text)

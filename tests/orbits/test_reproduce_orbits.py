@@ -6,7 +6,7 @@ import numpy as np
 import xarray as xr
 
 from chaosfil.reproduce.criteria import AGREES, DIFFERS, INCONCLUSIVE
-from chaosfil.reproduce.orbits import START_GAMMA, attracting_interval, rows
+from chaosfil.reproduce.orbits import START_GAMMA, attracting_interval, covers, rows
 
 
 def _branch(stable):
@@ -35,3 +35,11 @@ def test_verdicts_follow_the_data():
     assert edge[2].verdict == INCONCLUSIVE, "one ballistic gamma is too few to judge"
     none = rows({name: None}, np.array([]))
     assert {r.verdict for r in none} == {INCONCLUSIVE}
+
+
+def test_a_branch_that_becomes_a_double_cover_is_recognised():
+    g = np.array([1.08, 1.085, 1.09])
+    a = xr.Dataset({"period": ("gamma", [5.9, 5.95, 6.14])}, coords={"gamma": g})
+    b = xr.Dataset({"period": ("gamma", [11.8, 11.9, 12.43])}, coords={"gamma": g})
+    c = covers({"a": a, "b": b})
+    assert c["b"].tolist() == [True, True, False] and not c["a"].any()
