@@ -33,8 +33,13 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 import numba  # noqa: E402
 import numpy as np
 
-__all__ = ["simpson_weights", "simpson_field", "simpson_field_many", "rk4_ensemble",
-           "closed_form_field"]
+__all__ = [
+    "simpson_weights",
+    "simpson_field",
+    "simpson_field_many",
+    "rk4_ensemble",
+    "closed_form_field",
+]
 
 
 def simpson_weights(n_nodes: int = 101) -> tuple[np.ndarray, np.ndarray]:
@@ -53,8 +58,9 @@ def simpson_weights(n_nodes: int = 101) -> tuple[np.ndarray, np.ndarray]:
 
 
 @numba.njit(cache=False, fastmath=False, nogil=True)
-def simpson_field(x: float, y: float, th: float, k: float, s: np.ndarray,
-                  w: np.ndarray) -> tuple[float, float, float]:
+def simpson_field(
+    x: float, y: float, th: float, k: float, s: np.ndarray, w: np.ndarray
+) -> tuple[float, float, float]:
     """``(xdot, ydot, thetadot)`` of the rod by Simpson's rule (units L/(L/U0), rad/(L/U0))."""
     c, sn = math.cos(th), math.sin(th)
     h = hx = hy = 0.0
@@ -87,8 +93,9 @@ def simpson_field_many(Z: np.ndarray, k: float, s: np.ndarray, w: np.ndarray) ->
 
 
 @numba.njit(cache=False, fastmath=False, parallel=True)
-def rk4_ensemble(Z0: np.ndarray, k: float, t_end: float, dt: float, s: np.ndarray,
-                 w: np.ndarray) -> np.ndarray:
+def rk4_ensemble(
+    Z0: np.ndarray, k: float, t_end: float, dt: float, s: np.ndarray, w: np.ndarray
+) -> np.ndarray:
     """Classical RK4 from ``Z0 (N, 3)`` to ``t_end`` with step ``dt`` (the last step shortened
     so that it lands on ``t_end``), in parallel over members. Returns ``Z(t_end) (N, 3)``."""
     n_full = int(math.floor(t_end / dt + 1e-9))
@@ -101,10 +108,12 @@ def rk4_ensemble(Z0: np.ndarray, k: float, t_end: float, dt: float, s: np.ndarra
             if h <= 1e-12 * dt:
                 break
             a1, b1, c1 = simpson_field(x, y, th, k, s, w)
-            a2, b2, c2 = simpson_field(x + 0.5 * h * a1, y + 0.5 * h * b1, th + 0.5 * h * c1,
-                                       k, s, w)
-            a3, b3, c3 = simpson_field(x + 0.5 * h * a2, y + 0.5 * h * b2, th + 0.5 * h * c2,
-                                       k, s, w)
+            a2, b2, c2 = simpson_field(
+                x + 0.5 * h * a1, y + 0.5 * h * b1, th + 0.5 * h * c1, k, s, w
+            )
+            a3, b3, c3 = simpson_field(
+                x + 0.5 * h * a2, y + 0.5 * h * b2, th + 0.5 * h * c2, k, s, w
+            )
             a4, b4, c4 = simpson_field(x + h * a3, y + h * b3, th + h * c3, k, s, w)
             x += h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
             y += h / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)

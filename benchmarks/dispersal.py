@@ -37,15 +37,20 @@ def _conclusion(conv: list, cost: list, scale: float) -> str:
     """Per gamma, the loosest tolerance whose histograms pass (p > 1e-3 at both times)."""
     ok = []
     for g in GAMMAS:
-        good = [t for t in TOLS if all(r["p_value"] > 1e-3 for gg, lab, _, r in conv
-                                       if gg == g and lab == f"{t:g}")]
+        good = [
+            t
+            for t in TOLS
+            if all(r["p_value"] > 1e-3 for gg, lab, _, r in conv if gg == g and lab == f"{t:g}")
+        ]
         ok.append(f"gamma {g}: {max(good):g}" if good else f"gamma {g}: none")
     worst = max(cpu for _, _, cpu, _, _ in cost) * scale / 2 / 60
-    return ("Loosest tolerance whose PDFs are indistinguishable from tol 1e-9 (p > 1e-3 at "
-            f"t = 250 and 500): {'; '.join(ok)}. The default tol {DEFAULT_TOL:g} is the "
-            "loosest that passes at every gamma (1e-2 visibly changes the Lévy-walk PDF at "
-            f"gamma = 0.7). Cost at that tol: up to {worst:.1f} min per gamma (cpu/2) for 1e6 "
-            "filaments, against the 5 min target.")
+    return (
+        "Loosest tolerance whose PDFs are indistinguishable from tol 1e-9 (p > 1e-3 at "
+        f"t = 250 and 500): {'; '.join(ok)}. The default tol {DEFAULT_TOL:g} is the "
+        "loosest that passes at every gamma (1e-2 visibly changes the Lévy-walk PDF at "
+        f"gamma = 0.7). Cost at that tol: up to {worst:.1f} min per gamma (cpu/2) for 1e6 "
+        "filaments, against the 5 min target."
+    )
 
 
 def main(n: int) -> str:
@@ -78,9 +83,11 @@ def main(n: int) -> str:
         "|---|---|---|---|---|---|",
     ]
     for g, wall, cpu, ic, steps in cost:
-        lines.append(f"| {g} | {DEFAULT_TOL:g} | {wall * scale / 60:.1f} min | "
-                     f"{cpu * scale / 2 / 60:.1f} min | {ic * scale:.0f} s | "
-                     f"{steps / n * 8:.0f} (per batch of 8) |")
+        lines.append(
+            f"| {g} | {DEFAULT_TOL:g} | {wall * scale / 60:.1f} min | "
+            f"{cpu * scale / 2 / 60:.1f} min | {ic * scale:.0f} s | "
+            f"{steps / n * 8:.0f} (per batch of 8) |"
+        )
     lines += [
         "",
         f"Tolerance convergence: seed-0 histograms at each tol against tol {REF_TOL:g} "
@@ -91,8 +98,10 @@ def main(n: int) -> str:
         "|---|---|---|---|---|---|---|",
     ]
     for g, label, t, r in conv:
-        lines.append(f"| {g} | {label} | {t:g} | {r['chi2_per_dof']:.2f} | {r['dof']} | "
-                     f"{r['p_value']:.3g} | {r['max_abs_z']:.1f} |")
+        lines.append(
+            f"| {g} | {label} | {t:g} | {r['chi2_per_dof']:.2f} | {r['dof']} | "
+            f"{r['p_value']:.3g} | {r['max_abs_z']:.1f} |"
+        )
     lines += ["", _conclusion(conv, cost, scale)]
     lines += ["", f"_measured {time.strftime('%Y-%m-%d %H:%M')}, n = {n} per run_"]
     return "\n".join(lines)

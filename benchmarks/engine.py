@@ -27,20 +27,14 @@ import numpy as np
 
 import chaosfil as cf
 from benchmarks import _paper_method as pm
-from benchmarks._report import write_section
+from benchmarks._report import cpu_model, write_section
 from benchmarks.rigid_trajectory import initial_conditions, member_errors, references
 
 T_END = 10.0
 
 
 def _machine() -> str:
-    cpu = "unknown CPU"
-    try:
-        with open("/proc/cpuinfo") as fh:
-            cpu = next(ln.split(":", 1)[1].strip() for ln in fh if ln.startswith("model name"))
-    except (OSError, StopIteration):
-        pass
-    return f"{os.cpu_count()} cores, {cpu}; load average {os.getloadavg()[0]:.2f}"
+    return f"{os.cpu_count()} cores, {cpu_model()}; load average {os.getloadavg()[0]:.2f}"
 
 
 def _interleave(fns: dict[str, Callable[[], Any]], rounds: int) -> dict[str, dict[str, float]]:
@@ -54,8 +48,14 @@ def _interleave(fns: dict[str, Callable[[], Any]], rounds: int) -> dict[str, dic
             f()
             wall[k].append(time.perf_counter() - t0)
             cpu[k].append(time.process_time() - c0)
-    return {k: {"wall": float(np.median(wall[k])), "min": float(np.min(wall[k])),
-                "cpu": float(np.median(cpu[k]))} for k in fns}
+    return {
+        k: {
+            "wall": float(np.median(wall[k])),
+            "min": float(np.min(wall[k])),
+            "cpu": float(np.median(cpu[k])),
+        }
+        for k in fns
+    }
 
 
 # ----------------------------------------------------------------- 1. run vs the paper
@@ -89,8 +89,9 @@ def run_vs_paper(n: int = 256, rounds: int = 15) -> str:
     ratio = tm["paper"]["wall"] / tm["run"]["wall"]
     ratio_min = tm["paper"]["min"] / tm["run"]["min"]
     ratio_cpu = tm["paper"]["cpu"] / tm["run"]["cpu"]
-    rows = "\n".join(f"| {t:.0e} | {e:.2e} | {'yes' if e <= err_paper else 'no'} |"
-                     for t, e in errs.items())
+    rows = "\n".join(
+        f"| {t:.0e} | {e:.2e} | {'yes' if e <= err_paper else 'no'} |" for t, e in errs.items()
+    )
     return f"""### 256 members to T = 10 through `chaosfil.run` vs the paper's method
 
 gamma = 1, {n} members uniform in the unit cell (seed of `benchmarks.rigid_trajectory`), error
@@ -102,8 +103,8 @@ Paper's method: RK4 dt = 0.01 + Simpson 101, numba, 2 threads: median error {err
 {rows}
 
 Interleaved x{rounds} at tol {tol:.0e} (the loosest that qualifies): paper
-{tm['paper']['wall'] * 1e3:.0f} ms (CPU {tm['paper']['cpu'] * 1e3:.0f} ms), `chaosfil.run`
-{tm['run']['wall'] * 1e3:.1f} ms (CPU {tm['run']['cpu'] * 1e3:.1f} ms):
+{tm["paper"]["wall"] * 1e3:.0f} ms (CPU {tm["paper"]["cpu"] * 1e3:.0f} ms), `chaosfil.run`
+{tm["run"]["wall"] * 1e3:.1f} ms (CPU {tm["run"]["cpu"] * 1e3:.1f} ms):
 **{ratio:.0f}x** by medians ({ratio_min:.0f}x by minima), **{ratio_cpu:.0f}x** by CPU time.
 Before this change (issue 10, measured on the old main): 69x (paper 1125 ms, `run`
 16.3 ms; 79x in a quieter run).
@@ -140,28 +141,40 @@ def _events_one(gamma: float, n: int, t_end: float, rounds: int) -> list[str]:
 
     def section(scalar: bool = False) -> None:
         Engine(model, pars, scalar=scalar).run(
-            z0, _SectionDriver(model, t_end, math.pi / 4, None, 0.0, 0, n))
+            z0, _SectionDriver(model, t_end, math.pi / 4, None, 0.0, 0, n)
+        )
 
     def boxes(scalar: bool = False) -> None:
         Engine(model, pars, scalar=scalar).run(z0, _BoxDriver(t_end, 0.1, n))
 
-    tm = _interleave({"plain": plain, "section": section, "boxes": boxes,
-                      "section_scalar": lambda: section(True),
-                      "boxes_scalar": lambda: boxes(True)}, rounds)
+    tm = _interleave(
+        {
+            "plain": plain,
+            "section": section,
+            "boxes": boxes,
+            "section_scalar": lambda: section(True),
+            "boxes_scalar": lambda: boxes(True),
+        },
+        rounds,
+    )
     work = n * t_end
     out = []
     for k in ("section", "boxes", "section_scalar", "boxes_scalar", "plain"):
-        out.append(f"| {gamma} | {k.replace('_', ' ')} | {tm[k]['wall'] / work * 1e6:.2f} | "
-                   f"{tm[k]['cpu'] / work * 1e6:.2f} | "
-                   f"{tm[k]['wall'] / tm['plain']['wall']:.2f} | "
-                   f"{tm[k]['cpu'] / tm['plain']['cpu']:.2f} |")
+        out.append(
+            f"| {gamma} | {k.replace('_', ' ')} | {tm[k]['wall'] / work * 1e6:.2f} | "
+            f"{tm[k]['cpu'] / work * 1e6:.2f} | "
+            f"{tm[k]['wall'] / tm['plain']['wall']:.2f} | "
+            f"{tm[k]['cpu'] / tm['plain']['cpu']:.2f} |"
+        )
     return out
 
 
 def events_vs_plain(n: int = 64, t_end: float = 200.0, rounds: int = 5) -> str:
     rows = "\n".join(r for g in (0.7, 1.4) for r in _events_one(g, n, t_end, rounds))
-    head = ("| gamma | integrator | µs wall per filament·L/U0 | µs CPU per filament·L/U0 "
-            "| × plain (wall) | × plain (CPU) |")
+    head = (
+        "| gamma | integrator | µs wall per filament·L/U0 | µs CPU per filament·L/U0 "
+        "| × plain (wall) | × plain (CPU) |"
+    )
     return f"""### Event integrators vs plain integration
 
 {n} members (RandomIC seed 5) to T = {t_end:g}, tol 1e-10, closed form, interleaved x{rounds}
@@ -178,8 +191,7 @@ integrators (how the package ran them before: about 5x plain).
 # --------------------------------------------------------------------- 3. Fig. 3a point
 def fig3a_point(t_meas: float, n: int = 400, gamma: float = 1.0) -> str:
     sc = cf.Scene(cf.CellularFlow(gamma), ic=cf.RandomIC(n, 11), t_end=t_meas, tol=1e-8)
-    kw = {"tau": 1.0, "k": 1, "div": False, "compact_mode": False, "workers": 2,
-          "n_history": 1}
+    kw = {"tau": 1.0, "k": 1, "div": False, "compact_mode": False, "workers": 2, "n_history": 1}
     cf.lyapunov_spectrum(sc.replace(ic=cf.RandomIC(8, 0), t_end=2.0), **kw)  # compile
     t0, c0 = time.perf_counter(), time.process_time()
     r = cf.lyapunov_spectrum(sc, **kw)
@@ -214,11 +226,13 @@ def fig3a_paths(t_meas: float = 200.0, n: int = 400, rounds: int = 3) -> str:
             L._FORCE_QR = False
 
     tm = _interleave({"normalised": lambda: run(False), "qr": lambda: run(True)}, rounds)
-    return (f"Same work split ({n} ICs × T = {t_meas:g}), interleaved x{rounds}: normalised "
-            f"tangent {tm['normalised']['wall']:.2f} s wall / {tm['normalised']['cpu']:.2f} s "
-            f"CPU, QR every tau {tm['qr']['wall']:.2f} s / {tm['qr']['cpu']:.2f} s: "
-            f"**{tm['qr']['wall'] / tm['normalised']['wall']:.1f}x** (wall), "
-            f"{tm['qr']['cpu'] / tm['normalised']['cpu']:.1f}x (CPU).")
+    return (
+        f"Same work split ({n} ICs × T = {t_meas:g}), interleaved x{rounds}: normalised "
+        f"tangent {tm['normalised']['wall']:.2f} s wall / {tm['normalised']['cpu']:.2f} s "
+        f"CPU, QR every tau {tm['qr']['wall']:.2f} s / {tm['qr']['cpu']:.2f} s: "
+        f"**{tm['qr']['wall'] / tm['normalised']['wall']:.1f}x** (wall), "
+        f"{tm['qr']['cpu'] / tm['normalised']['cpu']:.1f}x (CPU)."
+    )
 
 
 def main() -> None:
@@ -227,23 +241,29 @@ def main() -> None:
     ap.add_argument("--fig3a-full", action="store_true", help="the full 400 x 2e4 point")
     a = ap.parse_args()
     t0 = time.perf_counter()
-    parts = ["## One model, one engine (benchmarks/engine.py)", "",
-             f"Machine: {_machine()} at the start.", "",
-             "The machine is shared with other jobs: when the load average exceeds the core "
-             "count, a process gets less than two cores and wall times (and wall ratios) "
-             "depend on what else runs; the CPU columns (process CPU time, all threads) are "
-             "the steadier measure. Both are given."]
+    parts = [
+        "## One model, one engine (benchmarks/engine.py)",
+        "",
+        f"Machine: {_machine()} at the start.",
+        "",
+        "The machine is shared with other jobs: when the load average exceeds the core "
+        "count, a process gets less than two cores and wall times (and wall ratios) "
+        "depend on what else runs; the CPU columns (process CPU time, all threads) are "
+        "the steadier measure. Both are given.",
+    ]
     parts += ["", run_vs_paper(rounds=5 if a.quick else 15)]
     print(parts[-1], flush=True)
-    parts += ["", events_vs_plain(t_end=50.0 if a.quick else 200.0,
-                                  rounds=3 if a.quick else 5)]
+    parts += ["", events_vs_plain(t_end=50.0 if a.quick else 200.0, rounds=3 if a.quick else 5)]
     print(parts[-1], flush=True)
     parts += ["", fig3a_point(2e4 if a.fig3a_full else (50.0 if a.quick else 500.0))]
     print(parts[-1], flush=True)
     parts += ["", fig3a_paths(t_meas=20.0 if a.quick else 200.0)]
     print(parts[-1], flush=True)
-    parts += ["", f"_total {time.perf_counter() - t0:.0f} s; load average "
-              f"{os.getloadavg()[0]:.2f} when done_"]
+    parts += [
+        "",
+        f"_total {time.perf_counter() - t0:.0f} s; load average "
+        f"{os.getloadavg()[0]:.2f} when done_",
+    ]
     if not a.quick:
         write_section("engine", "\n".join(parts))
 

@@ -23,7 +23,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from benchmarks._report import DOCS, write_section  # noqa: E402
+from benchmarks._report import DOCS, cpu_model, write_section  # noqa: E402
 from chaosfil.flexible import Flexible, simulate  # noqa: E402
 from chaosfil.flows import CellularFlow  # noqa: E402
 
@@ -31,8 +31,9 @@ FLOW = CellularFlow(1.0)
 IC = [[0.1, 0.2, np.pi / 6]]
 
 
-def us_per_step(n: int, repeats: int, t_end: float = 10.0,
-                dt: float = 1e-3) -> tuple[float, float, float]:
+def us_per_step(
+    n: int, repeats: int, t_end: float = 10.0, dt: float = 1e-3
+) -> tuple[float, float, float]:
     """Median wall, median CPU and minimum CPU microseconds per step of one filament
     (eta = 10, gamma = 1).
 
@@ -48,8 +49,11 @@ def us_per_step(n: int, repeats: int, t_end: float = 10.0,
         wall.append(time.perf_counter() - t0)
         cpu.append(time.thread_time() - c0)
     steps = int(ds.steps[0])
-    return (float(np.median(wall)) / steps * 1e6, float(np.median(cpu)) / steps * 1e6,
-            float(np.min(cpu)) / steps * 1e6)
+    return (
+        float(np.median(wall)) / steps * 1e6,
+        float(np.median(cpu)) / steps * 1e6,
+        float(np.min(cpu)) / steps * 1e6,
+    )
 
 
 def throughput(members: int, workers: int, repeats: int, n: int = 101) -> tuple[float, float]:
@@ -82,11 +86,15 @@ print(t1 - t0, t2 - t1, float(ds.x[0, -1]).hex())
 
 def _cold_process(eps: float, cache: str) -> tuple[float, float, float, str]:
     """(process wall, import, first ``simulate`` call) in seconds, and the result's bits."""
-    env = {**os.environ, "CHAOSFIL_CACHE_DIR": cache,
-           "PYTHONPATH": str(Path(__file__).resolve().parent.parent)}
+    env = {
+        **os.environ,
+        "CHAOSFIL_CACHE_DIR": cache,
+        "PYTHONPATH": str(Path(__file__).resolve().parent.parent),
+    }
     t0 = time.perf_counter()
-    out = subprocess.run([sys.executable, "-c", _COLD, str(eps)], env=env, check=True,
-                         capture_output=True, text=True).stdout.split()
+    out = subprocess.run(
+        [sys.executable, "-c", _COLD, str(eps)], env=env, check=True, capture_output=True, text=True
+    ).stdout.split()
     wall = time.perf_counter() - t0
     return wall, float(out[0]), float(out[1]), out[2]
 
@@ -102,14 +110,19 @@ def cold_start(repeats: int) -> dict[tuple[float, str], tuple[float, float]]:
     for _ in range(repeats):
         for eps in (0.0, 0.3):
             with tempfile.TemporaryDirectory() as tmp:
-                res = {"none": _cold_process(eps, ""), "first": _cold_process(eps, tmp),
-                       "second": _cold_process(eps, tmp)}
+                res = {
+                    "none": _cold_process(eps, ""),
+                    "first": _cold_process(eps, tmp),
+                    "second": _cold_process(eps, tmp),
+                }
             if len({r[3] for r in res.values()}) != 1:
                 raise RuntimeError(f"cold-start runs disagree: {res}")
             for state, (wall, _, first, _) in res.items():
                 runs.setdefault((eps, state), []).append((wall, first))
-    return {k: (float(np.median([v[0] for v in vs])), float(np.median([v[1] for v in vs])))
-            for k, vs in runs.items()}
+    return {
+        k: (float(np.median([v[0] for v in vs])), float(np.median([v[1] for v in vs])))
+        for k, vs in runs.items()
+    }
 
 
 def cold_section(repeats: int) -> str:
@@ -123,37 +136,29 @@ def cold_section(repeats: int) -> str:
             f"| {label} | disk cache off (= before) | {none[0]:.2f} | {none[1]:.2f} |",
             f"| | first process, empty cache | {first[0]:.2f} | {first[1]:.2f} |",
             f"| | second process | {second[0]:.2f} | {second[1]:.2f} |",
-            f"| | ratio off / second | {none[0] / second[0]:.1f}x | "
-            f"{none[1] / second[1]:.1f}x |",
+            f"| | ratio off / second | {none[0] / second[0]:.1f}x | {none[1] / second[1]:.1f}x |",
         ]
-    return "\n".join([
-        "### Cold start: compiled kernels cached on disk",
-        "",
-        f"Machine: {_cpu()}, {os.cpu_count()} cores; load average {load0:.1f} -> {load1:.1f}. "
-        f"Medians of {repeats} repeats, the three states interleaved in each; "
-        "`python -m benchmarks.flexible --cold-only`. One fresh interpreter per run: import "
-        "chaosfil, then `simulate` one filament (n = 101, gamma = 1, eta = 10) for one sample "
-        "interval; \"first simulate\" is the time of that call (code generation, compiling or "
-        "loading the kernels, and the step itself), \"process\" the whole interpreter run. "
-        "The numba kernels that do not depend on the flow were already in their cache in all "
-        "states. All runs of a flow give the same bits. Before the cache every process was "
-        "in the \"disk cache off\" state (issue 10 quoted 10–20 s per flow and process, "
-        "measured under heavier load).",
-        "",
-        "| flow | kernel cache | process wall (s) | first simulate (s) |",
-        "|---|---|---|---|",
-        *rows,
-    ])
-
-
-def _cpu() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
+    return "\n".join(
+        [
+            "### Cold start: compiled kernels cached on disk",
+            "",
+            f"Machine: {cpu_model()}, {os.cpu_count()} cores; load average {load0:.1f} -> "
+            f"{load1:.1f}. "
+            f"Medians of {repeats} repeats, the three states interleaved in each; "
+            "`python -m benchmarks.flexible --cold-only`. One fresh interpreter per run: import "
+            "chaosfil, then `simulate` one filament (n = 101, gamma = 1, eta = 10) for one sample "
+            'interval; "first simulate" is the time of that call (code generation, compiling or '
+            'loading the kernels, and the step itself), "process" the whole interpreter run. '
+            "The numba kernels that do not depend on the flow were already in their cache in all "
+            "states. All runs of a flow give the same bits. Before the cache every process was "
+            'in the "disk cache off" state (issue 10 quoted 10–20 s per flow and process, '
+            "measured under heavier load).",
+            "",
+            "| flow | kernel cache | process wall (s) | first simulate (s) |",
+            "|---|---|---|---|",
+            *rows,
+        ]
+    )
 
 
 def _state(n: int, dt: float) -> np.ndarray:

@@ -34,8 +34,10 @@ def _scene(n: int, t_end: float, tol: float, seed: int = 11) -> Scene:
 
 
 def tol_tau_table(n: int, t_end: float) -> str:
-    rows = ["| tol | tau | lambda_1 (mean ± s.e.) | lambda_2 | sum − div_mean | wall s | CPU s |",
-            "|---|---|---|---|---|---|---|"]
+    rows = [
+        "| tol | tau | lambda_1 (mean ± s.e.) | lambda_2 | sum − div_mean | wall s | CPU s |",
+        "|---|---|---|---|---|---|---|",
+    ]
     cases = [(t, 1.0) for t in (1e-6, 1e-8, 1e-10, 1e-12)]
     cases += [(1e-10, tau) for tau in (0.1, 0.25, 2.0, 5.0)]
     for tol, tau in cases:
@@ -43,8 +45,10 @@ def tol_tau_table(n: int, t_end: float) -> str:
         lyapunov_spectrum(sc.replace(t_end=2 * tau), tau=tau, compact_mode=False)  # compile
         r, wall, cpu = _timed(lyapunov_spectrum, sc, tau=tau, compact_mode=False)
         gap = np.max(np.abs(r.exponents.sum(axis=1) - r.div_mean))
-        rows.append(f"| {tol:.0e} | {tau:g} | {r.mean[0]:.4f} ± {r.stderr[0]:.4f} | "
-                    f"{r.mean[1]:+.1e} | {gap:.1e} | {wall:.2f} | {cpu:.2f} |")
+        rows.append(
+            f"| {tol:.0e} | {tau:g} | {r.mean[0]:.4f} ± {r.stderr[0]:.4f} | "
+            f"{r.mean[1]:+.1e} | {gap:.1e} | {wall:.2f} | {cpu:.2f} |"
+        )
         print(rows[-1], flush=True)
     return "\n".join(rows)
 
@@ -74,41 +78,47 @@ def _plain_cost(n: int, t_end: float, tol: float, tau: float) -> tuple[float, fl
 def cost_table(n: int, t_end: float, tol: float = 1e-10, tau: float = 1.0) -> str:
     work = n * t_end
     wall, cpu = _plain_cost(n, t_end, tol, tau)
-    rows = ["| system | µs CPU per (trajectory · L/U0) | × plain |",
-            "|---|---|---|",
-            f"| plain (3 vars, chunks of tau) | {cpu / work * 1e6:.1f} | 1 |"]
+    rows = [
+        "| system | µs CPU per (trajectory · L/U0) | × plain |",
+        "|---|---|---|",
+        f"| plain (3 vars, chunks of tau) | {cpu / work * 1e6:.1f} | 1 |",
+    ]
     base = cpu
-    for label, kw in (("variational k=3 + div F (13 vars)", {"k": 3, "div": True}),
-                      ("variational k=3 (12 vars)", {"k": 3, "div": False}),
-                      ("variational k=1 (6 vars, lambda_1 only)", {"k": 1, "div": False})):
+    for label, kw in (
+        ("variational k=3 + div F (13 vars)", {"k": 3, "div": True}),
+        ("variational k=3 (12 vars)", {"k": 3, "div": False}),
+        ("variational k=1 (6 vars, lambda_1 only)", {"k": 1, "div": False}),
+    ):
         for cm in (False, True):
             sc = _scene(n, t_end, tol)
-            lyapunov_spectrum(sc.replace(t_end=2 * tau), tau=tau, compact_mode=cm, workers=1,
-                              **kw)
+            lyapunov_spectrum(sc.replace(t_end=2 * tau), tau=tau, compact_mode=cm, workers=1, **kw)
             _, w, c = _timed(lyapunov_spectrum, sc, tau=tau, compact_mode=cm, workers=1, **kw)
-            rows.append(f"| {label}{', compact' if cm else ''} | {c / work * 1e6:.1f} | "
-                        f"{c / base:.1f} |")
+            rows.append(
+                f"| {label}{', compact' if cm else ''} | {c / work * 1e6:.1f} | {c / base:.1f} |"
+            )
             print(rows[-1], flush=True)
     return "\n".join(rows)
 
 
-def fig3a_point(n: int = 400, t_full: float = 2e4, t_meas: float = 250.0,
-                tol: float = 1e-8, tau: float = 1.0) -> str:
+def fig3a_point(
+    n: int = 400, t_full: float = 2e4, t_meas: float = 250.0, tol: float = 1e-8, tau: float = 1.0
+) -> str:
     sc = _scene(n, t_meas, tol)
-    kw = {"tau": tau, "k": 1, "div": False, "compact_mode": False, "workers": 2,
-          "n_history": 10}
+    kw = {"tau": tau, "k": 1, "div": False, "compact_mode": False, "workers": 2, "n_history": 10}
     lyapunov_spectrum(sc.replace(ic=RandomIC(8, 0), t_end=2 * tau), **kw)  # compile / cache
     r, wall, cpu = _timed(lyapunov_spectrum, sc, **kw)
     scale = t_full / t_meas
     load = os.getloadavg()[0]
-    text = (f"One Fig. 3a point = {n} ICs × T = {t_full:g} (γ = {GAMMA}, k = 1: normalised "
-            f"tangent system, tol {tol:g}, tau {tau:g}, non-compact, SIMD batches of 8 on 2 "
-            f"threads; see also section 'engine'). Measured {n} ICs × "
-            f"T = {t_meas:g} ({100 / scale:.2g}% of the work): wall {wall:.1f} s, CPU "
-            f"{cpu:.1f} s (load average {load:.1f} on {os.cpu_count()} cores). Extrapolated "
-            f"(linear in T): wall {wall * scale / 60:.1f} min as measured; "
-            f"{cpu * scale / 2 / 60:.1f} min on 2 otherwise idle cores (CPU/2). "
-            f"lambda_1 (T = {t_meas:g}) = {r.mean[0]:.3f} ± {r.stderr[0]:.3f}.")
+    text = (
+        f"One Fig. 3a point = {n} ICs × T = {t_full:g} (γ = {GAMMA}, k = 1: normalised "
+        f"tangent system, tol {tol:g}, tau {tau:g}, non-compact, SIMD batches of 8 on 2 "
+        f"threads; see also section 'engine'). Measured {n} ICs × "
+        f"T = {t_meas:g} ({100 / scale:.2g}% of the work): wall {wall:.1f} s, CPU "
+        f"{cpu:.1f} s (load average {load:.1f} on {os.cpu_count()} cores). Extrapolated "
+        f"(linear in T): wall {wall * scale / 60:.1f} min as measured; "
+        f"{cpu * scale / 2 / 60:.1f} min on 2 otherwise idle cores (CPU/2). "
+        f"lambda_1 (T = {t_meas:g}) = {r.mean[0]:.3f} ± {r.stderr[0]:.3f}."
+    )
     print(text, flush=True)
     return text
 
@@ -142,8 +152,11 @@ def main() -> None:
         "",
         fig3a_point(t_meas=25.0 if a.quick else 250.0),
     ]
-    parts += ["", f"_total {time.perf_counter() - t0:.0f} s; load average "
-              f"{os.getloadavg()[0]:.1f} when done_"]
+    parts += [
+        "",
+        f"_total {time.perf_counter() - t0:.0f} s; load average "
+        f"{os.getloadavg()[0]:.1f} when done_",
+    ]
     write_section("lyapunov", "\n".join(parts))
     print(f"wrote section 'lyapunov' ({math.ceil(time.perf_counter() - t0)} s)")
 

@@ -23,7 +23,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from benchmarks._report import DOCS, write_section  # noqa: E402
+from benchmarks._report import DOCS, cpu_model, write_section  # noqa: E402
 from chaosfil.flows import CellularFlow  # noqa: E402
 from chaosfil.orbits import indicator_map  # noqa: E402
 
@@ -40,16 +40,11 @@ def _grid(n: int) -> np.ndarray:
 
 
 def _machine() -> str:
-    cpu = "unknown CPU"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    return f"{os.cpu_count()} cores, {cpu}, {platform.python_version()}, load {load:.1f}"
+    return (
+        f"{os.cpu_count()} cores, {cpu_model()}, Python {platform.python_version()}, "
+        f"load {load:.1f}"
+    )
 
 
 def main() -> None:
@@ -58,7 +53,7 @@ def main() -> None:
     args = ap.parse_args()
     n, repeats = (16, 2) if args.quick else (32, 3)
     xs = _grid(n)
-    for tol in (*TOLS, REFERENCE_TOL):   # compile every integrator before timing
+    for tol in (*TOLS, REFERENCE_TOL):  # compile every integrator before timing
         indicator_map(FLOW, xs[:2], xs[:2], t_end=1.0, kind="megno", tol=tol)
     times: dict[float, list[float]] = {t: [] for t in TOLS}
     maps: dict[float, np.ndarray] = {}
@@ -76,22 +71,26 @@ def main() -> None:
         flips = float(np.mean((maps[tol] < 3.0) != (ref_m < 3.0)))
         dfli = float(np.median(np.abs(f - ref_f) / np.maximum(np.abs(ref_f), 1e-12)))
         per_point = 1e3 * float(np.median(times[tol])) / xs.size**2
-        rows.append(f"| {tol:g} | {per_point:.2f} | {per_point / T_END * 1e3:.1f} | "
-                    f"{100 * flips:.1f} % | {dfli:.2e} |")
-    md = "\n".join([
-        "## Chaos-indicator maps (`chaosfil.orbits.indicator_map`)",
-        "",
-        f"MEGNO on a {n} x {n} grid of the section plane at gamma = 0.7, T = {T_END:g}, both "
-        f"threads; medians of {repeats} repeats with the tolerances interleaved. Verdict flips "
-        f"and FLI changes are against tol = {REFERENCE_TOL:g}. Machine: {_machine()}.",
-        "",
-        "| tol | ms per grid point | µs per point and time unit | regular/chaotic verdict "
-        "flips | median relative FLI change |",
-        "|---|---|---|---|---|",
-        *rows,
-        "",
-        "Run: `python -m benchmarks.orbits`.",
-    ])
+        rows.append(
+            f"| {tol:g} | {per_point:.2f} | {per_point / T_END * 1e3:.1f} | "
+            f"{100 * flips:.1f} % | {dfli:.2e} |"
+        )
+    md = "\n".join(
+        [
+            "## Chaos-indicator maps (`chaosfil.orbits.indicator_map`)",
+            "",
+            f"MEGNO on a {n} x {n} grid of the section plane at gamma = 0.7, T = {T_END:g}, both "
+            f"threads; medians of {repeats} repeats with the tolerances interleaved. Verdict flips "
+            f"and FLI changes are against tol = {REFERENCE_TOL:g}. Machine: {_machine()}.",
+            "",
+            "| tol | ms per grid point | µs per point and time unit | regular/chaotic verdict "
+            "flips | median relative FLI change |",
+            "|---|---|---|---|---|",
+            *rows,
+            "",
+            "Run: `python -m benchmarks.orbits`.",
+        ]
+    )
     write_section("indicator-map", md, page=DOCS / "periodic_orbits.md")
     print(md)
 

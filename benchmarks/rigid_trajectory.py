@@ -45,7 +45,7 @@ import numpy as np
 
 import chaosfil
 from benchmarks import _paper_method as pm
-from benchmarks._report import DOCS, write_section
+from benchmarks._report import DOCS, cpu_model, write_section
 from chaosfil import rigid
 
 T_END = 10.0
@@ -83,8 +83,9 @@ def initial_conditions(n: int, gamma: float, seed: int = SEED) -> np.ndarray:
     """``(n, 3)`` states uniform in ``[-W, W]^2 x [0, 2 pi)`` (``W = 1/gamma``, units L, rad)."""
     rng = np.random.default_rng(seed)
     w = 1.0 / gamma
-    return np.column_stack([rng.uniform(-w, w, n), rng.uniform(-w, w, n),
-                            rng.uniform(0.0, 2.0 * np.pi, n)])
+    return np.column_stack(
+        [rng.uniform(-w, w, n), rng.uniform(-w, w, n), rng.uniform(0.0, 2.0 * np.pi, n)]
+    )
 
 
 def references(flow: chaosfil.CellularFlow, ic: np.ndarray, t_end: float = T_END) -> np.ndarray:
@@ -98,10 +99,13 @@ def references(flow: chaosfil.CellularFlow, ic: np.ndarray, t_end: float = T_END
     times = np.array([0.0, t_end])
     t0 = time.perf_counter()
     with ThreadPoolExecutor(WORKERS) as pool:
-        ref = np.array(list(pool.map(
-            lambda z: rigid.reference_states(flow, z, times)[-1].astype(float), ic)))
-    print(f"  references for gamma={flow.gamma:g}: {len(ic)} in {time.perf_counter() - t0:.1f} s",
-          flush=True)
+        ref = np.array(
+            list(pool.map(lambda z: rigid.reference_states(flow, z, times)[-1].astype(float), ic))
+        )
+    print(
+        f"  references for gamma={flow.gamma:g}: {len(ic)} in {time.perf_counter() - t0:.1f} s",
+        flush=True,
+    )
     np.savez(path, ic=ic, ref=ref)
     return ref
 
@@ -140,11 +144,20 @@ def exact_constant_reference(gamma: float, ic: np.ndarray, n_nodes: int = 16) ->
             hx = hx + wi * hy.cos(k * a) * hy.sin(k * b)
             hy_ = hy_ + wi * hy.sin(k * a) * hy.cos(k * b)
         half = num(mpmath.mpf(1) / 2)
-        rhs = [hy_, -hx, num(12) * h - num(6) * (phi(x + half * c, y + half * s)
-                                                 + phi(x - half * c, y - half * s))]
-        _LD_TA[n_nodes] = hy.taylor_adaptive(list(zip([x, y, th], rhs, strict=True)),
-                                             np.zeros(3, dtype=ld), tol=ld(1e-18), fp_type=ld,
-                                             pars=np.ones(1, dtype=ld), compact_mode=True)
+        rhs = [
+            hy_,
+            -hx,
+            num(12) * h
+            - num(6) * (phi(x + half * c, y + half * s) + phi(x - half * c, y - half * s)),
+        ]
+        _LD_TA[n_nodes] = hy.taylor_adaptive(
+            list(zip([x, y, th], rhs, strict=True)),
+            np.zeros(3, dtype=ld),
+            tol=ld(1e-18),
+            fp_type=ld,
+            pars=np.ones(1, dtype=ld),
+            compact_mode=True,
+        )
     ta = _LD_TA[n_nodes]
     out = np.empty((len(ic), 3))
     for i, z in enumerate(ic):
@@ -156,8 +169,9 @@ def exact_constant_reference(gamma: float, ic: np.ndarray, n_nodes: int = 16) ->
     return out
 
 
-def member_errors(states: np.ndarray, ref: np.ndarray,
-                  theta_reduced: bool = False) -> tuple[np.ndarray, int]:
+def member_errors(
+    states: np.ndarray, ref: np.ndarray, theta_reduced: bool = False
+) -> tuple[np.ndarray, int]:
     """Per-member ``max(|dx|, |dy|, |dtheta|)`` and the number of members whose unwrapped theta
     is off by a multiple of 2 pi (an unwrapping slip). With ``theta_reduced`` theta is compared
     modulo 2 pi (for drivers that keep theta reduced instead of unwrapped)."""
@@ -171,8 +185,12 @@ def member_errors(states: np.ndarray, ref: np.ndarray,
     return err, slips
 
 
-def timed(fn: Callable[[], np.ndarray], repeats: int, budget: float = 0.5,
-          warm: Callable[[], Any] | None = None) -> tuple[dict[str, float], np.ndarray]:
+def timed(
+    fn: Callable[[], np.ndarray],
+    repeats: int,
+    budget: float = 0.5,
+    warm: Callable[[], Any] | None = None,
+) -> tuple[dict[str, float], np.ndarray]:
     """Warm up once untimed (``warm`` or ``fn``: JIT compilation), then run ``fn`` at least
     ``repeats`` times, and more (up to 50) while the runs total less than ``budget`` seconds, so
     that short timings on a shared machine get a stable median. Returns the median and minimum
@@ -185,16 +203,33 @@ def timed(fn: Callable[[], np.ndarray], repeats: int, budget: float = 0.5,
         out = fn()
         wall.append(time.perf_counter() - t0)
         cpu.append(time.process_time() - c0)
-    return {"wall": float(np.median(wall)), "wall_min": float(np.min(wall)),
-            "cpu": float(np.median(cpu)), "n": len(wall)}, out
+    return {
+        "wall": float(np.median(wall)),
+        "wall_min": float(np.min(wall)),
+        "cpu": float(np.median(cpu)),
+        "n": len(wall),
+    }, out
 
 
 # --------------------------------------------------------------------------- methods
-def heyoka_integrate(flow: chaosfil.CellularFlow, ic: np.ndarray, tol: float, method: str,
-                     n_nodes: int | None = None, workers: int = WORKERS) -> np.ndarray:
+def heyoka_integrate(
+    flow: chaosfil.CellularFlow,
+    ic: np.ndarray,
+    tol: float,
+    method: str,
+    n_nodes: int | None = None,
+    workers: int = WORKERS,
+) -> np.ndarray:
     """States at ``T`` from :func:`chaosfil.rigid.integrate` sampled at ``t = [0, T]``."""
-    res = rigid.integrate(flow, ic, np.array([0.0, T_END]), tol, method=method,  # type: ignore
-                          n_nodes=n_nodes, workers=workers)
+    res = rigid.integrate(
+        flow,
+        ic,
+        np.array([0.0, T_END]),
+        tol,
+        method=method,  # type: ignore
+        n_nodes=n_nodes,
+        workers=workers,
+    )
     return res["states"][:, -1]
 
 
@@ -207,8 +242,14 @@ def heyoka_integrate_loop(flow: chaosfil.CellularFlow, ic: np.ndarray, tol: floa
 _WORKSPACE: dict[tuple[Any, ...], list[Any]] = {}
 
 
-def heyoka_direct(flow: chaosfil.CellularFlow, ic: np.ndarray, tol: float, workers: int = WORKERS,
-                  batch: bool = True, reuse: bool = False) -> np.ndarray:
+def heyoka_direct(
+    flow: chaosfil.CellularFlow,
+    ic: np.ndarray,
+    tol: float,
+    workers: int = WORKERS,
+    batch: bool = True,
+    reuse: bool = False,
+) -> np.ndarray:
     """A lean heyoka driver: one copy of the compiled closed-form integrator per thread, each
     thread propagating its contiguous share of SIMD batches (or single members) straight to
     ``T`` with theta kept in ``[0, 2 pi)`` by heyoka's angle reducer. With ``reuse`` the copies
@@ -250,7 +291,7 @@ def heyoka_direct(flow: chaosfil.CellularFlow, ic: np.ndarray, tol: float, worke
                 ta.pars[:] = pars[:, None]
                 ta.propagate_until(T_END, callback=red)
                 k = min(b, n - s0)
-                out[s0:s0 + k] = ta.state[:, :k].T
+                out[s0 : s0 + k] = ta.state[:, :k].T
 
     if workers == 1:
         work(shares[0], tas[0])
@@ -267,8 +308,9 @@ def scipy_dop853(gamma: float, ic: np.ndarray, rtol: float, atol: float) -> np.n
     k = math.pi * gamma
     out = np.empty_like(ic)
     for i, z in enumerate(ic):
-        sol = solve_ivp(pm.closed_form_field, (0.0, T_END), z, method="DOP853", rtol=rtol,
-                        atol=atol, args=(k,))
+        sol = solve_ivp(
+            pm.closed_form_field, (0.0, T_END), z, method="DOP853", rtol=rtol, atol=atol, args=(k,)
+        )
         out[i] = sol.y[:, -1] if sol.success else np.nan
     return out
 
@@ -279,8 +321,12 @@ def check_paper_field(flow: chaosfil.CellularFlow, n: int = 2000) -> float:
     Z = initial_conditions(n, flow.gamma, seed=SEED + 1)
     Z[:10, 2] = np.pi / 4
     s, w = pm.simpson_weights(101)
-    diff = float(np.abs(pm.simpson_field_many(Z, math.pi * flow.gamma, s, w)
-                        - rigid.rigid_rhs(flow, Z, method="closed")).max())
+    diff = float(
+        np.abs(
+            pm.simpson_field_many(Z, math.pi * flow.gamma, s, w)
+            - rigid.rigid_rhs(flow, Z, method="closed")
+        ).max()
+    )
     assert diff < 1e-6, f"numba Simpson field disagrees with rigid_rhs by {diff:g}"
     cf = np.array([pm.closed_form_field(0.0, z, math.pi * flow.gamma) for z in Z[:200]])
     d2 = float(np.abs(cf - rigid.rigid_rhs(flow, Z[:200], method="closed")).max())
@@ -289,8 +335,9 @@ def check_paper_field(flow: chaosfil.CellularFlow, n: int = 2000) -> float:
 
 
 # ----------------------------------------------------------------------------- study
-def run_gamma(gamma: float, n: int, repeats: int, full: bool,
-              quick: bool = False) -> tuple[list[Result], dict]:
+def run_gamma(
+    gamma: float, n: int, repeats: int, full: bool, quick: bool = False
+) -> tuple[list[Result], dict]:
     """All method configurations for one ``gamma``; ``full`` adds the node-count, scalar and
     scipy sweeps (done at gamma = 1 only); ``quick`` thins the sweeps."""
     import numba
@@ -305,9 +352,16 @@ def run_gamma(gamma: float, n: int, repeats: int, full: bool,
     info["ref_check"] = {"members": few, "median": float(np.median(d)), "max": float(d.max())}
     out: list[Result] = []
 
-    def add(group: str, label: str, fn: Callable[[], np.ndarray], note: str = "",
-            reduced: bool = False, reps: int = repeats, warm: Callable[[], Any] | None = None,
-            **extra: Any) -> Result:
+    def add(
+        group: str,
+        label: str,
+        fn: Callable[[], np.ndarray],
+        note: str = "",
+        reduced: bool = False,
+        reps: int = repeats,
+        warm: Callable[[], Any] | None = None,
+        **extra: Any,
+    ) -> Result:
         tm, states = timed(fn, reps, warm=warm)
         t = tm["wall"]
         extra.update(time_min=tm["wall_min"], cpu=tm["cpu"], runs=tm["n"])
@@ -316,28 +370,49 @@ def run_gamma(gamma: float, n: int, repeats: int, full: bool,
             note = (note + f"; {slips} members off by 2 pi multiples in theta").lstrip("; ")
         r = Result(group, label, t, err, note, extra, fn)
         out.append(r)
-        print(f"  g={gamma:g} {group:<34} {label:<22} {t * 1e3:9.2f} ms  "
-              f"median err {r.median_error:.2e}", flush=True)
+        print(
+            f"  g={gamma:g} {group:<34} {label:<22} {t * 1e3:9.2f} ms  "
+            f"median err {r.median_error:.2e}",
+            flush=True,
+        )
         return r
 
-    tols = [10.0 ** -e for e in ((6, 7, 8, 10, 12, 15) if quick else range(6, 16))]
+    tols = [10.0**-e for e in ((6, 7, 8, 10, 12, 15) if quick else range(6, 16))]
     for tol in tols:
-        add("heyoka closed, integrate, batch 2 thr", f"tol {tol:.0e}",
-            lambda tol=tol: heyoka_integrate(flow, ic, tol, "closed"), tol=tol)
+        add(
+            "heyoka closed, integrate, batch 2 thr",
+            f"tol {tol:.0e}",
+            lambda tol=tol: heyoka_integrate(flow, ic, tol, "closed"),
+            tol=tol,
+        )
     for tol in tols:
-        add("heyoka closed, direct, batch 2 thr", f"tol {tol:.0e}",
-            lambda tol=tol: heyoka_direct(flow, ic, tol), reduced=True, tol=tol)
+        add(
+            "heyoka closed, direct, batch 2 thr",
+            f"tol {tol:.0e}",
+            lambda tol=tol: heyoka_direct(flow, ic, tol),
+            reduced=True,
+            tol=tol,
+        )
     for tol in tols:
-        add("heyoka closed, direct reused, batch 2 thr", f"tol {tol:.0e}",
-            lambda tol=tol: heyoka_direct(flow, ic, tol, reuse=True), reduced=True, tol=tol)
+        add(
+            "heyoka closed, direct reused, batch 2 thr",
+            f"tol {tol:.0e}",
+            lambda tol=tol: heyoka_direct(flow, ic, tol, reuse=True),
+            reduced=True,
+            tol=tol,
+        )
     numba.set_num_threads(WORKERS)
     s, w = pm.simpson_weights(101)
     k = math.pi * gamma
     for dt in (0.1, 0.03, 0.01, 0.003) if full else (0.1, 0.03, 0.01):
-        add("paper: RK4 + Simpson 101, numba 2 thr", f"dt {dt:g}",
-            lambda dt=dt: pm.rk4_ensemble(ic, k, T_END, dt, s, w), dt=dt,
+        add(
+            "paper: RK4 + Simpson 101, numba 2 thr",
+            f"dt {dt:g}",
+            lambda dt=dt: pm.rk4_ensemble(ic, k, T_END, dt, s, w),
+            dt=dt,
             reps=min(repeats, 3) if dt < 0.01 else repeats,
-            warm=lambda: pm.rk4_ensemble(ic[:2], k, T_END, 0.1, s, w))
+            warm=lambda: pm.rk4_ensemble(ic[:2], k, T_END, 0.1, s, w),
+        )
     if not full:
         info["interleaved"] = interleaved(out, 5 if quick else max(repeats, 7))
         return out, info
@@ -346,20 +421,36 @@ def run_gamma(gamma: float, n: int, repeats: int, full: bool,
     rule = rigid.nodes_for(flow, tol_q)
     info["rule_nodes"] = rule
     for nn in sorted({4, 6, 8, 12, 16, rule}):
-        add(f"heyoka GL quadrature tol {tol_q:.0e}, batch 2 thr",
+        add(
+            f"heyoka GL quadrature tol {tol_q:.0e}, batch 2 thr",
             f"{nn} nodes" + (" (rule)" if nn == rule else ""),
-            lambda nn=nn: heyoka_integrate(flow, ic, tol_q, "quadrature", nn), nodes=nn)
+            lambda nn=nn: heyoka_integrate(flow, ic, tol_q, "quadrature", nn),
+            nodes=nn,
+        )
     few_tols = [1e-6, 1e-12] if quick else [1e-6, 1e-9, 1e-12, 1e-15]
     for tol in few_tols:
-        add("heyoka closed, integrate, batch 1 thr", f"tol {tol:.0e}",
-            lambda tol=tol: heyoka_integrate(flow, ic, tol, "closed", workers=1), tol=tol)
+        add(
+            "heyoka closed, integrate, batch 1 thr",
+            f"tol {tol:.0e}",
+            lambda tol=tol: heyoka_integrate(flow, ic, tol, "closed", workers=1),
+            tol=tol,
+        )
     for tol in few_tols:
-        add("heyoka closed, integrate, N=1 loop", f"tol {tol:.0e}",
-            lambda tol=tol: heyoka_integrate_loop(flow, ic, tol), reps=min(repeats, 3), tol=tol)
+        add(
+            "heyoka closed, integrate, N=1 loop",
+            f"tol {tol:.0e}",
+            lambda tol=tol: heyoka_integrate_loop(flow, ic, tol),
+            reps=min(repeats, 3),
+            tol=tol,
+        )
     for tol in few_tols:
-        add("heyoka closed, direct, scalar 1 thr", f"tol {tol:.0e}",
-            lambda tol=tol: heyoka_direct(flow, ic, tol, workers=1, batch=False), reduced=True,
-            tol=tol)
+        add(
+            "heyoka closed, direct, scalar 1 thr",
+            f"tol {tol:.0e}",
+            lambda tol=tol: heyoka_direct(flow, ic, tol, workers=1, batch=False),
+            reduced=True,
+            tol=tol,
+        )
     # scipy: errors from all members, time on a subset scaled to the ensemble
     sub = ic[: max(8, n // 8)]
     for rt, at in ((1e-6, 1e-9), (1e-9, 1e-12), (1e-12, 1e-14))[: 2 if quick else 3]:
@@ -375,13 +466,21 @@ def run_gamma(gamma: float, n: int, repeats: int, full: bool,
         t = float(np.median(ts)) * n / len(sub)
         tmin = float(np.min(ts)) * n / len(sub)
         tcpu = float(np.median(cs)) * n / len(sub)
-        r = Result("scipy DOP853, serial 1 thr", f"rtol {rt:.0e} atol {at:.0e}", t,
-                   member_errors(states, ref)[0],
-                   f"timed on {len(sub)} members x3, scaled x{n / len(sub):g} "
-                   f"(one full run: {t_all:.2f} s)", {"time_min": tmin, "cpu": tcpu, "runs": 3})
+        r = Result(
+            "scipy DOP853, serial 1 thr",
+            f"rtol {rt:.0e} atol {at:.0e}",
+            t,
+            member_errors(states, ref)[0],
+            f"timed on {len(sub)} members x3, scaled x{n / len(sub):g} "
+            f"(one full run: {t_all:.2f} s)",
+            {"time_min": tmin, "cpu": tcpu, "runs": 3},
+        )
         out.append(r)
-        print(f"  g={gamma:g} {r.group:<34} {r.label:<22} {t * 1e3:9.2f} ms  "
-              f"median err {r.median_error:.2e}", flush=True)
+        print(
+            f"  g={gamma:g} {r.group:<34} {r.label:<22} {t * 1e3:9.2f} ms  "
+            f"median err {r.median_error:.2e}",
+            flush=True,
+        )
     info["interleaved"] = interleaved(out, 5 if quick else max(repeats, 7))
     return out, info
 
@@ -404,16 +503,25 @@ def interleaved(results: list[Result], rounds: int) -> dict[str, Any]:
     med = {k: float(np.median(v)) for k, v in ts.items()}
     mn = {k: float(np.min(v)) for k, v in ts.items()}
     cpu = {k: float(np.median(v)) for k, v in cs.items()}
-    res: dict[str, Any] = {"rounds": rounds, "median": med, "min": mn, "cpu": cpu,
-                           "labels": {k: f"{r.group}, {r.label}" for k, r in rows.items()}}
+    res: dict[str, Any] = {
+        "rounds": rounds,
+        "median": med,
+        "min": mn,
+        "cpu": cpu,
+        "labels": {k: f"{r.group}, {r.label}" for k, r in rows.items()},
+    }
     for k in ("best", "best_integrate"):
         if k in med:
             res[f"ratio_{k}"] = med["base"] / med[k]
             res[f"ratio_min_{k}"] = mn["base"] / mn[k]
             res[f"ratio_cpu_{k}"] = cpu["base"] / cpu[k]
-    print(f"  interleaved x{rounds}: " + ", ".join(f"{k} {v * 1e3:.1f} ms" for k, v in med.items())
-          + "; " + ", ".join(f"{k} {v:.0f}x" for k, v in res.items() if k.startswith("ratio")),
-          flush=True)
+    print(
+        f"  interleaved x{rounds}: "
+        + ", ".join(f"{k} {v * 1e3:.1f} ms" for k, v in med.items())
+        + "; "
+        + ", ".join(f"{k} {v:.0f}x" for k, v in res.items() if k.startswith("ratio")),
+        flush=True,
+    )
     return res
 
 
@@ -445,9 +553,12 @@ def overhead_probe(gamma: float = 1.0, tol: float = 1e-8) -> dict[str, float]:
         t0 = time.perf_counter()
         list(pool.map(copies, [0, 1]))
         threaded = time.perf_counter() - t0
-    return {"deepcopy_ms": float(np.median(ts)) * 1e3,
-            "deepcopy_cpu_ms": float(np.median(cs)) * 1e3,
-            "copy_speedup_2thr": serial / threaded, "batch": b}
+    return {
+        "deepcopy_ms": float(np.median(ts)) * 1e3,
+        "deepcopy_cpu_ms": float(np.median(cs)) * 1e3,
+        "copy_speedup_2thr": serial / threaded,
+        "batch": b,
+    }
 
 
 # ---------------------------------------------------------------------------- report
@@ -457,18 +568,15 @@ def machine_info() -> dict[str, str]:
     import numba
     import scipy
 
-    cpu = "unknown"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
     return {
-        "cpu": cpu, "cores": str(os.cpu_count()), "python": platform.python_version(),
-        "numpy": np.__version__, "heyoka": heyoka.__version__, "numba": numba.__version__,
-        "scipy": scipy.__version__, "chaosfil": chaosfil.__version__,
+        "cpu": cpu_model(),
+        "cores": str(os.cpu_count()),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "heyoka": heyoka.__version__,
+        "numba": numba.__version__,
+        "scipy": scipy.__version__,
+        "chaosfil": chaosfil.__version__,
         "date": _dt.datetime.now().strftime("%Y-%m-%d %H:%M"),
         "simd": str(heyoka.recommended_simd_size()),
         "load": load_average(),
@@ -495,18 +603,22 @@ def headline(results: list[Result]) -> dict[str, Any]:
     """RK4 dt = 0.01 against the fastest heyoka configurations whose median error is no
     worse: over all heyoka rows and over the ``chaosfil.rigid.integrate`` rows only."""
     base = next(r for r in results if r.group.startswith("paper") and r.label == "dt 0.01")
-    ok = [r for r in results
-          if r.group.startswith("heyoka") and r.median_error <= base.median_error]
+    ok = [
+        r for r in results if r.group.startswith("heyoka") and r.median_error <= base.median_error
+    ]
     best = min(ok, key=lambda r: r.time_s) if ok else None
     ok_i = [r for r in ok if "integrate" in r.group]
     best_i = min(ok_i, key=lambda r: r.time_s) if ok_i else None
-    return {"base": base, "best": best, "best_integrate": best_i,
-            "ratio": base.time_s / best.time_s if best else float("nan"),
-            "ratio_integrate": base.time_s / best_i.time_s if best_i else float("nan")}
+    return {
+        "base": base,
+        "best": best,
+        "best_integrate": best_i,
+        "ratio": base.time_s / best.time_s if best else float("nan"),
+        "ratio_integrate": base.time_s / best_i.time_s if best_i else float("nan"),
+    }
 
 
-def plot(results: list[Result], path: Path, title: str, ax: Any = None,
-         cpu: bool = False) -> None:
+def plot(results: list[Result], path: Path, title: str, ax: Any = None, cpu: bool = False) -> None:
     """Work-precision diagram: median error vs wall time (or process CPU time), log-log, one
     series per group; into ``ax`` or, without it, a new figure saved to ``path``."""
     import matplotlib
@@ -526,16 +638,27 @@ def plot(results: list[Result], path: Path, title: str, ax: Any = None,
         ax.loglog(ts, es, marker=markers[i % len(markers)], ls="-", lw=0.8, ms=6, label=g)
         for r, t, e in zip(rs, ts, es, strict=True):
             if g.startswith(("paper", "scipy", "heyoka GL", "heyoka closed, integrate, batch 2")):
-                ax.annotate(r.label.replace("tol ", "").replace(" nodes", "n")
-                            .replace(" (rule)", "*").replace("rtol ", "").split(" atol")[0],
-                            (t, e), fontsize=6, xytext=(3, 2), textcoords="offset points")
+                ax.annotate(
+                    r.label.replace("tol ", "")
+                    .replace(" nodes", "n")
+                    .replace(" (rule)", "*")
+                    .replace("rtol ", "")
+                    .split(" atol")[0],
+                    (t, e),
+                    fontsize=6,
+                    xytext=(3, 2),
+                    textcoords="offset points",
+                )
     h = headline(results)
     base = h["base"]
     ax.axhline(base.median_error, color="gray", ls=":", lw=0.8)
     bt = base.extra.get("cpu", math.nan) if cpu else base.time_s
     ax.axvline(bt / 100, color="red", ls="--", lw=0.8, label="RK4 dt=0.01 time / 100")
-    ax.set_xlabel("process CPU time, all threads [s] (median of repeats)" if cpu else
-                  "wall time of the ensemble on 2 cores [s] (median of repeats)")
+    ax.set_xlabel(
+        "process CPU time, all threads [s] (median of repeats)"
+        if cpu
+        else "wall time of the ensemble on 2 cores [s] (median of repeats)"
+    )
     ax.set_ylabel("median over members of max(|dx|,|dy|,|dθ|) at T=10")
     ax.set_title(title, fontsize=9)
     ax.grid(True, which="major", alpha=0.3)
@@ -572,8 +695,13 @@ def plot_gammas(by_gamma: dict[float, list[Result]], path: Path, n: int) -> None
     fig, axes = plt.subplots(1, len(by_gamma), figsize=(5.2 * len(by_gamma), 4.6), sharey=True)
     axes = np.atleast_1d(axes)
     for ax, (g, rs) in zip(axes, by_gamma.items(), strict=True):
-        keep = [r for r in rs if r.group.startswith(("heyoka closed, integrate, batch 2",
-                                                      "heyoka closed, direct, batch 2", "paper"))]
+        keep = [
+            r
+            for r in rs
+            if r.group.startswith(
+                ("heyoka closed, integrate, batch 2", "heyoka closed, direct, batch 2", "paper")
+            )
+        ]
         plot(keep, path, f"gamma = {g:g}, {n} members, T = {T_END:g}", ax=ax)
     axes[0].legend(fontsize=6, loc="lower left")
     fig.tight_layout()
@@ -590,16 +718,20 @@ def fmt_t(t: float) -> str:
 def table(results: list[Result], base_time: float) -> str:
     """Markdown table of all configurations."""
     base = next(r for r in results if r.group.startswith("paper") and r.label == "dt 0.01")
-    lines = ["| method | setting | wall [ms] median | wall min | CPU [ms] | runs | "
-             "speed-up vs RK4 dt=0.01: wall | CPU | median error | 90th pct error | note |",
-             "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
+    lines = [
+        "| method | setting | wall [ms] median | wall min | CPU [ms] | runs | "
+        "speed-up vs RK4 dt=0.01: wall | CPU | median error | 90th pct error | note |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---|",
+    ]
     for r in results:
         cpu = r.extra.get("cpu", math.nan)
-        lines.append(f"| {r.group} | {r.label} | {fmt_t(r.time_s)} | "
-                     f"{fmt_t(r.extra.get('time_min', math.nan))} | {fmt_t(cpu)} | "
-                     f"{r.extra.get('runs', '')} | {base_time / r.time_s:.3g} | "
-                     f"{base.extra.get('cpu', math.nan) / cpu:.3g} | "
-                     f"{r.median_error:.2e} | {r.p90_error:.2e} | {r.note} |")
+        lines.append(
+            f"| {r.group} | {r.label} | {fmt_t(r.time_s)} | "
+            f"{fmt_t(r.extra.get('time_min', math.nan))} | {fmt_t(cpu)} | "
+            f"{r.extra.get('runs', '')} | {base_time / r.time_s:.3g} | "
+            f"{base.extra.get('cpu', math.nan) / cpu:.3g} | "
+            f"{r.median_error:.2e} | {r.p90_error:.2e} | {r.note} |"
+        )
     return "\n".join(lines)
 
 
@@ -612,32 +744,45 @@ def headline_text(h: dict[str, Any], il: dict[str, Any], n: int, gamma: float = 
     """The headline paragraph: speed-ups from the interleaved re-timing, sweep figures beside."""
     base, best, bi = h["base"], h["best"], h["best_integrate"]
     med = il["median"]
-    txt = (f"**Headline (gamma = {gamma:g}, {n} members):** the paper's method (RK4 dt = 0.01, "
-           f"Simpson 101, numba, 2 threads) reaches a median error of {base.median_error:.1e} in "
-           f"{fmt_t(med['base'])} ms (interleaved re-timing, median of {il['rounds']} rounds; "
-           f"{fmt_t(base.time_s)} ms in the sweep). ")
+    txt = (
+        f"**Headline (gamma = {gamma:g}, {n} members):** the paper's method (RK4 dt = 0.01, "
+        f"Simpson 101, numba, 2 threads) reaches a median error of {base.median_error:.1e} in "
+        f"{fmt_t(med['base'])} ms (interleaved re-timing, median of {il['rounds']} rounds; "
+        f"{fmt_t(base.time_s)} ms in the sweep). "
+    )
     if best is None:
         return txt + "No heyoka configuration reached that error."
     r = il["ratio_best"]
-    txt += (f"The fastest heyoka configuration at a median error no worse than that is "
-            f"*{best.group}, {best.label}* ({best.median_error:.1e}): {fmt_t(med['best'])} ms, "
-            f"**{r:.0f}x faster** (target >= 100x: **{'met' if r >= 100 else 'NOT met'}**; "
-            f"ratio of the fastest runs {il['ratio_min_best']:.0f}x, of process CPU time "
-            f"{il['ratio_cpu_best']:.0f}x, of the sweep medians {h['ratio']:.0f}x). ")
+    txt += (
+        f"The fastest heyoka configuration at a median error no worse than that is "
+        f"*{best.group}, {best.label}* ({best.median_error:.1e}): {fmt_t(med['best'])} ms, "
+        f"**{r:.0f}x faster** (target >= 100x: **{'met' if r >= 100 else 'NOT met'}**; "
+        f"ratio of the fastest runs {il['ratio_min_best']:.0f}x, of process CPU time "
+        f"{il['ratio_cpu_best']:.0f}x, of the sweep medians {h['ratio']:.0f}x). "
+    )
     if bi is not None:
         ri = il["ratio_best_integrate"]
-        txt += (f"Through `chaosfil.rigid.integrate` as it stands the best is *{bi.label}* "
-                f"({bi.median_error:.1e}): {fmt_t(med['best_integrate'])} ms, **{ri:.0f}x** "
-                f"(fastest runs {il['ratio_min_best_integrate']:.0f}x, CPU time "
-                f"{il['ratio_cpu_best_integrate']:.0f}x, sweep {h['ratio_integrate']:.0f}x)"
-                f"{'' if ri >= 100 else ', below the target'}"
-                f"; the difference is what `integrate` adds per call, explained below.")
+        txt += (
+            f"Through `chaosfil.rigid.integrate` as it stands the best is *{bi.label}* "
+            f"({bi.median_error:.1e}): {fmt_t(med['best_integrate'])} ms, **{ri:.0f}x** "
+            f"(fastest runs {il['ratio_min_best_integrate']:.0f}x, CPU time "
+            f"{il['ratio_cpu_best_integrate']:.0f}x, sweep {h['ratio_integrate']:.0f}x)"
+            f"{'' if ri >= 100 else ', below the target'}"
+            f"; the difference is what `integrate` adds per call, explained below."
+        )
     return txt
 
 
-def markdown(main: list[Result], info: dict, others: dict[float, tuple[list[Result], dict]],
-             mach: dict[str, str], probe: dict[str, float], args: argparse.Namespace,
-             png: str, png_g: str | None) -> str:
+def markdown(
+    main: list[Result],
+    info: dict,
+    others: dict[float, tuple[list[Result], dict]],
+    mach: dict[str, str],
+    probe: dict[str, float],
+    args: argparse.Namespace,
+    png: str,
+    png_g: str | None,
+) -> str:
     """The ``rigid`` section of docs/accuracy.md."""
     h = headline(main)
     base = h["base"]
@@ -646,8 +791,9 @@ def markdown(main: list[Result], info: dict, others: dict[float, tuple[list[Resu
     direct = [r for r in main if r.group.startswith("heyoka closed, direct reused, batch 2")]
     integ = [r for r in main if r.group.startswith("heyoka closed, integrate, batch 2")]
     ovh = np.median([a.time_s - b.time_s for a, b in zip(integ, direct, strict=True)])
-    ovh_cpu = np.median([a.extra["cpu"] - b.extra["cpu"] for a, b in zip(integ, direct,
-                                                                         strict=True)])
+    ovh_cpu = np.median(
+        [a.extra["cpu"] - b.extra["cpu"] for a, b in zip(integ, direct, strict=True)]
+    )
     parts = [
         "## Rigid filament: work-precision of the trajectory to T = 10",
         "",
@@ -661,12 +807,19 @@ def markdown(main: list[Result], info: dict, others: dict[float, tuple[list[Resu
         "",
         headline_text(h, info["interleaved"], n),
         "",
-        *(["**Caveat: this run shared the 2 cores with other jobs** (load average "
-           f"{mach['load']} -> {mach.get('load_end', '?')}), so absolute wall times are inflated "
-           "several-fold and noisy (the numba OpenMP ensemble suffers most: a descheduled thread "
-           "stalls its loop). The interleaved re-timing, the fastest-run ratio and the process "
-           "CPU-time ratio are the most robust comparisons; rerun on an idle machine for clean "
-           "absolute numbers.", ""] if _busy(mach) else []),
+        *(
+            [
+                "**Caveat: this run shared the 2 cores with other jobs** (load average "
+                f"{mach['load']} -> {mach.get('load_end', '?')}), so absolute wall times are "
+                "inflated several-fold and noisy (the numba OpenMP ensemble suffers most: a "
+                "descheduled thread stalls its loop). The interleaved re-timing, the fastest-run "
+                "ratio and the process CPU-time ratio are the most robust comparisons; rerun on an "
+                "idle machine for clean absolute numbers.",
+                "",
+            ]
+            if _busy(mach)
+            else []
+        ),
         "Setup: one seeded ensemble (seed "
         f"{SEED}) uniform in the unit cell [-W, W]^2 (W = 1/gamma) and theta in [0, 2 pi), the "
         "same initial conditions for every method; sampled only at t = 0 and t = 10. Error of a "
@@ -725,39 +878,68 @@ def markdown(main: list[Result], info: dict, others: dict[float, tuple[list[Resu
         "(see the note column).",
     ]
     if others:
-        parts += ["", "### Other gammas", "",
-                  "Tolerance sweep (closed form) and the paper's method (dt 0.1, 0.03, 0.01) "
-                  "only.", ""]
+        parts += [
+            "",
+            "### Other gammas",
+            "",
+            "Tolerance sweep (closed form) and the paper's method (dt 0.1, 0.03, 0.01) only.",
+            "",
+        ]
         if png_g:
             parts += [f"![work-precision per gamma]({png_g})", ""]
-        parts += ["Speed-ups from the interleaved re-timing (sweep values in brackets).", "",
-                  "| gamma | RK4 dt=0.01: time [ms], median error | fastest heyoka at <= that "
-                  "error: time [ms], median error | speed-up | fastest via `integrate` | "
-                  "speed-up |", "|---:|---|---|---:|---|---:|"]
+        parts += [
+            "Speed-ups from the interleaved re-timing (sweep values in brackets).",
+            "",
+            "| gamma | RK4 dt=0.01: time [ms], median error | fastest heyoka at <= that "
+            "error: time [ms], median error | speed-up | fastest via `integrate` | "
+            "speed-up |",
+            "|---:|---|---|---:|---|---:|",
+        ]
         for g, (rs, inf) in [(1.0, (main, info)), *others.items()]:
             hh, il = headline(rs), inf["interleaved"]
             b, be, bei, med = hh["base"], hh["best"], hh["best_integrate"], il["median"]
             row = f"| {g:g} | {fmt_t(med['base'])}, {b.median_error:.1e} | "
-            row += (f"{be.group.split(',')[1].strip()} {be.label}: {fmt_t(med['best'])}, "
-                    f"{be.median_error:.1e} | {il['ratio_best']:.0f}x ({hh['ratio']:.0f}x) | "
-                    if be else "none | - | ")
-            row += (f"{bei.label}: {fmt_t(med['best_integrate'])} | "
-                    f"{il['ratio_best_integrate']:.0f}x ({hh['ratio_integrate']:.0f}x) |"
-                    if bei else "none | - |")
+            row += (
+                f"{be.group.split(',')[1].strip()} {be.label}: {fmt_t(med['best'])}, "
+                f"{be.median_error:.1e} | {il['ratio_best']:.0f}x ({hh['ratio']:.0f}x) | "
+                if be
+                else "none | - | "
+            )
+            row += (
+                f"{bei.label}: {fmt_t(med['best_integrate'])} | "
+                f"{il['ratio_best_integrate']:.0f}x ({hh['ratio_integrate']:.0f}x) |"
+                if bei
+                else "none | - |"
+            )
             parts.append(row)
         for g, (rs, _) in others.items():
-            parts += ["", f"<details><summary>gamma = {g:g} table</summary>", "",
-                      table(rs, headline(rs)["base"].time_s), "", "</details>"]
+            parts += [
+                "",
+                f"<details><summary>gamma = {g:g} table</summary>",
+                "",
+                table(rs, headline(rs)["base"].time_s),
+                "",
+                "</details>",
+            ]
     return "\n".join(parts)
 
 
-def write_docs(main_res: list[Result], info: dict, others: dict[float, tuple[list[Result], dict]],
-               mach: dict[str, str], probe: dict[str, float], args: argparse.Namespace) -> None:
+def write_docs(
+    main_res: list[Result],
+    info: dict,
+    others: dict[float, tuple[list[Result], dict]],
+    mach: dict[str, str],
+    probe: dict[str, float],
+    args: argparse.Namespace,
+) -> None:
     """Write the PNGs and the ``rigid`` section of docs/accuracy.md."""
     n = info["members"]
     png = DOCS / "accuracy_rigid.png"
-    plot_main(main_res, png, f"Rigid filament, gamma = 1, {n} members, T = {T_END:g} "
-              f"({mach['cpu']}, 2 threads)")
+    plot_main(
+        main_res,
+        png,
+        f"Rigid filament, gamma = 1, {n} members, T = {T_END:g} ({mach['cpu']}, 2 threads)",
+    )
     png_g = None
     if others:
         png_g_path = DOCS / "accuracy_rigid_gammas.png"
@@ -770,16 +952,23 @@ def write_docs(main_res: list[Result], info: dict, others: dict[float, tuple[lis
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point: run the study and write docs/accuracy.md (section ``rigid``) and PNGs."""
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--quick", action="store_true",
-                   help="64 members, 3 repeats, gamma = 1 only (< 2 min)")
+    p.add_argument(
+        "--quick", action="store_true", help="64 members, 3 repeats, gamma = 1 only (< 2 min)"
+    )
     p.add_argument("--members", type=int, default=None, help="ensemble size (default 256)")
     p.add_argument("--repeats", type=int, default=None, help="timed repeats (default 5)")
     p.add_argument("--no-docs", action="store_true", help="do not write docs/")
-    p.add_argument("--docs", action="store_true",
-                   help="with --quick: write docs/ anyway (by default a quick run leaves the "
-                   "full run's page alone)")
-    p.add_argument("--replot", action="store_true",
-                   help="rewrite docs/ from the last run's saved results (no timing)")
+    p.add_argument(
+        "--docs",
+        action="store_true",
+        help="with --quick: write docs/ anyway (by default a quick run leaves the "
+        "full run's page alone)",
+    )
+    p.add_argument(
+        "--replot",
+        action="store_true",
+        help="rewrite docs/ from the last run's saved results (no timing)",
+    )
     args = p.parse_args(argv)
     saved = CACHE / f"rigid_last{'_quick' if args.quick else ''}.pkl"
     if args.replot:
@@ -800,13 +989,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     probe = overhead_probe()
     mach["load_end"] = load_average()
     h = headline(main_res)
-    print(f"headline: RK4 dt=0.01 {h['base'].time_s:.3f} s; best heyoka "
-          f"{h['best'].group if h['best'] else None} {h['best'].label if h['best'] else ''} "
-          f"ratio {h['ratio']:.0f}x; via integrate {h['ratio_integrate']:.0f}x", flush=True)
+    print(
+        f"headline: RK4 dt=0.01 {h['base'].time_s:.3f} s; best heyoka "
+        f"{h['best'].group if h['best'] else None} {h['best'].label if h['best'] else ''} "
+        f"ratio {h['ratio']:.0f}x; via integrate {h['ratio_integrate']:.0f}x",
+        flush=True,
+    )
     for r in [*main_res, *(r for rs, _ in others.values() for r in rs)]:
         r.fn = None  # closures do not pickle
-    state = {"main_res": main_res, "info": info, "others": others, "mach": mach,
-             "probe": probe, "args": args}
+    state = {
+        "main_res": main_res,
+        "info": info,
+        "others": others,
+        "mach": mach,
+        "probe": probe,
+        "args": args,
+    }
     CACHE.mkdir(parents=True, exist_ok=True)
     with saved.open("wb") as fh:
         pickle.dump(state, fh)

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
-from benchmarks._report import DOCS, write_section
+from benchmarks._report import DOCS, cpu_model, write_section
 from chaosfil.reproduce.transport import Ensemble, fit_steps, pooled_steps, simulate
 from chaosfil.transport import fit_step_lengths, sample_step_lengths
 from chaosfil.transport.models import WRW
@@ -56,88 +56,107 @@ def _fit_cells(ens: Ensemble) -> tuple[str, str]:
     return f"{fit.best_candidate} ({fit.weights[fit.best_candidate]:.2f})", f"{fw}; n = {fit.n}"
 
 
-def tolerance_table(gammas: tuple[float, ...], n: int, t_end: float,
-                    tols: tuple[float, ...]) -> tuple[str, str]:
+def tolerance_table(
+    gammas: tuple[float, ...], n: int, t_end: float, tols: tuple[float, ...]
+) -> tuple[str, str]:
     """Statistics vs tolerance: same ICs, dt_sample 0.2 (steps) and 1 (MSD).
 
     Returns the Markdown table and a one-paragraph verdict computed from it."""
-    rows = ["| γ | tol | ν [95 % CI] | best fit (weight) | family weights; steps | "
-            "KS p vs tightest | wall s | CPU s | load |", "|---|---|---|---|---|---|---|---|---|"]
+    rows = [
+        "| γ | tol | ν [95 % CI] | best fit (weight) | family weights; steps | "
+        "KS p vs tightest | wall s | CPU s | load |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     verdict = []
     for g in gammas:
         res = {}
         for tol in tols:
-            res[tol] = _timed(simulate, g, n, t_end, tol=tol, dt_sample=0.2, dt_msd=1.0,
-                              factors=(FACTOR,))
+            res[tol] = _timed(
+                simulate, g, n, t_end, tol=tol, dt_sample=0.2, dt_msd=1.0, factors=(FACTOR,)
+            )
         ref = pooled_steps(res[min(tols)][0], FACTOR)
         for tol in tols:
             ens, wall, cpu, load = res[tol]
             best, fw = _fit_cells(ens)
             p = stats.ks_2samp(pooled_steps(ens, FACTOR), ref).pvalue
-            rows.append(f"| {g} | {tol:.0e} | {ens.nu.nu:.3f} [{ens.nu.ci[0]:.3f}, "
-                        f"{ens.nu.ci[1]:.3f}] | {best} | {fw} | "
-                        f"{'—' if tol == min(tols) else f'{p:.2f}'} | {wall:.1f} | {cpu:.1f} | "
-                        f"{load:.1f} |")
+            rows.append(
+                f"| {g} | {tol:.0e} | {ens.nu.nu:.3f} [{ens.nu.ci[0]:.3f}, "
+                f"{ens.nu.ci[1]:.3f}] | {best} | {fw} | "
+                f"{'—' if tol == min(tols) else f'{p:.2f}'} | {wall:.1f} | {cpu:.1f} | "
+                f"{load:.1f} |"
+            )
             print(rows[-1], flush=True)
         ref_ens = res[min(tols)][0]
         lo, hi = ref_ens.nu.ci
         inside = all(lo <= res[t][0].nu.nu <= hi for t in tols)
         dnu = max(abs(res[t][0].nu.nu - ref_ens.nu.nu) for t in tols)
         fams = {fit_steps(res[t][0], FACTOR).best for t in tols}
-        p_min = min(stats.ks_2samp(pooled_steps(res[t][0], FACTOR), ref).pvalue
-                    for t in tols if t != min(tols))
+        p_min = min(
+            stats.ks_2samp(pooled_steps(res[t][0], FACTOR), ref).pvalue
+            for t in tols
+            if t != min(tols)
+        )
         cpu = {t: res[t][2] for t in tols}
-        verdict.append(f"γ = {g}: largest |Δν| = {dnu:.3f}; every ν "
-                       f"{'inside' if inside else 'NOT inside'} the 95 % CI of the tightest "
-                       f"tolerance [{lo:.3f}, {hi:.3f}]; best family "
-                       f"{'/'.join(sorted(fams))}{' at every tolerance' if len(fams) == 1 else ''}"
-                       f"; smallest KS p = {p_min:.2f}; CPU "
-                       + ", ".join(f"{cpu[t]:.1f} s at {t:.0e}" for t in tols) + ".")
+        verdict.append(
+            f"γ = {g}: largest |Δν| = {dnu:.3f}; every ν "
+            f"{'inside' if inside else 'NOT inside'} the 95 % CI of the tightest "
+            f"tolerance [{lo:.3f}, {hi:.3f}]; best family "
+            f"{'/'.join(sorted(fams))}{' at every tolerance' if len(fams) == 1 else ''}"
+            f"; smallest KS p = {p_min:.2f}; CPU "
+            + ", ".join(f"{cpu[t]:.1f} s at {t:.0e}" for t in tols)
+            + "."
+        )
     return "\n".join(rows), " ".join(verdict)
 
 
-def sampling_table(gamma: float, n: int, t_end: float, dts: tuple[float, ...],
-                   tol: float) -> str:
+def sampling_table(gamma: float, n: int, t_end: float, dts: tuple[float, ...], tol: float) -> str:
     """Step-length statistics vs the sampling interval of the turning points."""
-    rows = ["| dt_sample | best fit (weight) | family weights; steps | wall s |",
-            "|---|---|---|---|"]
+    rows = [
+        "| dt_sample | best fit (weight) | family weights; steps | wall s |",
+        "|---|---|---|---|",
+    ]
     for dt in dts:
-        ens, wall, _, _ = _timed(simulate, gamma, n, t_end, tol=tol, dt_sample=dt, dt_msd=None,
-                                 factors=(FACTOR,))
+        ens, wall, _, _ = _timed(
+            simulate, gamma, n, t_end, tol=tol, dt_sample=dt, dt_msd=None, factors=(FACTOR,)
+        )
         best, fw = _fit_cells(ens)
         rows.append(f"| {dt:g} | {best} | {fw} | {wall:.1f} |")
         print(rows[-1], flush=True)
     return "\n".join(rows)
 
 
-def point_cost(gamma: float, n: int, t_end: float, tol: float) -> tuple[Ensemble, float, float,
-                                                                        float]:
+def point_cost(
+    gamma: float, n: int, t_end: float, tol: float
+) -> tuple[Ensemble, float, float, float]:
     """Wall and CPU of one Fig. 2b point (run + MSD + bootstrap), dt_sample = 1."""
     simulate(gamma, 8, 20.0, tol=tol, dt_msd=None)  # compile / load the JIT cache
     return _timed(simulate, gamma, n, t_end, tol=tol, dt_sample=1.0, dt_msd=1.0)
-
-
-def _cpu() -> str:
-    try:
-        with open("/proc/cpuinfo") as fh:
-            return next(ln.split(":", 1)[1].strip() for ln in fh if ln.startswith("model name"))
-    except (OSError, StopIteration):
-        return platform.processor() or platform.machine()
 
 
 def _fit_datasets(quick: bool) -> list[tuple[str, np.ndarray, float]]:
     """(label, step lengths, l_min): synthetic samples and turning-point steps of rigid
     filaments (24 tracks x T = 2000, the quick report's Fig. 2a sizes)."""
     rng = np.random.default_rng(0)
-    out = [(f"WRW J=3 synthetic, n = {n}",
-            sample_step_lengths("wrw_J3", n, l_min=1.0, q=2.0, b=0.3, rng=rng), 1.0)
-           for n in ((300, 3000) if quick else (300, 3000, 30000))]
-    out.append(("power law synthetic, n = 3000",
-                sample_step_lengths("power_law", 3000, l_min=1.0, beta=1.2, rng=rng), 1.0))
-    for g in ((1.0,) if quick else (0.7, 1.0, 1.4)):
+    out = [
+        (
+            f"WRW J=3 synthetic, n = {n}",
+            sample_step_lengths("wrw_J3", n, l_min=1.0, q=2.0, b=0.3, rng=rng),
+            1.0,
+        )
+        for n in ((300, 3000) if quick else (300, 3000, 30000))
+    ]
+    out.append(
+        (
+            "power law synthetic, n = 3000",
+            sample_step_lengths("power_law", 3000, l_min=1.0, beta=1.2, rng=rng),
+            1.0,
+        )
+    )
+    for g in (1.0,) if quick else (0.7, 1.0, 1.4):
         ens = simulate(g, 24, 2000.0, dt_sample=0.2, dt_msd=None, factors=(1.1, 1.5))
-        out += [(f"γ = {g}, l_min = {f} W (24 × 2000)", pooled_steps(ens, f), f / g)
-                for f in (1.1, 1.5)]
+        out += [
+            (f"γ = {g}, l_min = {f} W (24 × 2000)", pooled_steps(ens, f), f / g) for f in (1.1, 1.5)
+        ]
     return out
 
 
@@ -152,9 +171,11 @@ def fits_table(quick: bool, repeats: int = 5) -> str:
     """Markdown: fit_step_lengths old grid vs new grid (interleaved), and with gof=True."""
     new_grid, old_grid = WRW._grid_start, WRW._grid_start_reference
     load0 = _load()
-    rows = ["| data | n fitted | before (loop grid) s | after (grid kernel) s | ratio | "
-            "max Δ ln L | max Δ weight | best | gof=True, 1000 refits, s | p of best |",
-            "|---|---|---|---|---|---|---|---|---|---|"]
+    rows = [
+        "| data | n fitted | before (loop grid) s | after (grid kernel) s | ratio | "
+        "max Δ ln L | max Δ weight | best | gof=True, 1000 refits, s | p of best |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for label, l, lm in _fit_datasets(quick):
         times: dict[str, list[float]] = {"old": [], "new": []}
         fits = {}
@@ -171,15 +192,20 @@ def fits_table(quick: bool, repeats: int = 5) -> str:
         t0 = time.perf_counter()
         g = fit_step_lengths(l, lm, gof=True, n_boot=1000)
         tg = time.perf_counter() - t0
-        best = fits["new"].best_candidate + ("" if best_same(fits) else
-                                             f" (before: {fits['old'].best_candidate})")
-        rows.append(f"| {label} | {g.n} | {to:.3f} | {tn:.3f} | {to / tn:.1f}× | {dll:.1e} | "
-                    f"{dw:.1e} | {best} | {tg:.1f} | {g.p_value[g.best_candidate]:.3f} |")
+        best = fits["new"].best_candidate + (
+            "" if best_same(fits) else f" (before: {fits['old'].best_candidate})"
+        )
+        rows.append(
+            f"| {label} | {g.n} | {to:.3f} | {tn:.3f} | {to / tn:.1f}× | {dll:.1e} | "
+            f"{dw:.1e} | {best} | {tg:.1f} | {g.p_value[g.best_candidate]:.3f} |"
+        )
         print(rows[-1], flush=True)
-    head = (f"*{time.strftime('%Y-%m-%d %H:%M')} · {_cpu()}, {os.cpu_count()} cores · load "
-            f"average {load0:.1f} at the start, {_load():.1f} at the end (shared machine); "
-            f"medians of {repeats} alternating repeats per side in one process.* Rerun: "
-            f"`python -m benchmarks.transport --fits`.")
+    head = (
+        f"*{time.strftime('%Y-%m-%d %H:%M')} · {cpu_model()}, {os.cpu_count()} cores · load "
+        f"average {load0:.1f} at the start, {_load():.1f} at the end (shared machine); "
+        f"medians of {repeats} alternating repeats per side in one process.* Rerun: "
+        f"`python -m benchmarks.transport --fits`."
+    )
     return head + "\n\n" + "\n".join(rows)
 
 
@@ -190,8 +216,9 @@ def best_same(fits: dict[str, Any]) -> bool:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="small sizes (a smoke test)")
-    ap.add_argument("--fits", action="store_true",
-                    help="only the step-length fit timings (docs/transport.md)")
+    ap.add_argument(
+        "--fits", action="store_true", help="only the step-length fit timings (docs/transport.md)"
+    )
     a = ap.parse_args()
     if a.fits:
         md = "### Cost of the step-length fits (benchmarks/transport.py --fits)\n\n"
@@ -207,21 +234,25 @@ def main() -> None:
     print(f"load average {load0:.1f} at start", flush=True)
     ens, wall, cpu, load = point_cost(1.0, n_pt, t_pt, 1e-8)
     frac = n_pt * t_pt / (400 * 2e4)
-    cost = (f"One Fig. 2b point: γ = 1.0, {n_pt} tracks × T = {t_pt:g}, dt_sample 1, tol 1e-8, "
-            f"closed-form field, SIMD batches of 4 on 2 threads, including the MSD (FFT) and "
-            f"1000 bootstrap resamples: **wall {wall:.0f} s, CPU {cpu:.0f} s** (load average "
-            f"{load:.1f} on 2 cores at the end); on two otherwise idle cores about CPU/2 = "
-            f"{cpu / 2:.0f} s. ν = {ens.nu.nu:.3f} [{ens.nu.ci[0]:.3f}, {ens.nu.ci[1]:.3f}].")
+    cost = (
+        f"One Fig. 2b point: γ = 1.0, {n_pt} tracks × T = {t_pt:g}, dt_sample 1, tol 1e-8, "
+        f"closed-form field, SIMD batches of 4 on 2 threads, including the MSD (FFT) and "
+        f"1000 bootstrap resamples: **wall {wall:.0f} s, CPU {cpu:.0f} s** (load average "
+        f"{load:.1f} on 2 cores at the end); on two otherwise idle cores about CPU/2 = "
+        f"{cpu / 2:.0f} s. ν = {ens.nu.nu:.3f} [{ens.nu.ci[0]:.3f}, {ens.nu.ci[1]:.3f}]."
+    )
     if frac < 1:
-        cost += (f" This is {frac:.1%} of the paper's point; extrapolated linearly in "
-                 f"tracks × T: wall {wall / frac / 60:.1f} min as measured, "
-                 f"{cpu / 2 / frac / 60:.1f} min idle.")
+        cost += (
+            f" This is {frac:.1%} of the paper's point; extrapolated linearly in "
+            f"tracks × T: wall {wall / frac / 60:.1f} min as measured, "
+            f"{cpu / 2 / frac / 60:.1f} min idle."
+        )
     print(cost, flush=True)
     tol_md, verdict = tolerance_table((1.0, 1.4), n_tol, t_tol, tols)
     samp_md = sampling_table(1.0, n_tol, t_tol / 2, (0.1, 0.2, 0.5, 1.0), 1e-8)
     md = f"""## Transport statistics (benchmarks/transport.py)
 
-*{time.strftime('%Y-%m-%d %H:%M')} · {platform.processor() or platform.machine()}, \
+*{time.strftime("%Y-%m-%d %H:%M")} · {platform.processor() or platform.machine()}, \
 {os.cpu_count()} cores · load average {load0:.1f} at the start, {_load():.1f} at the end (the \
 machine is shared).* Rerun: `/work/venv/bin/python -m benchmarks.transport` \
 (`--quick` for a smoke test).

@@ -15,8 +15,16 @@ from typing import Any
 import numpy as np
 
 __all__ = [
-    "real", "integer", "boolean", "choice", "finite_float", "positive_float", "finite_array",
-    "positive_int", "state_array", "describe",
+    "real",
+    "integer",
+    "boolean",
+    "choice",
+    "finite_float",
+    "positive_float",
+    "finite_array",
+    "positive_int",
+    "state_array",
+    "describe",
 ]
 
 
@@ -26,8 +34,11 @@ def describe(value: Any) -> str:
     if len(text) > 60:
         text = text[:57] + "..."
     kind = type(value).__name__
-    return text if isinstance(value, int | float) and not isinstance(value, bool) else \
-        f"{text} ({kind})"
+    return (
+        text
+        if isinstance(value, int | float) and not isinstance(value, bool)
+        else f"{text} ({kind})"
+    )
 
 
 def _num(v: float | None, inf: str) -> str:
@@ -43,12 +54,20 @@ def _interval(lo: float | None, hi: float | None, lo_open: bool, hi_open: bool) 
 
 
 def _is_real(value: Any) -> bool:
-    return (isinstance(value, int | float | np.integer | np.floating)
-            and not isinstance(value, bool | np.bool_))
+    return isinstance(value, int | float | np.integer | np.floating) and not isinstance(
+        value, bool | np.bool_
+    )
 
 
-def real(name: str, value: Any, lo: float | None = None, hi: float | None = None, *,
-         lo_open: bool = False, hi_open: bool = False) -> float:
+def real(
+    name: str,
+    value: Any,
+    lo: float | None = None,
+    hi: float | None = None,
+    *,
+    lo_open: bool = False,
+    hi_open: bool = False,
+) -> float:
     """``value`` as a finite float in the interval given, else ``ValueError`` naming ``name``.
 
     Python and numpy integers and floats are accepted; bools, strings and containers are not.
@@ -63,8 +82,11 @@ def real(name: str, value: Any, lo: float | None = None, hi: float | None = None
         v = float(value)
     except OverflowError:
         v = math.inf
-    if not math.isfinite(v) or (lo is not None and (v < lo or (lo_open and v == lo))) or \
-            (hi is not None and (v > hi or (hi_open and v == hi))):
+    if (
+        not math.isfinite(v)
+        or (lo is not None and (v < lo or (lo_open and v == lo)))
+        or (hi is not None and (v > hi or (hi_open and v == hi)))
+    ):
         raise ValueError(f"{name} must be a real number in {where}, got {describe(value)}")
     return v
 
@@ -117,8 +139,7 @@ def positive_int(name: str, value: Any, minimum: int = 1) -> int:
     try:
         return integer(name, value, minimum)
     except ValueError:
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {describe(value)}"
-                         ) from None
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {describe(value)}") from None
 
 
 def _real_leaves(value: Any) -> bool:
@@ -142,8 +163,9 @@ def finite_array(name: str, value: Any, ndim: int | tuple[int, ...] = 1) -> np.n
         raise ValueError(f"{name} must have ndim in {dims}, got an array of shape {a.shape}")
     if not np.all(np.isfinite(a)):
         bad = int(np.size(a) - np.count_nonzero(np.isfinite(a)))
-        raise ValueError(f"{name} must contain only finite values, got {bad} non-finite "
-                         f"value(s) (NaN or inf)")
+        raise ValueError(
+            f"{name} must contain only finite values, got {bad} non-finite value(s) (NaN or inf)"
+        )
     return a
 
 
@@ -153,8 +175,10 @@ def state_array(name: str, value: Any, bound: float | None = None) -> np.ndarray
     With ``bound``, every coordinate must satisfy ``|value| <= bound``.
     """
     if not _real_leaves(value):
-        raise ValueError(f"{name} must be (x, y, theta) or an (N, 3) array of real numbers, got "
-                         f"{describe(value)}")
+        raise ValueError(
+            f"{name} must be (x, y, theta) or an (N, 3) array of real numbers, got "
+            f"{describe(value)}"
+        )
     try:
         z = np.asarray(value, dtype=float)
     except (TypeError, ValueError, OverflowError):
@@ -162,11 +186,15 @@ def state_array(name: str, value: Any, bound: float | None = None) -> np.ndarray
     if z.ndim == 1:
         z = z[None]
     if z.ndim != 2 or z.shape[1] != 3 or z.shape[0] == 0:
-        raise ValueError(f"{name} must be (x, y, theta), an (N, 3) array or RandomIC; got "
-                         f"shape {np.shape(value)}")
+        raise ValueError(
+            f"{name} must be (x, y, theta), an (N, 3) array or RandomIC; got "
+            f"shape {np.shape(value)}"
+        )
     if not np.all(np.isfinite(z)):
         raise ValueError(f"{name} must be finite (no NaN or inf in the initial states)")
     if bound is not None and np.any(np.abs(z) > bound):
-        raise ValueError(f"{name}: every x, y, theta must lie in [-{bound:g}, {bound:g}], got "
-                         f"{float(np.max(np.abs(z))):g}")
+        raise ValueError(
+            f"{name}: every x, y, theta must lie in [-{bound:g}, {bound:g}], got "
+            f"{float(np.max(np.abs(z))):g}"
+        )
     return z

@@ -64,8 +64,10 @@ class Rules:
 
     def __post_init__(self) -> None:
         if not 0 < self.brownian_max < self.ballistic_min:
-            raise ValueError("rules need 0 < brownian_max < ballistic_min; got "
-                             f"{self.brownian_max!r}, {self.ballistic_min!r}")
+            raise ValueError(
+                "rules need 0 < brownian_max < ballistic_min; got "
+                f"{self.brownian_max!r}, {self.ballistic_min!r}"
+            )
         if not self.trap_radius > 0:
             raise ValueError(f"rules.trap_radius must be > 0, got {self.trap_radius!r}")
         if not 0 < self.trap_fraction <= 1:
@@ -94,8 +96,9 @@ def _vortex_side(tracks: Any, W: float | None, gamma: float | None) -> float:
     raise ValueError("the vortex side is unknown: pass W= (same units as the tracks) or gamma=")
 
 
-def _block_ci(t: np.ndarray, x: np.ndarray, y: np.ndarray, window: tuple[float, float],
-              n_blocks: int) -> tuple[float, float]:
+def _block_ci(
+    t: np.ndarray, x: np.ndarray, y: np.ndarray, window: tuple[float, float], n_blocks: int
+) -> tuple[float, float]:
     """95 % interval of nu from ``n_blocks`` consecutive time blocks (Student t on their mean)."""
     nus = []
     for idx in np.array_split(np.arange(t.size), n_blocks):
@@ -107,9 +110,17 @@ def _block_ci(t: np.ndarray, x: np.ndarray, y: np.ndarray, window: tuple[float, 
     return (m - half, m + half)
 
 
-def classify(result_or_tracks: Any, *, W: float | None = None, gamma: float | None = None,
-             rules: Rules | None = None, window: tuple[float, float] | None = None,
-             n_blocks: int = 4, dt: float | None = None, t: Any = None) -> xr.Dataset:
+def classify(
+    result_or_tracks: Any,
+    *,
+    W: float | None = None,
+    gamma: float | None = None,
+    rules: Rules | None = None,
+    window: tuple[float, float] | None = None,
+    n_blocks: int = 4,
+    dt: float | None = None,
+    t: Any = None,
+) -> xr.Dataset:
     """Classify each track as trapped, Brownian, Lévy walk or ballistic.
 
     Parameters
@@ -156,8 +167,9 @@ def classify(result_or_tracks: Any, *, W: float | None = None, gamma: float | No
     step = tr.uniform_dt()
     win = window if window is not None else default_window(float(tr.spans.min()), step)
     n = len(tr)
-    out = {k: np.full(n, np.nan) for k in ("nu", "nu_low", "nu_high", "excursion",
-                                           "vortex_fraction")}
+    out = {
+        k: np.full(n, np.nan) for k in ("nu", "nu_low", "nu_high", "excursion", "vortex_fraction")
+    }
     state, rule = np.empty(n, dtype=object), np.empty(n, dtype=object)
     for i, (ti, xi, yi) in enumerate(zip(tr.t, tr.x, tr.y, strict=True)):
         late = ti >= ti[0] + rules.trap_after * (ti[-1] - ti[0])
@@ -168,9 +180,11 @@ def classify(result_or_tracks: Any, *, W: float | None = None, gamma: float | No
         out["excursion"][i], out["vortex_fraction"][i] = exc, frac
         if exc <= rules.trap_radius or frac >= rules.trap_fraction:
             state[i] = "trapped"
-            rule[i] = (f"excursion {exc:.2f} W <= {rules.trap_radius:g} W"
-                       if exc <= rules.trap_radius else
-                       f"{frac:.0%} of the time in one vortex >= {rules.trap_fraction:.0%}")
+            rule[i] = (
+                f"excursion {exc:.2f} W <= {rules.trap_radius:g} W"
+                if exc <= rules.trap_radius
+                else f"{frac:.0%} of the time in one vortex >= {rules.trap_fraction:.0%}"
+            )
             continue
         nu = msd_exponent((xi, yi), window=win, t=ti).nu
         out["nu"][i] = nu
@@ -183,13 +197,23 @@ def classify(result_or_tracks: Any, *, W: float | None = None, gamma: float | No
             state[i] = "levy"
             rule[i] = f"{rules.brownian_max:g} < nu {nu:.2f} < {rules.ballistic_min:g}"
     units = {"nu": "1", "nu_low": "1", "nu_high": "1", "excursion": "W", "vortex_fraction": "1"}
-    names = {"nu": "MSD exponent", "nu_low": "lower end of the 95% interval of nu",
-             "nu_high": "upper end of the 95% interval of nu",
-             "excursion": "largest distance from the mean position",
-             "vortex_fraction": "fraction of time in the most visited vortex"}
+    names = {
+        "nu": "MSD exponent",
+        "nu_low": "lower end of the 95% interval of nu",
+        "nu_high": "upper end of the 95% interval of nu",
+        "excursion": "largest distance from the mean position",
+        "vortex_fraction": "fraction of time in the most visited vortex",
+    }
     data = {k: ("member", v, {"units": units[k], "long_name": names[k]}) for k, v in out.items()}
     data["state"] = ("member", state.astype(str), {"long_name": "transport state"})
     data["rule"] = ("member", rule.astype(str), {"long_name": "rule that decided the state"})
-    return xr.Dataset(data, coords={"member": ("member", tr.member)},
-                      attrs={"rules": json.dumps(asdict(rules)), "W": w,
-                             "window": np.asarray(win, dtype=float), "n_blocks": n_blocks})
+    return xr.Dataset(
+        data,
+        coords={"member": ("member", tr.member)},
+        attrs={
+            "rules": json.dumps(asdict(rules)),
+            "W": w,
+            "window": np.asarray(win, dtype=float),
+            "n_blocks": n_blocks,
+        },
+    )

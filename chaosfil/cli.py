@@ -34,34 +34,60 @@ def _say(text: str) -> None:
 
 def _parser() -> argparse.ArgumentParser:
     common = argparse.ArgumentParser(add_help=False)
-    common.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
-                        help="show the full traceback of an unexpected error")
+    common.add_argument(
+        "--debug",
+        action="store_true",
+        default=argparse.SUPPRESS,
+        help="show the full traceback of an unexpected error",
+    )
     p = _Parser(
-        prog="chaosfil", parents=[common],
+        prog="chaosfil",
+        parents=[common],
         description="Chaos and transport of filaments in cellular vortical flows "
-                    "(Hu, Chu, Shelley & Zhang). Units: L, U0, L/U0.",
+        "(Hu, Chu, Shelley & Zhang). Units: L, U0, L/U0.",
     )
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    r = sub.add_parser("run", parents=[common],
-                       help="run a scene file (or the scene of a result file) to NetCDF")
-    r.add_argument("scene", type=Path,
-                   help="scene TOML file (see docs/scenes.md), or a chaosfil result .nc whose "
-                        "scene is run again")
+    r = sub.add_parser(
+        "run", parents=[common], help="run a scene file (or the scene of a result file) to NetCDF"
+    )
+    r.add_argument(
+        "scene",
+        type=Path,
+        help="scene TOML file (see docs/scenes.md), or a chaosfil result .nc whose "
+        "scene is run again",
+    )
     r.add_argument("-o", "--output", type=Path, help="output .nc file (required unless --dry-run)")
-    r.add_argument("--dry-run", action="store_true",
-                   help="check the scene and print what it builds, its members and memory "
-                        "estimate, without running it")
+    r.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="check the scene and print what it builds, its members and memory "
+        "estimate, without running it",
+    )
     r.add_argument("--no-progress", action="store_true", help="hide the progress bar")
-    q = sub.add_parser("reproduce", parents=[common],
-                       help="reproduce the paper's figures and a report page")
+    q = sub.add_parser(
+        "reproduce", parents=[common], help="reproduce the paper's figures and a report page"
+    )
     mode = q.add_mutually_exclusive_group()
-    mode.add_argument("--quick", action="store_true", default=True,
-                      help="reduced sizes (default; minutes on a laptop)")
+    mode.add_argument(
+        "--quick",
+        action="store_true",
+        default=True,
+        help="reduced sizes (default; minutes on a laptop)",
+    )
     mode.add_argument("--full", action="store_true", help="the paper's sizes (hours)")
-    q.add_argument("-o", "--output", type=Path, default=Path("reproduce-out"),
-                   help="output folder (default: ./reproduce-out)")
-    q.add_argument("--only", nargs="*", default=None,
-                   help="names of reproduction modules to run (default: all)")
+    q.add_argument(
+        "-o",
+        "--output",
+        type=Path,
+        default=Path("reproduce-out"),
+        help="output folder (default: ./reproduce-out)",
+    )
+    q.add_argument(
+        "--only",
+        nargs="*",
+        default=None,
+        help="names of reproduction modules to run (default: all)",
+    )
     return p
 
 
@@ -86,8 +112,10 @@ def load_scene(path: Path) -> object:
 def _check_output_file(path: Path) -> None:
     """Refuse an output path that cannot be written, before any work is done."""
     if path.is_dir():
-        raise ValueError(f"output {str(path)!r} is a directory; give a file name such as "
-                         f"{str(path / 'run.nc')!r}")
+        raise ValueError(
+            f"output {str(path)!r} is a directory; give a file name such as "
+            f"{str(path / 'run.nc')!r}"
+        )
     parent = path.parent
     if not parent.is_dir():
         raise ValueError(f"output folder {str(parent)!r} does not exist")
@@ -118,8 +146,9 @@ def _run(args: argparse.Namespace) -> int:
         raise ValueError(f"cannot write {str(args.output)!r}: {e.strerror or e}") from None
     finally:
         tmp.unlink(missing_ok=True)
-    print(f"wrote {args.output} ({scene.n_members} members, observables: "
-          f"{', '.join(scene.observe)})")
+    print(
+        f"wrote {args.output} ({scene.n_members} members, observables: {', '.join(scene.observe)})"
+    )
     return 0
 
 
@@ -136,8 +165,9 @@ def _reproduce(args: argparse.Namespace) -> int:
     try:
         args.output.mkdir(parents=True, exist_ok=True)
     except OSError as e:
-        raise ValueError(f"cannot create output folder {str(args.output)!r}: "
-                         f"{e.strerror or e}") from None
+        raise ValueError(
+            f"cannot create output folder {str(args.output)!r}: {e.strerror or e}"
+        ) from None
     if not os.access(args.output, os.W_OK | os.X_OK):
         raise ValueError(f"output folder {str(args.output)!r} is not writable")
     page = run_all(args.output, quick=not args.full, only=args.only)

@@ -60,8 +60,9 @@ def _pool(workers: int) -> ThreadPoolExecutor:
     """A persistent pool of ``workers`` threads (their integrator copies survive calls)."""
     with _POOLS_LOCK:
         if workers not in _POOLS:
-            _POOLS[workers] = ThreadPoolExecutor(max_workers=workers,
-                                                 thread_name_prefix="chaosfil-engine")
+            _POOLS[workers] = ThreadPoolExecutor(
+                max_workers=workers, thread_name_prefix="chaosfil-engine"
+            )
         return _POOLS[workers]
 
 
@@ -115,9 +116,17 @@ class Lanes:
         The common time all healthy lanes have reached.
     """
 
-    def __init__(self, ta: Any, members: np.ndarray, n: int, z0: np.ndarray,
-                 pars: np.ndarray, angle: int | None, t0: float = 0.0,
-                 reducer: Any = None) -> None:
+    def __init__(
+        self,
+        ta: Any,
+        members: np.ndarray,
+        n: int,
+        z0: np.ndarray,
+        pars: np.ndarray,
+        angle: int | None,
+        t0: float = 0.0,
+        reducer: Any = None,
+    ) -> None:
         self.ta, self.members, self.n = ta, members, n
         self.scalar = not hasattr(ta, "batch_size")
         self.batch = 1 if self.scalar else int(ta.batch_size)
@@ -187,8 +196,11 @@ class Lanes:
     def grid(self, times: np.ndarray) -> np.ndarray:
         """Propagate over ``times`` (``times[0]`` is the current time; ``(T,)``, or already
         ``(T, B)``); states at them, ``(T, nvars, B)``."""
-        g = times if (self.scalar or np.ndim(times) == 2) else np.repeat(
-            np.asarray(times)[:, None], self.batch, axis=1)
+        g = (
+            times
+            if (self.scalar or np.ndim(times) == 2)
+            else np.repeat(np.asarray(times)[:, None], self.batch, axis=1)
+        )
         res = self.ta.propagate_grid(g, callback=self._cb)
         vals = res[-1]
         self._check(res, float(np.ravel(times)[-1]))
@@ -213,8 +225,11 @@ class Lanes:
         self.lane_steps = np.array([s for _, _, s in lanes])
         self.steps += int(self.lane_steps.max())
         finite = np.isfinite(self.state).all(axis=0)
-        bad = [i for i, (o, t, _) in enumerate(lanes)
-               if self.status[i] is None and not lane_ok(o, t, target, bool(finite[i]))]
+        bad = [
+            i
+            for i, (o, t, _) in enumerate(lanes)
+            if self.status[i] is None and not lane_ok(o, t, target, bool(finite[i]))
+        ]
         self.t = target
         self._healthy = not bad and all(s is None for s in self.status)
         for i in bad:
@@ -239,7 +254,7 @@ class Lanes:
 
     def member_status(self) -> list[str]:
         """Status words of the real lanes."""
-        return [SUCCESS if s is None else s for s in self.status[:self.n]]
+        return [SUCCESS if s is None else s for s in self.status[: self.n]]
 
 
 class Driver(Protocol):
@@ -255,23 +270,24 @@ class OdeModel:
 
     _CACHE: dict[tuple[Any, ...], OdeModel] = {}
 
-    def __init__(self, variables: list[Any], exprs: list[Any], n_pars: int,
-                 key: tuple[Any, ...]) -> None:
+    def __init__(
+        self, variables: list[Any], exprs: list[Any], n_pars: int, key: tuple[Any, ...]
+    ) -> None:
         self.variables, self.exprs, self.n_pars, self.key = variables, exprs, n_pars, key
         self._forms: dict[tuple[Any, ...], Any] = {}
         self._lock = threading.Lock()
 
     @classmethod
     def of(cls, variables: list[Any], exprs: list[Any], n_pars: int, tol: float) -> OdeModel:
-        key = (tuple(str(v) for v in variables), tuple(str(e) for e in exprs), n_pars,
-               float(tol))
+        key = (tuple(str(v) for v in variables), tuple(str(e) for e in exprs), n_pars, float(tol))
         if key not in cls._CACHE:
             cls._CACHE[key] = cls(variables, exprs, n_pars, key)
             cls._CACHE[key].tol = float(tol)
         return cls._CACHE[key]
 
-    def variational(self, k: int, div: bool = False, batch: int | None = None,
-                    compact_mode: bool = True) -> Any:
+    def variational(
+        self, k: int, div: bool = False, batch: int | None = None, compact_mode: bool = True
+    ) -> Any:
         import heyoka as hy
 
         from chaosfil.rigid_model import variational_system
@@ -282,26 +298,39 @@ class OdeModel:
                 vsys = variational_system(self.variables, self.exprs, k=k, div=div)
                 nv = len(vsys)
                 if batch is None:
-                    ta = hy.taylor_adaptive(vsys, np.zeros(nv), tol=self.tol,
-                                            pars=np.ones(self.n_pars), compact_mode=compact_mode)
+                    ta = hy.taylor_adaptive(
+                        vsys,
+                        np.zeros(nv),
+                        tol=self.tol,
+                        pars=np.ones(self.n_pars),
+                        compact_mode=compact_mode,
+                    )
                 else:
-                    ta = hy.taylor_adaptive_batch(vsys, np.zeros((nv, batch)), tol=self.tol,
-                                                  pars=np.ones((self.n_pars, batch)),
-                                                  compact_mode=compact_mode)
+                    ta = hy.taylor_adaptive_batch(
+                        vsys,
+                        np.zeros((nv, batch)),
+                        tol=self.tol,
+                        pars=np.ones((self.n_pars, batch)),
+                        compact_mode=compact_mode,
+                    )
                 self._forms[key] = ta
             return self._forms[key]
 
-
-    def normalised_tangent(self, div: bool = False, batch: int | None = None,
-                           compact_mode: bool = False) -> Any:
+    def normalised_tangent(
+        self, div: bool = False, batch: int | None = None, compact_mode: bool = False
+    ) -> Any:
         from chaosfil.rigid_model import _compile, normalised_tangent_system
 
         key = ("normalised", div, batch, compact_mode)
         with self._lock:
             if key not in self._forms:
                 self._forms[key] = _compile(
-                    normalised_tangent_system(self.variables, self.exprs, div=div), self.tol,
-                    self.n_pars, batch, compact_mode)
+                    normalised_tangent_system(self.variables, self.exprs, div=div),
+                    self.tol,
+                    self.n_pars,
+                    batch,
+                    compact_mode,
+                )
             return self._forms[key]
 
 
@@ -333,8 +362,15 @@ class Engine:
         Index of the angle variable kept in ``[0, 2 pi)`` (``None``: none).
     """
 
-    def __init__(self, model: Any, pars: Any, workers: int = 2, batch: int | None = None,
-                 scalar: bool = False, angle: int | None = 2) -> None:
+    def __init__(
+        self,
+        model: Any,
+        pars: Any,
+        workers: int = 2,
+        batch: int | None = None,
+        scalar: bool = False,
+        angle: int | None = 2,
+    ) -> None:
         self.model = model
         self.pars = np.asarray(pars, dtype=float)
         self.workers = max(1, int(workers))
@@ -342,8 +378,15 @@ class Engine:
         self.batch = 1 if scalar else (default_batch() if batch is None else int(batch))
         self.angle = angle
 
-    def run(self, z0: np.ndarray, driver: Any, progress: bool = False, label: str = "",
-            per_task: int | None = None, t0: float = 0.0) -> tuple[np.ndarray, int]:
+    def run(
+        self,
+        z0: np.ndarray,
+        driver: Any,
+        progress: bool = False,
+        label: str = "",
+        per_task: int | None = None,
+        t0: float = 0.0,
+    ) -> tuple[np.ndarray, int]:
         """Run ``driver`` over members ``z0 (N, d)``; returns ``(status (N,), steps)``."""
         from chaosfil._progress import progress_bar
 
@@ -362,7 +405,7 @@ class Engine:
         starts = list(range(0, nmem, b))
         if per_task is None:
             per_task = max(1, min(16, len(starts) // (4 * self.workers)))
-        tasks = [starts[i:i + per_task] for i in range(0, len(starts), per_task)]
+        tasks = [starts[i : i + per_task] for i in range(0, len(starts), per_task)]
         status = np.empty(nmem, dtype=object)
 
         def job(task: list[int]) -> int:
@@ -371,15 +414,14 @@ class Engine:
             steps = 0
             for s in task:
                 idx = np.minimum(np.arange(s, s + b), nmem - 1)
-                lanes = Lanes(ta, idx, min(b, nmem - s), z0[idx], pars[idx], self.angle, t0,
-                              red)
+                lanes = Lanes(ta, idx, min(b, nmem - s), z0[idx], pars[idx], self.angle, t0, red)
                 if hasattr(driver, "begin"):
                     driver.begin(lanes)
                 lanes.remember()
                 driver.advance(lanes)
                 if hasattr(driver, "finish"):
                     driver.finish(lanes)
-                status[s:s + lanes.n] = lanes.member_status()
+                status[s : s + lanes.n] = lanes.member_status()
                 steps += lanes.steps
             return steps
 
@@ -396,8 +438,9 @@ class Engine:
 
 
 # ------------------------------------------------------------------------ standard drivers
-def sample_grid_driver(times: np.ndarray, theta_rate: float, on_samples: Callable[..., None],
-                       fp_type: Any = float) -> Any:
+def sample_grid_driver(
+    times: np.ndarray, theta_rate: float, on_samples: Callable[..., None], fp_type: Any = float
+) -> Any:
     """A driver that samples every lane at ``times`` with theta unwrapped.
 
     Internally the grid is refined so that theta moves by less than ``pi/2`` between points
@@ -409,8 +452,9 @@ def sample_grid_driver(times: np.ndarray, theta_rate: float, on_samples: Callabl
 
 
 class _SampleDriver:
-    def __init__(self, times: np.ndarray, rate: float, on_samples: Callable[..., None],
-                 fp_type: Any) -> None:
+    def __init__(
+        self, times: np.ndarray, rate: float, on_samples: Callable[..., None], fp_type: Any
+    ) -> None:
         self.times = np.asarray(times, dtype=fp_type)
         self.fp_type = fp_type
         dt_out = float(np.max(np.diff(times))) if times.size > 1 else 1.0
@@ -430,8 +474,15 @@ class _SampleDriver:
         from chaosfil import rigid
 
         # plain integrators go through rigid.INTEGRATORS (see its docstring)
-        return rigid.INTEGRATORS._template(model.flow, model.method, model.n_nodes, model.tol,
-                                           batch, self.fp_type, self.fp_type is not float)[1]
+        return rigid.INTEGRATORS._template(
+            model.flow,
+            model.method,
+            model.n_nodes,
+            model.tol,
+            batch,
+            self.fp_type,
+            self.fp_type is not float,
+        )[1]
 
     def advance(self, lanes: Lanes) -> None:
         theta_prev = lanes.z0[:, 2].astype(self.fp_type)  # the unreduced start anchors theta
@@ -465,8 +516,13 @@ class SampledLanes:
     Everything else is the wrapped :class:`Lanes`.
     """
 
-    def __init__(self, lanes: Lanes, times: np.ndarray, spacing: float,
-                 store: Callable[[Lanes, int, np.ndarray], None]) -> None:
+    def __init__(
+        self,
+        lanes: Lanes,
+        times: np.ndarray,
+        spacing: float,
+        store: Callable[[Lanes, int, np.ndarray], None],
+    ) -> None:
         self._lanes, self._times, self._spacing, self._store = lanes, times, spacing, store
         self._last = lanes.z0[:, :2].T.astype(float).copy()  # unreduced start
         self._shift = np.zeros((2, lanes.batch))
@@ -490,7 +546,7 @@ class SampledLanes:
         self._shift += self._last - st[:2]  # what the driver moved since the last call
         nfine = max(1, math.ceil((t1 - t0) / self._spacing))
         j1 = int(np.searchsorted(self._times, t1, side="right"))
-        samples = self._times[self._next:j1]
+        samples = self._times[self._next : j1]
         pts = np.unique(np.concatenate([times, np.linspace(t0, t1, nfine + 1), samples]))
         vals = lanes.grid(pts)
         seq = np.concatenate([self._theta[None], vals[1:, 2, :]], axis=0)
@@ -523,7 +579,7 @@ class SamplingDriver:
         return self.inner.form(model, batch)
 
     def begin(self, lanes: Lanes) -> None:
-        self.states[lanes.members[:lanes.n], 0] = lanes.z0[:lanes.n]
+        self.states[lanes.members[: lanes.n], 0] = lanes.z0[: lanes.n]
         if hasattr(self.inner, "begin"):
             self.inner.begin(lanes)
 
@@ -531,7 +587,7 @@ class SamplingDriver:
         k = lanes.n
         blk = block[:, :, :k].copy()
         blk[:, :, ~lanes.alive[:k]] = np.nan
-        self.states[lanes.members[:k], j0:j0 + blk.shape[0]] = np.moveaxis(blk, 2, 0)
+        self.states[lanes.members[:k], j0 : j0 + blk.shape[0]] = np.moveaxis(blk, 2, 0)
 
     def advance(self, lanes: Lanes) -> None:
         proxy = SampledLanes(lanes, self.times, self.spacing, self._store)
@@ -542,4 +598,4 @@ class SamplingDriver:
     def finish(self, lanes: Lanes) -> None:
         if hasattr(self.inner, "finish"):
             self.inner.finish(lanes)
-        self.steps[lanes.members[:lanes.n]] = lanes.steps
+        self.steps[lanes.members[: lanes.n]] = lanes.steps

@@ -34,14 +34,30 @@ import sympy as sp
 from sympy.printing.str import StrPrinter
 
 __all__ = [
-    "FUNCTIONS", "CONSTANTS", "MAX_LENGTH", "MAX_DEPTH", "MAX_POWER", "MAX_BITS", "MAX_TERMS",
-    "parse_expression", "check_expression", "expression_text", "check_param_name",
+    "FUNCTIONS",
+    "CONSTANTS",
+    "MAX_LENGTH",
+    "MAX_DEPTH",
+    "MAX_POWER",
+    "MAX_BITS",
+    "MAX_TERMS",
+    "parse_expression",
+    "check_expression",
+    "expression_text",
+    "check_param_name",
 ]
 
 #: Functions a formula may call, each with one argument.
 FUNCTIONS: dict[str, Callable[[sp.Expr], sp.Expr]] = {
-    "sin": sp.sin, "cos": sp.cos, "tan": sp.tan, "exp": sp.exp, "log": sp.log,
-    "sqrt": sp.sqrt, "sinh": sp.sinh, "cosh": sp.cosh, "tanh": sp.tanh,
+    "sin": sp.sin,
+    "cos": sp.cos,
+    "tan": sp.tan,
+    "exp": sp.exp,
+    "log": sp.log,
+    "sqrt": sp.sqrt,
+    "sinh": sp.sinh,
+    "cosh": sp.cosh,
+    "tanh": sp.tanh,
 }
 #: Named constants.
 CONSTANTS: dict[str, sp.Expr] = {"pi": sp.pi, "E": sp.E}
@@ -79,11 +95,15 @@ def check_param_name(name: Any, field: str = "parameter") -> str:
     and none of ``x``, ``y``, a function or constant name, or a Python keyword.
     """
     if not isinstance(name, str) or not _NAME_RE.match(name):
-        raise ValueError(f"{field} name must be 1 to 32 ASCII letters, digits or '_' starting "
-                         f"with a letter, got {name!r}")
+        raise ValueError(
+            f"{field} name must be 1 to 32 ASCII letters, digits or '_' starting "
+            f"with a letter, got {name!r}"
+        )
     if name in _COORDS or name in FUNCTIONS or name in CONSTANTS or keyword.iskeyword(name):
-        raise ValueError(f"{field} name {name!r} is reserved (x, y, {', '.join(FUNCTIONS)}, "
-                         f"{', '.join(CONSTANTS)} and Python keywords)")
+        raise ValueError(
+            f"{field} name {name!r} is reserved (x, y, {', '.join(FUNCTIONS)}, "
+            f"{', '.join(CONSTANTS)} and Python keywords)"
+        )
     return name
 
 
@@ -112,14 +132,17 @@ class _Builder:
             value = self.build(node.operand, depth + 1)
             return -value if isinstance(node.op, ast.USub) else value
         if isinstance(node, ast.BinOp) and isinstance(node.op, ast.Pow):
-            return self.binop(node, self.build(node.left, depth + 1),
-                              self.build(node.right, depth + 1))
+            return self.binop(
+                node, self.build(node.left, depth + 1), self.build(node.right, depth + 1)
+            )
         if isinstance(node, ast.BinOp) and isinstance(node.op, _CHAIN_OPS):
             return self.chain(node, depth)
         if isinstance(node, ast.Call):
             return self.call(node, depth)
-        allowed = "numbers, x, y, declared parameters, pi, E, + - * / **, and calls of " + \
-            ", ".join(FUNCTIONS)
+        allowed = (
+            "numbers, x, y, declared parameters, pi, E, + - * / **, and calls of "
+            + ", ".join(FUNCTIONS)
+        )
         raise self.refuse(node, f"only {allowed} may appear")
 
     def chain(self, node: ast.BinOp, depth: int) -> sp.Expr:
@@ -153,8 +176,11 @@ class _Builder:
         if node.id in CONSTANTS:
             return CONSTANTS[node.id]
         declared = sorted(set(self.symbols) - set(_COORDS))
-        raise self.refuse(node, f"unknown name; use x, y, pi, E or a declared parameter "
-                                f"({', '.join(declared) or 'none declared'})")
+        raise self.refuse(
+            node,
+            f"unknown name; use x, y, pi, E or a declared parameter "
+            f"({', '.join(declared) or 'none declared'})",
+        )
 
     def binop(self, node: ast.BinOp, a: sp.Expr, b: sp.Expr) -> sp.Expr:
         if isinstance(node.op, ast.Add):
@@ -258,13 +284,16 @@ def check_expression(expr: Any, params: Iterable[str] = (), *, field: str = "exp
     assumptions; they are returned as the real symbols :func:`parse_expression` makes).
     """
     if not isinstance(expr, sp.Expr):
-        raise ValueError(f"{field} must be a formula (str or sympy expression), got "
-                         f"{type(expr).__name__}")
+        raise ValueError(
+            f"{field} must be a formula (str or sympy expression), got {type(expr).__name__}"
+        )
     symbols = _symbols(params, field)
     unknown = sorted({s.name for s in expr.free_symbols} - set(symbols))
     if unknown:
-        raise ValueError(f"{field} uses symbols {unknown} that are neither x, y nor a declared "
-                         f"parameter; declare them with their values")
+        raise ValueError(
+            f"{field} uses symbols {unknown} that are neither x, y nor a declared "
+            f"parameter; declare them with their values"
+        )
     expr = expr.xreplace({s: symbols[s.name] for s in expr.free_symbols})
     for node in sp.preorder_traversal(expr):
         if node.is_Symbol or node.is_Integer or node in (sp.pi, sp.E):
@@ -277,18 +306,27 @@ def check_expression(expr: Any, params: Iterable[str] = (), *, field: str = "exp
             if not math.isfinite(float(node)):
                 raise _refuse(field, str(node), "numbers must be finite")
             continue
-        if node.has(sp.I) or node in (sp.zoo, sp.oo, -sp.oo, sp.nan) or (
-                not node.free_symbols and node.is_extended_real is False):
+        if (
+            node.has(sp.I)
+            or node in (sp.zoo, sp.oo, -sp.oo, sp.nan)
+            or (not node.free_symbols and node.is_extended_real is False)
+        ):
             raise _refuse(field, str(node), "the formula must be real and finite")
         if isinstance(node, (sp.Add, sp.Mul, sp.Pow, *_FUNC_CLASSES)):
             continue
-        raise _refuse(field, str(node), f"{type(node).__name__} is outside the language "
-                                        f"(numbers, x, y, parameters, pi, E, + - * / **, "
-                                        f"{', '.join(FUNCTIONS)})")
+        raise _refuse(
+            field,
+            str(node),
+            f"{type(node).__name__} is outside the language "
+            f"(numbers, x, y, parameters, pi, E, + - * / **, "
+            f"{', '.join(FUNCTIONS)})",
+        )
     terms, inner = _term_count(expr)
     if max(terms, inner) > MAX_TERMS:
-        raise ValueError(f"{field} is too large: expanded, it has up to {max(terms, inner)} "
-                         f"terms (limit {MAX_TERMS})")
+        raise ValueError(
+            f"{field} is too large: expanded, it has up to {max(terms, inner)} "
+            f"terms (limit {MAX_TERMS})"
+        )
     return _canonical(expr, symbols, field)
 
 

@@ -38,15 +38,16 @@ __all__ = ["X", "Y", "StreamFunction", "CellularFlow"]
 X, Y = sp.symbols("x y", real=True)
 
 
-def _fourier_modes(expr: sp.Expr) -> list[tuple[complex, float, float]]:
+def fourier_modes(expr: sp.Expr) -> list[tuple[sp.Expr, sp.Expr, sp.Expr]]:
     """Write a trigonometric polynomial in x, y as ``sum_j c_j exp(i (a_j x + b_j y))``.
 
-    Returns the list of ``(c_j, a_j, b_j)``; raises ValueError where the expression is not a
-    finite sum of exponentials with arguments linear in ``x`` and ``y``.
+    Returns ``(c_j, a_j, b_j)`` with modes of equal wave vector merged; they stay symbolic in
+    the expression's parameters (numbers where it has none). Raises ValueError where the
+    expression is not a finite sum of exponentials with arguments linear in ``x`` and ``y``.
     """
-    expanded = sp.expand(sp.expand_trig(expr).rewrite(sp.exp), power_exp=True)
+    expanded = sp.expand(expr.rewrite(sp.exp), power_exp=True)
     expanded = sp.powsimp(sp.expand(expanded), combine="exp")
-    modes: list[tuple[complex, float, float]] = []
+    modes: dict[tuple[sp.Expr, sp.Expr], sp.Expr] = {}
     for term in sp.Add.make_args(expanded):
         coeff_parts, exponent = [], sp.Integer(0)
         for factor in sp.Mul.make_args(term):
@@ -59,12 +60,12 @@ def _fourier_modes(expr: sp.Expr) -> list[tuple[complex, float, float]]:
             raise ValueError("not a trigonometric polynomial in x, y")
         exponent = sp.expand(exponent / sp.I)
         a, b = exponent.coeff(X), exponent.coeff(Y)
-        rest = sp.simplify(exponent - a * X - b * Y)
-        if (a.free_symbols | b.free_symbols) & {X, Y}:
+        rest = sp.expand(exponent - a * X - b * Y)
+        if (a.free_symbols | b.free_symbols | rest.free_symbols) & {X, Y}:
             raise ValueError("exponent not linear in x, y")
-        c = complex(coeff * sp.exp(sp.I * rest))
-        modes.append((c, float(a), float(b)))
-    return modes
+        key = (sp.simplify(a), sp.simplify(b))
+        modes[key] = modes.get(key, sp.Integer(0)) + coeff * sp.exp(sp.I * rest)
+    return [(c, a, b) for (a, b), c in modes.items()]
 
 
 class StreamFunction:
@@ -111,22 +112,31 @@ class StreamFunction:
     ) -> None:
         names = [check_param_name(k, "flow parameter") for k in params]
         self.params: dict[str, float] = {
-            k: real(f"flow.{k}", v, *limits.PARAM) for k, v in zip(names, params.values(),
-                                                                strict=True)}
+            k: real(f"flow.{k}", v, *limits.PARAM)
+            for k, v in zip(names, params.values(), strict=True)
+        }
         self._symbols = {k: sp.Symbol(k, real=True) for k in self.params}
         if isinstance(expr, str):
             self.expr: sp.Expr = parse_expression(expr, names, field="flow.expr")
         else:
             self.expr = check_expression(expr, names, field="flow.expr")
-        if name is not None and not (isinstance(name, str) and name.isprintable()
-                                     and 0 < len(name) <= 64):
-            raise ValueError(f"flow.name must be printable text of 1 to 64 characters, got "
-                             f"{describe(name)}")
+        if name is not None and not (
+            isinstance(name, str) and name.isprintable() and 0 < len(name) <= 64
+        ):
+            raise ValueError(
+                f"flow.name must be printable text of 1 to 64 characters, got {describe(name)}"
+            )
         self.name = name or "StreamFunction"
-        self._wavenumber = None if wavenumber is None else real(
-            "flow.wavenumber", wavenumber, *limits.WAVENUMBER, lo_open=True)
-        self._amplitude = None if amplitude is None else real(
-            "flow.amplitude", amplitude, *limits.AMPLITUDE, lo_open=True)
+        self._wavenumber = (
+            None
+            if wavenumber is None
+            else real("flow.wavenumber", wavenumber, *limits.WAVENUMBER, lo_open=True)
+        )
+        self._amplitude = (
+            None
+            if amplitude is None
+            else real("flow.amplitude", amplitude, *limits.AMPLITUDE, lo_open=True)
+        )
         self._check_finite()
 
     def _check_finite(self) -> None:
@@ -138,9 +148,11 @@ class StreamFunction:
                 bad = np.flatnonzero(~np.isfinite(vals))
                 if bad.size:
                     x, y = pts[bad[0]]
-                    raise ValueError(f"flow.expr must be finite in the plane, but "
-                                     f"{'Phi' if k == 'phi' else k} is {vals[bad[0]]} at "
-                                     f"(x, y) = ({x}, {y})")
+                    raise ValueError(
+                        f"flow.expr must be finite in the plane, but "
+                        f"{'Phi' if k == 'phi' else k} is {vals[bad[0]]} at "
+                        f"(x, y) = ({x}, {y})"
+                    )
 
     # ----------------------------------------------------------------- identity
     @property
@@ -160,8 +172,11 @@ class StreamFunction:
         return sp.srepr(self.expr) + "|" + ",".join(self.param_names)
 
     def __eq__(self, other: object) -> bool:
-        return (isinstance(other, StreamFunction) and type(self) is type(other)
-                and self.to_dict() == other.to_dict())
+        return (
+            isinstance(other, StreamFunction)
+            and type(self) is type(other)
+            and self.to_dict() == other.to_dict()
+        )
 
     def __hash__(self) -> int:
         return hash((type(self).__name__, repr(sorted(self.to_dict().items()))))
@@ -187,8 +202,13 @@ class StreamFunction:
 
     @functools.cached_property
     def _modes(self) -> list[tuple[complex, float, float]] | None:
+        """The Fourier modes ``(c, a, b)`` at the current parameter values (None if ``Phi``
+        is not a trigonometric polynomial)."""
         try:
-            return _fourier_modes(self._numeric(self.expr))
+            return [
+                (complex(c), float(a), float(b))
+                for c, a, b in fourier_modes(self._numeric(self.expr))
+            ]
         except (ValueError, TypeError, AttributeError):
             return None
 
@@ -222,15 +242,21 @@ class StreamFunction:
         phi = self.expr
         u, v = sp.diff(phi, Y), -sp.diff(phi, X)
         return {
-            "phi": phi, "u": u, "v": v,
-            "u_x": sp.diff(u, X), "u_y": sp.diff(u, Y),
-            "v_x": sp.diff(v, X), "v_y": sp.diff(v, Y),
-            "phi_x": sp.diff(phi, X), "phi_y": sp.diff(phi, Y),
+            "phi": phi,
+            "u": u,
+            "v": v,
+            "u_x": sp.diff(u, X),
+            "u_y": sp.diff(u, Y),
+            "v_x": sp.diff(v, X),
+            "v_y": sp.diff(v, Y),
+            "phi_x": sp.diff(phi, X),
+            "phi_y": sp.diff(phi, Y),
         }
 
     # ---------------------------------------------------------------- heyoka
-    def heyoka_phi(self, x: Any, y: Any, pars: Mapping[str, Any] | None = None,
-                   which: str = "phi") -> Any:
+    def heyoka_phi(
+        self, x: Any, y: Any, pars: Mapping[str, Any] | None = None, which: str = "phi"
+    ) -> Any:
         """The heyoka expression of ``Phi`` (or of one of :attr:`derivatives`) at ``(x, y)``.
 
         ``x`` and ``y`` are heyoka expressions; ``pars`` maps parameter names to heyoka
@@ -299,8 +325,7 @@ def to_heyoka(expr: Any, symbols: Mapping[sp.Symbol, Any]) -> Any:
 
     if not isinstance(expr, sp.Basic):
         return hy.expression(float(expr))
-    numbers = {a: sp.Float(a, 30) for a in expr.atoms(sp.Rational)
-               if int(a.q) & (int(a.q) - 1)}
+    numbers = {a: sp.Float(a, 30) for a in expr.atoms(sp.Rational) if int(a.q) & (int(a.q) - 1)}
     if expr.has(sp.E):
         numbers[sp.E] = sp.Float(sp.E, 30)
     return hy.from_sympy(expr.xreplace(numbers), dict(symbols))
@@ -383,14 +408,22 @@ class CellularFlow(StreamFunction):
         return CellularFlow(gamma, self.eps, self.xi, self.alpha, self.beta)
 
     def to_dict(self) -> dict[str, Any]:
-        return {"kind": "cellular", "gamma": self.gamma, "eps": self.eps, "xi": self.xi,
-                "alpha": self.alpha, "beta": self.beta}
+        return {
+            "kind": "cellular",
+            "gamma": self.gamma,
+            "eps": self.eps,
+            "xi": self.xi,
+            "alpha": self.alpha,
+            "beta": self.beta,
+        }
 
     def __repr__(self) -> str:
         if self.eps == 0.0:
             return f"CellularFlow(gamma={self.gamma!r})"
-        return (f"CellularFlow(gamma={self.gamma!r}, eps={self.eps!r}, xi={self.xi!r}, "
-                f"alpha={self.alpha!r}, beta={self.beta!r})")
+        return (
+            f"CellularFlow(gamma={self.gamma!r}, eps={self.eps!r}, xi={self.xi!r}, "
+            f"alpha={self.alpha!r}, beta={self.beta!r})"
+        )
 
 
 def flow_from_dict(d: Any) -> StreamFunction:
@@ -401,8 +434,9 @@ def flow_from_dict(d: Any) -> StreamFunction:
     ``wavenumber``, ``amplitude``, and every other key as a parameter of ``expr``.
     """
     if not isinstance(d, Mapping):
-        raise ValueError(f"flow must be a table (e.g. kind = 'cellular', gamma = 1.0), got "
-                         f"{describe(d)}")
+        raise ValueError(
+            f"flow must be a table (e.g. kind = 'cellular', gamma = 1.0), got {describe(d)}"
+        )
     d = dict(d)
     kind = d.pop("kind", "cellular")
     if kind == "cellular":
@@ -411,13 +445,17 @@ def flow_from_dict(d: Any) -> StreamFunction:
         if bad:
             raise ValueError(f"unknown flow keys {sorted(bad)}; allowed: {sorted(allowed)}")
         if "gamma" not in d:
-            raise ValueError(f"flow.gamma is required (a real number in "
-                             f"[{limits.GAMMA[0]:g}, {limits.GAMMA[1]:g}])")
+            raise ValueError(
+                f"flow.gamma is required (a real number in "
+                f"[{limits.GAMMA[0]:g}, {limits.GAMMA[1]:g}])"
+            )
         return CellularFlow(**d)
     if kind == "stream_function":
         if "expr" not in d:
-            raise ValueError("flow.expr is required for kind = 'stream_function' (a formula in "
-                             "x, y and the parameters, e.g. expr = 'a*sin(x)*sin(y)', a = 1.0)")
+            raise ValueError(
+                "flow.expr is required for kind = 'stream_function' (a formula in "
+                "x, y and the parameters, e.g. expr = 'a*sin(x)*sin(y)', a = 1.0)"
+            )
         expr = d.pop("expr")
         if not isinstance(expr, str):
             raise ValueError(f"flow.expr must be a string formula, got {describe(expr)}")

@@ -45,20 +45,24 @@ def _as_flow(gamma_or_flow: float | CellularFlow) -> CellularFlow:
 
 def small_gamma_variance(gamma: float | np.ndarray) -> float | np.ndarray:
     """Leading term ``(pi^2/24) gamma^2`` of ``Var(U[r])`` as gamma -> 0 (units U0^2)."""
-    return math.pi ** 2 / 24.0 * np.asarray(gamma, dtype=float) ** 2
+    return math.pi**2 / 24.0 * np.asarray(gamma, dtype=float) ** 2
 
 
-def _rod_velocities(flow: StreamFunction, xc: np.ndarray, yc: np.ndarray, theta: Any,
-                    s: np.ndarray) -> np.ndarray:
+def _rod_velocities(
+    flow: StreamFunction, xc: np.ndarray, yc: np.ndarray, theta: Any, s: np.ndarray
+) -> np.ndarray:
     """Background velocity along rods: ``(..., n_s, 2)`` for centres and angles broadcast to
     ``(...)``."""
     c, sn = np.cos(theta), np.sin(theta)
-    return flow.velocity(np.asarray(xc + 0 * c)[..., None] + s * np.asarray(c)[..., None],
-                         np.asarray(yc + 0 * sn)[..., None] + s * np.asarray(sn)[..., None])
+    return flow.velocity(
+        np.asarray(xc + 0 * c)[..., None] + s * np.asarray(c)[..., None],
+        np.asarray(yc + 0 * sn)[..., None] + s * np.asarray(sn)[..., None],
+    )
 
 
-def velocity_variance(gamma: float | CellularFlow, n_grid: int = 16, n_theta: int = 64,
-                      n_s: int | None = None) -> float:
+def velocity_variance(
+    gamma: float | CellularFlow, n_grid: int = 16, n_theta: int = 64, n_s: int | None = None
+) -> float:
     """``Var(U[r])`` of Hu et al. (2022), Fig. 3b (left), in units of U0^2.
 
     Parameters
@@ -88,9 +92,9 @@ def velocity_variance(gamma: float | CellularFlow, n_grid: int = 16, n_theta: in
     cell = (np.arange(n_grid) + 0.5) / n_grid * 2.0 * flow.W - flow.W
     th = 2.0 * math.pi * np.arange(n_theta) / n_theta
     xc, yc, tt = np.meshgrid(cell, cell, th, indexing="ij", sparse=True)
-    u = _rod_velocities(flow, xc, yc, tt, s)               # (n, n, n_theta, n_s, 2)
-    vc = np.einsum("...sk,s->...k", u, w)                  # (n, n, n_theta, 2)
-    dev2 = np.sum((u - vc[..., None, :]) ** 2, axis=-1)    # (n, n, n_theta, n_s)
+    u = _rod_velocities(flow, xc, yc, tt, s)  # (n, n, n_theta, n_s, 2)
+    vc = np.einsum("...sk,s->...k", u, w)  # (n, n, n_theta, 2)
+    dev2 = np.sum((u - vc[..., None, :]) ** 2, axis=-1)  # (n, n, n_theta, n_s)
     return float(np.mean(dev2 @ w))
 
 
@@ -104,9 +108,12 @@ def _flow_from_tracks(tracks: xr.Dataset, flow: StreamFunction | None) -> Stream
     return Scene.from_result(tracks).flow
 
 
-def end_velocity_correlation(tracks: xr.Dataset | Any, flow: StreamFunction | None = None,
-                             which: Literal["filament", "flow"] = "filament",
-                             t_min: float = 0.0) -> xr.DataArray:
+def end_velocity_correlation(
+    tracks: xr.Dataset | Any,
+    flow: StreamFunction | None = None,
+    which: Literal["filament", "flow"] = "filament",
+    t_min: float = 0.0,
+) -> xr.DataArray:
     """``C_v = < v_hat(-1/2) . v_hat(1/2) >`` along rigid-filament trajectories (Fig. 3b, right).
 
     Parameters
@@ -154,14 +161,22 @@ def end_velocity_correlation(tracks: xr.Dataset | Any, flow: StreamFunction | No
     dot = np.sum(v_plus * v_minus, axis=-1)
     with np.errstate(invalid="ignore", divide="ignore"):
         cos = np.where(norm > 0, dot / norm, np.nan)
-    return xr.DataArray(np.nanmean(cos, axis=1), dims=("member",),
-                        coords={"member": sel["member"].values}, name="C_v",
-                        attrs={"long_name": "end-velocity correlation", "which": which,
-                               "units": "1"})
+    return xr.DataArray(
+        np.nanmean(cos, axis=1),
+        dims=("member",),
+        coords={"member": sel["member"].values},
+        name="C_v",
+        attrs={"long_name": "end-velocity correlation", "which": which, "units": "1"},
+    )
 
 
-def uc_map(flow: float | StreamFunction, theta: float = 3 * math.pi / 4, n: int = 201,
-           half_width: float = 2.0, component: Literal["u", "v"] = "u") -> xr.DataArray:
+def uc_map(
+    flow: float | StreamFunction,
+    theta: float = 3 * math.pi / 4,
+    n: int = 201,
+    half_width: float = 2.0,
+    component: Literal["u", "v"] = "u",
+) -> xr.DataArray:
     """``u_c(x, y; theta)``: x-velocity of the rod's centre of mass on a grid (Fig. 3c–e).
 
     Parameters
@@ -193,19 +208,28 @@ def uc_map(flow: float | StreamFunction, theta: float = 3 * math.pi / 4, n: int 
     z = np.stack([xx, yy, np.full_like(xx, float(theta))], axis=-1)
     vel = rigid_rhs(flow, z)[..., 0 if component == "u" else 1]
     return xr.DataArray(
-        vel, dims=("y", "x"), name=f"{component}_c",
+        vel,
+        dims=("y", "x"),
+        name=f"{component}_c",
         coords={"x": ("x", ax, {"units": "L"}), "y": ("y", ax, {"units": "L"})},
-        attrs={"units": "U0", "theta": float(theta), "flow": repr(flow),
-               "long_name": f"centre-of-mass {'x' if component == 'u' else 'y'}-velocity"},
+        attrs={
+            "units": "U0",
+            "theta": float(theta),
+            "flow": repr(flow),
+            "long_name": f"centre-of-mass {'x' if component == 'u' else 'y'}-velocity",
+        },
     )
 
 
 def __getattr__(name: str) -> Any:
     # paper-specific figure code moved under chaosfil.reproduce; keep the old name working
     if name == "figure_mechanism":
-        warnings.warn("chaosfil.mechanism.figure_mechanism moved to "
-                      "chaosfil.reproduce.lyapunov.figure_mechanism", DeprecationWarning,
-                      stacklevel=2)
+        warnings.warn(
+            "chaosfil.mechanism.figure_mechanism moved to "
+            "chaosfil.reproduce.lyapunov.figure_mechanism",
+            DeprecationWarning,
+            stacklevel=2,
+        )
         from chaosfil.reproduce.lyapunov import figure_mechanism
 
         return figure_mechanism

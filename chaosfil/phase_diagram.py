@@ -37,9 +37,16 @@ def _check_axis(name: str, values: Sequence[float], allow_zero: bool) -> np.ndar
     return v
 
 
-def phase_scenes(gammas: Sequence[float], etas: Sequence[float], n_ic: int, t_end: float,
-                 dt_sample: float = 1.0, tol: float = 1e-8, seed: int = 0,
-                 n_points: int = 51) -> list[Scene]:
+def phase_scenes(
+    gammas: Sequence[float],
+    etas: Sequence[float],
+    n_ic: int,
+    t_end: float,
+    dt_sample: float = 1.0,
+    tol: float = 1e-8,
+    seed: int = 0,
+    n_points: int = 51,
+) -> list[Scene]:
     """The scenes of a phase diagram, gamma-major: one per ``(gamma, eta)``.
 
     ``eta = 0`` gives a :class:`~chaosfil.scene.Rigid` filament, ``eta > 0`` a
@@ -57,17 +64,35 @@ def phase_scenes(gammas: Sequence[float], etas: Sequence[float], n_ic: int, t_en
                 from chaosfil.flexible import Flexible
 
                 fil = Flexible(float(eta), n=n_points)
-            scenes.append(Scene(CellularFlow(float(gamma)), filament=fil,
-                                ic=RandomIC(n_ic, seed), t_end=t_end, dt_sample=dt_sample,
-                                tol=tol))
+            scenes.append(
+                Scene(
+                    CellularFlow(float(gamma)),
+                    filament=fil,
+                    ic=RandomIC(n_ic, seed),
+                    t_end=t_end,
+                    dt_sample=dt_sample,
+                    tol=tol,
+                )
+            )
     return scenes
 
 
-def phase_diagram(gammas: Sequence[float], etas: Sequence[float], n_ic: int, t_end: float, *,
-                  dt_sample: float = 1.0, tol: float = 1e-8, seed: int = 0, n_points: int = 51,
-                  rules: Rules | None = None, window: tuple[float, float] | None = None,
-                  store: str | Path | None = None, client: Any = None,
-                  progress: bool = False) -> xr.Dataset:
+def phase_diagram(
+    gammas: Sequence[float],
+    etas: Sequence[float],
+    n_ic: int,
+    t_end: float,
+    *,
+    dt_sample: float = 1.0,
+    tol: float = 1e-8,
+    seed: int = 0,
+    n_points: int = 51,
+    rules: Rules | None = None,
+    window: tuple[float, float] | None = None,
+    store: str | Path | None = None,
+    client: Any = None,
+    progress: bool = False,
+) -> xr.Dataset:
     """Classify filaments over a ``(gamma, eta)`` grid.
 
     Parameters
@@ -119,25 +144,45 @@ def phase_diagram(gammas: Sequence[float], etas: Sequence[float], n_ic: int, t_e
     coexist = (frac >= 0.1).sum(axis=-1) > 1
     return xr.Dataset(
         {
-            "fraction": (("gamma", "eta", "state"), frac,
-                         {"long_name": "fraction of members in each state"}),
+            "fraction": (
+                ("gamma", "eta", "state"),
+                frac,
+                {"long_name": "fraction of members in each state"},
+            ),
             "dominant": (("gamma", "eta"), dominant.astype(str)),
-            "coexisting": (("gamma", "eta"), coexist,
-                           {"long_name": ">1 state with >= 10% of the members"}),
-            "nu_median": (("gamma", "eta"), nu_med,
-                          {"long_name": "median MSD exponent of untrapped members"}),
+            "coexisting": (
+                ("gamma", "eta"),
+                coexist,
+                {"long_name": ">1 state with >= 10% of the members"},
+            ),
+            "nu_median": (
+                ("gamma", "eta"),
+                nu_med,
+                {"long_name": "median MSD exponent of untrapped members"},
+            ),
             "state_member": (("gamma", "eta", "member"), members.astype(str)),
         },
-        coords={"gamma": ("gamma", g, {"long_name": "L/W"}),
-                "eta": ("eta", e, {"long_name": "effective flexibility (0 = rigid)"}),
-                "state": ("state", list(STATES)), "member": ("member", np.arange(n_ic))},
-        attrs={"n_ic": n_ic, "t_end": t_end, "dt_sample": dt_sample, "tol": tol, "seed": seed,
-               "n_points": n_points, "rules": json.dumps(rules.__dict__)},
+        coords={
+            "gamma": ("gamma", g, {"long_name": "L/W"}),
+            "eta": ("eta", e, {"long_name": "effective flexibility (0 = rigid)"}),
+            "state": ("state", list(STATES)),
+            "member": ("member", np.arange(n_ic)),
+        },
+        attrs={
+            "n_ic": n_ic,
+            "t_end": t_end,
+            "dt_sample": dt_sample,
+            "tol": tol,
+            "seed": seed,
+            "n_points": n_points,
+            "rules": json.dumps(rules.__dict__),
+        },
     )
 
 
-def _simulate(scenes: list[Scene], store: str | Path | None, client: Any,
-              progress: bool) -> list[xr.Dataset]:
+def _simulate(
+    scenes: list[Scene], store: str | Path | None, client: Any, progress: bool
+) -> list[xr.Dataset]:
     if store is None and client is None:
         from chaosfil.runner import run
 
@@ -146,16 +191,21 @@ def _simulate(scenes: list[Scene], store: str | Path | None, client: Any,
 
     if store is None:
         raise ValueError("a Dask client needs a store folder (store=...) for the results")
-    return [run_ensemble(s, Path(store) / f"point{k:04d}", client=client, progress=progress)
-            for k, s in enumerate(scenes)]
+    return [
+        run_ensemble(s, Path(store) / f"point{k:04d}", client=client, progress=progress)
+        for k, s in enumerate(scenes)
+    ]
 
 
 def __getattr__(name: str) -> Any:
     # paper-specific figure code moved under chaosfil.reproduce; keep the old name working
     if name == "plot_phase_diagram":
-        warnings.warn("chaosfil.phase_diagram.plot_phase_diagram moved to "
-                      "chaosfil.reproduce.phase_diagram.plot_phase_diagram", DeprecationWarning,
-                      stacklevel=2)
+        warnings.warn(
+            "chaosfil.phase_diagram.plot_phase_diagram moved to "
+            "chaosfil.reproduce.phase_diagram.plot_phase_diagram",
+            DeprecationWarning,
+            stacklevel=2,
+        )
         from chaosfil.reproduce.phase_diagram import plot_phase_diagram
 
         return plot_phase_diagram

@@ -11,11 +11,18 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 
-def figure(ncols: int = 1, nrows: int = 1, size: tuple[float, float] = (4.0, 3.6),
-           **kw: Any) -> tuple[Any, Any]:
+def figure(
+    ncols: int = 1, nrows: int = 1, size: tuple[float, float] = (4.0, 3.6), **kw: Any
+) -> tuple[Any, Any]:
     """A figure with ``nrows x ncols`` axes of ``size`` inches each."""
-    return plt.subplots(nrows, ncols, figsize=(size[0] * ncols, size[1] * nrows),
-                        squeeze=False, constrained_layout=True, **kw)
+    return plt.subplots(
+        nrows,
+        ncols,
+        figsize=(size[0] * ncols, size[1] * nrows),
+        squeeze=False,
+        constrained_layout=True,
+        **kw,
+    )
 
 
 def save(fig: Any, path: str | Path) -> str:

@@ -65,8 +65,12 @@ def gauss_legendre(n: int, dtype: type = float) -> tuple[np.ndarray, np.ndarray]
 
 def gl_error_bound(n: int, omega: float) -> float:
     """Bound on the n-point GL error for ``int_{-1/2}^{1/2} exp(i omega s) ds``."""
-    lg = (4 * math.lgamma(n + 1) - math.log(2 * n + 1) - 3 * math.lgamma(2 * n + 1)
-          + 2 * n * math.log(max(abs(omega), 1e-300)))
+    lg = (
+        4 * math.lgamma(n + 1)
+        - math.log(2 * n + 1)
+        - 3 * math.lgamma(2 * n + 1)
+        + 2 * n * math.log(max(abs(omega), 1e-300))
+    )
     return 2.0 * math.exp(lg) if lg < 700 else math.inf
 
 

@@ -55,7 +55,8 @@ def _safe_attr(v: Any) -> Any:
     if isinstance(v, str | int | float | np.integer | np.floating):
         return v
     if isinstance(v, list | tuple | np.ndarray) and all(
-            isinstance(e, int | float | np.integer | np.floating) for e in np.ravel(v)):
+        isinstance(e, int | float | np.integer | np.floating) for e in np.ravel(v)
+    ):
         return np.asarray(v)
     return str(v)
 

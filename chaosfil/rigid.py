@@ -30,9 +30,20 @@ from chaosfil.rigid_model import (
     rigid_model,
 )
 
-__all__ = ["rigid_rhs", "rigid_field", "closed_form_available", "Method", "theta_rate_bound",
-           "integrate", "reference_states", "sample_times", "resolve_method", "nodes_for",
-           "rigid_model", "INTEGRATORS"]
+__all__ = [
+    "rigid_rhs",
+    "rigid_field",
+    "closed_form_available",
+    "Method",
+    "theta_rate_bound",
+    "integrate",
+    "reference_states",
+    "sample_times",
+    "resolve_method",
+    "nodes_for",
+    "rigid_model",
+    "INTEGRATORS",
+]
 
 Method = Literal["auto", "quadrature", "closed"]
 
@@ -42,9 +53,13 @@ def theta_rate_bound(flow: StreamFunction) -> float:
     return 24.0 * flow.amplitude
 
 
-def rigid_field(flow: StreamFunction, method: Method = "auto", n_nodes: int | None = None,
-                tol: float = 1e-15, fp_type: Any = float
-                ) -> tuple[list[Any], list[Any], dict[str, Any]]:
+def rigid_field(
+    flow: StreamFunction,
+    method: Method = "auto",
+    n_nodes: int | None = None,
+    tol: float = 1e-15,
+    fp_type: Any = float,
+) -> tuple[list[Any], list[Any], dict[str, Any]]:
     """Heyoka variables ``[x, y, theta]``, field expressions and a model description.
 
     ``tol`` is the integrator tolerance the field is built for: it picks the quadrature node
@@ -58,8 +73,13 @@ def rigid_field(flow: StreamFunction, method: Method = "auto", n_nodes: int | No
     return list(vars_), list(exprs), model.info
 
 
-def rigid_rhs(flow: StreamFunction, Z: Any, method: Method = "auto",
-              n_nodes: int | None = None, tol: float = 1e-15) -> np.ndarray:
+def rigid_rhs(
+    flow: StreamFunction,
+    Z: Any,
+    method: Method = "auto",
+    n_nodes: int | None = None,
+    tol: float = 1e-15,
+) -> np.ndarray:
     """The rigid vector field ``F(Z)`` (units: L/(L/U0) for x, y; rad/(L/U0) for theta).
 
     Parameters
@@ -105,20 +125,42 @@ class IntegratorCache:
     templates through :meth:`_template`.
     """
 
-    def _template(self, flow: StreamFunction, method: str, n: int, tol: float,
-                  batch: int | None, fp_type: Any, compact_mode: bool) -> tuple[Any, Any]:
+    def _template(
+        self,
+        flow: StreamFunction,
+        method: str,
+        n: int,
+        tol: float,
+        batch: int | None,
+        fp_type: Any,
+        compact_mode: bool,
+    ) -> tuple[Any, Any]:
         model = rigid_model(flow, method, n if method == "quadrature" else None, tol)
-        key = (flow.structure_key, model.method, model.n_nodes, tol, batch,
-               np.dtype(fp_type).str, compact_mode)
+        key = (
+            flow.structure_key,
+            model.method,
+            model.n_nodes,
+            tol,
+            batch,
+            np.dtype(fp_type).str,
+            compact_mode,
+        )
         return key, model.plain(batch, fp_type, compact_mode)
 
-    def get(self, flow: StreamFunction, method: str, n: int, tol: float, batch: int | None,
-            fp_type: Any = float, compact_mode: bool = False) -> Any:
+    def get(
+        self,
+        flow: StreamFunction,
+        method: str,
+        n: int,
+        tol: float,
+        batch: int | None,
+        fp_type: Any = float,
+        compact_mode: bool = False,
+    ) -> Any:
         """A private deep copy of the compiled plain integrator for this key."""
         import copy
 
-        return copy.deepcopy(self._template(flow, method, n, tol, batch, fp_type,
-                                            compact_mode)[1])
+        return copy.deepcopy(self._template(flow, method, n, tol, batch, fp_type, compact_mode)[1])
 
 
 INTEGRATORS = IntegratorCache()
@@ -133,9 +175,17 @@ def sample_times(t_end: float, dt_sample: float) -> np.ndarray:
     return t
 
 
-def integrate(flow: StreamFunction, ic: np.ndarray, times: np.ndarray, tol: float,
-              method: Method = "auto", n_nodes: int | None = None, fp_type: Any = float,
-              workers: int = 2, progress: bool = False) -> dict[str, Any]:
+def integrate(
+    flow: StreamFunction,
+    ic: np.ndarray,
+    times: np.ndarray,
+    tol: float,
+    method: Method = "auto",
+    n_nodes: int | None = None,
+    fp_type: Any = float,
+    workers: int = 2,
+    progress: bool = False,
+) -> dict[str, Any]:
     """Integrate rigid filaments from ``ic (N, 3)`` and sample them at ``times``.
 
     Returns a dict with ``states (N, T, 3)`` (theta unwrapped; NaN from the failing chunk on
@@ -162,7 +212,7 @@ def integrate(flow: StreamFunction, ic: np.ndarray, times: np.ndarray, tol: floa
         alive = lanes.alive[:k]
         if not alive.all():
             blk[:, :, ~alive] = np.nan
-        states[lanes.members[:k], i0 + 1:i1 + 1] = np.moveaxis(blk, 2, 0)
+        states[lanes.members[:k], i0 + 1 : i1 + 1] = np.moveaxis(blk, 2, 0)
 
     class _Steps:
         def __init__(self, inner: Any) -> None:
@@ -175,24 +225,37 @@ def integrate(flow: StreamFunction, ic: np.ndarray, times: np.ndarray, tol: floa
             self.inner.advance(lanes)
 
         def finish(self, lanes: Any) -> None:
-            steps[lanes.members[:lanes.n]] = lanes.steps
+            steps[lanes.members[: lanes.n]] = lanes.steps
 
     driver = _Steps(sample_grid_driver(times, theta_rate_bound(flow), on_samples, fp_type))
     eng = Engine(model, flow.param_values, workers=workers, scalar=scalar)
     status, _ = eng.run(ic.astype(fp_type) if scalar else ic, driver, progress=progress)
     if times.size == 1:
         states[:, 0] = ic
-    return {"states": states, "status": status, "steps": steps, "method": model.method,
-            "n_nodes": model.n_nodes}
+    return {
+        "states": states,
+        "status": status,
+        "steps": steps,
+        "method": model.method,
+        "n_nodes": model.n_nodes,
+    }
 
 
-def reference_states(flow: StreamFunction, ic: Sequence[float], times: np.ndarray,
-                     tol: float = 1e-18) -> np.ndarray:
+def reference_states(
+    flow: StreamFunction, ic: Sequence[float], times: np.ndarray, tol: float = 1e-18
+) -> np.ndarray:
     """A long-double (``numpy.longdouble``) heyoka reference trajectory ``(T, 3)``.
 
     Uses quadrature with nodes for ``tol`` (not the closed form), so it is independent of the
     fast path; on x86-64 long double carries 64 mantissa bits (~1e-19).
     """
-    res = integrate(flow, np.asarray(ic, dtype=float)[None], times, tol=tol,
-                    method="quadrature", fp_type=np.longdouble, workers=1)
+    res = integrate(
+        flow,
+        np.asarray(ic, dtype=float)[None],
+        times,
+        tol=tol,
+        method="quadrature",
+        fp_type=np.longdouble,
+        workers=1,
+    )
     return res["states"][0]

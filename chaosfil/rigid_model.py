@@ -47,11 +47,18 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
-from chaosfil.flows import CellularFlow, StreamFunction, X, Y, to_heyoka
+from chaosfil.flows import CellularFlow, StreamFunction, X, Y, fourier_modes, to_heyoka
 from chaosfil.quadrature import gauss_legendre, node_count
 
-__all__ = ["RigidModel", "rigid_model", "closed_form_available", "resolve_method", "nodes_for",
-           "THETA", "METHODS"]
+__all__ = [
+    "RigidModel",
+    "rigid_model",
+    "closed_form_available",
+    "resolve_method",
+    "nodes_for",
+    "THETA",
+    "METHODS",
+]
 
 #: The accepted ``method`` words.
 METHODS = ("auto", "quadrature", "closed")
@@ -80,37 +87,11 @@ class _Pair:
     b: sp.Expr
 
 
-def _symbolic_modes(expr: sp.Expr) -> list[tuple[sp.Expr, sp.Expr, sp.Expr]]:
-    """``expr = sum_j c_j exp(i (a_j x + b_j y))`` with ``c, a, b`` symbolic in the parameters
-    (the symbolic twin of :func:`chaosfil.flows._fourier_modes`). Raises ValueError otherwise."""
-    expanded = sp.expand(sp.expand_trig(expr).rewrite(sp.exp), power_exp=True)
-    expanded = sp.powsimp(sp.expand(expanded), combine="exp")
-    modes: dict[tuple[sp.Expr, sp.Expr], sp.Expr] = {}
-    for term in sp.Add.make_args(expanded):
-        coeff_parts, exponent = [], sp.Integer(0)
-        for factor in sp.Mul.make_args(term):
-            if isinstance(factor, sp.exp) or (factor.is_Pow and factor.base is sp.E):
-                exponent += factor.exp if factor.is_Pow else factor.args[0]
-            else:
-                coeff_parts.append(factor)
-        coeff = sp.Mul(*coeff_parts)
-        if coeff.free_symbols & {X, Y}:
-            raise ValueError("not a trigonometric polynomial in x, y")
-        exponent = sp.expand(exponent / sp.I)
-        a, b = exponent.coeff(X), exponent.coeff(Y)
-        rest = sp.expand(exponent - a * X - b * Y)
-        if (a.free_symbols | b.free_symbols | rest.free_symbols) & {X, Y}:
-            raise ValueError("exponent not linear in x, y")
-        key = (sp.simplify(a), sp.simplify(b))
-        modes[key] = modes.get(key, sp.Integer(0)) + coeff * sp.exp(sp.I * rest)
-    return [(c, a, b) for (a, b), c in modes.items()]
-
-
 @functools.lru_cache(maxsize=64)
 def _pairs_for(structure_key: str, expr: sp.Expr) -> tuple[tuple[_Pair, ...], sp.Expr] | None:
     """Conjugate mode pairs and the constant mode of ``expr``, or None (no closed form)."""
     try:
-        modes = _symbolic_modes(expr)
+        modes = fourier_modes(expr)
     except (ValueError, TypeError, AttributeError, NotImplementedError):
         return None
     const, pairs, used = sp.Integer(0), [], set()
@@ -121,8 +102,17 @@ def _pairs_for(structure_key: str, expr: sp.Expr) -> tuple[tuple[_Pair, ...], sp
             const += c
             used.add(i)
             continue
-        j = next((j for j, (_, a2, b2) in enumerate(modes) if j not in used and j != i
-                  and sp.simplify(a + a2) == 0 and sp.simplify(b + b2) == 0), None)
+        j = next(
+            (
+                j
+                for j, (_, a2, b2) in enumerate(modes)
+                if j not in used
+                and j != i
+                and sp.simplify(a + a2) == 0
+                and sp.simplify(b + b2) == 0
+            ),
+            None,
+        )
         if j is None:
             return None  # not real-valued as written
         used.update((i, j))
@@ -152,8 +142,10 @@ def resolve_method(flow: StreamFunction, method: str) -> str:
         raise ValueError(f"method must be 'auto', 'quadrature' or 'closed', got {method!r}")
     avail = closed_form_available(flow)
     if method == "closed" and not avail:
-        raise ValueError("method='closed' needs a stream function that is a finite sum of "
-                         f"Fourier modes; got {flow!r}; use method='quadrature'")
+        raise ValueError(
+            "method='closed' needs a stream function that is a finite sum of "
+            f"Fourier modes; got {flow!r}; use method='quadrature'"
+        )
     if method == "auto":
         return "closed" if avail else "quadrature"
     return method
@@ -172,14 +164,15 @@ class _Ops:
     cos: Callable[[Any], Any]
     sin: Callable[[Any], Any]
     sinc: Callable[[Any], Any]
-    num: Callable[[float], Any]          # a numeric constant (quadrature nodes, weights)
-    par: Callable[[sp.Expr], Any]        # a sympy expression in the flow parameters
+    num: Callable[[float], Any]  # a numeric constant (quadrature nodes, weights)
+    par: Callable[[sp.Expr], Any]  # a sympy expression in the flow parameters
     phi: Callable[[Any, Any, str], Any]  # Phi or one of flow.derivatives at (x, y)
-    half: Any                            # 1/2
+    half: Any  # 1/2
 
 
-def _closed_field(ops: _Ops, x: Any, y: Any, th: Any, pairs: tuple[_Pair, ...],
-                  const: sp.Expr) -> list[Any]:
+def _closed_field(
+    ops: _Ops, x: Any, y: Any, th: Any, pairs: tuple[_Pair, ...], const: sp.Expr
+) -> list[Any]:
     """The closed-form field from the conjugate mode pairs of Phi (module docstring)."""
     c, s = ops.cos(th), ops.sin(th)
     h = hx = hy_ = ends = None
@@ -221,8 +214,9 @@ def _closed_field(ops: _Ops, x: Any, y: Any, th: Any, pairs: tuple[_Pair, ...],
     return [hy_, -hx, 12 * h - 12 * ends]
 
 
-def _quadrature_field(ops: _Ops, x: Any, y: Any, th: Any, nodes: np.ndarray,
-                      weights: np.ndarray) -> list[Any]:
+def _quadrature_field(
+    ops: _Ops, x: Any, y: Any, th: Any, nodes: np.ndarray, weights: np.ndarray
+) -> list[Any]:
     """The Gauss–Legendre field: ``H``, ``grad H`` as weighted sums over the rod."""
     c, s = ops.cos(th), ops.sin(th)
     h = h_x = h_y = 0
@@ -267,22 +261,37 @@ def _heyoka_ops(flow: StreamFunction, tol: float, fp_type: Any = float) -> _Ops:
     if fp_type is float:
         num: Callable[[float], Any] = float
     else:  # constants carry the integrator's precision (float64 nodes cap a long-double run)
+
         def num(v: float) -> Any:
             return hy.expression(fp_type(v))
 
     def par(e: sp.Expr) -> Any:
         return to_heyoka(e, syms)
 
-    return _Ops(hy.cos, hy.sin, lambda z: _safe_sinc(z, tol), num, par,
-                lambda px, py, which: flow.heyoka_phi(px, py, which=which), 0.5)
+    return _Ops(
+        hy.cos,
+        hy.sin,
+        lambda z: _safe_sinc(z, tol),
+        num,
+        par,
+        lambda px, py, which: flow.heyoka_phi(px, py, which=which),
+        0.5,
+    )
 
 
 def _sympy_ops(flow: StreamFunction) -> _Ops:
     def phi(px: Any, py: Any, which: str) -> Any:
         return flow.derivatives[which].xreplace({X: px, Y: py})
 
-    return _Ops(sp.cos, sp.sin, lambda z: sp.sin(z) / z, lambda v: sp.Float(v, 30),
-                lambda e: e, phi, sp.Rational(1, 2))
+    return _Ops(
+        sp.cos,
+        sp.sin,
+        lambda z: sp.sin(z) / z,
+        lambda v: sp.Float(v, 30),
+        lambda e: e,
+        phi,
+        sp.Rational(1, 2),
+    )
 
 
 # ------------------------------------------------------------------------------- model
@@ -330,8 +339,9 @@ class RigidModel:
         try:
             return self.flow.param_names.index(name)
         except ValueError:
-            raise ValueError(f"flow {self.flow!r} has no parameter {name!r}; it has "
-                             f"{self.flow.param_names}") from None
+            raise ValueError(
+                f"flow {self.flow!r} has no parameter {name!r}; it has {self.flow.param_names}"
+            ) from None
 
     # -- the field
     def _exprs(self, ops: _Ops, x: Any, y: Any, th: Any, fp_type: Any = float) -> list[Any]:
@@ -386,8 +396,9 @@ class RigidModel:
                 self._forms[key] = make()
             return self._forms[key]
 
-    def plain(self, batch: int | None = None, fp_type: Any = float,
-              compact_mode: bool = False) -> Any:
+    def plain(
+        self, batch: int | None = None, fp_type: Any = float, compact_mode: bool = False
+    ) -> Any:
         """The compiled plain integrator (template: deep-copy it before use).
 
         ``batch=None``: scalar ``taylor_adaptive`` (any ``fp_type``); else a SIMD
@@ -398,17 +409,31 @@ class RigidModel:
         def make() -> Any:
             sys = self._system(fp_type)
             if batch is None:
-                return hy.taylor_adaptive(sys, np.zeros(3, dtype=fp_type), tol=fp_type(self.tol),
-                                          pars=np.ones(self.n_pars, dtype=fp_type),
-                                          fp_type=fp_type, compact_mode=compact_mode)
-            return hy.taylor_adaptive_batch(sys, np.zeros((3, batch)), tol=self.tol,
-                                            pars=np.ones((self.n_pars, batch)),
-                                            compact_mode=compact_mode)
+                return hy.taylor_adaptive(
+                    sys,
+                    np.zeros(3, dtype=fp_type),
+                    tol=fp_type(self.tol),
+                    pars=np.ones(self.n_pars, dtype=fp_type),
+                    fp_type=fp_type,
+                    compact_mode=compact_mode,
+                )
+            return hy.taylor_adaptive_batch(
+                sys,
+                np.zeros((3, batch)),
+                tol=self.tol,
+                pars=np.ones((self.n_pars, batch)),
+                compact_mode=compact_mode,
+            )
 
         return self._build(("plain", batch, np.dtype(fp_type).str, compact_mode), make)
 
-    def events(self, tag: str, make_events: Callable[[list[Any], int], list[Any]],
-               n_extra: int = 1, batch: int | None = None) -> Any:
+    def events(
+        self,
+        tag: str,
+        make_events: Callable[[list[Any], int], list[Any]],
+        n_extra: int = 1,
+        batch: int | None = None,
+    ) -> Any:
         """A compiled integrator with non-terminal events, one per ``tag``.
 
         ``make_events(vars_, npar)`` returns the ``hy.nt_event`` (scalar) or
@@ -422,15 +447,22 @@ class RigidModel:
             evs = make_events(vars_, self.n_pars)
             npar = self.n_pars + n_extra
             if batch is None:
-                return hy.taylor_adaptive(self._system(), np.zeros(3), tol=self.tol,
-                                          pars=np.ones(npar), nt_events=evs)
-            return hy.taylor_adaptive_batch(self._system(), np.zeros((3, batch)), tol=self.tol,
-                                            pars=np.ones((npar, batch)), nt_events=evs)
+                return hy.taylor_adaptive(
+                    self._system(), np.zeros(3), tol=self.tol, pars=np.ones(npar), nt_events=evs
+                )
+            return hy.taylor_adaptive_batch(
+                self._system(),
+                np.zeros((3, batch)),
+                tol=self.tol,
+                pars=np.ones((npar, batch)),
+                nt_events=evs,
+            )
 
         return self._build(("events", tag, batch), make)
 
-    def variational(self, k: int = 3, div: bool = False, batch: int | None = None,
-                    compact_mode: bool = True) -> Any:
+    def variational(
+        self, k: int = 3, div: bool = False, batch: int | None = None, compact_mode: bool = True
+    ) -> Any:
         """The compiled variational integrator (template).
 
         State layout ``[Z (3), M (3 k, row-major: M[i, j] = dZ_i/dZ0_j), w]`` with
@@ -442,20 +474,37 @@ class RigidModel:
             vsys = variational_system(*self.heyoka_field(), k=k, div=div)
             nv = len(vsys)
             if batch is None:
-                return hy.taylor_adaptive(vsys, np.zeros(nv), tol=self.tol,
-                                          pars=np.ones(self.n_pars), compact_mode=compact_mode)
-            return hy.taylor_adaptive_batch(vsys, np.zeros((nv, batch)), tol=self.tol,
-                                            pars=np.ones((self.n_pars, batch)),
-                                            compact_mode=compact_mode)
+                return hy.taylor_adaptive(
+                    vsys,
+                    np.zeros(nv),
+                    tol=self.tol,
+                    pars=np.ones(self.n_pars),
+                    compact_mode=compact_mode,
+                )
+            return hy.taylor_adaptive_batch(
+                vsys,
+                np.zeros((nv, batch)),
+                tol=self.tol,
+                pars=np.ones((self.n_pars, batch)),
+                compact_mode=compact_mode,
+            )
 
         return self._build(("variational", k, div, batch, compact_mode), make)
 
-    def normalised_tangent(self, div: bool = False, batch: int | None = None,
-                           compact_mode: bool = False) -> Any:
+    def normalised_tangent(
+        self, div: bool = False, batch: int | None = None, compact_mode: bool = False
+    ) -> Any:
         """The compiled :func:`normalised_tangent_system` (lambda_1 without renormalising)."""
-        return self._build(("normalised", div, batch, compact_mode), lambda: _compile(
-            normalised_tangent_system(*self.heyoka_field(), div=div), self.tol, self.n_pars,
-            batch, compact_mode))
+        return self._build(
+            ("normalised", div, batch, compact_mode),
+            lambda: _compile(
+                normalised_tangent_system(*self.heyoka_field(), div=div),
+                self.tol,
+                self.n_pars,
+                batch,
+                compact_mode,
+            ),
+        )
 
     def section_tangent(self, angle: float, variational: bool = True) -> Any:
         """A scalar integrator that stops at every crossing of ``theta = angle (mod pi)``
@@ -472,13 +521,19 @@ class RigidModel:
             if variational:
                 sys = variational_system(vars_, exprs, k=3, div=True)
             else:
-                tr = sum((hy.diff(e, v) for e, v in zip(exprs, vars_, strict=True)),
-                         hy.expression(0.0))
+                tr = sum(
+                    (hy.diff(e, v) for e, v in zip(exprs, vars_, strict=True)), hy.expression(0.0)
+                )
                 sys = [*zip(vars_, exprs, strict=True), (hy.expression("_chaosfil_div"), tr)]
             event = hy.t_event(hy.sin(vars_[2] - float(angle)))
-            return hy.taylor_adaptive(sys, np.zeros(len(sys)), tol=self.tol,
-                                      pars=np.ones(self.n_pars), compact_mode=variational,
-                                      t_events=[event])
+            return hy.taylor_adaptive(
+                sys,
+                np.zeros(len(sys)),
+                tol=self.tol,
+                pars=np.ones(self.n_pars),
+                compact_mode=variational,
+                t_events=[event],
+            )
 
         return self._build(("section", float(angle), bool(variational)), make)
 
@@ -501,8 +556,9 @@ def periodic_cell(flow: StreamFunction) -> float | None:
     return None
 
 
-def variational_system(variables: list[Any], exprs: list[Any], k: int | None = None,
-                       div: bool = False) -> list[tuple[Any, Any]]:
+def variational_system(
+    variables: list[Any], exprs: list[Any], k: int | None = None, div: bool = False
+) -> list[tuple[Any, Any]]:
     """``(variable, expression)`` pairs of the first-order variational system of an ODE.
 
     ``k`` tangent vectors (the first ``k`` variables; ``None``: all); with ``div`` one more
@@ -515,8 +571,7 @@ def variational_system(variables: list[Any], exprs: list[Any], k: int | None = N
     args = hy.var_args.vars if k in (None, d) else list(variables[:k])
     vsys = list(hy.var_ode_sys(sys, args, order=1).sys)
     if div:
-        tr = sum((hy.diff(e, v) for e, v in zip(exprs, variables, strict=True)),
-                 hy.expression(0.0))
+        tr = sum((hy.diff(e, v) for e, v in zip(exprs, variables, strict=True)), hy.expression(0.0))
         vsys.append((hy.expression("_chaosfil_div"), tr))
     return vsys
 
@@ -530,8 +585,9 @@ def variational_system(variables: list[Any], exprs: list[Any], k: int | None = N
 TANGENT_LENGTH = 1e-3
 
 
-def normalised_tangent_system(variables: list[Any], exprs: list[Any], div: bool = False,
-                              scale: float = TANGENT_LENGTH) -> list[tuple[Any, Any]]:
+def normalised_tangent_system(
+    variables: list[Any], exprs: list[Any], div: bool = False, scale: float = TANGENT_LENGTH
+) -> list[tuple[Any, Any]]:
     """The ODE with one tangent vector kept at constant length and its log growth rate.
 
     State ``[Z (d), u (d), r]`` (and ``w`` with ``div``):
@@ -554,22 +610,28 @@ def normalised_tangent_system(variables: list[Any], exprs: list[Any], div: bool 
     out += [(u, j - rate * u) for u, j in zip(tan_vars, ju, strict=True)]
     out.append((hy.expression("_chaosfil_rho"), scale * rate))
     if div:
-        tr = sum((hy.diff(e, v) for e, v in zip(exprs, variables, strict=True)),
-                 hy.expression(0.0))
+        tr = sum((hy.diff(e, v) for e, v in zip(exprs, variables, strict=True)), hy.expression(0.0))
         out.append((hy.expression("_chaosfil_div"), tr))
     return out
 
 
-def _compile(sys: list[tuple[Any, Any]], tol: float, n_pars: int, batch: int | None,
-             compact_mode: bool) -> Any:
+def _compile(
+    sys: list[tuple[Any, Any]], tol: float, n_pars: int, batch: int | None, compact_mode: bool
+) -> Any:
     import heyoka as hy
 
     nv = len(sys)
     if batch is None:
-        return hy.taylor_adaptive(sys, np.zeros(nv), tol=tol, pars=np.ones(n_pars),
-                                  compact_mode=compact_mode)
-    return hy.taylor_adaptive_batch(sys, np.zeros((nv, batch)), tol=tol,
-                                    pars=np.ones((n_pars, batch)), compact_mode=compact_mode)
+        return hy.taylor_adaptive(
+            sys, np.zeros(nv), tol=tol, pars=np.ones(n_pars), compact_mode=compact_mode
+        )
+    return hy.taylor_adaptive_batch(
+        sys,
+        np.zeros((nv, batch)),
+        tol=tol,
+        pars=np.ones((n_pars, batch)),
+        compact_mode=compact_mode,
+    )
 
 
 #: The one cache: (flow structure, method, nodes, tolerance) -> RigidModel.
@@ -577,8 +639,9 @@ _MODELS: dict[tuple[str, str, int, float], RigidModel] = {}
 _MODELS_LOCK = threading.Lock()
 
 
-def rigid_model(flow: StreamFunction, method: str = "auto", n_nodes: int | None = None,
-                tol: float = 1e-15) -> RigidModel:
+def rigid_model(
+    flow: StreamFunction, method: str = "auto", n_nodes: int | None = None, tol: float = 1e-15
+) -> RigidModel:
     """The :class:`RigidModel` of ``flow`` (cached by structure, method, nodes, tolerance).
 
     Parameters

@@ -35,8 +35,12 @@ __all__ = ["run", "sample_trajectories", "STATUS_WORDS"]
 STATUS_WORDS = ("success", "adapted", "unstable", "failed")
 
 #: The flexible solver's flag words mapped onto :data:`STATUS_WORDS`.
-_FLEXIBLE_WORDS = {"ok": "success", "adapted": "adapted", "failed": "failed",
-                   "unstable": "unstable"}
+_FLEXIBLE_WORDS = {
+    "ok": "success",
+    "adapted": "adapted",
+    "failed": "failed",
+    "unstable": "unstable",
+}
 
 
 def _coords(n: int, times: np.ndarray) -> dict[str, Any]:
@@ -49,29 +53,42 @@ def _coords(n: int, times: np.ndarray) -> dict[str, Any]:
 def _cell_vars(scene: Scene, x: np.ndarray, y: np.ndarray) -> dict[str, Any]:
     if not isinstance(scene.flow, CellularFlow):
         return {}
-    return {f"cell_{c}": (("member", "time"), cell_index(v, scene.flow.W),
-                          {"long_name": f"unit-cell index along {c} (cell side 2W)"})
-            for c, v in (("x", x), ("y", y))}
+    return {
+        f"cell_{c}": (
+            ("member", "time"),
+            cell_index(v, scene.flow.W),
+            {"long_name": f"unit-cell index along {c} (cell side 2W)"},
+        )
+        for c, v in (("x", x), ("y", y))
+    }
 
 
-def _rigid_dataset(res: dict[str, Any], n: int, times: np.ndarray,
-                   scene: Scene) -> xr.Dataset:
+def _rigid_dataset(res: dict[str, Any], n: int, times: np.ndarray, scene: Scene) -> xr.Dataset:
     st = res["states"]
     return xr.Dataset(
         {
             "x": (("member", "time"), st[..., 0], {"units": "L", "long_name": "CoM x"}),
             "y": (("member", "time"), st[..., 1], {"units": "L", "long_name": "CoM y"}),
-            "theta": (("member", "time"), st[..., 2],
-                      {"units": "rad", "long_name": "orientation (unwrapped)"}),
+            "theta": (
+                ("member", "time"),
+                st[..., 2],
+                {"units": "rad", "long_name": "orientation (unwrapped)"},
+            ),
             "status": ("member", res["status"], {"long_name": "integration outcome"}),
-            "steps": ("member", np.asarray(res["steps"], dtype=np.int64),
-                      {"long_name": "integrator steps (of the member's SIMD batch)"}),
+            "steps": (
+                "member",
+                np.asarray(res["steps"], dtype=np.int64),
+                {"long_name": "integrator steps (of the member's SIMD batch)"},
+            ),
             **_cell_vars(scene, st[..., 0], st[..., 1]),
         },
         coords=_coords(n, times),
         # attrs["steps"]: the total, kept for readers of older results
-        attrs={"method": res["method"], "n_nodes": res["n_nodes"],
-               "steps": int(np.sum(res["steps"]))},
+        attrs={
+            "method": res["method"],
+            "n_nodes": res["n_nodes"],
+            "steps": int(np.sum(res["steps"])),
+        },
     )
 
 
@@ -91,15 +108,23 @@ def sample_trajectories(scene: Scene, progress: bool = False) -> xr.Dataset:
     times = rigid.sample_times(scene.t_end, scene.dt_sample)
     z0 = scene.initial_states()
     if scene.is_rigid:
-        res = rigid.integrate(scene.flow, z0, times, scene.tol, method=scene.filament.method,
-                              n_nodes=scene.filament.n_nodes, progress=progress)
+        res = rigid.integrate(
+            scene.flow,
+            z0,
+            times,
+            scene.tol,
+            method=scene.filament.method,
+            n_nodes=scene.filament.n_nodes,
+            progress=progress,
+        )
         return _rigid_dataset(res, z0.shape[0], times, scene)
     else:
         from chaosfil.flexible import simulate
         from chaosfil.flexible.simulate import STATUS_NAMES
 
-        ds = simulate(scene.flow, scene.filament, z0, scene.t_end, scene.dt_sample,
-                      progress=progress)
+        ds = simulate(
+            scene.flow, scene.filament, z0, scene.t_end, scene.dt_sample, progress=progress
+        )
         # one status convention for every filament: a word per member (the solver's flag
         # code is kept as status_code)
         code = ds.status.values.astype(int)
@@ -141,7 +166,9 @@ def _lyapunov(scene: Scene, samples: xr.Dataset | None) -> xr.Dataset:
 #: Observables that need the sampled trajectories.
 _NEEDS_SAMPLES = ("trajectory", "msd")
 _DERIVED: dict[str, Callable[[Scene, Any], xr.Dataset]] = {
-    "msd": _msd, "poincare": _poincare, "lyapunov": _lyapunov,
+    "msd": _msd,
+    "poincare": _poincare,
+    "lyapunov": _lyapunov,
 }
 
 
@@ -191,8 +218,12 @@ def run(scene: Scene, progress: bool = False) -> xr.Dataset:
     scene.check_memory()
     needs = any(o in scene.observe for o in _NEEDS_SAMPLES)
     poincare_opts = scene.options.get("poincare", {})
-    shared = (needs and scene.is_rigid and "poincare" in scene.observe
-              and poincare_opts.get("max_crossings") is None)
+    shared = (
+        needs
+        and scene.is_rigid
+        and "poincare" in scene.observe
+        and poincare_opts.get("max_crossings") is None
+    )
     section = lyap = None
     if shared:
         samples, section = _samples_and_section(scene, progress)
@@ -212,8 +243,9 @@ def run(scene: Scene, progress: bool = False) -> xr.Dataset:
             parts.append(_DERIVED[name](scene, samples))
     ds = xr.merge(parts, combine_attrs="drop_conflicts") if len(parts) > 1 else parts[0]
     ds.attrs.update(provenance())
-    ds.attrs.update({"scene": _scene_toml(scene), "tol": scene.tol,
-                     "observe": ",".join(scene.observe)})
+    ds.attrs.update(
+        {"scene": _scene_toml(scene), "tol": scene.tol, "observe": ",".join(scene.observe)}
+    )
     return ds
 
 

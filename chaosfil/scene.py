@@ -66,8 +66,9 @@ class Rigid:
     def __post_init__(self) -> None:
         choice("filament.method", self.method, _METHODS)
         if self.n_nodes is not None:
-            object.__setattr__(self, "n_nodes",
-                               integer("filament.n_nodes", self.n_nodes, *limits.N_NODES))
+            object.__setattr__(
+                self, "n_nodes", integer("filament.n_nodes", self.n_nodes, *limits.N_NODES)
+            )
 
     def to_dict(self) -> dict[str, Any]:
         d: dict[str, Any] = {"kind": "rigid", "method": self.method}
@@ -104,13 +105,17 @@ class RandomIC:
         object.__setattr__(self, "seed", integer("ic.seed", self.seed, *limits.SEED))
         if self.box is not None:
             if not isinstance(self.box, list | tuple | np.ndarray) or len(self.box) != 4:
-                raise ValueError(f"ic.box must be (x_min, x_max, y_min, y_max), got "
-                                 f"{describe(self.box)}")
-            b = tuple(real(f"ic.box[{i}]", v, -limits.COORD, limits.COORD)
-                      for i, v in enumerate(self.box))
+                raise ValueError(
+                    f"ic.box must be (x_min, x_max, y_min, y_max), got {describe(self.box)}"
+                )
+            b = tuple(
+                real(f"ic.box[{i}]", v, -limits.COORD, limits.COORD) for i, v in enumerate(self.box)
+            )
             if b[0] >= b[1] or b[2] >= b[3]:
-                raise ValueError("ic.box must be (x_min, x_max, y_min, y_max) with x_min < x_max "
-                                 f"and y_min < y_max; got {self.box!r}")
+                raise ValueError(
+                    "ic.box must be (x_min, x_max, y_min, y_max) with x_min < x_max "
+                    f"and y_min < y_max; got {self.box!r}"
+                )
             object.__setattr__(self, "box", b)
 
     def states(self, flow: StreamFunction, start: int = 0, stop: int | None = None) -> np.ndarray:
@@ -118,8 +123,9 @@ class RandomIC:
         ``(stop - start, 3)``; member ``i`` depends only on ``(seed, i)``."""
         stop = self.n if stop is None else stop
         if not 0 <= start <= stop <= self.n:
-            raise ValueError(f"member range must satisfy 0 <= start <= stop <= n={self.n}; got "
-                             f"({start}, {stop})")
+            raise ValueError(
+                f"member range must satisfy 0 <= start <= stop <= n={self.n}; got ({start}, {stop})"
+            )
         if self.box is not None:
             x0, x1, y0, y1 = self.box
         elif isinstance(flow, CellularFlow):
@@ -130,9 +136,10 @@ class RandomIC:
         for b in range(start // _IC_BLOCK, -(-stop // _IC_BLOCK)):
             lo, hi = max(start, b * _IC_BLOCK), min(stop, (b + 1) * _IC_BLOCK)
             draws = np.random.default_rng([int(self.seed), b]).random((_IC_BLOCK, 3))
-            u[lo - start:hi - start] = draws[lo - b * _IC_BLOCK:hi - b * _IC_BLOCK]
-        return np.stack([x0 + (x1 - x0) * u[:, 0], y0 + (y1 - y0) * u[:, 1],
-                         2 * math.pi * u[:, 2]], axis=1)
+            u[lo - start : hi - start] = draws[lo - b * _IC_BLOCK : hi - b * _IC_BLOCK]
+        return np.stack(
+            [x0 + (x1 - x0) * u[:, 0], y0 + (y1 - y0) * u[:, 1], 2 * math.pi * u[:, 2]], axis=1
+        )
 
     def to_dict(self) -> dict[str, Any]:
         d: dict[str, Any] = {"kind": "random", "n": int(self.n), "seed": int(self.seed)}
@@ -165,8 +172,10 @@ def _filament_from_dict(d: Any) -> Any:
 
         _known_keys("filament", d, ("eta", "n", "dt", "adapt"))
         if "eta" not in d:
-            raise ValueError(f"filament.eta is required for kind = 'flexible' (a real number in "
-                             f"[{limits.ETA[0]:g}, {limits.ETA[1]:g}])")
+            raise ValueError(
+                f"filament.eta is required for kind = 'flexible' (a real number in "
+                f"[{limits.ETA[0]:g}, {limits.ETA[1]:g}])"
+            )
         return Flexible(**d)
     raise ValueError(f"filament.kind must be 'rigid' or 'flexible', got {describe(kind)}")
 
@@ -177,14 +186,17 @@ def _ic_from_dict(d: Any) -> Any:
     if kind == "random":
         _known_keys("ic", d, ("n", "seed", "box"))
         if "n" not in d:
-            raise ValueError(f"ic.n is required for kind = 'random' (an integer in "
-                             f"[{limits.MEMBERS[0]}, {limits.MEMBERS[1]}])")
+            raise ValueError(
+                f"ic.n is required for kind = 'random' (an integer in "
+                f"[{limits.MEMBERS[0]}, {limits.MEMBERS[1]}])"
+            )
         return RandomIC(**d)
     if kind == "states":
         _known_keys("ic", d, ("states",))
         if "states" not in d:
-            raise ValueError("ic.states is required for kind = 'states' (an array of "
-                             "[x, y, theta] rows)")
+            raise ValueError(
+                "ic.states is required for kind = 'states' (an array of [x, y, theta] rows)"
+            )
         return d["states"]
     raise ValueError(f"ic.kind must be 'random' or 'states', got {describe(kind)}")
 
@@ -193,8 +205,10 @@ def _ic_from_dict(d: Any) -> Any:
 def _lags(name: str, v: Any, t_end: float) -> list[float]:
     a = finite_array(name, v, 1)
     if a.size == 0 or a.size > limits.MAX_LAGS or np.any(a < 0) or np.any(a > t_end):
-        raise ValueError(f"{name} must be 1 to {limits.MAX_LAGS} lags in [0, t_end={t_end:g}], "
-                         f"got {a.size} values in [{a.min(initial=0):g}, {a.max(initial=0):g}]")
+        raise ValueError(
+            f"{name} must be 1 to {limits.MAX_LAGS} lags in [0, t_end={t_end:g}], "
+            f"got {a.size} values in [{a.min(initial=0):g}, {a.max(initial=0):g}]"
+        )
     return a.tolist()
 
 
@@ -221,15 +235,21 @@ OPTIONS: dict[str, dict[str, Callable[[str, Any, float], Any]]] = {
     "trajectory": {},
     "msd": {"lags": _lags},
     "poincare": {
-        "angle": _ranged(real, limits.ANGLE), "direction": _direction,
-        "t_transient": _transient, "max_crossings": _ranged(integer, limits.MAX_CROSSINGS),
+        "angle": _ranged(real, limits.ANGLE),
+        "direction": _direction,
+        "t_transient": _transient,
+        "max_crossings": _ranged(integer, limits.MAX_CROSSINGS),
         "show_progress": _flag,
     },
     "lyapunov": {
         "tau": lambda name, v, t_end: real(name, v, limits.TAU[0], min(limits.TAU[1], t_end)),
-        "t_transient": _transient, "k": _ranged(integer, limits.EXPONENTS),
-        "workers": _ranged(integer, limits.WORKERS), "compact_mode": _flag,
-        "n_history": _ranged(integer, limits.N_HISTORY), "div": _flag, "show_progress": _flag,
+        "t_transient": _transient,
+        "k": _ranged(integer, limits.EXPONENTS),
+        "workers": _ranged(integer, limits.WORKERS),
+        "compact_mode": _flag,
+        "n_history": _ranged(integer, limits.N_HISTORY),
+        "div": _flag,
+        "show_progress": _flag,
     },
 }
 
@@ -239,8 +259,9 @@ def _options(options: Any, observe: tuple[str, ...], t_end: float) -> dict[str, 
     out: dict[str, dict[str, Any]] = {}
     for obs, opts in options.items():
         if obs not in observe:
-            raise ValueError(f"options given for {obs!r}, which is not observed (observe = "
-                             f"{list(observe)})")
+            raise ValueError(
+                f"options given for {obs!r}, which is not observed (observe = {list(observe)})"
+            )
         opts = _table(f"options.{obs}", opts)
         _known_keys(f"options.{obs}", opts, tuple(OPTIONS[obs]))
         out[obs] = {k: OPTIONS[obs][k](f"options.{obs}.{k}", v, t_end) for k, v in opts.items()}
@@ -249,10 +270,14 @@ def _options(options: Any, observe: tuple[str, ...], t_end: float) -> dict[str, 
 
 def _observe(value: Any) -> tuple[str, ...]:
     obs = (value,) if isinstance(value, str) else value
-    if not isinstance(obs, list | tuple) or not obs or \
-            not all(isinstance(o, str) and o in OBSERVABLES for o in obs):
-        raise ValueError(f"observe must be a non-empty list from {sorted(OBSERVABLES)}, got "
-                         f"{describe(value)}")
+    if (
+        not isinstance(obs, list | tuple)
+        or not obs
+        or not all(isinstance(o, str) and o in OBSERVABLES for o in obs)
+    ):
+        raise ValueError(
+            f"observe must be a non-empty list from {sorted(OBSERVABLES)}, got {describe(value)}"
+        )
     if len(set(obs)) != len(obs):
         raise ValueError(f"observe lists an observable twice: {list(obs)}")
     return tuple(obs)
@@ -264,8 +289,9 @@ def _read_text(path: Path) -> str:
         if not path.is_file():
             raise ValueError(f"scene file {str(path)!r} is not a regular file")
         if size > MAX_FILE_BYTES:
-            raise ValueError(f"scene file {str(path)!r} is {size} bytes; the limit is "
-                             f"{MAX_FILE_BYTES} (64 MiB)")
+            raise ValueError(
+                f"scene file {str(path)!r} is {size} bytes; the limit is {MAX_FILE_BYTES} (64 MiB)"
+            )
         return path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise ValueError(f"scene file {str(path)!r} does not exist") from None
@@ -335,34 +361,42 @@ class Scene:
         from chaosfil.flexible import Flexible
 
         if not isinstance(self.flow, StreamFunction):
-            raise ValueError(f"flow must be a chaosfil StreamFunction/CellularFlow, got "
-                             f"{type(self.flow).__name__}")
+            raise ValueError(
+                f"flow must be a chaosfil StreamFunction/CellularFlow, got "
+                f"{type(self.flow).__name__}"
+            )
         if not isinstance(self.filament, Rigid | Flexible):
-            raise ValueError(f"filament must be chaosfil.Rigid or chaosfil.Flexible, got "
-                             f"{type(self.filament).__name__}")
+            raise ValueError(
+                f"filament must be chaosfil.Rigid or chaosfil.Flexible, got "
+                f"{type(self.filament).__name__}"
+            )
         t_end = real("t_end", self.t_end, *limits.T_END)
         if self.dt_sample is None:
             dt = min(0.1, t_end)
         else:
-            dt = real("dt_sample", self.dt_sample, limits.DT_SAMPLE[0], min(t_end,
-                                                                            limits.DT_SAMPLE[1]))
+            dt = real(
+                "dt_sample", self.dt_sample, limits.DT_SAMPLE[0], min(t_end, limits.DT_SAMPLE[1])
+            )
         tol = real("tol", self.tol, *limits.TOL)
         obs = _observe(self.observe)
         if isinstance(self.filament, Flexible):
             steps = round(t_end / dt)
             if abs(steps * dt - t_end) > 1e-9 * t_end:
-                raise ValueError(f"t_end must be a whole multiple of dt_sample for a flexible "
-                                 f"filament (its solver samples every dt_sample exactly); got "
-                                 f"t_end = {t_end!r}, dt_sample = {dt!r}")
+                raise ValueError(
+                    f"t_end must be a whole multiple of dt_sample for a flexible "
+                    f"filament (its solver samples every dt_sample exactly); got "
+                    f"t_end = {t_end!r}, dt_sample = {dt!r}"
+                )
             rigid_only = [o for o in obs if o in ("poincare", "lyapunov")]
             if rigid_only:
-                raise ValueError(f"observe {rigid_only} needs a rigid filament; a flexible one "
-                                 f"supports 'trajectory' and 'msd'")
+                raise ValueError(
+                    f"observe {rigid_only} needs a rigid filament; a flexible one "
+                    f"supports 'trajectory' and 'msd'"
+                )
         if not isinstance(self.ic, RandomIC):
             z = state_array("ic", self.ic, bound=limits.COORD)
             if z.shape[0] > limits.MEMBERS[1]:
-                raise ValueError(f"ic holds {z.shape[0]} states; the limit is "
-                                 f"{limits.MEMBERS[1]}")
+                raise ValueError(f"ic holds {z.shape[0]} states; the limit is {limits.MEMBERS[1]}")
             object.__setattr__(self, "ic", z)
         object.__setattr__(self, "t_end", t_end)
         object.__setattr__(self, "dt_sample", dt)
@@ -441,7 +475,8 @@ class Scene:
                 f"this scene needs about {_gib(peak)} of memory ({parts}; x{_PEAK_FACTOR} at "
                 f"peak) but a run may use {_gib(budget)} (half of this machine's memory): raise "
                 f"dt_sample, shorten t_end, use fewer members, or split it with "
-                f"chaosfil.run_ensemble(scene, store, lazy=True)")
+                f"chaosfil.run_ensemble(scene, store, lazy=True)"
+            )
         return peak
 
     def summary(self) -> str:
@@ -452,8 +487,12 @@ class Scene:
             f"flow: {self.flow!r}",
             "filament: " + ", ".join(f"{k}={v}" for k, v in fil.items()),
             f"members: {self.n_members} ("
-            + (f"RandomIC seed {self.ic.seed}" if isinstance(self.ic, RandomIC)
-               else "explicit states") + ")",
+            + (
+                f"RandomIC seed {self.ic.seed}"
+                if isinstance(self.ic, RandomIC)
+                else "explicit states"
+            )
+            + ")",
             f"time: 0 to {self.t_end:g} L/U0, tol {self.tol:g}",
         ]
         if "samples" in est:
@@ -462,20 +501,32 @@ class Scene:
             opts = self.options.get(o, {})
             extra = f" ({', '.join(f'{k}={v}' for k, v in opts.items())})" if opts else ""
             lines.append(f"observe {o}: {OBSERVABLES[o]}{extra}")
-        lines.append("memory: about " + _gib(_PEAK_FACTOR * sum(est.values())) + " at peak ("
-                     + ", ".join(f"{k} {_gib(v)}" for k, v in est.items()) + "); budget "
-                     + _gib(limits.memory_budget()))
+        lines.append(
+            "memory: about "
+            + _gib(_PEAK_FACTOR * sum(est.values()))
+            + " at peak ("
+            + ", ".join(f"{k} {_gib(v)}" for k, v in est.items())
+            + "); budget "
+            + _gib(limits.memory_budget())
+        )
         return "\n".join(lines)
 
     # ------------------------------------------------------------ TOML round trip
     def to_dict(self) -> dict[str, Any]:
         """A TOML/netCDF-safe nested description of the scene."""
-        ic = (self.ic.to_dict() if isinstance(self.ic, RandomIC)
-              else {"kind": "states", "states": np.asarray(self.ic).tolist()})
+        ic = (
+            self.ic.to_dict()
+            if isinstance(self.ic, RandomIC)
+            else {"kind": "states", "states": np.asarray(self.ic).tolist()}
+        )
         d: dict[str, Any] = {
-            "t_end": self.t_end, "dt_sample": self.dt_sample, "tol": self.tol,
-            "observe": list(self.observe), "flow": self.flow.to_dict(),
-            "filament": self.filament.to_dict(), "ic": ic,
+            "t_end": self.t_end,
+            "dt_sample": self.dt_sample,
+            "tol": self.tol,
+            "observe": list(self.observe),
+            "flow": self.flow.to_dict(),
+            "filament": self.filament.to_dict(),
+            "ic": ic,
         }
         if self.options:
             d["options"] = {k: dict(v) for k, v in self.options.items()}
@@ -490,8 +541,9 @@ class Scene:
         _known_keys("scene", d, allowed)
         if "flow" not in d:
             raise ValueError("a scene needs a [flow] table (e.g. kind = 'cellular', gamma = 1.0)")
-        kw: dict[str, Any] = {k: d[k] for k in ("t_end", "dt_sample", "tol", "observe", "options")
-                              if k in d}
+        kw: dict[str, Any] = {
+            k: d[k] for k in ("t_end", "dt_sample", "tol", "observe", "options") if k in d
+        }
         kw["flow"] = flow_from_dict(d["flow"])
         if "filament" in d:
             kw["filament"] = _filament_from_dict(d["filament"])
@@ -528,7 +580,6 @@ class Scene:
             raise ValueError("scene TOML is nested too deeply") from None
         return cls.from_dict(data)
 
-
     @classmethod
     def from_result(cls, source: Any) -> Scene:
         """The scene that produced a chaosfil result: an ``xarray.Dataset`` or a NetCDF path.
@@ -550,11 +601,14 @@ class Scene:
                 with xr.open_dataset(path, decode_cf=False) as ds:
                     text = ds.attrs.get("scene")
             except Exception as e:  # noqa: BLE001 - any reader failure means "not a result"
-                raise ValueError(f"result file {where} is not a readable NetCDF file "
-                                 f"({type(e).__name__})") from None
+                raise ValueError(
+                    f"result file {where} is not a readable NetCDF file ({type(e).__name__})"
+                ) from None
         if not isinstance(text, str) or not text.strip():
-            raise ValueError(f"{where} is not a chaosfil result: it has no 'scene' attribute "
-                             f"holding the scene as TOML")
+            raise ValueError(
+                f"{where} is not a chaosfil result: it has no 'scene' attribute "
+                f"holding the scene as TOML"
+            )
         try:
             return cls._from_text(text)
         except ValueError as e:

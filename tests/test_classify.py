@@ -18,7 +18,7 @@ def _flights(rng, durations, speed):
     dirs = rng.integers(0, 4, durations.size)
     ang = np.pi / 4 + dirs * np.pi / 2
     t = np.arange(0.0, T + DT / 2, DT)
-    k = np.searchsorted(ends, t)                      # flight index at each sample
+    k = np.searchsorted(ends, t)  # flight index at each sample
     start_t = np.concatenate([[0.0], ends])[k]
     vx, vy = speed * np.cos(ang), speed * np.sin(ang)
     x0 = np.concatenate([[0.0], np.cumsum(vx * durations)])
@@ -48,8 +48,10 @@ def trapped(rng):
     """Orbit inside the vortex (0, 1) x (0, 1) with noise."""
     t = np.arange(0.0, T + DT / 2, DT)
     r = rng.uniform(0.1, 0.4)
-    return (0.5 + r * np.cos(2 * t) + 0.02 * rng.standard_normal(t.size),
-            0.5 + r * np.sin(2 * t) + 0.02 * rng.standard_normal(t.size))
+    return (
+        0.5 + r * np.cos(2 * t) + 0.02 * rng.standard_normal(t.size),
+        0.5 + r * np.sin(2 * t) + 0.02 * rng.standard_normal(t.size),
+    )
 
 
 KINDS = {
@@ -107,8 +109,15 @@ def test_brownian_and_ballistic_exponents(labelled):
 def test_result_carries_evidence_and_rules(labelled):
     x, y, truth = labelled
     res = classify((x[:2], y[:2]), W=1.0, dt=DT, rules=Rules(brownian_max=1.2))
-    assert set(res.data_vars) >= {"state", "nu", "nu_low", "nu_high", "excursion",
-                                  "vortex_fraction", "rule"}
+    assert set(res.data_vars) >= {
+        "state",
+        "nu",
+        "nu_low",
+        "nu_high",
+        "excursion",
+        "vortex_fraction",
+        "rule",
+    }
     assert '"brownian_max": 1.2' in res.attrs["rules"]
     tr = classify((x[truth == "trapped"][:1], y[truth == "trapped"][:1]), W=1.0, dt=DT)
     assert tr.state.values[0] == "trapped" and tr.excursion.values[0] < 0.5
@@ -118,20 +127,21 @@ def test_result_carries_evidence_and_rules(labelled):
 def test_reads_gamma_from_a_run_result():
     import chaosfil as cf
 
-    scene = cf.Scene(cf.CellularFlow(1.4), ic=cf.RandomIC(2, seed=0), t_end=400.0,
-                     dt_sample=1.0, tol=1e-8)
+    scene = cf.Scene(
+        cf.CellularFlow(1.4), ic=cf.RandomIC(2, seed=0), t_end=400.0, dt_sample=1.0, tol=1e-8
+    )
     res = classify(cf.run(scene))
     assert res.attrs["W"] == pytest.approx(1 / 1.4)
     assert set(res.state.values) <= {"trapped", "brownian", "levy", "ballistic"}
 
 
-@pytest.mark.parametrize("kw, name", [({"W": -1.0}, "W"), ({"gamma": 0.0}, "gamma"),
-                                      ({"n_blocks": 1}, "n_blocks")])
+@pytest.mark.parametrize(
+    "kw, name", [({"W": -1.0}, "W"), ({"gamma": 0.0}, "gamma"), ({"n_blocks": 1}, "n_blocks")]
+)
 def test_bad_input(kw, name):
     x = np.cumsum(np.ones((1, 500)), axis=1)
     with pytest.raises(ValueError, match=name):
-        classify((x, x), dt=1.0, **({"W": 1.0} | kw if "W" not in kw and "gamma" not in kw
-                                    else kw))
+        classify((x, x), dt=1.0, **({"W": 1.0} | kw if "W" not in kw and "gamma" not in kw else kw))
 
 
 def test_rules_are_validated():

@@ -15,8 +15,7 @@ from chaosfil.cli import main
 
 
 def test_cli_run_writes_netcdf(tmp_path):
-    scene = cf.Scene(cf.CellularFlow(1.0), ic=cf.RandomIC(3, seed=1), t_end=2.0,
-                     dt_sample=0.5)
+    scene = cf.Scene(cf.CellularFlow(1.0), ic=cf.RandomIC(3, seed=1), t_end=2.0, dt_sample=0.5)
     path = tmp_path / "s.toml"
     scene.to_toml(path)
     assert main(["run", str(path), "-o", str(tmp_path / "o.nc"), "--no-progress"]) == 0
@@ -26,55 +25,70 @@ def test_cli_run_writes_netcdf(tmp_path):
 
 def test_cli_bad_input_is_one_line_exit_2(tmp_path):
     bad = tmp_path / "bad.toml"
-    bad.write_text('t_end = 10.0\n[flow]\ngamma = -1.0\n')
-    p = subprocess.run([sys.executable, "-m", "chaosfil", "run", str(bad), "-o",
-                        str(tmp_path / "o.nc")], capture_output=True, text=True)
+    bad.write_text("t_end = 10.0\n[flow]\ngamma = -1.0\n")
+    p = subprocess.run(
+        [sys.executable, "-m", "chaosfil", "run", str(bad), "-o", str(tmp_path / "o.nc")],
+        capture_output=True,
+        text=True,
+    )
     assert p.returncode == 2, p.stderr
     lines = p.stderr.strip().splitlines()
     assert len(lines) == 1 and "gamma" in lines[0] and "Traceback" not in p.stderr, p.stderr
 
 
 def test_cli_help():
-    p = subprocess.run([sys.executable, "-m", "chaosfil", "--help"], capture_output=True,
-                       text=True)
+    p = subprocess.run([sys.executable, "-m", "chaosfil", "--help"], capture_output=True, text=True)
     assert p.returncode == 0 and "reproduce" in p.stdout and "run" in p.stdout
 
 
 # ------------------------------------------------------------------ bad input: one line, exit 2
 MALFORMED = {
     "code.toml": 't_end = 1.0\n[flow]\nkind = "stream_function"\n'
-                 'expr = "__import__(\'os\').system(\'touch {marker}\') + x*y"\n',
+    "expr = \"__import__('os').system('touch {marker}') + x*y\"\n",
     "passwd.toml": 't_end = 1.0\n[flow]\nkind = "stream_function"\n'
-                   'expr = "open(\'/etc/passwd\')"\n',
+    "expr = \"open('/etc/passwd')\"\n",
     "syntax.toml": 't_end = 1.0\n[flow]\nkind = "stream_function"\nexpr = "x*(y+"\n',
     "power.toml": 't_end = 1.0\n[flow]\nkind = "stream_function"\nexpr = "9**9**9**9"\n',
-    "observe.toml": 'observe = 1.5\n[flow]\ngamma = 1.0\n',
-    "tiny_dt.toml": 'dt_sample = 1e-320\n[flow]\ngamma = 1.0\n',
-    "tiny_gamma.toml": '[flow]\ngamma = 1e-320\n',
+    "observe.toml": "observe = 1.5\n[flow]\ngamma = 1.0\n",
+    "tiny_dt.toml": "dt_sample = 1e-320\n[flow]\ngamma = 1.0\n",
+    "tiny_gamma.toml": "[flow]\ngamma = 1e-320\n",
     "no_n.toml": '[flow]\ngamma = 1.0\n[ic]\nkind = "random"\n',
-    "tiny_tol.toml": 'tol = 1e-320\n[flow]\ngamma = 1.0\n',
-    "bool_t_end.toml": 't_end = true\n[flow]\ngamma = 1.0\n',
+    "tiny_tol.toml": "tol = 1e-320\n[flow]\ngamma = 1.0\n",
+    "bool_t_end.toml": "t_end = true\n[flow]\ngamma = 1.0\n",
     "str_gamma.toml": '[flow]\ngamma = "1.0"\n',
     "not_toml.toml": "this is not toml\n",
     "binary.toml": "\udcff\udcfe garbage",
     "deep.toml": "x = " + "[" * 5000 + "]" * 5000 + "\n",
-    "memory.toml": 't_end = 1e6\ndt_sample = 1e-6\n[flow]\ngamma = 1.0\n',
+    "memory.toml": "t_end = 1e6\ndt_sample = 1e-6\n[flow]\ngamma = 1.0\n",
 }
 
 
 def _write(tmp_path, name, text):
     path = tmp_path / name
-    path.write_bytes(text.replace("{marker}", str(tmp_path / "PWNED")).encode(
-        "utf-8", "surrogateescape"))
+    path.write_bytes(
+        text.replace("{marker}", str(tmp_path / "PWNED")).encode("utf-8", "surrogateescape")
+    )
     return path
 
 
 @pytest.mark.parametrize("name", sorted(MALFORMED))
 def test_malformed_scene_files_exit_2_with_one_line(tmp_path, name):
     path = _write(tmp_path, name, MALFORMED[name])
-    p = subprocess.run([sys.executable, "-m", "chaosfil", "run", str(path), "-o",
-                        str(tmp_path / "o.nc"), "--no-progress"], capture_output=True, text=True,
-                       timeout=120)
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "chaosfil",
+            "run",
+            str(path),
+            "-o",
+            str(tmp_path / "o.nc"),
+            "--no-progress",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     lines = p.stderr.strip().splitlines()
     assert p.returncode == 2, p.stderr
     assert len(lines) == 1 and lines[0].startswith("chaosfil: error: "), p.stderr
@@ -85,12 +99,31 @@ def test_malformed_scene_files_exit_2_with_one_line(tmp_path, name):
 def _mutations(rng):
     """~500 malformed variants of a valid scene: wrong types, out-of-range values, missing or
     unknown keys, and random byte damage."""
-    base = ('t_end = 2.0\ndt_sample = 0.5\ntol = 1e-8\nobserve = ["trajectory"]\n'
-            '[flow]\nkind = "cellular"\ngamma = 1.0\n[filament]\nkind = "rigid"\n'
-            'method = "auto"\n[ic]\nkind = "random"\nn = 3\nseed = 0\n')
+    base = (
+        't_end = 2.0\ndt_sample = 0.5\ntol = 1e-8\nobserve = ["trajectory"]\n'
+        '[flow]\nkind = "cellular"\ngamma = 1.0\n[filament]\nkind = "rigid"\n'
+        'method = "auto"\n[ic]\nkind = "random"\nn = 3\nseed = 0\n'
+    )
     keys = ["t_end", "dt_sample", "tol", "observe", "kind", "gamma", "method", "n", "seed"]
-    junk = ["true", '"1.0"', "[1, 2]", "{a = 1}", "1979-05-27", "-1", "0", "1e400", "nan",
-            "-inf", "1e-320", "1e300", "3.5", '"abc"', "[]", '["x"]', "99999999999999999"]
+    junk = [
+        "true",
+        '"1.0"',
+        "[1, 2]",
+        "{a = 1}",
+        "1979-05-27",
+        "-1",
+        "0",
+        "1e400",
+        "nan",
+        "-inf",
+        "1e-320",
+        "1e300",
+        "3.5",
+        '"abc"',
+        "[]",
+        '["x"]',
+        "99999999999999999",
+    ]
     out = []
     for k in keys:
         for j in junk:
@@ -115,8 +148,10 @@ def test_campaign_of_malformed_files_never_gives_a_traceback(tmp_path, capsys, r
         err = capsys.readouterr().err
         assert code in (0, 2), (code, text, err)
         if code == 2:
-            assert len(err.strip().splitlines()) == 1 and err.startswith("chaosfil: error: "), \
-                (text, err)
+            assert len(err.strip().splitlines()) == 1 and err.startswith("chaosfil: error: "), (
+                text,
+                err,
+            )
         outcomes[code] += 1
     assert outcomes[2] > 400, f"most mutations are invalid: {outcomes}"
 
@@ -125,8 +160,10 @@ def test_output_paths_that_cannot_be_written(tmp_path, capsys):
     scene = cf.Scene(cf.CellularFlow(1.0), t_end=1.0)
     path = tmp_path / "s.toml"
     scene.to_toml(path)
-    for out, needle in ((tmp_path, "is a directory"),
-                        (tmp_path / "missing" / "o.nc", "does not exist")):
+    for out, needle in (
+        (tmp_path, "is a directory"),
+        (tmp_path / "missing" / "o.nc", "does not exist"),
+    ):
         assert main(["run", str(path), "-o", str(out), "--no-progress"]) == 2
         assert needle in capsys.readouterr().err
     assert main(["run", str(path), "--no-progress"]) == 2
@@ -142,21 +179,20 @@ def test_result_files_rerun_and_non_results_are_refused(tmp_path, capsys):
     toml = tmp_path / "s.toml"
     scene.to_toml(toml)
     assert main(["run", str(toml), "-o", str(tmp_path / "a.nc"), "--no-progress"]) == 0
-    assert main(["run", str(tmp_path / "a.nc"), "-o", str(tmp_path / "b.nc"),
-                 "--no-progress"]) == 0
+    assert main(["run", str(tmp_path / "a.nc"), "-o", str(tmp_path / "b.nc"), "--no-progress"]) == 0
     a, b = cf.read_netcdf(tmp_path / "a.nc"), cf.read_netcdf(tmp_path / "b.nc")
     np.testing.assert_array_equal(a.x.values, b.x.values)
     capsys.readouterr()
     plain = tmp_path / "plain.nc"
     xr.Dataset({"v": ("i", [1.0])}).to_netcdf(plain)
     evil = tmp_path / "evil.nc"
-    xr.Dataset({"v": ("i", [1.0])}, attrs={"scene": '[flow]\nkind = "stream_function"\n'
-                                                     'expr = "open(\'/etc/passwd\')"\n'}
-               ).to_netcdf(evil)
+    xr.Dataset(
+        {"v": ("i", [1.0])},
+        attrs={"scene": '[flow]\nkind = "stream_function"\nexpr = "open(\'/etc/passwd\')"\n'},
+    ).to_netcdf(evil)
     fake = tmp_path / "fake.nc"
     fake.write_bytes(b"CDF\x01" + bytes(range(256)))
-    for path, needle in ((plain, "not a chaosfil result"), (evil, "is not allowed"),
-                         (fake, "not")):
+    for path, needle in ((plain, "not a chaosfil result"), (evil, "is not allowed"), (fake, "not")):
         assert main(["run", str(path), "--dry-run"]) == 2, path
         err = capsys.readouterr().err
         assert needle in err and len(err.strip().splitlines()) == 1, err

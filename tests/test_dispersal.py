@@ -40,7 +40,8 @@ def test_counts_are_conserved(run07) -> None:
     assert int(run07["failed"].max()) == 0, "no integration should fail at tol 1e-3"
     assert int(run07["outside"].max()) == 0, "default edges cover |dx| <= gamma t + 1 W"
     dens = (run07["density"] * np.outer(np.diff(run07.x_edges), np.diff(run07.y_edges))).sum(
-        ("x", "y"))
+        ("x", "y")
+    )
     np.testing.assert_allclose(dens, 1.0, rtol=1e-12, err_msg="density must integrate to 1")
     np.testing.assert_array_equal(run07["moments"].sel(moment="1"), N)
 
@@ -51,7 +52,7 @@ def test_moments_match_histogram(run07) -> None:
     Bins of width 1 W shift x by at most 0.5 W: |<x_c^2> - <x^2>| <= <|x|> + 1/4 (W^2)."""
     c = run07["counts"].isel(time=-1)
     xc = run07["x"]
-    from_hist = float((c * xc ** 2).sum() / N)
+    from_hist = float((c * xc**2).sum() / N)
     exact = float(run07["moments"].isel(time=-1).sel(moment="xx")) / N
     bound = math.sqrt(exact) + 0.25
     assert abs(from_hist - exact) <= bound, f"{from_hist} vs {exact} (bound {bound})"
@@ -59,11 +60,14 @@ def test_moments_match_histogram(run07) -> None:
 
 def test_workers_and_chunks_do_not_change_counts(run07) -> None:
     """Counts are integers and each SIMD lane is independent: bitwise the same histogram."""
-    other = dispersal(0.7, n=N, t_end=T, times=(30.0, T), chunk=999, workers=1,
-                      progress=False)
+    other = dispersal(0.7, n=N, t_end=T, times=(30.0, T), chunk=999, workers=1, progress=False)
     np.testing.assert_array_equal(other["counts"], run07["counts"])
-    np.testing.assert_allclose(other["moments"], run07["moments"], rtol=1e-12,
-                               err_msg="power sums (summed per chunk: order changes rounding)")
+    np.testing.assert_allclose(
+        other["moments"],
+        run07["moments"],
+        rtol=1e-12,
+        err_msg="power sums (summed per chunk: order changes rounding)",
+    )
 
 
 @pytest.mark.parametrize("kind", ["x", "y", "xy"])
@@ -80,8 +84,7 @@ def test_histogram_comparison_detects_a_real_difference(run07) -> None:
     same = dispersal(0.7, n=N, t_end=T, times=(30.0, T), seed=1, progress=False)
     assert compare_histograms(coarsen(run07, 2), coarsen(same, 2))["p_value"] > 1e-3
     # another dynamics (gamma = 1.4) binned on the same edges must be rejected hard
-    far = dispersal(1.4, n=N, t_end=T, times=(30.0, T), bins=run07.x_edges.values,
-                    progress=False)
+    far = dispersal(1.4, n=N, t_end=T, times=(30.0, T), bins=run07.x_edges.values, progress=False)
     assert compare_histograms(coarsen(same, 2), coarsen(far, 2))["p_value"] < 1e-6
 
 
@@ -89,9 +92,12 @@ def test_stable_pdf_matches_scipy() -> None:
     """Own FFT stable density vs scipy.stats.levy_stable (S0 = S1 for skewness 0)."""
     x = np.array([0.0, 0.7, 2.0, 6.0, 20.0, 60.0])
     for beta, rtol in ((0.8, 1e-2), (1.2, 3e-3), (1.7, 1e-3)):
-        np.testing.assert_allclose(_stable_pdf(x, beta, 2.5),
-                                   levy_stable.pdf(x, beta, 0.0, scale=2.5), rtol=rtol,
-                                   err_msg=f"beta={beta}")
+        np.testing.assert_allclose(
+            _stable_pdf(x, beta, 2.5),
+            levy_stable.pdf(x, beta, 0.0, scale=2.5),
+            rtol=rtol,
+            err_msg=f"beta={beta}",
+        )
 
 
 def _synthetic(counts_diag: np.ndarray, gamma: float, n: int, t: float):
@@ -102,12 +108,17 @@ def _synthetic(counts_diag: np.ndarray, gamma: float, n: int, t: float):
     acc = _Accumulator(edges, 1)
     nb = 2 * half
     for k in range(half):
-        for b, (i, j) in enumerate(((half + k, half + k), (half - 1 - k, half - 1 - k),
-                                    (half + k, half - 1 - k), (half - 1 - k, half + k))):
+        for b, (i, j) in enumerate(
+            (
+                (half + k, half + k),
+                (half - 1 - k, half - 1 - k),
+                (half + k, half - 1 - k),
+                (half - 1 - k, half + k),
+            )
+        ):
             acc.counts[0, i, j] = counts_diag[b, k]
     assert acc.counts.shape == (1, nb, nb)
-    return _build(acc, np.zeros(1, np.int64), np.array([t]), gamma, n, 0, 1e-3, 8, 0, 0.0,
-                  0.0, 0.0)
+    return _build(acc, np.zeros(1, np.int64), np.array([t]), gamma, n, 0, 1e-3, 8, 0, 0.0, 0.0, 0.0)
 
 
 def test_fit_levy_walk_recovers_known_parameters(rng) -> None:
@@ -135,8 +146,22 @@ def test_isotropy_on_gaussian_samples(rng) -> None:
         pos[:, j] = rng.normal(0, math.sqrt(0.1 * t), (n, 2))
     acc = _Accumulator(edges, 2)
     acc.add(pos)
-    iso = isotropy(_build(acc, np.zeros(2, np.int64), np.array([250.0, 500.0]), 1.4, n, 0,
-                          1e-3, 8, 0, 0.0, 0.0, 0.0))
+    iso = isotropy(
+        _build(
+            acc,
+            np.zeros(2, np.int64),
+            np.array([250.0, 500.0]),
+            1.4,
+            n,
+            0,
+            1e-3,
+            8,
+            0,
+            0.0,
+            0.0,
+            0.0,
+        )
+    )
     assert np.all(np.abs(iso.z_aniso) < 4) and np.all(np.abs(iso.z_xy) < 4), iso
     np.testing.assert_allclose(iso.kurtosis, 2.0, atol=0.05)
     r, se = float(iso.var_ratio[1]), float(iso.var_ratio_se[1])
@@ -144,8 +169,22 @@ def test_isotropy_on_gaussian_samples(rng) -> None:
     pos[:, :, 0] *= 1.2
     acc = _Accumulator(edges, 2)
     acc.add(pos)
-    aniso = isotropy(_build(acc, np.zeros(2, np.int64), np.array([250.0, 500.0]), 1.4, n, 0,
-                            1e-3, 8, 0, 0.0, 0.0, 0.0))
+    aniso = isotropy(
+        _build(
+            acc,
+            np.zeros(2, np.int64),
+            np.array([250.0, 500.0]),
+            1.4,
+            n,
+            0,
+            1e-3,
+            8,
+            0,
+            0.0,
+            0.0,
+            0.0,
+        )
+    )
     assert np.all(np.abs(aniso.z_aniso) > 10), "a 20 % anisotropy must be detected"
 
 
@@ -159,19 +198,22 @@ def test_moment_names() -> None:
     assert MOMENTS[0] == "1" and len(set(MOMENTS)) == len(MOMENTS)
 
 
-@pytest.mark.parametrize(("kwargs", "match"), [
-    ({"gamma": -1.0}, "gamma must be finite and > 0"),
-    ({"n": 0}, "n must be an integer >= 1"),
-    ({"n": 10.5}, "n must be an integer >= 1"),
-    ({"times": (600.0,)}, r"times must be finite and in \(0, t_end=500\]"),
-    ({"times": "late"}, "times must be"),
-    ({"tol": 0.1}, r"tol must be in \(0, 1e-2\]"),
-    ({"bins": [1.0, 0.0]}, "bins must be a bin width"),
-    ({"bins": -1.0}, "bins must be finite and > 0"),
-    ({"chunk": 0}, "chunk must be an integer >= 1"),
-    ({"workers": 0}, "workers must be an integer >= 1"),
-    ({"seed": -2}, "seed must be an integer >= 0"),
-])
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"gamma": -1.0}, "gamma must be finite and > 0"),
+        ({"n": 0}, "n must be an integer >= 1"),
+        ({"n": 10.5}, "n must be an integer >= 1"),
+        ({"times": (600.0,)}, r"times must be finite and in \(0, t_end=500\]"),
+        ({"times": "late"}, "times must be"),
+        ({"tol": 0.1}, r"tol must be in \(0, 1e-2\]"),
+        ({"bins": [1.0, 0.0]}, "bins must be a bin width"),
+        ({"bins": -1.0}, "bins must be finite and > 0"),
+        ({"chunk": 0}, "chunk must be an integer >= 1"),
+        ({"workers": 0}, "workers must be an integer >= 1"),
+        ({"seed": -2}, "seed must be an integer >= 0"),
+    ],
+)
 def test_bad_input_names_the_parameter(kwargs: dict, match: str) -> None:
     args = {"gamma": 0.7, "n": 10, "progress": False, **kwargs}
     with pytest.raises(ValueError, match=match):

@@ -43,8 +43,14 @@ _RUN_ATTRS = {"store", "chunk_seconds_total", "created_utc"}
 
 
 def small(n: int = 12, gamma: float = 0.7, **kw) -> Scene:
-    return Scene(CellularFlow(gamma), ic=RandomIC(n, seed=3), t_end=kw.pop("t_end", 20.0),
-                 dt_sample=0.5, tol=1e-6, **kw)
+    return Scene(
+        CellularFlow(gamma),
+        ic=RandomIC(n, seed=3),
+        t_end=kw.pop("t_end", 20.0),
+        dt_sample=0.5,
+        tol=1e-6,
+        **kw,
+    )
 
 
 def assert_same_result(a: xr.Dataset, b: xr.Dataset, what: str) -> None:
@@ -62,11 +68,13 @@ def test_chunking_does_not_change_members(tmp_path: Path) -> None:
     ref = run(sc)
     for k in (4, 8):
         ens = run_ensemble(sc, None, chunk_size=k, progress=False)
-        np.testing.assert_array_equal(ens["member"].values, np.arange(20),
-                                      err_msg="member must hold global indices")
+        np.testing.assert_array_equal(
+            ens["member"].values, np.arange(20), err_msg="member must hold global indices"
+        )
         for v in ("x", "y", "theta", "status"):
-            np.testing.assert_array_equal(ens[v].values, ref[v].values,
-                                          err_msg=f"{v} with chunk_size={k} differs from run()")
+            np.testing.assert_array_equal(
+                ens[v].values, ref[v].values, err_msg=f"{v} with chunk_size={k} differs from run()"
+            )
 
 
 def test_ensemble_aggregates_are_recomputed() -> None:
@@ -84,8 +92,9 @@ def _spawn(store: Path) -> subprocess.Popen:
         from chaosfil.ensemble import run_ensemble
         run_ensemble(SCENES, {str(store)!r}, chunk_size=CHUNK, progress=False)
     """)
-    return subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE)
+    return subprocess.Popen(
+        [sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE
+    )
 
 
 def test_sigkill_mid_sweep_then_resume(tmp_path: Path) -> None:
@@ -104,7 +113,8 @@ def test_sigkill_mid_sweep_then_resume(tmp_path: Path) -> None:
     proc.wait()
     assert proc.returncode == -signal.SIGKILL, (
         f"the sweep ended before it was killed (rc={proc.returncode}); "
-        f"stderr: {proc.stderr.read().decode()[-2000:]}")
+        f"stderr: {proc.stderr.read().decode()[-2000:]}"
+    )
     before = {p.name: (p.stat().st_ino, p.stat().st_mtime_ns) for p in chunk_dir.glob("*.nc")}
     assert 3 <= len(before) < N_CHUNKS, f"kill should land mid-sweep, {len(before)} chunks done"
 
@@ -118,8 +128,9 @@ def test_sigkill_mid_sweep_then_resume(tmp_path: Path) -> None:
     me = os.getpid()
     restarted = [e["chunk"] for e in log if e["event"] == "start" and e["pid"] == me]
     missing = sorted(set(after) - set(before))
-    assert sorted(f"{c}.nc" for c in restarted) == missing, \
+    assert sorted(f"{c}.nc" for c in restarted) == missing, (
         "the resume must start exactly the missing chunks, each once"
+    )
     for name in after:
         pid = read_netcdf(chunk_dir / name).attrs["chunk_pid"]
         assert (pid == proc.pid) == (name in before), f"{name} computed by the wrong process"
@@ -140,15 +151,20 @@ def test_dask_local_cluster_equals_in_process(tmp_path: Path) -> None:
     scenes = sweep(small(8), gamma=[0.7, 1.4])
     ref = run_ensemble(scenes, tmp_path / "local", chunk_size=4, progress=False)
     for workers in (1, 2):
-        with distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=False,
-                                      dashboard_address=None) as cluster, \
-                distributed.Client(cluster) as client:
-            out = run_ensemble(scenes, tmp_path / f"dask{workers}", chunk_size=4,
-                               client=client, progress=False)
+        with (
+            distributed.LocalCluster(
+                n_workers=workers, threads_per_worker=1, processes=False, dashboard_address=None
+            ) as cluster,
+            distributed.Client(cluster) as client,
+        ):
+            out = run_ensemble(
+                scenes, tmp_path / f"dask{workers}", chunk_size=4, client=client, progress=False
+            )
         assert_same_result(out, ref, f"Dask with {workers} worker(s) vs in-process")
         dones = [e for e in read_log(tmp_path / f"dask{workers}") if e["event"] == "start"]
-        assert len(dones) == 4 and all(e["where"] == "dask" for e in dones), \
+        assert len(dones) == 4 and all(e["where"] == "dask" for e in dones), (
             "every chunk should be submitted to Dask once"
+        )
 
 
 # --------------------------------------------------------------------------- assembly
@@ -190,13 +206,16 @@ def test_unfinished_store_names_missing_chunks(tmp_path: Path) -> None:
         open_ensemble(tmp_path / "u")
 
 
-@pytest.mark.parametrize(("kwargs", "match"), [
-    ({"scenes": "scene.toml"}, "scenes must be a chaosfil.Scene"),
-    ({"scenes": [small(2), 3]}, r"items \[1\] are not"),
-    ({"chunk_size": 0}, "chunk_size must be an integer >= 1"),
-    ({"chunk_size": 2.5}, "chunk_size must be an integer >= 1"),
-    ({"lazy": True}, "lazy=True needs a store"),
-])
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"scenes": "scene.toml"}, "scenes must be a chaosfil.Scene"),
+        ({"scenes": [small(2), 3]}, r"items \[1\] are not"),
+        ({"chunk_size": 0}, "chunk_size must be an integer >= 1"),
+        ({"chunk_size": 2.5}, "chunk_size must be an integer >= 1"),
+        ({"lazy": True}, "lazy=True needs a store"),
+    ],
+)
 def test_bad_input_names_the_parameter(kwargs: dict, match: str) -> None:
     args = {"scenes": small(2), "store": None, "chunk_size": 4, "progress": False, **kwargs}
     with pytest.raises(ValueError, match=match):
@@ -205,8 +224,12 @@ def test_bad_input_names_the_parameter(kwargs: dict, match: str) -> None:
 
 def test_sweep_builds_the_product_and_rejects_unknown_keys() -> None:
     s = sweep(small(2), gamma=[0.7, 1.4], tol=[1e-6, 1e-8])
-    assert [(x.flow.gamma, x.tol) for x in s] == [(0.7, 1e-6), (0.7, 1e-8), (1.4, 1e-6),
-                                                 (1.4, 1e-8)]
+    assert [(x.flow.gamma, x.tol) for x in s] == [
+        (0.7, 1e-6),
+        (0.7, 1e-8),
+        (1.4, 1e-6),
+        (1.4, 1e-8),
+    ]
     with pytest.raises(ValueError, match="sweep key 'colour'"):
         sweep(small(2), colour=[1, 2])
     with pytest.raises(ValueError, match="non-empty sequence"):

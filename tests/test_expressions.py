@@ -83,8 +83,9 @@ MALICIOUS = [
 
 
 @pytest.mark.parametrize("text", MALICIOUS)
-def test_malicious_and_malformed_formulas_are_refused_without_side_effects(text, tmp_path,
-                                                                         monkeypatch):
+def test_malicious_and_malformed_formulas_are_refused_without_side_effects(
+    text, tmp_path, monkeypatch
+):
     marker = tmp_path / "PWNED"
     calls = []
     monkeypatch.setattr(os, "system", lambda *a: calls.append(a))
@@ -111,7 +112,7 @@ def test_grammar_accepts_the_documented_pieces():
     x, y, a = sp.symbols("x y a", real=True)
     cases = {
         "a*sin(pi*x)*sin(pi*y)/(pi*a)": a * sp.sin(sp.pi * x) * sp.sin(sp.pi * y) / (sp.pi * a),
-        "-x**2 + +y": -x**2 + y,
+        "-x**2 + +y": -(x**2) + y,
         "exp(x) - log(2 + y**2) + sqrt(3)": sp.exp(x) - sp.log(2 + y**2) + sp.sqrt(3),
         "tan(x) * sinh(y) * cosh(x) * tanh(y)": sp.tan(x) * sp.sinh(y) * sp.cosh(x) * sp.tanh(y),
         "E**x * 1.5e-3": sp.exp(x) * sp.Float(1.5e-3),
@@ -122,13 +123,21 @@ def test_grammar_accepts_the_documented_pieces():
         assert sp.simplify(got - want) == 0, f"{text!r} parsed as {got}"
 
 
-@pytest.mark.parametrize("text, ok", [
-    ("x**64", True), ("x**65", False), ("x**-64", True), ("x**-65", False),
-    ("x**64.0", True), ("x**64.5", False),
-    ("2**4096*x", False),   # 4097 bits
-    ("2**4095*x", False),   # numeric exponent above 64 is refused before any arithmetic
-    ("(2**63)**64*x", True), ("((2**63)**64)**2*x", False),   # 4033 bits vs 8065 bits
-])
+@pytest.mark.parametrize(
+    "text, ok",
+    [
+        ("x**64", True),
+        ("x**65", False),
+        ("x**-64", True),
+        ("x**-65", False),
+        ("x**64.0", True),
+        ("x**64.5", False),
+        ("2**4096*x", False),  # 4097 bits
+        ("2**4095*x", False),  # numeric exponent above 64 is refused before any arithmetic
+        ("(2**63)**64*x", True),
+        ("((2**63)**64)**2*x", False),  # 4033 bits vs 8065 bits
+    ],
+)
 def test_power_and_size_limits_at_their_edges(text, ok):
     if ok:
         ex.parse_expression(text)
@@ -146,7 +155,7 @@ def test_length_and_depth_limits_at_their_edges():
     deep = "x"
     for _ in range(ex.MAX_DEPTH):
         deep = f"sin({deep})"
-    ex.parse_expression(deep)   # depth MAX_DEPTH: the innermost x sits MAX_DEPTH calls down
+    ex.parse_expression(deep)  # depth MAX_DEPTH: the innermost x sits MAX_DEPTH calls down
     with pytest.raises(ValueError, match="nesting deeper"):
         ex.parse_expression(f"sin({deep})")
 
@@ -170,8 +179,9 @@ def test_sympy_input_is_checked_like_text():
         cf.StreamFunction(sp.sin(z) * x)
     with pytest.raises(ValueError, match="besselj"):
         cf.StreamFunction(sp.besselj(0, x), wavenumber=1.0, amplitude=1.0)
-    f = cf.StreamFunction(sp.Rational(1, 3) * sp.sin(x) * sp.Symbol("y"), wavenumber=1.0,
-                          amplitude=1.0)
+    f = cf.StreamFunction(
+        sp.Rational(1, 3) * sp.sin(x) * sp.Symbol("y"), wavenumber=1.0, amplitude=1.0
+    )
     assert cf.flows.flow_from_dict(f.to_dict()) == f
 
 
@@ -191,15 +201,21 @@ def test_rationals_and_E_reach_heyoka_as_floats():
 
 # ------------------------------------------------------------------ generated formulas
 _UNARY = {
-    "sin": math.sin, "cos": math.cos, "tan": math.tan, "exp": math.exp, "sinh": math.sinh,
-    "cosh": math.cosh, "tanh": math.tanh,
+    "sin": math.sin,
+    "cos": math.cos,
+    "tan": math.tan,
+    "exp": math.exp,
+    "sinh": math.sinh,
+    "cosh": math.cosh,
+    "tanh": math.tanh,
 }
 _POINT = {"x": 0.37, "y": -0.61, "a": 1.3, "b": -0.45}
 
 
 def _leaf() -> st.SearchStrategy:
-    num = st.one_of(st.integers(-9, 9), st.floats(-5, 5, allow_nan=False).map(
-        lambda v: round(v, 3)))
+    num = st.one_of(
+        st.integers(-9, 9), st.floats(-5, 5, allow_nan=False).map(lambda v: round(v, 3))
+    )
     return st.one_of(
         st.sampled_from(sorted(_POINT)).map(lambda n: (n, _POINT[n])),
         num.map(lambda v: (f"({v!r})", float(v))),
@@ -242,7 +258,7 @@ def test_generated_formulas_evaluate_like_math_and_round_trip(formula):
         return
     try:
         e = ex.parse_expression(text, ["a", "b"])
-    except ValueError as err:   # only the documented size limit may refuse a grammar formula
+    except ValueError as err:  # only the documented size limit may refuse a grammar formula
         assert re.search(r"too large|limited to", str(err)), str(err)
         return
     syms = [sp.Symbol(n, real=True) for n in ("x", "y", "a", "b")]

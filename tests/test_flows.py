@@ -86,16 +86,20 @@ def test_incompressible(rng, gamma, eps):
     div = G[:, 0, 0] + G[:, 1, 1]
     # u_x = Phi_xy = -v_y: the two are the same number up to rounding of one product
     tol = 1e-13 * (1 + f.wavenumber) ** 2
-    assert np.max(np.abs(div)) <= tol, f"gamma={gamma}, eps={eps}: max |div U| = " \
-        f"{np.max(np.abs(div)):.3e}"
+    assert np.max(np.abs(div)) <= tol, (
+        f"gamma={gamma}, eps={eps}: max |div U| = {np.max(np.abs(div)):.3e}"
+    )
 
 
 # --------------------------------------------------------------- perturbed flow
 @pytest.mark.parametrize("gamma", [0.5, 1.08, 2.0])
-@pytest.mark.parametrize("eps,xi,alpha,beta", [
-    (0.1, 2 / 3, 0.5, math.sqrt(3) / 2),   # the supplement's values
-    (-0.7, 0.9, 0.3, 1.3),                 # generic values: no accidental symmetry
-])
+@pytest.mark.parametrize(
+    "eps,xi,alpha,beta",
+    [
+        (0.1, 2 / 3, 0.5, math.sqrt(3) / 2),  # the supplement's values
+        (-0.7, 0.9, 0.3, 1.3),  # generic values: no accidental symmetry
+    ],
+)
 def test_perturbed_flow_matches_supplement(rng, gamma, eps, xi, alpha, beta):
     """Phi = Phi_0 + eps Phi_p, Phi_p = sin[k xi (a x + b y)] sin[k xi (a x - b y)]/k (Eq. S12).
 
@@ -117,12 +121,15 @@ def test_perturbed_flow_matches_supplement(rng, gamma, eps, xi, alpha, beta):
     assert e_u <= tol, f"U differs from the hand-derived perturbed velocity by {e_u:.3e}"
     # the perturbed gradient: u_y = -eps 2 k xi^2 b^2 cos(2 k xi b y) + unperturbed, etc.
     cc, ss = np.cos(k * x) * np.cos(k * y), np.sin(k * x) * np.sin(k * y)
-    g_ref = np.stack([
-        k * cc,
-        -k * ss - eps * 2 * k * (xi * beta) ** 2 * np.cos(2 * k * xi * beta * y),
-        k * ss - eps * 2 * k * (xi * alpha) ** 2 * np.cos(2 * k * xi * alpha * x),
-        -k * cc,
-    ], -1).reshape(-1, 2, 2)
+    g_ref = np.stack(
+        [
+            k * cc,
+            -k * ss - eps * 2 * k * (xi * beta) ** 2 * np.cos(2 * k * xi * beta * y),
+            k * ss - eps * 2 * k * (xi * alpha) ** 2 * np.cos(2 * k * xi * alpha * x),
+            -k * cc,
+        ],
+        -1,
+    ).reshape(-1, 2, 2)
     e_g = np.max(np.abs(f.velocity_gradient(x, y) - g_ref))
     assert e_g <= tol * (1 + f.wavenumber), f"grad U (perturbed) differs by {e_g:.3e}"
 
@@ -175,11 +182,15 @@ def test_pure_strain_stream_function(rng):
     x, y = rng.uniform(-5, 5, 30), rng.uniform(-5, 5, 30)
     U = f.velocity(x, y)
     # Phi = a x y: U = (Phi_y, -Phi_x) = (a x, -a y): exact in floating point
-    np.testing.assert_array_equal(U, np.stack([a * x, -a * y], -1),
-                                  err_msg="pure strain velocity is not (a x, -a y)")
+    np.testing.assert_array_equal(
+        U, np.stack([a * x, -a * y], -1), err_msg="pure strain velocity is not (a x, -a y)"
+    )
     G = f.velocity_gradient(x, y)
-    np.testing.assert_array_equal(G, np.broadcast_to([[a, 0.0], [0.0, -a]], G.shape),
-                                  err_msg="pure strain gradient is not diag(a, -a)")
+    np.testing.assert_array_equal(
+        G,
+        np.broadcast_to([[a, 0.0], [0.0, -a]], G.shape),
+        err_msg="pure strain gradient is not diag(a, -a)",
+    )
     np.testing.assert_array_equal(f.phi(x, y), a * x * y, err_msg="Phi != a x y")
     # a polynomial flow has no Fourier bound: the node rule must ask for one
     with pytest.raises(ValueError, match="wavenumber"):
@@ -187,11 +198,14 @@ def test_pure_strain_stream_function(rng):
 
 
 @pytest.mark.parametrize("gamma", [0.2, 1.0, 2.7])
-@pytest.mark.parametrize("eps,xi,alpha,beta", [
-    (0.0, 2 / 3, 0.5, math.sqrt(3) / 2),
-    (0.3, 2 / 3, 0.5, math.sqrt(3) / 2),
-    (-1.2, 1.7, 0.8, 0.4),   # perturbation wave vector (2 k xi alpha) dominates sqrt(2) k
-])
+@pytest.mark.parametrize(
+    "eps,xi,alpha,beta",
+    [
+        (0.0, 2 / 3, 0.5, math.sqrt(3) / 2),
+        (0.3, 2 / 3, 0.5, math.sqrt(3) / 2),
+        (-1.2, 1.7, 0.8, 0.4),  # perturbation wave vector (2 k xi alpha) dominates sqrt(2) k
+    ],
+)
 def test_wavenumber_and_amplitude_vs_generic_fourier_modes(gamma, eps, xi, alpha, beta):
     f = CellularFlow(gamma, eps=eps, xi=xi, alpha=alpha, beta=beta)
     generic = StreamFunction(f.expr, **f.params)  # same expression, generic Fourier route
@@ -201,10 +215,12 @@ def test_wavenumber_and_amplitude_vs_generic_fourier_modes(gamma, eps, xi, alpha
     kmax = max([math.sqrt(2) * k] + ([2 * k * xi * alpha, 2 * k * xi * beta] if eps else []))
     amp = (1 + abs(eps)) / k
     for name, obj in (("CellularFlow", f), ("StreamFunction", generic)):
-        assert math.isclose(obj.wavenumber, kmax, rel_tol=1e-12), \
+        assert math.isclose(obj.wavenumber, kmax, rel_tol=1e-12), (
             f"{name}.wavenumber = {obj.wavenumber} != {kmax}"
-        assert math.isclose(obj.amplitude, amp, rel_tol=1e-12), \
+        )
+        assert math.isclose(obj.amplitude, amp, rel_tol=1e-12), (
             f"{name}.amplitude = {obj.amplitude} != {amp}"
+        )
 
 
 def test_amplitude_bounds_phi(rng):
@@ -223,13 +239,15 @@ def test_string_stream_function_equals_cellular(rng):
 
 
 # ----------------------------------------------------------------- bad input
-@pytest.mark.parametrize("bad", [0, 0.0, -1.0, -1e-300, float("nan"), float("inf"),
-                                 float("-inf"), "abc", None])
+@pytest.mark.parametrize(
+    "bad", [0, 0.0, -1.0, -1e-300, float("nan"), float("inf"), float("-inf"), "abc", None]
+)
 def test_bad_gamma_raises_naming_gamma(bad):
     with pytest.raises(ValueError, match="gamma") as info:
         CellularFlow(bad)
-    assert repr(bad) in str(info.value) or str(bad) in str(info.value), \
+    assert repr(bad) in str(info.value) or str(bad) in str(info.value), (
         f"message should show the received value: {info.value}"
+    )
 
 
 @pytest.mark.parametrize("name", ["eps", "xi", "alpha", "beta"])

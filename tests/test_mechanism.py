@@ -45,8 +45,9 @@ def test_velocity_variance_small_gamma_is_quadratic() -> None:
     # -pi^2 gamma^2/20 to O(gamma^4), i.e. 2e-4 at gamma = 0.02.
     for g in (0.01, 0.02, 0.04):
         rel = velocity_variance(g) / small_gamma_variance(g) - 1.0
-        assert rel == pytest.approx(-(math.pi * g) ** 2 / 20, rel=1e-2), \
+        assert rel == pytest.approx(-((math.pi * g) ** 2) / 20, rel=1e-2), (
             f"gamma={g}: relative deviation {rel}"
+        )
     v = [velocity_variance(g) for g in (0.3, 0.7, 1.0, 1.4)]
     assert np.all(np.diff(v) > 0), f"Var(U) grows with gamma (Fig. 3b): {v}"
 
@@ -59,8 +60,9 @@ def closed_form_uc(gamma: float, x: np.ndarray, y: np.ndarray, theta: float) -> 
     def sinc(z: float) -> float:
         return float(np.sinc(z / math.pi))
 
-    return 0.5 * (np.sin(k * (x + y)) * sinc(k * (c + s) / 2)
-                  + np.sin(k * (x - y)) * sinc(k * (c - s) / 2))
+    return 0.5 * (
+        np.sin(k * (x + y)) * sinc(k * (c + s) / 2) + np.sin(k * (x - y)) * sinc(k * (c - s) / 2)
+    )
 
 
 @pytest.mark.parametrize("theta", [3 * math.pi / 4, math.pi / 4, 0.3])
@@ -68,8 +70,12 @@ def test_uc_map_equals_closed_form_and_quadrature(theta: float) -> None:
     g = 0.9
     m = uc_map(g, theta, n=41)
     xx, yy = np.meshgrid(m["x"].values, m["y"].values, indexing="xy")
-    np.testing.assert_allclose(m.values, closed_form_uc(g, xx, yy, theta), atol=1e-13,
-                               err_msg="u_c (heyoka cfunc) vs closed-form integral")
+    np.testing.assert_allclose(
+        m.values,
+        closed_form_uc(g, xx, yy, theta),
+        atol=1e-13,
+        err_msg="u_c (heyoka cfunc) vs closed-form integral",
+    )
     s, w = gauss_legendre(24)  # exact to rounding for k <= pi * 0.9 * sqrt 2
     u_gl = _rod_velocities(CellularFlow(g), xx, yy, theta, s)[..., 0] @ w
     np.testing.assert_allclose(m.values, u_gl, atol=1e-13, err_msg="u_c vs GL of flow.velocity")
@@ -111,7 +117,7 @@ def test_end_velocity_correlation_limits_and_trend() -> None:
 def test_end_velocity_correlation_from_run_dataset() -> None:
     sc = Scene(CellularFlow(1.0), ic=RandomIC(4, seed=0), t_end=20.0, tol=1e-8)
     ds = run(sc)
-    a = end_velocity_correlation(ds)            # flow read from the scene TOML in attrs
+    a = end_velocity_correlation(ds)  # flow read from the scene TOML in attrs
     b = end_velocity_correlation(sc)
     np.testing.assert_allclose(a.values, b.values, atol=1e-12, err_msg="Dataset vs Scene input")
     f = end_velocity_correlation(ds, which="flow")

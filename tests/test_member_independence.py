@@ -28,8 +28,9 @@ def _assert_prefix(ref, got, n, what):
 
 @pytest.fixture(scope="module")
 def rigid_case():
-    base = cf.Scene(cf.CellularFlow(1.0), ic=cf.RandomIC(9, seed=11), t_end=60.0,
-                    dt_sample=1.0, tol=1e-8)
+    base = cf.Scene(
+        cf.CellularFlow(1.0), ic=cf.RandomIC(9, seed=11), t_end=60.0, dt_sample=1.0, tol=1e-8
+    )
     return base, _members(cf.run(base))
 
 
@@ -52,14 +53,20 @@ def test_rigid_chaos_would_expose_a_last_bit_difference(rigid_case):
     z0 = base.initial_states()
     z0[0, 0] = np.nextafter(z0[0, 0], np.inf)
     moved = _members(cf.run(base.replace(ic=z0)))
-    assert np.max(np.abs(moved["x"][0] - ref["x"][0])) > 1e-6, \
+    assert np.max(np.abs(moved["x"][0] - ref["x"][0])) > 1e-6, (
         "a one-ulp change must grow visibly by t_end, else the equality tests prove nothing"
+    )
 
 
 @pytest.fixture(scope="module")
 def flexible_case():
-    base = cf.Scene(cf.CellularFlow(1.2), filament=cf.Flexible(5.0, n=21),
-                    ic=cf.RandomIC(5, seed=2), t_end=2.0, dt_sample=0.5)
+    base = cf.Scene(
+        cf.CellularFlow(1.2),
+        filament=cf.Flexible(5.0, n=21),
+        ic=cf.RandomIC(5, seed=2),
+        t_end=2.0,
+        dt_sample=0.5,
+    )
     return base, _members(cf.run(base))
 
 

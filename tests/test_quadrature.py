@@ -51,21 +51,24 @@ def test_exact_for_degree_2n_minus_1(rng, n):
     for p in range(2 * n):
         got = float(np.sum(w * s**p))
         # each term is <= w_i/2^p; rounding of the sum ~ n ulps of 1
-        assert abs(got - _moment(p)) <= 8 * n * EPS, \
+        assert abs(got - _moment(p)) <= 8 * n * EPS, (
             f"n={n}: s^{p} integrates to {got!r}, exact {_moment(p)!r}"
+        )
     # random polynomial of degree 2n - 1
     c = rng.normal(size=2 * n)
     got = float(np.sum(w * np.polynomial.polynomial.polyval(s, c)))
     exact = sum(ci * _moment(p) for p, ci in enumerate(c))
-    assert abs(got - exact) <= 16 * n * EPS * np.sum(np.abs(c)), \
+    assert abs(got - exact) <= 16 * n * EPS * np.sum(np.abs(c)), (
         f"n={n}: random degree-{2 * n - 1} polynomial off by {got - exact:.3e}"
+    )
     # ... and degree 2n is NOT exact: the error is (n!)^4/((2n+1)((2n)!)^3) (2n)! s-moment
     p = 2 * n
     err = abs(float(np.sum(w * s**p)) - _moment(p))
     expected = math.factorial(n) ** 4 / ((2 * n + 1) * math.factorial(2 * n) ** 2)
     if expected > 1e-13:
-        assert math.isclose(err, expected, rel_tol=1e-6), \
+        assert math.isclose(err, expected, rel_tol=1e-6), (
             f"n={n}: degree-2n error {err:.6e} != remainder formula {expected:.6e}"
+        )
 
 
 @pytest.mark.parametrize("bad", [0, -1, MAX_NODES + 1, 2.5, "4", None])
@@ -84,8 +87,9 @@ def test_gl_bound_is_an_upper_bound(n):
         err = abs(approx - exact)
         bound = gl_error_bound(n, om)
         # rounding of the n-term complex sum: ~n ulps
-        assert err <= bound + 2 * n * EPS + 1e-15, \
+        assert err <= bound + 2 * n * EPS + 1e-15, (
             f"n={n}, omega={om:.4g}: GL error {err:.3e} exceeds its bound {bound:.3e}"
+        )
         # and the bound is tight where the integrand is smooth on the rod (omega <= 3):
         # f^(2n)(xi) = -+omega^2n cos(omega xi) ~ omega^2n, so bound/error -> 2 (the factor 2)
         if om <= 3 and err > 1e-12:
@@ -150,8 +154,11 @@ def test_node_rule_meets_tol_on_field(rng, oracles, tol):
     if n - 2 >= 2 and tol >= 1e-10:
         f = CellularFlow(float(gamma))
         Z = oracles.random_states(rng, 400, gamma)
-        e = np.max(np.abs(rigid_rhs(f, Z, method="quadrature", n_nodes=n - 2)
-                          - oracles.closed_field(Z, gamma)))
+        e = np.max(
+            np.abs(
+                rigid_rhs(f, Z, method="quadrature", n_nodes=n - 2) - oracles.closed_field(Z, gamma)
+            )
+        )
         assert e > tol, f"gamma={gamma:.3g}: {n - 2} nodes already reach tol={tol:g} ({e:.2e})"
 
 
@@ -164,5 +171,6 @@ def test_field_error_bound_dominates_actual_error(rng, oracles, gamma):
     for n in range(2, 13):
         err = np.max(np.abs(rigid_rhs(f, Z, method="quadrature", n_nodes=n) - ref))
         bound = field_error_bound(n, f.wavenumber, f.amplitude)
-        assert err <= bound + 64 * EPS * _field_scale(f), \
+        assert err <= bound + 64 * EPS * _field_scale(f), (
             f"gamma={gamma}, n={n}: field error {err:.3e} > bound {bound:.3e}"
+        )

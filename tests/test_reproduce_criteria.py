@@ -110,7 +110,7 @@ def test_each_and_combine():
 def test_wilson_interval_matches_closed_form_and_covers():
     e = wilson(4, 4)
     # Wilson lower bound for 4/4: n / (n + z^2)
-    assert e.lo == pytest.approx(4 / (4 + 1.96 ** 2), rel=1e-12)
+    assert e.lo == pytest.approx(4 / (4 + 1.96**2), rel=1e-12)
     assert e.hi == pytest.approx(1.0)
     # coverage over many binomial draws is near 95 %
     rng = np.random.default_rng(1)

@@ -66,16 +66,24 @@ def test_field_vs_scipy_quad(rng, oracles):
 
             def integ(fun, x=x, y=y, c=c, s=s):
                 # quad reaches ~1e-16 on these entire integrands (errors reported < 1e-15)
-                v, e = quad(lambda t: fun(x + t * c, y + t * s), -0.5, 0.5,
-                            epsabs=1e-14, epsrel=1e-13, limit=200)
+                v, e = quad(
+                    lambda t: fun(x + t * c, y + t * s),
+                    -0.5,
+                    0.5,
+                    epsabs=1e-14,
+                    epsrel=1e-13,
+                    limit=200,
+                )
                 assert e < 1e-13, f"scipy quad error estimate {e:.2e} too large"
                 return v
 
             H = integ(lambda a, b, k=k: math.sin(k * a) * math.sin(k * b) / k)
             Hx = integ(lambda a, b, k=k: math.cos(k * a) * math.sin(k * b))
             Hy = integ(lambda a, b, k=k: math.sin(k * a) * math.cos(k * b))
-            ends = (math.sin(k * (x + c / 2)) * math.sin(k * (y + s / 2))
-                    + math.sin(k * (x - c / 2)) * math.sin(k * (y - s / 2))) / k
+            ends = (
+                math.sin(k * (x + c / 2)) * math.sin(k * (y + s / 2))
+                + math.sin(k * (x - c / 2)) * math.sin(k * (y - s / 2))
+            ) / k
             ref = np.array([Hy, -Hx, 12 * H - 6 * ends])
             # scipy's own accuracy (~1e-15 on H, x12 on thetadot) is added to the slack
             assert_field_close(g, ref, f, f"quadrature vs scipy.quad at Z={z}", factor=2.0)
@@ -93,8 +101,10 @@ def test_perturbed_field_vs_numpy_quadrature(rng):
     t, w = t / 2, w / 2
 
     def phi(X, Y):
-        return (np.sin(k * X) * np.sin(k * Y)
-                + eps * np.sin(k * xi * (a * X + b * Y)) * np.sin(k * xi * (a * X - b * Y))) / k
+        return (
+            np.sin(k * X) * np.sin(k * Y)
+            + eps * np.sin(k * xi * (a * X + b * Y)) * np.sin(k * xi * (a * X - b * Y))
+        ) / k
 
     def grad(X, Y):  # hand-derived: d/dx Phi_p = xi a sin(2 k xi a x)/1, d/dy = -xi b sin(...)
         px = np.cos(k * X) * np.sin(k * Y) + eps * xi * a * np.sin(2 * k * xi * a * X)
@@ -106,12 +116,12 @@ def test_perturbed_field_vs_numpy_quadrature(rng):
     H = np.sum(w * phi(X, Y), -1)
     px, py = grad(X, Y)
     x, y, th = Z[:, 0], Z[:, 1], Z[:, 2]
-    ends = phi(x + np.cos(th) / 2, y + np.sin(th) / 2) + phi(x - np.cos(th) / 2,
-                                                             y - np.sin(th) / 2)
+    ends = phi(x + np.cos(th) / 2, y + np.sin(th) / 2) + phi(x - np.cos(th) / 2, y - np.sin(th) / 2)
     ref = np.stack([np.sum(w * py, -1), -np.sum(w * px, -1), 12 * H - 6 * ends], -1)
     for method in ("closed", "quadrature"):
-        assert_field_close(rigid_rhs(f, Z, method=method), ref, f,
-                           f"perturbed field ({method}) vs numpy GL64")
+        assert_field_close(
+            rigid_rhs(f, Z, method=method), ref, f, f"perturbed field ({method}) vs numpy GL64"
+        )
 
 
 def test_generic_stream_function_field_pure_strain():
@@ -140,9 +150,19 @@ def test_rigid_rhs_shapes_and_bad_input():
 
 
 # ---------------------------------------------------------------- hard cases
-HARD_THETAS = [math.pi / 4, math.pi / 4 + 1e-12, math.pi / 4 - 1e-12, -math.pi / 4,
-               3 * math.pi / 4, 5 * math.pi / 4, -3 * math.pi / 4, math.pi / 4 + 1e-6,
-               math.pi / 4 + 1e-3, math.pi / 4 + 0.0200, 3 * math.pi / 4 - 1e-9]
+HARD_THETAS = [
+    math.pi / 4,
+    math.pi / 4 + 1e-12,
+    math.pi / 4 - 1e-12,
+    -math.pi / 4,
+    3 * math.pi / 4,
+    5 * math.pi / 4,
+    -3 * math.pi / 4,
+    math.pi / 4 + 1e-6,
+    math.pi / 4 + 1e-3,
+    math.pi / 4 + 0.0200,
+    3 * math.pi / 4 - 1e-9,
+]
 
 
 @pytest.mark.parametrize("gamma", [0.05, 0.7, 1.0, 1.4, 3.0, 5.0])
@@ -153,8 +173,9 @@ def test_closed_form_at_and_near_pi_over_4(rng, oracles, gamma):
     Z = np.column_stack([xy, np.repeat(HARD_THETAS, 20)])
     closed = rigid_rhs(f, Z, method="closed")
     assert np.all(np.isfinite(closed)), f"closed form not finite at theta ~ pi/4 ({f!r})"
-    assert_field_close(closed, rigid_rhs(f, Z, method="quadrature"), f,
-                       "closed vs quadrature at theta ~ pi/4")
+    assert_field_close(
+        closed, rigid_rhs(f, Z, method="quadrature"), f, "closed vs quadrature at theta ~ pi/4"
+    )
     assert_field_close(closed, oracles.gl_field(Z, gamma), f, "closed vs numpy GL at pi/4")
 
 
@@ -186,14 +207,21 @@ def test_closed_form_derivatives_finite_at_pi_over_4():
         return hy.cfunc(d1 + d2, vars_)
 
     cf_c, cf_q = jac_and_hess(vars_c, ex_c), jac_and_hess(vars_q, ex_q)
-    pts = np.array([[0.2, -0.3, math.pi / 4], [1.1, 0.4, 3 * math.pi / 4],
-                    [-0.5, 0.9, math.pi / 4 + 1e-12], [0.0, 0.0, -math.pi / 4]]).T.copy()
+    pts = np.array(
+        [
+            [0.2, -0.3, math.pi / 4],
+            [1.1, 0.4, 3 * math.pi / 4],
+            [-0.5, 0.9, math.pi / 4 + 1e-12],
+            [0.0, 0.0, -math.pi / 4],
+        ]
+    ).T.copy()
     pars = np.full((1, pts.shape[1]), f.gamma)
     dc, dq = cf_c(pts, pars=pars), cf_q(pts, pars=pars)
     assert np.all(np.isfinite(dc)), f"closed-form derivatives not finite at pi/4: {dc}"
     # derivatives scale with k = 4.1 (first) and k^2 (theta-theta second): allow 1e-12
-    np.testing.assert_allclose(dc, dq, atol=1e-12, rtol=0,
-                               err_msg="closed-form derivatives differ from quadrature at pi/4")
+    np.testing.assert_allclose(
+        dc, dq, atol=1e-12, rtol=0, err_msg="closed-form derivatives differ from quadrature at pi/4"
+    )
 
 
 def test_gamma_5_many_vortices(rng, oracles):
@@ -236,10 +264,12 @@ def test_theta_plus_pi_invariance(rng, oracles, method):
         Zp = Z + np.array([0.0, 0.0, math.pi])
         Z2 = Z + np.array([0.0, 0.0, 2 * math.pi])
         F0 = rigid_rhs(f, Z, method=method)
-        assert_field_close(rigid_rhs(f, Zp, method=method), F0, f, "theta -> theta + pi",
-                           factor=0.2)
-        assert_field_close(rigid_rhs(f, Z2, method=method), F0, f, "theta -> theta + 2 pi",
-                           factor=0.2)
+        assert_field_close(
+            rigid_rhs(f, Zp, method=method), F0, f, "theta -> theta + pi", factor=0.2
+        )
+        assert_field_close(
+            rigid_rhs(f, Z2, method=method), F0, f, "theta -> theta + 2 pi", factor=0.2
+        )
 
 
 @pytest.mark.parametrize("method", ["closed", "quadrature"])
@@ -266,11 +296,19 @@ def test_lattice_translations(rng, oracles, method):
         }
         for name, (shift, sign) in cases.items():
             # |k x| grows by up to 3 pi: a few more ulps in the trig arguments
-            assert_field_close(rigid_rhs(f, Z + shift, method=method), sign * F0, f,
-                               f"translation by {name} (sign {sign:+g}), gamma={gamma}")
+            assert_field_close(
+                rigid_rhs(f, Z + shift, method=method),
+                sign * F0,
+                f,
+                f"translation by {name} (sign {sign:+g}), gamma={gamma}",
+            )
         Zm = Z * np.array([-1.0, -1.0, 1.0])
-        assert_field_close(rigid_rhs(f, Zm, method=method), F0 * np.array([-1, -1, 1]), f,
-                           f"point reflection (x, y) -> (-x, -y), gamma={gamma}")
+        assert_field_close(
+            rigid_rhs(f, Zm, method=method),
+            F0 * np.array([-1, -1, 1]),
+            f,
+            f"point reflection (x, y) -> (-x, -y), gamma={gamma}",
+        )
 
 
 def test_symmetries_can_fail():
@@ -320,8 +358,10 @@ def _reversibility_residual(F, x=X, y=Y, th=TH):
 
 def test_reversibility_exact_closed_form():
     c, s = sp.cos(TH), sp.sin(TH)
-    H = (sp.cos(K * (X - Y)) * sp.sinc(K * (c - s) / 2)
-         - sp.cos(K * (X + Y)) * sp.sinc(K * (c + s) / 2)) / (2 * K)
+    H = (
+        sp.cos(K * (X - Y)) * sp.sinc(K * (c - s) / 2)
+        - sp.cos(K * (X + Y)) * sp.sinc(K * (c + s) / 2)
+    ) / (2 * K)
     F = _sym_field(H)
     res = _reversibility_residual(F)
     assert _all_zero(res), f"closed form not reversible: {res}"
@@ -346,8 +386,10 @@ def test_reversibility_and_rod_flip_exact_symbolic_gl(n):
     s_ = sp.symbols(f"s1:{m + 1}", positive=True)
     w_ = sp.symbols(f"w1:{m + 1}", positive=True)
     c, s = sp.cos(TH), sp.sin(TH)
-    H = sum(wi * (_sym_phi(X + si * c, Y + si * s) + _sym_phi(X - si * c, Y - si * s))
-            for si, wi in zip(s_, w_, strict=True))
+    H = sum(
+        wi * (_sym_phi(X + si * c, Y + si * s) + _sym_phi(X - si * c, Y - si * s))
+        for si, wi in zip(s_, w_, strict=True)
+    )
     if n % 2:
         H += sp.Symbol("w0", positive=True) * _sym_phi(X, Y)
     F = _sym_field(H)
@@ -381,8 +423,10 @@ def test_reversibility_exact_chaosfil_quadrature_expressions():
 
 def test_translation_exact_closed_form():
     c, s = sp.cos(TH), sp.sin(TH)
-    H = (sp.cos(K * (X - Y)) * sp.sinc(K * (c - s) / 2)
-         - sp.cos(K * (X + Y)) * sp.sinc(K * (c + s) / 2)) / (2 * K)
+    H = (
+        sp.cos(K * (X - Y)) * sp.sinc(K * (c - s) / 2)
+        - sp.cos(K * (X + Y)) * sp.sinc(K * (c + s) / 2)
+    ) / (2 * K)
     F = _sym_field(H)
     W = sp.pi / K
     both = [fi.subs({X: X + W, Y: Y + W}, simultaneous=True) - fi for fi in F]
@@ -416,5 +460,6 @@ def test_closed_form_branch_for_each_tolerance_matches_quadrature(tol):
     got = np.asarray(cf(Z.T.copy(), pars=np.full((1, Z.shape[0]), 1.0))).T
     want = rigid_rhs(flow, Z, method="quadrature", tol=1e-16)
     # 1e-13: the same bound as the closed form vs quadrature elsewhere in this file
-    np.testing.assert_allclose(got, want, rtol=0, atol=1e-13,
-                               err_msg=f"closed form built for tol={tol:g} is off near pi/4")
+    np.testing.assert_allclose(
+        got, want, rtol=0, atol=1e-13, err_msg=f"closed form built for tol={tol:g} is off near pi/4"
+    )

@@ -21,9 +21,13 @@ from chaosfil.rigid import integrate, reference_states, sample_times, theta_rate
 GAMMA = 1.0
 T_END = 10.0
 TIMES = np.linspace(0.0, T_END, 41)
-ICS = np.array([[0.1, 0.1, math.pi / 6],      # the supplement's Lyapunov IC (in units of W=1)
-                [0.37, -0.52, 2.0],
-                [-0.8, 0.25, -1.1]])
+ICS = np.array(
+    [
+        [0.1, 0.1, math.pi / 6],  # the supplement's Lyapunov IC (in units of W=1)
+        [0.37, -0.52, 2.0],
+        [-0.8, 0.25, -1.1],
+    ]
+)
 
 
 @pytest.fixture(scope="module")
@@ -47,8 +51,7 @@ def test_reference_vs_independent_scipy(reference, oracles):
 
     rhs = _np_rhs(oracles, GAMMA)
     for ic, ref in zip(ICS, reference, strict=True):
-        sol = solve_ivp(rhs, (0, T_END), ic, method="DOP853", t_eval=TIMES,
-                        rtol=1e-13, atol=1e-13)
+        sol = solve_ivp(rhs, (0, T_END), ic, method="DOP853", t_eval=TIMES, rtol=1e-13, atol=1e-13)
         assert sol.success, sol.message
         # DOP853 at 1e-13 is accurate to ~1e-13 per unit time before chaos (x55): allow 1e-9
         err = np.max(np.abs(sol.y.T - ref))
@@ -62,8 +65,9 @@ def test_trajectory_vs_longdouble_reference(flow, reference, method, tol):
     assert list(res["status"]) == ["success"] * len(ICS), res["status"]
     assert res["method"] == method, res["method"]
     err = np.max(np.abs(res["states"] - reference))
-    assert err < 1e3 * tol, f"{method}, tol={tol:g}: max error vs long double {err:.3e} " \
-        f"> {1e3 * tol:.1e}"
+    assert err < 1e3 * tol, (
+        f"{method}, tol={tol:g}: max error vs long double {err:.3e} > {1e3 * tol:.1e}"
+    )
     assert np.all(np.isfinite(res["states"])), "non-finite states"
 
 
@@ -78,8 +82,9 @@ def _batch_vs_scalar(flow, rng, method, tol):
     """Max |batch - scalar| per component (x, y, theta) over 8 random members to T = 10."""
     ics = np.column_stack([rng.uniform(-1, 1, (8, 2)), rng.uniform(-math.pi, math.pi, 8)])
     batch = integrate(flow, ics, TIMES, tol=tol, method=method)["states"]
-    scalar = np.array([integrate(flow, ic[None], TIMES, tol=tol, method=method)["states"][0]
-                       for ic in ics])
+    scalar = np.array(
+        [integrate(flow, ic[None], TIMES, tol=tol, method=method)["states"][0] for ic in ics]
+    )
     return np.max(np.abs(batch - scalar), axis=(0, 1))
 
 
@@ -106,8 +111,9 @@ def test_batch_vs_scalar_closed_form(flow, rng, tol):
     (terms to z^22) brought the difference to ~1e-13 in a scratch experiment.
     """
     err = _batch_vs_scalar(flow, rng, "closed", tol)
-    assert np.all(err < BATCH_TOL), \
+    assert np.all(err < BATCH_TOL), (
         f"batch (N=8) vs scalar (N=1), closed form, tol={tol:g}: {err} at T=10"
+    )
 
 
 def test_start_exactly_on_section(flow):
@@ -165,8 +171,15 @@ def test_unwrapped_theta_with_coarse_sampling(oracles):
     times = np.arange(0.0, 40.0 + 1e-9, 5.0)
     ic = np.array([0.45 * W, 0.55 * W, 0.3])
     res = integrate(f, ic[None], times, tol=1e-13)["states"][0]
-    sol = solve_ivp(_np_rhs(oracles, gamma), (0, times[-1]), ic, method="DOP853", t_eval=times,
-                    rtol=1e-13, atol=1e-13)
+    sol = solve_ivp(
+        _np_rhs(oracles, gamma),
+        (0, times[-1]),
+        ic,
+        method="DOP853",
+        t_eval=times,
+        rtol=1e-13,
+        atol=1e-13,
+    )
     assert sol.success, sol.message
     jumps = np.abs(np.diff(sol.y[2]))
     assert jumps.min() > math.pi and jumps.max() > 2 * math.pi, f"case too easy: jumps {jumps}"

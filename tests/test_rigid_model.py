@@ -45,8 +45,9 @@ def test_fourier_closed_form_matches_gauss_legendre_perturbed(rng, gamma, eps):
         quad = rigid_rhs(f, z, method="quadrature", n_nodes=GL_NODES)
         # the narrow branch (tol >= 1e-8) truncates the sinc series at 3e-14 (x12 on thetadot)
         atol = 4e-13 if tol >= 1e-8 else ATOL
-        np.testing.assert_allclose(closed, quad, rtol=0, atol=atol,
-                                   err_msg=f"gamma={gamma}, eps={eps}, tol={tol}")
+        np.testing.assert_allclose(
+            closed, quad, rtol=0, atol=atol, err_msg=f"gamma={gamma}, eps={eps}, tol={tol}"
+        )
 
 
 def test_closed_form_for_eps_0_is_the_base_formula(rng):
@@ -64,19 +65,25 @@ def test_closed_form_for_eps_0_is_the_base_formula(rng):
         hy = (np.sin(dm) * sa + np.sin(dp) * sb) / 2
         ends = (np.cos(dm) * np.cos(k * (c - s) / 2) - np.cos(dp) * np.cos(k * (c + s) / 2)) / k
         ref = np.stack([hy, -hx, 12 * h - 6 * ends], axis=-1)
-        np.testing.assert_allclose(rigid_rhs(f, z, method="closed"), ref, rtol=0, atol=ATOL,
-                                   err_msg=f"gamma={gamma}")
+        np.testing.assert_allclose(
+            rigid_rhs(f, z, method="closed"), ref, rtol=0, atol=ATOL, err_msg=f"gamma={gamma}"
+        )
 
 
 def test_closed_form_takes_parameters_from_their_layout(rng):
     """gamma is not par[0] here, and a phase and a constant mode appear: still exact."""
-    f = StreamFunction("A*sin(pi*g*x + 0.4)*cos(2*pi*g*y) + B*cos(pi*g*(x - y)) + 0.3",
-                       A=0.7, B=-0.2, g=1.2)
+    f = StreamFunction(
+        "A*sin(pi*g*x + 0.4)*cos(2*pi*g*y) + B*cos(pi*g*(x - y)) + 0.3", A=0.7, B=-0.2, g=1.2
+    )
     assert f.param_names == ("A", "B", "g") and closed_form_available(f)
     z = _states(rng)
-    np.testing.assert_allclose(rigid_rhs(f, z, method="closed"),
-                               rigid_rhs(f, z, method="quadrature", n_nodes=GL_NODES),
-                               rtol=0, atol=ATOL, err_msg="closed form vs GL, generic layout")
+    np.testing.assert_allclose(
+        rigid_rhs(f, z, method="closed"),
+        rigid_rhs(f, z, method="quadrature", n_nodes=GL_NODES),
+        rtol=0,
+        atol=ATOL,
+        err_msg="closed form vs GL, generic layout",
+    )
     m = rigid_model(f)
     assert m.par_index("g") == 2
     with pytest.raises(ValueError, match="gamma"):
@@ -99,8 +106,13 @@ def test_sympy_form_is_the_same_definition(rng):
         m = rigid_model(f, method, tol=1e-12)
         fn = sp.lambdify((X, Y, THETA, *syms), m.sympy_field())
         got = np.array([np.array(fn(*zz, *f.param_values), dtype=float) for zz in z])
-        np.testing.assert_allclose(got, rigid_rhs(f, z, method=method, tol=1e-12), rtol=0,
-                                   atol=1e-13, err_msg=f"sympy vs heyoka, {method}")
+        np.testing.assert_allclose(
+            got,
+            rigid_rhs(f, z, method=method, tol=1e-12),
+            rtol=0,
+            atol=1e-13,
+            err_msg=f"sympy vs heyoka, {method}",
+        )
 
 
 def test_one_model_per_structure_method_nodes_tolerance():
@@ -133,13 +145,24 @@ def test_run_shares_one_integration_for_samples_and_section():
     (t <= 6: growth < e^3), and the crossings must lie between samples of its own run."""
     from chaosfil.runner import sample_trajectories
 
-    sc = Scene(CellularFlow(0.9), ic=RandomIC(5, seed=3), t_end=40.0, dt_sample=0.5, tol=1e-10,
-               observe=("trajectory", "poincare"))
+    sc = Scene(
+        CellularFlow(0.9),
+        ic=RandomIC(5, seed=3),
+        t_end=40.0,
+        dt_sample=0.5,
+        tol=1e-10,
+        observe=("trajectory", "poincare"),
+    )
     ds = cf.run(sc)
     alone = sample_trajectories(sc)
     early = ds.time.values <= 6.0
-    np.testing.assert_allclose(ds.theta.values[:, early], alone.theta.values[:, early],
-                               rtol=0, atol=1e-9, err_msg="shared samples vs plain run")
+    np.testing.assert_allclose(
+        ds.theta.values[:, early],
+        alone.theta.values[:, early],
+        rtol=0,
+        atol=1e-9,
+        err_msg="shared samples vs plain run",
+    )
     sec = cf.poincare_section(sc)
     e1, e2 = ds.section_t.values <= 6.0, sec.t.values <= 6.0
     np.testing.assert_allclose(ds.section_t.values[e1], sec.t.values[e2], rtol=0, atol=1e-9)
@@ -151,7 +174,8 @@ def test_run_shares_one_integration_for_samples_and_section():
         lo, hi = ds.theta.values[i, j - 1], ds.theta.values[i, j]
         spread = 24 * sc.flow.amplitude * 0.5  # |thetadot| bound x dt_sample
         assert np.all(np.abs(th_c - lo) <= spread + 1e-9) and np.all(
-            np.abs(th_c - hi) <= spread + 1e-9), f"member {i}: crossing off its trajectory"
+            np.abs(th_c - hi) <= spread + 1e-9
+        ), f"member {i}: crossing off its trajectory"
     assert ds.sizes["crossing"] > 20
 
 
@@ -161,14 +185,18 @@ def test_lyapunov_k1_normalised_matches_benettin():
     sc = Scene(CellularFlow(1.0), ic=RandomIC(6, seed=2), t_end=8.0, tol=1e-12)
     one = cf.lyapunov_spectrum(sc, tau=0.5, k=1)
     three = cf.lyapunov_spectrum(sc, tau=0.5, k=3)
-    np.testing.assert_allclose(one.history[..., 0], three.history[..., 0], rtol=0, atol=1e-7,
-                               err_msg="running lambda_1, normalised vs QR")
+    np.testing.assert_allclose(
+        one.history[..., 0],
+        three.history[..., 0],
+        rtol=0,
+        atol=1e-7,
+        err_msg="running lambda_1, normalised vs QR",
+    )
     assert one.success and three.success
 
 
 def test_top_level_names_do_not_hide_modules():
-    for name in ("lyapunov_spectrum", "poincare_section", "check_reversibility",
-                 "sticking_times"):
+    for name in ("lyapunov_spectrum", "poincare_section", "check_reversibility", "sticking_times"):
         assert getattr(cf, name) is getattr(cf.chaos, name), name
     subs = {m.name for m in pkgutil.iter_modules(cf.__path__)}
     for name in subs & set(dir(cf)):
@@ -196,15 +224,26 @@ def test_run_shares_one_integration_for_samples_and_lyapunov(k):
     lyapunov_spectrum to rounding."""
     from chaosfil.runner import sample_trajectories
 
-    sc = Scene(CellularFlow(1.0), ic=RandomIC(5, seed=3), t_end=30.0, dt_sample=0.5,
-               tol=1e-12, observe=("trajectory", "lyapunov"),
-               options={"lyapunov": {"tau": 1.0, "k": k}})
+    sc = Scene(
+        CellularFlow(1.0),
+        ic=RandomIC(5, seed=3),
+        t_end=30.0,
+        dt_sample=0.5,
+        tol=1e-12,
+        observe=("trajectory", "lyapunov"),
+        options={"lyapunov": {"tau": 1.0, "k": k}},
+    )
     ds = cf.run(sc)
     alone = sample_trajectories(sc)
     early = ds.time.values <= 8.0
     for v in ("x", "y", "theta"):
-        np.testing.assert_allclose(ds[v].values[:, early], alone[v].values[:, early], rtol=0,
-                                   atol=1e-9, err_msg=f"{v}: samples of the variational run")
+        np.testing.assert_allclose(
+            ds[v].values[:, early],
+            alone[v].values[:, early],
+            rtol=0,
+            atol=1e-9,
+            err_msg=f"{v}: samples of the variational run",
+        )
     assert np.all(ds.status.values == "success")
     lam = cf.lyapunov_spectrum(sc, tau=1.0, k=k)
     np.testing.assert_allclose(ds.lyapunov_exponents.values, lam.exponents, rtol=0, atol=1e-10)

@@ -15,8 +15,13 @@ from chaosfil.scene import Scene
 def test_toml_round_trip_all_ic_kinds(tmp_path):
     scenes = [
         Scene(cf.CellularFlow(0.7), ic=cf.RandomIC(5, seed=3), t_end=3.0, dt_sample=0.5),
-        Scene(cf.CellularFlow(1.1, eps=0.05), ic=np.array([[0.1, 0.2, 0.3], [0.0, 0.0, 1.0]]),
-              t_end=2.0, tol=1e-8, filament=cf.Rigid(method="quadrature", n_nodes=12)),
+        Scene(
+            cf.CellularFlow(1.1, eps=0.05),
+            ic=np.array([[0.1, 0.2, 0.3], [0.0, 0.0, 1.0]]),
+            t_end=2.0,
+            tol=1e-8,
+            filament=cf.Rigid(method="quadrature", n_nodes=12),
+        ),
         Scene(cf.StreamFunction("a*sin(x)*sin(y)", a=2.0), ic=(0.1, 0.2, 0.3), t_end=1.0),
     ]
     for s in scenes:
@@ -26,12 +31,21 @@ def test_toml_round_trip_all_ic_kinds(tmp_path):
         assert Scene.from_toml(s.to_toml()) == s, "text round trip changed the scene"
 
 
-@pytest.mark.parametrize("kw, name", [
-    ({"t_end": 0.0}, "t_end"), ({"t_end": math.inf}, "t_end"), ({"tol": 0.0}, "tol"),
-    ({"tol": 0.05}, "tol"), ({"dt_sample": -1.0}, "dt_sample"), ({"dt_sample": 50.0}, "dt_sample"),
-    ({"ic": (0.0, math.nan, 0.0)}, "ic"), ({"ic": np.zeros((3, 2))}, "ic"),
-    ({"observe": ["nonsense"]}, "observe"), ({"observe": []}, "observe"),
-])
+@pytest.mark.parametrize(
+    "kw, name",
+    [
+        ({"t_end": 0.0}, "t_end"),
+        ({"t_end": math.inf}, "t_end"),
+        ({"tol": 0.0}, "tol"),
+        ({"tol": 0.05}, "tol"),
+        ({"dt_sample": -1.0}, "dt_sample"),
+        ({"dt_sample": 50.0}, "dt_sample"),
+        ({"ic": (0.0, math.nan, 0.0)}, "ic"),
+        ({"ic": np.zeros((3, 2))}, "ic"),
+        ({"observe": ["nonsense"]}, "observe"),
+        ({"observe": []}, "observe"),
+    ],
+)
 def test_bad_scene_names_parameter(kw, name):
     base = {"flow": cf.CellularFlow(1.0), "t_end": 10.0}
     base.update(kw)
@@ -47,9 +61,9 @@ def test_bad_gamma(g):
 
 def test_unknown_toml_keys_are_errors():
     with pytest.raises(ValueError, match="unknown scene keys"):
-        Scene.from_toml('t_end = 1.0\nspeed = 2\n[flow]\ngamma = 1.0\n')
+        Scene.from_toml("t_end = 1.0\nspeed = 2\n[flow]\ngamma = 1.0\n")
     with pytest.raises(ValueError, match="unknown flow keys"):
-        Scene.from_toml('t_end = 1.0\n[flow]\ngamma = 1.0\ngama = 2\n')
+        Scene.from_toml("t_end = 1.0\n[flow]\ngamma = 1.0\ngama = 2\n")
     with pytest.raises(ValueError, match="unknown ic keys"):
         Scene.from_toml('t_end = 1.0\n[flow]\ngamma = 1.0\n[ic]\nkind = "random"\nm = 3\n')
 
@@ -70,8 +84,9 @@ def test_run_trajectory_schema_and_provenance(tmp_path):
     ds = cf.run(scene)
     assert ds.x.dims == ("member", "time") and ds.sizes == {"member": 6, "time": 9}
     assert ds.time.attrs["units"] == "L/U0" and ds.x.attrs["units"] == "L"
-    assert set(ds.data_vars) == {"x", "y", "theta", "status", "steps", "cell_x", "cell_y"}, \
+    assert set(ds.data_vars) == {"x", "y", "theta", "status", "steps", "cell_x", "cell_y"}, (
         "trajectory observable must add exactly its documented variables"
+    )
     assert np.all(ds.status.values == "success")
     assert Scene.from_toml(ds.attrs["scene"]) == scene, "attrs must carry the whole scene"
     assert ds.attrs["version_heyoka"] and ds.attrs["tol"] == 1e-10
@@ -100,8 +115,7 @@ def test_only_observed_quantities_are_built(monkeypatch):
 
     called = []
     for name in ("_msd", "_poincare", "_lyapunov"):
-        monkeypatch.setitem(runmod._DERIVED, name[1:],
-                            lambda *a, _n=name: called.append(_n))
+        monkeypatch.setitem(runmod._DERIVED, name[1:], lambda *a, _n=name: called.append(_n))
     cf.run(Scene(cf.CellularFlow(1.0), t_end=1.0))
     assert called == [], f"unrequested observables were computed: {called}"
     built = []
@@ -113,31 +127,53 @@ def test_only_observed_quantities_are_built(monkeypatch):
 
     monkeypatch.setattr(rigid.IntegratorCache, "_template", spy)
     cf.run(Scene(cf.CellularFlow(1.0, eps=0.0), t_end=1.0))
-    assert set(built) == {("closed", 0, False)}, \
+    assert set(built) == {("closed", 0, False)}, (
         f"eps = 0 must use only the closed-form plain integrator, got {set(built)}"
+    )
 
 
 def test_all_rigid_observables_merge_into_one_dataset():
     """Every rigid observable in one scene: one Dataset, documented names, no clashes."""
-    scene = Scene(cf.CellularFlow(1.0), ic=cf.RandomIC(2, seed=0), t_end=30.0,
-                  observe=["trajectory", "poincare", "lyapunov", "msd"],
-                  options={"msd": {}, "lyapunov": {"tau": 1.0}})
+    scene = Scene(
+        cf.CellularFlow(1.0),
+        ic=cf.RandomIC(2, seed=0),
+        t_end=30.0,
+        observe=["trajectory", "poincare", "lyapunov", "msd"],
+        options={"msd": {}, "lyapunov": {"tau": 1.0}},
+    )
     ds = cf.run(scene)
-    for v in ("x", "theta", "section_x", "section_t", "crossing_member", "section_status",
-              "lyapunov_exponents", "msd"):
+    for v in (
+        "x",
+        "theta",
+        "section_x",
+        "section_t",
+        "crossing_member",
+        "section_status",
+        "lyapunov_exponents",
+        "msd",
+    ):
         assert v in ds.data_vars, f"{v} missing from the merged result"
     assert ds.section_x.dims == ("crossing",) and ds.x.dims == ("member", "time")
     # crossings lie on the trajectory's section: theta = pi/4 (mod pi) to 1e-12 (issue 3)
     dev = np.abs((ds.section_theta.values - np.pi / 4 + np.pi / 2) % np.pi - np.pi / 2)
     assert dev.max() <= 1e-12, f"crossings off the section by {dev.max():.2e}"
     lam = ds.lyapunov_exponents.values
-    np.testing.assert_allclose(lam.sum(axis=1), ds.div_mean.values, atol=1e-6,
-                               err_msg="sum of exponents must equal the mean divergence")
+    np.testing.assert_allclose(
+        lam.sum(axis=1),
+        ds.div_mean.values,
+        atol=1e-6,
+        err_msg="sum of exponents must equal the mean divergence",
+    )
 
 
 def test_flexible_scene_runs_with_the_common_schema():
-    scene = Scene(cf.CellularFlow(1.0), filament=cf.Flexible(50.0, n=31),
-                  ic=cf.RandomIC(2, seed=0), t_end=2.0, dt_sample=0.5)
+    scene = Scene(
+        cf.CellularFlow(1.0),
+        filament=cf.Flexible(50.0, n=31),
+        ic=cf.RandomIC(2, seed=0),
+        t_end=2.0,
+        dt_sample=0.5,
+    )
     assert Scene.from_toml(scene.to_toml()) == scene
     ds = cf.run(scene)
     assert ds.x.dims == ("member", "time") and ds.sizes["time"] == 5

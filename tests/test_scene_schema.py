@@ -41,28 +41,43 @@ FIELDS = [
     ("flow.alpha", lambda v: cf.CellularFlow(1.0, eps=0.1, alpha=v), limits.DIRECTION, False),
     ("flow.beta", lambda v: cf.CellularFlow(1.0, eps=0.1, beta=v), limits.DIRECTION, False),
     ("flow.a", lambda v: cf.StreamFunction("a*sin(x)*sin(y)", a=v), limits.PARAM, False),
-    ("t_end", lambda v: _scene(t_end=v, dt_sample=min(v, 1e-3 * max(v, 1e-3))), limits.T_END,
-     False),
+    (
+        "t_end",
+        lambda v: _scene(t_end=v, dt_sample=min(v, 1e-3 * max(v, 1e-3))),
+        limits.T_END,
+        False,
+    ),
     ("tol", lambda v: _scene(tol=v), limits.TOL, False),
     ("ic.n", lambda v: cf.RandomIC(v), limits.MEMBERS, True),
     ("ic.seed", lambda v: cf.RandomIC(1, seed=v), limits.SEED, True),
-    ("filament.n_nodes", lambda v: cf.Rigid(method="quadrature", n_nodes=v), limits.N_NODES,
-     True),
+    ("filament.n_nodes", lambda v: cf.Rigid(method="quadrature", n_nodes=v), limits.N_NODES, True),
     ("filament.eta", lambda v: cf.Flexible(v), limits.ETA, False),
     ("filament.n", lambda v: cf.Flexible(1.0, n=v), limits.FLEX_N, True),
     ("filament.dt", lambda v: cf.Flexible(1.0, dt=v), limits.FLEX_DT, False),
-    ("options.poincare.angle",
-     lambda v: _scene(observe=["poincare"], options={"poincare": {"angle": v}}), limits.ANGLE,
-     False),
-    ("options.poincare.max_crossings",
-     lambda v: _scene(observe=["poincare"], options={"poincare": {"max_crossings": v}}),
-     limits.MAX_CROSSINGS, True),
-    ("options.lyapunov.k", lambda v: _scene(observe=["lyapunov"],
-                                            options={"lyapunov": {"k": v}}), limits.EXPONENTS,
-     True),
-    ("options.lyapunov.workers", lambda v: _scene(observe=["lyapunov"],
-                                                  options={"lyapunov": {"workers": v}}),
-     limits.WORKERS, True),
+    (
+        "options.poincare.angle",
+        lambda v: _scene(observe=["poincare"], options={"poincare": {"angle": v}}),
+        limits.ANGLE,
+        False,
+    ),
+    (
+        "options.poincare.max_crossings",
+        lambda v: _scene(observe=["poincare"], options={"poincare": {"max_crossings": v}}),
+        limits.MAX_CROSSINGS,
+        True,
+    ),
+    (
+        "options.lyapunov.k",
+        lambda v: _scene(observe=["lyapunov"], options={"lyapunov": {"k": v}}),
+        limits.EXPONENTS,
+        True,
+    ),
+    (
+        "options.lyapunov.workers",
+        lambda v: _scene(observe=["lyapunov"], options={"lyapunov": {"workers": v}}),
+        limits.WORKERS,
+        True,
+    ),
 ]
 
 
@@ -75,8 +90,9 @@ def test_every_range_at_and_just_past_both_edges(label, build, bounds, is_int):
     for v in outside:
         with pytest.raises(ValueError, match=label.rsplit(".", 1)[-1]) as err:
             build(v)
-        assert str(lo if is_int else f"{lo:.10g}") in str(err.value), \
+        assert str(lo if is_int else f"{lo:.10g}") in str(err.value), (
             f"the message must state the range: {err.value}"
+        )
 
 
 def test_dt_sample_edges_depend_on_t_end():
@@ -112,8 +128,12 @@ def test_states_and_box_coordinates_are_bounded():
 
 
 # ------------------------------------------------------------------ TOML types
-BASE = {"t_end": 2.0, "dt_sample": 0.5, "flow": {"kind": "cellular", "gamma": 1.0},
-        "ic": {"kind": "random", "n": 2, "seed": 0}}
+BASE = {
+    "t_end": 2.0,
+    "dt_sample": 0.5,
+    "flow": {"kind": "cellular", "gamma": 1.0},
+    "ic": {"kind": "random", "n": 2, "seed": 0},
+}
 
 
 def _with(path: str, value):
@@ -127,15 +147,36 @@ def _with(path: str, value):
 
 
 WRONG_TYPES = [
-    ("t_end", True), ("t_end", "2.0"), ("t_end", [2.0]), ("t_end", {"a": 1}),
-    ("t_end", datetime.date(2020, 1, 1)), ("dt_sample", False), ("tol", "1e-10"),
-    ("flow.gamma", "1.0"), ("flow.gamma", True), ("flow.eps", [0.1]),
-    ("ic.n", 16.0), ("ic.n", True), ("ic.n", "16"), ("ic.seed", 1.0), ("ic.seed", False),
-    ("ic.box", "0 1 0 1"), ("ic.box", [0.0, 1.0, 0.0]), ("ic.box", [0, 1, 0, True]),
-    ("filament.n_nodes", 12.0), ("filament.method", 1), ("observe", 1.5),
-    ("observe", ["trajectory", 1]), ("observe", "nonsense"), ("observe", []),
-    ("observe", ["msd", "msd"]), ("options", 1), ("options.trajectory", 3),
-    ("flow.kind", 1), ("ic.kind", "grid"), ("filament.kind", "floppy"),
+    ("t_end", True),
+    ("t_end", "2.0"),
+    ("t_end", [2.0]),
+    ("t_end", {"a": 1}),
+    ("t_end", datetime.date(2020, 1, 1)),
+    ("dt_sample", False),
+    ("tol", "1e-10"),
+    ("flow.gamma", "1.0"),
+    ("flow.gamma", True),
+    ("flow.eps", [0.1]),
+    ("ic.n", 16.0),
+    ("ic.n", True),
+    ("ic.n", "16"),
+    ("ic.seed", 1.0),
+    ("ic.seed", False),
+    ("ic.box", "0 1 0 1"),
+    ("ic.box", [0.0, 1.0, 0.0]),
+    ("ic.box", [0, 1, 0, True]),
+    ("filament.n_nodes", 12.0),
+    ("filament.method", 1),
+    ("observe", 1.5),
+    ("observe", ["trajectory", 1]),
+    ("observe", "nonsense"),
+    ("observe", []),
+    ("observe", ["msd", "msd"]),
+    ("options", 1),
+    ("options.trajectory", 3),
+    ("flow.kind", 1),
+    ("ic.kind", "grid"),
+    ("filament.kind", "floppy"),
 ]
 
 
@@ -143,8 +184,9 @@ WRONG_TYPES = [
 def test_toml_values_of_the_wrong_type_are_refused(path, value):
     with pytest.raises(ValueError) as err:
         Scene.from_toml(_with(path, value))
-    assert path.split(".")[-1] in str(err.value) or path.split(".")[0] in str(err.value), \
+    assert path.split(".")[-1] in str(err.value) or path.split(".")[0] in str(err.value), (
         f"the message must name the field: {err.value}"
+    )
 
 
 def test_flexible_toml_types():
@@ -156,30 +198,45 @@ def test_flexible_toml_types():
             Scene.from_toml(_with("filament", fil))
 
 
-@pytest.mark.parametrize("text, needle", [
-    ("t_end = 1.0\n", "[flow]"),
-    ("[flow]\nkind = 'cellular'\n", "flow.gamma is required"),
-    ("[flow]\nkind = 'stream_function'\n", "flow.expr is required"),
-    ("[flow]\ngamma = 1.0\n[ic]\nkind = 'random'\n", "ic.n is required"),
-    ("[flow]\ngamma = 1.0\n[ic]\nkind = 'states'\n", "ic.states is required"),
-    ("[flow]\ngamma = 1.0\n[filament]\nkind = 'flexible'\n", "filament.eta is required"),
-    ("[flow]\ngamma = 1.0\n[filament]\nkind = 'flexible'\neta = 1.0\nm = 3\n",
-     "unknown filament keys ['m']"),
-    ("[flow]\ngamma = 1.0\n[options.msd]\nlags = [1.0]\n", "not observed"),
-    ("observe = ['poincare']\n[flow]\ngamma = 1.0\n[options.poincare]\nangel = 1.0\n",
-     "unknown options.poincare keys ['angel']"),
-    ("[flow]\ngamma = 1.0\n[filament]\nkind = 'flexible'\neta = 1.0\n"
-     "observe = ['lyapunov']\n", "unknown filament keys"),
-    ("observe = ['lyapunov']\n[flow]\ngamma = 1.0\n[filament]\nkind = 'flexible'\neta = 1.0\n",
-     "needs a rigid filament"),
-    ("[flow]\ngamma = 1.0\n[ic]\nkind = 'states'\nstates = [[0.1, 0.2]]\n", "ic must be"),
-    ("[flow]\ngamma = 1.0\n[ic]\nkind = 'states'\nstates = [[0.1, 0.2, 'a']]\n", "ic must be"),
-    ("[flow]\ngamma = 1.0\n[ic]\nkind = 'states'\nstates = [[0.1, 0.2, 0.3], [1.0]]\n",
-     "ic must be"),
-    ("x = [" * 2000 + "]" * 2000 + "\n", "scene TOML"),
-    ("t_end = 1e400\n[flow]\ngamma = 1.0\n", "t_end"),
-    ("t_end = nan\n[flow]\ngamma = 1.0\n", "t_end"),
-])
+@pytest.mark.parametrize(
+    "text, needle",
+    [
+        ("t_end = 1.0\n", "[flow]"),
+        ("[flow]\nkind = 'cellular'\n", "flow.gamma is required"),
+        ("[flow]\nkind = 'stream_function'\n", "flow.expr is required"),
+        ("[flow]\ngamma = 1.0\n[ic]\nkind = 'random'\n", "ic.n is required"),
+        ("[flow]\ngamma = 1.0\n[ic]\nkind = 'states'\n", "ic.states is required"),
+        ("[flow]\ngamma = 1.0\n[filament]\nkind = 'flexible'\n", "filament.eta is required"),
+        (
+            "[flow]\ngamma = 1.0\n[filament]\nkind = 'flexible'\neta = 1.0\nm = 3\n",
+            "unknown filament keys ['m']",
+        ),
+        ("[flow]\ngamma = 1.0\n[options.msd]\nlags = [1.0]\n", "not observed"),
+        (
+            "observe = ['poincare']\n[flow]\ngamma = 1.0\n[options.poincare]\nangel = 1.0\n",
+            "unknown options.poincare keys ['angel']",
+        ),
+        (
+            "[flow]\ngamma = 1.0\n[filament]\nkind = 'flexible'\neta = 1.0\n"
+            "observe = ['lyapunov']\n",
+            "unknown filament keys",
+        ),
+        (
+            "observe = ['lyapunov']\n[flow]\ngamma = 1.0\n[filament]\nkind = 'flexible'\n"
+            "eta = 1.0\n",
+            "needs a rigid filament",
+        ),
+        ("[flow]\ngamma = 1.0\n[ic]\nkind = 'states'\nstates = [[0.1, 0.2]]\n", "ic must be"),
+        ("[flow]\ngamma = 1.0\n[ic]\nkind = 'states'\nstates = [[0.1, 0.2, 'a']]\n", "ic must be"),
+        (
+            "[flow]\ngamma = 1.0\n[ic]\nkind = 'states'\nstates = [[0.1, 0.2, 0.3], [1.0]]\n",
+            "ic must be",
+        ),
+        ("x = [" * 2000 + "]" * 2000 + "\n", "scene TOML"),
+        ("t_end = 1e400\n[flow]\ngamma = 1.0\n", "t_end"),
+        ("t_end = nan\n[flow]\ngamma = 1.0\n", "t_end"),
+    ],
+)
 def test_missing_keys_and_malformed_tables_are_named(text, needle):
     with pytest.raises(ValueError) as err:
         Scene.from_toml(text)
@@ -221,11 +278,23 @@ def test_n_samples_matches_the_sampling_grid():
 
 
 def test_summary_states_members_samples_and_memory():
-    s = Scene(FLOW, ic=cf.RandomIC(7, seed=3), t_end=4.0, dt_sample=0.5,
-              observe=["trajectory", "lyapunov"], options={"lyapunov": {"k": 1}})
+    s = Scene(
+        FLOW,
+        ic=cf.RandomIC(7, seed=3),
+        t_end=4.0,
+        dt_sample=0.5,
+        observe=["trajectory", "lyapunov"],
+        options={"lyapunov": {"k": 1}},
+    )
     text = s.summary()
-    for needle in ("members: 7", "RandomIC seed 3", "samples: 9 per member",
-                   "observe lyapunov", "k=1", "memory: about"):
+    for needle in (
+        "members: 7",
+        "RandomIC seed 3",
+        "samples: 9 per member",
+        "observe lyapunov",
+        "k=1",
+        "memory: about",
+    ):
         assert needle in text, text
 
 
@@ -236,9 +305,12 @@ _finite = st.floats(allow_nan=False, allow_infinity=False)
 def _flows():
     cellular = st.builds(
         lambda g, e: cf.CellularFlow(g, eps=e),
-        st.floats(*limits.GAMMA), st.one_of(st.just(0.0), st.floats(*limits.EPS)))
-    stream = st.builds(lambda a: cf.StreamFunction("a*sin(x)*sin(y) + x/3", a=a),
-                       st.floats(*limits.PARAM))
+        st.floats(*limits.GAMMA),
+        st.one_of(st.just(0.0), st.floats(*limits.EPS)),
+    )
+    stream = st.builds(
+        lambda a: cf.StreamFunction("a*sin(x)*sin(y) + x/3", a=a), st.floats(*limits.PARAM)
+    )
     return st.one_of(cellular, stream)
 
 
@@ -252,35 +324,62 @@ def valid_scenes(draw):
         # a flexible filament samples every dt_sample exactly: t_end = k dt_sample
         dt = draw(st.floats(limits.DT_SAMPLE[0], 10.0))
         t_end = dt * draw(st.integers(1, 1000))
-        fil = cf.Flexible(draw(st.floats(*limits.ETA)), n=draw(st.integers(*limits.FLEX_N)),
-                          dt=draw(st.one_of(st.none(), st.floats(*limits.FLEX_DT))),
-                          adapt=draw(st.booleans()))
-        observe = draw(st.lists(st.sampled_from(["trajectory", "msd"]), min_size=1,
-                                max_size=2, unique=True))
+        fil = cf.Flexible(
+            draw(st.floats(*limits.ETA)),
+            n=draw(st.integers(*limits.FLEX_N)),
+            dt=draw(st.one_of(st.none(), st.floats(*limits.FLEX_DT))),
+            adapt=draw(st.booleans()),
+        )
+        observe = draw(
+            st.lists(st.sampled_from(["trajectory", "msd"]), min_size=1, max_size=2, unique=True)
+        )
     else:
-        fil = cf.Rigid(draw(st.sampled_from(["auto", "quadrature"])),
-                       draw(st.one_of(st.none(), st.integers(*limits.N_NODES))))
-        observe = draw(st.lists(st.sampled_from(sorted(cf.scene.OBSERVABLES)), min_size=1,
-                                max_size=4, unique=True))
+        fil = cf.Rigid(
+            draw(st.sampled_from(["auto", "quadrature"])),
+            draw(st.one_of(st.none(), st.integers(*limits.N_NODES))),
+        )
+        observe = draw(
+            st.lists(
+                st.sampled_from(sorted(cf.scene.OBSERVABLES)), min_size=1, max_size=4, unique=True
+            )
+        )
     if draw(st.booleans()):
         box = None
         if not isinstance(flow, cf.CellularFlow) or draw(st.booleans()):
             x0 = draw(st.floats(-10, 10))
             box = (x0, x0 + draw(st.floats(0.1, 10)), -1.0, 2.0)
-        ic = cf.RandomIC(draw(st.integers(*limits.MEMBERS)),
-                         seed=draw(st.integers(*limits.SEED)), box=box)
+        ic = cf.RandomIC(
+            draw(st.integers(*limits.MEMBERS)), seed=draw(st.integers(*limits.SEED)), box=box
+        )
     else:
-        ic = np.array(draw(st.lists(st.tuples(*[st.floats(-limits.COORD, limits.COORD)] * 3),
-                                    min_size=1, max_size=5)))
+        ic = np.array(
+            draw(
+                st.lists(
+                    st.tuples(*[st.floats(-limits.COORD, limits.COORD)] * 3), min_size=1, max_size=5
+                )
+            )
+        )
     options = {}
     if "poincare" in observe and draw(st.booleans()):
-        options["poincare"] = {"angle": draw(st.floats(*limits.ANGLE)),
-                               "direction": draw(st.sampled_from(["any", "positive"]))}
+        options["poincare"] = {
+            "angle": draw(st.floats(*limits.ANGLE)),
+            "direction": draw(st.sampled_from(["any", "positive"])),
+        }
     if "lyapunov" in observe and draw(st.booleans()):
-        options["lyapunov"] = {"k": draw(st.integers(*limits.EXPONENTS)),
-                               "div": draw(st.booleans())}
-    return Scene(flow, filament=fil, ic=ic, t_end=t_end, dt_sample=dt, tol=tol,
-                 observe=observe, options=options)
+        options["lyapunov"] = {
+            "k": draw(st.integers(*limits.EXPONENTS)),
+            "div": draw(st.booleans()),
+        }
+    return Scene(
+        flow,
+        filament=fil,
+        ic=ic,
+        t_end=t_end,
+        dt_sample=dt,
+        tol=tol,
+        observe=observe,
+        options=options,
+    )
 
 
 @settings(max_examples=80, deadline=None)
@@ -292,18 +391,42 @@ def test_generated_valid_scenes_round_trip_through_toml(scene):
     assert back.to_toml() == text
 
 
-_JUNK = st.one_of(st.booleans(), st.text(max_size=5), _finite, st.integers(),
-                  st.lists(st.integers(), max_size=3), st.dictionaries(st.text(max_size=3),
-                                                                        st.integers(),
-                                                                        max_size=2),
-                  st.dates())
+_JUNK = st.one_of(
+    st.booleans(),
+    st.text(max_size=5),
+    _finite,
+    st.integers(),
+    st.lists(st.integers(), max_size=3),
+    st.dictionaries(st.text(max_size=3), st.integers(), max_size=2),
+    st.dates(),
+)
 
 
 @settings(max_examples=200, deadline=None)
-@given(st.sampled_from(["t_end", "dt_sample", "tol", "observe", "flow.gamma", "flow.eps",
-                        "flow.kind", "ic.n", "ic.seed", "ic.box", "ic.kind", "filament",
-                        "filament.method", "filament.n_nodes", "options", "flow",
-                        "flow.expr"]), _JUNK)
+@given(
+    st.sampled_from(
+        [
+            "t_end",
+            "dt_sample",
+            "tol",
+            "observe",
+            "flow.gamma",
+            "flow.eps",
+            "flow.kind",
+            "ic.n",
+            "ic.seed",
+            "ic.box",
+            "ic.kind",
+            "filament",
+            "filament.method",
+            "filament.n_nodes",
+            "options",
+            "flow",
+            "flow.expr",
+        ]
+    ),
+    _JUNK,
+)
 def test_generated_invalid_scenes_raise_value_error_only(path, value):
     try:
         Scene.from_toml(_with(path, value))

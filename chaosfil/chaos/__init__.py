@@ -19,7 +19,18 @@ from chaosfil.chaos.sticking import PowerLawFit, fit_sticking, sticking_times
 from chaosfil.chaos.symmetry import SWAP, Involution, ReversibilityResult, check_reversibility
 
 __all__ = [
-    "LyapunovResult", "TangentIntegrator", "lyapunov_dataset", "lyapunov_spectrum",
-    "poincare_section", "section_crossings", "to_cell", "check_reversibility", "Involution",
-    "SWAP", "ReversibilityResult", "sticking_times", "fit_sticking", "PowerLawFit",
+    "LyapunovResult",
+    "TangentIntegrator",
+    "lyapunov_dataset",
+    "lyapunov_spectrum",
+    "poincare_section",
+    "section_crossings",
+    "to_cell",
+    "check_reversibility",
+    "Involution",
+    "SWAP",
+    "ReversibilityResult",
+    "sticking_times",
+    "fit_sticking",
+    "PowerLawFit",
 ]

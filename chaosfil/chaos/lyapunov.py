@@ -37,8 +37,13 @@ from chaosfil._progress import progress_bar
 from chaosfil._validate import finite_float
 from chaosfil.rigid_model import TANGENT_LENGTH
 
-__all__ = ["lyapunov_spectrum", "lyapunov_dataset", "sampled_lyapunov", "LyapunovResult",
-           "TangentIntegrator"]
+__all__ = [
+    "lyapunov_spectrum",
+    "lyapunov_dataset",
+    "sampled_lyapunov",
+    "LyapunovResult",
+    "TangentIntegrator",
+]
 
 #: Default integrator tolerance for ODE systems given as (variable, expression) pairs.
 DEFAULT_TOL = 1e-12
@@ -144,9 +149,15 @@ def _reset_transient(tg: TangentIntegrator, t_transient: float, tau: float) -> N
     tg.pop_div()
 
 
-def _benettin(tg: TangentIntegrator, u0: np.ndarray, n_tau: int, tau: float,
-              t_transient: float, keep: np.ndarray,
-              show_progress: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _benettin(
+    tg: TangentIntegrator,
+    u0: np.ndarray,
+    n_tau: int,
+    tau: float,
+    t_transient: float,
+    keep: np.ndarray,
+    show_progress: bool,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Benettin et al. (1980) with Householder QR every ``tau``: running estimates at the QR
     instants ``keep`` ``(N, n_keep, k)``, final exponents ``(N, k)`` and ``div_mean (N,)``."""
     tg.reinit(u0)
@@ -182,11 +193,11 @@ def _benettin(tg: TangentIntegrator, u0: np.ndarray, n_tau: int, tau: float,
 class _OdeSpec:
     """An autonomous ODE ready for the engine: its model (rigid or user ODE) and parameters."""
 
-    model: Any                    # RigidModel or engine.OdeModel (given the tolerance)
+    model: Any  # RigidModel or engine.OdeModel (given the tolerance)
     dimension: int
-    pars: np.ndarray              # (npars,) or (N, npars)
-    angle: int | None = None      # index of a 2 pi angle kept reduced by heyoka's reducer
-    period: float | None = None   # lattice period of the first two variables (x, y), if any
+    pars: np.ndarray  # (npars,) or (N, npars)
+    angle: int | None = None  # index of a 2 pi angle kept reduced by heyoka's reducer
+    period: float | None = None  # lattice period of the first two variables (x, y), if any
 
 
 class _BatchTangent:
@@ -200,8 +211,12 @@ class _BatchTangent:
         self._rows = slice(d, d + d * k)
 
     def reinit(self, u0: np.ndarray) -> None:  # the engine has set states, time and pars
-        self.set_deviations(np.broadcast_to(np.eye(self.dimension)[:, :self.n_deviations],
-                                            (self.lanes.n, self.dimension, self.n_deviations)))
+        self.set_deviations(
+            np.broadcast_to(
+                np.eye(self.dimension)[:, : self.n_deviations],
+                (self.lanes.n, self.dimension, self.n_deviations),
+            )
+        )
         if self._div:
             self.lanes.state[-1] = 0.0
         self._reduce()
@@ -249,8 +264,18 @@ class _BenettinDriver:
     """Engine driver: the whole Benettin loop for each batch on its worker thread (one task
     per batch, so QR and renormalisation cost no thread hand-offs)."""
 
-    def __init__(self, spec: _OdeSpec, n: int, k: int, div: bool, compact: bool, n_tau: int,
-                 tau: float, tt: float, keep: np.ndarray) -> None:
+    def __init__(
+        self,
+        spec: _OdeSpec,
+        n: int,
+        k: int,
+        div: bool,
+        compact: bool,
+        n_tau: int,
+        tau: float,
+        tt: float,
+        keep: np.ndarray,
+    ) -> None:
         self.spec, self.k, self.div, self.compact = spec, k, div, compact
         self.n_tau, self.tau, self.tt, self.keep = n_tau, tau, tt, keep
         self.hist = np.full((n, keep.size, k), np.nan)
@@ -262,9 +287,10 @@ class _BenettinDriver:
 
     def advance(self, lanes: Any) -> None:
         tg = _BatchTangent(lanes, self.spec.dimension, self.k, self.div, self.spec.period)
-        hist, expo, div = _benettin(tg, lanes.z0[:lanes.n], self.n_tau, self.tau, self.tt,
-                                    self.keep, False)
-        rows = lanes.members[:lanes.n]
+        hist, expo, div = _benettin(
+            tg, lanes.z0[: lanes.n], self.n_tau, self.tau, self.tt, self.keep, False
+        )
+        rows = lanes.members[: lanes.n]
         self.hist[rows], self.expo[rows], self.divm[rows] = hist, expo, div
 
 
@@ -284,8 +310,17 @@ class _NormalisedDriver:
     ``t_i = t_transient + i tau`` is ``rho(t_i)/(t_i - t_transient)``, which equals Benettin's
     sum of ``log R_11`` over the same intervals (exactly, in exact arithmetic)."""
 
-    def __init__(self, spec: _OdeSpec, n: int, div: bool, compact: bool, n_tau: int,
-                 tau: float, tt: float, keep: np.ndarray) -> None:
+    def __init__(
+        self,
+        spec: _OdeSpec,
+        n: int,
+        div: bool,
+        compact: bool,
+        n_tau: int,
+        tau: float,
+        tt: float,
+        keep: np.ndarray,
+    ) -> None:
         self.spec, self.div, self.compact = spec, div, compact
         self.n_tau, self.tau, self.tt, self.keep = n_tau, tau, tt, keep
         self.per_chunk = max(1, int(round(_CHUNK / tau)))
@@ -298,9 +333,9 @@ class _NormalisedDriver:
 
     def _reset(self, lanes: Any) -> None:
         d, st = self.spec.dimension, lanes.state
-        st[d:2 * d] = 0.0
+        st[d : 2 * d] = 0.0
         st[d] = TANGENT_LENGTH
-        st[2 * d:] = 0.0
+        st[2 * d :] = 0.0
         p = self.spec.period
         if p is not None:
             st[:2] -= p * np.floor(st[:2] / p + 0.5)
@@ -330,10 +365,10 @@ class _NormalisedDriver:
             rho += vals[-1, 2 * d] / TANGENT_LENGTH
             if self.div:
                 div += vals[-1, 2 * d + 1]
-            st[2 * d:] = 0.0
+            st[2 * d :] = 0.0
             if p is not None:
                 st[:2] -= p * np.floor(st[:2] / p + 0.5)
-            u = st[d:2 * d]
+            u = st[d : 2 * d]
             u *= TANGENT_LENGTH / np.sqrt(np.sum(u * u, axis=0))  # |u| is conserved: drift only
             i = i1
         total = self.n_tau * tau
@@ -344,17 +379,31 @@ class _NormalisedDriver:
 class _EngineTangent:
     """Runs :func:`_benettin` batch by batch through the engine (see :class:`_BatchTangent`)."""
 
-    def __init__(self, spec: _OdeSpec, n: int, k: int, compact: bool, workers: int,
-                 div: bool) -> None:
+    def __init__(
+        self, spec: _OdeSpec, n: int, k: int, compact: bool, workers: int, div: bool
+    ) -> None:
         self.spec, self.n, self.k, self.compact, self.workers, self.div = (
-            spec, n, k, compact, workers, div)
+            spec,
+            n,
+            k,
+            compact,
+            workers,
+            div,
+        )
         self.dimension, self.n_deviations = spec.dimension, k
         self.steps = 0
         self._status = np.full(n, "success", dtype=object)
         self.samples: dict[str, Any] | None = None
 
-    def run(self, u0: np.ndarray, n_tau: int, tau: float, tt: float, keep: np.ndarray,
-            show_progress: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def run(
+        self,
+        u0: np.ndarray,
+        n_tau: int,
+        tau: float,
+        tt: float,
+        keep: np.ndarray,
+        show_progress: bool,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         import heyoka as hy
 
         from chaosfil.engine import Engine, default_batch
@@ -362,21 +411,29 @@ class _EngineTangent:
         n = u0.shape[0]
         simd = int(hy.recommended_simd_size())
         batch = None if n == 1 else (simd if n <= simd else default_batch())
-        eng = Engine(self.spec.model, self.spec.pars, workers=self.workers, batch=batch,
-                     scalar=n == 1, angle=self.spec.angle)
+        eng = Engine(
+            self.spec.model,
+            self.spec.pars,
+            workers=self.workers,
+            batch=batch,
+            scalar=n == 1,
+            angle=self.spec.angle,
+        )
         drv: Any
         if self.k == 1 and not _FORCE_QR:
             drv = _NormalisedDriver(self.spec, n, self.div, self.compact, n_tau, tau, tt, keep)
         else:
-            drv = _BenettinDriver(self.spec, n, self.k, self.div, self.compact, n_tau, tau, tt,
-                                  keep)
+            drv = _BenettinDriver(
+                self.spec, n, self.k, self.div, self.compact, n_tau, tau, tt, keep
+            )
         inner = drv
         if self.samples is not None:  # sample the trajectory on the way (chaosfil.run)
             from chaosfil.engine import SamplingDriver
 
             drv = SamplingDriver(inner, self.samples["times"], self.samples["theta_rate"], n)
-        self._status, self.steps = eng.run(u0, drv, progress=show_progress,
-                                           label="Lyapunov (batches)", per_task=1)
+        self._status, self.steps = eng.run(
+            u0, drv, progress=show_progress, label="Lyapunov (batches)", per_task=1
+        )
         if self.samples is not None:
             self.samples.update(states=drv.states, steps=drv.steps, status=self.status())
         return inner.hist, inner.expo, inner.divm
@@ -392,11 +449,12 @@ def _scene_spec(scene: Any, tol: float) -> _OdeSpec:
     from chaosfil.rigid_model import periodic_cell, rigid_model
 
     if not scene.is_rigid:
-        raise ValueError("lyapunov_spectrum needs a rigid filament (Scene.filament=Rigid()); got "
-                         f"{type(scene.filament).__name__}")
+        raise ValueError(
+            "lyapunov_spectrum needs a rigid filament (Scene.filament=Rigid()); got "
+            f"{type(scene.filament).__name__}"
+        )
     model = rigid_model(scene.flow, scene.filament.method, scene.filament.n_nodes, tol)
-    return _OdeSpec(model, 3, scene.flow.param_values, angle=2,
-                   period=periodic_cell(scene.flow))
+    return _OdeSpec(model, 3, scene.flow.param_values, angle=2, period=periodic_cell(scene.flow))
 
 
 def _ode_spec(system: Sequence[Any], pars: Any, tol: float) -> _OdeSpec:
@@ -406,14 +464,17 @@ def _ode_spec(system: Sequence[Any], pars: Any, tol: float) -> _OdeSpec:
         variables = [v for v, _ in system]
         exprs = [e for _, e in system]
     except (TypeError, ValueError):
-        raise ValueError("system must be a Scene or a list of heyoka (variable, expression) "
-                         f"pairs; got {type(system).__name__}") from None
+        raise ValueError(
+            "system must be a Scene or a list of heyoka (variable, expression) "
+            f"pairs; got {type(system).__name__}"
+        ) from None
     if not variables:
         raise ValueError("system must have at least one (variable, expression) pair")
     p = np.zeros(0) if pars is None else np.asarray(pars, dtype=float)
     if p.ndim not in (1, 2) or not np.all(np.isfinite(p)):
-        raise ValueError(f"pars must be finite with shape (npars,) or (N, npars), got shape "
-                         f"{p.shape}")
+        raise ValueError(
+            f"pars must be finite with shape (npars,) or (N, npars), got shape {p.shape}"
+        )
     return _OdeSpec(OdeModel.of(variables, exprs, p.shape[-1], tol), len(variables), p)
 
 
@@ -426,8 +487,10 @@ def _validate_times(t_end: Any, tau: Any, t_transient: Any) -> tuple[float, floa
     if tt < 0:
         raise ValueError(f"t_transient must be >= 0, got {t_transient!r}")
     if te - tt <= tau_:
-        raise ValueError(f"t_end must exceed t_transient + tau = {tt + tau_:g} (at least two "
-                         f"re-orthonormalisations), got t_end={t_end!r}")
+        raise ValueError(
+            f"t_end must exceed t_transient + tau = {tt + tau_:g} (at least two "
+            f"re-orthonormalisations), got t_end={t_end!r}"
+        )
     n_tau = int(math.floor((te - tt) / tau_ * (1 + 1e-12)))
     return te, tau_, tt, n_tau
 
@@ -437,8 +500,10 @@ def _validate_ic(ic: Any, d: int) -> tuple[np.ndarray, bool]:
     single = z.ndim == 1
     z = z[None] if single else z
     if z.ndim != 2 or z.shape[1] != d or z.shape[0] == 0:
-        raise ValueError(f"ic must be one state of shape ({d},) or an ensemble (N, {d}); got "
-                         f"shape {np.shape(ic)}")
+        raise ValueError(
+            f"ic must be one state of shape ({d},) or an ensemble (N, {d}); got "
+            f"shape {np.shape(ic)}"
+        )
     if not np.all(np.isfinite(z)):
         raise ValueError("ic must be finite (no NaN or inf)")
     return z, single
@@ -452,12 +517,23 @@ def _history_index(n_tau: int, n_history: int | None) -> np.ndarray:
     return np.unique(np.round(np.linspace(0, n_tau - 1, int(n_history)))).astype(int)
 
 
-def lyapunov_spectrum(system: Any, ic: Any = None, t_end: float | None = None, tau: float = 1.0,
-                      t_transient: float = 0.0, tol: float | None = None, pars: Any = None,
-                      show_progress: bool = False, *, k: int | None = None,
-                      workers: int = 2, compact_mode: bool | None = None,
-                      n_history: int | None = None, div: bool = True,
-                      _samples: dict[str, Any] | None = None) -> LyapunovResult:
+def lyapunov_spectrum(
+    system: Any,
+    ic: Any = None,
+    t_end: float | None = None,
+    tau: float = 1.0,
+    t_transient: float = 0.0,
+    tol: float | None = None,
+    pars: Any = None,
+    show_progress: bool = False,
+    *,
+    k: int | None = None,
+    workers: int = 2,
+    compact_mode: bool | None = None,
+    n_history: int | None = None,
+    div: bool = True,
+    _samples: dict[str, Any] | None = None,
+) -> LyapunovResult:
     """Lyapunov spectrum of an autonomous flow from its variational equations.
 
     ``lyapunov_spectrum(scene)`` or ``lyapunov_spectrum(sys, ic, t_end)`` → :class:`LyapunovResult`.
@@ -549,8 +625,13 @@ def lyapunov_spectrum(system: Any, ic: Any = None, t_end: float | None = None, t
     tol_ = DEFAULT_TOL if tol is None else float(tol)
     if not 0 < tol_ <= 1e-2:
         raise ValueError(f"tol must be in (0, 1e-2], got {tol!r}")
-    spec = (None if kind == "custom" else _scene_spec(system, tol_) if kind == "scene"
-            else _ode_spec(system, pars, tol_))
+    spec = (
+        None
+        if kind == "custom"
+        else _scene_spec(system, tol_)
+        if kind == "scene"
+        else _ode_spec(system, pars, tol_)
+    )
     te, tau_, tt, n_tau = _validate_times(t_end, tau, t_transient)
     d = system.dimension if spec is None else spec.dimension
     z0, single = _validate_ic(ic, d)
@@ -558,8 +639,9 @@ def lyapunov_spectrum(system: Any, ic: Any = None, t_end: float | None = None, t
     if not 1 <= k_ <= d:
         raise ValueError(f"k must be in [1, {d}], got {k!r}")
     if spec is not None and spec.pars.ndim == 2 and spec.pars.shape[0] != z0.shape[0]:
-        raise ValueError(f"pars of shape (N, npars) needs N = {z0.shape[0]} rows, got "
-                         f"{spec.pars.shape[0]}")
+        raise ValueError(
+            f"pars of shape (N, npars) needs N = {z0.shape[0]} rows, got {spec.pars.shape[0]}"
+        )
     keep = _history_index(n_tau, n_history)
     if spec is None:
         tg: Any = system
@@ -573,30 +655,63 @@ def lyapunov_spectrum(system: Any, ic: Any = None, t_end: float | None = None, t
         tg = _EngineTangent(spec, z0.shape[0], k_, bool(compact), workers, div)
         tg.samples = _samples
         hist, expo, div_ = tg.run(z0, n_tau, tau_, tt, keep, show_progress)
-    return _result(tg, z0, single, hist, expo, div_, (keep + 1) * tau_, tau_, tt, n_tau,
-                   time.perf_counter() - t0)
+    return _result(
+        tg,
+        z0,
+        single,
+        hist,
+        expo,
+        div_,
+        (keep + 1) * tau_,
+        tau_,
+        tt,
+        n_tau,
+        time.perf_counter() - t0,
+    )
 
 
-def _result(tg: Any, z0: np.ndarray, single: bool, hist: np.ndarray, expo: np.ndarray,
-            div: np.ndarray, times: np.ndarray, tau: float, tt: float, n_tau: int,
-            seconds: float) -> LyapunovResult:
+def _result(
+    tg: Any,
+    z0: np.ndarray,
+    single: bool,
+    hist: np.ndarray,
+    expo: np.ndarray,
+    div: np.ndarray,
+    times: np.ndarray,
+    tau: float,
+    tt: float,
+    n_tau: int,
+    seconds: float,
+) -> LyapunovResult:
     status = np.asarray(tg.status()).astype(str)
     bad = status != "success"
     expo[bad], hist[bad], div[bad] = np.nan, np.nan, np.nan
-    common = {"times": times, "tau": tau, "t_transient": tt, "n_tau": n_tau, "status": status,
-              "initial_states": z0, "steps": int(getattr(tg, "steps", 0)), "seconds": seconds}
+    common = {
+        "times": times,
+        "tau": tau,
+        "t_transient": tt,
+        "n_tau": n_tau,
+        "status": status,
+        "initial_states": z0,
+        "steps": int(getattr(tg, "steps", 0)),
+        "seconds": seconds,
+    }
     if single:
         return LyapunovResult(expo[0], hist[0], div_mean=np.asarray(div[0]), **common)
     ok = ~bad
     n_ok = int(ok.sum())
     mean = expo[ok].mean(axis=0) if n_ok else np.full(expo.shape[1], np.nan)
-    stderr = (expo[ok].std(axis=0, ddof=1) / math.sqrt(n_ok) if n_ok > 1
-              else np.full(expo.shape[1], np.nan))
+    stderr = (
+        expo[ok].std(axis=0, ddof=1) / math.sqrt(n_ok)
+        if n_ok > 1
+        else np.full(expo.shape[1], np.nan)
+    )
     return LyapunovResult(expo, hist, div_mean=div, mean=mean, stderr=stderr, **common)
 
 
-def lyapunov_dataset(scene: Any, tau: float = 1.0, t_transient: float = 0.0,
-                     **kwargs: Any) -> xr.Dataset:
+def lyapunov_dataset(
+    scene: Any, tau: float = 1.0, t_transient: float = 0.0, **kwargs: Any
+) -> xr.Dataset:
     """The ``"lyapunov"`` observable of a scene as an ``xarray.Dataset``.
 
     Parameters
@@ -622,9 +737,9 @@ def lyapunov_dataset(scene: Any, tau: float = 1.0, t_transient: float = 0.0,
     return _as_dataset(lyapunov_spectrum(scene, tau=tau, t_transient=t_transient, **kwargs))
 
 
-def sampled_lyapunov(scene: Any, times: np.ndarray, tau: float = 1.0,
-                     t_transient: float = 0.0,
-                     **kwargs: Any) -> tuple[dict[str, Any], xr.Dataset]:
+def sampled_lyapunov(
+    scene: Any, times: np.ndarray, tau: float = 1.0, t_transient: float = 0.0, **kwargs: Any
+) -> tuple[dict[str, Any], xr.Dataset]:
     """The ``"lyapunov"`` observable *and* the trajectory samples at ``times`` from one
     integration (the variational system's own trajectory, sampled as
     :func:`chaosfil.rigid.integrate` samples; x, y undo the lattice reductions).
@@ -635,13 +750,19 @@ def sampled_lyapunov(scene: Any, times: np.ndarray, tau: float = 1.0,
     from chaosfil.rigid import theta_rate_bound
     from chaosfil.rigid_model import rigid_model
 
-    samples: dict[str, Any] = {"times": np.asarray(times, dtype=float),
-                               "theta_rate": theta_rate_bound(scene.flow)}
-    res = lyapunov_spectrum(scene, tau=tau, t_transient=t_transient, _samples=samples,
-                            **kwargs)
+    samples: dict[str, Any] = {
+        "times": np.asarray(times, dtype=float),
+        "theta_rate": theta_rate_bound(scene.flow),
+    }
+    res = lyapunov_spectrum(scene, tau=tau, t_transient=t_transient, _samples=samples, **kwargs)
     model = rigid_model(scene.flow, scene.filament.method, scene.filament.n_nodes, scene.tol)
-    out = {"states": samples["states"], "status": samples["status"],
-           "steps": samples["steps"], "method": model.method, "n_nodes": model.n_nodes}
+    out = {
+        "states": samples["states"],
+        "status": samples["status"],
+        "steps": samples["steps"],
+        "method": model.method,
+        "n_nodes": model.n_nodes,
+    }
     return out, _as_dataset(res)
 
 
@@ -650,29 +771,49 @@ def _as_dataset(res: LyapunovResult) -> xr.Dataset:
     rate = {"units": "U0/L"}
     return xr.Dataset(
         {
-            "lyapunov_exponents": (("member", "exponent"), res.exponents,
-                                   {**rate, "long_name": "Lyapunov exponent"}),
-            "lyapunov_history": (("member", "tau_time", "exponent"), res.history,
-                                 {**rate, "long_name": "running Lyapunov estimate"}),
-            "div_mean": ("member", res.div_mean,
-                         {**rate, "long_name": "time average of div F on the trajectory"}),
+            "lyapunov_exponents": (
+                ("member", "exponent"),
+                res.exponents,
+                {**rate, "long_name": "Lyapunov exponent"},
+            ),
+            "lyapunov_history": (
+                ("member", "tau_time", "exponent"),
+                res.history,
+                {**rate, "long_name": "running Lyapunov estimate"},
+            ),
+            "div_mean": (
+                "member",
+                res.div_mean,
+                {**rate, "long_name": "time average of div F on the trajectory"},
+            ),
             "lyapunov_status": ("member", res.status, {"long_name": "integration outcome"}),
             "lyapunov_mean": ("exponent", res.mean, {**rate, "long_name": "ensemble mean"}),
-            "lyapunov_stderr": ("exponent", res.stderr,
-                                {**rate, "long_name": "standard error of the ensemble mean"}),
+            "lyapunov_stderr": (
+                "exponent",
+                res.stderr,
+                {**rate, "long_name": "standard error of the ensemble mean"},
+            ),
         },
         coords={
             "member": ("member", np.arange(n), {"long_name": "ensemble member"}),
-            "exponent": ("exponent", np.arange(1, k + 1),
-                         {"long_name": "exponent index (1 = largest)"}),
-            "tau_time": ("tau_time", res.times,
-                         {"units": "L/U0", "long_name": "averaging time since the transient"}),
+            "exponent": (
+                "exponent",
+                np.arange(1, k + 1),
+                {"long_name": "exponent index (1 = largest)"},
+            ),
+            "tau_time": (
+                "tau_time",
+                res.times,
+                {"units": "L/U0", "long_name": "averaging time since the transient"},
+            ),
         },
         attrs={
-            "lyapunov_tau": res.tau, "lyapunov_t_transient": res.t_transient,
+            "lyapunov_tau": res.tau,
+            "lyapunov_t_transient": res.t_transient,
             "lyapunov_n_tau": res.n_tau,
-            "lyapunov_steps": res.steps, "lyapunov_seconds": res.seconds,
+            "lyapunov_steps": res.steps,
+            "lyapunov_seconds": res.seconds,
             "lyapunov_method": "Benettin QR every tau on heyoka variational equations; "
-                               "div F integrated as an extra ODE variable",
+            "div F integrated as an extra ODE variable",
         },
     )

@@ -52,15 +52,13 @@ from chaosfil._validate import finite_float, state_array
 from chaosfil.flows import CellularFlow, StreamFunction
 from chaosfil.scene import Scene
 
-__all__ = ["poincare_section", "section_crossings", "sampled_section", "to_cell",
-           "DIRECTIONS"]
+__all__ = ["poincare_section", "section_crossings", "sampled_section", "to_cell", "DIRECTIONS"]
 
 #: Allowed values of ``direction`` and the sign of thetadot each keeps (0: both).
 DIRECTIONS: dict[str, int] = {"any": 0, "positive": 1, "negative": -1}
 
 #: Crossings of the same line with the same direction closer than this (L/U0) are one crossing.
 _DUPLICATE_DT = 1e-10
-
 
 
 # ----------------------------------------------------------------------------- validation
@@ -132,8 +130,9 @@ class _Crossings:
         self.sgn.append(d_sgn)
 
 
-def _template(flow: StreamFunction, method: str, n: int, tol: float,
-              batch: int | None = None) -> Any:
+def _template(
+    flow: StreamFunction, method: str, n: int, tol: float, batch: int | None = None
+) -> Any:
     """The compiled integrator with the section event (``pars = flow params + [angle]``);
     ``batch=None`` a scalar one, else SIMD lanes."""
     from chaosfil.rigid_model import rigid_model
@@ -148,8 +147,9 @@ def _section_events(batch: int | None) -> Any:
     make = hy.nt_event if batch is None else hy.nt_event_batch
 
     def events(vars_: list[Any], npar: int) -> list[Any]:
-        return [make(hy.sin(vars_[2] - hy.par[npar]), _Crossings(),
-                     direction=hy.event_direction.any)]
+        return [
+            make(hy.sin(vars_[2] - hy.par[npar]), _Crossings(), direction=hy.event_direction.any)
+        ]
 
     return events
 
@@ -161,8 +161,11 @@ def _project(model: Any, pars: np.ndarray, z: np.ndarray, angle: float) -> np.nd
         return z
     dev = np.remainder(z[:, 2] - angle + math.pi / 2, math.pi) - math.pi / 2
     cf = model.cfunc()
-    rate = np.asarray(cf(z.T.copy(), pars=np.repeat(pars[:, None], z.shape[0], axis=1))
-                      if pars.size else cf(z.T.copy())).T
+    rate = np.asarray(
+        cf(z.T.copy(), pars=np.repeat(pars[:, None], z.shape[0], axis=1))
+        if pars.size
+        else cf(z.T.copy())
+    ).T
     with np.errstate(divide="ignore", invalid="ignore"):
         step = dev / rate[:, 2]
     ok = (dev != 0) & np.isfinite(step) & (np.abs(step) < 1e-6)
@@ -176,8 +179,16 @@ class _SectionDriver:
     collect each lane's crossings (per-batch records live on the integrator's own callback
     copy, so concurrent batches never share them)."""
 
-    def __init__(self, model: Any, t_end: float, angle: float, max_crossings: int | None,
-                 t_transient: float, want: int, n: int) -> None:
+    def __init__(
+        self,
+        model: Any,
+        t_end: float,
+        angle: float,
+        max_crossings: int | None,
+        t_transient: float,
+        want: int,
+        n: int,
+    ) -> None:
         self.model, self.t_end, self.angle = model, t_end, angle
         self.extra_pars = (angle,)
         self.max_crossings, self.t_transient, self.want = max_crossings, t_transient, want
@@ -200,10 +211,13 @@ class _SectionDriver:
             lanes.until(sign * min(abs(self.t_end), abs(lanes.t) + self.chunk))
             if lanes.t == self.t_end:
                 return
-            counts = _kept(lanes.ta.nt_events[0].callback, self.angle, self.t_transient,
-                           self.want, lanes.batch)
-            if all(c >= self.max_crossings or not a
-                   for c, a in zip(counts[:lanes.n], lanes.alive[:lanes.n], strict=True)):
+            counts = _kept(
+                lanes.ta.nt_events[0].callback, self.angle, self.t_transient, self.want, lanes.batch
+            )
+            if all(
+                c >= self.max_crossings or not a
+                for c, a in zip(counts[: lanes.n], lanes.alive[: lanes.n], strict=True)
+            ):
                 return
 
     def finish(self, lanes: Any) -> None:
@@ -217,8 +231,9 @@ class _SectionDriver:
             self.out[int(lanes.members[i])] = {"t": t[sel], "z": z[sel], "sgn": sgn[sel]}
 
 
-def _unwrap(theta_red: np.ndarray, sgn: np.ndarray, theta0: float, angle: float,
-            tdir: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
+def _unwrap(
+    theta_red: np.ndarray, sgn: np.ndarray, theta0: float, angle: float, tdir: int = 1
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
     """Thetadot signs, unwrapped theta, line indices and the count of inconsistent steps.
 
     ``theta_red`` are reduced dense-output angles on lines ``angle + m pi`` (m small), ``sgn``
@@ -268,8 +283,7 @@ def _dedupe(t: np.ndarray, s: np.ndarray, m: np.ndarray) -> np.ndarray:
     return keep
 
 
-def _kept(cb: _Crossings, angle: float, t_transient: float, want: int,
-          batch: int) -> np.ndarray:
+def _kept(cb: _Crossings, angle: float, t_transient: float, want: int, batch: int) -> np.ndarray:
     """Per lane: crossings recorded so far that pass the transient and direction filters."""
     if not cb.t:
         return np.zeros(batch, dtype=np.int64)
@@ -280,11 +294,21 @@ def _kept(cb: _Crossings, angle: float, t_transient: float, want: int,
     return np.bincount(np.asarray(cb.lane, dtype=np.int64)[ok], minlength=batch)
 
 
-def section_crossings(flow: StreamFunction, ic: Any, t_end: float, *, angle: float = math.pi / 4,
-                      direction: str = "any", t_transient: float = 0.0,
-                      max_crossings: int | None = None, tol: float = 1e-10,
-                      method: str = "auto", n_nodes: int | None = None, workers: int = 2,
-                      show_progress: bool = False) -> xr.Dataset:
+def section_crossings(
+    flow: StreamFunction,
+    ic: Any,
+    t_end: float,
+    *,
+    angle: float = math.pi / 4,
+    direction: str = "any",
+    t_transient: float = 0.0,
+    max_crossings: int | None = None,
+    tol: float = 1e-10,
+    method: str = "auto",
+    n_nodes: int | None = None,
+    workers: int = 2,
+    show_progress: bool = False,
+) -> xr.Dataset:
     """Crossings of ``theta = angle (mod pi)`` for rigid filaments started from ``ic``.
 
     The scene-free form of :func:`poincare_section`; ``t_end < 0`` integrates backward in time
@@ -334,20 +358,32 @@ def section_crossings(flow: StreamFunction, ic: Any, t_end: float, *, angle: flo
     model = rigid_model(flow, method, n_nodes, tol)
     drv = _SectionDriver(model, t_end, angle, max_crossings, t_transient, want, z0.shape[0])
     status, steps = Engine(model, flow.param_values, workers=workers).run(
-        z0, drv, progress=show_progress, label="poincare section")
-    return _assemble(flow, model, z0, drv.out, status, steps, angle, direction, t_transient,
-                     max_crossings, t_end)
+        z0, drv, progress=show_progress, label="poincare section"
+    )
+    return _assemble(
+        flow, model, z0, drv.out, status, steps, angle, direction, t_transient, max_crossings, t_end
+    )
 
 
-def _assemble(flow: StreamFunction, model: Any, z0: np.ndarray,
-              outs: Sequence[dict[str, np.ndarray] | None], status: Sequence[str],
-              steps: int, angle: float, direction: str,
-              t_transient: float, max_crossings: int | None, t_end: float) -> xr.Dataset:
+def _assemble(
+    flow: StreamFunction,
+    model: Any,
+    z0: np.ndarray,
+    outs: Sequence[dict[str, np.ndarray] | None],
+    status: Sequence[str],
+    steps: int,
+    angle: float,
+    direction: str,
+    t_transient: float,
+    max_crossings: int | None,
+    t_end: float,
+) -> xr.Dataset:
     """The section Dataset from each member's raw event records (project, dedupe, unwrap,
     filter)."""
     want = _direction(direction)
     cols: dict[str, list[np.ndarray]] = {
-        k: [] for k in ("t", "x", "y", "theta", "member", "dir", "line", "dev")}
+        k: [] for k in ("t", "x", "y", "theta", "member", "dir", "line", "dev")
+    }
     bad_total, dup_total, root_dev = 0, 0, 0.0
     for i, r in enumerate(outs):
         assert r is not None
@@ -355,16 +391,23 @@ def _assemble(flow: StreamFunction, model: Any, z0: np.ndarray,
         if status[i] != "success":
             t, z, sgn = t[:0], z[:0], sgn[:0]
         if t.size:
-            root_dev = max(root_dev, float(np.max(np.abs(
-                np.remainder(z[:, 2] - angle + math.pi / 2, math.pi) - math.pi / 2))))
+            root_dev = max(
+                root_dev,
+                float(
+                    np.max(
+                        np.abs(np.remainder(z[:, 2] - angle + math.pi / 2, math.pi) - math.pi / 2)
+                    )
+                ),
+            )
         z = _project(model, flow.param_values, z, angle)
         mline = np.rint((z[:, 2] - angle) / math.pi).astype(np.int64) if t.size else sgn
         s_raw = sgn * np.where(mline % 2 == 0, 1, -1)
         ok = _dedupe(t, s_raw, mline)
         dup_total += int((~ok).sum())
         t, z, sgn = t[ok], z[ok], sgn[ok]
-        keep, s, theta, line, bad = _unwrap(z[:, 2], sgn, float(z0[i, 2]), angle,
-                                            1 if t_end > 0 else -1)
+        keep, s, theta, line, bad = _unwrap(
+            z[:, 2], sgn, float(z0[i, 2]), angle, 1 if t_end > 0 else -1
+        )
         bad_total += bad
         sel = keep & (np.abs(t) >= t_transient) & ((s == want) if want else True)
         if max_crossings is not None:
@@ -376,17 +419,37 @@ def _assemble(flow: StreamFunction, model: Any, z0: np.ndarray,
         cols["member"].append(np.full(int(sel.sum()), i, dtype=np.int64))
         cols["dir"].append(s[sel].astype(np.int8))
         cols["line"].append(line[sel])
-        cols["dev"].append(np.abs(np.remainder(z[sel, 2] - angle + math.pi / 2, math.pi)
-                                  - math.pi / 2))
-    ds = _dataset(flow, cols, angle, direction, t_transient, status, steps, bad_total,
-                  dup_total, model.method, model.n_nodes, model.tol, z0.shape[0], t_end)
+        cols["dev"].append(
+            np.abs(np.remainder(z[sel, 2] - angle + math.pi / 2, math.pi) - math.pi / 2)
+        )
+    ds = _dataset(
+        flow,
+        cols,
+        angle,
+        direction,
+        t_transient,
+        status,
+        steps,
+        bad_total,
+        dup_total,
+        model.method,
+        model.n_nodes,
+        model.tol,
+        z0.shape[0],
+        t_end,
+    )
     ds.attrs["max_root_deviation"] = root_dev
     return ds
 
 
-def sampled_section(scene: Scene, times: np.ndarray, angle: float = math.pi / 4,
-                    direction: str = "any", t_transient: float = 0.0,
-                    show_progress: bool = False) -> tuple[dict[str, Any], xr.Dataset]:
+def sampled_section(
+    scene: Scene,
+    times: np.ndarray,
+    angle: float = math.pi / 4,
+    direction: str = "any",
+    t_transient: float = 0.0,
+    show_progress: bool = False,
+) -> tuple[dict[str, Any], xr.Dataset]:
     """Trajectory samples at ``times`` *and* the section ``theta = angle (mod pi)`` from one
     integration of ``scene`` (the event integrator samples on the same grid as
     :func:`chaosfil.rigid.integrate`; its rounding differs from the plain integrator's at the
@@ -404,25 +467,29 @@ def sampled_section(scene: Scene, times: np.ndarray, angle: float = math.pi / 4,
     _direction(direction)
     t_transient = finite_float("t_transient", t_transient)
     if not 0 <= t_transient < scene.t_end:
-        raise ValueError(f"t_transient must be in [0, t_end={scene.t_end:g}), got "
-                         f"{t_transient!r}")
+        raise ValueError(f"t_transient must be in [0, t_end={scene.t_end:g}), got {t_transient!r}")
     flow = scene.flow
     model = rigid_model(flow, scene.filament.method, scene.filament.n_nodes, scene.tol)
     z0 = scene.initial_states()
     drv = _SampledSectionDriver(model, times, theta_rate_bound(flow), angle, z0.shape[0])
     status, steps = Engine(model, flow.param_values).run(z0, drv, progress=show_progress)
-    samples = {"states": drv.states, "status": status, "steps": drv.steps,
-               "method": model.method, "n_nodes": model.n_nodes}
-    sec = _assemble(flow, model, z0, drv.out, status, steps, angle, direction, t_transient, None,
-                    scene.t_end)
+    samples = {
+        "states": drv.states,
+        "status": status,
+        "steps": drv.steps,
+        "method": model.method,
+        "n_nodes": model.n_nodes,
+    }
+    sec = _assemble(
+        flow, model, z0, drv.out, status, steps, angle, direction, t_transient, None, scene.t_end
+    )
     return samples, sec
 
 
 class _SampledSectionDriver:
     """Sampling on a grid (as :func:`chaosfil.rigid.integrate`) with the section events on."""
 
-    def __init__(self, model: Any, times: np.ndarray, rate: float, angle: float,
-                 n: int) -> None:
+    def __init__(self, model: Any, times: np.ndarray, rate: float, angle: float, n: int) -> None:
         from chaosfil.engine import sample_grid_driver
 
         self.extra_pars = (angle,)
@@ -437,27 +504,39 @@ class _SampledSectionDriver:
         k = lanes.n
         blk = block[:, :, :k].copy()
         blk[:, :, ~lanes.alive[:k]] = np.nan
-        self.states[lanes.members[:k], i0 + 1:i1 + 1] = np.moveaxis(blk, 2, 0)
+        self.states[lanes.members[:k], i0 + 1 : i1 + 1] = np.moveaxis(blk, 2, 0)
 
     def form(self, model: Any, batch: int | None) -> Any:
         return self._section.form(model, batch)
 
     def begin(self, lanes: Any) -> None:
         self._section.begin(lanes)
-        self.states[lanes.members[:lanes.n], 0] = lanes.z0[:lanes.n]
+        self.states[lanes.members[: lanes.n], 0] = lanes.z0[: lanes.n]
 
     def advance(self, lanes: Any) -> None:
         self._sampler.advance(lanes)
 
     def finish(self, lanes: Any) -> None:
         self._section.finish(lanes)
-        self.steps[lanes.members[:lanes.n]] = lanes.steps
+        self.steps[lanes.members[: lanes.n]] = lanes.steps
 
 
-def _dataset(flow: StreamFunction, cols: dict[str, list[np.ndarray]], angle: float,
-             direction: str, t_transient: float, status: Sequence[str], steps: int, bad: int,
-             dup: int, method: str, n: int, tol: float, n_members: int, t_end: float
-             ) -> xr.Dataset:
+def _dataset(
+    flow: StreamFunction,
+    cols: dict[str, list[np.ndarray]],
+    angle: float,
+    direction: str,
+    t_transient: float,
+    status: Sequence[str],
+    steps: int,
+    bad: int,
+    dup: int,
+    method: str,
+    n: int,
+    tol: float,
+    n_members: int,
+    t_end: float,
+) -> xr.Dataset:
     c = {k: (np.concatenate(v) if v else np.empty(0)) for k, v in cols.items()}
     W = flow.W if isinstance(flow, CellularFlow) else math.nan
     if isinstance(flow, CellularFlow):
@@ -471,36 +550,73 @@ def _dataset(flow: StreamFunction, cols: dict[str, list[np.ndarray]], angle: flo
             "t": (d, c["t"], {"units": "L/U0", "long_name": "crossing time"}),
             "x": (d, c["x"], {"units": "L", "long_name": "CoM x at the crossing"}),
             "y": (d, c["y"], {"units": "L", "long_name": "CoM y at the crossing"}),
-            "theta": (d, c["theta"], {"units": "rad",
-                                      "long_name": "orientation at the crossing (unwrapped)"}),
-            "x_cell": (d, xc, {"units": "W", "long_name":
-                               "CoM x mapped to the fundamental cell [-W, W), units of W"}),
-            "y_cell": (d, yc, {"units": "W", "long_name":
-                               "CoM y mapped to the fundamental cell [-W, W), units of W"}),
+            "theta": (
+                d,
+                c["theta"],
+                {"units": "rad", "long_name": "orientation at the crossing (unwrapped)"},
+            ),
+            "x_cell": (
+                d,
+                xc,
+                {
+                    "units": "W",
+                    "long_name": "CoM x mapped to the fundamental cell [-W, W), units of W",
+                },
+            ),
+            "y_cell": (
+                d,
+                yc,
+                {
+                    "units": "W",
+                    "long_name": "CoM y mapped to the fundamental cell [-W, W), units of W",
+                },
+            ),
             "member": (d, c["member"].astype(np.int64), {"long_name": "ensemble member"}),
-            "direction": (d, c["dir"].astype(np.int8),
-                          {"long_name": "sign of dtheta/dt at the crossing"}),
-            "line": (d, c["line"].astype(np.int64),
-                     {"long_name": "section line n: theta = angle + n pi at the crossing"}),
-            "member_status": (("section_member",), np.asarray(status, dtype=str),
-                              {"long_name": "integration outcome per member"}),
+            "direction": (
+                d,
+                c["dir"].astype(np.int8),
+                {"long_name": "sign of dtheta/dt at the crossing"},
+            ),
+            "line": (
+                d,
+                c["line"].astype(np.int64),
+                {"long_name": "section line n: theta = angle + n pi at the crossing"},
+            ),
+            "member_status": (
+                ("section_member",),
+                np.asarray(status, dtype=str),
+                {"long_name": "integration outcome per member"},
+            ),
         },
         attrs={
-            "section_angle": angle, "section_direction": direction,
-            "section_t_transient": t_transient, "section_t_end": t_end,
+            "section_angle": angle,
+            "section_direction": direction,
+            "section_t_transient": t_transient,
+            "section_t_end": t_end,
             "section": "theta = angle (mod pi); heyoka nt_event sin(theta - angle)",
             "cell": "fundamental cell [-W, W)^2 around the origin, x_cell/y_cell in units of W",
-            "W": W, "n_members": n_members, "steps": steps, "inconsistent": bad,
-            "duplicates_dropped": dup, "max_section_deviation": float(dev.max()) if dev.size
-            else 0.0, "method": method, "n_nodes": n, "tol": tol,
+            "W": W,
+            "n_members": n_members,
+            "steps": steps,
+            "inconsistent": bad,
+            "duplicates_dropped": dup,
+            "max_section_deviation": float(dev.max()) if dev.size else 0.0,
+            "method": method,
+            "n_nodes": n,
+            "tol": tol,
         },
     )
     return ds
 
 
-def poincare_section(scene: Scene, angle: float = math.pi / 4, direction: str = "any",
-                     t_transient: float = 0.0, max_crossings: int | None = None,
-                     show_progress: bool = False) -> xr.Dataset:
+def poincare_section(
+    scene: Scene,
+    angle: float = math.pi / 4,
+    direction: str = "any",
+    t_transient: float = 0.0,
+    max_crossings: int | None = None,
+    show_progress: bool = False,
+) -> xr.Dataset:
     """Poincaré section ``theta = angle (mod pi)`` of the scene's rigid filaments.
 
     Call form: ``poincare_section(scene; angle=pi/4, direction="any", t_transient=0,
@@ -555,12 +671,22 @@ def poincare_section(scene: Scene, angle: float = math.pi / 4, direction: str = 
     if not isinstance(scene, Scene):
         raise ValueError(f"scene must be a chaosfil Scene, got {type(scene).__name__}")
     if not scene.is_rigid:
-        raise ValueError("poincare_section needs a rigid filament (scene.filament = Rigid()), "
-                         f"got {type(scene.filament).__name__}")
+        raise ValueError(
+            "poincare_section needs a rigid filament (scene.filament = Rigid()), "
+            f"got {type(scene.filament).__name__}"
+        )
     if not isinstance(show_progress, bool):
         raise ValueError(f"show_progress must be True or False, got {show_progress!r}")
     return section_crossings(
-        scene.flow, scene.initial_states(), scene.t_end, angle=angle, direction=direction,
-        t_transient=t_transient, max_crossings=max_crossings, tol=scene.tol,
-        method=scene.filament.method, n_nodes=scene.filament.n_nodes,
-        show_progress=show_progress)
+        scene.flow,
+        scene.initial_states(),
+        scene.t_end,
+        angle=angle,
+        direction=direction,
+        t_transient=t_transient,
+        max_crossings=max_crossings,
+        tol=scene.tol,
+        method=scene.filament.method,
+        n_nodes=scene.filament.n_nodes,
+        show_progress=show_progress,
+    )

@@ -101,8 +101,10 @@ def _box_events(gamma_index: int, batch: int | None) -> Any:
     def events(vars_: list[Any], npar: int) -> list[Any]:
         two_pi_g = 2 * math.pi * hy.par[gamma_index]  # 2 pi / W
         ch = hy.cos(2 * math.pi * hy.par[npar])
-        return [make(hy.cos(two_pi_g * v) - ch, _Boundary(), direction=hy.event_direction.any)
-                for v in vars_[:2]]
+        return [
+            make(hy.cos(two_pi_g * v) - ch, _Boundary(), direction=hy.event_direction.any)
+            for v in vars_[:2]
+        ]
 
     return events
 
@@ -115,8 +117,9 @@ class _BoxDriver:
         self.out: list[list[tuple[np.ndarray, np.ndarray, np.ndarray]] | None] = [None] * n
 
     def form(self, model: Any, batch: int | None) -> Any:
-        return model.events("sticking-boxes", _box_events(model.par_index("gamma"), batch),
-                            batch=batch)
+        return model.events(
+            "sticking-boxes", _box_events(model.par_index("gamma"), batch), batch=batch
+        )
 
     def begin(self, lanes: Any) -> None:
         for e in lanes.ta.nt_events:
@@ -130,12 +133,18 @@ class _BoxDriver:
         recs = []
         for e in lanes.ta.nt_events:
             cb = e.callback
-            recs.append((np.asarray(cb.lane, dtype=np.int64), np.asarray(cb.t, dtype=float),
-                         np.asarray(cb.sgn, dtype=np.int64),
-                         np.asarray(cb.z, dtype=float).reshape(-1, 2)))
+            recs.append(
+                (
+                    np.asarray(cb.lane, dtype=np.int64),
+                    np.asarray(cb.t, dtype=float),
+                    np.asarray(cb.sgn, dtype=np.int64),
+                    np.asarray(cb.z, dtype=float).reshape(-1, 2),
+                )
+            )
         for i in range(lanes.n):
-            self.out[int(lanes.members[i])] = [(t[ln == i], sg[ln == i], z[ln == i])
-                                               for ln, t, sg, z in recs]
+            self.out[int(lanes.members[i])] = [
+                (t[ln == i], sg[ln == i], z[ln == i]) for ln, t, sg, z in recs
+            ]
 
 
 def _lattice_ok(n: np.ndarray, m: np.ndarray, lattice: str) -> np.ndarray:
@@ -146,8 +155,14 @@ def _lattice_ok(n: np.ndarray, m: np.ndarray, lattice: str) -> np.ndarray:
     return np.ones(np.shape(n), dtype=bool)
 
 
-def _visits_from_events(z0: np.ndarray, W: float, h: float, lattice: str, t_end: float,
-                        ev: list[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> list[tuple]:
+def _visits_from_events(
+    z0: np.ndarray,
+    W: float,
+    h: float,
+    lattice: str,
+    t_end: float,
+    ev: list[tuple[np.ndarray, np.ndarray, np.ndarray]],
+) -> list[tuple]:
     """Visits ``(t_in, t_out, n, m, left_censored, right_censored)`` of one member."""
     times = np.concatenate([e[0] for e in ev])
     order = np.argsort(times, kind="stable")
@@ -160,8 +175,9 @@ def _visits_from_events(z0: np.ndarray, W: float, h: float, lattice: str, t_end:
     cell = [round(u[0]), round(u[1])]
 
     def inside() -> bool:
-        return near[0] and near[1] and bool(_lattice_ok(np.array(cell[0]), np.array(cell[1]),
-                                                        lattice))
+        return (
+            near[0] and near[1] and bool(_lattice_ok(np.array(cell[0]), np.array(cell[1]), lattice))
+        )
 
     out, t_in, state = [], (0.0 if inside() else None), inside()
     for t, k, s, p in zip(times, which, sgn, pos, strict=True):
@@ -180,29 +196,46 @@ def _visits_from_events(z0: np.ndarray, W: float, h: float, lattice: str, t_end:
     return out
 
 
-def _from_scene(scene: Scene, h: float, lattice: str, show_progress: bool
-                ) -> tuple[list[list[tuple]], dict[str, Any]]:
+def _from_scene(
+    scene: Scene, h: float, lattice: str, show_progress: bool
+) -> tuple[list[list[tuple]], dict[str, Any]]:
     flow = scene.flow
     if not isinstance(flow, CellularFlow) or flow.eps != 0.0:
-        raise ValueError("sticking_times from a Scene needs the unperturbed CellularFlow "
-                         f"(its lattice W = 1/gamma defines the boxes), got {flow!r}")
+        raise ValueError(
+            "sticking_times from a Scene needs the unperturbed CellularFlow "
+            f"(its lattice W = 1/gamma defines the boxes), got {flow!r}"
+        )
     if not scene.is_rigid:
-        raise ValueError("sticking_times from a Scene needs a rigid filament; pass a trajectory "
-                         "Dataset for other filaments")
+        raise ValueError(
+            "sticking_times from a Scene needs a rigid filament; pass a trajectory "
+            "Dataset for other filaments"
+        )
     from chaosfil.engine import Engine
     from chaosfil.rigid_model import rigid_model
 
     model = rigid_model(flow, scene.filament.method, scene.filament.n_nodes, scene.tol)
     z0s = scene.initial_states()
     drv = _BoxDriver(scene.t_end, h, len(z0s))
-    status, _ = Engine(model, flow.param_values).run(z0s, drv, progress=show_progress,
-                                                      label="sticking times")
-    visits = [(_visits_from_events(z0s[i], flow.W, h, lattice, scene.t_end, ev)  # type: ignore
-               if status[i] == "success" else []) for i, ev in enumerate(drv.out)]
-    return visits, {"source": "heyoka events", "method": model.method,
-                    "n_nodes": model.n_nodes, "tol": scene.tol, "W": flow.W,
-                    "t_end": scene.t_end,
-                    "failed_members": int(sum(s != "success" for s in status))}
+    status, _ = Engine(model, flow.param_values).run(
+        z0s, drv, progress=show_progress, label="sticking times"
+    )
+    visits = [
+        (
+            _visits_from_events(z0s[i], flow.W, h, lattice, scene.t_end, ev)  # type: ignore
+            if status[i] == "success"
+            else []
+        )
+        for i, ev in enumerate(drv.out)
+    ]
+    return visits, {
+        "source": "heyoka events",
+        "method": model.method,
+        "n_nodes": model.n_nodes,
+        "tol": scene.tol,
+        "W": flow.W,
+        "t_end": scene.t_end,
+        "failed_members": int(sum(s != "success" for s in status)),
+    }
 
 
 def _from_tracks(ds: xr.Dataset, W: float, h: float, lattice: str) -> list[list[tuple]]:
@@ -244,8 +277,9 @@ def _from_section(ds: xr.Dataset, W: float, h: float, lattice: str) -> list[list
         t = ds["t"].values[sel]
         u, v = ds["x"].values[sel] / W, ds["y"].values[sel] / W
         n, m = np.rint(u), np.rint(v)
-        ins = ((np.maximum(np.abs(u - n), np.abs(v - m)) < h)
-               & _lattice_ok(n.astype(np.int64), m.astype(np.int64), lattice))
+        ins = (np.maximum(np.abs(u - n), np.abs(v - m)) < h) & _lattice_ok(
+            n.astype(np.int64), m.astype(np.int64), lattice
+        )
         k = 0
         while k < t.size:
             if not ins[k]:
@@ -261,10 +295,17 @@ def _from_section(ds: xr.Dataset, W: float, h: float, lattice: str) -> list[list
     return visits
 
 
-def sticking_times(source: Scene | xr.Dataset, half_width: float = 0.1, lattice: str = "even",
-                   definition: str = "section", t_transient: float = 0.0,
-                   include_censored: bool = False, W: float | None = None,
-                   angle: float = math.pi / 4, show_progress: bool = False) -> xr.Dataset:
+def sticking_times(
+    source: Scene | xr.Dataset,
+    half_width: float = 0.1,
+    lattice: str = "even",
+    definition: str = "section",
+    t_transient: float = 0.0,
+    include_censored: bool = False,
+    W: float | None = None,
+    angle: float = math.pi / 4,
+    show_progress: bool = False,
+) -> xr.Dataset:
     """Visits to small boxes around the lattice points (islands), and their durations.
 
     Call form: ``sticking_times(source; half_width=0.1, lattice="even", definition="section")
@@ -326,18 +367,25 @@ def sticking_times(source: Scene | xr.Dataset, half_width: float = 0.1, lattice:
         from chaosfil.chaos.poincare import poincare_section
 
         if not isinstance(source.flow, CellularFlow) or source.flow.eps != 0.0:
-            raise ValueError("sticking_times from a Scene needs the unperturbed CellularFlow "
-                             f"(its lattice W = 1/gamma defines the boxes), got {source.flow!r}")
+            raise ValueError(
+                "sticking_times from a Scene needs the unperturbed CellularFlow "
+                f"(its lattice W = 1/gamma defines the boxes), got {source.flow!r}"
+            )
         sec = poincare_section(source, angle=angle, show_progress=show_progress)
         visits = _from_section(sec, source.flow.W, h, lattice)
-        attrs = {"source": "Poincare section (heyoka events)", "W": source.flow.W,
-                 "section_angle": angle, "t_end": source.t_end}
+        attrs = {
+            "source": "Poincare section (heyoka events)",
+            "W": source.flow.W,
+            "section_angle": angle,
+            "t_end": source.t_end,
+        }
     elif isinstance(source, Scene):
         visits, attrs = _from_scene(source, h, lattice, show_progress)
     elif isinstance(source, xr.Dataset) and "crossing" in source.dims:
         if definition != "section":
-            raise ValueError("a section Dataset (dim 'crossing') supports only "
-                             "definition='section'")
+            raise ValueError(
+                "a section Dataset (dim 'crossing') supports only definition='section'"
+            )
         W = finite_float("W", source.attrs.get("W", np.nan) if W is None else W)
         if W <= 0:
             raise ValueError(f"W must be > 0 (units L), got {W!r}")
@@ -345,16 +393,21 @@ def sticking_times(source: Scene | xr.Dataset, half_width: float = 0.1, lattice:
         attrs = {"source": "Poincare section Dataset", "W": W}
     elif isinstance(source, xr.Dataset):
         if definition != "continuous":
-            raise ValueError("a trajectory Dataset (dims member, time) supports only "
-                             "definition='continuous'; pass a Scene or a section Dataset for "
-                             "'section'")
+            raise ValueError(
+                "a trajectory Dataset (dims member, time) supports only "
+                "definition='continuous'; pass a Scene or a section Dataset for "
+                "'section'"
+            )
         if not {"x", "y", "time"} <= set(source.variables):
-            raise ValueError("source Dataset must have x, y on (member, time) and a time "
-                             f"coordinate; got variables {sorted(source.variables)}")
+            raise ValueError(
+                "source Dataset must have x, y on (member, time) and a time "
+                f"coordinate; got variables {sorted(source.variables)}"
+            )
         if W is None:
             if "scene" not in source.attrs:
-                raise ValueError("W (vortex size, units L) is required for a Dataset without "
-                                 "attrs['scene']")
+                raise ValueError(
+                    "W (vortex size, units L) is required for a Dataset without attrs['scene']"
+                )
             flow = Scene.from_result(source).flow
             if not isinstance(flow, CellularFlow):
                 raise ValueError("W is required for a flow other than CellularFlow")
@@ -365,11 +418,14 @@ def sticking_times(source: Scene | xr.Dataset, half_width: float = 0.1, lattice:
         visits = _from_tracks(source, W, h, lattice)
         attrs = {"source": "sampled trajectories (linear interpolation)", "W": W}
     else:
-        raise ValueError(f"source must be a Scene or a trajectory Dataset, got "
-                         f"{type(source).__name__}")
+        raise ValueError(
+            f"source must be a Scene or a trajectory Dataset, got {type(source).__name__}"
+        )
     rows = [(*v, i) for i, mv in enumerate(visits) for v in mv]
-    arr = {k: np.array([r[j] for r in rows]) for j, k in enumerate(
-        ("t_enter", "t_exit", "box_x", "box_y", "left", "right", "member"))}
+    arr = {
+        k: np.array([r[j] for r in rows])
+        for j, k in enumerate(("t_enter", "t_exit", "box_x", "box_y", "left", "right", "member"))
+    }
     if not rows:
         arr = {k: np.empty(0) for k in arr}
     cens = arr["left"].astype(np.int8) + 2 * arr["right"].astype(np.int8)
@@ -379,21 +435,39 @@ def sticking_times(source: Scene | xr.Dataset, half_width: float = 0.1, lattice:
     d = ("visit",)
     ds = xr.Dataset(
         {
-            "duration": (d, (arr["t_exit"] - arr["t_enter"])[keep],
-                         {"units": "L/U0", "long_name": "sticking time (visit duration)"}),
+            "duration": (
+                d,
+                (arr["t_exit"] - arr["t_enter"])[keep],
+                {"units": "L/U0", "long_name": "sticking time (visit duration)"},
+            ),
             "t_enter": (d, arr["t_enter"][keep], {"units": "L/U0", "long_name": "entry time"}),
             "t_exit": (d, arr["t_exit"][keep], {"units": "L/U0", "long_name": "exit time"}),
             "member": (d, arr["member"][keep].astype(np.int64), {"long_name": "ensemble member"}),
-            "box_x": (d, arr["box_x"][keep].astype(np.int64),
-                      {"long_name": "box centre n (x = n W)"}),
-            "box_y": (d, arr["box_y"][keep].astype(np.int64),
-                      {"long_name": "box centre m (y = m W)"}),
-            "censored": (d, cens[keep].astype(np.int8),
-                         {"long_name": "0 complete, 1 started inside, 2 cut by the end, 3 both"}),
+            "box_x": (
+                d,
+                arr["box_x"][keep].astype(np.int64),
+                {"long_name": "box centre n (x = n W)"},
+            ),
+            "box_y": (
+                d,
+                arr["box_y"][keep].astype(np.int64),
+                {"long_name": "box centre m (y = m W)"},
+            ),
+            "censored": (
+                d,
+                cens[keep].astype(np.int8),
+                {"long_name": "0 complete, 1 started inside, 2 cut by the end, 3 both"},
+            ),
         },
-        attrs={"half_width": h, "half_width_units": "W", "lattice": lattice,
-               "definition": definition,
-               "t_transient": t_transient, "n_members": len(visits), **attrs},
+        attrs={
+            "half_width": h,
+            "half_width_units": "W",
+            "lattice": lattice,
+            "definition": definition,
+            "t_transient": t_transient,
+            "n_members": len(visits),
+            **attrs,
+        },
     )
     return ds
 
@@ -417,8 +491,9 @@ def _positive_array(name: str, values: Any) -> np.ndarray:
     except (TypeError, ValueError):
         raise ValueError(f"{name} must be an array of positive numbers") from None
     if v.size == 0 or not np.all(np.isfinite(v)) or np.any(v <= 0):
-        raise ValueError(f"{name} must be a non-empty array of finite numbers > 0, got "
-                         f"{v.size} values")
+        raise ValueError(
+            f"{name} must be a non-empty array of finite numbers > 0, got {v.size} values"
+        )
     return v
 
 
@@ -449,8 +524,10 @@ class PowerLawFit:
         return (self.n_tail / self.n_total) * (t / self.t_min) ** (-self.beta)
 
     def __str__(self) -> str:
-        return (f"beta = {self.beta:.3f} +- {self.stderr:.3f} (t >= {self.t_min:.3g}, "
-                f"{self.n_tail}/{self.n_total} visits, KS {self.ks:.3f})")
+        return (
+            f"beta = {self.beta:.3f} +- {self.stderr:.3f} (t >= {self.t_min:.3g}, "
+            f"{self.n_tail}/{self.n_total} visits, KS {self.ks:.3f})"
+        )
 
 
 def _mle(tail: np.ndarray, t_min: float) -> tuple[float, float]:
@@ -494,13 +571,16 @@ def fit_sticking(values: Any, t_min: float | None = None, min_tail: int = 50) ->
         t_min = finite_float("t_min", t_min)
         tail = v[v >= t_min]
         if t_min <= 0 or tail.size < min_tail:
-            raise ValueError(f"t_min must be > 0 and leave >= min_tail={min_tail} values in the "
-                             f"tail; got t_min={t_min!r} with {tail.size} values")
+            raise ValueError(
+                f"t_min must be > 0 and leave >= min_tail={min_tail} values in the "
+                f"tail; got t_min={t_min!r} with {tail.size} values"
+            )
         beta, ks = _mle(tail, t_min)
     else:
         if v.size < min_tail:
-            raise ValueError(f"values must hold at least min_tail={min_tail} sticking times, "
-                             f"got {v.size}")
+            raise ValueError(
+                f"values must hold at least min_tail={min_tail} sticking times, got {v.size}"
+            )
         s = np.sort(v)
         cands = np.unique(s[: s.size - min_tail + 1])
         if cands.size > 400:  # log-spaced subset: the KS minimum is flat near its optimum
@@ -512,5 +592,11 @@ def fit_sticking(values: Any, t_min: float | None = None, min_tail: int = 50) ->
                 best = (c, b, k)
         t_min, beta, ks = best  # type: ignore[misc]
         tail = v[v >= t_min]
-    return PowerLawFit(float(beta), float(beta / math.sqrt(tail.size)), float(t_min),
-                       int(tail.size), int(v.size), float(ks))
+    return PowerLawFit(
+        float(beta),
+        float(beta / math.sqrt(tail.size)),
+        float(t_min),
+        int(tail.size),
+        int(v.size),
+        float(ks),
+    )

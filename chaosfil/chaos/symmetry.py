@@ -55,8 +55,15 @@ from chaosfil.flows import CellularFlow, StreamFunction, X, Y
 from chaosfil.rigid_model import rigid_model
 from chaosfil.scene import Scene
 
-__all__ = ["Involution", "SWAP", "CheckResult", "ReversibilityResult", "check_reversibility",
-           "symbolic_field", "THETA"]
+__all__ = [
+    "Involution",
+    "SWAP",
+    "CheckResult",
+    "ReversibilityResult",
+    "check_reversibility",
+    "symbolic_field",
+    "THETA",
+]
 
 #: The sympy symbol of the orientation used by :func:`symbolic_field`.
 THETA = sp.Symbol("theta", real=True)
@@ -98,8 +105,9 @@ def _swap(z: np.ndarray) -> np.ndarray:
 
 
 #: The paper's involution ``G: (x, y, theta) -> (y, x, pi/2 - theta)``.
-SWAP = Involution("G: (x, y, theta) -> (y, x, pi/2 - theta)", _swap,
-                  lambda x, y, t: (y, x, sp.pi / 2 - t))
+SWAP = Involution(
+    "G: (x, y, theta) -> (y, x, pi/2 - theta)", _swap, lambda x, y, t: (y, x, sp.pi / 2 - t)
+)
 
 
 @dataclass
@@ -140,8 +148,9 @@ class ReversibilityResult:
 
 
 # ------------------------------------------------------------------------- (a) identity
-def symbolic_field(flow: StreamFunction, method: str = "auto", n_nodes: int | None = None,
-                   tol: float = 1e-15) -> tuple[list[sp.Expr], dict[str, Any]]:
+def symbolic_field(
+    flow: StreamFunction, method: str = "auto", n_nodes: int | None = None, tol: float = 1e-15
+) -> tuple[list[sp.Expr], dict[str, Any]]:
     """The rigid field ``F = (xdot, ydot, thetadot)`` as sympy expressions in ``X, Y, THETA``.
 
     The same definition as the integrators' (:meth:`chaosfil.rigid_model.RigidModel.sympy_field`,
@@ -158,8 +167,9 @@ def symbolic_field(flow: StreamFunction, method: str = "auto", n_nodes: int | No
 _SIMPLIFY_OPS = 4000
 
 
-def _residual_max(flow: StreamFunction, residual: Sequence[sp.Expr], rng: np.random.Generator,
-                  n_points: int = 20) -> tuple[float, list[float] | None]:
+def _residual_max(
+    flow: StreamFunction, residual: Sequence[sp.Expr], rng: np.random.Generator, n_points: int = 20
+) -> tuple[float, list[float] | None]:
     """Max modulus of the residual at random states, parameters substituted, 30 digits."""
     import mpmath
 
@@ -178,8 +188,14 @@ def _residual_max(flow: StreamFunction, residual: Sequence[sp.Expr], rng: np.ran
     return worst, where
 
 
-def _identity_check(flow: StreamFunction, inv: Involution, method: str, n_nodes: int | None,
-                    tol: float, rng: np.random.Generator) -> CheckResult:
+def _identity_check(
+    flow: StreamFunction,
+    inv: Involution,
+    method: str,
+    n_nodes: int | None,
+    tol: float,
+    rng: np.random.Generator,
+) -> CheckResult:
     F, model = symbolic_field(flow, method, n_nodes, tol)
     img = list(inv.symbolic(X, Y, THETA))
     DG = inv.jacobian()
@@ -194,15 +210,27 @@ def _identity_check(flow: StreamFunction, inv: Involution, method: str, n_nodes:
         if any(r != 0 for r in reduced) and sum(map(sp.count_ops, reduced)) <= _SIMPLIFY_OPS:
             reduced = [sp.simplify(r) for r in reduced]
         if all(r == 0 for r in reduced):
-            return CheckResult("identity", True, 0.0, 0.0,
-                               "F(GZ) + DG F(Z) reduces to 0 exactly in sympy (flow "
-                               "parameters symbolic)", {"model": model, "proof": "sympy"})
+            return CheckResult(
+                "identity",
+                True,
+                0.0,
+                0.0,
+                "F(GZ) + DG F(Z) reduces to 0 exactly in sympy (flow parameters symbolic)",
+                {"model": model, "proof": "sympy"},
+            )
     ok = worst <= bound
-    msg = (f"residual not reduced to 0 symbolically; max |F(GZ) + DG F(Z)| = {worst:.3e} at 20 "
-           f"random states (30 digits) {'<=' if ok else '>'} {bound:g}")
-    return CheckResult("identity", ok, worst, bound, msg,
-                       {"model": model, "proof": "numeric" if ok else "counterexample",
-                        "worst_state": where})
+    msg = (
+        f"residual not reduced to 0 symbolically; max |F(GZ) + DG F(Z)| = {worst:.3e} at 20 "
+        f"random states (30 digits) {'<=' if ok else '>'} {bound:g}"
+    )
+    return CheckResult(
+        "identity",
+        ok,
+        worst,
+        bound,
+        msg,
+        {"model": model, "proof": "numeric" if ok else "counterexample", "worst_state": where},
+    )
 
 
 # ----------------------------------------------------------------------- (b) round trip
@@ -247,20 +275,24 @@ class _RoundTripDriver:
                 lanes.step(dt)
                 segs.append(st[3:12].T.reshape(b, 3, 3).copy())
                 steps.append(lanes.lane_steps.astype(float))
-                scale.append(np.maximum(1.0, np.maximum(np.abs(st[:3]).max(axis=0),
-                                                        np.abs(z).max(axis=0))))
+                scale.append(
+                    np.maximum(1.0, np.maximum(np.abs(st[:3]).max(axis=0), np.abs(z).max(axis=0)))
+                )
         self._store(lanes, np.stack(segs, 1), np.stack(steps, 1), np.stack(scale, 1))
 
-    def _store(self, lanes: Any, segs: np.ndarray, steps: np.ndarray,
-               scale: np.ndarray) -> None:
+    def _store(self, lanes: Any, segs: np.ndarray, steps: np.ndarray, scale: np.ndarray) -> None:
         for i in range(lanes.n):
             self.out[int(lanes.members[i])] = {
-                "z": lanes.state[:3, i].copy(), "segs": segs[i], "steps": steps[i],
-                "scale": scale[i]}
+                "z": lanes.state[:3, i].copy(),
+                "segs": segs[i],
+                "steps": steps[i],
+                "scale": scale[i],
+            }
 
 
-def _round_trip_stats(r: dict[str, Any], z0: np.ndarray, inv: Involution, T: float,
-                      n_seg: int, tol: float) -> dict[str, Any]:
+def _round_trip_stats(
+    r: dict[str, Any], z0: np.ndarray, inv: Involution, T: float, n_seg: int, tol: float
+) -> dict[str, Any]:
     """Error of one round trip and its first-order bound (module docstring, check b)."""
     segs, steps, scale = r["segs"], r["steps"], r["scale"]
     err = _distance(r["z"], inv.apply(np.asarray(z0, float)))
@@ -277,12 +309,24 @@ def _round_trip_stats(r: dict[str, Any], z0: np.ndarray, inv: Involution, T: flo
     for S in segs[:n_seg]:
         leg1 = S @ leg1
     lam = math.log(np.linalg.norm(leg1, 2)) / T
-    return {"error": err, "bound": bound, "ftle": lam, "steps": int(np.sum(steps)),
-            "growth": float(weights[0])}
+    return {
+        "error": err,
+        "bound": bound,
+        "ftle": lam,
+        "steps": int(np.sum(steps)),
+        "growth": float(weights[0]),
+    }
 
 
-def _round_trip_check(flow: StreamFunction, inv: Involution, ics: np.ndarray, T: float,
-                      method: str, n: int, tol: float) -> CheckResult:
+def _round_trip_check(
+    flow: StreamFunction,
+    inv: Involution,
+    ics: np.ndarray,
+    T: float,
+    method: str,
+    n: int,
+    tol: float,
+) -> CheckResult:
     from chaosfil.engine import Engine
 
     n_seg = max(4, math.ceil(T))
@@ -297,18 +341,32 @@ def _round_trip_check(flow: StreamFunction, inv: Involution, ics: np.ndarray, T:
     ratio = err / bnd
     ok = bool(np.all(err <= bnd))
     worst = int(np.argmax(ratio))
-    msg = (f"{len(out)} round trips of 2 x {T:g} L/U0: max error/bound = {ratio.max():.3g} "
-           f"(error {err[worst]:.3e}, bound {bnd[worst]:.3e}); finite-time Lyapunov growth "
-           f"{np.mean([o['ftle'] for o in out]):.3f} per L/U0")
-    return CheckResult("round_trip", ok, float(err[worst]), float(bnd[worst]), msg,
-                       {"errors": err.tolist(), "bounds": bnd.tolist(),
-                        "ftle": [o["ftle"] for o in out], "growth": [o["growth"] for o in out],
-                        "T": T, "tol": tol})
+    msg = (
+        f"{len(out)} round trips of 2 x {T:g} L/U0: max error/bound = {ratio.max():.3g} "
+        f"(error {err[worst]:.3e}, bound {bnd[worst]:.3e}); finite-time Lyapunov growth "
+        f"{np.mean([o['ftle'] for o in out]):.3f} per L/U0"
+    )
+    return CheckResult(
+        "round_trip",
+        ok,
+        float(err[worst]),
+        float(bnd[worst]),
+        msg,
+        {
+            "errors": err.tolist(),
+            "bounds": bnd.tolist(),
+            "ftle": [o["ftle"] for o in out],
+            "growth": [o["growth"] for o in out],
+            "T": T,
+            "tol": tol,
+        },
+    )
 
 
 # ------------------------------------------------------------------------- (c) section
-def _hist(xc: np.ndarray, yc: np.ndarray, dr: np.ndarray, member: np.ndarray, n_members: int,
-          bins: int) -> np.ndarray:
+def _hist(
+    xc: np.ndarray, yc: np.ndarray, dr: np.ndarray, member: np.ndarray, n_members: int, bins: int
+) -> np.ndarray:
     """Per-member counts ``(n_members, bins * bins * 2)`` over ``[-1, 1)^2 x {-1, +1}``."""
     ix = np.clip(((xc + 1.0) * 0.5 * bins).astype(np.int64), 0, bins - 1)
     iy = np.clip(((yc + 1.0) * 0.5 * bins).astype(np.int64), 0, bins - 1)
@@ -340,18 +398,33 @@ def _section_coords(W: float, ds: Any, inv: Involution | None) -> tuple[np.ndarr
     return to_cell(z[:, 0], W), to_cell(z[:, 1], W), ds["direction"].values, ds["member"].values
 
 
-def _section_check(flow: StreamFunction, inv: Involution, angle: float, T: float, n: int,
-                   mode: str, tol: float, method: str, n_nodes: int | None, bins: int,
-                   alpha: float, n_perm: int, rng: np.random.Generator, workers: int,
-                   W: float) -> CheckResult:
+def _section_check(
+    flow: StreamFunction,
+    inv: Involution,
+    angle: float,
+    T: float,
+    n: int,
+    mode: str,
+    tol: float,
+    method: str,
+    n_nodes: int | None,
+    bins: int,
+    alpha: float,
+    n_perm: int,
+    rng: np.random.Generator,
+    workers: int,
+    W: float,
+) -> CheckResult:
     from chaosfil.scene import RandomIC
 
     # the section must be G-invariant: theta = angle (mod pi) maps onto itself
     probe = inv.apply(np.array([[0.1, 0.2, angle], [0.3, -0.2, angle + math.pi]]))
     dev = np.abs(np.remainder(probe[:, 2] - angle + math.pi / 2, math.pi) - math.pi / 2)
     if dev.max() > 1e-12:
-        raise ValueError(f"angle={angle!r}: the section theta = angle (mod pi) is not mapped "
-                         f"onto itself by {inv.name}; use an invariant angle (pi/4 for G)")
+        raise ValueError(
+            f"angle={angle!r}: the section theta = angle (mod pi) is not mapped "
+            f"onto itself by {inv.name}; use an invariant angle (pi/4 for G)"
+        )
     box = (-W, W, -W, W)
     icA = RandomIC(n, seed=int(rng.integers(2**31)), box=box).states(flow)
     kw = dict(angle=angle, tol=tol, method=method, n_nodes=n_nodes, workers=workers)
@@ -373,8 +446,11 @@ def _section_check(flow: StreamFunction, inv: Involution, angle: float, T: float
             null[i] = _chi2_distance(pooled[p[:n]].sum(0), pooled[p[n:]].sum(0))
         counts = (int(hA.sum()), int(hB.sum()))
     elif mode == "self":
-        hG = _swap_bins(hA, bins) if inv is SWAP else _hist(
-            *_section_coords(W, dsA, inv)[:2], da, ma, n, bins)
+        hG = (
+            _swap_bins(hA, bins)
+            if inv is SWAP
+            else _hist(*_section_coords(W, dsA, inv)[:2], da, ma, n, bins)
+        )
         stat = _chi2_distance(hA.sum(0), hG.sum(0))
         null = np.empty(n_perm)
         for i in range(n_perm):
@@ -387,25 +463,51 @@ def _section_check(flow: StreamFunction, inv: Involution, angle: float, T: float
         raise ValueError(f"section_mode must be 'reversed' or 'self', got {mode!r}")
     p_value = (1.0 + float(np.sum(null >= stat))) / (n_perm + 1.0)
     ok = p_value > alpha
-    msg = (f"mode={mode}: chi-square distance {stat:.4g} of {counts[0]} vs {counts[1]} crossings "
-           f"({n} members each, T = {T:g}); permutation p = {p_value:.3g} "
-           f"{'>' if ok else '<='} alpha = {alpha:g}")
-    return CheckResult("section", ok, p_value, alpha, msg,
-                       {"statistic": stat, "null_median": float(np.median(null)),
-                        "crossings": counts, "mode": mode, "bins": bins})
+    msg = (
+        f"mode={mode}: chi-square distance {stat:.4g} of {counts[0]} vs {counts[1]} crossings "
+        f"({n} members each, T = {T:g}); permutation p = {p_value:.3g} "
+        f"{'>' if ok else '<='} alpha = {alpha:g}"
+    )
+    return CheckResult(
+        "section",
+        ok,
+        p_value,
+        alpha,
+        msg,
+        {
+            "statistic": stat,
+            "null_median": float(np.median(null)),
+            "crossings": counts,
+            "mode": mode,
+            "bins": bins,
+        },
+    )
 
 
 # ---------------------------------------------------------------------------- public
-def check_reversibility(flow_or_scene: StreamFunction | Scene, involution: Involution | None = None,
-                        *, checks: Sequence[str] = ("identity", "round_trip", "section"),
-                        method: str | None = None, n_nodes: int | None = None,
-                        tol: float = 1e-13, ic: Any = None, n_round_trips: int = 4,
-                        t_round_trip: float = 10.0, angle: float = math.pi / 4,
-                        section_mode: str = "reversed", n_section: int = 32,
-                        t_section: float = 200.0, section_tol: float = 1e-10, bins: int = 8,
-                        alpha: float = 0.01, n_permutations: int = 999,
-                        cell: float | None = None, seed: int = 0,
-                        workers: int = 2) -> ReversibilityResult:
+def check_reversibility(
+    flow_or_scene: StreamFunction | Scene,
+    involution: Involution | None = None,
+    *,
+    checks: Sequence[str] = ("identity", "round_trip", "section"),
+    method: str | None = None,
+    n_nodes: int | None = None,
+    tol: float = 1e-13,
+    ic: Any = None,
+    n_round_trips: int = 4,
+    t_round_trip: float = 10.0,
+    angle: float = math.pi / 4,
+    section_mode: str = "reversed",
+    n_section: int = 32,
+    t_section: float = 200.0,
+    section_tol: float = 1e-10,
+    bins: int = 8,
+    alpha: float = 0.01,
+    n_permutations: int = 999,
+    cell: float | None = None,
+    seed: int = 0,
+    workers: int = 2,
+) -> ReversibilityResult:
     """Check the reversal symmetry ``(t, Z) -> (-t, G Z)`` of the rigid-filament model.
 
     Call form: ``check_reversibility(flow_or_scene, involution=SWAP; ...) -> result`` with
@@ -474,12 +576,14 @@ def check_reversibility(flow_or_scene: StreamFunction | Scene, involution: Invol
     elif isinstance(flow_or_scene, StreamFunction):
         flow = flow_or_scene
     else:
-        raise ValueError(f"flow_or_scene must be a StreamFunction or Scene, got "
-                         f"{type(flow_or_scene).__name__}")
+        raise ValueError(
+            f"flow_or_scene must be a StreamFunction or Scene, got {type(flow_or_scene).__name__}"
+        )
     inv = SWAP if involution is None else involution
     if not isinstance(inv, Involution):
-        raise ValueError(f"involution must be a chaosfil.chaos.symmetry.Involution, got "
-                         f"{type(inv).__name__}")
+        raise ValueError(
+            f"involution must be a chaosfil.chaos.symmetry.Involution, got {type(inv).__name__}"
+        )
     known = ("identity", "round_trip", "section")
     if isinstance(checks, str) or not checks or any(c not in known for c in checks):
         raise ValueError(f"checks must be a non-empty list from {known}, got {checks!r}")
@@ -491,8 +595,10 @@ def check_reversibility(flow_or_scene: StreamFunction | Scene, involution: Invol
     t_round_trip = finite_float("t_round_trip", t_round_trip)
     t_section = finite_float("t_section", t_section)
     if t_round_trip <= 0 or t_section <= 0:
-        raise ValueError("t_round_trip and t_section must be > 0 (units L/U0), got "
-                         f"{t_round_trip!r}, {t_section!r}")
+        raise ValueError(
+            "t_round_trip and t_section must be > 0 (units L/U0), got "
+            f"{t_round_trip!r}, {t_section!r}"
+        )
     alpha = finite_float("alpha", alpha)
     if not 0 < alpha < 1:
         raise ValueError(f"alpha must be in (0, 1), got {alpha!r}")
@@ -511,14 +617,17 @@ def check_reversibility(flow_or_scene: StreamFunction | Scene, involution: Invol
     elif isinstance(flow, CellularFlow):
         W = flow.W
     elif "section" in checks or ic is None:
-        raise ValueError("cell (half-side W of the fundamental square, units L) is required "
-                         f"for a flow other than CellularFlow, got None for {flow!r}")
+        raise ValueError(
+            "cell (half-side W of the fundamental square, units L) is required "
+            f"for a flow other than CellularFlow, got None for {flow!r}"
+        )
     else:
         W = 1.0
     _validate_involution(inv, rng)
     if ic is None:
-        ic = np.c_[rng.uniform(-W, W, (n_round_trips, 2)), rng.uniform(0, 2 * math.pi,
-                                                                       n_round_trips)]
+        ic = np.c_[
+            rng.uniform(-W, W, (n_round_trips, 2)), rng.uniform(0, 2 * math.pi, n_round_trips)
+        ]
     ics = np.atleast_2d(np.asarray(ic, dtype=float))
     if ics.shape[1] != 3 or not np.all(np.isfinite(ics)):
         raise ValueError(f"ic must be finite states of shape (N, 3), got shape {ics.shape}")
@@ -528,9 +637,23 @@ def check_reversibility(flow_or_scene: StreamFunction | Scene, involution: Invol
     if "round_trip" in checks:
         out["round_trip"] = _round_trip_check(flow, inv, ics, t_round_trip, m, n, tol)
     if "section" in checks:
-        out["section"] = _section_check(flow, inv, angle, t_section, n_section, section_mode,
-                                        finite_float("section_tol", section_tol), m, n_nodes, bins,
-                                        alpha, n_permutations, rng, workers, W)
+        out["section"] = _section_check(
+            flow,
+            inv,
+            angle,
+            t_section,
+            n_section,
+            section_mode,
+            finite_float("section_tol", section_tol),
+            m,
+            n_nodes,
+            bins,
+            alpha,
+            n_permutations,
+            rng,
+            workers,
+            W,
+        )
     return ReversibilityResult(inv.name, {"flow": repr(flow), "method": m, "n_nodes": n}, out)
 
 
@@ -549,5 +672,7 @@ def _validate_involution(inv: Involution, rng: np.random.Generator) -> None:
     f = sp.lambdify((X, Y, THETA), list(inv.symbolic(X, Y, THETA)), "numpy")
     sym = np.array([np.broadcast_to(np.asarray(v, float), (5,)) for v in f(*z.T)]).T
     if _distance(sym, gz) > 1e-12:
-        raise ValueError(f"involution {inv.name!r}: apply and symbolic disagree "
-                         f"(max difference {_distance(sym, gz):.3g})")
+        raise ValueError(
+            f"involution {inv.name!r}: apply and symbolic disagree "
+            f"(max difference {_distance(sym, gz):.3g})"
+        )

@@ -19,8 +19,18 @@ from chaosfil.dispersal.statistics import (
     symmetry_test,
 )
 
-__all__ = ["dispersal", "diagonal_profile", "fit_levy_walk", "isotropy", "compare_histograms",
-           "symmetry_test", "coarsen", "angular_mass", "MOMENTS", "DEFAULT_TOL"]
+__all__ = [
+    "dispersal",
+    "diagonal_profile",
+    "fit_levy_walk",
+    "isotropy",
+    "compare_histograms",
+    "symmetry_test",
+    "coarsen",
+    "angular_mass",
+    "MOMENTS",
+    "DEFAULT_TOL",
+]
 
 
 callable_module(__name__, dispersal)

@@ -81,10 +81,16 @@ def _bin_edges(bins: Any, gamma: float, t_end: float) -> np.ndarray:
         edges = np.linspace(-nhalf * width, nhalf * width, 2 * nhalf + 1)  # symmetric
     else:
         edges = np.asarray(bins, dtype=float)
-        if edges.ndim != 1 or edges.size < 2 or not np.all(np.isfinite(edges)) or \
-                np.any(np.diff(edges) <= 0):
-            raise ValueError("bins must be a bin width (> 0, units W) or a 1-D strictly "
-                             f"increasing array of >= 2 finite edges; got {bins!r}")
+        if (
+            edges.ndim != 1
+            or edges.size < 2
+            or not np.all(np.isfinite(edges))
+            or np.any(np.diff(edges) <= 0)
+        ):
+            raise ValueError(
+                "bins must be a bin width (> 0, units W) or a 1-D strictly "
+                f"increasing array of >= 2 finite edges; got {bins!r}"
+            )
     return edges
 
 
@@ -114,7 +120,7 @@ class _Accumulator:
             self.counts[j] += np.bincount(flat, minlength=nb * nb).reshape(nb, nb)
             for k, m in enumerate(MOMENTS):
                 a, b = _POWERS[m]
-                self.sums[j, k] += float(np.sum(x ** a * y ** b))
+                self.sums[j, k] += float(np.sum(x**a * y**b))
 
 
 class _SnapshotDriver:
@@ -128,22 +134,31 @@ class _SnapshotDriver:
         return model.plain(batch)
 
     def advance(self, lanes: Any) -> None:
-        n, rows = lanes.n, lanes.members[:lanes.n]
+        n, rows = lanes.n, lanes.members[: lanes.n]
         for j, t in enumerate(self.times):
             lanes.until(float(t))
             xy = lanes.state[:2, :n].T.copy()
             xy[~lanes.alive[:n]] = np.nan
             self.out[rows, j] = xy
             if not lanes.alive[:n].any():
-                self.out[rows, j + 1:] = np.nan
+                self.out[rows, j + 1 :] = np.nan
                 return
 
 
 # ------------------------------------------------------------------------------ public API
-def dispersal(gamma: float, n: int = 10**6, t_end: float = 500.0,
-              times: Sequence[float] = (250.0, 500.0), bins: Any = 1.0,
-              tol: float = DEFAULT_TOL, chunk: int = 2**16, seed: int = 0,
-              batch: int | None = None, workers: int = 2, progress: bool = True) -> xr.Dataset:
+def dispersal(
+    gamma: float,
+    n: int = 10**6,
+    t_end: float = 500.0,
+    times: Sequence[float] = (250.0, 500.0),
+    bins: Any = 1.0,
+    tol: float = DEFAULT_TOL,
+    chunk: int = 2**16,
+    seed: int = 0,
+    batch: int | None = None,
+    workers: int = 2,
+    progress: bool = True,
+) -> xr.Dataset:
     """Streaming 2-D histograms ``P(x, y, t)`` of ``n`` rigid filaments (Fig. 4).
 
     Parameters
@@ -213,42 +228,72 @@ def dispersal(gamma: float, n: int = 10**6, t_end: float = 500.0,
     wall0, cpu0 = time.perf_counter(), time.process_time()
     z0_all = RandomIC(n, seed).states(flow)
     ic_seconds = time.perf_counter() - wall0
-    engine = Engine(rigid_model(flow, "closed", tol=tol), flow.param_values, workers=workers,
-                    batch=batch)
+    engine = Engine(
+        rigid_model(flow, "closed", tol=tol), flow.param_values, workers=workers, batch=batch
+    )
     acc = _Accumulator(edges, t.size)
     failed = np.zeros(t.size, dtype=np.int64)
     steps = 0
     starts = range(0, n, chunk)
     with progress_bar(len(starts), f"dispersal gamma={gamma:g}", progress) as bar:
         for s in starts:
-            z0 = z0_all[s:s + chunk]
+            z0 = z0_all[s : s + chunk]
             out = np.empty((z0.shape[0], t.size, 2))
             _, st = engine.run(z0, _SnapshotDriver(t, out))
             steps += st
             failed += np.count_nonzero(~np.all(np.isfinite(out), axis=2), axis=0)
             acc.add(out / flow.W)
             bar.update(1)
-    return _build(acc, failed, t, gamma, n, seed, tol, batch, steps,
-                  time.perf_counter() - wall0, time.process_time() - cpu0, ic_seconds)
+    return _build(
+        acc,
+        failed,
+        t,
+        gamma,
+        n,
+        seed,
+        tol,
+        batch,
+        steps,
+        time.perf_counter() - wall0,
+        time.process_time() - cpu0,
+        ic_seconds,
+    )
 
 
-def _build(acc: _Accumulator, failed: np.ndarray, t: np.ndarray, gamma: float, n: int,
-           seed: int, tol: float, batch: int, steps: int, wall: float, cpu: float,
-           ic_seconds: float) -> xr.Dataset:
+def _build(
+    acc: _Accumulator,
+    failed: np.ndarray,
+    t: np.ndarray,
+    gamma: float,
+    n: int,
+    seed: int,
+    tol: float,
+    batch: int,
+    steps: int,
+    wall: float,
+    cpu: float,
+    ic_seconds: float,
+) -> xr.Dataset:
     e = acc.edges
     centres = 0.5 * (e[1:] + e[:-1])
     area = np.outer(np.diff(e), np.diff(e))
     ds = xr.Dataset(
         {
             "counts": (("time", "x", "y"), acc.counts, {"long_name": "filaments per bin"}),
-            "density": (("time", "x", "y"), acc.counts / (n * area),
-                        {"units": "1/W^2", "long_name": "P(x, y, t), normalised by n"}),
+            "density": (
+                ("time", "x", "y"),
+                acc.counts / (n * area),
+                {"units": "1/W^2", "long_name": "P(x, y, t), normalised by n"},
+            ),
             "x_edges": ("x_edge", e, {"units": "W", "long_name": "bin edges in x"}),
             "y_edges": ("y_edge", e.copy(), {"units": "W", "long_name": "bin edges in y"}),
             "outside": ("time", acc.outside, {"long_name": "filaments beyond the bin edges"}),
             "failed": ("time", failed, {"long_name": "filaments whose integration failed"}),
-            "moments": (("time", "moment"), acc.sums,
-                        {"units": "W^(a+b)", "long_name": "sum over filaments of x^a y^b"}),
+            "moments": (
+                ("time", "moment"),
+                acc.sums,
+                {"units": "W^(a+b)", "long_name": "sum over filaments of x^a y^b"},
+            ),
         },
         coords={
             "time": ("time", t, {"units": "L/U0", "long_name": "time"}),
@@ -256,11 +301,19 @@ def _build(acc: _Accumulator, failed: np.ndarray, t: np.ndarray, gamma: float, n
             "y": ("y", centres.copy(), {"units": "W", "long_name": "CoM y (bin centre)"}),
             "moment": ("moment", list(MOMENTS), {"long_name": "monomial x^a y^b"}),
         },
-        attrs={"gamma": gamma, "n": n, "seed": seed, "tol": tol, "method": "closed",
-               "batch": batch, "steps": steps, "wall_seconds": wall, "cpu_seconds": cpu,
-               "ic_seconds": ic_seconds, "ic": "uniform in [-W, W]^2, theta in [0, 2 pi)"},
+        attrs={
+            "gamma": gamma,
+            "n": n,
+            "seed": seed,
+            "tol": tol,
+            "method": "closed",
+            "batch": batch,
+            "steps": steps,
+            "wall_seconds": wall,
+            "cpu_seconds": cpu,
+            "ic_seconds": ic_seconds,
+            "ic": "uniform in [-W, W]^2, theta in [0, 2 pi)",
+        },
     )
     ds.attrs.update(provenance())
     return ds
-
-

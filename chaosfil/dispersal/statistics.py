@@ -18,8 +18,15 @@ from collections.abc import Sequence
 import numpy as np
 import xarray as xr
 
-__all__ = ["diagonal_profile", "fit_levy_walk", "isotropy", "compare_histograms",
-           "symmetry_test", "coarsen", "angular_mass"]
+__all__ = [
+    "diagonal_profile",
+    "fit_levy_walk",
+    "isotropy",
+    "compare_histograms",
+    "symmetry_test",
+    "coarsen",
+    "angular_mass",
+]
 
 
 def _check_int(name: str, value: object, low: int) -> int:
@@ -60,13 +67,18 @@ def _chi2(a: np.ndarray, b: np.ndarray, min_count: int) -> dict[str, float]:
     keep = (a + b) >= min_count
     z = (a[keep] - b[keep]) / np.sqrt(a[keep] + b[keep])
     chi2, dof = float(np.sum(z * z)), int(keep.sum())
-    return {"chi2": chi2, "dof": dof, "chi2_per_dof": chi2 / max(dof, 1),
-            "p_value": float(stats.chi2.sf(chi2, dof)) if dof else float("nan"),
-            "max_abs_z": float(np.max(np.abs(z))) if dof else float("nan")}
+    return {
+        "chi2": chi2,
+        "dof": dof,
+        "chi2_per_dof": chi2 / max(dof, 1),
+        "p_value": float(stats.chi2.sf(chi2, dof)) if dof else float("nan"),
+        "max_abs_z": float(np.max(np.abs(z))) if dof else float("nan"),
+    }
 
 
-def compare_histograms(a: xr.Dataset, b: xr.Dataset, time: float | None = None,
-                       min_count: int = 10) -> dict[str, float]:
+def compare_histograms(
+    a: xr.Dataset, b: xr.Dataset, time: float | None = None, min_count: int = 10
+) -> dict[str, float]:
     """Chi-square test that two :func:`dispersal` results sample the same PDF.
 
     Uses ``(a_i - b_i)^2 / (a_i + b_i)`` over bins with ``a_i + b_i >= min_count`` (the
@@ -80,8 +92,9 @@ def compare_histograms(a: xr.Dataset, b: xr.Dataset, time: float | None = None,
     return _chi2(a["counts"].sel(time=tt).values, b["counts"].sel(time=tt).values, min_count)
 
 
-def symmetry_test(ds: xr.Dataset, kind: str, time: float | None = None,
-                  min_count: int = 10) -> dict[str, float]:
+def symmetry_test(
+    ds: xr.Dataset, kind: str, time: float | None = None, min_count: int = 10
+) -> dict[str, float]:
     """Chi-square test of ``P(x, y) = P(S(x, y))`` for a mirror ``S`` of the histogram.
 
     ``kind``: ``"x"`` (x -> -x), ``"y"`` (y -> -y), ``"xy"`` (point inversion) or ``"swap"``
@@ -101,8 +114,12 @@ def symmetry_test(ds: xr.Dataset, kind: str, time: float | None = None,
         raise ValueError(f"kind must be one of {sorted(maps)}, got {kind!r}")
     m = maps[kind]
     i, j = np.indices(c.shape)
-    pi, pj = {"x": (c.shape[0] - 1 - i, j), "y": (i, c.shape[1] - 1 - j),
-              "xy": (c.shape[0] - 1 - i, c.shape[1] - 1 - j), "swap": (j, i)}[kind]
+    pi, pj = {
+        "x": (c.shape[0] - 1 - i, j),
+        "y": (i, c.shape[1] - 1 - j),
+        "xy": (c.shape[0] - 1 - i, c.shape[1] - 1 - j),
+        "swap": (j, i),
+    }[kind]
     once = (i * c.shape[1] + j) < (pi * c.shape[1] + pj)  # each pair once, fixed bins dropped
     return _chi2(c[once], m[once], min_count)
 
@@ -129,11 +146,16 @@ def diagonal_profile(ds: xr.Dataset) -> xr.Dataset:
     width = float(e[1] - e[0])
     dens = four / (4.0 * ds.attrs["n"] * width * width)
     return xr.Dataset(
-        {"density": (("time", "d1"), dens, {"units": "1/W^2", "long_name": "P on the diagonal"}),
-         "counts": (("time", "d1"), four, {"long_name": "counts, four half-branches"})},
-        coords={"time": ds["time"], "d1": ("d1", math.sqrt(2) * xc,
-                                           {"units": "W", "long_name": "distance along d1"})},
-        attrs={"gamma": ds.attrs["gamma"], "n": ds.attrs["n"], "bin_width": width})
+        {
+            "density": (("time", "d1"), dens, {"units": "1/W^2", "long_name": "P on the diagonal"}),
+            "counts": (("time", "d1"), four, {"long_name": "counts, four half-branches"}),
+        },
+        coords={
+            "time": ds["time"],
+            "d1": ("d1", math.sqrt(2) * xc, {"units": "W", "long_name": "distance along d1"}),
+        },
+        attrs={"gamma": ds.attrs["gamma"], "n": ds.attrs["n"], "bin_width": width},
+    )
 
 
 _FFT_N, _FFT_DU = 2**18, 0.02
@@ -151,7 +173,7 @@ def _stable_pdf(x: np.ndarray, beta: float, sigma: float) -> np.ndarray:
     points of scipy's.
     """
     dk = 2 * math.pi / (_FFT_N * _FFT_DU)
-    phi = np.exp(-(np.arange(_FFT_N // 2 + 1) * dk) ** beta)
+    phi = np.exp(-((np.arange(_FFT_N // 2 + 1) * dk) ** beta))
     f = np.fft.irfft(phi, n=_FFT_N)[: _FFT_N // 2] * _FFT_N * dk / (2 * math.pi)
     u = np.abs(np.asarray(x, dtype=float)) / sigma
     return np.interp(u, np.arange(_FFT_N // 2) * _FFT_DU, f, right=0.0) / sigma
@@ -165,8 +187,9 @@ def _eq5_shape(d1: np.ndarray, beta: float, sigma: float, ct: float) -> np.ndarr
     return out
 
 
-def _fit_eq5(d: np.ndarray, k: np.ndarray, d_far: float,
-             d_cap: float) -> tuple[float, float, float]:
+def _fit_eq5(
+    d: np.ndarray, k: np.ndarray, d_far: float, d_cap: float
+) -> tuple[float, float, float]:
     """Poisson MLE of ``(beta, sigma, c t)`` for counts ``k`` at ``d`` (amplitude profiled)."""
     from scipy.optimize import minimize
 
@@ -186,13 +209,15 @@ def _fit_eq5(d: np.ndarray, k: np.ndarray, d_far: float,
         return float(np.sum(mu) - np.sum(k[pos] * np.log(mu[pos])))
 
     start = np.array([0.0, math.log(max(d_far / 4, 1.0)), -2.0])
-    best = minimize(nll, start, method="Nelder-Mead",
-                    options={"xatol": 1e-4, "fatol": 1e-6, "maxiter": 2000})
+    best = minimize(
+        nll, start, method="Nelder-Mead", options={"xatol": 1e-4, "fatol": 1e-6, "maxiter": 2000}
+    )
     return unpack(best.x)
 
 
-def fit_levy_walk(ds: xr.Dataset, times: Sequence[float] | None = None,
-                  d_min: float = 2.0) -> xr.Dataset:
+def fit_levy_walk(
+    ds: xr.Dataset, times: Sequence[float] | None = None, d_min: float = 2.0
+) -> xr.Dataset:
     """Fit Eq. 5 to the diagonal PDF, ``P(d1, t) = A (1 - d1/(c t))^(-1/beta) L_beta^sigma(d1)``.
 
     ``L_beta^sigma`` is the symmetric 1-D Lévy stable density (``scipy.stats.levy_stable``,
@@ -233,17 +258,28 @@ def fit_levy_walk(ds: xr.Dataset, times: Sequence[float] | None = None,
         full = np.zeros_like(d)
         full[use] = mu * scale
         models.append(full)
-        for key, v in zip(keys, (beta, sigma, ct / t, amp * scale,
-                                 dev / max(int(use.sum()) - 4, 1)), strict=True):
+        for key, v in zip(
+            keys, (beta, sigma, ct / t, amp * scale, dev / max(int(use.sum()) - 4, 1)), strict=True
+        ):
             res[key].append(v)
-    units = {"beta": "1", "sigma": "W", "c": "W/(L/U0)", "amplitude": "1/W^2",
-             "deviance_per_dof": "1"}
-    out = xr.Dataset({k: ("time", np.array(v), {"units": units[k]}) for k, v in res.items()},
-                     coords={"time": tt, "d1": prof.d1})
+    units = {
+        "beta": "1",
+        "sigma": "W",
+        "c": "W/(L/U0)",
+        "amplitude": "1/W^2",
+        "deviance_per_dof": "1",
+    }
+    out = xr.Dataset(
+        {k: ("time", np.array(v), {"units": units[k]}) for k, v in res.items()},
+        coords={"time": tt, "d1": prof.d1},
+    )
     out["model"] = (("time", "d1"), np.array(models), {"units": "1/W^2"})
     out["density"] = prof.density.sel(time=tt)
-    out.attrs = {"gamma": ds.attrs["gamma"], "d_min": d_min,
-                 "method": "Poisson MLE (Nelder-Mead) on diagonal counts"}
+    out.attrs = {
+        "gamma": ds.attrs["gamma"],
+        "d_min": d_min,
+        "method": "Poisson MLE (Nelder-Mead) on diagonal counts",
+    }
     return out
 
 
@@ -267,18 +303,24 @@ def isotropy(ds: xr.Dataset) -> xr.Dataset:
     x4, y4, x2y2 = mean("xxxx"), mean("yyyy"), mean("xxyy")
     r2, r4 = xx + yy, x4 + y4 + 2 * x2y2
     se_d = np.sqrt((x4 - 2 * x2y2 + y4 - (xx - yy) ** 2) / n)
-    se_xy = np.sqrt((x2y2 - xy ** 2) / n)
-    se_r2 = np.sqrt((r4 - r2 ** 2) / n)
+    se_xy = np.sqrt((x2y2 - xy**2) / n)
+    se_r2 = np.sqrt((r4 - r2**2) / n)
     r2_0, se0 = r2.isel(time=0), se_r2.isel(time=0)
     ratio = r2 / r2_0
-    out = xr.Dataset({
-        "msd_x": xx, "msd_y": yy, "cov_xy": xy, "msd": r2,
-        "z_aniso": (xx - yy) / se_d, "z_xy": xy / se_xy,
-        "kurtosis": r4 / r2 ** 2,
-        "var_ratio": ratio,
-        "var_ratio_se": ratio * np.sqrt((se_r2 / r2) ** 2 + (se0 / r2_0) ** 2),
-        "time_ratio": ds["time"] / ds["time"].isel(time=0),
-    })
+    out = xr.Dataset(
+        {
+            "msd_x": xx,
+            "msd_y": yy,
+            "cov_xy": xy,
+            "msd": r2,
+            "z_aniso": (xx - yy) / se_d,
+            "z_xy": xy / se_xy,
+            "kurtosis": r4 / r2**2,
+            "var_ratio": ratio,
+            "var_ratio_se": ratio * np.sqrt((se_r2 / r2) ** 2 + (se0 / r2_0) ** 2),
+            "time_ratio": ds["time"] / ds["time"].isel(time=0),
+        }
+    )
     for v in ("msd_x", "msd_y", "cov_xy", "msd"):
         out[v].attrs["units"] = "W^2"
     out.attrs = {"gamma": ds.attrs["gamma"], "n": ds.attrs["n"]}
@@ -305,11 +347,14 @@ def angular_mass(ds: xr.Dataset, r_min: float = 3.0, half_width: float = 11.25) 
     c = ds["counts"].values.astype(float)
     total = c[:, far].sum(axis=1)
     share = half_width / 45.0  # each of diagonal/axes covers 8 half_width of 360 degrees
-    out = xr.Dataset({
-        "diagonal": ("time", c[:, diag].sum(axis=1) / total / share),
-        "axes": ("time", c[:, axes].sum(axis=1) / total / share),
-        "between": ("time", c[:, between].sum(axis=1) / total / (1 - 2 * share)),
-        "n_far": ("time", total),
-    }, coords={"time": ds["time"]})
+    out = xr.Dataset(
+        {
+            "diagonal": ("time", c[:, diag].sum(axis=1) / total / share),
+            "axes": ("time", c[:, axes].sum(axis=1) / total / share),
+            "between": ("time", c[:, between].sum(axis=1) / total / (1 - 2 * share)),
+            "n_far": ("time", total),
+        },
+        coords={"time": ds["time"]},
+    )
     out.attrs = {"r_min": r_min, "half_width_deg": half_width, "gamma": ds.attrs["gamma"]}
     return out

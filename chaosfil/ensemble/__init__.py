@@ -13,5 +13,15 @@ from chaosfil.ensemble._engine import compute_chunk, open_ensemble, run_ensemble
 from chaosfil.ensemble._plan import Chunk, plan_chunks, sweep, varying_fields
 from chaosfil.ensemble._store import FORMAT, Store, read_log
 
-__all__ = ["run_ensemble", "open_ensemble", "sweep", "compute_chunk", "plan_chunks", "Chunk",
-           "Store", "read_log", "varying_fields", "FORMAT"]
+__all__ = [
+    "run_ensemble",
+    "open_ensemble",
+    "sweep",
+    "compute_chunk",
+    "plan_chunks",
+    "Chunk",
+    "Store",
+    "read_log",
+    "varying_fields",
+    "FORMAT",
+]

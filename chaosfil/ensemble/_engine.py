@@ -40,32 +40,47 @@ def compute_chunk(parent: dict[str, Any], states: np.ndarray, start: int) -> xr.
     t0 = time.perf_counter()
     scene = Scene.from_dict(parent)
     ds = run(scene.replace(ic=np.asarray(states, dtype=float)))
-    ds = ds.assign_coords(member=("member", start + np.arange(ds.sizes["member"]),
-                                  ds["member"].attrs))
-    ds.attrs.update({"scene": scene.to_toml(), "member_start": int(start),
-                     "member_stop": int(start + ds.sizes["member"]), "chunk_pid": os.getpid(),
-                     "chunk_host": socket.gethostname(),
-                     "chunk_seconds": time.perf_counter() - t0})
+    ds = ds.assign_coords(
+        member=("member", start + np.arange(ds.sizes["member"]), ds["member"].attrs)
+    )
+    ds.attrs.update(
+        {
+            "scene": scene.to_toml(),
+            "member_start": int(start),
+            "member_stop": int(start + ds.sizes["member"]),
+            "chunk_pid": os.getpid(),
+            "chunk_host": socket.gethostname(),
+            "chunk_seconds": time.perf_counter() - t0,
+        }
+    )
     return ds
 
 
-def _run_in_process(todo: list[Chunk], job: Callable[[Chunk], tuple[Any, ...]],
-                    finish: Callable[[Chunk, xr.Dataset], None], progress: bool) -> None:
+def _run_in_process(
+    todo: list[Chunk],
+    job: Callable[[Chunk], tuple[Any, ...]],
+    finish: Callable[[Chunk, xr.Dataset], None],
+    progress: bool,
+) -> None:
     with progress_bar(len(todo), "ensemble chunks", progress) as bar:
         for c in todo:
             finish(c, compute_chunk(*job(c)))
             bar.update(1)
 
 
-def _run_dask(todo: list[Chunk], job: Callable[[Chunk], tuple[Any, ...]],
-              finish: Callable[[Chunk, xr.Dataset], None], client: Any, progress: bool,
-              token: str) -> None:
+def _run_dask(
+    todo: list[Chunk],
+    job: Callable[[Chunk], tuple[Any, ...]],
+    finish: Callable[[Chunk, xr.Dataset], None],
+    client: Any,
+    progress: bool,
+    token: str,
+) -> None:
     from distributed import as_completed
 
     futures = {}
     for c in todo:
-        fut = client.submit(compute_chunk, *job(c), key=f"chaosfil-{token}-{c.name}",
-                            pure=False)
+        fut = client.submit(compute_chunk, *job(c), key=f"chaosfil-{token}-{c.name}", pure=False)
         futures[fut] = c
     desc = f"ensemble chunks on {client.scheduler.address}"
     with progress_bar(len(todo), desc, progress) as bar:
@@ -75,9 +90,14 @@ def _run_dask(todo: list[Chunk], job: Callable[[Chunk], tuple[Any, ...]],
             bar.update(1)
 
 
-def run_ensemble(scenes: Scene | Sequence[Scene], store: str | Path | None = None,
-                 chunk_size: int = 256, client: Any = None, progress: bool = True,
-                 lazy: bool = False) -> xr.Dataset:
+def run_ensemble(
+    scenes: Scene | Sequence[Scene],
+    store: str | Path | None = None,
+    chunk_size: int = 256,
+    client: Any = None,
+    progress: bool = True,
+    lazy: bool = False,
+) -> xr.Dataset:
     """Run the members of one scene, or of a sweep of scenes, in chunks with checkpoints.
 
     Parameters
@@ -128,7 +148,7 @@ def run_ensemble(scenes: Scene | Sequence[Scene], store: str | Path | None = Non
             states[c.scene] = scene_list[c.scene].initial_states()
         if st is not None:
             st.log("start", c, where="dask" if client is not None else "process")
-        return parents[c.scene], states[c.scene][c.start:c.stop], c.start
+        return parents[c.scene], states[c.scene][c.start : c.stop], c.start
 
     def finish(c: Chunk, ds: xr.Dataset) -> None:
         if st is None:
@@ -147,8 +167,9 @@ def run_ensemble(scenes: Scene | Sequence[Scene], store: str | Path | None = Non
             _run_dask(todo, job, finish, client, progress, token[:12])
     if st is not None:
         return open_ensemble(st.path, lazy=lazy, sweep=is_sweep)
-    return _assemble(scene_list, chunks, lambda c: memory[c.name], is_sweep,
-                     {"chunk_size": int(chunk_size)})
+    return _assemble(
+        scene_list, chunks, lambda c: memory[c.name], is_sweep, {"chunk_size": int(chunk_size)}
+    )
 
 
 # ----------------------------------------------------------------------------- assembly
@@ -161,12 +182,25 @@ def _member_part(ds: xr.Dataset) -> xr.Dataset:
 def _combine_scene(parts: list[xr.Dataset], lazy_paths: list[Path] | None) -> xr.Dataset:
     first = parts[0]
     if lazy_paths is not None:
-        ds = xr.open_mfdataset(lazy_paths, combine="nested", concat_dim="member",
-                               data_vars="minimal", coords="minimal", compat="override",
-                               preprocess=_member_part, combine_attrs="override")
+        ds = xr.open_mfdataset(
+            lazy_paths,
+            combine="nested",
+            concat_dim="member",
+            data_vars="minimal",
+            coords="minimal",
+            compat="override",
+            preprocess=_member_part,
+            combine_attrs="override",
+        )
     else:
-        ds = xr.concat([_member_part(p) for p in parts], dim="member", data_vars="minimal",
-                       coords="minimal", compat="override", combine_attrs="override")
+        ds = xr.concat(
+            [_member_part(p) for p in parts],
+            dim="member",
+            data_vars="minimal",
+            coords="minimal",
+            compat="override",
+            combine_attrs="override",
+        )
     for v in first.data_vars:
         if "member" in first[v].dims:
             continue
@@ -176,21 +210,32 @@ def _combine_scene(parts: list[xr.Dataset], lazy_paths: list[Path] | None) -> xr
         elif all(p[v].equals(first[v]) for p in parts[1:]):
             ds[v] = first[v]
         else:
-            raise ValueError(f"variable {v!r} has no member dim and differs between chunks; "
-                             "add it to chaosfil.ensemble._engine._AGGREGATES")
-    attrs = {k: v for k, v in first.attrs.items() if k not in _RUN_ATTRS
-             and k not in ("member_start", "member_stop")}
+            raise ValueError(
+                f"variable {v!r} has no member dim and differs between chunks; "
+                "add it to chaosfil.ensemble._engine._AGGREGATES"
+            )
+    attrs = {
+        k: v
+        for k, v in first.attrs.items()
+        if k not in _RUN_ATTRS and k not in ("member_start", "member_stop")
+    }
     if "steps" in first.attrs:
         attrs["steps"] = int(sum(int(p.attrs.get("steps", 0)) for p in parts))
-    attrs["chunk_seconds_total"] = float(sum(float(p.attrs.get("chunk_seconds", 0.0))
-                                             for p in parts))
+    attrs["chunk_seconds_total"] = float(
+        sum(float(p.attrs.get("chunk_seconds", 0.0)) for p in parts)
+    )
     ds.attrs = attrs
     return ds
 
 
-def _assemble(scenes: list[Scene], chunks: list[Chunk], get: Callable[[Chunk], xr.Dataset],
-              is_sweep: bool, attrs: dict[str, Any],
-              paths: Callable[[Chunk], Path] | None = None) -> xr.Dataset:
+def _assemble(
+    scenes: list[Scene],
+    chunks: list[Chunk],
+    get: Callable[[Chunk], xr.Dataset],
+    is_sweep: bool,
+    attrs: dict[str, Any],
+    paths: Callable[[Chunk], Path] | None = None,
+) -> xr.Dataset:
     per_scene = []
     for i in range(len(scenes)):
         mine = sorted((c for c in chunks if c.scene == i), key=lambda c: c.start)
@@ -200,19 +245,26 @@ def _assemble(scenes: list[Scene], chunks: list[Chunk], get: Callable[[Chunk], x
     if not is_sweep:
         ds = per_scene[0]
     else:
-        ds = xr.concat([p.drop_attrs() for p in per_scene], dim="scene", join="outer",
-                       combine_attrs="drop")
+        ds = xr.concat(
+            [p.drop_attrs() for p in per_scene], dim="scene", join="outer", combine_attrs="drop"
+        )
         coords: dict[str, Any] = {
             "scene": ("scene", np.arange(len(scenes)), {"long_name": "scene index"}),
-            "scene_toml": ("scene", [s.to_toml() for s in scenes], {"long_name": "scene"})}
+            "scene_toml": ("scene", [s.to_toml() for s in scenes], {"long_name": "scene"}),
+        }
         for k, v in varying_fields(scenes).items():
             coords[k] = ("scene", v, {"long_name": f"scene field {k}"})
         ds = ds.assign_coords(coords)
-        keep = {k: v for k, v in per_scene[0].attrs.items() if k.startswith("version_")
-                or k in ("python", "platform")}
-        ds.attrs = {**keep, "steps": int(sum(p.attrs.get("steps", 0) for p in per_scene)),
-                    "chunk_seconds_total": float(sum(p.attrs["chunk_seconds_total"]
-                                                     for p in per_scene))}
+        keep = {
+            k: v
+            for k, v in per_scene[0].attrs.items()
+            if k.startswith("version_") or k in ("python", "platform")
+        }
+        ds.attrs = {
+            **keep,
+            "steps": int(sum(p.attrs.get("steps", 0) for p in per_scene)),
+            "chunk_seconds_total": float(sum(p.attrs["chunk_seconds_total"] for p in per_scene)),
+        }
     ds.attrs.update(attrs)
     ds.attrs["n_chunks"] = len(chunks)
     ds.attrs.setdefault("version_chaosfil", provenance()["version_chaosfil"])
@@ -240,8 +292,10 @@ def open_ensemble(store: str | Path, lazy: bool = False, sweep: bool | None = No
     chunk_dir = path / "chunks"
     missing = [c.name for c in chunks if not (chunk_dir / f"{c.name}.nc").exists()]
     if missing:
-        raise ValueError(f"store {path} is unfinished: {len(missing)} of {len(chunks)} chunks "
-                         f"missing (first: {missing[:3]}); resume it with run_ensemble")
+        raise ValueError(
+            f"store {path} is unfinished: {len(missing)} of {len(chunks)} chunks "
+            f"missing (first: {missing[:3]}); resume it with run_ensemble"
+        )
     from chaosfil.results import read_netcdf
 
     def file(c: Chunk) -> Path:
@@ -253,6 +307,11 @@ def open_ensemble(store: str | Path, lazy: bool = False, sweep: bool | None = No
         return read_netcdf(file(c))
 
     is_sweep = bool(man.get("is_sweep", len(scenes) > 1)) if sweep is None else bool(sweep)
-    return _assemble(scenes, chunks, get, is_sweep,
-                     {"chunk_size": man["chunk_size"], "store": str(path)},
-                     paths=file if lazy else None)
+    return _assemble(
+        scenes,
+        chunks,
+        get,
+        is_sweep,
+        {"chunk_size": man["chunk_size"], "store": str(path)},
+        paths=file if lazy else None,
+    )

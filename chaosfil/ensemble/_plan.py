@@ -31,8 +31,11 @@ class Chunk:
 
 
 def _check_chunk_size(chunk_size: Any) -> int:
-    if isinstance(chunk_size, bool) or not isinstance(chunk_size, int | np.integer) \
-            or chunk_size < 1:
+    if (
+        isinstance(chunk_size, bool)
+        or not isinstance(chunk_size, int | np.integer)
+        or chunk_size < 1
+    ):
         raise ValueError(f"chunk_size must be an integer >= 1, got {chunk_size!r}")
     return int(chunk_size)
 
@@ -53,12 +56,16 @@ def as_scene_list(scenes: Scene | Sequence[Scene]) -> tuple[list[Scene], bool]:
     if isinstance(scenes, Scene):
         return [scenes], False
     if isinstance(scenes, str | bytes) or not isinstance(scenes, Sequence) or not scenes:
-        raise ValueError(f"scenes must be a chaosfil.Scene or a non-empty list of Scenes, got "
-                         f"{type(scenes).__name__}")
+        raise ValueError(
+            f"scenes must be a chaosfil.Scene or a non-empty list of Scenes, got "
+            f"{type(scenes).__name__}"
+        )
     bad = [i for i, s in enumerate(scenes) if not isinstance(s, Scene)]
     if bad:
-        raise ValueError(f"scenes must all be chaosfil.Scene; items {bad} are not "
-                         f"(first: {type(scenes[bad[0]]).__name__})")
+        raise ValueError(
+            f"scenes must all be chaosfil.Scene; items {bad} are not "
+            f"(first: {type(scenes[bad[0]]).__name__})"
+        )
     return list(scenes), True
 
 
@@ -72,8 +79,10 @@ def _with(scene: Scene, key: str, value: Any) -> Scene:
     fil = scene.filament
     if dataclasses.is_dataclass(fil) and key in {f.name for f in dataclasses.fields(fil)}:
         return scene.replace(filament=dataclasses.replace(fil, **{key: value}))
-    raise ValueError(f"sweep key {key!r} is not 'gamma', a Scene field "
-                     f"({sorted(Scene.__dataclass_fields__)}) or a filament field")
+    raise ValueError(
+        f"sweep key {key!r} is not 'gamma', a Scene field "
+        f"({sorted(Scene.__dataclass_fields__)}) or a filament field"
+    )
 
 
 def sweep(base: Scene, **values: Sequence[Any]) -> list[Scene]:
@@ -119,9 +128,13 @@ def varying_fields(scenes: Sequence[Scene]) -> dict[str, list[Any]]:
     varying = {}
     for k in keys:
         vals = [f.get(k) for f in flats]
-        if all(isinstance(v, int | float | str) and not isinstance(v, bool) for v in vals) and \
-                len({repr(v) for v in vals}) > 1:
+        if (
+            all(isinstance(v, int | float | str) and not isinstance(v, bool) for v in vals)
+            and len({repr(v) for v in vals}) > 1
+        ):
             varying[k] = vals
     short = [k.rsplit(".", 1)[-1] for k in varying]
-    return {(s if short.count(s) == 1 else k.replace(".", "_")): v
-            for s, (k, v) in zip(short, varying.items(), strict=True)}
+    return {
+        (s if short.count(s) == 1 else k.replace(".", "_")): v
+        for s, (k, v) in zip(short, varying.items(), strict=True)
+    }

@@ -55,8 +55,14 @@ class Store:
     then need not be bitwise those of the first run.
     """
 
-    def __init__(self, path: str | Path, scenes: Sequence[Scene], chunk_size: int,
-                 chunks: Sequence[Chunk], is_sweep: bool = False) -> None:
+    def __init__(
+        self,
+        path: str | Path,
+        scenes: Sequence[Scene],
+        chunk_size: int,
+        chunks: Sequence[Chunk],
+        is_sweep: bool = False,
+    ) -> None:
         self.path = Path(path)
         self.chunks = list(chunks)
         self.manifest = {
@@ -73,8 +79,10 @@ class Store:
             self._check(json.loads(mpath.read_text()))
         else:
             if self.path.exists() and any(self.path.iterdir()):
-                raise ValueError(f"store {self.path} exists, is not empty and has no "
-                                 "manifest.json: not a chaosfil ensemble store")
+                raise ValueError(
+                    f"store {self.path} exists, is not empty and has no "
+                    "manifest.json: not a chaosfil ensemble store"
+                )
             self.chunk_dir.mkdir(parents=True, exist_ok=True)
             prov = provenance()
             self.manifest["versions"] = {k: prov[k] for k in _VERSION_KEYS}
@@ -86,29 +94,39 @@ class Store:
 
     def _check(self, old: dict[str, Any]) -> None:
         if old.get("format") != FORMAT:
-            raise ValueError(f"store {self.path} has format {old.get('format')!r}, expected "
-                             f"{FORMAT!r}")
+            raise ValueError(
+                f"store {self.path} has format {old.get('format')!r}, expected {FORMAT!r}"
+            )
         for key in ("scenes", "chunk_size", "n_members", "chunks"):
             if old.get(key) != self.manifest[key]:
                 what = "scene list" if key in ("scenes", "n_members", "chunks") else key
                 detail = ""
                 if key == "scenes":
                     olds, news = old["scenes"], self.manifest["scenes"]
-                    diff = [i for i in range(max(len(olds), len(news)))
-                            if i >= len(olds) or i >= len(news) or olds[i] != news[i]]
-                    detail = f" (scenes differ at index {diff[0]}; store has {len(olds)}, " \
-                             f"request has {len(news)})"
+                    diff = [
+                        i
+                        for i in range(max(len(olds), len(news)))
+                        if i >= len(olds) or i >= len(news) or olds[i] != news[i]
+                    ]
+                    detail = (
+                        f" (scenes differ at index {diff[0]}; store has {len(olds)}, "
+                        f"request has {len(news)})"
+                    )
                 elif key == "chunk_size":
                     detail = f" (store: {old[key]}, request: {self.manifest[key]})"
-                raise ValueError(f"store {self.path} was made for a different {what}{detail}; "
-                                 "resume with the same scenes and chunk_size, or use a new "
-                                 "store path")
+                raise ValueError(
+                    f"store {self.path} was made for a different {what}{detail}; "
+                    "resume with the same scenes and chunk_size, or use a new "
+                    "store path"
+                )
         now = provenance()
         changed = {k: (v, now[k]) for k, v in old.get("versions", {}).items() if now.get(k) != v}
         if changed:
-            warnings.warn(f"store {self.path} was started with other package versions "
-                          f"{changed}: resumed chunks need not be bitwise identical",
-                          stacklevel=3)
+            warnings.warn(
+                f"store {self.path} was started with other package versions "
+                f"{changed}: resumed chunks need not be bitwise identical",
+                stacklevel=3,
+            )
         self.manifest.update({k: old[k] for k in ("versions", "created_utc") if k in old})
 
     # ------------------------------------------------------------------ chunks
@@ -138,8 +156,14 @@ class Store:
     # --------------------------------------------------------------------- log
     def log(self, event: str, chunk: Chunk, **extra: Any) -> None:
         """Append one JSON line (``event`` is ``"start"`` or ``"done"``) to ``log.jsonl``."""
-        rec = {"event": event, "chunk": chunk.name, "pid": os.getpid(),
-               "host": socket.gethostname(), "utc": _now(), **extra}
+        rec = {
+            "event": event,
+            "chunk": chunk.name,
+            "pid": os.getpid(),
+            "host": socket.gethostname(),
+            "utc": _now(),
+            **extra,
+        }
         with open(self.log_path, "a") as f:
             f.write(json.dumps(rec) + "\n")
             f.flush()

@@ -154,8 +154,27 @@ def dt_limit(eta, teff, amax):  # pragma: no cover - compiled
 
 
 @njit(cache=_CACHE, nogil=True)
-def run_member(theta0, xc0, yc0, p, eta, dt_sample, nsamp, m0, kmax, adapt, wnull,
-               keep, out_x, out_y, out_th, out_sx, out_sy, out_st, diag):  # pragma: no cover
+def run_member(
+    theta0,
+    xc0,
+    yc0,
+    p,
+    eta,
+    dt_sample,
+    nsamp,
+    m0,
+    kmax,
+    adapt,
+    wnull,
+    keep,
+    out_x,
+    out_y,
+    out_th,
+    out_sx,
+    out_sy,
+    out_st,
+    diag,
+):  # pragma: no cover
     """Advance one filament over ``nsamp`` sample intervals; see module docstring.
 
     ``dt = dt_sample / (m0 2^k)`` with ``0 <= k <= kmax``; an interval whose start-of-step
@@ -182,8 +201,8 @@ def run_member(theta0, xc0, yc0, p, eta, dt_sample, nsamp, m0, kmax, adapt, wnul
     xcp, ycp = xc0, yc0
     k = 0
     dt = dt_sample / m0
-    K.band_factor(d4, 1.0, dt / (eta * ds ** 4), lu1)
-    K.band_factor(d4, 3.0, 2.0 * dt / (eta * ds ** 4), lu2)
+    K.band_factor(d4, 1.0, dt / (eta * ds**4), lu1)
+    K.band_factor(d4, 3.0, 2.0 * dt / (eta * ds**4), lu2)
     diag[D_STATUS] = OK
     diag[D_DTMIN] = dt
     diag[D_DTLIM] = 1e300
@@ -222,8 +241,7 @@ def run_member(theta0, xc0, yc0, p, eta, dt_sample, nsamp, m0, kmax, adapt, wnul
                 lim = dt_limit(eta, teff, amax)
                 if lim < limmin:
                     limmin = lim
-                if not (math.isfinite(tmax) and math.isfinite(vel[0])
-                        and math.isfinite(vel[1])):
+                if not (math.isfinite(tmax) and math.isfinite(vel[0]) and math.isfinite(vel[1])):
                     ok, reason = False, R_NONFINITE
                     break
                 if maxd > MAX_DTHETA:
@@ -297,15 +315,15 @@ def run_member(theta0, xc0, yc0, p, eta, dt_sample, nsamp, m0, kmax, adapt, wnul
             diag[D_STATUS] = ADAPTED
             if dt < diag[D_DTMIN]:
                 diag[D_DTMIN] = dt
-            K.band_factor(d4, 1.0, dt / (eta * ds ** 4), lu1)
-            K.band_factor(d4, 3.0, 2.0 * dt / (eta * ds ** 4), lu2)
+            K.band_factor(d4, 1.0, dt / (eta * ds**4), lu1)
+            K.band_factor(d4, 3.0, 2.0 * dt / (eta * ds**4), lu2)
         # lengthen dt again (never beyond the initial one) once the limit allows it
         if k > 0 and 2.0 * dt <= SAFETY * limmin:
             k -= 1
             dt = dt_sample / (m0 * (1 << k))
             first = True
-            K.band_factor(d4, 1.0, dt / (eta * ds ** 4), lu1)
-            K.band_factor(d4, 3.0, 2.0 * dt / (eta * ds ** 4), lu2)
+            K.band_factor(d4, 1.0, dt / (eta * ds**4), lu1)
+            K.band_factor(d4, 3.0, 2.0 * dt / (eta * ds**4), lu2)
     diag[D_STEPS] = steps
     diag[D_ROLLBACK] = rollbacks
     diag[D_DTLAST] = dt

@@ -66,8 +66,12 @@ class Flexible:
 
         ``dt`` is left out when automatic (neither format has a null).
         """
-        d: dict[str, float | int | str] = {"kind": "flexible", "eta": self.eta, "n": self.n,
-                                           "adapt": self.adapt}
+        d: dict[str, float | int | str] = {
+            "kind": "flexible",
+            "eta": self.eta,
+            "n": self.n,
+            "adapt": self.adapt,
+        }
         if self.dt is not None:
             d["dt"] = self.dt
         return d

@@ -39,8 +39,12 @@ class FilamentRates:
     point_velocity: np.ndarray
 
 
-def filament_rates(flow: StreamFunction, filament: Flexible, theta: np.ndarray,
-                   center: tuple[float, float] = (0.0, 0.0)) -> FilamentRates:
+def filament_rates(
+    flow: StreamFunction,
+    filament: Flexible,
+    theta: np.ndarray,
+    center: tuple[float, float] = (0.0, 0.0),
+) -> FilamentRates:
     """Evaluate the discrete right-hand side for one shape.
 
     Parameters
@@ -74,6 +78,12 @@ def filament_rates(flow: StreamFunction, filament: Flexible, theta: np.ndarray,
     rt = np.zeros((n, 2))
     k["point_velocity"](th, xc, yc, flow.param_values, filament.eta, filament.ds, w, g, vel, rt)
     theta_t = g - d4_matrix(n) @ (th - th[n // 2]) / filament.eta  # D4 1 = 0; shift: rounding
-    return FilamentRates(s=arclength(n), x=w[_X, :n].copy(), y=w[_Y, :n].copy(),
-                         tension=w[_T, :n].copy(), theta_t=theta_t, com_velocity=vel,
-                         point_velocity=rt)
+    return FilamentRates(
+        s=arclength(n),
+        x=w[_X, :n].copy(),
+        y=w[_Y, :n].copy(),
+        tension=w[_T, :n].copy(),
+        theta_t=theta_t,
+        com_velocity=vel,
+        point_velocity=rt,
+    )

@@ -23,10 +23,10 @@ STATUS_NAMES = ("ok", "adapted", "failed", "unstable")
 _REASONS = {
     D.R_NONE: "",
     D.R_DTLIMIT: "dt exceeded the explicit stability limit (flow term 2/(3a) or tension "
-                 "diffusion 16 eta/(9 T^2))",
+    "diffusion 16 eta/(9 T^2))",
     D.R_NONFINITE: "non-finite values appeared",
     D.R_RESOLUTION: "the shape became under-resolved (tangent angle jumps by more than "
-                    f"{D.MAX_DTHETA} rad between nodes; increase n)",
+    f"{D.MAX_DTHETA} rad between nodes; increase n)",
 }
 
 
@@ -37,8 +37,9 @@ def _check_inputs(flow, filament, ic, t_end, dt_sample, theta0):
         raise ValueError(f"filament must be a chaosfil.flexible.Flexible, got {type(filament)!r}")
     ic = np.array(ic, dtype=float, ndmin=2)
     if ic.ndim != 2 or ic.shape[1] != 3 or ic.shape[0] < 1:
-        raise ValueError(f"ic must have shape (N, 3) = (x_c, y_c, theta_c) per member, "
-                         f"got shape {ic.shape}")
+        raise ValueError(
+            f"ic must have shape (N, 3) = (x_c, y_c, theta_c) per member, got shape {ic.shape}"
+        )
     if not np.all(np.isfinite(ic)):
         raise ValueError("ic must be finite")
     t_end, dt_sample = float(t_end), float(dt_sample)
@@ -48,15 +49,16 @@ def _check_inputs(flow, filament, ic, t_end, dt_sample, theta0):
         raise ValueError(f"dt_sample must be in (0, t_end] (units L/U0), got {dt_sample!r}")
     nsamp = int(round(t_end / dt_sample))
     if abs(nsamp * dt_sample - t_end) > 1e-9 * t_end:
-        raise ValueError(f"t_end ({t_end!r}) must be a whole multiple of dt_sample "
-                         f"({dt_sample!r})")
+        raise ValueError(f"t_end ({t_end!r}) must be a whole multiple of dt_sample ({dt_sample!r})")
     n = filament.n
     shapes = np.zeros((ic.shape[0], n))
     if theta0 is not None:
         th = np.array(theta0, dtype=float)
         if th.shape not in ((n,), (ic.shape[0], n)) or not np.all(np.isfinite(th)):
-            raise ValueError(f"theta0 must be finite with shape ({n},) or ({ic.shape[0]}, {n}), "
-                             f"got shape {th.shape}")
+            raise ValueError(
+                f"theta0 must be finite with shape ({n},) or ({ic.shape[0]}, {n}), "
+                f"got shape {th.shape}"
+            )
         shapes = shapes + th
     return ic, t_end, dt_sample, nsamp, shapes + ic[:, 2:3]
 
@@ -69,8 +71,9 @@ def _initial_state(kern, flow, filament, theta, ic):
     teff = np.zeros(len(ic))
     xs, ys = np.zeros((len(ic), n)), np.zeros((len(ic), n))
     for i in range(len(ic)):
-        out = kern["rates"](theta[i], ic[i, 0], ic[i, 1], flow.param_values, filament.eta,
-                            filament.ds, w, g, vel)
+        out = kern["rates"](
+            theta[i], ic[i, 0], ic[i, 1], flow.param_values, filament.eta, filament.ds, w, g, vel
+        )
         teff[i] = out[1]
         xs[i], ys[i] = w[D._X, :n], w[D._Y, :n]
     return teff, xs, ys
@@ -89,19 +92,31 @@ def _pick_dt(filament, a_est, teff, dt_sample):
                 f"dt={filament.dt:g} exceeds the explicit stability limit {lim:.3g} of this "
                 f"flow and filament (eta={filament.eta:g}, strain rate bound {a_est:.3g}, "
                 f"initial max|T + 9 theta_s^2| {tmax:.3g}); use dt <= {lim:.3g}, dt=None, "
-                "or adapt=True")
+                "or adapt=True"
+            )
         dt0 = choose_dt(filament.eta, a_est, tmax)
-        note = (f"dt={filament.dt:g} exceeds the explicit stability limit {lim:.3g}; "
-                f"using dt={dt0:.3g} instead (adapt=True)")
+        note = (
+            f"dt={filament.dt:g} exceeds the explicit stability limit {lim:.3g}; "
+            f"using dt={dt0:.3g} instead (adapt=True)"
+        )
     else:
         dt0 = filament.dt
     m0 = max(1, math.ceil(dt_sample / dt0 - 1e-9))
     return m0, note
 
 
-def simulate(flow: StreamFunction, filament: Flexible, ic: np.ndarray, t_end: float,
-             dt_sample: float, progress: bool = False, *, theta0: np.ndarray | None = None,
-             keep_shapes: bool = False, workers: int | None = None) -> xr.Dataset:
+def simulate(
+    flow: StreamFunction,
+    filament: Flexible,
+    ic: np.ndarray,
+    t_end: float,
+    dt_sample: float,
+    progress: bool = False,
+    *,
+    theta0: np.ndarray | None = None,
+    keep_shapes: bool = False,
+    workers: int | None = None,
+) -> xr.Dataset:
     """Simulate flexible filaments in a steady flow.
 
     Parameters
@@ -152,8 +167,7 @@ def simulate(flow: StreamFunction, filament: Flexible, ic: np.ndarray, t_end: fl
     and the rest extrapolated, Euler first step; buckling checked against Young & Shelley
     (2007), *Phys. Rev. Lett.* 99, 058303. See ``docs/flexible.md``.
     """
-    ic, t_end, dt_sample, nsamp, theta = _check_inputs(flow, filament, ic, t_end, dt_sample,
-                                                       theta0)
+    ic, t_end, dt_sample, nsamp, theta = _check_inputs(flow, filament, ic, t_end, dt_sample, theta0)
     kern = D.kernels_for(flow)
     teff, xs, ys = _initial_state(kern, flow, filament, theta, ic)
     a_est = strain_rate_bound(flow, xs, ys)
@@ -169,9 +183,27 @@ def simulate(flow: StreamFunction, filament: Flexible, ic: np.ndarray, t_end: fl
     p = flow.param_values
 
     def one(i: int) -> None:
-        kern["run_member"](theta[i], ic[i, 0], ic[i, 1], p, filament.eta, dt_sample, nsamp,
-                           m0, KMAX, filament.adapt, wnull, keep_shapes, out["x"][i],
-                           out["y"][i], out["theta"][i], sx[i], sy[i], st[i], diag[i])
+        kern["run_member"](
+            theta[i],
+            ic[i, 0],
+            ic[i, 1],
+            p,
+            filament.eta,
+            dt_sample,
+            nsamp,
+            m0,
+            KMAX,
+            filament.adapt,
+            wnull,
+            keep_shapes,
+            out["x"][i],
+            out["y"][i],
+            out["theta"][i],
+            sx[i],
+            sy[i],
+            st[i],
+            diag[i],
+        )
 
     one(0)  # compiles on first use, in this thread
     nthreads = min(nm, int(workers) if workers else numba.config.NUMBA_NUM_THREADS)
@@ -199,13 +231,19 @@ def _message(d: np.ndarray, dt0: float) -> str:
     if status == D.OK:
         return "ok"
     if status == D.ADAPTED:
-        return (f"dt adapted: {int(d[D.D_ROLLBACK])} sampling interval(s) redone because "
-                f"{reason}; smallest dt {d[D.D_DTMIN]:.3g} (initial {dt0:.3g})")
+        return (
+            f"dt adapted: {int(d[D.D_ROLLBACK])} sampling interval(s) redone because "
+            f"{reason}; smallest dt {d[D.D_DTMIN]:.3g} (initial {dt0:.3g})"
+        )
     if status == D.FAILED:
-        return (f"failed at t={d[D.D_TFAIL]:g}: {reason} even with dt={d[D.D_DTLAST]:.3g} "
-                f"(2^{KMAX} below the initial {dt0:.3g}); samples after t are NaN")
-    return (f"unstable at t={d[D.D_TFAIL]:g}: {reason} with the fixed dt={dt0:.3g} "
-            f"(adapt=False; smallest limit seen {d[D.D_DTLIM]:.3g}); samples after t are NaN")
+        return (
+            f"failed at t={d[D.D_TFAIL]:g}: {reason} even with dt={d[D.D_DTLAST]:.3g} "
+            f"(2^{KMAX} below the initial {dt0:.3g}); samples after t are NaN"
+        )
+    return (
+        f"unstable at t={d[D.D_TFAIL]:g}: {reason} with the fixed dt={dt0:.3g} "
+        f"(adapt=False; smallest limit seen {d[D.D_DTLIM]:.3g}); samples after t are NaN"
+    )
 
 
 def _to_dataset(flow, filament, out, shapes, diag, dt_sample, nsamp, m0, keep) -> xr.Dataset:
@@ -219,27 +257,54 @@ def _to_dataset(flow, filament, out, shapes, diag, dt_sample, nsamp, m0, keep) -
         {
             "x": (("member", "time"), out["x"], {"units": "L", "long_name": "centre of mass x"}),
             "y": (("member", "time"), out["y"], {"units": "L", "long_name": "centre of mass y"}),
-            "theta": (("member", "time"), out["theta"],
-                      {"units": "rad", "long_name": "end-to-end orientation, unwrapped"}),
-            "length_error": (mem, diag[:, D.D_LENERR], {"units": "L",
-                             "long_name": "max over samples of |polygon length - 1|"}),
-            "max_tension": (mem, diag[:, D.D_TMAX], {"units": "B/L^2",
-                            "long_name": "max |T| over all steps"}),
+            "theta": (
+                ("member", "time"),
+                out["theta"],
+                {"units": "rad", "long_name": "end-to-end orientation, unwrapped"},
+            ),
+            "length_error": (
+                mem,
+                diag[:, D.D_LENERR],
+                {"units": "L", "long_name": "max over samples of |polygon length - 1|"},
+            ),
+            "max_tension": (
+                mem,
+                diag[:, D.D_TMAX],
+                {"units": "B/L^2", "long_name": "max |T| over all steps"},
+            ),
             "dt": (mem, diag[:, D.D_DTMIN], {"units": "L/U0", "long_name": "smallest step"}),
             "dt_initial": (mem, np.full(nm, dt0), {"units": "L/U0"}),
             "steps": (mem, diag[:, D.D_STEPS].astype(np.int64), {"long_name": "time steps"}),
-            "rollbacks": (mem, diag[:, D.D_ROLLBACK].astype(np.int64),
-                          {"long_name": "sampling intervals redone with a smaller dt"}),
-            "status": (mem, status, {"flag_values": np.arange(4, dtype=np.int8),
-                                     "flag_meanings": " ".join(STATUS_NAMES)}),
+            "rollbacks": (
+                mem,
+                diag[:, D.D_ROLLBACK].astype(np.int64),
+                {"long_name": "sampling intervals redone with a smaller dt"},
+            ),
+            "status": (
+                mem,
+                status,
+                {
+                    "flag_values": np.arange(4, dtype=np.int8),
+                    "flag_meanings": " ".join(STATUS_NAMES),
+                },
+            ),
             "message": (mem, messages),
         },
-        coords={"member": np.arange(nm),
-                "time": ("time", time, {"units": "L/U0", "long_name": "time"})},
-        attrs={"model": "flexible", "method": "tangent-angle IMEX BDF2 (Tornberg & Shelley "
-               "2004), theta_ssss implicit, Euler first step", "flow": repr(flow),
-               "eta": filament.eta, "n": filament.n, "dt_sample": dt_sample,
-               "dt_accuracy_cap": DT_ACCURACY, "success": int(bool(np.all(status <= 1)))},
+        coords={
+            "member": np.arange(nm),
+            "time": ("time", time, {"units": "L/U0", "long_name": "time"}),
+        },
+        attrs={
+            "model": "flexible",
+            "method": "tangent-angle IMEX BDF2 (Tornberg & Shelley "
+            "2004), theta_ssss implicit, Euler first step",
+            "flow": repr(flow),
+            "eta": filament.eta,
+            "n": filament.n,
+            "dt_sample": dt_sample,
+            "dt_accuracy_cap": DT_ACCURACY,
+            "success": int(bool(np.all(status <= 1))),
+        },
     )
     if keep:
         dims = ("member", "time", "s")
@@ -249,10 +314,16 @@ def _to_dataset(flow, filament, out, shapes, diag, dt_sample, nsamp, m0, keep) -
         ds = ds.assign_coords(s=("s", arclength(filament.n), {"units": "L"}))
     bad = status >= D.FAILED
     if bad.any():
-        warnings.warn(f"{int(bad.sum())} of {nm} flexible filament(s) did not finish: "
-                      f"{messages[bad][0]}", RuntimeWarning, stacklevel=3)
+        warnings.warn(
+            f"{int(bad.sum())} of {nm} flexible filament(s) did not finish: {messages[bad][0]}",
+            RuntimeWarning,
+            stacklevel=3,
+        )
     elif (status == D.ADAPTED).any():
-        warnings.warn(f"{int((status == D.ADAPTED).sum())} of {nm} flexible filament(s) "
-                      f"adapted dt: {messages[status == D.ADAPTED][0]}", UserWarning,
-                      stacklevel=3)
+        warnings.warn(
+            f"{int((status == D.ADAPTED).sum())} of {nm} flexible filament(s) "
+            f"adapted dt: {messages[status == D.ADAPTED][0]}",
+            UserWarning,
+            stacklevel=3,
+        )
     return ds

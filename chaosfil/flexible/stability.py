@@ -28,8 +28,9 @@ from chaosfil.flows import CellularFlow, StreamFunction
 DT_ACCURACY = 1e-2
 
 
-def strain_rate_bound(flow: StreamFunction, x: np.ndarray | None = None,
-                      y: np.ndarray | None = None) -> float:
+def strain_rate_bound(
+    flow: StreamFunction, x: np.ndarray | None = None, y: np.ndarray | None = None
+) -> float:
     """An upper bound on the strain rate ``|E|`` of ``flow`` (units U0/L).
 
     Exact for the unperturbed :class:`~chaosfil.flows.CellularFlow` (``pi gamma``); for a
@@ -39,16 +40,16 @@ def strain_rate_bound(flow: StreamFunction, x: np.ndarray | None = None,
     """
     if isinstance(flow, CellularFlow):
         k = math.pi * flow.gamma
-        return k * (1.0 + abs(flow.eps) * flow.xi ** 2 * (flow.alpha ** 2 + flow.beta ** 2))
+        return k * (1.0 + abs(flow.eps) * flow.xi**2 * (flow.alpha**2 + flow.beta**2))
     try:
-        return float(flow.amplitude * flow.wavenumber ** 2)
+        return float(flow.amplitude * flow.wavenumber**2)
     except ValueError:
         if x is None or y is None:
             raise
     g = flow.velocity_gradient(x, y)
     e1 = 0.5 * (g[..., 0, 0] - g[..., 1, 1])
     e2 = 0.5 * (g[..., 0, 1] + g[..., 1, 0])
-    return float(np.sqrt(e1 ** 2 + e2 ** 2).max())
+    return float(np.sqrt(e1**2 + e2**2).max())
 
 
 def expected_tension(eta: float, strain_rate: float) -> float:
@@ -60,7 +61,7 @@ def dt_limits(eta: float, strain_rate: float, tension: float) -> tuple[float, fl
     """``(2 / (3 a), 16 eta / (9 T_ref^2))`` with ``T_ref = max(tension, eta a / 16)``."""
     tref = max(tension, expected_tension(eta, strain_rate))
     flow_lim = math.inf if strain_rate <= 0 else 2.0 / (3.0 * strain_rate)
-    tens_lim = math.inf if tref <= 0 else 16.0 * eta / (9.0 * tref ** 2)
+    tens_lim = math.inf if tref <= 0 else 16.0 * eta / (9.0 * tref**2)
     return flow_lim, tens_lim
 
 

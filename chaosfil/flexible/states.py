@@ -11,6 +11,9 @@ from chaosfil.reproduce.video_cases import VIDEO_CASES, VideoCase, run_video_cas
 
 __all__ = ["VIDEO_CASES", "VideoCase", "run_video_cases"]
 
-warnings.warn("chaosfil.flexible.states moved to chaosfil.reproduce.video_cases; import "
-              "VIDEO_CASES, VideoCase and run_video_cases from there", DeprecationWarning,
-              stacklevel=2)
+warnings.warn(
+    "chaosfil.flexible.states moved to chaosfil.reproduce.video_cases; import "
+    "VIDEO_CASES, VideoCase and run_video_cases from there",
+    DeprecationWarning,
+    stacklevel=2,
+)

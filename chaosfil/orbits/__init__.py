@@ -24,7 +24,15 @@ from chaosfil.orbits.symmetries import (
 )
 
 __all__ = [
-    "PeriodicOrbit", "periodic_orbit", "symmetric_orbits", "continue_orbit", "indicator_map",
-    "KINDS", "FlowSymmetry", "flow_symmetries", "lattice_vectors", "reversing_involutions",
+    "PeriodicOrbit",
+    "periodic_orbit",
+    "symmetric_orbits",
+    "continue_orbit",
+    "indicator_map",
+    "KINDS",
+    "FlowSymmetry",
+    "flow_symmetries",
+    "lattice_vectors",
+    "reversing_involutions",
     "reduce_state",
 ]

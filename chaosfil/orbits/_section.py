@@ -85,14 +85,19 @@ class SectionFlow:
         NaN and ``div_integral`` is still integrated).
     """
 
-    def __init__(self, flow: StreamFunction, tol: float, method: str = "auto",
-                 angle: float = math.pi / 4, variational: bool = True) -> None:
+    def __init__(
+        self,
+        flow: StreamFunction,
+        tol: float,
+        method: str = "auto",
+        angle: float = math.pi / 4,
+        variational: bool = True,
+    ) -> None:
         self.flow, self.tol, self.angle = flow, float(tol), float(angle)
         self.variational = bool(variational)
         self.model = rigid_model(flow, method, None, self.tol)
         self.method, self.n_nodes = self.model.method, self.model.n_nodes
-        self._engine = Engine(self.model, flow.param_values, workers=1, scalar=True,
-                              angle=None)
+        self._engine = Engine(self.model, flow.param_values, workers=1, scalar=True, angle=None)
 
     def _run(self, z0: Any, k: int | None, t_end: float) -> list[Segment]:
         plan = _Plan(self.angle, self.variational, k, t_end)

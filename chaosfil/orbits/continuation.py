@@ -42,8 +42,11 @@ class _Branch:
     def section_flow(self, gamma: float) -> SectionFlow:
         if gamma not in self._flows:
             flow = self.orbit.flow.with_gamma(gamma)
-            self._flows = {gamma: SectionFlow(flow, self.orbit.tol, self.orbit.method,
-                                              self.orbit.section_angle)}
+            self._flows = {
+                gamma: SectionFlow(
+                    flow, self.orbit.tol, self.orbit.method, self.orbit.section_angle
+                )
+            }
         return self._flows[gamma]
 
     def symmetry(self, gamma: float) -> FlowSymmetry:
@@ -53,8 +56,14 @@ class _Branch:
     def residual(self, u: np.ndarray, gamma: float) -> tuple[np.ndarray, np.ndarray, Any]:
         """Residual in units of W and its Jacobian in ``u`` (scaled coordinates)."""
         W = 1.0 / gamma
-        R, J, seg = _residual(self.section_flow(gamma), u * W, self.theta0,
-                              self.orbit.crossings, self.symmetry(gamma), self.max_period)
+        R, J, seg = _residual(
+            self.section_flow(gamma),
+            u * W,
+            self.theta0,
+            self.orbit.crossings,
+            self.symmetry(gamma),
+            self.max_period,
+        )
         return R / W, J, seg
 
     def d_gamma(self, u: np.ndarray, gamma: float) -> np.ndarray:
@@ -73,8 +82,9 @@ class _Branch:
             return u, seg
         raise ValueError(f"Newton failed at gamma = {gamma:g}")
 
-    def arclength(self, X0: np.ndarray, X1: np.ndarray, target: float, steps: int = 40
-                  ) -> tuple[str, float, np.ndarray | None]:
+    def arclength(
+        self, X0: np.ndarray, X1: np.ndarray, target: float, steps: int = 40
+    ) -> tuple[str, float, np.ndarray | None]:
         """Follow the branch from the solutions ``X0``, ``X1`` (``(u1, u2, gamma)``) with
         pseudo-arclength steps; ``("fold", gamma_fold, None)`` if gamma turns back before
         ``target``, ``("passed", target, u)`` once it passes it, ``("lost", gamma, None)``."""
@@ -124,8 +134,14 @@ def _bifurcation(mu_a: np.ndarray, mu_b: np.ndarray) -> str:
     return ""
 
 
-def continue_orbit(orbit: PeriodicOrbit, gammas: Any, *, max_period: float | None = None,
-                   xtol: float = 1e-10, max_halvings: int = 4) -> xr.Dataset:
+def continue_orbit(
+    orbit: PeriodicOrbit,
+    gammas: Any,
+    *,
+    max_period: float | None = None,
+    xtol: float = 1e-10,
+    max_halvings: int = 4,
+) -> xr.Dataset:
     """Follow ``orbit`` through the values ``gammas`` (monotone, starting near its gamma).
 
     Parameters
@@ -160,15 +176,19 @@ def continue_orbit(orbit: PeriodicOrbit, gammas: Any, *, max_period: float | Non
         raise ValueError("gammas must hold at least one value")
     steps = np.diff(np.concatenate([[orbit.flow.gamma], g]))
     if not (np.all(steps >= 0) or np.all(steps <= 0)):
-        raise ValueError("gammas must be monotone, moving away from the orbit's gamma "
-                         f"{orbit.flow.gamma:g}")
+        raise ValueError(
+            f"gammas must be monotone, moving away from the orbit's gamma {orbit.flow.gamma:g}"
+        )
     for v in g:
         real("gammas", float(v), 1e-2, 1e2)
     max_halvings = integer("max_halvings", max_halvings, 0, 12)
     xtol = real("xtol", xtol, 0.0, 1.0, lo_open=True)
     leg = orbit.period / orbit.legs
-    branch = _Branch(orbit, 4 * leg if max_period is None else real(
-        "max_period", max_period, 0.0, 1e6, lo_open=True), xtol)
+    branch = _Branch(
+        orbit,
+        4 * leg if max_period is None else real("max_period", max_period, 0.0, 1e6, lo_open=True),
+        xtol,
+    )
     pts = [(orbit.flow.gamma, orbit.state[:2] * orbit.flow.gamma, leg)]
     results: list[PeriodicOrbit | None] = []
     marks = [""] * g.size
@@ -186,8 +206,9 @@ def continue_orbit(orbit: PeriodicOrbit, gammas: Any, *, max_period: float | Non
         pts.append((float(target), u, seg.t))
         z0 = np.array([u[0] / target, u[1] / target, branch.theta0])
         sf = branch.section_flow(float(target))
-        results.append(_characterise(sf, z0, seg.t, orbit.crossings, branch.symmetry(target),
-                                     [0.0]))
+        results.append(
+            _characterise(sf, z0, seg.t, orbit.crossings, branch.symmetry(target), [0.0])
+        )
     prev = orbit.section_multipliers
     for i, r in enumerate(results):
         if r is not None:
@@ -202,8 +223,9 @@ def continue_orbit(orbit: PeriodicOrbit, gammas: Any, *, max_period: float | Non
 _MAX_JUMP = 0.02
 
 
-def _advance(branch: _Branch, pts: list[tuple[float, np.ndarray, float]], target: float,
-             max_halvings: int) -> tuple[str, Any, Any]:
+def _advance(
+    branch: _Branch, pts: list[tuple[float, np.ndarray, float]], target: float, max_halvings: int
+) -> tuple[str, Any, Any]:
     """Solve at ``target`` from the solutions so far (secant predictor, halving, arclength):
     ``("ok", u, crossing)``, or ``("fold" | "lost", gamma reached, None)``. ``pts`` holds
     ``(gamma, u, leg time)`` of the solutions, last one nearest."""
@@ -221,8 +243,10 @@ def _advance(branch: _Branch, pts: list[tuple[float, np.ndarray, float]], target
                 else:
                     u_pred, t_pred = ub, tb
                 u, seg = branch.solve(u_pred, gs)
-                if np.linalg.norm(u - u_pred) > _MAX_JUMP or \
-                        abs(seg.t - t_pred) > _MAX_JUMP * t_pred:
+                if (
+                    np.linalg.norm(u - u_pred) > _MAX_JUMP
+                    or abs(seg.t - t_pred) > _MAX_JUMP * t_pred
+                ):
                     raise ValueError("the corrector jumped to another orbit")
                 local.append((gs, u, seg.t))
             pts[:] = local[:-1]
@@ -241,8 +265,9 @@ def _advance(branch: _Branch, pts: list[tuple[float, np.ndarray, float]], target
     return status, where, None
 
 
-def _dataset(orbit: PeriodicOrbit, g: np.ndarray, results: list[PeriodicOrbit | None],
-             marks: list[str]) -> xr.Dataset:
+def _dataset(
+    orbit: PeriodicOrbit, g: np.ndarray, results: list[PeriodicOrbit | None], marks: list[str]
+) -> xr.Dataset:
     n = g.size
     nan2 = np.full((n, 2), np.nan)
     mu = np.full((n, 2), np.nan + 0j)
@@ -270,10 +295,19 @@ def _dataset(orbit: PeriodicOrbit, g: np.ndarray, results: list[PeriodicOrbit | 
             "elliptic": ("gamma", ell, {"long_name": "multipliers on the unit circle"}),
             "bifurcation": ("gamma", np.array(marks, dtype=object)),
         },
-        coords={"gamma": ("gamma", g, {"long_name": "L/W"}), "component": ["x", "y"],
-                "multiplier": [0, 1]},
-        attrs={"lattice": list(orbit.lattice), "winding": orbit.shift[2],
-               "crossings": orbit.crossings, "legs": orbit.legs,
-               "symmetry": orbit.symmetry.describe(), "tol": orbit.tol, "method": orbit.method,
-               "start_gamma": orbit.flow.gamma},
+        coords={
+            "gamma": ("gamma", g, {"long_name": "L/W"}),
+            "component": ["x", "y"],
+            "multiplier": [0, 1],
+        },
+        attrs={
+            "lattice": list(orbit.lattice),
+            "winding": orbit.shift[2],
+            "crossings": orbit.crossings,
+            "legs": orbit.legs,
+            "symmetry": orbit.symmetry.describe(),
+            "tol": orbit.tol,
+            "method": orbit.method,
+            "start_gamma": orbit.flow.gamma,
+        },
     )

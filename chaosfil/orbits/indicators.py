@@ -56,8 +56,7 @@ class _LogGrowth:
         lanes.state[3:6] = TANGENT_LENGTH / math.sqrt(3.0)
 
     def advance(self, lanes: Lanes) -> None:
-        g = self._grids.setdefault(lanes.batch, np.repeat(self.times[:, None], lanes.batch,
-                                                          axis=1))
+        g = self._grids.setdefault(lanes.batch, np.repeat(self.times[:, None], lanes.batch, axis=1))
         vals = lanes.grid(g)
         k = lanes.n
         rows = vals[:, 6, :k].T / TANGENT_LENGTH
@@ -65,9 +64,19 @@ class _LogGrowth:
         self.logw[lanes.members[:k]] = rows
 
 
-def indicator_map(flow: StreamFunction, x: Any, y: Any, *, theta: float = math.pi / 4,
-                  t_end: float, kind: str = "fli", tol: float = 1e-9, method: str = "auto",
-                  n_times: int = 400, workers: int = 2) -> xr.DataArray:
+def indicator_map(
+    flow: StreamFunction,
+    x: Any,
+    y: Any,
+    *,
+    theta: float = math.pi / 4,
+    t_end: float,
+    kind: str = "fli",
+    tol: float = 1e-9,
+    method: str = "auto",
+    n_times: int = 400,
+    workers: int = 2,
+) -> xr.DataArray:
     """A chaos indicator on the grid ``(y, x)`` of starts ``(x, y, theta)``.
 
     Parameters
@@ -120,18 +129,35 @@ def indicator_map(flow: StreamFunction, x: Any, y: Any, *, theta: float = math.p
         val = L[:, -1] / t_end
     else:
         # Y1(t) = int_0^t s a ds = t L(t) - int_0^t L ds; Y = 2 Y1 / t; <Y> = mean of Y
-        cum = np.concatenate([np.zeros((L.shape[0], 1)),
-                              np.cumsum(0.5 * (L[:, 1:] + L[:, :-1]) * np.diff(t), axis=1)],
-                             axis=1)
+        cum = np.concatenate(
+            [
+                np.zeros((L.shape[0], 1)),
+                np.cumsum(0.5 * (L[:, 1:] + L[:, :-1]) * np.diff(t), axis=1),
+            ],
+            axis=1,
+        )
         Yt = np.zeros_like(L)
         Yt[:, 1:] = 2.0 * (t[1:] * L[:, 1:] - cum[:, 1:]) / t[1:]
         val = np.trapezoid(Yt, t, axis=1) / t_end
-    names = {"fli": "fast Lyapunov indicator", "megno": "mean MEGNO <Y>",
-             "ftle": "finite-time Lyapunov exponent"}
+    names = {
+        "fli": "fast Lyapunov indicator",
+        "megno": "mean MEGNO <Y>",
+        "ftle": "finite-time Lyapunov exponent",
+    }
     return xr.DataArray(
-        val.reshape(ys.size, xs.size), dims=("y", "x"),
+        val.reshape(ys.size, xs.size),
+        dims=("y", "x"),
         coords={"y": ("y", ys, {"units": "L"}), "x": ("x", xs, {"units": "L"})},
-        name=kind, attrs={"kind": kind, "long_name": names[kind],
-                          "units": "U0/L" if kind == "ftle" else "1", "t_end": t_end,
-                          "theta": theta, "tol": tol, "method": model.method,
-                          "n_nodes": model.n_nodes, "flow": repr(flow)})
+        name=kind,
+        attrs={
+            "kind": kind,
+            "long_name": names[kind],
+            "units": "U0/L" if kind == "ftle" else "1",
+            "t_end": t_end,
+            "theta": theta,
+            "tol": tol,
+            "method": model.method,
+            "n_nodes": model.n_nodes,
+            "flow": repr(flow),
+        },
+    )

@@ -108,9 +108,11 @@ class PeriodicOrbit:
 
     def __repr__(self) -> str:
         mu = ", ".join(f"{abs(m):.4g}" for m in self.section_multipliers)
-        return (f"PeriodicOrbit(gamma={self.flow.gamma:g}, state={np.round(self.state, 6)}, "
-                f"period={self.period:.6g}, lattice={self.lattice}, winding={self.shift[2]}, "
-                f"speed={self.speed:.4g}, |multipliers|=({mu}), stable={self.stable})")
+        return (
+            f"PeriodicOrbit(gamma={self.flow.gamma:g}, state={np.round(self.state, 6)}, "
+            f"period={self.period:.6g}, lattice={self.lattice}, winding={self.shift[2]}, "
+            f"speed={self.speed:.4g}, |multipliers|=({mu}), stable={self.stable})"
+        )
 
 
 # ------------------------------------------------------------------ closing symmetry
@@ -128,12 +130,14 @@ def _nearest_lattice(flow: CellularFlow, d: np.ndarray) -> tuple[int, int]:
 
 def _compose(flow: CellularFlow, g: FlowSymmetry, pq: tuple[int, int]) -> FlowSymmetry:
     """``T_(p,q) o g``."""
-    return FlowSymmetry(g.R, (g.offset[0] + pq[0], g.offset[1] + pq[1]), g.sign,
-                        g.theta_offset, False, flow.W)
+    return FlowSymmetry(
+        g.R, (g.offset[0] + pq[0], g.offset[1] + pq[1]), g.sign, g.theta_offset, False, flow.W
+    )
 
 
-def _match(flow: CellularFlow, z0: np.ndarray, segs: list[Any], angle: float
-           ) -> tuple[int, FlowSymmetry, float]:
+def _match(
+    flow: CellularFlow, z0: np.ndarray, segs: list[Any], angle: float
+) -> tuple[int, FlowSymmetry, float]:
     """The crossing that returns closest to ``S(z0)`` for a section symmetry ``S``; of returns
     within ten times the closest mismatch (or 1e-6 W), the first: a multiple of the period
     also returns, a little closer where the orbit attracts."""
@@ -147,9 +151,11 @@ def _match(flow: CellularFlow, z0: np.ndarray, segs: list[Any], angle: float
     e_min = min(f[0] for f in found)
     if e_min >= MATCH_TOL:
         k_min = next(f[1] for f in found if f[0] == e_min)
-        raise ValueError(f"the guess does not return near a symmetric image of itself within "
-                         f"the {len(segs)} crossings searched (closest mismatch {e_min:.3g} W "
-                         f"at crossing {k_min}); give a better guess or a longer max_period")
+        raise ValueError(
+            f"the guess does not return near a symmetric image of itself within "
+            f"the {len(segs)} crossings searched (closest mismatch {e_min:.3g} W "
+            f"at crossing {k_min}); give a better guess or a longer max_period"
+        )
     e, k, S = min((f for f in found if f[0] <= max(10 * e_min, 1e-6)), key=lambda f: f[1])
     return k, S, e
 
@@ -165,13 +171,16 @@ def reduce_state(flow: CellularFlow, z: np.ndarray, angle: float) -> np.ndarray:
 
 
 # ------------------------------------------------------------------ Newton
-def _residual(sf: SectionFlow, u: np.ndarray, theta0: float, m: int, S: FlowSymmetry,
-              max_time: float) -> tuple[np.ndarray, np.ndarray, Any]:
+def _residual(
+    sf: SectionFlow, u: np.ndarray, theta0: float, m: int, S: FlowSymmetry, max_time: float
+) -> tuple[np.ndarray, np.ndarray, Any]:
     z0 = np.array([u[0], u[1], theta0])
     segs = sf.crossings(z0, m, max_time)
     if len(segs) < m:
-        raise ValueError(f"the orbit from {np.round(z0, 6)} crosses the section only "
-                         f"{len(segs)} times before max_period")
+        raise ValueError(
+            f"the orbit from {np.round(z0, 6)} crosses the section only "
+            f"{len(segs)} times before max_period"
+        )
     seg = segs[-1]
     DP = sf.section_jacobian(seg)
     R = seg.Z[:2] - S.apply(z0)[:2]
@@ -179,8 +188,16 @@ def _residual(sf: SectionFlow, u: np.ndarray, theta0: float, m: int, S: FlowSymm
     return R, J, seg
 
 
-def _newton(sf: SectionFlow, u: np.ndarray, theta0: float, m: int, S: FlowSymmetry,
-            max_time: float, xtol: float, max_iter: int) -> tuple[np.ndarray, Any, list[float]]:
+def _newton(
+    sf: SectionFlow,
+    u: np.ndarray,
+    theta0: float,
+    m: int,
+    S: FlowSymmetry,
+    max_time: float,
+    xtol: float,
+    max_iter: int,
+) -> tuple[np.ndarray, Any, list[float]]:
     R, J, seg = _residual(sf, u, theta0, m, S, max_time)
     history = [float(np.linalg.norm(R))]
     for _ in range(max_iter):
@@ -189,8 +206,9 @@ def _newton(sf: SectionFlow, u: np.ndarray, theta0: float, m: int, S: FlowSymmet
         try:
             step = np.linalg.solve(J, -R)
         except np.linalg.LinAlgError:
-            raise ValueError("Newton's Jacobian is singular (a fold or a degenerate orbit)"
-                             ) from None
+            raise ValueError(
+                "Newton's Jacobian is singular (a fold or a degenerate orbit)"
+            ) from None
         lam = 1.0
         while lam > 1e-4:
             try:
@@ -206,8 +224,10 @@ def _newton(sf: SectionFlow, u: np.ndarray, theta0: float, m: int, S: FlowSymmet
         history.append(float(np.linalg.norm(R)))
     if history[-1] < xtol:
         return u, seg, history
-    raise ValueError(f"Newton did not converge: residual {history[-1]:.3g} L after "
-                     f"{len(history) - 1} steps (target {xtol:g})")
+    raise ValueError(
+        f"Newton did not converge: residual {history[-1]:.3g} L after "
+        f"{len(history) - 1} steps (target {xtol:g})"
+    )
 
 
 def _legs(S: FlowSymmetry, z0: np.ndarray) -> tuple[int, np.ndarray]:
@@ -222,10 +242,18 @@ def _legs(S: FlowSymmetry, z0: np.ndarray) -> tuple[int, np.ndarray]:
 
 
 # ------------------------------------------------------------------ public
-def periodic_orbit(flow: CellularFlow, guess: Any, *, section_angle: float = math.pi / 4,
-                   max_period: float = 200.0, tol: float = 1e-12, method: str = "auto",
-                   crossings: int | None = None, xtol: float = 1e-10, max_iter: int = 40
-                   ) -> PeriodicOrbit:
+def periodic_orbit(
+    flow: CellularFlow,
+    guess: Any,
+    *,
+    section_angle: float = math.pi / 4,
+    max_period: float = 200.0,
+    tol: float = 1e-12,
+    method: str = "auto",
+    crossings: int | None = None,
+    xtol: float = 1e-10,
+    max_iter: int = 40,
+) -> PeriodicOrbit:
     """A periodic orbit of the rigid filament near ``guess``, closing up to a flow symmetry.
 
     Parameters
@@ -261,8 +289,7 @@ def periodic_orbit(flow: CellularFlow, guess: Any, *, section_angle: float = mat
         Bad input, no return found, or Newton failing (the message says which).
     """
     if not isinstance(flow, CellularFlow):
-        raise ValueError(f"periodic_orbit needs a chaosfil.CellularFlow, got "
-                         f"{type(flow).__name__}")
+        raise ValueError(f"periodic_orbit needs a chaosfil.CellularFlow, got {type(flow).__name__}")
     z = finite_array("guess", guess, 1)
     if z.shape != (3,):
         raise ValueError(f"guess must be one state (x, y, theta), got shape {z.shape}")
@@ -277,8 +304,10 @@ def periodic_orbit(flow: CellularFlow, guess: Any, *, section_angle: float = mat
     else:
         first = sf.crossings(z, 1, max_period)
         if not first:
-            raise ValueError(f"the guess does not reach the section theta = {angle:g} (mod pi) "
-                             f"within max_period = {max_period:g}")
+            raise ValueError(
+                f"the guess does not reach the section theta = {angle:g} (mod pi) "
+                f"within max_period = {max_period:g}"
+            )
         z0 = reduce_state(flow, first[0].Z, angle)
     if crossings is None:
         segs = sf.crossings(z0, 64, max_period)
@@ -294,8 +323,9 @@ def periodic_orbit(flow: CellularFlow, guess: Any, *, section_angle: float = mat
     return _characterise(sf, np.array([u[0], u[1], z0[2]]), seg.t, m, S, history)
 
 
-def _characterise(sf: SectionFlow, z0: np.ndarray, t_leg: float, m: int, S: FlowSymmetry,
-                  history: list[float]) -> PeriodicOrbit:
+def _characterise(
+    sf: SectionFlow, z0: np.ndarray, t_leg: float, m: int, S: FlowSymmetry, history: list[float]
+) -> PeriodicOrbit:
     flow = sf.flow
     r, d = _legs(S, z0)
     period = r * t_leg
@@ -307,11 +337,27 @@ def _characterise(sf: SectionFlow, z0: np.ndarray, t_leg: float, m: int, S: Flow
     DP = sf.section_jacobian(full)
     sec = np.linalg.eigvals(DP[:2, :2])
     return PeriodicOrbit(
-        state=z0, period=period, shift=shift, lattice=lattice,
-        mean_velocity=np.array(d[:2]) / period, multipliers=mult, section_multipliers=sec,
+        state=z0,
+        period=period,
+        shift=shift,
+        lattice=lattice,
+        mean_velocity=np.array(d[:2]) / period,
+        multipliers=mult,
+        section_multipliers=sec,
         stable=bool(np.all(np.abs(sec) < 1.0 - UNIT_MARGIN)),
-        elliptic=bool(np.all(np.abs(np.abs(sec) - 1.0) < UNIT_MARGIN)
-                      and np.any(np.abs(sec.imag) > UNIT_MARGIN)),
-        residual=history[-1], crossings=m, legs=r,
-        symmetry=S, div_integral=full.div_integral, monodromy=full.M, flow=flow, tol=sf.tol,
-        method=sf.method, section_angle=sf.angle, history=history)
+        elliptic=bool(
+            np.all(np.abs(np.abs(sec) - 1.0) < UNIT_MARGIN)
+            and np.any(np.abs(sec.imag) > UNIT_MARGIN)
+        ),
+        residual=history[-1],
+        crossings=m,
+        legs=r,
+        symmetry=S,
+        div_integral=full.div_integral,
+        monodromy=full.M,
+        flow=flow,
+        tol=sf.tol,
+        method=sf.method,
+        section_angle=sf.angle,
+        history=history,
+    )

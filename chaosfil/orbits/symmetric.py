@@ -57,10 +57,17 @@ class _FixFamily:
         return float((self.n @ xy - self.b + self.h / 2) % self.h - self.h / 2)
 
 
-def symmetric_orbits(flow: CellularFlow, involution: FlowSymmetry | None = None, *,
-                     section_angle: float = math.pi / 4, n_scan: int = 200,
-                     max_crossings: int = 4, max_period: float = 100.0, tol: float = 1e-12,
-                     method: str = "auto") -> list[PeriodicOrbit]:
+def symmetric_orbits(
+    flow: CellularFlow,
+    involution: FlowSymmetry | None = None,
+    *,
+    section_angle: float = math.pi / 4,
+    n_scan: int = 200,
+    max_crossings: int = 4,
+    max_period: float = 100.0,
+    tol: float = 1e-12,
+    method: str = "auto",
+) -> list[PeriodicOrbit]:
     """Symmetric periodic orbits through ``Fix(involution)`` on the section, found by scanning.
 
     Parameters
@@ -91,15 +98,20 @@ def symmetric_orbits(flow: CellularFlow, involution: FlowSymmetry | None = None,
     max_period = real("max_period", max_period, 0.0, 1e6, lo_open=True)
     involutions = reversing_involutions(flow, angle)
     if not involutions:
-        raise ValueError(f"{flow!r} has no reversing involution whose fixed line meets the "
-                         f"section theta = {angle:g}")
+        raise ValueError(
+            f"{flow!r} has no reversing involution whose fixed line meets the "
+            f"section theta = {angle:g}"
+        )
     G = involutions[0] if involution is None else involution
     if not isinstance(G, FlowSymmetry) or _fixed_line(G, angle) is None:
         raise ValueError("involution must be one of chaosfil.orbits.reversing_involutions(flow)")
     point, d = _fixed_line(G, angle)  # type: ignore[misc]
     lat = lattice_vectors(flow) * flow.W
-    along = [np.linalg.norm(v) for v in lat if np.linalg.norm(v) > 0
-             and abs(v[0] * d[1] - v[1] * d[0]) < 1e-9]
+    along = [
+        np.linalg.norm(v)
+        for v in lat
+        if np.linalg.norm(v) > 0 and abs(v[0] * d[1] - v[1] * d[0]) < 1e-9
+    ]
     span = min(along)
     families = [_FixFamily(flow, H, angle) for H in involutions]
     sf = SectionFlow(flow, tol, method, angle, variational=False)
@@ -121,25 +133,43 @@ def symmetric_orbits(flow: CellularFlow, involution: FlowSymmetry | None = None,
             for j, fam in enumerate(families):
                 table[i, j, k] = fam.distance(seg.Z[:2])
     orbits: list[PeriodicOrbit] = []
-    seen: list[np.ndarray] = []   # section points of each orbit found, over one period
+    seen: list[np.ndarray] = []  # section points of each orbit found, over one period
     for j, fam in enumerate(families):
         for k in range(max_crossings):
             col = table[:, j, k]
             for i in range(n_scan - 1):
                 a, b = col[i], col[i + 1]
-                if not (np.isfinite(a) and np.isfinite(b)) or a * b > 0 or \
-                        abs(a) + abs(b) > fam.h / 2:
+                if (
+                    not (np.isfinite(a) and np.isfinite(b))
+                    or a * b > 0
+                    or abs(a) + abs(b) > fam.h / 2
+                ):
                     continue
                 try:
                     s = brentq(f, grid[i], grid[i + 1], args=(fam, k + 1), xtol=1e-14)
                     if any(_on(flow, g.apply(start(s)), pts) for pts in seen for g in images):
                         continue
-                    po = periodic_orbit(flow, start(s), section_angle=angle, tol=tol,
-                                        method=method, max_period=max_period)
+                    po = periodic_orbit(
+                        flow,
+                        start(s),
+                        section_angle=angle,
+                        tol=tol,
+                        method=method,
+                        max_period=max_period,
+                    )
                 except (ValueError, RuntimeError):
                     continue
-                pts = np.array([po.state, *(c.Z for c in sf.crossings(
-                    po.state, po.crossings * po.legs, 1.01 * po.period))])
+                pts = np.array(
+                    [
+                        po.state,
+                        *(
+                            c.Z
+                            for c in sf.crossings(
+                                po.state, po.crossings * po.legs, 1.01 * po.period
+                            )
+                        ),
+                    ]
+                )
                 if not any(_on(flow, g.apply(po.state), q) for q in seen for g in images):
                     orbits.append(po)
                     seen.append(pts)

@@ -47,8 +47,9 @@ def _point_group() -> list[tuple[np.ndarray, int, float]]:
         rot = np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]]).round()
         out.append((rot, 1, a))
         b = k * math.pi / 4
-        ref = np.array([[math.cos(2 * b), math.sin(2 * b)],
-                        [math.sin(2 * b), -math.cos(2 * b)]]).round()
+        ref = np.array(
+            [[math.cos(2 * b), math.sin(2 * b)], [math.sin(2 * b), -math.cos(2 * b)]]
+        ).round()
         out.append((ref, -1, 2 * b))
     return out
 
@@ -94,16 +95,21 @@ class FlowSymmetry:
     @property
     def is_translation(self) -> bool:
         """True when ``S`` only translates (``R = I``, theta unchanged modulo pi)."""
-        return (self.R == ((1, 0), (0, 1)) and self.sign == 1
-                and abs(math.remainder(self.theta_offset, math.pi)) < 1e-12)
+        return (
+            self.R == ((1, 0), (0, 1))
+            and self.sign == 1
+            and abs(math.remainder(self.theta_offset, math.pi)) < 1e-12
+        )
 
     @property
     def is_involution(self) -> bool:
         """True when ``S o S`` is the identity (angles modulo pi)."""
         z = np.array([[0.123, -0.456, 0.789]])
         zz = self.apply(self.apply(z))
-        return bool(np.allclose(zz[:, :2], z[:, :2], atol=1e-12) and
-                    abs(math.remainder(zz[0, 2] - z[0, 2], math.pi)) < 1e-12)
+        return bool(
+            np.allclose(zz[:, :2], z[:, :2], atol=1e-12)
+            and abs(math.remainder(zz[0, 2] - z[0, 2], math.pi)) < 1e-12
+        )
 
     def apply(self, Z: np.ndarray) -> np.ndarray:
         """``S Z`` for states ``(..., 3)``."""
@@ -144,8 +150,9 @@ def _candidates(W: float) -> list[FlowSymmetry]:
     return out
 
 
-def _screen(flow: CellularFlow, cands: list[FlowSymmetry], rng: np.random.Generator
-            ) -> list[FlowSymmetry]:
+def _screen(
+    flow: CellularFlow, cands: list[FlowSymmetry], rng: np.random.Generator
+) -> list[FlowSymmetry]:
     from chaosfil.rigid import rigid_rhs
 
     W = flow.W
@@ -171,12 +178,13 @@ def _confirm(flow: CellularFlow, c: FlowSymmetry, rng: np.random.Generator) -> b
     # offsets are exact binary fractions and theta offsets multiples of pi/4: keep them exact
     off = [sp.Rational(v) for v in c.offset]
     phi = sp.Rational(round(4 * c.theta_offset / math.pi), 4) * sp.pi
-    img = [int(R[0, 0]) * X + int(R[0, 1]) * Y + off[0] * W,
-           int(R[1, 0]) * X + int(R[1, 1]) * Y + off[1] * W,
-           c.sign * THETA + phi]
+    img = [
+        int(R[0, 0]) * X + int(R[0, 1]) * Y + off[0] * W,
+        int(R[1, 0]) * X + int(R[1, 1]) * Y + off[1] * W,
+        c.sign * THETA + phi,
+    ]
     gamma = flow._symbols["gamma"]
-    moved = [f.xreplace({X: img[0], Y: img[1], THETA: img[2]}).xreplace({W: 1 / gamma})
-             for f in F]
+    moved = [f.xreplace({X: img[0], Y: img[1], THETA: img[2]}).xreplace({W: 1 / gamma}) for f in F]
     DS = c.jacobian
     sig = -1 if c.reversing else 1
     residual = [sum(int(DS[i, j]) * F[j] for j in range(3)) - sig * moved[i] for i in range(3)]
@@ -190,8 +198,13 @@ def _find(flow: CellularFlow) -> tuple[FlowSymmetry, ...]:
     found = _screen(flow, _candidates(flow.W), rng)
     unique: dict[tuple, FlowSymmetry] = {}
     for c in found:
-        key = (c.R, c.offset, c.sign, round(math.remainder(c.theta_offset, math.pi), 12),
-               c.reversing)
+        key = (
+            c.R,
+            c.offset,
+            c.sign,
+            round(math.remainder(c.theta_offset, math.pi), 12),
+            c.reversing,
+        )
         unique.setdefault(key, c)
     return tuple(c for c in unique.values() if _confirm(flow, c, rng))
 
@@ -211,15 +224,19 @@ def flow_symmetries(flow: CellularFlow) -> list[FlowSymmetry]:
         Each confirmed on the symbolic field; the identity is included.
     """
     if not isinstance(flow, CellularFlow):
-        raise ValueError(f"flow_symmetries needs a chaosfil.CellularFlow (its vortex side W sets "
-                         f"the lattice), got {type(flow).__name__}")
+        raise ValueError(
+            f"flow_symmetries needs a chaosfil.CellularFlow (its vortex side W sets "
+            f"the lattice), got {type(flow).__name__}"
+        )
     return list(_find(flow))
 
 
 @functools.lru_cache(maxsize=32)
 def _lattice(flow: CellularFlow) -> tuple[tuple[int, int], ...]:
-    cands = [FlowSymmetry(((1, 0), (0, 1)), (float(p), float(q)), 1, 0.0, False, flow.W)
-             for p, q in itertools.product(range(-8, 9), repeat=2)]
+    cands = [
+        FlowSymmetry(((1, 0), (0, 1)), (float(p), float(q)), 1, 0.0, False, flow.W)
+        for p, q in itertools.product(range(-8, 9), repeat=2)
+    ]
     found = _screen(flow, cands, np.random.default_rng(7))
     return tuple(sorted((int(c.offset[0]), int(c.offset[1])) for c in found))
 
@@ -229,18 +246,26 @@ def lattice_vectors(flow: CellularFlow) -> np.ndarray:
     symmetry of the field, shape ``(n, 2)``: the lattice that orbits may close up to (for the
     unperturbed flow, ``p + q`` even: generated by ``(1, 1)`` and ``(2, 0)``)."""
     if not isinstance(flow, CellularFlow):
-        raise ValueError(f"lattice_vectors needs a chaosfil.CellularFlow, got "
-                         f"{type(flow).__name__}")
+        raise ValueError(
+            f"lattice_vectors needs a chaosfil.CellularFlow, got {type(flow).__name__}"
+        )
     return np.array(_lattice(flow), dtype=int)
 
 
-def reversing_involutions(flow: CellularFlow, section_angle: float = math.pi / 4
-                          ) -> list[FlowSymmetry]:
+def reversing_involutions(
+    flow: CellularFlow, section_angle: float = math.pi / 4
+) -> list[FlowSymmetry]:
     """Reversing symmetries that are involutions and map the section onto itself, each a
     reflection whose fixed line meets the section (the families DeVogelaere's method uses)."""
-    return [c for c in flow_symmetries(flow)
-            if c.reversing and c.is_involution and c.sign == -1
-            and c.preserves_section(section_angle) and _fixed_line(c, section_angle) is not None]
+    return [
+        c
+        for c in flow_symmetries(flow)
+        if c.reversing
+        and c.is_involution
+        and c.sign == -1
+        and c.preserves_section(section_angle)
+        and _fixed_line(c, section_angle) is not None
+    ]
 
 
 def _fixed_line(c: FlowSymmetry, angle: float) -> tuple[np.ndarray, np.ndarray] | None:

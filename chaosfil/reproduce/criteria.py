@@ -33,9 +33,27 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["AGREES", "DIFFERS", "INCONCLUSIVE", "VERDICTS", "Estimate", "Criterion", "Interval",
-           "Threshold", "Sign", "Contains", "Ranking", "Best", "Each", "wilson", "combine",
-           "show", "slope", "difference", "spread"]
+__all__ = [
+    "AGREES",
+    "DIFFERS",
+    "INCONCLUSIVE",
+    "VERDICTS",
+    "Estimate",
+    "Criterion",
+    "Interval",
+    "Threshold",
+    "Sign",
+    "Contains",
+    "Ranking",
+    "Best",
+    "Each",
+    "wilson",
+    "combine",
+    "show",
+    "slope",
+    "difference",
+    "spread",
+]
 
 AGREES = "agrees"
 DIFFERS = "differs"
@@ -93,8 +111,9 @@ class Estimate:
         return s
 
     @classmethod
-    def from_se(cls, value: float, se: float, n: int | None = None, k: float = 2.0,
-                fmt: str = ".2f") -> Estimate:
+    def from_se(
+        cls, value: float, se: float, n: int | None = None, k: float = 2.0, fmt: str = ".2f"
+    ) -> Estimate:
         """``value ± k se`` (default two standard errors, ~95 %)."""
         return cls(float(value), float(value - k * se), float(value + k * se), n, fmt)
 
@@ -184,8 +203,9 @@ class Criterion:
         return ""
 
     def _too_small(self, est: Estimate) -> bool:
-        return (not est.finite) or (self.min_n is not None and est.n is not None
-                                    and est.n < self.min_n)
+        return (not est.finite) or (
+            self.min_n is not None and est.n is not None and est.n < self.min_n
+        )
 
     def _size_text(self) -> str:
         return f" (needs n ≥ {self.min_n})" if self.min_n is not None else ""
@@ -243,8 +263,10 @@ class Threshold(Criterion):
         return INCONCLUSIVE
 
     def describe(self) -> str:
-        return (f"{'>' if self.above else '<'} {_num(self.value, self.fmt)}, whole interval"
-                + self._size_text())
+        return (
+            f"{'>' if self.above else '<'} {_num(self.value, self.fmt)}, whole interval"
+            + self._size_text()
+        )
 
 
 @dataclass(frozen=True)
@@ -330,12 +352,14 @@ class Ranking(Criterion):
         bad = [f"{a} < {b}" for a, b, v in self._pairs(ours) if v == DIFFERS]
         open_ = [f"{a} vs {b}" for a, b, v in self._pairs(ours) if v == INCONCLUSIVE]
         parts = ([f"reversed: {', '.join(bad)}"] if bad else []) + (
-            [f"overlapping: {', '.join(open_)}"] if open_ else [])
+            [f"overlapping: {', '.join(open_)}"] if open_ else []
+        )
         return "; ".join(parts)
 
     def describe(self) -> str:
-        txt = " > ".join("{" + ", ".join(map(str, g)) + "}" if len(g) > 1 else str(g[0])
-                         for g in self._groups())
+        txt = " > ".join(
+            "{" + ", ".join(map(str, g)) + "}" if len(g) > 1 else str(g[0]) for g in self._groups()
+        )
         return f"{txt}, intervals disjoint" + self._size_text()
 
 
@@ -380,9 +404,11 @@ class Each(Criterion):
         by: dict[str, list[str]] = {}
         for k, v in ours.items():
             by.setdefault(self.criterion.verdict(v), []).append(str(k))
-        parts = [f"{word} at {self.label}{', '.join(by[name])}"
-                 for name, word in ((DIFFERS, "differs"), (INCONCLUSIVE, "open"))
-                 if name in by and len(by) > 1]
+        parts = [
+            f"{word} at {self.label}{', '.join(by[name])}"
+            for name, word in ((DIFFERS, "differs"), (INCONCLUSIVE, "open"))
+            if name in by and len(by) > 1
+        ]
         return "; ".join(parts)
 
     def describe(self) -> str:

@@ -25,8 +25,17 @@ from chaosfil.reproduce.criteria import (
 )
 from chaosfil.reproduce.report import Progress, Row, Section, mode_of
 
-__all__ = ["GAMMAS", "TIMES", "R_MIN", "HALF_WIDTH", "Sizes", "SIZES", "sector_mass",
-           "dispersal_rows", "make"]
+__all__ = [
+    "GAMMAS",
+    "TIMES",
+    "R_MIN",
+    "HALF_WIDTH",
+    "Sizes",
+    "SIZES",
+    "sector_mass",
+    "dispersal_rows",
+    "make",
+]
 
 GAMMAS = (0.7, 0.96, 1.4)
 TIMES = (250.0, 500.0)
@@ -73,10 +82,17 @@ def _panels(results: dict, out: Path, factor: int) -> str:
         lim = _extent(ds)
         e = ds["x_edges"].values
         with np.errstate(divide="ignore"):
-            im = ax.pcolormesh(e, e, np.log10(np.where(d > 0, d, np.nan)), cmap="viridis",
-                               shading="flat")
-        ax.set(xlim=(-lim, lim), ylim=(-lim, lim), aspect="equal", xlabel="$x/W$",
-               ylabel="$y/W$", title=f"$\\gamma$ = {g}, t = {TIMES[-1]:g} ({factor} W bins)")
+            im = ax.pcolormesh(
+                e, e, np.log10(np.where(d > 0, d, np.nan)), cmap="viridis", shading="flat"
+            )
+        ax.set(
+            xlim=(-lim, lim),
+            ylim=(-lim, lim),
+            aspect="equal",
+            xlabel="$x/W$",
+            ylabel="$y/W$",
+            title=f"$\\gamma$ = {g}, t = {TIMES[-1]:g} ({factor} W bins)",
+        )
         fig.colorbar(im, ax=ax, label="log$_{10}$ P (1/W$^2$)", shrink=0.8)
     return save(fig, out / "fig4abc_dispersal.png")
 
@@ -88,20 +104,32 @@ def _profile_plot(fit, out: Path) -> str:
     for t, colour in zip(fit.time.values, ("tab:blue", "tab:red"), strict=True):
         p = fit["density"].sel(time=t).values
         m = fit["model"].sel(time=t).values
-        ax.semilogy(np.r_[-d[::-1], d], np.r_[p[::-1], p], ".", color=colour, ms=3,
-                    label=f"t = {t:g}")
+        ax.semilogy(
+            np.r_[-d[::-1], d], np.r_[p[::-1], p], ".", color=colour, ms=3, label=f"t = {t:g}"
+        )
         ok = m > 0
-        ax.semilogy(np.r_[-d[ok][::-1], d[ok]], np.r_[m[ok][::-1], m[ok]], "-", color=colour,
-                    lw=1, label=f"Eq. 5, $\\beta$={float(fit.beta.sel(time=t)):.2f}")
+        ax.semilogy(
+            np.r_[-d[ok][::-1], d[ok]],
+            np.r_[m[ok][::-1], m[ok]],
+            "-",
+            color=colour,
+            lw=1,
+            label=f"Eq. 5, $\\beta$={float(fit.beta.sel(time=t)):.2f}",
+        )
     far = d[(fit["density"] > 0).any("time").values].max() * 1.1
-    ax.set(xlim=(-far, far), xlabel="$d_1/W$", ylabel="P on the diagonal (1/W$^2$)",
-           title="$\\gamma$ = 0.7 along $\\hat d_1$")
+    ax.set(
+        xlim=(-far, far),
+        xlabel="$d_1/W$",
+        ylabel="P on the diagonal (1/W$^2$)",
+        title="$\\gamma$ = 0.7 along $\\hat d_1$",
+    )
     ax.legend(fontsize=7)
     return save(fig, out / "fig4d_diagonal.png")
 
 
-def sector_mass(ds: xr.Dataset, r_min: float = R_MIN,
-                half_width: float = HALF_WIDTH) -> dict[str, Estimate]:
+def sector_mass(
+    ds: xr.Dataset, r_min: float = R_MIN, half_width: float = HALF_WIDTH
+) -> dict[str, Estimate]:
     """Mass of the last snapshot in the diagonal, axis and in-between sectors beyond ``r_min``
     (W), relative to an isotropic PDF with the same radial profile (= 1).
 
@@ -129,8 +157,10 @@ def sector_mass(ds: xr.Dataset, r_min: float = R_MIN,
     # would favour the axis bins, which sit at the inner edge of their rings)
     iso = np.where(far, np.interp(r, rr[used] / cnt[used], sums[used] / cnt[used]), 0.0)
     phi = np.degrees(np.arctan2(Y, X)) % 90.0
-    sel = {"diagonals": far & (np.abs(phi - 45.0) <= half_width),
-           "axes": far & ((phi <= half_width) | (phi >= 90.0 - half_width))}
+    sel = {
+        "diagonals": far & (np.abs(phi - 45.0) <= half_width),
+        "axes": far & ((phi <= half_width) | (phi >= 90.0 - half_width)),
+    }
     sel["between"] = far & ~sel["diagonals"] & ~sel["axes"]
     n_far = float(c[far].sum())
     out = {}
@@ -153,75 +183,141 @@ def dispersal_rows(results: dict[float, xr.Dataset], fit: xr.Dataset, n: int) ->
     """Rows from the three :func:`chaosfil.dispersal.dispersal` results and the Eq. 5 fit at
     gamma = 0.7: branch structure, isotropy and Gaussianity at 1.4, the Lévy-walk fit."""
     rows = []
-    claims = {0.7: ("4 branches along the diagonals", ("diagonals", ("axes", "between"))),
-              0.96: ("8 branches (diagonals and axes)", (("diagonals", "axes"), "between"))}
+    claims = {
+        0.7: ("4 branches along the diagonals", ("diagonals", ("axes", "between"))),
+        0.96: ("8 branches (diagonals and axes)", (("diagonals", "axes"), "between")),
+    }
     for g, (paper, order) in claims.items():
         if g not in results:
             continue
         m = sector_mass(results[g])
-        rows.append(Row(f"angular mass beyond {R_MIN:g} W at t = {TIMES[-1]:g}, γ = {g:g} "
-                        "(isotropic = 1)", paper, m, Ranking(order),
-                        note=f"{m['diagonals'].n} of {n} filaments beyond {R_MIN:g} W; sectors "
-                             f"±{HALF_WIDTH:g}° about diagonals and axes"))
+        rows.append(
+            Row(
+                f"angular mass beyond {R_MIN:g} W at t = {TIMES[-1]:g}, γ = {g:g} (isotropic = 1)",
+                paper,
+                m,
+                Ranking(order),
+                note=f"{m['diagonals'].n} of {n} filaments beyond {R_MIN:g} W; sectors "
+                f"±{HALF_WIDTH:g}° about diagonals and axes",
+            )
+        )
     if 1.4 in results:
         ds = results[1.4]
         m = sector_mass(ds)
-        rows.append(Row(f"angular mass beyond {R_MIN:g} W at t = {TIMES[-1]:g}, γ = 1.4 "
-                        "(isotropic = 1)", "isotropic", m,
-                        Each(Contains(1.0, max_width=SECTOR_WIDTH)),
-                        note=f"{m['diagonals'].n} of {n} filaments beyond {R_MIN:g} W"))
+        rows.append(
+            Row(
+                f"angular mass beyond {R_MIN:g} W at t = {TIMES[-1]:g}, γ = 1.4 (isotropic = 1)",
+                "isotropic",
+                m,
+                Each(Contains(1.0, max_width=SECTOR_WIDTH)),
+                note=f"{m['diagonals'].n} of {n} filaments beyond {R_MIN:g} W",
+            )
+        )
         last = isotropy(ds).isel(time=-1)
         z = {"(⟨x²⟩−⟨y²⟩)/se": float(last.z_aniso), "⟨xy⟩/se": float(last.z_xy)}
         zs = {k: Estimate(v, v - Z2, v + Z2) for k, v in z.items()}
-        rows.append(Row(f"γ = 1.4 second moments at t = {TIMES[-1]:g}: anisotropy z-scores",
-                        "isotropic 2-D Gaussian", zs, Each(Contains(0.0)),
-                        note=f"z ± {Z2:g}: 95 % for the two tests together (Bonferroni); "
-                             "the flow's mirror symmetries make both 0 in distribution"))
+        rows.append(
+            Row(
+                f"γ = 1.4 second moments at t = {TIMES[-1]:g}: anisotropy z-scores",
+                "isotropic 2-D Gaussian",
+                zs,
+                Each(Contains(0.0)),
+                note=f"z ± {Z2:g}: 95 % for the two tests together (Bonferroni); "
+                "the flow's mirror symmetries make both 0 in distribution",
+            )
+        )
         n_ok = float(ds["moments"].sel(moment="1").isel(time=-1))
         k = float(last.kurtosis)
         se = 2.0 / math.sqrt(n_ok)
-        rows.append(Row(f"γ = 1.4 kurtosis ⟨r⁴⟩/⟨r²⟩² at t = {TIMES[-1]:g}",
-                        "isotropic 2-D Gaussian: 2", Estimate.from_se(k, se, int(n_ok), 1.96),
-                        Contains(2.0), note="standard error 2/√n (delta method under the "
-                                            "Gaussian null)"))
+        rows.append(
+            Row(
+                f"γ = 1.4 kurtosis ⟨r⁴⟩/⟨r²⟩² at t = {TIMES[-1]:g}",
+                "isotropic 2-D Gaussian: 2",
+                Estimate.from_se(k, se, int(n_ok), 1.96),
+                Contains(2.0),
+                note="standard error 2/√n (delta method under the Gaussian null)",
+            )
+        )
         vr, vse = float(last.var_ratio), float(last.var_ratio_se)
         tr = float(last.time_ratio)
-        rows.append(Row(f"γ = 1.4 ⟨r²⟩({TIMES[-1]:g}) / ⟨r²⟩({TIMES[0]:g})",
-                        f"variance ∝ t: {tr:g}", Estimate.from_se(vr, vse, k=1.96),
-                        Contains(tr, max_width=VAR_WIDTH),
-                        note="error treats the two times as independent (an overestimate)"))
+        rows.append(
+            Row(
+                f"γ = 1.4 ⟨r²⟩({TIMES[-1]:g}) / ⟨r²⟩({TIMES[0]:g})",
+                f"variance ∝ t: {tr:g}",
+                Estimate.from_se(vr, vse, k=1.96),
+                Contains(tr, max_width=VAR_WIDTH),
+                note="error treats the two times as independent (an overestimate)",
+            )
+        )
     b, s, c = fit.beta.values, fit.sigma.values, fit.c.values
     tt = fit.time.values
     betas = {f"t = {t:g}": Estimate(float(v)) for t, v in zip(tt, b, strict=True)}
-    rows.append(Row("γ = 0.7 Eq. 5 fit: β", "Lévy walk, 0 < β < 2", betas, Each(Interval(0, 2)),
-                    note="Poisson maximum likelihood on the diagonal counts, β bounded to "
-                         "(0.7, 2); no interval from the fit"))
+    rows.append(
+        Row(
+            "γ = 0.7 Eq. 5 fit: β",
+            "Lévy walk, 0 < β < 2",
+            betas,
+            Each(Interval(0, 2)),
+            note="Poisson maximum likelihood on the diagonal counts, β bounded to "
+            "(0.7, 2); no interval from the fit",
+        )
+    )
     if len(tt) >= 2:
         ratio = float(s[-1] / s[0])
         expect = float((tt[-1] / tt[0]) ** (1.0 / b.mean()))
-        rows.append(Row(f"γ = 0.7 σ({tt[-1]:g})/σ({tt[0]:g}) ÷ (t ratio)^(1/β)",
-                        "σ ∝ t^(1/β): 1", Estimate(ratio / expect),
-                        Interval(1 - SHAPE_TOL, 1 + SHAPE_TOL),
-                        text=f"{ratio / expect:.2f} (σ ratio {ratio:.2f}, (t ratio)^(1/β̄) = "
-                             f"{expect:.2f}, β̄ = {b.mean():.2f})",
-                        note=f"within {SHAPE_TOL:.0%}; no interval from the fit"))
+        rows.append(
+            Row(
+                f"γ = 0.7 σ({tt[-1]:g})/σ({tt[0]:g}) ÷ (t ratio)^(1/β)",
+                "σ ∝ t^(1/β): 1",
+                Estimate(ratio / expect),
+                Interval(1 - SHAPE_TOL, 1 + SHAPE_TOL),
+                text=f"{ratio / expect:.2f} (σ ratio {ratio:.2f}, (t ratio)^(1/β̄) = "
+                f"{expect:.2f}, β̄ = {b.mean():.2f})",
+                note=f"within {SHAPE_TOL:.0%}; no interval from the fit",
+            )
+        )
         g07 = float(results[0.7].attrs["gamma"])
-        low = [f"{t:g}" for t, ci in zip(tt, c, strict=True)
-               if abs(ci * t - _front_bound(results[0.7], t)) < 1e-3 * ci * t]
-        high = [f"{t:g}" for t, ci in zip(tt, c, strict=True)
-                if abs(ci * t - (g07 * t + math.sqrt(2))) < 1e-3 * ci * t]
-        pins = ([f"at t = {', '.join(low)} c t sits on its lower bound (the farthest occupied "
-                 "bin): the front is not resolved"] if low else []) + (
-                [f"at t = {', '.join(high)} c t sits on its upper bound γ t + √2 (the largest "
-                 "possible displacement)"] if high else [])
-        rows.append(Row(f"γ = 0.7 front speed c({tt[-1]:g}) / c({tt[0]:g})",
-                        "c = the filaments' average speed (one constant)",
-                        Estimate(float(c[-1] / c[0])), Interval(1 - SHAPE_TOL, 1 + SHAPE_TOL),
-                        text=f"{c[-1] / c[0]:.2f} (c = "
-                             + ", ".join(f"{v:.3f}" for v in c) + " W per L/U0)",
-                        note=(f"within {SHAPE_TOL:.0%}; deviance/dof "
-                              + ", ".join(f"{v:.1f}" for v in fit.deviance_per_dof.values)
-                              + "".join(f"; {p}" for p in pins))))
+        low = [
+            f"{t:g}"
+            for t, ci in zip(tt, c, strict=True)
+            if abs(ci * t - _front_bound(results[0.7], t)) < 1e-3 * ci * t
+        ]
+        high = [
+            f"{t:g}"
+            for t, ci in zip(tt, c, strict=True)
+            if abs(ci * t - (g07 * t + math.sqrt(2))) < 1e-3 * ci * t
+        ]
+        pins = (
+            [
+                f"at t = {', '.join(low)} c t sits on its lower bound (the farthest occupied "
+                "bin): the front is not resolved"
+            ]
+            if low
+            else []
+        ) + (
+            [
+                f"at t = {', '.join(high)} c t sits on its upper bound γ t + √2 (the largest "
+                "possible displacement)"
+            ]
+            if high
+            else []
+        )
+        rows.append(
+            Row(
+                f"γ = 0.7 front speed c({tt[-1]:g}) / c({tt[0]:g})",
+                "c = the filaments' average speed (one constant)",
+                Estimate(float(c[-1] / c[0])),
+                Interval(1 - SHAPE_TOL, 1 + SHAPE_TOL),
+                text=f"{c[-1] / c[0]:.2f} (c = "
+                + ", ".join(f"{v:.3f}" for v in c)
+                + " W per L/U0)",
+                note=(
+                    f"within {SHAPE_TOL:.0%}; deviance/dof "
+                    + ", ".join(f"{v:.1f}" for v in fit.deviance_per_dof.values)
+                    + "".join(f"; {p}" for p in pins)
+                ),
+            )
+        )
     return rows
 
 
@@ -238,9 +334,16 @@ def make(out: Path, quick: bool) -> Section:
     fit = fit_levy_walk(results[0.7])
     figs.append(_profile_plot(fit, out))
     cost = sum(ds.attrs["wall_seconds"] for ds in results.values())
-    text = (f"PDF P(x, y, t) of {n} rigid filaments per gamma started in the unit cell at "
-            f"the origin (paper: 1e6), log colour scale, axes in W; closed-form field, tol "
-            f"{results[0.7].attrs['tol']:g} (converged: docs/accuracy.md). Integration "
-            f"{cost:.0f} s in total.")
-    return Section("Fig. 4: dispersal patterns and the Lévy-walk fit (Eq. 5)", figs,
-                   dispersal_rows(results, fit, n), text, sizes=sizes)
+    text = (
+        f"PDF P(x, y, t) of {n} rigid filaments per gamma started in the unit cell at "
+        f"the origin (paper: 1e6), log colour scale, axes in W; closed-form field, tol "
+        f"{results[0.7].attrs['tol']:g} (converged: docs/accuracy.md). Integration "
+        f"{cost:.0f} s in total."
+    )
+    return Section(
+        "Fig. 4: dispersal patterns and the Lévy-walk fit (Eq. 5)",
+        figs,
+        dispersal_rows(results, fit, n),
+        text,
+        sizes=sizes,
+    )

@@ -42,10 +42,28 @@ from chaosfil.reproduce.report import Progress, Row, Section, mode_of
 from chaosfil.reproduce.video_cases import VIDEO_CASES, VideoCase, run_video_cases
 from chaosfil.transport import MSDExponent, msd_exponent
 
-__all__ = ["Sizes", "QUICK", "FULL", "SIZES", "S2A", "S7_CASES", "VideoResult", "run_videos",
-           "plot_videos", "video_rows", "s2a_scan_starts", "run_s2a", "buckling_events",
-           "plot_s2a", "s2a_rows", "s7_rows", "run_s7",
-           "direction_fractions", "plot_s7", "make"]
+__all__ = [
+    "Sizes",
+    "QUICK",
+    "FULL",
+    "SIZES",
+    "S2A",
+    "S7_CASES",
+    "VideoResult",
+    "run_videos",
+    "plot_videos",
+    "video_rows",
+    "s2a_scan_starts",
+    "run_s2a",
+    "buckling_events",
+    "plot_s2a",
+    "s2a_rows",
+    "s7_rows",
+    "run_s7",
+    "direction_fractions",
+    "plot_s7",
+    "make",
+]
 
 
 @dataclass(frozen=True)
@@ -91,14 +109,34 @@ class Sizes:
 
 
 #: Quick mode (< 90 s on the shared 2-core machine, compilation included).
-QUICK = Sizes(n=51, video_t_end=600.0, video_members=4, video_dt_sample=0.5,
-              video_window=(5.0, 60.0), shape_span=12.0, shape_t_end=300.0, s2a_t_end=80.0,
-              s7_members=16, s7_t_end=400.0, s7_times=(0.1, 100.0, 400.0))
+QUICK = Sizes(
+    n=51,
+    video_t_end=600.0,
+    video_members=4,
+    video_dt_sample=0.5,
+    video_window=(5.0, 60.0),
+    shape_span=12.0,
+    shape_t_end=300.0,
+    s2a_t_end=80.0,
+    s7_members=16,
+    s7_t_end=400.0,
+    s7_times=(0.1, 100.0, 400.0),
+)
 #: Full mode: the paper's grid (ds = 1e-2), track length (2e4, Fig. 5a) and Fig. S7 times.
 #: The number of filaments of Fig. S7 is not stated; 200 per (gamma, eta) are used.
-FULL = Sizes(n=101, video_t_end=2e4, video_members=16, video_dt_sample=0.5,
-             video_window=(10.0, 2000.0), shape_span=12.0, shape_t_end=300.0, s2a_t_end=80.0,
-             s7_members=200, s7_t_end=1000.0, s7_times=(0.1, 100.0, 1000.0))
+FULL = Sizes(
+    n=101,
+    video_t_end=2e4,
+    video_members=16,
+    video_dt_sample=0.5,
+    video_window=(10.0, 2000.0),
+    shape_span=12.0,
+    shape_t_end=300.0,
+    s2a_t_end=80.0,
+    s7_members=200,
+    s7_t_end=1000.0,
+    s7_times=(0.1, 100.0, 1000.0),
+)
 
 #: Run sizes per mode, used by :func:`make` (the report header lists them).
 SIZES: dict[str, Sizes] = {"quick": QUICK, "full": FULL}
@@ -111,8 +149,11 @@ S2A: dict[str, Any] = {"gamma": 0.3, "eta": 1000.0, "band": 0.06}
 
 #: Fig. S7: (gamma, eta, colour of the paper's figure).
 S7_CASES: tuple[tuple[float, float, str], ...] = (
-    (1.0, 10.0, "tab:blue"), (1.1, 10.0, "gold"), (1.0, 100.0, "tab:red"),
-    (1.1, 100.0, "tab:green"))
+    (1.0, 10.0, "tab:blue"),
+    (1.1, 10.0, "gold"),
+    (1.0, 100.0, "tab:red"),
+    (1.1, 100.0, "tab:green"),
+)
 
 #: Displacements shorter than this (units W) have no meaningful direction in Fig. S7.
 S7_MIN_DISPLACEMENT = 2.0
@@ -189,8 +230,9 @@ class VideoResult:
         return Counter(str(s) for s in self.states.state.values)
 
 
-def run_videos(sizes: Sizes, cases: Sequence[VideoCase] = VIDEO_CASES,
-               progress: Progress | None = None) -> list[VideoResult]:
+def run_videos(
+    sizes: Sizes, cases: Sequence[VideoCase] = VIDEO_CASES, progress: Progress | None = None
+) -> list[VideoResult]:
     """Run the video cases at ``sizes`` and fit / classify their tracks.
 
     Parameters
@@ -209,33 +251,57 @@ def run_videos(sizes: Sizes, cases: Sequence[VideoCase] = VIDEO_CASES,
     """
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)  # trapped filaments adapt dt
-        res = run_video_cases(t_end=sizes.video_t_end, members=sizes.video_members, n=sizes.n,
-                              dt_sample=sizes.video_dt_sample, seed=sizes.seed,
-                              cases=tuple(cases),
-                              progress=None if progress is None else progress.step)
+        res = run_video_cases(
+            t_end=sizes.video_t_end,
+            members=sizes.video_members,
+            n=sizes.n,
+            dt_sample=sizes.video_dt_sample,
+            seed=sizes.seed,
+            cases=tuple(cases),
+            progress=None if progress is None else progress.step,
+        )
     out = []
     for case in cases:
         ds = res[case.name]
         # the straight start of member 0 is its first sample: CoM and end-to-end angle
         ic = [[float(ds.x[0, 0]), float(ds.y[0, 0]), float(ds.theta[0, 0])]]
         t_shape = min(sizes.video_t_end, sizes.shape_t_end)
-        shapes = _quiet_simulate(CellularFlow(case.gamma), Flexible(case.eta, n=sizes.n), ic,
-                                 t_shape, sizes.video_dt_sample, keep_shapes=True)
+        shapes = _quiet_simulate(
+            CellularFlow(case.gamma),
+            Flexible(case.eta, n=sizes.n),
+            ic,
+            t_shape,
+            sizes.video_dt_sample,
+            keep_shapes=True,
+        )
         nu = msd_exponent(ds, window=sizes.video_window)
         states = classify(ds, gamma=case.gamma, window=sizes.video_window)
         out.append(VideoResult(case, ds, shapes, nu, states))
     return out
 
 
-def _streamlines(ax: Any, flow: CellularFlow, xlim: tuple[float, float],
-                 ylim: tuple[float, float], levels: int = 10) -> None:
+def _streamlines(
+    ax: Any,
+    flow: CellularFlow,
+    xlim: tuple[float, float],
+    ylim: tuple[float, float],
+    levels: int = 10,
+) -> None:
     """Contours of the stream function in a window given in units of ``W``."""
     W = flow.W
     gx, gy = np.meshgrid(np.linspace(*xlim, 200), np.linspace(*ylim, 200))
     phi = flow.phi(gx * W, gy * W)
     amp = 1.0 / (np.pi * flow.gamma)
-    ax.contour(gx, gy, phi, levels=np.linspace(-amp, amp, 2 * levels + 1)[1:-1],
-               colors="0.75", linewidths=0.5, linestyles="solid", zorder=0)
+    ax.contour(
+        gx,
+        gy,
+        phi,
+        levels=np.linspace(-amp, amp, 2 * levels + 1)[1:-1],
+        colors="0.75",
+        linewidths=0.5,
+        linestyles="solid",
+        zorder=0,
+    )
 
 
 def plot_videos(results: Sequence[VideoResult], sizes: Sizes, path: Path) -> str:
@@ -257,18 +323,31 @@ def plot_videos(results: Sequence[VideoResult], sizes: Sizes, path: Path) -> str
         if half < 30:
             cell_grid(ax, 1.0, xl, yl)
         counts = ", ".join(f"{v} {s}" for s, v in r.state_counts.most_common())
-        ax.set(xlim=xl, ylim=yl, aspect="equal", xlabel="$x_c/W$", ylabel="$y_c/W$",
-               title=f"Video {c.video}: {c.state}\n$\\gamma$={c.gamma:g}, $\\eta$={c.eta:g}")
+        ax.set(
+            xlim=xl,
+            ylim=yl,
+            aspect="equal",
+            xlabel="$x_c/W$",
+            ylabel="$y_c/W$",
+            title=f"Video {c.video}: {c.state}\n$\\gamma$={c.gamma:g}, $\\eta$={c.eta:g}",
+        )
         lo, hi = r.nu.ci
-        ax.text(0.02, 0.98, f"$\\nu$ = {r.nu.nu:.2f} [{lo:.2f}, {hi:.2f}]\n{counts}",
-                transform=ax.transAxes, va="top", fontsize=7,
-                bbox={"fc": "white", "ec": "none", "alpha": 0.8})
+        ax.text(
+            0.02,
+            0.98,
+            f"$\\nu$ = {r.nu.nu:.2f} [{lo:.2f}, {hi:.2f}]\n{counts}",
+            transform=ax.transAxes,
+            va="top",
+            fontsize=7,
+            bbox={"fc": "white", "ec": "none", "alpha": 0.8},
+        )
         # shapes
         ax = axes[1, k]
         sh = r.shapes
         t = sh.time.values
-        sel = np.flatnonzero(t >= t[-1] - sizes.shape_span)[:: max(1, int(round(
-            1.0 / sizes.video_dt_sample)))]
+        sel = np.flatnonzero(t >= t[-1] - sizes.shape_span)[
+            :: max(1, int(round(1.0 / sizes.video_dt_sample)))
+        ]
         sx, sy = sh.shape_x.values[0, sel] / W, sh.shape_y.values[0, sel] / W
         pad = 0.3
         xl = (np.nanmin(sx) - pad, np.nanmax(sx) + pad)
@@ -280,10 +359,17 @@ def plot_videos(results: Sequence[VideoResult], sizes: Sizes, path: Path) -> str
         cmap = _cmap()
         for j in range(sel.size):
             ax.plot(sx[j], sy[j], color=cmap(j / max(1, sel.size - 1)), lw=1.2)
-        ax.plot(sh.x.values[0, sel] / W, sh.y.values[0, sel] / W, color="tab:green", lw=1.5,
-                alpha=0.6)
-        ax.set(xlim=xl, ylim=yl, aspect="equal", xlabel="$x/W$", ylabel="$y/W$",
-               title=f"member 0 (blue), t = {t[sel[0]]:g}–{t[sel[-1]]:g}")
+        ax.plot(
+            sh.x.values[0, sel] / W, sh.y.values[0, sel] / W, color="tab:green", lw=1.5, alpha=0.6
+        )
+        ax.set(
+            xlim=xl,
+            ylim=yl,
+            aspect="equal",
+            xlabel="$x/W$",
+            ylabel="$y/W$",
+            title=f"member 0 (blue), t = {t[sel[0]]:g}–{t[sel[-1]]:g}",
+        )
     return save(fig, path)
 
 
@@ -294,10 +380,13 @@ def _cmap() -> Any:
 
 
 #: Video case -> the ``chaosfil.classify`` state the paper names, and its MSD exponent.
-_VIDEO_STATE = {"trapped": ("trapped", "no long-range transport"),
-                "ballistic_x": ("ballistic", "ν ≈ 2"),
-                "ballistic_diagonal": ("ballistic", "ν ≈ 2"),
-                "levy": ("levy", "1 < ν < 2"), "brownian": ("brownian", "ν ≈ 1")}
+_VIDEO_STATE = {
+    "trapped": ("trapped", "no long-range transport"),
+    "ballistic_x": ("ballistic", "ν ≈ 2"),
+    "ballistic_diagonal": ("ballistic", "ν ≈ 2"),
+    "levy": ("levy", "1 < ν < 2"),
+    "brownian": ("brownian", "ν ≈ 1"),
+}
 #: The paper's track length for the states of Fig. 5a.
 PAPER_T = 2e4
 
@@ -311,40 +400,58 @@ def video_rows(results: Sequence[VideoResult], sizes: Sizes) -> list[Row]:
     if "levy" in by and "brownian" in by:
         a, b = by["levy"].nu.ci, by["brownian"].nu.ci
         if a[0] <= b[1] and b[0] <= a[1]:
-            overlap = (f"the Lévy (γ {by['levy'].case.gamma:g}) and Brownian (γ "
-                       f"{by['brownian'].case.gamma:g}) cases are not separated: their ν "
-                       "intervals overlap"
-                       + (f" (tracks of T = {sizes.video_t_end:g}; the paper's {PAPER_T:g})"
-                          if sizes.video_t_end < PAPER_T else ""))
+            overlap = (
+                f"the Lévy (γ {by['levy'].case.gamma:g}) and Brownian (γ "
+                f"{by['brownian'].case.gamma:g}) cases are not separated: their ν "
+                "intervals overlap"
+                + (
+                    f" (tracks of T = {sizes.video_t_end:g}; the paper's {PAPER_T:g})"
+                    if sizes.video_t_end < PAPER_T
+                    else ""
+                )
+            )
     for r in results:
         c = r.case
         state, paper_nu = _VIDEO_STATE[c.name]
         st = [str(v) for v in r.states.state.values]
         share = wilson(sum(v == state for v in st), len(st))
         counts = ", ".join(f"{v}/{len(st)} {k}" for k, v in r.state_counts.most_common())
-        note = [f"{len(st)} tracks of T = {sizes.video_t_end:g}, n = {sizes.n}; MSD window "
-                f"{sizes.video_window[0]:g}–{sizes.video_window[1]:g}"]
+        note = [
+            f"{len(st)} tracks of T = {sizes.video_t_end:g}, n = {sizes.n}; MSD window "
+            f"{sizes.video_window[0]:g}–{sizes.video_window[1]:g}"
+        ]
         if overlap and c.name in ("levy", "brownian"):
             note.append(overlap)
         stn = _status_note(r.tracks)
         if stn:
             note.append(stn)
-        rows.append(Row(f"Video {c.video} (γ {c.gamma:g}, η {c.eta:g}): fraction of tracks "
-                        f"classified {state}", f"{c.state} ({paper_nu})", share, Threshold(0.5),
-                        text=f"{share} ({counts}); ensemble ν = {r.nu.nu:.2f} "
-                             f"[{r.nu.ci[0]:.2f}, {r.nu.ci[1]:.2f}]",
-                        note="; ".join(note)))
+        rows.append(
+            Row(
+                f"Video {c.video} (γ {c.gamma:g}, η {c.eta:g}): fraction of tracks "
+                f"classified {state}",
+                f"{c.state} ({paper_nu})",
+                share,
+                Threshold(0.5),
+                text=f"{share} ({counts}); ensemble ν = {r.nu.nu:.2f} "
+                f"[{r.nu.ci[0]:.2f}, {r.nu.ci[1]:.2f}]",
+                note="; ".join(note),
+            )
+        )
         if c.name.startswith("ballistic"):
             d = direction_fractions(r.tracks, c.gamma, float(r.tracks.time.values[-1]))
-            diag = wilson(int(round(d["diagonal"] * d["moved"])) if d["moved"] else 0,
-                          d["moved"])
+            diag = wilson(int(round(d["diagonal"] * d["moved"])) if d["moved"] else 0, d["moved"])
             along = c.name == "ballistic_diagonal"
-            rows.append(Row(f"Video {c.video}: fraction of displacements within π/8 of a "
-                            "diagonal", "along a diagonal" if along else "along x (an axis)",
-                            diag, Threshold(0.5, above=along),
-                            text=f"{diag} ({d['moved']} of {len(st)} tracks moved ≥ "
-                                 f"{S7_MIN_DISPLACEMENT:g} W)",
-                            note="displacement from the start to the end of the track"))
+            rows.append(
+                Row(
+                    f"Video {c.video}: fraction of displacements within π/8 of a diagonal",
+                    "along a diagonal" if along else "along x (an axis)",
+                    diag,
+                    Threshold(0.5, above=along),
+                    text=f"{diag} ({d['moved']} of {len(st)} tracks moved ≥ "
+                    f"{S7_MIN_DISPLACEMENT:g} W)",
+                    note="displacement from the start to the end of the track",
+                )
+            )
     return rows
 
 
@@ -356,9 +463,13 @@ def s2a_scan_starts(sizes: Sizes) -> np.ndarray:
     scan (:data:`S2A`; ``numpy.random.default_rng(seed)``)."""
     W, m = 1.0 / S2A["gamma"], sizes.s2a_scan
     rng = np.random.default_rng(sizes.seed)
-    return np.column_stack([rng.uniform(0, W, m), rng.uniform(-S2A["band"] * W,
-                                                               S2A["band"] * W, m),
-                            rng.uniform(0, np.pi, m)])
+    return np.column_stack(
+        [
+            rng.uniform(0, W, m),
+            rng.uniform(-S2A["band"] * W, S2A["band"] * W, m),
+            rng.uniform(0, np.pi, m),
+        ]
+    )
 
 
 def run_s2a(sizes: Sizes) -> xr.Dataset:
@@ -373,16 +484,18 @@ def run_s2a(sizes: Sizes) -> xr.Dataset:
     ic = s2a_scan_starts(sizes)
     scan = _quiet_simulate(flow, fil, ic, sizes.s2a_t_end, 0.5)
     W = flow.W
-    changes = np.array([_crossings(scan.x.values[i] / W, scan.y.values[i] / W)
-                        for i in range(ic.shape[0])])
+    changes = np.array(
+        [_crossings(scan.x.values[i] / W, scan.y.values[i] / W) for i in range(ic.shape[0])]
+    )
     k = int(np.argmax(changes))
-    ds = _quiet_simulate(flow, fil, ic[k:k + 1], sizes.s2a_t_end, 0.5, keep_shapes=True)
+    ds = _quiet_simulate(flow, fil, ic[k : k + 1], sizes.s2a_t_end, 0.5, keep_shapes=True)
     ds.attrs.update(scan_crossings=changes, chosen=k, ic=ic[k])
     return ds
 
 
-def buckling_events(ds: xr.Dataset, gamma: float = S2A["gamma"],
-                    threshold: float = 1.0) -> dict[str, np.ndarray]:
+def buckling_events(
+    ds: xr.Dataset, gamma: float = S2A["gamma"], threshold: float = 1.0
+) -> dict[str, np.ndarray]:
     """Buckling events of member 0: local maxima of ``max_s |theta_s|`` above ``threshold``.
 
     Parameters
@@ -409,8 +522,12 @@ def buckling_events(ds: xr.Dataset, gamma: float = S2A["gamma"],
     W = 1.0 / gamma
     fx, fy = ds.x.values[0] / W, ds.y.values[0] / W
     dist = np.hypot(fx - np.round(fx), fy - np.round(fy))
-    return {"curvature": k, "index": peak, "distance": dist[peak],
-            "mean_distance": np.array(np.mean(dist))}
+    return {
+        "curvature": k,
+        "index": peak,
+        "distance": dist[peak],
+        "mean_distance": np.array(np.mean(dist)),
+    }
 
 
 def _crossings(x: np.ndarray, y: np.ndarray) -> int:
@@ -420,8 +537,7 @@ def _crossings(x: np.ndarray, y: np.ndarray) -> int:
     return int(np.count_nonzero((np.diff(cx) != 0) | (np.diff(cy) != 0)))
 
 
-def plot_s2a(ds: xr.Dataset, events: dict[str, np.ndarray], path: Path,
-             n_shapes: int = 9) -> str:
+def plot_s2a(ds: xr.Dataset, events: dict[str, np.ndarray], path: Path, n_shapes: int = 9) -> str:
     """Shapes at the strongest buckling events and between them, numbered in time order.
 
     Left: shapes over the streamlines with the CoM path (thick green, as in the paper). Right:
@@ -450,13 +566,31 @@ def plot_s2a(ds: xr.Dataset, events: dict[str, np.ndarray], path: Path,
     for j, i in enumerate(sel):
         col = cmap(j / max(1, sel.size - 1))
         ax.plot(sx[i], sy[i], color=col, lw=1.6, zorder=2)
-        ax.annotate(str(j + 1), (x[i], y[i]), xytext=(4, 4), textcoords="offset points",
-                    fontsize=7, color="k", zorder=3)
-    ax.set(xlim=xl, ylim=yl, aspect="equal", xlabel="$x/W$", ylabel="$y/W$",
-           title=(f"$\\gamma$ = {S2A['gamma']:g}, $\\eta$ = {S2A['eta']:g}: "
-                  f"shapes 1–{sel.size}"))
-    ax.text(0.01, 0.01, "t: " + ", ".join(f"{j + 1}:{t[i]:g}" for j, i in enumerate(sel)),
-            transform=ax.transAxes, fontsize=6, bbox={"fc": "white", "ec": "none", "alpha": 0.8})
+        ax.annotate(
+            str(j + 1),
+            (x[i], y[i]),
+            xytext=(4, 4),
+            textcoords="offset points",
+            fontsize=7,
+            color="k",
+            zorder=3,
+        )
+    ax.set(
+        xlim=xl,
+        ylim=yl,
+        aspect="equal",
+        xlabel="$x/W$",
+        ylabel="$y/W$",
+        title=(f"$\\gamma$ = {S2A['gamma']:g}, $\\eta$ = {S2A['eta']:g}: shapes 1–{sel.size}"),
+    )
+    ax.text(
+        0.01,
+        0.01,
+        "t: " + ", ".join(f"{j + 1}:{t[i]:g}" for j, i in enumerate(sel)),
+        transform=ax.transAxes,
+        fontsize=6,
+        bbox={"fc": "white", "ec": "none", "alpha": 0.8},
+    )
     ax = axes[0, 1]
     ax.plot(t, events["curvature"], lw=0.8, color="k", label=r"max$_s|\theta_s|$ (1/L)")
     ax.plot(t[peaks], events["curvature"][peaks], "rv", ms=4, label="buckling peaks")
@@ -493,10 +627,12 @@ def s2a_rows(ds: xr.Dataset, events: dict[str, np.ndarray], sizes: Sizes) -> lis
     scan = np.asarray(ds.attrs["scan_crossings"])
     cross = wilson(int(np.count_nonzero(scan > 0)), scan.size)
     mine = _crossings(x, y)
-    note = [f"n = {sizes.n}, T = {sizes.s2a_t_end:g}; drawn: start {int(ds.attrs['chosen'])} "
-            f"of the scan (the most vortex changes, {int(scan.max())}; {mine} in the rerun with "
-            f"shapes, {len(set(zip(np.floor(x), np.floor(y), strict=True)))} vortices "
-            "visited)"]
+    note = [
+        f"n = {sizes.n}, T = {sizes.s2a_t_end:g}; drawn: start {int(ds.attrs['chosen'])} "
+        f"of the scan (the most vortex changes, {int(scan.max())}; {mine} in the rerun with "
+        f"shapes, {len(set(zip(np.floor(x), np.floor(y), strict=True)))} vortices "
+        "visited)"
+    ]
     if mine != int(scan.max()):
         note.append("the rerun with shapes does not repeat the scanned track")
     stn = _status_note(ds)
@@ -506,19 +642,26 @@ def s2a_rows(ds: xr.Dataset, events: dict[str, np.ndarray], sizes: Sizes) -> lis
     mean = float(events["mean_distance"])
     ours = {"at buckling peaks (median)": pk, "over the track (mean)": Estimate(mean)}
     return [
-        Row(f"Fig. S2a (γ {S2A['gamma']:g}, η {S2A['eta']:g}): fraction of starts within "
+        Row(
+            f"Fig. S2a (γ {S2A['gamma']:g}, η {S2A['eta']:g}): fraction of starts within "
             f"{S2A['band']:g} W of a separatrix that change vortex by t = {sizes.s2a_t_end:g}",
-            "crosses vortices", cross, Threshold(0.0),
+            "crosses vortices",
+            cross,
+            Threshold(0.0),
             text=f"{cross} ({int(np.count_nonzero(scan > 0))} of {scan.size}; vortex changes "
-                 f"per start: median {np.median(scan):.0f}, max {scan.max()})",
-            note="; ".join(note)),
-        Row("Fig. S2a: CoM distance from the nearest stagnation point (W)",
-            "buckles when approaching stagnation points", ours,
+            f"per start: median {np.median(scan):.0f}, max {scan.max()})",
+            note="; ".join(note),
+        ),
+        Row(
+            "Fig. S2a: CoM distance from the nearest stagnation point (W)",
+            "buckles when approaching stagnation points",
+            ours,
             Ranking(("over the track (mean)", "at buckling peaks (median)")),
             text=f"{pk.n} peaks of max_s |θ_s| > 1/L: median {pk}; track mean {mean:.2f}",
             note=f"uniform positions in a cell average {UNIFORM_DISTANCE:.3f} W; largest "
-                 f"curvature {events['curvature'].max():.1f}/L; 95 % bootstrap interval of the "
-                 "median"),
+            f"curvature {events['curvature'].max():.1f}/L; 95 % bootstrap interval of the "
+            "median",
+        ),
     ]
 
 
@@ -540,13 +683,13 @@ def run_s7(sizes: Sizes, progress: Progress | None = None) -> list[xr.Dataset]:
         ds.attrs.update(gamma=g, eta=eta)
         out.append(ds)
         if progress is not None:
-            progress.step(f"Fig. S7 (γ {g:g}, η {eta:g}): {m} filaments × T = "
-                          f"{sizes.s7_t_end:g}")
+            progress.step(f"Fig. S7 (γ {g:g}, η {eta:g}): {m} filaments × T = {sizes.s7_t_end:g}")
     return out
 
 
-def direction_fractions(ds: xr.Dataset, gamma: float, t: float,
-                        min_displacement: float = S7_MIN_DISPLACEMENT) -> dict[str, float]:
+def direction_fractions(
+    ds: xr.Dataset, gamma: float, t: float, min_displacement: float = S7_MIN_DISPLACEMENT
+) -> dict[str, float]:
     """Directions of the CoM displacements from the start to time ``t``.
 
     Parameters
@@ -575,8 +718,11 @@ def direction_fractions(ds: xr.Dataset, gamma: float, t: float,
     ok = np.isfinite(r) & (r >= min_displacement)
     ang = np.mod(np.arctan2(dy[ok], dx[ok]), np.pi / 2)
     diag = np.abs(ang - np.pi / 4) < np.pi / 8
-    return {"moved": int(ok.sum()), "diagonal": float(diag.mean()) if ok.any() else float("nan"),
-            "median": float(np.nanmedian(r))}
+    return {
+        "moved": int(ok.sum()),
+        "diagonal": float(diag.mean()) if ok.any() else float("nan"),
+        "median": float(np.nanmedian(r)),
+    }
 
 
 def plot_s7(runs: Sequence[xr.Dataset], sizes: Sizes, path: Path) -> str:
@@ -593,8 +739,14 @@ def plot_s7(runs: Sequence[xr.Dataset], sizes: Sizes, path: Path) -> str:
             ax.plot([-lim, lim], [-d * lim, d * lim], color="0.85", lw=0.5, zorder=0)
         ax.axhline(0, color="0.85", lw=0.5, zorder=0)
         ax.axvline(0, color="0.85", lw=0.5, zorder=0)
-        ax.set(xlim=(-lim, lim), ylim=(-lim, lim), aspect="equal", xlabel="$x_c/W$",
-               ylabel="$y_c/W$", title=f"t = {t:g}")
+        ax.set(
+            xlim=(-lim, lim),
+            ylim=(-lim, lim),
+            aspect="equal",
+            xlabel="$x_c/W$",
+            ylabel="$y_c/W$",
+            title=f"t = {t:g}",
+        )
     axes[0, 0].legend(fontsize=7, loc="upper left")
     return save(fig, path)
 
@@ -619,25 +771,38 @@ def s7_rows(runs: Sequence[xr.Dataset], sizes: Sizes) -> list[Row]:
         diag = wilson(k, f["moved"])
         long = g > 1
         med[(g, eta)] = _median_ci(_displacements(ds, g, t), fmt=".1f")
-        note = [f"counted: filaments displaced ≥ {S7_MIN_DISPLACEMENT:g} W from the start "
-                f"({f['moved']} of {ds.sizes['member']})"]
+        note = [
+            f"counted: filaments displaced ≥ {S7_MIN_DISPLACEMENT:g} W from the start "
+            f"({f['moved']} of {ds.sizes['member']})"
+        ]
         stn = _status_note(ds)
         if stn:
             note.append(stn)
-        rows.append(Row(f"Fig. S7 (γ {g:g}, η {eta:g}): fraction of displacements within π/8 "
-                        f"of a diagonal at t = {t:g}",
-                        "along diagonals (γ > 1)" if long else "along ±x and ±y (γ ≤ 1)", diag,
-                        Threshold(0.5, above=long), note="; ".join(note)))
+        rows.append(
+            Row(
+                f"Fig. S7 (γ {g:g}, η {eta:g}): fraction of displacements within π/8 "
+                f"of a diagonal at t = {t:g}",
+                "along diagonals (γ > 1)" if long else "along ±x and ±y (γ ≤ 1)",
+                diag,
+                Threshold(0.5, above=long),
+                note="; ".join(note),
+            )
+        )
     for g in sorted({c[0] for c in S7_CASES}):
         etas = sorted(e for gg, e, _ in S7_CASES if gg == g)
         if len(etas) < 2:
             continue
         ours = {f"η {e:g}": med[(g, e)] for e in reversed(etas)}
-        rows.append(Row(f"Fig. S7 (γ {g:g}): median displacement at t = {t:g} (W)",
-                        "larger η occupies the dispersal fronts (shorter meandering time)",
-                        ours, Ranking(tuple(ours)),
-                        note=f"{sizes.s7_members} filaments each, n = {sizes.n}; 95 % bootstrap "
-                             "interval of the median"))
+        rows.append(
+            Row(
+                f"Fig. S7 (γ {g:g}): median displacement at t = {t:g} (W)",
+                "larger η occupies the dispersal fronts (shorter meandering time)",
+                ours,
+                Ranking(tuple(ours)),
+                note=f"{sizes.s7_members} filaments each, n = {sizes.n}; 95 % bootstrap "
+                "interval of the median",
+            )
+        )
     return rows
 
 
@@ -692,5 +857,6 @@ def make(out: Path, quick: bool) -> Section:
         f"Timings (CPU / wall, CPU counts both worker threads; the first part includes "
         f"numba compilation unless the kernels are already in the disk cache): {clock}."
     )
-    return Section("Flexible filaments: Videos 1–5, Fig. S2a, Fig. S7", figs, rows, text,
-                   sizes=sizes)
+    return Section(
+        "Flexible filaments: Videos 1–5, Fig. S2a, Fig. S7", figs, rows, text, sizes=sizes
+    )

@@ -28,14 +28,28 @@ from chaosfil.runner import run
 from chaosfil.scene import RandomIC, Scene
 from chaosfil.transport import msd_exponent
 
-__all__ = ["SIZES", "START_GAMMA", "GUESSES", "WINDOW", "OrbitSizes", "branches", "covers",
-           "attracting_interval", "nu_scan", "plot", "rows", "make"]
+__all__ = [
+    "SIZES",
+    "START_GAMMA",
+    "GUESSES",
+    "WINDOW",
+    "OrbitSizes",
+    "branches",
+    "covers",
+    "attracting_interval",
+    "nu_scan",
+    "plot",
+    "rows",
+    "make",
+]
 
 #: Where the orbits are found, and section points of the two running orbits there (6 digits,
 #: read off settled trajectories; Newton refines them).
 START_GAMMA = 1.09
-GUESSES = {"along x, lattice (2, 0)": (0.890851, 0.147301, math.pi / 4),
-           "along y, lattice (0, 4)": (-0.773995, 0.893429, math.pi / 4)}
+GUESSES = {
+    "along x, lattice (2, 0)": (0.890851, 0.147301, math.pi / 4),
+    "along y, lattice (0, 4)": (-0.773995, 0.893429, math.pi / 4),
+}
 #: nu above this counts as ballistic (the paper's "nu ≈ 2").
 BALLISTIC_NU = 1.8
 
@@ -52,8 +66,10 @@ class OrbitSizes:
 
 
 #: Run sizes per mode, in one place.
-SIZES = {"quick": OrbitSizes(1.07, 1.10, 0.005, 16, 2000.0),
-         "full": OrbitSizes(1.06, 1.12, 0.001, 64, 10000.0)}
+SIZES = {
+    "quick": OrbitSizes(1.07, 1.10, 0.005, 16, 2000.0),
+    "full": OrbitSizes(1.06, 1.12, 0.001, 64, 10000.0),
+}
 
 
 def _grid(s: OrbitSizes) -> tuple[np.ndarray, np.ndarray]:
@@ -70,8 +86,11 @@ def branches(sizes: OrbitSizes) -> dict[str, xr.Dataset]:
     for name, guess in GUESSES.items():
         orbit = periodic_orbit(flow, guess)
         here = continue_orbit(orbit, [START_GAMMA])
-        parts = [continue_orbit(orbit, down).isel(gamma=slice(None, None, -1)), here,
-                 continue_orbit(orbit, up)]
+        parts = [
+            continue_orbit(orbit, down).isel(gamma=slice(None, None, -1)),
+            here,
+            continue_orbit(orbit, up),
+        ]
         out[name] = xr.concat(parts, dim="gamma")
     return out
 
@@ -107,33 +126,52 @@ def attracting_interval(ds: xr.Dataset) -> tuple[float, float, float] | None:
     while hi < g.size - 1 and ok[hi + 1]:
         hi += 1
     half = float(np.median(np.diff(g))) / 2
-    return (float(g[lo] - half if lo > 0 else g[lo]), float(g[hi] + half if hi < g.size - 1
-                                                            else g[hi]), half)
+    return (
+        float(g[lo] - half if lo > 0 else g[lo]),
+        float(g[hi] + half if hi < g.size - 1 else g[hi]),
+        half,
+    )
 
 
 def nu_scan(gammas: np.ndarray, sizes: OrbitSizes, seed: int = 0) -> xr.Dataset:
     """MSD exponent ``nu`` with its 95 % bootstrap interval at each gamma (random starts)."""
     nus, lo, hi = [], [], []
     for g in gammas:
-        sc = Scene(CellularFlow(float(g)), ic=RandomIC(sizes.n, seed=seed), t_end=sizes.t_end,
-                   dt_sample=1.0, tol=1e-8)
+        sc = Scene(
+            CellularFlow(float(g)),
+            ic=RandomIC(sizes.n, seed=seed),
+            t_end=sizes.t_end,
+            dt_sample=1.0,
+            tol=1e-8,
+        )
         e = msd_exponent(run(sc))
         nus.append(e.nu)
         lo.append(e.ci[0])
         hi.append(e.ci[1])
-    return xr.Dataset({"nu": ("gamma", nus), "nu_lo": ("gamma", lo), "nu_hi": ("gamma", hi)},
-                      coords={"gamma": gammas})
+    return xr.Dataset(
+        {"nu": ("gamma", nus), "nu_lo": ("gamma", lo), "nu_hi": ("gamma", hi)},
+        coords={"gamma": gammas},
+    )
 
 
 def plot(br: dict[str, xr.Dataset], nu: xr.Dataset) -> object:
-    """Non-trivial multipliers against gamma for each orbit, and nu(gamma) beside them."""
+    """Non-trivial multipliers against gamma for each orbit (where a branch has become a
+    multiple cover of another, dropped), and nu(gamma) beside them."""
     fig, axes = figure(ncols=2, size=(5.0, 3.8))
     a, b = axes[0]
+    cov = covers(br)
     for (name, ds), c in zip(br.items(), ("C0", "C3"), strict=False):
+        own = ds.where(~xr.DataArray(cov[name], dims="gamma"))
         for k in range(ds.sizes["multiplier"]):
-            a.semilogy(ds.gamma, ds.multiplier_abs.isel(multiplier=k), "o-", ms=3, color=c,
-                       label=name if k == 0 else None)
-        st = ds.gamma.values[ds.stable.values.astype(bool)]
+            a.semilogy(
+                own.gamma,
+                own.multiplier_abs.isel(multiplier=k),
+                "o-",
+                ms=3,
+                color=c,
+                label=name if k == 0 else None,
+            )
+        st = ds.gamma.values[ds.stable.values.astype(bool) & ~cov[name]]
         if st.size:
             a.axvspan(st.min(), st.max(), color=c, alpha=0.12)
     a.axhline(1.0, color="k", lw=0.8)
@@ -151,8 +189,9 @@ def plot(br: dict[str, xr.Dataset], nu: xr.Dataset) -> object:
 WINDOW = (1.08, 1.09)
 
 
-def rows(intervals: dict[str, tuple[float, float, float] | None],
-         ballistic: np.ndarray) -> list[Row]:
+def rows(
+    intervals: dict[str, tuple[float, float, float] | None], ballistic: np.ndarray
+) -> list[Row]:
     """Per running orbit: do the ends of its attracting interval enclose the paper's window,
     and are the gammas measured ballistic here inside it."""
     paper = f"ν ≈ 2 at γ ≈ {WINDOW[0]:g}–{WINDOW[1]:g} (Fig. 2b inset)"
@@ -162,17 +201,37 @@ def rows(intervals: dict[str, tuple[float, float, float] | None],
         lo = nan if iv is None else Estimate(iv[0], iv[0] - iv[2], iv[0] + iv[2], fmt=".4f")
         hi = nan if iv is None else Estimate(iv[1], iv[1] - iv[2], iv[1] + iv[2], fmt=".4f")
         note = "attracts nowhere on the grid" if iv is None else ""
-        out.append(Row(f"orbit {name}: lower end of its attracting interval (γ)", paper, lo,
-                       Threshold(WINDOW[0], above=False, fmt=".3f"), note))
-        out.append(Row(f"orbit {name}: upper end of its attracting interval (γ)", paper, hi,
-                       Threshold(WINDOW[1], above=True, fmt=".3f"), note))
+        out.append(
+            Row(
+                f"orbit {name}: lower end of its attracting interval (γ)",
+                paper,
+                lo,
+                Threshold(WINDOW[0], above=False, fmt=".3f"),
+                note,
+            )
+        )
+        out.append(
+            Row(
+                f"orbit {name}: upper end of its attracting interval (γ)",
+                paper,
+                hi,
+                Threshold(WINDOW[1], above=True, fmt=".3f"),
+                note,
+            )
+        )
         inside = 0 if iv is None else sum(iv[0] <= g <= iv[1] for g in ballistic)
         frac = wilson(int(inside), int(ballistic.size))
-        out.append(Row(f"orbit {name}: share of the ballistic γ (ν > {BALLISTIC_NU:g} here) "
-                       f"inside its attracting interval", paper, frac,
-                       Threshold(0.5, above=True, min_n=3),
-                       f"{inside} of {ballistic.size}: γ = "
-                       + (", ".join(f"{g:g}" for g in ballistic) or "none")))
+        out.append(
+            Row(
+                f"orbit {name}: share of the ballistic γ (ν > {BALLISTIC_NU:g} here) "
+                f"inside its attracting interval",
+                paper,
+                frac,
+                Threshold(0.5, above=True, min_n=3),
+                f"{inside} of {ballistic.size}: γ = "
+                + (", ".join(f"{g:g}" for g in ballistic) or "none"),
+            )
+        )
     return out
 
 
@@ -187,19 +246,30 @@ def make(out: Path, quick: bool) -> Section:
     progress.step("MSD exponents")
     name = save(plot(br, nu), Path(out) / "orbits_running.png")
     cov = covers(br)
-    intervals = {k: attracting_interval(ds.assign(stable=ds.stable & ~cov[k]))
-                 for k, ds in br.items()}
+    intervals = {
+        k: attracting_interval(ds.assign(stable=ds.stable & ~cov[k])) for k, ds in br.items()
+    }
     ballistic = gammas[nu.nu.values > BALLISTIC_NU]
-    text = (f"Orbits found at γ = {START_GAMMA} by Newton shooting from the section points "
-            f"of settled trajectories, continued in steps of {sizes.step:g} over "
-            f"[{sizes.gamma_lo:g}, {sizes.gamma_hi:g}]; an orbit attracts where both "
-            f"non-trivial Floquet multipliers lie inside the unit circle, and the ends of its "
-            f"interval are placed halfway to the first non-attracting neighbour (± half a "
-            f"step). ν from {sizes.n} random starts × T = {sizes.t_end:g} per γ.")
-    merged = [f"the orbit {k} is another branch's orbit traversed several times at γ = "
-              f"{', '.join(f'{g:g}' for g in gammas[m])} (not counted as its own attracting "
-              f"range)" for k, m in cov.items() if m.any()]
+    text = (
+        f"Orbits found at γ = {START_GAMMA} by Newton shooting from the section points "
+        f"of settled trajectories, continued in steps of {sizes.step:g} over "
+        f"[{sizes.gamma_lo:g}, {sizes.gamma_hi:g}]; an orbit attracts where both "
+        f"non-trivial Floquet multipliers lie inside the unit circle, and the ends of its "
+        f"interval are placed halfway to the first non-attracting neighbour (± half a "
+        f"step). ν from {sizes.n} random starts × T = {sizes.t_end:g} per γ."
+    )
+    merged = [
+        f"the orbit {k} is another branch's orbit traversed several times at γ = "
+        f"{', '.join(f'{g:g}' for g in gammas[m])} (not counted as its own attracting "
+        f"range)"
+        for k, m in cov.items()
+        if m.any()
+    ]
     if merged:
         text += " Beyond its own range, " + "; ".join(merged) + "."
-    return Section(title="Beyond the paper: running periodic orbits and the ballistic window",
-                   figures=[name], rows=rows(intervals, ballistic), text=text)
+    return Section(
+        title="Beyond the paper: running periodic orbits and the ballistic window",
+        figures=[name],
+        rows=rows(intervals, ballistic),
+        text=text,
+    )

@@ -36,9 +36,14 @@ class Sizes:
 #: Run sizes per mode.
 SIZES: dict[str, Sizes] = {
     "quick": Sizes((0.8, 1.0, 1.2, 1.4), (0.0, 0.5, 50.0, 1000.0), 4, 300.0, 31, (5.0, 30.0)),
-    "full": Sizes(tuple(float(g) for g in np.round(np.arange(0.5, 1.61, 0.1), 2)),
-                  (0.0, 0.1, 0.5, 1.0, 5.0, 10.0, 30.0, 50.0, 100.0, 300.0, 1000.0), 32, 2e4,
-                  101, None),
+    "full": Sizes(
+        tuple(float(g) for g in np.round(np.arange(0.5, 1.61, 0.1), 2)),
+        (0.0, 0.1, 0.5, 1.0, 5.0, 10.0, 30.0, 50.0, 100.0, 300.0, 1000.0),
+        32,
+        2e4,
+        101,
+        None,
+    ),
 }
 #: The paper's sizes behind Fig. 5a (tracks of 2e4, ds = 1e-2); smaller runs get a caveat
 #: on the rows they fail to settle.
@@ -46,8 +51,12 @@ PAPER_T, PAPER_N = 2e4, 101
 GAMMA_C = 1.15
 
 
-_COLORS = {"trapped": "tab:gray", "brownian": "tab:green", "levy": "tab:blue",
-           "ballistic": "tab:red"}
+_COLORS = {
+    "trapped": "tab:gray",
+    "brownian": "tab:green",
+    "levy": "tab:blue",
+    "ballistic": "tab:red",
+}
 
 
 def plot_phase_diagram(pd: xr.Dataset, ax: Any = None) -> Any:
@@ -66,8 +75,14 @@ def plot_phase_diagram(pd: xr.Dataset, ax: Any = None) -> Any:
         gi, ej = np.nonzero(pd.dominant.values == s)
         ax.scatter(pd.gamma.values[gi], e_plot[ej], c=_COLORS[s], s=60, label=s, marker="s")
     gi, ej = np.nonzero(pd.coexisting.values)
-    ax.scatter(pd.gamma.values[gi], e_plot[ej], facecolors="none", edgecolors="k", s=160,
-               label="coexisting")
+    ax.scatter(
+        pd.gamma.values[gi],
+        e_plot[ej],
+        facecolors="none",
+        edgecolors="k",
+        s=160,
+        label="coexisting",
+    )
     ax.set(yscale="log", xlabel=r"$\gamma$", ylabel=r"$\eta$ (bottom row: rigid)")
     ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.02, 0.5))
     return ax
@@ -103,11 +118,19 @@ def phase_rows(pd: xr.Dataset, sizes: Sizes) -> list[Row]:
         small.append(f"n = {sizes.n_points} grid points per filament (paper {PAPER_N})")
     regions = [
         ("η ≳ 100", "trapped for all γ", "trapped", e >= 100),
-        ("10 ≲ η < 100", "ballistic (coexisting with trapping for some ICs)", "ballistic",
-         (e >= 10) & (e < 100)),
+        (
+            "10 ≲ η < 100",
+            "ballistic (coexisting with trapping for some ICs)",
+            "ballistic",
+            (e >= 10) & (e < 100),
+        ),
         (f"η < 10, γ < {GAMMA_C:g}", "Lévy walks (1 < ν < 2)", "levy", (e < 10) & (g < GAMMA_C)),
-        (f"η < 10, γ > {GAMMA_C:g}", "Brownian walks (ν ≈ 1)", "brownian",
-         (e < 10) & (g > GAMMA_C)),
+        (
+            f"η < 10, γ > {GAMMA_C:g}",
+            "Brownian walks (ν ≈ 1)",
+            "brownian",
+            (e < 10) & (g > GAMMA_C),
+        ),
     ]
     rows = []
     for name, paper, state, where in regions:
@@ -123,10 +146,20 @@ def phase_rows(pd: xr.Dataset, sizes: Sizes) -> list[Row]:
             nu = pd.nu_median.values[where]
             note.append("median ν " + ", ".join(f"{v:.2f}" for v in nu))
         if small and crit.verdict(ours) != "agrees":
-            note.append("not settled at " + " and ".join(small)
-                        + ": finite-time exponents of short tracks are biased")
-        rows.append(Row(f"Fig. 5a region {name}: fraction of members {state}", paper, ours,
-                        crit, note="; ".join(note)))
+            note.append(
+                "not settled at "
+                + " and ".join(small)
+                + ": finite-time exponents of short tracks are biased"
+            )
+        rows.append(
+            Row(
+                f"Fig. 5a region {name}: fraction of members {state}",
+                paper,
+                ours,
+                crit,
+                note="; ".join(note),
+            )
+        )
     return rows
 
 
@@ -137,17 +170,27 @@ def make(out: Path, quick: bool) -> Section:
         # console noise: the solver redoing a sampling interval at a smaller dt is routine for
         # strongly bent (trapped) filaments; failures still show in the tracks' status
         warnings.filterwarnings("ignore", message=".*adapted dt", category=UserWarning)
-        pd = phase_diagram(sz.gammas, sz.etas, sz.n_ic, sz.t_end, n_points=sz.n_points,
-                           window=sz.window,
-                           store=None if quick else out / "phase_diagram_store",
-                           progress=not quick)
+        pd = phase_diagram(
+            sz.gammas,
+            sz.etas,
+            sz.n_ic,
+            sz.t_end,
+            n_points=sz.n_points,
+            window=sz.window,
+            store=None if quick else out / "phase_diagram_store",
+            progress=not quick,
+        )
     fig, axes = figure()
     plot_phase_diagram(pd, axes[0, 0])
     axes[0, 0].set_title(f"{sz.n_ic} ICs per point, T = {sz.t_end:g}")
     name = save(fig, out / "fig5a_phase_diagram.png")
-    text = (f"States by the MSD exponent and trapping evidence (`chaosfil.classify`), "
-            f"{sz.n_ic} random initial conditions per point, tracks of T = {sz.t_end:g}, "
-            f"n = {sz.n_points} grid points per flexible filament"
-            + (f", MSD fit window {sz.window}" if sz.window else "") + ".")
-    return Section("Fig. 5a: phase diagram in (gamma, eta)", [name], phase_rows(pd, sz), text,
-                   sizes=sz)
+    text = (
+        f"States by the MSD exponent and trapping evidence (`chaosfil.classify`), "
+        f"{sz.n_ic} random initial conditions per point, tracks of T = {sz.t_end:g}, "
+        f"n = {sz.n_points} grid points per flexible filament"
+        + (f", MSD fit window {sz.window}" if sz.window else "")
+        + "."
+    )
+    return Section(
+        "Fig. 5a: phase diagram in (gamma, eta)", [name], phase_rows(pd, sz), text, sizes=sz
+    )

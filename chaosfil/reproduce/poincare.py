@@ -26,8 +26,20 @@ from chaosfil.reproduce.criteria import Estimate, Ranking, Sign, Threshold
 from chaosfil.reproduce.report import Progress, Row, Section, mode_of
 from chaosfil.scene import RandomIC, Scene
 
-__all__ = ["make", "compute", "plot_s3", "plot_s4", "Sizes", "SIZES", "TOL", "empty_fraction",
-           "island_estimate", "power_vs_exponential", "mean_visit", "section_rows"]
+__all__ = [
+    "make",
+    "compute",
+    "plot_s3",
+    "plot_s4",
+    "Sizes",
+    "SIZES",
+    "TOL",
+    "empty_fraction",
+    "island_estimate",
+    "power_vs_exponential",
+    "mean_visit",
+    "section_rows",
+]
 
 GAMMAS = (0.7, 1.0, 1.4)
 #: Integrator tolerance of the sections (heyoka; crossings found by event detection).
@@ -49,8 +61,7 @@ class Sizes:
 SIZES: dict[str, Sizes] = {"quick": Sizes(6, 1500.0), "full": Sizes(40, 2.0e4)}
 
 
-def empty_fraction(ds: xr.Dataset, points_per_bin: float = 20.0,
-                   bins: int | None = None) -> float:
+def empty_fraction(ds: xr.Dataset, points_per_bin: float = 20.0, bins: int | None = None) -> float:
     """Fraction of the fundamental cell the section never visits.
 
     The cell ``[-1, 1)^2`` (units of W) is cut into ``b x b`` bins with
@@ -62,8 +73,7 @@ def empty_fraction(ds: xr.Dataset, points_per_bin: float = 20.0,
     """
     n = ds.sizes["crossing"]
     b = bins if bins is not None else max(2, int(math.sqrt(n / points_per_bin)))
-    h, _, _ = np.histogram2d(ds.x_cell.values, ds.y_cell.values, bins=b,
-                             range=[[-1, 1], [-1, 1]])
+    h, _, _ = np.histogram2d(ds.x_cell.values, ds.y_cell.values, bins=b, range=[[-1, 1], [-1, 1]])
     return float(np.mean(h == 0))
 
 
@@ -76,8 +86,11 @@ def island_estimate(ds: xr.Dataset, points_per_bin: float = 20.0) -> Estimate:
     b = max(2, int(math.sqrt(n / points_per_bin)))
     full = empty_fraction(ds, bins=b)
     m = ds.member.values
-    halves = [empty_fraction(ds.isel(crossing=np.flatnonzero(m % 2 == k)), bins=b)
-              for k in (0, 1) if np.any(m % 2 == k)]
+    halves = [
+        empty_fraction(ds.isel(crossing=np.flatnonzero(m % 2 == k)), bins=b)
+        for k in (0, 1)
+        if np.any(m % 2 == k)
+    ]
     d = abs(halves[0] - halves[1]) if len(halves) == 2 else float("nan")
     return Estimate(full, full - d, full + d, n, fmt=".3f")
 
@@ -110,8 +123,7 @@ def mean_visit(durations: np.ndarray) -> Estimate:
     return Estimate.from_se(float(d.mean()), float(d.std(ddof=1) / math.sqrt(d.size)), d.size)
 
 
-def compute(quick: bool = True, seed: int | None = None,
-            progress: bool = False) -> dict[str, Any]:
+def compute(quick: bool = True, seed: int | None = None, progress: bool = False) -> dict[str, Any]:
     """Sections for each gamma and the sticking times (Figs. S3, S4) at ``SIZES``;
     ``progress``: a line on stderr per gamma."""
     sz = SIZES[mode_of(quick)]
@@ -119,8 +131,13 @@ def compute(quick: bool = True, seed: int | None = None,
     sections = {}
     bar = Progress(f"poincare ({sz.members} ICs × T = {sz.t_end:g})", len(GAMMAS), show=progress)
     for g in GAMMAS:
-        sc = Scene(CellularFlow(g), ic=RandomIC(sz.members, seed=seed), t_end=sz.t_end, tol=TOL,
-                   observe=("poincare",))
+        sc = Scene(
+            CellularFlow(g),
+            ic=RandomIC(sz.members, seed=seed),
+            t_end=sz.t_end,
+            tol=TOL,
+            observe=("poincare",),
+        )
         sections[g] = poincare_section(sc)
         bar.step(f"γ = {g:g}: {sections[g].sizes['crossing']} crossings")
     st = {g: sticking_times(sections[g]) for g in GAMMAS}
@@ -130,8 +147,14 @@ def compute(quick: bool = True, seed: int | None = None,
             fits[g] = fit_sticking(st[g], min_tail=sz.min_tail)
         except ValueError:
             fits[g] = None
-    return {"sections": sections, "sticking": st, "fits": fits, "n": sz.members,
-            "t_end": sz.t_end, "sizes": sz}
+    return {
+        "sections": sections,
+        "sticking": st,
+        "fits": fits,
+        "n": sz.members,
+        "t_end": sz.t_end,
+        "sizes": sz,
+    }
 
 
 def plot_s3(sections: dict[float, xr.Dataset], path: Path | None = None) -> Any:
@@ -145,12 +168,24 @@ def plot_s3(sections: dict[float, xr.Dataset], path: Path | None = None) -> Any:
     for ax, g in zip(axes[:3], GAMMAS, strict=True):
         ds = sections[g]
         ax.scatter(ds.x_cell, ds.y_cell, c=ds.member, s=0.05, cmap="tab20", rasterized=True)
-        ax.set(xlim=(-1, 1), ylim=(-1, 1), aspect="equal", xlabel="x_c / W", ylabel="y_c / W",
-               title=f"gamma = {g}")
+        ax.set(
+            xlim=(-1, 1),
+            ylim=(-1, 1),
+            aspect="equal",
+            xlabel="x_c / W",
+            ylabel="y_c / W",
+            title=f"gamma = {g}",
+        )
     ds = sections[0.7]
     axes[3].scatter(ds.x_cell, ds.y_cell, c=ds.member, s=0.5, cmap="tab20", rasterized=True)
-    axes[3].set(xlim=(-0.2, 0.2), ylim=(-0.2, 0.2), aspect="equal", xlabel="x_c / W",
-                ylabel="y_c / W", title="gamma = 0.7, zoom")
+    axes[3].set(
+        xlim=(-0.2, 0.2),
+        ylim=(-0.2, 0.2),
+        aspect="equal",
+        xlabel="x_c / W",
+        ylabel="y_c / W",
+        title="gamma = 0.7, zoom",
+    )
     fig.suptitle("Poincare sections theta_c = pi/4 (mod pi), fundamental cell [-W, W)^2")
     fig.tight_layout()
     if path is not None:
@@ -172,8 +207,11 @@ def plot_s4(st: xr.Dataset, fit: PowerLawFit | None, path: Path | None = None) -
     if fit is not None:
         tt = np.geomspace(fit.t_min, t.max(), 50)
         ax.loglog(tt, fit.ccdf(tt), "b-", label=f"power law, beta = {fit.beta:.2f}")
-    ax.set(xlabel="sticking time (L/U0)", ylabel="P(T >= t)",
-           title="gamma = 0.7, boxes [-0.1, 0.1]^2 W")
+    ax.set(
+        xlabel="sticking time (L/U0)",
+        ylabel="P(T >= t)",
+        title="gamma = 0.7, boxes [-0.1, 0.1]^2 W",
+    )
     ax.legend()
     fig.tight_layout()
     if path is not None:
@@ -187,47 +225,74 @@ def section_rows(res: dict[str, Any]) -> list[Row]:
     the accuracy of the section."""
     rows = []
     holes = {f"γ {g:g}": island_estimate(res["sections"][g]) for g in GAMMAS}
-    rows.append(Row("unvisited fraction of the fundamental cell in the section",
-                    "regular islands at γ = 0.7; none at 1.4", holes,
-                    Ranking(("γ 0.7", "γ 1.4")),
-                    text="; ".join(f"{k}: {v}" for k, v in holes.items()),
-                    note="bins with ≥ 20 expected points per bin; interval: ± the difference "
-                         "between the two halves of the members (same bins); also counts "
-                         "places θ never reaches π/4, so it is not 0 without islands"))
+    rows.append(
+        Row(
+            "unvisited fraction of the fundamental cell in the section",
+            "regular islands at γ = 0.7; none at 1.4",
+            holes,
+            Ranking(("γ 0.7", "γ 1.4")),
+            text="; ".join(f"{k}: {v}" for k, v in holes.items()),
+            note="bins with ≥ 20 expected points per bin; interval: ± the difference "
+            "between the two halves of the members (same bins); also counts "
+            "places θ never reaches π/4, so it is not 0 without islands",
+        )
+    )
     f = res["fits"][0.7]
     d07 = res["sticking"][0.7].duration.values
     if f is not None:
         lr = power_vs_exponential(d07, f.t_min)
-        rows.append(Row("sticking-time CCDF tail at γ = 0.7: power law vs exponential",
-                        "approximately a power law (no exponent given)", lr, Sign(True),
-                        text=f"mean log-likelihood ratio per visit {lr} (t ≥ {f.t_min:.3g}, "
-                             f"{lr.n} visits); power-law β = {f.beta:.2f} ± {f.stderr:.2f}, "
-                             f"KS distance {f.ks:.3f}",
-                        note="Vuong's test: > 0 favours the power law; longest visit "
-                             f"{d07.max():.0f} L/U0"))
+        rows.append(
+            Row(
+                "sticking-time CCDF tail at γ = 0.7: power law vs exponential",
+                "approximately a power law (no exponent given)",
+                lr,
+                Sign(True),
+                text=f"mean log-likelihood ratio per visit {lr} (t ≥ {f.t_min:.3g}, "
+                f"{lr.n} visits); power-law β = {f.beta:.2f} ± {f.stderr:.2f}, "
+                f"KS distance {f.ks:.3f}",
+                note=f"Vuong's test: > 0 favours the power law; longest visit {d07.max():.0f} L/U0",
+            )
+        )
     else:
-        rows.append(Row("sticking-time CCDF tail at γ = 0.7: power law vs exponential",
-                        "approximately a power law (no exponent given)",
-                        Estimate(float("nan"), n=d07.size), Sign(True),
-                        text=f"{d07.size} visits: too few to fit a tail "
-                             f"(needs {res['sizes'].min_tail})"))
+        rows.append(
+            Row(
+                "sticking-time CCDF tail at γ = 0.7: power law vs exponential",
+                "approximately a power law (no exponent given)",
+                Estimate(float("nan"), n=d07.size),
+                Sign(True),
+                text=f"{d07.size} visits: too few to fit a tail (needs {res['sizes'].min_tail})",
+            )
+        )
     mv = {f"γ {g:g}": mean_visit(res["sticking"][g].duration.values) for g in (0.7, 1.4)}
-    rows.append(Row("mean time per visit to the [-0.1, 0.1]² W boxes (L/U0)",
-                    "sticking at γ = 0.7; no sticking regions at 1.4", mv,
-                    Ranking(("γ 0.7", "γ 1.4")),
-                    text="; ".join(f"{k}: {v} ({v.n} visits)" for k, v in mv.items()),
-                    note="section visits (consecutive crossings inside a box, n + m even); "
-                         "interval ± 2 standard errors"))
+    rows.append(
+        Row(
+            "mean time per visit to the [-0.1, 0.1]² W boxes (L/U0)",
+            "sticking at γ = 0.7; no sticking regions at 1.4",
+            mv,
+            Ranking(("γ 0.7", "γ 1.4")),
+            text="; ".join(f"{k}: {v} ({v.n} visits)" for k, v in mv.items()),
+            note="section visits (consecutive crossings inside a box, n + m even); "
+            "interval ± 2 standard errors",
+        )
+    )
     raw = max(float(ds.attrs["max_root_deviation"]) for ds in res["sections"].values())
     bad = sum(int(ds.attrs["inconsistent"]) for ds in res["sections"].values())
     dev = max(float(ds.attrs["max_section_deviation"]) for ds in res["sections"].values())
     tol = 10 * TOL
-    rows.append(Row("section accuracy: heyoka's event root, max |θ − π/4| mod π",
-                    "— (accuracy check, not a number of the paper)",
-                    Estimate(raw, fmt=".1e"), Threshold(tol, above=False),
-                    note=f"integrator tol {TOL:g}; after projection {dev:.1e}"
-                         + (f"; {bad} inconsistent crossing sequences (lost or doubled "
-                            "crossings)" if bad else "")))
+    rows.append(
+        Row(
+            "section accuracy: heyoka's event root, max |θ − π/4| mod π",
+            "— (accuracy check, not a number of the paper)",
+            Estimate(raw, fmt=".1e"),
+            Threshold(tol, above=False),
+            note=f"integrator tol {TOL:g}; after projection {dev:.1e}"
+            + (
+                f"; {bad} inconsistent crossing sequences (lost or doubled crossings)"
+                if bad
+                else ""
+            ),
+        )
+    )
     return rows
 
 
@@ -238,9 +303,15 @@ def make(out: Path, quick: bool) -> Section:
     res = compute(quick, progress=True)
     plot_s3(res["sections"], out / "fig_s3_poincare.png")
     plot_s4(res["sticking"][0.7], res["fits"][0.7], out / "fig_s4_sticking.png")
-    text = (f"{res['n']} trajectories of {res['t_end']:g} L/U0 per gamma, random initial "
-            f"states in the unit cell, heyoka tol {TOL:g}; crossings by events, mapped to "
-            "[-W, W)^2 in units of W.")
-    return Section("Poincaré sections and sticking times (Figs. S3, S4)",
-                   ["fig_s3_poincare.png", "fig_s4_sticking.png"], section_rows(res), text,
-                   sizes=res["sizes"])
+    text = (
+        f"{res['n']} trajectories of {res['t_end']:g} L/U0 per gamma, random initial "
+        f"states in the unit cell, heyoka tol {TOL:g}; crossings by events, mapped to "
+        "[-W, W)^2 in units of W."
+    )
+    return Section(
+        "Poincaré sections and sticking times (Figs. S3, S4)",
+        ["fig_s3_poincare.png", "fig_s4_sticking.png"],
+        section_rows(res),
+        text,
+        sizes=res["sizes"],
+    )

@@ -20,13 +20,30 @@ from typing import Any
 
 from chaosfil.reproduce.criteria import VERDICTS, Criterion, show
 
-__all__ = ["MODULES", "Row", "Section", "Progress", "render", "run_all", "describe_sizes",
-           "mode_of", "GOF_PENDING"]
+__all__ = [
+    "MODULES",
+    "Row",
+    "Section",
+    "Progress",
+    "render",
+    "run_all",
+    "describe_sizes",
+    "mode_of",
+    "GOF_PENDING",
+]
 
 #: Modules of :mod:`chaosfil.reproduce`, in report order. Each has ``make(out, quick)`` and a
 #: ``SIZES = {"quick": ..., "full": ...}`` table of its run sizes.
-MODULES: tuple[str, ...] = ("trajectories", "transport", "lyapunov", "poincare", "dispersal",
-                           "flexible", "phase_diagram", "orbits")
+MODULES: tuple[str, ...] = (
+    "trajectories",
+    "transport",
+    "lyapunov",
+    "poincare",
+    "dispersal",
+    "flexible",
+    "phase_diagram",
+    "orbits",
+)
 
 #: Placeholder of the goodness-of-fit column of the Fig. 2a / S6 rows (issue 11, item 4: a KS
 #: distance with a bootstrap p-value from ``chaosfil.transport.fit_step_lengths``). Replace by
@@ -86,8 +103,14 @@ class Row:
         """Table cells: quantity, paper, ours, criterion, verdict (with its detail), note."""
         why = self.criterion.explain(self.ours)
         verdict = f"**{self.verdict}**" + (f" ({why})" if why else "")
-        return [self.quantity, self.paper, self.ours_text, self.criterion.describe(), verdict,
-                self.note]
+        return [
+            self.quantity,
+            self.paper,
+            self.ours_text,
+            self.criterion.describe(),
+            verdict,
+            self.note,
+        ]
 
 
 @dataclass
@@ -131,13 +154,20 @@ def render(sections: Sequence[Section], quick: bool) -> str:
     """The Markdown report page: header (mode, sizes, verdict counts), then the sections."""
     mode = "quick (reduced sizes)" if quick else "full (the paper's sizes where affordable)"
     out = [f"# chaosfil reproduction of Hu, Chu, Shelley & Zhang — {mode}", ""]
-    out += ["Each row compares one quantity: the paper's value (or the feature of its figure "
-            "that is compared), ours with its uncertainty, the criterion, and the verdict the "
-            "criterion computes from them: **agrees**, **differs**, or **inconclusive at this "
-            "size** (our interval straddles the criterion's boundary, or the sample is below "
-            "the criterion's stated minimum). Verdicts hold at the sizes run, listed below."
-            + (" Quick mode runs reduced sizes: its verdicts are a smoke test of the pipeline; "
-               "`--full` settles what its sizes can." if quick else ""), ""]
+    out += [
+        "Each row compares one quantity: the paper's value (or the feature of its figure "
+        "that is compared), ours with its uncertainty, the criterion, and the verdict the "
+        "criterion computes from them: **agrees**, **differs**, or **inconclusive at this "
+        "size** (our interval straddles the criterion's boundary, or the sample is below "
+        "the criterion's stated minimum). Verdicts hold at the sizes run, listed below."
+        + (
+            " Quick mode runs reduced sizes: its verdicts are a smoke test of the pipeline; "
+            "`--full` settles what its sizes can."
+            if quick
+            else ""
+        ),
+        "",
+    ]
     counts = {v: sum(r.verdict == v for s in sections for r in s.rows) for v in VERDICTS}
     out += ["Verdicts: " + ", ".join(f"{n} {v}" for v, n in counts.items()) + ".", ""]
     out += ["| section | agrees | differs | inconclusive | time (s) |", "|---|---|---|---|---|"]
@@ -189,9 +219,12 @@ class Progress:
             return
         left = elapsed / self.done * (self.total - self.done)
         eta = f", ~{left:.0f} s left" if self.done < self.total and math.isfinite(left) else ""
-        print(f"[chaosfil reproduce] {self.name} {self.done}/{self.total} {label} "
-              f"({lap:.1f} s; elapsed {elapsed:.0f} s{eta})",
-              file=self.stream or sys.stderr, flush=True)
+        print(
+            f"[chaosfil reproduce] {self.name} {self.done}/{self.total} {label} "
+            f"({lap:.1f} s; elapsed {elapsed:.0f} s{eta})",
+            file=self.stream or sys.stderr,
+            flush=True,
+        )
 
 
 def run_all(out: Path, quick: bool = True, only: Sequence[str] | None = None) -> Path:

@@ -53,13 +53,18 @@ def trajectory_rows(contrast: dict[float, Estimate], sizes: Sizes) -> list[Row]:
     """The Lévy-walk look of Fig. 2c (0.7) and 2d (1.0) against the Brownian look of 2e (1.4)."""
     ours = {f"γ {g:g}": e for g, e in contrast.items()}
     lv = tuple(k for k in ours if k != "γ 1.4")
-    return [Row(f"longest / median step length of the trajectory, T = {sizes.t_end:g}",
-                "clusters of short steps with long flights at γ = 0.7 (and 1.0); "
-                "Brownian-like at 1.4 (Fig. 2c–e)", ours,
-                Ranking((lv, "γ 1.4"), min_n=MIN_STEPS),
-                text="; ".join(f"{k}: {v} ({v.n} steps)" for k, v in ours.items()),
-                note=f"one trajectory per γ from (0.1W, 0.1W, π/6), no interval; turning "
-                     f"points with l_min = {sizes.step_factor:g} W; needs ≥ {MIN_STEPS} steps")]
+    return [
+        Row(
+            f"longest / median step length of the trajectory, T = {sizes.t_end:g}",
+            "clusters of short steps with long flights at γ = 0.7 (and 1.0); "
+            "Brownian-like at 1.4 (Fig. 2c–e)",
+            ours,
+            Ranking((lv, "γ 1.4"), min_n=MIN_STEPS),
+            text="; ".join(f"{k}: {v} ({v.n} steps)" for k, v in ours.items()),
+            note=f"one trajectory per γ from (0.1W, 0.1W, π/6), no interval; turning "
+            f"points with l_min = {sizes.step_factor:g} W; needs ≥ {MIN_STEPS} steps",
+        )
+    ]
 
 
 def make(out: Path, quick: bool) -> Section:
@@ -70,8 +75,13 @@ def make(out: Path, quick: bool) -> Section:
     contrast, failed = {}, []
     for ax, g in zip(axes[0], GAMMAS, strict=True):
         flow = CellularFlow(g)
-        scene = Scene(flow, ic=(0.1 * flow.W, 0.1 * flow.W, math.pi / 6), t_end=t_end,
-                      dt_sample=sizes.dt_sample, tol=TOL)
+        scene = Scene(
+            flow,
+            ic=(0.1 * flow.W, 0.1 * flow.W, math.pi / 6),
+            t_end=t_end,
+            dt_sample=sizes.dt_sample,
+            tol=TOL,
+        )
         ds = run(scene)
         if str(ds.status.values[0]) != "success":
             failed.append(f"γ = {g:g}: {ds.status.values[0]}")
@@ -81,11 +91,24 @@ def make(out: Path, quick: bool) -> Section:
         lim = max(np.abs(x).max(), np.abs(y).max()) * 1.05
         if lim < 40:
             cell_grid(ax, 1.0, (-lim, lim), (-lim, lim))
-        ax.set(xlim=(-lim, lim), ylim=(-lim, lim), aspect="equal",
-               xlabel="$x_c/W$", ylabel="$y_c/W$", title=f"$\\gamma$ = {g}, T = {t_end:g}")
+        ax.set(
+            xlim=(-lim, lim),
+            ylim=(-lim, lim),
+            aspect="equal",
+            xlabel="$x_c/W$",
+            ylabel="$y_c/W$",
+            title=f"$\\gamma$ = {g}, T = {t_end:g}",
+        )
     name = save(fig, out / "fig2cde_trajectories.png")
-    text = (f"One trajectory per γ from (0.1 W, 0.1 W, π/6), T = {t_end:g}, tol {TOL:g}; axes "
-            "in units of W (vortex side); grey lines, where drawn, are vortex boundaries."
-            + (f" Failed: {'; '.join(failed)}." if failed else ""))
-    return Section("Fig. 2c–e: typical rigid-filament trajectories", [name],
-                   trajectory_rows(contrast, sizes), text, sizes=sizes)
+    text = (
+        f"One trajectory per γ from (0.1 W, 0.1 W, π/6), T = {t_end:g}, tol {TOL:g}; axes "
+        "in units of W (vortex side); grey lines, where drawn, are vortex boundaries."
+        + (f" Failed: {'; '.join(failed)}." if failed else "")
+    )
+    return Section(
+        "Fig. 2c–e: typical rigid-filament trajectories",
+        [name],
+        trajectory_rows(contrast, sizes),
+        text,
+        sizes=sizes,
+    )

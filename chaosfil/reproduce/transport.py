@@ -52,10 +52,32 @@ from chaosfil.scene import RandomIC, Rigid, Scene
 from chaosfil.transport import MSDExponent, fit_step_lengths, msd_exponent, step_lengths
 from chaosfil.transport.fits import StepLengthFit
 
-__all__ = ["PAPER", "TOL", "Sizes", "SIZES", "Ensemble", "simulate", "pooled_steps", "fit_steps",
-           "fig2b", "fig2a", "figs6", "figs8", "plot_fig2b", "plot_fig2a", "plot_figs6",
-           "plot_figs8", "nu_rows", "fig2a_rows", "s6_rows", "s8_rows", "tier_set", "max_tier",
-           "paper_rows", "make"]
+__all__ = [
+    "PAPER",
+    "TOL",
+    "Sizes",
+    "SIZES",
+    "Ensemble",
+    "simulate",
+    "pooled_steps",
+    "fit_steps",
+    "fig2b",
+    "fig2a",
+    "figs6",
+    "figs8",
+    "plot_fig2b",
+    "plot_fig2a",
+    "plot_figs6",
+    "plot_figs8",
+    "nu_rows",
+    "fig2a_rows",
+    "s6_rows",
+    "s8_rows",
+    "tier_set",
+    "max_tier",
+    "paper_rows",
+    "make",
+]
 
 #: Integrator tolerance of every run here: statistics at 1e-6, 1e-8, 1e-10 agree within their
 #: bootstrap intervals (benchmarks/transport.py, docs/accuracy.md section "transport").
@@ -64,12 +86,12 @@ TOL = 1e-8
 #: The paper's statements (main text, Fig. 2 and its discussion; supplement, Figs. S6, S8).
 PAPER: dict[str, str] = {
     "fig2b": "Lévy walks (1 < nu < 2) below gamma ≈ 1.15, Brownian (nu ≈ 1) above; nu falls "
-             "with gamma",
+    "with gamma",
     "inset": "nearly ballistic, nu ≈ 2, at gamma ≈ 1.08–1.09",
     "fig2a": "power law at small gamma (0.7), WRW at intermediate (1.0), exponential at large "
-             "gamma (1.4)",
+    "gamma (1.4)",
     "s6": "gamma = 1: best WRW tier grows with statistics: J = 3 at N_p = 50; J = 4–5 at "
-          "N_p = 200; little change at larger N_p; J = 4 bulk / 5 tail at T_max = 1e5",
+    "N_p = 200; little change at larger N_p; J = 4 bulk / 5 tail at T_max = 1e5",
     "s8": "nu falls fast with eps for gamma = 1.08, 1.09; slowly for gamma = 0.9, 0.95",
 }
 
@@ -104,8 +126,9 @@ class Sizes:
     n: int = 400
     t_end: float = 2e4
     gammas: tuple[float, ...] = tuple(float(g) for g in np.round(np.arange(0.5, 1.601, 0.05), 3))
-    inset: tuple[float, ...] = tuple(float(g) for g in np.round(np.arange(1.075, 1.0951, 0.0025),
-                                                                 4))
+    inset: tuple[float, ...] = tuple(
+        float(g) for g in np.round(np.arange(1.075, 1.0951, 0.0025), 4)
+    )
     step_gammas: tuple[float, ...] = (0.7, 1.0, 1.4)
     factors: tuple[float, ...] = (1.1, 1.5, 2.0)
     figure_factors: tuple[float, ...] = (1.1, 1.5)
@@ -124,10 +147,19 @@ class Sizes:
     def quick(cls) -> Sizes:
         """CI sizes (about a minute on two shared cores): 24 tracks × T = 2000 (Fig. S8:
         16 × 1000), two thresholds."""
-        return cls(n=24, t_end=2000.0, gammas=(0.5, 0.7, 0.9, 1.0, 1.2, 1.4, 1.6),
-                   inset=(1.075, 1.085, 1.09, 1.095), factors=(1.1, 1.5), s6_np=(6, 12, 24),
-                   s6_t=2000.0, s6_tmax=4000.0, s8_eps=(0.0, 0.005, 0.05), s8_n=16,
-                   s8_t=1000.0)
+        return cls(
+            n=24,
+            t_end=2000.0,
+            gammas=(0.5, 0.7, 0.9, 1.0, 1.2, 1.4, 1.6),
+            inset=(1.075, 1.085, 1.09, 1.095),
+            factors=(1.1, 1.5),
+            s6_np=(6, 12, 24),
+            s6_t=2000.0,
+            s6_tmax=4000.0,
+            s8_eps=(0.0, 0.005, 0.05),
+            s8_n=16,
+            s8_t=1000.0,
+        )
 
 
 #: Run sizes per mode, used by :func:`make` (the report header lists them).
@@ -172,11 +204,22 @@ def _chunk_size(n_samples: int) -> int:
     return max(8, int(4e6 // max(n_samples, 1)) // 8 * 8)
 
 
-def simulate(gamma: float, n: int, t_end: float, *, eps: float = 0.0, tol: float = TOL,
-             seed: int = 0, dt_sample: float = 1.0, dt_msd: float | None = 1.0,
-             factors: Iterable[float] = (), step_times: Iterable[float] | None = None,
-             n_nodes: int | None = None, chunk: int | None = None,
-             progress: Progress | None = None) -> Ensemble:
+def simulate(
+    gamma: float,
+    n: int,
+    t_end: float,
+    *,
+    eps: float = 0.0,
+    tol: float = TOL,
+    seed: int = 0,
+    dt_sample: float = 1.0,
+    dt_msd: float | None = 1.0,
+    factors: Iterable[float] = (),
+    step_times: Iterable[float] | None = None,
+    n_nodes: int | None = None,
+    chunk: int | None = None,
+    progress: Progress | None = None,
+) -> Ensemble:
     """Run ``n`` rigid filaments and reduce them to ``nu`` and step lengths, chunk by chunk.
 
     Parameters
@@ -222,12 +265,19 @@ def simulate(gamma: float, n: int, t_end: float, *, eps: float = 0.0, tol: float
     if dt_msd is not None and abs(sub * dt_sample - dt_msd) > 1e-9 * dt_msd:
         raise ValueError(f"dt_msd={dt_msd:g} must be a multiple of dt_sample={dt_sample:g}")
     xs, ys, failed = [], [], 0
-    steps: dict[tuple[float, float], list[np.ndarray]] = {(f, t): [] for f in factors
-                                                          for t in times}
+    steps: dict[tuple[float, float], list[np.ndarray]] = {
+        (f, t): [] for f in factors for t in times
+    }
     t0 = time.perf_counter()
     for i0 in range(0, n, size):
-        sc = Scene(flow, filament=filament, ic=z0[i0:i0 + size], t_end=t_end,
-                   dt_sample=dt_sample, tol=tol)
+        sc = Scene(
+            flow,
+            filament=filament,
+            ic=z0[i0 : i0 + size],
+            t_end=t_end,
+            dt_sample=dt_sample,
+            tol=tol,
+        )
         ds = run(sc)
         x, y = ds.x.values, ds.y.values
         failed += int(np.sum(ds.status.values != "success"))
@@ -237,33 +287,51 @@ def simulate(gamma: float, n: int, t_end: float, *, eps: float = 0.0, tol: float
         for t in times:
             k = int(round(t / dt_sample)) + 1
             for f in factors:
-                steps[(f, t)] += [step_lengths(xi[:k], yi[:k], l_min=f * flow.W)
-                                  for xi, yi in zip(x, y, strict=True)]
+                steps[(f, t)] += [
+                    step_lengths(xi[:k], yi[:k], l_min=f * flow.W)
+                    for xi, yi in zip(x, y, strict=True)
+                ]
         if progress is not None:
             progress.step(f"members {i0 + 1}-{min(i0 + size, n)} of {n}")
     seconds = time.perf_counter() - t0
-    nu = (msd_exponent((np.concatenate(xs), np.concatenate(ys)), dt=dt_msd)
-          if dt_msd is not None else None)
-    return Ensemble(gamma=gamma, eps=eps, n=n, t_end=t_end, tol=tol, dt_sample=dt_sample, nu=nu,
-                    steps=steps, n_failed=failed, seconds=seconds)
+    nu = (
+        msd_exponent((np.concatenate(xs), np.concatenate(ys)), dt=dt_msd)
+        if dt_msd is not None
+        else None
+    )
+    return Ensemble(
+        gamma=gamma,
+        eps=eps,
+        n=n,
+        t_end=t_end,
+        tol=tol,
+        dt_sample=dt_sample,
+        nu=nu,
+        steps=steps,
+        n_failed=failed,
+        seconds=seconds,
+    )
 
 
-def pooled_steps(ens: Ensemble, factor: float, n: int | None = None,
-                 t: float | None = None) -> np.ndarray:
+def pooled_steps(
+    ens: Ensemble, factor: float, n: int | None = None, t: float | None = None
+) -> np.ndarray:
     """Step lengths (units ``L``) of the first ``n`` members cut at ``t``, pooled."""
     key = (factor, ens.t_end if t is None else t)
     return np.concatenate(ens.steps[key][:n])
 
 
-def fit_steps(ens: Ensemble, factor: float, n: int | None = None,
-              t: float | None = None) -> StepLengthFit:
+def fit_steps(
+    ens: Ensemble, factor: float, n: int | None = None, t: float | None = None
+) -> StepLengthFit:
     """Eq. (S11) fits (power law, exponential, WRW J = 1..8) on ``l >= factor W``."""
     return fit_step_lengths(pooled_steps(ens, factor, n, t), factor / ens.gamma)
 
 
 # --------------------------------------------------------------------------- figures
-def fig2b(sizes: Sizes, tol: float = TOL, seed: int = 0,
-          progress: bool = False) -> dict[float, Ensemble]:
+def fig2b(
+    sizes: Sizes, tol: float = TOL, seed: int = 0, progress: bool = False
+) -> dict[float, Ensemble]:
     """One :class:`Ensemble` per gamma of ``sizes.gammas`` and ``sizes.inset``; the gammas
     of Fig. 2a are sampled every ``dt_steps`` and keep their step lengths. ``progress``: a
     line on stderr per ensemble."""
@@ -272,46 +340,80 @@ def fig2b(sizes: Sizes, tol: float = TOL, seed: int = 0,
     bar = Progress("transport, Fig. 2b (ensembles)", len(gammas), show=progress)
     for g in gammas:
         steps = g in sizes.step_gammas
-        out[g] = simulate(g, sizes.n, sizes.t_end, tol=tol, seed=seed,
-                          dt_sample=sizes.dt_steps if steps else sizes.dt_msd,
-                          dt_msd=sizes.dt_msd, factors=sizes.factors if steps else ())
+        out[g] = simulate(
+            g,
+            sizes.n,
+            sizes.t_end,
+            tol=tol,
+            seed=seed,
+            dt_sample=sizes.dt_steps if steps else sizes.dt_msd,
+            dt_msd=sizes.dt_msd,
+            factors=sizes.factors if steps else (),
+        )
         bar.step(f"γ = {g:g}: {sizes.n} tracks × T = {sizes.t_end:g}, ν = {out[g].nu.nu:.2f}")
     return out
 
 
-def fig2a(ensembles: dict[float, Ensemble],
-          sizes: Sizes) -> dict[tuple[float, float], StepLengthFit]:
+def fig2a(
+    ensembles: dict[float, Ensemble], sizes: Sizes
+) -> dict[tuple[float, float], StepLengthFit]:
     """``(gamma, f)`` -> fit, for the gammas of Fig. 2a and every threshold factor."""
     return {(g, f): fit_steps(ensembles[g], f) for g in sizes.step_gammas for f in sizes.factors}
 
 
-def figs6(sizes: Sizes, tol: float = TOL, seed: int = 0, gamma: float = 1.0,
-          progress: bool = False) -> dict[tuple[int, float], StepLengthFit]:
+def figs6(
+    sizes: Sizes, tol: float = TOL, seed: int = 0, gamma: float = 1.0, progress: bool = False
+) -> dict[tuple[int, float], StepLengthFit]:
     """Fig. S6: ``(N_p, T_max)`` -> fit, for the first ``N_p`` members at ``s6_t`` and for the
     largest ``N_p`` at ``s6_tmax``, from one run of ``max(s6_np)`` tracks to ``s6_tmax``.
     ``progress``: a line on stderr per chunk of members."""
     n = max(sizes.s6_np)
     size = _chunk_size(int(round(sizes.s6_tmax / sizes.dt_steps)) + 1)
-    bar = Progress(f"transport, Fig. S6 ({n} tracks × T = {sizes.s6_tmax:g}, chunks)",
-                   -(-n // size), show=progress)
-    ens = simulate(gamma, n, sizes.s6_tmax, tol=tol, seed=seed, dt_sample=sizes.dt_steps,
-                   dt_msd=None, factors=(sizes.s6_factor,),
-                   step_times=(sizes.s6_t, sizes.s6_tmax), chunk=size, progress=bar)
+    bar = Progress(
+        f"transport, Fig. S6 ({n} tracks × T = {sizes.s6_tmax:g}, chunks)",
+        -(-n // size),
+        show=progress,
+    )
+    ens = simulate(
+        gamma,
+        n,
+        sizes.s6_tmax,
+        tol=tol,
+        seed=seed,
+        dt_sample=sizes.dt_steps,
+        dt_msd=None,
+        factors=(sizes.s6_factor,),
+        step_times=(sizes.s6_t, sizes.s6_tmax),
+        chunk=size,
+        progress=bar,
+    )
     out = {(k, sizes.s6_t): fit_steps(ens, sizes.s6_factor, k, sizes.s6_t) for k in sizes.s6_np}
     out[(n, sizes.s6_tmax)] = fit_steps(ens, sizes.s6_factor, n, sizes.s6_tmax)
     return out
 
 
-def figs8(sizes: Sizes, base: dict[float, Ensemble] | None = None, tol: float = TOL,
-          seed: int = 0, progress: bool = False) -> dict[float, list[Ensemble]]:
+def figs8(
+    sizes: Sizes,
+    base: dict[float, Ensemble] | None = None,
+    tol: float = TOL,
+    seed: int = 0,
+    progress: bool = False,
+) -> dict[float, list[Ensemble]]:
     """Fig. S8: per gamma, one :class:`Ensemble` per ``eps`` (perturbed flow by Gauss–Legendre
     quadrature with one node count for the whole sweep). ``eps = 0`` is taken from ``base``
     (Fig. 2b) when it has the same sizes. ``progress``: a line on stderr per point."""
-    n_nodes = max(nodes_for(CellularFlow(g, eps=e), tol) for g in sizes.s8_gammas
-                  for e in sizes.s8_eps if e != 0.0)
+    n_nodes = max(
+        nodes_for(CellularFlow(g, eps=e), tol)
+        for g in sizes.s8_gammas
+        for e in sizes.s8_eps
+        if e != 0.0
+    )
     out: dict[float, list[Ensemble]] = {}
-    bar = Progress(f"transport, Fig. S8 ({sizes.s8_n} tracks × T = {sizes.s8_t:g} per point)",
-                   len(sizes.s8_gammas) * len(sizes.s8_eps), show=progress)
+    bar = Progress(
+        f"transport, Fig. S8 ({sizes.s8_n} tracks × T = {sizes.s8_t:g} per point)",
+        len(sizes.s8_gammas) * len(sizes.s8_eps),
+        show=progress,
+    )
     for g in sizes.s8_gammas:
         row = []
         for e in sizes.s8_eps:
@@ -319,9 +421,19 @@ def figs8(sizes: Sizes, base: dict[float, Ensemble] | None = None, tol: float = 
             if e == 0.0 and b is not None and b.n == sizes.s8_n and b.t_end == sizes.s8_t:
                 row.append(b)
             else:
-                row.append(simulate(g, sizes.s8_n, sizes.s8_t, eps=e, tol=tol, seed=seed,
-                                    dt_sample=sizes.dt_msd, dt_msd=sizes.dt_msd,
-                                    n_nodes=n_nodes))
+                row.append(
+                    simulate(
+                        g,
+                        sizes.s8_n,
+                        sizes.s8_t,
+                        eps=e,
+                        tol=tol,
+                        seed=seed,
+                        dt_sample=sizes.dt_msd,
+                        dt_msd=sizes.dt_msd,
+                        n_nodes=n_nodes,
+                    )
+                )
             bar.step(f"γ = {g:g}, ε = {e:g}: ν = {row[-1].nu.nu:.2f}")
         out[g] = row
     return out
@@ -343,8 +455,12 @@ def plot_fig2b(ensembles: dict[float, Ensemble], sizes: Sizes) -> Any:
     for v in (1.0, 2.0):
         ax.axhline(v, color="0.6", lw=0.7, ls="--")
     ax.axvline(1.15, color="tab:red", lw=0.8, ls=":", label="paper: transition γ ≈ 1.15")
-    ax.set(xlabel=r"$\gamma = L/W$", ylabel=r"$\nu$", ylim=(0.8, 2.15),
-           title=f"Fig. 2b: {sizes.n} tracks × T = {sizes.t_end:g} per γ")
+    ax.set(
+        xlabel=r"$\gamma = L/W$",
+        ylabel=r"$\nu$",
+        ylim=(0.8, 2.15),
+        title=f"Fig. 2b: {sizes.n} tracks × T = {sizes.t_end:g} per γ",
+    )
     ax.legend(fontsize=7, loc="lower left")
     ins = ax.inset_axes([0.6, 0.6, 0.37, 0.35])
     gi = [g for g in gs if sizes.inset[0] <= g <= sizes.inset[-1]]
@@ -374,13 +490,18 @@ def _draw_fit(ax: Any, fit: StepLengthFit, title: str) -> None:
 def plot_fig2a(fits: dict[tuple[float, float], StepLengthFit], sizes: Sizes) -> Any:
     """Fig. 2a: ``C(l)`` with each family's best fit, one column per gamma, one row per
     threshold of ``sizes.figure_factors``."""
-    fig, axes = figure(ncols=len(sizes.step_gammas), nrows=len(sizes.figure_factors),
-                       size=(3.6, 3.0))
+    fig, axes = figure(
+        ncols=len(sizes.step_gammas), nrows=len(sizes.figure_factors), size=(3.6, 3.0)
+    )
     for r, f in enumerate(sizes.figure_factors):
         for c, g in enumerate(sizes.step_gammas):
             fit = fits[(g, f)]
-            _draw_fit(axes[r, c], fit, f"γ = {g}, l_min = {f:g} W: best {fit.best_candidate} "
-                                       f"(w = {fit.weights[fit.best_candidate]:.2f})")
+            _draw_fit(
+                axes[r, c],
+                fit,
+                f"γ = {g}, l_min = {f:g} W: best {fit.best_candidate} "
+                f"(w = {fit.weights[fit.best_candidate]:.2f})",
+            )
     return fig
 
 
@@ -388,8 +509,12 @@ def plot_figs6(fits: dict[tuple[int, float], StepLengthFit]) -> Any:
     """Fig. S6: ``C(l)`` with fits per (``N_p``, ``T_max``), ``gamma = 1``."""
     fig, axes = figure(ncols=len(fits), size=(3.4, 3.0))
     for ax, ((k, t), fit) in zip(axes[0], fits.items(), strict=True):
-        _draw_fit(ax, fit, f"N_p = {k}, T_max = {t:g}\nbest {fit.best_candidate} "
-                           f"(w = {fit.weights[fit.best_candidate]:.2f})")
+        _draw_fit(
+            ax,
+            fit,
+            f"N_p = {k}, T_max = {t:g}\nbest {fit.best_candidate} "
+            f"(w = {fit.weights[fit.best_candidate]:.2f})",
+        )
     return fig
 
 
@@ -403,8 +528,12 @@ def plot_figs8(s8: dict[float, list[Ensemble]], sizes: Sizes) -> Any:
     ax.set_xscale("symlog", linthresh=min(positive) if positive else 1e-3)
     ax.axhline(2.0, color="0.6", lw=0.7, ls="--")
     ax.axhline(1.0, color="0.6", lw=0.7, ls="--")
-    ax.set(xlabel=r"perturbation $\epsilon$", ylabel=r"$\nu$", ylim=(0.8, 2.15),
-           title=f"Fig. S8c: {sizes.s8_n} tracks × T = {sizes.s8_t:g}")
+    ax.set(
+        xlabel=r"perturbation $\epsilon$",
+        ylabel=r"$\nu$",
+        ylim=(0.8, 2.15),
+        title=f"Fig. S8c: {sizes.s8_n} tracks × T = {sizes.s8_t:g}",
+    )
     ax.legend(fontsize=8)
     return fig
 
@@ -419,8 +548,11 @@ NEARLY_BALLISTIC = 1.8
 GAMMA_C = 1.15
 PEAK_WINDOW = (1.08, 1.09)
 #: Fig. 2a: the paper's best family per gamma.
-FIG2A_PAPER = {0.7: ("power_law", "power law (blue)"), 1.0: ("wrw", "WRW (red)"),
-               1.4: ("exponential", "exponential (green)")}
+FIG2A_PAPER = {
+    0.7: ("power_law", "power law (blue)"),
+    1.0: ("wrw", "WRW (red)"),
+    1.4: ("exponential", "exponential (green)"),
+}
 #: Fig. S6 (gamma = 1, T_max = 2e4 unless said): N_p -> the paper's best WRW tiers. The panel
 #: (c) "N_p further increases" has no stated N_p; "little change" is read as J in 4..5 for
 #: any N_p > 200. T_max = 1e5: "bulk 4-tier, tail 5-tier".
@@ -480,9 +612,11 @@ def _gof(fit: StepLengthFit) -> str:
 def _family_text(fit: StepLengthFit) -> str:
     fam = fit.best
     tier = f", tier {fit.best_candidate.split('_')[-1]}" if fam == "wrw" else ""
-    return (f"{fam} (w = {fit.family_weights[fam]:.2f}{tier}); "
-            + ", ".join(f"{k} {v:.2f}" for k, v in sorted(fit.family_weights.items())
-                        if k != fam) + f"; {fit.n} steps")
+    return (
+        f"{fam} (w = {fit.family_weights[fam]:.2f}{tier}); "
+        + ", ".join(f"{k} {v:.2f}" for k, v in sorted(fit.family_weights.items()) if k != fam)
+        + f"; {fit.n} steps"
+    )
 
 
 def nu_rows(ens: dict[float, Ensemble], sizes: Sizes) -> list[Row]:
@@ -494,25 +628,41 @@ def nu_rows(ens: dict[float, Ensemble], sizes: Sizes) -> list[Row]:
     rows = []
     how = f"{sizes.n} tracks × T = {sizes.t_end:g} per γ, 95 % bootstrap interval over tracks"
     if below:
-        rows.append(Row(f"Fig. 2b: ν for γ < {GAMMA_C:g}", "Lévy walks, 1 < ν < 2", below,
-                        Each(Interval(*LEVY)), note=how))
+        rows.append(
+            Row(
+                f"Fig. 2b: ν for γ < {GAMMA_C:g}",
+                "Lévy walks, 1 < ν < 2",
+                below,
+                Each(Interval(*LEVY)),
+                note=how,
+            )
+        )
     if above:
         crit = Each(Interval(*BROWNIAN))
         high = [k for k, e in above.items() if e.interval[0] >= BROWNIAN[1]]
         note = how
         if high and sizes.t_end < 2e4:
-            note += (f"; {', '.join(high)} lie above ν = {BROWNIAN[1]:g} with tracks of "
-                     f"T = {sizes.t_end:g} < 2e4 (the paper's): the MSD is fitted up to lag "
-                     f"T/10 = {sizes.t_end / 10:g}, where a super-diffusive transient may "
-                     "remain")
-        rows.append(Row(f"Fig. 2b: ν for γ > {GAMMA_C:g}", "Brownian walks, ν ≈ 1", above, crit,
-                        note=note))
+            note += (
+                f"; {', '.join(high)} lie above ν = {BROWNIAN[1]:g} with tracks of "
+                f"T = {sizes.t_end:g} < 2e4 (the paper's): the MSD is fitted up to lag "
+                f"T/10 = {sizes.t_end / 10:g}, where a super-diffusive transient may "
+                "remain"
+            )
+        rows.append(
+            Row(f"Fig. 2b: ν for γ > {GAMMA_C:g}", "Brownian walks, ν ≈ 1", above, crit, note=note)
+        )
     if len(main) >= 3:
         sl = slope(main, [est[g] for g in main])
-        rows.append(Row("Fig. 2b: slope dν/dγ over the main grid", "ν decreases as γ increases",
-                        sl, Sign(positive=False),
-                        note=f"least squares over γ = {main[0]:g}–{main[-1]:g} (inset "
-                             "window excluded), interval from the per-γ intervals"))
+        rows.append(
+            Row(
+                "Fig. 2b: slope dν/dγ over the main grid",
+                "ν decreases as γ increases",
+                sl,
+                Sign(positive=False),
+                note=f"least squares over γ = {main[0]:g}–{main[-1]:g} (inset "
+                "window excluded), interval from the per-γ intervals",
+            )
+        )
     ins = [g for g in sorted(ens) if sizes.inset and sizes.inset[0] <= g <= sizes.inset[-1]]
     inwin = [g for g in ins if PEAK_WINDOW[0] - 1e-9 <= g <= PEAK_WINDOW[1] + 1e-9]
     outwin = [g for g in ins if g not in inwin]
@@ -520,13 +670,24 @@ def nu_rows(ens: dict[float, Ensemble], sizes: Sizes) -> list[Row]:
         peak = max(inwin, key=lambda g: est[g].value)
         if outwin:
             ours = {f"γ {peak:g}": est[peak], **{f"γ {g:g}": est[g] for g in outwin}}
-            rows.append(Row(f"Fig. 2b inset: largest ν among γ = {ins[0]:g}–{ins[-1]:g}",
-                            f"peak at γ ≈ {PEAK_WINDOW[0]:g}–{PEAK_WINDOW[1]:g}", ours,
-                            Ranking((f"γ {peak:g}", tuple(f"γ {g:g}" for g in outwin))),
-                            note=f"γ {peak:g}: the largest ν inside the paper's window"))
-        rows.append(Row(f"Fig. 2b inset: ν at γ = {peak:g} (largest in the window)",
-                        "nearly ballistic, ν ≈ 2", est[peak], Threshold(NEARLY_BALLISTIC),
-                        note=how))
+            rows.append(
+                Row(
+                    f"Fig. 2b inset: largest ν among γ = {ins[0]:g}–{ins[-1]:g}",
+                    f"peak at γ ≈ {PEAK_WINDOW[0]:g}–{PEAK_WINDOW[1]:g}",
+                    ours,
+                    Ranking((f"γ {peak:g}", tuple(f"γ {g:g}" for g in outwin))),
+                    note=f"γ {peak:g}: the largest ν inside the paper's window",
+                )
+            )
+        rows.append(
+            Row(
+                f"Fig. 2b inset: ν at γ = {peak:g} (largest in the window)",
+                "nearly ballistic, ν ≈ 2",
+                est[peak],
+                Threshold(NEARLY_BALLISTIC),
+                note=how,
+            )
+        )
     return rows
 
 
@@ -542,9 +703,17 @@ def fig2a_rows(fits: dict[tuple[float, float], StepLengthFit], sizes: Sizes) -> 
             note = []
             if fit.best == "wrw" and int(fit.best_candidate.split("J")[1]) == max_tier(fit):
                 note.append(f"best WRW tier is the largest fitted (J = {max_tier(fit)})")
-            rows.append(Row(f"Fig. 2a: best model of C(l), γ = {g:g}, l_min = {f:g} W",
-                            paper, dict(fit.family_weights), Best(fam, STRONG),
-                            text=_family_text(fit), note="; ".join(note), gof=_gof(fit)))
+            rows.append(
+                Row(
+                    f"Fig. 2a: best model of C(l), γ = {g:g}, l_min = {f:g} W",
+                    paper,
+                    dict(fit.family_weights),
+                    Best(fam, STRONG),
+                    text=_family_text(fit),
+                    note="; ".join(note),
+                    gof=_gof(fit),
+                )
+            )
     return rows
 
 
@@ -565,16 +734,27 @@ def s6_rows(s6: dict[tuple[int, float], StepLengthFit], sizes: Sizes) -> list[Ro
             continue
         note = [f"best family {fit.best} (w = {fit.family_weights[fit.best]:.2f})"]
         if tiers[(k, t)].finite and int(tiers[(k, t)].value) == max_tier(fit):
-            note.append(f"at the largest fitted tier J = {max_tier(fit)}: more tiers might "
-                        "fit better")
-        rows.append(Row(f"Fig. S6: best WRW tier J, N_p = {k}, T_max = {t:g}, "
-                        f"l_min = {sizes.s6_factor:g} W", paper, tiers[(k, t)],
-                        Interval(lo - 0.5, hi + 0.5,
-                                 label=f"{TIER_MASS:.0%} tier set within J = "
-                                       + (f"{lo}" if lo == hi else f"{lo}–{hi}")),
-                        text=f"J = {tiers[(k, t)].value:.0f}, {TIER_MASS:.0%} set of tiers "
-                             f"{tiers[(k, t)].interval[0]:.0f}–{tiers[(k, t)].interval[1]:.0f}",
-                        note="; ".join(note), gof=_gof(fit)))
+            note.append(
+                f"at the largest fitted tier J = {max_tier(fit)}: more tiers might fit better"
+            )
+        rows.append(
+            Row(
+                f"Fig. S6: best WRW tier J, N_p = {k}, T_max = {t:g}, "
+                f"l_min = {sizes.s6_factor:g} W",
+                paper,
+                tiers[(k, t)],
+                Interval(
+                    lo - 0.5,
+                    hi + 0.5,
+                    label=f"{TIER_MASS:.0%} tier set within J = "
+                    + (f"{lo}" if lo == hi else f"{lo}–{hi}"),
+                ),
+                text=f"J = {tiers[(k, t)].value:.0f}, {TIER_MASS:.0%} set of tiers "
+                f"{tiers[(k, t)].interval[0]:.0f}–{tiers[(k, t)].interval[1]:.0f}",
+                note="; ".join(note),
+                gof=_gof(fit),
+            )
+        )
     keys = list(s6)
     first, last = keys[0], keys[-1]
     if first != last:
@@ -584,12 +764,20 @@ def s6_rows(s6: dict[tuple[int, float], StepLengthFit], sizes: Sizes) -> list[Ro
         note = ""
         if any(int(t.value) == max_tier(s6[k]) for k, t in tiers.items() if t.finite):
             note = f"some best tiers are at the largest fitted tier J = {max_tier(s6[last])}"
-        rows.append(Row("Fig. S6: best WRW tier, most vs least statistics",
-                        "higher tiers with more statistics (J = 3 → 4–5)", ours,
-                        Ranking((la, lb)),
-                        text="; ".join(f"{k}: J = {v.value:.0f} (set {v.interval[0]:.0f}–"
-                                       f"{v.interval[1]:.0f})" for k, v in ours.items()),
-                        note=note, gof=_gof(s6[last])))
+        rows.append(
+            Row(
+                "Fig. S6: best WRW tier, most vs least statistics",
+                "higher tiers with more statistics (J = 3 → 4–5)",
+                ours,
+                Ranking((la, lb)),
+                text="; ".join(
+                    f"{k}: J = {v.value:.0f} (set {v.interval[0]:.0f}–{v.interval[1]:.0f})"
+                    for k, v in ours.items()
+                ),
+                note=note,
+                gof=_gof(s6[last]),
+            )
+        )
     return rows
 
 
@@ -605,23 +793,30 @@ def s8_rows(s8: dict[float, list[Ensemble]], sizes: Sizes) -> list[Row]:
     for e in sorted({eps[0], eps[-1]}):
         j = list(sizes.s8_eps).index(e)
         ours = {f"γ {g:g}": difference(_est(s8[g][i0].nu), _est(s8[g][j].nu)) for g in fast + slow}
-        rows.append(Row(f"Fig. S8: drop ν(0) − ν(ε) at ε = {e:g}",
-                        f"ν falls fast with ε at γ = {', '.join(map(str, S8_FAST))}, slowly at "
-                        f"{', '.join(map(str, S8_SLOW))}", ours,
-                        Ranking((tuple(f"γ {g:g}" for g in fast),
-                                 tuple(f"γ {g:g}" for g in slow))),
-                        note=f"{sizes.s8_n} tracks × T = {sizes.s8_t:g} per point; the two "
-                             "ν intervals combined as independent (the same ICs make them "
-                             "correlated, so this overstates the spread)"))
+        rows.append(
+            Row(
+                f"Fig. S8: drop ν(0) − ν(ε) at ε = {e:g}",
+                f"ν falls fast with ε at γ = {', '.join(map(str, S8_FAST))}, slowly at "
+                f"{', '.join(map(str, S8_SLOW))}",
+                ours,
+                Ranking((tuple(f"γ {g:g}" for g in fast), tuple(f"γ {g:g}" for g in slow))),
+                note=f"{sizes.s8_n} tracks × T = {sizes.s8_t:g} per point; the two "
+                "ν intervals combined as independent (the same ICs make them "
+                "correlated, so this overstates the spread)",
+            )
+        )
     return rows
 
 
-def paper_rows(ens: dict[float, Ensemble], fits: dict[tuple[float, float], StepLengthFit],
-               s6: dict[tuple[int, float], StepLengthFit], s8: dict[float, list[Ensemble]],
-               sizes: Sizes) -> list[Row]:
+def paper_rows(
+    ens: dict[float, Ensemble],
+    fits: dict[tuple[float, float], StepLengthFit],
+    s6: dict[tuple[int, float], StepLengthFit],
+    s8: dict[float, list[Ensemble]],
+    sizes: Sizes,
+) -> list[Row]:
     """All rows of the section (Fig. 2b, inset, Fig. 2a per threshold, S6, S8)."""
-    return nu_rows(ens, sizes) + fig2a_rows(fits, sizes) + s6_rows(s6, sizes) + s8_rows(s8,
-                                                                                         sizes)
+    return nu_rows(ens, sizes) + fig2a_rows(fits, sizes) + s6_rows(s6, sizes) + s8_rows(s8, sizes)
 
 
 def make(out: Path, quick: bool) -> Section:
@@ -632,27 +827,37 @@ def make(out: Path, quick: bool) -> Section:
     fits = fig2a(ens, sizes)
     s6 = figs6(sizes, progress=True)
     s8 = figs8(sizes, base=ens, progress=True)
-    names = [save(plot_fig2b(ens, sizes), out / "fig2b_nu.png"),
-             save(plot_fig2a(fits, sizes), out / "fig2a_steps.png"),
-             save(plot_figs6(s6), out / "figS6_statistics.png"),
-             save(plot_figs8(s8, sizes), out / "figS8_perturbation.png")]
-    failed = sum(e.n_failed for e in ens.values()) + sum(e.n_failed for r in s8.values()
-                                                         for e in r)
-    text = (f"Rigid filaments, {sizes.n} random ICs in the unit cell × T = {sizes.t_end:g} "
-            f"per γ (paper: 400 × 2e4), closed-form field, tol {TOL:g}; Fig. S8 with "
-            f"{sizes.s8_n} ICs × T = {sizes.s8_t:g} per ε, perturbed flow by Gauss–Legendre "
-            f"quadrature. ν: slope of "
-            f"the ensemble-averaged time-averaged MSD (sampled every {sizes.dt_msd:g}) over "
-            f"τ ∈ [10, T/10], 95 % bootstrap interval over ICs (`msd_exponent`). Steps: "
-            f"turning points on samples every {sizes.dt_steps:g}, l_min = f W, fits on "
-            f"l ≥ l_min (`fit_step_lengths`: power law, exponential, WRW J = 1..8; AICc "
-            f"weights; a best family needs w ≥ {STRONG:g} to count). Fig. S6: first N_p of "
-            f"{max(sizes.s6_np)} tracks, γ = 1; the WRW tier's uncertainty is the smallest "
-            f"set of tiers holding {TIER_MASS:.0%} of the WRW Akaike weight."
-            + (f" Failed integrations: {failed}." if failed else " No integration failed."))
+    names = [
+        save(plot_fig2b(ens, sizes), out / "fig2b_nu.png"),
+        save(plot_fig2a(fits, sizes), out / "fig2a_steps.png"),
+        save(plot_figs6(s6), out / "figS6_statistics.png"),
+        save(plot_figs8(s8, sizes), out / "figS8_perturbation.png"),
+    ]
+    failed = sum(e.n_failed for e in ens.values()) + sum(e.n_failed for r in s8.values() for e in r)
+    text = (
+        f"Rigid filaments, {sizes.n} random ICs in the unit cell × T = {sizes.t_end:g} "
+        f"per γ (paper: 400 × 2e4), closed-form field, tol {TOL:g}; Fig. S8 with "
+        f"{sizes.s8_n} ICs × T = {sizes.s8_t:g} per ε, perturbed flow by Gauss–Legendre "
+        f"quadrature. ν: slope of "
+        f"the ensemble-averaged time-averaged MSD (sampled every {sizes.dt_msd:g}) over "
+        f"τ ∈ [10, T/10], 95 % bootstrap interval over ICs (`msd_exponent`). Steps: "
+        f"turning points on samples every {sizes.dt_steps:g}, l_min = f W, fits on "
+        f"l ≥ l_min (`fit_step_lengths`: power law, exponential, WRW J = 1..8; AICc "
+        f"weights; a best family needs w ≥ {STRONG:g} to count). Fig. S6: first N_p of "
+        f"{max(sizes.s6_np)} tracks, γ = 1; the WRW tier's uncertainty is the smallest "
+        f"set of tiers holding {TIER_MASS:.0%} of the WRW Akaike weight."
+        + (f" Failed integrations: {failed}." if failed else " No integration failed.")
+    )
     rows = paper_rows(ens, fits, s6, s8, sizes)
     if any(r.gof == GOF_PENDING for r in rows):
-        text += (" The Akaike weight ranks models; it does not say the best one fits: the "
-                 "goodness-of-fit column is not computed yet.")
-    return Section(title="Transport: MSD exponents and step lengths (Fig. 2a–b, S6, S8)",
-                   figures=names, rows=rows, text=text, sizes=sizes)
+        text += (
+            " The Akaike weight ranks models; it does not say the best one fits: the "
+            "goodness-of-fit column is not computed yet."
+        )
+    return Section(
+        title="Transport: MSD exponents and step lengths (Fig. 2a–b, S6, S8)",
+        figures=names,
+        rows=rows,
+        text=text,
+        sizes=sizes,
+    )

@@ -46,10 +46,15 @@ VIDEO_CASES = (
 )
 
 
-def run_video_cases(t_end: float = 300.0, members: int = 4, n: int = 51,
-                    dt_sample: float = 0.5, seed: int = 0,
-                    cases: tuple[VideoCase, ...] = VIDEO_CASES,
-                    progress: Callable[[str], None] | None = None) -> dict[str, xr.Dataset]:
+def run_video_cases(
+    t_end: float = 300.0,
+    members: int = 4,
+    n: int = 51,
+    dt_sample: float = 0.5,
+    seed: int = 0,
+    cases: tuple[VideoCase, ...] = VIDEO_CASES,
+    progress: Callable[[str], None] | None = None,
+) -> dict[str, xr.Dataset]:
     """Run each case and return ``{name: Dataset}`` of CoM tracks.
 
     Parameters
@@ -85,8 +90,9 @@ def run_video_cases(t_end: float = 300.0, members: int = 4, n: int = 51,
             nu = float(msd_exponent(ds, n_boot=1).nu)
         except ValueError:
             nu = float("nan")
-        ds.attrs.update(case=case.name, state=case.state, gamma=case.gamma, video=case.video,
-                        msd_exponent=nu)
+        ds.attrs.update(
+            case=case.name, state=case.state, gamma=case.gamma, video=case.video, msd_exponent=nu
+        )
         out[case.name] = ds
         if progress is not None:
             progress(case.name)

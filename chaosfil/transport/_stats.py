@@ -19,8 +19,11 @@ __all__ = ["hessian", "standard_errors", "aic", "aicc", "akaike_weights"]
 HESSIAN_STEP = 1e-4
 
 
-def hessian(f: Callable[[np.ndarray], float], x: np.ndarray,
-            grad: Callable[[np.ndarray], np.ndarray] | None = None) -> np.ndarray:
+def hessian(
+    f: Callable[[np.ndarray], float],
+    x: np.ndarray,
+    grad: Callable[[np.ndarray], np.ndarray] | None = None,
+) -> np.ndarray:
     """Central-difference Hessian of ``f`` at ``x`` with steps ``h_i = 1e-4 max(1, |x_i|)``.
 
     With ``grad`` (the analytic gradient of ``f``) the Hessian is the symmetrised central
@@ -30,21 +33,24 @@ def hessian(f: Callable[[np.ndarray], float], x: np.ndarray,
     h = HESSIAN_STEP * np.maximum(1.0, np.abs(x))
     n = x.size
     if grad is not None:
-        G = np.array([(grad(x + e) - grad(x - e)) / (2.0 * e[i])
-                      for i, e in enumerate(np.diag(h))])
+        G = np.array([(grad(x + e) - grad(x - e)) / (2.0 * e[i]) for i, e in enumerate(np.diag(h))])
         return 0.5 * (G + G.T)
     H = np.empty((n, n))
     for i in range(n):
         for j in range(i, n):
             ei, ej = np.eye(n)[i] * h[i], np.eye(n)[j] * h[j]
-            H[i, j] = H[j, i] = (f(x + ei + ej) - f(x + ei - ej) - f(x - ei + ej)
-                                 + f(x - ei - ej)) / (4.0 * h[i] * h[j])
+            H[i, j] = H[j, i] = (
+                f(x + ei + ej) - f(x + ei - ej) - f(x - ei + ej) + f(x - ei - ej)
+            ) / (4.0 * h[i] * h[j])
     return H
 
 
-def standard_errors(loglik_free: Callable[[np.ndarray], float], phi: np.ndarray,
-                    dtheta_dphi: np.ndarray,
-                    grad_free: Callable[[np.ndarray], np.ndarray] | None = None) -> np.ndarray:
+def standard_errors(
+    loglik_free: Callable[[np.ndarray], float],
+    phi: np.ndarray,
+    dtheta_dphi: np.ndarray,
+    grad_free: Callable[[np.ndarray], np.ndarray] | None = None,
+) -> np.ndarray:
     """Standard errors of ``theta(phi)`` at the MLE ``phi``.
 
     ``Cov(phi) = (-H)^-1`` with ``H`` the Hessian of the log-likelihood in the free

@@ -104,8 +104,16 @@ def _log_weights(s: float, m: int, out: np.ndarray) -> None:
 
 
 @numba.njit(cache=True)
-def _mean_nll_derivs(v: np.ndarray, s: float, t: float, m: int, lw: np.ndarray,
-                     rates: np.ndarray, g: np.ndarray, H: np.ndarray) -> float:
+def _mean_nll_derivs(
+    v: np.ndarray,
+    s: float,
+    t: float,
+    m: int,
+    lw: np.ndarray,
+    rates: np.ndarray,
+    g: np.ndarray,
+    H: np.ndarray,
+) -> float:
     """Mean negative log-likelihood of the ``m = J + 1``-tier WRW at ``(s, t) = (ln(q-1),
     ln b)``, its gradient (to ``g``) and its Hessian (to ``H``), in one pass over ``v``.
 
@@ -161,8 +169,15 @@ def _mean_nll_derivs(v: np.ndarray, s: float, t: float, m: int, lw: np.ndarray,
 
 
 @numba.njit(cache=True, parallel=True)
-def wrw_refit_ks(V: np.ndarray, phi0: np.ndarray, m: int, lo: np.ndarray, hi: np.ndarray,
-                 dec_tol: float, max_iter: int):
+def wrw_refit_ks(
+    V: np.ndarray,
+    phi0: np.ndarray,
+    m: int,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    dec_tol: float,
+    max_iter: int,
+):
     """Refit the ``m``-tier WRW to each (sorted) row of ``V = l - l_min`` and return its
     Kolmogorov-Smirnov distance: ``(D (B,), phi (B, 2), converged (B,))``.
 

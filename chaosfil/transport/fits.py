@@ -19,8 +19,15 @@ from chaosfil.transport import _stats
 from chaosfil.transport.gof import GOF_LEVEL, bootstrap_ks, model_ks, rng_for
 from chaosfil.transport.models import FAMILIES, WRW, Model, get_model
 
-__all__ = ["fit_step_lengths", "StepLengthFit", "MIN_STEPS", "WRW_TIERS", "DEGENERATE_TOL",
-           "default_models", "GOF_LEVEL"]
+__all__ = [
+    "fit_step_lengths",
+    "StepLengthFit",
+    "MIN_STEPS",
+    "WRW_TIERS",
+    "DEGENERATE_TOL",
+    "default_models",
+    "GOF_LEVEL",
+]
 
 #: Fewest step lengths (inside the support) that we fit: asymptotic SEs and AICc need n >> k.
 MIN_STEPS = 10
@@ -140,8 +147,9 @@ class StepLengthFit:
     def ccdf(self, name: str, l: Any) -> np.ndarray:
         """Fitted ``C(l) = P(L >= l)`` of candidate ``name`` (``wrw`` = best tier) at ``l``."""
         key = self._key(name)
-        return get_model(key).ccdf(np.asarray(l, dtype=float), self.theta[key], self.l_min,
-                                   self.l_max)
+        return get_model(key).ccdf(
+            np.asarray(l, dtype=float), self.theta[key], self.l_min, self.l_max
+        )
 
     def _key(self, name: str) -> str:
         if name == "wrw" and "wrw" in self.params:
@@ -156,46 +164,81 @@ class StepLengthFit:
         best = min(self.aicc.values())
         names = sorted(self.aicc, key=self.aicc.get)
         nan = float("nan")
-        return [{"model": m, "k": self.k[m], "params": self.params[m], "loglik": self.loglik[m],
-                 "aic": self.aic[m], "aicc": self.aicc[m], "delta_aicc": self.aicc[m] - best,
-                 "weight": self.weights.get(m, nan), "ks": self.ks.get(m, nan),
-                 "p_value": self.p_value.get(m, nan)} for m in names]
+        return [
+            {
+                "model": m,
+                "k": self.k[m],
+                "params": self.params[m],
+                "loglik": self.loglik[m],
+                "aic": self.aic[m],
+                "aicc": self.aicc[m],
+                "delta_aicc": self.aicc[m] - best,
+                "weight": self.weights.get(m, nan),
+                "ks": self.ks.get(m, nan),
+                "p_value": self.p_value.get(m, nan),
+            }
+            for m in names
+        ]
 
     def table(self) -> str:
         """A plain-text table of :meth:`rows`."""
+
         def fmt(p: dict[str, float]) -> str:
-            parts = [f"{k}={p[k]:.4g}±{p[k + '_se']:.2g}" for k in ("beta", "q", "b")
-                     if k in p and np.isfinite(p[k])]
+            parts = [
+                f"{k}={p[k]:.4g}±{p[k + '_se']:.2g}"
+                for k in ("beta", "q", "b")
+                if k in p and np.isfinite(p[k])
+            ]
             return ", ".join(parts + ([f"J={int(p['J'])}"] if "J" in p else []))
+
         def pv(p: float) -> str:
             return "—" if not np.isfinite(p) else f"{p:.3f}"
 
-        head = (f"{'model':<22} {'k':>2} {'parameters (± SE)':<36} {'lnL':>12} {'AICc':>12} "
-                f"{'dAICc':>9} {'weight':>7} {'KS':>7} {'p':>6}")
+        head = (
+            f"{'model':<22} {'k':>2} {'parameters (± SE)':<36} {'lnL':>12} {'AICc':>12} "
+            f"{'dAICc':>9} {'weight':>7} {'KS':>7} {'p':>6}"
+        )
         used = set(self.n_boot_used.values()) or {0}
-        refits = (f"{min(used)}-{max(used)} (early stop, at most {self.n_boot})"
-                  if self.gof_stop else f"{self.n_boot}")
+        refits = (
+            f"{min(used)}-{max(used)} (early stop, at most {self.n_boot})"
+            if self.gof_stop
+            else f"{self.n_boot}"
+        )
         gof = f"; KS p-values from {refits} parametric-bootstrap refits" if self.n_boot else ""
-        lines = [f"n = {self.n} steps in [{self.l_min:g}, {self.l_max:g}] "
-                 f"({self.n_excluded} excluded); weights from {self.criterion}{gof}", head,
-                 "-" * len(head)]
+        lines = [
+            f"n = {self.n} steps in [{self.l_min:g}, {self.l_max:g}] "
+            f"({self.n_excluded} excluded); weights from {self.criterion}{gof}",
+            head,
+            "-" * len(head),
+        ]
         for r in self.rows():
-            lines.append(f"{r['model']:<22} {r['k']:>2} {fmt(r['params']):<36} "
-                         f"{r['loglik']:>12.3f} {r['aicc']:>12.3f} {r['delta_aicc']:>9.3f} "
-                         f"{r['weight']:>7.3f} {r['ks']:>7.4f} {pv(r['p_value']):>6}")
+            lines.append(
+                f"{r['model']:<22} {r['k']:>2} {fmt(r['params']):<36} "
+                f"{r['loglik']:>12.3f} {r['aicc']:>12.3f} {r['delta_aicc']:>9.3f} "
+                f"{r['weight']:>7.3f} {r['ks']:>7.4f} {pv(r['p_value']):>6}"
+            )
         if self.degenerate:
-            lines.append(f"weight nan: {', '.join(self.degenerate)} collapsed onto the "
-                         f"exponential (no likelihood gain) and are not weighted")
+            lines.append(
+                f"weight nan: {', '.join(self.degenerate)} collapsed onto the "
+                f"exponential (no likelihood gain) and are not weighted"
+            )
         if self.best_fits is not None:
             p = self.p_value[self.best_candidate]
-            lines.append(f"best {self.best_candidate}: p = {p:.3f} "
-                         + (f">= {GOF_LEVEL:g}, not ruled out" if self.best_fits else
-                            f"< {GOF_LEVEL:g}: the best model does NOT fit the data "
-                            f"(Clauset et al. 2009)"))
+            lines.append(
+                f"best {self.best_candidate}: p = {p:.3f} "
+                + (
+                    f">= {GOF_LEVEL:g}, not ruled out"
+                    if self.best_fits
+                    else f"< {GOF_LEVEL:g}: the best model does NOT fit the data "
+                    f"(Clauset et al. 2009)"
+                )
+            )
         failed = {m: f for m, f in self.gof_failed.items() if f}
         if failed:
-            lines.append("refits not converged (left out of p): "
-                         + ", ".join(f"{m} {f}" for m, f in failed.items()))
+            lines.append(
+                "refits not converged (left out of p): "
+                + ", ".join(f"{m} {f}" for m, f in failed.items())
+            )
         return "\n".join(lines)
 
     def plot(self, ax: Any = None, models: Sequence[str] | None = None) -> Any:
@@ -212,15 +255,21 @@ class StepLengthFit:
         c = 1.0 - np.arange(l.size) / l.size  # P(L >= l_(i)) for sorted l
         ax.loglog(l, c, ".", ms=3, color="0.3", label=f"data (n={self.n})")
         if models is None:
-            models = [max((m for m in self.weights if get_model(m).family == f),
-                          key=self.weights.get) for f in FAMILIES
-                      if any(get_model(m).family == f for m in self.weights)]
+            models = [
+                max((m for m in self.weights if get_model(m).family == f), key=self.weights.get)
+                for f in FAMILIES
+                if any(get_model(m).family == f for m in self.weights)
+            ]
         grid = np.geomspace(self.l_min, l.max(), 300)
         for m in models:
             key = self._key(m)
             p = self.p_value.get(key, float("nan"))
-            ax.loglog(grid, self.ccdf(key, grid), label=f"{key} (w={self.weights[key]:.2f}"
-                      + (f", p={p:.2f})" if np.isfinite(p) else ")"))
+            ax.loglog(
+                grid,
+                self.ccdf(key, grid),
+                label=f"{key} (w={self.weights[key]:.2f}"
+                + (f", p={p:.2f})" if np.isfinite(p) else ")"),
+            )
         ax.set_xlabel("step length l")
         ax.set_ylabel("C(l)")
         ax.legend(fontsize="small")
@@ -228,23 +277,37 @@ class StepLengthFit:
 
     def __repr__(self) -> str:
         fits = "" if self.best_fits is None else f", best_fits={self.best_fits}"
-        return (f"StepLengthFit(best={self.best!r}, best_candidate={self.best_candidate!r}, "
-                f"weight={self.weights[self.best_candidate]:.3f}, n={self.n}{fits})")
+        return (
+            f"StepLengthFit(best={self.best!r}, best_candidate={self.best_candidate!r}, "
+            f"weight={self.weights[self.best_candidate]:.3f}, n={self.n}{fits})"
+        )
 
 
 def _param_dict(model: Model, theta: np.ndarray, se: np.ndarray) -> dict[str, float]:
     if isinstance(model, WRW):
         q_se = np.nan if model.J == 0 else float(se[0])
-        return {"q": float(theta[0]), "q_se": q_se, "b": float(theta[1]),
-                "b_se": float(se[-1]), "J": model.J}
+        return {
+            "q": float(theta[0]),
+            "q_se": q_se,
+            "b": float(theta[1]),
+            "b_se": float(se[-1]),
+            "J": model.J,
+        }
     name = model.param_names[0]
     return {name: float(theta[0]), f"{name}_se": float(se[0])}
 
 
-def fit_step_lengths(l: Any, l_min: float, l_max: float | None = None,
-                     models: Iterable[str] | None = None, *, gof: bool | str = False,
-                     n_boot: int = 1000, seed: int | None = 0,
-                     gof_stop: bool = False) -> StepLengthFit:
+def fit_step_lengths(
+    l: Any,
+    l_min: float,
+    l_max: float | None = None,
+    models: Iterable[str] | None = None,
+    *,
+    gof: bool | str = False,
+    n_boot: int = 1000,
+    seed: int | None = 0,
+    gof_stop: bool = False,
+) -> StepLengthFit:
     """Fit step-length distributions by maximum likelihood and rank them by Akaike weights.
 
     Parameters
@@ -348,8 +411,10 @@ def fit_step_lengths(l: Any, l_min: float, l_max: float | None = None,
             raise ValueError(f"l_max must be > l_min={l_min:g}, got {l_max:g}")
     inside = data[(data >= l_min) & (data <= (np.inf if l_max is None else l_max))]
     if inside.size < MIN_STEPS:
-        raise ValueError(f"need at least {MIN_STEPS} step lengths in [l_min, l_max] to fit, got "
-                         f"{inside.size} (of {data.size})")
+        raise ValueError(
+            f"need at least {MIN_STEPS} step lengths in [l_min, l_max] to fit, got "
+            f"{inside.size} (of {data.size})"
+        )
     if gof not in (False, True, "all"):
         raise ValueError(f"gof must be False, True or 'all', got {gof!r}")
     n_boot = positive_int("n_boot", n_boot)
@@ -373,6 +438,7 @@ def fit_step_lengths(l: Any, l_min: float, l_max: float | None = None,
 
         grad = None
         if m.loglik_grad_free(x[:1], phi, l_min, l_max) is not None:
+
             def grad(p, m=m):
                 return m.loglik_grad_free(x, p, l_min, l_max)
 
@@ -382,11 +448,17 @@ def fit_step_lengths(l: Any, l_min: float, l_max: float | None = None,
         a[name], ac[name] = _stats.aic(ll[name], m.k), _stats.aicc(ll[name], m.k, n)
     degenerate: tuple[str, ...] = ()
     if "exponential" in ll:
-        degenerate = tuple(nm for nm in names if get_model(nm).family == "wrw"
-                           and ll[nm] - ll["exponential"] < DEGENERATE_TOL)
+        degenerate = tuple(
+            nm
+            for nm in names
+            if get_model(nm).family == "wrw" and ll[nm] - ll["exponential"] < DEGENERATE_TOL
+        )
     weights = _stats.akaike_weights({nm: v for nm, v in ac.items() if nm not in degenerate})
-    fam = {f: sum(weights.get(nm, 0.0) for nm in names if get_model(nm).family == f)
-           for f in FAMILIES if any(get_model(nm).family == f for nm in names)}
+    fam = {
+        f: sum(weights.get(nm, 0.0) for nm in names if get_model(nm).family == f)
+        for f in FAMILIES
+        if any(get_model(nm).family == f for nm in names)
+    }
     best_c = max(weights, key=weights.get)
     tiers = [nm for nm in names if get_model(nm).family == "wrw"]
     if tiers:
@@ -399,19 +471,48 @@ def fit_step_lengths(l: Any, l_min: float, l_max: float | None = None,
     if gof:
         todo = list(weights)
         if gof is True:  # each family's best weighted candidate
-            todo = [max(c, key=weights.get) for f in fam
-                    if (c := [nm for nm in weights if get_model(nm).family == f])]
+            todo = [
+                max(c, key=weights.get)
+                for f in fam
+                if (c := [nm for nm in weights if get_model(nm).family == f])
+            ]
         for nm in todo:
-            d, failed[nm] = bootstrap_ks(get_model(nm), theta[nm], n, l_min, float(l_max),
-                                         n_boot, rng_for(seed, nm),
-                                         stop_above=ks[nm] if gof_stop else None)
+            d, failed[nm] = bootstrap_ks(
+                get_model(nm),
+                theta[nm],
+                n,
+                l_min,
+                float(l_max),
+                n_boot,
+                rng_for(seed, nm),
+                stop_above=ks[nm] if gof_stop else None,
+            )
             p_value[nm] = float(np.mean(d >= ks[nm])) if d.size else float("nan")
             used[nm] = int(d.size)
         pb = p_value[best_c]
         best_fits = bool(pb >= GOF_LEVEL) if np.isfinite(pb) else None  # None: no refit converged
-    return StepLengthFit(best=get_model(best_c).family, best_candidate=best_c, weights=weights,
-                         family_weights=fam, params=params, loglik=ll, aic=a, aicc=ac, k=k,
-                         n=n, n_excluded=int(data.size - n), l_min=l_min, l_max=float(l_max),
-                         data=x, theta=theta, degenerate=degenerate, ks=ks, p_value=p_value,
-                         n_boot=n_boot if gof else 0, gof_failed=failed, best_fits=best_fits,
-                         n_boot_used=used, gof_stop=bool(gof and gof_stop))
+    return StepLengthFit(
+        best=get_model(best_c).family,
+        best_candidate=best_c,
+        weights=weights,
+        family_weights=fam,
+        params=params,
+        loglik=ll,
+        aic=a,
+        aicc=ac,
+        k=k,
+        n=n,
+        n_excluded=int(data.size - n),
+        l_min=l_min,
+        l_max=float(l_max),
+        data=x,
+        theta=theta,
+        degenerate=degenerate,
+        ks=ks,
+        p_value=p_value,
+        n_boot=n_boot if gof else 0,
+        gof_failed=failed,
+        best_fits=best_fits,
+        n_boot_used=used,
+        gof_stop=bool(gof and gof_stop),
+    )

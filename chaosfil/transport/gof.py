@@ -92,13 +92,15 @@ def _exp_mle(z: np.ndarray, Z: float, truncated: bool) -> np.ndarray:
     return 0.5 * (lo + hi) / Z
 
 
-def model_ks(model: Model, x_sorted: np.ndarray, theta: np.ndarray, l_min: float,
-             l_max: float) -> float:
+def model_ks(
+    model: Model, x_sorted: np.ndarray, theta: np.ndarray, l_min: float, l_max: float
+) -> float:
     """KS distance between the sorted sample ``x_sorted`` (inside the support) and ``model``."""
     if isinstance(model, ExpOnScale):
         Z = float(model.z(l_max, l_min))
-        F = _exp_cdf(model.z(x_sorted, l_min)[None, :], np.array([[float(theta[0])]]), Z,
-                     model.truncated)
+        F = _exp_cdf(
+            model.z(x_sorted, l_min)[None, :], np.array([[float(theta[0])]]), Z, model.truncated
+        )
     else:
         F = 1.0 - model.ccdf(x_sorted, theta, l_min, l_max)[None, :]
     return float(ks_distance(F)[0])
@@ -108,8 +110,9 @@ def rng_for(seed: int | None, name: str) -> np.random.Generator:
     """The bootstrap generator of candidate ``name``: a child of ``SeedSequence(seed)`` keyed by
     the name, so a candidate's p-value does not depend on which other candidates are fitted."""
     base = np.random.SeedSequence(seed)
-    return np.random.default_rng(np.random.SeedSequence(base.entropy,
-                                                        spawn_key=(zlib.crc32(name.encode()),)))
+    return np.random.default_rng(
+        np.random.SeedSequence(base.entropy, spawn_key=(zlib.crc32(name.encode()),))
+    )
 
 
 def decided(exceed: int, m: int, level: float = GOF_LEVEL, alpha: float = STOP_ALPHA) -> bool:
@@ -123,9 +126,16 @@ def decided(exceed: int, m: int, level: float = GOF_LEVEL, alpha: float = STOP_A
     return hi < level or lo > level
 
 
-def bootstrap_ks(model: Model, theta: np.ndarray, n: int, l_min: float, l_max: float,
-                 n_boot: int, rng: np.random.Generator,
-                 stop_above: float | None = None) -> tuple[np.ndarray, int]:
+def bootstrap_ks(
+    model: Model,
+    theta: np.ndarray,
+    n: int,
+    l_min: float,
+    l_max: float,
+    n_boot: int,
+    rng: np.random.Generator,
+    stop_above: float | None = None,
+) -> tuple[np.ndarray, int]:
     """KS distances of ``n_boot`` synthetic samples of size ``n`` drawn from ``model(theta)`` on
     ``[l_min, l_max]``, each refitted by maximum likelihood.
 
@@ -150,15 +160,21 @@ def bootstrap_ks(model: Model, theta: np.ndarray, n: int, l_min: float, l_max: f
         if isinstance(model, ExpOnScale):
             Z = float(model.z(l_max, l_min))
             z = model.z(l, l_min)
-            out.append(ks_distance(_exp_cdf(z, _exp_mle(z, Z, model.truncated), Z,
-                                            model.truncated)))
+            out.append(
+                ks_distance(_exp_cdf(z, _exp_mle(z, Z, model.truncated), Z, model.truncated))
+            )
         elif isinstance(model, WRW) and model.J > 0:
-            D, phi, ok = wrw_refit_ks(np.ascontiguousarray(l - l_min), phi0, model.J + 1, lo,
-                                      hi, dec_tol, 50)
+            D, phi, ok = wrw_refit_ks(
+                np.ascontiguousarray(l - l_min), phi0, model.J + 1, lo, hi, dec_tol, 50
+            )
             for b in np.flatnonzero(~ok):  # rare (creeping along q -> 1): BFGS as in the fit
-                res = optimize.minimize(model._nll(l[b] - l_min), phi[b], jac=True,
-                                        method="BFGS", options={"gtol": 1e-4 / np.sqrt(n),
-                                                                "maxiter": 1000})
+                res = optimize.minimize(
+                    model._nll(l[b] - l_min),
+                    phi[b],
+                    jac=True,
+                    method="BFGS",
+                    options={"gtol": 1e-4 / np.sqrt(n), "maxiter": 1000},
+                )
                 if res.success:
                     th = model.from_free(np.clip(res.x, lo, hi), l_min, l_max)
                     D[b], ok[b] = model_ks(model, l[b], th, l_min, l_max), True
@@ -166,8 +182,7 @@ def bootstrap_ks(model: Model, theta: np.ndarray, n: int, l_min: float, l_max: f
             failed += int(np.sum(~ok))
         else:  # WRW J = 0 is the exponential
             z = l - l_min
-            out.append(ks_distance(_exp_cdf(z, 1.0 / z.mean(axis=1, keepdims=True), np.inf,
-                                            False)))
+            out.append(ks_distance(_exp_cdf(z, 1.0 / z.mean(axis=1, keepdims=True), np.inf, False)))
         if stop_above is not None:
             d = np.concatenate(out)
             if decided(int(np.sum(d >= stop_above)), d.size):

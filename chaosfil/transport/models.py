@@ -68,8 +68,9 @@ class Model(ABC):
         """``C(l) = P(L >= l)``: 1 below ``l_min``, 0 above ``l_max``."""
 
     @abstractmethod
-    def sample(self, rng: np.random.Generator, n: int, theta: np.ndarray, l_min: float,
-               l_max: float) -> np.ndarray:
+    def sample(
+        self, rng: np.random.Generator, n: int, theta: np.ndarray, l_min: float, l_max: float
+    ) -> np.ndarray:
         """``n`` independent draws."""
 
     @abstractmethod
@@ -92,8 +93,9 @@ class Model(ABC):
         """Log-likelihood ``sum log phi(l_i)``."""
         return float(np.sum(self.logpdf(l, theta, l_min, l_max)))
 
-    def loglik_grad_free(self, l: np.ndarray, phi: np.ndarray, l_min: float,
-                         l_max: float) -> np.ndarray | None:
+    def loglik_grad_free(
+        self, l: np.ndarray, phi: np.ndarray, l_min: float, l_max: float
+    ) -> np.ndarray | None:
         """Gradient of the log-likelihood in ``phi`` if available analytically, else None."""
         return None
 
@@ -199,8 +201,11 @@ class ExpOnScale(Model):
         return np.array([p / self._Z(l_min, l_max)]) if self.truncated else np.exp([p])
 
     def dtheta_dphi(self, phi, l_min, l_max):
-        return (np.array([1.0 / self._Z(l_min, l_max)]) if self.truncated
-                else np.exp(np.asarray(phi, dtype=float)))
+        return (
+            np.array([1.0 / self._Z(l_min, l_max)])
+            if self.truncated
+            else np.exp(np.asarray(phi, dtype=float))
+        )
 
 
 # ------------------------------------------------------------------ Weierstrassian random walk
@@ -272,8 +277,7 @@ class WRW(Model):
     def _grid(self) -> tuple[np.ndarray, np.ndarray]:
         """The coarse start grid: 9 values of ``s = ln(q-1)``, 25 of ``t = ln b``."""
         tb = self._bounds()[-1]
-        return (np.log(np.geomspace(0.02, 200.0, 9)),
-                np.linspace(tb[0] * 0.9, tb[1] * 0.9, 25))
+        return (np.log(np.geomspace(0.02, 200.0, 9)), np.linspace(tb[0] * 0.9, tb[1] * 0.9, 25))
 
     def _grid_start(self, sub: np.ndarray) -> np.ndarray:
         """Best point of the coarse ``(s, t)`` grid (9 x 25) for the sample ``sub``, all grid
@@ -335,8 +339,10 @@ class WRW(Model):
         if start is not None:
             starts.append(np.clip(self.to_free(start, l_min, l_max), lo, hi))
         opts = {"gtol": 1e-9, "maxiter": 1000}
-        pre = min((optimize.minimize(f_sub, p0, jac=True, method="BFGS", options=opts)
-                   for p0 in starts), key=lambda r: r.fun)
+        pre = min(
+            (optimize.minimize(f_sub, p0, jac=True, method="BFGS", options=opts) for p0 in starts),
+            key=lambda r: r.fun,
+        )
         if sub is v:
             return self.from_free(np.clip(pre.x, lo, hi), l_min, l_max)
         h0 = 0.5 * (pre.hess_inv + pre.hess_inv.T)
@@ -345,8 +351,9 @@ class WRW(Model):
         # gradient of the mean nll below 1e-4/sqrt(n): the remaining error in phi is ~1e-3 of
         # its standard error even for weakly determined parameters (curvature ~ 1e-2)
         opts["gtol"] = 1e-4 / np.sqrt(v.size)
-        res = optimize.minimize(self._nll(v), np.clip(pre.x, lo, hi), jac=True, method="BFGS",
-                                options=opts)
+        res = optimize.minimize(
+            self._nll(v), np.clip(pre.x, lo, hi), jac=True, method="BFGS", options=opts
+        )
         return self.from_free(np.clip(res.x, lo, hi), l_min, l_max)
 
     def loglik_grad_free(self, l, phi, l_min, l_max):
@@ -373,11 +380,13 @@ class WRW(Model):
 
 _EXP_FAMILY = {
     "power_law": ExpOnScale("power_law", log_scale=True, truncated=False, rate_name="beta"),
-    "truncated_power_law": ExpOnScale("truncated_power_law", log_scale=True, truncated=True,
-                                      rate_name="beta"),
+    "truncated_power_law": ExpOnScale(
+        "truncated_power_law", log_scale=True, truncated=True, rate_name="beta"
+    ),
     "exponential": ExpOnScale("exponential", log_scale=False, truncated=False, rate_name="b"),
-    "truncated_exponential": ExpOnScale("truncated_exponential", log_scale=False,
-                                        truncated=True, rate_name="b"),
+    "truncated_exponential": ExpOnScale(
+        "truncated_exponential", log_scale=False, truncated=True, rate_name="b"
+    ),
 }
 
 
@@ -387,13 +396,21 @@ def get_model(name: str) -> Model:
         return _EXP_FAMILY[name]
     if name.startswith("wrw_J") and name[5:].isdigit() and int(name[5:]) <= 20:
         return WRW(int(name[5:]))
-    raise ValueError(f"unknown model {name!r}; allowed: {', '.join(FAMILIES[:-1])}, or "
-                     f"'wrw_J<J>' with 0 <= J <= 20 ('wrw' means wrw_J1..wrw_J8)")
+    raise ValueError(
+        f"unknown model {name!r}; allowed: {', '.join(FAMILIES[:-1])}, or "
+        f"'wrw_J<J>' with 0 <= J <= 20 ('wrw' means wrw_J1..wrw_J8)"
+    )
 
 
-def sample_step_lengths(model: str, n: int, *, l_min: float, l_max: float | None = None,
-                        rng: np.random.Generator | int | None = None,
-                        **params: float) -> np.ndarray:
+def sample_step_lengths(
+    model: str,
+    n: int,
+    *,
+    l_min: float,
+    l_max: float | None = None,
+    rng: np.random.Generator | int | None = None,
+    **params: float,
+) -> np.ndarray:
     """Draw ``n`` step lengths from a model of Eq. (S11) by inverse CDF (or tier, then exp).
 
     Parameters

@@ -66,8 +66,10 @@ def _lag_steps(lags: Any, dt: float, n_max: int) -> np.ndarray:
     if np.any(np.abs(steps * dt - lag) > 1e-6 * dt):
         raise ValueError(f"lags must be multiples of the sampling interval dt={dt:g}; got {lag}")
     if np.any(steps < 0) or np.any(steps > n_max):
-        raise ValueError(f"lags must lie in [0, {n_max * dt:g}] (the longest track span); got "
-                         f"values in [{lag.min():g}, {lag.max():g}]")
+        raise ValueError(
+            f"lags must lie in [0, {n_max * dt:g}] (the longest track span); got "
+            f"values in [{lag.min():g}, {lag.max():g}]"
+        )
     return np.unique(steps.astype(int))
 
 
@@ -81,8 +83,7 @@ def _member_msd(tr: Tracks, steps: np.ndarray) -> np.ndarray:
     return out
 
 
-def msd(tracks: Any, lags: Any = None, *, dt: float | None = None,
-        t: Any = None) -> xr.Dataset:
+def msd(tracks: Any, lags: Any = None, *, dt: float | None = None, t: Any = None) -> xr.Dataset:
     """Time-averaged mean square displacement of each track, and their ensemble average.
 
     Parameters
@@ -133,15 +134,26 @@ def msd(tracks: Any, lags: Any = None, *, dt: float | None = None,
         mean = np.where(count > 0, np.nansum(per, axis=0) / np.maximum(count, 1), np.nan)
     return xr.Dataset(
         {
-            "msd": (("member", "lag"), per,
-                    {"long_name": "time-averaged mean square displacement", "units": "length^2"}),
-            "msd_mean": ("lag", mean, {"long_name": "ensemble average of the time-averaged MSD",
-                                       "units": "length^2"}),
-            "n_members": ("lag", count.astype(np.int64),
-                          {"long_name": "members whose span reaches the lag"}),
-            "track_span": ("member", tr.spans,
-                           {"long_name": "observed duration of the member's track",
-                            "units": "time"}),
+            "msd": (
+                ("member", "lag"),
+                per,
+                {"long_name": "time-averaged mean square displacement", "units": "length^2"},
+            ),
+            "msd_mean": (
+                "lag",
+                mean,
+                {"long_name": "ensemble average of the time-averaged MSD", "units": "length^2"},
+            ),
+            "n_members": (
+                "lag",
+                count.astype(np.int64),
+                {"long_name": "members whose span reaches the lag"},
+            ),
+            "track_span": (
+                "member",
+                tr.spans,
+                {"long_name": "observed duration of the member's track", "units": "time"},
+            ),
         },
         coords={
             "member": ("member", tr.member, {"long_name": "ensemble member"}),
@@ -192,8 +204,10 @@ class MSDExponent:
     def __repr__(self) -> str:
         lo, hi = self.ci
         w0, w1 = self.window
-        return (f"MSDExponent(nu={self.nu:.4f}, ci=({lo:.4f}, {hi:.4f}), window=({w0:g}, {w1:g}),"
-                f" n_members={self.n_members})")
+        return (
+            f"MSDExponent(nu={self.nu:.4f}, ci=({lo:.4f}, {hi:.4f}), window=({w0:g}, {w1:g}),"
+            f" n_members={self.n_members})"
+        )
 
 
 def default_window(span: float, dt: float) -> tuple[float, float]:
@@ -235,13 +249,16 @@ def _from_msd_dataset(ds: xr.Dataset) -> tuple[np.ndarray, np.ndarray, float | N
     if var.dims == ("lag",):
         var = var.expand_dims("member")
     if var.dims != ("member", "lag") or "lag" not in ds.coords:
-        raise ValueError(f"an MSD Dataset needs 'msd' on dims ('member', 'lag') and a coordinate "
-                         f"'lag' (as from chaosfil.transport.msd); got msd dims {var.dims}")
+        raise ValueError(
+            f"an MSD Dataset needs 'msd' on dims ('member', 'lag') and a coordinate "
+            f"'lag' (as from chaosfil.transport.msd); got msd dims {var.dims}"
+        )
     lag = np.asarray(ds["lag"].values, dtype=float)
     per = np.asarray(var.values, dtype=float)
     if per.shape[0] < 1 or lag.size < 1 or np.any(~np.isfinite(lag)) or np.any(np.diff(lag) <= 0):
-        raise ValueError("an MSD Dataset needs at least one member and strictly increasing, "
-                         "finite lags")
+        raise ValueError(
+            "an MSD Dataset needs at least one member and strictly increasing, finite lags"
+        )
     if np.any(np.isinf(per)) or np.any(per < 0):
         raise ValueError("MSD values must be finite and >= 0 (NaN only beyond a member's span)")
     dt: float | None = None
@@ -261,8 +278,15 @@ def _from_msd_dataset(ds: xr.Dataset) -> tuple[np.ndarray, np.ndarray, float | N
     return lag, per, dt, span
 
 
-def msd_exponent(tracks: Any, window: tuple[float, float] | None = None, *, n_boot: int = 1000,
-                 seed: int | None = 0, dt: float | None = None, t: Any = None) -> MSDExponent:
+def msd_exponent(
+    tracks: Any,
+    window: tuple[float, float] | None = None,
+    *,
+    n_boot: int = 1000,
+    seed: int | None = 0,
+    dt: float | None = None,
+    t: Any = None,
+) -> MSDExponent:
     """MSD scaling exponent ``nu`` in ``<delta^2(tau)> ~ tau^nu``, with a bootstrap 95 % CI.
 
     Parameters
@@ -334,29 +358,37 @@ def msd_exponent(tracks: Any, window: tuple[float, float] | None = None, *, n_bo
         source, per_all = "tracks", None
     if window is None:
         if step is None:
-            raise ValueError("the MSD Dataset has no sampling interval (attrs['dt'] or "
-                             "coordinate 'lag_steps'); pass window=(tau_min, tau_max)")
+            raise ValueError(
+                "the MSD Dataset has no sampling interval (attrs['dt'] or "
+                "coordinate 'lag_steps'); pass window=(tau_min, tau_max)"
+            )
         lo, hi = default_window(span, step)
     else:
         if len(window) != 2:
             raise ValueError(f"window must be (tau_min, tau_max), got {window!r}")
         lo, hi = positive_float("window[0]", window[0]), positive_float("window[1]", window[1])
         if not lo < hi <= span * (1 + 1e-12):
-            raise ValueError(f"window must satisfy 0 < tau_min < tau_max <= {span:g} (shortest "
-                             f"track span); got ({lo:g}, {hi:g})")
+            raise ValueError(
+                f"window must satisfy 0 < tau_min < tau_max <= {span:g} (shortest "
+                f"track span); got ({lo:g}, {hi:g})"
+            )
     sel = (lag_all >= lo * (1 - 1e-12)) & (lag_all <= hi * (1 + 1e-12))
     lags = lag_all[sel]
     if lags.size < 3:
-        raise ValueError(f"window ({lo:g}, {hi:g}) holds {lags.size} lag(s) of the "
-                         f"{'log grid' if tr is not None else 'MSD Dataset'}; need >= 3 (widen "
-                         f"the window or sample more densely)")
+        raise ValueError(
+            f"window ({lo:g}, {hi:g}) holds {lags.size} lag(s) of the "
+            f"{'log grid' if tr is not None else 'MSD Dataset'}; need >= 3 (widen "
+            f"the window or sample more densely)"
+        )
     if tr is not None:
         per = _member_msd(tr, np.round(lags / step).astype(int))
     else:
         per = per_all[:, sel]
         if not np.all(np.isfinite(per)):
-            raise ValueError("the MSD Dataset has NaN inside the window (a member's span ends "
-                             "there); shorten the window")
+            raise ValueError(
+                "the MSD Dataset has NaN inside the window (a member's span ends "
+                "there); shorten the window"
+            )
     mean = per.mean(axis=0)
     if np.any(mean <= 0):
         raise ValueError("MSD is zero at a lag in the window (stationary tracks?); nu undefined")
@@ -374,6 +406,15 @@ def msd_exponent(tracks: Any, window: tuple[float, float] | None = None, *, n_bo
         ci = (float(np.percentile(nu_boot, 2.5)), float(np.percentile(nu_boot, 97.5)))
     else:
         nu_boot, ci = np.array([]), (float("nan"), float("nan"))
-    return MSDExponent(nu=float(nu), ci=ci, window=(lo, hi), lags=lags, msd=mean,
-                       amplitude=float(np.exp(logk)), n_members=n, n_boot=n_boot,
-                       nu_boot=nu_boot, source=source)
+    return MSDExponent(
+        nu=float(nu),
+        ci=ci,
+        window=(lo, hi),
+        lags=lags,
+        msd=mean,
+        amplitude=float(np.exp(logk)),
+        n_members=n,
+        n_boot=n_boot,
+        nu_boot=nu_boot,
+        source=source,
+    )

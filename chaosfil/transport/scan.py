@@ -31,10 +31,18 @@ __all__ = ["scan_l_min", "PARAMS"]
 PARAMS = ("beta", "b", "q")
 
 
-def scan_l_min(l: Any, l_mins: Any, l_max: float | None = None,
-               models: Iterable[str] | None = None, *, gof: bool | str = False,
-               n_boot: int = 1000, seed: int | None = 0, gof_stop: bool = False,
-               progress: bool = False) -> xr.Dataset:
+def scan_l_min(
+    l: Any,
+    l_mins: Any,
+    l_max: float | None = None,
+    models: Iterable[str] | None = None,
+    *,
+    gof: bool | str = False,
+    n_boot: int = 1000,
+    seed: int | None = 0,
+    gof_stop: bool = False,
+    progress: bool = False,
+) -> xr.Dataset:
     """Fit the step lengths ``l`` above each lower bound in ``l_mins``.
 
     Parameters
@@ -97,8 +105,9 @@ def scan_l_min(l: Any, l_mins: Any, l_max: float | None = None,
             if inside < MIN_STEPS:
                 bar.update(1)
                 continue
-            fit = fit_step_lengths(data, float(lm), l_max, names, gof=gof, n_boot=n_boot,
-                                   seed=seed, gof_stop=gof_stop)
+            fit = fit_step_lengths(
+                data, float(lm), l_max, names, gof=gof, n_boot=n_boot, seed=seed, gof_stop=gof_stop
+            )
             for c, m in enumerate(names):
                 out["weight"][i, c] = fit.weights.get(m, np.nan)
                 out["loglik"][i, c] = fit.loglik[m]
@@ -118,35 +127,52 @@ def scan_l_min(l: Any, l_mins: Any, l_max: float | None = None,
     ds = xr.Dataset(
         {
             "best": ("l_min", best.astype(str), {"long_name": "lowest-AICc family"}),
-            "best_candidate": ("l_min", best_c.astype(str),
-                               {"long_name": "lowest-AICc candidate"}),
+            "best_candidate": ("l_min", best_c.astype(str), {"long_name": "lowest-AICc candidate"}),
             "weight": (lc, out["weight"], {"long_name": "Akaike weight (AICc)"}),
-            "family_weight": (("l_min", "family"), fam_w,
-                              {"long_name": "Akaike weight summed over a family"}),
-            "degenerate": (lc, degenerate,
-                           {"long_name": "WRW tier collapsed onto the exponential"}),
+            "family_weight": (
+                ("l_min", "family"),
+                fam_w,
+                {"long_name": "Akaike weight summed over a family"},
+            ),
+            "degenerate": (
+                lc,
+                degenerate,
+                {"long_name": "WRW tier collapsed onto the exponential"},
+            ),
             "loglik": (lc, out["loglik"], {"long_name": "maximised log-likelihood"}),
             "aicc": (lc, out["aicc"], {"long_name": "AICc"}),
             "ks": (lc, out["ks"], {"long_name": "Kolmogorov-Smirnov distance data vs fit"}),
-            "p_value": (lc, out["p_value"],
-                        {"long_name": "parametric-bootstrap p-value of ks (Clauset et al. "
-                                      "2009)"}),
+            "p_value": (
+                lc,
+                out["p_value"],
+                {"long_name": "parametric-bootstrap p-value of ks (Clauset et al. 2009)"},
+            ),
             "n_boot_used": (lc, used, {"long_name": "bootstrap refits behind p_value"}),
             "estimate": (lcc, param, {"long_name": "maximum-likelihood estimate"}),
             "estimate_se": (lcc, param_se, {"long_name": "standard error of estimate"}),
             "n": ("l_min", n, {"long_name": "step lengths fitted"}),
             "n_excluded": ("l_min", n_ex, {"long_name": "step lengths outside the support"}),
         },
-        coords={"l_min": ("l_min", grid, {"long_name": "lower bound of the fit",
-                                          "units": "length"}),
-                "candidate": ("candidate", names), "family": ("family", fams),
-                "param": ("param", list(PARAMS))},
-        attrs={"gof": str(gof), "n_boot": int(n_boot) if gof else 0,
-               "gof_stop": int(bool(gof_stop)),
-               "seed": "none" if seed is None else int(seed), "gof_level": GOF_LEVEL,
-               "criterion": "AICc", "l_max": hi},
+        coords={
+            "l_min": ("l_min", grid, {"long_name": "lower bound of the fit", "units": "length"}),
+            "candidate": ("candidate", names),
+            "family": ("family", fams),
+            "param": ("param", list(PARAMS)),
+        },
+        attrs={
+            "gof": str(gof),
+            "n_boot": int(n_boot) if gof else 0,
+            "gof_stop": int(bool(gof_stop)),
+            "seed": "none" if seed is None else int(seed),
+            "gof_level": GOF_LEVEL,
+            "criterion": "AICc",
+            "l_max": hi,
+        },
     )
     if gof:
-        ds["best_fits"] = ("l_min", best_fits,
-                           {"long_name": f"best candidate's p-value >= {GOF_LEVEL:g}"})
+        ds["best_fits"] = (
+            "l_min",
+            best_fits,
+            {"long_name": f"best candidate's p-value >= {GOF_LEVEL:g}"},
+        )
     return ds

@@ -110,15 +110,17 @@ def turning_points(x: Any, y: Any, l_min: float) -> np.ndarray:
     l_min = positive_float("l_min", l_min)
     xa, ya = finite_array("x", x), finite_array("y", y)
     if xa.shape != ya.shape or xa.size < 2:
-        raise ValueError(f"x and y must be 1-D of one length >= 2; got shapes {xa.shape} and "
-                         f"{ya.shape}")
+        raise ValueError(
+            f"x and y must be 1-D of one length >= 2; got shapes {xa.shape} and {ya.shape}"
+        )
     kx = _keep(_extrema(xa), xa, ya, l_min)
     ky = _keep(_extrema(ya), xa, ya, l_min)
     return np.unique(np.concatenate([[0], kx, ky, [xa.size - 1]])).astype(np.intp)
 
 
-def step_lengths(tracks: Any, y: Any = None, l_min: float | None = None, *,
-                 gamma: float | None = None) -> np.ndarray:
+def step_lengths(
+    tracks: Any, y: Any = None, l_min: float | None = None, *, gamma: float | None = None
+) -> np.ndarray:
     """Straight-line distances between successive turning points, pooled over tracks.
 
     Parameters

@@ -110,8 +110,9 @@ def _build(t: np.ndarray, x: np.ndarray, y: np.ndarray, member: np.ndarray) -> T
     """Tracks from (N, T) arrays sharing the time grid ``t`` (T,)."""
     t = finite_array("t", t, ndim=1)
     if t.size != x.shape[1]:
-        raise ValueError(f"t must have one entry per sample: got {t.size} times for "
-                         f"{x.shape[1]} samples")
+        raise ValueError(
+            f"t must have one entry per sample: got {t.size} times for {x.shape[1]} samples"
+        )
     if t.size >= 2 and not np.all(np.diff(t) > 0):
         raise ValueError("t (time) must be strictly increasing")
     ts, xs, ys = [], [], []
@@ -126,21 +127,29 @@ def _build(t: np.ndarray, x: np.ndarray, y: np.ndarray, member: np.ndarray) -> T
 def _from_dataset(ds: xr.Dataset) -> Tracks:
     for v in ("x", "y"):
         if v not in ds:
-            raise ValueError(f"tracks Dataset must have variables 'x' and 'y'; missing {v!r} "
-                             f"(has {sorted(map(str, ds.data_vars))})")
+            raise ValueError(
+                f"tracks Dataset must have variables 'x' and 'y'; missing {v!r} "
+                f"(has {sorted(map(str, ds.data_vars))})"
+            )
     if "time" not in ds.coords:
         raise ValueError("tracks Dataset must have a coordinate 'time'")
     x, y = ds["x"], ds["y"]
     if x.dims != y.dims or x.dims not in (("member", "time"), ("time",)):
-        raise ValueError(f"x and y must both have dims ('member', 'time') or ('time',); got "
-                         f"{x.dims} and {y.dims}")
+        raise ValueError(
+            f"x and y must both have dims ('member', 'time') or ('time',); got "
+            f"{x.dims} and {y.dims}"
+        )
     if x.dims == ("time",):
         x, y = x.expand_dims("member"), y.expand_dims("member")
         member = np.array([ds["member"].item()]) if "member" in ds.coords else np.array([0])
     else:
         member = ds["member"].values if "member" in ds.coords else np.arange(x.shape[0])
-    return _build(ds["time"].values.astype(float), np.asarray(x.values, dtype=float),
-                  np.asarray(y.values, dtype=float), member)
+    return _build(
+        ds["time"].values.astype(float),
+        np.asarray(x.values, dtype=float),
+        np.asarray(y.values, dtype=float),
+        member,
+    )
 
 
 def _from_arrays(x: Any, y: Any, dt: float | None, t: Any, need_time: bool) -> Tracks:
@@ -149,22 +158,25 @@ def _from_arrays(x: Any, y: Any, dt: float | None, t: Any, need_time: bool) -> T
     except (TypeError, ValueError):
         raise ValueError("x and y must be arrays of real numbers") from None
     if xa.shape != ya.shape or xa.ndim not in (1, 2):
-        raise ValueError(f"x and y must have the same shape, (T,) or (N, T); got {xa.shape} and "
-                         f"{ya.shape}")
+        raise ValueError(
+            f"x and y must have the same shape, (T,) or (N, T); got {xa.shape} and {ya.shape}"
+        )
     xa, ya = np.atleast_2d(xa), np.atleast_2d(ya)
     if dt is not None and t is not None:
         raise ValueError("give either dt or t, not both")
     if t is None:
         if dt is None and need_time:
-            raise ValueError("arrays carry no time: pass dt (sampling interval, > 0) or t "
-                             "(times, shape (T,))")
+            raise ValueError(
+                "arrays carry no time: pass dt (sampling interval, > 0) or t (times, shape (T,))"
+            )
         step = 1.0 if dt is None else positive_float("dt", dt)
         t = step * np.arange(xa.shape[1], dtype=float)
     return _build(np.asarray(t, dtype=float), xa, ya, np.arange(xa.shape[0]))
 
 
-def as_tracks(tracks: Any, y: Any = None, *, dt: float | None = None, t: Any = None,
-              need_time: bool = True) -> Tracks:
+def as_tracks(
+    tracks: Any, y: Any = None, *, dt: float | None = None, t: Any = None, need_time: bool = True
+) -> Tracks:
     """Validate any accepted form of tracks (see the module docstring) into :class:`Tracks`.
 
     Parameters
@@ -191,8 +203,9 @@ def as_tracks(tracks: Any, y: Any = None, *, dt: float | None = None, t: Any = N
         return _from_arrays(tracks, y, dt, t, need_time)
     carries_time = isinstance(tracks, Tracks | xr.Dataset | str | os.PathLike)
     if carries_time and (dt is not None or t is not None):
-        raise ValueError(f"dt/t are only for array input; a {type(tracks).__name__} carries its "
-                         f"own time")
+        raise ValueError(
+            f"dt/t are only for array input; a {type(tracks).__name__} carries its own time"
+        )
     if isinstance(tracks, Tracks):
         return tracks
     if isinstance(tracks, xr.Dataset):
@@ -207,8 +220,9 @@ def as_tracks(tracks: Any, y: Any = None, *, dt: float | None = None, t: Any = N
     )
 
 
-def read_tracks_csv(path: str | os.PathLike, *, time: str = "time", x: str = "x", y: str = "y",
-                    id: str = "id") -> xr.Dataset:
+def read_tracks_csv(
+    path: str | os.PathLike, *, time: str = "time", x: str = "x", y: str = "y", id: str = "id"
+) -> xr.Dataset:
     """Read tracked centre-of-mass positions from a CSV file into a tracks Dataset.
 
     Parameters
@@ -261,9 +275,13 @@ def read_tracks_csv(path: str | os.PathLike, *, time: str = "time", x: str = "x"
     Y = np.full_like(X, np.nan)
     X[mi, ti], Y[mi, ti] = xv, yv
     return xr.Dataset(
-        {"x": (("member", "time"), X, {"long_name": "CoM x", "units": "as in file"}),
-         "y": (("member", "time"), Y, {"long_name": "CoM y", "units": "as in file"})},
-        coords={"member": ("member", members, {"long_name": "track id"}),
-                "time": ("time", times, {"long_name": "time", "units": "as in file"})},
+        {
+            "x": (("member", "time"), X, {"long_name": "CoM x", "units": "as in file"}),
+            "y": (("member", "time"), Y, {"long_name": "CoM y", "units": "as in file"}),
+        },
+        coords={
+            "member": ("member", members, {"long_name": "track id"}),
+            "time": ("time", times, {"long_name": "time", "units": "as in file"}),
+        },
         attrs={"source": os.fspath(path)},
     )

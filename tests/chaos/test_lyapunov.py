@@ -59,12 +59,23 @@ class LinearStandIn:
         return np.full(self.n, "success")
 
 
-def rigid_scene(gamma: float = 1.0, t_end: float = 200.0, tol: float = 1e-10,
-                method: str = "auto", ic: object = None) -> Scene:
+def rigid_scene(
+    gamma: float = 1.0,
+    t_end: float = 200.0,
+    tol: float = 1e-10,
+    method: str = "auto",
+    ic: object = None,
+) -> Scene:
     W = 1.0 / gamma
     ic = (0.1 * W, 0.1 * W, math.pi / 6) if ic is None else ic
-    return Scene(CellularFlow(gamma), filament=Rigid(method=method), ic=ic, t_end=t_end,
-                 tol=tol, observe=("lyapunov",))
+    return Scene(
+        CellularFlow(gamma),
+        filament=Rigid(method=method),
+        ic=ic,
+        t_end=t_end,
+        tol=tol,
+        observe=("lyapunov",),
+    )
 
 
 # ------------------------------------------------------------------------- analytic values
@@ -72,15 +83,24 @@ def rigid_scene(gamma: float = 1.0, t_end: float = 200.0, tol: float = 1e-10,
 def test_linear_system_exact_exponents(kind: str) -> None:
     # tolerance 1e-8: the estimates are exact per interval (see A), heyoka at tol 1e-12 over
     # 40 intervals leaves ~1e-11; expm is exact to ~1e-15.
-    system = {"heyoka-scalar": linear_system(), "heyoka-batch-threads": linear_system(),
-              "numpy-stand-in": LinearStandIn()}[kind]
+    system = {
+        "heyoka-scalar": linear_system(),
+        "heyoka-batch-threads": linear_system(),
+        "numpy-stand-in": LinearStandIn(),
+    }[kind]
     ic = np.zeros(3) if kind == "heyoka-scalar" else np.zeros((5, 3))
     res = lyapunov_spectrum(system, ic, t_end=20.0, tau=0.5)
     expo = np.atleast_2d(res.exponents)
-    np.testing.assert_allclose(expo, np.broadcast_to(A_EXPONENTS, expo.shape), rtol=0,
-                               atol=1e-8, err_msg=f"{kind}: exponents of Z' = A Z")
-    np.testing.assert_allclose(res.div_mean, np.trace(A), atol=1e-8,
-                               err_msg=f"{kind}: div_mean must be tr A")
+    np.testing.assert_allclose(
+        expo,
+        np.broadcast_to(A_EXPONENTS, expo.shape),
+        rtol=0,
+        atol=1e-8,
+        err_msg=f"{kind}: exponents of Z' = A Z",
+    )
+    np.testing.assert_allclose(
+        res.div_mean, np.trace(A), atol=1e-8, err_msg=f"{kind}: div_mean must be tr A"
+    )
     assert res.history.shape[-2:] == (40, 3), f"{kind}: history rows = n_tau, {res.history.shape}"
     np.testing.assert_allclose(res.times, 0.5 * np.arange(1, 41), err_msg="averaging times")
     if ic.ndim == 2:
@@ -92,16 +112,19 @@ def test_linear_first_k_exponents_only() -> None:
     # k tangent vectors: the first k of the spectrum (0.3, 0.3 | -0.8), same 1e-8 argument
     for k in (1, 2):
         res = lyapunov_spectrum(linear_system(), np.zeros(3), 10.0, tau=0.5, k=k)
-        np.testing.assert_allclose(res.exponents, A_EXPONENTS[:k], atol=1e-8,
-                                   err_msg=f"first {k} exponents")
+        np.testing.assert_allclose(
+            res.exponents, A_EXPONENTS[:k], atol=1e-8, err_msg=f"first {k} exponents"
+        )
 
 
 def test_transient_and_history_decimation() -> None:
-    res = lyapunov_spectrum(linear_system(), np.zeros(3), 20.0, tau=0.5, t_transient=5.0,
-                            n_history=7)
+    res = lyapunov_spectrum(
+        linear_system(), np.zeros(3), 20.0, tau=0.5, t_transient=5.0, n_history=7
+    )
     assert res.n_tau == 30, f"(t_end - t_transient)/tau = 30 intervals, got {res.n_tau}"
-    assert res.history.shape == (7, 3) and res.times[-1] == pytest.approx(15.0), \
+    assert res.history.shape == (7, 3) and res.times[-1] == pytest.approx(15.0), (
         "decimated history keeps the last instant"
+    )
     np.testing.assert_allclose(res.exponents, A_EXPONENTS, atol=1e-8, err_msg="with transient")
 
 
@@ -117,11 +140,14 @@ def test_lorenz_published_spectrum() -> None:
     # One trajectory over T = 1000: the finite-time spread of lambda_1 between initial
     # conditions is ~0.5% (measured over 5 ICs), inside the 2% asked for; the zero exponent's
     # finite-time bias is O(1/T) ~ 1e-3, so |lambda_2| < 0.02 (2% of lambda_1 rounded up).
-    lor = [(hy.expression("x"), 10.0 * (hy.expression("y") - hy.expression("x"))),
-           (hy.expression("y"), hy.expression("x") * (28.0 - hy.expression("z"))
-            - hy.expression("y")),
-           (hy.expression("z"), hy.expression("x") * hy.expression("y")
-            - 8.0 / 3.0 * hy.expression("z"))]
+    lor = [
+        (hy.expression("x"), 10.0 * (hy.expression("y") - hy.expression("x"))),
+        (hy.expression("y"), hy.expression("x") * (28.0 - hy.expression("z")) - hy.expression("y")),
+        (
+            hy.expression("z"),
+            hy.expression("x") * hy.expression("y") - 8.0 / 3.0 * hy.expression("z"),
+        ),
+    ]
     res = lyapunov_spectrum(lor, [1.0, 1.0, 20.0], 1010.0, tau=0.5, t_transient=10.0, tol=1e-10)
     l1, l2, l3 = res.exponents
     assert l1 == pytest.approx(0.9056, rel=0.02), f"lambda_1 = {l1}"
@@ -151,8 +177,9 @@ def test_rigid_zero_exponent_T5000() -> None:
     assert res.success, res.status
     l2 = res.exponents[0, 1]
     assert abs(l2) < 5e-3, f"zero exponent lambda_2 = {l2} at T = 5000"
-    np.testing.assert_allclose(res.exponents.sum(), res.div_mean[0], atol=1e-6,
-                               err_msg="sum = div_mean at T = 5000")
+    np.testing.assert_allclose(
+        res.exponents.sum(), res.div_mean[0], atol=1e-6, err_msg="sum = div_mean at T = 5000"
+    )
 
 
 def test_closed_form_through_theta_pi_4_stays_finite() -> None:
@@ -167,8 +194,12 @@ def test_closed_form_through_theta_pi_4_stays_finite() -> None:
         res = lyapunov_spectrum(sc, tau=0.5)
         assert res.success and np.all(np.isfinite(res.history)), f"{method}: {res.status}"
         out[method] = res
-    np.testing.assert_allclose(out["closed"].history, out["quadrature"].history, atol=1e-7,
-                               err_msg="closed form vs quadrature through theta = pi/4")
+    np.testing.assert_allclose(
+        out["closed"].history,
+        out["quadrature"].history,
+        atol=1e-7,
+        err_msg="closed form vs quadrature through theta = pi/4",
+    )
 
 
 def test_ensemble_batch_matches_scalar_early() -> None:
@@ -178,8 +209,9 @@ def test_ensemble_batch_matches_scalar_early() -> None:
     z0 = np.array([[0.1, 0.1, math.pi / 6], [0.2, -0.3, 1.0], [0.4, 0.1, 2.0]])
     ens = lyapunov_spectrum(sc, z0, tau=0.5)
     one = lyapunov_spectrum(sc, z0[1], tau=0.5)
-    np.testing.assert_allclose(ens.exponents[1], one.exponents, atol=1e-8,
-                               err_msg="batch lane vs scalar integrator")
+    np.testing.assert_allclose(
+        ens.exponents[1], one.exponents, atol=1e-8, err_msg="batch lane vs scalar integrator"
+    )
     assert one.exponents.shape == (3,) and ens.exponents.shape == (3, 3), "layouts"
     assert isinstance(ens, LyapunovResult) and ens.mean.shape == (3,)
 
@@ -192,14 +224,16 @@ def test_rigid_T1e5_no_overflow() -> None:
     assert res.success and np.all(np.isfinite(res.history)), res.status
     assert res.exponents[0, 0] > 0.3, f"gamma = 1.4 strongly chaotic, got {res.exponents}"
     assert abs(res.exponents[0, 1]) < 1e-3, f"zero exponent at T = 1e5: {res.exponents[0, 1]}"
-    np.testing.assert_allclose(res.exponents.sum(), res.div_mean[0], atol=1e-6,
-                               err_msg="sum = div_mean at T = 1e5")
+    np.testing.assert_allclose(
+        res.exponents.sum(), res.div_mean[0], atol=1e-6, err_msg="sum = div_mean at T = 1e5"
+    )
 
 
 # --------------------------------------------------------------------------------- dataset
 def test_dataset_schema_and_netcdf_round_trip(tmp_path) -> None:
-    sc = Scene(CellularFlow(1.0), ic=RandomIC(n=3, seed=1), t_end=20.0, tol=1e-8,
-               observe=("lyapunov",))
+    sc = Scene(
+        CellularFlow(1.0), ic=RandomIC(n=3, seed=1), t_end=20.0, tol=1e-8, observe=("lyapunov",)
+    )
     ds = lyapunov_dataset(sc, tau=0.5)
     assert ds["lyapunov_exponents"].dims == ("member", "exponent")
     assert ds["lyapunov_history"].dims == ("member", "tau_time", "exponent")
@@ -207,23 +241,29 @@ def test_dataset_schema_and_netcdf_round_trip(tmp_path) -> None:
     assert ds["tau_time"].attrs["units"] == "L/U0" and ds["div_mean"].attrs["units"] == "U0/L"
     assert ds.attrs["lyapunov_tau"] == 0.5 and ds.attrs["lyapunov_n_tau"] == 40
     back = read_netcdf(write_netcdf(ds, tmp_path / "ly.nc"))
-    np.testing.assert_array_equal(back["lyapunov_exponents"].values,
-                                  ds["lyapunov_exponents"].values, err_msg="netCDF round trip")
+    np.testing.assert_array_equal(
+        back["lyapunov_exponents"].values,
+        ds["lyapunov_exponents"].values,
+        err_msg="netCDF round trip",
+    )
 
 
 # --------------------------------------------------------------------------------- errors
-@pytest.mark.parametrize(("kwargs", "match"), [
-    ({"tau": 0.0}, "tau"),
-    ({"tau": -1.0}, "tau"),
-    ({"t_end": 0.5, "tau": 1.0}, "t_end"),
-    ({"t_end": 1.0, "tau": 1.0}, "t_end"),
-    ({"t_transient": -1.0}, "t_transient"),
-    ({"ic": np.zeros((2, 4))}, "ic"),
-    ({"ic": np.zeros((3, 3, 1))}, "ic"),
-    ({"ic": [np.nan, 0.0, 0.0]}, "ic"),
-    ({"k": 4}, "k"),
-    ({"tol": 0.1}, "tol"),
-])
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"tau": 0.0}, "tau"),
+        ({"tau": -1.0}, "tau"),
+        ({"t_end": 0.5, "tau": 1.0}, "t_end"),
+        ({"t_end": 1.0, "tau": 1.0}, "t_end"),
+        ({"t_transient": -1.0}, "t_transient"),
+        ({"ic": np.zeros((2, 4))}, "ic"),
+        ({"ic": np.zeros((3, 3, 1))}, "ic"),
+        ({"ic": [np.nan, 0.0, 0.0]}, "ic"),
+        ({"k": 4}, "k"),
+        ({"tol": 0.1}, "tol"),
+    ],
+)
 def test_bad_input_names_parameter(kwargs: dict, match: str) -> None:
     base = {"ic": np.zeros(3), "t_end": 10.0, "tau": 0.5}
     base.update(kwargs)
@@ -247,8 +287,9 @@ def test_failed_member_is_reported_not_raised() -> None:
     assert np.all(np.isnan(res.exponents[0])), "failed member -> NaN"
     assert np.all(res.status[1:] == "success"), res.status
     np.testing.assert_allclose(res.exponents[1:, 1], -1.0, atol=1e-9, err_msg="y' = -y")
-    np.testing.assert_allclose(res.mean, np.nanmean(res.exponents[1:], axis=0),
-                               err_msg="mean over healthy members")
+    np.testing.assert_allclose(
+        res.mean, np.nanmean(res.exponents[1:], axis=0), err_msg="mean over healthy members"
+    )
 
 
 def test_run_observable_lyapunov() -> None:
@@ -260,8 +301,14 @@ def test_run_observable_lyapunov() -> None:
         pytest.skip("chaosfil.chaos does not export lyapunov_dataset yet")
     from chaosfil import run
 
-    sc = Scene(CellularFlow(1.4), ic=RandomIC(2, seed=5), t_end=10.0, tol=1e-8,
-               observe=("lyapunov",), options={"lyapunov": {"tau": 0.5}})
+    sc = Scene(
+        CellularFlow(1.4),
+        ic=RandomIC(2, seed=5),
+        t_end=10.0,
+        tol=1e-8,
+        observe=("lyapunov",),
+        options={"lyapunov": {"tau": 0.5}},
+    )
     ds = run(sc)
     assert "lyapunov_exponents" in ds and "x" not in ds, "only the observed quantity"
     assert ds.attrs["lyapunov_tau"] == 0.5

@@ -122,9 +122,13 @@ def test_grazing_crossings_neither_lost_nor_doubled(delta):
     co = _dense(flow, z0, 2 * tau)
     # fine grid (1e-6) around the turning point, where the two roots can be ~1e-4 apart
     w = 0.02
-    roots = np.concatenate([_brute_roots(co, 0.0, tau - w), _brute_roots(co, tau - w, tau + w,
-                                                                         dt=1e-6),
-                            _brute_roots(co, tau + w, 2 * tau)])
+    roots = np.concatenate(
+        [
+            _brute_roots(co, 0.0, tau - w),
+            _brute_roots(co, tau - w, tau + w, dt=1e-6),
+            _brute_roots(co, tau + w, 2 * tau),
+        ]
+    )
     th_min = co(tau)[2]
     assert abs(th_min - (A + delta)) < 1e-12  # the graze is where we put it
     assert ds.sizes["crossing"] == roots.size, (delta, ds.sizes["crossing"], roots.size)
@@ -176,11 +180,17 @@ def test_scene_schema_direction_filter_and_netcdf(tmp_path):
     np.testing.assert_array_equal(back.theta.values, ds.theta.values)
 
 
-@pytest.mark.parametrize("kw, name", [
-    ({"direction": "up"}, "direction"), ({"angle": float("nan")}, "angle"),
-    ({"t_transient": -1.0}, "t_transient"), ({"t_transient": 1e9}, "t_transient"),
-    ({"max_crossings": 0}, "max_crossings"), ({"show_progress": "yes"}, "show_progress"),
-])
+@pytest.mark.parametrize(
+    "kw, name",
+    [
+        ({"direction": "up"}, "direction"),
+        ({"angle": float("nan")}, "angle"),
+        ({"t_transient": -1.0}, "t_transient"),
+        ({"t_transient": 1e9}, "t_transient"),
+        ({"max_crossings": 0}, "max_crossings"),
+        ({"show_progress": "yes"}, "show_progress"),
+    ],
+)
 def test_bad_input_names_the_parameter(kw, name):
     sc = Scene(CellularFlow(1.0), t_end=10.0)
     with pytest.raises(ValueError, match=name):

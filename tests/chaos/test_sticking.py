@@ -26,8 +26,7 @@ def test_mle_recovers_known_exponent(rng):
 
 
 def test_mle_stderr_matches_replicate_spread(rng):
-    est = np.array([fit_sticking(_pareto(rng, 0.8, 1.0, 400), t_min=1.0).beta
-                    for _ in range(300)])
+    est = np.array([fit_sticking(_pareto(rng, 0.8, 1.0, 400), t_min=1.0).beta for _ in range(300)])
     # sd of 300 replicates is known to ~4%; the MLE bias beta/n is 0.25% here
     assert abs(est.std() / (0.8 / math.sqrt(400)) - 1) < 0.15, est.std()
 
@@ -49,20 +48,33 @@ def _section(W, pts, t_end):
     """A section Dataset by hand: rows (member, t, x/W, y/W)."""
     a = np.array(pts, dtype=float)
     return xr.Dataset(
-        {"t": ("crossing", a[:, 1]), "x": ("crossing", a[:, 2] * W),
-         "y": ("crossing", a[:, 3] * W), "member": ("crossing", a[:, 0].astype(int))},
-        attrs={"W": W, "n_members": int(a[:, 0].max()) + 1, "section_t_end": t_end})
+        {
+            "t": ("crossing", a[:, 1]),
+            "x": ("crossing", a[:, 2] * W),
+            "y": ("crossing", a[:, 3] * W),
+            "member": ("crossing", a[:, 0].astype(int)),
+        },
+        attrs={"W": W, "n_members": int(a[:, 0].max()) + 1, "section_t_end": t_end},
+    )
 
 
 def test_section_visits_by_hand():
     W = 1 / 0.7
     pts = [  # member 0: out at 0.5; in (box 0,0) at t=1,2; out at 3; in box (1,1) at 4; out at 6
-        (0, 0.5, 0.5, 0.0), (0, 1.0, 0.05, -0.02), (0, 2.0, -0.09, 0.0), (0, 3.0, 0.5, 0.5),
-        (0, 4.0, 1.02, 0.95), (0, 6.0, 0.3, 0.0),
+        (0, 0.5, 0.5, 0.0),
+        (0, 1.0, 0.05, -0.02),
+        (0, 2.0, -0.09, 0.0),
+        (0, 3.0, 0.5, 0.5),
+        (0, 4.0, 1.02, 0.95),
+        (0, 6.0, 0.3, 0.0),
         # member 1: starts inside (left-censored) and ends inside (right-censored) elsewhere
-        (1, 0.5, 0.0, 0.0), (1, 1.5, 0.4, 0.0), (1, 2.5, 2.0, 0.05),
+        (1, 0.5, 0.0, 0.0),
+        (1, 1.5, 0.4, 0.0),
+        (1, 2.5, 2.0, 0.05),
         # a point near an odd lattice point (1, 0): not a box for lattice="even"
-        (1, 2.7, 0.6, 0.0), (1, 3.0, 1.05, 0.02), (1, 3.5, 0.4, 0.4),
+        (1, 2.7, 0.6, 0.0),
+        (1, 3.0, 1.05, 0.02),
+        (1, 3.5, 0.4, 0.4),
     ]
     ds = _section(W, pts, t_end=10.0)
     st = sticking_times(ds, include_censored=True)
@@ -81,9 +93,10 @@ def test_continuous_visit_of_a_straight_track():
     W, h, v = 1.0, 0.1, 0.5
     t = np.linspace(0.0, 5.0, 501)
     x = 2 * W - 1.5 + v * t  # from 0.5 W to 3 W: only the box at 2W is an "even" box
-    ds = xr.Dataset({"x": (("member", "time"), x[None]), "y": (("member", "time"),
-                                                                 np.full((1, t.size), 0.01))},
-                    coords={"time": t, "member": [0]})
+    ds = xr.Dataset(
+        {"x": (("member", "time"), x[None]), "y": (("member", "time"), np.full((1, t.size), 0.01))},
+        coords={"time": t, "member": [0]},
+    )
     st = sticking_times(ds, definition="continuous", W=W, half_width=h)
     assert st.sizes["visit"] == 1
     assert abs(float(st.duration[0]) - 2 * h * W / v) < 1e-12
@@ -114,10 +127,15 @@ def test_scene_section_sticking_runs():
     assert np.all(st.duration > 0) and np.all(st.censored == 0)
 
 
-@pytest.mark.parametrize("kw, name", [
-    ({"half_width": 0.6}, "half_width"), ({"lattice": "hex"}, "lattice"),
-    ({"definition": "time"}, "definition"), ({"t_transient": -1.0}, "t_transient"),
-])
+@pytest.mark.parametrize(
+    "kw, name",
+    [
+        ({"half_width": 0.6}, "half_width"),
+        ({"lattice": "hex"}, "lattice"),
+        ({"definition": "time"}, "definition"),
+        ({"t_transient": -1.0}, "t_transient"),
+    ],
+)
 def test_bad_input_names_the_parameter(kw, name):
     ds = _section(1.0, [(0, 1.0, 0.0, 0.0)], 2.0)
     with pytest.raises(ValueError, match=name):

@@ -23,8 +23,10 @@ from chaosfil.chaos.symmetry import SWAP, Involution, check_reversibility, symbo
 from chaosfil.flows import X, Y
 
 G07 = 0.7
-BROKEN = ("sin(pi*gamma*x)*sin(pi*gamma*y)/(pi*gamma)"
-          " + eps*(cos(pi*gamma*x + 0.3) + cos(2*pi*gamma*y + 0.7))/(pi*gamma)")
+BROKEN = (
+    "sin(pi*gamma*x)*sin(pi*gamma*y)/(pi*gamma)"
+    " + eps*(cos(pi*gamma*x + 0.3) + cos(2*pi*gamma*y + 0.7))/(pi*gamma)"
+)
 
 
 def _anti_swap(z):
@@ -33,8 +35,9 @@ def _anti_swap(z):
 
 
 #: (x, y) -> (-y, -x) keeps Phi_0: a second reversing involution of the model.
-ANTI = Involution("(x, y, theta) -> (-y, -x, -pi/2 - theta)", _anti_swap,
-                  lambda x, y, t: (-y, -x, -sp.pi / 2 - t))
+ANTI = Involution(
+    "(x, y, theta) -> (-y, -x, -pi/2 - theta)", _anti_swap, lambda x, y, t: (-y, -x, -sp.pi / 2 - t)
+)
 
 
 @pytest.mark.parametrize("method", ["closed", "quadrature"])
@@ -53,8 +56,9 @@ def test_identity_fails_on_perturbed_flow():
 
 
 def test_round_trip_passes_within_lyapunov_bound():
-    r = check_reversibility(CellularFlow(1.0), checks=("round_trip",), t_round_trip=8.0,
-                            n_round_trips=3)
+    r = check_reversibility(
+        CellularFlow(1.0), checks=("round_trip",), t_round_trip=8.0, n_round_trips=3
+    )
     c = r["round_trip"]
     assert c.passed, str(c)
     # the bound grows with the measured finite-time Lyapunov exponent, which is positive
@@ -63,35 +67,56 @@ def test_round_trip_passes_within_lyapunov_bound():
 
 
 def test_round_trip_fails_on_perturbed_flow():
-    r = check_reversibility(CellularFlow(G07, eps=0.2), checks=("round_trip",),
-                            t_round_trip=8.0, n_round_trips=2)
+    r = check_reversibility(
+        CellularFlow(G07, eps=0.2), checks=("round_trip",), t_round_trip=8.0, n_round_trips=2
+    )
     c = r["round_trip"]
     assert not c.passed and c.value / c.bound > 1e3, str(c)
 
 
 def test_section_symmetry_passes_on_model():
-    r = check_reversibility(CellularFlow(1.4), checks=("section",), n_section=24,
-                            t_section=100.0, n_permutations=199, alpha=0.01)
+    r = check_reversibility(
+        CellularFlow(1.4),
+        checks=("section",),
+        n_section=24,
+        t_section=100.0,
+        n_permutations=199,
+        alpha=0.01,
+    )
     assert r["section"].passed, str(r["section"])
 
 
 def test_section_symmetry_fails_on_broken_flow():
     flow = StreamFunction(BROKEN, gamma=G07, eps=0.3)
-    r = check_reversibility(flow, checks=("section",), cell=1 / G07, n_section=24,
-                            t_section=100.0, n_permutations=199, n_nodes=8)
+    r = check_reversibility(
+        flow,
+        checks=("section",),
+        cell=1 / G07,
+        n_section=24,
+        t_section=100.0,
+        n_permutations=199,
+        n_nodes=8,
+    )
     c = r["section"]
     # p is at its floor 1/(n_perm + 1) = 0.005 when no permutation beats the observed value
     assert not c.passed and c.value <= 0.01, str(c)
 
 
 def test_other_involution_and_a_non_reversing_map():
-    ok = check_reversibility(CellularFlow(1.0), ANTI, checks=("identity", "round_trip"),
-                             t_round_trip=5.0, n_round_trips=2)
+    ok = check_reversibility(
+        CellularFlow(1.0),
+        ANTI,
+        checks=("identity", "round_trip"),
+        t_round_trip=5.0,
+        n_round_trips=2,
+    )
     assert ok.passed, str(ok)
     # x -> -x flips Phi_0: a symmetry of nothing here, the identity must fail
-    mirror = Involution("(x, y, theta) -> (-x, y, pi - theta)",
-                        lambda z: np.stack([-z[..., 0], z[..., 1], math.pi - z[..., 2]], -1),
-                        lambda x, y, t: (-x, y, sp.pi - t))
+    mirror = Involution(
+        "(x, y, theta) -> (-x, y, pi - theta)",
+        lambda z: np.stack([-z[..., 0], z[..., 1], math.pi - z[..., 2]], -1),
+        lambda x, y, t: (-x, y, sp.pi - t),
+    )
     bad = check_reversibility(CellularFlow(1.0), mirror, checks=("identity",))
     assert not bad.passed, str(bad)
 
@@ -124,11 +149,18 @@ def test_involution_validation():
     assert SWAP.jacobian() == sp.Matrix([[0, 1, 0], [1, 0, 0], [0, 0, -1]])
 
 
-@pytest.mark.parametrize("kw, name", [
-    ({"checks": ("nope",)}, "checks"), ({"tol": 0.0}, "tol"), ({"alpha": 2.0}, "alpha"),
-    ({"section_mode": "mirror"}, "section_mode"), ({"t_round_trip": -1.0}, "t_round_trip"),
-    ({"angle": 0.3, "checks": ("section",)}, "angle"), ({"n_section": 1}, "n_section"),
-])
+@pytest.mark.parametrize(
+    "kw, name",
+    [
+        ({"checks": ("nope",)}, "checks"),
+        ({"tol": 0.0}, "tol"),
+        ({"alpha": 2.0}, "alpha"),
+        ({"section_mode": "mirror"}, "section_mode"),
+        ({"t_round_trip": -1.0}, "t_round_trip"),
+        ({"angle": 0.3, "checks": ("section",)}, "angle"),
+        ({"n_section": 1}, "n_section"),
+    ],
+)
 def test_bad_input_names_the_parameter(kw, name):
     with pytest.raises(ValueError, match=name):
         check_reversibility(CellularFlow(1.0), **kw)

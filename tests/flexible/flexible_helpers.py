@@ -21,13 +21,13 @@ def cellular_flow(gamma: float = 1.0) -> CellularFlow:
 
 def c_mode(s: np.ndarray) -> np.ndarray:
     """Odd (C-shaped) tangent-angle profile, ``phi_s = phi_ss = 0`` at ``s = +-1/2``, max 1."""
-    phi = s / 16 - s ** 3 / 6 + s ** 5 / 5
+    phi = s / 16 - s**3 / 6 + s**5 / 5
     return phi / np.abs(phi).max()
 
 
 def even_mode(s: np.ndarray) -> np.ndarray:
     """Even profile ``(s^2 - 1/4)^3`` (``phi_s = phi_ss = 0`` at the ends), max 1."""
-    phi = (s ** 2 - 0.25) ** 3
+    phi = (s**2 - 0.25) ** 3
     return phi / np.abs(phi).max()
 
 

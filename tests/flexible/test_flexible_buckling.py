@@ -36,8 +36,11 @@ def c_mode_rate(zeta: float, npts: int = 40) -> float:
     s, d = x / 2, 2 * d  # map [-1, 1] -> [-1/2, 1/2]
     d2 = d @ d
     d4 = d2 @ d2
-    a = 2 * zeta * np.eye(npts + 1) - d4 + zeta / 4 * (6 * s[:, None] * d
-                                                      + (s ** 2 - 0.25)[:, None] * d2)
+    a = (
+        2 * zeta * np.eye(npts + 1)
+        - d4
+        + zeta / 4 * (6 * s[:, None] * d + (s**2 - 0.25)[:, None] * d2)
+    )
     b = np.eye(npts + 1)
     for row, bc in zip((0, 1, npts - 1, npts), (d[0], d2[0], d2[npts], d[npts]), strict=True):
         a[row], b[row] = bc, 0.0
@@ -57,8 +60,9 @@ def test_chebyshev_reference_reproduces_published_threshold():
     assert abs(c_mode_rate(0.0, 60) / c_mode_rate(0.0, 40) - 1) < 1e-8, "spectral convergence"
 
 
-def measured_rate(zeta: float, n: int = 101, a: float = 1.0, dt: float = 1e-3,
-                  amp: float = 1e-6) -> float:
+def measured_rate(
+    zeta: float, n: int = 101, a: float = 1.0, dt: float = 1e-3, amp: float = 1e-6
+) -> float:
     """``eta sigma`` of the odd part of theta - pi/2, fitted on a t in [1/a, 6/a].
 
     The next odd mode decays at ``eta sigma ~ -1.4e4``, gone by t = 1/a for zeta <= 300.
@@ -67,13 +71,20 @@ def measured_rate(zeta: float, n: int = 101, a: float = 1.0, dt: float = 1e-3,
     """
     eta, t_end = zeta / a, 6.0 / a
     s = arclength(n)
-    ds = simulate(strain_flow(a), Flexible(eta, n=n, dt=dt / a), [[0.0, 0.0, np.pi / 2]],
-                  t_end, 0.1 / a, theta0=amp * c_mode(s), keep_shapes=True)
+    ds = simulate(
+        strain_flow(a),
+        Flexible(eta, n=n, dt=dt / a),
+        [[0.0, 0.0, np.pi / 2]],
+        t_end,
+        0.1 / a,
+        theta0=amp * c_mode(s),
+        keep_shapes=True,
+    )
     assert int(ds.status[0]) == 0, str(ds.message.values[0])
     phi = ds.shape_theta[0].values - np.pi / 2
     odd = 0.5 * (phi - phi[:, ::-1])
     even = 0.5 * (phi + phi[:, ::-1])
-    amp_t = np.sqrt((odd ** 2).sum(axis=1))
+    amp_t = np.sqrt((odd**2).sum(axis=1))
     t = ds.time.values
     sel = t >= 1.0 / a
     assert np.abs(even).max() < 1e-2 * amp, "the rigid-rotation mode stays at rounding level"

@@ -51,11 +51,22 @@ print(json.dumps({
 
 
 def _run(cache: str, seed: str) -> dict:
-    env = {**os.environ, "CHAOSFIL_CACHE_DIR": cache, "PYTHONHASHSEED": seed,
-           "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    env = {
+        **os.environ,
+        "CHAOSFIL_CACHE_DIR": cache,
+        "PYTHONHASHSEED": seed,
+        "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""),
+    }
     env.pop("NUMBA_DISABLE_JIT", None)
-    out = subprocess.run([sys.executable, "-c", SCRIPT], env=env, cwd=ROOT, check=True,
-                         capture_output=True, text=True, timeout=600)
+    out = subprocess.run(
+        [sys.executable, "-c", SCRIPT],
+        env=env,
+        cwd=ROOT,
+        check=True,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -64,19 +75,20 @@ def test_second_process_compiles_nothing(tmp_path):
     first = _run(cache, "1")
     # the recorder sees compilation at all (else "nothing compiled" below would prove nothing)
     assert {"run_member", "rates", "velocity", "velocity_gradient"} <= set(first["compiled"]), (
-        f"first process should compile the stepper and the flow kernels: {first['compiled']}")
+        f"first process should compile the stepper and the flow kernels: {first['compiled']}"
+    )
     assert first["misses"] >= 1 and first["hits"] == 0, first
     # another hash seed: the generated source (and so the module name) must not depend on it
     second = _run(cache, "2")
     assert second["compiled"] == [], f"second process compiled {second['compiled']}"
     assert second["hits"] >= 1 and second["misses"] == 0, second
     assert second["bits"] == first["bits"], "cached kernels give different bits"
-    assert not first["warnings"] and not second["warnings"], (first["warnings"],
-                                                              second["warnings"])
+    assert not first["warnings"] and not second["warnings"], (first["warnings"], second["warnings"])
     kernels = tmp_path / "cache" / "kernels"
     names = sorted(p.name for p in kernels.glob("*.py"))
-    assert len(names) == 2 and names[0].startswith("flexible_") and names[1].startswith(
-        "flow_"), f"one stepper and one flow module expected, found {names}"
+    assert len(names) == 2 and names[0].startswith("flexible_") and names[1].startswith("flow_"), (
+        f"one stepper and one flow module expected, found {names}"
+    )
     assert not list(kernels.glob("*.tmp")), "temporary files left behind"
 
     # an unusable cache directory (a regular file): compiled in memory, a warning, same bits
@@ -85,8 +97,9 @@ def test_second_process_compiles_nothing(tmp_path):
     fallback = _run(str(blocker), "3")
     assert fallback["bits"] == first["bits"], "in-memory kernels give different bits"
     assert "run_member" in fallback["compiled"], fallback["compiled"]
-    assert len(fallback["warnings"]) == 1 and "cannot cache" in fallback["warnings"][0], (
-        fallback["warnings"])
+    assert len(fallback["warnings"]) == 1 and "cannot cache" in fallback["warnings"][0], fallback[
+        "warnings"
+    ]
 
 
 _SRC = '"""test module"""\n' + FK.CACHE_LINE + "VALUE = {}\n"
@@ -145,7 +158,8 @@ def test_concurrent_threads_get_one_module(tmp_path, monkeypatch):
 
     monkeypatch.setenv(FK.CACHE_ENV, str(tmp_path))
     src = ("import time\n" + FK.CACHE_LINE + "time.sleep(0.3)\nVALUE = {}\n").format(
-        repr("threads " + str(tmp_path)))
+        repr("threads " + str(tmp_path))
+    )
     with ThreadPoolExecutor(2) as pool:
         a, b = pool.map(lambda _: FK.generated_module("unit", src), range(2))
     assert a is b and a.VALUE.startswith("threads"), (a, b)

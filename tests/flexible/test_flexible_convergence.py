@@ -26,8 +26,15 @@ def _shape(n):
 
 
 def _run(n, dt, bent=True):
-    ds = simulate(FLOW, Flexible(ETA, n=n, dt=dt), IC, T_END, 0.25,
-                  theta0=_shape(n) if bent else None, keep_shapes=True)
+    ds = simulate(
+        FLOW,
+        Flexible(ETA, n=n, dt=dt),
+        IC,
+        T_END,
+        0.25,
+        theta0=_shape(n) if bent else None,
+        keep_shapes=True,
+    )
     assert int(ds.status[0]) == 0, str(ds.message.values[0])
     return ds
 
@@ -42,8 +49,9 @@ def test_second_order_in_ds():
     res = [_run(n, 2e-4) for n in (51, 101, 201, 401)]
     z = np.array([[r.x[0, -1], r.y[0, -1], r.theta[0, -1]] for r in res])
     shared = np.array([r.shape_theta[0, -1].values[:: (r.sizes["s"] - 1) // 50] for r in res])
-    errs = np.column_stack([np.abs(np.diff(z, axis=0)),
-                            np.abs(np.diff(shared, axis=0)).max(axis=1)])
+    errs = np.column_stack(
+        [np.abs(np.diff(z, axis=0)), np.abs(np.diff(shared, axis=0)).max(axis=1)]
+    )
     orders = np.array([observed_order(list(errs[:, i])) for i in range(4)])
     print("ds convergence: differences (x, y, theta, theta(s))", errs.tolist())
     print("ds orders", orders.tolist())

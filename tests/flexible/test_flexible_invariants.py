@@ -17,8 +17,9 @@ def test_length_preserved_to_rounding():
     length is 1 to rounding whatever the dynamics; the tolerance 50 n eps covers the sum.
     """
     n = 101
-    ds = simulate(CellularFlow(1.2), Flexible(1000.0, n=n), [[0.2, 0.1, 0.3]], 4.0, 0.5,
-                  keep_shapes=True)
+    ds = simulate(
+        CellularFlow(1.2), Flexible(1000.0, n=n), [[0.2, 0.1, 0.3]], 4.0, 0.5, keep_shapes=True
+    )
     assert int(ds.status[0]) <= 1, str(ds.message.values[0])
     seg = np.hypot(np.diff(ds.shape_x[0], axis=-1), np.diff(ds.shape_y[0], axis=-1))
     bend = np.abs(np.diff(ds.shape_theta[0, -1].values)).max() * (n - 1)
@@ -61,13 +62,24 @@ def test_point_velocity_matches_motion_of_rebuilt_shape():
     flow, eta, h = CellularFlow(1.0), 20.0, 2e-3
     mism = []
     for n in (101, 201):
-        ds = simulate(flow, Flexible(eta, n=n, dt=2.5e-5), [[0.3, -0.2, 0.0]], 0.2 + h, h,
-                      theta0=_bent(n), keep_shapes=True)
+        ds = simulate(
+            flow,
+            Flexible(eta, n=n, dt=2.5e-5),
+            [[0.3, -0.2, 0.0]],
+            0.2 + h,
+            h,
+            theta0=_bent(n),
+            keep_shapes=True,
+        )
         i = ds.sizes["time"] - 2
         vx = (ds.shape_x[0, i + 1] - ds.shape_x[0, i - 1]).values / (2 * h)
         vy = (ds.shape_y[0, i + 1] - ds.shape_y[0, i - 1]).values / (2 * h)
-        r = filament_rates(flow, Flexible(eta, n=n), ds.shape_theta[0, i].values,
-                           (float(ds.x[0, i]), float(ds.y[0, i])))
+        r = filament_rates(
+            flow,
+            Flexible(eta, n=n),
+            ds.shape_theta[0, i].values,
+            (float(ds.x[0, i]), float(ds.y[0, i])),
+        )
         err = np.abs(np.column_stack([vx, vy]) - r.point_velocity).max()
         mism.append(err / np.abs(r.point_velocity).max())
     print("point velocity vs d/dt of the rebuilt shape (relative)", mism)

@@ -14,8 +14,9 @@ from chaosfil.flexible.operators import arclength, d4_matrix, null_weights
 def beam_wavenumbers(count: int) -> np.ndarray:
     """Roots of cos k cosh k = 1 (free-free Euler-Bernoulli beam), k > 0."""
     f = lambda k: np.cos(k) * np.cosh(k) - 1.0  # noqa: E731
-    return np.array([brentq(f, j * np.pi, (j + 1) * np.pi, xtol=1e-14)
-                     for j in range(1, count + 1)])
+    return np.array(
+        [brentq(f, j * np.pi, (j + 1) * np.pi, xtol=1e-14) for j in range(1, count + 1)]
+    )
 
 
 def test_d4_spectrum_converges_to_free_free_beam():
@@ -44,12 +45,12 @@ def test_null_weights_are_the_torque_free_weight(n):
     """w^T D4 = 0, sum w = 1, and w approximates 6 (1/4 - s^2) ds (rigid torque balance)."""
     w = null_weights(n)
     ds = 1.0 / (n - 1)
-    a = d4_matrix(n) * ds ** 4
+    a = d4_matrix(n) * ds**4
     assert np.abs(w @ a).max() < 1e-12, "left null vector of D4"
     assert abs(w.sum() - 1) < 1e-13, "normalisation"
     s = arclength(n)
     # 6 (1/4 - s^2) vanishes at the ends; the discrete weight differs there by O(ds^2)
-    assert np.abs(w / ds - 6 * (0.25 - s ** 2)).max() < 0.5 * ds, "torque-free weight"
+    assert np.abs(w / ds - 6 * (0.25 - s**2)).max() < 0.5 * ds, "torque-free weight"
 
 
 @pytest.mark.parametrize("alpha,beta", [(1.0, 1e-2), (3.0, 2e8), (1.0, 1e12)])
@@ -87,8 +88,11 @@ def test_tension_solver_matches_dense_solve(rng):
     tens, work = np.zeros(n), np.zeros(n)
     K.tension_solve(t1, r.copy(), ds, tens, work)
     m = n - 2
-    a = (np.diag(np.full(m, -4.0 / ds ** 2) - t1[1:-1] ** 2)
-         + np.diag(np.full(m - 1, 2 / ds ** 2), 1) + np.diag(np.full(m - 1, 2 / ds ** 2), -1))
+    a = (
+        np.diag(np.full(m, -4.0 / ds**2) - t1[1:-1] ** 2)
+        + np.diag(np.full(m - 1, 2 / ds**2), 1)
+        + np.diag(np.full(m - 1, 2 / ds**2), -1)
+    )
     ref = np.linalg.solve(a, r[1:-1])
     assert tens[0] == 0 and tens[-1] == 0, "T = 0 at the ends"
     assert np.abs(tens[1:-1] - ref).max() < 1e-12 * np.abs(ref).max(), "interior values"

@@ -17,9 +17,20 @@ from chaosfil.reproduce.criteria import VERDICTS
 from chaosfil.reproduce.video_cases import VIDEO_CASES
 
 #: Tiny sizes: coarse grid, two filaments, short tracks (times in L/U0).
-TINY = F.Sizes(n=41, video_t_end=100.0, video_members=2, video_dt_sample=0.5,
-               video_window=(2.0, 20.0), shape_span=5.0, shape_t_end=20.0, s2a_t_end=20.0,
-               s7_members=4, s7_t_end=20.0, s7_times=(0.1, 10.0, 20.0), s2a_scan=4)
+TINY = F.Sizes(
+    n=41,
+    video_t_end=100.0,
+    video_members=2,
+    video_dt_sample=0.5,
+    video_window=(2.0, 20.0),
+    shape_span=5.0,
+    shape_t_end=20.0,
+    s2a_t_end=20.0,
+    s7_members=4,
+    s7_t_end=20.0,
+    s7_times=(0.1, 10.0, 20.0),
+    s2a_scan=4,
+)
 
 
 @pytest.fixture(scope="module")
@@ -64,8 +75,9 @@ def _synthetic(dx: np.ndarray, dy: np.ndarray) -> xr.Dataset:
     t = np.array([0.0, 1.0])
     x = np.column_stack([np.zeros_like(dx), dx])
     y = np.column_stack([np.zeros_like(dy), dy])
-    return xr.Dataset({"x": (("member", "time"), x), "y": (("member", "time"), y)},
-                      coords={"time": t})
+    return xr.Dataset(
+        {"x": (("member", "time"), x), "y": (("member", "time"), y)}, coords={"time": t}
+    )
 
 
 def test_direction_fractions():

@@ -39,8 +39,16 @@ def rigid_field(_t, z, gamma):
 
 def rigid_reference(z0, gamma, t_end, dt_sample):
     t = np.arange(round(t_end / dt_sample) + 1) * dt_sample
-    sol = solve_ivp(rigid_field, (0, t_end), z0, method="DOP853", rtol=1e-11, atol=1e-12,
-                    t_eval=t, args=(gamma,))
+    sol = solve_ivp(
+        rigid_field,
+        (0, t_end),
+        z0,
+        method="DOP853",
+        rtol=1e-11,
+        atol=1e-12,
+        t_eval=t,
+        args=(gamma,),
+    )
     assert sol.success, sol.message
     return sol.y
 

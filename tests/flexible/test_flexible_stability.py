@@ -17,8 +17,7 @@ from chaosfil.flows import CellularFlow
 @pytest.mark.parametrize("eta", [1e-3, 1e-2, 1.0, 100.0, 1e3, 1e4])
 def test_whole_eta_range_stays_finite(eta):
     """gamma = 1.2, automatic dt: finite outputs, status ok/adapted, length to rounding."""
-    ds = simulate(CellularFlow(1.2), Flexible(eta), [[0.1, 0.2, 0.7], [0.5, 0.5, 2.0]], 2.0,
-                  0.5)
+    ds = simulate(CellularFlow(1.2), Flexible(eta), [[0.1, 0.2, 0.7], [0.5, 0.5, 2.0]], 2.0, 0.5)
     msg = list(ds.message.values)
     assert (ds.status.values <= 1).all(), f"eta={eta}: {msg}"
     for v in ("x", "y", "theta", "max_tension"):
@@ -61,9 +60,25 @@ def _kernel_run(adapt: bool, dt: float):
     shp = np.zeros((1, 1))
     diag = np.zeros(D.N_DIAG)
     th0 = np.pi / 2 + 1e-3 * np.linspace(-1, 1, n) ** 3
-    k["run_member"](th0, 0.0, 0.0, flow.param_values, eta, dt_sample, nsamp,
-                    round(dt_sample / dt), 6, adapt, np.ascontiguousarray(null_weights(n)),
-                    False, *out, shp, shp, shp, diag)
+    k["run_member"](
+        th0,
+        0.0,
+        0.0,
+        flow.param_values,
+        eta,
+        dt_sample,
+        nsamp,
+        round(dt_sample / dt),
+        6,
+        adapt,
+        np.ascontiguousarray(null_weights(n)),
+        False,
+        *out,
+        shp,
+        shp,
+        shp,
+        diag,
+    )
     return out, diag
 
 
@@ -78,8 +93,9 @@ def test_monitor_stops_or_adapts_a_run_past_the_limit():
 
 
 def test_messages_and_netcdf_round_trip(tmp_path):
-    ds = simulate(CellularFlow(1.0), Flexible(10.0, n=31), [[0.1, 0.1, 0.5]] * 2, 0.5, 0.25,
-                  keep_shapes=True)
+    ds = simulate(
+        CellularFlow(1.0), Flexible(10.0, n=31), [[0.1, 0.1, 0.5]] * 2, 0.5, 0.25, keep_shapes=True
+    )
     assert list(ds.message.values) == ["ok", "ok"] and ds.attrs["success"] == 1
     path = tmp_path / "flex.nc"
     ds.to_netcdf(path)
@@ -88,27 +104,33 @@ def test_messages_and_netcdf_round_trip(tmp_path):
     assert list(back.message.values) == ["ok", "ok"], "strings survive netCDF"
 
 
-@pytest.mark.parametrize("kwargs,match", [
-    ({"eta": 0.0}, r"eta must be a real number in \[0.001, 10000\]"),
-    ({"eta": 2e4}, r"eta must be"),
-    ({"eta": float("nan")}, r"eta must be"),
-    ({"eta": 1.0, "n": 5}, r"n must be an integer in \[11, 2001\]"),
-    ({"eta": 1.0, "n": 50.5}, r"n must be an integer"),
-    ({"eta": 1.0, "dt": -1e-3}, r"dt must be a real number in \[1e-06, 0.1\]"),
-    ({"eta": 1.0, "adapt": "yes"}, r"adapt must be true or false, got 'yes' \(str\)"),
-])
+@pytest.mark.parametrize(
+    "kwargs,match",
+    [
+        ({"eta": 0.0}, r"eta must be a real number in \[0.001, 10000\]"),
+        ({"eta": 2e4}, r"eta must be"),
+        ({"eta": float("nan")}, r"eta must be"),
+        ({"eta": 1.0, "n": 5}, r"n must be an integer in \[11, 2001\]"),
+        ({"eta": 1.0, "n": 50.5}, r"n must be an integer"),
+        ({"eta": 1.0, "dt": -1e-3}, r"dt must be a real number in \[1e-06, 0.1\]"),
+        ({"eta": 1.0, "adapt": "yes"}, r"adapt must be true or false, got 'yes' \(str\)"),
+    ],
+)
 def test_bad_filament(kwargs, match):
     with pytest.raises(ValueError, match=match):
         Flexible(**kwargs)
 
 
-@pytest.mark.parametrize("args,match", [
-    (([[0, 0]], 1.0, 0.1), r"ic must have shape \(N, 3\)"),
-    (([[0, 0, np.nan]], 1.0, 0.1), r"ic must be finite"),
-    (([[0, 0, 0]], -1.0, 0.1), r"t_end must be a finite number > 0"),
-    (([[0, 0, 0]], 1.0, 0.3), r"whole multiple of dt_sample"),
-    (([[0, 0, 0]], 1.0, 2.0), r"dt_sample must be in \(0, t_end\]"),
-])
+@pytest.mark.parametrize(
+    "args,match",
+    [
+        (([[0, 0]], 1.0, 0.1), r"ic must have shape \(N, 3\)"),
+        (([[0, 0, np.nan]], 1.0, 0.1), r"ic must be finite"),
+        (([[0, 0, 0]], -1.0, 0.1), r"t_end must be a finite number > 0"),
+        (([[0, 0, 0]], 1.0, 0.3), r"whole multiple of dt_sample"),
+        (([[0, 0, 0]], 1.0, 2.0), r"dt_sample must be in \(0, t_end\]"),
+    ],
+)
 def test_bad_simulate_input(args, match):
     with pytest.raises(ValueError, match=match):
         simulate(CellularFlow(1.0), Flexible(1.0, n=21), *args)
@@ -116,8 +138,7 @@ def test_bad_simulate_input(args, match):
 
 def test_bad_shape_and_types():
     with pytest.raises(ValueError, match=r"theta0 must be finite with shape \(21,\)"):
-        simulate(CellularFlow(1.0), Flexible(1.0, n=21), [[0, 0, 0]], 1.0, 0.5,
-                 theta0=np.zeros(20))
+        simulate(CellularFlow(1.0), Flexible(1.0, n=21), [[0, 0, 0]], 1.0, 0.5, theta0=np.zeros(20))
     with pytest.raises(ValueError, match="filament must be"):
         simulate(CellularFlow(1.0), 1.0, [[0, 0, 0]], 1.0, 0.5)
     with pytest.raises(ValueError, match="flow must be"):

@@ -60,16 +60,23 @@ def test_floquet_invariants(running):
         mult = o.multipliers
         trivial = mult[np.argmin(np.abs(mult - 1))]
         assert abs(trivial - 1) < 1e-6, f"flow direction multiplier {trivial}"
-        assert np.prod(mult).real == pytest.approx(math.exp(o.div_integral), rel=1e-8), \
+        assert np.prod(mult).real == pytest.approx(math.exp(o.div_integral), rel=1e-8), (
             "Liouville: product of multipliers = exp(int div F)"
+        )
         others = np.sort_complex(np.delete(mult, np.argmin(np.abs(mult - 1))))
         np.testing.assert_allclose(others, np.sort_complex(o.section_multipliers), atol=1e-6)
 
 
 def test_closure_with_an_independent_integrator(running, oracles):
     for o in running:
-        sol = solve_ivp(lambda t, z: oracles.closed_field(z, 1.09), (0.0, o.period), o.state,
-                        method="DOP853", rtol=1e-12, atol=1e-12)
+        sol = solve_ivp(
+            lambda t, z: oracles.closed_field(z, 1.09),
+            (0.0, o.period),
+            o.state,
+            method="DOP853",
+            rtol=1e-12,
+            atol=1e-12,
+        )
         end = sol.y[:, -1]
         want = o.state + np.array([o.shift[0], o.shift[1], o.shift[2] * math.pi])
         assert np.max(np.abs(end - want)) < 1e-7, (end, want)
@@ -100,11 +107,12 @@ def test_symmetries_of_the_cellular_flow(oracles, rng):
     assert "symmetry: (x, y, theta) -> (x + 1 W, y + 1 W, theta)" in names
     assert "reversing: (x, y, theta) -> (x + 1 W, y, theta)" in names, "Phi -> -Phi"
     Z = oracles.random_states(rng, 50, 1.09)
-    for s in syms:   # every one verified on the independent numpy field
+    for s in syms:  # every one verified on the independent numpy field
         lhs = oracles.closed_field(Z, 1.09) @ s.jacobian.T
         rhs = oracles.closed_field(s.apply(Z), 1.09)
-        np.testing.assert_allclose(lhs, -rhs if s.reversing else rhs, atol=1e-12,
-                                   err_msg=s.describe())
+        np.testing.assert_allclose(
+            lhs, -rhs if s.reversing else rhs, atol=1e-12, err_msg=s.describe()
+        )
     lat = {tuple(v) for v in lattice_vectors(G109)}
     assert all((p + q) % 2 == 0 for p, q in lat) and {(1, 1), (2, 0), (0, 2)} <= lat
 
@@ -127,12 +135,13 @@ def test_symmetric_orbits_are_volume_preserving_and_symmetric(symmetric_07):
     for o in symmetric_07:
         assert abs(o.div_integral) < 1e-6, f"reversibility forces int div F = 0: {o}"
         mu = o.section_multipliers
-        if np.max(np.abs(mu)) < 1e4:   # beyond, the small eigenvalue is lost to rounding
+        if np.max(np.abs(mu)) < 1e4:  # beyond, the small eigenvalue is lost to rounding
             assert abs(np.prod(mu) - 1) < 1e-6, f"reciprocal multipliers: {mu}"
         # the orbit passes through Fix(G) (x = y) or is mapped onto itself by G
         z = o.state
-        assert abs(z[0] - z[1]) < 1e-9 or np.allclose(G.apply(z)[:2] % o.flow.W,
-                                                       z[:2] % o.flow.W, atol=1e-6)
+        assert abs(z[0] - z[1]) < 1e-9 or np.allclose(
+            G.apply(z)[:2] % o.flow.W, z[:2] % o.flow.W, atol=1e-6
+        )
 
 
 def test_an_elliptic_orbit_sits_in_an_island(symmetric_07):
@@ -151,8 +160,11 @@ def test_continuation_follows_the_branch_and_marks_period_doubling(running):
     ds = continue_orbit(ox, [1.0925, 1.095])
     assert bool(ds.converged.all())
     assert ds.period.values[0] == pytest.approx(
-        periodic_orbit(cf.CellularFlow(1.0925), (float(ds.x[0]), float(ds.y[0]), math.pi / 4)
-                       ).period, rel=1e-8), "continuation and direct shooting agree"
+        periodic_orbit(
+            cf.CellularFlow(1.0925), (float(ds.x[0]), float(ds.y[0]), math.pi / 4)
+        ).period,
+        rel=1e-8,
+    ), "continuation and direct shooting agree"
     # the (2, 0) orbit's multiplier passes -1 between 1.09 (-0.98) and 1.095
     assert "-1" in list(ds.bifurcation.values)
     assert not bool(ds.stable.values[-1])
@@ -163,8 +175,10 @@ def test_continuation_follows_the_branch_and_marks_period_doubling(running):
 def test_bifurcation_classifier():
     assert _bifurcation(np.array([0.5, 0.9]), np.array([0.5, 1.1])) == "+1"
     assert _bifurcation(np.array([-0.9, 0.2]), np.array([-1.1, 0.2])) == "-1"
-    assert _bifurcation(np.array([0.5 + 0.8j, 0.5 - 0.8j]),
-                        np.array([0.6 + 0.9j, 0.6 - 0.9j])) == "torus"
+    assert (
+        _bifurcation(np.array([0.5 + 0.8j, 0.5 - 0.8j]), np.array([0.6 + 0.9j, 0.6 - 0.9j]))
+        == "torus"
+    )
     assert _bifurcation(np.array([0.5, 0.6]), np.array([0.4, 0.7])) == ""
 
 
@@ -190,8 +204,9 @@ def test_regular_regions_of_the_map_are_the_islands_of_the_section():
     ic = np.column_stack([X.ravel()[pick], Y.ravel()[pick], np.full(32, math.pi / 4)])
     ps = poincare_section(cf.Scene(flow, ic=ic, t_end=3000.0, tol=1e-8, observe=["poincare"]))
     P = np.column_stack([ps.x.values, ps.y.values, ps.theta.values])
-    U = np.concatenate([P] + [g.apply(P) for g in flow_symmetries(flow)
-                              if g.preserves_section(math.pi / 4)])
+    U = np.concatenate(
+        [P] + [g.apply(P) for g in flow_symmetries(flow) if g.preserves_section(math.pi / 4)]
+    )
     cx, cy = (U[:, 0] + W) % (2 * W) - W, (U[:, 1] + W) % (2 * W) - W
     H, _, _ = np.histogram2d(cy, cx, bins=[edges, edges])
     unvisited = H == 0
@@ -204,8 +219,9 @@ def test_regular_regions_of_the_map_are_the_islands_of_the_section():
 def test_ftle_of_a_chaotic_start_is_near_the_lyapunov_exponent():
     flow = cf.CellularFlow(1.0)
     W = flow.W
-    m = indicator_map(flow, [0.1 * W], [0.1 * W], theta=math.pi / 6, t_end=2000.0, kind="ftle",
-                      tol=1e-9)
+    m = indicator_map(
+        flow, [0.1 * W], [0.1 * W], theta=math.pi / 6, t_end=2000.0, kind="ftle", tol=1e-9
+    )
     lam = float(m.values[0, 0])
     # Table S2: lambda_1 = 0.392 at gamma = 1 from this start (finite-time values scatter)
     assert 0.3 < lam < 0.5, lam
@@ -216,3 +232,45 @@ def test_indicator_map_validates_input():
         indicator_map(G109, [0.0], [0.0], t_end=1.0, kind="lyapunov")
     with pytest.raises(ValueError, match="t_end"):
         indicator_map(G109, [0.0], [0.0], t_end=-1.0)
+
+
+def test_orbits_closing_up_to_a_rotation_symmetry(symmetric_07, oracles):
+    """Legs that close up to the half-turn about a cell corner, checked by scipy on the numpy
+    field: Z(T / legs) = S(Z(0)) (theta modulo pi), and the full period closes."""
+    rotated = [o for o in symmetric_07 if o.legs == 2 and not o.symmetry.is_translation]
+    assert rotated, "gamma = 0.7 has symmetric orbits closing up to the half-turn"
+    o = rotated[0]
+    g = o.flow.gamma
+    leg = solve_ivp(
+        lambda t, z: oracles.closed_field(z, g),
+        (0.0, o.period / 2),
+        o.state,
+        method="DOP853",
+        rtol=1e-12,
+        atol=1e-12,
+    ).y[:, -1]
+    want = o.symmetry.apply(o.state)
+    assert np.max(np.abs(leg[:2] - want[:2])) < 1e-7
+    assert abs(math.remainder(leg[2] - want[2], math.pi)) < 1e-7
+
+
+def test_pseudo_arclength_turns_a_fold():
+    """On a model problem with a fold, R(u, g) = (u1^2 + g - 1, u2), the branch from g < 1
+    cannot pass g = 1: pseudo-arclength must report the fold, not a solution beyond it."""
+    from chaosfil.orbits.continuation import _Branch
+
+    branch = object.__new__(_Branch)
+    branch.xtol = 1e-12
+
+    def residual(u, g):
+        return np.array([u[0] ** 2 + g - 1.0, u[1]]), np.array([[2 * u[0], 0.0], [0.0, 1.0]]), None
+
+    branch.residual = residual
+    branch.d_gamma = lambda u, g: np.array([1.0, 0.0])
+    X0, X1 = np.array([math.sqrt(0.2), 0.0, 0.8]), np.array([math.sqrt(0.1), 0.0, 0.9])
+    status, where, u = branch.arclength(X0, X1, target=1.2)
+    assert status == "fold" and 0.9 < where <= 1.0 + 1e-9, (status, where)
+    status, where, u = branch.arclength(X0, X1, target=0.95)
+    assert status == "passed" and abs(u[0] - math.sqrt(0.05)) < 0.02, (status, where, u)
+    u, _ = branch.solve(u, 0.95)  # the predictor, corrected at the target
+    assert abs(u[0] - math.sqrt(0.05)) < 1e-10

@@ -24,7 +24,7 @@ def test_attracting_interval_is_read_from_the_stability_flags():
 
 def test_verdicts_follow_the_data():
     name = "along x"
-    window = np.round(np.arange(1.082, 1.0905, 0.001), 4)   # 9 ballistic gammas, all inside
+    window = np.round(np.arange(1.082, 1.0905, 0.001), 4)  # 9 ballistic gammas, all inside
     good = rows({name: (1.0785, 1.0915, 0.0005)}, window)
     assert [r.verdict for r in good] == [AGREES, AGREES, AGREES]
     narrow = rows({name: (1.0888, 1.0913, 0.0012)}, np.array([1.085, 1.0875, 1.09]))

@@ -27,8 +27,10 @@ def unbounded_fits():
     rng = np.random.default_rng(7)
     out = {}
     for name, p, n in UNBOUNDED:
-        out[name] = (p, fit_step_lengths(sample_step_lengths(name, n, l_min=1.0, rng=rng, **p),
-                                         1.0))
+        out[name] = (
+            p,
+            fit_step_lengths(sample_step_lengths(name, n, l_min=1.0, rng=rng, **p), 1.0),
+        )
     return out
 
 
@@ -57,16 +59,16 @@ def test_generating_model_wins_bounded(name, truth, n):
     rng = np.random.default_rng(11)
     l = sample_step_lengths(name, n, l_min=1.0, l_max=30.0, rng=rng, **truth)
     fit = fit_step_lengths(l, 1.0, 30.0)  # l_max given -> the experiments' truncated pair
-    assert set(fit.weights) == {"truncated_power_law", "truncated_exponential"}, \
+    assert set(fit.weights) == {"truncated_power_law", "truncated_exponential"}, (
         "default candidates with l_max are the truncated pair"
+    )
     assert fit.best == name and fit.weights[name] > 0.95, f"{name}: {fit.table()}"
     _within_3se(fit.params[name], truth, name)
 
 
 def test_truncated_default_l_max_is_max_of_data():
     rng = np.random.default_rng(3)
-    l = sample_step_lengths("truncated_power_law", 500, l_min=1.0, l_max=20.0, beta=0.5,
-                            rng=rng)
+    l = sample_step_lengths("truncated_power_law", 500, l_min=1.0, l_max=20.0, beta=0.5, rng=rng)
     fit = fit_step_lengths(l, 1.0, models=["truncated_power_law", "truncated_exponential"])
     assert fit.l_max == l.max(), f"l_max should default to max(l), got {fit.l_max}"
 
@@ -83,8 +85,9 @@ def test_result_structure(unbounded_fits):
     assert fit.criterion == "AICc" and fit.n == 5000, "criterion and n"
     for m in fit.weights:  # AICc = AIC + 2k(k+1)/(n-k-1)
         k = fit.k[m]
-        assert fit.aicc[m] == pytest.approx(fit.aic[m] + 2 * k * (k + 1) / (fit.n - k - 1),
-                                            rel=1e-14), f"AICc of {m}"
+        assert fit.aicc[m] == pytest.approx(
+            fit.aic[m] + 2 * k * (k + 1) / (fit.n - k - 1), rel=1e-14
+        ), f"AICc of {m}"
     text = fit.table()
     assert "wrw_J3" in text and "AICc" in text, f"table lacks content:\n{text}"
     rows = fit.rows()
@@ -99,8 +102,12 @@ def test_plot_draws_data_and_fits(unbounded_fits):
     assert ax.get_xscale() == "log" and ax.get_yscale() == "log", "C(l) is log-log"
     assert len(ax.get_lines()) == 1 + 3, "data + best candidate of each of 3 families"
     c = fit.ccdf("power_law", [1.0, 10.0])
-    np.testing.assert_allclose(c, [1.0, 10.0 ** -fit.params["power_law"]["beta"]], rtol=1e-12,
-                               err_msg="power-law CCDF (l/l_min)^-beta")
+    np.testing.assert_allclose(
+        c,
+        [1.0, 10.0 ** -fit.params["power_law"]["beta"]],
+        rtol=1e-12,
+        err_msg="power-law CCDF (l/l_min)^-beta",
+    )
     plt.close("all")
 
 
@@ -117,8 +124,9 @@ def test_wrw_J0_is_the_exponential():
     rng = np.random.default_rng(5)
     l = sample_step_lengths("exponential", 300, l_min=1.0, b=0.7, rng=rng)
     fit = fit_step_lengths(l, 1.0, models=["exponential", "wrw_J0"])
-    assert fit.loglik["wrw_J0"] == pytest.approx(fit.loglik["exponential"], rel=1e-12), \
+    assert fit.loglik["wrw_J0"] == pytest.approx(fit.loglik["exponential"], rel=1e-12), (
         "J=0 WRW must equal the exponential"
+    )
     assert fit.k["wrw_J0"] == 1 and np.isnan(fit.params["wrw_J0"]["q"]), "q absent for J=0"
 
 
@@ -128,17 +136,20 @@ def test_steps_below_l_min_are_excluded():
     assert fit.n == 50 and fit.n_excluded == 5, f"n={fit.n}, excluded={fit.n_excluded}"
 
 
-@pytest.mark.parametrize("args, kw, match", [
-    (([1.0, 2.0] * 10, 0.0), {}, r"l_min must be > 0"),
-    (([1.0, 2.0] * 10, -1.0), {}, r"l_min must be > 0"),
-    (([1.0, 2.0] * 10, 1.0, 1.0), {}, r"l_max must be > l_min"),
-    (([], 1.0), {}, r"at least 10 step lengths"),
-    (([1.5, 2.0, 3.0], 1.0), {}, r"at least 10 step lengths"),
-    (([1.0, np.nan] * 10, 1.0), {}, r"l must contain only finite"),
-    (([2.0] * 20, 1.0), {}, r"all step lengths are equal"),
-    (([1.0, 2.0] * 10, 1.0), {"models": ["levy"]}, r"unknown model 'levy'"),
-    (([[1.0, 2.0]] * 10, 1.0), {}, r"l must have ndim"),
-])
+@pytest.mark.parametrize(
+    "args, kw, match",
+    [
+        (([1.0, 2.0] * 10, 0.0), {}, r"l_min must be > 0"),
+        (([1.0, 2.0] * 10, -1.0), {}, r"l_min must be > 0"),
+        (([1.0, 2.0] * 10, 1.0, 1.0), {}, r"l_max must be > l_min"),
+        (([], 1.0), {}, r"at least 10 step lengths"),
+        (([1.5, 2.0, 3.0], 1.0), {}, r"at least 10 step lengths"),
+        (([1.0, np.nan] * 10, 1.0), {}, r"l must contain only finite"),
+        (([2.0] * 20, 1.0), {}, r"all step lengths are equal"),
+        (([1.0, 2.0] * 10, 1.0), {"models": ["levy"]}, r"unknown model 'levy'"),
+        (([[1.0, 2.0]] * 10, 1.0), {}, r"l must have ndim"),
+    ],
+)
 def test_fit_errors(args, kw, match):
     with pytest.raises(ValueError, match=match):
         fit_step_lengths(*args, **kw)

@@ -12,13 +12,19 @@ from chaosfil.transport.models import WRW, get_model
 L_MIN, L_MAX = 1.0, 30.0
 
 
-@pytest.mark.parametrize("name, dist, theta", [
-    ("power_law", stats.pareto(b=1.3, scale=L_MIN), [1.3]),
-    ("exponential", stats.expon(loc=L_MIN, scale=1 / 0.4), [0.4]),
-    ("truncated_exponential", stats.truncexpon(b=(L_MAX - L_MIN) * 0.2, loc=L_MIN, scale=5.0),
-     [0.2]),
-    ("truncated_power_law", stats.truncpareto(b=0.8, c=L_MAX / L_MIN, scale=L_MIN), [0.8]),
-])
+@pytest.mark.parametrize(
+    "name, dist, theta",
+    [
+        ("power_law", stats.pareto(b=1.3, scale=L_MIN), [1.3]),
+        ("exponential", stats.expon(loc=L_MIN, scale=1 / 0.4), [0.4]),
+        (
+            "truncated_exponential",
+            stats.truncexpon(b=(L_MAX - L_MIN) * 0.2, loc=L_MIN, scale=5.0),
+            [0.2],
+        ),
+        ("truncated_power_law", stats.truncpareto(b=0.8, c=L_MAX / L_MIN, scale=L_MIN), [0.8]),
+    ],
+)
 def test_ks_distance_of_a_fixed_model_equals_scipy_kstest(name, dist, theta):
     """Our CDFs (in the scale variable z) and KS formula against scipy's own distributions."""
     x = np.sort(dist.rvs(size=700, random_state=np.random.default_rng(2)))
@@ -31,11 +37,16 @@ def test_ks_distance_of_a_fixed_model_equals_scipy_kstest(name, dist, theta):
     assert abs(ours - wrong) > 1e-3, "the oracle distinguishes models"
 
 
-@pytest.mark.parametrize("name, params", [
-    ("power_law", {"beta": 1.2}), ("exponential", {"b": 0.5}),
-    ("truncated_power_law", {"beta": -0.3}), ("truncated_exponential", {"b": 0.1}),
-    ("wrw_J3", {"q": 2.0, "b": 0.3}),
-])
+@pytest.mark.parametrize(
+    "name, params",
+    [
+        ("power_law", {"beta": 1.2}),
+        ("exponential", {"b": 0.5}),
+        ("truncated_power_law", {"beta": -0.3}),
+        ("truncated_exponential", {"b": 0.1}),
+        ("wrw_J3", {"q": 2.0, "b": 0.3}),
+    ],
+)
 def test_fitted_ks_equals_kstest_at_the_fitted_parameters(name, params):
     m = get_model(name)
     lmax = L_MAX if m.truncated else None
@@ -43,23 +54,27 @@ def test_fitted_ks_equals_kstest_at_the_fitted_parameters(name, params):
     fit = fit_step_lengths(l, L_MIN, lmax, models=[name])
     ref = stats.kstest(fit.data, lambda v: 1.0 - fit.ccdf(name, v)).statistic
     assert fit.ks[name] == pytest.approx(ref, rel=1e-10), f"{name}: {fit.ks[name]} vs {ref}"
-    assert np.isnan(fit.p_value[name]) and fit.best_fits is None and fit.n_boot == 0, \
+    assert np.isnan(fit.p_value[name]) and fit.best_fits is None and fit.n_boot == 0, (
         "no bootstrap without gof"
+    )
 
 
-@pytest.mark.parametrize("name, beta", [("truncated_power_law", 0.7),
-                                        ("truncated_power_law", -1.5),
-                                        ("truncated_exponential", 0.0)])
+@pytest.mark.parametrize(
+    "name, beta",
+    [("truncated_power_law", 0.7), ("truncated_power_law", -1.5), ("truncated_exponential", 0.0)],
+)
 def test_vectorised_truncated_mle_equals_the_scalar_brent_solve(name, beta):
     m = get_model(name)
     key = "beta" if "power" in name else "b"
-    rows = sample_step_lengths(name, 5 * 300, l_min=L_MIN, l_max=L_MAX, rng=4,
-                               **{key: beta}).reshape(5, 300)
+    rows = sample_step_lengths(
+        name, 5 * 300, l_min=L_MIN, l_max=L_MAX, rng=4, **{key: beta}
+    ).reshape(5, 300)
     Z = float(m.z(L_MAX, L_MIN))
     vec = gof._exp_mle(m.z(rows, L_MIN), Z, True)[:, 0]
     ref = [m.mle(r, L_MIN, L_MAX)[0] for r in rows]
-    np.testing.assert_allclose(vec, ref, rtol=1e-9, atol=1e-12,
-                               err_msg="bisection and Brent find the same root")
+    np.testing.assert_allclose(
+        vec, ref, rtol=1e-9, atol=1e-12, err_msg="bisection and Brent find the same root"
+    )
 
 
 @pytest.mark.parametrize("J", [1, 3, 8])
@@ -72,16 +87,18 @@ def test_wrw_bootstrap_refit_reaches_the_bfgs_optimum(J):
     rng = np.random.default_rng(J)
     V = np.sort(m.sample(rng, 6 * 1500, theta, L_MIN, np.inf).reshape(6, 1500), axis=1)
     lo, hi = np.array(m._bounds()).T
-    D, phi, ok = wrw_refit_ks(V - L_MIN, m.to_free(theta, L_MIN, np.inf), J + 1, lo, hi,
-                              1e-10 / 1500, 50)
+    D, phi, ok = wrw_refit_ks(
+        V - L_MIN, m.to_free(theta, L_MIN, np.inf), J + 1, lo, hi, 1e-10 / 1500, 50
+    )
     assert ok.all(), "every refit converged"
     for b in range(6):
         ref = m.mle(V[b], L_MIN, np.inf)
         ll_ref = m.loglik(V[b], ref, L_MIN, np.inf)
         ll = m.loglik(V[b], m.from_free(phi[b], L_MIN, np.inf), L_MIN, np.inf)
         assert ll >= ll_ref - 1e-6, f"J={J}, row {b}: Newton lnL {ll} below BFGS {ll_ref}"
-        assert D[b] == pytest.approx(gof.model_ks(m, V[b], ref, L_MIN, np.inf), abs=1e-4), \
+        assert D[b] == pytest.approx(gof.model_ks(m, V[b], ref, L_MIN, np.inf), abs=1e-4), (
             "KS at the two optima"
+        )
 
 
 def _p_values(name, params, n, datasets, n_boot, lmax=None):
@@ -93,13 +110,17 @@ def _p_values(name, params, n, datasets, n_boot, lmax=None):
     return np.array(out)
 
 
-@pytest.mark.parametrize("name, params, n, datasets, n_boot, lmax", [
-    ("power_law", {"beta": 1.5}, 150, 300, 200, None),
-    ("truncated_exponential", {"b": 0.1}, 150, 300, 200, L_MAX),
-    ("wrw_J2", {"q": 3.0, "b": 0.25}, 300, 120, 100, None),
-])
-def test_p_values_are_uniform_for_data_from_the_fitted_family(name, params, n, datasets,
-                                                              n_boot, lmax):
+@pytest.mark.parametrize(
+    "name, params, n, datasets, n_boot, lmax",
+    [
+        ("power_law", {"beta": 1.5}, 150, 300, 200, None),
+        ("truncated_exponential", {"b": 0.1}, 150, 300, 200, L_MAX),
+        ("wrw_J2", {"q": 3.0, "b": 0.25}, 300, 120, 100, None),
+    ],
+)
+def test_p_values_are_uniform_for_data_from_the_fitted_family(
+    name, params, n, datasets, n_boot, lmax
+):
     """Under the model the bootstrap p-value is uniform: a KS test of many p-values, and the
     fraction below 0.1 within 3 binomial standard deviations of 0.1."""
     p = _p_values(name, params, n, datasets, n_boot, lmax)
@@ -119,8 +140,9 @@ def test_power_law_fitted_to_exponential_data_is_ruled_out():
     both = fit_step_lengths(l, 1.0, models=["power_law", "exponential"], gof="all", n_boot=300)
     assert both.best == "exponential", both.table()
     assert both.ks["exponential"] < 0.2 * both.ks["power_law"], "the right law is far closer"
-    assert both.p_value["power_law"] == fit.p_value["power_law"], \
+    assert both.p_value["power_law"] == fit.p_value["power_law"], (
         "a candidate's p-value does not depend on the other candidates"
+    )
 
 
 def test_gof_options_table_and_errors():
@@ -142,9 +164,10 @@ def test_gof_options_table_and_errors():
 
 
 # ------------------------------------------------------------ WRW start grid (speed-up)
-@pytest.mark.parametrize("name, params", [("wrw_J3", {"q": 2.0, "b": 0.3}),
-                                          ("exponential", {"b": 1.0}),
-                                          ("power_law", {"beta": 1.1})])
+@pytest.mark.parametrize(
+    "name, params",
+    [("wrw_J3", {"q": 2.0, "b": 0.3}), ("exponential", {"b": 1.0}), ("power_law", {"beta": 1.1})],
+)
 def test_grid_kernel_gives_the_reference_fit(name, params, monkeypatch):
     """The shared-exponential grid kernel against the per-point loop it replaced: the same
     start point (apart from exact ties in s at t = 0, where b = 1 and s drops out) and the same
@@ -173,14 +196,12 @@ def test_early_stop_settles_the_same_verdict_with_fewer_refits():
     the decision rule against the exact binomial interval."""
     wrong = sample_step_lengths("exponential", 2000, l_min=1.0, b=0.01, rng=8)
     full = fit_step_lengths(wrong, 1.0, models=["power_law"], gof=True, n_boot=1000)
-    fast = fit_step_lengths(wrong, 1.0, models=["power_law"], gof=True, n_boot=1000,
-                            gof_stop=True)
+    fast = fit_step_lengths(wrong, 1.0, models=["power_law"], gof=True, n_boot=1000, gof_stop=True)
     assert fast.n_boot_used["power_law"] == 75 and full.n_boot_used["power_law"] == 1000
     assert fast.best_fits is full.best_fits is False, "same verdict"
     assert "early stop" in fast.table() and "early stop" not in full.table()
     right = sample_step_lengths("power_law", 2000, l_min=1.0, beta=1.3, rng=9)
-    ok = fit_step_lengths(right, 1.0, models=["power_law"], gof=True, n_boot=1000,
-                          gof_stop=True)
+    ok = fit_step_lengths(right, 1.0, models=["power_law"], gof=True, n_boot=1000, gof_stop=True)
     p = ok.p_value["power_law"]
     m = ok.n_boot_used["power_law"]
     assert m < 1000 or 0.05 < p < 0.2, "stops early unless p is near 0.1"

@@ -51,11 +51,16 @@ def test_wrw_is_eq_s11_normalised_for_finite_J():
     q, b, J = 2.0, 0.4, 3
     l = np.linspace(1.0, 30.0, 7)
     j = np.arange(J + 1)[:, None]
-    eq_s11 = (q - 1) * np.sum(q ** -(j + 1) * b ** (j + 1) * np.exp(-b ** (j + 1) * (l - 1.0)),
-                              axis=0)
+    eq_s11 = (q - 1) * np.sum(
+        q ** -(j + 1) * b ** (j + 1) * np.exp(-(b ** (j + 1)) * (l - 1.0)), axis=0
+    )
     ours = np.exp(get_model("wrw_J3").logpdf(l, np.array([q, b]), 1.0, np.inf))
-    np.testing.assert_allclose(ours, eq_s11 / (1 - q ** -(J + 1)), rtol=1e-12,
-                               err_msg="WRW density != Eq. S11 / (1 - q^-(J+1))")
+    np.testing.assert_allclose(
+        ours,
+        eq_s11 / (1 - q ** -(J + 1)),
+        rtol=1e-12,
+        err_msg="WRW density != Eq. S11 / (1 - q^-(J+1))",
+    )
 
 
 @pytest.mark.parametrize("name, theta, l_max", CASES)
@@ -87,8 +92,9 @@ def test_closed_form_mles_and_standard_errors(rng):
     assert fit.loglik["power_law"] == pytest.approx(ll, rel=1e-12), "power-law lnL closed form"
 
 
-@pytest.mark.parametrize("name, rate", [("truncated_exponential", 0.15),
-                                        ("truncated_power_law", 0.6)])
+@pytest.mark.parametrize(
+    "name, rate", [("truncated_exponential", 0.15), ("truncated_power_law", 0.6)]
+)
 def test_truncated_mle_solves_score_and_se_is_closed_form(name, rate, rng):
     kw = {"b": rate} if name == "truncated_exponential" else {"beta": rate}
     l = sample_step_lengths(name, 2000, l_min=L_MIN, l_max=L_MAX, rng=rng, **kw)
@@ -100,8 +106,9 @@ def test_truncated_mle_solves_score_and_se_is_closed_form(name, rate, rng):
     mean = 1 / r - Z / np.expm1(r * Z)  # E_r[z] of exp(-r z) on [0, Z]
     assert mean == pytest.approx(np.mean(z), rel=1e-10), f"{name}: score equation not solved"
     var = 1 / r**2 - Z**2 * np.exp(r * Z) / np.expm1(r * Z) ** 2  # observed info = n Var_r[z]
-    assert fit.params[name][f"{key}_se"] == pytest.approx(1 / np.sqrt(l.size * var), rel=1e-6), \
+    assert fit.params[name][f"{key}_se"] == pytest.approx(1 / np.sqrt(l.size * var), rel=1e-6), (
         f"{name}: SE != 1/sqrt(n Var)"
+    )
 
 
 def _powerlaw_fit(data, **kw):
@@ -133,15 +140,15 @@ def test_exponential_mle_agrees_with_powerlaw_likelihood(rng):
     lam = optimize.minimize_scalar(pl_nll, bracket=(0.3, 0.5), tol=1e-12).x
     assert ours.params["exponential"]["b"] == pytest.approx(lam, abs=1e-6), "exp MLE vs powerlaw"
     assert -pl_nll(ours.params["exponential"]["b"]) == pytest.approx(
-        ours.loglik["exponential"], rel=1e-10), "same log-likelihood function as powerlaw"
+        ours.loglik["exponential"], rel=1e-10
+    ), "same log-likelihood function as powerlaw"
     assert pl.exponential.Lambda == pytest.approx(lam, rel=1e-3), "powerlaw's own fit is close"
 
 
 def test_truncated_power_law_agrees_with_powerlaw_xmax(rng):
     # powerlaw's Power_Law with xmax is Eq. S11's truncated power law (normalised on
     # [xmin, xmax]); compare likelihood values and the maximiser.
-    l = sample_step_lengths("truncated_power_law", 2000, l_min=1.0, l_max=30.0, beta=0.6,
-                            rng=rng)
+    l = sample_step_lengths("truncated_power_law", 2000, l_min=1.0, l_max=30.0, beta=0.6, rng=rng)
     powerlaw, _ = _powerlaw_fit(l, xmin=1.0, xmax=30.0)
     ours = fit_step_lengths(l, 1.0, 30.0, models=["truncated_power_law"])
 
@@ -152,8 +159,9 @@ def test_truncated_power_law_agrees_with_powerlaw_xmax(rng):
     alpha = optimize.minimize_scalar(pl_nll, bracket=(1.4, 1.8), tol=1e-12).x
     beta = ours.params["truncated_power_law"]["beta"]
     assert beta == pytest.approx(alpha - 1, abs=1e-6), "TPL beta vs powerlaw xmax fit"
-    assert -pl_nll(beta + 1) == pytest.approx(ours.loglik["truncated_power_law"], rel=1e-10), \
+    assert -pl_nll(beta + 1) == pytest.approx(ours.loglik["truncated_power_law"], rel=1e-10), (
         "same truncated power-law likelihood as powerlaw"
+    )
 
 
 def test_wrw_gradient_and_hessian_paths_agree(rng):
@@ -170,8 +178,12 @@ def test_wrw_gradient_and_hessian_paths_agree(rng):
         return m.loglik(l, m.from_free(p, 1.0, np.inf), 1.0, np.inf)
 
     fd = [(f(phi0 + e) - f(phi0 - e)) / 2e-6 for e in np.eye(2) * 1e-6]
-    np.testing.assert_allclose(m.loglik_grad_free(l, phi0, 1.0, np.inf), fd, rtol=1e-6,
-                               err_msg="WRW analytic gradient != finite differences")
+    np.testing.assert_allclose(
+        m.loglik_grad_free(l, phi0, 1.0, np.inf),
+        fd,
+        rtol=1e-6,
+        err_msg="WRW analytic gradient != finite differences",
+    )
     phi = m.to_free(theta, 1.0, np.inf)
     d = m.dtheta_dphi(phi, 1.0, np.inf)
     se_f = _stats.standard_errors(f, phi, d)

@@ -22,8 +22,9 @@ def test_fft_equals_direct_sum(rng):
     ds = msd((x, y), lags=np.arange(0, 300) * 0.5, dt=0.5)
     direct = np.array([_direct_msd(x, y, m) for m in range(300)])
     # FFT round-off ~ eps * |r|^2 * log n relative to |r|^2 ~ 1e3: 1e-9 absolute is generous
-    np.testing.assert_allclose(ds["msd"].values[0], direct, rtol=1e-10, atol=1e-9,
-                               err_msg="FFT MSD != direct sum")
+    np.testing.assert_allclose(
+        ds["msd"].values[0], direct, rtol=1e-10, atol=1e-9, err_msg="FFT MSD != direct sum"
+    )
 
 
 def test_ballistic_track_msd_is_v2_tau2():
@@ -34,8 +35,9 @@ def test_ballistic_track_msd_is_v2_tau2():
     tau = ds["lag"].values
     expected = np.sum(v**2, axis=1)[:, None] * tau**2
     # exact up to FFT round-off relative to |r|^2 ~ (v T)^2 ~ 1e5 times eps -> 1e-9 relative
-    np.testing.assert_allclose(ds["msd"].values, expected, rtol=1e-8, atol=1e-9,
-                               err_msg="ballistic MSD != v^2 tau^2")
+    np.testing.assert_allclose(
+        ds["msd"].values, expected, rtol=1e-8, atol=1e-9, err_msg="ballistic MSD != v^2 tau^2"
+    )
     res = msd_exponent((x, y), t=t, window=(1.0, 50.0))
     assert res.nu == pytest.approx(2.0, abs=1e-8), f"ballistic nu = {res.nu}"
 
@@ -49,8 +51,9 @@ def test_brownian_msd_is_4Dtau_and_nu_is_one(rng):
     sel = (tau >= 1) & (tau <= 100)
     # E[time-averaged MSD] = 4 D tau exactly; relative sd of one track's TAMSD ~ sqrt(4tau/3T)
     # <= 0.26 at tau = 100, / sqrt(200 tracks) -> <= 0.02; 0.08 is 4 sigma
-    np.testing.assert_allclose(mean[sel], 4 * D * tau[sel], rtol=0.08,
-                               err_msg="Brownian <MSD> != 4 D tau")
+    np.testing.assert_allclose(
+        mean[sel], 4 * D * tau[sel], rtol=0.08, err_msg="Brownian <MSD> != 4 D tau"
+    )
     res = msd_exponent((x, y), dt=dt, n_boot=400, seed=1)
     assert res.window == (10.0, 199.9), f"default window (10, T/10), got {res.window}"
     # bootstrap sd of nu is ~0.006 here, so 0.05 is ~8 sd; the CI check is a 95 % statement,
@@ -66,17 +69,27 @@ def test_brownian_msd_is_4Dtau_and_nu_is_one(rng):
 
 def test_dataset_schema_and_netcdf_round_trip(tmp_path, rng):
     x, y = np.cumsum(rng.normal(size=(2, 3, 500)), axis=2)
-    tracks = xr.Dataset({"x": (("member", "time"), x), "y": (("member", "time"), y)},
-                        coords={"member": [10, 11, 12], "time": 0.01 * np.arange(500)})
+    tracks = xr.Dataset(
+        {"x": (("member", "time"), x), "y": (("member", "time"), y)},
+        coords={"member": [10, 11, 12], "time": 0.01 * np.arange(500)},
+    )
     ds = msd(tracks)
     assert ds["msd"].dims == ("member", "lag") and ds["msd_mean"].dims == ("lag",), "dims"
     assert ds["member"].values.tolist() == [10, 11, 12], "member coord carried over"
-    np.testing.assert_allclose(ds["lag"].values, 0.01 * ds["lag_steps"].values, rtol=1e-12,
-                               err_msg="lag coord in time units")
+    np.testing.assert_allclose(
+        ds["lag"].values,
+        0.01 * ds["lag_steps"].values,
+        rtol=1e-12,
+        err_msg="lag coord in time units",
+    )
     assert "units" in ds["lag"].attrs and "units" in ds["msd"].attrs, "units on lag and msd"
     same = msd((x, y), dt=0.01)
-    np.testing.assert_allclose(same["msd"].values, ds["msd"].values, rtol=1e-13,
-                               err_msg="array and Dataset input give the same MSD")
+    np.testing.assert_allclose(
+        same["msd"].values,
+        ds["msd"].values,
+        rtol=1e-13,
+        err_msg="array and Dataset input give the same MSD",
+    )
     path = tmp_path / "msd.nc"
     ds.to_netcdf(path)
     back = xr.open_dataset(path)
@@ -101,13 +114,16 @@ def test_single_track_has_nan_ci(rng):
     assert np.isnan(res.ci[0]) and np.isnan(res.ci[1]) and res.n_members == 1, "no bootstrap"
 
 
-@pytest.mark.parametrize("kw, match", [
-    ({"window": (0.0, 10.0)}, r"window\[0\] must be > 0"),
-    ({"window": (20.0, 10.0)}, r"0 < tau_min < tau_max"),
-    ({"window": (1.0, 1e6)}, r"tau_max <= "),
-    ({"window": (1.0, 1.5)}, r"need >= 3"),
-    ({"n_boot": 0}, r"n_boot must be an integer >= 1"),
-])
+@pytest.mark.parametrize(
+    "kw, match",
+    [
+        ({"window": (0.0, 10.0)}, r"window\[0\] must be > 0"),
+        ({"window": (20.0, 10.0)}, r"0 < tau_min < tau_max"),
+        ({"window": (1.0, 1e6)}, r"tau_max <= "),
+        ({"window": (1.0, 1.5)}, r"need >= 3"),
+        ({"n_boot": 0}, r"n_boot must be an integer >= 1"),
+    ],
+)
 def test_msd_exponent_errors(kw, match, rng):
     x, y = np.cumsum(rng.normal(size=(2, 2, 1000)), axis=2)
     with pytest.raises(ValueError, match=match):
@@ -148,8 +164,9 @@ def test_msd_dataset_gives_the_same_nu_as_its_tracks(rng):
     assert ref.source == "tracks" and res.source == "msd", "source recorded"
     _assert_same_exponent(res, ref, "msd Dataset")
     win = msd_exponent(ds, window=(20.0, 300.0), n_boot=50)
-    _assert_same_exponent(win, msd_exponent((x, y), dt=0.5, window=(20.0, 300.0), n_boot=50),
-                          "explicit window")
+    _assert_same_exponent(
+        win, msd_exponent((x, y), dt=0.5, window=(20.0, 300.0), n_boot=50), "explicit window"
+    )
     old = ds.drop_vars("track_span")  # a file written before track_span: span from the lags
     _assert_same_exponent(msd_exponent(old, n_boot=300, seed=4), ref, "without track_span")
 

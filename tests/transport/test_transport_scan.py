@@ -17,14 +17,16 @@ def mixture():
     body = sample_step_lengths("exponential", 20000, l_min=1.0, b=1.0, rng=1)
     tail = sample_step_lengths("power_law", 1500, l_min=L_TAIL, beta=BETA, rng=2)
     l = np.concatenate([body, tail])
-    return l, scan_l_min(l, [1.0, 2.0, 25.0, 40.0], models=["power_law", "exponential"],
-                         gof=True, n_boot=200)
+    return l, scan_l_min(
+        l, [1.0, 2.0, 25.0, 40.0], models=["power_law", "exponential"], gof=True, n_boot=200
+    )
 
 
 def test_scan_finds_the_known_law_above_the_crossover(mixture):
     _, ds = mixture
-    assert ds["best"].sel(l_min=1.0).item() != "" and not ds["best_fits"].sel(l_min=1.0), \
+    assert ds["best"].sel(l_min=1.0).item() != "" and not ds["best_fits"].sel(l_min=1.0), (
         "near l = 1 the best of the two models is flagged as not fitting"
+    )
     assert ds["p_value"].sel(l_min=1.0).max() < 0.01, "both models ruled out at l_min = 1"
     for lm in (25.0, 40.0):
         row = ds.sel(l_min=lm)

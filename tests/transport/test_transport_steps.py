@@ -32,8 +32,9 @@ def test_zigzag_turning_points_are_the_apexes():
     tp = turning_points(x, y, l_min=1.0)
     assert tp.tolist() == c, f"zig-zag turning points {tp.tolist()} != corners {c}"
     l = step_lengths(x, y, l_min=1.0)
-    np.testing.assert_allclose(l, np.hypot(5, 1), rtol=1e-12,
-                               err_msg="zig-zag steps must all be |(5, 1)|")
+    np.testing.assert_allclose(
+        l, np.hypot(5, 1), rtol=1e-12, err_msg="zig-zag steps must all be |(5, 1)|"
+    )
 
 
 def test_staircase_has_no_turning_points_inside():
@@ -41,8 +42,12 @@ def test_staircase_has_no_turning_points_inside():
     x, y, c = _path((0, 0), (2, 0), (2, 2), (4, 2), (4, 4), (6, 4))
     tp = turning_points(x, y, l_min=0.5)
     assert tp.tolist() == [0, x.size - 1], f"staircase: expected only ends, got {tp.tolist()}"
-    np.testing.assert_allclose(step_lengths(x, y, l_min=0.5), [np.hypot(6, 4)], rtol=1e-12,
-                               err_msg="staircase: one straight step start->end")
+    np.testing.assert_allclose(
+        step_lengths(x, y, l_min=0.5),
+        [np.hypot(6, 4)],
+        rtol=1e-12,
+        err_msg="staircase: one straight step start->end",
+    )
 
 
 def test_snake_path_plateau_extremum_is_its_last_sample():
@@ -51,9 +56,12 @@ def test_snake_path_plateau_extremum_is_its_last_sample():
     x, y, c = _path((0, 0), (10, 0), (10, 3), (0, 3), (0, 6), (10, 6))
     tp = turning_points(x, y, l_min=1.0)
     assert tp.tolist() == [0, c[2], c[4], c[5]], f"snake: got {tp.tolist()}, corners {c}"
-    np.testing.assert_allclose(step_lengths(x, y, l_min=1.0),
-                               [np.hypot(10, 3), np.hypot(10, 3), 10.0], rtol=1e-12,
-                               err_msg="snake: steps between plateau ends")
+    np.testing.assert_allclose(
+        step_lengths(x, y, l_min=1.0),
+        [np.hypot(10, 3), np.hypot(10, 3), 10.0],
+        rtol=1e-12,
+        err_msg="snake: steps between plateau ends",
+    )
 
 
 def test_small_wiggle_leading_extremum_dropped():
@@ -73,8 +81,9 @@ def test_train_of_undulations_reduces_to_its_last_member():
     # whole train is represented by its last extremum (the reversal of x at the end).
     W = 1.0
     s = np.linspace(0, 6, 601)
-    x = np.concatenate([np.linspace(0, 5, 101)[:-1], 5 + 0.05 * np.sin(np.pi * s / W),
-                        np.linspace(5, 0, 101)[1:]])
+    x = np.concatenate(
+        [np.linspace(0, 5, 101)[:-1], 5 + 0.05 * np.sin(np.pi * s / W), np.linspace(5, 0, 101)[1:]]
+    )
     y = np.concatenate([np.zeros(100), s, np.full(100, 6.0)])
     tp = turning_points(x, y, l_min=1.1 * W)
     d = np.diff(x)
@@ -87,8 +96,9 @@ def test_distance_equal_to_l_min_is_kept():
     # "smaller than l_min" discards: a pair at exactly l_min keeps both.
     x, y, c = _path((0, 0), (2, 0), (1, 0), (3, 0))
     assert turning_points(x, y, l_min=1.0).tolist() == c, "distance == l_min must be kept"
-    assert turning_points(x, y, l_min=1.0 + 1e-9).tolist() == [0, c[2], c[3]], \
+    assert turning_points(x, y, l_min=1.0 + 1e-9).tolist() == [0, c[2], c[3]], (
         "distance just below l_min drops the leading extremum"
+    )
 
 
 def test_extremum_of_both_coordinates_counted_once():
@@ -100,25 +110,33 @@ def test_extremum_of_both_coordinates_counted_once():
 
 def test_step_lengths_on_dataset_pool_members_and_gamma_default():
     x, y, _ = _path((0, 0), (5, 1), (0, 2), (5, 3), (0, 4))
-    ds = xr.Dataset({"x": (("member", "time"), np.stack([x, 2 * x])),
-                     "y": (("member", "time"), np.stack([y, 2 * y]))},
-                    coords={"time": np.arange(x.size) * 0.1, "member": [0, 1]})
+    ds = xr.Dataset(
+        {
+            "x": (("member", "time"), np.stack([x, 2 * x])),
+            "y": (("member", "time"), np.stack([y, 2 * y])),
+        },
+        coords={"time": np.arange(x.size) * 0.1, "member": [0, 1]},
+    )
     l = step_lengths(ds, gamma=1.0)  # l_min = 1.1
     expected = np.r_[np.full(4, np.hypot(5, 1)), np.full(4, 2 * np.hypot(5, 1))]
     np.testing.assert_allclose(l, expected, rtol=1e-12, err_msg="pooled member by member")
     np.testing.assert_array_equal(step_lengths(ds, l_min=1.1), l, err_msg="gamma=1 -> 1.1")
-    np.testing.assert_array_equal(step_lengths((x, y), l_min=1.1), l[:4],
-                                  err_msg="(x, y) pair == x, y arrays")
+    np.testing.assert_array_equal(
+        step_lengths((x, y), l_min=1.1), l[:4], err_msg="(x, y) pair == x, y arrays"
+    )
 
 
-@pytest.mark.parametrize("kw, match", [
-    ({"l_min": 0.0}, r"l_min must be > 0"),
-    ({"l_min": -1.0}, r"l_min must be > 0"),
-    ({"l_min": np.nan}, r"l_min must be a finite"),
-    ({}, r"give l_min .* or gamma"),
-    ({"l_min": 1.0, "gamma": 1.0}, r"either l_min or gamma"),
-    ({"gamma": 0.0}, r"gamma must be > 0"),
-])
+@pytest.mark.parametrize(
+    "kw, match",
+    [
+        ({"l_min": 0.0}, r"l_min must be > 0"),
+        ({"l_min": -1.0}, r"l_min must be > 0"),
+        ({"l_min": np.nan}, r"l_min must be a finite"),
+        ({}, r"give l_min .* or gamma"),
+        ({"l_min": 1.0, "gamma": 1.0}, r"either l_min or gamma"),
+        ({"gamma": 0.0}, r"gamma must be > 0"),
+    ],
+)
 def test_step_lengths_parameter_errors(kw, match):
     x = np.arange(5.0)
     with pytest.raises(ValueError, match=match):
