@@ -23,6 +23,7 @@ import functools
 import itertools
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import sympy as sp
@@ -122,6 +123,25 @@ class FlowSymmetry:
     def preserves_section(self, angle: float) -> bool:
         """True when ``S`` maps the section ``theta = angle (mod pi)`` onto itself."""
         return abs(math.remainder(self.sign * angle + self.theta_offset - angle, math.pi)) < 1e-12
+
+    def involution(self, flow: CellularFlow) -> Any:
+        """This map as a :class:`chaosfil.chaos.symmetry.Involution` of ``flow`` (offsets in
+        units of the flow's ``W``, 30 digits), for :func:`chaosfil.check_reversibility`."""
+        from chaosfil.chaos.symmetry import Involution
+
+        R = [[int(v) for v in row] for row in self.R]
+        # gamma as its shortest decimal, as the 30-digit identity check substitutes it
+        off = [sp.Rational(v) / sp.Float(repr(flow.gamma), 30) for v in self.offset]
+        phi = sp.Rational(round(4 * self.theta_offset / math.pi), 4) * sp.pi
+
+        def symbolic(x: Any, y: Any, t: Any) -> tuple[Any, Any, Any]:
+            return (
+                R[0][0] * x + R[0][1] * y + off[0],
+                R[1][0] * x + R[1][1] * y + off[1],
+                self.sign * t + phi,
+            )
+
+        return Involution(self.describe(), self.apply, symbolic)
 
     def describe(self) -> str:
         """A readable formula, e.g. ``(x, y, theta) -> (y, x + W, pi/2 - theta)``."""
@@ -256,16 +276,28 @@ def reversing_involutions(
     flow: CellularFlow, section_angle: float = math.pi / 4
 ) -> list[FlowSymmetry]:
     """Reversing symmetries that are involutions and map the section onto itself, each a
-    reflection whose fixed line meets the section (the families DeVogelaere's method uses)."""
-    return [
-        c
-        for c in flow_symmetries(flow)
-        if c.reversing
-        and c.is_involution
-        and c.sign == -1
-        and c.preserves_section(section_angle)
-        and _fixed_line(c, section_angle) is not None
-    ]
+    reflection whose fixed line meets the section (the families DeVogelaere's method uses);
+    each is confirmed by the identity check of :func:`chaosfil.check_reversibility`."""
+    return list(_involutions(flow, float(section_angle)))
+
+
+@functools.lru_cache(maxsize=32)
+def _involutions(flow: CellularFlow, angle: float) -> tuple[FlowSymmetry, ...]:
+    from chaosfil.chaos.symmetry import check_reversibility
+
+    out = []
+    for c in flow_symmetries(flow):
+        if (
+            c.reversing
+            and c.is_involution
+            and c.sign == -1
+            and c.preserves_section(angle)
+            and _fixed_line(c, angle) is not None
+        ):
+            res = check_reversibility(flow, c.involution(flow), checks=("identity",))
+            if res.passed:
+                out.append(c)
+    return tuple(out)
 
 
 def _fixed_line(c: FlowSymmetry, angle: float) -> tuple[np.ndarray, np.ndarray] | None:

@@ -274,3 +274,19 @@ def test_pseudo_arclength_turns_a_fold():
     assert status == "passed" and abs(u[0] - math.sqrt(0.05)) < 0.02, (status, where, u)
     u, _ = branch.solve(u, 0.95)  # the predictor, corrected at the target
     assert abs(u[0] - math.sqrt(0.05)) < 1e-10
+
+
+def test_reversing_involutions_pass_check_reversibility_and_symmetries_do_not():
+    flow = cf.CellularFlow(0.7)
+    invs = reversing_involutions(flow)
+    assert len(invs) == 3, [g.describe() for g in invs]
+    for g in invs:
+        res = cf.check_reversibility(flow, g.involution(flow), checks=("identity",))
+        assert res.passed, res
+    half_turn = next(
+        s
+        for s in flow_symmetries(flow)
+        if not s.reversing and s.is_involution and s.R == ((-1, 0), (0, -1))
+    )
+    res = cf.check_reversibility(flow, half_turn.involution(flow), checks=("identity",))
+    assert not res.passed, "a symmetry that is not reversing must fail the reversing identity"
