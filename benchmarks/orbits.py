@@ -77,7 +77,7 @@ def main() -> None:
         )
     md = "\n".join(
         [
-            "## Chaos-indicator maps (`chaosfil.orbits.indicator_map`)",
+            "### What an indicator map costs (measured)",
             "",
             f"MEGNO on a {n} x {n} grid of the section plane at gamma = 0.7, T = {T_END:g}, both "
             f"threads; medians of {repeats} repeats with the tolerances interleaved. Verdict flips "
