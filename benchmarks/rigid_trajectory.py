@@ -2,8 +2,8 @@
 
 Run from the repository root::
 
-    /work/venv/bin/python -m benchmarks.rigid_trajectory          # full (~5 min)
-    /work/venv/bin/python -m benchmarks.rigid_trajectory --quick  # < 2 min, docs/ untouched
+    python -m benchmarks.rigid_trajectory          # full (~5 min)
+    python -m benchmarks.rigid_trajectory --quick  # < 2 min, docs/ untouched
 
 One seeded ensemble (uniform in the unit cell ``[-W, W]^2``, ``W = 1/gamma``, and in theta on
 ``[0, 2 pi)``) is integrated to ``T = 10 L/U0`` by every method:
@@ -52,7 +52,7 @@ T_END = 10.0
 SEED = 20261214
 CACHE = Path("/tmp/chaosfil-bench")
 WORKERS = 2
-COMMAND = "/work/venv/bin/python -m benchmarks.rigid_trajectory"
+COMMAND = "python -m benchmarks.rigid_trajectory"
 
 
 # ------------------------------------------------------------------------------ data

@@ -254,7 +254,7 @@ def main() -> None:
 
 *{time.strftime("%Y-%m-%d %H:%M")} · {platform.processor() or platform.machine()}, \
 {os.cpu_count()} cores · load average {load0:.1f} at the start, {_load():.1f} at the end (the \
-machine is shared).* Rerun: `/work/venv/bin/python -m benchmarks.transport` \
+machine is shared).* Rerun: `python -m benchmarks.transport` \
 (`--quick` for a smoke test).
 
 ### Cost of one Fig. 2b point
