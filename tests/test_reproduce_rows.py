@@ -85,7 +85,11 @@ def test_nu_rows_short_track_caveat_only_when_high_and_short():
 
 
 def _fit(fam: dict[str, float], tiers: dict[int, float] | None = None, n: int = 5000,
-         degenerate: tuple[str, ...] = ()) -> SimpleNamespace:
+         degenerate: tuple[str, ...] = (), p: float = 0.5, p_tier: float | None = None,
+         d: float = 0.01) -> SimpleNamespace:
+    """A fake StepLengthFit: family weights, WRW tier weights, and the goodness of fit of each
+    family's best candidate (bootstrap p = ``p`` for the best model, ``p_tier`` for the best
+    WRW tier when that is another candidate, 0.5 for the rest; KS distance ``d``)."""
     tiers = tiers or {3: 1.0}
     wrw = fam.get("wrw", 0.0)
     tot = sum(tiers.values())
@@ -94,9 +98,19 @@ def _fit(fam: dict[str, float], tiers: dict[int, float] | None = None, n: int = 
     for j in range(1, 9):
         weights.setdefault(f"wrw_J{j}", 0.0)
     best = max(fam, key=fam.get)
-    cand = best if best != "wrw" else f"wrw_J{max(tiers, key=tiers.get)}"
+    tier = f"wrw_J{max(tiers, key=tiers.get)}"
+    cand = best if best != "wrw" else tier
+    fam_best = {"power_law": "power_law", "exponential": "exponential", "wrw": tier}
+    p_value = {c: 0.5 for c in fam_best.values()}
+    p_value[tier] = p if p_tier is None else p_tier
+    p_value[cand] = p
+    ks = {c: d for c in weights}
+    p_value.update({c: float("nan") for c in weights if c not in p_value})
+    best_fits = bool(p >= 0.1) if np.isfinite(p) else None
     return SimpleNamespace(best=best, best_candidate=cand, weights=weights,
-                           family_weights=dict(fam), n=n, degenerate=degenerate)
+                           family_weights=dict(fam), n=n, degenerate=degenerate, ks=ks,
+                           p_value=p_value, n_boot_used={c: 200 for c in fam_best.values()},
+                           best_fits=best_fits)
 
 
 def test_fig2a_rows_flip_and_cap_caveat():
@@ -115,6 +129,41 @@ def test_fig2a_rows_flip_and_cap_caveat():
     assert "largest fitted (J = 8)" in T.fig2a_rows(capped, s)[1].note
     split = {**good, (1.0, 1.5): _fit({"power_law": 0.5, "wrw": 0.5, "exponential": 0.0})}
     assert T.fig2a_rows(split, s)[1].verdict == INCONCLUSIVE
+
+
+def test_fig2a_rows_gof_column_and_a_best_model_that_does_not_fit():
+    """The goodness-of-fit column shows the best model's KS distance and p; a best model with
+    p < 0.1 turns 'agrees' into 'differs', a p-value not computed into 'inconclusive', and
+    never changes a verdict that is not 'agrees'."""
+    s = _sizes()
+    fams = {0.7: {"power_law": 0.98, "wrw": 0.02, "exponential": 0.0},
+            1.0: {"power_law": 0.01, "wrw": 0.99, "exponential": 0.0},
+            1.4: {"power_law": 0.0, "wrw": 0.03, "exponential": 0.97}}
+
+    def rows(p: float, d: float = 0.0123) -> list[Row]:
+        return T.fig2a_rows({(g, 1.5): _fit(w, p=p, d=d) for g, w in fams.items()}, s)
+
+    fit_rows = rows(0.42)
+    assert [r.verdict for r in fit_rows] == [AGREES] * 3
+    for r, cand in zip(fit_rows, ("power_law", "wrw_J3", "exponential"), strict=True):
+        assert r.gof.startswith(f"{cand}: D = 0.012, p = 0.42 (200 refits), fits"), r.gof
+    bad = rows(0.03)
+    assert [r.verdict for r in bad] == [DIFFERS] * 3
+    assert all("does not fit" in r.gof for r in bad)
+    assert all("does not fit" in r.criterion.explain(r.ours) for r in bad)
+    assert "p ≥ 0.1" in bad[0].criterion.describe(), "the criterion states the gof rule"
+    assert [r.verdict for r in rows(float("nan"))] == [INCONCLUSIVE] * 3
+    assert all("p not computed" in r.gof for r in rows(float("nan")))
+    # p exactly at the level fits (Clauset et al.: p < 0.1 rules out)
+    assert [r.verdict for r in rows(0.1)] == [AGREES] * 3
+    # a wrong best family differs whether or not it fits; a split stays inconclusive
+    wrong = {(g, 1.5): _fit({"power_law": 1.0, "wrw": 0.0, "exponential": 0.0}, p=p)
+             for g in (0.7, 1.0, 1.4) for p in (0.5,)}
+    assert T.fig2a_rows(wrong, s)[2].verdict == DIFFERS
+    for p in (0.5, 0.01):
+        split = {**{(g, 1.5): _fit(w, p=p) for g, w in fams.items()},
+                 (1.0, 1.5): _fit({"power_law": 0.5, "wrw": 0.5, "exponential": 0.0}, p=p)}
+        assert T.fig2a_rows(split, s)[1].verdict == INCONCLUSIVE
 
 
 def test_s6_rows_paper_tiers_flip_and_trend():
@@ -137,6 +186,88 @@ def test_s6_rows_paper_tiers_flip_and_trend():
     assert len(rows) == 1 and rows[0].verdict == AGREES
     quick[(24, 4000.0)] = _fit(wrw, {1: 1.0})
     assert T.s6_rows(quick, q)[0].verdict == DIFFERS
+
+
+def test_s6_rows_flip_when_the_best_model_or_tier_does_not_fit():
+    s = _sizes()
+    wrw = {"wrw": 1.0, "power_law": 0.0, "exponential": 0.0}
+    good = {(50, 2e4): _fit(wrw, {3: 0.97, 4: 0.03}), (200, 2e4): _fit(wrw, {4: 0.6, 5: 0.4}),
+            (400, 2e4): _fit(wrw, {4: 0.5, 5: 0.5}), (400, 1e5): _fit(wrw, {5: 0.7, 4: 0.3})}
+    rows = T.s6_rows(good, s)
+    assert [r.verdict for r in rows] == [AGREES] * 5
+    assert rows[0].gof.startswith("wrw_J3: D = 0.010, p = 0.50"), rows[0].gof
+    bad = {k: _fit(wrw, {int(f.best_candidate[-1]): 1.0}, p=0.0) for k, f in good.items()}
+    rows = T.s6_rows(bad, s)
+    assert [r.verdict for r in rows] == [DIFFERS] * 5, [(r.quantity, r.verdict) for r in rows]
+    assert all("does not fit" in r.gof for r in rows)
+    # only one end of the trend does not fit: the trend row cannot agree either
+    one = {**good, (50, 2e4): _fit(wrw, {3: 0.97, 4: 0.03}, p=0.02)}
+    rows = T.s6_rows(one, s)
+    assert rows[0].verdict == DIFFERS and rows[-1].verdict == DIFFERS
+    assert [r.verdict for r in rows[1:4]] == [AGREES] * 3
+    # the best model is the exponential (it fits) but the best WRW tier does not: the tier
+    # row cannot agree, and its gof cell names both
+    mixed = _fit({"exponential": 0.6, "wrw": 0.4, "power_law": 0.0}, {3: 1.0}, p=0.5,
+                 p_tier=0.01)
+    row = T.s6_rows({**good, (50, 2e4): mixed}, s)[0]
+    assert row.verdict == DIFFERS
+    assert "best model exponential" in row.gof and "wrw_J3" in row.gof, row.gof
+
+
+def _scan_ds(factors: list[float], best: list[tuple[str, str, float, float]]) -> xr.Dataset:
+    """A fake fig2a_scan Dataset: per factor (family, candidate, its family weight, its p)."""
+    fams, cands = ["power_law", "exponential", "wrw"], ["power_law", "exponential", "wrw_J3",
+                                                       "wrw_J8"]
+    fw = np.zeros((len(factors), 3))
+    p = np.full((len(factors), 4), np.nan)
+    for i, (fam, cand, w, pv) in enumerate(best):
+        fw[i] = (1 - w) / 2
+        fw[i, fams.index(fam)] = w
+        p[i, cands.index(cand)] = pv
+    return xr.Dataset({"best": ("l_min", [b[0] for b in best]),
+                       "best_candidate": ("l_min", [b[1] for b in best]),
+                       "family_weight": (("l_min", "family"), fw),
+                       "p_value": (("l_min", "candidate"), p),
+                       "best_fits": ("l_min", [bool(b[3] >= 0.1) for b in best])},
+                      coords={"l_min": np.array(factors), "family": fams, "candidate": cands,
+                              "factor": ("l_min", factors)})
+
+
+def test_scan_row_range_with_and_without_the_paper_ordering():
+    f = [1.0, 1.1, 1.2, 1.3, 1.4, 1.5, 1.6]
+    pl, ex = ("power_law", "power_law", 0.99, 0.5), ("exponential", "exponential", 0.99, 0.5)
+    wr = ("wrw", "wrw_J3", 0.99, 0.5)
+    # the paper's ordering at f = 1.3-1.5 (below: power law everywhere; above: WRW at 0.7)
+    scan = {0.7: _scan_ds(f, [pl] * 6 + [("wrw", "wrw_J8", 0.99, 0.02)]),
+            1.0: _scan_ds(f, [pl] * 3 + [wr] * 4),
+            1.4: _scan_ds(f, [pl] * 2 + [wr] + [ex] * 4)}
+    rng = T.paper_order_range(scan)
+    assert rng.clear == rng.ordered == rng.fitting == (1.3, 1.4, 1.5), rng
+    row = T.scan_row(scan, _sizes())
+    assert row.verdict == AGREES
+    assert "f = 1.3–1.5" in row.ours_text and str(rng) == "f = 1.3–1.5"
+    assert "γ 0.7: 1–1.5" in row.gof, row.gof
+    # no threshold with the ordering: the row says so and differs
+    none = {**scan, 1.4: _scan_ds(f, [pl] * 7)}
+    row = T.scan_row(none, _sizes())
+    assert T.paper_order_range(none).clear == ()
+    assert row.verdict == DIFFERS and "clear (w ≥ 0.9 at every γ): f = none" in row.ours_text
+    assert "no scanned l_min" in row.criterion.explain(row.ours)
+    # the ordering with a weak weight at one threshold narrows the clear range
+    weak = {**scan, 1.0: _scan_ds(f, [pl] * 3 + [("wrw", "wrw_J3", 0.6, 0.5)] + [wr] * 3)}
+    rng = T.paper_order_range(weak)
+    assert rng.ordered == (1.3, 1.4, 1.5) and rng.clear == (1.4, 1.5)
+    assert T.scan_row(weak, _sizes()).verdict == AGREES
+    # the ordering holds but the best models do not fit there: differs; not computed: open
+    nofit = {**scan, 1.0: _scan_ds(f, [pl] * 3 + [("wrw", "wrw_J8", 0.99, 0.0)] * 4)}
+    assert T.paper_order_range(nofit).fitting == ()
+    assert T.scan_row(nofit, _sizes()).verdict == DIFFERS
+    unk = {**scan, 1.0: _scan_ds(f, [pl] * 3 + [("wrw", "wrw_J8", 0.99, np.nan)] * 4)}
+    assert T.scan_row(unk, _sizes()).verdict == INCONCLUSIVE
+    # one threshold where all fit is enough
+    some = {**scan, 1.0: _scan_ds(f, [pl] * 3 + [wr] + [("wrw", "wrw_J8", 0.99, 0.0)] * 3)}
+    assert T.paper_order_range(some).fitting == (1.3,)
+    assert T.scan_row(some, _sizes()).verdict == AGREES
 
 
 def test_s8_rows_ranking_flips():
@@ -518,7 +649,9 @@ def test_s6_rows_without_any_wrw_tier_are_inconclusive():
     no_wrw = SimpleNamespace(best="power_law", best_candidate="power_law",
                              weights={"power_law": 1.0, "exponential": 0.0},
                              family_weights={"power_law": 1.0, "exponential": 0.0}, n=100,
-                             degenerate=())
+                             degenerate=(), ks={"power_law": 0.01, "exponential": 0.2},
+                             p_value={"power_law": 0.6, "exponential": 0.0},
+                             n_boot_used={"power_law": 200, "exponential": 75}, best_fits=True)
     rows = T.s6_rows({(50, 2e4): no_wrw, (400, 1e5): no_wrw}, s)
     assert rows and all(r.verdict == INCONCLUSIVE for r in rows)
 

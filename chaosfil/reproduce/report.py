@@ -21,18 +21,12 @@ from typing import Any
 from chaosfil.reproduce.criteria import VERDICTS, Criterion, show
 
 __all__ = ["MODULES", "Row", "Section", "Progress", "render", "run_all", "describe_sizes",
-           "mode_of", "GOF_PENDING"]
+           "mode_of"]
 
 #: Modules of :mod:`chaosfil.reproduce`, in report order. Each has ``make(out, quick)`` and a
 #: ``SIZES = {"quick": ..., "full": ...}`` table of its run sizes.
 MODULES: tuple[str, ...] = ("trajectories", "transport", "lyapunov", "poincare", "dispersal",
                            "flexible", "phase_diagram", "orbits")
-
-#: Placeholder of the goodness-of-fit column of the Fig. 2a / S6 rows (issue 11, item 4: a KS
-#: distance with a bootstrap p-value from ``chaosfil.transport.fit_step_lengths``). Replace by
-#: the fit's own statistic when it exists.
-GOF_PENDING = "not yet computed"
-
 
 def mode_of(quick: bool) -> str:
     """``"quick"`` or ``"full"``: the key of the ``SIZES`` tables."""
@@ -59,7 +53,8 @@ class Row:
     text
         How ``ours`` reads in the table (default :func:`~chaosfil.reproduce.criteria.show`).
     gof
-        Goodness of fit of the best model (Fig. 2a and S6 rows only); ``None`` elsewhere.
+        Goodness of fit of the model the row is about (Fig. 2a and S6 rows: KS distance and
+        bootstrap p-value); ``None`` elsewhere.
     """
 
     quantity: str

@@ -19,7 +19,15 @@ Turning-point threshold. The supplement takes ``l_min`` "slightly larger than th
 W" and fits on ``l >= l_min``. With the default ``l_min = 1.1 W`` our step lengths pile up
 between ``W`` and ``sqrt(2) W`` (the undulations of a filament riding a diagonal conveyor belt,
 one vortex diagonal apart), and that pile-up decides the fits; we therefore report the fits at
-several thresholds ``l_min = f W`` (:attr:`Sizes.factors`) and say which reproduce the paper.
+several thresholds ``l_min = f W`` (:attr:`Sizes.factors`), scan ``f`` over
+:attr:`Sizes.scan_factors` (steps re-extracted at each threshold, :func:`fig2a_scan`) and say
+which range reproduces the paper's ordering (:func:`paper_order_range`).
+
+Goodness of fit. An Akaike weight ranks the candidates; it does not say that the best one
+describes the data. Every fit of Figs. 2a and S6 here also carries the Kolmogorov-Smirnov
+distance ``D`` of each family's best candidate and its parametric-bootstrap p-value (Clauset,
+Shalizi & Newman 2009; ``fit_step_lengths(..., gof=True)``); a row whose model has ``p < 0.1``
+cannot agree with the paper (:class:`FitsToo`).
 """
 
 from __future__ import annotations
@@ -31,11 +39,16 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import xarray as xr
 
 from chaosfil.flows import CellularFlow
 from chaosfil.plots import figure, save
 from chaosfil.reproduce.criteria import (
+    AGREES,
+    DIFFERS,
+    INCONCLUSIVE,
     Best,
+    Criterion,
     Each,
     Estimate,
     Interval,
@@ -43,19 +56,27 @@ from chaosfil.reproduce.criteria import (
     Sign,
     Threshold,
     difference,
+    show,
     slope,
 )
-from chaosfil.reproduce.report import GOF_PENDING, Progress, Row, Section, mode_of
-from chaosfil.rigid import nodes_for
+from chaosfil.reproduce.report import Progress, Row, Section, mode_of
 from chaosfil.runner import run
 from chaosfil.scene import RandomIC, Rigid, Scene
-from chaosfil.transport import MSDExponent, fit_step_lengths, msd_exponent, step_lengths
+from chaosfil.transport import (
+    GOF_LEVEL,
+    MSDExponent,
+    fit_step_lengths,
+    msd_exponent,
+    scan_l_min,
+    step_lengths,
+)
 from chaosfil.transport.fits import StepLengthFit
 
 __all__ = ["PAPER", "TOL", "Sizes", "SIZES", "Ensemble", "simulate", "pooled_steps", "fit_steps",
-           "fig2b", "fig2a", "figs6", "figs8", "plot_fig2b", "plot_fig2a", "plot_figs6",
-           "plot_figs8", "nu_rows", "fig2a_rows", "s6_rows", "s8_rows", "tier_set", "max_tier",
-           "paper_rows", "make"]
+           "fig2b", "fig2a", "fig2a_scan", "paper_order_range", "OrderRange", "figs6", "figs8",
+           "plot_fig2b", "plot_fig2a", "plot_fig2a_scan", "plot_figs6", "plot_figs8", "nu_rows",
+           "fig2a_rows", "scan_row", "s6_rows", "s8_rows", "tier_set", "max_tier", "Fitted",
+           "FitsToo", "gof_text", "paper_rows", "make"]
 
 #: Integrator tolerance of every run here: statistics at 1e-6, 1e-8, 1e-10 agree within their
 #: bootstrap intervals (benchmarks/transport.py, docs/accuracy.md section "transport").
@@ -99,6 +120,12 @@ class Sizes:
         Fig. S8: gammas, perturbation magnitudes, tracks per point and their duration.
     dt_msd, dt_steps
         Sampling interval (``L/U0``) of the MSD and of the turning points.
+    scan_factors
+        Thresholds ``l_min = f W`` of the Fig. 2a scan (:func:`fig2a_scan`: steps re-extracted
+        at each threshold and fitted above it).
+    gof_boot
+        Parametric-bootstrap refits per goodness-of-fit p-value (at most: the bootstrap stops
+        once ``p < 0.1`` or ``p >= 0.1`` is settled, ``gof_stop``).
     """
 
     n: int = 400
@@ -119,15 +146,19 @@ class Sizes:
     s8_t: float = 2e4
     dt_msd: float = 1.0
     dt_steps: float = 0.2
+    scan_factors: tuple[float, ...] = tuple(float(f) for f in np.round(np.arange(1.0, 1.601,
+                                                                                 0.05), 3))
+    gof_boot: int = 1000
 
     @classmethod
     def quick(cls) -> Sizes:
         """CI sizes (about a minute on two shared cores): 24 tracks × T = 2000 (Fig. S8:
-        16 × 1000), two thresholds."""
+        16 × 1000), two thresholds, a scan of seven, at most 200 bootstrap refits."""
         return cls(n=24, t_end=2000.0, gammas=(0.5, 0.7, 0.9, 1.0, 1.2, 1.4, 1.6),
                    inset=(1.075, 1.085, 1.09, 1.095), factors=(1.1, 1.5), s6_np=(6, 12, 24),
                    s6_t=2000.0, s6_tmax=4000.0, s8_eps=(0.0, 0.005, 0.05), s8_n=16,
-                   s8_t=1000.0)
+                   s8_t=1000.0, scan_factors=(1.0, 1.1, 1.2, 1.3, 1.4, 1.5, 1.6),
+                   gof_boot=200)
 
 
 #: Run sizes per mode, used by :func:`make` (the report header lists them).
@@ -200,8 +231,9 @@ def simulate(gamma: float, n: int, t_end: float, *, eps: float = 0.0, tol: float
         Times ``T <= t_end`` at which the tracks are cut for the step lengths (default
         ``(t_end,)``).
     n_nodes
-        Gauss–Legendre nodes for the perturbed flow (``None``: chosen from ``tol``); pass one
-        value for a sweep over ``eps`` so that one compiled integrator serves all.
+        ``None`` (default): the rigid field in closed form (``Rigid()``, method ``"auto"``;
+        the perturbed flow is a finite Fourier sum too). An integer forces Gauss–Legendre
+        quadrature with that many nodes.
     chunk
         Members per :func:`chaosfil.run` call (default: ~4e6 samples per chunk).
     progress
@@ -214,7 +246,7 @@ def simulate(gamma: float, n: int, t_end: float, *, eps: float = 0.0, tol: float
     flow = CellularFlow(gamma, eps=eps)
     factors = tuple(factors)
     times = tuple(step_times) if step_times is not None else (float(t_end),)
-    filament = Rigid() if eps == 0.0 else Rigid(method="quadrature", n_nodes=n_nodes)
+    filament = Rigid() if n_nodes is None else Rigid(method="quadrature", n_nodes=n_nodes)
     z0 = RandomIC(n, seed).states(flow)
     n_samples = int(round(t_end / dt_sample)) + 1
     size = chunk or _chunk_size(n_samples)
@@ -255,10 +287,16 @@ def pooled_steps(ens: Ensemble, factor: float, n: int | None = None,
     return np.concatenate(ens.steps[key][:n])
 
 
-def fit_steps(ens: Ensemble, factor: float, n: int | None = None,
-              t: float | None = None) -> StepLengthFit:
-    """Eq. (S11) fits (power law, exponential, WRW J = 1..8) on ``l >= factor W``."""
-    return fit_step_lengths(pooled_steps(ens, factor, n, t), factor / ens.gamma)
+def fit_steps(ens: Ensemble, factor: float, n: int | None = None, t: float | None = None,
+              *, gof: bool = False, n_boot: int = 1000) -> StepLengthFit:
+    """Eq. (S11) fits (power law, exponential, WRW J = 1..8) on ``l >= factor W``.
+
+    ``gof``: also the parametric-bootstrap p-value of the KS distance of each family's best
+    candidate (at most ``n_boot`` refits, early stop once ``p < 0.1`` is settled either way;
+    :func:`~chaosfil.transport.fit_step_lengths` with ``gof=True, gof_stop=True``, seed 0).
+    """
+    return fit_step_lengths(pooled_steps(ens, factor, n, t), factor / ens.gamma, gof=gof,
+                            n_boot=n_boot, gof_stop=gof)
 
 
 # --------------------------------------------------------------------------- figures
@@ -272,17 +310,48 @@ def fig2b(sizes: Sizes, tol: float = TOL, seed: int = 0,
     bar = Progress("transport, Fig. 2b (ensembles)", len(gammas), show=progress)
     for g in gammas:
         steps = g in sizes.step_gammas
+        factors = sorted(set(sizes.factors) | set(sizes.scan_factors)) if steps else ()
         out[g] = simulate(g, sizes.n, sizes.t_end, tol=tol, seed=seed,
                           dt_sample=sizes.dt_steps if steps else sizes.dt_msd,
-                          dt_msd=sizes.dt_msd, factors=sizes.factors if steps else ())
+                          dt_msd=sizes.dt_msd, factors=factors)
         bar.step(f"γ = {g:g}: {sizes.n} tracks × T = {sizes.t_end:g}, ν = {out[g].nu.nu:.2f}")
     return out
 
 
 def fig2a(ensembles: dict[float, Ensemble],
           sizes: Sizes) -> dict[tuple[float, float], StepLengthFit]:
-    """``(gamma, f)`` -> fit, for the gammas of Fig. 2a and every threshold factor."""
-    return {(g, f): fit_steps(ensembles[g], f) for g in sizes.step_gammas for f in sizes.factors}
+    """``(gamma, f)`` -> fit with goodness of fit (at most ``sizes.gof_boot`` refits), for the
+    gammas of Fig. 2a and every threshold factor."""
+    return {(g, f): fit_steps(ensembles[g], f, gof=True, n_boot=sizes.gof_boot)
+            for g in sizes.step_gammas for f in sizes.factors}
+
+
+def fig2a_scan(ensembles: dict[float, Ensemble], sizes: Sizes,
+               progress: bool = False) -> dict[float, xr.Dataset]:
+    """The Fig. 2a fits over the thresholds ``l_min = f W``, ``f`` in ``sizes.scan_factors``.
+
+    At each ``f`` the turning points are re-extracted with threshold ``f W`` (as the paper
+    does: the threshold defines the steps) and fitted on ``l >= f W``, with the goodness of fit
+    of each family's best candidate (at most ``sizes.gof_boot`` refits, early stop).
+
+    Returns
+    -------
+    dict
+        gamma -> :func:`~chaosfil.transport.scan_l_min` Dataset along ``l_min`` (units ``L``)
+        with the extra coordinate ``factor`` (``l_min / W``): ``best``, ``best_candidate``,
+        ``weight``, ``family_weight``, ``ks``, ``p_value``, ``best_fits``, ``n``, ...
+    """
+    out = {}
+    bar = Progress(f"transport, Fig. 2a l_min scan ({len(sizes.scan_factors)} thresholds)",
+                   len(sizes.step_gammas), show=progress)
+    for g in sizes.step_gammas:
+        e = ensembles[g]
+        parts = [scan_l_min(pooled_steps(e, f), [f / g], gof=True, n_boot=sizes.gof_boot,
+                            gof_stop=True) for f in sizes.scan_factors]
+        out[g] = xr.concat(parts, "l_min").assign_coords(
+            factor=("l_min", [float(f) for f in sizes.scan_factors], {"long_name": "l_min / W"}))
+        bar.step(f"γ = {g:g}: best " + " ".join(str(b) or "-" for b in out[g]["best"].values))
+    return out
 
 
 def figs6(sizes: Sizes, tol: float = TOL, seed: int = 0, gamma: float = 1.0,
@@ -297,18 +366,18 @@ def figs6(sizes: Sizes, tol: float = TOL, seed: int = 0, gamma: float = 1.0,
     ens = simulate(gamma, n, sizes.s6_tmax, tol=tol, seed=seed, dt_sample=sizes.dt_steps,
                    dt_msd=None, factors=(sizes.s6_factor,),
                    step_times=(sizes.s6_t, sizes.s6_tmax), chunk=size, progress=bar)
-    out = {(k, sizes.s6_t): fit_steps(ens, sizes.s6_factor, k, sizes.s6_t) for k in sizes.s6_np}
-    out[(n, sizes.s6_tmax)] = fit_steps(ens, sizes.s6_factor, n, sizes.s6_tmax)
+    out = {(k, sizes.s6_t): fit_steps(ens, sizes.s6_factor, k, sizes.s6_t, gof=True,
+                                      n_boot=sizes.gof_boot) for k in sizes.s6_np}
+    out[(n, sizes.s6_tmax)] = fit_steps(ens, sizes.s6_factor, n, sizes.s6_tmax, gof=True,
+                                        n_boot=sizes.gof_boot)
     return out
 
 
 def figs8(sizes: Sizes, base: dict[float, Ensemble] | None = None, tol: float = TOL,
           seed: int = 0, progress: bool = False) -> dict[float, list[Ensemble]]:
-    """Fig. S8: per gamma, one :class:`Ensemble` per ``eps`` (perturbed flow by Gauss–Legendre
-    quadrature with one node count for the whole sweep). ``eps = 0`` is taken from ``base``
-    (Fig. 2b) when it has the same sizes. ``progress``: a line on stderr per point."""
-    n_nodes = max(nodes_for(CellularFlow(g, eps=e), tol) for g in sizes.s8_gammas
-                  for e in sizes.s8_eps if e != 0.0)
+    """Fig. S8: per gamma, one :class:`Ensemble` per ``eps`` (the perturbed flow's rigid field
+    in closed form, like the unperturbed one). ``eps = 0`` is taken from ``base`` (Fig. 2b)
+    when it has the same sizes. ``progress``: a line on stderr per point."""
     out: dict[float, list[Ensemble]] = {}
     bar = Progress(f"transport, Fig. S8 ({sizes.s8_n} tracks × T = {sizes.s8_t:g} per point)",
                    len(sizes.s8_gammas) * len(sizes.s8_eps), show=progress)
@@ -320,8 +389,7 @@ def figs8(sizes: Sizes, base: dict[float, Ensemble] | None = None, tol: float = 
                 row.append(b)
             else:
                 row.append(simulate(g, sizes.s8_n, sizes.s8_t, eps=e, tol=tol, seed=seed,
-                                    dt_sample=sizes.dt_msd, dt_msd=sizes.dt_msd,
-                                    n_nodes=n_nodes))
+                                    dt_sample=sizes.dt_msd, dt_msd=sizes.dt_msd))
             bar.step(f"γ = {g:g}, ε = {e:g}: ν = {row[-1].nu.nu:.2f}")
         out[g] = row
     return out
@@ -380,7 +448,47 @@ def plot_fig2a(fits: dict[tuple[float, float], StepLengthFit], sizes: Sizes) -> 
         for c, g in enumerate(sizes.step_gammas):
             fit = fits[(g, f)]
             _draw_fit(axes[r, c], fit, f"γ = {g}, l_min = {f:g} W: best {fit.best_candidate} "
-                                       f"(w = {fit.weights[fit.best_candidate]:.2f})")
+                                       f"(w = {fit.weights[fit.best_candidate]:.2f}"
+                                       f"{_p_short(fit, fit.best_candidate)})")
+    return fig
+
+
+def _p_short(fit: StepLengthFit, c: str) -> str:
+    p = fit.p_value.get(c, float("nan"))
+    return "" if not np.isfinite(p) else f", p = {p:.2f}"
+
+
+def plot_fig2a_scan(scan: dict[float, xr.Dataset], sizes: Sizes) -> Any:
+    """Akaike weight of each family against the threshold ``l_min / W``, one panel per gamma
+    (the data of :func:`fig2a_scan`). The best family at each threshold is marked: filled when
+    its bootstrap KS p-value is ``>= 0.1`` (the model fits), open when ``p < 0.1``. Grey bands:
+    thresholds where every gamma's best family is the paper's with weight ``>= STRONG``."""
+    rng = paper_order_range(scan)
+    fig, axes = figure(ncols=len(scan), size=(3.6, 3.0))
+    step = np.min(np.diff(rng.factors)) if len(rng.factors) > 1 else 0.05
+    for ax, (g, ds) in zip(axes[0], scan.items(), strict=True):
+        f = ds["factor"].values
+        for fam in ds["family"].values:
+            ax.plot(f, ds["family_weight"].sel(family=fam).values, "-", lw=1.2,
+                    color=_COLOURS.get(str(fam), "k"), label=str(fam))
+        for i, b in enumerate(ds["best"].values):
+            if not b:
+                continue
+            w = float(ds["family_weight"].sel(family=b).values[i])
+            fits = _fits_p(float(ds["p_value"].sel(candidate=str(ds["best_candidate"].values[i]))
+                                 .values[i]))
+            col = _COLOURS.get(str(b), "k")
+            ax.plot(f[i], w, "o", ms=6, mec=col, mfc=col if fits else "white")
+        for c in rng.clear:
+            ax.axvspan(c - step / 2, c + step / 2, color="0.85", zorder=0)
+        want = FIG2A_PAPER.get(g, (None, "?"))[1]
+        ax.set(xlabel="l_min / W", ylabel="Akaike weight", ylim=(-0.03, 1.03),
+               title=f"γ = {g}: paper {want}")
+        ax.title.set_fontsize(8)
+        ax.legend(fontsize=6, loc="center left")
+    fig.suptitle(f"Fig. 2a scan, {sizes.n} tracks × T = {sizes.t_end:g}: filled = best model "
+                 f"fits (p ≥ {GOF_LEVEL:g}), open = it does not; grey = paper's ordering",
+                 fontsize=8)
     return fig
 
 
@@ -467,14 +575,93 @@ def max_tier(fit: StepLengthFit) -> int:
     return max(tiers) if tiers else 0
 
 
-def _gof(fit: StepLengthFit) -> str:
-    """Goodness of fit of the best model: placeholder column.
+def _fits_p(p: float) -> bool | None:
+    """``p >= GOF_LEVEL`` (the model is not ruled out), ``None`` when ``p`` is not a number."""
+    return bool(p >= GOF_LEVEL) if np.isfinite(p) else None
 
-    GOF-COLUMN (issue 11, item 4): another change adds a KS distance with a bootstrap p-value
-    (Clauset, Shalizi & Newman 2009) to ``fit_step_lengths``; show it here, and let a best
-    model whose p-value rejects it turn the Fig. 2a verdict to ``differs``.
+
+def _fits(fit: StepLengthFit, candidate: str | None = None) -> bool | None:
+    """Whether ``candidate`` (default the best) fits by its bootstrap p-value; ``None`` when
+    its p-value was not computed."""
+    return _fits_p(fit.p_value.get(candidate or fit.best_candidate, float("nan")))
+
+
+def _all_fit(flags: Iterable[bool | None]) -> bool | None:
+    """``False`` if any flag is False, else ``None`` if any is None, else ``True``."""
+    flags = list(flags)
+    if any(f is False for f in flags):
+        return False
+    return None if any(f is None for f in flags) else True
+
+
+def gof_text(fit: StepLengthFit, candidate: str | None = None) -> str:
+    """The goodness-of-fit cell: KS distance ``D`` and bootstrap p of ``candidate`` (default the
+    best model) with the refits behind it, whether it fits, then the p of each other family's
+    best candidate."""
+    c = candidate or fit.best_candidate
+    d, p = fit.ks.get(c, float("nan")), fit.p_value.get(c, float("nan"))
+    if not np.isfinite(p):
+        head = f"{c}: D = {d:.3f}, p not computed"
+    else:
+        word = "fits" if p >= GOF_LEVEL else "does not fit"
+        head = (f"{c}: D = {d:.3f}, p = {p:.2f} ({fit.n_boot_used.get(c, 0)} refits), "
+                f"{word}")
+    others = [f"{m} {fit.p_value[m]:.2f}" for m in fit.p_value
+              if m != c and np.isfinite(fit.p_value[m])]
+    return head + (f"; p of {', '.join(others)}" if others else "")
+
+
+@dataclass(frozen=True)
+class Fitted:
+    """A measured value with whether the models it comes from fit the data.
+
+    Attributes
+    ----------
+    value
+        What the inner criterion of :class:`FitsToo` takes (e.g. family -> Akaike weight).
+    fits
+        ``True``: every model involved has a bootstrap KS p-value ``>= 0.1``; ``False``: some
+        has ``p < 0.1``; ``None``: some p-value was not computed.
     """
-    return GOF_PENDING
+
+    value: Any
+    fits: bool | None
+
+    def __str__(self) -> str:
+        return show(self.value)
+
+
+@dataclass(frozen=True)
+class FitsToo(Criterion):
+    """``inner``, and the model behind the value fits the data (Clauset et al. 2009).
+
+    The verdict is ``inner``'s, except that ``agrees`` becomes ``differs`` when a model
+    involved has bootstrap KS ``p < level`` (it does not fit: the paper's model is the best of
+    the candidates but does not describe the data) and ``inconclusive`` when a p-value was not
+    computed. So a best model that does not fit never makes a row agree.
+    """
+
+    inner: Criterion
+    level: float = GOF_LEVEL
+    what: str = "the best model"
+
+    def verdict(self, ours: Fitted) -> str:
+        v = self.inner.verdict(ours.value)
+        if v != AGREES:
+            return v
+        return {True: AGREES, False: DIFFERS, None: INCONCLUSIVE}[ours.fits]
+
+    def explain(self, ours: Fitted) -> str:
+        parts = [self.inner.explain(ours.value)]
+        if self.inner.verdict(ours.value) == AGREES and ours.fits is not True:
+            parts.append(f"{self.what} does not fit (KS p < {self.level:g})" if ours.fits is False
+                         else f"goodness of fit of {self.what} not computed")
+        return "; ".join(x for x in parts if x)
+
+    def describe(self) -> str:
+        return (f"{self.inner.describe()}; and {self.what} fits, bootstrap KS p ≥ "
+                f"{self.level:g} (p < {self.level:g} turns agrees into differs; p not "
+                "computed: inconclusive)")
 
 
 def _family_text(fit: StepLengthFit) -> str:
@@ -543,9 +730,30 @@ def fig2a_rows(fits: dict[tuple[float, float], StepLengthFit], sizes: Sizes) -> 
             if fit.best == "wrw" and int(fit.best_candidate.split("J")[1]) == max_tier(fit):
                 note.append(f"best WRW tier is the largest fitted (J = {max_tier(fit)})")
             rows.append(Row(f"Fig. 2a: best model of C(l), γ = {g:g}, l_min = {f:g} W",
-                            paper, dict(fit.family_weights), Best(fam, STRONG),
-                            text=_family_text(fit), note="; ".join(note), gof=_gof(fit)))
+                            paper, Fitted(dict(fit.family_weights), _fits(fit)),
+                            FitsToo(Best(fam, STRONG)), text=_family_text(fit),
+                            note="; ".join(note), gof=gof_text(fit)))
     return rows
+
+
+#: What the goodness-of-fit condition of the Fig. S6 rows is about.
+_S6_WHAT = "the best model and the best WRW tier"
+
+
+def _tier_name(tier: Estimate) -> str | None:
+    """Candidate name ``wrw_J{J}`` of a :func:`tier_set` estimate (``None`` if no tier)."""
+    return f"wrw_J{int(tier.value)}" if tier.finite else None
+
+
+def _s6_gof(fit: StepLengthFit, tier: Estimate) -> str:
+    """Goodness of fit of the best WRW tier, and of the best model when that is another."""
+    c = _tier_name(tier)
+    if c is None:
+        return gof_text(fit)
+    if c == fit.best_candidate:
+        return gof_text(fit, c)
+    return (f"best model {fit.best_candidate}: D = {fit.ks.get(fit.best_candidate, np.nan):.3f}, "
+            f"p = {fit.p_value.get(fit.best_candidate, np.nan):.2f}; " + gof_text(fit, c))
 
 
 def s6_rows(s6: dict[tuple[int, float], StepLengthFit], sizes: Sizes) -> list[Row]:
@@ -553,6 +761,7 @@ def s6_rows(s6: dict[tuple[int, float], StepLengthFit], sizes: Sizes) -> list[Ro
     growth of the tier with statistics."""
     rows = []
     tiers = {k: tier_set(v) for k, v in s6.items()}
+    fits = {k: _all_fit([_fits(v), _fits(v, _tier_name(tiers[k]))]) for k, v in s6.items()}
     n_max = max(k for k, _ in s6)
     for (k, t), fit in s6.items():
         if t == S6_PAPER_T and k in S6_PAPER:
@@ -568,28 +777,32 @@ def s6_rows(s6: dict[tuple[int, float], StepLengthFit], sizes: Sizes) -> list[Ro
             note.append(f"at the largest fitted tier J = {max_tier(fit)}: more tiers might "
                         "fit better")
         rows.append(Row(f"Fig. S6: best WRW tier J, N_p = {k}, T_max = {t:g}, "
-                        f"l_min = {sizes.s6_factor:g} W", paper, tiers[(k, t)],
-                        Interval(lo - 0.5, hi + 0.5,
-                                 label=f"{TIER_MASS:.0%} tier set within J = "
-                                       + (f"{lo}" if lo == hi else f"{lo}–{hi}")),
+                        f"l_min = {sizes.s6_factor:g} W", paper,
+                        Fitted(tiers[(k, t)], fits[(k, t)]),
+                        FitsToo(Interval(lo - 0.5, hi + 0.5,
+                                         label=f"{TIER_MASS:.0%} tier set within J = "
+                                               + (f"{lo}" if lo == hi else f"{lo}–{hi}")),
+                                what=_S6_WHAT),
                         text=f"J = {tiers[(k, t)].value:.0f}, {TIER_MASS:.0%} set of tiers "
                              f"{tiers[(k, t)].interval[0]:.0f}–{tiers[(k, t)].interval[1]:.0f}",
-                        note="; ".join(note), gof=_gof(fit)))
+                        note="; ".join(note), gof=_s6_gof(fit, tiers[(k, t)])))
     keys = list(s6)
     first, last = keys[0], keys[-1]
     if first != last:
         la = f"N_p = {last[0]}, T_max = {last[1]:g}"
         lb = f"N_p = {first[0]}, T_max = {first[1]:g}"
-        ours = {la: tiers[last], lb: tiers[first]}
+        pair = {la: tiers[last], lb: tiers[first]}
         note = ""
         if any(int(t.value) == max_tier(s6[k]) for k, t in tiers.items() if t.finite):
             note = f"some best tiers are at the largest fitted tier J = {max_tier(s6[last])}"
         rows.append(Row("Fig. S6: best WRW tier, most vs least statistics",
-                        "higher tiers with more statistics (J = 3 → 4–5)", ours,
-                        Ranking((la, lb)),
+                        "higher tiers with more statistics (J = 3 → 4–5)",
+                        Fitted(pair, _all_fit([fits[last], fits[first]])),
+                        FitsToo(Ranking((la, lb)), what=_S6_WHAT + " at both ends"),
                         text="; ".join(f"{k}: J = {v.value:.0f} (set {v.interval[0]:.0f}–"
-                                       f"{v.interval[1]:.0f})" for k, v in ours.items()),
-                        note=note, gof=_gof(s6[last])))
+                                       f"{v.interval[1]:.0f})" for k, v in pair.items()),
+                        note=note, gof=f"{la}: {_s6_gof(s6[last], tiers[last])}. "
+                                       f"{lb}: {_s6_gof(s6[first], tiers[first])}"))
     return rows
 
 
@@ -616,43 +829,206 @@ def s8_rows(s8: dict[float, list[Ensemble]], sizes: Sizes) -> list[Row]:
     return rows
 
 
+def _runs(sub: Sequence[float], grid: Sequence[float]) -> str:
+    """``sub`` (a subset of the scanned ``grid``) as runs of consecutive grid points:
+    ``"1.1, 1.4–1.6"``; ``"none"`` when empty."""
+    idx = [i for i, g in enumerate(grid) if any(abs(g - v) < 1e-9 for v in sub)]
+    runs: list[list[int]] = []
+    for i in idx:
+        if runs and i == runs[-1][-1] + 1:
+            runs[-1].append(i)
+        else:
+            runs.append([i])
+    return ", ".join(f"{grid[r[0]]:g}" if len(r) == 1 else f"{grid[r[0]]:g}–{grid[r[-1]]:g}"
+                     for r in runs) or "none"
+
+
+@dataclass(frozen=True)
+class OrderRange:
+    """Thresholds of a Fig. 2a scan at which the paper's ordering holds (:func:`paper_order_range`).
+
+    Attributes
+    ----------
+    factors
+        Scanned ``l_min / W``.
+    ordered
+        Those at which every gamma's lowest-AICc family is the paper's (any weight).
+    clear
+        Those of ``ordered`` at which every such family also has Akaike weight ``>= strong``:
+        the range of ``l_min`` that gives the paper's ordering.
+    fitting
+        Those of ``clear`` at which every gamma's best model also fits (bootstrap KS
+        ``p >= 0.1``).
+    unknown
+        Those of ``clear`` at which some best model's p-value was not computed.
+    """
+
+    factors: tuple[float, ...]
+    ordered: tuple[float, ...]
+    clear: tuple[float, ...]
+    fitting: tuple[float, ...]
+    unknown: tuple[float, ...]
+
+    def __str__(self) -> str:
+        return "f = " + _runs(self.clear, self.factors)
+
+
+def paper_order_range(scan: dict[float, xr.Dataset], strong: float = STRONG) -> OrderRange:
+    """Thresholds ``l_min / W`` of :func:`fig2a_scan` at which the best families are the
+    paper's (:data:`FIG2A_PAPER`: power law at 0.7, WRW at 1.0, exponential at 1.4; the gammas
+    of the scan that the paper names), with and without weight ``>= strong`` and fits.
+
+    Raises
+    ------
+    ValueError
+        The scan names none of the paper's gammas, or its gammas were scanned over different
+        thresholds.
+    """
+    gs = [g for g in scan if g in FIG2A_PAPER]
+    if not gs:
+        raise ValueError(f"the scan has none of the paper's gammas {sorted(FIG2A_PAPER)}")
+    factors = tuple(float(f) for f in scan[gs[0]]["factor"].values)
+    for g in gs:
+        if tuple(float(f) for f in scan[g]["factor"].values) != factors:
+            raise ValueError("every gamma of the scan must use the same thresholds")
+    ordered, clear, fitting, unknown = [], [], [], []
+    for i, f in enumerate(factors):
+        best = [str(scan[g]["best"].values[i]) for g in gs]
+        if any(b != FIG2A_PAPER[g][0] for b, g in zip(best, gs, strict=True)):
+            continue
+        ordered.append(f)
+        if any(float(scan[g]["family_weight"].sel(family=FIG2A_PAPER[g][0]).values[i]) < strong
+               for g in gs):
+            continue
+        clear.append(f)
+        ok = _all_fit(_fits_p(float(scan[g]["p_value"].sel(
+            candidate=str(scan[g]["best_candidate"].values[i])).values[i])) for g in gs)
+        if ok is True:
+            fitting.append(f)
+        elif ok is None:
+            unknown.append(f)
+    return OrderRange(factors, tuple(ordered), tuple(clear), tuple(fitting), tuple(unknown))
+
+
+@dataclass(frozen=True)
+class PaperOrder(Criterion):
+    """The paper's ordering of Fig. 2a holds at some scanned threshold, clearly and with
+    models that fit: some ``f`` in ``OrderRange.fitting`` agrees; an empty range of clear
+    ordering, or one where every best model set has ``p < 0.1``, differs; a clear ordering
+    whose p-values were not computed is inconclusive."""
+
+    strong: float = STRONG
+    level: float = GOF_LEVEL
+
+    def verdict(self, ours: OrderRange) -> str:
+        if ours.fitting:
+            return AGREES
+        return INCONCLUSIVE if ours.unknown else DIFFERS
+
+    def explain(self, ours: OrderRange) -> str:
+        if not ours.clear:
+            return "no scanned l_min gives the paper's ordering clearly"
+        if not ours.fitting and not ours.unknown:
+            return (f"ordering at f = {_runs(ours.clear, ours.factors)}, but there some best "
+                    f"model does not fit (p < {self.level:g})")
+        return ""
+
+    def describe(self) -> str:
+        return (f"some scanned l_min where every γ's best family is the paper's with Akaike "
+                f"weight ≥ {self.strong:g} and every best model fits (bootstrap KS p ≥ "
+                f"{self.level:g}); none: differs")
+
+
+_SHORT = {"power_law": "PL", "exponential": "exp", "wrw": "WRW"}
+
+
+def scan_row(scan: dict[float, xr.Dataset], sizes: Sizes) -> Row:
+    """Fig. 2a: the range of thresholds ``l_min = f W`` of the scan that gives the paper's
+    ordering (power law / WRW / exponential), from :func:`paper_order_range`."""
+    rng = paper_order_range(scan)
+    gs = [g for g in scan if g in FIG2A_PAPER]
+    per_f = []
+    for i, f in enumerate(rng.factors):
+        cells = []
+        for g in gs:
+            ds = scan[g]
+            b, c = str(ds["best"].values[i]), str(ds["best_candidate"].values[i])
+            if not b:
+                cells.append("too few steps")
+                continue
+            w = float(ds["family_weight"].sel(family=b).values[i])
+            p = float(ds["p_value"].sel(candidate=c).values[i])
+            name = _SHORT.get(b, b) + (f" J{c.split('J')[1]}" if b == "wrw" else "")
+            cells.append(f"{name} {w:.2f}" + ("" if _fits_p(p) else " (p < 0.1)"
+                                              if _fits_p(p) is False else " (p ?)"))
+        per_f.append(f"{f:g}: " + " / ".join(cells))
+    fits_at = {g: [float(f) for f, p in zip(rng.factors, [
+        float(scan[g]["p_value"].sel(candidate=str(c)).values[i]) if c else np.nan
+        for i, c in enumerate(scan[g]["best_candidate"].values)], strict=True) if _fits_p(p)]
+        for g in gs}
+    f0, f1 = rng.factors[0], rng.factors[-1]
+    return Row(f"Fig. 2a: thresholds l_min = f W, f in [{f0:g}, {f1:g}] "
+               f"({len(rng.factors)} values), giving the paper's ordering",
+               "power law at γ = 0.7, WRW at 1.0, exponential at 1.4, with l_min "
+               "'slightly larger than W'", rng, PaperOrder(),
+               text=(f"clear (w ≥ {STRONG:g} at every γ): f = {_runs(rng.clear, rng.factors)}; "
+                     f"with every best model fitting: f = {_runs(rng.fitting, rng.factors)}; "
+                     f"in that order by AICc at any weight: "
+                     f"f = {_runs(rng.ordered, rng.factors)}"),
+               note=(f"best family and weight per f (γ = {' / '.join(f'{g:g}' for g in gs)}; "
+                     "(p < 0.1): the best model does not fit): " + "; ".join(per_f)
+                     + f". Steps re-extracted at each threshold; {sizes.n} tracks × "
+                       f"T = {sizes.t_end:g} per γ"),
+               gof="best model fits (p ≥ 0.1) at f = " + "; ".join(
+                   f"γ {g:g}: {_runs(fits_at[g], rng.factors)}" for g in gs))
+
+
 def paper_rows(ens: dict[float, Ensemble], fits: dict[tuple[float, float], StepLengthFit],
                s6: dict[tuple[int, float], StepLengthFit], s8: dict[float, list[Ensemble]],
-               sizes: Sizes) -> list[Row]:
-    """All rows of the section (Fig. 2b, inset, Fig. 2a per threshold, S6, S8)."""
-    return nu_rows(ens, sizes) + fig2a_rows(fits, sizes) + s6_rows(s6, sizes) + s8_rows(s8,
-                                                                                         sizes)
+               sizes: Sizes, scan: dict[float, xr.Dataset] | None = None) -> list[Row]:
+    """All rows of the section (Fig. 2b, inset, Fig. 2a per threshold, the ``l_min`` scan
+    when given, S6, S8)."""
+    scan_rows = [scan_row(scan, sizes)] if scan else []
+    return (nu_rows(ens, sizes) + fig2a_rows(fits, sizes) + scan_rows + s6_rows(s6, sizes)
+            + s8_rows(s8, sizes))
 
 
 def make(out: Path, quick: bool) -> Section:
-    """Figs. 2a, 2b, S6, S8 as PNGs in ``out`` and the paper-vs-ours rows."""
+    """Figs. 2a (with its ``l_min`` scan), 2b, S6, S8 as PNGs in ``out`` and the paper-vs-ours
+    rows."""
     sizes = SIZES[mode_of(quick)]
     out = Path(out)
     ens = fig2b(sizes, progress=True)
     fits = fig2a(ens, sizes)
+    scan = fig2a_scan(ens, sizes, progress=True)
     s6 = figs6(sizes, progress=True)
     s8 = figs8(sizes, base=ens, progress=True)
     names = [save(plot_fig2b(ens, sizes), out / "fig2b_nu.png"),
              save(plot_fig2a(fits, sizes), out / "fig2a_steps.png"),
+             save(plot_fig2a_scan(scan, sizes), out / "fig2a_lmin_scan.png"),
              save(plot_figs6(s6), out / "figS6_statistics.png"),
              save(plot_figs8(s8, sizes), out / "figS8_perturbation.png")]
     failed = sum(e.n_failed for e in ens.values()) + sum(e.n_failed for r in s8.values()
                                                          for e in r)
     text = (f"Rigid filaments, {sizes.n} random ICs in the unit cell × T = {sizes.t_end:g} "
-            f"per γ (paper: 400 × 2e4), closed-form field, tol {TOL:g}; Fig. S8 with "
-            f"{sizes.s8_n} ICs × T = {sizes.s8_t:g} per ε, perturbed flow by Gauss–Legendre "
-            f"quadrature. ν: slope of "
+            f"per γ (paper: 400 × 2e4), closed-form field (the perturbed flow of Fig. S8 "
+            f"too), tol {TOL:g}; Fig. S8 with {sizes.s8_n} ICs × T = {sizes.s8_t:g} per ε. "
+            f"ν: slope of "
             f"the ensemble-averaged time-averaged MSD (sampled every {sizes.dt_msd:g}) over "
             f"τ ∈ [10, T/10], 95 % bootstrap interval over ICs (`msd_exponent`). Steps: "
             f"turning points on samples every {sizes.dt_steps:g}, l_min = f W, fits on "
             f"l ≥ l_min (`fit_step_lengths`: power law, exponential, WRW J = 1..8; AICc "
-            f"weights; a best family needs w ≥ {STRONG:g} to count). Fig. S6: first N_p of "
+            f"weights; a best family needs w ≥ {STRONG:g} to count). The Akaike weight ranks "
+            f"models; it does not say the best one fits: the goodness-of-fit column gives the "
+            f"KS distance D of the best model and its parametric-bootstrap p-value (Clauset, "
+            f"Shalizi & Newman 2009; at most {sizes.gof_boot} refits, stopped once p < "
+            f"{GOF_LEVEL:g} or p ≥ {GOF_LEVEL:g} is settled at 99 %); p < {GOF_LEVEL:g}: the "
+            f"model does not fit, and the row cannot agree. The l_min scan re-extracts the "
+            f"steps at f = {_runs(sizes.scan_factors, sizes.scan_factors)} "
+            f"({len(sizes.scan_factors)} thresholds). Fig. S6: first N_p of "
             f"{max(sizes.s6_np)} tracks, γ = 1; the WRW tier's uncertainty is the smallest "
             f"set of tiers holding {TIER_MASS:.0%} of the WRW Akaike weight."
             + (f" Failed integrations: {failed}." if failed else " No integration failed."))
-    rows = paper_rows(ens, fits, s6, s8, sizes)
-    if any(r.gof == GOF_PENDING for r in rows):
-        text += (" The Akaike weight ranks models; it does not say the best one fits: the "
-                 "goodness-of-fit column is not computed yet.")
+    rows = paper_rows(ens, fits, s6, s8, sizes, scan)
     return Section(title="Transport: MSD exponents and step lengths (Fig. 2a–b, S6, S8)",
                    figures=names, rows=rows, text=text, sizes=sizes)

@@ -23,14 +23,14 @@ def _tiny() -> T.Sizes:
     return T.Sizes(n=8, t_end=300.0, gammas=(1.0, 1.4), inset=(1.09,), step_gammas=(1.0,),
                    factors=(1.5,), figure_factors=(1.5,), s6_np=(8,), s6_t=300.0,
                    s6_tmax=600.0, s6_factor=1.5, s8_gammas=(1.09,), s8_eps=(0.0, 0.05),
-                   s8_n=8, s8_t=300.0)
+                   s8_n=8, s8_t=300.0, scan_factors=(1.2, 1.5), gof_boot=25)
 
 
 def test_make_writes_figures_and_finite_rows(tmp_path, monkeypatch):
     monkeypatch.setitem(T.SIZES, "quick", _tiny())
     sec = T.make(tmp_path, quick=True)
     assert isinstance(sec, Section)
-    assert len(sec.figures) == 4, f"expected 4 figures, got {sec.figures}"
+    assert len(sec.figures) == 5, f"expected 5 figures, got {sec.figures}"
     for name in sec.figures:
         f = tmp_path / name
         assert f.exists() and f.stat().st_size > 1000, f"{name} missing or empty"
@@ -38,6 +38,49 @@ def test_make_writes_figures_and_finite_rows(tmp_path, monkeypatch):
     assert "nan" not in " ".join(r.ours_text for r in sec.rows).lower(), "a row shows NaN"
     assert all(r.verdict in VERDICTS for r in sec.rows)
     assert "8 random ICs" in sec.text, "sizes must be stated in the text"
+    scan = [r for r in sec.rows if "giving the paper's ordering" in r.quantity]
+    steps = [r for r in sec.rows if r.quantity.startswith(("Fig. 2a", "Fig. S6"))
+             and r not in scan]
+    assert steps and all(r.gof and " D = " in r.gof for r in steps), [r.gof for r in steps]
+    assert len(scan) == 1 and "f in [1.2, 1.5]" in scan[0].quantity, scan
+
+
+def test_fig2a_scan_reextracts_steps_per_threshold():
+    """Each threshold of the scan fits the steps extracted with that threshold, above it: the
+    scan at f equals fit_steps at f (same steps, same bootstrap stream)."""
+    s = _tiny()
+    s = T.Sizes(**{**s.__dict__, "scan_factors": (1.1, 1.5), "factors": (1.1, 1.5)})
+    ens = {1.0: T.simulate(1.0, 8, 300.0, dt_sample=0.2, factors=(1.1, 1.5))}
+    scan = T.fig2a_scan(ens, s)[1.0]
+    np.testing.assert_allclose(scan["factor"].values, [1.1, 1.5])
+    np.testing.assert_allclose(scan["l_min"].values, [1.1, 1.5])
+    for i, f in enumerate((1.1, 1.5)):
+        fit = T.fit_steps(ens[1.0], f, gof=True, n_boot=s.gof_boot)
+        assert int(scan["n"].values[i]) == fit.n == np.sum(T.pooled_steps(ens[1.0], f) >= f)
+        assert str(scan["best_candidate"].values[i]) == fit.best_candidate
+        c = fit.best_candidate
+        assert float(scan["ks"].sel(candidate=c).values[i]) == pytest.approx(fit.ks[c])
+        assert float(scan["p_value"].sel(candidate=c).values[i]) == pytest.approx(fit.p_value[c])
+    # the steps at 1.5 W are not those at 1.1 W cut at 1.5 W: turning points differ
+    cut = T.pooled_steps(ens[1.0], 1.1)
+    assert not np.array_equal(np.sort(cut[cut >= 1.5]), np.sort(T.pooled_steps(ens[1.0], 1.5)))
+
+
+def test_perturbed_flow_uses_the_closed_form_unless_nodes_are_given(monkeypatch):
+    """Fig. S8 runs the perturbed flow on the closed-form field (Rigid(), method auto);
+    n_nodes still forces Gauss-Legendre quadrature."""
+    seen = []
+    real = T.run
+
+    def spy(scene):
+        seen.append(scene.filament)
+        return real(scene)
+
+    monkeypatch.setattr(T, "run", spy)
+    T.simulate(1.09, 8, 20.0, eps=0.05, dt_msd=None)
+    T.simulate(1.09, 8, 20.0, eps=0.05, n_nodes=9, dt_msd=None)
+    assert seen[0].method == "auto" and seen[0].n_nodes is None, seen[0]
+    assert seen[1].method == "quadrature" and seen[1].n_nodes == 9, seen[1]
 
 
 def test_simulate_reduces_to_finite_nu_and_steps():
