@@ -659,9 +659,9 @@ class FitsToo(Criterion):
         return "; ".join(x for x in parts if x)
 
     def describe(self) -> str:
-        return (f"{self.inner.describe()}; and {self.what} fits, bootstrap KS p ≥ "
-                f"{self.level:g} (p < {self.level:g} turns agrees into differs; p not "
-                "computed: inconclusive)")
+        return (f"{self.inner.describe()}; and the goodness of fit of {self.what}: bootstrap "
+                f"KS p ≥ {self.level:g} (p < {self.level:g}: does not fit, agrees becomes "
+                "differs; p not computed: inconclusive)")
 
 
 def _family_text(fit: StepLengthFit) -> str:
@@ -959,8 +959,8 @@ def scan_row(scan: dict[float, xr.Dataset], sizes: Sizes) -> Row:
             w = float(ds["family_weight"].sel(family=b).values[i])
             p = float(ds["p_value"].sel(candidate=c).values[i])
             name = _SHORT.get(b, b) + (f" J{c.split('J')[1]}" if b == "wrw" else "")
-            cells.append(f"{name} {w:.2f}" + ("" if _fits_p(p) else " (p < 0.1)"
-                                              if _fits_p(p) is False else " (p ?)"))
+            ok = _fits_p(p)
+            cells.append(f"{name} {w:.2f}" + {True: " (fits)", False: "", None: " (p ?)"}[ok])
         per_f.append(f"{f:g}: " + " / ".join(cells))
     fits_at = {g: [float(f) for f, p in zip(rng.factors, [
         float(scan[g]["p_value"].sel(candidate=str(c)).values[i]) if c else np.nan
@@ -976,7 +976,8 @@ def scan_row(scan: dict[float, xr.Dataset], sizes: Sizes) -> Row:
                      f"in that order by AICc at any weight: "
                      f"f = {_runs(rng.ordered, rng.factors)}"),
                note=(f"best family and weight per f (γ = {' / '.join(f'{g:g}' for g in gs)}; "
-                     "(p < 0.1): the best model does not fit): " + "; ".join(per_f)
+                     f"(fits): bootstrap KS p ≥ {GOF_LEVEL:g}, (p ?): not computed): "
+                     + "; ".join(per_f)
                      + f". Steps re-extracted at each threshold; {sizes.n} tracks × "
                        f"T = {sizes.t_end:g} per γ"),
                gof="best model fits (p ≥ 0.1) at f = " + "; ".join(
