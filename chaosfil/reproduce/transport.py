@@ -447,9 +447,9 @@ def plot_fig2a(fits: dict[tuple[float, float], StepLengthFit], sizes: Sizes) -> 
     for r, f in enumerate(sizes.figure_factors):
         for c, g in enumerate(sizes.step_gammas):
             fit = fits[(g, f)]
-            _draw_fit(axes[r, c], fit, f"γ = {g}, l_min = {f:g} W: best {fit.best_candidate} "
-                                       f"(w = {fit.weights[fit.best_candidate]:.2f}"
-                                       f"{_p_short(fit, fit.best_candidate)})")
+            _draw_fit(axes[r, c], fit, f"γ = {g}, l_min = {f:g} W: {fit.best_candidate}, "
+                                       f"w = {fit.weights[fit.best_candidate]:.2f}"
+                                       f"{_p_short(fit, fit.best_candidate)}")
     return fig
 
 
