@@ -15,8 +15,9 @@ import numpy as np
 import pytest
 
 from chaosfil.reproduce import transport as T
-from chaosfil.reproduce.criteria import VERDICTS
+from chaosfil.reproduce.criteria import AGREES, DIFFERS, VERDICTS
 from chaosfil.reproduce.report import Section
+from chaosfil.transport import sample_step_lengths
 
 
 def _tiny() -> T.Sizes:
@@ -127,3 +128,60 @@ def test_nu_ballistic_window_vs_brownian_side():
 def test_simulate_rejects_incommensurate_msd_sampling():
     with pytest.raises(ValueError, match="multiple of dt_sample"):
         T.simulate(1.0, 8, 50.0, dt_sample=0.3, dt_msd=1.0)
+
+
+def _synthetic(models: dict, factors: tuple[float, ...], n: int = 3000) -> dict:
+    """Ensembles whose steps at each threshold f W are a fresh sample of ``n`` from a known
+    distribution on ``l >= f W`` (a model name and parameters, or a callable ``(l_min, rng)``),
+    as if the turning points had been re-extracted at each threshold."""
+    out = {}
+    for k, (g, spec) in enumerate(models.items()):
+        steps = {}
+        for i, f in enumerate(factors):
+            if callable(spec):
+                steps[(f, 1.0)] = [spec(f / g, np.random.default_rng([k, i]))]
+            else:
+                steps[(f, 1.0)] = [sample_step_lengths(spec[0], n, l_min=f / g, rng=[k, i],
+                                                       **spec[1])]
+        out[g] = T.Ensemble(gamma=g, eps=0.0, n=1, t_end=1.0, tol=T.TOL, dt_sample=0.2,
+                            nu=None, steps=steps)
+    return out
+
+
+def test_scan_finds_the_ordering_only_when_the_data_follow_the_paper_models():
+    """Oracle: steps drawn from the paper's models (power law at 0.7, WRW at 1.0, exponential
+    at 1.4) give the ordering at every threshold with models that fit (p >= 0.1 for 9 of 9
+    fits at these seeds; p is uniform under the model, so a fit p < 0.1 at one threshold
+    would only shrink the range); the same models swapped give no ordering; and an
+    exponential best by Akaike weight 1 on Gamma(3)-shaped steps (no candidate can fit a
+    density that rises from l_min) is ordered but does not fit, so the row differs."""
+    s = T.Sizes(step_gammas=(0.7, 1.0, 1.4), factors=(1.5,), scan_factors=(1.1, 1.3, 1.5),
+                gof_boot=200)
+    paper = {0.7: ("power_law", {"beta": 2.2}), 1.0: ("wrw_J3", {"q": 2.5, "b": 0.4}),
+             1.4: ("exponential", {"b": 1.5})}
+    scan = T.fig2a_scan(_synthetic(paper, s.scan_factors), s)
+    rng = T.paper_order_range(scan)
+    assert rng.fitting == s.scan_factors, rng
+    assert T.scan_row(scan, s).verdict == AGREES
+    swapped = {0.7: paper[1.4], 1.0: paper[1.0], 1.4: paper[0.7]}
+    scan = T.fig2a_scan(_synthetic(swapped, s.scan_factors), s)
+    assert T.paper_order_range(scan).ordered == ()
+    assert T.scan_row(scan, s).verdict == DIFFERS
+
+    def humped(l_min, r):
+        return l_min + r.gamma(3.0, 0.3, 3000)
+
+    ens = _synthetic({**paper, 1.4: humped}, s.scan_factors)
+    scan = T.fig2a_scan(ens, s)
+    rng = T.paper_order_range(scan)
+    assert rng.clear == s.scan_factors and rng.fitting == (), rng
+    assert np.all(scan[1.4]["best"].values == "exponential")
+    assert np.all(scan[1.4]["ks"].sel(candidate="exponential").values > 0.1)
+    row = T.scan_row(scan, s)
+    assert row.verdict == DIFFERS and "γ 1.4: none" in row.gof, row.gof
+    # the per-threshold Fig. 2a row: Akaike weight alone would agree; the fit says no
+    fig = T.fig2a_rows(T.fig2a({g: ens[g] for g in s.step_gammas}, s), s)
+    by_gamma = {r.quantity.split("γ = ")[1].split(",")[0]: r for r in fig}
+    assert by_gamma["1.4"].criterion.inner.verdict(by_gamma["1.4"].ours.value) == AGREES
+    assert by_gamma["1.4"].verdict == DIFFERS
+    assert by_gamma["0.7"].verdict == by_gamma["1"].verdict == AGREES
