@@ -30,8 +30,7 @@ def test_cli_quick_report_rows_have_allowed_verdicts(tmp_path: Path, monkeypatch
     monkeypatch.setitem(TR.SIZES, "quick", TR.Sizes(t_end=300.0))
     monkeypatch.setitem(P.SIZES, "quick", P.Sizes(members=2, t_end=300.0, min_tail=5))
     out = tmp_path / "rq"
-    assert main(["reproduce", "--quick", "-o", str(out), "--only", "trajectories",
-                 "poincare"]) == 0
+    assert main(["reproduce", "--quick", "-o", str(out), "--only", "trajectories", "poincare"]) == 0
     page = (out / "report.md").read_text()
     v = _verdicts(page)
     assert len(v) >= 5, page

@@ -42,16 +42,36 @@ def _ens(nus: dict[float, float], n: int = 400) -> dict[float, SimpleNamespace]:
 
 
 def _sizes(**kw) -> T.Sizes:
-    base = dict(n=400, t_end=2e4, gammas=(0.7, 0.9, 1.0, 1.2, 1.4, 1.6),
-                inset=(1.075, 1.085, 1.095), step_gammas=(0.7, 1.0, 1.4), factors=(1.5,),
-                s6_np=(50, 200, 400), s6_t=2e4, s6_tmax=1e5, s8_gammas=(0.9, 0.95, 1.08, 1.09),
-                s8_eps=(0.0, 0.0025, 0.05), s8_n=400, s8_t=2e4)
+    base = dict(
+        n=400,
+        t_end=2e4,
+        gammas=(0.7, 0.9, 1.0, 1.2, 1.4, 1.6),
+        inset=(1.075, 1.085, 1.095),
+        step_gammas=(0.7, 1.0, 1.4),
+        factors=(1.5,),
+        s6_np=(50, 200, 400),
+        s6_t=2e4,
+        s6_tmax=1e5,
+        s8_gammas=(0.9, 0.95, 1.08, 1.09),
+        s8_eps=(0.0, 0.0025, 0.05),
+        s8_n=400,
+        s8_t=2e4,
+    )
     base.update(kw)
     return T.Sizes(**base)
 
 
-PAPER_NU = {0.7: 1.6, 0.9: 1.5, 1.0: 1.4, 1.2: 1.02, 1.4: 1.0, 1.6: 0.98,
-            1.075: 1.5, 1.085: 1.96, 1.095: 1.5}
+PAPER_NU = {
+    0.7: 1.6,
+    0.9: 1.5,
+    1.0: 1.4,
+    1.2: 1.02,
+    1.4: 1.0,
+    1.6: 0.98,
+    1.075: 1.5,
+    1.085: 1.96,
+    1.095: 1.5,
+}
 
 
 def test_nu_rows_agree_then_flip():
@@ -69,8 +89,7 @@ def test_nu_rows_agree_then_flip():
     rising = {g: 1.0 + 0.5 * g for g in PAPER_NU}
     assert by_name(T.nu_rows(_ens(rising), _sizes()), "slope").verdict == DIFFERS
     # wide intervals straddling nu = 2 below gamma_c: inconclusive
-    wide = {g: SimpleNamespace(nu=SimpleNamespace(nu=1.95, ci=(1.85, 2.05)), n=8)
-            for g in PAPER_NU}
+    wide = {g: SimpleNamespace(nu=SimpleNamespace(nu=1.95, ci=(1.85, 2.05)), n=8) for g in PAPER_NU}
     assert by_name(T.nu_rows(wide, _sizes()), "γ < 1.15").verdict == INCONCLUSIVE
 
 
@@ -78,14 +97,27 @@ def test_nu_rows_short_track_caveat_only_when_high_and_short():
     high = {**PAPER_NU, 1.4: 1.3}
     note = by_name(T.nu_rows(_ens(high), _sizes(t_end=2000.0)), "γ > 1.15").note
     assert "super-diffusive transient" in note
-    assert "super-diffusive transient" not in by_name(T.nu_rows(_ens(high), _sizes()),
-                                                      "γ > 1.15").note
-    assert "super-diffusive transient" not in by_name(
-        T.nu_rows(_ens(PAPER_NU), _sizes(t_end=2000.0)), "γ > 1.15").note
+    assert (
+        "super-diffusive transient" not in by_name(T.nu_rows(_ens(high), _sizes()), "γ > 1.15").note
+    )
+    assert (
+        "super-diffusive transient"
+        not in by_name(T.nu_rows(_ens(PAPER_NU), _sizes(t_end=2000.0)), "γ > 1.15").note
+    )
 
 
-def _fit(fam: dict[str, float], tiers: dict[int, float] | None = None, n: int = 5000,
-         degenerate: tuple[str, ...] = ()) -> SimpleNamespace:
+def _fit(
+    fam: dict[str, float],
+    tiers: dict[int, float] | None = None,
+    n: int = 5000,
+    degenerate: tuple[str, ...] = (),
+    p: float = 0.5,
+    p_tier: float | None = None,
+    d: float = 0.01,
+) -> SimpleNamespace:
+    """A fake StepLengthFit: family weights, WRW tier weights, and the goodness of fit of each
+    family's best candidate (bootstrap p = ``p`` for the best model, ``p_tier`` for the best
+    WRW tier when that is another candidate, 0.5 for the rest; KS distance ``d``)."""
     tiers = tiers or {3: 1.0}
     wrw = fam.get("wrw", 0.0)
     tot = sum(tiers.values())
@@ -94,34 +126,104 @@ def _fit(fam: dict[str, float], tiers: dict[int, float] | None = None, n: int = 
     for j in range(1, 9):
         weights.setdefault(f"wrw_J{j}", 0.0)
     best = max(fam, key=fam.get)
-    cand = best if best != "wrw" else f"wrw_J{max(tiers, key=tiers.get)}"
-    return SimpleNamespace(best=best, best_candidate=cand, weights=weights,
-                           family_weights=dict(fam), n=n, degenerate=degenerate)
+    tier = f"wrw_J{max(tiers, key=tiers.get)}"
+    cand = best if best != "wrw" else tier
+    fam_best = {"power_law": "power_law", "exponential": "exponential", "wrw": tier}
+    p_value = {c: 0.5 for c in fam_best.values()}
+    p_value[tier] = p if p_tier is None else p_tier
+    p_value[cand] = p
+    ks = {c: d for c in weights}
+    p_value.update({c: float("nan") for c in weights if c not in p_value})
+    best_fits = bool(p >= 0.1) if np.isfinite(p) else None
+    return SimpleNamespace(
+        best=best,
+        best_candidate=cand,
+        weights=weights,
+        family_weights=dict(fam),
+        n=n,
+        degenerate=degenerate,
+        ks=ks,
+        p_value=p_value,
+        n_boot_used={c: 200 for c in fam_best.values()},
+        best_fits=best_fits,
+    )
 
 
 def test_fig2a_rows_flip_and_cap_caveat():
     s = _sizes()
-    good = {(0.7, 1.5): _fit({"power_law": 0.98, "wrw": 0.02, "exponential": 0.0}),
-            (1.0, 1.5): _fit({"power_law": 0.01, "wrw": 0.99, "exponential": 0.0}),
-            (1.4, 1.5): _fit({"power_law": 0.0, "wrw": 0.03, "exponential": 0.97})}
+    good = {
+        (0.7, 1.5): _fit({"power_law": 0.98, "wrw": 0.02, "exponential": 0.0}),
+        (1.0, 1.5): _fit({"power_law": 0.01, "wrw": 0.99, "exponential": 0.0}),
+        (1.4, 1.5): _fit({"power_law": 0.0, "wrw": 0.03, "exponential": 0.97}),
+    }
     rows = T.fig2a_rows(good, s)
     assert [r.verdict for r in rows] == [AGREES] * 3
     assert all(r.gof is not None for r in rows), "Fig. 2a rows keep a goodness-of-fit column"
     assert not any("largest fitted" in r.note for r in rows)
     bad = {**good, (1.4, 1.5): _fit({"power_law": 1.0, "wrw": 0.0, "exponential": 0.0})}
     assert T.fig2a_rows(bad, s)[2].verdict == DIFFERS
-    capped = {**good, (1.0, 1.5): _fit({"power_law": 0.0, "wrw": 1.0, "exponential": 0.0},
-                                       tiers={8: 0.9, 7: 0.1})}
+    capped = {
+        **good,
+        (1.0, 1.5): _fit(
+            {"power_law": 0.0, "wrw": 1.0, "exponential": 0.0}, tiers={8: 0.9, 7: 0.1}
+        ),
+    }
     assert "largest fitted (J = 8)" in T.fig2a_rows(capped, s)[1].note
     split = {**good, (1.0, 1.5): _fit({"power_law": 0.5, "wrw": 0.5, "exponential": 0.0})}
     assert T.fig2a_rows(split, s)[1].verdict == INCONCLUSIVE
 
 
+def test_fig2a_rows_gof_column_and_a_best_model_that_does_not_fit():
+    """The goodness-of-fit column shows the best model's KS distance and p; a best model with
+    p < 0.1 turns 'agrees' into 'differs', a p-value not computed into 'inconclusive', and
+    never changes a verdict that is not 'agrees'."""
+    s = _sizes()
+    fams = {
+        0.7: {"power_law": 0.98, "wrw": 0.02, "exponential": 0.0},
+        1.0: {"power_law": 0.01, "wrw": 0.99, "exponential": 0.0},
+        1.4: {"power_law": 0.0, "wrw": 0.03, "exponential": 0.97},
+    }
+
+    def rows(p: float, d: float = 0.0123) -> list[Row]:
+        return T.fig2a_rows({(g, 1.5): _fit(w, p=p, d=d) for g, w in fams.items()}, s)
+
+    fit_rows = rows(0.42)
+    assert [r.verdict for r in fit_rows] == [AGREES] * 3
+    for r, cand in zip(fit_rows, ("power_law", "wrw_J3", "exponential"), strict=True):
+        assert r.gof.startswith(f"{cand}: D = 0.012, p = 0.42 (200 refits), fits"), r.gof
+    bad = rows(0.03)
+    assert [r.verdict for r in bad] == [DIFFERS] * 3
+    assert all("does not fit" in r.gof for r in bad)
+    assert all("does not fit" in r.criterion.explain(r.ours) for r in bad)
+    assert "p ≥ 0.1" in bad[0].criterion.describe(), "the criterion states the gof rule"
+    assert [r.verdict for r in rows(float("nan"))] == [INCONCLUSIVE] * 3
+    assert all("p not computed" in r.gof for r in rows(float("nan")))
+    # p exactly at the level fits (Clauset et al.: p < 0.1 rules out)
+    assert [r.verdict for r in rows(0.1)] == [AGREES] * 3
+    # a wrong best family differs whether or not it fits; a split stays inconclusive
+    wrong = {
+        (g, 1.5): _fit({"power_law": 1.0, "wrw": 0.0, "exponential": 0.0}, p=p)
+        for g in (0.7, 1.0, 1.4)
+        for p in (0.5,)
+    }
+    assert T.fig2a_rows(wrong, s)[2].verdict == DIFFERS
+    for p in (0.5, 0.01):
+        split = {
+            **{(g, 1.5): _fit(w, p=p) for g, w in fams.items()},
+            (1.0, 1.5): _fit({"power_law": 0.5, "wrw": 0.5, "exponential": 0.0}, p=p),
+        }
+        assert T.fig2a_rows(split, s)[1].verdict == INCONCLUSIVE
+
+
 def test_s6_rows_paper_tiers_flip_and_trend():
     s = _sizes()
     wrw = {"wrw": 1.0, "power_law": 0.0, "exponential": 0.0}
-    good = {(50, 2e4): _fit(wrw, {3: 0.97, 4: 0.03}), (200, 2e4): _fit(wrw, {4: 0.6, 5: 0.4}),
-            (400, 2e4): _fit(wrw, {4: 0.5, 5: 0.5}), (400, 1e5): _fit(wrw, {5: 0.7, 4: 0.3})}
+    good = {
+        (50, 2e4): _fit(wrw, {3: 0.97, 4: 0.03}),
+        (200, 2e4): _fit(wrw, {4: 0.6, 5: 0.4}),
+        (400, 2e4): _fit(wrw, {4: 0.5, 5: 0.5}),
+        (400, 1e5): _fit(wrw, {5: 0.7, 4: 0.3}),
+    }
     rows = T.s6_rows(good, s)
     assert [r.verdict for r in rows] == [AGREES] * 5, [(r.quantity, r.verdict) for r in rows]
     cap = {k: _fit(wrw, {8: 0.99, 7: 0.01}) for k in good}
@@ -131,12 +233,113 @@ def test_s6_rows_paper_tiers_flip_and_trend():
     assert rows[4].verdict == INCONCLUSIVE  # J = 8 everywhere: no growth to see
     # quick sizes (N_p not the paper's): only the trend row
     q = _sizes(s6_np=(6, 12, 24), s6_t=2000.0, s6_tmax=4000.0)
-    quick = {(6, 2000.0): _fit(wrw, {2: 1.0}), (12, 2000.0): _fit(wrw, {3: 1.0}),
-             (24, 2000.0): _fit(wrw, {3: 1.0}), (24, 4000.0): _fit(wrw, {4: 1.0})}
+    quick = {
+        (6, 2000.0): _fit(wrw, {2: 1.0}),
+        (12, 2000.0): _fit(wrw, {3: 1.0}),
+        (24, 2000.0): _fit(wrw, {3: 1.0}),
+        (24, 4000.0): _fit(wrw, {4: 1.0}),
+    }
     rows = T.s6_rows(quick, q)
     assert len(rows) == 1 and rows[0].verdict == AGREES
     quick[(24, 4000.0)] = _fit(wrw, {1: 1.0})
     assert T.s6_rows(quick, q)[0].verdict == DIFFERS
+
+
+def test_s6_rows_flip_when_the_best_model_or_tier_does_not_fit():
+    s = _sizes()
+    wrw = {"wrw": 1.0, "power_law": 0.0, "exponential": 0.0}
+    good = {
+        (50, 2e4): _fit(wrw, {3: 0.97, 4: 0.03}),
+        (200, 2e4): _fit(wrw, {4: 0.6, 5: 0.4}),
+        (400, 2e4): _fit(wrw, {4: 0.5, 5: 0.5}),
+        (400, 1e5): _fit(wrw, {5: 0.7, 4: 0.3}),
+    }
+    rows = T.s6_rows(good, s)
+    assert [r.verdict for r in rows] == [AGREES] * 5
+    assert rows[0].gof.startswith("wrw_J3: D = 0.010, p = 0.50"), rows[0].gof
+    bad = {k: _fit(wrw, {int(f.best_candidate[-1]): 1.0}, p=0.0) for k, f in good.items()}
+    rows = T.s6_rows(bad, s)
+    assert [r.verdict for r in rows] == [DIFFERS] * 5, [(r.quantity, r.verdict) for r in rows]
+    assert all("does not fit" in r.gof for r in rows)
+    # only one end of the trend does not fit: the trend row cannot agree either
+    one = {**good, (50, 2e4): _fit(wrw, {3: 0.97, 4: 0.03}, p=0.02)}
+    rows = T.s6_rows(one, s)
+    assert rows[0].verdict == DIFFERS and rows[-1].verdict == DIFFERS
+    assert [r.verdict for r in rows[1:4]] == [AGREES] * 3
+    # the best model is the exponential (it fits) but the best WRW tier does not: the tier
+    # row cannot agree, and its gof cell names both
+    mixed = _fit({"exponential": 0.6, "wrw": 0.4, "power_law": 0.0}, {3: 1.0}, p=0.5, p_tier=0.01)
+    row = T.s6_rows({**good, (50, 2e4): mixed}, s)[0]
+    assert row.verdict == DIFFERS
+    assert "best model exponential" in row.gof and "wrw_J3" in row.gof, row.gof
+
+
+def _scan_ds(factors: list[float], best: list[tuple[str, str, float, float]]) -> xr.Dataset:
+    """A fake fig2a_scan Dataset: per factor (family, candidate, its family weight, its p)."""
+    fams, cands = (
+        ["power_law", "exponential", "wrw"],
+        ["power_law", "exponential", "wrw_J3", "wrw_J8"],
+    )
+    fw = np.zeros((len(factors), 3))
+    p = np.full((len(factors), 4), np.nan)
+    for i, (fam, cand, w, pv) in enumerate(best):
+        fw[i] = (1 - w) / 2
+        fw[i, fams.index(fam)] = w
+        p[i, cands.index(cand)] = pv
+    return xr.Dataset(
+        {
+            "best": ("l_min", [b[0] for b in best]),
+            "best_candidate": ("l_min", [b[1] for b in best]),
+            "family_weight": (("l_min", "family"), fw),
+            "p_value": (("l_min", "candidate"), p),
+            "best_fits": ("l_min", [bool(b[3] >= 0.1) for b in best]),
+        },
+        coords={
+            "l_min": np.array(factors),
+            "family": fams,
+            "candidate": cands,
+            "factor": ("l_min", factors),
+        },
+    )
+
+
+def test_scan_row_range_with_and_without_the_paper_ordering():
+    f = [1.0, 1.1, 1.2, 1.3, 1.4, 1.5, 1.6]
+    pl, ex = ("power_law", "power_law", 0.99, 0.5), ("exponential", "exponential", 0.99, 0.5)
+    wr = ("wrw", "wrw_J3", 0.99, 0.5)
+    # the paper's ordering at f = 1.3-1.5 (below: power law everywhere; above: WRW at 0.7)
+    scan = {
+        0.7: _scan_ds(f, [pl] * 6 + [("wrw", "wrw_J8", 0.99, 0.02)]),
+        1.0: _scan_ds(f, [pl] * 3 + [wr] * 4),
+        1.4: _scan_ds(f, [pl] * 2 + [wr] + [ex] * 4),
+    }
+    rng = T.paper_order_range(scan)
+    assert rng.clear == rng.ordered == rng.fitting == (1.3, 1.4, 1.5), rng
+    row = T.scan_row(scan, _sizes())
+    assert row.verdict == AGREES
+    assert "f = 1.3–1.5" in row.ours_text and str(rng) == "f = 1.3–1.5"
+    assert "γ 0.7: 1–1.5" in row.gof, row.gof
+    # no threshold with the ordering: the row says so and differs
+    none = {**scan, 1.4: _scan_ds(f, [pl] * 7)}
+    row = T.scan_row(none, _sizes())
+    assert T.paper_order_range(none).clear == ()
+    assert row.verdict == DIFFERS and "clear (w ≥ 0.9 at every γ): f = none" in row.ours_text
+    assert "no scanned l_min" in row.criterion.explain(row.ours)
+    # the ordering with a weak weight at one threshold narrows the clear range
+    weak = {**scan, 1.0: _scan_ds(f, [pl] * 3 + [("wrw", "wrw_J3", 0.6, 0.5)] + [wr] * 3)}
+    rng = T.paper_order_range(weak)
+    assert rng.ordered == (1.3, 1.4, 1.5) and rng.clear == (1.4, 1.5)
+    assert T.scan_row(weak, _sizes()).verdict == AGREES
+    # the ordering holds but the best models do not fit there: differs; not computed: open
+    nofit = {**scan, 1.0: _scan_ds(f, [pl] * 3 + [("wrw", "wrw_J8", 0.99, 0.0)] * 4)}
+    assert T.paper_order_range(nofit).fitting == ()
+    assert T.scan_row(nofit, _sizes()).verdict == DIFFERS
+    unk = {**scan, 1.0: _scan_ds(f, [pl] * 3 + [("wrw", "wrw_J8", 0.99, np.nan)] * 4)}
+    assert T.scan_row(unk, _sizes()).verdict == INCONCLUSIVE
+    # one threshold where all fit is enough
+    some = {**scan, 1.0: _scan_ds(f, [pl] * 3 + [wr] + [("wrw", "wrw_J8", 0.99, 0.0)] * 3)}
+    assert T.paper_order_range(some).fitting == (1.3,)
+    assert T.scan_row(some, _sizes()).verdict == AGREES
 
 
 def test_s8_rows_ranking_flips():
@@ -162,10 +365,14 @@ def _table(shift: float, n: int) -> dict:
     for g, (j, tau, paper) in L.PAPER_TABLE_S2.items():
         p = np.array(paper)
         fin = p + shift + 0.02 * rng.standard_normal((n, 3))
-        out[g] = {"paper": p, "J": j, "tau": tau,
-                  "protocol": SimpleNamespace(exponents=p + 0.01, div_mean=float((p + 0.01).sum())),
-                  "finite": SimpleNamespace(exponents=fin),
-                  "long": SimpleNamespace(mean=p, stderr=np.full(3, 0.001))}
+        out[g] = {
+            "paper": p,
+            "J": j,
+            "tau": tau,
+            "protocol": SimpleNamespace(exponents=p + 0.01, div_mean=float((p + 0.01).sum())),
+            "finite": SimpleNamespace(exponents=fin),
+            "long": SimpleNamespace(mean=p, stderr=np.full(3, 0.001)),
+        }
     return out
 
 
@@ -197,10 +404,14 @@ def test_fig3_rows_trends_flip():
 # ------------------------------------------------------------------------------- poincare
 def _section(points: np.ndarray, members: int = 6) -> xr.Dataset:
     n = points.shape[0]
-    return xr.Dataset({"x_cell": ("crossing", points[:, 0]), "y_cell": ("crossing", points[:, 1]),
-                       "member": ("crossing", np.arange(n) % members)},
-                      attrs={"max_section_deviation": 0.0, "max_root_deviation": 3e-11,
-                             "inconsistent": 0})
+    return xr.Dataset(
+        {
+            "x_cell": ("crossing", points[:, 0]),
+            "y_cell": ("crossing", points[:, 1]),
+            "member": ("crossing", np.arange(n) % members),
+        },
+        attrs={"max_section_deviation": 0.0, "max_root_deviation": 3e-11, "inconsistent": 0},
+    )
 
 
 def _sticking(d: np.ndarray) -> xr.Dataset:
@@ -211,14 +422,23 @@ def _poincare(hole: bool, pareto: bool) -> dict:
     rng = np.random.default_rng(2)
     u = rng.uniform(-1, 1, (40000, 2))
     holed = u[np.hypot(u[:, 0], u[:, 1]) > 0.6] if hole else u
-    d = (1.0 * (1 - rng.uniform(size=2000)) ** (-1 / 1.5) if pareto
-         else 1.0 + rng.exponential(2.0, 2000))
-    sticking = {0.7: _sticking(d), 1.0: _sticking(1 + rng.exponential(1.0, 200)),
-                1.4: _sticking(1 + rng.exponential(0.3, 200))}
+    d = (
+        1.0 * (1 - rng.uniform(size=2000)) ** (-1 / 1.5)
+        if pareto
+        else 1.0 + rng.exponential(2.0, 2000)
+    )
+    sticking = {
+        0.7: _sticking(d),
+        1.0: _sticking(1 + rng.exponential(1.0, 200)),
+        1.4: _sticking(1 + rng.exponential(0.3, 200)),
+    }
     fit = SimpleNamespace(t_min=1.0, beta=1.5, stderr=0.05, ks=0.02)
-    return {"sections": {0.7: _section(holed), 1.0: _section(u), 1.4: _section(u)},
-            "sticking": sticking, "fits": {0.7: fit, 1.0: None, 1.4: None},
-            "sizes": P.SIZES["quick"]}
+    return {
+        "sections": {0.7: _section(holed), 1.0: _section(u), 1.4: _section(u)},
+        "sticking": sticking,
+        "fits": {0.7: fit, 1.0: None, 1.4: None},
+        "sizes": P.SIZES["quick"],
+    }
 
 
 def test_poincare_rows_flip():
@@ -242,8 +462,17 @@ EDGES = np.arange(-80.5, 80.6, 1.0)
 def _snapshot(xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     h, _, _ = np.histogram2d(xy[:, 0], xy[:, 1], bins=[EDGES, EDGES])
     x, y = xy[:, 0], xy[:, 1]
-    mom = np.array([x.size, (x * x).sum(), (y * y).sum(), (x * y).sum(), (x ** 4).sum(),
-                    (y ** 4).sum(), (x * x * y * y).sum()])
+    mom = np.array(
+        [
+            x.size,
+            (x * x).sum(),
+            (y * y).sum(),
+            (x * y).sum(),
+            (x**4).sum(),
+            (y**4).sum(),
+            (x * x * y * y).sum(),
+        ]
+    )
     return h, mom
 
 
@@ -251,12 +480,20 @@ def _dispersal(samples: list[np.ndarray], gamma: float) -> xr.Dataset:
     hs, ms = zip(*(_snapshot(s) for s in samples), strict=True)
     c = 0.5 * (EDGES[1:] + EDGES[:-1])
     return xr.Dataset(
-        {"counts": (("time", "x", "y"), np.array(hs).astype(np.int64)),
-         "moments": (("time", "moment"), np.array(ms)),
-         "x_edges": ("x_edge", EDGES), "y_edges": ("y_edge", EDGES)},
-        coords={"time": list(D.TIMES), "x": c, "y": c,
-                "moment": ["1", "xx", "yy", "xy", "xxxx", "yyyy", "xxyy"]},
-        attrs={"gamma": gamma, "n": samples[0].shape[0]})
+        {
+            "counts": (("time", "x", "y"), np.array(hs).astype(np.int64)),
+            "moments": (("time", "moment"), np.array(ms)),
+            "x_edges": ("x_edge", EDGES),
+            "y_edges": ("y_edge", EDGES),
+        },
+        coords={
+            "time": list(D.TIMES),
+            "x": c,
+            "y": c,
+            "moment": ["1", "xx", "yy", "xy", "xxxx", "yyyy", "xxyy"],
+        },
+        attrs={"gamma": gamma, "n": samples[0].shape[0]},
+    )
 
 
 def _gauss(n: int, s: float, rng) -> np.ndarray:
@@ -273,17 +510,25 @@ def _star(n: int, rng, axes: bool = False) -> np.ndarray:
 
 def _fit_ds(beta=(1.5, 1.5), sigma=(10.0, 10.0 * 2 ** (1 / 1.5)), c=(0.5, 0.5)) -> xr.Dataset:
     t = list(D.TIMES)
-    return xr.Dataset({"beta": ("time", list(beta)), "sigma": ("time", list(sigma)),
-                       "c": ("time", list(c)), "deviance_per_dof": ("time", [1.0, 1.0])},
-                      coords={"time": t})
+    return xr.Dataset(
+        {
+            "beta": ("time", list(beta)),
+            "sigma": ("time", list(sigma)),
+            "c": ("time", list(c)),
+            "deviance_per_dof": ("time", [1.0, 1.0]),
+        },
+        coords={"time": t},
+    )
 
 
 def test_dispersal_rows_agree_and_flip():
     rng = np.random.default_rng(4)
     n = 40000
-    res = {0.7: _dispersal([_star(n, rng), _star(n, rng)], 0.7),
-           0.96: _dispersal([_star(n, rng, True), _star(n, rng, True)], 0.96),
-           1.4: _dispersal([_gauss(n, 10.0, rng), _gauss(n, 10.0 * np.sqrt(2), rng)], 1.4)}
+    res = {
+        0.7: _dispersal([_star(n, rng), _star(n, rng)], 0.7),
+        0.96: _dispersal([_star(n, rng, True), _star(n, rng, True)], 0.96),
+        1.4: _dispersal([_gauss(n, 10.0, rng), _gauss(n, 10.0 * np.sqrt(2), rng)], 1.4),
+    }
     rows = D.dispersal_rows(res, _fit_ds(), n)
     assert all(r.verdict == AGREES for r in rows), [(r.quantity, r.verdict) for r in rows]
     # contradictions: an isotropic Gaussian at 0.7, a uniform disc at 1.4 (kurtosis 4/3),
@@ -291,9 +536,11 @@ def test_dispersal_rows_agree_and_flip():
     disc = np.sqrt(rng.uniform(0, 1, n)) * 40
     ang = rng.uniform(0, 2 * np.pi, n)
     disc = np.column_stack([disc * np.cos(ang), disc * np.sin(ang)])
-    bad = {0.7: _dispersal([_gauss(n, 20.0, rng), _gauss(n, 25.0, rng)], 0.7),
-           0.96: res[0.96],
-           1.4: _dispersal([disc * 0.5, disc], 1.4)}
+    bad = {
+        0.7: _dispersal([_gauss(n, 20.0, rng), _gauss(n, 25.0, rng)], 0.7),
+        0.96: res[0.96],
+        1.4: _dispersal([disc * 0.5, disc], 1.4),
+    }
     rows = D.dispersal_rows(bad, _fit_ds(sigma=(10.0, 30.0), c=(0.5, 0.2)), n)
     assert by_name(rows, "γ = 0.7 (isotropic").verdict != AGREES
     assert by_name(rows, "kurtosis").verdict == DIFFERS
@@ -343,8 +590,10 @@ def test_step_contrast_of_a_synthetic_track():
     xy = np.array(pts)
     t = np.linspace(0, 1, 400)
     # sample densely along the polyline
-    seg = np.interp(t * (len(xy) - 1), np.arange(len(xy)), xy[:, 0]), np.interp(
-        t * (len(xy) - 1), np.arange(len(xy)), xy[:, 1])
+    seg = (
+        np.interp(t * (len(xy) - 1), np.arange(len(xy)), xy[:, 0]),
+        np.interp(t * (len(xy) - 1), np.arange(len(xy)), xy[:, 1]),
+    )
     e = TR.step_contrast(seg[0], seg[1], W, 1.5)
     assert e.n >= 30 and e.value > 10
 
@@ -363,11 +612,15 @@ def _pd(states: dict[tuple[float, float], list[str]]) -> xr.Dataset:
         cnt = Counter(v)
         dom[i, j] = cnt.most_common(1)[0][0]
         coex[i, j] = sum(c >= 0.1 * n for c in cnt.values()) > 1
-    return xr.Dataset({"state_member": (("gamma", "eta", "member"), sm),
-                       "dominant": (("gamma", "eta"), dom),
-                       "coexisting": (("gamma", "eta"), coex),
-                       "nu_median": (("gamma", "eta"), np.full((len(gs), len(es)), 1.3))},
-                      coords={"gamma": gs, "eta": es})
+    return xr.Dataset(
+        {
+            "state_member": (("gamma", "eta", "member"), sm),
+            "dominant": (("gamma", "eta"), dom),
+            "coexisting": (("gamma", "eta"), coex),
+            "nu_median": (("gamma", "eta"), np.full((len(gs), len(es)), 1.3)),
+        },
+        coords={"gamma": gs, "eta": es},
+    )
 
 
 def _paper_states(n: int = 8) -> dict:
@@ -403,22 +656,36 @@ def _track(dx: float, dy: float, m: int = 8) -> xr.Dataset:
     t = np.linspace(0, 100, 11)
     x = np.outer(np.ones(m), t * dx / 100)
     y = np.outer(np.ones(m), t * dy / 100)
-    return xr.Dataset({"x": (("member", "time"), x), "y": (("member", "time"), y),
-                       "status": ("member", np.zeros(m, int)),
-                       "message": ("member", np.array([""] * m, dtype=object))},
-                      coords={"time": t})
+    return xr.Dataset(
+        {
+            "x": (("member", "time"), x),
+            "y": (("member", "time"), y),
+            "status": ("member", np.zeros(m, int)),
+            "message": ("member", np.array([""] * m, dtype=object)),
+        },
+        coords={"time": t},
+    )
 
 
 def _video(case, state: str, nu: float, h: float = 0.05, m: int = 8) -> SimpleNamespace:
     direction = (50.0, 50.0) if case.name == "ballistic_diagonal" else (50.0, 0.0)
     st = xr.Dataset({"state": ("member", np.array([state] * m, dtype=object))})
-    return SimpleNamespace(case=case, tracks=_track(*direction, m=m), nu=_nu(nu, h), states=st,
-                           state_counts=Counter([state] * m))
+    return SimpleNamespace(
+        case=case,
+        tracks=_track(*direction, m=m),
+        nu=_nu(nu, h),
+        states=st,
+        state_counts=Counter([state] * m),
+    )
 
 
-PAPER_VIDEOS = {"trapped": ("trapped", 0.2), "ballistic_x": ("ballistic", 1.98),
-                "ballistic_diagonal": ("ballistic", 1.97), "levy": ("levy", 1.5),
-                "brownian": ("brownian", 1.02)}
+PAPER_VIDEOS = {
+    "trapped": ("trapped", 0.2),
+    "ballistic_x": ("ballistic", 1.98),
+    "ballistic_diagonal": ("ballistic", 1.97),
+    "levy": ("levy", 1.5),
+    "brownian": ("brownian", 1.02),
+}
 
 
 def test_video_rows_flip_and_overlap_caveat():
@@ -428,14 +695,17 @@ def test_video_rows_flip_and_overlap_caveat():
     assert len(rows) == len(VIDEO_CASES) + 2
     assert all(r.verdict == AGREES for r in rows), [(r.quantity, r.verdict) for r in rows]
     assert not any("not separated" in r.note for r in rows)
-    bad = [_video(c, "levy", 1.45) if c.name == "brownian" else _video(c, *PAPER_VIDEOS[c.name])
-           for c in VIDEO_CASES]
+    bad = [
+        _video(c, "levy", 1.45) if c.name == "brownian" else _video(c, *PAPER_VIDEOS[c.name])
+        for c in VIDEO_CASES
+    ]
     rows = F.video_rows(bad, s)
     assert by_name(rows, "Video 5").verdict == DIFFERS
     assert "not separated" in by_name(rows, "Video 5").note
     assert "not separated" in by_name(rows, "Video 4").note
-    assert "paper's" not in by_name(rows, "Video 4").note.split("not separated")[1], \
+    assert "paper's" not in by_name(rows, "Video 4").note.split("not separated")[1], (
         "full-length tracks: no track-length remark"
+    )
     short = F.video_rows(bad, F.SIZES["quick"])
     assert "tracks of T = 600" in by_name(short, "Video 4").note
     # a ballistic-x case that travels diagonally contradicts "along x"
@@ -449,11 +719,21 @@ def _s2a(scan: np.ndarray, peak_d: np.ndarray, mean_d: float) -> tuple[xr.Datase
     t = np.arange(5.0)
     x = (np.array([0.5, 1.5, 1.5, 2.5, 2.5]) * W)[None, :]
     y = (np.full(5, 0.5) * W)[None, :]
-    ds = xr.Dataset({"x": (("member", "time"), x), "y": (("member", "time"), y),
-                     "status": ("member", [0]), "message": ("member", np.array([""], object))},
-                    coords={"time": t}, attrs={"scan_crossings": scan, "chosen": 0})
-    ev = {"distance": peak_d, "mean_distance": np.array(mean_d),
-          "curvature": np.array([0.0, 5.0, 0.0])}
+    ds = xr.Dataset(
+        {
+            "x": (("member", "time"), x),
+            "y": (("member", "time"), y),
+            "status": ("member", [0]),
+            "message": ("member", np.array([""], object)),
+        },
+        coords={"time": t},
+        attrs={"scan_crossings": scan, "chosen": 0},
+    )
+    ev = {
+        "distance": peak_d,
+        "mean_distance": np.array(mean_d),
+        "curvature": np.array([0.0, 5.0, 0.0]),
+    }
     return ds, ev
 
 
@@ -476,10 +756,15 @@ def _s7_run(diag_fraction: float, spread: float, m: int = 40) -> xr.Dataset:
     t = np.array([0.0, 1.0])
     x = np.column_stack([np.zeros(m), r * np.cos(ang)])
     y = np.column_stack([np.zeros(m), r * np.sin(ang)])
-    return xr.Dataset({"x": (("member", "time"), x), "y": (("member", "time"), y),
-                       "status": ("member", np.zeros(m, int)),
-                       "message": ("member", np.array([""] * m, dtype=object))},
-                      coords={"time": t})
+    return xr.Dataset(
+        {
+            "x": (("member", "time"), x),
+            "y": (("member", "time"), y),
+            "status": ("member", np.zeros(m, int)),
+            "message": ("member", np.array([""] * m, dtype=object)),
+        },
+        coords={"time": t},
+    )
 
 
 def test_s7_rows_flip():
@@ -495,8 +780,13 @@ def test_s7_rows_flip():
 
 # ------------------------------------------------------------------------------- the page
 def test_render_lists_verdicts_sizes_and_a_gof_column():
-    rows = T.fig2a_rows({(g, 1.5): _fit({"power_law": 1.0, "wrw": 0.0, "exponential": 0.0})
-                         for g in (0.7, 1.0, 1.4)}, _sizes())
+    rows = T.fig2a_rows(
+        {
+            (g, 1.5): _fit({"power_law": 1.0, "wrw": 0.0, "exponential": 0.0})
+            for g in (0.7, 1.0, 1.4)
+        },
+        _sizes(),
+    )
     sec = Section("Transport", rows=rows, sizes=_sizes())
     page = render([sec], quick=False)
     assert "goodness of fit" in page
@@ -515,10 +805,18 @@ def test_every_module_has_both_sizes(module):
 
 def test_s6_rows_without_any_wrw_tier_are_inconclusive():
     s = _sizes()
-    no_wrw = SimpleNamespace(best="power_law", best_candidate="power_law",
-                             weights={"power_law": 1.0, "exponential": 0.0},
-                             family_weights={"power_law": 1.0, "exponential": 0.0}, n=100,
-                             degenerate=())
+    no_wrw = SimpleNamespace(
+        best="power_law",
+        best_candidate="power_law",
+        weights={"power_law": 1.0, "exponential": 0.0},
+        family_weights={"power_law": 1.0, "exponential": 0.0},
+        n=100,
+        degenerate=(),
+        ks={"power_law": 0.01, "exponential": 0.2},
+        p_value={"power_law": 0.6, "exponential": 0.0},
+        n_boot_used={"power_law": 200, "exponential": 75},
+        best_fits=True,
+    )
     rows = T.s6_rows({(50, 2e4): no_wrw, (400, 1e5): no_wrw}, s)
     assert rows and all(r.verdict == INCONCLUSIVE for r in rows)
 

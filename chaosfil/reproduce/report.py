@@ -29,7 +29,6 @@ __all__ = [
     "run_all",
     "describe_sizes",
     "mode_of",
-    "GOF_PENDING",
 ]
 
 #: Modules of :mod:`chaosfil.reproduce`, in report order. Each has ``make(out, quick)`` and a
@@ -44,11 +43,6 @@ MODULES: tuple[str, ...] = (
     "phase_diagram",
     "orbits",
 )
-
-#: Placeholder of the goodness-of-fit column of the Fig. 2a / S6 rows (issue 11, item 4: a KS
-#: distance with a bootstrap p-value from ``chaosfil.transport.fit_step_lengths``). Replace by
-#: the fit's own statistic when it exists.
-GOF_PENDING = "not yet computed"
 
 
 def mode_of(quick: bool) -> str:
@@ -76,7 +70,8 @@ class Row:
     text
         How ``ours`` reads in the table (default :func:`~chaosfil.reproduce.criteria.show`).
     gof
-        Goodness of fit of the best model (Fig. 2a and S6 rows only); ``None`` elsewhere.
+        Goodness of fit of the model the row is about (Fig. 2a and S6 rows: KS distance and
+        bootstrap p-value); ``None`` elsewhere.
     """
 
     quantity: str
