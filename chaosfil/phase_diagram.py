@@ -24,7 +24,15 @@ from chaosfil.classify import STATES, Rules, classify
 from chaosfil.flows import CellularFlow
 from chaosfil.scene import RandomIC, Rigid, Scene
 
-__all__ = ["phase_diagram", "phase_scenes"]
+__all__ = ["phase_diagram", "phase_scenes", "cost_estimate"]
+
+#: Measured wall seconds per 100 L/U0 of one point of 32 filaments on the 2-core development
+#: machine (2026-12-14, idle; docs/classify.md, "Cost of the full diagram"): flexible filaments
+#: with n = 101 grid points cost 1.6 s at eta = 1 and 50 (dt = 1e-2) and 2.5 s at eta = 1000
+#: (the solver adapts dt down to 6e-4); 12 rigid points of T = 2e4 took about 4 min in all.
+COST_PER_100 = {"rigid": 240.0 / 12 / 200, "flexible_soft": 1.6, "flexible_stiff": 2.5}
+#: The flexibilities at which the two flexible costs were measured.
+COST_ETAS = (50.0, 1000.0)
 
 
 def _check_axis(name: str, values: Sequence[float], allow_zero: bool) -> np.ndarray:
@@ -178,6 +186,46 @@ def phase_diagram(
             "rules": json.dumps(rules.__dict__),
         },
     )
+
+
+def cost_estimate(
+    etas: Sequence[float], n_gammas: int, n_ic: int, t_end: float, n_points: int = 101
+) -> dict[str, Any]:
+    """Wall time a phase diagram is expected to take, from the measured costs
+    :data:`COST_PER_100` (no compilation or start-up included).
+
+    Cost per point scales linearly with ``n_ic / 32`` and ``t_end / 100``; for a flexible
+    filament it is 1.6 s (``eta <= 50``) to 2.5 s (``eta >= 1000``) per 100 L/U0 and 32
+    filaments, interpolated linearly in ``log eta`` in between, and scaled by
+    ``n_points / 101`` (an assumption: only ``n = 101`` was measured).
+
+    Returns
+    -------
+    dict
+        ``per_point_seconds`` (one per eta, in order), ``total_seconds`` (all
+        ``n_gammas x len(etas)`` points, one after another) and ``source`` (where the numbers
+        come from, a sentence).
+    """
+    e = _check_axis("etas", etas, allow_zero=True)
+    scale = (n_ic / 32.0) * (t_end / 100.0)
+    lo, hi = COST_ETAS
+    per = []
+    for eta in e:
+        if eta == 0:
+            c = COST_PER_100["rigid"]
+        else:
+            f = float(np.clip(np.log(eta / lo) / np.log(hi / lo), 0.0, 1.0))
+            soft, stiff = COST_PER_100["flexible_soft"], COST_PER_100["flexible_stiff"]
+            c = (soft + f * (stiff - soft)) * n_points / 101.0
+        per.append(c * scale)
+    return {
+        "per_point_seconds": per,
+        "total_seconds": float(n_gammas * sum(per)),
+        "source": "measured per-point costs of docs/classify.md (2-core machine, 2026-12-14): "
+        "32 flexible filaments with n = 101 cost 1.6 s (eta <= 50) to 2.5 s (eta = 1000) "
+        "per 100 L/U0, rigid ones 0.1 s; scaled linearly in members, t_end and n_points "
+        "(the n_points scaling is assumed, not measured); compilation not included",
+    }
 
 
 def _simulate(
