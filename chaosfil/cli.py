@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
@@ -590,14 +591,9 @@ def _chunk_memory(scene: Any, chunk_size: int) -> int:
     return scene.replace(ic=part).check_memory()
 
 
-def _warnings_as_lines() -> Any:
-    import warnings
-
-    def show(message: Any, category: Any, *a: Any, **k: Any) -> None:
-        _say(f"warning: {message}")
-
-    warnings.showwarning = show
-    return warnings
+def _show_warning(message: Any, category: Any, *a: Any, **k: Any) -> None:
+    """Warnings (e.g. a store resumed with other package versions) as one line each."""
+    _say(f"warning: {message}")
 
 
 def _sweep(args: argparse.Namespace) -> int:
@@ -632,7 +628,6 @@ def _sweep(args: argparse.Namespace) -> int:
         print(f"store {args.store}: {done} of {len(chunks)} chunks already done")
         print("ok: the sweep is valid; nothing was run")
         return 0
-    _warnings_as_lines()
     before = sum(e.get("event") == "done" for e in read_log(args.store))
     client = _connect(args)
     try:
@@ -710,7 +705,6 @@ def _phase_diagram(args: argparse.Namespace) -> int:
         print("source: " + est["source"])
         print("ok: the grid is valid; nothing was run")
         return 0
-    _warnings_as_lines()
     client = _connect(args)
     try:
         pd = phase_diagram(
@@ -784,7 +778,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return e.code if isinstance(e.code, int) else 0
     debug = getattr(args, "debug", False)
     try:
-        return _COMMANDS[args.command](args)
+        with warnings.catch_warnings():
+            warnings.showwarning = _show_warning
+            return _COMMANDS[args.command](args)
     except ValueError as e:
         if debug:
             raise

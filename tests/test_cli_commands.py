@@ -434,3 +434,23 @@ def test_campaign_of_malformed_sweep_files_never_gives_a_traceback(tmp_path, cap
         codes[code] += 1
     assert codes[2] > 200, codes
     assert not (tmp_path / "st").exists()
+
+
+def test_resuming_with_other_versions_warns_in_one_line(tmp_path, capsys):
+    import json
+    import warnings
+
+    path = tmp_path / "s.toml"
+    path.write_text(SWEEP)
+    store = tmp_path / "store"
+    args = ["sweep", str(path), "--store", str(store), "--no-progress"]
+    assert main(args) == 0
+    man = json.loads((store / "manifest.json").read_text())
+    man["versions"]["version_numpy"] = "0.0.1"
+    (store / "manifest.json").write_text(json.dumps(man))
+    capsys.readouterr()
+    shown = warnings.showwarning
+    assert main(args) == 0
+    assert warnings.showwarning is shown  # the CLI's one-line warnings do not leak out of main
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("chaosfil: warning: ") and "0.0.1" in err
