@@ -700,7 +700,8 @@ def _phase_diagram(args: argparse.Namespace) -> int:
         print(_table(["eta", "filament", "estimated time per point"], rows))
         print(
             f"estimated total: {_duration(est['total_seconds'])} on this kind of 2-core "
-            f"machine in one process (divide by the number of workers on a Dask cluster)"
+            f"machine; the points run one after another, also with --scheduler (which "
+            f"spreads only the chunks of one point, {-(-args.members // 256)} per point)"
         )
         print("source: " + est["source"])
         print("ok: the grid is valid; nothing was run")
