@@ -167,9 +167,7 @@ def test_sweep_runs_resumes_and_matches_single_runs(tmp_path, capsys):
     ds = cf.open_ensemble(store)
     for k, gamma in enumerate((0.96, 1.4)):
         one = cf.run(
-            cf.Scene(
-                cf.CellularFlow(gamma), ic=cf.RandomIC(3, seed=2), t_end=1.0, dt_sample=0.5
-            )
+            cf.Scene(cf.CellularFlow(gamma), ic=cf.RandomIC(3, seed=2), t_end=1.0, dt_sample=0.5)
         )
         np.testing.assert_array_equal(ds.x.isel(scene=k).values, one.x.values)
     # a second run computes nothing
