@@ -125,33 +125,120 @@ class _Plain:
         lanes.until(self.t_end)
 
 
-def _events_one(gamma: float, n: int, t_end: float, rounds: int) -> list[str]:
+class _ListCallback:
+    """The event callback before the buffers (kept to measure the change side by side): one
+    ``update_d_output`` per root, read from Python, and four list appends."""
+
+    def __init__(self, nvars: int) -> None:
+        self.nvars = nvars
+        self.reset()
+
+    def reset(self) -> None:
+        self.lane: list[int] = []
+        self.t: list[float] = []
+        self.z: list[np.ndarray] = []
+        self.sgn: list[int] = []
+
+    def __call__(self, ta: Any, t: float, d_sgn: Any, batch_idx: int = 0) -> None:
+        if hasattr(ta, "batch_size"):
+            tv = np.array(ta.time)
+            tv[batch_idx] = t
+            self.z.append(ta.update_d_output(tv)[: self.nvars, batch_idx].copy())
+        else:
+            self.z.append(ta.update_d_output(t)[: self.nvars].copy())
+        self.lane.append(batch_idx)
+        self.t.append(t)
+        self.sgn.append(d_sgn)
+
+    def records(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        return (
+            np.asarray(self.lane, dtype=np.int64),
+            np.asarray(self.t, dtype=float),
+            np.asarray(self.sgn, dtype=np.int64),
+            np.asarray(self.z, dtype=float).reshape(-1, self.nvars),
+        )
+
+
+def _before_drivers() -> tuple[type, type]:
+    """The section and box drivers with the list callbacks (own compiled templates)."""
+    import heyoka as hy
+
+    from chaosfil.chaos.poincare import _SectionDriver
+    from chaosfil.chaos.sticking import _BoxDriver
+
+    class SectionBefore(_SectionDriver):
+        def form(self, model: Any, batch: int | None) -> Any:
+            def events(vars_: list[Any], npar: int) -> list[Any]:
+                return [
+                    hy.nt_event_batch(
+                        hy.sin(vars_[2] - hy.par[npar]),
+                        _ListCallback(3),
+                        direction=hy.event_direction.any,
+                    )
+                ]
+
+            return model.events("section-lists", events, batch=batch)
+
+        def begin(self, lanes: Any) -> None:
+            lanes.ta.nt_events[0].callback.reset()
+            lanes.ta.reset_cooldowns()
+
+    class BoxesBefore(_BoxDriver):
+        def form(self, model: Any, batch: int | None) -> Any:
+            g = model.par_index("gamma")
+
+            def events(vars_: list[Any], npar: int) -> list[Any]:
+                two_pi_g = 2 * math.pi * hy.par[g]
+                ch = hy.cos(2 * math.pi * hy.par[npar])
+                return [
+                    hy.nt_event_batch(
+                        hy.cos(two_pi_g * v) - ch,
+                        _ListCallback(2),
+                        direction=hy.event_direction.any,
+                    )
+                    for v in vars_[:2]
+                ]
+
+            return model.events("sticking-boxes-lists", events, batch=batch)
+
+        def begin(self, lanes: Any) -> None:
+            for e in lanes.ta.nt_events:
+                e.callback.reset()
+            lanes.ta.reset_cooldowns()
+
+    return SectionBefore, BoxesBefore
+
+
+def _events_one(gamma: float, n: int, t_end: float, rounds: int, tol: float) -> list[str]:
     from chaosfil.chaos.poincare import _SectionDriver
     from chaosfil.chaos.sticking import _BoxDriver
     from chaosfil.engine import Engine
     from chaosfil.rigid_model import rigid_model
 
+    SectionBefore, BoxesBefore = _before_drivers()
     flow = cf.CellularFlow(gamma)
-    z0 = cf.Scene(flow, ic=cf.RandomIC(n, seed=5), t_end=t_end, tol=1e-10).initial_states()
-    model = rigid_model(flow, tol=1e-10)
+    z0 = cf.Scene(flow, ic=cf.RandomIC(n, seed=5), t_end=t_end, tol=tol).initial_states()
+    model = rigid_model(flow, tol=tol)
     pars = flow.param_values
 
     def plain() -> None:
         Engine(model, pars).run(z0, _Plain(t_end))
 
-    def section(scalar: bool = False) -> None:
+    def section(scalar: bool = False, cls: type = _SectionDriver) -> None:
         Engine(model, pars, scalar=scalar).run(
-            z0, _SectionDriver(model, t_end, math.pi / 4, None, 0.0, 0, n)
+            z0, cls(model, t_end, math.pi / 4, None, 0.0, 0, n)
         )
 
-    def boxes(scalar: bool = False) -> None:
-        Engine(model, pars, scalar=scalar).run(z0, _BoxDriver(t_end, 0.1, n))
+    def boxes(scalar: bool = False, cls: type = _BoxDriver) -> None:
+        Engine(model, pars, scalar=scalar).run(z0, cls(t_end, 0.1, n))
 
     tm = _interleave(
         {
             "plain": plain,
             "section": section,
             "boxes": boxes,
+            "section_before": lambda: section(cls=SectionBefore),
+            "boxes_before": lambda: boxes(cls=BoxesBefore),
             "section_scalar": lambda: section(True),
             "boxes_scalar": lambda: boxes(True),
         },
@@ -159,7 +246,8 @@ def _events_one(gamma: float, n: int, t_end: float, rounds: int) -> list[str]:
     )
     work = n * t_end
     out = []
-    for k in ("section", "boxes", "section_scalar", "boxes_scalar", "plain"):
+    names = ("section", "boxes", "section_before", "boxes_before", "section_scalar")
+    for k in names + ("boxes_scalar", "plain"):
         out.append(
             f"| {gamma} | {k.replace('_', ' ')} | {tm[k]['wall'] / work * 1e6:.2f} | "
             f"{tm[k]['cpu'] / work * 1e6:.2f} | "
@@ -169,23 +257,62 @@ def _events_one(gamma: float, n: int, t_end: float, rounds: int) -> list[str]:
     return out
 
 
-def events_vs_plain(n: int = 64, t_end: float = 200.0, rounds: int = 5) -> str:
-    rows = "\n".join(r for g in (0.7, 1.4) for r in _events_one(g, n, t_end, rounds))
+#: The event rows as measured before the callbacks wrote into buffers (this page, December
+#: 2026; 64 members, T = 200, tol 1e-10, interleaved x5), kept beside the new numbers.
+_EVENTS_BEFORE = """| gamma | integrator | × plain (wall) | × plain (CPU) |
+|---|---|---|---|
+| 0.7 | section | 2.69 | 2.32 |
+| 0.7 | boxes | 4.02 | 3.33 |
+| 1.4 | section | 1.96 | 1.96 |
+| 1.4 | boxes | 3.50 | 3.47 |"""
+
+
+def events_vs_plain(
+    n: int = 64, t_end: float = 200.0, rounds: int = 5, tol: float = 1e-10
+) -> str:
+    rows = "\n".join(r for g in (0.7, 1.0, 1.4) for r in _events_one(g, n, t_end, rounds, tol))
     head = (
         "| gamma | integrator | µs wall per filament·L/U0 | µs CPU per filament·L/U0 "
         "| × plain (wall) | × plain (CPU) |"
     )
     return f"""### Event integrators vs plain integration
 
-{n} members (RandomIC seed 5) to T = {t_end:g}, tol 1e-10, closed form, interleaved x{rounds}
-(medians). *section*: `theta = pi/4 (mod pi)` events, *boxes*: the sticking-box boundary
-events, both on SIMD batches through the engine; *scalar*: the same drivers on scalar
-integrators (how the package ran them before: about 5x plain).
+Machine: {_machine()} at the start of this table.
+
+{n} members (RandomIC seed 5) to T = {t_end:g}, tol {tol:.0e}, closed form, interleaved
+x{rounds} (medians). *section*: `theta = pi/4 (mod pi)` events, *boxes*: the sticking-box
+boundary events, both on SIMD batches through the engine (what `poincare_section` and
+`sticking_times(..., definition="continuous")` integrate, without their post-processing).
+The event callbacks write each root's time, lane, direction and the step's Taylor
+coefficients into preallocated buffers; the states at the roots are evaluated afterwards,
+all at once (`chaosfil.chaos.poincare._EventRecorder`). *before*: the same drivers with the
+previous callbacks (one `update_d_output` from Python and four list appends per root),
+measured in the same process; *scalar*: the same drivers on scalar integrators (how the
+package ran them before the engine: about 5x plain).
 
 {head}
 |---|---|---|---|---|---|
 {rows}
+
+Previous measurement (64 members, T = 200, tol 1e-10, before the buffers):
+
+{_EVENTS_BEFORE}
 """
+
+
+def _replace_events(markdown: str) -> None:
+    """Put a new events subsection into the engine section of docs/accuracy.md, keeping the
+    rest of the section."""
+    from benchmarks._report import DOCS
+
+    text = (DOCS / "accuracy.md").read_text()
+    begin, end = "<!-- begin engine -->", "<!-- end engine -->"
+    sec = text.split(begin, 1)[1].split(end, 1)[0]
+    h = "### Event integrators vs plain integration"
+    head, rest = sec.split(h, 1)
+    nxt = rest.find("\n### ")
+    tail = rest[nxt:] if nxt >= 0 else "\n"
+    write_section("engine", head + markdown.strip() + "\n\n" + tail.lstrip("\n"))
 
 
 # --------------------------------------------------------------------- 3. Fig. 3a point
@@ -239,7 +366,18 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--quick", action="store_true", help="small sizes, docs untouched")
     ap.add_argument("--fig3a-full", action="store_true", help="the full 400 x 2e4 point")
+    ap.add_argument(
+        "--events-only",
+        action="store_true",
+        help="only measurement 2; replaces its subsection of the engine section",
+    )
     a = ap.parse_args()
+    if a.events_only:
+        md = events_vs_plain(t_end=50.0 if a.quick else 200.0, rounds=3 if a.quick else 5)
+        print(md, flush=True)
+        if not a.quick:
+            _replace_events(md)
+        return
     t0 = time.perf_counter()
     parts = [
         "## One model, one engine (benchmarks/engine.py)",

@@ -100,34 +100,115 @@ def to_cell(coord: Any, W: float) -> np.ndarray:
 
 
 # ------------------------------------------------------------------------------ kernels
-class _Crossings:
-    """Event callback (scalar ``cb(ta, t, d_sgn)`` or batch ``cb(ta, t, d_sgn, batch_idx)``):
-    records lane, time, ``d_sgn`` and the dense-output state of each root (the projection onto
-    the section is done afterwards for all crossings at once, :func:`_project`).
+class _EventRecorder:
+    """Event callback (scalar ``cb(ta, t, d_sgn)`` or batch ``cb(ta, t, d_sgn, batch_idx)``)
+    that records lane, root time ``t``, ``d_sgn`` and the state of the first ``nvars``
+    variables at the root, at the cost of one buffer write and one list append per root.
 
-    Deep-copied with its integrator (heyoka copies callbacks with ``deepcopy``), so each copy
-    has its own lists: read them from ``ta.nt_events[0].callback``.
+    The callback does not evaluate the dense output (``ta.update_d_output`` called from
+    Python costs more than the event detection itself): it copies the step's Taylor
+    coefficients ``ta.tc[:nvars, :, lane]`` into a preallocated buffer and keeps the offset
+    ``h`` of the root from the step's start (``h = t - (time - last_h)`` in double-length
+    time, as heyoka's own dense output computes it); the states are evaluated afterwards, a
+    block of roots at once, by Horner's rule (:meth:`records`), which agrees with
+    ``update_d_output`` to rounding (~1e-15). Views of the integrator's buffers are taken once
+    per integrator (:meth:`bind`; heyoka never reallocates them).
+
+    heyoka deep-copies callbacks with their integrator: a copy starts unbound and empty, so
+    read the records from ``ta.nt_events[i].callback``.
     """
 
-    def __init__(self) -> None:
+    _BLOCK = 2048  # roots whose Taylor coefficients are buffered before they are evaluated
+
+    def __init__(self, nvars: int) -> None:
+        self.nvars = nvars
+        self._lanes: list[np.ndarray] | None = None  # per lane: view of tc[:nvars, :, lane]
+        self._times: tuple[Any, ...] = ()
+        self._batch = False
+        self._tc: np.ndarray | None = None
         self.reset()
 
+    def __deepcopy__(self, memo: dict[int, Any]) -> _EventRecorder:
+        return type(self)(self.nvars)
+
     def reset(self) -> None:
-        self.lane: list[int] = []
-        self.t: list[float] = []
-        self.z: list[np.ndarray] = []
-        self.sgn: list[int] = []
+        """Forget all records (keeps the views of the integrator and the buffer)."""
+        self._rec: list[tuple[float, float, int, int]] = []  # t, h, lane, d_sgn
+        self._z: list[np.ndarray] = []  # evaluated states, blocks in root order
+        self._done = 0  # roots whose states are in self._z
+
+    def bind(self, ta: Any) -> None:
+        """Take the views of ``ta``'s time, step size and Taylor coefficients."""
+        self._flush()
+        self._batch = hasattr(ta, "batch_size")
+        tc = ta.tc[: self.nvars]
+        if self._batch:
+            hi, lo = ta.dtime
+            self._times = (hi, lo, ta.last_h)
+            self._lanes = [tc[:, :, i] for i in range(tc.shape[2])]
+        else:
+            self._times = ()
+            self._lanes = [tc]
+        if self._tc is None or self._tc.shape[1:] != tc.shape[:2]:
+            self._tc = np.empty((self._BLOCK,) + tc.shape[:2])
 
     def __call__(self, ta: Any, t: float, d_sgn: Any, batch_idx: int = 0) -> None:
-        if hasattr(ta, "batch_size"):
-            tv = np.array(ta.time)  # the end of this step in every lane
-            tv[batch_idx] = t
-            self.z.append(ta.update_d_output(tv)[:3, batch_idx].copy())
+        lanes = self._lanes
+        if lanes is None:
+            self.bind(ta)
+            lanes = self._lanes
+        rec = self._rec
+        k = len(rec) - self._done
+        if k == self._BLOCK:
+            self._flush()
+            k = 0
+        self._tc[k] = lanes[batch_idx]  # type: ignore[index]
+        if self._batch:
+            hi, lo, lh = self._times
+            h = ((t - hi[batch_idx]) - lo[batch_idx]) + lh[batch_idx]
         else:
-            self.z.append(ta.update_d_output(t)[:3].copy())
-        self.lane.append(batch_idx)
-        self.t.append(t)
-        self.sgn.append(d_sgn)
+            th, tl = ta.dtime
+            h = ((t - th) - tl) + ta.last_h
+        rec.append((t, h, batch_idx, d_sgn))
+
+    def _flush(self) -> None:
+        """Evaluate the buffered roots' states (Horner, all at once)."""
+        k = len(self._rec) - self._done
+        if k <= 0:
+            return
+        tc = self._tc[:k]  # type: ignore[index]
+        h = np.array([r[1] for r in self._rec[self._done :]], dtype=float)[:, None]
+        z = tc[:, :, -1].copy()
+        for j in range(tc.shape[2] - 2, -1, -1):
+            z *= h
+            z += tc[:, :, j]
+        self._z.append(z)
+        self._done += k
+
+    def records(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(lane (k,), t (k,), sgn (k,), z (k, nvars))`` of the roots so far, in order."""
+        self._flush()
+        if not self._rec:
+            e = np.empty(0)
+            return e.astype(np.int64), e, e.astype(np.int64), np.empty((0, self.nvars))
+        z = np.concatenate(self._z) if len(self._z) > 1 else self._z[0]
+        self._z = [z]
+        t = np.array([r[0] for r in self._rec], dtype=float)
+        lane = np.array([r[2] for r in self._rec], dtype=np.int64)
+        sgn = np.array([int(r[3]) for r in self._rec], dtype=np.int64)
+        return lane, t, sgn, z
+
+    @property
+    def t(self) -> list[float]:
+        """Root times so far (a list, as the callbacks before the buffers kept them)."""
+        return [r[0] for r in self._rec]
+
+
+class _Crossings(_EventRecorder):
+    """The section event's callback: an :class:`_EventRecorder` of ``(x, y, theta)``."""
+
+    def __init__(self, nvars: int = 3) -> None:
+        super().__init__(nvars)
 
 
 def _template(
@@ -199,7 +280,9 @@ class _SectionDriver:
         return model.events("section", _section_events(batch), batch=batch)
 
     def begin(self, lanes: Any) -> None:
-        lanes.ta.nt_events[0].callback.reset()
+        cb = lanes.ta.nt_events[0].callback
+        cb.reset()
+        cb.bind(lanes.ta)
         lanes.ta.reset_cooldowns()
 
     def advance(self, lanes: Any) -> None:
@@ -221,11 +304,7 @@ class _SectionDriver:
                 return
 
     def finish(self, lanes: Any) -> None:
-        cb = lanes.ta.nt_events[0].callback
-        lane = np.asarray(cb.lane, dtype=np.int64)
-        t = np.asarray(cb.t, dtype=float)
-        z = np.asarray(cb.z, dtype=float).reshape(-1, 3)
-        sgn = np.asarray(cb.sgn, dtype=np.int64)
+        lane, t, sgn, z = lanes.ta.nt_events[0].callback.records()
         for i in range(lanes.n):
             sel = lane == i
             self.out[int(lanes.members[i])] = {"t": t[sel], "z": z[sel], "sgn": sgn[sel]}
@@ -242,6 +321,11 @@ def _unwrap(
     runs in integration order with ``s * tdir``. Returns ``keep`` (a
     mask dropping tangencies), ``s`` (sign of thetadot), ``theta`` (unwrapped), ``line`` (``n``
     with ``theta ~ angle + n pi``) and the number of transitions that contradict the strip rule.
+
+    The strip rule, vectorised: every assigned line has the parity of its reduced value ``m``,
+    so from one crossing (not a tangency) to the next the line stays when the parities agree
+    (theta went back: the direction must flip) and else moves by the previous direction (the
+    direction must stay).
     """
     m = np.rint((theta_red - angle) / math.pi).astype(np.int64)
     parity_sign = np.where(m % 2 == 0, 1, -1)
@@ -249,27 +333,24 @@ def _unwrap(
     si = s * tdir  # sign of the change of theta in integration order
     k = theta_red.size
     line = np.zeros(k, dtype=np.int64)
-    keep = np.ones(k, dtype=bool)
+    keep = si != 0  # exact tangency: touches without crossing
+    idx = np.flatnonzero(keep)
     bad = 0
-    j = math.floor((theta0 - angle) / math.pi)  # strip (angle + j pi, angle + (j+1) pi)
-    prev_line, prev_s = None, 0
-    for i in range(k):
-        if si[i] == 0:  # exact tangency: touches without crossing
-            keep[i] = False
-            continue
-        if prev_line is None:
-            cand = j + 1 if si[i] > 0 else j
-            if (cand - m[i]) % 2:  # start exactly on a line: the other strip boundary
-                cand = j if si[i] > 0 else j + 1
-                bad += 0 if abs(theta0 - (angle + cand * math.pi)) < 1e-9 else 1
-        else:
-            same = (prev_line - m[i]) % 2 == 0
-            cand = prev_line if same else prev_line + prev_s
-            expected_s = -prev_s if same else prev_s
-            if si[i] != expected_s:
-                bad += 1
-        line[i] = cand
-        prev_line, prev_s = cand, int(si[i])
+    if idx.size:
+        mm, ss = m[idx], si[idx]
+        j = math.floor((theta0 - angle) / math.pi)  # strip (angle + j pi, angle + (j+1) pi)
+        cand = j + 1 if ss[0] > 0 else j
+        if (cand - mm[0]) % 2:  # start exactly on a line: the other strip boundary
+            cand = j if ss[0] > 0 else j + 1
+            bad += 0 if abs(theta0 - (angle + cand * math.pi)) < 1e-9 else 1
+        same = (mm[:-1] - mm[1:]) % 2 == 0
+        step = np.where(same, 0, ss[:-1])
+        expected = np.where(same, -ss[:-1], ss[:-1])
+        bad += int(np.count_nonzero(ss[1:] != expected))
+        lines = np.empty(idx.size, dtype=np.int64)
+        lines[0] = cand
+        lines[1:] = cand + np.cumsum(step)
+        line[idx] = lines
     theta = theta_red + 2 * math.pi * np.rint((angle + line * math.pi - theta_red) / (2 * math.pi))
     return keep, s, theta, line, bad
 
@@ -277,21 +358,20 @@ def _unwrap(
 def _dedupe(t: np.ndarray, s: np.ndarray, m: np.ndarray) -> np.ndarray:
     """Mask that drops a root reported twice (same line parity and direction, ~same time)."""
     keep = np.ones(t.size, dtype=bool)
-    for i in range(1, t.size):
-        if abs(t[i] - t[i - 1]) < _DUPLICATE_DT and s[i] == s[i - 1] and m[i] == m[i - 1]:
-            keep[i] = False
+    if t.size > 1:
+        keep[1:] = ~((np.abs(np.diff(t)) < _DUPLICATE_DT) & (s[1:] == s[:-1]) & (m[1:] == m[:-1]))
     return keep
 
 
 def _kept(cb: _Crossings, angle: float, t_transient: float, want: int, batch: int) -> np.ndarray:
     """Per lane: crossings recorded so far that pass the transient and direction filters."""
-    if not cb.t:
+    lane, t, sgn, z = cb.records()
+    if not t.size:
         return np.zeros(batch, dtype=np.int64)
-    z = np.asarray(cb.z)
     m = np.rint((z[:, 2] - angle) / math.pi).astype(np.int64)
-    s = np.asarray(cb.sgn, dtype=np.int64) * np.where(m % 2 == 0, 1, -1)
-    ok = (np.abs(np.asarray(cb.t)) >= t_transient) & ((s == want) if want else True)
-    return np.bincount(np.asarray(cb.lane, dtype=np.int64)[ok], minlength=batch)
+    s = sgn * np.where(m % 2 == 0, 1, -1)
+    ok = (np.abs(t) >= t_transient) & ((s == want) if want else True)
+    return np.bincount(lane[ok], minlength=batch)
 
 
 def section_crossings(
@@ -384,22 +464,22 @@ def _assemble(
     cols: dict[str, list[np.ndarray]] = {
         k: [] for k in ("t", "x", "y", "theta", "member", "dir", "line", "dev")
     }
-    bad_total, dup_total, root_dev = 0, 0, 0.0
+    bad_total, dup_total = 0, 0
+    recs = []
     for i, r in enumerate(outs):
         assert r is not None
         t, z, sgn = r["t"], r["z"], r["sgn"]
         if status[i] != "success":
             t, z, sgn = t[:0], z[:0], sgn[:0]
-        if t.size:
-            root_dev = max(
-                root_dev,
-                float(
-                    np.max(
-                        np.abs(np.remainder(z[:, 2] - angle + math.pi / 2, math.pi) - math.pi / 2)
-                    )
-                ),
-            )
-        z = _project(model, flow.param_values, z, angle)
+        recs.append((t, z, sgn))
+    # the root deviation and the projection for all members' crossings at once
+    z_all = np.concatenate([r[1] for r in recs]) if recs else np.empty((0, 3))
+    dev_all = np.abs(np.remainder(z_all[:, 2] - angle + math.pi / 2, math.pi) - math.pi / 2)
+    root_dev = float(dev_all.max()) if dev_all.size else 0.0
+    zp_all = _project(model, flow.param_values, z_all, angle)
+    ends = np.cumsum([0] + [r[0].size for r in recs])
+    for i, (t, _, sgn) in enumerate(recs):
+        z = zp_all[ends[i] : ends[i + 1]]
         mline = np.rint((z[:, 2] - angle) / math.pi).astype(np.int64) if t.size else sgn
         s_raw = sgn * np.where(mline % 2 == 0, 1, -1)
         ok = _dedupe(t, s_raw, mline)

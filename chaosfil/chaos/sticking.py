@@ -56,7 +56,7 @@ import numpy as np
 import xarray as xr
 
 from chaosfil._validate import finite_float
-from chaosfil.chaos.poincare import _opt_int
+from chaosfil.chaos.poincare import _EventRecorder, _opt_int
 from chaosfil.flows import CellularFlow
 from chaosfil.scene import Scene
 
@@ -66,29 +66,12 @@ __all__ = ["sticking_times", "fit_sticking", "ccdf", "PowerLawFit", "LATTICES"]
 LATTICES = ("even", "cell", "all")
 
 
-class _Boundary:
-    """Event callback (scalar or batch): lane, time, d_sgn and the dense-output position of
-    each boundary root (records live on the integrator's own callback copy)."""
+class _Boundary(_EventRecorder):
+    """A box-boundary event's callback: an :class:`~chaosfil.chaos.poincare._EventRecorder`
+    of ``(x, y)`` (records live on the integrator's own callback copy)."""
 
-    def __init__(self) -> None:
-        self.reset()
-
-    def reset(self) -> None:
-        self.lane: list[int] = []
-        self.t: list[float] = []
-        self.sgn: list[int] = []
-        self.z: list[np.ndarray] = []
-
-    def __call__(self, ta: Any, t: float, d_sgn: Any, batch_idx: int = 0) -> None:
-        if hasattr(ta, "batch_size"):
-            tv = np.array(ta.time)
-            tv[batch_idx] = t
-            self.z.append(ta.update_d_output(tv)[:2, batch_idx].copy())
-        else:
-            self.z.append(ta.update_d_output(t)[:2].copy())
-        self.lane.append(batch_idx)
-        self.t.append(t)
-        self.sgn.append(d_sgn)
+    def __init__(self, nvars: int = 2) -> None:
+        super().__init__(nvars)
 
 
 def _box_events(gamma_index: int, batch: int | None) -> Any:
@@ -124,23 +107,14 @@ class _BoxDriver:
     def begin(self, lanes: Any) -> None:
         for e in lanes.ta.nt_events:
             e.callback.reset()
+            e.callback.bind(lanes.ta)
         lanes.ta.reset_cooldowns()
 
     def advance(self, lanes: Any) -> None:
         lanes.until(self.t_end)
 
     def finish(self, lanes: Any) -> None:
-        recs = []
-        for e in lanes.ta.nt_events:
-            cb = e.callback
-            recs.append(
-                (
-                    np.asarray(cb.lane, dtype=np.int64),
-                    np.asarray(cb.t, dtype=float),
-                    np.asarray(cb.sgn, dtype=np.int64),
-                    np.asarray(cb.z, dtype=float).reshape(-1, 2),
-                )
-            )
+        recs = [e.callback.records() for e in lanes.ta.nt_events]
         for i in range(lanes.n):
             self.out[int(lanes.members[i])] = [
                 (t[ln == i], sg[ln == i], z[ln == i]) for ln, t, sg, z in recs
