@@ -107,12 +107,12 @@ class _EventRecorder:
 
     The callback does not evaluate the dense output (``ta.update_d_output`` called from
     Python costs more than the event detection itself): it copies the step's Taylor
-    coefficients ``ta.tc[:nvars, :, lane]`` into a preallocated buffer and keeps the offset
-    ``h`` of the root from the step's start (``h = t - (time - last_h)`` in double-length
-    time, as heyoka's own dense output computes it); the states are evaluated afterwards, a
-    block of roots at once, by Horner's rule (:meth:`records`), which agrees with
-    ``update_d_output`` to rounding (~1e-15). Views of the integrator's buffers are taken once
-    per integrator (:meth:`bind`; heyoka never reallocates them).
+    coefficients ``ta.tc[:nvars, :, lane]`` into a preallocated buffer and keeps the step's end
+    time (double-length) and size; the states are evaluated afterwards, a block of roots at
+    once, by Horner's rule at the root's offset from the step's start (``h = t - (time -
+    last_h)`` in double-length time, as heyoka's own dense output; :meth:`records`), which
+    agrees with ``update_d_output`` to rounding (~1e-15). Views of the integrator's buffers
+    are taken once per integrator (:meth:`bind`; heyoka never reallocates them).
 
     heyoka deep-copies callbacks with their integrator: a copy starts unbound and empty, so
     read the records from ``ta.nt_events[i].callback``.
@@ -133,7 +133,8 @@ class _EventRecorder:
 
     def reset(self) -> None:
         """Forget all records (keeps the views of the integrator and the buffer)."""
-        self._rec: list[tuple[float, float, int, int]] = []  # t, h, lane, d_sgn
+        # per root: t, the step's end time (hi, lo parts), the step size, lane, d_sgn
+        self._rec: list[tuple[Any, ...]] = []
         self._z: list[np.ndarray] = []  # evaluated states, blocks in root order
         self._done = 0  # roots whose states are in self._z
 
@@ -165,11 +166,10 @@ class _EventRecorder:
         self._tc[k] = lanes[batch_idx]  # type: ignore[index]
         if self._batch:
             hi, lo, lh = self._times
-            h = ((t - hi[batch_idx]) - lo[batch_idx]) + lh[batch_idx]
+            rec.append((t, hi[batch_idx], lo[batch_idx], lh[batch_idx], batch_idx, d_sgn))
         else:
             th, tl = ta.dtime
-            h = ((t - th) - tl) + ta.last_h
-        rec.append((t, h, batch_idx, d_sgn))
+            rec.append((t, th, tl, ta.last_h, batch_idx, d_sgn))
 
     def _flush(self) -> None:
         """Evaluate the buffered roots' states (Horner, all at once)."""
@@ -177,7 +177,9 @@ class _EventRecorder:
         if k <= 0:
             return
         tc = self._tc[:k]  # type: ignore[index]
-        h = np.array([r[1] for r in self._rec[self._done :]], dtype=float)[:, None]
+        # t, the step's end time (hi, lo) and size, as heyoka's dense output: h = t - t_start
+        r = np.array([r[:4] for r in self._rec[self._done :]], dtype=float)
+        h = (((r[:, 0] - r[:, 1]) - r[:, 2]) + r[:, 3])[:, None]
         z = tc[:, :, -1].copy()
         for j in range(tc.shape[2] - 2, -1, -1):
             z *= h
@@ -194,8 +196,8 @@ class _EventRecorder:
         z = np.concatenate(self._z) if len(self._z) > 1 else self._z[0]
         self._z = [z]
         t = np.array([r[0] for r in self._rec], dtype=float)
-        lane = np.array([r[2] for r in self._rec], dtype=np.int64)
-        sgn = np.array([int(r[3]) for r in self._rec], dtype=np.int64)
+        lane = np.array([r[4] for r in self._rec], dtype=np.int64)
+        sgn = np.array([int(r[5]) for r in self._rec], dtype=np.int64)
         return lane, t, sgn, z
 
     @property
