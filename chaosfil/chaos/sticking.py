@@ -144,22 +144,28 @@ def _visits_from_events(
     sgn = np.concatenate([e[1] for e in ev])[order]
     pos = np.concatenate([e[2].reshape(-1, 2) for e in ev])[order]
     times = times[order]
+    # the box index along the crossed axis at each root (np.rint rounds half to even, as round)
+    cells = np.rint(pos[np.arange(pos.shape[0]), which] / W).astype(np.int64)
     u = z0[:2] / W
-    near = [abs(u[0] - round(u[0])) < h, abs(u[1] - round(u[1])) < h]
+    near = [bool(abs(u[0] - round(u[0])) < h), bool(abs(u[1] - round(u[1])) < h)]
     cell = [round(u[0]), round(u[1])]
 
-    def inside() -> bool:
-        return (
-            near[0] and near[1] and bool(_lattice_ok(np.array(cell[0]), np.array(cell[1]), lattice))
-        )
+    def ok(n: int, m: int) -> bool:  # _lattice_ok for one box
+        if lattice == "even":
+            return (n + m) % 2 == 0
+        if lattice == "cell":
+            return n % 2 == 0 and m % 2 == 0
+        return True
 
-    out, t_in, state = [], (0.0 if inside() else None), inside()
-    for t, k, s, p in zip(times, which, sgn, pos, strict=True):
+    state = near[0] and near[1] and ok(cell[0], cell[1])
+    out, t_in = [], (0.0 if state else None)
+    rows = zip(times.tolist(), which.tolist(), sgn.tolist(), cells.tolist(), strict=True)
+    for t, k, s, c in rows:
         if s == 0:
             continue  # tangency: touches the boundary without crossing
         near[k] = s > 0
-        cell[k] = round(p[k] / W)
-        new = inside()
+        cell[k] = c
+        new = near[0] and near[1] and ok(cell[0], cell[1])
         if new and not state:
             t_in = t
         elif state and not new:
