@@ -267,6 +267,26 @@ _EVENTS_BEFORE = """| gamma | integrator | × plain (wall) | × plain (CPU) |
 | 1.4 | boxes | 3.50 | 3.47 |"""
 
 
+#: Where the time beyond plain integration goes (profiled once, by hand, December 2026).
+_EVENTS_PROFILE = """Where the rest goes (cProfile and variants of the callback, one worker thread,
+256 members, gamma = 1, T = 200, tol 1e-8: 19 329 section crossings, 58 087 box-boundary
+roots). With a callback that does nothing the section already costs 1.36x plain: heyoka's
+event detection (about 1.18x) plus one Python call per root through pybind11. The old
+callback added ~4 µs per root (`np.array(ta.time)`, `update_d_output` from Python, the copy,
+four list appends: 2.3x plain in all); the recording callback adds ~0.8 µs (one copy of the
+step's Taylor coefficients into a buffer, one tuple append: 1.64x). For the boxes the
+propagation with its two events and three times as many roots is 2.1x plain before any
+callback body, so 1.5x is out of reach for them while every root calls Python. Outside the
+engine, the section's post-processing (projection onto the section, dedupe, theta
+unwrapping) went from 51 to 27 ms (one projection call for all crossings, the strip rule
+as array operations) and the visits from box roots from 110 to 27 ms. An event function
+that reuses the field's `sin theta`, `cos theta` (`sin theta cos a - cos theta sin a`) saves
+another ~0.05x but changes the Taylor decomposition and hence the rounding of every
+trajectory (after T = 200 the crossings are no longer the same ones), so it is not used:
+with `sin(theta - a)` the crossing times are bitwise those of the previous callbacks and the
+states agree to 4e-15, the sticking visits exactly."""
+
+
 def events_vs_plain(
     n: int = 64, t_end: float = 200.0, rounds: int = 5, tol: float = 1e-10
 ) -> str:
@@ -288,7 +308,8 @@ coefficients into preallocated buffers; the states at the roots are evaluated af
 all at once (`chaosfil.chaos.poincare._EventRecorder`). *before*: the same drivers with the
 previous callbacks (one `update_d_output` from Python and four list appends per root),
 measured in the same process; *scalar*: the same drivers on scalar integrators (how the
-package ran them before the engine: about 5x plain).
+package ran them before the engine: about 5x plain). Where the wall and CPU columns agree,
+the process had about one core (other jobs on the machine).
 
 {head}
 |---|---|---|---|---|---|
@@ -297,6 +318,8 @@ package ran them before the engine: about 5x plain).
 Previous measurement (64 members, T = 200, tol 1e-10, before the buffers):
 
 {_EVENTS_BEFORE}
+
+{_EVENTS_PROFILE}
 """
 
 
