@@ -56,7 +56,7 @@ import numpy as np
 import xarray as xr
 
 from chaosfil._validate import finite_float
-from chaosfil.chaos.poincare import _opt_int
+from chaosfil.chaos.poincare import _EventRecorder, _opt_int
 from chaosfil.flows import CellularFlow
 from chaosfil.scene import Scene
 
@@ -66,29 +66,12 @@ __all__ = ["sticking_times", "fit_sticking", "ccdf", "PowerLawFit", "LATTICES"]
 LATTICES = ("even", "cell", "all")
 
 
-class _Boundary:
-    """Event callback (scalar or batch): lane, time, d_sgn and the dense-output position of
-    each boundary root (records live on the integrator's own callback copy)."""
+class _Boundary(_EventRecorder):
+    """A box-boundary event's callback: an :class:`~chaosfil.chaos.poincare._EventRecorder`
+    of ``(x, y)`` (records live on the integrator's own callback copy)."""
 
-    def __init__(self) -> None:
-        self.reset()
-
-    def reset(self) -> None:
-        self.lane: list[int] = []
-        self.t: list[float] = []
-        self.sgn: list[int] = []
-        self.z: list[np.ndarray] = []
-
-    def __call__(self, ta: Any, t: float, d_sgn: Any, batch_idx: int = 0) -> None:
-        if hasattr(ta, "batch_size"):
-            tv = np.array(ta.time)
-            tv[batch_idx] = t
-            self.z.append(ta.update_d_output(tv)[:2, batch_idx].copy())
-        else:
-            self.z.append(ta.update_d_output(t)[:2].copy())
-        self.lane.append(batch_idx)
-        self.t.append(t)
-        self.sgn.append(d_sgn)
+    def __init__(self, nvars: int = 2) -> None:
+        super().__init__(nvars)
 
 
 def _box_events(gamma_index: int, batch: int | None) -> Any:
@@ -124,23 +107,14 @@ class _BoxDriver:
     def begin(self, lanes: Any) -> None:
         for e in lanes.ta.nt_events:
             e.callback.reset()
+            e.callback.bind(lanes.ta)
         lanes.ta.reset_cooldowns()
 
     def advance(self, lanes: Any) -> None:
         lanes.until(self.t_end)
 
     def finish(self, lanes: Any) -> None:
-        recs = []
-        for e in lanes.ta.nt_events:
-            cb = e.callback
-            recs.append(
-                (
-                    np.asarray(cb.lane, dtype=np.int64),
-                    np.asarray(cb.t, dtype=float),
-                    np.asarray(cb.sgn, dtype=np.int64),
-                    np.asarray(cb.z, dtype=float).reshape(-1, 2),
-                )
-            )
+        recs = [e.callback.records() for e in lanes.ta.nt_events]
         for i in range(lanes.n):
             self.out[int(lanes.members[i])] = [
                 (t[ln == i], sg[ln == i], z[ln == i]) for ln, t, sg, z in recs
@@ -170,22 +144,28 @@ def _visits_from_events(
     sgn = np.concatenate([e[1] for e in ev])[order]
     pos = np.concatenate([e[2].reshape(-1, 2) for e in ev])[order]
     times = times[order]
+    # the box index along the crossed axis at each root (np.rint rounds half to even, as round)
+    cells = np.rint(pos[np.arange(pos.shape[0]), which] / W).astype(np.int64)
     u = z0[:2] / W
-    near = [abs(u[0] - round(u[0])) < h, abs(u[1] - round(u[1])) < h]
+    near = [bool(abs(u[0] - round(u[0])) < h), bool(abs(u[1] - round(u[1])) < h)]
     cell = [round(u[0]), round(u[1])]
 
-    def inside() -> bool:
-        return (
-            near[0] and near[1] and bool(_lattice_ok(np.array(cell[0]), np.array(cell[1]), lattice))
-        )
+    def ok(n: int, m: int) -> bool:  # _lattice_ok for one box
+        if lattice == "even":
+            return (n + m) % 2 == 0
+        if lattice == "cell":
+            return n % 2 == 0 and m % 2 == 0
+        return True
 
-    out, t_in, state = [], (0.0 if inside() else None), inside()
-    for t, k, s, p in zip(times, which, sgn, pos, strict=True):
+    state = near[0] and near[1] and ok(cell[0], cell[1])
+    out, t_in = [], (0.0 if state else None)
+    rows = zip(times.tolist(), which.tolist(), sgn.tolist(), cells.tolist(), strict=True)
+    for t, k, s, c in rows:
         if s == 0:
             continue  # tangency: touches the boundary without crossing
         near[k] = s > 0
-        cell[k] = round(p[k] / W)
-        new = inside()
+        cell[k] = c
+        new = near[0] and near[1] and ok(cell[0], cell[1])
         if new and not state:
             t_in = t
         elif state and not new:
