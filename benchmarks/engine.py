@@ -225,9 +225,7 @@ def _events_one(gamma: float, n: int, t_end: float, rounds: int, tol: float) -> 
         Engine(model, pars).run(z0, _Plain(t_end))
 
     def section(scalar: bool = False, cls: type = _SectionDriver) -> None:
-        Engine(model, pars, scalar=scalar).run(
-            z0, cls(model, t_end, math.pi / 4, None, 0.0, 0, n)
-        )
+        Engine(model, pars, scalar=scalar).run(z0, cls(model, t_end, math.pi / 4, None, 0.0, 0, n))
 
     def boxes(scalar: bool = False, cls: type = _BoxDriver) -> None:
         Engine(model, pars, scalar=scalar).run(z0, cls(t_end, 0.1, n))
@@ -287,9 +285,7 @@ with `sin(theta - a)` the crossing times are bitwise those of the previous callb
 states agree to 4e-15, the sticking visits exactly."""
 
 
-def events_vs_plain(
-    n: int = 64, t_end: float = 200.0, rounds: int = 5, tol: float = 1e-10
-) -> str:
+def events_vs_plain(n: int = 64, t_end: float = 200.0, rounds: int = 5, tol: float = 1e-10) -> str:
     rows = "\n".join(r for g in (0.7, 1.0, 1.4) for r in _events_one(g, n, t_end, rounds, tol))
     head = (
         "| gamma | integrator | µs wall per filament·L/U0 | µs CPU per filament·L/U0 "
