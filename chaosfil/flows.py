@@ -34,8 +34,35 @@ from chaosfil.expressions import (
 
 __all__ = ["X", "Y", "StreamFunction", "CellularFlow"]
 
+#: Keys of a scene file's ``[flow]`` table that cannot be parameter names.
+_FLOW_KEYS = frozenset({"kind", "expr", "name", "wavenumber", "amplitude"})
+
 #: The sympy symbols a stream function is written in.
 X, Y = sp.symbols("x y", real=True)
+
+
+def _check_trigonometric(expr: sp.Expr) -> None:
+    """ValueError unless ``expr`` is a polynomial in ``sin`` and ``cos`` of arguments linear in
+    ``x`` and ``y`` (checked in one pass, before any expansion: nested functions such as
+    ``sin(sin(x))`` would make the expansion grow without bound)."""
+    for node in sp.preorder_traversal(expr):
+        if isinstance(node, sp.Function) and node.free_symbols & {X, Y}:
+            if not isinstance(node, sp.sin | sp.cos):
+                raise ValueError(f"{node.func.__name__} of x, y is not a Fourier mode")
+            try:
+                degree = sp.Poly(node.args[0], X, Y).total_degree()
+            except sp.PolynomialError:
+                degree = None
+            if degree is None or degree > 1:
+                raise ValueError("a sine or cosine whose argument is not linear in x, y")
+        elif (
+            isinstance(node, sp.Pow)
+            and node.base.free_symbols & {X, Y}
+            and not (node.exp.is_Integer and node.exp >= 0)
+        ):
+            raise ValueError("a power of x, y that is not a non-negative integer power")
+        elif isinstance(node, sp.Pow) and node.exp.free_symbols & {X, Y}:
+            raise ValueError("x or y in an exponent")
 
 
 def fourier_modes(expr: sp.Expr) -> list[tuple[sp.Expr, sp.Expr, sp.Expr]]:
@@ -45,6 +72,7 @@ def fourier_modes(expr: sp.Expr) -> list[tuple[sp.Expr, sp.Expr, sp.Expr]]:
     the expression's parameters (numbers where it has none). Raises ValueError where the
     expression is not a finite sum of exponentials with arguments linear in ``x`` and ``y``.
     """
+    _check_trigonometric(expr)
     expanded = sp.expand(expr.rewrite(sp.exp), power_exp=True)
     expanded = sp.powsimp(sp.expand(expanded), combine="exp")
     modes: dict[tuple[sp.Expr, sp.Expr], sp.Expr] = {}
@@ -111,6 +139,12 @@ class StreamFunction:
         **params: float,
     ) -> None:
         names = [check_param_name(k, "flow parameter") for k in params]
+        taken = sorted(set(names) & _FLOW_KEYS)
+        if taken:
+            raise ValueError(
+                f"flow parameter names {taken} are reserved: a scene file's [flow] "
+                f"table uses {sorted(_FLOW_KEYS)} for itself"
+            )
         self.params: dict[str, float] = {
             k: real(f"flow.{k}", v, *limits.PARAM)
             for k, v in zip(names, params.values(), strict=True)
@@ -219,8 +253,9 @@ class StreamFunction:
             return self._wavenumber
         if self._modes is None:
             raise ValueError(
-                f"{self.name}: cannot bound the wavenumber of a non-trigonometric stream function; "
-                "pass wavenumber= (and amplitude=) to StreamFunction"
+                f"flow.wavenumber is required: {self.name}'s stream function is not a "
+                f"trigonometric polynomial, so its wavenumber bound cannot be computed (give a "
+                f"real number in (0, {limits.WAVENUMBER[1]:g}], units 1/L, and flow.amplitude)"
             )
         return max((math.hypot(a, b) for _, a, b in self._modes), default=0.0)
 
@@ -231,8 +266,9 @@ class StreamFunction:
             return self._amplitude
         if self._modes is None:
             raise ValueError(
-                f"{self.name}: cannot bound max|Phi| of a non-trigonometric stream function; "
-                "pass amplitude= to StreamFunction"
+                f"flow.amplitude is required: {self.name}'s stream function is not a "
+                f"trigonometric polynomial, so max|Phi| cannot be bounded (give a real number "
+                f"in (0, {limits.AMPLITUDE[1]:g}], units U0 L)"
             )
         return float(sum(abs(c) for c, _, _ in self._modes))
 

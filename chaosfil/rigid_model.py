@@ -95,6 +95,7 @@ def _pairs_for(structure_key: str, expr: sp.Expr) -> tuple[tuple[_Pair, ...], sp
     except (ValueError, TypeError, AttributeError, NotImplementedError):
         return None
     const, pairs, used = sp.Integer(0), [], set()
+    index = {(sp.expand(a), sp.expand(b)): i for i, (_, a, b) in enumerate(modes)}
     for i, (c, a, b) in enumerate(modes):
         if i in used:
             continue
@@ -102,18 +103,8 @@ def _pairs_for(structure_key: str, expr: sp.Expr) -> tuple[tuple[_Pair, ...], sp
             const += c
             used.add(i)
             continue
-        j = next(
-            (
-                j
-                for j, (_, a2, b2) in enumerate(modes)
-                if j not in used
-                and j != i
-                and sp.simplify(a + a2) == 0
-                and sp.simplify(b + b2) == 0
-            ),
-            None,
-        )
-        if j is None:
+        j = index.get((sp.expand(-a), sp.expand(-b)))
+        if j is None or j in used or j == i:
             return None  # not real-valued as written
         used.update((i, j))
         if sp.simplify(sp.expand_complex(modes[j][0] - sp.conjugate(c))) != 0:

@@ -222,6 +222,15 @@ def _transient(name: str, v: Any, t_end: float) -> float:
     return real(name, v, 0.0, t_end, hi_open=True)
 
 
+def _tau(name: str, v: Any, t_end: float) -> float:
+    if t_end < limits.TAU[0]:
+        raise ValueError(
+            f"{name}: the lyapunov observable needs t_end >= {limits.TAU[0]:g} (one "
+            f"re-orthonormalisation interval at least), got t_end = {t_end!r}"
+        )
+    return real(name, v, limits.TAU[0], min(limits.TAU[1], t_end))
+
+
 def _flag(name: str, v: Any, t_end: float) -> bool:
     return boolean(name, v)
 
@@ -242,7 +251,7 @@ OPTIONS: dict[str, dict[str, Callable[[str, Any, float], Any]]] = {
         "show_progress": _flag,
     },
     "lyapunov": {
-        "tau": lambda name, v, t_end: real(name, v, limits.TAU[0], min(limits.TAU[1], t_end)),
+        "tau": _tau,
         "t_transient": _transient,
         "k": _ranged(integer, limits.EXPONENTS),
         "workers": _ranged(integer, limits.WORKERS),
@@ -393,6 +402,19 @@ class Scene:
                     f"observe {rigid_only} needs a rigid filament; a flexible one "
                     f"supports 'trajectory' and 'msd'"
                 )
+        if (
+            isinstance(self.ic, RandomIC)
+            and self.ic.box is None
+            and not isinstance(self.flow, CellularFlow)
+        ):
+            raise ValueError(
+                "ic.box is required for RandomIC with a flow other than "
+                "CellularFlow (its unit cell sets the default box)"
+            )
+        if isinstance(self.filament, Rigid):
+            from chaosfil.rigid_model import rigid_model
+
+            rigid_model(self.flow, self.filament.method, self.filament.n_nodes, tol)
         if not isinstance(self.ic, RandomIC):
             z = state_array("ic", self.ic, bound=limits.COORD)
             if z.shape[0] > limits.MEMBERS[1]:
@@ -444,8 +466,8 @@ class Scene:
 
         ``trajectory`` and ``msd`` share the samples (40 bytes per member and sample);
         ``lyapunov`` keeps a history of ``k`` exponents per member at most every ``tau``;
-        ``poincare`` keeps at most ``max_crossings`` per member when that is set (its size is
-        otherwise not known in advance and not counted).
+        ``poincare`` keeps at most ``max_crossings`` per member and at most
+        ``t_end |thetadot|_max / pi + 1`` (``|thetadot| <= 24 max|Phi|``), 64 bytes each.
         """
         n = self.n_members
         out: dict[str, int] = {"initial states": 24 * n}
@@ -456,8 +478,10 @@ class Scene:
             n_tau = int((self.t_end - o.get("t_transient", 0.0)) / o.get("tau", 1.0))
             hist = min(n_tau, o.get("n_history", n_tau))
             out["lyapunov history"] = 8 * n * max(hist, 1) * o.get("k", 3)
-        if "poincare" in self.observe and "max_crossings" in self.options.get("poincare", {}):
-            out["section crossings"] = 64 * n * self.options["poincare"]["max_crossings"]
+        if "poincare" in self.observe:
+            bound = int(self.t_end * 24.0 * self.flow.amplitude / math.pi) + 1
+            cap = self.options.get("poincare", {}).get("max_crossings", bound)
+            out["section crossings"] = 64 * n * min(cap, bound)
         return out
 
     def check_memory(self, budget: int | None = None) -> int:
@@ -466,6 +490,7 @@ class Scene:
         ``budget`` defaults to :func:`chaosfil.limits.memory_budget` (half the machine's
         memory). The message says how much the request needs and what to change.
         """
+        what = "half of this machine's memory" if budget is None else "the budget given"
         budget = limits.memory_budget() if budget is None else budget
         est = self.memory_estimate()
         peak = _PEAK_FACTOR * sum(est.values())
@@ -473,7 +498,7 @@ class Scene:
             parts = ", ".join(f"{k} {_gib(v)}" for k, v in est.items() if v)
             raise ValueError(
                 f"this scene needs about {_gib(peak)} of memory ({parts}; x{_PEAK_FACTOR} at "
-                f"peak) but a run may use {_gib(budget)} (half of this machine's memory): raise "
+                f"peak) but a run may use {_gib(budget)} ({what}): raise "
                 f"dt_sample, shorten t_end, use fewer members, or split it with "
                 f"chaosfil.run_ensemble(scene, store, lazy=True)"
             )
@@ -608,6 +633,11 @@ class Scene:
             raise ValueError(
                 f"{where} is not a chaosfil result: it has no 'scene' attribute "
                 f"holding the scene as TOML"
+            )
+        if len(text) > MAX_FILE_BYTES:
+            raise ValueError(
+                f"the scene stored in {where} is {len(text)} characters; the limit is "
+                f"{MAX_FILE_BYTES} (64 MiB)"
             )
         try:
             return cls._from_text(text)

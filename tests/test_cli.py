@@ -222,3 +222,24 @@ def test_internal_errors_are_one_line_with_a_debug_hint(tmp_path, capsys, monkey
     assert err.count("\n") == 1 and "RuntimeError: boom second line" in err and "--debug" in err
     with pytest.raises(RuntimeError, match="boom"):
         main([*args, "--debug"])
+
+
+def test_a_fifo_is_refused_without_blocking(tmp_path):
+    import os
+
+    fifo = tmp_path / "scene.toml"
+    os.mkfifo(fifo)
+    p = subprocess.run(
+        [sys.executable, "-m", "chaosfil", "run", str(fifo), "--dry-run"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert p.returncode == 2 and "not a regular file" in p.stderr, p.stderr
+    p = subprocess.run(
+        [sys.executable, "-m", "chaosfil", "info", str(fifo)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert p.returncode == 2 and "not a regular file" in p.stderr, p.stderr

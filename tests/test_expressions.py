@@ -301,3 +301,16 @@ def test_non_dyadic_constants_reach_the_closed_form():
     closed = cf.rigid_rhs(f, z, method="closed")
     gl = cf.rigid_rhs(f, z, method="quadrature", n_nodes=24)
     np.testing.assert_allclose(closed, gl, atol=1e-13)
+
+
+def test_fourier_analysis_of_nested_functions_is_bounded():
+    """sin(sin(...)) is not a trigonometric polynomial: refused in one pass, not expanded."""
+    import time
+
+    text = "x*y"
+    for _ in range(ex.MAX_DEPTH - 2):
+        text = f"sin({text})"
+    t0 = time.perf_counter()
+    f = cf.StreamFunction(text, wavenumber=1.0, amplitude=1.0)
+    assert f._modes is None and not cf.rigid.closed_form_available(f)
+    assert time.perf_counter() - t0 < 30, "the mode analysis must not expand nested functions"

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import datetime
 import math
+import re
 
 import numpy as np
 import pytest
@@ -88,7 +89,7 @@ def test_every_range_at_and_just_past_both_edges(label, build, bounds, is_int):
     build(hi)
     outside = (lo - 1, hi + 1) if is_int else (_below(lo), _above(hi))
     for v in outside:
-        with pytest.raises(ValueError, match=label.rsplit(".", 1)[-1]) as err:
+        with pytest.raises(ValueError, match=re.escape(label)) as err:
             build(v)
         assert str(lo if is_int else f"{lo:.10g}") in str(err.value), (
             f"the message must state the range: {err.value}"
@@ -305,11 +306,14 @@ _finite = st.floats(allow_nan=False, allow_infinity=False)
 def _flows():
     cellular = st.builds(
         lambda g, e: cf.CellularFlow(g, eps=e),
-        st.floats(*limits.GAMMA),
+        st.floats(limits.GAMMA[0], 5.0),  # quadrature stays feasible (edges: above)
         st.one_of(st.just(0.0), st.floats(*limits.EPS)),
     )
     stream = st.builds(
-        lambda a: cf.StreamFunction("a*sin(x)*sin(y) + x/3", a=a), st.floats(*limits.PARAM)
+        lambda a: cf.StreamFunction(
+            "a*sin(x)*sin(y) + x/3", a=a, wavenumber=2.0, amplitude=limits.AMPLITUDE[1]
+        ),
+        st.floats(*limits.PARAM),
     )
     return st.one_of(cellular, stream)
 
@@ -457,3 +461,54 @@ def test_flexible_scenes_need_t_end_a_multiple_of_dt_sample():
     with pytest.raises(ValueError, match="whole multiple of dt_sample"):
         Scene(FLOW, filament=cf.Flexible(1.0), t_end=2.05, dt_sample=0.5)
     assert Scene(FLOW, t_end=2.05, dt_sample=0.5).n_samples == 6, "rigid: short last step"
+
+
+def test_section_crossings_are_bounded_in_the_memory_estimate():
+    s = Scene(FLOW, ic=cf.RandomIC(10**6), t_end=1e8, observe=["poincare"])
+    bound = int(1e8 * 24 * FLOW.amplitude / math.pi) + 1  # |thetadot| <= 24 max|Phi|
+    assert s.memory_estimate()["section crossings"] == 64 * 10**6 * bound
+    with pytest.raises(ValueError, match="section crossings"):
+        s.check_memory()
+    capped = s.replace(options={"poincare": {"max_crossings": 10}})
+    assert capped.memory_estimate()["section crossings"] == 64 * 10**6 * 10
+
+
+def test_scenes_that_would_fail_at_run_time_are_refused_when_built():
+    sf = cf.StreamFunction("a*sin(x)*sin(y)", a=1.0)
+    with pytest.raises(ValueError, match="ic.box is required"):
+        Scene(sf, ic=cf.RandomIC(3))
+    poly = cf.StreamFunction("x*y*a", a=1.0)
+    with pytest.raises(ValueError, match=r"flow\.wavenumber is required"):
+        Scene(poly, ic=(0.1, 0.2, 0.3))
+    Scene(cf.StreamFunction("x*y*a", a=1.0, wavenumber=1.0, amplitude=1.0), ic=(0.1, 0.2, 0.3))
+    with pytest.raises(ValueError, match="needs t_end >= 0.001"):
+        Scene(
+            FLOW,
+            t_end=1e-4,
+            dt_sample=1e-4,
+            observe=["lyapunov"],
+            options={"lyapunov": {"tau": 1e-3}},
+        )
+
+
+def test_flow_table_keys_are_not_parameter_names():
+    """A parameter named like a key of the [flow] table would not read back from a file."""
+    with pytest.raises(ValueError, match="reserved"):
+        cf.StreamFunction("kind*sin(x)*sin(y)", kind=1.0)
+    f = cf.StreamFunction("k*sin(x)*sin(y)", k=1.0, name="mine")
+    assert cf.flows.flow_from_dict(f.to_dict()) == f
+
+
+def test_random_ic_members_across_a_block_edge():
+    """Members 4095 and 4096 come from the draws of blocks 0 and 1 (an independent oracle:
+    the documented rule, computed with numpy directly)."""
+    ic = cf.RandomIC(5000, seed=9)
+    got = ic.states(FLOW, 4095, 4097)
+    W = FLOW.W
+    rows = [
+        np.random.default_rng([9, 0]).random((4096, 3))[4095],
+        np.random.default_rng([9, 1]).random((4096, 3))[0],
+    ]
+    want = np.array([[-W + 2 * W * u[0], -W + 2 * W * u[1], 2 * math.pi * u[2]] for u in rows])
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(got, cf.RandomIC(4097, seed=9).states(FLOW)[4095:4097])

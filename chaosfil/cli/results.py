@@ -17,6 +17,8 @@ def _open_result(path: Path) -> tuple[Any, Any]:
     """``(scene, dataset)`` of a chaosfil result file; ``ValueError`` (one line) otherwise."""
     from chaosfil.results import read_netcdf
 
+    if path.exists() and not path.is_dir() and not path.is_file():
+        raise ValueError(f"result file {str(path)!r} is not a regular file")
     try:
         with open(path, "rb") as f:
             head = f.read(8)

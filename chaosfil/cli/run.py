@@ -14,6 +14,8 @@ def load_scene(path: Path) -> object:
     """The scene in ``path``: a scene TOML file, or the ``scene`` of a chaosfil NetCDF result."""
     from chaosfil.scene import Scene
 
+    if path.exists() and not path.is_dir() and not path.is_file():
+        raise ValueError(f"scene file {str(path)!r} is not a regular file")
     try:
         with open(path, "rb") as f:
             head = f.read(8)

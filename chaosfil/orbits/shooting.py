@@ -142,6 +142,10 @@ def _match(
     within ten times the closest mismatch (or 1e-6 W), the first: a multiple of the period
     also returns, a little closer where the orbit attracts."""
     W = flow.W
+    if not segs:
+        raise ValueError(
+            "the guess does not cross the section again within max_period; give a longer max_period"
+        )
     found = []
     for k, seg in enumerate(segs, start=1):
         for g in _section_symmetries(flow, angle):

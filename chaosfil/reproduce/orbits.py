@@ -50,6 +50,8 @@ GUESSES = {
     "along x, lattice (2, 0)": (0.890851, 0.147301, math.pi / 4),
     "along y, lattice (0, 4)": (-0.773995, 0.893429, math.pi / 4),
 }
+#: The paper's ballistic window (Fig. 2b inset): nu ≈ 2 at gamma ≈ 1.08-1.09.
+WINDOW = (1.08, 1.09)
 #: nu above this counts as ballistic (the paper's "nu ≈ 2").
 BALLISTIC_NU = 1.8
 
@@ -179,14 +181,10 @@ def plot(br: dict[str, xr.Dataset], nu: xr.Dataset) -> object:
     a.legend(fontsize=7)
     b.errorbar(nu.gamma, nu.nu, yerr=[nu.nu - nu.nu_lo, nu.nu_hi - nu.nu], fmt="o-", ms=3)
     b.axhline(2.0, color="k", lw=0.8, ls=":")
-    b.axvspan(1.08, 1.09, color="0.8", alpha=0.5, label="paper: ν ≈ 2")
+    b.axvspan(*WINDOW, color="0.8", alpha=0.5, label="paper: ν ≈ 2")
     b.set(xlabel="γ", ylabel="ν", title="MSD exponent of random starts")
     b.legend(fontsize=7)
     return fig
-
-
-#: The paper's ballistic window (Fig. 2b inset): nu ≈ 2 at gamma ≈ 1.08-1.09.
-WINDOW = (1.08, 1.09)
 
 
 def rows(
