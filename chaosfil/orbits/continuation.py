@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
+from chaosfil import limits
 from chaosfil._validate import finite_array, integer, real
 from chaosfil.orbits._section import SectionFlow
 from chaosfil.orbits.shooting import UNIT_MARGIN, PeriodicOrbit, _characterise, _residual
@@ -177,10 +178,11 @@ def continue_orbit(
     steps = np.diff(np.concatenate([[orbit.flow.gamma], g]))
     if not (np.all(steps >= 0) or np.all(steps <= 0)):
         raise ValueError(
-            f"gammas must be monotone, moving away from the orbit's gamma {orbit.flow.gamma:g}"
+            f"gammas must be monotone, moving away from the orbit's gamma {orbit.flow.gamma:g}; "
+            f"got {[float(v) for v in g[:8]]}{' ...' if g.size > 8 else ''}"
         )
-    for v in g:
-        real("gammas", float(v), 1e-2, 1e2)
+    for i, v in enumerate(g):
+        real(f"gammas[{i}]", float(v), *limits.GAMMA)
     max_halvings = integer("max_halvings", max_halvings, 0, 12)
     xtol = real("xtol", xtol, 0.0, 1.0, lo_open=True)
     leg = orbit.period / orbit.legs

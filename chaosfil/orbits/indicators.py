@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
+from chaosfil import limits
 from chaosfil._validate import choice, finite_array, integer, real
 from chaosfil.engine import Engine, Lanes
 from chaosfil.flows import StreamFunction
@@ -113,7 +114,7 @@ def indicator_map(
     theta = real("theta", theta)
     t_end = real("t_end", t_end, 0.0, 1e5, lo_open=True)
     kind = choice("kind", kind, KINDS)
-    tol = real("tol", tol, 1e-16, 1e-3)
+    tol = real("tol", tol, limits.TOL[0], 1e-3)
     n_times = integer("n_times", n_times, 2, 100_000)
     workers = integer("workers", workers, 1, 256)
     model = rigid_model(flow, method, None, tol)

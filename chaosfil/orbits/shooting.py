@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from chaosfil import limits
 from chaosfil._validate import finite_array, integer, real
 from chaosfil.flows import CellularFlow
 from chaosfil.orbits._section import SectionFlow
@@ -299,7 +300,7 @@ def periodic_orbit(
         raise ValueError(f"guess must be one state (x, y, theta), got shape {z.shape}")
     angle = real("section_angle", section_angle, -2 * math.pi, 2 * math.pi)
     max_period = real("max_period", max_period, 0.0, 1e6, lo_open=True)
-    tol = real("tol", tol, 1e-16, 1e-6)
+    tol = real("tol", tol, limits.TOL[0], 1e-6)
     xtol = real("xtol", xtol, 0.0, 1.0, lo_open=True)
     max_iter = integer("max_iter", max_iter, 1, 1000)
     sf = SectionFlow(flow, tol, method, angle)
