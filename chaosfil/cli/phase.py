@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import os
 
 from chaosfil.cli.results import _table, _window
-from chaosfil.cli.run import _check_output_file
+from chaosfil.cli.run import _check_output_file, write_atomic
 from chaosfil.cli.sweep import _check_store, _connect
 
 
@@ -99,14 +98,7 @@ def _phase_diagram(args: argparse.Namespace) -> int:
     if args.output is not None:
         from chaosfil.results import write_netcdf
 
-        tmp = args.output.with_name(f".{args.output.name}.tmp-{os.getpid()}")
-        try:
-            write_netcdf(pd, tmp)
-            os.replace(tmp, args.output)
-        except OSError as e:
-            raise ValueError(f"cannot write {str(args.output)!r}: {e.strerror or e}") from None
-        finally:
-            tmp.unlink(missing_ok=True)
+        write_atomic(args.output, lambda tmp: write_netcdf(pd, tmp))
         print(f"wrote {args.output}")
     print(f"store {args.store}: rerun the same command to resume or to re-read it")
     return 0

@@ -3,32 +3,20 @@
 from __future__ import annotations
 
 import argparse
-import os
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from chaosfil.cli.run import _NETCDF_MAGIC, _check_output_file, load_scene
+from chaosfil.cli.run import _NETCDF_MAGIC, _check_output_file, load_scene, read_head, write_atomic
 
 
 def _open_result(path: Path) -> tuple[Any, Any]:
     """``(scene, dataset)`` of a chaosfil result file; ``ValueError`` (one line) otherwise."""
     from chaosfil.results import read_netcdf
 
-    if path.exists() and not path.is_dir() and not path.is_file():
-        raise ValueError(f"result file {str(path)!r} is not a regular file")
-    try:
-        with open(path, "rb") as f:
-            head = f.read(8)
-    except FileNotFoundError:
-        raise ValueError(f"result file {str(path)!r} does not exist") from None
-    except IsADirectoryError:
-        raise ValueError(f"result file {str(path)!r} is a directory") from None
-    except OSError as e:
-        raise ValueError(f"result file {str(path)!r} cannot be read: {e.strerror or e}") from None
-    if not head.startswith(_NETCDF_MAGIC):
+    if not read_head(path, "result").startswith(_NETCDF_MAGIC):
         raise ValueError(f"{str(path)!r} is not a NetCDF file, so not a chaosfil result")
     scene = load_scene(path)
     try:
@@ -134,16 +122,13 @@ def _classify(args: argparse.Namespace) -> int:
         + f"{tuple(float(w) for w in c.attrs['window'])} L/U0)"
     )
     if args.csv is not None:
-        tmp = args.csv.with_name(f".{args.csv.name}.tmp-{os.getpid()}")
-        try:
+
+        def write_csv(tmp: Path) -> None:
             with open(tmp, "w", newline="") as f:
                 w = csv.writer(f)
                 w.writerow(header)
                 w.writerows(exact)
-            os.replace(tmp, args.csv)
-        except OSError as e:
-            raise ValueError(f"cannot write {str(args.csv)!r}: {e.strerror or e}") from None
-        finally:
-            tmp.unlink(missing_ok=True)
+
+        write_atomic(args.csv, write_csv)
         print(f"wrote {args.csv}")
     return 0

@@ -4,28 +4,47 @@ from __future__ import annotations
 
 import argparse
 import os
+from collections.abc import Callable
 from pathlib import Path
 
 #: First bytes of NetCDF classic/64-bit files and of HDF5 (NetCDF-4) files.
 _NETCDF_MAGIC = (b"CDF\x01", b"CDF\x02", b"CDF\x05", b"\x89HDF\r\n\x1a\n")
 
 
+def read_head(path: Path, what: str) -> bytes:
+    """The first 8 bytes of the regular file ``path``; one-line ``ValueError`` otherwise
+    (``what`` names the file in the message: ``"scene"``, ``"result"``)."""
+    if path.exists() and not path.is_dir() and not path.is_file():
+        raise ValueError(f"{what} file {str(path)!r} is not a regular file")
+    try:
+        with open(path, "rb") as f:
+            return f.read(8)
+    except FileNotFoundError:
+        raise ValueError(f"{what} file {str(path)!r} does not exist") from None
+    except IsADirectoryError:
+        raise ValueError(f"{what} file {str(path)!r} is a directory") from None
+    except OSError as e:
+        raise ValueError(f"{what} file {str(path)!r} cannot be read: {e.strerror or e}") from None
+
+
+def write_atomic(path: Path, write: Callable[[Path], None]) -> None:
+    """``write(tmp)`` to a temporary name beside ``path``, then rename it to ``path``; an
+    ``OSError`` becomes one-line ``ValueError`` and the temporary file is removed."""
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except OSError as e:
+        raise ValueError(f"cannot write {str(path)!r}: {e.strerror or e}") from None
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
 def load_scene(path: Path) -> object:
     """The scene in ``path``: a scene TOML file, or the ``scene`` of a chaosfil NetCDF result."""
     from chaosfil.scene import Scene
 
-    if path.exists() and not path.is_dir() and not path.is_file():
-        raise ValueError(f"scene file {str(path)!r} is not a regular file")
-    try:
-        with open(path, "rb") as f:
-            head = f.read(8)
-    except FileNotFoundError:
-        raise ValueError(f"scene file {str(path)!r} does not exist") from None
-    except IsADirectoryError:
-        raise ValueError(f"scene file {str(path)!r} is a directory") from None
-    except OSError as e:
-        raise ValueError(f"scene file {str(path)!r} cannot be read: {e.strerror or e}") from None
-    if head.startswith(_NETCDF_MAGIC):
+    if read_head(path, "scene").startswith(_NETCDF_MAGIC):
         return Scene.from_result(path)
     return Scene.from_toml(path)
 
@@ -59,14 +78,7 @@ def _run(args: argparse.Namespace) -> int:
     _check_output_file(args.output)
     scene.check_memory()
     ds = run(scene, progress=not args.no_progress)
-    tmp = args.output.with_name(f".{args.output.name}.tmp-{os.getpid()}")
-    try:
-        write_netcdf(ds, tmp)
-        os.replace(tmp, args.output)
-    except OSError as e:
-        raise ValueError(f"cannot write {str(args.output)!r}: {e.strerror or e}") from None
-    finally:
-        tmp.unlink(missing_ok=True)
+    write_atomic(args.output, lambda tmp: write_netcdf(ds, tmp))
     print(
         f"wrote {args.output} ({scene.n_members} members, observables: {', '.join(scene.observe)})"
     )
