@@ -18,6 +18,10 @@ result I/O (:func:`write_netcdf`, :func:`read_netcdf`), transport statistics (:f
 :func:`symmetric_orbits`, :func:`continue_orbit`, :func:`indicator_map`; all of
 :mod:`chaosfil.orbits`).
 
+Figures: :mod:`chaosfil.plots` (trajectories, Poincaré sections, MSD, step-length CCDFs, the
+phase diagram, dispersal PDFs), loaded on first use of ``chaosfil.plots`` so that
+``import chaosfil`` does not import matplotlib.
+
 ``chaosfil.dispersal``, ``chaosfil.classify`` and ``chaosfil.phase_diagram`` are the modules
 and, called, their main functions (:mod:`chaosfil._callable`), so no top-level name hides a
 module.
@@ -55,6 +59,16 @@ dispersal = callable_module("chaosfil.dispersal", dispersal.dispersal)
 
 __version__ = "0.1.0"
 
+
+def __getattr__(name: str) -> object:
+    """``chaosfil.plots`` on first use (it imports matplotlib)."""
+    if name == "plots":
+        import importlib
+
+        return importlib.import_module("chaosfil.plots")
+    raise AttributeError(f"module 'chaosfil' has no attribute {name!r}")
+
+
 __all__ = [
     "CellularFlow",
     "StreamFunction",
@@ -89,5 +103,6 @@ __all__ = [
     "continue_orbit",
     "indicator_map",
     "orbits",
+    "plots",
     "__version__",
 ]

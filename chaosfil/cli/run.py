@@ -86,6 +86,9 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _reproduce(args: argparse.Namespace) -> int:
+    import matplotlib
+
+    matplotlib.use("Agg")  # figures go to files only: no windows, whatever the default backend
     from chaosfil.reproduce import run_all
     from chaosfil.reproduce.report import MODULES
 

@@ -14,7 +14,8 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from chaosfil.dispersal import coarsen, diagonal_profile, dispersal, fit_levy_walk, isotropy
+from chaosfil import plots
+from chaosfil.dispersal import diagonal_profile, dispersal, fit_levy_walk, isotropy
 from chaosfil.plots import figure, save
 from chaosfil.reproduce.criteria import (
     Contains,
@@ -65,65 +66,18 @@ class Sizes:
 SIZES: dict[str, Sizes] = {"quick": Sizes(10_000, 4), "full": Sizes(10**6, 1)}
 
 
-def _extent(ds, q: float = 0.995) -> float:
-    """Half-width (W) of the square holding a fraction ``q`` of the last snapshot."""
-    c = ds["counts"].isel(time=-1).values
-    r = np.maximum(np.abs(ds["x"].values)[:, None], np.abs(ds["y"].values)[None, :])
-    order = np.argsort(r.ravel())
-    cum = np.cumsum(c.ravel()[order])
-    return float(r.ravel()[order][np.searchsorted(cum, q * cum[-1])]) + 1.0
-
-
 def _panels(results: dict, out: Path, factor: int) -> str:
     fig, axes = figure(ncols=len(GAMMAS))
     for ax, (g, ds) in zip(axes[0], results.items(), strict=True):
-        ds = coarsen(ds, factor)
-        d = ds["density"].isel(time=-1).values.T
-        lim = _extent(ds)
-        e = ds["x_edges"].values
-        with np.errstate(divide="ignore"):
-            im = ax.pcolormesh(
-                e, e, np.log10(np.where(d > 0, d, np.nan)), cmap="viridis", shading="flat"
-            )
-        ax.set(
-            xlim=(-lim, lim),
-            ylim=(-lim, lim),
-            aspect="equal",
-            xlabel="$x/W$",
-            ylabel="$y/W$",
-            title=f"$\\gamma$ = {g}, t = {TIMES[-1]:g} ({factor} W bins)",
-        )
-        fig.colorbar(im, ax=ax, label="log$_{10}$ P (1/W$^2$)", shrink=0.8)
+        plots.dispersal_pdf(ds, coarsen=factor, ax=ax)
+        ax.set_title(f"$\\gamma$ = {g}, t = {TIMES[-1]:g} ({factor} W bins)")
     return save(fig, out / "fig4abc_dispersal.png")
 
 
 def _profile_plot(fit, out: Path) -> str:
     fig, axes = figure()
-    ax = axes[0, 0]
-    d = fit["d1"].values
-    for t, colour in zip(fit.time.values, ("tab:blue", "tab:red"), strict=True):
-        p = fit["density"].sel(time=t).values
-        m = fit["model"].sel(time=t).values
-        ax.semilogy(
-            np.r_[-d[::-1], d], np.r_[p[::-1], p], ".", color=colour, ms=3, label=f"t = {t:g}"
-        )
-        ok = m > 0
-        ax.semilogy(
-            np.r_[-d[ok][::-1], d[ok]],
-            np.r_[m[ok][::-1], m[ok]],
-            "-",
-            color=colour,
-            lw=1,
-            label=f"Eq. 5, $\\beta$={float(fit.beta.sel(time=t)):.2f}",
-        )
-    far = d[(fit["density"] > 0).any("time").values].max() * 1.1
-    ax.set(
-        xlim=(-far, far),
-        xlabel="$d_1/W$",
-        ylabel="P on the diagonal (1/W$^2$)",
-        title="$\\gamma$ = 0.7 along $\\hat d_1$",
-    )
-    ax.legend(fontsize=7)
+    plots.dispersal_profile(fit, ax=axes[0, 0])
+    axes[0, 0].set_title("$\\gamma$ = 0.7 along $\\hat d_1$")
     return save(fig, out / "fig4d_diagonal.png")
 
 

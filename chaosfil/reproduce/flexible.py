@@ -36,7 +36,7 @@ import xarray as xr
 from chaosfil.classify import classify
 from chaosfil.flexible import Flexible, simulate
 from chaosfil.flows import CellularFlow
-from chaosfil.plots import cell_grid, figure, save
+from chaosfil.plots import cell_grid, figure, save, streamlines, trajectory
 from chaosfil.reproduce.criteria import Estimate, Ranking, Threshold, wilson
 from chaosfil.reproduce.report import Progress, Row, Section, mode_of
 from chaosfil.reproduce.video_cases import VIDEO_CASES, VideoCase, run_video_cases
@@ -280,30 +280,6 @@ def run_videos(
     return out
 
 
-def _streamlines(
-    ax: Any,
-    flow: CellularFlow,
-    xlim: tuple[float, float],
-    ylim: tuple[float, float],
-    levels: int = 10,
-) -> None:
-    """Contours of the stream function in a window given in units of ``W``."""
-    W = flow.W
-    gx, gy = np.meshgrid(np.linspace(*xlim, 200), np.linspace(*ylim, 200))
-    phi = flow.phi(gx * W, gy * W)
-    amp = 1.0 / (np.pi * flow.gamma)
-    ax.contour(
-        gx,
-        gy,
-        phi,
-        levels=np.linspace(-amp, amp, 2 * levels + 1)[1:-1],
-        colors="0.75",
-        linewidths=0.5,
-        linestyles="solid",
-        zorder=0,
-    )
-
-
 def plot_videos(results: Sequence[VideoResult], sizes: Sizes, path: Path) -> str:
     """Row 1: CoM tracks of every member; row 2: shapes of member 0 over the streamlines.
 
@@ -314,23 +290,20 @@ def plot_videos(results: Sequence[VideoResult], sizes: Sizes, path: Path) -> str
         c, W = r.case, 1.0 / r.case.gamma
         ax = axes[0, k]
         x, y = r.tracks.x.values / W, r.tracks.y.values / W
-        for i in range(x.shape[0]):
-            ax.plot(x[i], y[i], lw=0.6)
-            ax.plot(x[i, 0], y[i, 0], "k.", ms=3)
         cx, cy = 0.5 * (np.nanmax(x) + np.nanmin(x)), 0.5 * (np.nanmax(y) + np.nanmin(y))
         half = max(np.nanmax(x) - np.nanmin(x), np.nanmax(y) - np.nanmin(y), 2.0) * 0.55
         xl, yl = (cx - half, cx + half), (cy - half, cy + half)
-        if half < 30:
-            cell_grid(ax, 1.0, xl, yl)
-        counts = ", ".join(f"{v} {s}" for s, v in r.state_counts.most_common())
-        ax.set(
+        trajectory(
+            r.tracks,
+            flow=CellularFlow(c.gamma),
+            units="W",
+            grid=half < 30,
             xlim=xl,
             ylim=yl,
-            aspect="equal",
-            xlabel="$x_c/W$",
-            ylabel="$y_c/W$",
-            title=f"Video {c.video}: {c.state}\n$\\gamma$={c.gamma:g}, $\\eta$={c.eta:g}",
+            ax=ax,
         )
+        counts = ", ".join(f"{v} {s}" for s, v in r.state_counts.most_common())
+        ax.set_title(f"Video {c.video}: {c.state}\n$\\gamma$={c.gamma:g}, $\\eta$={c.eta:g}")
         lo, hi = r.nu.ci
         ax.text(
             0.02,
@@ -355,7 +328,7 @@ def plot_videos(results: Sequence[VideoResult], sizes: Sizes, path: Path) -> str
         half = 0.5 * max(xl[1] - xl[0], yl[1] - yl[0])
         xl = (0.5 * sum(xl) - half, 0.5 * sum(xl) + half)
         yl = (0.5 * sum(yl) - half, 0.5 * sum(yl) + half)
-        _streamlines(ax, CellularFlow(c.gamma), xl, yl, levels=4)
+        streamlines(ax, CellularFlow(c.gamma), xl, yl, units="W", levels=4)
         cmap = _cmap()
         for j in range(sel.size):
             ax.plot(sx[j], sy[j], color=cmap(j / max(1, sel.size - 1)), lw=1.2)
@@ -559,7 +532,7 @@ def plot_s2a(ds: xr.Dataset, events: dict[str, np.ndarray], path: Path, n_shapes
     pad = 0.25
     xl = (np.floor(np.nanmin(sx) - pad), np.ceil(np.nanmax(sx) + pad))
     yl = (np.floor(np.nanmin(sy) - pad), np.ceil(np.nanmax(sy) + pad))
-    _streamlines(ax, flow, xl, yl, levels=6)
+    streamlines(ax, flow, xl, yl, units="W", levels=6)
     cell_grid(ax, 1.0, xl, yl)
     ax.plot(x, y, color="tab:green", lw=2.5, alpha=0.6, zorder=1)
     cmap = _cmap()

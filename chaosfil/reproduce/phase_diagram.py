@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from chaosfil.classify import STATES
+from chaosfil import plots
 from chaosfil.phase_diagram import phase_diagram
 from chaosfil.plots import figure, save
 from chaosfil.reproduce.criteria import Each, Threshold, wilson
@@ -51,41 +51,17 @@ PAPER_T, PAPER_N = 2e4, 101
 GAMMA_C = 1.15
 
 
-_COLORS = {
-    "trapped": "tab:gray",
-    "brownian": "tab:green",
-    "levy": "tab:blue",
-    "ballistic": "tab:red",
-}
+_COLORS = plots.STATE_COLORS
 
 
 def plot_phase_diagram(pd: xr.Dataset, ax: Any = None) -> Any:
     """Fig. 5a: dominant state per point (colour), coexisting states circled.
 
     ``pd`` is a :func:`chaosfil.phase_diagram` result; draws into ``ax`` (a new figure's axes
-    by default) and returns it. The rigid row (``eta = 0``) is drawn a decade below the
-    smallest ``eta > 0`` on the log axis.
+    by default) and returns it. Drawn by :func:`chaosfil.plots.phase_diagram` (the rigid row,
+    ``eta = 0``, a decade below the smallest ``eta > 0`` on the log axis).
     """
-    if ax is None:
-        _, axes = figure()
-        ax = axes[0, 0]
-    e = pd.eta.values
-    e_plot = np.where(e == 0, np.min(e[e > 0]) / 10 if np.any(e > 0) else 1e-2, e)
-    for s in STATES:
-        gi, ej = np.nonzero(pd.dominant.values == s)
-        ax.scatter(pd.gamma.values[gi], e_plot[ej], c=_COLORS[s], s=60, label=s, marker="s")
-    gi, ej = np.nonzero(pd.coexisting.values)
-    ax.scatter(
-        pd.gamma.values[gi],
-        e_plot[ej],
-        facecolors="none",
-        edgecolors="k",
-        s=160,
-        label="coexisting",
-    )
-    ax.set(yscale="log", xlabel=r"$\gamma$", ylabel=r"$\eta$ (bottom row: rigid)")
-    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.02, 0.5))
-    return ax
+    return plots.phase_diagram(pd, colors=_COLORS, ax=ax)
 
 
 def _share(pd: xr.Dataset, state: str, where: np.ndarray) -> dict[str, Any]:

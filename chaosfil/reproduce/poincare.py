@@ -19,9 +19,11 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
+from chaosfil import plots
 from chaosfil.chaos.poincare import poincare_section
-from chaosfil.chaos.sticking import PowerLawFit, ccdf, fit_sticking, sticking_times
+from chaosfil.chaos.sticking import PowerLawFit, fit_sticking, sticking_times
 from chaosfil.flows import CellularFlow
+from chaosfil.plots import figure, save
 from chaosfil.reproduce.criteria import Estimate, Ranking, Sign, Threshold
 from chaosfil.reproduce.report import Progress, Row, Section, mode_of
 from chaosfil.scene import RandomIC, Scene
@@ -158,65 +160,32 @@ def compute(quick: bool = True, seed: int | None = None, progress: bool = False)
 
 
 def plot_s3(sections: dict[float, xr.Dataset], path: Path | None = None) -> Any:
-    """Fig. S3 a-d: the three sections and the zoom at gamma = 0.7 (colours: members)."""
-    import matplotlib
+    """Fig. S3 a-d: the three sections and the zoom at gamma = 0.7 (colours: members).
 
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, 4, figsize=(16, 4.2))
-    for ax, g in zip(axes[:3], GAMMAS, strict=True):
-        ds = sections[g]
-        ax.scatter(ds.x_cell, ds.y_cell, c=ds.member, s=0.05, cmap="tab20", rasterized=True)
-        ax.set(
-            xlim=(-1, 1),
-            ylim=(-1, 1),
-            aspect="equal",
-            xlabel="x_c / W",
-            ylabel="y_c / W",
-            title=f"gamma = {g}",
-        )
-    ds = sections[0.7]
-    axes[3].scatter(ds.x_cell, ds.y_cell, c=ds.member, s=0.5, cmap="tab20", rasterized=True)
-    axes[3].set(
-        xlim=(-0.2, 0.2),
-        ylim=(-0.2, 0.2),
-        aspect="equal",
-        xlabel="x_c / W",
-        ylabel="y_c / W",
-        title="gamma = 0.7, zoom",
-    )
+    Each panel is :func:`chaosfil.plots.poincare_section`. Returns the figure (closed after
+    writing when ``path`` is given).
+    """
+    fig, axes = figure(ncols=4, size=(4.0, 4.2))
+    for ax, g in zip(axes[0, :3], GAMMAS, strict=True):
+        plots.poincare_section(sections[g], s=0.05, ax=ax)
+        ax.set_title(f"gamma = {g}")
+    plots.poincare_section(sections[0.7], extent=0.2, s=0.5, ax=axes[0, 3])
+    axes[0, 3].set_title("gamma = 0.7, zoom")
     fig.suptitle("Poincare sections theta_c = pi/4 (mod pi), fundamental cell [-W, W)^2")
-    fig.tight_layout()
     if path is not None:
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
+        save(fig, path)
     return fig
 
 
 def plot_s4(st: xr.Dataset, fit: PowerLawFit | None, path: Path | None = None) -> Any:
-    """Fig. S4: CCDF of sticking times with the fitted power law."""
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(5, 4))
-    t, p = ccdf(st.duration.values)
-    ax.loglog(t, p, ".", ms=3, label=f"{t.size} visits")
-    if fit is not None:
-        tt = np.geomspace(fit.t_min, t.max(), 50)
-        ax.loglog(tt, fit.ccdf(tt), "b-", label=f"power law, beta = {fit.beta:.2f}")
-    ax.set(
-        xlabel="sticking time (L/U0)",
-        ylabel="P(T >= t)",
-        title="gamma = 0.7, boxes [-0.1, 0.1]^2 W",
-    )
-    ax.legend()
-    fig.tight_layout()
+    """Fig. S4: CCDF of sticking times with the fitted power law
+    (:func:`chaosfil.plots.sticking_ccdf`). Returns the figure (closed after writing when
+    ``path`` is given)."""
+    fig, axes = figure(size=(5.0, 4.0))
+    plots.sticking_ccdf(st, fit, ax=axes[0, 0])
+    axes[0, 0].set_title("gamma = 0.7, boxes [-0.1, 0.1]^2 W")
     if path is not None:
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
+        save(fig, path)
     return fig
 
 

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from chaosfil.flows import CellularFlow
-from chaosfil.plots import cell_grid, figure, save
+from chaosfil.plots import figure, save, trajectory
 from chaosfil.reproduce.criteria import Estimate, Ranking
 from chaosfil.reproduce.report import Row, Section, mode_of
 from chaosfil.runner import run
@@ -87,18 +87,20 @@ def make(out: Path, quick: bool) -> Section:
             failed.append(f"γ = {g:g}: {ds.status.values[0]}")
         x, y = ds.x.values[0] / flow.W, ds.y.values[0] / flow.W
         contrast[g] = step_contrast(ds.x.values[0], ds.y.values[0], flow.W, sizes.step_factor)
-        ax.plot(x, y, lw=0.4, color="tab:blue")
         lim = max(np.abs(x).max(), np.abs(y).max()) * 1.05
-        if lim < 40:
-            cell_grid(ax, 1.0, (-lim, lim), (-lim, lim))
-        ax.set(
+        trajectory(
+            ds,
+            flow=flow,
+            units="W",
+            grid=lim < 40,
+            start=False,
             xlim=(-lim, lim),
             ylim=(-lim, lim),
-            aspect="equal",
-            xlabel="$x_c/W$",
-            ylabel="$y_c/W$",
-            title=f"$\\gamma$ = {g}, T = {t_end:g}",
+            ax=ax,
+            lw=0.4,
+            color="tab:blue",
         )
+        ax.set_title(f"$\\gamma$ = {g}, T = {t_end:g}")
     name = save(fig, out / "fig2cde_trajectories.png")
     text = (
         f"One trajectory per γ from (0.1 W, 0.1 W, π/6), T = {t_end:g}, tol {TOL:g}; axes "

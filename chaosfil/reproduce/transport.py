@@ -42,7 +42,7 @@ import numpy as np
 import xarray as xr
 
 from chaosfil.flows import CellularFlow
-from chaosfil.plots import figure, save
+from chaosfil.plots import FAMILY_COLORS, figure, save, step_length_ccdf
 from chaosfil.reproduce.criteria import (
     AGREES,
     DIFFERS,
@@ -124,7 +124,7 @@ PAPER: dict[str, str] = {
 }
 
 #: Paper's colours in Fig. 2a: blue power law, red WRW, green exponential.
-_COLOURS = {"power_law": "tab:blue", "wrw": "tab:red", "exponential": "tab:green"}
+_COLOURS = FAMILY_COLORS
 
 
 @dataclass(frozen=True)
@@ -568,17 +568,7 @@ def plot_fig2b(ensembles: dict[float, Ensemble], sizes: Sizes) -> Any:
 
 
 def _draw_fit(ax: Any, fit: StepLengthFit, title: str) -> None:
-    fit.plot(ax=ax)
-    for line in ax.get_lines()[1:]:
-        fam = next((f for f in _COLOURS if line.get_label().startswith(f)), None)
-        if fam:
-            line.set_color(_COLOURS[fam])
-    ax.legend(fontsize=6)
-    from matplotlib.ticker import NullFormatter
-
-    ax.xaxis.set_minor_formatter(NullFormatter())  # minor log labels overlap on short ranges
-    ax.set_ylim(0.3 / fit.n, 1.5)
-    ax.set_xlabel("step length l (L)")
+    step_length_ccdf(fit, colors=_COLOURS, ax=ax)
     ax.set_title(title, fontsize=8)
 
 

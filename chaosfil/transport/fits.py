@@ -245,35 +245,11 @@ class StepLengthFit:
         """Empirical ``C(l)`` (points) with fitted CCDFs (lines), log-log, as Fig. 2a.
 
         ``models``: candidates to draw (default: each family's best candidate). Returns the
-        matplotlib Axes.
+        matplotlib Axes. Drawn by :func:`chaosfil.plots.step_length_ccdf`.
         """
-        import matplotlib.pyplot as plt
+        from chaosfil.plots import step_length_ccdf
 
-        if ax is None:
-            _, ax = plt.subplots()
-        l = self.data
-        c = 1.0 - np.arange(l.size) / l.size  # P(L >= l_(i)) for sorted l
-        ax.loglog(l, c, ".", ms=3, color="0.3", label=f"data (n={self.n})")
-        if models is None:
-            models = [
-                max((m for m in self.weights if get_model(m).family == f), key=self.weights.get)
-                for f in FAMILIES
-                if any(get_model(m).family == f for m in self.weights)
-            ]
-        grid = np.geomspace(self.l_min, l.max(), 300)
-        for m in models:
-            key = self._key(m)
-            p = self.p_value.get(key, float("nan"))
-            ax.loglog(
-                grid,
-                self.ccdf(key, grid),
-                label=f"{key} (w={self.weights[key]:.2f}"
-                + (f", p={p:.2f})" if np.isfinite(p) else ")"),
-            )
-        ax.set_xlabel("step length l")
-        ax.set_ylabel("C(l)")
-        ax.legend(fontsize="small")
-        return ax
+        return step_length_ccdf(self, models=models, ax=ax)
 
     def __repr__(self) -> str:
         fits = "" if self.best_fits is None else f", best_fits={self.best_fits}"
