@@ -6,20 +6,17 @@ new figure (``ax.figure`` is the figure; save it with ``ax.figure.savefig(...)``
 :func:`save`). Axis labels carry units: lengths in ``L`` (filament length) or ``W = L/gamma``
 (vortex side) as stated, time in ``L/U0``.
 
-========================  ====================================================================
-:func:`trajectory`        centre-of-mass tracks of :func:`chaosfil.run` over the vortex cells
-:func:`streamlines`       contours of the stream function (a background for the above)
-:func:`poincare_section`  crossings of :func:`chaosfil.poincare_section` (Fig. S3)
-:func:`sticking_ccdf`     sticking-time CCDF of :func:`chaosfil.sticking_times` (Fig. S4)
-:func:`msd`               MSD of :func:`chaosfil.msd` with the exponent of
-                          :func:`chaosfil.msd_exponent`
-:func:`step_length_ccdf`  step-length CCDF with the fits of :func:`chaosfil.fit_step_lengths`
-                          (Fig. 2a; Akaike weights and KS p-values in the legend)
-:func:`phase_diagram`     transport states of :func:`chaosfil.phase_diagram` (Fig. 5a)
-:func:`dispersal_pdf`     the 2-D PDF of :func:`chaosfil.dispersal` (Fig. 4a-c)
-:func:`dispersal_profile` the PDF along the diagonal with the Eq. 5 fit
-                          (:func:`chaosfil.dispersal.fit_levy_walk`, Fig. 4d)
-========================  ====================================================================
+- :func:`trajectory`: centre-of-mass tracks of :func:`chaosfil.run` over the vortex cells;
+  :func:`streamlines`: contours of the stream function behind them;
+- :func:`poincare_section`: crossings of :func:`chaosfil.poincare_section` (Fig. S3);
+  :func:`sticking_ccdf`: sticking-time CCDF of :func:`chaosfil.sticking_times` (Fig. S4);
+- :func:`msd`: MSD of :func:`chaosfil.msd` with the exponent of :func:`chaosfil.msd_exponent`;
+- :func:`step_length_ccdf`: step-length CCDF with the fits of :func:`chaosfil.fit_step_lengths`
+  (Fig. 2a; Akaike weights and KS p-values in the legend);
+- :func:`phase_diagram`: transport states of :func:`chaosfil.phase_diagram` (Fig. 5a);
+- :func:`dispersal_pdf`: the 2-D PDF of :func:`chaosfil.dispersal` (Fig. 4a-c);
+  :func:`dispersal_profile`: the PDF along the diagonal with the Eq. 5 fit
+  (:func:`chaosfil.dispersal.fit_levy_walk`, Fig. 4d).
 
 Helpers: :func:`figure` (a grid of axes), :func:`save` (PNG, closes the figure) and
 :func:`cell_grid` (vortex boundaries).
