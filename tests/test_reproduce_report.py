@@ -38,3 +38,34 @@ def test_cli_quick_report_rows_have_allowed_verdicts(tmp_path: Path, monkeypatch
     assert "t_end = 300" in page and "members = 2" in page, "sizes listed in the header"
     err = capsys.readouterr().err
     assert "[chaosfil reproduce] poincare" in err, "progress lines on stderr"
+
+
+def test_report_is_rewritten_after_every_section(tmp_path: Path, monkeypatch):
+    """A long run can be read while it goes on: after each section the page holds the
+    sections done, names the modules still to run, and gives wall and CPU seconds."""
+    import types
+
+    from chaosfil.reproduce import report
+    from chaosfil.reproduce.report import Section
+
+    seen = {}
+
+    def module(name: str) -> types.SimpleNamespace:
+        def make(out: Path, quick: bool) -> Section:
+            page = out / "report.md"
+            seen[name] = page.read_text() if page.exists() else ""
+            sum(i * i for i in range(200_000))  # some CPU time
+            return Section(f"section {name}", sizes={"n": 1})
+
+        return types.SimpleNamespace(make=make, SIZES={"quick": {"n": 1}})
+
+    monkeypatch.setattr(report, "MODULES", ("one", "two", "three"))
+    monkeypatch.setattr(report.importlib, "import_module", lambda m: module(m.rsplit(".", 1)[1]))
+    page = report.run_all(tmp_path, quick=True, only=["one", "two", "three"])
+    assert seen["one"] == ""
+    assert "## section one" in seen["two"] and "not yet run: `two`, `three`" in seen["two"]
+    assert "## section two" in seen["three"] and "not yet run: `three`" in seen["three"]
+    final = page.read_text()
+    assert "not yet run" not in final and "## section three" in final
+    assert "Load average at the end" in final and "cores (" in final.split("Machine: ")[1]
+    assert "| wall (s) | CPU (s) |" in final

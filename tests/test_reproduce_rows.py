@@ -7,6 +7,7 @@ distributions), so each verdict is predictable from the construction.
 
 from __future__ import annotations
 
+import dataclasses
 from collections import Counter
 from types import SimpleNamespace
 
@@ -633,7 +634,7 @@ def _paper_states(n: int = 8) -> dict:
 
 
 def test_phase_rows_flip_and_caveat():
-    full = PD.SIZES["full"]
+    full = dataclasses.replace(PD.SIZES["full"], t_end=PD.PAPER_T, n_points=PD.PAPER_N)
     quick = PD.SIZES["quick"]
     rows = PD.phase_rows(_pd(_paper_states()), full)
     assert [r.verdict for r in rows] == [AGREES] * 4
@@ -649,6 +650,35 @@ def test_phase_rows_flip_and_caveat():
     assert "not settled" not in by_name(rows, "10 ≲ η").note, "agreeing rows carry no caveat"
     st[(0.8, 50.0)] = ["ballistic"] * 4 + ["trapped"] * 4
     assert "coexisting states at 1" in by_name(PD.phase_rows(_pd(st), full), "10 ≲ η").note
+
+
+def test_phase_convergence_check_reports_a_moved_state():
+    sizes = PD.SIZES["quick"]
+    st = _paper_states()
+    pd = _pd(st)
+    same = PD.Check(0.8, 0.5, tuple(st[(0.8, 0.5)]), tuple(st[(0.8, 0.5)]), ("levy",) * 8)
+    assert same.unchanged and same.switched == 0 and same.shift("levy") == 0.0
+    moved = PD.Check(
+        1.4, 0.5, ("brownian",) * 8, ("brownian",) * 3 + ("levy",) * 5, ("brownian",) * 8
+    )
+    assert not moved.unchanged
+    assert moved.dominant == ("brownian", "levy", "brownian")
+    assert moved.switched == 5
+    half = PD.Check(1.4, 0.5, ("brownian",) * 8, ("brownian",) * 8, ("levy",) * 8)
+    assert half.shift("levy") == pytest.approx(0.5) and half.shift("brownian") == -0.5
+    assert "unchanged at every checked point" in PD.convergence_text([same], sizes)
+    text = PD.convergence_text([same, moved], sizes)
+    assert "changes at (1.4, 0.5)" in text and "| 5/8 |" in text
+    rows = PD.phase_rows(pd, sizes, [same, moved])
+    assert "not converged at (γ 1.4, η 0.5)" in by_name(rows, "γ > 1.15").note
+    assert "not converged" not in by_name(rows, "γ < 1.15").note
+
+
+def test_phase_convergence_points_lie_on_the_grids():
+    for mode, points in PD.CHECK_POINTS.items():
+        sz = PD.SIZES[mode]
+        for g, e in points:
+            assert g in sz.gammas and e in sz.etas, (mode, g, e)
 
 
 # ------------------------------------------------------------------------------- flexible

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -16,7 +17,17 @@ from chaosfil.plots import figure, save
 from chaosfil.reproduce.criteria import Each, Threshold, wilson
 from chaosfil.reproduce.report import Row, Section, mode_of
 
-__all__ = ["Sizes", "SIZES", "plot_phase_diagram", "phase_rows", "make"]
+__all__ = [
+    "Sizes",
+    "SIZES",
+    "CHECK_POINTS",
+    "Check",
+    "convergence",
+    "convergence_text",
+    "plot_phase_diagram",
+    "phase_rows",
+    "make",
+]
 
 
 @dataclass(frozen=True)
@@ -33,17 +44,23 @@ class Sizes:
     window: tuple[float, float] | None
 
 
-#: Run sizes per mode.
+#: Run sizes per mode. Full mode is the affordable diagram (about half an hour on two idle
+#: cores by :func:`chaosfil.phase_diagram.cost_estimate`): one eta per region of Fig. 5a and a
+#: second inside each, gammas across the Lévy/Brownian boundary at 1.15, the paper's grid
+#: ``n = 101``; :func:`convergence` checks it at :data:`CHECK_POINTS`. The paper-size diagram
+#: (T = 2e4, 32 ICs, 12 x 11 points: about 12 hours here) is a cluster job
+#: (docs/phase_diagram_cluster.md).
 SIZES: dict[str, Sizes] = {
     "quick": Sizes((0.8, 1.0, 1.2, 1.4), (0.0, 0.5, 50.0, 1000.0), 4, 300.0, 31, (5.0, 30.0)),
     "full": Sizes(
-        tuple(float(g) for g in np.round(np.arange(0.5, 1.61, 0.1), 2)),
-        (0.0, 0.1, 0.5, 1.0, 5.0, 10.0, 30.0, 50.0, 100.0, 300.0, 1000.0),
-        32,
-        2e4,
-        101,
-        None,
+        (0.6, 0.8, 1.0, 1.1, 1.2, 1.4), (0.0, 1.0, 10.0, 30.0, 100.0, 1000.0), 16, 4000.0, 101, None
     ),
+}
+#: Points (gamma, eta) of the convergence check, one per region of Fig. 5a (Lévy, Brownian,
+#: ballistic, trapped); quick mode checks the first two.
+CHECK_POINTS: dict[str, tuple[tuple[float, float], ...]] = {
+    "quick": ((0.8, 0.5), (1.4, 0.5)),
+    "full": ((0.8, 1.0), (1.4, 1.0), (1.0, 30.0), (1.0, 1000.0)),
 }
 #: The paper's sizes behind Fig. 5a (tracks of 2e4, ds = 1e-2); smaller runs get a caveat
 #: on the rows they fail to settle.
@@ -106,9 +123,10 @@ def _dominant(pd: xr.Dataset, where: np.ndarray) -> str:
     return ", ".join(f"{v} at {c}/{sel.size} points" for v, c in zip(vals, counts, strict=True))
 
 
-def phase_rows(pd: xr.Dataset, sizes: Sizes) -> list[Row]:
+def phase_rows(pd: xr.Dataset, sizes: Sizes, checks: Sequence[Check] = ()) -> list[Row]:
     """The paper's regions of Fig. 5a: per point, the fraction of members in the region's
-    state must exceed 1/2 (95 % Wilson interval)."""
+    state must exceed 1/2 (95 % Wilson interval). A region holding a checked point whose
+    dominant state moves when T or the member count doubles says so in its note."""
     e = pd.eta.values[None, :] * np.ones_like(pd.gamma.values)[:, None]
     g = pd.gamma.values[:, None] * np.ones_like(pd.eta.values)[None, :]
     small = []
@@ -142,6 +160,15 @@ def phase_rows(pd: xr.Dataset, sizes: Sizes) -> list[Row]:
         coex = int(pd.coexisting.values[where].sum())
         if coex:
             note.append(f"coexisting states at {coex} point(s)")
+        for c in checks:
+            i = int(np.argmin(np.abs(pd.gamma.values - c.gamma)))
+            j = int(np.argmin(np.abs(pd.eta.values - c.eta)))
+            if where[i, j] and not c.unchanged:
+                d = c.dominant
+                note.append(
+                    f"not converged at (γ {c.gamma:g}, η {c.eta:g}): dominant {d[0]}, "
+                    f"{d[1]} at 2T, {d[2]} at 2× members"
+                )
         if state in ("levy", "brownian"):
             nu = pd.nu_median.values[where]
             note.append("median ν " + ", ".join(f"{v:.2f}" for v in nu))
@@ -163,6 +190,116 @@ def phase_rows(pd: xr.Dataset, sizes: Sizes) -> list[Row]:
     return rows
 
 
+@dataclass(frozen=True)
+class Check:
+    """States at one point of the diagram at its sizes and with one size doubled.
+
+    ``base``: every member's state at ``n_ic`` ICs and T; ``longer``: the same ICs tracked for
+    2T (state per member, so changes are counted member by member); ``more``: ``n_ic`` further
+    ICs (``RandomIC(n_ic, seed + 1)``) at T, pooled with ``base`` into ``2 n_ic`` members.
+    """
+
+    gamma: float
+    eta: float
+    base: tuple[str, ...]
+    longer: tuple[str, ...]
+    extra: tuple[str, ...]
+
+    @staticmethod
+    def _dominant(states: Sequence[str]) -> str:
+        vals, counts = np.unique(np.asarray(states, dtype=str), return_counts=True)
+        return str(vals[np.argmax(counts)])
+
+    @property
+    def dominant(self) -> tuple[str, str, str]:
+        """Dominant state at (n, T), (n, 2T) and (2n, T)."""
+        return (
+            self._dominant(self.base),
+            self._dominant(self.longer),
+            self._dominant(self.base + self.extra),
+        )
+
+    @property
+    def switched(self) -> int:
+        """Members whose state changes when T doubles."""
+        return int(sum(a != b for a, b in zip(self.base, self.longer, strict=True)))
+
+    def shift(self, state: str) -> float:
+        """Change of the fraction of members in ``state`` when the member count doubles."""
+        both = self.base + self.extra
+        return both.count(state) / len(both) - self.base.count(state) / len(self.base)
+
+    @property
+    def unchanged(self) -> bool:
+        """Dominant state the same at all three sizes."""
+        return len(set(self.dominant)) == 1
+
+
+def convergence(
+    pd: xr.Dataset, sizes: Sizes, points: Sequence[tuple[float, float]], out: Path | None
+) -> list[Check]:
+    """Rerun the diagram ``pd`` (run at ``sizes``) at ``points`` with T doubled and with the
+    member count doubled (:class:`Check`); checkpointed under ``out`` when given."""
+    checks = []
+    for g, e in points:
+        i = int(np.argmin(np.abs(pd.gamma.values - g)))
+        j = int(np.argmin(np.abs(pd.eta.values - e)))
+        if not (np.isclose(pd.gamma.values[i], g) and np.isclose(pd.eta.values[j], e)):
+            raise ValueError(f"convergence point (gamma {g:g}, eta {e:g}) is not on the grid")
+        runs = {}
+        for tag, t_end, seed in (("longer", 2 * sizes.t_end, 0), ("extra", sizes.t_end, 1)):
+            store = None if out is None else out / f"check_{tag}_g{g:g}_e{e:g}"
+            runs[tag] = phase_diagram(
+                [g],
+                [e],
+                sizes.n_ic,
+                t_end,
+                n_points=sizes.n_points,
+                window=sizes.window,
+                seed=seed,
+                store=store,
+                progress=out is not None,
+            )
+        checks.append(
+            Check(
+                float(g),
+                float(e),
+                tuple(str(s) for s in pd.state_member.values[i, j]),
+                tuple(str(s) for s in runs["longer"].state_member.values[0, 0]),
+                tuple(str(s) for s in runs["extra"].state_member.values[0, 0]),
+            )
+        )
+    return checks
+
+
+def convergence_text(checks: Sequence[Check], sizes: Sizes) -> str:
+    """A Markdown table of the checks and one computed summary sentence."""
+    n, t = sizes.n_ic, sizes.t_end
+    lines = [
+        f"Convergence check at {len(checks)} points: the same {n} ICs tracked for 2T = "
+        f"{2 * t:g}, and {n} further ICs pooled into {2 * n} members at T = {t:g}.",
+        "",
+        f"| (γ, η) | dominant at ({n}, T) | at ({n}, 2T) | members switching at 2T "
+        f"| at ({2 * n}, T) | largest fraction change at {2 * n} members |",
+        "|---|---|---|---|---|---|",
+    ]
+    for c in checks:
+        d = c.dominant
+        big = max(STATES, key=lambda s: abs(c.shift(s)))
+        lines.append(
+            f"| ({c.gamma:g}, {c.eta:g}) | {d[0]} | {d[1]} | {c.switched}/{len(c.base)} "
+            f"| {d[2]} | {big} {c.shift(big):+.2f} |"
+        )
+    moved = [f"({c.gamma:g}, {c.eta:g})" for c in checks if not c.unchanged]
+    lines += [
+        "",
+        "The dominant state is unchanged at every checked point."
+        if not moved
+        else "The dominant state changes at " + ", ".join(moved) + ": not converged there.",
+    ]
+    return "\n".join(lines)
+
+
 def make(out: Path, quick: bool) -> Section:
     """Run the sweep (rigid heyoka at eta = 0, flexible solver otherwise), classify, plot."""
     sz = SIZES[mode_of(quick)]
@@ -180,6 +317,9 @@ def make(out: Path, quick: bool) -> Section:
             store=None if quick else out / "phase_diagram_store",
             progress=not quick,
         )
+        checks = convergence(
+            pd, sz, CHECK_POINTS[mode_of(quick)], None if quick else out / "phase_diagram_store"
+        )
     fig, axes = figure()
     plot_phase_diagram(pd, axes[0, 0])
     axes[0, 0].set_title(f"{sz.n_ic} ICs per point, T = {sz.t_end:g}")
@@ -189,8 +329,13 @@ def make(out: Path, quick: bool) -> Section:
         f"{sz.n_ic} random initial conditions per point, tracks of T = {sz.t_end:g}, "
         f"n = {sz.n_points} grid points per flexible filament"
         + (f", MSD fit window {sz.window}" if sz.window else "")
-        + "."
+        + ".\n\n"
+        + convergence_text(checks, sz)
     )
     return Section(
-        "Fig. 5a: phase diagram in (gamma, eta)", [name], phase_rows(pd, sz), text, sizes=sz
+        "Fig. 5a: phase diagram in (gamma, eta)",
+        [name],
+        phase_rows(pd, sz, checks),
+        text,
+        sizes=sz,
     )

@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import importlib
 import math
+import os
 import sys
 import time
 from collections.abc import Sequence
@@ -29,6 +30,8 @@ __all__ = [
     "run_all",
     "describe_sizes",
     "mode_of",
+    "machine",
+    "load_average",
 ]
 
 #: Modules of :mod:`chaosfil.reproduce`, in report order. Each has ``make(out, quick)`` and a
@@ -116,7 +119,8 @@ class Section:
     figures: list[str] = field(default_factory=list)  # file names relative to the output folder
     rows: list[Row] = field(default_factory=list)
     text: str = ""
-    seconds: float = 0.0
+    seconds: float = 0.0  # wall time of make()
+    cpu_seconds: float = 0.0  # CPU time of the process during make() (all threads)
     sizes: Any = None  # the sizes the section ran at (a dataclass), listed in the header
 
 
@@ -145,8 +149,48 @@ def _cell(s: str) -> str:
     return str(s).replace("|", "\\|").replace("\n", " ")
 
 
-def render(sections: Sequence[Section], quick: bool) -> str:
-    """The Markdown report page: header (mode, sizes, verdict counts), then the sections."""
+def load_average() -> str:
+    """The 1-minute load average, or ``"unknown"`` where the platform has none."""
+    try:
+        return f"{os.getloadavg()[0]:.1f}"
+    except OSError:
+        return "unknown"
+
+
+def machine() -> str:
+    """One line on where the report ran: cores, CPU model, the 1-min load average now, and
+    the versions of :func:`chaosfil.results.provenance`."""
+    from chaosfil.results import provenance
+
+    model = "unknown CPU"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    prov = provenance()
+    versions = ", ".join(
+        f"{k.removeprefix('version_')} {v}" for k, v in prov.items() if k.startswith("version_")
+    )
+    return (
+        f"{os.cpu_count()} cores ({model}), load average {load_average()}; Python "
+        f"{prov['python']} on "
+        f"{prov['platform']}; {versions}"
+    )
+
+
+def render(
+    sections: Sequence[Section],
+    quick: bool,
+    pending: Sequence[str] = (),
+    where: Sequence[str] = (),
+) -> str:
+    """The Markdown report page: header (mode, machine, sizes, verdict counts), then the
+    sections. ``pending`` names modules still to run (a report written while the run goes on);
+    ``where`` holds the :func:`machine` line of the start and, once the run has ended, the
+    :func:`load_average` at the end."""
     mode = "quick (reduced sizes)" if quick else "full (the paper's sizes where affordable)"
     out = [f"# chaosfil reproduction of Hu, Chu, Shelley & Zhang — {mode}", ""]
     out += [
@@ -163,12 +207,29 @@ def render(sections: Sequence[Section], quick: bool) -> str:
         ),
         "",
     ]
+    if where:
+        out += ["Machine: " + where[0] + ".", ""]
+        if len(where) > 1:
+            out += [f"Load average at the end: {where[-1]}.", ""]
+    if pending:
+        out += [
+            "**Run in progress**: not yet run: " + ", ".join(f"`{m}`" for m in pending) + ".",
+            "",
+        ]
     counts = {v: sum(r.verdict == v for s in sections for r in s.rows) for v in VERDICTS}
     out += ["Verdicts: " + ", ".join(f"{n} {v}" for v, n in counts.items()) + ".", ""]
-    out += ["| section | agrees | differs | inconclusive | time (s) |", "|---|---|---|---|---|"]
+    out += [
+        "| section | agrees | differs | inconclusive | wall (s) | CPU (s) |",
+        "|---|---|---|---|---|---|",
+    ]
     for s in sections:
         c = [sum(r.verdict == v for r in s.rows) for v in VERDICTS]
-        out.append(f"| {_cell(s.title)} | {c[0]} | {c[1]} | {c[2]} | {s.seconds:.0f} |")
+        out.append(
+            f"| {_cell(s.title)} | {c[0]} | {c[1]} | {c[2]} | {s.seconds:.0f} "
+            f"| {s.cpu_seconds:.0f} |"
+        )
+    total, cpu = sum(s.seconds for s in sections), sum(s.cpu_seconds for s in sections)
+    out += ["", f"Total: {total:.0f} s wall, {cpu:.0f} s CPU (all threads of the process).", ""]
     out += ["", "Run sizes (set per mode in each module's `SIZES` table; times in L/U0):", ""]
     out += [f"- {s.title}: {describe_sizes(s.sizes)}" for s in sections if s.sizes is not None]
     out.append("")
@@ -223,21 +284,33 @@ class Progress:
 
 
 def run_all(out: Path, quick: bool = True, only: Sequence[str] | None = None) -> Path:
-    """Run every reproduction module into ``out`` and write ``out/report.md``; returns its path."""
+    """Run every reproduction module into ``out`` and write ``out/report.md``; returns its path.
+
+    The page is rewritten after every section (naming the modules still to run), so a long
+    ``--full`` run can be read while it goes on and keeps what finished if it is stopped.
+    """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    sections = []
-    for name in MODULES:
-        if only and name not in only:
-            continue
+    names = [m for m in MODULES if not only or m in only]
+    page = out / "report.md"
+    sections: list[Section] = []
+    where = [machine()]
+    for k, name in enumerate(names):
         mod = importlib.import_module(f"chaosfil.reproduce.{name}")
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         sec = mod.make(out, quick)
         sec.seconds = time.perf_counter() - t0
+        sec.cpu_seconds = time.process_time() - c0
         if sec.sizes is None:
             sec.sizes = mod.SIZES[mode_of(quick)]
         sections.append(sec)
-        print(f"[chaosfil reproduce] {sec.title}: {sec.seconds:.1f} s", flush=True)
-    page = out / "report.md"
-    page.write_text(render(sections, quick))
+        print(
+            f"[chaosfil reproduce] {sec.title}: {sec.seconds:.1f} s wall, "
+            f"{sec.cpu_seconds:.1f} s CPU",
+            flush=True,
+        )
+        last = k == len(names) - 1
+        page.write_text(
+            render(sections, quick, pending=names[k + 1 :], where=where + [load_average()] * last)
+        )
     return page
