@@ -231,6 +231,9 @@ def cost_estimate(
 def _simulate(
     scenes: list[Scene], store: str | Path | None, client: Any, progress: bool
 ) -> list[xr.Dataset]:
+    """One result per scene: in this process one point after another, or on ``client`` with
+    every point submitted at once (each point's ensemble waits for its chunks in a thread of
+    its own, so the cluster works on all points together)."""
     if store is None and client is None:
         from chaosfil.runner import run
 
@@ -239,10 +242,26 @@ def _simulate(
 
     if store is None:
         raise ValueError("a Dask client needs a store folder (store=...) for the results")
-    return [
-        run_ensemble(s, Path(store) / f"point{k:04d}", client=client, progress=progress)
-        for k, s in enumerate(scenes)
-    ]
+    stores = [Path(store) / f"point{k:04d}" for k in range(len(scenes))]
+    if client is None:
+        return [run_ensemble(s, p, progress=progress) for s, p in zip(scenes, stores, strict=True)]
+    from concurrent.futures import ThreadPoolExecutor
+
+    from chaosfil._progress import progress_bar
+
+    with (
+        ThreadPoolExecutor(max_workers=min(len(scenes), 64)) as pool,
+        progress_bar(len(scenes), "phase-diagram points", progress) as bar,
+    ):
+        futures = [
+            pool.submit(run_ensemble, s, p, client=client, progress=False)
+            for s, p in zip(scenes, stores, strict=True)
+        ]
+        results = []
+        for f in futures:
+            results.append(f.result())
+            bar.update(1)
+    return results
 
 
 def __getattr__(name: str) -> Any:

@@ -315,9 +315,9 @@ def test_sweep_on_a_dask_scheduler_matches_in_process(tmp_path, capsys):
 def test_cost_estimate_reproduces_the_documented_totals():
     # docs/classify.md: the full diagram (12 gammas x 11 etas, 32 ICs, T = 2e4, n = 101) is
     # "5-8 min per point" and "about 12 hours for the 120 flexible points", rigid "~4 min".
-    from chaosfil.reproduce.phase_diagram import SIZES
+    from chaosfil.reproduce.phase_diagram import PAPER_SIZES
 
-    full = SIZES["full"]
+    full = PAPER_SIZES
     est = cost_estimate(full.etas, len(full.gammas), full.n_ic, full.t_end, full.n_points)
     per = est["per_point_seconds"]
     flexible = [s for e, s in zip(full.etas, per, strict=True) if e > 0]
@@ -381,6 +381,10 @@ def test_phase_diagram_runs_resumes_and_matches_the_library(tmp_path, capsys):
         ({"--window": ["2", "400"]}, "--window"),
         ({"--n-points": ["5"], "--etas": ["1"]}, "filament.n"),
         ({"--scheduler": ["tcp://127.0.0.1:9"], "--connect-timeout": ["0"]}, "connect-timeout"),
+        ({"--jobs": ["4"]}, "--jobs needs --jobqueue"),
+        ({"--jobqueue": ["slurm"]}, "--jobqueue needs --jobs"),
+        ({"--jobqueue": ["slurm"], "--jobs": ["2"], "--scheduler": ["tcp://x:1"]}, "not both"),
+        ({"--jobqueue": ["torque"]}, "--jobqueue"),
     ],
 )
 def test_phase_diagram_bad_options_are_one_line(tmp_path, capsys, change, needle):
@@ -391,6 +395,50 @@ def test_phase_diagram_bad_options_are_one_line(tmp_path, capsys, change, needle
     assert main(args) == 2, args
     assert needle in _one_error_line(capsys.readouterr().err)
     assert not (tmp_path / "pd").exists()
+
+
+def test_phase_diagram_jobqueue_dry_run_and_job_script(tmp_path, capsys):
+    """The paper-size cluster job of docs/phase_diagram_cluster.md: its estimate on N jobs and
+    the batch script of one worker (built by dask-jobqueue; nothing is submitted)."""
+    pytest.importorskip("dask_jobqueue")
+    from chaosfil.reproduce.phase_diagram import PAPER_SIZES as P
+
+    args = ["phase-diagram", "--gammas", *map(str, P.gammas), "--etas", *map(str, P.etas)]
+    args += ["--members", str(P.n_ic), "--t-end", str(P.t_end), "--n-points", str(P.n_points)]
+    args += ["--store", str(tmp_path / "pd"), "--jobqueue", "slurm", "--jobs", "66"]
+    assert main([*args, "--dry-run"]) == 0
+    out = capsys.readouterr().out
+    est = cost_estimate(P.etas, len(P.gammas), P.n_ic, P.t_end, P.n_points)
+    wall = max(max(est["per_point_seconds"]), est["total_seconds"] / 66)
+    assert "on 66 slurm jobs of 2 cores" in out
+    assert f"about {wall / 60:.0f} min" in out, out
+    assert not (tmp_path / "pd").exists()
+    opts = ["--job-cores", "4", "--job-memory", "6GB", "--job-walltime", "03:30:00"]
+    assert main([*args, *opts, "--job-queue", "long", "--print-job-script"]) == 0
+    script = capsys.readouterr().out
+    for line in ("#SBATCH --cpus-per-task=4", "#SBATCH -t 03:30:00", "#SBATCH -p long"):
+        assert line in script, script
+    assert "--nthreads 4" in script and "dask_worker" in script
+
+
+def test_phase_diagram_on_a_cluster_submits_every_point_and_matches(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    kw = {"window": (2.0, 4.0), "progress": False}
+    ref = cf.phase_diagram([1.0, 1.3], [0.0], 3, 40.0, store=tmp_path / "p", **kw)
+    with (
+        distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None
+        ) as cluster,
+        distributed.Client(cluster) as client,
+    ):
+        got = cf.phase_diagram(
+            [1.0, 1.3], [0.0], 3, 40.0, store=tmp_path / "d", client=client, **kw
+        )
+    np.testing.assert_array_equal(got.fraction.values, ref.fraction.values)
+    np.testing.assert_array_equal(got.state_member.values, ref.state_member.values)
+    for k in range(2):
+        log = read_log(tmp_path / "d" / f"point{k:04d}")
+        assert {e["where"] for e in log if e["event"] == "start"} == {"dask"}
 
 
 def test_every_command_has_help():

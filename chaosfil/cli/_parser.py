@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from chaosfil.cli import jobqueue
 from chaosfil.cli._args import _count_arg, _count_arg0, _Parser, _real_arg, _scheduler_args
 
 
@@ -131,6 +132,7 @@ def _parser() -> argparse.ArgumentParser:
         "of docs/classify.md) without running",
     )
     d.add_argument("--no-progress", action="store_true", help="hide the progress bars")
+    jobqueue.add_arguments(d)
     q = sub.add_parser(
         "reproduce", parents=[common], help="reproduce the paper's figures and a report page"
     )

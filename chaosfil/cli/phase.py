@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from chaosfil.cli import jobqueue
 from chaosfil.cli.results import _table, _window
 from chaosfil.cli.run import _check_output_file, write_atomic
 from chaosfil.cli.sweep import _check_store, _connect
@@ -15,6 +16,10 @@ def _phase_diagram(args: argparse.Namespace) -> int:
     from chaosfil._validate import real
     from chaosfil.phase_diagram import cost_estimate, phase_diagram, phase_scenes
 
+    jobqueue.check(args)
+    if args.print_job_script:
+        print(jobqueue.job_script(args))
+        return 0
     for name, vals in (("--gammas", args.gammas), ("--etas", args.etas)):
         if len(set(vals)) != len(vals):
             raise ValueError(f"{name} lists a value twice: {vals}")
@@ -58,13 +63,24 @@ def _phase_diagram(args: argparse.Namespace) -> int:
         print(_table(["eta", "filament", "estimated time per point"], rows))
         print(
             f"estimated total: {_duration(est['total_seconds'])} on this kind of 2-core "
-            f"machine; the points run one after another, also with --scheduler (which "
-            f"spreads only the chunks of one point, {-(-args.members // 256)} per point)"
+            "machine, in this process (the points one after another)"
         )
+        if args.jobs is not None:
+            longest = max(est["per_point_seconds"])
+            wall = max(longest, est["total_seconds"] / args.jobs)
+            print(
+                f"on {args.jobs} {args.jobqueue} jobs of {args.job_cores} cores (as fast as this "
+                f"machine, all points submitted at once): about {_duration(wall)} "
+                f"(the longest point alone takes {_duration(longest)})"
+            )
         print("source: " + est["source"])
         print("ok: the grid is valid; nothing was run")
         return 0
-    client = _connect(args)
+    cluster = None
+    if args.jobqueue is not None:
+        client, cluster = jobqueue.connect(args)
+    else:
+        client = _connect(args)
     try:
         pd = phase_diagram(
             args.gammas,
@@ -83,6 +99,8 @@ def _phase_diagram(args: argparse.Namespace) -> int:
     finally:
         if client is not None:
             client.close()
+        if cluster is not None:
+            cluster.close()
     header = ["gamma \\ eta", *(f"{e:g}" for e in args.etas)]
     rows = []
     for i, g in enumerate(args.gammas):

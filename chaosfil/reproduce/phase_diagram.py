@@ -20,6 +20,7 @@ from chaosfil.reproduce.report import Row, Section, mode_of
 __all__ = [
     "Sizes",
     "SIZES",
+    "PAPER_SIZES",
     "CHECK_POINTS",
     "Check",
     "convergence",
@@ -56,15 +57,25 @@ SIZES: dict[str, Sizes] = {
         (0.6, 0.8, 1.0, 1.1, 1.2, 1.4), (0.0, 1.0, 10.0, 30.0, 100.0, 1000.0), 16, 4000.0, 101, None
     ),
 }
+#: The paper's diagram (Fig. 5a: gamma 0.5 to 1.6, eta 0 to 1000, 32 ICs, T = 2e4, ds = 1e-2):
+#: a cluster job (``chaosfil phase-diagram --jobqueue``, docs/phase_diagram_cluster.md).
+PAPER_SIZES = Sizes(
+    tuple(float(g) for g in np.round(np.arange(0.5, 1.61, 0.1), 2)),
+    (0.0, 0.1, 0.5, 1.0, 5.0, 10.0, 30.0, 50.0, 100.0, 300.0, 1000.0),
+    32,
+    2e4,
+    101,
+    None,
+)
 #: Points (gamma, eta) of the convergence check, one per region of Fig. 5a (Lévy, Brownian,
 #: ballistic, trapped); quick mode checks the first two.
 CHECK_POINTS: dict[str, tuple[tuple[float, float], ...]] = {
     "quick": ((0.8, 0.5), (1.4, 0.5)),
     "full": ((0.8, 1.0), (1.4, 1.0), (1.0, 30.0), (1.0, 1000.0)),
 }
-#: The paper's sizes behind Fig. 5a (tracks of 2e4, ds = 1e-2); smaller runs get a caveat
-#: on the rows they fail to settle.
-PAPER_T, PAPER_N = 2e4, 101
+#: The paper's track length and grid behind Fig. 5a; smaller runs get a caveat on the rows
+#: they fail to settle.
+PAPER_T, PAPER_N = PAPER_SIZES.t_end, PAPER_SIZES.n_points
 GAMMA_C = 1.15
 
 
