@@ -858,3 +858,38 @@ def test_sector_mass_without_far_filaments_is_inconclusive():
     assert all(not e.finite for e in m.values())
     row = D.dispersal_rows({1.4: ds, 0.7: ds}, _fit_ds(), 1000)[0]
     assert row.verdict == INCONCLUSIVE
+
+
+# ------------------------------------------------------------------- Fig. S6 ballistic tracks
+def _s6_ensemble(rng, n: int = 60, n_ballistic: int = 3) -> T.Ensemble:
+    """Exponential steps above 1.5 for most tracks; ``n_ballistic`` tracks with one flight of
+    most of their path (as the tracks that run across the whole T)."""
+    sizes = _sizes(s6_np=(20, n), s6_t=2e4, s6_tmax=1e5, gof_boot=20)
+    steps = {}
+    for t in (sizes.s6_t, sizes.s6_tmax):
+        per = []
+        for m in range(n):
+            s = 1.5 + rng.exponential(2.0, size=int(t / 200))
+            if m < n_ballistic:
+                s = np.append(s, 40.0 * s.sum())
+            per.append(s)
+        steps[(sizes.s6_factor, t)] = per
+    return T.Ensemble(1.0, 0.0, n, 1e5, 1e-10, 0.2, None, steps=steps)
+
+
+def test_s6_ballistic_tracks_found_and_dropped(rng):
+    ens = _s6_ensemble(rng)
+    sizes = _sizes(s6_np=(20, 60), s6_t=2e4, s6_tmax=1e5, gof_boot=20)
+    mask = T.ballistic_members(ens, sizes.s6_factor, 2e4)
+    np.testing.assert_array_equal(np.nonzero(mask)[0], [0, 1, 2])
+    kept = T.pooled_steps(ens, sizes.s6_factor, 60, 2e4, keep=~mask)
+    assert kept.size == sum(s.size for s in ens.steps[(sizes.s6_factor, 2e4)][3:])
+    assert kept.max() < min(s.max() for s in ens.steps[(sizes.s6_factor, 2e4)][:3])
+    with_b = T.s6_fits(ens, sizes)
+    without = T.s6_fits(ens, sizes, drop_ballistic=True)
+    assert set(with_b) == set(without) == {(20, 2e4), (60, 2e4), (60, 1e5)}
+    assert without[(60, 2e4)].n < with_b[(60, 2e4)].n
+    text = T.s6_ballistic_text(ens, sizes, with_b, without)
+    row = next(ln for ln in text.splitlines() if ln.startswith("| 60, 20000 |"))
+    assert row.split("|")[2].strip() == "3"
+    assert row.split("|")[3].strip().startswith("3/")

@@ -87,6 +87,11 @@ __all__ = [
     "paper_order_range",
     "OrderRange",
     "figs6",
+    "s6_ensemble",
+    "s6_fits",
+    "s6_ballistic_text",
+    "ballistic_members",
+    "BALLISTIC_SHARE",
     "figs8",
     "plot_fig2b",
     "plot_fig2a",
@@ -355,11 +360,34 @@ def simulate(
 
 
 def pooled_steps(
-    ens: Ensemble, factor: float, n: int | None = None, t: float | None = None
+    ens: Ensemble,
+    factor: float,
+    n: int | None = None,
+    t: float | None = None,
+    keep: np.ndarray | None = None,
 ) -> np.ndarray:
-    """Step lengths (units ``L``) of the first ``n`` members cut at ``t``, pooled."""
+    """Step lengths (units ``L``) of the first ``n`` members cut at ``t``, pooled (only the
+    members where the boolean mask ``keep`` is true, when given)."""
     key = (factor, ens.t_end if t is None else t)
-    return np.concatenate(ens.steps[key][:n])
+    per = ens.steps[key][:n]
+    if keep is not None:
+        per = [s for s, k in zip(per, keep[: len(per)], strict=True) if k]
+    return np.concatenate(per) if per else np.zeros(0)
+
+
+#: A track runs ballistically when one of its steps holds at least this share of the sum of
+#: its step lengths (a flight across most of the run: the ~1e4 L steps of Fig. S6 at T = 1e5).
+BALLISTIC_SHARE = 0.5
+
+
+def ballistic_members(ens: Ensemble, factor: float, t: float | None = None) -> np.ndarray:
+    """Boolean mask of the members whose longest step (``l_min = factor W``, cut at ``t``)
+    holds at least :data:`BALLISTIC_SHARE` of their summed step lengths."""
+    key = (factor, ens.t_end if t is None else t)
+    return np.array(
+        [s.size > 0 and float(s.max()) >= BALLISTIC_SHARE * float(s.sum()) for s in ens.steps[key]],
+        dtype=bool,
+    )
 
 
 def fit_steps(
@@ -370,15 +398,21 @@ def fit_steps(
     *,
     gof: bool = False,
     n_boot: int = 1000,
+    keep: np.ndarray | None = None,
 ) -> StepLengthFit:
-    """Eq. (S11) fits (power law, exponential, WRW J = 1..8) on ``l >= factor W``.
+    """Eq. (S11) fits (power law, exponential, WRW J = 1..8) on ``l >= factor W`` (of the
+    members where ``keep`` is true, when given).
 
     ``gof``: also the parametric-bootstrap p-value of the KS distance of each family's best
     candidate (at most ``n_boot`` refits, early stop once ``p < 0.1`` is settled either way;
     :func:`~chaosfil.transport.fit_step_lengths` with ``gof=True, gof_stop=True``, seed 0).
     """
     return fit_step_lengths(
-        pooled_steps(ens, factor, n, t), factor / ens.gamma, gof=gof, n_boot=n_boot, gof_stop=gof
+        pooled_steps(ens, factor, n, t, keep),
+        factor / ens.gamma,
+        gof=gof,
+        n_boot=n_boot,
+        gof_stop=gof,
     )
 
 
@@ -456,12 +490,11 @@ def fig2a_scan(
     return out
 
 
-def figs6(
+def s6_ensemble(
     sizes: Sizes, tol: float = TOL, seed: int = 0, gamma: float = 1.0, progress: bool = False
-) -> dict[tuple[int, float], StepLengthFit]:
-    """Fig. S6: ``(N_p, T_max)`` -> fit, for the first ``N_p`` members at ``s6_t`` and for the
-    largest ``N_p`` at ``s6_tmax``, from one run of ``max(s6_np)`` tracks to ``s6_tmax``.
-    ``progress``: a line on stderr per chunk of members."""
+) -> Ensemble:
+    """The tracks of Fig. S6: ``max(s6_np)`` members to ``s6_tmax``, steps cut at ``s6_t`` and
+    ``s6_tmax``. ``progress``: a line on stderr per chunk of members."""
     n = max(sizes.s6_np)
     size = _chunk_size(int(round(sizes.s6_tmax / sizes.dt_steps)) + 1)
     bar = Progress(
@@ -469,7 +502,7 @@ def figs6(
         -(-n // size),
         show=progress,
     )
-    ens = simulate(
+    return simulate(
         gamma,
         n,
         sizes.s6_tmax,
@@ -482,16 +515,62 @@ def figs6(
         chunk=size,
         progress=bar,
     )
-    out = {
-        (k, sizes.s6_t): fit_steps(
-            ens, sizes.s6_factor, k, sizes.s6_t, gof=True, n_boot=sizes.gof_boot
+
+
+def s6_fits(
+    ens: Ensemble, sizes: Sizes, drop_ballistic: bool = False
+) -> dict[tuple[int, float], StepLengthFit]:
+    """Fig. S6: ``(N_p, T_max)`` -> fit, for the first ``N_p`` members at ``s6_t`` and for all
+    at ``s6_tmax``; ``drop_ballistic``: without the :func:`ballistic_members` (found per cut
+    time)."""
+    n = max(sizes.s6_np)
+    keys = [(k, sizes.s6_t) for k in sizes.s6_np] + [(n, sizes.s6_tmax)]
+    out = {}
+    for k, t in keys:
+        keep = ~ballistic_members(ens, sizes.s6_factor, t) if drop_ballistic else None
+        out[(k, t)] = fit_steps(
+            ens, sizes.s6_factor, k, t, gof=True, n_boot=sizes.gof_boot, keep=keep
         )
-        for k in sizes.s6_np
-    }
-    out[(n, sizes.s6_tmax)] = fit_steps(
-        ens, sizes.s6_factor, n, sizes.s6_tmax, gof=True, n_boot=sizes.gof_boot
-    )
     return out
+
+
+def figs6(
+    sizes: Sizes, tol: float = TOL, seed: int = 0, gamma: float = 1.0, progress: bool = False
+) -> dict[tuple[int, float], StepLengthFit]:
+    """Fig. S6: ``(N_p, T_max)`` -> fit (:func:`s6_fits` of :func:`s6_ensemble`)."""
+    return s6_fits(s6_ensemble(sizes, tol, seed, gamma, progress), sizes)
+
+
+def s6_ballistic_text(
+    ens: Ensemble,
+    sizes: Sizes,
+    with_b: dict[tuple[int, float], StepLengthFit],
+    without: dict[tuple[int, float], StepLengthFit],
+) -> str:
+    """A Markdown table: per ``(N_p, T_max)`` the ballistic tracks, their share of the steps
+    above 1000 L, and the best model and WRW tier with and without them."""
+    lines = [
+        f"Fig. S6 with and without the ballistic tracks (one step ≥ {BALLISTIC_SHARE:.0%} "
+        "of the track's summed steps):",
+        "",
+        "| N_p, T_max | ballistic tracks | steps > 1000 L from them | best, all tracks "
+        "| best, without them |",
+        "|---|---|---|---|---|",
+    ]
+    for (k, t), fit in with_b.items():
+        mask = ballistic_members(ens, sizes.s6_factor, t)[:k]
+        per = ens.steps[(sizes.s6_factor, t)][:k]
+        long_all = sum(int((s > 1000.0).sum()) for s in per)
+        long_b = sum(int((s > 1000.0).sum()) for s, m in zip(per, mask, strict=True) if m)
+        cells = []
+        for f in (fit, without[(k, t)]):
+            tier = tier_set(f)
+            j = f", tier J = {tier.value:.0f}" if tier.finite else ""
+            cells.append(f"{f.best} (w = {f.family_weights[f.best]:.2f}){j}")
+        lines.append(
+            f"| {k}, {t:g} | {int(mask.sum())} | {long_b}/{long_all} | {cells[0]} | {cells[1]} |"
+        )
+    return "\n".join(lines)
 
 
 def figs8(
@@ -1286,7 +1365,9 @@ def make(out: Path, quick: bool) -> Section:
     ens = fig2b(sizes, progress=True)
     fits = fig2a(ens, sizes)
     scan = fig2a_scan(ens, sizes, progress=True)
-    s6 = figs6(sizes, progress=True)
+    s6_ens = s6_ensemble(sizes, progress=True)
+    s6 = s6_fits(s6_ens, sizes)
+    s6_text = s6_ballistic_text(s6_ens, sizes, s6, s6_fits(s6_ens, sizes, drop_ballistic=True))
     s8 = figs8(sizes, base=ens, progress=True)
     names = [
         save(plot_fig2b(ens, sizes), out / "fig2b_nu.png"),
@@ -1316,6 +1397,8 @@ def make(out: Path, quick: bool) -> Section:
         f"{max(sizes.s6_np)} tracks, γ = 1; the WRW tier's uncertainty is the smallest "
         f"set of tiers holding {TIER_MASS:.0%} of the WRW Akaike weight."
         + (f" Failed integrations: {failed}." if failed else " No integration failed.")
+        + "\n\n"
+        + s6_text
     )
     rows = paper_rows(ens, fits, s6, s8, sizes, scan)
     return Section(
