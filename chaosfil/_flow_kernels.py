@@ -16,6 +16,7 @@ from __future__ import annotations
 import hashlib
 import importlib.util
 import os
+import stat
 import sys
 import tempfile
 import threading
@@ -52,13 +53,33 @@ def cache_dir() -> Path | None:
 
     ``$CHAOSFIL_CACHE_DIR`` if set (empty: no disk cache, returns None), else
     ``$XDG_CACHE_HOME/chaosfil`` or ``~/.cache/chaosfil``; the modules go into its ``kernels``
-    subdirectory. The directory is not created here.
+    subdirectory. The directory is not created here; :func:`generated_module` creates it
+    private (mode 0700) and uses it only while no other user can write to it or its modules.
     """
     env = os.environ.get(CACHE_ENV)
     if env is not None:
         return Path(env).expanduser() / "kernels" if env.strip() else None
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
     return Path(base) / "chaosfil" / "kernels"
+
+
+def _private_folder(folder: Path) -> None:
+    """Create ``folder`` (mode 0700) and check that only this user can write to it.
+
+    Python modules and numba's pickled cache files are loaded from it, so a folder (or a
+    module file in it) that another user could write would let them run code in this
+    process: it is refused with ``OSError`` (the caller compiles in memory instead).
+    """
+    folder.mkdir(mode=0o700, parents=True, exist_ok=True)
+    if not hasattr(os, "getuid"):  # no POSIX ownership to check (Windows)
+        return
+    for p in (folder, *folder.glob("*.py")):
+        st = p.lstat()
+        if st.st_uid != os.getuid() or st.st_mode & 0o022:
+            raise OSError(
+                f"{str(p)!r} is writable by other users or owned by another user "
+                f"(mode {stat.filemode(st.st_mode)}); not loading compiled code from it"
+            )
 
 
 def _write_once(path: Path, source: str) -> None:
@@ -139,6 +160,7 @@ def generated_module(stem: str, source: str) -> types.ModuleType:
         if folder is not None:
             try:
                 path = folder / f"{stem}_{digest}.py"
+                _private_folder(folder)
                 _write_once(path, source)
                 module = _import_file(name, path)
             except (OSError, RuntimeError) as err:  # RuntimeError: numba finds no locator

@@ -133,3 +133,32 @@ def test_slope_difference_spread():
     sp = spread(np.linspace(0, 1, 1001))
     assert sp.value == pytest.approx(0.5) and sp.lo == pytest.approx(0.025)
     assert sp.n == 1001
+
+
+def test_wilson_refuses_impossible_counts():
+    for k, n in ((-1, 5), (6, 5), (1.5, 5), (True, 5), (1, 2.0)):
+        with pytest.raises(ValueError, match="wilson"):
+            wilson(k, n)
+    assert math.isnan(wilson(0, 0).value)
+    assert wilson(np.int64(3), np.int64(4)).value == 0.75
+
+
+def test_slope_needs_two_distinct_x():
+    e = Estimate(1.0, 0.9, 1.1)
+    with pytest.raises(ValueError, match="two distinct"):
+        slope([1.0, 1.0], [e, e])
+    with pytest.raises(ValueError, match="x values for"):
+        slope([1.0, 2.0], [e])
+    # closed form: y = 2 x exactly, intervals +-0.1 -> se of the slope from propagation
+    b = slope([0.0, 1.0, 2.0], [Estimate(2.0 * x, 2.0 * x - 0.1, 2.0 * x + 0.1) for x in (0, 1, 2)])
+    assert b.value == pytest.approx(2.0)
+    se = (0.2 / (2 * 1.96)) * math.sqrt(2.0) / 2.0
+    assert b.interval == pytest.approx((2.0 - 1.96 * se, 2.0 + 1.96 * se))
+
+
+def test_contains_does_not_judge_a_value_without_an_interval():
+    c = Contains(1.0)
+    assert c.verdict(Estimate(1.3)) == INCONCLUSIVE
+    assert c.verdict(Estimate(1.0)) == INCONCLUSIVE
+    assert c.verdict(Estimate(1.3, 1.2, 1.4)) == DIFFERS
+    assert c.verdict(Estimate(1.1, 0.9, 1.2)) == AGREES

@@ -29,6 +29,7 @@ The classes:
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -119,8 +120,14 @@ class Estimate:
 
 
 def wilson(k: int, n: int, z: float = 1.96) -> Estimate:
-    """Fraction ``k/n`` with its 95 % Wilson score interval (``n`` the sample size)."""
-    if n <= 0:
+    """Fraction ``k/n`` with its 95 % Wilson score interval (``n`` the sample size; ``n = 0``
+    gives NaN, which every criterion reads as inconclusive). ``ValueError`` unless
+    ``0 <= k <= n`` are integers."""
+    if not all(isinstance(v, numbers.Integral) and not isinstance(v, bool) for v in (k, n)):
+        raise ValueError(f"wilson: k and n must be integers, got k={k!r}, n={n!r}")
+    if not 0 <= k <= n:
+        raise ValueError(f"wilson: need 0 <= k <= n, got k={k}, n={n}")
+    if n == 0:
         return Estimate(float("nan"), float("nan"), float("nan"), n)
     p = k / n
     d = 1 + z * z / n
@@ -140,6 +147,10 @@ def slope(x: Sequence[float], ests: Sequence[Estimate]) -> Estimate:
     from their own intervals (read as independent Gaussian 95 % intervals; points without
     an interval count as exact, so the slope of exact values has no interval)."""
     xs = [float(v) for v in x]
+    if len(xs) != len(ests):
+        raise ValueError(f"slope: {len(xs)} x values for {len(ests)} estimates")
+    if len(set(xs)) < 2:
+        raise ValueError(f"slope: needs at least two distinct x values, got {xs}")
     ys = [e.value for e in ests]
     ss = [_se(e) for e in ests]
     xm, ym = sum(xs) / len(xs), sum(ys) / len(ys)
@@ -288,7 +299,8 @@ class Contains(Criterion):
     """The paper gives a number: ours' interval (uncertainty or spread) contains it.
 
     ``max_width``: an interval wider than this cannot tell (inconclusive), so that agreement
-    is never claimed from a uselessly wide interval.
+    is never claimed from a uselessly wide interval. A value without an interval (``lo`` or
+    ``hi`` ``None``) cannot be said to differ or agree: inconclusive.
     """
 
     value: float
@@ -297,7 +309,7 @@ class Contains(Criterion):
     min_n: int | None = None
 
     def verdict(self, ours: Estimate) -> str:
-        if self._too_small(ours):
+        if self._too_small(ours) or ours.lo is None or ours.hi is None:
             return INCONCLUSIVE
         a, b = ours.interval
         if not a <= self.value <= b:
