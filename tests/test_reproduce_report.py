@@ -67,5 +67,36 @@ def test_report_is_rewritten_after_every_section(tmp_path: Path, monkeypatch):
     assert "## section two" in seen["three"] and "not yet run: `three`" in seen["three"]
     final = page.read_text()
     assert "not yet run" not in final and "## section three" in final
-    assert "Load average at the end" in final and "cores (" in final.split("Machine: ")[1]
-    assert "| wall (s) | CPU (s) |" in final
+    assert "cores (" in final.split("Machine: ")[1] and "load average" in final
+    assert "| wall (s) | CPU (s) | finished |" in final
+    assert sorted(p.name for p in (tmp_path / "sections").iterdir()) == [
+        "one.json",
+        "three.json",
+        "two.json",
+    ], "one record per section, no pending file left behind"
+
+
+def test_sections_run_apart_make_one_page(tmp_path: Path, monkeypatch):
+    """Two runs of different modules into one folder (parallel processes, or a section rerun
+    later) give one page in report order; a quick record never mixes into a full page."""
+    import types
+
+    from chaosfil.reproduce import report
+    from chaosfil.reproduce.criteria import Estimate, Threshold
+    from chaosfil.reproduce.report import Row, Section
+
+    def module(name: str) -> types.SimpleNamespace:
+        def make(out: Path, quick: bool) -> Section:
+            row = Row(f"q {name}", "p", Estimate(2.0, 1.5, 2.5), Threshold(1.0))
+            return Section(f"section {name}", rows=[row], sizes={"n": 1})
+
+        return types.SimpleNamespace(make=make, SIZES={"quick": {"n": 1}, "full": {"n": 1}})
+
+    monkeypatch.setattr(report, "MODULES", ("one", "two", "three"))
+    monkeypatch.setattr(report.importlib, "import_module", lambda m: module(m.rsplit(".", 1)[1]))
+    report.run_all(tmp_path, quick=False, only=["three"])
+    report.run_all(tmp_path / "q", quick=True, only=["two"])
+    page = report.run_all(tmp_path, quick=False, only=["one"]).read_text()
+    assert page.index("## section one") < page.index("## section three")
+    assert "## section two" not in page and "Verdicts: 2 agrees" in page
+    assert "not yet run" not in page

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
+import json
 import math
 import os
 import sys
@@ -27,6 +28,8 @@ __all__ = [
     "Section",
     "Progress",
     "render",
+    "render_records",
+    "record",
     "run_all",
     "describe_sizes",
     "mode_of",
@@ -181,16 +184,56 @@ def machine() -> str:
     )
 
 
+def record(sec: Section, module: str, quick: bool, machine_line: str = "") -> dict[str, Any]:
+    """A finished section as plain data (JSON-safe): everything :func:`render_records` needs.
+
+    Written by :func:`run_all` to ``OUT/sections/MODULE.json``, so that runs of different
+    modules into one folder (e.g. two processes, or a section rerun later) make one page.
+    """
+    counts = {v: sum(r.verdict == v for r in sec.rows) for v in VERDICTS}
+    gof = any(r.gof is not None for r in sec.rows)
+    rows = []
+    for r in sec.rows:
+        cells = r.cells()
+        if gof:
+            cells.insert(3, r.gof if r.gof is not None else "")
+        rows.append([str(c) for c in cells])
+    return {
+        "module": module,
+        "mode": mode_of(quick),
+        "title": sec.title,
+        "figures": list(sec.figures),
+        "text": sec.text,
+        "gof": gof,
+        "rows": rows,
+        "counts": counts,
+        "seconds": float(sec.seconds),
+        "cpu_seconds": float(sec.cpu_seconds),
+        "sizes": describe_sizes(sec.sizes) if sec.sizes is not None else None,
+        "machine": machine_line,
+        "load_end": load_average(),
+        "finished_utc": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+    }
+
+
 def render(
     sections: Sequence[Section],
     quick: bool,
     pending: Sequence[str] = (),
     where: Sequence[str] = (),
 ) -> str:
-    """The Markdown report page: header (mode, machine, sizes, verdict counts), then the
-    sections. ``pending`` names modules still to run (a report written while the run goes on);
-    ``where`` holds the :func:`machine` line of the start and, once the run has ended, the
-    :func:`load_average` at the end."""
+    """The Markdown report page of ``sections`` (see :func:`render_records`); ``where`` holds
+    the :func:`machine` line of the start."""
+    line = where[0] if where else ""
+    return render_records([record(s, "", quick, line) for s in sections], quick, pending)
+
+
+def render_records(
+    records: Sequence[dict[str, Any]], quick: bool, pending: Sequence[str] = ()
+) -> str:
+    """The Markdown report page: header (mode, machine, verdict counts, wall and CPU time per
+    section, sizes), then the sections. ``pending`` names modules still to run (a page written
+    while a run goes on)."""
     mode = "quick (reduced sizes)" if quick else "full (the paper's sizes where affordable)"
     out = [f"# chaosfil reproduction of Hu, Chu, Shelley & Zhang — {mode}", ""]
     out += [
@@ -207,48 +250,84 @@ def render(
         ),
         "",
     ]
-    if where:
-        out += ["Machine: " + where[0] + ".", ""]
-        if len(where) > 1:
-            out += [f"Load average at the end: {where[-1]}.", ""]
+    machines = list(dict.fromkeys(r["machine"] for r in records if r["machine"]))
+    out += [f"Machine: {m}." for m in machines] + ([""] if machines else [])
     if pending:
         out += [
             "**Run in progress**: not yet run: " + ", ".join(f"`{m}`" for m in pending) + ".",
             "",
         ]
-    counts = {v: sum(r.verdict == v for s in sections for r in s.rows) for v in VERDICTS}
+    counts = {v: sum(r["counts"][v] for r in records) for v in VERDICTS}
     out += ["Verdicts: " + ", ".join(f"{n} {v}" for v, n in counts.items()) + ".", ""]
     out += [
-        "| section | agrees | differs | inconclusive | wall (s) | CPU (s) |",
-        "|---|---|---|---|---|---|",
+        "| section | agrees | differs | inconclusive | wall (s) | CPU (s) | finished |",
+        "|---|---|---|---|---|---|---|",
     ]
-    for s in sections:
-        c = [sum(r.verdict == v for r in s.rows) for v in VERDICTS]
+    for r in records:
+        c = [r["counts"][v] for v in VERDICTS]
         out.append(
-            f"| {_cell(s.title)} | {c[0]} | {c[1]} | {c[2]} | {s.seconds:.0f} "
-            f"| {s.cpu_seconds:.0f} |"
+            f"| {_cell(r['title'])} | {c[0]} | {c[1]} | {c[2]} | {r['seconds']:.0f} "
+            f"| {r['cpu_seconds']:.0f} | {r['finished_utc']} |"
         )
-    total, cpu = sum(s.seconds for s in sections), sum(s.cpu_seconds for s in sections)
-    out += ["", f"Total: {total:.0f} s wall, {cpu:.0f} s CPU (all threads of the process).", ""]
-    out += ["", "Run sizes (set per mode in each module's `SIZES` table; times in L/U0):", ""]
-    out += [f"- {s.title}: {describe_sizes(s.sizes)}" for s in sections if s.sizes is not None]
+    total = sum(r["seconds"] for r in records)
+    cpu = sum(r["cpu_seconds"] for r in records)
+    out += [
+        "",
+        f"Total: {total:.0f} s wall, {cpu:.0f} s CPU (all threads of each process; sections "
+        "run in separate processes add up although they overlapped in time).",
+        "",
+    ]
+    out += ["Run sizes (set per mode in each module's `SIZES` table; times in L/U0):", ""]
+    out += [f"- {r['title']}: {r['sizes']}" for r in records if r["sizes"] is not None]
     out.append("")
-    for s in sections:
-        out += [f"## {s.title}", "", s.text, ""] if s.text else [f"## {s.title}", ""]
-        out += [f"![{f}]({f})" for f in s.figures]
-        if s.rows:
-            gof = any(r.gof is not None for r in s.rows)
+    for r in records:
+        out += [f"## {r['title']}", "", r["text"], ""] if r["text"] else [f"## {r['title']}", ""]
+        out += [f"![{f}]({f})" for f in r["figures"]]
+        if r["rows"]:
             head = ["quantity", "paper", "chaosfil", "criterion", "verdict", "note"]
-            if gof:
+            if r["gof"]:
                 head.insert(3, "goodness of fit")
             out += ["", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-            for r in s.rows:
-                cells = r.cells()
-                if gof:
-                    cells.insert(3, r.gof if r.gof is not None else "")
-                out.append("| " + " | ".join(_cell(c) for c in cells) + " |")
-        out += ["", f"_computed in {s.seconds:.1f} s_", ""]
+            out += ["| " + " | ".join(_cell(c) for c in cells) + " |" for cells in r["rows"]]
+        out += [
+            "",
+            f"_computed in {r['seconds']:.1f} s wall, {r['cpu_seconds']:.1f} s CPU; load "
+            f"average {r['load_end']} when done_",
+            "",
+        ]
     return "\n".join(out)
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def _records(folder: Path, quick: bool) -> list[dict[str, Any]]:
+    """The section records of ``folder`` run in this mode, in report order."""
+    found = {}
+    for f in folder.glob("*.json"):
+        try:
+            r = json.loads(f.read_text())
+        except (OSError, ValueError):
+            continue
+        if isinstance(r, dict) and r.get("mode") == mode_of(quick) and r.get("module") in MODULES:
+            found[r["module"]] = r
+    return [found[m] for m in MODULES if m in found]
+
+
+def _pending(folder: Path) -> list[str]:
+    """Modules still to run by live ``run_all`` processes writing into ``folder``."""
+    out: set[str] = set()
+    for f in folder.glob("_pending_*.txt"):
+        try:
+            pid = int(f.stem.rsplit("_", 1)[1])
+            os.kill(pid, 0)
+            out.update(f.read_text().split())
+        except (ValueError, OSError):
+            continue
+    return [m for m in MODULES if m in out]
 
 
 class Progress:
@@ -284,33 +363,40 @@ class Progress:
 
 
 def run_all(out: Path, quick: bool = True, only: Sequence[str] | None = None) -> Path:
-    """Run every reproduction module into ``out`` and write ``out/report.md``; returns its path.
+    """Run reproduction modules into ``out`` and write ``out/report.md``; returns its path.
 
-    The page is rewritten after every section (naming the modules still to run), so a long
-    ``--full`` run can be read while it goes on and keeps what finished if it is stopped.
+    Each finished section is kept in ``out/sections/MODULE.json`` (:func:`record`) and the page
+    is rewritten from every section of that folder run in the same mode, after every section:
+    a long ``--full`` run can be read while it goes on (naming the modules still to run), a
+    stopped run keeps what finished, and runs of different modules into one folder — in
+    parallel processes, or a section rerun later — make one page.
     """
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    folder = out / "sections"
+    folder.mkdir(parents=True, exist_ok=True)
     names = [m for m in MODULES if not only or m in only]
     page = out / "report.md"
-    sections: list[Section] = []
-    where = [machine()]
-    for k, name in enumerate(names):
-        mod = importlib.import_module(f"chaosfil.reproduce.{name}")
-        t0, c0 = time.perf_counter(), time.process_time()
-        sec = mod.make(out, quick)
-        sec.seconds = time.perf_counter() - t0
-        sec.cpu_seconds = time.process_time() - c0
-        if sec.sizes is None:
-            sec.sizes = mod.SIZES[mode_of(quick)]
-        sections.append(sec)
-        print(
-            f"[chaosfil reproduce] {sec.title}: {sec.seconds:.1f} s wall, "
-            f"{sec.cpu_seconds:.1f} s CPU",
-            flush=True,
-        )
-        last = k == len(names) - 1
-        page.write_text(
-            render(sections, quick, pending=names[k + 1 :], where=where + [load_average()] * last)
-        )
+    plan = folder / f"_pending_{os.getpid()}.txt"
+    line = machine()
+    try:
+        for k, name in enumerate(names):
+            _atomic_write(plan, " ".join(names[k:]))
+            mod = importlib.import_module(f"chaosfil.reproduce.{name}")
+            t0, c0 = time.perf_counter(), time.process_time()
+            sec = mod.make(out, quick)
+            sec.seconds = time.perf_counter() - t0
+            sec.cpu_seconds = time.process_time() - c0
+            if sec.sizes is None:
+                sec.sizes = mod.SIZES[mode_of(quick)]
+            print(
+                f"[chaosfil reproduce] {sec.title}: {sec.seconds:.1f} s wall, "
+                f"{sec.cpu_seconds:.1f} s CPU",
+                flush=True,
+            )
+            _atomic_write(folder / f"{name}.json", json.dumps(record(sec, name, quick, line)))
+            _atomic_write(plan, " ".join(names[k + 1 :]))
+            _atomic_write(page, render_records(_records(folder, quick), quick, _pending(folder)))
+    finally:
+        plan.unlink(missing_ok=True)
+    _atomic_write(page, render_records(_records(folder, quick), quick, _pending(folder)))
     return page
