@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from chaosfil._validate import finite_array, positive_float, positive_int
+from chaosfil._validate import choice, describe, finite_array, positive_float, positive_int
 from chaosfil.transport import _stats
 from chaosfil.transport.gof import GOF_LEVEL, bootstrap_ks, model_ks, rng_for
 from chaosfil.transport.models import FAMILIES, WRW, Model, get_model
@@ -27,6 +27,8 @@ __all__ = [
     "DEGENERATE_TOL",
     "default_models",
     "GOF_LEVEL",
+    "MODEL_ALIASES",
+    "L_MAX_SOURCES",
 ]
 
 #: Fewest step lengths (inside the support) that we fit: asymptotic SEs and AICc need n >> k.
@@ -37,6 +39,10 @@ DEGENERATE_TOL = 1e-3
 #: WRW tiers that ``"wrw"`` expands to. ``J = 0`` is left out: it is identical to
 #: ``exponential`` and would split that model's Akaike weight in two (ask for "wrw_J0").
 WRW_TIERS = tuple(range(1, 9))
+#: Short names accepted in ``models`` (Table S3 of Hu et al. writes TPL and TE).
+MODEL_ALIASES = {"tpl": "truncated_power_law", "te": "truncated_exponential"}
+#: Values of :attr:`StepLengthFit.l_max_source`.
+L_MAX_SOURCES = ("given", "sample maximum", "none")
 
 
 def default_models(truncated: bool) -> tuple[str, ...]:
@@ -53,6 +59,7 @@ def _expand(models: Iterable[str]) -> list[str]:
         models = [models]
     out: list[str] = []
     for m in models:
+        m = MODEL_ALIASES.get(m, m) if isinstance(m, str) else m
         names = [f"wrw_J{j}" for j in WRW_TIERS] if m == "wrw" else [m]
         for nm in names:
             get_model(nm)  # validates the name
@@ -88,11 +95,18 @@ class StepLengthFit:
         laws, ``b`` for exponentials, ``q``, ``b``, ``J`` for ``wrw_J{J}``. Key ``wrw`` is the
         best WRW tier (if any was fitted).
     loglik, aic, aicc, k
-        Per candidate: maximised log-likelihood, AIC, AICc, number of free parameters.
+        Per candidate: maximised log-likelihood, AIC, AICc, number of estimated parameters
+        (for a truncated model ``k = 2`` when ``l_max`` is the sample maximum: the rate and
+        ``l_max``; ``k = 1`` when ``l_max`` was given; see :func:`fit_step_lengths`).
     n, n_excluded
-        Step lengths fitted, and those left out (outside ``[l_min, l_max]``).
+        Step lengths fitted, and those left out (below ``l_min``; above a given ``l_max`` only
+        with ``above_l_max="exclude"``).
     l_min, l_max
         Support used (``l_max = inf`` when no truncated model was fitted and none was given).
+    l_max_source
+        Where ``l_max`` comes from: ``"given"`` (the caller's, e.g. the largest step a bounded
+        domain admits), ``"sample maximum"`` (estimated: the largest step fitted, which is
+        the maximum-likelihood estimate of the upper truncation) or ``"none"`` (unbounded).
     data
         The sorted step lengths fitted.
     criterion
@@ -143,6 +157,7 @@ class StepLengthFit:
     best_fits: bool | None = None
     n_boot_used: dict[str, int] = field(default_factory=dict)
     gof_stop: bool = False
+    l_max_source: str = "none"
 
     def ccdf(self, name: str, l: Any) -> np.ndarray:
         """Fitted ``C(l) = P(L >= l)`` of candidate ``name`` (``wrw`` = best tier) at ``l``."""
@@ -205,8 +220,9 @@ class StepLengthFit:
             else f"{self.n_boot}"
         )
         gof = f"; KS p-values from {refits} parametric-bootstrap refits" if self.n_boot else ""
+        src = "" if self.l_max_source == "none" else f", l_max = {self.l_max_source}"
         lines = [
-            f"n = {self.n} steps in [{self.l_min:g}, {self.l_max:g}] "
+            f"n = {self.n} steps in [{self.l_min:g}, {self.l_max:g}]{src} "
             f"({self.n_excluded} excluded); weights from {self.criterion}{gof}",
             head,
             "-" * len(head),
@@ -307,6 +323,7 @@ def fit_step_lengths(
     n_boot: int = 1000,
     seed: int | None = 0,
     gof_stop: bool = False,
+    above_l_max: str = "error",
 ) -> StepLengthFit:
     """Fit step-length distributions by maximum likelihood and rank them by Akaike weights.
 
@@ -314,20 +331,26 @@ def fit_step_lengths(
     ----------
     l
         Step lengths (1-D, finite; length units, ``L`` for chaosfil), e.g. from
-        :func:`step_lengths`. Values below ``l_min`` (or above ``l_max``) are excluded: the fit
-        is conditional on the support, as in Clauset, Shalizi & Newman (2009).
+        :func:`step_lengths`. Values below ``l_min`` are excluded: the fit is conditional on
+        the support, as in Clauset, Shalizi & Newman (2009). Values above a given ``l_max``
+        are refused (see ``above_l_max``).
     l_min
         Lower bound of every model (``> 0``, length units); the paper uses the turning-point
         threshold.
     l_max
-        Upper bound of the truncated models (``> l_min``). Default: ``max(l)`` if a truncated
-        model is requested, else unbounded.
+        Upper truncation of the truncated models: the largest admissible step, in
+        ``(l_min, inf)`` (length units), e.g. the diagonal of a bounded block of vortices,
+        ``sqrt(nx^2 + ny^2) W`` (``W = 1/gamma`` in units of ``L``). Default (None): the
+        sample maximum ``max(l)`` -- the maximum-likelihood estimate of the truncation,
+        counted as an estimated parameter in AICc (see Notes) -- if a truncated model is
+        requested, else unbounded. :attr:`StepLengthFit.l_max_source` records which.
     models
-        Candidate names: ``power_law``, ``truncated_power_law``, ``exponential``,
-        ``truncated_exponential``, ``wrw`` (= tiers ``wrw_J1``..``wrw_J8``) or ``wrw_J{J}``.
-        Default: ``("power_law", "exponential", "wrw")`` (simulations) when ``l_max`` is
-        None, ``("truncated_power_law", "truncated_exponential")`` (bounded experiments)
-        when it is given.
+        Candidate names: ``power_law``, ``truncated_power_law`` (alias ``tpl``),
+        ``exponential``, ``truncated_exponential`` (alias ``te``), ``wrw`` (= tiers
+        ``wrw_J1``..``wrw_J8``) or ``wrw_J{J}``. Default: ``("power_law", "exponential",
+        "wrw")`` (simulations) when ``l_max`` is None, ``("truncated_power_law",
+        "truncated_exponential")`` (bounded experiments, Table S3) when it is given; pass
+        ``models=("tpl", "te")`` for TPL vs TE with ``l_max`` the sample maximum.
     gof
         Absolute goodness of fit by parametric bootstrap (see Notes): ``False`` (default, KS
         distances only), ``True`` (p-values for each family's best candidate, i.e. every model
@@ -344,6 +367,11 @@ def fit_step_lengths(
         ``n_boot`` (``n_boot_used`` records how many). A model far from the data (the usual
         case for simulation-size samples) is ruled out after 75 refits instead of ``n_boot``;
         ``p`` itself is then only as precise as its interval.
+    above_l_max
+        What to do with steps above a given ``l_max``: ``"error"`` (default: a step longer
+        than the largest admissible one means a wrong ``l_max`` or wrong units) or
+        ``"exclude"`` (leave them out, counted in ``n_excluded``; fits a window
+        ``[l_min, l_max]`` of the data, the behaviour before this option existed).
 
     Returns
     -------
@@ -353,9 +381,10 @@ def fit_step_lengths(
     Raises
     ------
     ValueError
-        ``l_min <= 0``; ``l_max <= l_min``; non-finite or non-1-D ``l``; fewer than
-        :data:`MIN_STEPS` steps inside the support; all steps equal; unknown model name;
-        ``gof`` not one of ``False, True, "all"``; ``n_boot < 1``.
+        ``l_min <= 0``; ``l_max <= l_min``; steps above a given ``l_max`` (with
+        ``above_l_max="error"``); non-finite or non-1-D ``l``; fewer than :data:`MIN_STEPS`
+        steps inside the support; all steps equal; unknown model name; ``gof`` not one of
+        ``False, True, "all"``; ``n_boot < 1``.
 
     Notes
     -----
@@ -366,7 +395,31 @@ def fit_step_lengths(
     ``|ln(q-1)| <= 15``, every rate ``b^(j+1)`` in ``e^[-40, 40]``), started from the best point
     of a coarse grid and from the previous tier's optimum. Standard errors come from the
     observed Fisher information (numerical Hessian of the log-likelihood at the MLE).
-    ``l_min`` and ``l_max`` are fixed, not counted in ``k``.
+
+    Truncated models (Hu et al., Eq. S11; Table S3): ``truncated_power_law`` is the
+    *upper-truncated* power law ``beta l^-(beta+1) / (l_min^-beta - l_max^-beta)`` on
+    ``[l_min, l_max]`` (a sharp cut at ``l_max``, not a power law with an exponential cutoff;
+    the supplement's Eq. S11 writes this density, the main text cites Raichlen et al. 2014 for
+    it) and ``truncated_exponential`` is ``b e^{-b (l - l_min)} / (1 - e^{-b (l_max -
+    l_min)})``. On a bounded support any real rate is a density (``beta <= 0``, ``b <= 0``
+    included). The paper does not say how its ``l_max`` was chosen.
+
+    Counting ``l_min`` and ``l_max`` in ``k``. ``l_min`` is the caller's (the turning-point
+    threshold), fixed, not counted. A *given* ``l_max`` (from the domain) is fixed too:
+    ``k = 1`` for the truncated models. When ``l_max`` is the *sample maximum* it is estimated
+    from the data: for every rate the likelihood grows as ``l_max`` shrinks (the normaliser
+    does) and vanishes below ``max(l)``, so ``max(l)`` is the joint MLE of ``l_max``; it is
+    counted, ``k = 2``. This is the conservative choice; the AIC penalty of one unit is that
+    of a regular parameter, and ``l_max`` is not regular (its MLE converges as ``1/n``), so
+    the count is a convention rather than a theorem. What it does: (i) between truncated
+    models on the same support (TPL vs TE, Table S3) it changes nothing -- both get the same
+    ``k``, so the AICc differences and weights equal those with ``l_max = max(l)`` given;
+    (ii) against an untruncated model it removes the win "by construction": cutting at the
+    sample maximum raises ``ln L`` by about ``n P(L > max l)`` on untruncated data (an
+    ``Exp(1)`` variable asymptotically, mean 1), which the penalty of 1 offsets on average,
+    so the truncated twin no longer beats its untruncated model on every sample (tested: on
+    exponential data the exponential keeps the weight in most samples). Standard errors of
+    the rate are conditional on ``l_max``.
 
     WRW tiers that collapse onto the exponential (``q`` driven to its bound, so that tier 0
     carries all the weight; log-likelihood gain over ``exponential`` below
@@ -378,8 +431,9 @@ def fit_step_lengths(
     Model selection uses AICc, ``AIC + 2k(k+1)/(n-k-1)`` (Burnham & Anderson 2002, Sec. 2.4),
     which tends to AIC for large ``n`` and is preferred when ``n/k < 40`` (experiments with a
     few hundred steps). Weights: ``w_i ∝ exp(-Delta_i / 2)`` over all candidates fitted.
-    Truncated and untruncated models should not be mixed with ``l_max = max(l)``: on the same
-    support the truncated density is larger at every ``l``, so it wins by construction.
+    With ``l_max = max(l)`` *given* (fixed, ``k = 1``) a truncated model beats its untruncated
+    twin by construction (on the same support its density is larger at every ``l``); leave
+    ``l_max`` None to have the truncation counted.
 
     Goodness of fit. An Akaike weight ranks the candidates against each other; it does not say
     that the best one describes the data. ``ks`` is the Kolmogorov-Smirnov distance between the
@@ -387,7 +441,9 @@ def fit_step_lengths(
     Sec. 4.1: ``n_boot`` synthetic samples of the same size ``n`` are drawn from the fitted
     model on the fitted support ``[l_min, l_max]`` (``l_min``, ``l_max`` fixed, as in the
     fit), the same model is refitted to each by maximum likelihood and its KS distance
-    computed; ``p`` is the fraction of synthetic distances ``>=`` the observed one. For data
+    computed; ``p`` is the fraction of synthetic distances ``>=`` the observed one. When
+    ``l_max`` is the sample maximum it is re-estimated in every replicate (each synthetic
+    sample is fitted on ``[l_min, max]`` of its own), as the parameters are. For data
     from the model ``p`` is uniform on (0, 1); ``p < 0.1`` rules the model out
     (``best_fits = False`` when this happens to the best candidate). With the large samples
     of simulations even a good model is eventually ruled out by small systematic deviations,
@@ -399,16 +455,26 @@ def fit_step_lengths(
     Clauset, Shalizi & Newman, SIAM Rev. 51, 661 (2009), doi:10.1137/070710111.
     Burnham & Anderson, *Model Selection and Multimodel Inference*, 2nd ed., Springer (2002).
     Arnold, J. Wildl. Manage. 74, 1175 (2010), doi:10.2193/2009-367 (uninformative
-    parameters). Edwards et al., Nature 449, 1044 (2007). Hu, Chu, Shelley & Zhang, Eq. (S11).
+    parameters). Edwards et al., Nature 449, 1044 (2007). Raichlen et al., PNAS 111, 728
+    (2014) (truncated power law of movement steps). Hu, Chu, Shelley & Zhang, Eq. (S11),
+    Table S3.
     """
     data = finite_array("l", l, ndim=1)
     l_min = positive_float("l_min", l_min)
     names = _expand(default_models(l_max is not None) if models is None else models)
     truncated = any(get_model(m).truncated for m in names)
+    above_l_max = choice("above_l_max", above_l_max, ("error", "exclude"))
     if l_max is not None:
-        l_max = positive_float("l_max", l_max)
-        if l_max <= l_min:
-            raise ValueError(f"l_max must be > l_min={l_min:g}, got {l_max:g}")
+        l_max = _check_l_max(l_max, l_min)
+        above = data > l_max
+        if above_l_max == "error" and np.any(above):
+            raise ValueError(
+                f"l (step lengths) must be <= l_max = {l_max:.10g} (the largest admissible "
+                f"step); {int(above.sum())} of {data.size} exceed it, the largest "
+                f"{float(data.max()):.10g}. Check l_max and the length units, pass "
+                f"l_max=None to use the sample maximum, or above_l_max='exclude' to leave "
+                f"them out"
+            )
     inside = data[(data >= l_min) & (data <= (np.inf if l_max is None else l_max))]
     if inside.size < MIN_STEPS:
         raise ValueError(
@@ -418,8 +484,10 @@ def fit_step_lengths(
     if gof not in (False, True, "all"):
         raise ValueError(f"gof must be False, True or 'all', got {gof!r}")
     n_boot = positive_int("n_boot", n_boot)
+    source = "given" if l_max is not None else ("sample maximum" if truncated else "none")
     if l_max is None:
         l_max = float(inside.max()) if truncated else np.inf
+    from_sample = source == "sample maximum"
     if np.all(inside == inside[0]):
         raise ValueError("all step lengths are equal; no distribution can be fitted")
     x = np.sort(inside)
@@ -444,8 +512,9 @@ def fit_step_lengths(
 
         se = _stats.standard_errors(loglik_free, phi, m.dtheta_dphi(phi, l_min, l_max), grad)
         theta[name], params[name] = th, _param_dict(m, th, se)
-        ll[name], k[name] = m.loglik(x, th, l_min, l_max), m.k
-        a[name], ac[name] = _stats.aic(ll[name], m.k), _stats.aicc(ll[name], m.k, n)
+        kk = m.k + (1 if from_sample and m.truncated else 0)  # l_max estimated: counted
+        ll[name], k[name] = m.loglik(x, th, l_min, l_max), kk
+        a[name], ac[name] = _stats.aic(ll[name], kk), _stats.aicc(ll[name], kk, n)
     degenerate: tuple[str, ...] = ()
     if "exponential" in ll:
         degenerate = tuple(
@@ -486,6 +555,7 @@ def fit_step_lengths(
                 n_boot,
                 rng_for(seed, nm),
                 stop_above=ks[nm] if gof_stop else None,
+                l_max_from_sample=from_sample,
             )
             p_value[nm] = float(np.mean(d >= ks[nm])) if d.size else float("nan")
             used[nm] = int(d.size)
@@ -515,4 +585,19 @@ def fit_step_lengths(
         best_fits=best_fits,
         n_boot_used=used,
         gof_stop=bool(gof and gof_stop),
+        l_max_source=source,
     )
+
+
+def _check_l_max(l_max: Any, l_min: float) -> float:
+    """``l_max`` as a float in ``(l_min, inf)``, else ``ValueError`` naming it, the range and
+    the value received."""
+    ok = isinstance(l_max, int | float | np.integer | np.floating) and not isinstance(
+        l_max, bool | np.bool_
+    )
+    if not ok or not np.isfinite(l_max) or not l_max > l_min:
+        raise ValueError(
+            f"l_max must be > l_min, i.e. a finite number in ({l_min:.10g}, inf), "
+            f"got {describe(l_max)}"
+        )
+    return float(l_max)

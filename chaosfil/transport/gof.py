@@ -8,7 +8,9 @@ observed one. Because each replicate is refitted, ``p`` accounts for the paramet
 estimated from the data (a plain KS test against a fitted model would be far too lenient).
 Here ``l_min`` (and ``l_max``) are fixed, so the fit is conditional on the support and the
 synthetic samples are drawn from the fitted model on that support (Clauset et al.'s
-semi-parametric draw below ``l_min`` is for an estimated ``l_min`` and does not apply).
+semi-parametric draw below ``l_min`` is for an estimated ``l_min`` and does not apply). When
+``l_max`` was the sample maximum (estimated) each replicate is refitted on ``[l_min, max]`` of
+its own draws (``l_max_from_sample``), so ``p`` accounts for that estimate as well.
 
 Everything is vectorised over replicates: power laws and exponentials are exponentials in a
 scale variable ``z`` (``ln(l/l_min)`` or ``l - l_min``), so the synthetic samples, their MLEs
@@ -55,8 +57,9 @@ def ks_distance(cdf_sorted: np.ndarray) -> np.ndarray:
     return np.maximum(np.max(i / n - F, axis=-1), np.max(F - (i - 1) / n, axis=-1))
 
 
-def _exp_cdf(z: np.ndarray, r: np.ndarray, Z: float, truncated: bool) -> np.ndarray:
-    """CDF of ``∝ exp(-r z)`` on ``[0, Z]`` (``Z = inf`` untruncated) at ``z``; ``r`` (B, 1)."""
+def _exp_cdf(z: np.ndarray, r: np.ndarray, Z: float | np.ndarray, truncated: bool) -> np.ndarray:
+    """CDF of ``∝ exp(-r z)`` on ``[0, Z]`` (``Z = inf`` untruncated) at ``z``; ``r`` (B, 1),
+    ``Z`` a float or per row (B, 1)."""
     if not truncated:
         return -np.expm1(-r * z)
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
@@ -74,8 +77,9 @@ def _trunc_mean(rho: np.ndarray) -> np.ndarray:
     return np.where(np.abs(rho) < 1e-6, 0.5 - rho / 12.0, out)
 
 
-def _exp_mle(z: np.ndarray, Z: float, truncated: bool) -> np.ndarray:
-    """Rate MLE of each row of ``z`` (B, n): ``1/mean`` or the truncated score equation
+def _exp_mle(z: np.ndarray, Z: float | np.ndarray, truncated: bool) -> np.ndarray:
+    """Rate MLE of each row of ``z`` (B, n) (``Z`` a float or per row, (B, 1)): ``1/mean`` or
+    the truncated score equation
     ``E_r[z] = mean(z)`` by bisection (the same root as the scalar Brent solve of
     :meth:`ExpOnScale.mle`, to ~1e-15 relative), shape (B, 1)."""
     zbar = z.mean(axis=1, keepdims=True)
@@ -135,9 +139,13 @@ def bootstrap_ks(
     n_boot: int,
     rng: np.random.Generator,
     stop_above: float | None = None,
+    l_max_from_sample: bool = False,
 ) -> tuple[np.ndarray, int]:
     """KS distances of ``n_boot`` synthetic samples of size ``n`` drawn from ``model(theta)`` on
     ``[l_min, l_max]``, each refitted by maximum likelihood.
+
+    With ``l_max_from_sample`` (a truncated model whose ``l_max`` was the sample maximum) each
+    replicate is refitted with its own maximum as ``l_max``, as the data were.
 
     With ``stop_above`` (the observed distance) replicates are drawn in batches of at most
     :data:`STOP_BATCH` and the loop stops as soon as :func:`decided` settles ``p < 0.1`` either
@@ -158,8 +166,8 @@ def bootstrap_ks(
         B = min(per, n_boot - b0)
         l = np.sort(model.sample(rng, B * n, theta, l_min, l_max).reshape(B, n), axis=1)
         if isinstance(model, ExpOnScale):
-            Z = float(model.z(l_max, l_min))
             z = model.z(l, l_min)
+            Z = z[:, -1:] if (l_max_from_sample and model.truncated) else model._Z(l_min, l_max)
             out.append(
                 ks_distance(_exp_cdf(z, _exp_mle(z, Z, model.truncated), Z, model.truncated))
             )

@@ -42,6 +42,7 @@ def scan_l_min(
     seed: int | None = 0,
     gof_stop: bool = False,
     progress: bool = False,
+    above_l_max: str = "error",
 ) -> xr.Dataset:
     """Fit the step lengths ``l`` above each lower bound in ``l_mins``.
 
@@ -52,7 +53,7 @@ def scan_l_min(
     l_mins
         Lower bounds (length units, each ``> 0``; e.g. ``np.linspace(1.0, 1.6, 13) / gamma``
         for ``l_min`` from ``W`` to ``1.6 W``).
-    l_max, models, gof, n_boot, seed, gof_stop
+    l_max, models, gof, n_boot, seed, gof_stop, above_l_max
         As for :func:`fit_step_lengths`, the same at every ``l_min`` (so each candidate's
         bootstrap uses the same random stream at every ``l_min``).
     progress
@@ -73,7 +74,9 @@ def scan_l_min(
         * ``estimate``, ``estimate_se`` (l_min, candidate, param): MLEs and standard errors;
         * ``n``, ``n_excluded`` (l_min): steps fitted and left out.
 
-        ``attrs``: ``gof``, ``n_boot``, ``seed``, ``gof_level``, ``criterion``.
+        ``attrs``: ``gof``, ``n_boot``, ``seed``, ``gof_level``, ``criterion``, ``l_max``
+        (``inf`` when none was given; with truncated models and no ``l_max`` each ``l_min``
+        uses the sample maximum, counted in ``k``).
 
     Raises
     ------
@@ -106,7 +109,15 @@ def scan_l_min(
                 bar.update(1)
                 continue
             fit = fit_step_lengths(
-                data, float(lm), l_max, names, gof=gof, n_boot=n_boot, seed=seed, gof_stop=gof_stop
+                data,
+                float(lm),
+                l_max,
+                names,
+                gof=gof,
+                n_boot=n_boot,
+                seed=seed,
+                gof_stop=gof_stop,
+                above_l_max=above_l_max,
             )
             for c, m in enumerate(names):
                 out["weight"][i, c] = fit.weights.get(m, np.nan)
