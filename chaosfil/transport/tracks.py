@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from chaosfil._validate import finite_array, positive_float
+from chaosfil._validate import finite_array, positive_float, real
 
 __all__ = ["Tracks", "as_tracks", "read_tracks_csv"]
 
@@ -221,18 +221,37 @@ def as_tracks(
 
 
 def read_tracks_csv(
-    path: str | os.PathLike, *, time: str = "time", x: str = "x", y: str = "y", id: str = "id"
+    path: str | os.PathLike,
+    *,
+    time: str = "time",
+    x: str = "x",
+    y: str = "y",
+    id: str = "id",
+    length_scale: float | None = None,
+    time_scale: float | None = None,
 ) -> xr.Dataset:
     """Read tracked centre-of-mass positions from a CSV file into a tracks Dataset.
 
     Parameters
     ----------
     path
-        CSV file with a header row. Columns ``time``, ``x``, ``y`` and optionally ``id`` (track
-        label; without it all rows are one track). Other columns are ignored. Rows may come in
-        any order.
+        CSV file with a header row. Columns ``time``, ``x``, ``y`` (decimal numbers, finite)
+        and optionally ``id`` (track label, any text; without it all rows are one track).
+        Other columns are ignored. Rows may come in any order. Values are parsed by
+        ``float()`` only (nothing is evaluated).
     time, x, y, id
         Column names, if the file uses others.
+    length_scale
+        The length unit of chaosfil, the filament length ``L``, expressed in the file's length
+        unit (``> 0``): e.g. ``length_scale=24.0`` for a 24 mm ribbon tracked in millimetres.
+        ``x`` and ``y`` are divided by it, so the result is in units of ``L`` like a
+        :func:`chaosfil.run` result and goes through the same analysis (step lengths in ``L``,
+        ``l_min = 1.1 W`` with ``W = 1/gamma``; the experiment's ``W = 19 mm`` and ``L = 24
+        mm`` give ``gamma = L/W = 1.26``). Default: positions kept in the file's units.
+    time_scale
+        The time unit of chaosfil, ``L/U0``, in the file's time unit (``> 0``; e.g. seconds:
+        ``time_scale = L / U0`` with ``L`` in mm and the roller surface speed ``U0`` in mm/s).
+        ``time`` is divided by it. Default: times kept in the file's units.
 
     Returns
     -------
@@ -242,46 +261,83 @@ def read_tracks_csv(
         label is an integer). A track not observed at a time holds ``NaN`` there, so tracks may
         start and end at different times; they must be sampled on a common grid (a ``NaN``
         *between* a track's observations is rejected later by the transport functions).
-        Units are those of the file (recorded as ``attrs['units'] = 'as in file'``).
+        Units: ``attrs['units']`` of ``x, y`` is ``'L'`` with ``length_scale`` (else ``'as in
+        file'``), of ``time`` ``'L/U0'`` with ``time_scale``; the Dataset's ``attrs`` record
+        ``length_scale`` and ``time_scale`` (NaN when not given).
 
     Raises
     ------
     ValueError
-        Missing columns, unparsable numbers, an empty file, or a repeated ``(id, time)`` pair.
+        Missing columns; an empty file; a value that is not a finite number (the message names
+        the column, the file line and the value received); a row with fewer fields than the
+        header; a repeated ``(id, time)`` pair; ``length_scale`` or ``time_scale`` not a finite
+        positive number.
     """
+    ls = None if length_scale is None else real("length_scale", length_scale, 0.0, lo_open=True)
+    ts = None if time_scale is None else real("time_scale", time_scale, 0.0, lo_open=True)
+    where = os.fspath(path)
     with open(path, newline="") as fh:
         reader = csv.DictReader(fh)
         cols = reader.fieldnames or []
         missing = [c for c in (time, x, y) if c not in cols]
         if missing:
-            raise ValueError(f"CSV {os.fspath(path)!r} lacks column(s) {missing}; has {cols}")
-        rows = list(reader)
-    if not rows:
-        raise ValueError(f"CSV {os.fspath(path)!r} has no data rows")
-    try:
-        tv = np.array([float(r[time]) for r in rows])
-        xv = np.array([float(r[x]) for r in rows])
-        yv = np.array([float(r[y]) for r in rows])
-    except (TypeError, ValueError) as err:
-        raise ValueError(f"CSV {os.fspath(path)!r}: non-numeric time/x/y value ({err})") from None
-    labels = [r[id] for r in rows] if id in cols else ["0"] * len(rows)
+            raise ValueError(f"CSV {where!r} lacks column(s) {missing}; has {cols}")
+        tl, xl, yl, labels = [], [], [], []
+        for r in reader:
+            line = reader.line_num
+            vals = []
+            for c in (time, x, y):
+                text = r[c]
+                if text is None:
+                    raise ValueError(
+                        f"CSV {where!r}, line {line}: column {c!r} is missing (the row has "
+                        f"fewer fields than the header {cols})"
+                    )
+                try:
+                    v = float(text)
+                except ValueError:
+                    v = float("nan")
+                if not np.isfinite(v):
+                    raise ValueError(
+                        f"CSV {where!r}, line {line}: column {c!r} must be a finite number, "
+                        f"got {text!r} (non-numeric or not finite)"
+                    )
+                vals.append(v)
+            tl.append(vals[0])
+            xl.append(vals[1])
+            yl.append(vals[2])
+            lab = r.get(id) if id in cols else "0"
+            labels.append("" if lab is None else lab)
+    if not tl:
+        raise ValueError(f"CSV {where!r} has no data rows")
+    tv, xv, yv = np.array(tl), np.array(xl), np.array(yl)
+    if ls is not None:
+        xv, yv = xv / ls, yv / ls
+    if ts is not None:
+        tv = tv / ts
     as_int = all(s.strip().lstrip("-").isdigit() for s in labels)
     lab = np.array([int(s) for s in labels]) if as_int else np.array(labels, dtype=str)
     members, mi = np.unique(lab, return_inverse=True)
     times, ti = np.unique(tv, return_inverse=True)
-    if len(set(zip(mi.tolist(), ti.tolist(), strict=True))) != len(rows):
-        raise ValueError(f"CSV {os.fspath(path)!r} repeats an (id, time) pair")
+    if len(set(zip(mi.tolist(), ti.tolist(), strict=True))) != tv.size:
+        raise ValueError(f"CSV {where!r} repeats an (id, time) pair")
     X = np.full((members.size, times.size), np.nan)
     Y = np.full_like(X, np.nan)
     X[mi, ti], Y[mi, ti] = xv, yv
+    lu = "as in file" if ls is None else "L"
+    tu = "as in file" if ts is None else "L/U0"
     return xr.Dataset(
         {
-            "x": (("member", "time"), X, {"long_name": "CoM x", "units": "as in file"}),
-            "y": (("member", "time"), Y, {"long_name": "CoM y", "units": "as in file"}),
+            "x": (("member", "time"), X, {"long_name": "CoM x", "units": lu}),
+            "y": (("member", "time"), Y, {"long_name": "CoM y", "units": lu}),
         },
         coords={
             "member": ("member", members, {"long_name": "track id"}),
-            "time": ("time", times, {"long_name": "time", "units": "as in file"}),
+            "time": ("time", times, {"long_name": "time", "units": tu}),
         },
-        attrs={"source": os.fspath(path)},
+        attrs={
+            "source": where,
+            "length_scale": float("nan") if ls is None else ls,
+            "time_scale": float("nan") if ts is None else ts,
+        },
     )

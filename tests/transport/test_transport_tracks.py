@@ -113,3 +113,88 @@ def test_dataset_with_time_only_dims():
 def test_adapter_errors(kwargs, match):
     with pytest.raises(ValueError, match=match):
         as_tracks(**kwargs)
+
+
+def _tracks_in_L(rng):
+    """Two random-walk tracks in units of L (time in L/U0), of different lengths."""
+    out = []
+    for T, t0 in ((400, 0.0), (250, 3.0)):
+        t = t0 + 0.5 * np.arange(T)
+        xy = np.cumsum(rng.normal(0.0, 0.6, (2, T)), axis=1)
+        out.append((t, xy[0], xy[1]))
+    return out
+
+
+@pytest.mark.parametrize("L_mm, T_s", [(24.0, 0.8), (16.0, None), (28.5, 2.5)])
+def test_csv_in_mm_read_with_scales_equals_the_L_unit_tracks(tmp_path, L_mm, T_s):
+    from chaosfil.transport import fit_step_lengths
+
+    tracks = _tracks_in_L(np.random.default_rng(4))
+    rows = ["track,t_s,x_mm,y_mm"]
+    for k, (t, x, y) in enumerate(tracks):
+        for ti, xi, yi in zip(t, x, y, strict=True):
+            rows.append(
+                f"{k},{float(ti * (T_s or 1.0))!r},{float(xi * L_mm)!r},{float(yi * L_mm)!r}"
+            )
+    p = _write(tmp_path / "mm.csv", "\n".join(rows) + "\n")
+    kw = {"time": "t_s", "x": "x_mm", "y": "y_mm", "id": "track"}
+    ds = read_tracks_csv(p, length_scale=L_mm, time_scale=T_s, **kw)
+    assert ds["x"].attrs["units"] == "L" and ds.attrs["length_scale"] == L_mm
+    assert ds["time"].attrs["units"] == ("L/U0" if T_s else "as in file")
+    tr = as_tracks(ds)
+    for k, (t, x, y) in enumerate(tracks):
+        np.testing.assert_allclose(tr.t[k], t, rtol=1e-14, atol=1e-13, err_msg="time in L/U0")
+        np.testing.assert_allclose(tr.x[k], x, rtol=1e-14, atol=1e-13, err_msg="x in L")
+        np.testing.assert_allclose(tr.y[k], y, rtol=1e-14, atol=1e-13, err_msg="y in L")
+    # the same analysis path: steps and fits equal those of the L-unit tracks
+    gamma = L_mm / 19.0  # the experiment's W = 19 mm
+    ref = np.concatenate([step_lengths((x, y), l_min=1.1 / gamma) for _, x, y in tracks])
+    got = step_lengths(ds, gamma=gamma)
+    np.testing.assert_allclose(np.sort(got), np.sort(ref), rtol=1e-12, err_msg="step lengths")
+    raw = read_tracks_csv(p, **kw)  # unscaled: the file's millimetres
+    np.testing.assert_allclose(
+        np.sort(step_lengths(raw, l_min=1.1 * 19.0)), np.sort(ref) * L_mm, rtol=1e-12
+    )
+    f1 = fit_step_lengths(got, 1.1 / gamma, models=("tpl", "te"))
+    f2 = fit_step_lengths(ref, 1.1 / gamma, models=("tpl", "te"))
+    assert f1.weights == pytest.approx(f2.weights, abs=1e-9), "same fits"
+    if T_s:
+        m1 = msd(ds, lags=[0.5, 5.0])["msd_mean"].values
+        m2 = msd(tracks_to_ds(tracks), lags=[0.5, 5.0])["msd_mean"].values
+        np.testing.assert_allclose(m1, m2, rtol=1e-10, err_msg="MSD in L^2 at lags in L/U0")
+
+
+def tracks_to_ds(tracks):
+    times = np.unique(np.concatenate([t for t, _, _ in tracks]))
+    X = np.full((len(tracks), times.size), np.nan)
+    Y = X.copy()
+    for k, (t, x, y) in enumerate(tracks):
+        i = np.searchsorted(times, t)
+        X[k, i], Y[k, i] = x, y
+    return xr.Dataset(
+        {"x": (("member", "time"), X), "y": (("member", "time"), Y)},
+        coords={"time": times, "member": np.arange(len(tracks))},
+    )
+
+
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ("time,x,y\n0,1,1\n1,2,zz\n", r"line 3: column 'y' must be a finite number, got 'zz'"),
+        ("time,x,y\n0,1,1\n1,nan,2\n", r"line 3: column 'x' must be a finite number, got 'nan'"),
+        ("time,x,y\n0,1,1\ninf,1,2\n", r"line 3: column 'time' must be a finite number"),
+        ("time,x,y\n0,1,1\n1,2\n", r"line 3: column 'y' is missing"),
+        ("time,x,y\n0,1,1\n1,,2\n", r"line 3: column 'x' must be a finite number, got ''"),
+    ],
+)
+def test_csv_value_errors_name_column_line_and_value(tmp_path, text, match):
+    with pytest.raises(ValueError, match=match):
+        read_tracks_csv(_write(tmp_path / "bad.csv", text))
+
+
+@pytest.mark.parametrize("kw", ["length_scale", "time_scale"])
+@pytest.mark.parametrize("bad", [0.0, -24.0, np.inf, "24", True])
+def test_csv_scales_are_validated(tmp_path, kw, bad):
+    p = _write(tmp_path / "ok.csv", "time,x,y\n0,0,0\n1,1,0\n")
+    with pytest.raises(ValueError, match=rf"{kw} must be a real number in \(0, inf\), got"):
+        read_tracks_csv(p, **{kw: bad})
