@@ -6,7 +6,7 @@ velocities on U0, time on L/U0, angles in radians.
 
 Public API: flows (:class:`CellularFlow`, :class:`StreamFunction`), the rigid field
 (:func:`rigid_rhs`), scenes (:class:`Scene`, :class:`Rigid`, :class:`Flexible`,
-:class:`RandomIC`, :func:`run`)
+:class:`RandomIC`, :class:`BoundedArray`, :func:`run`)
 result I/O (:func:`write_netcdf`, :func:`read_netcdf`), transport statistics (:func:`msd`,
 :func:`msd_exponent`, :func:`turning_points`, :func:`step_lengths`, :func:`fit_step_lengths`,
 :func:`read_tracks_csv`), the transport-state classifier (:func:`classify`), ensembles
@@ -31,6 +31,7 @@ from chaosfil.chaos import (
     poincare_section,
     sticking_times,
 )
+from chaosfil.domain import BoundedArray
 from chaosfil.ensemble import open_ensemble, run_ensemble, sweep
 from chaosfil.flexible import Flexible
 from chaosfil.flows import CellularFlow, StreamFunction
@@ -63,6 +64,7 @@ __all__ = [
     "Rigid",
     "Flexible",
     "RandomIC",
+    "BoundedArray",
     "run",
     "read_netcdf",
     "write_netcdf",

@@ -29,9 +29,17 @@ Driver hooks (all optional except ``form``), called per batch on a worker thread
     and does what the analysis needs between them (store samples, renormalise);
 ``finish(lanes)``
     read what the batch produced into the driver's own arrays (rows ``lanes.members``).
+``stop_word``
+    attribute (optional): a form with *terminal* events stops a lane where one fires; the
+    lane gets the status word ``stop_word`` (e.g. ``"exited"``,
+    :data:`chaosfil.domain.EXITED`), its stop time and event index are kept in
+    :attr:`Lanes.stop_time`, :attr:`Lanes.stop_event`, and it is parked like a failed lane,
+    so the rest of its batch goes on (:meth:`Lanes.until`, :meth:`Lanes.grid` resume the
+    batch, which heyoka stops as a whole). Without ``stop_word`` a terminal event is a
+    failure.
 
-Per-member outcomes come back as the status words ``"success"`` or ``"failed ..."``
-(:data:`SUCCESS`).
+Per-member outcomes come back as the status words ``"success"``, ``"failed ..."``
+(:data:`SUCCESS`) or the driver's ``stop_word``.
 """
 
 from __future__ import annotations
@@ -46,7 +54,16 @@ from typing import Any, Protocol
 
 import numpy as np
 
-__all__ = ["Engine", "Lanes", "Driver", "OdeModel", "lane_ok", "SUCCESS", "default_batch"]
+__all__ = [
+    "Engine",
+    "Lanes",
+    "Driver",
+    "OdeModel",
+    "lane_ok",
+    "terminal_index",
+    "SUCCESS",
+    "default_batch",
+]
 
 #: The status word of a member that integrated to the end.
 SUCCESS = "success"
@@ -87,6 +104,13 @@ def _reducer() -> Any:
     return hy.callback.angle_reducer([hy.expression("theta")])
 
 
+def terminal_index(outcome: Any) -> int:
+    """The index ``k`` of the terminal event that stopped a propagation (heyoka's outcome
+    ``-(k + 1)``), or ``-1`` for any other outcome."""
+    code = int(outcome)
+    return -code - 1 if -(2**32) < code < 0 else -1
+
+
 def lane_ok(outcome: Any, t_reached: float, t_target: float, finite: bool) -> bool:
     """The one success rule: an accepted outcome, the target time reached, a finite state."""
     reached = abs(t_reached - t_target) <= 1e-12 * max(1.0, abs(t_target))
@@ -114,6 +138,10 @@ class Lanes:
         Integrator steps taken (a SIMD step counts once).
     t
         The common time all healthy lanes have reached.
+    stop_word
+        Status word of a lane stopped by a terminal event (``None``: such a stop is a failure).
+    stop_time, stop_event
+        ``(B,)`` time and event index of each lane's terminal-event stop (NaN, -1: none).
     """
 
     def __init__(
@@ -126,11 +154,15 @@ class Lanes:
         angle: int | None,
         t0: float = 0.0,
         reducer: Any = None,
+        stop_word: str | None = None,
     ) -> None:
         self.ta, self.members, self.n = ta, members, n
         self.scalar = not hasattr(ta, "batch_size")
         self.batch = 1 if self.scalar else int(ta.batch_size)
         self.status: list[str | None] = [None] * self.batch
+        self.stop_word = stop_word
+        self.stop_time = np.full(self.batch, np.nan)
+        self.stop_event = np.full(self.batch, -1, dtype=np.int64)
         self.steps = 0
         self.t = t0
         self._cb = None if angle is None else (reducer or _reducer())
@@ -161,8 +193,13 @@ class Lanes:
 
     @property
     def alive(self) -> np.ndarray:
-        """``(B,)`` True for lanes that have not failed."""
+        """``(B,)`` True for lanes that have neither failed nor stopped."""
         return np.array([s is None for s in self.status])
+
+    @property
+    def failed(self) -> np.ndarray:
+        """``(B,)`` True for lanes that failed (not those stopped by a terminal event)."""
+        return ~self.alive & (self.stop_event < 0)
 
     def remember(self) -> None:
         """Keep the current full state as the parking state of failed lanes."""
@@ -171,6 +208,9 @@ class Lanes:
     # -- propagation (the success rule is applied after each call)
     def until(self, t: float) -> None:
         """Propagate every lane to time ``t``."""
+        if self.stop_word is not None and not self.scalar:
+            self._through_stops(t)
+            return
         res = self.ta.propagate_until(t, callback=self._cb)
         self._check(res, t)
 
@@ -201,10 +241,78 @@ class Lanes:
             if (self.scalar or np.ndim(times) == 2)
             else np.repeat(np.asarray(times)[:, None], self.batch, axis=1)
         )
+        if self.stop_word is not None and not self.scalar:
+            return self._through_stops(float(np.ravel(times)[-1]), g)
         res = self.ta.propagate_grid(g, callback=self._cb)
         vals = res[-1]
         self._check(res, float(np.ravel(times)[-1]))
         return vals[:, :, None] if self.scalar else vals
+
+    # -- terminal events in a SIMD batch
+    def _through_stops(self, target: float, g: np.ndarray | None = None) -> np.ndarray | None:
+        """Propagate a batch with terminal events to ``target``; states at the grid ``g``
+        ``(T, B)`` (``g[0]`` the current times) when given, ``(T, nvars, B)``.
+
+        heyoka stops the *whole* batch when a terminal event fires in one lane (the others at
+        the end of their current step, outcome ``success``). So the call is repeated until
+        every healthy lane reaches ``target``: lanes stopped by an event get :attr:`stop_word`,
+        lanes that failed get their failure (both are parked on their initial state; a parked
+        lane may fire again, which only interrupts the batch once more), and the interrupted
+        lanes go on from where they are: their steps, hence their bits, are those of an
+        uninterrupted call. Samples come from each call's dense output
+        (bitwise the values ``propagate_grid`` gives); a lane's samples after its stop are NaN.
+        """
+        ta = self.ta
+        out = None
+        if g is not None:
+            out = np.full((g.shape[0], self.state.shape[0], self.batch), np.nan)
+            out[0] = self.state
+        t_prev = np.ravel(ta.time).copy()
+        while True:
+            res = ta.propagate_until(target, callback=self._cb, c_output=g is not None)
+            t_now = np.ravel(ta.time).copy()
+            if g is not None:
+                rows = (g > t_prev[None]) & (g <= t_now[None])
+                if rows.any():
+                    vals = np.asarray(res[0](g))
+                    out = np.where(rows[:, None, :], vals, out)
+            if not self._settle(target, t_now):
+                break
+            self.steps += max(int(r[3]) for r in ta.propagate_res)
+            t_prev = t_now
+        self._check(res, target)
+        return out
+
+    def _settle(self, target: float, t_now: np.ndarray) -> bool:
+        """After one call of :meth:`_through_stops`: record lanes stopped by a terminal event
+        and lanes that failed; True when healthy lanes were interrupted short of ``target``."""
+        ta = self.ta
+        finite = np.isfinite(self.state).all(axis=0)
+        ok = _ok_outcomes()
+        # an event in any lane (a parked one too) stops the whole batch
+        fired = any(terminal_index(r[0]) >= 0 for r in ta.propagate_res)
+        short = False
+        for i, r in enumerate(ta.propagate_res):
+            if self.status[i] is not None:
+                continue
+            o = r[0]
+            k = terminal_index(o)
+            if k >= 0 and finite[i]:
+                self.status[i] = self.stop_word
+                self.stop_time[i], self.stop_event[i] = t_now[i], k
+                if self._initial is not None:
+                    self.state[:, i] = self._initial[:, i]
+                self._healthy = False
+            elif o not in ok or not finite[i]:
+                what = o if finite[i] or o not in ok else "non-finite state"
+                self.status[i] = f"failed near t={t_now[i]:g}: {what}"
+                if self._initial is not None:
+                    self.state[:, i] = self._initial[:, i]
+                self._healthy = False
+            elif t_now[i] < target:
+                short = True
+        # without an event in this call a lane short of the target is a failure (_check)
+        return fired and short
 
     def _check(self, res: Any, target: float) -> None:
         ta = self.ta
@@ -225,11 +333,16 @@ class Lanes:
         self.lane_steps = np.array([s for _, _, s in lanes])
         self.steps += int(self.lane_steps.max())
         finite = np.isfinite(self.state).all(axis=0)
-        bad = [
-            i
-            for i, (o, t, _) in enumerate(lanes)
-            if self.status[i] is None and not lane_ok(o, t, target, bool(finite[i]))
-        ]
+        bad = []
+        for i, (o, t, _) in enumerate(lanes):
+            if self.status[i] is not None:
+                continue
+            k = terminal_index(o) if self.stop_word is not None else -1
+            if k >= 0 and finite[i]:  # stopped by terminal event k: a result, not a failure
+                self.status[i] = self.stop_word
+                self.stop_time[i], self.stop_event[i] = t, k
+            elif not lane_ok(o, t, target, bool(finite[i])):
+                bad.append(i)
         self.t = target
         self._healthy = not bad and all(s is None for s in self.status)
         for i in bad:
@@ -396,6 +509,7 @@ class Engine:
         form_batch = None if self.scalar else b
         template = driver.form(self.model, form_batch)  # compile once, on this thread
         key = (id(self.model), id(template))
+        stop_word = getattr(driver, "stop_word", None)
         extra = np.asarray(getattr(driver, "extra_pars", ()), dtype=float)
         pars = self.pars
         if pars.ndim == 1:
@@ -414,7 +528,17 @@ class Engine:
             steps = 0
             for s in task:
                 idx = np.minimum(np.arange(s, s + b), nmem - 1)
-                lanes = Lanes(ta, idx, min(b, nmem - s), z0[idx], pars[idx], self.angle, t0, red)
+                lanes = Lanes(
+                    ta,
+                    idx,
+                    min(b, nmem - s),
+                    z0[idx],
+                    pars[idx],
+                    self.angle,
+                    t0,
+                    red,
+                    stop_word,
+                )
                 if hasattr(driver, "begin"):
                     driver.begin(lanes)
                 lanes.remember()

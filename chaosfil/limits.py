@@ -40,6 +40,7 @@ __all__ = [
     "WORKERS",
     "N_HISTORY",
     "MAX_LAGS",
+    "ARRAY_VORTICES",
     "MEMORY_FRACTION",
     "memory_budget",
 ]
@@ -92,6 +93,9 @@ WORKERS = (1, 256)
 N_HISTORY = (1, 10**9)
 #: Most explicit MSD lags.
 MAX_LAGS = 10**6
+#: Vortices along each side of a :class:`~chaosfil.domain.BoundedArray` (``nx``, ``ny``); with
+#: ``W <= 100 L`` (``gamma >= 0.01``) the block stays within :data:`COORD`.
+ARRAY_VORTICES = (1, 10**4)
 #: Share of the machine's physical memory that one run's stored results may take.
 MEMORY_FRACTION = 0.5
 

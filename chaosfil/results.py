@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-__all__ = ["provenance", "write_netcdf", "read_netcdf", "cell_index"]
+__all__ = ["provenance", "write_netcdf", "read_netcdf", "cell_index", "CELL_MISSING"]
 
 _PACKAGES = ("chaosfil", "heyoka", "numpy", "scipy", "numba", "sympy", "xarray")
 
@@ -44,9 +44,22 @@ def provenance() -> dict[str, str]:
     return out
 
 
+#: Cell index of a sample that is NaN (a failed member, or a member of a bounded scene after
+#: its exit): the int64 minimum.
+CELL_MISSING = np.iinfo(np.int64).min
+
+
 def cell_index(coord: np.ndarray, W: float) -> np.ndarray:
-    """Index of the unit cell (side 2W) holding ``coord``; cell 0 is ``[-W, W)`` (units of L)."""
-    return np.floor((np.asarray(coord) + W) / (2.0 * W)).astype(np.int64)
+    """Index of the unit cell (side 2W) holding ``coord``; cell 0 is ``[-W, W)`` (units of L).
+
+    A NaN coordinate gets :data:`CELL_MISSING`."""
+    c = np.floor((np.asarray(coord) + W) / (2.0 * W))
+    ok = np.isfinite(c)
+    if ok.all():
+        return c.astype(np.int64)
+    out = np.full(c.shape, CELL_MISSING, dtype=np.int64)
+    out[ok] = c[ok].astype(np.int64)
+    return out
 
 
 def _safe_attr(v: Any) -> Any:

@@ -185,6 +185,8 @@ def integrate(
     fp_type: Any = float,
     workers: int = 2,
     progress: bool = False,
+    *,
+    edges: Any = None,
 ) -> dict[str, Any]:
     """Integrate rigid filaments from ``ic (N, 3)`` and sample them at ``times``.
 
@@ -194,6 +196,14 @@ def integrate(
     Members run in SIMD batches on the engine's persistent pool of ``workers`` threads
     (:mod:`chaosfil.engine`); ``fp_type`` other than float64 (e.g. ``numpy.longdouble`` for
     references) uses scalar integrators.
+
+    ``edges = (x_lo, x_hi, y_lo, y_hi)`` (units L; a bounded domain,
+    :meth:`chaosfil.domain.BoundedArray.edges`) adds the terminal exit events
+    (:func:`chaosfil.domain.exit_events`): a member whose centre of mass leaves the block
+    stops there with status ``"exited"``, its samples at times after the exit are NaN, and the
+    dict also holds ``exit_time (N,)`` (NaN for members that did not exit) and
+    ``exit_side (N,)`` (side code, an index into :data:`chaosfil.domain.SIDES`; -1: none).
+    Without ``edges`` the plain integrator runs (no event).
     """
     from chaosfil.engine import Engine, sample_grid_driver
 
@@ -205,40 +215,64 @@ def integrate(
     steps = np.zeros(nmem, dtype=np.int64)
     states[:, 0] = ic
     scalar = fp_type is not float
+    bounded = edges is not None
+    if bounded and scalar:
+        raise ValueError("a bounded domain (edges) needs float64 SIMD integrators (fp_type=float)")
+    exit_time = np.full(nmem, np.nan)
+    exit_side = np.full(nmem, -1, dtype=np.int64)
 
     def on_samples(lanes: Any, i0: int, i1: int, block: np.ndarray) -> None:
         k = lanes.n
         blk = block[:, :, :k].astype(float)
-        alive = lanes.alive[:k]
-        if not alive.all():
-            blk[:, :, ~alive] = np.nan
+        dead = lanes.failed[:k]  # exited lanes keep their samples up to the exit (masked below)
+        if dead.any():
+            blk[:, :, dead] = np.nan
         states[lanes.members[:k], i0 + 1 : i1 + 1] = np.moveaxis(blk, 2, 0)
 
     class _Steps:
         def __init__(self, inner: Any) -> None:
             self.inner = inner
+            if bounded:
+                from chaosfil.domain import EXITED, event_pars
+
+                self.stop_word = EXITED
+                self.extra_pars = event_pars(edges)
 
         def form(self, m: Any, b: Any) -> Any:
+            if bounded:
+                from chaosfil.domain import N_EVENT_PARS, exit_events
+
+                return m.terminal("exit", exit_events, N_EVENT_PARS, b)
             return self.inner.form(m, b)
 
         def advance(self, lanes: Any) -> None:
             self.inner.advance(lanes)
 
         def finish(self, lanes: Any) -> None:
-            steps[lanes.members[: lanes.n]] = lanes.steps
+            rows = lanes.members[: lanes.n]
+            steps[rows] = lanes.steps
+            if bounded:
+                exit_time[rows] = lanes.stop_time[: lanes.n]
+                exit_side[rows] = lanes.stop_event[: lanes.n]
 
     driver = _Steps(sample_grid_driver(times, theta_rate_bound(flow), on_samples, fp_type))
     eng = Engine(model, flow.param_values, workers=workers, scalar=scalar)
     status, _ = eng.run(ic.astype(fp_type) if scalar else ic, driver, progress=progress)
     if times.size == 1:
         states[:, 0] = ic
-    return {
+    out = {
         "states": states,
         "status": status,
         "steps": steps,
         "method": model.method,
         "n_nodes": model.n_nodes,
     }
+    if bounded:
+        # samples after the exit are NaN (the exited lane was parked and went on)
+        states[times[None, :] > exit_time[:, None]] = np.nan
+        out["exit_time"] = exit_time
+        out["exit_side"] = exit_side
+    return out
 
 
 def reference_states(

@@ -30,6 +30,7 @@ Forms, each compiled on first use and kept in the model (the one cache is
 
 * :meth:`RigidModel.plain` — scalar or SIMD-batch integrator (optionally another float type);
 * :meth:`RigidModel.events` — batch integrator with non-terminal events (sections, boxes);
+* :meth:`RigidModel.terminal` — integrator with terminal events (the exit of a bounded domain);
 * :meth:`RigidModel.variational` — batch/scalar variational system (Lyapunov, round trips);
 * :meth:`RigidModel.cfunc` — the compiled field (:func:`chaosfil.rigid.rigid_rhs`);
 * :meth:`RigidModel.sympy_field` — the same definition in sympy.
@@ -450,6 +451,41 @@ class RigidModel:
             )
 
         return self._build(("events", tag, batch), make)
+
+    def terminal(
+        self,
+        tag: str,
+        make_events: Callable[[list[Any], int, int | None], list[Any]],
+        n_extra: int,
+        batch: int | None = None,
+    ) -> Any:
+        """A compiled plain integrator with terminal events (e.g. the exit test of a bounded
+        domain, :func:`chaosfil.domain.exit_events`), one per ``tag``.
+
+        ``make_events(vars_, npar, batch)`` returns the ``hy.t_event`` (``batch=None``) or
+        ``hy.t_event_batch`` list; events may use ``n_extra`` parameters ``hy.par[npar:]``
+        after the flow's. A lane stopped by event ``k`` reports outcome ``-(k + 1)``; the other
+        lanes of a batch go on (:class:`chaosfil.engine.Lanes`).
+        """
+        import heyoka as hy
+
+        def make() -> Any:
+            vars_, _ = self.heyoka_field()
+            evs = make_events(vars_, self.n_pars, batch)
+            npar = self.n_pars + n_extra
+            if batch is None:
+                return hy.taylor_adaptive(
+                    self._system(), np.zeros(3), tol=self.tol, pars=np.ones(npar), t_events=evs
+                )
+            return hy.taylor_adaptive_batch(
+                self._system(),
+                np.zeros((3, batch)),
+                tol=self.tol,
+                pars=np.ones((npar, batch)),
+                t_events=evs,
+            )
+
+        return self._build(("terminal", tag, batch), make)
 
     def variational(
         self, k: int = 3, div: bool = False, batch: int | None = None, compact_mode: bool = True

@@ -11,7 +11,9 @@ Trajectory schema (rigid and flexible alike): ``x, y, theta`` on ``(member, time
 grid :func:`chaosfil.rigid.sample_times` (``0, dt_sample, ..., t_end``, a short last step when
 ``t_end`` is not a multiple of ``dt_sample``), ``status (member)`` with the words of
 :data:`STATUS_WORDS`, and ``steps (member)`` (integrator steps; for a rigid member the steps of
-its SIMD batch).
+its SIMD batch). A scene with a ``domain`` (:class:`~chaosfil.domain.BoundedArray`) adds
+``exit_time (member)`` and ``exit_side (member)`` (:func:`chaosfil.domain.exit_vars`); its
+members' samples after their exit are NaN.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ import numpy as np
 import xarray as xr
 
 from chaosfil import rigid
+from chaosfil.domain import EXITED, exit_vars
 from chaosfil.flows import CellularFlow
 from chaosfil.results import cell_index, provenance
 from chaosfil.scene import Scene
@@ -31,8 +34,10 @@ __all__ = ["run", "sample_trajectories", "STATUS_WORDS"]
 
 #: The status words of a trajectory result: ``"success"`` (integrated to the end),
 #: ``"adapted"`` (flexible: finished after the solver reduced dt), ``"unstable"`` (flexible:
-#: stopped by the stability guard) and ``"failed ..."`` (a failure, with its reason and time).
-STATUS_WORDS = ("success", "adapted", "unstable", "failed")
+#: stopped by the stability guard), ``"exited"`` (a scene with a ``domain``: the centre of
+#: mass left the block; :data:`chaosfil.domain.EXITED`) and ``"failed ..."`` (a failure, with
+#: its reason and time).
+STATUS_WORDS = ("success", "adapted", "unstable", EXITED, "failed")
 
 #: The flexible solver's flag words mapped onto :data:`STATUS_WORDS`.
 _FLEXIBLE_WORDS = {
@@ -40,6 +45,7 @@ _FLEXIBLE_WORDS = {
     "adapted": "adapted",
     "failed": "failed",
     "unstable": "unstable",
+    "exited": EXITED,
 }
 
 
@@ -65,6 +71,7 @@ def _cell_vars(scene: Scene, x: np.ndarray, y: np.ndarray) -> dict[str, Any]:
 
 def _rigid_dataset(res: dict[str, Any], n: int, times: np.ndarray, scene: Scene) -> xr.Dataset:
     st = res["states"]
+    exits = exit_vars(res["exit_time"], res["exit_side"]) if "exit_time" in res else {}
     return xr.Dataset(
         {
             "x": (("member", "time"), st[..., 0], {"units": "L", "long_name": "CoM x"}),
@@ -81,6 +88,7 @@ def _rigid_dataset(res: dict[str, Any], n: int, times: np.ndarray, scene: Scene)
                 {"long_name": "integrator steps (of the member's SIMD batch)"},
             ),
             **_cell_vars(scene, st[..., 0], st[..., 1]),
+            **exits,
         },
         coords=_coords(n, times),
         # attrs["steps"]: the total, kept for readers of older results
@@ -103,10 +111,13 @@ def sample_trajectories(scene: Scene, progress: bool = False) -> xr.Dataset:
     ``x, y`` are the centre of mass (units L), ``theta`` the orientation, unwrapped in time
     (rad); ``cell_x, cell_y`` index the unit cell (side 2W, cell 0 = ``[-W, W)``) of a
     :class:`CellularFlow`; ``status`` says per member whether integration succeeded
-    (:data:`STATUS_WORDS`) and ``steps`` how many steps it took.
+    (:data:`STATUS_WORDS`) and ``steps`` how many steps it took. With a ``domain``:
+    ``exit_time`` and ``exit_side`` per member (:func:`chaosfil.domain.exit_vars`), NaN
+    samples after an exit.
     """
     times = rigid.sample_times(scene.t_end, scene.dt_sample)
     z0 = scene.initial_states()
+    edges = None if scene.domain is None else scene.domain.edges(scene.flow)
     if scene.is_rigid:
         res = rigid.integrate(
             scene.flow,
@@ -116,6 +127,7 @@ def sample_trajectories(scene: Scene, progress: bool = False) -> xr.Dataset:
             method=scene.filament.method,
             n_nodes=scene.filament.n_nodes,
             progress=progress,
+            **({} if edges is None else {"edges": edges}),
         )
         return _rigid_dataset(res, z0.shape[0], times, scene)
     else:
@@ -123,7 +135,13 @@ def sample_trajectories(scene: Scene, progress: bool = False) -> xr.Dataset:
         from chaosfil.flexible.simulate import STATUS_NAMES
 
         ds = simulate(
-            scene.flow, scene.filament, z0, scene.t_end, scene.dt_sample, progress=progress
+            scene.flow,
+            scene.filament,
+            z0,
+            scene.t_end,
+            scene.dt_sample,
+            progress=progress,
+            **({} if edges is None else {"edges": edges}),
         )
         # one status convention for every filament: a word per member (the solver's flag
         # code is kept as status_code)

@@ -21,6 +21,7 @@ import numpy as np
 
 from chaosfil import limits
 from chaosfil._validate import boolean, choice, describe, finite_array, integer, real, state_array
+from chaosfil.domain import BoundedArray, domain_from_dict
 from chaosfil.flows import CellularFlow, StreamFunction, flow_from_dict
 
 __all__ = ["Scene", "Rigid", "RandomIC", "OBSERVABLES", "OPTIONS"]
@@ -39,6 +40,11 @@ _IC_BLOCK = 4096
 #: Bytes stored per member and sample of a trajectory: x, y, theta (float64), cell_x, cell_y
 #: (int64).
 _SAMPLE_BYTES = 40
+#: Bytes stored per member by a bounded domain: exit_time (float64) and exit_side (a short
+#: string, 6 characters of 4 bytes).
+_EXIT_BYTES = 32
+#: Observables a scene with a domain supports (members stop at the block's edge).
+_DOMAIN_OBSERVABLES = ("trajectory", "msd")
 #: Peak memory of a run over what it stores (copies while merging and writing results).
 _PEAK_FACTOR = 2
 #: Largest scene file read (bytes).
@@ -344,6 +350,13 @@ class Scene:
     options
         Per-observable keyword options, e.g. ``{"poincare": {"angle": 0.785}}``; the options
         each observable accepts and their ranges are in :data:`OPTIONS`.
+    domain
+        ``None`` (default: the unbounded flow) or a :class:`~chaosfil.domain.BoundedArray`
+        ``(nx, ny)``: members stop when their centre of mass leaves the block of ``nx x ny``
+        vortices (status ``"exited"``; results add ``exit_time`` and ``exit_side``). Needs a
+        :class:`CellularFlow`, observables from ``("trajectory", "msd")`` and initial states
+        inside the block (a :class:`RandomIC` box within it). Only built when given: a scene
+        without a domain integrates without any event.
 
     Raises
     ------
@@ -365,6 +378,7 @@ class Scene:
     tol: float = 1e-10
     observe: tuple[str, ...] = ("trajectory",)
     options: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    domain: BoundedArray | None = None
 
     def __post_init__(self) -> None:
         from chaosfil.flexible import Flexible
@@ -420,11 +434,53 @@ class Scene:
             if z.shape[0] > limits.MEMBERS[1]:
                 raise ValueError(f"ic holds {z.shape[0]} states; the limit is {limits.MEMBERS[1]}")
             object.__setattr__(self, "ic", z)
+        if self.domain is not None:
+            self._check_domain(obs)
         object.__setattr__(self, "t_end", t_end)
         object.__setattr__(self, "dt_sample", dt)
         object.__setattr__(self, "tol", tol)
         object.__setattr__(self, "observe", obs)
         object.__setattr__(self, "options", _options(self.options, obs, t_end))
+
+    def _check_domain(self, obs: tuple[str, ...]) -> None:
+        """The domain's own rules: its type, a cellular flow, the observables, and initial
+        states strictly inside the block (a RandomIC box within the closed block)."""
+        dom = self.domain
+        if not isinstance(dom, BoundedArray):
+            raise ValueError(
+                f"domain must be None or chaosfil.BoundedArray(nx, ny), got {describe(dom)}"
+            )
+        if not isinstance(self.flow, CellularFlow):
+            raise ValueError(
+                f"domain = BoundedArray needs a CellularFlow (its vortex lattice, W = 1/gamma, "
+                f"defines the block); got flow {self.flow!r}"
+            )
+        other = [o for o in obs if o not in _DOMAIN_OBSERVABLES]
+        if other:
+            raise ValueError(
+                f"observe {other} is not supported with a domain; a bounded scene supports "
+                f"{list(_DOMAIN_OBSERVABLES)}"
+            )
+        e = dom.edges(self.flow)
+        block = f"[{e[0]:g}, {e[1]:g}] x [{e[2]:g}, {e[3]:g}]"
+        if isinstance(self.ic, RandomIC):
+            b = self.ic.box if self.ic.box is not None else (-self.flow.W, self.flow.W) * 2
+            if b[0] < e[0] or b[1] > e[1] or b[2] < e[2] or b[3] > e[3]:
+                raise ValueError(
+                    f"ic.box must lie within the domain's block {block} (units L; "
+                    f"{dom.nx} x {dom.ny} vortices of side W = {self.flow.W:g}); got "
+                    f"{tuple(float(v) for v in b)}"
+                    + (" (the default box, the unit cell [-W, W]^2)" if self.ic.box is None else "")
+                )
+            return
+        z = np.asarray(self.ic)
+        inside = (z[:, 0] > e[0]) & (z[:, 0] < e[1]) & (z[:, 1] > e[2]) & (z[:, 1] < e[3])
+        if not inside.all():
+            i = int(np.flatnonzero(~inside)[0])
+            raise ValueError(
+                f"ic: every initial centre of mass must lie strictly inside the domain's block "
+                f"{block} (units L); got member {i} at ({z[i, 0]:g}, {z[i, 1]:g})"
+            )
 
     def __eq__(self, other: object) -> bool:
         return isinstance(other, Scene) and self.to_dict() == other.to_dict()
@@ -467,7 +523,9 @@ class Scene:
         ``trajectory`` and ``msd`` share the samples (40 bytes per member and sample);
         ``lyapunov`` keeps a history of ``k`` exponents per member at most every ``tau``;
         ``poincare`` keeps at most ``max_crossings`` per member and at most
-        ``t_end |thetadot|_max / pi + 1`` (``|thetadot| <= 24 max|Phi|``), 64 bytes each.
+        ``t_end |thetadot|_max / pi + 1`` (``|thetadot| <= 24 max|Phi|``), 64 bytes each; a
+        ``domain`` keeps each member's exit time and side (32 bytes; samples after an exit are
+        NaN but still stored).
         """
         n = self.n_members
         out: dict[str, int] = {"initial states": 24 * n}
@@ -482,6 +540,8 @@ class Scene:
             bound = int(self.t_end * 24.0 * self.flow.amplitude / math.pi) + 1
             cap = self.options.get("poincare", {}).get("max_crossings", bound)
             out["section crossings"] = 64 * n * min(cap, bound)
+        if self.domain is not None:
+            out["exit records"] = _EXIT_BYTES * n
         return out
 
     def check_memory(self, budget: int | None = None) -> int:
@@ -520,6 +580,8 @@ class Scene:
             + ")",
             f"time: 0 to {self.t_end:g} L/U0, tol {self.tol:g}",
         ]
+        if self.domain is not None:
+            lines.append("domain: " + self.domain.describe(self.flow))
         if "samples" in est:
             lines.append(f"samples: {self.n_samples} per member, every {self.dt_sample:g} L/U0")
         for o in self.observe:
@@ -555,6 +617,8 @@ class Scene:
         }
         if self.options:
             d["options"] = {k: dict(v) for k, v in self.options.items()}
+        if self.domain is not None:
+            d["domain"] = self.domain.to_dict()
         return d
 
     @classmethod
@@ -562,7 +626,17 @@ class Scene:
         """The scene described by ``d`` (the tables of a scene file); strict about keys and
         types: numbers must be numbers, integers integers, booleans booleans."""
         d = _table("scene", d)
-        allowed = ("t_end", "dt_sample", "tol", "observe", "flow", "filament", "ic", "options")
+        allowed = (
+            "t_end",
+            "dt_sample",
+            "tol",
+            "observe",
+            "flow",
+            "filament",
+            "ic",
+            "options",
+            "domain",
+        )
         _known_keys("scene", d, allowed)
         if "flow" not in d:
             raise ValueError("a scene needs a [flow] table (e.g. kind = 'cellular', gamma = 1.0)")
@@ -574,6 +648,8 @@ class Scene:
             kw["filament"] = _filament_from_dict(d["filament"])
         if "ic" in d:
             kw["ic"] = _ic_from_dict(d["ic"])
+        if "domain" in d:
+            kw["domain"] = domain_from_dict(d["domain"])
         return cls(**kw)
 
     def to_toml(self, path: str | Path | None = None) -> str:

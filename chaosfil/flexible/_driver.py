@@ -37,11 +37,15 @@ N_WORK = 18
     D_REASON,
     D_DTLIM,
     D_TEFF,
-) = range(11)
-N_DIAG = 11
+    D_EXIT_T,
+    D_EXIT_SIDE,
+) = range(13)
+N_DIAG = 13
 
-#: Member outcome codes (``diag[D_STATUS]``).
-OK, ADAPTED, FAILED, UNSTABLE = 0, 1, 2, 3
+#: Member outcome codes (``diag[D_STATUS]``); ``EXITED``: the centre of mass left the block of a
+#: bounded domain (:mod:`chaosfil.domain`; exit time and side code in ``D_EXIT_T``,
+#: ``D_EXIT_SIDE``).
+OK, ADAPTED, FAILED, UNSTABLE, EXITED = 0, 1, 2, 3, 4
 #: Reasons for a rejected interval (``diag[D_REASON]``).
 R_NONE, R_DTLIMIT, R_NONFINITE, R_RESOLUTION = 0, 1, 2, 3
 
@@ -57,7 +61,7 @@ _TEMPLATE = Path(__file__).with_name("_stepper.py")
 _PLACEHOLDER = "velocity = gradient = None\n"
 #: Modules whose numba code or constants the stepper compiles in: their text is part of the
 #: generated source (as hashes), so that a change to any of them makes a new cached module.
-_DEPENDENCIES = ("_driver.py", "_kernels.py", "_stencils.py", "_stepper.py")
+_DEPENDENCIES = ("_driver.py", "_kernels.py", "_stencils.py", "_stepper.py", "../domain.py")
 
 
 def kernels_for(flow: Any) -> dict[str, Callable[..., Any]]:

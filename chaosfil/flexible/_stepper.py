@@ -13,6 +13,7 @@ import math
 import numpy as np
 from numba import njit
 
+from chaosfil.domain import segment_exit
 from chaosfil.flexible import _kernels as K
 from chaosfil.flexible._driver import (
     _B,
@@ -36,6 +37,8 @@ from chaosfil.flexible._driver import (
     D_DTLAST,
     D_DTLIM,
     D_DTMIN,
+    D_EXIT_SIDE,
+    D_EXIT_T,
     D_LENERR,
     D_REASON,
     D_ROLLBACK,
@@ -44,6 +47,7 @@ from chaosfil.flexible._driver import (
     D_TEFF,
     D_TFAIL,
     D_TMAX,
+    EXITED,
     FAILED,
     MAX_DTHETA,
     N_WORK,
@@ -60,6 +64,9 @@ from chaosfil.flexible._driver import (
 velocity = gradient = None
 
 _CACHE = True
+
+#: The exit test of a bounded domain (one definition, :func:`chaosfil.domain.segment_exit`).
+_segment_exit = njit(cache=_CACHE, nogil=True)(segment_exit)
 
 
 @njit(cache=_CACHE, nogil=True)
@@ -167,6 +174,7 @@ def run_member(
     adapt,
     wnull,
     keep,
+    edges,
     out_x,
     out_y,
     out_th,
@@ -180,6 +188,11 @@ def run_member(
     ``dt = dt_sample / (m0 2^k)`` with ``0 <= k <= kmax``; an interval whose start-of-step
     checks fail (dt above the explicit limit, non-finite values, under-resolved shape) is
     redone from its start with ``k + 1`` (``adapt``) or ends the run (not ``adapt``).
+
+    ``edges = (x_lo, x_hi, y_lo, y_hi)`` is the block of a bounded domain (infinite: none):
+    after every step the centre of mass is tested (``segment_exit``); on leaving the block the
+    member stops with status ``EXITED``, the exit time interpolated linearly within the step,
+    and the samples after that step are NaN.
     """
     n = theta0.size
     ds = 1.0 / (n - 1)
@@ -209,6 +222,8 @@ def run_member(
     diag[D_TMAX] = 0.0
     diag[D_TEFF] = 0.0
     diag[D_LENERR] = 0.0
+    diag[D_EXIT_T] = np.nan
+    diag[D_EXIT_SIDE] = -1.0
     steps = 0
     rollbacks = 0
     first = True
@@ -236,7 +251,7 @@ def run_member(
             ok = True
             reason = R_NONE
             limmin = 1e300
-            for _ in range(m):
+            for q in range(m):
                 tmax, teff, amax, maxd = rates(th, xc, yc, p, eta, ds, w, g, vel)
                 lim = dt_limit(eta, teff, amax)
                 if lim < limmin:
@@ -274,6 +289,24 @@ def run_member(
                 xcp, ycp = xc, yc
                 xc, yc = xn, yn
                 steps += 1
+                side, frac = _segment_exit(xcp, ycp, xc, yc, edges)
+                if side >= 0:  # the centre of mass left the block during this step
+                    diag[D_STATUS] = EXITED
+                    diag[D_EXIT_SIDE] = side
+                    diag[D_EXIT_T] = isamp * dt_sample + (q + frac) * dt
+                    diag[D_STEPS] = steps
+                    diag[D_ROLLBACK] = rollbacks
+                    diag[D_DTLAST] = dt
+                    for i in range(isamp + 1, nsamp + 1):
+                        out_x[i] = np.nan
+                        out_y[i] = np.nan
+                        out_th[i] = np.nan
+                        if keep:
+                            for j in range(n):
+                                out_sx[i, j] = np.nan
+                                out_sy[i, j] = np.nan
+                                out_st[i, j] = np.nan
+                    return
             if ok:  # the interval's last update is not followed by a rates check
                 acc = xc + yc
                 for j in range(n):

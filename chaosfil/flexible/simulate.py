@@ -19,7 +19,7 @@ from chaosfil.flows import StreamFunction
 #: Largest number of halvings of dt below the initial one before a member is declared failed.
 KMAX = 10
 
-STATUS_NAMES = ("ok", "adapted", "failed", "unstable")
+STATUS_NAMES = ("ok", "adapted", "failed", "unstable", "exited")
 _REASONS = {
     D.R_NONE: "",
     D.R_DTLIMIT: "dt exceeded the explicit stability limit (flow term 2/(3a) or tension "
@@ -116,6 +116,7 @@ def simulate(
     theta0: np.ndarray | None = None,
     keep_shapes: bool = False,
     workers: int | None = None,
+    edges: np.ndarray | None = None,
 ) -> xr.Dataset:
     """Simulate flexible filaments in a steady flow.
 
@@ -143,6 +144,13 @@ def simulate(
     workers
         Threads (default: numba's thread count, at most N). Members run one per thread
         (a thread pool over a ``nogil`` numba kernel), so both cores are used.
+    edges
+        ``(x_lo, x_hi, y_lo, y_hi)`` (units L) of a bounded domain's block
+        (:meth:`chaosfil.domain.BoundedArray.edges`), or ``None``. After every time step the
+        centre of mass is tested (:func:`chaosfil.domain.segment_exit`); a member that left
+        the block stops with status 4 (``exited``), its exit time interpolated linearly
+        within that step, and its samples after that step are NaN. Adds ``exit_time`` and
+        ``exit_side`` (:func:`chaosfil.domain.exit_vars`).
 
     Returns
     -------
@@ -153,7 +161,8 @@ def simulate(
         per member ``length_error`` (max over samples of ``|length - 1|``), ``max_tension``
         (max ``|T|`` over all steps), ``dt`` (smallest step used), ``dt_initial``, ``steps``,
         ``rollbacks`` (sampling intervals redone), ``status`` (0 ok, 1 adapted, 2 failed,
-        3 unstable) and ``message``. Samples after a failure are NaN, and a warning is issued.
+        3 unstable, 4 exited) and ``message``. Samples after a failure are NaN, and a warning
+        is issued.
 
     Raises
     ------
@@ -181,6 +190,9 @@ def simulate(
     diag = np.zeros((nm, D.N_DIAG))
     wnull = np.ascontiguousarray(null_weights(n))
     p = flow.param_values
+    from chaosfil.domain import NO_EDGES
+
+    box = NO_EDGES.copy() if edges is None else np.array(edges, dtype=float).reshape(4)
 
     def one(i: int) -> None:
         kern["run_member"](
@@ -196,6 +208,7 @@ def simulate(
             filament.adapt,
             wnull,
             keep_shapes,
+            box,
             out["x"][i],
             out["y"][i],
             out["theta"][i],
@@ -208,7 +221,12 @@ def simulate(
     one(0)  # compiles on first use, in this thread
     nthreads = min(nm, int(workers) if workers else numba.config.NUMBA_NUM_THREADS)
     _run_pool(one, range(1, nm), nthreads, progress, nm)
-    return _to_dataset(flow, filament, out, (sx, sy, st), diag, dt_sample, nsamp, m0, keep_shapes)
+    ds = _to_dataset(flow, filament, out, (sx, sy, st), diag, dt_sample, nsamp, m0, keep_shapes)
+    if edges is not None:
+        from chaosfil.domain import exit_vars
+
+        ds = ds.assign(exit_vars(diag[:, D.D_EXIT_T], diag[:, D.D_EXIT_SIDE].astype(np.int64)))
+    return ds
 
 
 def _run_pool(fn, items, nthreads, progress, total) -> None:
@@ -234,6 +252,20 @@ def _message(d: np.ndarray, dt0: float) -> str:
         return (
             f"dt adapted: {int(d[D.D_ROLLBACK])} sampling interval(s) redone because "
             f"{reason}; smallest dt {d[D.D_DTMIN]:.3g} (initial {dt0:.3g})"
+        )
+    if status == D.EXITED:
+        from chaosfil.domain import SIDES
+
+        side = SIDES[int(d[D.D_EXIT_SIDE])]
+        redone = (
+            f" (dt adapted: {int(d[D.D_ROLLBACK])} sampling interval(s) redone, smallest dt "
+            f"{d[D.D_DTMIN]:.3g})"
+            if int(d[D.D_ROLLBACK])
+            else ""
+        )
+        return (
+            f"exited the domain's block through the {side} side at t={d[D.D_EXIT_T]:g}; "
+            f"samples after that step are NaN{redone}"
         )
     if status == D.FAILED:
         return (
@@ -284,7 +316,7 @@ def _to_dataset(flow, filament, out, shapes, diag, dt_sample, nsamp, m0, keep) -
                 mem,
                 status,
                 {
-                    "flag_values": np.arange(4, dtype=np.int8),
+                    "flag_values": np.arange(len(STATUS_NAMES), dtype=np.int8),
                     "flag_meanings": " ".join(STATUS_NAMES),
                 },
             ),
@@ -303,7 +335,7 @@ def _to_dataset(flow, filament, out, shapes, diag, dt_sample, nsamp, m0, keep) -
             "n": filament.n,
             "dt_sample": dt_sample,
             "dt_accuracy_cap": DT_ACCURACY,
-            "success": int(bool(np.all(status <= 1))),
+            "success": int(bool(np.all((status <= D.ADAPTED) | (status == D.EXITED)))),
         },
     )
     if keep:
@@ -312,7 +344,7 @@ def _to_dataset(flow, filament, out, shapes, diag, dt_sample, nsamp, m0, keep) -
         ds["shape_y"] = (dims, shapes[1], {"units": "L", "long_name": "node y"})
         ds["shape_theta"] = (dims, shapes[2], {"units": "rad", "long_name": "tangent angle"})
         ds = ds.assign_coords(s=("s", arclength(filament.n), {"units": "L"}))
-    bad = status >= D.FAILED
+    bad = (status == D.FAILED) | (status == D.UNSTABLE)
     if bad.any():
         warnings.warn(
             f"{int(bad.sum())} of {nm} flexible filament(s) did not finish: {messages[bad][0]}",

@@ -73,6 +73,7 @@ def _kernel_run(adapt: bool, dt: float):
         adapt,
         np.ascontiguousarray(null_weights(n)),
         False,
+        np.array([-np.inf, np.inf, -np.inf, np.inf]),  # no domain
         *out,
         shp,
         shp,
