@@ -55,6 +55,8 @@ FIELDS = [
     ("filament.eta", lambda v: cf.Flexible(v), limits.ETA, False),
     ("filament.n", lambda v: cf.Flexible(1.0, n=v), limits.FLEX_N, True),
     ("filament.dt", lambda v: cf.Flexible(1.0, dt=v), limits.FLEX_DT, False),
+    ("domain.nx", lambda v: cf.BoundedArray(nx=v), limits.ARRAY_VORTICES, True),
+    ("domain.ny", lambda v: cf.BoundedArray(ny=v), limits.ARRAY_VORTICES, True),
     (
         "options.poincare.angle",
         lambda v: _scene(observe=["poincare"], options={"poincare": {"angle": v}}),
@@ -178,6 +180,11 @@ WRONG_TYPES = [
     ("flow.kind", 1),
     ("ic.kind", "grid"),
     ("filament.kind", "floppy"),
+    ("domain", 9),
+    ("domain.nx", 9.0),
+    ("domain.ny", True),
+    ("domain.nx", "9"),
+    ("domain.kind", "box"),
 ]
 
 
@@ -427,6 +434,10 @@ _JUNK = st.one_of(
             "options",
             "flow",
             "flow.expr",
+            "domain",
+            "domain.nx",
+            "domain.ny",
+            "domain.kind",
         ]
     ),
     _JUNK,

@@ -75,6 +75,21 @@ def _keep(ext: np.ndarray, x: np.ndarray, y: np.ndarray, l_min: float) -> np.nda
     return ext[keep]
 
 
+def _finite_prefix(x: Any, y: Any) -> tuple[Any, Any]:
+    """``x, y`` without a common trailing run of NaN (a truncated track); other input as is."""
+    try:
+        xa, ya = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    except (TypeError, ValueError):
+        return x, y
+    if xa.ndim != 1 or xa.shape != ya.shape:
+        return x, y
+    nan = np.isnan(xa) & np.isnan(ya)
+    end = xa.size
+    while end > 0 and nan[end - 1]:
+        end -= 1
+    return (xa[:end], ya[:end]) if end < xa.size else (x, y)
+
+
 def turning_points(x: Any, y: Any, l_min: float) -> np.ndarray:
     """Indices of the turning points of one track, by the rule of the supplement.
 
@@ -82,7 +97,9 @@ def turning_points(x: Any, y: Any, l_min: float) -> np.ndarray:
     ----------
     x, y
         Centre-of-mass coordinates of one track, shape ``(T,)``, ``T >= 2``, in time order,
-        finite (length units; ``L`` for chaosfil results).
+        finite (length units; ``L`` for chaosfil results). A NaN tail (the same samples NaN in
+        both, as after a member's exit from a bounded domain) is a truncated track: the rule
+        applies to the finite samples before it.
     l_min
         Minimum distance between neighbouring extrema (``> 0``, same units as ``x, y``); the
         paper takes "slightly larger than the vortex size W" (see :func:`default_l_min`).
@@ -90,7 +107,8 @@ def turning_points(x: Any, y: Any, l_min: float) -> np.ndarray:
     Returns
     -------
     numpy.ndarray
-        Sorted unique sample indices (int), always starting with ``0`` and ending with ``T-1``.
+        Sorted unique sample indices (int), always starting with ``0`` and ending with ``T-1``
+        (the last finite sample of a truncated track).
 
     Raises
     ------
@@ -108,6 +126,7 @@ def turning_points(x: Any, y: Any, l_min: float) -> np.ndarray:
     Hu, Chu, Shelley & Zhang, supplement, "Step-length distribution analysis" and Fig. S5.
     """
     l_min = positive_float("l_min", l_min)
+    x, y = _finite_prefix(x, y)
     xa, ya = finite_array("x", x), finite_array("y", y)
     if xa.shape != ya.shape or xa.size < 2:
         raise ValueError(

@@ -14,8 +14,11 @@ accepted forms and their checks live here only:
 
 Missing samples: ``NaN`` at the *start or end* of a member means "not observed" (a CSV track
 that starts late or ends early, an integration that stopped) and is trimmed; a ``NaN`` between
-finite samples, or any ``inf``, is an error. Units are the caller's: for chaosfil results,
-lengths are in ``L`` and time in ``L/U0``.
+finite samples, or any ``inf``, is an error. A Dataset of a bounded scene (one with
+``exit_time``, :class:`chaosfil.BoundedArray`) has NaN samples after each member's exit, which
+are trimmed as above; a member with fewer than 2 finite samples there (it left the block within
+the first sampling interval) has no step and no lag and is left out. Units are the caller's: for
+chaosfil results, lengths are in ``L`` and time in ``L/U0``.
 """
 
 from __future__ import annotations
@@ -106,8 +109,11 @@ def _trim(m: Any, t: np.ndarray, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarr
     return t[lo:hi], x[lo:hi], y[lo:hi]
 
 
-def _build(t: np.ndarray, x: np.ndarray, y: np.ndarray, member: np.ndarray) -> Tracks:
-    """Tracks from (N, T) arrays sharing the time grid ``t`` (T,)."""
+def _build(
+    t: np.ndarray, x: np.ndarray, y: np.ndarray, member: np.ndarray, drop_short: bool = False
+) -> Tracks:
+    """Tracks from (N, T) arrays sharing the time grid ``t`` (T,); with ``drop_short``
+    members with fewer than 2 finite samples are left out (a bounded run's early exits)."""
     t = finite_array("t", t, ndim=1)
     if t.size != x.shape[1]:
         raise ValueError(
@@ -115,13 +121,18 @@ def _build(t: np.ndarray, x: np.ndarray, y: np.ndarray, member: np.ndarray) -> T
         )
     if t.size >= 2 and not np.all(np.diff(t) > 0):
         raise ValueError("t (time) must be strictly increasing")
-    ts, xs, ys = [], [], []
+    ts, xs, ys, kept = [], [], [], []
     for i, m in enumerate(member):
+        if drop_short and np.count_nonzero(np.isfinite(x[i]) & np.isfinite(y[i])) < 2:
+            continue
         ti, xi, yi = _trim(m, t, x[i], y[i])
         ts.append(ti)
         xs.append(xi)
         ys.append(yi)
-    return Tracks(tuple(ts), tuple(xs), tuple(ys), np.asarray(member))
+        kept.append(i)
+    if not kept:
+        raise ValueError("no track has >= 2 finite samples (every member exited at once)")
+    return Tracks(tuple(ts), tuple(xs), tuple(ys), np.asarray(member)[kept])
 
 
 def _from_dataset(ds: xr.Dataset) -> Tracks:
@@ -149,6 +160,7 @@ def _from_dataset(ds: xr.Dataset) -> Tracks:
         np.asarray(x.values, dtype=float),
         np.asarray(y.values, dtype=float),
         member,
+        drop_short="exit_time" in ds,
     )
 
 
