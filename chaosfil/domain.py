@@ -201,6 +201,13 @@ def event_pars(edges: Any) -> tuple[float, ...]:
     return (*e, 1.0 / max(1.0, e[1] - e[0], e[3] - e[2]))
 
 
+#: Event parameters of a lane parked after its exit: edges at ``+-1e6 L`` (the bound of
+#: initial positions, :data:`chaosfil.limits.COORD`), scaled so that ``|g| <= 1`` within them
+#: (no effect on the parked lane's steps); the lane, restarted from its initial state, does not
+#: fire again (if it ever did, the engine would only resume its batch once more).
+PARKED_EVENT_PARS = (-limits.COORD, limits.COORD, -limits.COORD, limits.COORD, 0.5 / limits.COORD)
+
+
 def segment_exit(
     x0: float, y0: float, x1: float, y1: float, edges: np.ndarray
 ) -> tuple[int, float]:

@@ -29,14 +29,15 @@ Driver hooks (all optional except ``form``), called per batch on a worker thread
     and does what the analysis needs between them (store samples, renormalise);
 ``finish(lanes)``
     read what the batch produced into the driver's own arrays (rows ``lanes.members``).
-``stop_word``
-    attribute (optional): a form with *terminal* events stops a lane where one fires; the
+``stop_word``, ``stop_pars``
+    attributes (optional): a form with *terminal* events stops a lane where one fires; the
     lane gets the status word ``stop_word`` (e.g. ``"exited"``,
     :data:`chaosfil.domain.EXITED`), its stop time and event index are kept in
     :attr:`Lanes.stop_time`, :attr:`Lanes.stop_event`, and it is parked like a failed lane,
     so the rest of its batch goes on (:meth:`Lanes.until`, :meth:`Lanes.grid` resume the
-    batch, which heyoka stops as a whole). Without ``stop_word`` a terminal event is a
-    failure.
+    batch, which heyoka stops as a whole). ``stop_pars`` (optional) replaces the last
+    parameters of a stopped lane (event thresholds that keep its events from firing while
+    it is parked). Without ``stop_word`` a terminal event is a failure.
 
 Per-member outcomes come back as the status words ``"success"``, ``"failed ..."``
 (:data:`SUCCESS`) or the driver's ``stop_word``.
@@ -155,12 +156,14 @@ class Lanes:
         t0: float = 0.0,
         reducer: Any = None,
         stop_word: str | None = None,
+        stop_pars: Any = None,
     ) -> None:
         self.ta, self.members, self.n = ta, members, n
         self.scalar = not hasattr(ta, "batch_size")
         self.batch = 1 if self.scalar else int(ta.batch_size)
         self.status: list[str | None] = [None] * self.batch
         self.stop_word = stop_word
+        self._stop_pars = None if stop_pars is None else np.asarray(stop_pars, dtype=float)
         self.stop_time = np.full(self.batch, np.nan)
         self.stop_event = np.full(self.batch, -1, dtype=np.int64)
         self.steps = 0
@@ -256,30 +259,44 @@ class Lanes:
         heyoka stops the *whole* batch when a terminal event fires in one lane (the others at
         the end of their current step, outcome ``success``). So the call is repeated until
         every healthy lane reaches ``target``: lanes stopped by an event get :attr:`stop_word`,
-        lanes that failed get their failure (both are parked on their initial state; a parked
-        lane may fire again, which only interrupts the batch once more), and the interrupted
-        lanes go on from where they are: their steps, hence their bits, are those of an
-        uninterrupted call. Samples come from each call's dense output
-        (bitwise the values ``propagate_grid`` gives); a lane's samples after its stop are NaN.
+        lanes that failed get their failure (both are parked on their initial state, a stopped
+        one with the driver's ``stop_pars``; a parked lane that fires again only interrupts the
+        batch once more), and the interrupted lanes go on from where they are: their steps,
+        hence their bits, are those of an uninterrupted call. Samples come from
+        ``propagate_grid`` up to the first stop and from the dense output (``c_output``) of the
+        later calls, which gives bitwise the values of an uninterrupted ``propagate_grid`` (a
+        ``propagate_grid`` restarted mid-chunk does not: its outputs differ in the last bits).
+        A lane's samples after its stop are NaN. Once every lane of the batch has stopped or
+        failed nothing is propagated any more. Cost: one dense-output call per stop (about
+        1.5 ms, plus about 4 us per batch step to the end of the call; heyoka 7.13, 8 lanes).
         """
         ta = self.ta
+        if all(s is not None for s in self.status):  # every lane stopped or failed: no work
+            ta.set_time(np.full(self.batch, target))
+            self.t = target
+            if g is None:
+                return None
+            return np.full((g.shape[0], self.state.shape[0], self.batch), np.nan)
         out = None
-        if g is not None:
-            out = np.full((g.shape[0], self.state.shape[0], self.batch), np.nan)
-            out[0] = self.state
-        t_prev = np.ravel(ta.time).copy()
-        while True:
+        if g is not None:  # the first call on the grid (what an uninterrupted run is)
+            res = ta.propagate_grid(g, callback=self._cb)
+            t_now = np.ravel(ta.time).copy()
+            out = np.where((g <= t_now[None])[:, None, :], res[-1], np.nan)
+        else:
+            res = ta.propagate_until(target, callback=self._cb)
+            t_now = np.ravel(ta.time).copy()
+        while self._settle(target, t_now):
+            self.steps += max(int(r[3]) for r in ta.propagate_res)
+            t_prev = t_now
             res = ta.propagate_until(target, callback=self._cb, c_output=g is not None)
             t_now = np.ravel(ta.time).copy()
             if g is not None:
                 rows = (g > t_prev[None]) & (g <= t_now[None])
-                if rows.any():
-                    vals = np.asarray(res[0](g))
-                    out = np.where(rows[:, None, :], vals, out)
-            if not self._settle(target, t_now):
-                break
-            self.steps += max(int(r[3]) for r in ta.propagate_res)
-            t_prev = t_now
+                hit = np.flatnonzero(rows.any(axis=1))
+                if hit.size:
+                    r0, r1 = int(hit[0]), int(hit[-1]) + 1
+                    vals = np.asarray(res[0](g[r0:r1]))
+                    out[r0:r1] = np.where(rows[r0:r1, None, :], vals, out[r0:r1])
         self._check(res, target)
         return out
 
@@ -302,6 +319,8 @@ class Lanes:
                 self.stop_time[i], self.stop_event[i] = t_now[i], k
                 if self._initial is not None:
                     self.state[:, i] = self._initial[:, i]
+                if self._stop_pars is not None:
+                    ta.pars[ta.pars.shape[0] - self._stop_pars.size :, i] = self._stop_pars
                 self._healthy = False
             elif o not in ok or not finite[i]:
                 what = o if finite[i] or o not in ok else "non-finite state"
@@ -510,6 +529,7 @@ class Engine:
         template = driver.form(self.model, form_batch)  # compile once, on this thread
         key = (id(self.model), id(template))
         stop_word = getattr(driver, "stop_word", None)
+        stop_pars = getattr(driver, "stop_pars", None)
         extra = np.asarray(getattr(driver, "extra_pars", ()), dtype=float)
         pars = self.pars
         if pars.ndim == 1:
@@ -538,6 +558,7 @@ class Engine:
                     t0,
                     red,
                     stop_word,
+                    stop_pars,
                 )
                 if hasattr(driver, "begin"):
                     driver.begin(lanes)

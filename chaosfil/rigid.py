@@ -233,10 +233,11 @@ def integrate(
         def __init__(self, inner: Any) -> None:
             self.inner = inner
             if bounded:
-                from chaosfil.domain import EXITED, event_pars
+                from chaosfil.domain import EXITED, PARKED_EVENT_PARS, event_pars
 
                 self.stop_word = EXITED
                 self.extra_pars = event_pars(edges)
+                self.stop_pars = PARKED_EVENT_PARS
 
         def form(self, m: Any, b: Any) -> Any:
             if bounded:
