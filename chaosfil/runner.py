@@ -45,7 +45,7 @@ _FLEXIBLE_WORDS = {
     "adapted": "adapted",
     "failed": "failed",
     "unstable": "unstable",
-    "exited": EXITED,
+    EXITED: EXITED,
 }
 
 

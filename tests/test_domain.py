@@ -355,6 +355,22 @@ def test_bounded_member_does_not_depend_on_chunk_size(split_case, chunk):
         np.testing.assert_array_equal(got[v], ref[v], err_msg=f"chunk_size={chunk}: {v}")
 
 
+def test_bounded_flexible_member_does_not_depend_on_chunk_size():
+    base = Scene(
+        FLOW,
+        filament=cf.Flexible(5.0, n=21),
+        ic=cf.RandomIC(3, seed=4),
+        t_end=4.0,
+        dt_sample=0.5,
+        domain=SMALL,
+    )
+    ref = _members(cf.run(base))
+    assert EXITED in set(ref["status"]), "the case must exercise an exit"
+    got = _members(run_ensemble(base, chunk_size=1, progress=False))
+    for v in VARS:
+        np.testing.assert_array_equal(got[v], ref[v], err_msg=f"flexible chunk_size=1: {v}")
+
+
 # ------------------------------------------------------------------ transport on truncated tracks
 def test_step_lengths_and_msd_of_a_bounded_result_are_those_of_the_cut_tracks(rigid_exits):
     ds, _, _ = rigid_exits

@@ -10,6 +10,7 @@ import numba
 import numpy as np
 import xarray as xr
 
+from chaosfil.domain import EXITED
 from chaosfil.flexible import _driver as D
 from chaosfil.flexible.filament import Flexible
 from chaosfil.flexible.operators import arclength, null_weights
@@ -19,7 +20,8 @@ from chaosfil.flows import StreamFunction
 #: Largest number of halvings of dt below the initial one before a member is declared failed.
 KMAX = 10
 
-STATUS_NAMES = ("ok", "adapted", "failed", "unstable", "exited")
+#: The solver's flag names by status code (``"exited"`` is :data:`chaosfil.domain.EXITED`).
+STATUS_NAMES = ("ok", "adapted", "failed", "unstable", EXITED)
 _REASONS = {
     D.R_NONE: "",
     D.R_DTLIMIT: "dt exceeded the explicit stability limit (flow term 2/(3a) or tension "
