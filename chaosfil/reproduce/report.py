@@ -48,6 +48,7 @@ MODULES: tuple[str, ...] = (
     "flexible",
     "phase_diagram",
     "orbits",
+    "experiment",
 )
 
 

@@ -1,0 +1,97 @@
+"""The experiment twin's statistics (chaosfil.reproduce.experiment) on synthetic steps whose
+law is known: the TPL weight, its bootstrap interval, the boundary along a scan, the verdicts
+and the computed answer."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from chaosfil.reproduce import experiment as X
+from chaosfil.reproduce.criteria import AGREES, DIFFERS, INCONCLUSIVE, Estimate
+
+
+def _tpl(rng, n, beta=0.8, lo=1.0, hi=50.0):
+    u = rng.random(n)
+    return (lo**-beta - u * (lo**-beta - hi**-beta)) ** (-1.0 / beta)
+
+
+def _te(rng, n, b=0.5, lo=1.0, hi=50.0):
+    u = rng.random(n)
+    return lo - np.log(1.0 - u * (1.0 - np.exp(-b * (hi - lo)))) / b
+
+
+def _tracks(draw, rng, n_tracks=40, per=25):
+    return [draw(rng, per) for _ in range(n_tracks)]
+
+
+def test_tpl_weight_picks_the_generating_law_with_a_bootstrap_interval(rng):
+    w, fit = X.tpl_weight(_tracks(_tpl, rng), 1.0, 50.0, n_boot=100)
+    assert fit is not None and w.value > 0.99 and w.interval[0] > 0.5
+    w, _ = X.tpl_weight(_tracks(_te, rng), 1.0, 50.0, n_boot=100)
+    assert w.value < 0.01 and w.interval[1] < 0.5
+    assert w.n == 1000
+    w, fit = X.tpl_weight([np.array([2.0, 3.0])], 1.0, 50.0, n_boot=10)
+    assert fit is None and not w.finite
+
+
+def _twin(g, w, lo, hi, bounded=True):
+    return X.Twin(g, 85.0, bounded, [], 0, 52, 1.5 / g, None, Estimate(w, lo, hi, n=100), None)
+
+
+def test_boundary_and_answer_follow_the_weights():
+    bounded = [_twin(1.0, 1, 0.9, 1), _twin(1.2, 0.9, 0.7, 1), _twin(1.4, 0.1, 0, 0.3)]
+    free = [
+        _twin(g, w, lo, hi, False)
+        for g, w, lo, hi in ((1.0, 1, 0.9, 1), (1.2, 0.1, 0, 0.3), (1.4, 0, 0, 0.1))
+    ]
+    b, u = X.boundary(bounded), X.boundary(free)
+    assert (b.value, b.interval) == (pytest.approx(1.3), (1.2, 1.4))
+    assert (u.value, u.interval) == (pytest.approx(1.1), (1.0, 1.2))
+    text = X.answer({True: bounded, False: free})
+    assert "between γ = 1.2 and 1.4 in the bounded array" in text
+    assert "moves the change to larger γ, as far as the experiment's 1.4" in text
+    # an interval that straddles 1/2 at 1.2 leaves the change unresolved there
+    bounded[1] = _twin(1.2, 0.5, 0.3, 0.7)
+    assert X.boundary(bounded).interval == (1.0, 1.4)
+    # no change inside the scan
+    flat = [_twin(g, 1, 0.9, 1) for g in (1.0, 1.2)]
+    assert not X.boundary(flat).finite
+    assert "not inside the scan" in X.answer({True: flat, False: free})
+
+
+def test_rows_flip_when_the_simulation_contradicts_the_experiment():
+    sizes = X.SIZES["quick"]
+    tpl_case, te_case = X.CASES[0], X.CASES[4]
+    cases = (tpl_case, te_case)
+    scan = {
+        True: [_twin(1.0, 1, 0.9, 1), _twin(1.5, 0, 0, 0.1)],
+        False: [_twin(1.0, 1, 0.9, 1, False), _twin(1.5, 0, 0, 0.1, False)],
+    }
+
+    def rows(w_tpl_case, w_te_case):
+        twins = {}
+        for c, w in ((tpl_case, w_tpl_case), (te_case, w_te_case)):
+            for bounded in (True, False):
+                twins[(c.gamma, c.eta, bounded)] = _twin(c.gamma, *w, bounded)
+        return X._rows(cases, twins, scan, sizes)
+
+    agree = rows((0.95, 0.8, 1.0), (0.02, 0.0, 0.1))
+    assert [r.verdict for r in agree[:2]] == [AGREES, AGREES]
+    flip = rows((0.1, 0.0, 0.3), (0.9, 0.7, 1.0))
+    assert [r.verdict for r in flip[:2]] == [DIFFERS, DIFFERS]
+    open_ = rows((0.6, 0.3, 0.9), (0.5, 0.2, 0.8))
+    assert [r.verdict for r in open_[:2]] == [INCONCLUSIVE, INCONCLUSIVE]
+    # the boundary rows: 1.25 [1.0, 1.5] contains 1.4 and 1.15
+    assert [r.verdict for r in agree[2:]] == [AGREES, AGREES]
+
+
+def test_cases_are_table_s3():
+    assert [(c.gamma, c.eta, c.preferred) for c in X.CASES] == [
+        (0.82, 25.0, "tpl"),
+        (1.26, 35.0, "tpl"),
+        (1.26, 85.0, "tpl"),
+        (1.26, 112.0, "tpl"),
+        (1.5, 118.0, "te"),
+        (1.5, 166.0, "te"),
+    ]
