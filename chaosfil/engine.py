@@ -333,6 +333,25 @@ class OdeModel:
                 )
             return self._forms[key]
 
+    def linear_tangent(
+        self, div: bool = False, batch: int | None = None, compact_mode: bool = False
+    ) -> Any:
+        """``[Z' = F, v' = J v]`` (and ``w' = div F``): heyoka's ``var_ode_sys`` with one
+        tangent vector (the first variable's column), as
+        :meth:`chaosfil.rigid_model.RigidModel.linear_tangent`."""
+        from chaosfil.rigid_model import _compile, variational_system
+
+        key = ("linear_tangent", div, batch, compact_mode)
+        with self._lock:
+            if key not in self._forms:
+                sys = variational_system(self.variables, self.exprs, k=1, div=div)
+                self._forms[key] = _compile(sys, self.tol, self.n_pars, batch, compact_mode)
+            return self._forms[key]
+
+    def tangent_pars(self, values: Any) -> np.ndarray:
+        """No derived parameters (the user's ``hy.par`` are used as given)."""
+        return np.zeros(0)
+
 
 def _thread_copy(key: tuple[Any, ...], template: Any) -> Any:
     """The calling thread's own copy of ``template`` (made once, reused by later calls)."""

@@ -497,6 +497,55 @@ class RigidModel:
             ),
         )
 
+    def tangent_field(self) -> TangentField:
+        """The field and its tangent map ``J(Z) v`` along one tangent vector ``v``.
+
+        Closed form: ``J v`` is the forward-mode derivative of the same field definition
+        (:func:`_closed_field` on dual numbers, :class:`_Dual`), with ``sinc'`` written with the
+        same Taylor branch as ``sinc``, and every parameter-only factor (``pi gamma``,
+        ``1/(2 pi gamma)``, ...) is a parameter of its own after the flow's
+        (:attr:`TangentField.derived`), so that heyoka multiplies by it in O(1) per Taylor order
+        instead of forming a product of two series. Quadrature: heyoka's ``var_ode_sys``
+        (``k = 1``) of :meth:`heyoka_field`, no derived parameters.
+        """
+        with self._lock:
+            key = ("tangent_field",)
+            if key not in self._forms:
+                self._forms[key] = _tangent_field(self)
+            return self._forms[key]
+
+    def linear_tangent(
+        self, div: bool = False, batch: int | None = None, compact_mode: bool = False
+    ) -> Any:
+        """The compiled system ``[Z' = F(Z), v' = J(Z) v]`` (and ``w' = div F`` with ``div``)
+        of :meth:`tangent_field` (template). Parameters: the flow's, then
+        :meth:`tangent_pars` (set them from ``tangent_pars(flow.param_values)``)."""
+        import heyoka as hy
+
+        def make() -> Any:
+            tf = self.tangent_field()
+            sys = [*zip(tf.variables, tf.exprs, strict=True), *zip(tf.tangent, tf.jv, strict=True)]
+            if div:
+                tr = sum(
+                    (hy.diff(e, v) for e, v in zip(tf.exprs, tf.variables, strict=True)),
+                    hy.expression(0.0),
+                )
+                sys.append((hy.expression("_chaosfil_div"), tr))
+            return _compile(sys, self.tol, self.n_pars + len(tf.derived), batch, compact_mode)
+
+        return self._build(("linear_tangent", div, batch, compact_mode), make)
+
+    def tangent_pars(self, values: Any) -> np.ndarray:
+        """Values of the derived parameters of :meth:`tangent_field` at the flow parameter
+        values ``values (n_pars,)`` (in ``flow.param_names`` order)."""
+        derived = self.tangent_field().derived
+        vals = np.asarray(values, dtype=float).reshape(-1)
+        subs = {
+            self.flow._symbols[k]: float(v)
+            for k, v in zip(self.flow.param_names, vals, strict=True)
+        }
+        return np.array([float(sp.N(e.xreplace(subs), 30)) for e in derived], dtype=float)
+
     def section_tangent(self, angle: float, variational: bool = True) -> Any:
         """A scalar integrator that stops at every crossing of ``theta = angle (mod pi)``
         (terminal event on ``sin(theta - angle)``), carrying ``int div F`` and, with
@@ -604,6 +653,160 @@ def normalised_tangent_system(
         tr = sum((hy.diff(e, v) for e, v in zip(exprs, variables, strict=True)), hy.expression(0.0))
         out.append((hy.expression("_chaosfil_div"), tr))
     return out
+
+
+class _Dual:
+    """A heyoka expression with its directional derivative (``d is None``: zero), for
+    forward-mode differentiation of the field definition through :class:`_Ops`."""
+
+    __slots__ = ("v", "d")
+
+    def __init__(self, v: Any, d: Any = None) -> None:
+        self.v, self.d = v, d
+
+    @staticmethod
+    def _split(a: Any) -> tuple[Any, Any]:
+        return (a.v, a.d) if isinstance(a, _Dual) else (a, None)
+
+    @staticmethod
+    def _sum(a: Any, b: Any) -> Any:
+        return b if a is None else a if b is None else a + b
+
+    def __add__(self, o: Any) -> _Dual:
+        ov, od = self._split(o)
+        return _Dual(self.v + ov, self._sum(self.d, od))
+
+    def __radd__(self, o: Any) -> _Dual:
+        ov, od = self._split(o)
+        return _Dual(ov + self.v, self._sum(od, self.d))
+
+    def __neg__(self) -> _Dual:
+        return _Dual(-self.v, None if self.d is None else -self.d)
+
+    def __sub__(self, o: Any) -> _Dual:
+        ov, od = self._split(o)
+        return _Dual(self.v - ov, self._sum(self.d, None if od is None else -od))
+
+    def __rsub__(self, o: Any) -> _Dual:
+        ov, od = self._split(o)
+        return _Dual(ov - self.v, self._sum(od, None if self.d is None else -self.d))
+
+    def __mul__(self, o: Any) -> _Dual:
+        ov, od = self._split(o)
+        d1 = None if self.d is None else self.d * ov
+        d2 = None if od is None else self.v * od
+        return _Dual(self.v * ov, self._sum(d1, d2))
+
+    def __rmul__(self, o: Any) -> _Dual:
+        ov, od = self._split(o)
+        d1 = None if od is None else od * self.v
+        d2 = None if self.d is None else ov * self.d
+        return _Dual(ov * self.v, self._sum(d1, d2))
+
+
+def _safe_sinc_pair(z: Any, tol: float) -> tuple[Any, Any]:
+    """``sinc z`` exactly as :func:`_safe_sinc` builds it, and ``sinc' z = (cos z - sinc z)/z``
+    with the same branch: near 0 the derivative of the Taylor polynomial with one more term
+    (truncation at the branch edge ``2 (d+1) z^(2d+1)/(2d+3)!``: 2.5e-16, resp. 1e-27)."""
+    import heyoka as hy
+
+    r2, deg = next((r, d) for t, r, d in _SINC_BRANCHES if tol >= t)
+    z2 = z * z
+    near = hy.lt(z2, r2)
+    coeffs = [(-1.0) ** n / math.factorial(2 * n + 1) for n in range(deg + 2)]
+    poly = coeffs[deg]
+    for co in reversed(coeffs[:deg]):
+        poly = co + z2 * poly
+    guard = hy.select(near, 1.0, z)
+    s = hy.select(near, poly, hy.sin(z) / guard)
+    dco = [2 * n * coeffs[n] for n in range(1, deg + 2)]
+    dpoly = dco[-1]
+    for co in reversed(dco[:-1]):
+        dpoly = co + z2 * dpoly
+    return s, hy.select(near, z * dpoly, (hy.cos(z) - s) / guard)
+
+
+@dataclass(frozen=True)
+class TangentField:
+    """The field with its tangent map along one vector (:meth:`RigidModel.tangent_field`).
+
+    ``variables`` ``[x, y, theta]``, ``exprs`` F, ``tangent`` the heyoka variables of ``v``,
+    ``jv`` the expressions of ``J(Z) v``; ``derived`` the sympy expressions (in the flow's
+    parameter symbols) of the parameters ``hy.par[n_pars + j]`` the expressions use.
+    """
+
+    variables: list[Any]
+    exprs: list[Any]
+    tangent: list[Any]
+    jv: list[Any]
+    derived: tuple[sp.Expr, ...]
+
+
+def _tangent_field(model: RigidModel) -> TangentField:
+    import heyoka as hy
+
+    x, y, th = hy.make_vars("x", "y", "theta")
+    tangent = list(hy.make_vars("_chaosfil_vx", "_chaosfil_vy", "_chaosfil_vtheta"))
+    if model.method != "closed":
+        vars_, exprs = model.heyoka_field()
+        vsys = variational_system(vars_, exprs, k=1)
+        return TangentField(
+            [v for v, _ in vsys[:3]],
+            [e for _, e in vsys[:3]],
+            [v for v, _ in vsys[3:]],
+            [e for _, e in vsys[3:]],
+            (),
+        )
+    flow, tol = model.flow, model.tol
+    index = {flow._symbols[k]: i for i, k in enumerate(flow.param_names)}
+    derived: dict[sp.Expr, int] = {}
+
+    def par(e: sp.Expr) -> Any:
+        e = sp.sympify(e)
+        if e.is_number:
+            return float(sp.N(e, 30))
+        if e in index:
+            return hy.par[index[e]]
+        key = sp.simplify(e)  # one parameter per distinct factor (its sign included)
+        if key not in derived:
+            derived[key] = len(index) + len(derived)
+        return hy.par[derived[key]]
+
+    def lift(fn: Callable[[Any], Any], dfn: Callable[[Any], Any]) -> Callable[[Any], Any]:
+        def op(a: Any) -> Any:
+            if not isinstance(a, _Dual):
+                return fn(a)
+            return _Dual(fn(a.v), None if a.d is None else dfn(a.v) * a.d)
+
+        return op
+
+    def _no_phi(*_: Any) -> Any:
+        raise ValueError("the closed form does not evaluate Phi at points")
+
+    def sinc(a: Any) -> Any:
+        if not isinstance(a, _Dual):
+            return _safe_sinc(a, tol)
+        s, ds = _safe_sinc_pair(a.v, tol)
+        return _Dual(s, None if a.d is None else ds * a.d)
+
+    ops = _Ops(
+        lift(hy.cos, lambda v: -hy.sin(v)),
+        lift(hy.sin, hy.cos),
+        sinc,
+        float,
+        par,
+        _no_phi,
+        0.5,
+    )
+    pairs, const = _pairs(flow)  # type: ignore[misc]
+    f = _closed_field(
+        ops, _Dual(x, tangent[0]), _Dual(y, tangent[1]), _Dual(th, tangent[2]), pairs, const
+    )
+    zero = hy.expression(0.0)
+    exprs = [a.v if isinstance(a, _Dual) else a for a in f]
+    jv = [(a.d if a.d is not None else zero) if isinstance(a, _Dual) else zero for a in f]
+    order = sorted(derived, key=derived.get)
+    return TangentField([x, y, th], exprs, tangent, jv, tuple(order))
 
 
 def _compile(

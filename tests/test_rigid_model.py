@@ -247,3 +247,49 @@ def test_run_shares_one_integration_for_samples_and_lyapunov(k):
     assert np.all(ds.status.values == "success")
     lam = cf.lyapunov_spectrum(sc, tau=1.0, k=k)
     np.testing.assert_allclose(ds.lyapunov_exponents.values, lam.exponents, rtol=0, atol=1e-10)
+
+
+@pytest.mark.parametrize("gamma, eps", [(1.0, 0.0), (1.4, 0.0), (1.08, 0.5), (0.9, -0.3)])
+@pytest.mark.parametrize("tol", [1e-8, 1e-12])
+def test_tangent_field_matches_var_ode_sys(rng, gamma, eps, tol):
+    """The forward-mode tangent map J v (dual numbers through the one field definition, with
+    derived parameters) against heyoka's own var_ode_sys of the plain field of a tol-1e-14 model
+    (wide sinc branch, accurate to rounding), at random states and at the sinc's removable
+    points. Narrow branch (tol >= 1e-8): the field's sinc truncation is 3e-14 (x12 on
+    thetadot) and its derivative's 2.5e-16 x |q|^2; relative 1e-13 of |J v| bounds both."""
+    import heyoka as hy
+
+    from chaosfil.rigid_model import variational_system
+
+    flow = CellularFlow(gamma, eps=eps)
+    ref_model = rigid_model(flow, "closed", None, 1e-14)
+    v, e = ref_model.heyoka_field()
+    vs = variational_system(v, e, k=1)
+    ref = hy.cfunc([x for _, x in vs], [x for x, _ in vs])
+    model = rigid_model(flow, "closed", None, tol)
+    tf = model.tangent_field()
+    mine = hy.cfunc([*tf.exprs, *tf.jv], [*tf.variables, *tf.tangent])
+    z = _states(rng, 2000)
+    inputs = np.concatenate([z.T, rng.standard_normal((3, z.shape[0]))])
+    n = z.shape[0]
+    p_ref = np.repeat(flow.param_values[:, None], n, axis=1)
+    p = np.concatenate([flow.param_values, model.tangent_pars(flow.param_values)])
+    a = ref(inputs, pars=p_ref)
+    b = mine(inputs, pars=np.repeat(p[:, None], n, axis=1))
+    assert len(tf.derived) > 0, "parameter-only factors are parameters of their own"
+    np.testing.assert_allclose(b[:3], a[:3], rtol=0, atol=5e-13, err_msg="field values")
+    scale = np.abs(a[3:]).max()
+    np.testing.assert_allclose(
+        b[3:], a[3:], rtol=0, atol=1e-13 * scale, err_msg=f"J v, gamma={gamma}, eps={eps}"
+    )
+
+
+def test_tangent_pars_follow_the_flow_parameters():
+    """One compiled tangent form serves every gamma: its derived parameters are evaluated from
+    the parameter values given (pi gamma and 1/(2 pi gamma) and their negatives here)."""
+    model = rigid_model(CellularFlow(1.0), "closed", None, 1e-8)
+    for g in (0.5, 1.3):
+        vals = sorted(model.tangent_pars([g]))
+        k = math.pi * g
+        np.testing.assert_allclose(vals, sorted([k, -k, 0.5 / k, -0.5 / k]), rtol=1e-15)
+    assert rigid_model(CellularFlow(1.3), "closed", None, 1e-8) is model, "one model per structure"

@@ -296,6 +296,10 @@ class _BenettinDriver:
 
 #: Benchmarks set this to run k = 1 through the QR loop too (to compare the two paths).
 _FORCE_QR = False
+#: The k = 1 form: ``"linear"`` (:class:`_TangentDriver`, the default) or ``"normalised"``
+#: (:class:`_NormalisedDriver`, the previous method; kept for benchmarks and as a second
+#: method in the tests).
+_K1_FORM = "linear"
 
 #: Length (time units) of the propagation chunks of the k = 1 path: x, y are reduced to the
 #: lattice cell and the log-growth variable is reset between chunks (so the state stays O(10)
@@ -376,6 +380,101 @@ class _NormalisedDriver:
         self.divm[rows] = div[:n] / total if self.div else np.nan
 
 
+#: Mean log growth of the tangent vector per chunk that the linear k = 1 path aims at: the
+#: chunk (at most :data:`_CHUNK`) is sized from the running exponent so that ``|v|`` stays
+#: near ``e^4 TANGENT_LENGTH`` and does not take over heyoka's error control. Measured
+#: (gamma = 1 and 1.6, tol 1e-8): steps per unit time are lowest at a growth of ~4 per chunk
+#: (11.4 and 12.7); growth 7 costs 8 % more steps, chunks of 2 cost 6–15 % more (the last
+#: step of every chunk is cut short).
+_CHUNK_GROWTH = 4.0
+
+
+class _TangentDriver:
+    """Engine driver for ``k = 1``: ``[Z' = F, v' = J v]`` with the model's tangent map
+    (:meth:`chaosfil.rigid_model.RigidModel.linear_tangent`, forward-mode ``J v`` and derived
+    parameters), sampled at every QR instant ``t_i = t_transient + i tau`` and renormalised
+    between chunks of several ``tau`` (Python runs once per chunk, not per ``tau``).
+
+    For one vector the QR of Benettin's method is the normalisation ``v -> v/|v|``, and the
+    linear flow commutes with it, so ``log |v(t_i)|`` read on the grid, plus the logs of the
+    norms removed at earlier chunk ends, is exactly Benettin's sum of ``log R_11`` up to
+    ``t_i``; the running estimate is that sum over ``t_i - t_transient``. Chunks are at most
+    :data:`_CHUNK` long and shortened where the exponent is large (:data:`_CHUNK_GROWTH`)."""
+
+    def __init__(
+        self,
+        spec: _OdeSpec,
+        n: int,
+        div: bool,
+        compact: bool,
+        n_tau: int,
+        tau: float,
+        tt: float,
+        keep: np.ndarray,
+    ) -> None:
+        self.spec, self.div, self.compact = spec, div, compact
+        self.n_tau, self.tau, self.tt, self.keep = n_tau, tau, tt, keep
+        self.per_chunk = max(1, int(round(_CHUNK / tau)))
+        self.hist = np.full((n, keep.size, 1), np.nan)
+        self.expo = np.full((n, 1), np.nan)
+        self.divm = np.full(n, np.nan)
+        self.extra_pars = spec.model.tangent_pars(spec.pars)
+
+    def form(self, model: Any, batch: int | None) -> Any:
+        return model.linear_tangent(self.div, batch, self.compact)
+
+    def _reset(self, lanes: Any) -> None:
+        d, st = self.spec.dimension, lanes.state
+        st[d:] = 0.0
+        st[d] = TANGENT_LENGTH
+        self._reduce(st)
+
+    def _reduce(self, st: np.ndarray) -> None:
+        p = self.spec.period
+        if p is not None:
+            st[:2] -= p * np.floor(st[:2] / p + 0.5)
+
+    def begin(self, lanes: Any) -> None:
+        self._reset(lanes)
+
+    def advance(self, lanes: Any) -> None:
+        d, tau, st = self.spec.dimension, self.tau, lanes.state
+        chunk = self.per_chunk * tau
+        while lanes.t < self.tt:
+            lanes.until(min(self.tt, lanes.t + chunk))
+            self._reset(lanes)
+        self._reset(lanes)
+        logs, div = np.zeros(lanes.batch), np.zeros(lanes.batch)
+        n, keep, j, i = lanes.n, self.keep, 0, 0
+        rows = lanes.members[:n]
+        per = self.per_chunk
+        while i < self.n_tau:
+            i1 = min(self.n_tau, i + per)
+            vals = lanes.grid(self.tt + tau * np.arange(i, i1 + 1))
+            with np.errstate(divide="ignore", invalid="ignore"):
+                growth = np.log(np.sqrt(np.sum(vals[:, d : 2 * d] ** 2, axis=1)) / TANGENT_LENGTH)
+            while j < keep.size and keep[j] < i1:
+                self.hist[rows, j, 0] = (logs + growth[keep[j] - i + 1])[:n] / ((keep[j] + 1) * tau)
+                j += 1
+            logs += growth[-1]
+            if self.div:
+                div += vals[-1, 2 * d]
+            alive = np.asarray(lanes.alive)
+            rate = float(np.mean(logs[alive])) / (i1 * tau) if alive.any() else 0.0
+            if rate > 0:  # chunks of ~_CHUNK_GROWTH mean log growth (see there)
+                per = min(self.per_chunk, max(1, int(_CHUNK_GROWTH / (rate * tau))))
+            st[2 * d :] = 0.0
+            self._reduce(st)
+            v = st[d : 2 * d]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                v *= TANGENT_LENGTH / np.sqrt(np.sum(v * v, axis=0))
+            v[:, ~np.isfinite(v).all(axis=0)] = 0.0  # failed lanes: parked by the engine
+            i = i1
+        total = self.n_tau * tau
+        self.expo[rows, 0] = logs[:n] / total
+        self.divm[rows] = div[:n] / total if self.div else np.nan
+
+
 class _EngineTangent:
     """Runs :func:`_benettin` batch by batch through the engine (see :class:`_BatchTangent`)."""
 
@@ -421,7 +520,8 @@ class _EngineTangent:
         )
         drv: Any
         if self.k == 1 and not _FORCE_QR:
-            drv = _NormalisedDriver(self.spec, n, self.div, self.compact, n_tau, tau, tt, keep)
+            k1 = _TangentDriver if _K1_FORM == "linear" else _NormalisedDriver
+            drv = k1(self.spec, n, self.div, self.compact, n_tau, tau, tt, keep)
         else:
             drv = _BenettinDriver(
                 self.spec, n, self.k, self.div, self.compact, n_tau, tau, tt, keep

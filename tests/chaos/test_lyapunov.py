@@ -216,6 +216,55 @@ def test_ensemble_batch_matches_scalar_early() -> None:
     assert isinstance(ens, LyapunovResult) and ens.mean.shape == (3,)
 
 
+@pytest.mark.parametrize("gamma", [1.0, 1.6])
+def test_k1_linear_tangent_matches_qr_and_normalised_early(gamma: float) -> None:
+    # k = 1 runs [Z, v] with the forward-mode tangent map, renormalised between chunks; the
+    # previous normalised-tangent form and Benettin's QR every tau give the same running
+    # lambda_1 before chaos separates the three step sequences (T = 12, growth < e^9 x 1e-12).
+    from chaosfil.chaos import lyapunov as L
+
+    sc = rigid_scene(gamma, t_end=12.0, tol=1e-12, ic=RandomIC(6, seed=2))
+    out = {}
+    for form in ("linear", "normalised", "qr"):
+        L._K1_FORM, L._FORCE_QR = ("linear", True) if form == "qr" else (form, False)
+        try:
+            out[form] = lyapunov_spectrum(sc, tau=0.5, k=1, div=True)
+        finally:
+            L._K1_FORM, L._FORCE_QR = "linear", False
+        assert out[form].success, out[form].status
+    for other in ("normalised", "qr"):
+        np.testing.assert_allclose(
+            out["linear"].history,
+            out[other].history,
+            rtol=0,
+            atol=1e-7,
+            err_msg=f"running lambda_1, linear tangent vs {other}",
+        )
+        np.testing.assert_allclose(
+            out["linear"].div_mean, out[other].div_mean, atol=1e-9, err_msg="div_mean"
+        )
+
+
+def test_k1_linear_tangent_statistics_match_normalised() -> None:
+    # After chaos has decorrelated the two integrations (T = 300, lambda_1 T ~ 100), per-IC
+    # finite-time exponents are two draws of one distribution: the paired mean difference
+    # must lie within 4 standard errors of the paired differences (same ICs).
+    from chaosfil.chaos import lyapunov as L
+
+    sc = rigid_scene(1.0, t_end=300.0, tol=1e-8, ic=RandomIC(48, seed=4))
+    res = {}
+    for form in ("linear", "normalised"):
+        L._K1_FORM = form
+        try:
+            res[form] = lyapunov_spectrum(sc, tau=1.0, k=1, div=False, n_history=1)
+        finally:
+            L._K1_FORM = "linear"
+    d = res["linear"].exponents[:, 0] - res["normalised"].exponents[:, 0]
+    se = d.std(ddof=1) / math.sqrt(d.size)
+    assert abs(d.mean()) < 4 * se, f"mean difference {d.mean():.4f} vs paired s.e. {se:.4f}"
+    assert 0.25 < res["linear"].mean[0] < 0.5, f"lambda_1(gamma=1) = {res['linear'].mean[0]}"
+
+
 @pytest.mark.slow
 def test_rigid_T1e5_no_overflow() -> None:
     # 1e5 intervals: deviations renormalised every tau, theta and x, y reduced, so nothing
