@@ -63,6 +63,9 @@ __all__ = [
 #: The accepted ``method`` words.
 METHODS = ("auto", "quadrature", "closed")
 
+#: Non-terminal events added to a form: ``(tag, make_events(vars_, first_event_par), n_extra)``.
+Events = tuple[str, Callable[[list[Any], int], list[Any]], int]
+
 #: The sympy symbol of the orientation in :meth:`RigidModel.sympy_field`.
 THETA = sp.Symbol("theta", real=True)
 
@@ -452,18 +455,28 @@ class RigidModel:
         return self._build(("events", tag, batch), make)
 
     def variational(
-        self, k: int = 3, div: bool = False, batch: int | None = None, compact_mode: bool = True
+        self,
+        k: int = 3,
+        div: bool = False,
+        batch: int | None = None,
+        compact_mode: bool = True,
+        events: Events | None = None,
     ) -> Any:
         """The compiled variational integrator (template).
 
         State layout ``[Z (3), M (3 k, row-major: M[i, j] = dZ_i/dZ0_j), w]`` with
         ``w' = div F`` when ``div`` (heyoka ``var_ode_sys``, forward mode, order 1).
+        ``events = (tag, make_events, n_extra)`` adds non-terminal events as in :meth:`events`
+        (their parameters follow the flow's).
         """
         import heyoka as hy
 
         def make() -> Any:
             vsys = variational_system(*self.heyoka_field(), k=k, div=div)
             nv = len(vsys)
+            if events is not None:
+                evs = events[1](self.heyoka_field()[0], self.n_pars)
+                return _compile(vsys, self.tol, self.n_pars + events[2], batch, compact_mode, evs)
             if batch is None:
                 return hy.taylor_adaptive(
                     vsys,
@@ -480,7 +493,8 @@ class RigidModel:
                 compact_mode=compact_mode,
             )
 
-        return self._build(("variational", k, div, batch, compact_mode), make)
+        tag = None if events is None else events[0]
+        return self._build(("variational", k, div, batch, compact_mode, tag), make)
 
     def normalised_tangent(
         self, div: bool = False, batch: int | None = None, compact_mode: bool = False
@@ -515,11 +529,17 @@ class RigidModel:
             return self._forms[key]
 
     def linear_tangent(
-        self, div: bool = False, batch: int | None = None, compact_mode: bool = False
+        self,
+        div: bool = False,
+        batch: int | None = None,
+        compact_mode: bool = False,
+        events: Events | None = None,
     ) -> Any:
         """The compiled system ``[Z' = F(Z), v' = J(Z) v]`` (and ``w' = div F`` with ``div``)
         of :meth:`tangent_field` (template). Parameters: the flow's, then
-        :meth:`tangent_pars` (set them from ``tangent_pars(flow.param_values)``)."""
+        :meth:`tangent_pars` (set them from ``tangent_pars(flow.param_values)``), then those of
+        ``events = (tag, make_events, n_extra)`` (non-terminal events as in :meth:`events`;
+        ``make_events(vars_, npar)`` gets the index of the first event parameter)."""
         import heyoka as hy
 
         def make() -> Any:
@@ -531,9 +551,14 @@ class RigidModel:
                     hy.expression(0.0),
                 )
                 sys.append((hy.expression("_chaosfil_div"), tr))
-            return _compile(sys, self.tol, self.n_pars + len(tf.derived), batch, compact_mode)
+            npar = self.n_pars + len(tf.derived)
+            if events is None:
+                return _compile(sys, self.tol, npar, batch, compact_mode)
+            evs = events[1](tf.variables, npar)
+            return _compile(sys, self.tol, npar + events[2], batch, compact_mode, evs)
 
-        return self._build(("linear_tangent", div, batch, compact_mode), make)
+        tag = None if events is None else events[0]
+        return self._build(("linear_tangent", div, batch, compact_mode, tag), make)
 
     def tangent_pars(self, values: Any) -> np.ndarray:
         """Values of the derived parameters of :meth:`tangent_field` at the flow parameter
@@ -810,14 +835,20 @@ def _tangent_field(model: RigidModel) -> TangentField:
 
 
 def _compile(
-    sys: list[tuple[Any, Any]], tol: float, n_pars: int, batch: int | None, compact_mode: bool
+    sys: list[tuple[Any, Any]],
+    tol: float,
+    n_pars: int,
+    batch: int | None,
+    compact_mode: bool,
+    nt_events: list[Any] | None = None,
 ) -> Any:
     import heyoka as hy
 
     nv = len(sys)
+    evs = {"nt_events": nt_events} if nt_events else {}
     if batch is None:
         return hy.taylor_adaptive(
-            sys, np.zeros(nv), tol=tol, pars=np.ones(n_pars), compact_mode=compact_mode
+            sys, np.zeros(nv), tol=tol, pars=np.ones(n_pars), compact_mode=compact_mode, **evs
         )
     return hy.taylor_adaptive_batch(
         sys,
@@ -825,6 +856,7 @@ def _compile(
         tol=tol,
         pars=np.ones((n_pars, batch)),
         compact_mode=compact_mode,
+        **evs,
     )
 
 

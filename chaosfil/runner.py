@@ -1,11 +1,13 @@
 """``chaosfil.run``: turn a :class:`~chaosfil.scene.Scene` into an ``xarray.Dataset``.
 
 Each observable is one function of the scene; :func:`run` calls exactly those the scene
-observes, so nothing is built or integrated that the scene does not call for. A scene is
-integrated once for its samples and its Poincaré section together (the section events ride on
-the sampling integration), or for its samples and its Lyapunov spectrum together (samples
-taken from the variational system's trajectory); a scene that observes samples, a section and
-a spectrum integrates twice (events and the variational system are separate forms).
+observes, so nothing is built or integrated that the scene does not call for. A rigid scene is
+integrated **once** for all its observables: its samples and its Poincaré section together
+(the section events ride on the sampling integration), its samples and its Lyapunov spectrum
+together (samples taken from the tangent or variational system's trajectory), and a section
+with a spectrum (with or without samples) on the tangent or variational system carrying the
+section event (:func:`chaosfil.chaos.lyapunov.lyapunov_with_section`). Only a section with
+``max_crossings`` (which stops the integration early) runs separately.
 
 Trajectory schema (rigid and flexible alike): ``x, y, theta`` on ``(member, time)``, the time
 grid :func:`chaosfil.rigid.sample_times` (``0, dt_sample, ..., t_end``, a short last step when
@@ -195,6 +197,25 @@ def _samples_and_lyapunov(scene: Scene, progress: bool) -> tuple[xr.Dataset, xr.
     return _rigid_dataset(res, scene.initial_states().shape[0], times, scene), lyap
 
 
+def _section_and_lyapunov(
+    scene: Scene, progress: bool, with_samples: bool
+) -> tuple[xr.Dataset | None, xr.Dataset, xr.Dataset]:
+    """One integration (the tangent or variational system's, with the section event) for the
+    spectrum, the section and, ``with_samples``, the samples."""
+    from chaosfil.chaos.lyapunov import lyapunov_with_section
+
+    times = rigid.sample_times(scene.t_end, scene.dt_sample) if with_samples else None
+    opts = dict(scene.options.get("lyapunov", {}))
+    opts.setdefault("show_progress", progress)
+    res, lyap, sec = lyapunov_with_section(
+        scene, times, section=scene.options.get("poincare", {}), **opts
+    )
+    samples = None
+    if res is not None:
+        samples = _rigid_dataset(res, scene.initial_states().shape[0], times, scene)
+    return samples, lyap, _section_vars(sec)
+
+
 def run(scene: Scene, progress: bool = False) -> xr.Dataset:
     """Simulate ``scene`` and compute its observables.
 
@@ -225,7 +246,15 @@ def run(scene: Scene, progress: bool = False) -> xr.Dataset:
         and poincare_opts.get("max_crossings") is None
     )
     section = lyap = None
-    if shared:
+    one_for_all = (
+        scene.is_rigid
+        and "poincare" in scene.observe
+        and "lyapunov" in scene.observe
+        and poincare_opts.get("max_crossings") is None
+    )
+    if one_for_all:
+        samples, lyap, section = _section_and_lyapunov(scene, progress, needs)
+    elif shared:
         samples, section = _samples_and_section(scene, progress)
     elif needs and scene.is_rigid and "lyapunov" in scene.observe:
         samples, lyap = _samples_and_lyapunov(scene, progress)

@@ -282,8 +282,13 @@ class _BenettinDriver:
         self.expo = np.full((n, k), np.nan)
         self.divm = np.full(n, np.nan)
 
+    #: With :class:`_WithSection`: the form carries the section event.
+    section = False
+    extra_pars: tuple[float, ...] = ()
+
     def form(self, model: Any, batch: int | None) -> Any:
-        return model.variational(self.k, self.div, batch, self.compact)
+        ev = {"events": _section_form_events(batch)} if self.section else {}
+        return model.variational(self.k, self.div, batch, self.compact, **ev)
 
     def advance(self, lanes: Any) -> None:
         tg = _BatchTangent(lanes, self.spec.dimension, self.k, self.div, self.spec.period)
@@ -420,8 +425,12 @@ class _TangentDriver:
         self.divm = np.full(n, np.nan)
         self.extra_pars = spec.model.tangent_pars(spec.pars)
 
+    #: With :class:`_WithSection`: the form carries the section event.
+    section = False
+
     def form(self, model: Any, batch: int | None) -> Any:
-        return model.linear_tangent(self.div, batch, self.compact)
+        ev = {"events": _section_form_events(batch)} if self.section else {}
+        return model.linear_tangent(self.div, batch, self.compact, **ev)
 
     def _reset(self, lanes: Any) -> None:
         d, st = self.spec.dimension, lanes.state
@@ -475,6 +484,98 @@ class _TangentDriver:
         self.divm[rows] = div[:n] / total if self.div else np.nan
 
 
+def _section_form_events(batch: int | None) -> Any:
+    """The Poincaré section's event for a tangent or variational form (``theta = angle (mod
+    pi)``, the angle the parameter after the form's own)."""
+    from chaosfil.chaos.poincare import _section_events
+
+    return ("section", _section_events(batch), 1)
+
+
+class _ShiftLanes:
+    """A :class:`~chaosfil.engine.Lanes` proxy that logs, at the start of every propagation
+    call, the lattice shift the driver has applied to ``x, y`` so far (per lane), so that
+    event records taken during the call can be put back on the unreduced trajectory."""
+
+    def __init__(self, lanes: Any) -> None:
+        self._lanes = lanes
+        self._last = lanes.z0[:, :2].T.astype(float).copy()  # the unreduced start
+        self._shift = np.zeros((2, lanes.batch))
+        self.log_t: list[float] = []
+        self.log_shift: list[np.ndarray] = []
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._lanes, name)
+
+    def _mark(self) -> None:
+        st = self._lanes.state
+        self._shift += self._last - st[:2]
+        self.log_t.append(float(self._lanes.t))
+        self.log_shift.append(self._shift.copy())
+
+    def until(self, t: float) -> None:
+        self._mark()
+        self._lanes.until(t)
+        self._last = self._lanes.state[:2].copy()
+
+    def step(self, dt: float) -> None:
+        self.until(self._lanes.t + dt)
+
+    def grid(self, times: np.ndarray) -> np.ndarray:
+        self._mark()
+        vals = self._lanes.grid(times)
+        self._last = self._lanes.state[:2].copy()
+        return vals
+
+    def shifts_at(self, t: np.ndarray, lane: np.ndarray) -> np.ndarray:
+        """``(k, 2)`` shift to add to ``x, y`` recorded at times ``t`` in lanes ``lane``."""
+        if not self.log_t:
+            return np.zeros((t.size, 2))
+        i = np.clip(np.searchsorted(np.asarray(self.log_t), t, side="right") - 1, 0, None)
+        return np.stack(self.log_shift)[i, :, lane]
+
+
+class _WithSection:
+    """Wrap a Lyapunov driver so that its own integration also records the Poincaré section
+    ``theta = angle (mod pi)``: its form carries the section event (heyoka's non-terminal
+    events do not change the steps), the crossings are read from the batch's own callback
+    copy and the driver's lattice reductions of ``x, y`` are undone in them."""
+
+    def __init__(self, inner: Any, angle: float, n: int) -> None:
+        self.inner = inner
+        inner.section = True
+        self.extra_pars = (*getattr(inner, "extra_pars", ()), float(angle))
+        self.out: list[dict[str, np.ndarray] | None] = [None] * n
+        self._proxy: dict[int, _ShiftLanes] = {}
+
+    def form(self, model: Any, batch: int | None) -> Any:
+        return self.inner.form(model, batch)
+
+    def begin(self, lanes: Any) -> None:
+        cb = lanes.ta.nt_events[0].callback
+        cb.reset()
+        cb.bind(lanes.ta)
+        lanes.ta.reset_cooldowns()
+        if hasattr(self.inner, "begin"):
+            self.inner.begin(lanes)
+
+    def advance(self, lanes: Any) -> None:
+        proxy = _ShiftLanes(lanes)
+        self._proxy[id(lanes.ta)] = proxy
+        self.inner.advance(proxy)
+
+    def finish(self, lanes: Any) -> None:
+        if hasattr(self.inner, "finish"):
+            self.inner.finish(lanes)
+        lane, t, sgn, z = lanes.ta.nt_events[0].callback.records()
+        proxy = self._proxy.pop(id(lanes.ta))
+        z = z.copy()
+        z[:, :2] += proxy.shifts_at(t, lane)
+        for i in range(lanes.n):
+            sel = lane == i
+            self.out[int(lanes.members[i])] = {"t": t[sel], "z": z[sel], "sgn": sgn[sel]}
+
+
 class _EngineTangent:
     """Runs :func:`_benettin` batch by batch through the engine (see :class:`_BatchTangent`)."""
 
@@ -493,6 +594,7 @@ class _EngineTangent:
         self.steps = 0
         self._status = np.full(n, "success", dtype=object)
         self.samples: dict[str, Any] | None = None
+        self.section: dict[str, Any] | None = None
 
     def run(
         self,
@@ -527,15 +629,20 @@ class _EngineTangent:
                 self.spec, n, self.k, self.div, self.compact, n_tau, tau, tt, keep
             )
         inner = drv
+        if self.section is not None:  # record the Poincaré section on the way (chaosfil.run)
+            drv = _WithSection(inner, self.section["angle"], n)
         if self.samples is not None:  # sample the trajectory on the way (chaosfil.run)
             from chaosfil.engine import SamplingDriver
 
-            drv = SamplingDriver(inner, self.samples["times"], self.samples["theta_rate"], n)
+            drv = SamplingDriver(drv, self.samples["times"], self.samples["theta_rate"], n)
         self._status, self.steps = eng.run(
             u0, drv, progress=show_progress, label="Lyapunov (batches)", per_task=1
         )
         if self.samples is not None:
             self.samples.update(states=drv.states, steps=drv.steps, status=self.status())
+        if self.section is not None:
+            sec = drv.inner if self.samples is not None else drv
+            self.section.update(out=sec.out, status=self.status(), steps=self.steps)
         return inner.hist, inner.expo, inner.divm
 
     def status(self) -> np.ndarray:
@@ -633,6 +740,7 @@ def lyapunov_spectrum(
     n_history: int | None = None,
     div: bool = True,
     _samples: dict[str, Any] | None = None,
+    _section: dict[str, Any] | None = None,
 ) -> LyapunovResult:
     """Lyapunov spectrum of an autonomous flow from its variational equations.
 
@@ -754,6 +862,7 @@ def lyapunov_spectrum(
         compact = (z0.shape[0] * te < _COMPACT_WORK) if compact_mode is None else compact_mode
         tg = _EngineTangent(spec, z0.shape[0], k_, bool(compact), workers, div)
         tg.samples = _samples
+        tg.section = _section
         hist, expo, div_ = tg.run(z0, n_tau, tau_, tt, keep, show_progress)
     return _result(
         tg,
@@ -864,6 +973,98 @@ def sampled_lyapunov(
         "n_nodes": model.n_nodes,
     }
     return out, _as_dataset(res)
+
+
+def lyapunov_with_section(
+    scene: Any,
+    times: np.ndarray | None,
+    section: dict[str, Any] | None = None,
+    tau: float = 1.0,
+    t_transient: float = 0.0,
+    **kwargs: Any,
+) -> tuple[dict[str, Any] | None, xr.Dataset, xr.Dataset]:
+    """The ``"lyapunov"`` and ``"poincare"`` observables, and the trajectory samples at
+    ``times`` (``None``: none), from **one** integration: the tangent (``k = 1``) or
+    variational system carries the section event (``theta = angle (mod pi)``; non-terminal
+    events do not change heyoka's steps, so the spectrum is the one
+    :func:`lyapunov_spectrum` gives), and the samples are taken from its trajectory as
+    :func:`sampled_lyapunov` takes them. Crossings get the driver's lattice reductions of
+    ``x, y`` undone, as the samples do.
+
+    Parameters
+    ----------
+    scene
+        A :class:`~chaosfil.scene.Scene` with a rigid filament.
+    times
+        Sample times (L/U0) or ``None``.
+    section = None
+        Options of :func:`chaosfil.chaos.poincare_section` (``angle``, ``direction``,
+        ``t_transient``, ``show_progress``; not ``max_crossings``, which would stop the
+        integration early).
+    tau, t_transient, **kwargs
+        As in :func:`lyapunov_spectrum`.
+
+    Returns
+    -------
+    tuple
+        ``(samples, lyapunov, section)``: ``samples`` as :func:`chaosfil.rigid.integrate`
+        returns them (or ``None``), ``lyapunov`` as :func:`lyapunov_dataset`, ``section`` as
+        :func:`chaosfil.chaos.poincare_section`.
+    """
+    from chaosfil.chaos.poincare import _assemble, _direction
+    from chaosfil.rigid import theta_rate_bound
+    from chaosfil.rigid_model import rigid_model
+
+    opts = dict(section or {})
+    if opts.get("max_crossings") is not None:
+        raise ValueError("max_crossings stops the integration early: run poincare_section alone")
+    opts.pop("max_crossings", None)
+    unknown = set(opts) - {"angle", "direction", "t_transient", "show_progress"}
+    if unknown:
+        raise ValueError(f"unknown poincare options {sorted(unknown)}")
+    angle = finite_float("angle", opts.get("angle", math.pi / 4))
+    direction = opts.get("direction", "any")
+    _direction(direction)
+    sec_tt = finite_float("t_transient", opts.get("t_transient", 0.0))
+    if not 0 <= sec_tt < scene.t_end:
+        raise ValueError(f"t_transient must be in [0, t_end={scene.t_end:g}), got {sec_tt!r}")
+    if opts.get("show_progress"):
+        kwargs.setdefault("show_progress", True)
+    samples = None
+    if times is not None:
+        samples = {
+            "times": np.asarray(times, dtype=float),
+            "theta_rate": theta_rate_bound(scene.flow),
+        }
+    sec: dict[str, Any] = {"angle": angle}
+    res = lyapunov_spectrum(
+        scene, tau=tau, t_transient=t_transient, _samples=samples, _section=sec, **kwargs
+    )
+    model = rigid_model(scene.flow, scene.filament.method, scene.filament.n_nodes, scene.tol)
+    out = None
+    if samples is not None:
+        out = {
+            "states": samples["states"],
+            "status": samples["status"],
+            "steps": samples["steps"],
+            "method": model.method,
+            "n_nodes": model.n_nodes,
+        }
+    z0 = res.initial_states
+    section_ds = _assemble(
+        scene.flow,
+        model,
+        z0,
+        sec["out"],
+        list(sec["status"]),
+        int(sec["steps"]),
+        angle,
+        direction,
+        sec_tt,
+        None,
+        scene.t_end,
+    )
+    return out, _as_dataset(res), section_ds
 
 
 def _as_dataset(res: LyapunovResult) -> xr.Dataset:

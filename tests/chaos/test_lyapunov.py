@@ -361,3 +361,86 @@ def test_run_observable_lyapunov() -> None:
     ds = run(sc)
     assert "lyapunov_exponents" in ds and "x" not in ds, "only the observed quantity"
     assert ds.attrs["lyapunov_tau"] == 0.5
+
+
+# ------------------------------------------------------------- one integration for all
+@pytest.mark.parametrize(
+    ("k", "observe"),
+    [
+        (1, ("trajectory", "poincare", "lyapunov")),
+        (3, ("trajectory", "poincare", "lyapunov")),
+        (1, ("poincare", "lyapunov")),
+    ],
+)
+def test_run_integrates_once_for_samples_section_and_spectrum(monkeypatch, k, observe) -> None:
+    """run() on a scene observing a section and a spectrum (and samples) propagates once (a
+    spy on the engine), and each observable equals its separate computation before chaos
+    separates the step sequences (the form with the event compiles to different code, so
+    rounding differs: t <= 6, tol 1e-10, growth ~e^3): the running spectrum and the
+    crossings; the final exponents at T = 40 differ only by that amplified rounding
+    (measured <= 3e-7; bound 1e-4). Every crossing, over the whole run and across the
+    driver's lattice reductions of x, y (chunks of 10), lies on the run's own sampled
+    trajectory (|U| <= 1, so within dt_sample of the samples around it; a missed shift is off
+    by 2W = 2)."""
+    import chaosfil as cf
+    from chaosfil.engine import Engine
+
+    opts = {"lyapunov": {"k": k, "tau": 0.5}}
+    sc = Scene(
+        CellularFlow(1.0),
+        ic=RandomIC(5, seed=3),
+        t_end=40.0,
+        dt_sample=0.05,
+        tol=1e-10,
+        observe=observe,
+        options=opts,
+    )
+    calls = []
+    real_run = Engine.run
+
+    def spy(self, *a, **kw):
+        calls.append(type(a[1]).__name__)
+        return real_run(self, *a, **kw)
+
+    monkeypatch.setattr(Engine, "run", spy)
+    ds = cf.run(sc)
+    assert len(calls) == 1, f"one integration for all observables, got {calls}"
+    monkeypatch.setattr(Engine, "run", real_run)
+
+    alone = lyapunov_spectrum(sc, k=k, tau=0.5)
+    early = ds.tau_time.values <= 6.0
+    np.testing.assert_allclose(
+        ds.lyapunov_history.values[:, early],
+        alone.history[:, early],
+        rtol=0,
+        atol=1e-8,
+        err_msg="running spectrum, t <= 6",
+    )
+    np.testing.assert_allclose(
+        ds.lyapunov_exponents.values, alone.exponents, rtol=0, atol=1e-4, err_msg="spectrum"
+    )
+    sec = cf.poincare_section(sc)
+    e1, e2 = ds.section_t.values <= 6.0, sec.t.values <= 6.0
+    assert e1.sum() == e2.sum() > 5, "the same early crossings"
+    for v in ("t", "x", "y", "theta"):
+        np.testing.assert_allclose(
+            ds[f"section_{v}"].values[e1],
+            sec[v].values[e2],
+            rtol=0,
+            atol=1e-8,
+            err_msg=f"early crossings, {v}",
+        )
+    assert ds.sizes["crossing"] > 40 and ds.section_t.values.max() > 20, "crossings after t = 10"
+    if "trajectory" not in observe:
+        assert "x" not in ds, "no samples stored when none are observed"
+        return
+    for i in range(ds.sizes["member"]):
+        sel = ds.crossing_member.values == i
+        t_c = ds.section_t.values[sel]
+        j = np.searchsorted(ds.time.values, t_c)
+        for v in ("x", "y"):
+            c = ds[f"section_{v}"].values[sel]
+            lo, hi = ds[v].values[i, j - 1], ds[v].values[i, j]
+            assert np.all(np.abs(c - lo) <= 0.05 + 1e-9) and np.all(
+                np.abs(c - hi) <= 0.05 + 1e-9
+            ), f"member {i}: crossing {v} off its own trajectory"
