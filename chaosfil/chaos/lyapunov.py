@@ -457,27 +457,33 @@ class _TangentDriver:
         n, keep, j, i = lanes.n, self.keep, 0, 0
         rows = lanes.members[:n]
         per = self.per_chunk
+        v = st[d : 2 * d]
         while i < self.n_tau:
             i1 = min(self.n_tau, i + per)
-            vals = lanes.grid(self.tt + tau * np.arange(i, i1 + 1))
-            with np.errstate(divide="ignore", invalid="ignore"):
-                growth = np.log(np.sqrt(np.sum(vals[:, d : 2 * d] ** 2, axis=1)) / TANGENT_LENGTH)
+            if j < keep.size and keep[j] < i1 - 1:  # running estimates inside the chunk
+                vals = lanes.grid(self.tt + tau * np.arange(i, i1 + 1))
+                with np.errstate(divide="ignore"):
+                    growth = np.log(
+                        np.sqrt(np.sum(vals[:, d : 2 * d] ** 2, axis=1)) / TANGENT_LENGTH
+                    )
+            else:  # only the chunk's end is needed
+                lanes.until(self.tt + tau * i1)
+                with np.errstate(divide="ignore"):
+                    growth = np.log(np.sqrt(np.sum(v * v, axis=0)) / TANGENT_LENGTH)[None]
             while j < keep.size and keep[j] < i1:
-                self.hist[rows, j, 0] = (logs + growth[keep[j] - i + 1])[:n] / ((keep[j] + 1) * tau)
+                g = growth[keep[j] - i1]  # row of instant keep[j] (the last row is i1)
+                self.hist[rows, j, 0] = (logs + g)[:n] / ((keep[j] + 1) * tau)
                 j += 1
             logs += growth[-1]
             if self.div:
-                div += vals[-1, 2 * d]
-            alive = np.asarray(lanes.alive)
+                div += st[2 * d]
+            alive = lanes.alive
             rate = float(np.mean(logs[alive])) / (i1 * tau) if alive.any() else 0.0
             if rate > 0:  # chunks of ~_CHUNK_GROWTH mean log growth (see there)
                 per = min(self.per_chunk, max(1, int(_CHUNK_GROWTH / (rate * tau))))
             st[2 * d :] = 0.0
             self._reduce(st)
-            v = st[d : 2 * d]
-            with np.errstate(divide="ignore", invalid="ignore"):
-                v *= TANGENT_LENGTH / np.sqrt(np.sum(v * v, axis=0))
-            v[:, ~np.isfinite(v).all(axis=0)] = 0.0  # failed lanes: parked by the engine
+            v *= np.exp(-growth[-1])  # back to length TANGENT_LENGTH
             i = i1
         total = self.n_tau * tau
         self.expo[rows, 0] = logs[:n] / total
