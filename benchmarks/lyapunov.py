@@ -347,13 +347,20 @@ def _full_points() -> list[str]:
         "",
         "\n".join(rows),
         "",
+        "Earlier measurements of the same point, kept: 78 s on a quiet machine (issue 10: "
+        "Benettin QR every tau in Python, batches of 4); 3.3 min wall / 5.1 min CPU "
+        "(section 'full_runs', QR path, load 1.7–2.0); 59.0 s wall / 65.4 s CPU, CPU/2 = "
+        "32.7 s (section 'engine', the normalised tangent, loaded machine).",
+        "",
         f"Accuracy check on the same 400 ICs: lambda_1 now − before = {d.mean():+.4f}; "
         f"standard error of the paired differences {se_d:.4f} (of the difference of the two "
         f"means, as if independent, {se:.4f}); |difference| / s.e. = "
         f"{abs(d.mean()) / se_d:.2f}. Per-IC finite-time exponents: std {a.std(ddof=1):.4f} "
-        f"(now), {b.std(ddof=1):.4f} (before); the two integrations are decorrelated by chaos "
-        "after ~100 Lyapunov times, so the per-IC values differ by their finite-time spread, "
-        "not by method error.",
+        f"(now), {b.std(ddof=1):.4f} (before). The two integrations separate by chaos "
+        "within ~100 time units, yet each IC's finite-time exponent keeps part of its start "
+        "(time spent near sticky regions), so the paired differences are smaller than the "
+        "spread; the criterion is the paired one: the difference must be within its "
+        "statistical error.",
     ]
 
 
