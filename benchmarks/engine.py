@@ -167,6 +167,10 @@ def _before_drivers() -> tuple[type, type]:
     from chaosfil.chaos.sticking import _BoxDriver
 
     class SectionBefore(_SectionDriver):
+        def __init__(self, *a: Any) -> None:
+            super().__init__(*a)
+            self.extra_pars = (self.angle,)  # the angle itself: sin(theta - par)
+
         def form(self, model: Any, batch: int | None) -> Any:
             def events(vars_: list[Any], npar: int) -> list[Any]:
                 return [
@@ -209,6 +213,28 @@ def _before_drivers() -> tuple[type, type]:
     return SectionBefore, BoxesBefore
 
 
+def _sin_minus_driver() -> type:
+    """The section driver with the recording callback and the previous event function
+    ``sin(theta - angle)`` (its own sine and cosine series; the angle as the parameter)."""
+    import heyoka as hy
+
+    from chaosfil.chaos.poincare import _Crossings, _SectionDriver
+
+    class SectionSinMinus(_SectionDriver):
+        def __init__(self, *a: Any) -> None:
+            super().__init__(*a)
+            self.extra_pars = (self.angle,)
+
+        def form(self, model: Any, batch: int | None) -> Any:
+            def events(vars_: list[Any], npar: int) -> list[Any]:
+                ev = hy.sin(vars_[2] - hy.par[npar])
+                return [hy.nt_event_batch(ev, _Crossings(), direction=hy.event_direction.any)]
+
+            return model.events("section-sin-minus", events, batch=batch)
+
+    return SectionSinMinus
+
+
 def _events_one(gamma: float, n: int, t_end: float, rounds: int, tol: float) -> list[str]:
     from chaosfil.chaos.poincare import _SectionDriver
     from chaosfil.chaos.sticking import _BoxDriver
@@ -216,6 +242,7 @@ def _events_one(gamma: float, n: int, t_end: float, rounds: int, tol: float) -> 
     from chaosfil.rigid_model import rigid_model
 
     SectionBefore, BoxesBefore = _before_drivers()
+    SectionSinMinus = _sin_minus_driver()
     flow = cf.CellularFlow(gamma)
     z0 = cf.Scene(flow, ic=cf.RandomIC(n, seed=5), t_end=t_end, tol=tol).initial_states()
     model = rigid_model(flow, tol=tol)
@@ -235,6 +262,7 @@ def _events_one(gamma: float, n: int, t_end: float, rounds: int, tol: float) -> 
             "plain": plain,
             "section": section,
             "boxes": boxes,
+            "section_sin(theta-a)": lambda: section(cls=SectionSinMinus),
             "section_before": lambda: section(cls=SectionBefore),
             "boxes_before": lambda: boxes(cls=BoxesBefore),
             "section_scalar": lambda: section(True),
@@ -244,7 +272,14 @@ def _events_one(gamma: float, n: int, t_end: float, rounds: int, tol: float) -> 
     )
     work = n * t_end
     out = []
-    names = ("section", "boxes", "section_before", "boxes_before", "section_scalar")
+    names = (
+        "section",
+        "section_sin(theta-a)",
+        "boxes",
+        "section_before",
+        "boxes_before",
+        "section_scalar",
+    )
     for k in names + ("boxes_scalar", "plain"):
         out.append(
             f"| {gamma} | {k.replace('_', ' ')} | {tm[k]['wall'] / work * 1e6:.2f} | "
@@ -282,7 +317,23 @@ that reuses the field's `sin theta`, `cos theta` (`sin theta cos a - cos theta s
 another ~0.05x but changes the Taylor decomposition and hence the rounding of every
 trajectory (after T = 200 the crossings are no longer the same ones), so it is not used:
 with `sin(theta - a)` the crossing times are bitwise those of the previous callbacks and the
-states agree to 4e-15, the sticking visits exactly."""
+states agree to 4e-15, the sticking visits exactly.
+
+Later (the same day): the section event is now written `sin theta cos a - cos theta sin a`
+with `cos a`, `sin a` as two parameters (`chaosfil.chaos.poincare.section_pars`), so it adds two
+O(1) products per Taylor order to the field's own `sin theta`, `cos theta` instead of a sine
+and a cosine series; the row *section sin(theta-a)* is the previous event function with the
+same recording callback. The crossings are those of an equally accurate, differently rounded
+integration (the section tests compare against brute-force roots and the reversibility
+round trips, not against bits). What is left above plain integration for the section is
+heyoka's event detection (the event's Taylor coefficients and the root isolation on every
+step) and one Python call per root through pybind11 (~0.5 µs); with the recording callback
+(~0.8 µs per root in all) that is the floor of this design, about 0.4x. For the boxes, two
+event functions and three times as many roots keep them at ~2x: below 1.5x needs roots found
+without a Python call each (e.g. isolating them afterwards on the stored Taylor coefficients
+of every step), which heyoka's event API does not offer. A variant of the box events with
+`2 pi gamma` and `cos 2 pi h` as parameters of their own (O(1) products) measured no faster
+(2.47x vs 2.28x plain at gamma 1.4, load ~8)."""
 
 
 def events_vs_plain(n: int = 64, t_end: float = 200.0, rounds: int = 5, tol: float = 1e-10) -> str:

@@ -495,7 +495,7 @@ def _section_form_events(batch: int | None) -> Any:
     pi)``, the angle the parameter after the form's own)."""
     from chaosfil.chaos.poincare import _section_events
 
-    return ("section", _section_events(batch), 1)
+    return ("section", _section_events(batch), 2)
 
 
 class _ShiftLanes:
@@ -550,7 +550,9 @@ class _WithSection:
     def __init__(self, inner: Any, angle: float, n: int) -> None:
         self.inner = inner
         inner.section = True
-        self.extra_pars = (*getattr(inner, "extra_pars", ()), float(angle))
+        from chaosfil.chaos.poincare import section_pars
+
+        self.extra_pars = (*getattr(inner, "extra_pars", ()), *section_pars(angle))
         self.out: list[dict[str, np.ndarray] | None] = [None] * n
         self._proxy: dict[int, _ShiftLanes] = {}
 

@@ -43,7 +43,7 @@ def _dense(flow, z0, t_end, reduce=True):
     st = np.repeat(np.asarray(z0, float)[:, None], b, axis=1)
     st[2] = z0[2] % (2 * math.pi) if reduce else z0[2]
     ta.state[:] = st
-    ta.pars[:] = np.repeat(np.array([*flow.param_values, A])[:, None], b, axis=1)
+    ta.pars[:] = np.repeat(np.array([*flow.param_values, *P.section_pars(A)])[:, None], b, axis=1)
     cb = hy.callback.angle_reducer([hy.expression("theta")]) if reduce else None
     co = ta.propagate_until(t_end, c_output=True, callback=cb)
     co = co[0] if isinstance(co, tuple) else co  # (c_output, callback)
