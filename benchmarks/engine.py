@@ -300,6 +300,18 @@ _EVENTS_BEFORE = """| gamma | integrator | × plain (wall) | × plain (CPU) |
 | 1.4 | boxes | 3.50 | 3.47 |"""
 
 
+#: The event rows measured with the recording callback and the event sin(theta - angle)
+#: (this page, 2026-12-15 morning, 64 members, T = 200, tol 1e-10, interleaved x5, load ~2).
+_EVENTS_RECORDER = """| gamma | integrator | × plain (wall) | × plain (CPU) |
+|---|---|---|---|
+| 0.7 | section | 1.47 | 1.47 |
+| 0.7 | boxes | 1.51 | 1.52 |
+| 1.0 | section | 1.49 | 1.49 |
+| 1.0 | boxes | 1.96 | 1.96 |
+| 1.4 | section | 1.54 | 1.52 |
+| 1.4 | boxes | 2.22 | 2.20 |"""
+
+
 #: Where the time beyond plain integration goes (profiled once, by hand, December 2026).
 _EVENTS_PROFILE = """Where the rest goes (cProfile and variants of the callback, one worker thread,
 256 members, gamma = 1, T = 200, tol 1e-8: 19 329 section crossings, 58 087 box-boundary
@@ -365,6 +377,10 @@ the process had about one core (other jobs on the machine).
 Previous measurement (64 members, T = 200, tol 1e-10, before the buffers):
 
 {_EVENTS_BEFORE}
+
+Previous measurement (same sizes, recording callback, event `sin(theta - angle)`):
+
+{_EVENTS_RECORDER}
 
 {_EVENTS_PROFILE}
 """
