@@ -787,7 +787,8 @@ def _tangent_field(model: RigidModel) -> TangentField:
     derived: dict[sp.Expr, int] = {}
 
     def par(e: sp.Expr) -> Any:
-        e = sp.sympify(e)
+        if not isinstance(e, sp.Basic):  # a plain number
+            return float(e)
         if e.is_number:
             return float(sp.N(e, 30))
         if e in index:
