@@ -31,6 +31,8 @@ Forms, each compiled on first use and kept in the model (the one cache is
 * :meth:`RigidModel.plain` — scalar or SIMD-batch integrator (optionally another float type);
 * :meth:`RigidModel.events` — batch integrator with non-terminal events (sections, boxes);
 * :meth:`RigidModel.variational` — batch/scalar variational system (Lyapunov, round trips);
+* :meth:`RigidModel.linear_tangent` — ``[Z, v]`` with the forward-mode tangent map of
+  :meth:`RigidModel.tangent_field` (Lyapunov ``k = 1``);
 * :meth:`RigidModel.cfunc` — the compiled field (:func:`chaosfil.rigid.rigid_rhs`);
 * :meth:`RigidModel.sympy_field` — the same definition in sympy.
 """
