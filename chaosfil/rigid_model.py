@@ -32,6 +32,8 @@ Forms, each compiled on first use and kept in the model (the one cache is
 * :meth:`RigidModel.events` — batch integrator with non-terminal events (sections, boxes);
 * :meth:`RigidModel.terminal` — integrator with terminal events (the exit of a bounded domain);
 * :meth:`RigidModel.variational` — batch/scalar variational system (Lyapunov, round trips);
+* :meth:`RigidModel.linear_tangent` — ``[Z, v]`` with the forward-mode tangent map of
+  :meth:`RigidModel.tangent_field` (Lyapunov ``k = 1``);
 * :meth:`RigidModel.cfunc` — the compiled field (:func:`chaosfil.rigid.rigid_rhs`);
 * :meth:`RigidModel.sympy_field` — the same definition in sympy.
 """
@@ -63,6 +65,9 @@ __all__ = [
 
 #: The accepted ``method`` words.
 METHODS = ("auto", "quadrature", "closed")
+
+#: Non-terminal events added to a form: ``(tag, make_events(vars_, first_event_par), n_extra)``.
+Events = tuple[str, Callable[[list[Any], int], list[Any]], int]
 
 #: The sympy symbol of the orientation in :meth:`RigidModel.sympy_field`.
 THETA = sp.Symbol("theta", real=True)
@@ -488,18 +493,28 @@ class RigidModel:
         return self._build(("terminal", tag, batch), make)
 
     def variational(
-        self, k: int = 3, div: bool = False, batch: int | None = None, compact_mode: bool = True
+        self,
+        k: int = 3,
+        div: bool = False,
+        batch: int | None = None,
+        compact_mode: bool = True,
+        events: Events | None = None,
     ) -> Any:
         """The compiled variational integrator (template).
 
         State layout ``[Z (3), M (3 k, row-major: M[i, j] = dZ_i/dZ0_j), w]`` with
         ``w' = div F`` when ``div`` (heyoka ``var_ode_sys``, forward mode, order 1).
+        ``events = (tag, make_events, n_extra)`` adds non-terminal events as in :meth:`events`
+        (their parameters follow the flow's).
         """
         import heyoka as hy
 
         def make() -> Any:
             vsys = variational_system(*self.heyoka_field(), k=k, div=div)
             nv = len(vsys)
+            if events is not None:
+                evs = events[1](self.heyoka_field()[0], self.n_pars)
+                return _compile(vsys, self.tol, self.n_pars + events[2], batch, compact_mode, evs)
             if batch is None:
                 return hy.taylor_adaptive(
                     vsys,
@@ -516,7 +531,8 @@ class RigidModel:
                 compact_mode=compact_mode,
             )
 
-        return self._build(("variational", k, div, batch, compact_mode), make)
+        tag = None if events is None else events[0]
+        return self._build(("variational", k, div, batch, compact_mode, tag), make)
 
     def normalised_tangent(
         self, div: bool = False, batch: int | None = None, compact_mode: bool = False
@@ -532,6 +548,66 @@ class RigidModel:
                 compact_mode,
             ),
         )
+
+    def tangent_field(self) -> TangentField:
+        """The field and its tangent map ``J(Z) v`` along one tangent vector ``v``.
+
+        Closed form: ``J v`` is the forward-mode derivative of the same field definition
+        (:func:`_closed_field` on dual numbers, :class:`_Dual`), with ``sinc'`` written with the
+        same Taylor branch as ``sinc``, and every parameter-only factor (``pi gamma``,
+        ``1/(2 pi gamma)``, ...) is a parameter of its own after the flow's
+        (:attr:`TangentField.derived`), so that heyoka multiplies by it in O(1) per Taylor order
+        instead of forming a product of two series. Quadrature: heyoka's ``var_ode_sys``
+        (``k = 1``) of :meth:`heyoka_field`, no derived parameters.
+        """
+        with self._lock:
+            key = ("tangent_field",)
+            if key not in self._forms:
+                self._forms[key] = _tangent_field(self)
+            return self._forms[key]
+
+    def linear_tangent(
+        self,
+        div: bool = False,
+        batch: int | None = None,
+        compact_mode: bool = False,
+        events: Events | None = None,
+    ) -> Any:
+        """The compiled system ``[Z' = F(Z), v' = J(Z) v]`` (and ``w' = div F`` with ``div``)
+        of :meth:`tangent_field` (template). Parameters: the flow's, then
+        :meth:`tangent_pars` (set them from ``tangent_pars(flow.param_values)``), then those of
+        ``events = (tag, make_events, n_extra)`` (non-terminal events as in :meth:`events`;
+        ``make_events(vars_, npar)`` gets the index of the first event parameter)."""
+        import heyoka as hy
+
+        def make() -> Any:
+            tf = self.tangent_field()
+            sys = [*zip(tf.variables, tf.exprs, strict=True), *zip(tf.tangent, tf.jv, strict=True)]
+            if div:
+                tr = sum(
+                    (hy.diff(e, v) for e, v in zip(tf.exprs, tf.variables, strict=True)),
+                    hy.expression(0.0),
+                )
+                sys.append((hy.expression("_chaosfil_div"), tr))
+            npar = self.n_pars + len(tf.derived)
+            if events is None:
+                return _compile(sys, self.tol, npar, batch, compact_mode)
+            evs = events[1](tf.variables, npar)
+            return _compile(sys, self.tol, npar + events[2], batch, compact_mode, evs)
+
+        tag = None if events is None else events[0]
+        return self._build(("linear_tangent", div, batch, compact_mode, tag), make)
+
+    def tangent_pars(self, values: Any) -> np.ndarray:
+        """Values of the derived parameters of :meth:`tangent_field` at the flow parameter
+        values ``values (n_pars,)`` (in ``flow.param_names`` order)."""
+        derived = self.tangent_field().derived
+        vals = np.asarray(values, dtype=float).reshape(-1)
+        subs = {
+            self.flow._symbols[k]: float(v)
+            for k, v in zip(self.flow.param_names, vals, strict=True)
+        }
+        return np.array([float(sp.N(e.xreplace(subs), 30)) for e in derived], dtype=float)
 
     def section_tangent(self, angle: float, variational: bool = True) -> Any:
         """A scalar integrator that stops at every crossing of ``theta = angle (mod pi)``
@@ -642,15 +718,176 @@ def normalised_tangent_system(
     return out
 
 
+class _Dual:
+    """A heyoka expression with its directional derivative (``d is None``: zero), for
+    forward-mode differentiation of the field definition through :class:`_Ops`."""
+
+    __slots__ = ("v", "d")
+
+    def __init__(self, v: Any, d: Any = None) -> None:
+        self.v, self.d = v, d
+
+    @staticmethod
+    def _split(a: Any) -> tuple[Any, Any]:
+        return (a.v, a.d) if isinstance(a, _Dual) else (a, None)
+
+    @staticmethod
+    def _sum(a: Any, b: Any) -> Any:
+        return b if a is None else a if b is None else a + b
+
+    def __add__(self, o: Any) -> _Dual:
+        ov, od = self._split(o)
+        return _Dual(self.v + ov, self._sum(self.d, od))
+
+    def __radd__(self, o: Any) -> _Dual:
+        ov, od = self._split(o)
+        return _Dual(ov + self.v, self._sum(od, self.d))
+
+    def __neg__(self) -> _Dual:
+        return _Dual(-self.v, None if self.d is None else -self.d)
+
+    def __sub__(self, o: Any) -> _Dual:
+        ov, od = self._split(o)
+        return _Dual(self.v - ov, self._sum(self.d, None if od is None else -od))
+
+    def __rsub__(self, o: Any) -> _Dual:
+        ov, od = self._split(o)
+        return _Dual(ov - self.v, self._sum(od, None if self.d is None else -self.d))
+
+    def __mul__(self, o: Any) -> _Dual:
+        ov, od = self._split(o)
+        d1 = None if self.d is None else self.d * ov
+        d2 = None if od is None else self.v * od
+        return _Dual(self.v * ov, self._sum(d1, d2))
+
+    def __rmul__(self, o: Any) -> _Dual:
+        ov, od = self._split(o)
+        d1 = None if od is None else od * self.v
+        d2 = None if self.d is None else ov * self.d
+        return _Dual(ov * self.v, self._sum(d1, d2))
+
+
+def _safe_sinc_pair(z: Any, tol: float) -> tuple[Any, Any]:
+    """``sinc z`` exactly as :func:`_safe_sinc` builds it, and ``sinc' z = (cos z - sinc z)/z``
+    with the same branch: near 0 the derivative of the Taylor polynomial with one more term
+    (truncation at the branch edge ``2 (d+1) z^(2d+1)/(2d+3)!``: 2.5e-16, resp. 1e-27)."""
+    import heyoka as hy
+
+    r2, deg = next((r, d) for t, r, d in _SINC_BRANCHES if tol >= t)
+    z2 = z * z
+    near = hy.lt(z2, r2)
+    coeffs = [(-1.0) ** n / math.factorial(2 * n + 1) for n in range(deg + 2)]
+    poly = coeffs[deg]
+    for co in reversed(coeffs[:deg]):
+        poly = co + z2 * poly
+    guard = hy.select(near, 1.0, z)
+    s = hy.select(near, poly, hy.sin(z) / guard)
+    dco = [2 * n * coeffs[n] for n in range(1, deg + 2)]
+    dpoly = dco[-1]
+    for co in reversed(dco[:-1]):
+        dpoly = co + z2 * dpoly
+    return s, hy.select(near, z * dpoly, (hy.cos(z) - s) / guard)
+
+
+@dataclass(frozen=True)
+class TangentField:
+    """The field with its tangent map along one vector (:meth:`RigidModel.tangent_field`).
+
+    ``variables`` ``[x, y, theta]``, ``exprs`` F, ``tangent`` the heyoka variables of ``v``,
+    ``jv`` the expressions of ``J(Z) v``; ``derived`` the sympy expressions (in the flow's
+    parameter symbols) of the parameters ``hy.par[n_pars + j]`` the expressions use.
+    """
+
+    variables: list[Any]
+    exprs: list[Any]
+    tangent: list[Any]
+    jv: list[Any]
+    derived: tuple[sp.Expr, ...]
+
+
+def _tangent_field(model: RigidModel) -> TangentField:
+    import heyoka as hy
+
+    x, y, th = hy.make_vars("x", "y", "theta")
+    tangent = list(hy.make_vars("_chaosfil_vx", "_chaosfil_vy", "_chaosfil_vtheta"))
+    if model.method != "closed":
+        vars_, exprs = model.heyoka_field()
+        vsys = variational_system(vars_, exprs, k=1)
+        return TangentField(
+            [v for v, _ in vsys[:3]],
+            [e for _, e in vsys[:3]],
+            [v for v, _ in vsys[3:]],
+            [e for _, e in vsys[3:]],
+            (),
+        )
+    flow, tol = model.flow, model.tol
+    index = {flow._symbols[k]: i for i, k in enumerate(flow.param_names)}
+    derived: dict[sp.Expr, int] = {}
+
+    def par(e: sp.Expr) -> Any:
+        if not isinstance(e, sp.Basic):  # a plain number
+            return float(e)
+        if e.is_number:
+            return float(sp.N(e, 30))
+        if e in index:
+            return hy.par[index[e]]
+        key = sp.simplify(e)  # one parameter per distinct factor (its sign included)
+        if key not in derived:
+            derived[key] = len(index) + len(derived)
+        return hy.par[derived[key]]
+
+    def lift(fn: Callable[[Any], Any], dfn: Callable[[Any], Any]) -> Callable[[Any], Any]:
+        def op(a: Any) -> Any:
+            if not isinstance(a, _Dual):
+                return fn(a)
+            return _Dual(fn(a.v), None if a.d is None else dfn(a.v) * a.d)
+
+        return op
+
+    def _no_phi(*_: Any) -> Any:
+        raise ValueError("the closed form does not evaluate Phi at points")
+
+    def sinc(a: Any) -> Any:
+        if not isinstance(a, _Dual):
+            return _safe_sinc(a, tol)
+        s, ds = _safe_sinc_pair(a.v, tol)
+        return _Dual(s, None if a.d is None else ds * a.d)
+
+    ops = _Ops(
+        lift(hy.cos, lambda v: -hy.sin(v)),
+        lift(hy.sin, hy.cos),
+        sinc,
+        float,
+        par,
+        _no_phi,
+        0.5,
+    )
+    pairs, const = _pairs(flow)  # type: ignore[misc]
+    f = _closed_field(
+        ops, _Dual(x, tangent[0]), _Dual(y, tangent[1]), _Dual(th, tangent[2]), pairs, const
+    )
+    zero = hy.expression(0.0)
+    exprs = [a.v if isinstance(a, _Dual) else a for a in f]
+    jv = [(a.d if a.d is not None else zero) if isinstance(a, _Dual) else zero for a in f]
+    order = sorted(derived, key=derived.get)
+    return TangentField([x, y, th], exprs, tangent, jv, tuple(order))
+
+
 def _compile(
-    sys: list[tuple[Any, Any]], tol: float, n_pars: int, batch: int | None, compact_mode: bool
+    sys: list[tuple[Any, Any]],
+    tol: float,
+    n_pars: int,
+    batch: int | None,
+    compact_mode: bool,
+    nt_events: list[Any] | None = None,
 ) -> Any:
     import heyoka as hy
 
     nv = len(sys)
+    evs = {"nt_events": nt_events} if nt_events else {}
     if batch is None:
         return hy.taylor_adaptive(
-            sys, np.zeros(nv), tol=tol, pars=np.ones(n_pars), compact_mode=compact_mode
+            sys, np.zeros(nv), tol=tol, pars=np.ones(n_pars), compact_mode=compact_mode, **evs
         )
     return hy.taylor_adaptive_batch(
         sys,
@@ -658,6 +895,7 @@ def _compile(
         tol=tol,
         pars=np.ones((n_pars, batch)),
         compact_mode=compact_mode,
+        **evs,
     )
 
 

@@ -282,8 +282,13 @@ class _BenettinDriver:
         self.expo = np.full((n, k), np.nan)
         self.divm = np.full(n, np.nan)
 
+    #: With :class:`_WithSection`: the form carries the section event.
+    section = False
+    extra_pars: tuple[float, ...] = ()
+
     def form(self, model: Any, batch: int | None) -> Any:
-        return model.variational(self.k, self.div, batch, self.compact)
+        ev = {"events": _section_form_events(batch)} if self.section else {}
+        return model.variational(self.k, self.div, batch, self.compact, **ev)
 
     def advance(self, lanes: Any) -> None:
         tg = _BatchTangent(lanes, self.spec.dimension, self.k, self.div, self.spec.period)
@@ -296,6 +301,10 @@ class _BenettinDriver:
 
 #: Benchmarks set this to run k = 1 through the QR loop too (to compare the two paths).
 _FORCE_QR = False
+#: The k = 1 form: ``"linear"`` (:class:`_TangentDriver`, the default) or ``"normalised"``
+#: (:class:`_NormalisedDriver`, the previous method; kept for benchmarks and as a second
+#: method in the tests).
+_K1_FORM = "linear"
 
 #: Length (time units) of the propagation chunks of the k = 1 path: x, y are reduced to the
 #: lattice cell and the log-growth variable is reset between chunks (so the state stays O(10)
@@ -376,6 +385,205 @@ class _NormalisedDriver:
         self.divm[rows] = div[:n] / total if self.div else np.nan
 
 
+#: Mean log growth of the tangent vector per chunk that the linear k = 1 path aims at: the
+#: chunk (at most :data:`_CHUNK`) is sized from the running exponent so that ``|v|`` stays
+#: near ``e^4 TANGENT_LENGTH`` and does not take over heyoka's error control. Measured
+#: (gamma = 1 and 1.6, tol 1e-8): steps per unit time are lowest at a growth of ~4 per chunk
+#: (11.4 and 12.7); growth 7 costs 8 % more steps, chunks of 2 cost 6–15 % more (the last
+#: step of every chunk is cut short).
+_CHUNK_GROWTH = 4.0
+
+
+class _TangentDriver:
+    """Engine driver for ``k = 1``: ``[Z' = F, v' = J v]`` with the model's tangent map
+    (:meth:`chaosfil.rigid_model.RigidModel.linear_tangent`, forward-mode ``J v`` and derived
+    parameters), sampled at every QR instant ``t_i = t_transient + i tau`` and renormalised
+    between chunks of several ``tau`` (Python runs once per chunk, not per ``tau``).
+
+    For one vector the QR of Benettin's method is the normalisation ``v -> v/|v|``, and the
+    linear flow commutes with it, so ``log |v(t_i)|`` read on the grid, plus the logs of the
+    norms removed at earlier chunk ends, is exactly Benettin's sum of ``log R_11`` up to
+    ``t_i``; the running estimate is that sum over ``t_i - t_transient``. Chunks are at most
+    :data:`_CHUNK` long and shortened where the exponent is large (:data:`_CHUNK_GROWTH`)."""
+
+    def __init__(
+        self,
+        spec: _OdeSpec,
+        n: int,
+        div: bool,
+        compact: bool,
+        n_tau: int,
+        tau: float,
+        tt: float,
+        keep: np.ndarray,
+    ) -> None:
+        self.spec, self.div, self.compact = spec, div, compact
+        self.n_tau, self.tau, self.tt, self.keep = n_tau, tau, tt, keep
+        self.per_chunk = max(1, int(round(_CHUNK / tau)))
+        self.hist = np.full((n, keep.size, 1), np.nan)
+        self.expo = np.full((n, 1), np.nan)
+        self.divm = np.full(n, np.nan)
+        self.extra_pars = spec.model.tangent_pars(spec.pars)
+
+    #: With :class:`_WithSection`: the form carries the section event.
+    section = False
+
+    def form(self, model: Any, batch: int | None) -> Any:
+        ev = {"events": _section_form_events(batch)} if self.section else {}
+        return model.linear_tangent(self.div, batch, self.compact, **ev)
+
+    def _reset(self, lanes: Any) -> None:
+        d, st = self.spec.dimension, lanes.state
+        st[d:] = 0.0
+        st[d] = TANGENT_LENGTH
+        self._reduce(st)
+
+    def _reduce(self, st: np.ndarray) -> None:
+        p = self.spec.period
+        if p is not None:
+            st[:2] -= p * np.floor(st[:2] / p + 0.5)
+
+    def begin(self, lanes: Any) -> None:
+        self._reset(lanes)
+
+    def advance(self, lanes: Any) -> None:
+        d, tau, st = self.spec.dimension, self.tau, lanes.state
+        chunk = self.per_chunk * tau
+        while lanes.t < self.tt:
+            lanes.until(min(self.tt, lanes.t + chunk))
+            self._reset(lanes)
+        self._reset(lanes)
+        logs, div = np.zeros(lanes.batch), np.zeros(lanes.batch)
+        n, keep, j, i = lanes.n, self.keep, 0, 0
+        rows = lanes.members[:n]
+        per = self.per_chunk
+        v = st[d : 2 * d]
+        while i < self.n_tau:
+            i1 = min(self.n_tau, i + per)
+            if j < keep.size and keep[j] < i1 - 1:  # running estimates inside the chunk
+                vals = lanes.grid(self.tt + tau * np.arange(i, i1 + 1))
+                with np.errstate(divide="ignore"):
+                    growth = np.log(
+                        np.sqrt(np.sum(vals[:, d : 2 * d] ** 2, axis=1)) / TANGENT_LENGTH
+                    )
+            else:  # only the chunk's end is needed
+                lanes.until(self.tt + tau * i1)
+                with np.errstate(divide="ignore"):
+                    growth = np.log(np.sqrt(np.sum(v * v, axis=0)) / TANGENT_LENGTH)[None]
+            while j < keep.size and keep[j] < i1:
+                g = growth[keep[j] - i1]  # row of instant keep[j] (the last row is i1)
+                self.hist[rows, j, 0] = (logs + g)[:n] / ((keep[j] + 1) * tau)
+                j += 1
+            logs += growth[-1]
+            if self.div:
+                div += st[2 * d]
+            alive = lanes.alive
+            rate = float(np.mean(logs[alive])) / (i1 * tau) if alive.any() else 0.0
+            if rate > 0:  # chunks of ~_CHUNK_GROWTH mean log growth (see there)
+                per = min(self.per_chunk, max(1, int(_CHUNK_GROWTH / (rate * tau))))
+            st[2 * d :] = 0.0
+            self._reduce(st)
+            v *= np.exp(-growth[-1])  # back to length TANGENT_LENGTH
+            i = i1
+        total = self.n_tau * tau
+        self.expo[rows, 0] = logs[:n] / total
+        self.divm[rows] = div[:n] / total if self.div else np.nan
+
+
+def _section_form_events(batch: int | None) -> Any:
+    """The Poincaré section's event for a tangent or variational form (``theta = angle (mod
+    pi)``, the angle the parameter after the form's own)."""
+    from chaosfil.chaos.poincare import _section_events
+
+    return ("section", _section_events(batch), 2)
+
+
+class _ShiftLanes:
+    """A :class:`~chaosfil.engine.Lanes` proxy that logs, at the start of every propagation
+    call, the lattice shift the driver has applied to ``x, y`` so far (per lane), so that
+    event records taken during the call can be put back on the unreduced trajectory."""
+
+    def __init__(self, lanes: Any) -> None:
+        self._lanes = lanes
+        self._last = lanes.z0[:, :2].T.astype(float).copy()  # the unreduced start
+        self._shift = np.zeros((2, lanes.batch))
+        self.log_t: list[float] = []
+        self.log_shift: list[np.ndarray] = []
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._lanes, name)
+
+    def _mark(self) -> None:
+        st = self._lanes.state
+        self._shift += self._last - st[:2]
+        self.log_t.append(float(self._lanes.t))
+        self.log_shift.append(self._shift.copy())
+
+    def until(self, t: float) -> None:
+        self._mark()
+        self._lanes.until(t)
+        self._last = self._lanes.state[:2].copy()
+
+    def step(self, dt: float) -> None:
+        self.until(self._lanes.t + dt)
+
+    def grid(self, times: np.ndarray) -> np.ndarray:
+        self._mark()
+        vals = self._lanes.grid(times)
+        self._last = self._lanes.state[:2].copy()
+        return vals
+
+    def shifts_at(self, t: np.ndarray, lane: np.ndarray) -> np.ndarray:
+        """``(k, 2)`` shift to add to ``x, y`` recorded at times ``t`` in lanes ``lane``."""
+        if not self.log_t:
+            return np.zeros((t.size, 2))
+        i = np.clip(np.searchsorted(np.asarray(self.log_t), t, side="right") - 1, 0, None)
+        return np.stack(self.log_shift)[i, :, lane]
+
+
+class _WithSection:
+    """Wrap a Lyapunov driver so that its own integration also records the Poincaré section
+    ``theta = angle (mod pi)``: its form carries the section event (heyoka's non-terminal
+    events do not change the steps), the crossings are read from the batch's own callback
+    copy and the driver's lattice reductions of ``x, y`` are undone in them."""
+
+    def __init__(self, inner: Any, angle: float, n: int) -> None:
+        self.inner = inner
+        inner.section = True
+        from chaosfil.chaos.poincare import section_pars
+
+        self.extra_pars = (*getattr(inner, "extra_pars", ()), *section_pars(angle))
+        self.out: list[dict[str, np.ndarray] | None] = [None] * n
+        self._proxy: dict[int, _ShiftLanes] = {}
+
+    def form(self, model: Any, batch: int | None) -> Any:
+        return self.inner.form(model, batch)
+
+    def begin(self, lanes: Any) -> None:
+        cb = lanes.ta.nt_events[0].callback
+        cb.reset()
+        cb.bind(lanes.ta)
+        lanes.ta.reset_cooldowns()
+        if hasattr(self.inner, "begin"):
+            self.inner.begin(lanes)
+
+    def advance(self, lanes: Any) -> None:
+        proxy = _ShiftLanes(lanes)
+        self._proxy[id(lanes.ta)] = proxy
+        self.inner.advance(proxy)
+
+    def finish(self, lanes: Any) -> None:
+        if hasattr(self.inner, "finish"):
+            self.inner.finish(lanes)
+        lane, t, sgn, z = lanes.ta.nt_events[0].callback.records()
+        proxy = self._proxy.pop(id(lanes.ta))
+        z = z.copy()
+        z[:, :2] += proxy.shifts_at(t, lane)
+        for i in range(lanes.n):
+            sel = lane == i
+            self.out[int(lanes.members[i])] = {"t": t[sel], "z": z[sel], "sgn": sgn[sel]}
+
+
 class _EngineTangent:
     """Runs :func:`_benettin` batch by batch through the engine (see :class:`_BatchTangent`)."""
 
@@ -394,6 +602,7 @@ class _EngineTangent:
         self.steps = 0
         self._status = np.full(n, "success", dtype=object)
         self.samples: dict[str, Any] | None = None
+        self.section: dict[str, Any] | None = None
 
     def run(
         self,
@@ -421,21 +630,27 @@ class _EngineTangent:
         )
         drv: Any
         if self.k == 1 and not _FORCE_QR:
-            drv = _NormalisedDriver(self.spec, n, self.div, self.compact, n_tau, tau, tt, keep)
+            k1 = _TangentDriver if _K1_FORM == "linear" else _NormalisedDriver
+            drv = k1(self.spec, n, self.div, self.compact, n_tau, tau, tt, keep)
         else:
             drv = _BenettinDriver(
                 self.spec, n, self.k, self.div, self.compact, n_tau, tau, tt, keep
             )
         inner = drv
+        if self.section is not None:  # record the Poincaré section on the way (chaosfil.run)
+            drv = _WithSection(inner, self.section["angle"], n)
         if self.samples is not None:  # sample the trajectory on the way (chaosfil.run)
             from chaosfil.engine import SamplingDriver
 
-            drv = SamplingDriver(inner, self.samples["times"], self.samples["theta_rate"], n)
+            drv = SamplingDriver(drv, self.samples["times"], self.samples["theta_rate"], n)
         self._status, self.steps = eng.run(
             u0, drv, progress=show_progress, label="Lyapunov (batches)", per_task=1
         )
         if self.samples is not None:
             self.samples.update(states=drv.states, steps=drv.steps, status=self.status())
+        if self.section is not None:
+            sec = drv.inner if self.samples is not None else drv
+            self.section.update(out=sec.out, status=self.status(), steps=self.steps)
         return inner.hist, inner.expo, inner.divm
 
     def status(self) -> np.ndarray:
@@ -533,6 +748,7 @@ def lyapunov_spectrum(
     n_history: int | None = None,
     div: bool = True,
     _samples: dict[str, Any] | None = None,
+    _section: dict[str, Any] | None = None,
 ) -> LyapunovResult:
     """Lyapunov spectrum of an autonomous flow from its variational equations.
 
@@ -654,6 +870,7 @@ def lyapunov_spectrum(
         compact = (z0.shape[0] * te < _COMPACT_WORK) if compact_mode is None else compact_mode
         tg = _EngineTangent(spec, z0.shape[0], k_, bool(compact), workers, div)
         tg.samples = _samples
+        tg.section = _section
         hist, expo, div_ = tg.run(z0, n_tau, tau_, tt, keep, show_progress)
     return _result(
         tg,
@@ -764,6 +981,98 @@ def sampled_lyapunov(
         "n_nodes": model.n_nodes,
     }
     return out, _as_dataset(res)
+
+
+def lyapunov_with_section(
+    scene: Any,
+    times: np.ndarray | None,
+    section: dict[str, Any] | None = None,
+    tau: float = 1.0,
+    t_transient: float = 0.0,
+    **kwargs: Any,
+) -> tuple[dict[str, Any] | None, xr.Dataset, xr.Dataset]:
+    """The ``"lyapunov"`` and ``"poincare"`` observables, and the trajectory samples at
+    ``times`` (``None``: none), from **one** integration: the tangent (``k = 1``) or
+    variational system carries the section event (``theta = angle (mod pi)``; non-terminal
+    events do not change heyoka's steps, so the spectrum is the one
+    :func:`lyapunov_spectrum` gives), and the samples are taken from its trajectory as
+    :func:`sampled_lyapunov` takes them. Crossings get the driver's lattice reductions of
+    ``x, y`` undone, as the samples do.
+
+    Parameters
+    ----------
+    scene
+        A :class:`~chaosfil.scene.Scene` with a rigid filament.
+    times
+        Sample times (L/U0) or ``None``.
+    section = None
+        Options of :func:`chaosfil.chaos.poincare_section` (``angle``, ``direction``,
+        ``t_transient``, ``show_progress``; not ``max_crossings``, which would stop the
+        integration early).
+    tau, t_transient, **kwargs
+        As in :func:`lyapunov_spectrum`.
+
+    Returns
+    -------
+    tuple
+        ``(samples, lyapunov, section)``: ``samples`` as :func:`chaosfil.rigid.integrate`
+        returns them (or ``None``), ``lyapunov`` as :func:`lyapunov_dataset`, ``section`` as
+        :func:`chaosfil.chaos.poincare_section`.
+    """
+    from chaosfil.chaos.poincare import _assemble, _direction
+    from chaosfil.rigid import theta_rate_bound
+    from chaosfil.rigid_model import rigid_model
+
+    opts = dict(section or {})
+    if opts.get("max_crossings") is not None:
+        raise ValueError("max_crossings stops the integration early: run poincare_section alone")
+    opts.pop("max_crossings", None)
+    unknown = set(opts) - {"angle", "direction", "t_transient", "show_progress"}
+    if unknown:
+        raise ValueError(f"unknown poincare options {sorted(unknown)}")
+    angle = finite_float("angle", opts.get("angle", math.pi / 4))
+    direction = opts.get("direction", "any")
+    _direction(direction)
+    sec_tt = finite_float("t_transient", opts.get("t_transient", 0.0))
+    if not 0 <= sec_tt < scene.t_end:
+        raise ValueError(f"t_transient must be in [0, t_end={scene.t_end:g}), got {sec_tt!r}")
+    if opts.get("show_progress"):
+        kwargs.setdefault("show_progress", True)
+    samples = None
+    if times is not None:
+        samples = {
+            "times": np.asarray(times, dtype=float),
+            "theta_rate": theta_rate_bound(scene.flow),
+        }
+    sec: dict[str, Any] = {"angle": angle}
+    res = lyapunov_spectrum(
+        scene, tau=tau, t_transient=t_transient, _samples=samples, _section=sec, **kwargs
+    )
+    model = rigid_model(scene.flow, scene.filament.method, scene.filament.n_nodes, scene.tol)
+    out = None
+    if samples is not None:
+        out = {
+            "states": samples["states"],
+            "status": samples["status"],
+            "steps": samples["steps"],
+            "method": model.method,
+            "n_nodes": model.n_nodes,
+        }
+    z0 = res.initial_states
+    section_ds = _assemble(
+        scene.flow,
+        model,
+        z0,
+        sec["out"],
+        list(sec["status"]),
+        int(sec["steps"]),
+        angle,
+        direction,
+        sec_tt,
+        None,
+        scene.t_end,
+    )
+    return out, _as_dataset(res), section_ds
 
 
 def _as_dataset(res: LyapunovResult) -> xr.Dataset:

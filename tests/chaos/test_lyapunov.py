@@ -216,6 +216,55 @@ def test_ensemble_batch_matches_scalar_early() -> None:
     assert isinstance(ens, LyapunovResult) and ens.mean.shape == (3,)
 
 
+@pytest.mark.parametrize("gamma", [1.0, 1.6])
+def test_k1_linear_tangent_matches_qr_and_normalised_early(gamma: float) -> None:
+    # k = 1 runs [Z, v] with the forward-mode tangent map, renormalised between chunks; the
+    # previous normalised-tangent form and Benettin's QR every tau give the same running
+    # lambda_1 before chaos separates the three step sequences (T = 12, growth < e^9 x 1e-12).
+    from chaosfil.chaos import lyapunov as L
+
+    sc = rigid_scene(gamma, t_end=12.0, tol=1e-12, ic=RandomIC(6, seed=2))
+    out = {}
+    for form in ("linear", "normalised", "qr"):
+        L._K1_FORM, L._FORCE_QR = ("linear", True) if form == "qr" else (form, False)
+        try:
+            out[form] = lyapunov_spectrum(sc, tau=0.5, k=1, div=True)
+        finally:
+            L._K1_FORM, L._FORCE_QR = "linear", False
+        assert out[form].success, out[form].status
+    for other in ("normalised", "qr"):
+        np.testing.assert_allclose(
+            out["linear"].history,
+            out[other].history,
+            rtol=0,
+            atol=1e-7,
+            err_msg=f"running lambda_1, linear tangent vs {other}",
+        )
+        np.testing.assert_allclose(
+            out["linear"].div_mean, out[other].div_mean, atol=1e-9, err_msg="div_mean"
+        )
+
+
+def test_k1_linear_tangent_statistics_match_normalised() -> None:
+    # After chaos has decorrelated the two integrations (T = 300, lambda_1 T ~ 100), per-IC
+    # finite-time exponents are two draws of one distribution: the paired mean difference
+    # must lie within 4 standard errors of the paired differences (same ICs).
+    from chaosfil.chaos import lyapunov as L
+
+    sc = rigid_scene(1.0, t_end=300.0, tol=1e-8, ic=RandomIC(48, seed=4))
+    res = {}
+    for form in ("linear", "normalised"):
+        L._K1_FORM = form
+        try:
+            res[form] = lyapunov_spectrum(sc, tau=1.0, k=1, div=False, n_history=1)
+        finally:
+            L._K1_FORM = "linear"
+    d = res["linear"].exponents[:, 0] - res["normalised"].exponents[:, 0]
+    se = d.std(ddof=1) / math.sqrt(d.size)
+    assert abs(d.mean()) < 4 * se, f"mean difference {d.mean():.4f} vs paired s.e. {se:.4f}"
+    assert 0.25 < res["linear"].mean[0] < 0.5, f"lambda_1(gamma=1) = {res['linear'].mean[0]}"
+
+
 @pytest.mark.slow
 def test_rigid_T1e5_no_overflow() -> None:
     # 1e5 intervals: deviations renormalised every tau, theta and x, y reduced, so nothing
@@ -312,3 +361,86 @@ def test_run_observable_lyapunov() -> None:
     ds = run(sc)
     assert "lyapunov_exponents" in ds and "x" not in ds, "only the observed quantity"
     assert ds.attrs["lyapunov_tau"] == 0.5
+
+
+# ------------------------------------------------------------- one integration for all
+@pytest.mark.parametrize(
+    ("k", "observe"),
+    [
+        (1, ("trajectory", "poincare", "lyapunov")),
+        (3, ("trajectory", "poincare", "lyapunov")),
+        (1, ("poincare", "lyapunov")),
+    ],
+)
+def test_run_integrates_once_for_samples_section_and_spectrum(monkeypatch, k, observe) -> None:
+    """run() on a scene observing a section and a spectrum (and samples) propagates once (a
+    spy on the engine), and each observable equals its separate computation before chaos
+    separates the step sequences (the form with the event compiles to different code, so
+    rounding differs: t <= 6, tol 1e-10, growth ~e^3): the running spectrum and the
+    crossings; the final exponents at T = 40 differ only by that amplified rounding
+    (measured <= 3e-7; bound 1e-4). Every crossing, over the whole run and across the
+    driver's lattice reductions of x, y (chunks of 10), lies on the run's own sampled
+    trajectory (|U| <= 1, so within dt_sample of the samples around it; a missed shift is off
+    by 2W = 2)."""
+    import chaosfil as cf
+    from chaosfil.engine import Engine
+
+    opts = {"lyapunov": {"k": k, "tau": 0.5}}
+    sc = Scene(
+        CellularFlow(1.0),
+        ic=RandomIC(5, seed=3),
+        t_end=40.0,
+        dt_sample=0.05,
+        tol=1e-10,
+        observe=observe,
+        options=opts,
+    )
+    calls = []
+    real_run = Engine.run
+
+    def spy(self, *a, **kw):
+        calls.append(type(a[1]).__name__)
+        return real_run(self, *a, **kw)
+
+    monkeypatch.setattr(Engine, "run", spy)
+    ds = cf.run(sc)
+    assert len(calls) == 1, f"one integration for all observables, got {calls}"
+    monkeypatch.setattr(Engine, "run", real_run)
+
+    alone = lyapunov_spectrum(sc, k=k, tau=0.5)
+    early = ds.tau_time.values <= 6.0
+    np.testing.assert_allclose(
+        ds.lyapunov_history.values[:, early],
+        alone.history[:, early],
+        rtol=0,
+        atol=1e-8,
+        err_msg="running spectrum, t <= 6",
+    )
+    np.testing.assert_allclose(
+        ds.lyapunov_exponents.values, alone.exponents, rtol=0, atol=1e-4, err_msg="spectrum"
+    )
+    sec = cf.poincare_section(sc)
+    e1, e2 = ds.section_t.values <= 6.0, sec.t.values <= 6.0
+    assert e1.sum() == e2.sum() > 5, "the same early crossings"
+    for v in ("t", "x", "y", "theta"):
+        np.testing.assert_allclose(
+            ds[f"section_{v}"].values[e1],
+            sec[v].values[e2],
+            rtol=0,
+            atol=1e-8,
+            err_msg=f"early crossings, {v}",
+        )
+    assert ds.sizes["crossing"] > 40 and ds.section_t.values.max() > 20, "crossings after t = 10"
+    if "trajectory" not in observe:
+        assert "x" not in ds, "no samples stored when none are observed"
+        return
+    for i in range(ds.sizes["member"]):
+        sel = ds.crossing_member.values == i
+        t_c = ds.section_t.values[sel]
+        j = np.searchsorted(ds.time.values, t_c)
+        for v in ("x", "y"):
+            c = ds[f"section_{v}"].values[sel]
+            lo, hi = ds[v].values[i, j - 1], ds[v].values[i, j]
+            assert np.all(np.abs(c - lo) <= 0.05 + 1e-9) and np.all(
+                np.abs(c - hi) <= 0.05 + 1e-9
+            ), f"member {i}: crossing {v} off its own trajectory"
