@@ -127,6 +127,19 @@ class StreamFunction:
     Notes
     -----
     The velocity is ``U = (dPhi/dy, -dPhi/dx)`` (Hu et al. 2022, Eq. 1 convention).
+
+    Examples
+    --------
+    A user flow from a formula; for a trigonometric polynomial the largest wavenumber and the
+    bound on ``|Phi|`` are exact (units: 1/L and U0 L):
+
+    >>> import chaosfil as cf
+    >>> flow = cf.StreamFunction("a*sin(x)*cos(y)", a=2.0)
+    >>> flow.param_names, round(flow.wavenumber, 6), flow.amplitude
+    (('a',), 1.414214, 2.0)
+    >>> import numpy as np
+    >>> np.allclose(flow.velocity(0.0, 0.0), [0.0, -2.0])    # U = (dPhi/dy, -dPhi/dx)
+    True
     """
 
     def __init__(
@@ -391,6 +404,22 @@ class CellularFlow(StreamFunction):
     ------
     ValueError
         Naming the parameter (``flow.gamma``, ...), its range and the value received.
+
+    Examples
+    --------
+    Main text Eq. (1): ``U = (sin(pi gamma x) cos(pi gamma y), -cos(pi gamma x) sin(pi gamma y))``
+    in units of U0, vortex side ``W = 1/gamma`` (units of L):
+
+    >>> import numpy as np
+    >>> import chaosfil as cf
+    >>> flow = cf.CellularFlow(gamma=0.5)
+    >>> flow.W
+    2.0
+    >>> x, y = 0.3, 0.7
+    >>> k = np.pi * 0.5
+    >>> U = [np.sin(k * x) * np.cos(k * y), -np.cos(k * x) * np.sin(k * y)]
+    >>> np.allclose(flow.velocity(x, y), U)
+    True
     """
 
     def __init__(

@@ -114,7 +114,7 @@ def end_velocity_correlation(
     which: Literal["filament", "flow"] = "filament",
     t_min: float = 0.0,
 ) -> xr.DataArray:
-    """``C_v = < v_hat(-1/2) . v_hat(1/2) >`` along rigid-filament trajectories (Fig. 3b, right).
+    """``C_v = < v_hat(-1/2) dot v_hat(1/2) >`` along rigid-filament trajectories (Fig. 3b, right).
 
     Parameters
     ----------

@@ -1,11 +1,11 @@
-"""Gauss–Legendre quadrature on the filament, ``s in [-1/2, 1/2]``, and its node-count rule.
+r"""Gauss–Legendre quadrature on the filament, ``s in [-1/2, 1/2]``, and its node-count rule.
 
 The integrand of ``H = int Phi(r_c + s p) ds`` is, for a trigonometric-polynomial flow, a sum of
 ``c_j exp(i omega_j s)`` with ``|omega_j| <= kmax`` (the flow's largest wavenumber). For
 ``f(s) = exp(i omega s)`` on an interval of length 1 the n-point Gauss–Legendre remainder obeys
 (Abramowitz & Stegun 25.4.30; Davis & Rabinowitz, *Methods of Numerical Integration*, 2nd ed., §2.7)
 
-    |E_n| <= 2 (n!)^4 / ((2n + 1) ((2n)!)^3) omega^(2n)
+.. math:: |E_n| \le \frac{2 (n!)^4}{(2n + 1) \, ((2n)!)^3} \, \omega^{2n}
 
 (the factor 2 covers the real and imaginary parts). :func:`node_count` takes the smallest ``n``
 for which the implied error of the rigid vector field (velocity and angular velocity) is below

@@ -38,14 +38,32 @@ def _static_provenance() -> tuple[tuple[str, str], ...]:
 
 
 def provenance() -> dict[str, str]:
-    """Package versions, Python, platform and the UTC time (netCDF-safe strings)."""
+    """Package versions, Python, platform and the UTC time (netCDF-safe strings).
+
+    Examples
+    --------
+    >>> from chaosfil.results import provenance
+    >>> p = provenance()
+    >>> p["version_chaosfil"], "created_utc" in p
+    ('0.1.0', True)
+    """
     out = dict(_static_provenance())
     out["created_utc"] = _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
     return out
 
 
 def cell_index(coord: np.ndarray, W: float) -> np.ndarray:
-    """Index of the unit cell (side 2W) holding ``coord``; cell 0 is ``[-W, W)`` (units of L)."""
+    """Index of the unit cell (side 2W) holding ``coord``; cell 0 is ``[-W, W)`` (units of L).
+
+    Examples
+    --------
+    Cells of side ``2W`` (here ``W = 1``, units of L), cell 0 being ``[-1, 1)``:
+
+    >>> import numpy as np
+    >>> from chaosfil.results import cell_index
+    >>> cell_index(np.array([-1.5, -1.0, 0.99, 1.0, 3.0]), 1.0).tolist()
+    [-1, 0, 0, 1, 2]
+    """
     return np.floor((np.asarray(coord) + W) / (2.0 * W)).astype(np.int64)
 
 
@@ -62,7 +80,18 @@ def _safe_attr(v: Any) -> Any:
 
 
 def write_netcdf(ds: xr.Dataset, path: str | Path) -> Path:
-    """Write a chaosfil result to NetCDF (object variables stored as strings)."""
+    """Write a chaosfil result to NetCDF (object variables stored as strings).
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import chaosfil as cf
+    >>> ds = cf.run(cf.Scene(cf.CellularFlow(1.0), ic=(0.1, 0.1, 0.5), t_end=1.0, dt_sample=0.5))
+    >>> path = cf.write_netcdf(ds, os.path.join(tempfile.mkdtemp(), "run.nc"))
+    >>> back = cf.read_netcdf(path)
+    >>> bool((back.x == ds.x).all()), cf.Scene.from_result(back) == cf.Scene.from_result(ds)
+    (True, True)
+    """
     path = Path(path)
     out = ds.copy()
     out.attrs = {k: _safe_attr(v) for k, v in ds.attrs.items()}
@@ -75,6 +104,17 @@ def write_netcdf(ds: xr.Dataset, path: str | Path) -> Path:
 
 
 def read_netcdf(path: str | Path) -> xr.Dataset:
-    """Read a result written by :func:`write_netcdf` (loaded into memory)."""
+    """Read a result written by :func:`write_netcdf` (loaded into memory).
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import chaosfil as cf
+    >>> scene = cf.Scene(cf.CellularFlow(0.7), ic=(0.1, 0.1, 0.5), t_end=1.0, dt_sample=0.5)
+    >>> path = cf.write_netcdf(cf.run(scene), os.path.join(tempfile.mkdtemp(), "run.nc"))
+    >>> ds = cf.read_netcdf(path)
+    >>> ds.x.shape, cf.Scene.from_result(ds) == scene
+    ((1, 3), True)
+    """
     with xr.open_dataset(path) as ds:
         return ds.load()

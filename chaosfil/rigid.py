@@ -49,7 +49,18 @@ Method = Literal["auto", "quadrature", "closed"]
 
 
 def theta_rate_bound(flow: StreamFunction) -> float:
-    """Upper bound on ``|thetadot|`` (rad per L/U0): ``24 max|Phi|``."""
+    """Upper bound on ``|thetadot|`` (rad per L/U0): ``24 max|Phi|``.
+
+    Examples
+    --------
+    For the cellular flow ``max|Phi| = 1/(pi gamma)`` (Eq. 1), so the bound is ``24/(pi gamma)``:
+
+    >>> import math
+    >>> import chaosfil as cf
+    >>> from chaosfil.rigid import theta_rate_bound
+    >>> math.isclose(theta_rate_bound(cf.CellularFlow(1.0)), 24 / math.pi)
+    True
+    """
     return 24.0 * flow.amplitude
 
 
@@ -67,6 +78,14 @@ def rigid_field(
     sets the precision of the quadrature constants. The description (``method``, ``n_nodes``)
     goes into results; flow parameters are ``hy.par[i]`` in ``flow.param_names`` order.
     The expressions are those of :func:`chaosfil.rigid_model.rigid_model` (cached).
+
+    Examples
+    --------
+    >>> import chaosfil as cf
+    >>> from chaosfil.rigid import rigid_field
+    >>> variables, exprs, info = rigid_field(cf.CellularFlow(1.0))
+    >>> [str(v) for v in variables], len(exprs), info["method"]
+    (['x', 'y', 'theta'], 3, 'closed')
     """
     model = rigid_model(flow, method, n_nodes, tol)
     vars_, exprs = model.heyoka_field(fp_type)
@@ -103,6 +122,22 @@ def rigid_rhs(
     numpy.ndarray
         ``(..., 3)`` array ``(xdot, ydot, thetadot)``, evaluated by the compiled heyoka
         expressions of the same model the integrators use (Hu et al. 2022, Eqs. 3–4).
+
+    Examples
+    --------
+    A rod along x (``theta = 0``) in the cellular flow averages ``sin(k (x + s))`` over
+    ``s in [-1/2, 1/2]``, so its velocity is the flow's at its centre times
+    ``sin(k/2) / (k/2)``, ``k = pi gamma`` (Eqs. 3-4; units U0 for x, y and U0/L for theta):
+
+    >>> import numpy as np
+    >>> import chaosfil as cf
+    >>> flow, k = cf.CellularFlow(gamma=1.0), np.pi
+    >>> F = cf.rigid_rhs(flow, [0.3, 0.4, 0.0])
+    >>> np.allclose(F[:2], flow.velocity(0.3, 0.4) * np.sin(k / 2) / (k / 2))
+    True
+    >>> np.allclose(cf.rigid_rhs(flow, [0.3, 0.4, 0.2], method="quadrature"),
+    ...             cf.rigid_rhs(flow, [0.3, 0.4, 0.2], method="closed"), atol=1e-13)
+    True
     """
     Z = np.asarray(Z, dtype=float)
     if Z.shape[-1:] != (3,):
@@ -167,7 +202,14 @@ INTEGRATORS = IntegratorCache()
 
 
 def sample_times(t_end: float, dt_sample: float) -> np.ndarray:
-    """Sampling grid ``0, dt, 2 dt, ..., t_end`` (t_end included, the last step may be short)."""
+    """Sampling grid ``0, dt, 2 dt, ..., t_end`` (t_end included, the last step may be short).
+
+    Examples
+    --------
+    >>> from chaosfil.rigid import sample_times
+    >>> sample_times(2.5, 1.0).tolist()
+    [0.0, 1.0, 2.0, 2.5]
+    """
     n = int(math.floor(t_end / dt_sample + 1e-9))
     t = np.arange(n + 1) * dt_sample
     if t_end - t[-1] > 1e-9 * dt_sample:
@@ -194,6 +236,16 @@ def integrate(
     Members run in SIMD batches on the engine's persistent pool of ``workers`` threads
     (:mod:`chaosfil.engine`); ``fp_type`` other than float64 (e.g. ``numpy.longdouble`` for
     references) uses scalar integrators.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import chaosfil as cf
+    >>> from chaosfil.rigid import integrate
+    >>> ic, times = np.array([[0.1, 0.2, 0.3]]), np.array([0.0, 1.0, 2.0])
+    >>> out = integrate(cf.CellularFlow(1.0), ic, times, tol=1e-10)
+    >>> out["states"].shape, out["method"]
+    ((1, 3, 3), 'closed')
     """
     from chaosfil.engine import Engine, sample_grid_driver
 
@@ -248,6 +300,19 @@ def reference_states(
 
     Uses quadrature with nodes for ``tol`` (not the closed form), so it is independent of the
     fast path; on x86-64 long double carries 64 mantissa bits (~1e-19).
+
+    Examples
+    --------
+    The reference (quadrature in long double) agrees with the float64 closed-form integration:
+
+    >>> import numpy as np
+    >>> import chaosfil as cf
+    >>> from chaosfil.rigid import integrate, reference_states
+    >>> flow, times = cf.CellularFlow(1.0), np.array([0.0, 1.0])
+    >>> ref = reference_states(flow, [0.1, 0.2, 0.3], times, tol=1e-15)
+    >>> fast = integrate(flow, np.array([[0.1, 0.2, 0.3]]), times, tol=1e-12)["states"][0]
+    >>> ref.shape, bool(np.abs(ref.astype(float) - fast).max() < 1e-9)
+    ((2, 3), True)
     """
     res = integrate(
         flow,

@@ -122,13 +122,31 @@ def _pairs(flow: StreamFunction) -> tuple[tuple[_Pair, ...], sp.Expr] | None:
 
 
 def closed_form_available(flow: StreamFunction) -> bool:
-    """True when the closed-form H applies: ``Phi`` is a finite sum of Fourier modes."""
+    """True when the closed-form H applies: ``Phi`` is a finite sum of Fourier modes.
+
+    Examples
+    --------
+    >>> import chaosfil as cf
+    >>> from chaosfil.rigid_model import closed_form_available
+    >>> closed_form_available(cf.CellularFlow(1.0))
+    True
+    >>> closed_form_available(cf.StreamFunction("exp(-x**2)*y", wavenumber=3.0, amplitude=1.0))
+    False
+    """
     p = _pairs(flow)
     return p is not None and len(p[0]) > 0
 
 
 def resolve_method(flow: StreamFunction, method: str) -> str:
-    """``"closed"`` or ``"quadrature"`` for ``method`` in :data:`METHODS`."""
+    """``"closed"`` or ``"quadrature"`` for ``method`` in :data:`METHODS`.
+
+    Examples
+    --------
+    >>> import chaosfil as cf
+    >>> from chaosfil.rigid_model import resolve_method
+    >>> resolve_method(cf.CellularFlow(1.0), "auto")
+    'closed'
+    """
     if method not in METHODS:
         raise ValueError(f"method must be 'auto', 'quadrature' or 'closed', got {method!r}")
     avail = closed_form_available(flow)
@@ -143,7 +161,18 @@ def resolve_method(flow: StreamFunction, method: str) -> str:
 
 
 def nodes_for(flow: StreamFunction, tol: float) -> int:
-    """Gauss–Legendre node count for ``flow`` whose field error is below ``tol``."""
+    """Gauss–Legendre node count for ``flow`` whose field error is below ``tol``.
+
+    Examples
+    --------
+    Tighter tolerances need more Gauss-Legendre nodes (the bound of
+    :func:`chaosfil.quadrature.node_count`):
+
+    >>> import chaosfil as cf
+    >>> from chaosfil.rigid_model import nodes_for
+    >>> nodes_for(cf.CellularFlow(1.0), 1e-10), nodes_for(cf.CellularFlow(1.0), 1e-15)
+    (8, 10)
+    """
     return node_count(flow.wavenumber, flow.amplitude, max(min(tol, 1e-2), _FIELD_TOL_FLOOR))
 
 
@@ -304,6 +333,14 @@ class RigidModel:
         Gauss–Legendre nodes (0 for the closed form).
     tol
         The integrator tolerance every form is built for (and picks the sinc branch).
+
+    Examples
+    --------
+    >>> import chaosfil as cf
+    >>> from chaosfil.rigid_model import rigid_model
+    >>> model = rigid_model(cf.CellularFlow(1.0), method="quadrature", tol=1e-12)
+    >>> model.method, model.n_nodes
+    ('quadrature', 9)
     """
 
     flow: StreamFunction
@@ -647,6 +684,14 @@ def rigid_model(
         Ignored for the closed form.
     tol = 1e-15
         The integrator tolerance the forms are built for.
+
+    Examples
+    --------
+    >>> import chaosfil as cf
+    >>> from chaosfil.rigid_model import rigid_model
+    >>> m = rigid_model(cf.CellularFlow(1.0))
+    >>> m.method, m is rigid_model(cf.CellularFlow(2.0))    # gamma is a runtime parameter
+    ('closed', True)
     """
     if not isinstance(flow, StreamFunction):
         raise ValueError(f"flow must be a chaosfil StreamFunction, got {type(flow).__name__}")

@@ -104,6 +104,18 @@ def sample_trajectories(scene: Scene, progress: bool = False) -> xr.Dataset:
     (rad); ``cell_x, cell_y`` index the unit cell (side 2W, cell 0 = ``[-W, W)``) of a
     :class:`CellularFlow`; ``status`` says per member whether integration succeeded
     (:data:`STATUS_WORDS`) and ``steps`` how many steps it took.
+
+    Examples
+    --------
+    >>> import chaosfil as cf
+    >>> from chaosfil.runner import sample_trajectories
+    >>> scene = cf.Scene(cf.CellularFlow(gamma=1.0), ic=(0.1, 0.1, 0.5), t_end=2.0,
+    ...                  dt_sample=0.5, tol=1e-8)
+    >>> ds = sample_trajectories(scene)
+    >>> ds.time.values.tolist()
+    [0.0, 0.5, 1.0, 1.5, 2.0]
+    >>> float(ds.theta[0, 0])
+    0.5
     """
     times = rigid.sample_times(scene.t_end, scene.dt_sample)
     z0 = scene.initial_states()
@@ -212,6 +224,19 @@ def run(scene: Scene, progress: bool = False) -> xr.Dataset:
     ValueError
         Before anything is allocated, when what the run would store does not fit in memory
         (:meth:`Scene.check_memory`).
+
+    Examples
+    --------
+    Trajectories of four rigid filaments (Eqs. 3-4) to t = 5 (units L/U0):
+
+    >>> import chaosfil as cf
+    >>> scene = cf.Scene(cf.CellularFlow(gamma=1.0), ic=cf.RandomIC(4, seed=1), t_end=5.0,
+    ...                  dt_sample=1.0, tol=1e-8)
+    >>> ds = cf.run(scene)
+    >>> ds.x.dims, ds.x.shape
+    (('member', 'time'), (4, 6))
+    >>> [str(s) for s in ds.status.values]
+    ['success', 'success', 'success', 'success']
     """
     if not isinstance(scene, Scene):
         raise ValueError(f"run expects a chaosfil Scene, got {type(scene).__name__}")

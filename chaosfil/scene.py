@@ -58,6 +58,15 @@ class Rigid:
     n_nodes
         Gauss–Legendre node count, an integer in :data:`chaosfil.limits.N_NODES`; ``None``
         chooses it from the flow's wavenumber and ``tol``.
+
+    Examples
+    --------
+    >>> import chaosfil as cf
+    >>> cf.Rigid()                       # closed-form rod integral where the flow allows it
+    Rigid(method='auto', n_nodes=None)
+    >>> scene = cf.Scene(cf.CellularFlow(1.0), filament=cf.Rigid("quadrature", n_nodes=12))
+    >>> scene.filament.method
+    'quadrature'
     """
 
     method: str = "auto"
@@ -94,6 +103,20 @@ class RandomIC:
         ``(x_min, x_max, y_min, y_max)`` in units of L (each within
         ``+-``:data:`chaosfil.limits.COORD`); ``None`` means the unit cell of a
         :class:`CellularFlow` centred at the origin, ``[-W, W]^2`` with ``W = 1/gamma``.
+
+    Examples
+    --------
+    Member ``i`` depends only on ``(seed, i)``, so a larger ensemble starts with the same members:
+
+    >>> import numpy as np
+    >>> import chaosfil as cf
+    >>> flow = cf.CellularFlow(gamma=1.0)
+    >>> small = cf.Scene(flow, ic=cf.RandomIC(4, seed=3)).initial_states()
+    >>> large = cf.Scene(flow, ic=cf.RandomIC(100, seed=3)).initial_states()
+    >>> np.array_equal(small, large[:4])
+    True
+    >>> bool(((0 <= large[:, 2]) & (large[:, 2] < 2 * np.pi)).all())      # theta in [0, 2 pi)
+    True
     """
 
     n: int
@@ -337,7 +360,7 @@ class Scene:
         of ``dt_sample``.
     tol
         Integrator tolerance in :data:`chaosfil.limits.TOL` (float64's machine epsilon to 1e-2;
-        heyoka: absolute while |state| < 1, relative above; theta is kept reduced internally so
+        heyoka: absolute while ``|state| < 1``, relative above; theta is kept reduced internally so
         the control stays absolute).
     observe
         Names from :data:`OBSERVABLES`, each at most once; default ``("trajectory",)``.
@@ -355,6 +378,16 @@ class Scene:
     What a run will store is checked by :meth:`check_memory` when it starts (``chaosfil.run``,
     ``chaosfil run``), not here, so that a scene too large for one process can still be split
     into chunks by :func:`chaosfil.run_ensemble`.
+
+    Examples
+    --------
+    >>> import chaosfil as cf
+    >>> scene = cf.Scene(cf.CellularFlow(gamma=1.0), ic=cf.RandomIC(8, seed=1), t_end=5.0,
+    ...                  dt_sample=1.0, tol=1e-8, observe=["trajectory", "msd"])
+    >>> scene.n_members, scene.initial_states().shape
+    (8, (8, 3))
+    >>> cf.Scene.from_toml(scene.to_toml()) == scene     # the file form round-trips
+    True
     """
 
     flow: StreamFunction
