@@ -54,6 +54,18 @@ class Rules:
         The trapping evidence (excursion, vortex fraction) is taken over the track after this
         fraction of its duration (default 0.5): a filament may wander before it is caught by a
         vortex, and the state is about the long-time behaviour.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import chaosfil as cf
+    >>> from chaosfil.classify import Rules
+    >>> Rules().brownian_max, Rules().ballistic_min
+    (1.12, 1.8)
+    >>> t = np.arange(2000.0)
+    >>> x = np.cumsum(np.random.default_rng(0).normal(size=2000))     # nu close to 1
+    >>> cf.classify((x, 0 * x), W=1.0, dt=1.0, rules=Rules(brownian_max=0.5)).state.item()
+    'levy'
     """
 
     brownian_max: float = 1.12
@@ -158,6 +170,18 @@ def classify(
     ``1 < nu < 2``, Brownian ``nu ≈ 1``, ballistic ``nu ≈ 2``). ``nu`` is the slope of the
     member's time-averaged MSD on log-log axes over the window (Metzler et al., PCCP 16, 24128
     (2014)).
+
+    Examples
+    --------
+    A straight run and a random walk (lengths in L, ``W`` the vortex size):
+
+    >>> import numpy as np
+    >>> import chaosfil as cf
+    >>> t = np.arange(2000.0)
+    >>> walk = np.cumsum(np.random.default_rng(0).normal(size=2000))
+    >>> states = cf.classify((np.vstack([0.5 * t, walk]), np.zeros((2, 2000))), W=1.0, dt=1.0)
+    >>> states.state.values.tolist()
+    ['ballistic', 'brownian']
     """
     if not (isinstance(n_blocks, int) and n_blocks >= 2):
         raise ValueError(f"n_blocks must be an integer >= 2, got {n_blocks!r}")

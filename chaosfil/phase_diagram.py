@@ -60,6 +60,13 @@ def phase_scenes(
     ``eta = 0`` gives a :class:`~chaosfil.scene.Rigid` filament, ``eta > 0`` a
     ``Flexible(eta, n=n_points)`` one. Initial conditions are ``RandomIC(n_ic, seed)``, the same
     draws in units of W at every point.
+
+    Examples
+    --------
+    >>> from chaosfil.phase_diagram import phase_scenes
+    >>> scenes = phase_scenes([0.5, 1.0], [100.0], n_ic=2, t_end=10.0)
+    >>> [(s.flow.gamma, s.filament.eta) for s in scenes]
+    [(0.5, 100.0), (1.0, 100.0)]
     """
     g = _check_axis("gammas", gammas, allow_zero=False)
     e = _check_axis("etas", etas, allow_zero=True)
@@ -205,6 +212,13 @@ def cost_estimate(
         ``per_point_seconds`` (one per eta, in order), ``total_seconds`` (all
         ``n_gammas x len(etas)`` points, one after another) and ``source`` (where the numbers
         come from, a sentence).
+
+    Examples
+    --------
+    >>> from chaosfil.phase_diagram import cost_estimate
+    >>> est = cost_estimate([100.0, 1000.0], n_gammas=4, n_ic=32, t_end=1000.0)
+    >>> sorted(est), est["total_seconds"] > 0
+    (['per_point_seconds', 'source', 'total_seconds'], True)
     """
     e = _check_axis("etas", etas, allow_zero=True)
     scale = (n_ic / 32.0) * (t_end / 100.0)

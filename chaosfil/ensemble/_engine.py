@@ -36,6 +36,18 @@ def compute_chunk(parent: dict[str, Any], states: np.ndarray, start: int) -> xr.
     from their explicit initial ``states (m, 3)``; ``member`` holds the global indices.
 
     This is the unit of work shipped to Dask workers (plain dict and array in, Dataset out).
+
+    Examples
+    --------
+    A chunk's members are the scene's members with the same global indices:
+
+    >>> import numpy as np
+    >>> import chaosfil as cf
+    >>> from chaosfil.ensemble import compute_chunk
+    >>> scene = cf.Scene(cf.CellularFlow(0.7), ic=cf.RandomIC(4, seed=1), t_end=2.0, dt_sample=1.0)
+    >>> part = compute_chunk(scene.to_dict(), scene.initial_states()[2:4], start=2)
+    >>> part.member.values.tolist(), bool(np.allclose(part.x, cf.run(scene).x[2:4]))
+    ([2, 3], True)
     """
     t0 = time.perf_counter()
     scene = Scene.from_dict(parent)
@@ -132,6 +144,23 @@ def run_ensemble(
         for a list of scenes, a leading ``scene`` dim with coords ``scene`` (index),
         ``scene_toml`` and one coord per scalar field that varies (e.g. ``gamma``). attrs:
         ``scene`` (TOML, single scene), ``chunk_size``, ``n_chunks``, ``steps`` and versions.
+
+    Examples
+    --------
+    Two gammas, six members each, in chunks of four, checkpointed in a store:
+
+    >>> import os, tempfile
+    >>> import chaosfil as cf
+    >>> base = cf.Scene(cf.CellularFlow(0.7), ic=cf.RandomIC(6, seed=1), t_end=3.0,
+    ...                 dt_sample=1.0, tol=1e-8)
+    >>> store = os.path.join(tempfile.mkdtemp(), "store")
+    >>> ds = cf.run_ensemble(cf.sweep(base, gamma=[0.7, 1.4]), store, chunk_size=4, progress=False)
+    >>> ds.x.dims, ds.x.shape, ds.gamma.values.tolist()
+    (('scene', 'member', 'time'), (2, 6, 4), [0.7, 1.4])
+    >>> again = cf.run_ensemble(cf.sweep(base, gamma=[0.7, 1.4]), store, chunk_size=4,
+    ...                         progress=False)          # resumes: nothing left to compute
+    >>> bool((again.x == ds.x).all())
+    True
     """
     scene_list, is_sweep = as_scene_list(scenes)
     chunks = plan_chunks(scene_list, chunk_size)
@@ -279,6 +308,17 @@ def open_ensemble(store: str | Path, lazy: bool = False, sweep: bool | None = No
     arrays, nothing loaded); otherwise everything is read into memory. Raises ``ValueError``
     naming the missing chunks if the store is not finished (resume it with
     :func:`run_ensemble`).
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import chaosfil as cf
+    >>> scene = cf.Scene(cf.CellularFlow(0.7), ic=cf.RandomIC(5, seed=1), t_end=2.0, dt_sample=1.0)
+    >>> store = os.path.join(tempfile.mkdtemp(), "store")
+    >>> ds = cf.run_ensemble(scene, store, chunk_size=2, progress=False)
+    >>> opened = cf.open_ensemble(store)
+    >>> opened.x.shape, bool((opened.x == ds.x).all())
+    ((5, 3), True)
     """
     import json
 

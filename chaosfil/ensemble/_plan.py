@@ -17,7 +17,14 @@ __all__ = ["Chunk", "plan_chunks", "as_scene_list", "sweep", "varying_fields"]
 
 @dataclass(frozen=True)
 class Chunk:
-    """Members ``[start, stop)`` of scene ``scene`` (global member indices)."""
+    """Members ``[start, stop)`` of scene ``scene`` (global member indices).
+
+    Examples
+    --------
+    >>> from chaosfil.ensemble import Chunk
+    >>> Chunk(scene=0, index=1, start=4, stop=6)
+    Chunk(scene=0, index=1, start=4, stop=6)
+    """
 
     scene: int
     index: int
@@ -42,7 +49,16 @@ def _check_chunk_size(chunk_size: Any) -> int:
 
 def plan_chunks(scenes: Sequence[Scene], chunk_size: int) -> list[Chunk]:
     """Split every scene's members into consecutive chunks of ``chunk_size`` (the last may be
-    shorter). The plan depends only on the scenes and ``chunk_size``, never on workers."""
+    shorter). The plan depends only on the scenes and ``chunk_size``, never on workers.
+
+    Examples
+    --------
+    >>> import chaosfil as cf
+    >>> from chaosfil.ensemble import plan_chunks
+    >>> scene = cf.Scene(cf.CellularFlow(0.7), ic=cf.RandomIC(6, seed=1), t_end=3.0)
+    >>> [(c.start, c.stop) for c in plan_chunks([scene], chunk_size=4)]
+    [(0, 4), (4, 6)]
+    """
     chunk_size = _check_chunk_size(chunk_size)
     out = []
     for i, sc in enumerate(scenes):
@@ -91,6 +107,14 @@ def sweep(base: Scene, **values: Sequence[Any]) -> list[Scene]:
     Keys: ``gamma`` (of a :class:`~chaosfil.flows.CellularFlow`), any :class:`Scene` field
     (``tol``, ``t_end``, ``ic`` ...) or a filament field (``eta``, ``n`` of a flexible one).
     Example: ``sweep(scene, gamma=[0.7, 0.96, 1.4])``.
+
+    Examples
+    --------
+    >>> import chaosfil as cf
+    >>> base = cf.Scene(cf.CellularFlow(0.7), ic=cf.RandomIC(6, seed=1), t_end=3.0, dt_sample=1.0)
+    >>> scenes = cf.sweep(base, gamma=[0.7, 1.4], tol=[1e-8, 1e-10])
+    >>> [(s.flow.gamma, s.tol) for s in scenes]
+    [(0.7, 1e-08), (0.7, 1e-10), (1.4, 1e-08), (1.4, 1e-10)]
     """
     if not isinstance(base, Scene):
         raise ValueError(f"base must be a chaosfil.Scene, got {type(base).__name__}")
@@ -122,7 +146,16 @@ def _flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
 def varying_fields(scenes: Sequence[Scene]) -> dict[str, list[Any]]:
     """Scalar scene fields (numbers, strings) that differ between scenes, keyed by the last
     component of their dotted path when that is unambiguous (``gamma``, ``eta``, ``tol``),
-    else by the path with ``_`` (``flow_eps``)."""
+    else by the path with ``_`` (``flow_eps``).
+
+    Examples
+    --------
+    >>> import chaosfil as cf
+    >>> from chaosfil.ensemble import varying_fields
+    >>> base = cf.Scene(cf.CellularFlow(0.7), t_end=3.0)
+    >>> varying_fields(cf.sweep(base, gamma=[0.7, 1.4]))
+    {'gamma': [0.7, 1.4]}
+    """
     flats = [_flatten(s.to_dict()) for s in scenes]
     keys = sorted(set().union(*flats))
     varying = {}

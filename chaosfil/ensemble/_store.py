@@ -53,6 +53,17 @@ class Store:
     Opening an existing store checks that it was made for the same scenes and chunk size and
     refuses it otherwise (``ValueError``); different package versions only warn, since results
     then need not be bitwise those of the first run.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import chaosfil as cf
+    >>> from chaosfil.ensemble import Store, plan_chunks
+    >>> scene = cf.Scene(cf.CellularFlow(0.7), ic=cf.RandomIC(3, seed=1), t_end=1.0)
+    >>> chunks = plan_chunks([scene], chunk_size=2)
+    >>> store = Store(os.path.join(tempfile.mkdtemp(), "store"), [scene], 2, chunks)
+    >>> [(c.start, c.stop) for c in store.pending()]
+    [(0, 2), (2, 3)]
     """
 
     def __init__(
@@ -170,7 +181,20 @@ class Store:
 
 
 def read_log(store: str | Path) -> list[dict[str, Any]]:
-    """The events of ``store/log.jsonl`` (a line torn by a kill is skipped)."""
+    """The events of ``store/log.jsonl`` (a line torn by a kill is skipped).
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import chaosfil as cf
+    >>> from chaosfil.ensemble import read_log
+    >>> scene = cf.Scene(cf.CellularFlow(0.7), ic=cf.RandomIC(3, seed=1), t_end=1.0)
+    >>> store = os.path.join(tempfile.mkdtemp(), "store")
+    >>> _ = cf.run_ensemble(scene, store, chunk_size=2, progress=False)
+    >>> [(e["event"], e["chunk"]) for e in read_log(store)]  # doctest: +NORMALIZE_WHITESPACE
+    [('start', 's000-c00000'), ('done', 's000-c00000'),
+     ('start', 's000-c00001'), ('done', 's000-c00001')]
+    """
     path = Path(store) / "log.jsonl"
     if not path.exists():
         return []

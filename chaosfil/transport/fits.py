@@ -117,6 +117,14 @@ class StepLengthFit:
     best_fits
         ``p_value[best_candidate] >= GOF_LEVEL`` (0.1, as Clauset et al.): ``False`` flags a
         best model that does not fit the data; ``None`` without ``gof``.
+
+    Examples
+    --------
+    >>> from chaosfil.transport import fit_step_lengths, sample_step_lengths
+    >>> l = sample_step_lengths("exponential", 1000, l_min=1.0, rng=2, b=0.5)
+    >>> fit = fit_step_lengths(l, l_min=1.0, models=["power_law", "exponential"])
+    >>> fit.best, fit.n, fit.criterion, round(sum(fit.weights.values()), 12)
+    ('exponential', 1000, 'AICc', 1.0)
     """
 
     best: str
@@ -400,6 +408,18 @@ def fit_step_lengths(
     Burnham & Anderson, *Model Selection and Multimodel Inference*, 2nd ed., Springer (2002).
     Arnold, J. Wildl. Manage. 74, 1175 (2010), doi:10.2193/2009-367 (uninformative
     parameters). Edwards et al., Nature 449, 1044 (2007). Hu, Chu, Shelley & Zhang, Eq. (S11).
+
+    Examples
+    --------
+    Draws from the power law of Eq. (S11) are attributed to it, and ``beta`` is recovered:
+
+    >>> from chaosfil.transport import fit_step_lengths, sample_step_lengths
+    >>> l = sample_step_lengths("power_law", 2000, l_min=1.0, rng=0, beta=2.5)
+    >>> fit = fit_step_lengths(l, l_min=1.0, models=["power_law", "exponential"])
+    >>> fit.best, round(fit.weights["power_law"], 6)
+    ('power_law', 1.0)
+    >>> abs(fit.params["power_law"]["beta"] - 2.5) < 3 * fit.params["power_law"]["beta_se"]
+    True
     """
     data = finite_array("l", l, ndim=1)
     l_min = positive_float("l_min", l_min)

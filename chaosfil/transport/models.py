@@ -426,6 +426,13 @@ def sample_step_lengths(
         A ``numpy.random.Generator`` or a seed.
     **params
         ``beta`` (power laws), ``b`` (exponentials), ``q`` and ``b`` (WRW).
+
+    Examples
+    --------
+    >>> from chaosfil.transport import sample_step_lengths
+    >>> l = sample_step_lengths("truncated_power_law", 500, l_min=1.0, l_max=10.0, rng=0, beta=1.5)
+    >>> l.shape, bool((l >= 1.0).all() and (l <= 10.0).all())
+    ((500,), True)
     """
     m = get_model(model)
     n = positive_int("n", n)

@@ -122,6 +122,21 @@ def msd(tracks: Any, lags: Any = None, *, dt: float | None = None, t: Any = None
     FFT algorithm (Kneller, Keiner, Meinke & Seeger; Calandrini et al., Collection SFN 12, 201
     (2011)): O(T log T) per track instead of O(T^2). For a ballistic track ``r = v t`` the result
     is ``v^2 tau^2`` and for 2-D Brownian motion its expectation is ``4 D tau`` (the tests).
+
+    Examples
+    --------
+    Brownian tracks (unit Gaussian steps per unit time): ``<delta^2(tau)> = 2 tau`` in 2-D:
+
+    >>> import numpy as np
+    >>> from chaosfil.transport import msd
+    >>> rng = np.random.default_rng(0)
+    >>> x, y = (np.cumsum(rng.normal(size=(50, 400)), axis=1) for _ in range(2))
+    >>> ds = msd((x, y), dt=1.0)
+    >>> ds.msd.dims
+    ('member', 'lag')
+    >>> ratio = ds.msd_mean.sel(lag=[1.0, 2.0, 4.0]) / (2 * ds.lag.sel(lag=[1.0, 2.0, 4.0]))
+    >>> bool(np.allclose(ratio, 1, atol=0.05))
+    True
     """
     tr = as_tracks(tracks, dt=dt, t=t)
     step = tr.uniform_dt()
@@ -188,6 +203,16 @@ class MSDExponent:
         The bootstrap replicates of ``nu`` (shape ``(n_boot,)``; empty for one track).
     source
         ``"tracks"`` or ``"msd"`` (a per-member MSD Dataset was given).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chaosfil.transport import msd_exponent
+    >>> rng = np.random.default_rng(1)
+    >>> x, y = (np.cumsum(rng.normal(size=(20, 500)), axis=1) for _ in range(2))
+    >>> res = msd_exponent((x, y), dt=1.0, n_boot=200)
+    >>> res.n_members, res.window, bool(res.ci[0] < 1.0 < res.ci[1] or abs(res.nu - 1) < 0.1)
+    (20, (10.0, 49.900000000000006), True)
     """
 
     nu: float
@@ -343,6 +368,17 @@ def msd_exponent(
     relative variance grows like ``tau/T`` (Qian, Sheetz & Elson, Biophys. J. 60, 910 (1991)).
     For the paper's tracks (``T = 2e4``) this is ``10 <= tau <= 2000``: two decades. The lower
     bound assumes chaosfil units; for tracks in other units pass ``window``.
+
+    Examples
+    --------
+    Ballistic motion ``x = 2 t`` has ``nu = 2`` and ``<delta^2> = 4 tau^2`` (main text Fig. 2b):
+
+    >>> import numpy as np
+    >>> from chaosfil.transport import msd_exponent
+    >>> t = np.arange(1000.0)
+    >>> res = msd_exponent((2 * t, 0 * t), dt=1.0)
+    >>> round(res.nu, 6), round(res.amplitude, 6)
+    (2.0, 4.0)
     """
     n_boot = positive_int("n_boot", n_boot)
     if _is_msd_dataset(tracks):

@@ -79,6 +79,14 @@ def scan_l_min(
     ------
     ValueError
         As :func:`fit_step_lengths`; ``l_mins`` empty or not positive.
+
+    Examples
+    --------
+    >>> from chaosfil.transport import sample_step_lengths, scan_l_min
+    >>> l = sample_step_lengths("power_law", 2000, l_min=1.0, rng=0, beta=2.5)
+    >>> scan = scan_l_min(l, [1.0, 2.0], models=["power_law", "exponential"])
+    >>> scan.best.values.tolist(), bool((scan.n.values[1] < scan.n.values[0]))
+    (['power_law', 'power_law'], True)
     """
     data = finite_array("l", l, ndim=1)
     grid = finite_array("l_mins", l_mins, ndim=(0, 1)).ravel()

@@ -106,6 +106,17 @@ def turning_points(x: Any, y: Any, l_min: float) -> np.ndarray:
     References
     ----------
     Hu, Chu, Shelley & Zhang, supplement, "Step-length distribution analysis" and Fig. S5.
+
+    Examples
+    --------
+    Out 3 steps, back 3, out 4 along x: the turning points are the ends of each straight run
+    (supplement, step-length analysis; ``l_min`` in the track's length unit):
+
+    >>> import numpy as np
+    >>> from chaosfil.transport import turning_points
+    >>> x = np.array([0, 1, 2, 3, 2, 1, 0, 1, 2, 3, 4.0])
+    >>> turning_points(x, np.zeros_like(x), l_min=0.5).tolist()
+    [0, 3, 6, 10]
     """
     l_min = positive_float("l_min", l_min)
     xa, ya = finite_array("x", x), finite_array("y", y)
@@ -148,6 +159,14 @@ def step_lengths(
     ------
     ValueError
         Neither or both of ``l_min``/``gamma``; values ``<= 0``; invalid tracks.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chaosfil.transport import step_lengths
+    >>> x = np.array([0, 1, 2, 3, 2, 1, 0, 1, 2, 3, 4.0])
+    >>> step_lengths((x, np.zeros_like(x)), l_min=0.5).tolist()
+    [3.0, 3.0, 4.0]
     """
     lm = _resolve_l_min(l_min, gamma)
     tr = as_tracks(tracks, y, need_time=False)

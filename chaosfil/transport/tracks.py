@@ -48,6 +48,14 @@ class Tracks:
         Each member has at least 2 samples, finite values and strictly increasing ``t``.
     member
         Member labels (1-D array, the ``member`` coordinate of the source when there is one).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chaosfil.transport import as_tracks
+    >>> tr = as_tracks((np.arange(4.0), np.zeros(4)), dt=1.0)
+    >>> tr.member.tolist(), tr.x[0].tolist()
+    ([0], [0.0, 1.0, 2.0, 3.0])
     """
 
     t: tuple[np.ndarray, ...]
@@ -198,6 +206,14 @@ def as_tracks(
     ValueError
         Unsupported type, missing variables or coordinates, shape mismatch, non-finite values
         (other than leading/trailing NaN), fewer than 2 samples in a member, non-increasing time.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chaosfil.transport import as_tracks
+    >>> tr = as_tracks((np.zeros((3, 5)), np.ones((3, 5))), dt=0.5)
+    >>> len(tr.x), tr.t[0].tolist()
+    (3, [0.0, 0.5, 1.0, 1.5, 2.0])
     """
     if y is not None:
         return _from_arrays(tracks, y, dt, t, need_time)
@@ -248,6 +264,20 @@ def read_tracks_csv(
     ------
     ValueError
         Missing columns, unparsable numbers, an empty file, or a repeated ``(id, time)`` pair.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> from chaosfil.transport import read_tracks_csv
+    >>> path = os.path.join(tempfile.mkdtemp(), "tracks.csv")
+    >>> with open(path, "w") as f:
+    ...     for row in ["id,time,x,y", "1,0,0,0", "1,1,1,0", "2,1,5,5", "2,2,6,5"]:
+    ...         print(row, file=f)
+    >>> ds = read_tracks_csv(path)
+    >>> ds.x.dims, ds.member.values.tolist(), ds.time.values.tolist()
+    (('member', 'time'), [1, 2], [0.0, 1.0, 2.0])
+    >>> ds.x.values.tolist()                     # NaN where a track is not observed
+    [[0.0, 1.0, nan], [nan, 5.0, 6.0]]
     """
     with open(path, newline="") as fh:
         reader = csv.DictReader(fh)
