@@ -129,7 +129,6 @@ NOT_YET: set[str] = {
     "chaosfil.orbits.lattice_vectors",
     "chaosfil.orbits.reversing_involutions",
     "chaosfil.orbits.reduce_state",
-    "chaosfil.transport.read_tracks_csv",
     "chaosfil.flexible.Flexible",
     "chaosfil.flexible.FilamentRates",
     "chaosfil.flexible.filament_rates",
