@@ -85,6 +85,16 @@ class LyapunovResult:
     mean, stderr
         Ensemble mean and standard error ``std(ddof=1)/sqrt(N_ok)`` of the exponents, ``(k,)``;
         ``None`` for a single initial condition.
+
+    Examples
+    --------
+    >>> import heyoka as hy
+    >>> from chaosfil.chaos import lyapunov_spectrum
+    >>> x, y = hy.make_vars("x", "y")
+    >>> res = lyapunov_spectrum([(x, 0.5 * x), (y, -1.0 * y)], [[1.0, 1.0], [2.0, 0.5]],
+    ...                         t_end=10.0, tau=1.0, n_history=5)
+    >>> res.exponents.shape, res.history.shape, res.times.shape, res.n_tau
+    ((2, 2), (2, 5, 2), (5,), 10)
     """
 
     exponents: np.ndarray
@@ -112,7 +122,33 @@ class LyapunovResult:
 class TangentIntegrator(Protocol):
     """What :func:`lyapunov_spectrum` needs from a system (``N`` members, dimension ``d``,
     ``k`` tangent vectors). Implementations take arrays and never raise on a failed member:
-    they report it in :meth:`status` and return NaN for it."""
+    they report it in :meth:`status` and return NaN for it.
+
+    Examples
+    --------
+    Any object with this interface can be analysed, e.g. an exact stand-in for the linear flow
+    ``diag(0.3, -2)`` (its deviations are multiplied by ``exp(A dt)``):
+
+    >>> import numpy as np
+    >>> from chaosfil.chaos import lyapunov_spectrum
+    >>> class Linear:
+    ...     dimension, n_deviations = 2, 2
+    ...     def reinit(self, u0):
+    ...         self.q = np.tile(np.eye(2), (len(u0), 1, 1))
+    ...     def step(self, dt):
+    ...         self.q = np.exp(np.array([0.3, -2.0]) * dt)[None, :, None] * self.q
+    ...     def deviations(self):
+    ...         return self.q.copy()
+    ...     def set_deviations(self, q):
+    ...         self.q = np.array(q)
+    ...     def pop_div(self):
+    ...         return np.full(len(self.q), np.nan)
+    ...     def status(self):
+    ...         return np.array(["success"] * len(self.q))
+    >>> res = lyapunov_spectrum(Linear(), np.zeros((1, 2)), t_end=10.0, tau=1.0)
+    >>> np.round(res.exponents, 10).tolist()
+    [[0.3, -2.0]]
+    """
 
     dimension: int
     n_deviations: int
@@ -608,6 +644,27 @@ def lyapunov_spectrum(
     Benettin et al. (1980), Meccanica 15, 9, doi:10.1007/BF02128236;
     Shimada & Nagashima (1979), Prog. Theor. Phys. 61, 1605, doi:10.1143/PTP.61.1605;
     Ramasubramanian & Sriram (2000), Physica D 139, 72, doi:10.1016/S0167-2789(99)00234-1.
+
+    Examples
+    --------
+    A linear flow ``xdot = 0.5 x, ydot = -y`` has exponents ``(0.5, -1)`` exactly, and their sum is
+    the mean divergence (units: 1/time); any heyoka ``(variable, expression)`` list works:
+
+    >>> import heyoka as hy
+    >>> import numpy as np
+    >>> from chaosfil.chaos import lyapunov_spectrum
+    >>> x, y = hy.make_vars("x", "y")
+    >>> res = lyapunov_spectrum([(x, 0.5 * x), (y, -1.0 * y)], [1.0, 1.0], t_end=20.0, tau=1.0)
+    >>> np.round(res.exponents, 10).tolist(), round(float(res.div_mean), 10)
+    ([0.5, -1.0], -0.5)
+
+    The rigid filament of a scene (Table S2; units U0/L):
+
+    >>> import chaosfil as cf
+    >>> scene = cf.Scene(cf.CellularFlow(1.0), ic=(0.1, 0.1, 0.5), t_end=20.0, tol=1e-8)
+    >>> res = cf.lyapunov_spectrum(scene, tau=1.0)
+    >>> res.exponents.shape, bool(np.isclose(res.exponents.sum(), res.div_mean[0]))
+    ((1, 3), True)
     """
     from chaosfil.scene import Scene
 
@@ -733,6 +790,15 @@ def lyapunov_dataset(
         ``lyapunov_mean``/``lyapunov_stderr (exponent)``; coords ``member``, ``exponent``
         (1 = largest), ``tau_time`` (averaging time, L/U0); attrs ``lyapunov_tau``,
         ``lyapunov_t_transient``, ``lyapunov_n_tau``, ``lyapunov_steps``, ``lyapunov_method``.
+
+    Examples
+    --------
+    >>> import chaosfil as cf
+    >>> from chaosfil.chaos import lyapunov_dataset
+    >>> scene = cf.Scene(cf.CellularFlow(1.0), ic=cf.RandomIC(2, seed=0), t_end=20.0, tol=1e-8)
+    >>> ds = lyapunov_dataset(scene, tau=1.0)
+    >>> ds.lyapunov_exponents.dims, ds.exponent.values.tolist()
+    (('member', 'exponent'), [1, 2, 3])
     """
     return _as_dataset(lyapunov_spectrum(scene, tau=tau, t_transient=t_transient, **kwargs))
 

@@ -90,6 +90,13 @@ def to_cell(coord: Any, W: float) -> np.ndarray:
     -------
     numpy.ndarray
         ``((coord/W + 1) mod 2) - 1``, in ``[-1, 1)`` (units of W).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chaosfil.chaos import to_cell
+    >>> to_cell(np.array([0.5, 1.5, -2.5]), 1.0).tolist()      # W = 1: cell [-1, 1)
+    [0.5, -0.5, -0.5]
     """
     W = finite_float("W", W)
     if W <= 0:
@@ -417,6 +424,15 @@ def section_crossings(
     -------
     xarray.Dataset
         See :func:`poincare_section`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import chaosfil as cf
+    >>> from chaosfil.chaos import section_crossings
+    >>> ds = section_crossings(cf.CellularFlow(1.0), [0.1, 0.1, 0.5], 30.0, angle=0.0, tol=1e-8)
+    >>> bool(np.allclose(np.sin(ds.theta), 0, atol=1e-9)), str(ds.member_status.item())
+    (True, 'success')
     """
     if not isinstance(flow, StreamFunction):
         raise ValueError(f"flow must be a chaosfil StreamFunction, got {type(flow).__name__}")
@@ -749,6 +765,21 @@ def poincare_section(
     along the flow. The time ``t`` is the root as found (its own rounding, ``ulp(t)``, is
     ~4e-12 at ``t = 2e4``). ``theta`` (unwrapped) carries the rounding of its magnitude,
     ``ulp(|theta|)``; ``line`` gives the exact section line.
+
+    Examples
+    --------
+    Crossings of ``theta = pi/4 (mod pi)`` (supplement Fig. S3), found by heyoka events:
+
+    >>> import numpy as np
+    >>> import chaosfil as cf
+    >>> scene = cf.Scene(cf.CellularFlow(1.0), ic=(0.1, 0.1, 0.5), t_end=50.0, tol=1e-8)
+    >>> ds = cf.poincare_section(scene)
+    >>> ds.x.dims, ds.sizes["crossing"] > 5
+    (('crossing',), True)
+    >>> bool(np.allclose(np.sin(ds.theta - np.pi / 4), 0, atol=1e-9))
+    True
+    >>> bool(((-1 <= ds.x_cell) & (ds.x_cell < 1)).all())   # in the unit cell, units of W
+    True
     """
     if not isinstance(scene, Scene):
         raise ValueError(f"scene must be a chaosfil Scene, got {type(scene).__name__}")

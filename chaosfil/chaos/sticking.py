@@ -332,6 +332,15 @@ def sticking_times(
     ------
     ValueError
         For an invalid argument (the message names it).
+
+    Examples
+    --------
+    >>> import chaosfil as cf
+    >>> scene = cf.Scene(cf.CellularFlow(1.0), ic=cf.RandomIC(4, seed=0), t_end=100.0, tol=1e-8)
+    >>> st = cf.sticking_times(scene, half_width=0.1)
+    >>> st.duration.dims, sorted(["duration", "censored"]) == sorted(
+    ...     v for v in st.data_vars if v in ("duration", "censored"))
+    (('visit',), True)
     """
     h = finite_float("half_width", half_width)
     if not 0 < h < 0.5:
@@ -484,6 +493,14 @@ class PowerLawFit:
     ``beta`` is the CCDF exponent (the density decays as ``t^-(1+beta)``); ``stderr`` its
     asymptotic standard error ``beta/sqrt(n_tail)``; ``ks`` the Kolmogorov–Smirnov distance of
     the tail to the fit.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chaosfil.chaos import fit_sticking
+    >>> fit = fit_sticking((1 - np.random.default_rng(1).random(2000)) ** (-1 / 2.0), t_min=1.0)
+    >>> fit.t_min, fit.n_total, bool(abs(fit.beta - 2.0) < 0.2)
+    (1.0, 2000, True)
     """
 
     beta: float
@@ -544,6 +561,17 @@ def fit_sticking(values: Any, t_min: float | None = None, min_tail: int = 50) ->
     ------
     ValueError
         Bad values, ``t_min`` outside the data, or too few tail points.
+
+    Examples
+    --------
+    Draws with ``P(T > t) = t^-1.5`` give ``beta`` close to 1.5 (Clauset et al. 2009 MLE):
+
+    >>> import numpy as np
+    >>> from chaosfil.chaos import fit_sticking
+    >>> t = (1 - np.random.default_rng(0).random(5000)) ** (-1 / 1.5)
+    >>> fit = fit_sticking(t, t_min=1.0)
+    >>> abs(fit.beta - 1.5) < 3 * fit.stderr, fit.n_tail
+    (True, 5000)
     """
     v = _positive_array("values", values)
     min_tail = _opt_int("min_tail", min_tail, 2)

@@ -85,6 +85,14 @@ class Involution:
     symbolic
         ``symbolic(x, y, theta) -> (x', y', theta')`` with sympy expressions; its Jacobian is
         ``DG`` in the identity ``DG F(Z) = -F(G Z)``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chaosfil.chaos import SWAP
+    >>> z = np.array([0.1, 0.2, 0.3])
+    >>> np.round(SWAP.apply(z), 6).tolist(), bool(np.allclose(SWAP.apply(SWAP.apply(z)), z))
+    ([0.2, 0.1, 1.270796], True)
     """
 
     name: str
@@ -128,7 +136,15 @@ class CheckResult:
 
 @dataclass
 class ReversibilityResult:
-    """The checks run by :func:`check_reversibility`, keyed by name."""
+    """The checks run by :func:`check_reversibility`, keyed by name.
+
+    Examples
+    --------
+    >>> import chaosfil as cf
+    >>> res = cf.check_reversibility(cf.CellularFlow(1.0), checks=("identity",))
+    >>> res["identity"].passed, res.passed
+    (True, True)
+    """
 
     involution: str
     model: dict[str, Any]
@@ -564,6 +580,16 @@ def check_reversibility(
     ValueError
         For invalid arguments, a flexible filament, an ``involution`` whose numeric and
         symbolic forms disagree or that is not an involution.
+
+    Examples
+    --------
+    The reversing symmetry ``G: (x, y, theta) -> (y, x, pi/2 - theta)`` of Eqs. 3-4, checked
+    symbolically (``DG F(Z) = -F(G Z)``):
+
+    >>> import chaosfil as cf
+    >>> res = cf.check_reversibility(cf.CellularFlow(0.7), checks=("identity",))
+    >>> res.passed, list(res.checks)
+    (True, ['identity'])
     """
     if isinstance(flow_or_scene, Scene):
         if not flow_or_scene.is_rigid:

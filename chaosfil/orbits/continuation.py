@@ -169,6 +169,15 @@ def continue_orbit(
         ``"-1"``, ``"torus"`` between this and the previous converged gamma, ``"fold"`` where
         the branch turns back, else ``""``). attrs: lattice, winding, crossings, legs,
         symmetry, tol, method.
+
+    Examples
+    --------
+    >>> import math
+    >>> import chaosfil as cf
+    >>> orbit = cf.periodic_orbit(cf.CellularFlow(1.09), (0.890851, 0.147301, math.pi / 4))
+    >>> ds = cf.continue_orbit(orbit, [1.085, 1.08])
+    >>> ds.converged.values.tolist(), bool((ds.period < orbit.period).all())
+    ([True, True], True)
     """
     if not isinstance(orbit, PeriodicOrbit):
         raise ValueError(f"orbit must be a chaosfil PeriodicOrbit, got {type(orbit).__name__}")

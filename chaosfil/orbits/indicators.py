@@ -107,6 +107,17 @@ def indicator_map(
     xarray.DataArray
         Dims ``(y, x)``; attrs ``kind``, ``t_end``, ``theta``, ``tol``, ``method``, ``n_nodes``
         and the flow. A start whose integration fails is NaN.
+
+    Examples
+    --------
+    A 3 x 3 FLI map on the section ``theta = pi/4`` (dimensionless; large values are chaotic):
+
+    >>> import numpy as np
+    >>> import chaosfil as cf
+    >>> xs = ys = np.linspace(-0.5, 0.5, 3)
+    >>> fli = cf.indicator_map(cf.CellularFlow(0.7), xs, ys, t_end=20.0, kind="fli")
+    >>> fli.dims, fli.shape, bool(np.isfinite(fli).all())
+    (('y', 'x'), (3, 3), True)
     """
     xs, ys = finite_array("x", x, 1), finite_array("y", y, 1)
     if xs.size == 0 or ys.size == 0:

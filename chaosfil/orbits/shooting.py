@@ -79,6 +79,17 @@ class PeriodicOrbit:
         ``M(period)`` (3, 3).
     flow, tol, method, section_angle
         What it was computed for.
+
+    Examples
+    --------
+    >>> import math
+    >>> import numpy as np
+    >>> import chaosfil as cf
+    >>> orbit = cf.periodic_orbit(cf.CellularFlow(1.09), (0.890851, 0.147301, math.pi / 4))
+    >>> orbit.residual < 1e-9, orbit.shift[:2] == (2 * orbit.flow.W, 0.0)
+    (True, True)
+    >>> bool(np.isclose(abs(orbit.multipliers).max(), 1.0))    # the trivial multiplier 1
+    True
     """
 
     state: np.ndarray
@@ -167,7 +178,18 @@ def _match(
 
 def reduce_state(flow: CellularFlow, z: np.ndarray, angle: float) -> np.ndarray:
     """``z`` moved by lattice translations ``(2W, 0)``, ``(0, 2W)`` into ``[-W, W)^2`` and by
-    multiples of pi (the same rod) to ``theta`` in ``[angle - pi/2, angle + pi/2)``."""
+    multiples of pi (the same rod) to ``theta`` in ``[angle - pi/2, angle + pi/2)``.
+
+    Examples
+    --------
+    >>> import math
+    >>> import numpy as np
+    >>> import chaosfil as cf
+    >>> from chaosfil.orbits import reduce_state
+    >>> z = reduce_state(cf.CellularFlow(1.0), np.array([2.5, -1.2, 4.0]), math.pi / 4)
+    >>> np.round(z, 6).tolist()
+    [0.5, 0.8, 0.858407]
+    """
     W = flow.W
     out = np.array(z, dtype=float)
     out[:2] = (out[:2] + W) % (2 * W) - W
@@ -292,6 +314,17 @@ def periodic_orbit(
     ------
     ValueError
         Bad input, no return found, or Newton failing (the message says which).
+
+    Examples
+    --------
+    The running orbit of Fig. 2b's ballistic window: it closes up to the lattice shift ``(2W, 0)``
+    (units: period in L/U0, speed in U0):
+
+    >>> import math
+    >>> import chaosfil as cf
+    >>> orbit = cf.periodic_orbit(cf.CellularFlow(1.09), (0.890851, 0.147301, math.pi / 4))
+    >>> round(orbit.period, 4), orbit.lattice, round(float(orbit.mean_velocity[0]), 4), orbit.stable
+    (6.1421, (2, 0), 0.2987, True)
     """
     if not isinstance(flow, CellularFlow):
         raise ValueError(f"periodic_orbit needs a chaosfil.CellularFlow, got {type(flow).__name__}")

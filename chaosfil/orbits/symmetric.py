@@ -91,6 +91,14 @@ def symmetric_orbits(
     list of PeriodicOrbit
         Distinct orbits, by period: no two are images of each other under a lattice
         translation or a symmetry of the flow that keeps the section.
+
+    Examples
+    --------
+    >>> import chaosfil as cf
+    >>> orbits = cf.symmetric_orbits(cf.CellularFlow(0.7), n_scan=12, max_crossings=1,
+    ...                              max_period=20.0)
+    >>> len(orbits) > 0, all(o.residual < 1e-8 for o in orbits)
+    (True, True)
     """
     angle = real("section_angle", section_angle, -2 * math.pi, 2 * math.pi)
     n_scan = integer("n_scan", n_scan, 8, 100_000)
