@@ -67,7 +67,14 @@ def _pool(workers: int) -> ThreadPoolExecutor:
 
 
 def default_batch() -> int:
-    """Lanes per batch: two SIMD vectors (measured 1.3–1.8x faster than one here)."""
+    """Lanes per batch: two SIMD vectors (measured 1.3–1.8x faster than one here).
+
+    Examples
+    --------
+    >>> from chaosfil.engine import default_batch
+    >>> default_batch() >= 2
+    True
+    """
     import heyoka as hy
 
     return 2 * int(hy.recommended_simd_size())
@@ -88,7 +95,17 @@ def _reducer() -> Any:
 
 
 def lane_ok(outcome: Any, t_reached: float, t_target: float, finite: bool) -> bool:
-    """The one success rule: an accepted outcome, the target time reached, a finite state."""
+    """The one success rule: an accepted outcome, the target time reached, a finite state.
+
+    Examples
+    --------
+    >>> import heyoka as hy
+    >>> from chaosfil.engine import lane_ok
+    >>> lane_ok(hy.taylor_outcome.time_limit, 1.0, 1.0, True)
+    True
+    >>> lane_ok(hy.taylor_outcome.time_limit, 0.5, 1.0, True)     # stopped short of the target
+    False
+    """
     reached = abs(t_reached - t_target) <= 1e-12 * max(1.0, abs(t_target))
     return outcome in _ok_outcomes() and reached and finite
 
@@ -114,6 +131,32 @@ class Lanes:
         Integrator steps taken (a SIMD step counts once).
     t
         The common time all healthy lanes have reached.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import chaosfil as cf
+    >>> from chaosfil.engine import Engine
+    >>> from chaosfil.rigid import integrate
+    >>> from chaosfil.rigid_model import rigid_model
+    >>> class ToTime:                       # a driver: integrate to t, keep the final states
+    ...     def __init__(self, n, t):
+    ...         self.out, self.t = np.full((n, 3), np.nan), t
+    ...     def form(self, model, batch):
+    ...         return model.plain(batch)
+    ...     def advance(self, lanes):
+    ...         lanes.until(self.t)
+    ...     def finish(self, lanes):
+    ...         self.out[lanes.members[: lanes.n]] = lanes.state[:3, : lanes.n].T
+    >>> flow = cf.CellularFlow(1.0)
+    >>> z0 = cf.Scene(flow, ic=cf.RandomIC(5, seed=0)).initial_states()
+    >>> driver = ToTime(5, 1.0)
+    >>> status, steps = Engine(rigid_model(flow), flow.param_values).run(z0, driver)
+    >>> status.tolist()
+    ['success', 'success', 'success', 'success', 'success']
+
+    >>> bool(np.isfinite(driver.out).all()), steps > 0
+    (True, True)
     """
 
     def __init__(
@@ -258,7 +301,34 @@ class Lanes:
 
 
 class Driver(Protocol):
-    """What an analysis gives the engine (see the module docstring)."""
+    """What an analysis gives the engine (see the module docstring).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import chaosfil as cf
+    >>> from chaosfil.engine import Engine
+    >>> from chaosfil.rigid import integrate
+    >>> from chaosfil.rigid_model import rigid_model
+    >>> class ToTime:                       # a driver: integrate to t, keep the final states
+    ...     def __init__(self, n, t):
+    ...         self.out, self.t = np.full((n, 3), np.nan), t
+    ...     def form(self, model, batch):
+    ...         return model.plain(batch)
+    ...     def advance(self, lanes):
+    ...         lanes.until(self.t)
+    ...     def finish(self, lanes):
+    ...         self.out[lanes.members[: lanes.n]] = lanes.state[:3, : lanes.n].T
+    >>> flow = cf.CellularFlow(1.0)
+    >>> z0 = cf.Scene(flow, ic=cf.RandomIC(5, seed=0)).initial_states()
+    >>> driver = ToTime(5, 1.0)
+    >>> status, steps = Engine(rigid_model(flow), flow.param_values).run(z0, driver)
+    >>> status.tolist()
+    ['success', 'success', 'success', 'success', 'success']
+
+    >>> bool(((0 <= driver.out[:, 2]) & (driver.out[:, 2] < 2 * np.pi)).all())   # theta reduced
+    True
+    """
 
     def form(self, model: Any, batch: int | None) -> Any: ...
 
@@ -266,7 +336,30 @@ class Driver(Protocol):
 
 
 class OdeModel:
-    """A user ODE (``(variable, expression)`` pairs) in the engine's model interface."""
+    """A user ODE (``(variable, expression)`` pairs) in the engine's model interface.
+
+    Examples
+    --------
+    The harmonic oscillator ``xdot = y, ydot = -x`` from ``(1, 0)`` to ``t = pi`` reaches
+    ``(-1, 0)``:
+
+    >>> import heyoka as hy
+    >>> import numpy as np
+    >>> from chaosfil.engine import Engine, OdeModel
+    >>> x, y = hy.make_vars("x", "y")
+    >>> model = OdeModel.of([x, y], [y, -x], n_pars=0, tol=1e-12)
+    >>> class Half:
+    ...     out = None
+    ...     def form(self, model, batch):
+    ...         return model.variational(1, batch=batch)
+    ...     def advance(self, lanes):
+    ...         lanes.until(np.pi)
+    ...     def finish(self, lanes):
+    ...         Half.out = lanes.state[:2, 0].copy()
+    >>> status, _ = Engine(model, np.zeros(0), angle=None).run(np.array([[1.0, 0.0]]), Half())
+    >>> status.tolist(), np.round(Half.out, 9).tolist()
+    (['success'], [-1.0, 0.0])
+    """
 
     _CACHE: dict[tuple[Any, ...], OdeModel] = {}
 
@@ -360,6 +453,35 @@ class Engine:
         scalar integrators (any float type).
     angle = 2
         Index of the angle variable kept in ``[0, 2 pi)`` (``None``: none).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import chaosfil as cf
+    >>> from chaosfil.engine import Engine
+    >>> from chaosfil.rigid import integrate
+    >>> from chaosfil.rigid_model import rigid_model
+    >>> class ToTime:                       # a driver: integrate to t, keep the final states
+    ...     def __init__(self, n, t):
+    ...         self.out, self.t = np.full((n, 3), np.nan), t
+    ...     def form(self, model, batch):
+    ...         return model.plain(batch)
+    ...     def advance(self, lanes):
+    ...         lanes.until(self.t)
+    ...     def finish(self, lanes):
+    ...         self.out[lanes.members[: lanes.n]] = lanes.state[:3, : lanes.n].T
+    >>> flow = cf.CellularFlow(1.0)
+    >>> z0 = cf.Scene(flow, ic=cf.RandomIC(5, seed=0)).initial_states()
+    >>> driver = ToTime(5, 1.0)
+    >>> status, steps = Engine(rigid_model(flow), flow.param_values).run(z0, driver)
+    >>> status.tolist()
+    ['success', 'success', 'success', 'success', 'success']
+
+    The same states as the sampled integration (theta compared modulo 2 pi; units L and rad):
+
+    >>> ref = integrate(flow, z0, np.array([0.0, 1.0]), tol=1e-15)["states"][:, -1]
+    >>> bool(np.abs(np.angle(np.exp(1j * (driver.out - ref)))).max() < 1e-9)
+    True
     """
 
     def __init__(

@@ -93,6 +93,16 @@ def check_param_name(name: Any, field: str = "parameter") -> str:
 
     A parameter name is 1 to 32 ASCII letters, digits or underscores starting with a letter,
     and none of ``x``, ``y``, a function or constant name, or a Python keyword.
+
+    Examples
+    --------
+    >>> from chaosfil.expressions import check_param_name
+    >>> check_param_name("amp")
+    'amp'
+    >>> check_param_name("x")
+    Traceback (most recent call last):
+    ...
+    ValueError: parameter name 'x' is reserved (x, y, sin, cos, ... and Python keywords)
     """
     if not isinstance(name, str) or not _NAME_RE.match(name):
         raise ValueError(
@@ -238,6 +248,16 @@ def parse_expression(text: Any, params: Iterable[str] = (), *, field: str = "exp
     ------
     ValueError
         One line naming ``field`` and the offending piece of ``text``.
+
+    Examples
+    --------
+    >>> from chaosfil.expressions import parse_expression
+    >>> parse_expression("a*sin(x)*cos(y)", ["a"])
+    a*sin(x)*cos(y)
+    >>> parse_expression("__import__('os')")
+    Traceback (most recent call last):
+    ...
+    ValueError: expr: "__import__('os')" is not allowed: only sin, cos, ... may be called
     """
     if not isinstance(text, str):
         raise ValueError(f"{field} must be a string formula, got {type(text).__name__}")
@@ -282,6 +302,14 @@ def check_expression(expr: Any, params: Iterable[str] = (), *, field: str = "exp
     Used for sympy expressions given directly in Python, so that every flow can be written to a
     scene file and read back. Symbols must be ``x``, ``y`` or a declared parameter (any
     assumptions; they are returned as the real symbols :func:`parse_expression` makes).
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from chaosfil.expressions import check_expression
+    >>> x, y = sp.symbols("x y")
+    >>> check_expression(sp.sin(x) * y)
+    y*sin(x)
     """
     if not isinstance(expr, sp.Expr):
         raise ValueError(
@@ -354,5 +382,13 @@ class _Printer(StrPrinter):
 
 
 def expression_text(expr: sp.Expr) -> str:
-    """``expr`` written in the language of :func:`parse_expression` (exact round trip)."""
+    """``expr`` written in the language of :func:`parse_expression` (exact round trip).
+
+    Examples
+    --------
+    >>> from chaosfil.expressions import expression_text, parse_expression
+    >>> e = parse_expression("a*sin(x)*cos(y)", ["a"])
+    >>> parse_expression(expression_text(e), ["a"]) == e
+    True
+    """
     return _Printer().doprint(expr)

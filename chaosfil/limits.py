@@ -100,6 +100,12 @@ def memory_budget() -> int:
     """Bytes one run may store: :data:`MEMORY_FRACTION` of this machine's physical memory.
 
     Falls back to 8 GiB where the operating system does not report its memory size.
+
+    Examples
+    --------
+    >>> from chaosfil.limits import MEMORY_FRACTION, memory_budget
+    >>> memory_budget() > 0, MEMORY_FRACTION
+    (True, 0.5)
     """
     try:
         total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")

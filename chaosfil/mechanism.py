@@ -44,7 +44,15 @@ def _as_flow(gamma_or_flow: float | CellularFlow) -> CellularFlow:
 
 
 def small_gamma_variance(gamma: float | np.ndarray) -> float | np.ndarray:
-    """Leading term ``(pi^2/24) gamma^2`` of ``Var(U[r])`` as gamma -> 0 (units U0^2)."""
+    """Leading term ``(pi^2/24) gamma^2`` of ``Var(U[r])`` as gamma -> 0 (units U0^2).
+
+    Examples
+    --------
+    >>> import math
+    >>> from chaosfil.mechanism import small_gamma_variance
+    >>> math.isclose(small_gamma_variance(0.1), math.pi**2 / 24 * 0.01)
+    True
+    """
     return math.pi**2 / 24.0 * np.asarray(gamma, dtype=float) ** 2
 
 
@@ -83,6 +91,15 @@ def velocity_variance(
     -------
     float
         ``< int (U(r(s)) - v_c)^2 ds >`` averaged over centres and angles.
+
+    Examples
+    --------
+    At small gamma it approaches the leading term ``(pi^2/24) gamma^2`` (units U0^2):
+
+    >>> from chaosfil.mechanism import small_gamma_variance, velocity_variance
+    >>> v = velocity_variance(0.1, n_grid=8, n_theta=16)
+    >>> bool(abs(v / small_gamma_variance(0.1) - 1) < 0.01)
+    True
     """
     flow = _as_flow(gamma)
     for name, v in (("n_grid", n_grid), ("n_theta", n_theta)):
@@ -136,6 +153,17 @@ def end_velocity_correlation(
     xarray.DataArray
         ``C_v`` per member (time average), dims ``(member,)``; ``.mean()`` is the ensemble
         value. Samples where an end velocity vanishes are left out.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import chaosfil as cf
+    >>> from chaosfil.mechanism import end_velocity_correlation
+    >>> tracks = cf.run(cf.Scene(cf.CellularFlow(1.0), ic=cf.RandomIC(2, seed=0), t_end=20.0,
+    ...                          dt_sample=0.5, tol=1e-8))
+    >>> c = end_velocity_correlation(tracks)          # the flow is read from the result's scene
+    >>> c.dims, bool(((-1 <= c) & (c <= 1)).all())
+    (('member',), True)
     """
     from chaosfil.scene import Scene
 
@@ -198,6 +226,13 @@ def uc_map(
     xarray.DataArray
         dims ``(y, x)`` (coords in units of L), units U0, evaluated with
         :func:`chaosfil.rigid.rigid_rhs` (the heyoka ``cfunc`` of the integrators).
+
+    Examples
+    --------
+    >>> from chaosfil.mechanism import uc_map
+    >>> u = uc_map(1.0, n=21)
+    >>> u.dims, u.shape
+    (('y', 'x'), (21, 21))
     """
     flow = CellularFlow(float(flow)) if not isinstance(flow, StreamFunction) else flow
     if int(n) < 2:

@@ -137,6 +137,19 @@ def phase_diagram(
         ``coexisting (gamma, eta)`` true where more than one state holds at least 10 % of the
         members; ``nu_median (gamma, eta)`` median MSD exponent of the untrapped members;
         ``state_member (gamma, eta, member)`` every member's state.
+
+    Examples
+    --------
+    A 2 x 1 diagram of flexible filaments (``eta = 100``), two per point, to t = 50 (units
+    L/U0); a real diagram uses hundreds of filaments over T ~ 1e3 (``docs/classify.md``):
+
+    >>> import numpy as np
+    >>> import chaosfil as cf
+    >>> pd = cf.phase_diagram([0.5, 1.0], [100.0], n_ic=2, t_end=50.0, window=(1.0, 5.0))
+    >>> pd.fraction.dims, pd.state.values.tolist()
+    (('gamma', 'eta', 'state'), ['trapped', 'brownian', 'levy', 'ballistic'])
+    >>> bool(np.allclose(pd.fraction.sum("state"), 1.0))       # fractions of classified members
+    True
     """
     rules = Rules() if rules is None else rules
     scenes = phase_scenes(gammas, etas, n_ic, t_end, dt_sample, tol, seed, n_points)

@@ -53,6 +53,16 @@ def gauss_legendre(n: int, dtype: type = float) -> tuple[np.ndarray, np.ndarray]
 
     ``dtype=numpy.longdouble`` refines numpy's float64 rule by Newton steps on the Legendre
     recurrence in long double, for long-double reference integrations.
+
+    Examples
+    --------
+    n nodes integrate polynomials of degree ``2n - 1`` exactly on ``[-1/2, 1/2]``:
+
+    >>> import numpy as np
+    >>> from chaosfil.quadrature import gauss_legendre
+    >>> s, w = gauss_legendre(5)
+    >>> bool(np.isclose(w.sum(), 1.0)), bool(np.isclose(np.sum(w * s**8), 2 * 0.5**9 / 9))
+    (True, True)
     """
     if not (isinstance(n, int | np.integer) and 1 <= n <= MAX_NODES):
         raise ValueError(f"n (quadrature nodes) must be an integer in [1, {MAX_NODES}], got {n!r}")
@@ -64,7 +74,19 @@ def gauss_legendre(n: int, dtype: type = float) -> tuple[np.ndarray, np.ndarray]
 
 
 def gl_error_bound(n: int, omega: float) -> float:
-    """Bound on the n-point GL error for ``int_{-1/2}^{1/2} exp(i omega s) ds``."""
+    """Bound on the n-point GL error for ``int_{-1/2}^{1/2} exp(i omega s) ds``.
+
+    Examples
+    --------
+    The bound holds for the integral of ``exp(i omega s)``, ``2 sin(omega/2) / omega``:
+
+    >>> import numpy as np
+    >>> from chaosfil.quadrature import gauss_legendre, gl_error_bound
+    >>> s, w = gauss_legendre(5)
+    >>> err = abs(np.sum(w * np.exp(3j * s)) - 2 * np.sin(1.5) / 3)
+    >>> bool(err <= gl_error_bound(5, 3.0))
+    True
+    """
     lg = (
         4 * math.lgamma(n + 1)
         - math.log(2 * n + 1)
@@ -80,12 +102,28 @@ def field_error_bound(n: int, wavenumber: float, amplitude: float) -> float:
     ``xdot, ydot`` integrate ``grad Phi`` (modes of size ``<= amplitude * wavenumber``) and
     ``thetadot = 12 H - ...`` integrates ``Phi`` with weight 12; ``amplitude`` bounds the sum of
     the moduli of the Fourier coefficients of ``Phi``.
+
+    Examples
+    --------
+    >>> import math
+    >>> from chaosfil.quadrature import field_error_bound
+    >>> k, amp = math.sqrt(2) * math.pi, 1 / math.pi        # the cellular flow at gamma = 1
+    >>> field_error_bound(10, k, amp) < 1e-15 < field_error_bound(9, k, amp)
+    True
     """
     return amplitude * max(wavenumber, 12.0) * gl_error_bound(n, wavenumber)
 
 
 def node_count(wavenumber: float, amplitude: float, tol: float) -> int:
-    """Smallest n whose :func:`field_error_bound` is at most ``tol`` (at least 2 nodes)."""
+    """Smallest n whose :func:`field_error_bound` is at most ``tol`` (at least 2 nodes).
+
+    Examples
+    --------
+    >>> import math
+    >>> from chaosfil.quadrature import node_count
+    >>> node_count(math.sqrt(2) * math.pi, 1 / math.pi, 1e-15)      # gamma = 1 (docs/model.md)
+    10
+    """
     if not (math.isfinite(tol) and tol > 0):
         raise ValueError(f"tol must be a finite number > 0, got {tol!r}")
     for n in range(2, MAX_NODES + 1):

@@ -208,6 +208,17 @@ def dispersal(
     ------
     ValueError
         For a bad parameter, naming it.
+
+    Examples
+    --------
+    2000 filaments to t = 20 (units L/U0), histogrammed in unit bins (units L):
+
+    >>> import chaosfil as cf
+    >>> ds = cf.dispersal(1.0, n=2000, t_end=20.0, times=(10.0, 20.0), bins=1.0, progress=False)
+    >>> ds.counts.dims, ds.time.values.tolist()
+    (('time', 'x', 'y'), [10.0, 20.0])
+    >>> (ds.counts.sum(("x", "y")) + ds.outside + ds.failed).values.tolist()   # every filament
+    [2000, 2000]
     """
     gamma = _check_pos("gamma", gamma)
     n = _check_int("n", n, 1)

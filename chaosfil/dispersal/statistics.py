@@ -38,7 +38,17 @@ def _check_int(name: str, value: object, low: int) -> int:
 # ------------------------------------------------------------------------------ analyses
 def coarsen(ds: xr.Dataset, factor: int) -> xr.Dataset:
     """Merge ``factor x factor`` bins (counts summed, density recomputed; the edge count
-    minus one must be a multiple of ``factor``)."""
+    minus one must be a multiple of ``factor``).
+
+    Examples
+    --------
+    >>> import chaosfil as cf
+    >>> from chaosfil.dispersal import coarsen
+    >>> ds = cf.dispersal(1.0, n=2000, t_end=20.0, times=(20.0,), bins=1.0, progress=False)
+    >>> big = coarsen(ds, 2)
+    >>> (ds.sizes["x"], big.sizes["x"]), int(big.counts.sum()) == int(ds.counts.sum())
+    ((48, 24), True)
+    """
     factor = _check_int("factor", factor, 1)
     nb = ds.sizes["x"]
     if nb % factor:
@@ -85,6 +95,18 @@ def compare_histograms(
     two-sample statistic for Poisson counts with equal totals, chi-square with ``dof`` = bins
     under the null), at ``time`` (default the last). Both must have the same ``n`` and edges.
     Returns ``chi2, dof, chi2_per_dof, p_value, max_abs_z``.
+
+    Examples
+    --------
+    Two seeds sample the same PDF (a chi-square test; ``p_value`` is not small):
+
+    >>> import chaosfil as cf
+    >>> from chaosfil.dispersal import compare_histograms
+    >>> a = cf.dispersal(1.0, n=2000, t_end=20.0, times=(20.0,), progress=False, seed=0)
+    >>> b = cf.dispersal(1.0, n=2000, t_end=20.0, times=(20.0,), progress=False, seed=1)
+    >>> res = compare_histograms(a, b)
+    >>> sorted(res), res["p_value"] > 0.001
+    (['chi2', 'chi2_per_dof', 'dof', 'max_abs_z', 'p_value'], True)
     """
     if a.attrs["n"] != b.attrs["n"] or not np.array_equal(a["x_edges"], b["x_edges"]):
         raise ValueError("a and b must have the same n and bin edges")
@@ -103,6 +125,14 @@ def symmetry_test(
     symmetric initial ensemble; x <-> y maps the flow to its reverse (a reversing symmetry,
     t -> -t), so it need not hold. Edges must be symmetric about 0. Each unordered bin pair
     is counted once.
+
+    Examples
+    --------
+    >>> import chaosfil as cf
+    >>> from chaosfil.dispersal import symmetry_test
+    >>> ds = cf.dispersal(1.0, n=2000, t_end=20.0, times=(20.0,), progress=False)
+    >>> symmetry_test(ds, "x")["p_value"] > 0.001        # P(x, y) = P(-x, y)
+    True
     """
     e = ds["x_edges"].values
     if not np.allclose(e, -e[::-1]):
@@ -131,6 +161,15 @@ def diagonal_profile(ds: xr.Dataset) -> xr.Dataset:
     and averages the four half-branches (equal by the flow's mirror symmetries). ``d1 =
     sqrt(2) |x|`` (W). Returns ``density (time, d1)`` (1/W^2, the 2-D PDF on the diagonal),
     ``counts (time, d1)`` summed over the four half-branches, and ``d1``.
+
+    Examples
+    --------
+    >>> import chaosfil as cf
+    >>> from chaosfil.dispersal import diagonal_profile
+    >>> ds = cf.dispersal(1.0, n=2000, t_end=20.0, times=(20.0,), bins=1.0, progress=False)
+    >>> prof = diagonal_profile(ds)
+    >>> prof.density.dims, bool((prof.density >= 0).all())
+    (('time', 'd1'), True)
     """
     e = ds["x_edges"].values
     if not np.allclose(e, -e[::-1]) or not np.allclose(np.diff(e), np.diff(e)[0]):
@@ -234,6 +273,15 @@ def fit_levy_walk(
     xarray.Dataset
         ``beta, sigma (W), c (W per L/U0), amplitude, deviance_per_dof (time)`` and the
         fitted ``model (time, d1)`` (1/W^2) beside the data ``density (time, d1)``.
+
+    Examples
+    --------
+    >>> import chaosfil as cf
+    >>> from chaosfil.dispersal import fit_levy_walk
+    >>> ds = cf.dispersal(0.7, n=2000, t_end=40.0, times=(40.0,), bins=1.0, progress=False)
+    >>> fit = fit_levy_walk(ds, d_min=2.0)
+    >>> sorted(v for v in ("beta", "sigma", "c") if v in fit), bool(fit.c.item() > 0)
+    (['beta', 'c', 'sigma'], True)
     """
     prof = diagonal_profile(ds)
     tt = prof.time.values if times is None else np.asarray(times, dtype=float)
@@ -292,6 +340,15 @@ def isotropy(ds: xr.Dataset) -> xr.Dataset:
     ``var_ratio`` = ``<r^2>(t)/<r^2>(t_0)`` against ``time_ratio = t/t_0`` (t_0 the first
     snapshot; its error ``var_ratio_se`` treats the two times as independent, which
     overstates it since they share trajectories).
+
+    Examples
+    --------
+    >>> import chaosfil as cf
+    >>> from chaosfil.dispersal import isotropy
+    >>> ds = cf.dispersal(1.0, n=2000, t_end=20.0, times=(10.0, 20.0), bins=1.0, progress=False)
+    >>> iso = isotropy(ds)
+    >>> bool((iso.msd == iso.msd_x + iso.msd_y).all()), iso.time_ratio.values.tolist()
+    (True, [1.0, 2.0])
     """
     s = ds["moments"]
     n = s.sel(moment="1")
@@ -335,6 +392,14 @@ def angular_mass(ds: xr.Dataset, r_min: float = 3.0, half_width: float = 11.25) 
     around the four axes (``axes``) and the rest (``between``); each mass is divided by its
     sector's share of the circle. A 4-branch diagonal star has ``diagonal >> 1 > axes``; the
     8-branch star has both above ``between``; an isotropic PDF has all three ~1.
+
+    Examples
+    --------
+    >>> import chaosfil as cf
+    >>> from chaosfil.dispersal import angular_mass
+    >>> ds = cf.dispersal(1.0, n=2000, t_end=20.0, times=(20.0,), progress=False)
+    >>> sorted(angular_mass(ds).data_vars)
+    ['axes', 'between', 'diagonal', 'n_far']
     """
     if not 0 < half_width < 22.5:
         raise ValueError(f"half_width must be in (0, 22.5) degrees, got {half_width!r}")

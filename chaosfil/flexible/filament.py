@@ -42,6 +42,20 @@ class Flexible:
     -----
     Model: ``eta (r_t - U) = (I + r_s r_s)(-r_ssss + (T r_s)_s)`` in the tangent-angle form of
     Tornberg & Shelley (2004), *J. Comput. Phys.* 196, 8-40; see ``docs/flexible.md``.
+
+    Examples
+    --------
+    A stiff flexible filament (``eta`` = 50) starts straight and follows the rigid one closely
+    over a short time (Tornberg & Shelley 2004 formulation; units L, L/U0):
+
+    >>> import numpy as np
+    >>> import chaosfil as cf
+    >>> flow = cf.CellularFlow(1.0)
+    >>> flex = cf.run(cf.Scene(flow, filament=cf.Flexible(eta=50.0, n=33), ic=(0.1, 0.2, 0.0),
+    ...                        t_end=1.0, dt_sample=0.5))
+    >>> rigid = cf.run(cf.Scene(flow, ic=(0.1, 0.2, 0.0), t_end=1.0, dt_sample=0.5))
+    >>> flex.x.shape, bool(np.abs(flex.x - rigid.x).max() < 0.05)
+    ((1, 3), True)
     """
 
     eta: float

@@ -28,6 +28,15 @@ class FilamentRates:
         Force-free centre-of-mass velocity, shape (2,) (units U0).
     point_velocity
         ``r_t`` at the nodes, shape (n, 2) (units U0).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import chaosfil as cf
+    >>> from chaosfil.flexible import filament_rates
+    >>> r = filament_rates(cf.CellularFlow(1.0), cf.Flexible(eta=50.0, n=33), np.zeros(33))
+    >>> r.s.shape, r.tension.shape, r.com_velocity.shape
+    ((33,), (33,), (2,))
     """
 
     s: np.ndarray
@@ -61,6 +70,19 @@ def filament_rates(
     Returns
     -------
     FilamentRates
+
+    Examples
+    --------
+    A straight filament moves as the rigid one does (Eqs. 3-4): its centre-of-mass velocity
+    matches :func:`chaosfil.rigid_rhs` up to the discretisation (units U0):
+
+    >>> import numpy as np
+    >>> import chaosfil as cf
+    >>> from chaosfil.flexible import filament_rates
+    >>> flow = cf.CellularFlow(1.0)
+    >>> r = filament_rates(flow, cf.Flexible(eta=50.0, n=33), np.zeros(33), center=(0.1, 0.2))
+    >>> bool(np.allclose(r.com_velocity, cf.rigid_rhs(flow, [0.1, 0.2, 0.0])[:2], atol=1e-3))
+    True
     """
     if not isinstance(flow, StreamFunction):
         raise ValueError(f"flow must be a chaosfil.flows.StreamFunction, got {type(flow)!r}")

@@ -166,6 +166,18 @@ def simulate(
     Hu, Chu, Shelley & Zhang (supplement): tension BVP, IMEX BDF2 with ``theta_ssss`` implicit
     and the rest extrapolated, Euler first step; buckling checked against Young & Shelley
     (2007), *Phys. Rev. Lett.* 99, 058303. See ``docs/flexible.md``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import chaosfil as cf
+    >>> from chaosfil.flexible import simulate
+    >>> flow, filament = cf.CellularFlow(1.0), cf.Flexible(eta=50.0, n=33)
+    >>> ds = simulate(flow, filament, np.array([[0.1, 0.2, 0.0]]), t_end=1.0, dt_sample=0.5)
+    >>> ds.x.dims, ds.time.values.tolist(), str(ds.message.item())
+    (('member', 'time'), [0.0, 0.5, 1.0], 'ok')
+    >>> bool(ds.length_error.item() < 1e-12)                    # inextensible
+    True
     """
     ic, t_end, dt_sample, nsamp, theta = _check_inputs(flow, filament, ic, t_end, dt_sample, theta0)
     kern = D.kernels_for(flow)
