@@ -14,6 +14,7 @@ notebooks, if any).
 
 from __future__ import annotations
 
+import inspect
 import os
 import sys
 from pathlib import Path
@@ -28,6 +29,7 @@ os.environ["PYTHONPATH"] = os.pathsep.join(
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 import chaosfil  # noqa: E402
+from sphinx.pycode import ModuleAnalyzer  # noqa: E402
 
 project = "chaosfil"
 author = "the chaosfil authors"
@@ -42,6 +44,8 @@ extensions = [
     "sphinx.ext.mathjax",
     "sphinx.ext.intersphinx",
     "numpydoc",
+    # MathJax shipped with the site (no CDN needed to read it, offline too)
+    "sphinx-mathjax-offline",
 ]
 
 # ---------------------------------------------------------------- sources
@@ -97,6 +101,39 @@ def _drop_missing_optional_pages(app, docname: str, source: list[str]) -> None:
         source[0] = "\n".join(line for line in lines if line.strip() not in missing)
 
 
+# ---------------------------------------------------------------- constants' doc comments
+def _constant_doc(app, what, name, obj, options, lines: list[str]) -> None:
+    """Document a constant by its ``#:`` comment where it is defined.
+
+    A constant re-exported by a package (``chaosfil.transport.GOF_LEVEL`` is defined in
+    ``chaosfil.transport.gof``) has no doc comment in the package, and autodoc would show its
+    type's docstring (``float``'s) instead. Look the comment up in the chaosfil module that
+    defines the same object under the same name; without one, show nothing.
+    """
+    if what not in ("data", "attribute") or "." not in name:
+        return
+    type_doc = inspect.getdoc(type(obj)) or ""
+    first = type_doc.strip().splitlines()[0] if type_doc.strip() else None
+    if lines and (first is None or lines[0].strip() != first.strip()):
+        return  # a real doc comment was found
+    attr = name.rsplit(".", 1)[1]
+    for modname, mod in sorted(sys.modules.items()):
+        if not modname.startswith("chaosfil") or getattr(mod, attr, _MISSING) is not obj:
+            continue
+        try:
+            docs = ModuleAnalyzer.for_module(modname).find_attr_docs()
+        except Exception:  # noqa: BLE001 - a module without source: try the next
+            continue
+        if ("", attr) in docs:
+            lines[:] = list(docs[("", attr)])
+            return
+    lines[:] = []
+
+
+_MISSING = object()
+
+
 def setup(app):
     app.connect("source-read", _drop_missing_optional_pages)
+    app.connect("autodoc-process-docstring", _constant_doc, priority=100)  # before numpydoc
     return {"parallel_read_safe": True}

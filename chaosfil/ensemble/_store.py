@@ -30,6 +30,7 @@ from chaosfil.scene import Scene
 
 __all__ = ["Store", "FORMAT", "read_log"]
 
+#: The store layout version written to ``manifest.json``; a store of another format is refused.
 FORMAT = "chaosfil-ensemble/1"
 _VERSION_KEYS = ("version_chaosfil", "version_heyoka", "version_numpy")
 
