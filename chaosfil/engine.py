@@ -69,6 +69,10 @@ def _pool(workers: int) -> ThreadPoolExecutor:
 def default_batch() -> int:
     """Lanes per batch: two SIMD vectors (measured 1.3–1.8x faster than one here).
 
+    Notes
+    -----
+    A count of lanes (no units); measured in benchmarks/engine.py (docs/accuracy.md).
+
     Examples
     --------
     >>> from chaosfil.engine import default_batch
@@ -96,6 +100,10 @@ def _reducer() -> Any:
 
 def lane_ok(outcome: Any, t_reached: float, t_target: float, finite: bool) -> bool:
     """The one success rule: an accepted outcome, the target time reached, a finite state.
+
+    Notes
+    -----
+    Times in the model's units (L/U0 for the rigid filament); the rule is docs/chaos_engine.md's.
 
     Examples
     --------
@@ -131,6 +139,10 @@ class Lanes:
         Integrator steps taken (a SIMD step counts once).
     t
         The common time all healthy lanes have reached.
+
+    Notes
+    -----
+    Times in the model's units (L/U0 for the rigid filament); docs/chaos_engine.md.
 
     Examples
     --------
@@ -303,6 +315,11 @@ class Lanes:
 class Driver(Protocol):
     """What an analysis gives the engine (see the module docstring).
 
+    Notes
+    -----
+    The hooks are described in the module docstring and docs/chaos_engine.md; times in L/U0 for the
+    rigid model.
+
     Examples
     --------
     >>> import numpy as np
@@ -337,6 +354,11 @@ class Driver(Protocol):
 
 class OdeModel:
     """A user ODE (``(variable, expression)`` pairs) in the engine's model interface.
+
+    Notes
+    -----
+    Any autonomous ODE in its own units, integrated by heyoka (Biscani & Izzo 2021); used by
+    :func:`chaosfil.chaos.lyapunov_spectrum` for user systems (docs/chaos_lyapunov.md).
 
     Examples
     --------
@@ -453,6 +475,11 @@ class Engine:
         scalar integrators (any float type).
     angle = 2
         Index of the angle variable kept in ``[0, 2 pi)`` (``None``: none).
+
+    Notes
+    -----
+    Times in L/U0 for the rigid model (a user ODE's own units otherwise). Integration is heyoka's
+    Taylor method (Biscani & Izzo 2021, MNRAS 504, 2614); the design is docs/chaos_engine.md.
 
     Examples
     --------

@@ -94,6 +94,10 @@ def check_param_name(name: Any, field: str = "parameter") -> str:
     A parameter name is 1 to 32 ASCII letters, digits or underscores starting with a letter,
     and none of ``x``, ``y``, a function or constant name, or a Python keyword.
 
+    Notes
+    -----
+    The reserved names are docs/scenes.md's "Formulas".
+
     Examples
     --------
     >>> from chaosfil.expressions import check_param_name
@@ -249,6 +253,11 @@ def parse_expression(text: Any, params: Iterable[str] = (), *, field: str = "exp
     ValueError
         One line naming ``field`` and the offending piece of ``text``.
 
+    Notes
+    -----
+    Formulas are dimensionless text; the language (a whitelist, parsed without eval) is
+    docs/scenes.md's "Formulas".
+
     Examples
     --------
     >>> from chaosfil.expressions import parse_expression
@@ -302,6 +311,10 @@ def check_expression(expr: Any, params: Iterable[str] = (), *, field: str = "exp
     Used for sympy expressions given directly in Python, so that every flow can be written to a
     scene file and read back. Symbols must be ``x``, ``y`` or a declared parameter (any
     assumptions; they are returned as the real symbols :func:`parse_expression` makes).
+
+    Notes
+    -----
+    The language is docs/scenes.md's "Formulas".
 
     Examples
     --------
@@ -383,6 +396,10 @@ class _Printer(StrPrinter):
 
 def expression_text(expr: sp.Expr) -> str:
     """``expr`` written in the language of :func:`parse_expression` (exact round trip).
+
+    Notes
+    -----
+    The language is docs/scenes.md's "Formulas".
 
     Examples
     --------

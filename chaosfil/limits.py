@@ -101,6 +101,10 @@ def memory_budget() -> int:
 
     Falls back to 8 GiB where the operating system does not report its memory size.
 
+    Notes
+    -----
+    Bytes; the check is described in docs/scenes.md ("Fields and their checks").
+
     Examples
     --------
     >>> from chaosfil.limits import MEMORY_FRACTION, memory_budget

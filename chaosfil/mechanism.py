@@ -46,6 +46,11 @@ def _as_flow(gamma_or_flow: float | CellularFlow) -> CellularFlow:
 def small_gamma_variance(gamma: float | np.ndarray) -> float | np.ndarray:
     """Leading term ``(pi^2/24) gamma^2`` of ``Var(U[r])`` as gamma -> 0 (units U0^2).
 
+    Notes
+    -----
+    Units U0^2; the small-gamma expansion in the module docstring, the limit of Fig. 3b (left) of
+    Hu, Chu, Shelley & Zhang.
+
     Examples
     --------
     >>> import math

@@ -61,6 +61,11 @@ def phase_scenes(
     ``Flexible(eta, n=n_points)`` one. Initial conditions are ``RandomIC(n_ic, seed)``, the same
     draws in units of W at every point.
 
+    Notes
+    -----
+    Times in L/U0; the flexible filaments of Hu, Chu, Shelley & Zhang (Tornberg & Shelley 2004
+    model); docs/classify.md.
+
     Examples
     --------
     >>> from chaosfil.phase_diagram import phase_scenes
@@ -137,6 +142,12 @@ def phase_diagram(
         ``coexisting (gamma, eta)`` true where more than one state holds at least 10 % of the
         members; ``nu_median (gamma, eta)`` median MSD exponent of the untrapped members;
         ``state_member (gamma, eta, member)`` every member's state.
+
+    Notes
+    -----
+    gamma = L/W and eta dimensionless, times in L/U0; the transport states of Hu, Chu, Shelley &
+    Zhang (main text Fig. 5a, flexible filaments), classified by :func:`chaosfil.classify.classify`;
+    docs/classify.md.
 
     Examples
     --------
@@ -225,6 +236,10 @@ def cost_estimate(
         ``per_point_seconds`` (one per eta, in order), ``total_seconds`` (all
         ``n_gammas x len(etas)`` points, one after another) and ``source`` (where the numbers
         come from, a sentence).
+
+    Notes
+    -----
+    Seconds of wall time on a 2-core machine, from the measured costs in docs/classify.md.
 
     Examples
     --------

@@ -54,6 +54,11 @@ def gauss_legendre(n: int, dtype: type = float) -> tuple[np.ndarray, np.ndarray]
     ``dtype=numpy.longdouble`` refines numpy's float64 rule by Newton steps on the Legendre
     recurrence in long double, for long-double reference integrations.
 
+    Notes
+    -----
+    Nodes in units of L (the arc length s of the rod); Gauss' formula of Abramowitz & Stegun
+    25.4.29, mapped to [-1/2, 1/2].
+
     Examples
     --------
     n nodes integrate polynomials of degree ``2n - 1`` exactly on ``[-1/2, 1/2]``:
@@ -75,6 +80,10 @@ def gauss_legendre(n: int, dtype: type = float) -> tuple[np.ndarray, np.ndarray]
 
 def gl_error_bound(n: int, omega: float) -> float:
     """Bound on the n-point GL error for ``int_{-1/2}^{1/2} exp(i omega s) ds``.
+
+    Notes
+    -----
+    ``omega`` in 1/L; Abramowitz & Stegun 25.4.30 (the bound in the module docstring).
 
     Examples
     --------
@@ -103,6 +112,11 @@ def field_error_bound(n: int, wavenumber: float, amplitude: float) -> float:
     ``thetadot = 12 H - ...`` integrates ``Phi`` with weight 12; ``amplitude`` bounds the sum of
     the moduli of the Fourier coefficients of ``Phi``.
 
+    Notes
+    -----
+    ``wavenumber`` in 1/L, ``amplitude`` (max|Phi|) in U0 L; the bound is in U0 (and U0/L for
+    thetadot); Abramowitz & Stegun 25.4.30 applied to Eqs. 3-4.
+
     Examples
     --------
     >>> import math
@@ -116,6 +130,10 @@ def field_error_bound(n: int, wavenumber: float, amplitude: float) -> float:
 
 def node_count(wavenumber: float, amplitude: float, tol: float) -> int:
     """Smallest n whose :func:`field_error_bound` is at most ``tol`` (at least 2 nodes).
+
+    Notes
+    -----
+    ``wavenumber`` in 1/L, ``amplitude`` in U0 L, ``tol`` in U0; docs/model.md ("Quadrature").
 
     Examples
     --------

@@ -40,6 +40,11 @@ def _static_provenance() -> tuple[tuple[str, str], ...]:
 def provenance() -> dict[str, str]:
     """Package versions, Python, platform and the UTC time (netCDF-safe strings).
 
+    Notes
+    -----
+    Strings only (no units); they are written into every result's attributes (docs/chaos_engine.md,
+    "Result schema of trajectories").
+
     Examples
     --------
     >>> from chaosfil.results import provenance
@@ -54,6 +59,11 @@ def provenance() -> dict[str, str]:
 
 def cell_index(coord: np.ndarray, W: float) -> np.ndarray:
     """Index of the unit cell (side 2W) holding ``coord``; cell 0 is ``[-W, W)`` (units of L).
+
+    Notes
+    -----
+    The unit cell of four counter-rotating vortices of Hu, Chu, Shelley & Zhang (main text Eq. 1),
+    side 2W; docs/model.md.
 
     Examples
     --------
@@ -82,6 +92,11 @@ def _safe_attr(v: Any) -> Any:
 def write_netcdf(ds: xr.Dataset, path: str | Path) -> Path:
     """Write a chaosfil result to NetCDF (object variables stored as strings).
 
+    Notes
+    -----
+    Variables keep their units (x, y in L, theta in rad, time in L/U0) in their ``units``
+    attributes; the layout is the result schema of docs/chaos_engine.md.
+
     Examples
     --------
     >>> import os, tempfile
@@ -105,6 +120,11 @@ def write_netcdf(ds: xr.Dataset, path: str | Path) -> Path:
 
 def read_netcdf(path: str | Path) -> xr.Dataset:
     """Read a result written by :func:`write_netcdf` (loaded into memory).
+
+    Notes
+    -----
+    Units as written (x, y in L, theta in rad, time in L/U0); the layout is the result schema of
+    docs/chaos_engine.md.
 
     Examples
     --------

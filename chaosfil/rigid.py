@@ -51,6 +51,11 @@ Method = Literal["auto", "quadrature", "closed"]
 def theta_rate_bound(flow: StreamFunction) -> float:
     """Upper bound on ``|thetadot|`` (rad per L/U0): ``24 max|Phi|``.
 
+    Notes
+    -----
+    From Eq. 4 of Hu, Chu, Shelley & Zhang: ``|thetadot| <= 12 |H| + 6 (|Phi(r(1/2))| +
+    |Phi(r(-1/2))|) <= 24 max|Phi|``; docs/model.md ("Angles").
+
     Examples
     --------
     For the cellular flow ``max|Phi| = 1/(pi gamma)`` (Eq. 1), so the bound is ``24/(pi gamma)``:
@@ -78,6 +83,11 @@ def rigid_field(
     sets the precision of the quadrature constants. The description (``method``, ``n_nodes``)
     goes into results; flow parameters are ``hy.par[i]`` in ``flow.param_names`` order.
     The expressions are those of :func:`chaosfil.rigid_model.rigid_model` (cached).
+
+    Notes
+    -----
+    The field of main text Eqs. 3-4 (supplement Eq. S8 with L = 1): xdot, ydot in U0, thetadot in
+    U0/L, with the state in L and rad; docs/model.md.
 
     Examples
     --------
@@ -204,6 +214,10 @@ INTEGRATORS = IntegratorCache()
 def sample_times(t_end: float, dt_sample: float) -> np.ndarray:
     """Sampling grid ``0, dt, 2 dt, ..., t_end`` (t_end included, the last step may be short).
 
+    Notes
+    -----
+    Times in L/U0.
+
     Examples
     --------
     >>> from chaosfil.rigid import sample_times
@@ -236,6 +250,11 @@ def integrate(
     Members run in SIMD batches on the engine's persistent pool of ``workers`` threads
     (:mod:`chaosfil.engine`); ``fp_type`` other than float64 (e.g. ``numpy.longdouble`` for
     references) uses scalar integrators.
+
+    Notes
+    -----
+    Units: states in L and rad, times in L/U0. Integrates Eqs. 3-4 of Hu, Chu, Shelley & Zhang on
+    heyoka (Biscani & Izzo 2021, MNRAS 504, 2614); docs/model.md.
 
     Examples
     --------
@@ -300,6 +319,11 @@ def reference_states(
 
     Uses quadrature with nodes for ``tol`` (not the closed form), so it is independent of the
     fast path; on x86-64 long double carries 64 mantissa bits (~1e-19).
+
+    Notes
+    -----
+    Units: x, y in L, theta in rad, times in L/U0. Eqs. 3-4 with the rod integral by quadrature in
+    long double, independent of the closed form; used to check accuracy (docs/accuracy.md).
 
     Examples
     --------

@@ -124,6 +124,11 @@ def _pairs(flow: StreamFunction) -> tuple[tuple[_Pair, ...], sp.Expr] | None:
 def closed_form_available(flow: StreamFunction) -> bool:
     """True when the closed-form H applies: ``Phi`` is a finite sum of Fourier modes.
 
+    Notes
+    -----
+    The rod integral of a Fourier mode ``exp(i q.r)`` is ``exp(i q.r_c) sinc(q.p/2)``
+    (docs/chaos_engine.md), which gives H of Eqs. 3-4 in closed form.
+
     Examples
     --------
     >>> import chaosfil as cf
@@ -139,6 +144,10 @@ def closed_form_available(flow: StreamFunction) -> bool:
 
 def resolve_method(flow: StreamFunction, method: str) -> str:
     """``"closed"`` or ``"quadrature"`` for ``method`` in :data:`METHODS`.
+
+    Notes
+    -----
+    How H of Eqs. 3-4 (Hu, Chu, Shelley & Zhang) is evaluated; docs/model.md.
 
     Examples
     --------
@@ -162,6 +171,11 @@ def resolve_method(flow: StreamFunction, method: str) -> str:
 
 def nodes_for(flow: StreamFunction, tol: float) -> int:
     """Gauss–Legendre node count for ``flow`` whose field error is below ``tol``.
+
+    Notes
+    -----
+    ``tol`` bounds the field error in U0 (velocity) and U0/L (angular velocity); the bound is that
+    of :func:`chaosfil.quadrature.node_count` (Abramowitz & Stegun 25.4.30).
 
     Examples
     --------
@@ -333,6 +347,11 @@ class RigidModel:
         Gauss–Legendre nodes (0 for the closed form).
     tol
         The integrator tolerance every form is built for (and picks the sinc branch).
+
+    Notes
+    -----
+    One symbolic field (Eqs. 3-4 of Hu, Chu, Shelley & Zhang; state in L and rad, time in L/U0) and
+    the compiled heyoka forms derived from it (plain, variational, event); docs/chaos_engine.md.
 
     Examples
     --------
@@ -684,6 +703,11 @@ def rigid_model(
         Ignored for the closed form.
     tol = 1e-15
         The integrator tolerance the forms are built for.
+
+    Notes
+    -----
+    The field of Eqs. 3-4 of Hu, Chu, Shelley & Zhang (units: U0 for xdot, ydot, U0/L for thetadot);
+    docs/chaos_engine.md.
 
     Examples
     --------

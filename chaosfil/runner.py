@@ -105,6 +105,12 @@ def sample_trajectories(scene: Scene, progress: bool = False) -> xr.Dataset:
     :class:`CellularFlow`; ``status`` says per member whether integration succeeded
     (:data:`STATUS_WORDS`) and ``steps`` how many steps it took.
 
+    Notes
+    -----
+    Units: x, y in L, theta in rad (unwrapped), time in L/U0. Integrates Eqs. 3-4 of Hu, Chu,
+    Shelley & Zhang (or the flexible model of Tornberg & Shelley 2004) on heyoka's Taylor integrator
+    (Biscani & Izzo 2021); docs/chaos_engine.md.
+
     Examples
     --------
     >>> import chaosfil as cf

@@ -59,6 +59,11 @@ class Rigid:
         Gauss–Legendre node count, an integer in :data:`chaosfil.limits.N_NODES`; ``None``
         chooses it from the flow's wavenumber and ``tol``.
 
+    Notes
+    -----
+    Units: lengths in L, time in L/U0, angles in radians. The rod integral of Eqs. 3-4 (supplement
+    Eq. S8) is taken in closed form or by Gauss-Legendre quadrature (docs/model.md).
+
     Examples
     --------
     >>> import chaosfil as cf
@@ -103,6 +108,12 @@ class RandomIC:
         ``(x_min, x_max, y_min, y_max)`` in units of L (each within
         ``+-``:data:`chaosfil.limits.COORD`); ``None`` means the unit cell of a
         :class:`CellularFlow` centred at the origin, ``[-W, W]^2`` with ``W = 1/gamma``.
+
+    Notes
+    -----
+    Positions uniform in the box (default the unit cell [-W, W)^2, units of L) and angles uniform in
+    [0, 2 pi) rad, the random initial conditions of the ensembles of Hu, Chu, Shelley & Zhang (main
+    text Figs. 2-4); the draw is specified in docs/scenes.md.
 
     Examples
     --------

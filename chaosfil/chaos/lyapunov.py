@@ -86,6 +86,11 @@ class LyapunovResult:
         Ensemble mean and standard error ``std(ddof=1)/sqrt(N_ok)`` of the exponents, ``(k,)``;
         ``None`` for a single initial condition.
 
+    Notes
+    -----
+    Exponents in 1/time (U0/L for the rigid filament), times in L/U0; Benettin et al. (1980) with QR
+    re-orthonormalisation, as in the supplement's Table S2; docs/chaos_lyapunov.md.
+
     Examples
     --------
     >>> import heyoka as hy
@@ -123,6 +128,11 @@ class TangentIntegrator(Protocol):
     """What :func:`lyapunov_spectrum` needs from a system (``N`` members, dimension ``d``,
     ``k`` tangent vectors). Implementations take arrays and never raise on a failed member:
     they report it in :meth:`status` and return NaN for it.
+
+    Notes
+    -----
+    Times in the system's units (L/U0 for the rigid filament); the algorithm is Benettin et al.
+    (1980), docs/chaos_lyapunov.md.
 
     Examples
     --------
@@ -790,6 +800,11 @@ def lyapunov_dataset(
         ``lyapunov_mean``/``lyapunov_stderr (exponent)``; coords ``member``, ``exponent``
         (1 = largest), ``tau_time`` (averaging time, L/U0); attrs ``lyapunov_tau``,
         ``lyapunov_t_transient``, ``lyapunov_n_tau``, ``lyapunov_steps``, ``lyapunov_method``.
+
+    Notes
+    -----
+    Exponents in U0/L, ``tau_time`` in L/U0; the spectrum of Table S2 and Fig. 3a of Hu, Chu,
+    Shelley & Zhang (Benettin et al. 1980); docs/chaos_lyapunov.md.
 
     Examples
     --------

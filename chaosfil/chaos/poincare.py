@@ -91,6 +91,10 @@ def to_cell(coord: Any, W: float) -> np.ndarray:
     numpy.ndarray
         ``((coord/W + 1) mod 2) - 1``, in ``[-1, 1)`` (units of W).
 
+    Notes
+    -----
+    The unit cell of main text Eq. 1 (side 2W); docs/model.md.
+
     Examples
     --------
     >>> import numpy as np
@@ -424,6 +428,11 @@ def section_crossings(
     -------
     xarray.Dataset
         See :func:`poincare_section`.
+
+    Notes
+    -----
+    Positions in L (``x_cell``, ``y_cell`` in units of W), times in L/U0, angles in rad; supplement
+    Fig. S3 of Hu, Chu, Shelley & Zhang; docs/chaos_sections.md.
 
     Examples
     --------
@@ -765,6 +774,10 @@ def poincare_section(
     along the flow. The time ``t`` is the root as found (its own rounding, ``ulp(t)``, is
     ~4e-12 at ``t = 2e4``). ``theta`` (unwrapped) carries the rounding of its magnitude,
     ``ulp(|theta|)``; ``line`` gives the exact section line.
+
+    Positions in L (``x_cell``, ``y_cell`` in units of W), times in L/U0, angles in rad; the
+    sections of supplement Fig. S3 of Hu, Chu, Shelley & Zhang, found by heyoka's event detection
+    (Biscani & Izzo 2021); docs/chaos_sections.md.
 
     Examples
     --------

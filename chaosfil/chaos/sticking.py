@@ -494,6 +494,11 @@ class PowerLawFit:
     asymptotic standard error ``beta/sqrt(n_tail)``; ``ks`` the Kolmogorov–Smirnov distance of
     the tail to the fit.
 
+    Notes
+    -----
+    Times in L/U0 (``t_min``; ``beta`` is dimensionless); Clauset, Shalizi & Newman, SIAM Rev. 51,
+    661 (2009); supplement Fig. S4 of Hu, Chu, Shelley & Zhang.
+
     Examples
     --------
     >>> import numpy as np

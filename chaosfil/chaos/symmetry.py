@@ -86,6 +86,11 @@ class Involution:
         ``symbolic(x, y, theta) -> (x', y', theta')`` with sympy expressions; its Jacobian is
         ``DG`` in the identity ``DG F(Z) = -F(G Z)``.
 
+    Notes
+    -----
+    A reversing symmetry in the sense of Roberts & Quispel, Phys. Rep. 216, 63 (1992);
+    docs/chaos_sections.md.
+
     Examples
     --------
     >>> import numpy as np
@@ -137,6 +142,11 @@ class CheckResult:
 @dataclass
 class ReversibilityResult:
     """The checks run by :func:`check_reversibility`, keyed by name.
+
+    Notes
+    -----
+    Each check's ``value`` and ``bound`` are in the units of what it compares (state differences in
+    L and rad); Roberts & Quispel (1992); docs/chaos_sections.md.
 
     Examples
     --------

@@ -211,7 +211,8 @@ def dispersal(
 
     Examples
     --------
-    2000 filaments to t = 20 (units L/U0), histogrammed in unit bins (units L):
+    2000 filaments to t = 20 (units L/U0), histogrammed in bins of width W (positions in units
+    of W = 1/gamma):
 
     >>> import chaosfil as cf
     >>> ds = cf.dispersal(1.0, n=2000, t_end=20.0, times=(10.0, 20.0), bins=1.0, progress=False)

@@ -40,6 +40,10 @@ def coarsen(ds: xr.Dataset, factor: int) -> xr.Dataset:
     """Merge ``factor x factor`` bins (counts summed, density recomputed; the edge count
     minus one must be a multiple of ``factor``).
 
+    Notes
+    -----
+    Bin edges in units of W, density in 1/W^2 (the histograms of main text Fig. 4).
+
     Examples
     --------
     >>> import chaosfil as cf
@@ -96,6 +100,11 @@ def compare_histograms(
     under the null), at ``time`` (default the last). Both must have the same ``n`` and edges.
     Returns ``chi2, dof, chi2_per_dof, p_value, max_abs_z``.
 
+    Notes
+    -----
+    Counts only (dimensionless statistics); Pearson's chi-square test on the histograms of main text
+    Fig. 4 of Hu, Chu, Shelley & Zhang.
+
     Examples
     --------
     Two seeds sample the same PDF (a chi-square test; ``p_value`` is not small):
@@ -125,6 +134,11 @@ def symmetry_test(
     symmetric initial ensemble; x <-> y maps the flow to its reverse (a reversing symmetry,
     t -> -t), so it need not hold. Edges must be symmetric about 0. Each unordered bin pair
     is counted once.
+
+    Notes
+    -----
+    Positions in units of W; a chi-square test of the mirror symmetries of the PDF in main text Fig.
+    4 of Hu, Chu, Shelley & Zhang.
 
     Examples
     --------
@@ -341,6 +355,11 @@ def isotropy(ds: xr.Dataset) -> xr.Dataset:
     snapshot; its error ``var_ratio_se`` treats the two times as independent, which
     overstates it since they share trajectories).
 
+    Notes
+    -----
+    Mean squares in W^2, time in L/U0; the isotropy of the dispersal PDFs of main text Fig. 4 of Hu,
+    Chu, Shelley & Zhang.
+
     Examples
     --------
     >>> import chaosfil as cf
@@ -392,6 +411,11 @@ def angular_mass(ds: xr.Dataset, r_min: float = 3.0, half_width: float = 11.25) 
     around the four axes (``axes``) and the rest (``between``); each mass is divided by its
     sector's share of the circle. A 4-branch diagonal star has ``diagonal >> 1 > axes``; the
     8-branch star has both above ``between``; an isotropic PDF has all three ~1.
+
+    Notes
+    -----
+    ``r_min`` in units of W, ``half_width`` in degrees; the diagonal concentration of main text Fig.
+    4 of Hu, Chu, Shelley & Zhang.
 
     Examples
     --------

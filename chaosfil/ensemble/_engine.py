@@ -37,6 +37,10 @@ def compute_chunk(parent: dict[str, Any], states: np.ndarray, start: int) -> xr.
 
     This is the unit of work shipped to Dask workers (plain dict and array in, Dataset out).
 
+    Notes
+    -----
+    Units as for :func:`chaosfil.run` (L, rad, L/U0); docs/ensembles.md ("The engine").
+
     Examples
     --------
     A chunk's members are the scene's members with the same global indices:
@@ -144,6 +148,11 @@ def run_ensemble(
         for a list of scenes, a leading ``scene`` dim with coords ``scene`` (index),
         ``scene_toml`` and one coord per scalar field that varies (e.g. ``gamma``). attrs:
         ``scene`` (TOML, single scene), ``chunk_size``, ``n_chunks``, ``steps`` and versions.
+
+    Notes
+    -----
+    Units as for :func:`chaosfil.run` (L, rad, L/U0); the store layout and resumption rules are
+    docs/ensembles.md.
 
     Examples
     --------
@@ -308,6 +317,10 @@ def open_ensemble(store: str | Path, lazy: bool = False, sweep: bool | None = No
     arrays, nothing loaded); otherwise everything is read into memory. Raises ``ValueError``
     naming the missing chunks if the store is not finished (resume it with
     :func:`run_ensemble`).
+
+    Notes
+    -----
+    Units as for :func:`chaosfil.run` (L, rad, L/U0); docs/ensembles.md.
 
     Examples
     --------

@@ -19,6 +19,10 @@ __all__ = ["Chunk", "plan_chunks", "as_scene_list", "sweep", "varying_fields"]
 class Chunk:
     """Members ``[start, stop)`` of scene ``scene`` (global member indices).
 
+    Notes
+    -----
+    Member indices (no units); docs/ensembles.md.
+
     Examples
     --------
     >>> from chaosfil.ensemble import Chunk
@@ -50,6 +54,10 @@ def _check_chunk_size(chunk_size: Any) -> int:
 def plan_chunks(scenes: Sequence[Scene], chunk_size: int) -> list[Chunk]:
     """Split every scene's members into consecutive chunks of ``chunk_size`` (the last may be
     shorter). The plan depends only on the scenes and ``chunk_size``, never on workers.
+
+    Notes
+    -----
+    Member counts only (no units); docs/ensembles.md ("The engine").
 
     Examples
     --------
@@ -108,6 +116,10 @@ def sweep(base: Scene, **values: Sequence[Any]) -> list[Scene]:
     (``tol``, ``t_end``, ``ic`` ...) or a filament field (``eta``, ``n`` of a flexible one).
     Example: ``sweep(scene, gamma=[0.7, 0.96, 1.4])``.
 
+    Notes
+    -----
+    Field values in the scene's units (docs/scenes.md); docs/ensembles.md.
+
     Examples
     --------
     >>> import chaosfil as cf
@@ -147,6 +159,10 @@ def varying_fields(scenes: Sequence[Scene]) -> dict[str, list[Any]]:
     """Scalar scene fields (numbers, strings) that differ between scenes, keyed by the last
     component of their dotted path when that is unambiguous (``gamma``, ``eta``, ``tol``),
     else by the path with ``_`` (``flow_eps``).
+
+    Notes
+    -----
+    Values in the scene fields' units (docs/scenes.md); docs/ensembles.md.
 
     Examples
     --------

@@ -55,6 +55,10 @@ class Store:
     refuses it otherwise (``ValueError``); different package versions only warn, since results
     then need not be bitwise those of the first run.
 
+    Notes
+    -----
+    The layout (manifest, chunk files, log) is docs/ensembles.md's "The store".
+
     Examples
     --------
     >>> import os, tempfile
@@ -183,6 +187,10 @@ class Store:
 
 def read_log(store: str | Path) -> list[dict[str, Any]]:
     """The events of ``store/log.jsonl`` (a line torn by a kill is skipped).
+
+    Notes
+    -----
+    Times in the log are UTC wall clock; docs/ensembles.md ("The store").
 
     Examples
     --------

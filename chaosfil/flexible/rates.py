@@ -29,6 +29,11 @@ class FilamentRates:
     point_velocity
         ``r_t`` at the nodes, shape (n, 2) (units U0).
 
+    Notes
+    -----
+    The discrete right-hand side of the tangent-angle formulation of Tornberg & Shelley, J. Comput.
+    Phys. 196, 8 (2004); equations in docs/flexible.md.
+
     Examples
     --------
     >>> import numpy as np
@@ -70,6 +75,11 @@ def filament_rates(
     Returns
     -------
     FilamentRates
+
+    Notes
+    -----
+    The tangent-angle formulation of Tornberg & Shelley, J. Comput. Phys. 196, 8 (2004), as used by
+    Hu, Chu, Shelley & Zhang; units L, U0, L/U0 (docs/flexible.md).
 
     Examples
     --------

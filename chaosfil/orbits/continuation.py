@@ -170,6 +170,11 @@ def continue_orbit(
         the branch turns back, else ``""``). attrs: lattice, winding, crossings, legs,
         symmetry, tol, method.
 
+    Notes
+    -----
+    gamma = L/W (dimensionless), periods in L/U0, speeds in U0; natural-parameter continuation with
+    a secant predictor (Keller 1977; Kuznetsov 2004); docs/periodic_orbits.md.
+
     Examples
     --------
     >>> import math

@@ -80,6 +80,11 @@ class PeriodicOrbit:
     flow, tol, method, section_angle
         What it was computed for.
 
+    Notes
+    -----
+    Units as listed (L, L/U0, rad, U0); Newton shooting (Parker & Chua 1989) and Floquet
+    multipliers; docs/periodic_orbits.md.
+
     Examples
     --------
     >>> import math
@@ -179,6 +184,11 @@ def _match(
 def reduce_state(flow: CellularFlow, z: np.ndarray, angle: float) -> np.ndarray:
     """``z`` moved by lattice translations ``(2W, 0)``, ``(0, 2W)`` into ``[-W, W)^2`` and by
     multiples of pi (the same rod) to ``theta`` in ``[angle - pi/2, angle + pi/2)``.
+
+    Notes
+    -----
+    Positions in L, theta in rad; the lattice of the cellular flow (main text Eq. 1, period 2W);
+    docs/periodic_orbits.md.
 
     Examples
     --------
@@ -314,6 +324,11 @@ def periodic_orbit(
     ------
     ValueError
         Bad input, no return found, or Newton failing (the message says which).
+
+    Notes
+    -----
+    Newton shooting on the Poincare map (Parker & Chua, *Practical Numerical Algorithms for Chaotic
+    Systems*, 1989); docs/periodic_orbits.md.
 
     Examples
     --------

@@ -204,6 +204,10 @@ class MSDExponent:
     source
         ``"tracks"`` or ``"msd"`` (a per-member MSD Dataset was given).
 
+    Notes
+    -----
+    The exponent of main text Fig. 2b of Hu, Chu, Shelley & Zhang; docs/transport.md.
+
     Examples
     --------
     >>> import numpy as np

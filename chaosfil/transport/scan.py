@@ -80,6 +80,11 @@ def scan_l_min(
     ValueError
         As :func:`fit_step_lengths`; ``l_mins`` empty or not positive.
 
+    Notes
+    -----
+    Lengths in the step lengths' unit; the models of supplement Eq. S11 of Hu, Chu, Shelley & Zhang,
+    the choice of ``l_min`` after Clauset, Shalizi & Newman (2009); docs/transport.md.
+
     Examples
     --------
     >>> from chaosfil.transport import sample_step_lengths, scan_l_min

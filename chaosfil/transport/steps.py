@@ -160,6 +160,11 @@ def step_lengths(
     ValueError
         Neither or both of ``l_min``/``gamma``; values ``<= 0``; invalid tracks.
 
+    Notes
+    -----
+    Lengths in the tracks' unit (L for chaosfil results); the turning-point rule of the supplement
+    of Hu, Chu, Shelley & Zhang ("Step-length distribution analysis"); docs/transport.md.
+
     Examples
     --------
     >>> import numpy as np

@@ -49,6 +49,10 @@ class Tracks:
     member
         Member labels (1-D array, the ``member`` coordinate of the source when there is one).
 
+    Notes
+    -----
+    Units are the input's (L and L/U0 for chaosfil results); docs/transport.md.
+
     Examples
     --------
     >>> import numpy as np
@@ -207,6 +211,11 @@ def as_tracks(
         Unsupported type, missing variables or coordinates, shape mismatch, non-finite values
         (other than leading/trailing NaN), fewer than 2 samples in a member, non-increasing time.
 
+    Notes
+    -----
+    Units are the input's (L and L/U0 for chaosfil results); the rules are docs/transport.md's
+    "Tracks in".
+
     Examples
     --------
     >>> import numpy as np
@@ -264,6 +273,10 @@ def read_tracks_csv(
     ------
     ValueError
         Missing columns, unparsable numbers, an empty file, or a repeated ``(id, time)`` pair.
+
+    Notes
+    -----
+    The accepted forms of tracks are listed in docs/transport.md ("Tracks in") and docs/tracks.md.
 
     Examples
     --------
