@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 
 import pytest
-from public_api import ROOT, kind_of, public_objects
+from public_api import PUBLIC_MODULES, ROOT, documented_entries
 
 pytest.importorskip("sphinx", reason="Sphinx is not installed: pip install -e '.[docs]'")
 pytest.importorskip("myst_nb", reason="MyST-NB is not installed: pip install -e '.[docs]'")
@@ -42,24 +42,23 @@ def site(tmp_path_factory) -> Path:
     return out / "html"
 
 
-def test_every_public_object_is_in_the_inventory(site):
+def test_every_api_entry_is_in_the_inventory(site):
+    """Every object the API pages name was rendered (``test_api_documented`` shows that every
+    public object is named there, so together: every public object is on the site)."""
     with open(site / "objects.inv", "rb") as f:
         inv = InventoryFile.load(f, "", posixpath.join)
     names = {name for entries in inv.values() for name in entries}
-    missing = []
-    for modname, name, obj in public_objects():
-        k = kind_of(obj)
-        if k == "module":
-            ok = obj.__name__ in names
-        elif k == "data":
-            ok = f"{modname}.{name}" in names or any(
-                n.rsplit(".", 1)[-1] == name and n.startswith("chaosfil") for n in names
-            )
-        else:
-            ok = any(n.rsplit(".", 1)[-1] == name for n in names)
-        if not ok:
-            missing.append(f"{modname}.{name}")
-    assert missing == [], f"not in the built site's inventory: {missing}"
+    entries = documented_entries()
+    assert entries
+    missing = sorted({qual for _page, _kind, qual in entries if qual not in names})
+    assert missing == [], f"named on docs/api/*.md but not in the built site: {missing}"
+
+
+def test_every_public_module_is_in_the_inventory(site):
+    with open(site / "objects.inv", "rb") as f:
+        inv = InventoryFile.load(f, "", posixpath.join)
+    modules = set(inv.get("py:module", {}))
+    assert [m for m in PUBLIC_MODULES if m not in modules] == []
 
 
 @pytest.mark.parametrize("name", TUTORIALS)
