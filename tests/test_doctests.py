@@ -47,7 +47,7 @@ DOCTESTS = _doctests()
 
 
 def test_there_are_doctests():
-    assert len(DOCTESTS) >= 20, len(DOCTESTS)
+    assert len(DOCTESTS) >= 100, len(DOCTESTS)  # 102 when written: do not lose examples
 
 
 @pytest.mark.parametrize("test", DOCTESTS, ids=[t.name for t in DOCTESTS])
