@@ -85,7 +85,18 @@ def _pool(workers: int) -> ThreadPoolExecutor:
 
 
 def default_batch() -> int:
-    """Lanes per batch: two SIMD vectors (measured 1.3–1.8x faster than one here)."""
+    """Lanes per batch: two SIMD vectors (measured 1.3–1.8x faster than one here).
+
+    Notes
+    -----
+    A count of lanes (no units); measured in benchmarks/engine.py (docs/accuracy.md).
+
+    Examples
+    --------
+    >>> from chaosfil.engine import default_batch
+    >>> default_batch() >= 2
+    True
+    """
     import heyoka as hy
 
     return 2 * int(hy.recommended_simd_size())
@@ -113,7 +124,21 @@ def terminal_index(outcome: Any) -> int:
 
 
 def lane_ok(outcome: Any, t_reached: float, t_target: float, finite: bool) -> bool:
-    """The one success rule: an accepted outcome, the target time reached, a finite state."""
+    """The one success rule: an accepted outcome, the target time reached, a finite state.
+
+    Notes
+    -----
+    Times in the model's units (L/U0 for the rigid filament); the rule is docs/chaos_engine.md's.
+
+    Examples
+    --------
+    >>> import heyoka as hy
+    >>> from chaosfil.engine import lane_ok
+    >>> lane_ok(hy.taylor_outcome.time_limit, 1.0, 1.0, True)
+    True
+    >>> lane_ok(hy.taylor_outcome.time_limit, 0.5, 1.0, True)     # stopped short of the target
+    False
+    """
     reached = abs(t_reached - t_target) <= 1e-12 * max(1.0, abs(t_target))
     return outcome in _ok_outcomes() and reached and finite
 
@@ -143,6 +168,36 @@ class Lanes:
         Status word of a lane stopped by a terminal event (``None``: such a stop is a failure).
     stop_time, stop_event
         ``(B,)`` time and event index of each lane's terminal-event stop (NaN, -1: none).
+
+    Notes
+    -----
+    Times in the model's units (L/U0 for the rigid filament); docs/chaos_engine.md.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import chaosfil as cf
+    >>> from chaosfil.engine import Engine
+    >>> from chaosfil.rigid import integrate
+    >>> from chaosfil.rigid_model import rigid_model
+    >>> class ToTime:                       # a driver: integrate to t, keep the final states
+    ...     def __init__(self, n, t):
+    ...         self.out, self.t = np.full((n, 3), np.nan), t
+    ...     def form(self, model, batch):
+    ...         return model.plain(batch)
+    ...     def advance(self, lanes):
+    ...         lanes.until(self.t)
+    ...     def finish(self, lanes):
+    ...         self.out[lanes.members[: lanes.n]] = lanes.state[:3, : lanes.n].T
+    >>> flow = cf.CellularFlow(1.0)
+    >>> z0 = cf.Scene(flow, ic=cf.RandomIC(5, seed=0)).initial_states()
+    >>> driver = ToTime(5, 1.0)
+    >>> status, steps = Engine(rigid_model(flow), flow.param_values).run(z0, driver)
+    >>> status.tolist()
+    ['success', 'success', 'success', 'success', 'success']
+
+    >>> bool(np.isfinite(driver.out).all()), steps > 0
+    (True, True)
     """
 
     def __init__(
@@ -390,7 +445,39 @@ class Lanes:
 
 
 class Driver(Protocol):
-    """What an analysis gives the engine (see the module docstring)."""
+    """What an analysis gives the engine (see the module docstring).
+
+    Notes
+    -----
+    The hooks are described in the module docstring and docs/chaos_engine.md; times in L/U0 for the
+    rigid model.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import chaosfil as cf
+    >>> from chaosfil.engine import Engine
+    >>> from chaosfil.rigid import integrate
+    >>> from chaosfil.rigid_model import rigid_model
+    >>> class ToTime:                       # a driver: integrate to t, keep the final states
+    ...     def __init__(self, n, t):
+    ...         self.out, self.t = np.full((n, 3), np.nan), t
+    ...     def form(self, model, batch):
+    ...         return model.plain(batch)
+    ...     def advance(self, lanes):
+    ...         lanes.until(self.t)
+    ...     def finish(self, lanes):
+    ...         self.out[lanes.members[: lanes.n]] = lanes.state[:3, : lanes.n].T
+    >>> flow = cf.CellularFlow(1.0)
+    >>> z0 = cf.Scene(flow, ic=cf.RandomIC(5, seed=0)).initial_states()
+    >>> driver = ToTime(5, 1.0)
+    >>> status, steps = Engine(rigid_model(flow), flow.param_values).run(z0, driver)
+    >>> status.tolist()
+    ['success', 'success', 'success', 'success', 'success']
+
+    >>> bool(((0 <= driver.out[:, 2]) & (driver.out[:, 2] < 2 * np.pi)).all())   # theta reduced
+    True
+    """
 
     def form(self, model: Any, batch: int | None) -> Any: ...
 
@@ -398,7 +485,35 @@ class Driver(Protocol):
 
 
 class OdeModel:
-    """A user ODE (``(variable, expression)`` pairs) in the engine's model interface."""
+    """A user ODE (``(variable, expression)`` pairs) in the engine's model interface.
+
+    Notes
+    -----
+    Any autonomous ODE in its own units, integrated by heyoka (Biscani & Izzo 2021); used by
+    :func:`chaosfil.chaos.lyapunov_spectrum` for user systems (docs/chaos_lyapunov.md).
+
+    Examples
+    --------
+    The harmonic oscillator ``xdot = y, ydot = -x`` from ``(1, 0)`` to ``t = pi`` reaches
+    ``(-1, 0)``:
+
+    >>> import heyoka as hy
+    >>> import numpy as np
+    >>> from chaosfil.engine import Engine, OdeModel
+    >>> x, y = hy.make_vars("x", "y")
+    >>> model = OdeModel.of([x, y], [y, -x], n_pars=0, tol=1e-12)
+    >>> class Half:
+    ...     out = None
+    ...     def form(self, model, batch):
+    ...         return model.variational(1, batch=batch)
+    ...     def advance(self, lanes):
+    ...         lanes.until(np.pi)
+    ...     def finish(self, lanes):
+    ...         Half.out = lanes.state[:2, 0].copy()
+    >>> status, _ = Engine(model, np.zeros(0), angle=None).run(np.array([[1.0, 0.0]]), Half())
+    >>> status.tolist(), np.round(Half.out, 9).tolist()
+    (['success'], [-1.0, 0.0])
+    """
 
     _CACHE: dict[tuple[Any, ...], OdeModel] = {}
 
@@ -511,6 +626,40 @@ class Engine:
         scalar integrators (any float type).
     angle = 2
         Index of the angle variable kept in ``[0, 2 pi)`` (``None``: none).
+
+    Notes
+    -----
+    Times in L/U0 for the rigid model (a user ODE's own units otherwise). Integration is heyoka's
+    Taylor method (Biscani & Izzo 2021, MNRAS 504, 2614); the design is docs/chaos_engine.md.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import chaosfil as cf
+    >>> from chaosfil.engine import Engine
+    >>> from chaosfil.rigid import integrate
+    >>> from chaosfil.rigid_model import rigid_model
+    >>> class ToTime:                       # a driver: integrate to t, keep the final states
+    ...     def __init__(self, n, t):
+    ...         self.out, self.t = np.full((n, 3), np.nan), t
+    ...     def form(self, model, batch):
+    ...         return model.plain(batch)
+    ...     def advance(self, lanes):
+    ...         lanes.until(self.t)
+    ...     def finish(self, lanes):
+    ...         self.out[lanes.members[: lanes.n]] = lanes.state[:3, : lanes.n].T
+    >>> flow = cf.CellularFlow(1.0)
+    >>> z0 = cf.Scene(flow, ic=cf.RandomIC(5, seed=0)).initial_states()
+    >>> driver = ToTime(5, 1.0)
+    >>> status, steps = Engine(rigid_model(flow), flow.param_values).run(z0, driver)
+    >>> status.tolist()
+    ['success', 'success', 'success', 'success', 'success']
+
+    The same states as the sampled integration (theta compared modulo 2 pi; units L and rad):
+
+    >>> ref = integrate(flow, z0, np.array([0.0, 1.0]), tol=1e-15)["states"][:, -1]
+    >>> bool(np.abs(np.angle(np.exp(1j * (driver.out - ref)))).max() < 1e-9)
+    True
     """
 
     def __init__(

@@ -60,6 +60,18 @@ def phase_scenes(
     ``eta = 0`` gives a :class:`~chaosfil.scene.Rigid` filament, ``eta > 0`` a
     ``Flexible(eta, n=n_points)`` one. Initial conditions are ``RandomIC(n_ic, seed)``, the same
     draws in units of W at every point.
+
+    Notes
+    -----
+    Times in L/U0; the flexible filaments of Hu, Chu, Shelley & Zhang (Tornberg & Shelley 2004
+    model); docs/classify.md.
+
+    Examples
+    --------
+    >>> from chaosfil.phase_diagram import phase_scenes
+    >>> scenes = phase_scenes([0.5, 1.0], [100.0], n_ic=2, t_end=10.0)
+    >>> [(s.flow.gamma, s.filament.eta) for s in scenes]
+    [(0.5, 100.0), (1.0, 100.0)]
     """
     g = _check_axis("gammas", gammas, allow_zero=False)
     e = _check_axis("etas", etas, allow_zero=True)
@@ -130,6 +142,25 @@ def phase_diagram(
         ``coexisting (gamma, eta)`` true where more than one state holds at least 10 % of the
         members; ``nu_median (gamma, eta)`` median MSD exponent of the untrapped members;
         ``state_member (gamma, eta, member)`` every member's state.
+
+    Notes
+    -----
+    gamma = L/W and eta dimensionless, times in L/U0; the transport states of Hu, Chu, Shelley &
+    Zhang (main text Fig. 5a, flexible filaments), classified by :func:`chaosfil.classify.classify`;
+    docs/classify.md.
+
+    Examples
+    --------
+    A 2 x 1 diagram of flexible filaments (``eta = 100``), two per point, to t = 50 (units
+    L/U0); a real diagram uses hundreds of filaments over T ~ 1e3 (``docs/classify.md``):
+
+    >>> import numpy as np
+    >>> import chaosfil as cf
+    >>> pd = cf.phase_diagram([0.5, 1.0], [100.0], n_ic=2, t_end=50.0, window=(1.0, 5.0))
+    >>> pd.fraction.dims, pd.state.values.tolist()
+    (('gamma', 'eta', 'state'), ['trapped', 'brownian', 'levy', 'ballistic'])
+    >>> bool(np.allclose(pd.fraction.sum("state"), 1.0))       # fractions of classified members
+    True
     """
     rules = Rules() if rules is None else rules
     scenes = phase_scenes(gammas, etas, n_ic, t_end, dt_sample, tol, seed, n_points)
@@ -205,6 +236,17 @@ def cost_estimate(
         ``per_point_seconds`` (one per eta, in order), ``total_seconds`` (all
         ``n_gammas x len(etas)`` points, one after another) and ``source`` (where the numbers
         come from, a sentence).
+
+    Notes
+    -----
+    Seconds of wall time on a 2-core machine, from the measured costs in docs/classify.md.
+
+    Examples
+    --------
+    >>> from chaosfil.phase_diagram import cost_estimate
+    >>> est = cost_estimate([100.0, 1000.0], n_gammas=4, n_ic=32, t_end=1000.0)
+    >>> sorted(est), est["total_seconds"] > 0
+    (['per_point_seconds', 'source', 'total_seconds'], True)
     """
     e = _check_axis("etas", etas, allow_zero=True)
     scale = (n_ic / 32.0) * (t_end / 100.0)

@@ -85,6 +85,19 @@ class Involution:
     symbolic
         ``symbolic(x, y, theta) -> (x', y', theta')`` with sympy expressions; its Jacobian is
         ``DG`` in the identity ``DG F(Z) = -F(G Z)``.
+
+    Notes
+    -----
+    A reversing symmetry in the sense of Roberts & Quispel, Phys. Rep. 216, 63 (1992);
+    docs/chaos_sections.md.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chaosfil.chaos import SWAP
+    >>> z = np.array([0.1, 0.2, 0.3])
+    >>> np.round(SWAP.apply(z), 6).tolist(), bool(np.allclose(SWAP.apply(SWAP.apply(z)), z))
+    ([0.2, 0.1, 1.270796], True)
     """
 
     name: str
@@ -128,7 +141,20 @@ class CheckResult:
 
 @dataclass
 class ReversibilityResult:
-    """The checks run by :func:`check_reversibility`, keyed by name."""
+    """The checks run by :func:`check_reversibility`, keyed by name.
+
+    Notes
+    -----
+    Each check's ``value`` and ``bound`` are in the units of what it compares (state differences in
+    L and rad); Roberts & Quispel (1992); docs/chaos_sections.md.
+
+    Examples
+    --------
+    >>> import chaosfil as cf
+    >>> res = cf.check_reversibility(cf.CellularFlow(1.0), checks=("identity",))
+    >>> res["identity"].passed, res.passed
+    (True, True)
+    """
 
     involution: str
     model: dict[str, Any]
@@ -564,6 +590,16 @@ def check_reversibility(
     ValueError
         For invalid arguments, a flexible filament, an ``involution`` whose numeric and
         symbolic forms disagree or that is not an involution.
+
+    Examples
+    --------
+    The reversing symmetry ``G: (x, y, theta) -> (y, x, pi/2 - theta)`` of Eqs. 3-4, checked
+    symbolically (``DG F(Z) = -F(G Z)``):
+
+    >>> import chaosfil as cf
+    >>> res = cf.check_reversibility(cf.CellularFlow(0.7), checks=("identity",))
+    >>> res.passed, list(res.checks)
+    (True, ['identity'])
     """
     if isinstance(flow_or_scene, Scene):
         if not flow_or_scene.is_rigid:

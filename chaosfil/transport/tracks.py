@@ -51,6 +51,18 @@ class Tracks:
         Each member has at least 2 samples, finite values and strictly increasing ``t``.
     member
         Member labels (1-D array, the ``member`` coordinate of the source when there is one).
+
+    Notes
+    -----
+    Units are the input's (L and L/U0 for chaosfil results); docs/transport.md.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chaosfil.transport import as_tracks
+    >>> tr = as_tracks((np.arange(4.0), np.zeros(4)), dt=1.0)
+    >>> tr.member.tolist(), tr.x[0].tolist()
+    ([0], [0.0, 1.0, 2.0, 3.0])
     """
 
     t: tuple[np.ndarray, ...]
@@ -210,6 +222,19 @@ def as_tracks(
     ValueError
         Unsupported type, missing variables or coordinates, shape mismatch, non-finite values
         (other than leading/trailing NaN), fewer than 2 samples in a member, non-increasing time.
+
+    Notes
+    -----
+    Units are the input's (L and L/U0 for chaosfil results); the rules are docs/transport.md's
+    "Tracks in".
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chaosfil.transport import as_tracks
+    >>> tr = as_tracks((np.zeros((3, 5)), np.ones((3, 5))), dt=0.5)
+    >>> len(tr.x), tr.t[0].tolist()
+    (3, [0.0, 0.5, 1.0, 1.5, 2.0])
     """
     if y is not None:
         return _from_arrays(tracks, y, dt, t, need_time)
@@ -284,6 +309,24 @@ def read_tracks_csv(
         the column, the file line and the value received); a row with fewer fields than the
         header; a repeated ``(id, time)`` pair; ``length_scale`` or ``time_scale`` not a finite
         positive number.
+
+    Notes
+    -----
+    The accepted forms of tracks are listed in docs/transport.md ("Tracks in") and docs/tracks.md.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> from chaosfil.transport import read_tracks_csv
+    >>> path = os.path.join(tempfile.mkdtemp(), "tracks.csv")
+    >>> with open(path, "w") as f:
+    ...     for row in ["id,time,x,y", "1,0,0,0", "1,1,1,0", "2,1,5,5", "2,2,6,5"]:
+    ...         print(row, file=f)
+    >>> ds = read_tracks_csv(path)
+    >>> ds.x.dims, ds.member.values.tolist(), ds.time.values.tolist()
+    (('member', 'time'), [1, 2], [0.0, 1.0, 2.0])
+    >>> ds.x.values.tolist()                     # NaN where a track is not observed
+    [[0.0, 1.0, nan], [nan, 5.0, 6.0]]
     """
     ls = None if length_scale is None else real("length_scale", length_scale, 0.0, lo_open=True)
     ts = None if time_scale is None else real("time_scale", time_scale, 0.0, lo_open=True)
