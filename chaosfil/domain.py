@@ -82,6 +82,26 @@ class BoundedArray:
     the lattice lines ``x, y = n W``; it is centred on the origin for even counts and on the
     vortex ``[0, W]`` for odd counts (see the module docstring). A member stops when its centre
     of mass leaves the block (status ``"exited"``); its samples after the exit time are NaN.
+
+    Examples
+    --------
+    The experiment's 9 x 9 block at gamma = 1 (W = 1 L): whole vortices, centred on the
+    centre vortex ``[0, W]^2``.
+
+    >>> import chaosfil as cf
+    >>> flow = cf.CellularFlow(1.0)
+    >>> block = cf.BoundedArray()
+    >>> block.edges(flow).tolist(), block.centre(flow)
+    ([-4.0, 5.0, -4.0, 5.0], (0.5, 0.5))
+    >>> block.contains(flow, [0.0, 5.5], [0.0, 0.0]).tolist()
+    [True, False]
+
+    A filament that starts next to the right edge leaves through it:
+
+    >>> scene = cf.Scene(flow, ic=(4.9, 0.5, 0.0), t_end=20.0, domain=block)
+    >>> ds = cf.run(scene)
+    >>> str(ds.status.values[0]), str(ds.exit_side.values[0]), bool(ds.exit_time.values[0] < 20)
+    ('exited', 'right', True)
     """
 
     nx: int = 9
@@ -109,7 +129,7 @@ class BoundedArray:
     def centre(self, flow: Any) -> tuple[float, float]:
         """Centre of the block (units L): the origin for even counts, ``W/2`` for odd ones."""
         e = self.edges(flow)
-        return 0.5 * (e[0] + e[1]), 0.5 * (e[2] + e[3])
+        return float(0.5 * (e[0] + e[1])), float(0.5 * (e[2] + e[3]))
 
     def contains(self, flow: Any, x: Any, y: Any) -> np.ndarray:
         """Whether the points ``(x, y)`` (units L) lie in the closed block (element-wise)."""
@@ -145,7 +165,18 @@ def _vortex_side(flow: Any) -> float:
 
 
 def domain_from_dict(d: Any) -> BoundedArray:
-    """The domain of a ``[domain]`` table (``kind = "bounded_array"``, ``nx``, ``ny``)."""
+    """The domain of a ``[domain]`` table (``kind = "bounded_array"``, ``nx``, ``ny``).
+
+    Examples
+    --------
+    >>> from chaosfil.domain import domain_from_dict
+    >>> domain_from_dict({"kind": "bounded_array", "nx": 9, "ny": 5})
+    BoundedArray(nx=9, ny=5)
+    >>> domain_from_dict({"nx": 0})
+    Traceback (most recent call last):
+    ...
+    ValueError: domain.nx must be an integer in [1, 10000], got 0
+    """
     from collections.abc import Mapping
 
     if not isinstance(d, Mapping):
@@ -175,6 +206,15 @@ def exit_events(vars_: list[Any], npar: int, batch: int | None) -> list[Any]:
     steps on the event equations too (relative error control where a value exceeds 1), so
     unscaled edges several L away would lengthen the steps and loosen the state's accuracy.
     With the scale the steps are those of the plain integrator.
+
+
+    Examples
+    --------
+    >>> import heyoka as hy
+    >>> from chaosfil.domain import exit_events
+    >>> x, y, th = hy.make_vars("x", "y", "th")
+    >>> len(exit_events([x, y, th], npar=1, batch=None))
+    4
     """
     import heyoka as hy
 
@@ -196,7 +236,14 @@ N_EVENT_PARS = 5
 
 def event_pars(edges: Any) -> tuple[float, ...]:
     """The parameters of :func:`exit_events`: ``(x_lo, x_hi, y_lo, y_hi, s)``, ``s`` the
-    scale ``1 / max(1, x_hi - x_lo, y_hi - y_lo)``."""
+    scale ``1 / max(1, x_hi - x_lo, y_hi - y_lo)``.
+
+    Examples
+    --------
+    >>> from chaosfil.domain import event_pars
+    >>> event_pars([-4.0, 5.0, -4.0, 5.0])
+    (-4.0, 5.0, -4.0, 5.0, 0.1111111111111111)
+    """
     e = [float(v) for v in np.asarray(edges, dtype=float)]
     return (*e, 1.0 / max(1.0, e[1] - e[0], e[3] - e[2]))
 
@@ -218,6 +265,20 @@ def segment_exit(
     finite), else the code (index into :data:`SIDES`) of the first edge the segment crosses and
     the fraction ``f in [0, 1]`` of the step at which it crosses it (linear interpolation).
     Plain Python on floats and a ``(4,)`` array, so numba compiles it for the flexible stepper.
+
+
+    Examples
+    --------
+    A step from (4, 0) to (6, 0) leaves the block ``[-4, 5]^2`` through the right edge
+    (code 1) half-way:
+
+    >>> import numpy as np
+    >>> from chaosfil.domain import SIDES, segment_exit
+    >>> side, f = segment_exit(4.0, 0.0, 6.0, 0.0, np.array([-4.0, 5.0, -4.0, 5.0]))
+    >>> SIDES[side], float(f)
+    ('right', 0.5)
+    >>> segment_exit(0.0, 0.0, 1.0, 1.0, np.array([-4.0, 5.0, -4.0, 5.0]))
+    (-1, 0.0)
     """
     side = -1
     frac = 2.0
@@ -249,6 +310,15 @@ def exit_vars(exit_time: np.ndarray, exit_side: np.ndarray) -> dict[str, Any]:
     member that did not exit (its status says why it ended: ``"success"`` or a failure).
     ``exit_side (member)``: ``"left"``, ``"right"``, ``"bottom"`` or ``"top"``
     (:data:`chaosfil.domain.SIDES`, side code ``k`` is ``SIDES[k]``), ``""`` for no exit.
+
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chaosfil.domain import exit_vars
+    >>> v = exit_vars(np.array([12.5, np.nan]), np.array([3, -1]))
+    >>> v["exit_side"][1].tolist(), v["exit_time"][2]["units"]
+    (['top', ''], 'L/U0')
     """
     codes = np.asarray(exit_side, dtype=np.int64)
     words = np.array([SIDES[k] if k >= 0 else "" for k in codes], dtype=object)

@@ -274,36 +274,17 @@ def _simulate(
     scenes: list[Scene], store: str | Path | None, client: Any, progress: bool
 ) -> list[xr.Dataset]:
     """One result per scene: in this process one point after another, or on ``client`` with
-    every point submitted at once (each point's ensemble waits for its chunks in a thread of
-    its own, so the cluster works on all points together)."""
+    every point's chunks submitted at once (the cluster works on all points together)."""
     if store is None and client is None:
         from chaosfil.runner import run
 
         return [run(s, progress=progress) for s in scenes]
-    from chaosfil.ensemble import run_ensemble
+    from chaosfil.ensemble._engine import run_ensembles
 
     if store is None:
         raise ValueError("a Dask client needs a store folder (store=...) for the results")
     stores = [Path(store) / f"point{k:04d}" for k in range(len(scenes))]
-    if client is None:
-        return [run_ensemble(s, p, progress=progress) for s, p in zip(scenes, stores, strict=True)]
-    from concurrent.futures import ThreadPoolExecutor
-
-    from chaosfil._progress import progress_bar
-
-    with (
-        ThreadPoolExecutor(max_workers=min(len(scenes), 64)) as pool,
-        progress_bar(len(scenes), "phase-diagram points", progress) as bar,
-    ):
-        futures = [
-            pool.submit(run_ensemble, s, p, client=client, progress=False)
-            for s, p in zip(scenes, stores, strict=True)
-        ]
-        results = []
-        for f in futures:
-            results.append(f.result())
-            bar.update(1)
-    return results
+    return run_ensembles(list(zip(scenes, stores, strict=True)), client=client, progress=progress)
 
 
 def __getattr__(name: str) -> Any:

@@ -28,6 +28,7 @@ PUBLIC_MODULES = (
     "chaosfil",
     "chaosfil.flows",
     "chaosfil.scene",
+    "chaosfil.domain",
     "chaosfil.runner",
     "chaosfil.results",
     "chaosfil.rigid",

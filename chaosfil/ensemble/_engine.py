@@ -85,25 +85,83 @@ def _run_in_process(
 
 
 def _run_dask(
-    todo: list[Chunk],
-    job: Callable[[Chunk], tuple[Any, ...]],
-    finish: Callable[[Chunk, xr.Dataset], None],
-    client: Any,
-    progress: bool,
-    token: str,
+    work: list[tuple[_Prepared, Chunk]], client: Any, progress: bool, desc: str = ""
 ) -> None:
+    """Submit every ``(ens, chunk)`` at once; finish each in this thread as it completes (so
+    all store writes stay in one thread: HDF5 is not thread-safe)."""
     from distributed import as_completed
 
     futures = {}
-    for c in todo:
-        fut = client.submit(compute_chunk, *job(c), key=f"chaosfil-{token}-{c.name}", pure=False)
-        futures[fut] = c
-    desc = f"ensemble chunks on {client.scheduler.address}"
-    with progress_bar(len(todo), desc, progress) as bar:
+    for ens, c in work:
+        key = f"chaosfil-{ens.token}-{c.name}"
+        futures[client.submit(compute_chunk, *ens.job(c), key=key, pure=False)] = (ens, c)
+    desc = desc or f"ensemble chunks on {client.scheduler.address}"
+    with progress_bar(len(work), desc, progress) as bar:
         for fut in as_completed(futures):
-            finish(futures[fut], fut.result())
+            ens, c = futures[fut]
+            ens.finish(c, fut.result())
             fut.release()
             bar.update(1)
+
+
+class _Prepared:
+    """One ensemble made ready to run: its chunks still to compute (``todo``), how to start
+    one (``job``), what to do with its result (``finish``) and how to assemble the whole
+    (``result``)."""
+
+    def __init__(
+        self,
+        scenes: Scene | Sequence[Scene],
+        store: str | Path | None,
+        chunk_size: int,
+        where: str,
+        lazy: bool,
+    ) -> None:
+        import hashlib
+
+        self.scene_list, self.is_sweep = as_scene_list(scenes)
+        self.chunk_size, self.where = chunk_size, where
+        self.chunks = plan_chunks(self.scene_list, chunk_size)
+        if lazy and store is None:
+            raise ValueError("lazy=True needs a store (the chunks are opened from its files)")
+        self.st = (
+            Store(store, self.scene_list, chunk_size, self.chunks, self.is_sweep)
+            if store is not None
+            else None
+        )
+        self.todo = self.st.pending() if self.st is not None else self.chunks
+        self.parents = [s.to_dict() for s in self.scene_list]
+        self.states: dict[int, np.ndarray] = {}
+        self.memory: dict[str, xr.Dataset] = {}
+        text = "".join(s.to_toml() for s in self.scene_list)
+        self.token = hashlib.sha1(text.encode()).hexdigest()[:12]
+
+    def job(self, c: Chunk) -> tuple[dict[str, Any], np.ndarray, int]:
+        if c.scene not in self.states:
+            self.states[c.scene] = self.scene_list[c.scene].initial_states()
+        if self.st is not None:
+            self.st.log("start", c, where=self.where)
+        return self.parents[c.scene], self.states[c.scene][c.start : c.stop], c.start
+
+    def finish(self, c: Chunk, ds: xr.Dataset) -> None:
+        if self.st is None:
+            self.memory[c.name] = ds
+            return
+        self.st.write(c, ds)
+        self.st.log(
+            "done", c, seconds=ds.attrs.get("chunk_seconds"), computed_by=ds.attrs["chunk_pid"]
+        )
+
+    def result(self, lazy: bool) -> xr.Dataset:
+        if self.st is not None:
+            return open_ensemble(self.st.path, lazy=lazy, sweep=self.is_sweep)
+        return _assemble(
+            self.scene_list,
+            self.chunks,
+            lambda c: self.memory[c.name],
+            self.is_sweep,
+            {"chunk_size": int(self.chunk_size)},
+        )
 
 
 def run_ensemble(
@@ -171,43 +229,51 @@ def run_ensemble(
     >>> bool((again.x == ds.x).all())
     True
     """
-    scene_list, is_sweep = as_scene_list(scenes)
-    chunks = plan_chunks(scene_list, chunk_size)
-    if lazy and store is None:
-        raise ValueError("lazy=True needs a store (the chunks are opened from its files)")
-    st = Store(store, scene_list, chunk_size, chunks, is_sweep) if store is not None else None
-    todo = st.pending() if st is not None else chunks
-    parents = [s.to_dict() for s in scene_list]
-    states: dict[int, np.ndarray] = {}
-    memory: dict[str, xr.Dataset] = {}
-
-    def job(c: Chunk) -> tuple[dict[str, Any], np.ndarray, int]:
-        if c.scene not in states:
-            states[c.scene] = scene_list[c.scene].initial_states()
-        if st is not None:
-            st.log("start", c, where="dask" if client is not None else "process")
-        return parents[c.scene], states[c.scene][c.start : c.stop], c.start
-
-    def finish(c: Chunk, ds: xr.Dataset) -> None:
-        if st is None:
-            memory[c.name] = ds
-            return
-        st.write(c, ds)
-        st.log("done", c, seconds=ds.attrs.get("chunk_seconds"), computed_by=ds.attrs["chunk_pid"])
-
-    if todo:
+    ens = _Prepared(scenes, store, chunk_size, "dask" if client is not None else "process", lazy)
+    if ens.todo:
         if client is None:
-            _run_in_process(todo, job, finish, progress)
+            _run_in_process(ens.todo, ens.job, ens.finish, progress)
         else:
-            import hashlib
+            _run_dask([(ens, c) for c in ens.todo], client, progress)
+    return ens.result(lazy)
 
-            token = hashlib.sha1("".join(s.to_toml() for s in scene_list).encode()).hexdigest()
-            _run_dask(todo, job, finish, client, progress, token[:12])
-    if st is not None:
-        return open_ensemble(st.path, lazy=lazy, sweep=is_sweep)
-    return _assemble(
-        scene_list, chunks, lambda c: memory[c.name], is_sweep, {"chunk_size": int(chunk_size)}
-    )
+
+def run_ensembles(
+    ensembles: Sequence[tuple[Scene | Sequence[Scene], str | Path | None]],
+    chunk_size: int = 256,
+    client: Any = None,
+    progress: bool = True,
+) -> list[xr.Dataset]:
+    """Run several ensembles, each in its own store: :func:`run_ensemble` for each
+    ``(scenes, store)``, but on a Dask ``client`` every chunk of every ensemble is submitted
+    at once, so the cluster works on all of them together (a phase diagram's points).
+
+    Without a client they run one after another in this process. Results are the same as
+    :func:`run_ensemble`'s, in the order given; stores resume as there.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import chaosfil as cf
+    >>> from chaosfil.ensemble import run_ensembles
+    >>> root = tempfile.mkdtemp()
+    >>> scenes = [cf.Scene(cf.CellularFlow(g), ic=cf.RandomIC(3), t_end=2.0) for g in (0.7, 1.4)]
+    >>> out = run_ensembles([(s, os.path.join(root, f"p{k}")) for k, s in enumerate(scenes)],
+    ...                     progress=False)
+    >>> [ds.x.shape for ds in out]
+    [(3, 3), (3, 3)]
+    """
+    where = "dask" if client is not None else "process"
+    runs = [_Prepared(sc, st, chunk_size, where, False) for sc, st in ensembles]
+    if client is None:
+        for ens in runs:
+            if ens.todo:
+                _run_in_process(ens.todo, ens.job, ens.finish, progress)
+    else:
+        work = [(ens, c) for ens in runs for c in ens.todo]
+        if work:
+            _run_dask(work, client, progress)
+    return [ens.result(False) for ens in runs]
 
 
 # ----------------------------------------------------------------------------- assembly
