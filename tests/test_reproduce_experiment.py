@@ -49,15 +49,24 @@ def test_boundary_and_answer_follow_the_weights():
     assert (b.value, b.interval) == (pytest.approx(1.3), (1.2, 1.4))
     assert (u.value, u.interval) == (pytest.approx(1.1), (1.0, 1.2))
     text = X.answer({True: bounded, False: free})
-    assert "between γ = 1.2 and 1.4 in the bounded array" in text
+    assert "lies between γ = 1.2 and 1.4 in the bounded array" in text
     assert "moves the change to larger γ, as far as the experiment's 1.4" in text
     # an interval that straddles 1/2 at 1.2 leaves the change unresolved there
     bounded[1] = _twin(1.2, 0.5, 0.3, 0.7)
     assert X.boundary(bounded).interval == (1.0, 1.4)
-    # no change inside the scan
+    # TPL at every scanned gamma: the change lies above the scan
     flat = [_twin(g, 1, 0.9, 1) for g in (1.0, 1.2)]
-    assert not X.boundary(flat).finite
-    assert "not inside the scan" in X.answer({True: flat, False: free})
+    assert X.boundary(flat).interval == (1.2, float("inf"))
+    assert "lies above the scan (TPL at every γ up to 1.2)" in X.answer({True: flat, False: free})
+    # TE at every scanned gamma in the bounded array: below the scan, away from 1.4
+    te = [_twin(g, 0, 0, 0.01) for g in (1.0, 1.2, 1.4)]
+    assert X.boundary(te).interval == (0.0, 1.0)
+    text = X.answer({True: te, False: free})
+    assert "lies below the scan (TE at every γ from 1)" in text
+    assert "moves the change to smaller γ" in text and "does not support" in text
+    # unsettled weights locate nothing
+    mixed = [_twin(1.0, 0.5, 0.2, 0.8), _twin(1.2, 0.5, 0.3, 0.7)]
+    assert not X.boundary(mixed).finite and "not located" in X.answer({True: mixed, False: free})
 
 
 def test_rows_flip_when_the_simulation_contradicts_the_experiment():

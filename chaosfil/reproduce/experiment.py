@@ -214,9 +214,18 @@ def simulate(gamma: float, eta: float, n: int, sizes: Sizes, bounded: bool, seed
 def boundary(twins: list[Twin]) -> Estimate:
     """Where TPL gives way to TE along a gamma scan: the midpoint between the last gamma whose
     TPL weight interval lies above 1/2 and the first after it whose interval lies below, with
-    those two gammas as the interval; NaN when the scan shows no such change."""
-    above = [t.gamma for t in twins if t.w.finite and t.w.interval[0] > 0.5]
-    below = [t.gamma for t in twins if t.w.finite and t.w.interval[1] < 0.5]
+    those two gammas as the interval. When every scanned gamma prefers TE the change lies below
+    the scan: ``(0, gamma_min]``, value ``gamma_min``; when every one prefers TPL it lies above:
+    ``[gamma_max, inf)``. NaN (inconclusive) when the weights settle neither way."""
+    ok = [t for t in twins if t.w.finite]
+    above = [t.gamma for t in ok if t.w.interval[0] > 0.5]
+    below = [t.gamma for t in ok if t.w.interval[1] < 0.5]
+    if ok and len(below) == len(ok):
+        g = min(t.gamma for t in ok)
+        return Estimate(g, 0.0, g, n=len(twins))
+    if ok and len(above) == len(ok):
+        g = max(t.gamma for t in ok)
+        return Estimate(g, g, math.inf, n=len(twins))
     if not above or not below:
         return Estimate(float("nan"), n=len(twins))
     lo = max(above)
@@ -225,6 +234,18 @@ def boundary(twins: list[Twin]) -> Estimate:
         return Estimate(float("nan"), n=len(twins))
     hi = min(later)
     return Estimate(0.5 * (lo + hi), lo, hi, n=len(twins))
+
+
+def _where(e: Estimate) -> str:
+    """Where a :func:`boundary` lies, in words."""
+    lo, hi = e.interval
+    if not math.isfinite(e.value):
+        return "is not located by the scan (weights unsettled)"
+    if lo == 0.0:
+        return f"lies below the scan (TE at every γ from {hi:g})"
+    if math.isinf(hi):
+        return f"lies above the scan (TPL at every γ up to {lo:g})"
+    return f"lies between γ = {lo:g} and {hi:g}"
 
 
 def _w_text(t: Twin) -> str:
@@ -301,7 +322,7 @@ def _rows(
                 + ")",
                 est,
                 Contains(paper),
-                note="" if est.finite else "no TPL → TE change inside the scan",
+                text=_where(est).replace("lies ", "", 1),
             )
         )
     return rows
@@ -310,28 +331,27 @@ def _rows(
 def answer(scan: dict[bool, list[Twin]]) -> str:
     """One computed sentence: does confinement move the TPL/TE boundary toward 1.4?"""
     b, u = boundary(scan[True]), boundary(scan[False])
-
-    def where(e: Estimate) -> str:
-        if not e.finite:
-            return "not inside the scan"
-        return f"between γ = {e.interval[0]:g} and {e.interval[1]:g}"
-
     text = (
-        f"TPL gives way to TE {where(b)} in the bounded array and {where(u)} on the "
+        f"The TPL → TE change {_where(b)} in the bounded array and {_where(u)} on the "
         "unbounded lattice"
     )
-    if b.finite and u.finite:
-        if b.interval[0] >= u.interval[1]:
+    if math.isfinite(b.value) and math.isfinite(u.value):
+        (b0, b1), (u0, u1) = b.interval, u.interval
+        if b0 >= u1:
             text += ": confinement moves the change to larger γ"
             text += (
                 f", as far as the experiment's {GAMMA_EXPERIMENT:g}"
-                if b.interval[0] <= GAMMA_EXPERIMENT <= b.interval[1]
+                if b0 <= GAMMA_EXPERIMENT <= b1
                 else f", but not to the experiment's {GAMMA_EXPERIMENT:g}"
             )
-        elif b.interval[1] <= u.interval[0]:
-            text += ": confinement moves the change to smaller γ, away from the experiment"
+        elif b1 <= u0:
+            text += (
+                ": confinement moves the change to smaller γ, away from the experiment's "
+                f"{GAMMA_EXPERIMENT:g}; this twin does not support the roller boundaries as the "
+                "cause of the experiment's larger boundary"
+            )
         else:
-            text += ": the two changes overlap at this scan's resolution (no shift resolved)"
+            text += ": the two overlap at this scan's resolution (no shift resolved)"
     return text + "."
 
 
