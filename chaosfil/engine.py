@@ -118,7 +118,20 @@ def _reducer() -> Any:
 
 def terminal_index(outcome: Any) -> int:
     """The index ``k`` of the terminal event that stopped a propagation (heyoka's outcome
-    ``-(k + 1)``), or ``-1`` for any other outcome."""
+    ``-(k + 1)``), or ``-1`` for any other outcome.
+
+    Notes
+    -----
+    heyoka reports a stop by terminal event ``k`` as the outcome ``-(k + 1)``; the bounded
+    domain's exit events (:func:`chaosfil.domain.exit_events`) are read this way.
+
+    Examples
+    --------
+    >>> import heyoka as hy
+    >>> from chaosfil.engine import terminal_index
+    >>> terminal_index(-3), terminal_index(hy.taylor_outcome.time_limit)
+    (2, -1)
+    """
     code = int(outcome)
     return -code - 1 if -(2**32) < code < 0 else -1
 

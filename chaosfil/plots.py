@@ -111,7 +111,16 @@ def figure(
 
 
 def save(fig: Figure, path: str | Path) -> str:
-    """Save ``fig`` as PNG at 120 dpi, close it, and return the file name (without folder)."""
+    """Save ``fig`` as PNG at 120 dpi, close it, and return the file name (without folder).
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> from chaosfil import plots
+    >>> fig, axes = plots.figure()
+    >>> plots.save(fig, os.path.join(tempfile.mkdtemp(), "empty.png"))
+    'empty.png'
+    """
     path = Path(path)
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -122,6 +131,15 @@ def cell_grid(ax: Axes, W: float, xlim: tuple[float, float], ylim: tuple[float, 
     """Draw the vortex boundaries (lines ``x, y = n W``) in light grey over ``xlim x ylim``.
 
     ``W`` and the limits in the same units (``W = 1`` for axes in units of W).
+
+    Examples
+    --------
+    >>> from chaosfil import plots
+    >>> fig, axes = plots.figure()
+    >>> plots.cell_grid(axes[0, 0], 1.0, (-2.0, 2.0), (-1.0, 1.0))
+    >>> len(axes[0, 0].lines)          # x = -2..2 and y = -1..1: 5 + 3 lines
+    8
+    >>> plots.plt.close(fig)
     """
     for v in np.arange(np.floor(xlim[0] / W), np.ceil(xlim[1] / W) + 1) * W:
         ax.axvline(v, color="0.85", lw=0.5, zorder=0)

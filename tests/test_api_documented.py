@@ -99,11 +99,7 @@ def test_top_level_table_lists_all_of_chaosfil():
 
 
 #: Public callables whose docstring has no Examples section yet (to be emptied, not grown).
-NOT_YET: set[str] = {
-    "chaosfil.plots.figure",
-    "chaosfil.plots.save",
-    "chaosfil.plots.cell_grid",
-}
+NOT_YET: set[str] = set()
 
 
 def _callables() -> list[tuple[str, object]]:
