@@ -54,15 +54,21 @@ def test_boundary_and_answer_follow_the_weights():
     # an interval that straddles 1/2 at 1.2 leaves the change unresolved there
     bounded[1] = _twin(1.2, 0.5, 0.3, 0.7)
     assert X.boundary(bounded).interval == (1.0, 1.4)
+    # the first change counts; TPL again at larger gamma is reported, not hidden
+    wavy = [*free, _twin(1.6, 1, 0.9, 1, False)]
+    assert X.boundary(wavy).interval == (1.0, 1.2)
+    assert "TPL is preferred again at γ = 1.6" in X.answer({True: bounded, False: wavy})
     # TPL at every scanned gamma: the change lies above the scan
     flat = [_twin(g, 1, 0.9, 1) for g in (1.0, 1.2)]
     assert X.boundary(flat).interval == (1.2, float("inf"))
-    assert "lies above the scan (TPL at every γ up to 1.2)" in X.answer({True: flat, False: free})
+    assert "lies above the scan (no γ prefers TE; TPL up to γ = 1.2)" in X.answer(
+        {True: flat, False: free}
+    )
     # TE at every scanned gamma in the bounded array: below the scan, away from 1.4
-    te = [_twin(g, 0, 0, 0.01) for g in (1.0, 1.2, 1.4)]
-    assert X.boundary(te).interval == (0.0, 1.0)
+    te = [_twin(g, 0, 0, 0.01) for g in (1.0, 1.2, 1.4)] + [_twin(1.6, 0.1, 0.0, 1.0)]
+    assert X.boundary(te).interval == (0.0, 1.0), "an unsettled gamma does not hide the rest"
     text = X.answer({True: te, False: free})
-    assert "lies below the scan (TE at every γ from 1)" in text
+    assert "lies below the scan (no γ prefers TPL; TE from γ = 1)" in text
     assert "moves the change to smaller γ" in text and "does not support" in text
     # unsettled weights locate nothing
     mixed = [_twin(1.0, 0.5, 0.2, 0.8), _twin(1.2, 0.5, 0.3, 0.7)]

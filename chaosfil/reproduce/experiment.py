@@ -212,39 +212,50 @@ def simulate(gamma: float, eta: float, n: int, sizes: Sizes, bounded: bool, seed
 
 
 def boundary(twins: list[Twin]) -> Estimate:
-    """Where TPL gives way to TE along a gamma scan: the midpoint between the last gamma whose
-    TPL weight interval lies above 1/2 and the first after it whose interval lies below, with
-    those two gammas as the interval. When every scanned gamma prefers TE the change lies below
-    the scan: ``(0, gamma_min]``, value ``gamma_min``; when every one prefers TPL it lies above:
-    ``[gamma_max, inf)``. NaN (inconclusive) when the weights settle neither way."""
-    ok = [t for t in twins if t.w.finite]
-    above = [t.gamma for t in ok if t.w.interval[0] > 0.5]
-    below = [t.gamma for t in ok if t.w.interval[1] < 0.5]
-    if ok and len(below) == len(ok):
-        g = min(t.gamma for t in ok)
-        return Estimate(g, 0.0, g, n=len(twins))
-    if ok and len(above) == len(ok):
-        g = max(t.gamma for t in ok)
-        return Estimate(g, g, math.inf, n=len(twins))
-    if not above or not below:
-        return Estimate(float("nan"), n=len(twins))
-    lo = max(above)
-    later = [g for g in below if g > lo]
-    if not later:
-        return Estimate(float("nan"), n=len(twins))
-    hi = min(later)
-    return Estimate(0.5 * (lo + hi), lo, hi, n=len(twins))
+    """Where TPL first gives way to TE along a gamma scan (``twins`` in increasing gamma).
+
+    A gamma is *TPL* when its TPL weight interval lies above 1/2, *TE* when it lies below, and
+    unsettled otherwise. The change lies between the first TE gamma that follows a TPL gamma
+    and the last TPL gamma before it: the interval is those two gammas, the value their
+    midpoint. With TE gammas and no TPL one before them, the change lies below the scan:
+    ``(0, first TE gamma]``; with TPL gammas and no TE one after them, above it:
+    ``[last TPL gamma, inf)``. NaN (inconclusive) when no gamma is settled. A return to TPL at
+    larger gamma is reported by :func:`answer`, not here.
+    """
+    tw = sorted((t for t in twins if t.w.finite), key=lambda t: t.gamma)
+    tpl = [t.gamma for t in tw if t.w.interval[0] > 0.5]
+    te = [t.gamma for t in tw if t.w.interval[1] < 0.5]
+    n = len(twins)
+    for g in te:
+        before = [h for h in tpl if h < g]
+        if before:
+            lo = max(before)
+            return Estimate(0.5 * (lo + g), lo, g, n=n)
+    if te:
+        return Estimate(te[0], 0.0, te[0], n=n)
+    if tpl:
+        return Estimate(tpl[-1], tpl[-1], math.inf, n=n)
+    return Estimate(float("nan"), n=n)
+
+
+def _returns(twins: list[Twin], e: Estimate) -> list[float]:
+    """Gammas above a located change whose weights prefer TPL again."""
+    if not math.isfinite(e.value) or math.isinf(e.interval[1]):
+        return []
+    return [
+        t.gamma for t in twins if t.w.finite and t.w.interval[0] > 0.5 and t.gamma > e.interval[1]
+    ]
 
 
 def _where(e: Estimate) -> str:
     """Where a :func:`boundary` lies, in words."""
     lo, hi = e.interval
     if not math.isfinite(e.value):
-        return "is not located by the scan (weights unsettled)"
+        return "is not located by the scan (weights unsettled at every γ)"
     if lo == 0.0:
-        return f"lies below the scan (TE at every γ from {hi:g})"
+        return f"lies below the scan (no γ prefers TPL; TE from γ = {hi:g})"
     if math.isinf(hi):
-        return f"lies above the scan (TPL at every γ up to {lo:g})"
+        return f"lies above the scan (no γ prefers TE; TPL up to γ = {lo:g})"
     return f"lies between γ = {lo:g} and {hi:g}"
 
 
@@ -352,6 +363,12 @@ def answer(scan: dict[bool, list[Twin]]) -> str:
             )
         else:
             text += ": the two overlap at this scan's resolution (no shift resolved)"
+    for label, e, tw in (("bounded", b, scan[True]), ("unbounded", u, scan[False])):
+        back = _returns(tw, e)
+        if back:
+            text += f". In the {label} scan TPL is preferred again at γ = " + ", ".join(
+                f"{g:g}" for g in back
+            )
     return text + "."
 
 
