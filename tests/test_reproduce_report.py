@@ -100,3 +100,7 @@ def test_sections_run_apart_make_one_page(tmp_path: Path, monkeypatch):
     assert page.index("## section one") < page.index("## section three")
     assert "## section two" not in page and "Verdicts: 2 agrees" in page
     assert "not yet run" not in page
+    assert (
+        "**Not in this report** (no finished run of these modules in this folder and mode): `two`"
+        in page
+    )

@@ -258,6 +258,15 @@ def render_records(
             "**Run in progress**: not yet run: " + ", ".join(f"`{m}`" for m in pending) + ".",
             "",
         ]
+    done = {r["module"] for r in records}
+    absent = [m for m in MODULES if m not in done and m not in pending]
+    if absent and all(r["module"] for r in records):
+        out += [
+            "**Not in this report** (no finished run of these modules in this folder and mode): "
+            + ", ".join(f"`{m}`" for m in absent)
+            + ".",
+            "",
+        ]
     counts = {v: sum(r["counts"][v] for r in records) for v in VERDICTS}
     out += ["Verdicts: " + ", ".join(f"{n} {v}" for v, n in counts.items()) + ".", ""]
     out += [
