@@ -219,7 +219,8 @@ def continue_orbit(
             folded = True
             results.append(None)
             continue
-        pts.append((float(target), u, seg.t))
+        if float(target) != pts[-1][0]:  # the same gamma again adds nothing to the secant
+            pts.append((float(target), u, seg.t))
         z0 = np.array([u[0] / target, u[1] / target, branch.theta0])
         sf = branch.section_flow(float(target))
         results.append(

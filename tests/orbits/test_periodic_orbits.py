@@ -170,6 +170,11 @@ def test_continuation_follows_the_branch_and_marks_period_doubling(running):
     assert not bool(ds.stable.values[-1])
     back = continue_orbit(ox, [1.085])
     assert bool(back.converged[0]) and bool(back.stable[0])
+    # starting at the orbit's own gamma repeats it, then goes on (no zero-length secant)
+    again = continue_orbit(ox, [1.09, 1.085])
+    assert bool(again.converged.all())
+    assert float(again.period[0]) == pytest.approx(ox.period, rel=1e-8)
+    assert float(again.period[1]) == pytest.approx(float(back.period[0]), rel=1e-8)
 
 
 def test_bifurcation_classifier():
