@@ -444,15 +444,17 @@ def fig2b(
 
 
 def fig2a(
-    ensembles: dict[float, Ensemble], sizes: Sizes
+    ensembles: dict[float, Ensemble], sizes: Sizes, progress: bool = False
 ) -> dict[tuple[float, float], StepLengthFit]:
     """``(gamma, f)`` -> fit with goodness of fit (at most ``sizes.gof_boot`` refits), for the
-    gammas of Fig. 2a and every threshold factor."""
-    return {
-        (g, f): fit_steps(ensembles[g], f, gof=True, n_boot=sizes.gof_boot)
-        for g in sizes.step_gammas
-        for f in sizes.factors
-    }
+    gammas of Fig. 2a and every threshold factor. ``progress``: a line on stderr per fit."""
+    keys = [(g, f) for g in sizes.step_gammas for f in sizes.factors]
+    bar = Progress("transport, Fig. 2a fits with goodness of fit", len(keys), show=progress)
+    out = {}
+    for g, f in keys:
+        out[(g, f)] = fit = fit_steps(ensembles[g], f, gof=True, n_boot=sizes.gof_boot)
+        bar.step(f"γ = {g:g}, l_min = {f:g} W: best {fit.best_candidate} ({fit.n} steps)")
+    return out
 
 
 def fig2a_scan(
@@ -1353,7 +1355,7 @@ def make(out: Path, quick: bool) -> Section:
     sizes = SIZES[mode_of(quick)]
     out = Path(out)
     ens = fig2b(sizes, progress=True)
-    fits = fig2a(ens, sizes)
+    fits = fig2a(ens, sizes, progress=True)
     scan = fig2a_scan(ens, sizes, progress=True)
     s6_ens = s6_ensemble(sizes, progress=True)
     s6 = s6_fits(s6_ens, sizes)
