@@ -246,6 +246,13 @@ class _OdeSpec:
     period: float | None = None  # lattice period of the first two variables (x, y), if any
 
 
+def _to_cell(st: np.ndarray, period: float | None) -> None:
+    """Map x, y (rows 0, 1 of ``st``) into the lattice cell [-P/2, P/2) in place (the field
+    is P-periodic there); nothing for a field without a period."""
+    if period is not None:
+        st[:2] -= period * np.floor(st[:2] / period + 0.5)
+
+
 class _BatchTangent:
     """:class:`TangentIntegrator` over one engine batch (its real lanes are the members).
 
@@ -269,11 +276,7 @@ class _BatchTangent:
         self.lanes.remember()
 
     def _reduce(self) -> None:
-        """Map x, y into the lattice cell [-P/2, P/2) (the field is P-periodic there)."""
-        p = self._period
-        if p is not None:
-            st = self.lanes.state
-            st[:2] -= p * np.floor(st[:2] / p + 0.5)
+        _to_cell(self.lanes.state, self._period)
 
     def step(self, dt: float) -> None:
         self.lanes.step(dt)
@@ -358,12 +361,9 @@ _K1_FORM = "linear"
 _CHUNK = 10.0
 
 
-class _NormalisedDriver:
-    """Engine driver for ``k = 1``: the tangent vector is kept at unit length by the ODE itself
-    (:func:`chaosfil.rigid_model.normalised_tangent_system`) and ``rho = log |v|`` is
-    integrated, so no renormalisation is needed; the running estimate at each QR instant
-    ``t_i = t_transient + i tau`` is ``rho(t_i)/(t_i - t_transient)``, which equals Benettin's
-    sum of ``log R_11`` over the same intervals (exactly, in exact arithmetic)."""
+class _K1Driver:
+    """What the two ``k = 1`` engine drivers share: their arrays (history, exponent, mean
+    divergence), the chunk length in ``tau`` and the start at the transient."""
 
     def __init__(
         self,
@@ -383,20 +383,30 @@ class _NormalisedDriver:
         self.expo = np.full((n, 1), np.nan)
         self.divm = np.full(n, np.nan)
 
-    def form(self, model: Any, batch: int | None) -> Any:
-        return model.normalised_tangent(self.div, batch, self.compact)
-
     def _reset(self, lanes: Any) -> None:
         d, st = self.spec.dimension, lanes.state
-        st[d : 2 * d] = 0.0
+        st[d:] = 0.0
         st[d] = TANGENT_LENGTH
-        st[2 * d :] = 0.0
-        p = self.spec.period
-        if p is not None:
-            st[:2] -= p * np.floor(st[:2] / p + 0.5)
+        _to_cell(st, self.spec.period)
 
     def begin(self, lanes: Any) -> None:
         self._reset(lanes)
+
+    def _store(self, rows: np.ndarray, n: int, logs: np.ndarray, div: np.ndarray) -> None:
+        total = self.n_tau * self.tau
+        self.expo[rows, 0] = logs[:n] / total
+        self.divm[rows] = div[:n] / total if self.div else np.nan
+
+
+class _NormalisedDriver(_K1Driver):
+    """Engine driver for ``k = 1``: the tangent vector is kept at unit length by the ODE itself
+    (:func:`chaosfil.rigid_model.normalised_tangent_system`) and ``rho = log |v|`` is
+    integrated, so no renormalisation is needed; the running estimate at each QR instant
+    ``t_i = t_transient + i tau`` is ``rho(t_i)/(t_i - t_transient)``, which equals Benettin's
+    sum of ``log R_11`` over the same intervals (exactly, in exact arithmetic)."""
+
+    def form(self, model: Any, batch: int | None) -> Any:
+        return model.normalised_tangent(self.div, batch, self.compact)
 
     def advance(self, lanes: Any) -> None:
         d, p, tau = self.spec.dimension, self.spec.period, self.tau
@@ -404,8 +414,7 @@ class _NormalisedDriver:
         chunk = self.per_chunk * tau
         while lanes.t < self.tt:
             lanes.until(min(self.tt, lanes.t + chunk))
-            if p is not None:
-                st[:2] -= p * np.floor(st[:2] / p + 0.5)
+            _to_cell(st, p)
         self._reset(lanes)
         rho, div = np.zeros(lanes.batch), np.zeros(lanes.batch)
         n, keep, j, i = lanes.n, self.keep, 0, 0
@@ -421,14 +430,11 @@ class _NormalisedDriver:
             if self.div:
                 div += vals[-1, 2 * d + 1]
             st[2 * d :] = 0.0
-            if p is not None:
-                st[:2] -= p * np.floor(st[:2] / p + 0.5)
+            _to_cell(st, p)
             u = st[d : 2 * d]
             u *= TANGENT_LENGTH / np.sqrt(np.sum(u * u, axis=0))  # |u| is conserved: drift only
             i = i1
-        total = self.n_tau * tau
-        self.expo[rows, 0] = rho[:n] / total
-        self.divm[rows] = div[:n] / total if self.div else np.nan
+        self._store(rows, n, rho, div)
 
 
 #: Mean log growth of the tangent vector per chunk that the linear k = 1 path aims at: the
@@ -440,7 +446,7 @@ class _NormalisedDriver:
 _CHUNK_GROWTH = 4.0
 
 
-class _TangentDriver:
+class _TangentDriver(_K1Driver):
     """Engine driver for ``k = 1``: ``[Z' = F, v' = J v]`` with the model's tangent map
     (:meth:`chaosfil.rigid_model.RigidModel.linear_tangent`, forward-mode ``J v`` and derived
     parameters), sampled at every QR instant ``t_i = t_transient + i tau`` and renormalised
@@ -463,12 +469,7 @@ class _TangentDriver:
         tt: float,
         keep: np.ndarray,
     ) -> None:
-        self.spec, self.div, self.compact = spec, div, compact
-        self.n_tau, self.tau, self.tt, self.keep = n_tau, tau, tt, keep
-        self.per_chunk = max(1, int(round(_CHUNK / tau)))
-        self.hist = np.full((n, keep.size, 1), np.nan)
-        self.expo = np.full((n, 1), np.nan)
-        self.divm = np.full(n, np.nan)
+        super().__init__(spec, n, div, compact, n_tau, tau, tt, keep)
         self.extra_pars = spec.model.tangent_pars(spec.pars)
 
     #: With :class:`_WithSection`: the form carries the section event.
@@ -477,20 +478,6 @@ class _TangentDriver:
     def form(self, model: Any, batch: int | None) -> Any:
         ev = {"events": _section_form_events(batch)} if self.section else {}
         return model.linear_tangent(self.div, batch, self.compact, **ev)
-
-    def _reset(self, lanes: Any) -> None:
-        d, st = self.spec.dimension, lanes.state
-        st[d:] = 0.0
-        st[d] = TANGENT_LENGTH
-        self._reduce(st)
-
-    def _reduce(self, st: np.ndarray) -> None:
-        p = self.spec.period
-        if p is not None:
-            st[:2] -= p * np.floor(st[:2] / p + 0.5)
-
-    def begin(self, lanes: Any) -> None:
-        self._reset(lanes)
 
     def advance(self, lanes: Any) -> None:
         d, tau, st = self.spec.dimension, self.tau, lanes.state
@@ -528,12 +515,10 @@ class _TangentDriver:
             if rate > 0:  # chunks of ~_CHUNK_GROWTH mean log growth (see there)
                 per = min(self.per_chunk, max(1, int(_CHUNK_GROWTH / (rate * tau))))
             st[2 * d :] = 0.0
-            self._reduce(st)
+            _to_cell(st, self.spec.period)
             v *= np.exp(-growth[-1])  # back to length TANGENT_LENGTH
             i = i1
-        total = self.n_tau * tau
-        self.expo[rows, 0] = logs[:n] / total
-        self.divm[rows] = div[:n] / total if self.div else np.nan
+        self._store(rows, n, logs, div)
 
 
 def _section_form_events(batch: int | None) -> Any:
