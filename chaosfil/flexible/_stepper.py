@@ -161,6 +161,21 @@ def dt_limit(eta, teff, amax):  # pragma: no cover - compiled
 
 
 @njit(cache=_CACHE, nogil=True)
+def nan_tail(out_x, out_y, out_th, out_sx, out_sy, out_st, start, keep):  # pragma: no cover
+    """Samples ``start`` onwards (and the shapes, with ``keep``) set to NaN: a member that
+    failed or left the domain has no state there."""
+    for i in range(start, out_x.shape[0]):
+        out_x[i] = np.nan
+        out_y[i] = np.nan
+        out_th[i] = np.nan
+        if keep:
+            for j in range(out_sx.shape[1]):
+                out_sx[i, j] = np.nan
+                out_sy[i, j] = np.nan
+                out_st[i, j] = np.nan
+
+
+@njit(cache=_CACHE, nogil=True)
 def run_member(
     theta0,
     xc0,
@@ -297,15 +312,7 @@ def run_member(
                     diag[D_STEPS] = steps
                     diag[D_ROLLBACK] = rollbacks
                     diag[D_DTLAST] = dt
-                    for i in range(isamp + 1, nsamp + 1):
-                        out_x[i] = np.nan
-                        out_y[i] = np.nan
-                        out_th[i] = np.nan
-                        if keep:
-                            for j in range(n):
-                                out_sx[i, j] = np.nan
-                                out_sy[i, j] = np.nan
-                                out_st[i, j] = np.nan
+                    nan_tail(out_x, out_y, out_th, out_sx, out_sy, out_st, isamp + 1, keep)
                     return
             if ok:  # the interval's last update is not followed by a rates check
                 acc = xc + yc
@@ -333,15 +340,7 @@ def run_member(
                 diag[D_STEPS] = steps
                 diag[D_ROLLBACK] = rollbacks
                 diag[D_DTLAST] = dt
-                for i in range(isamp + 1, nsamp + 1):
-                    out_x[i] = np.nan
-                    out_y[i] = np.nan
-                    out_th[i] = np.nan
-                    if keep:
-                        for j in range(n):
-                            out_sx[i, j] = np.nan
-                            out_sy[i, j] = np.nan
-                            out_st[i, j] = np.nan
+                nan_tail(out_x, out_y, out_th, out_sx, out_sy, out_st, isamp + 1, keep)
                 return
             k = knew
             dt = dt_sample / (m0 * (1 << k))
