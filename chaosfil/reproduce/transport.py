@@ -182,7 +182,7 @@ class Sizes:
     dt_msd: float = 1.0
     dt_steps: float = 0.2
     scan_factors: tuple[float, ...] = tuple(
-        float(f) for f in np.round(np.arange(1.0, 1.601, 0.05), 3)
+        float(f) for f in np.round(np.arange(1.0, 1.601, 0.1), 3)
     )
     gof_boot: int = 1000
 
@@ -202,7 +202,6 @@ class Sizes:
             s8_eps=(0.0, 0.005, 0.05),
             s8_n=16,
             s8_t=1000.0,
-            scan_factors=(1.0, 1.1, 1.2, 1.3, 1.4, 1.5, 1.6),
             gof_boot=200,
         )
 
@@ -464,7 +463,8 @@ def fig2a_scan(
 
     At each ``f`` the turning points are re-extracted with threshold ``f W`` (as the paper
     does: the threshold defines the steps) and fitted on ``l >= f W``, with the goodness of fit
-    of each family's best candidate (at most ``sizes.gof_boot`` refits, early stop).
+    of the best candidate (``gof="best"``: the scan's verdicts read no other p-value; at most
+    ``sizes.gof_boot`` refits, early stop).
 
     Returns
     -------
@@ -482,7 +482,9 @@ def fig2a_scan(
     for g in sizes.step_gammas:
         e = ensembles[g]
         parts = [
-            scan_l_min(pooled_steps(e, f), [f / g], gof=True, n_boot=sizes.gof_boot, gof_stop=True)
+            scan_l_min(
+                pooled_steps(e, f), [f / g], gof="best", n_boot=sizes.gof_boot, gof_stop=True
+            )
             for f in sizes.scan_factors
         ]
         out[g] = xr.concat(parts, "l_min").assign_coords(

@@ -25,6 +25,7 @@ __all__ = [
     "MIN_STEPS",
     "WRW_TIERS",
     "DEGENERATE_TOL",
+    "GOF_CHOICES",
     "default_models",
     "GOF_LEVEL",
     "MODEL_ALIASES",
@@ -36,6 +37,8 @@ MIN_STEPS = 10
 #: A WRW tier whose maximised log-likelihood exceeds the exponential's by less than this has
 #: collapsed onto the exponential (q -> inf, tier 0 only); see :func:`fit_step_lengths`.
 DEGENERATE_TOL = 1e-3
+#: Values of ``gof`` (:func:`fit_step_lengths`): which candidates get a bootstrap p-value.
+GOF_CHOICES = (False, True, "best", "all")
 #: WRW tiers that ``"wrw"`` expands to. ``J = 0`` is left out: it is identical to
 #: ``exponential`` and would split that model's Akaike weight in two (ask for "wrw_J0").
 WRW_TIERS = tuple(range(1, 9))
@@ -117,8 +120,8 @@ class StepLengthFit:
     p_value
         Candidate -> parametric-bootstrap p-value of ``ks`` (Clauset, Shalizi & Newman 2009,
         Sec. 4.1); NaN where not computed (``gof=False``; with ``gof=True`` only each
-        family's best candidate; degenerate WRW tiers never). Standard error
-        ``sqrt(p (1 - p) / n_boot)``.
+        family's best candidate, with ``gof="best"`` only the best; degenerate WRW tiers
+        never). Standard error ``sqrt(p (1 - p) / n_boot)``.
     n_boot
         Bootstrap replicates per p-value asked for (0 without ``gof``).
     n_boot_used
@@ -338,8 +341,9 @@ def fit_step_lengths(
     gof
         Absolute goodness of fit by parametric bootstrap (see Notes): ``False`` (default, KS
         distances only), ``True`` (p-values for each family's best candidate, i.e. every model
-        that :meth:`StepLengthFit.plot` draws and the best one) or ``"all"`` (every weighted
-        candidate, each WRW tier separately).
+        that :meth:`StepLengthFit.plot` draws and the best one), ``"best"`` (the lowest-AICc
+        candidate only: all that a verdict on the best model needs, at a third of the cost) or
+        ``"all"`` (every weighted candidate, each WRW tier separately).
     n_boot
         Bootstrap replicates per p-value (default 1000: standard error of ``p`` at most 0.016).
     seed
@@ -477,8 +481,8 @@ def fit_step_lengths(
             f"need at least {MIN_STEPS} step lengths in [l_min, l_max] to fit, got "
             f"{inside.size} (of {data.size})"
         )
-    if gof not in (False, True, "all"):
-        raise ValueError(f"gof must be False, True or 'all', got {gof!r}")
+    if gof not in GOF_CHOICES:
+        raise ValueError(f"gof must be False, True, 'best' or 'all', got {gof!r}")
     n_boot = positive_int("n_boot", n_boot)
     source = "given" if l_max is not None else ("sample maximum" if truncated else "none")
     if l_max is None:
@@ -541,6 +545,8 @@ def fit_step_lengths(
                 for f in fam
                 if (c := [nm for nm in weights if get_model(nm).family == f])
             ]
+        elif gof == "best":
+            todo = [best_c]
         for nm in todo:
             d, failed[nm] = bootstrap_ks(
                 get_model(nm),

@@ -157,6 +157,14 @@ def test_gof_options_table_and_errors():
     assert "KS" in head and head.rstrip().endswith("p"), head
     every = fit_step_lengths(l, 1.0, gof="all", n_boot=20)
     assert all(np.isfinite(every.p_value[m]) for m in every.weights), "all weighted candidates"
+    best = fit_step_lengths(l, 1.0, gof="best", n_boot=50)
+    assert {m for m, p in best.p_value.items() if np.isfinite(p)} == {best.best_candidate}
+    assert best.p_value[best.best_candidate] == fams.p_value[fams.best_candidate], (
+        "the best's p-value is the one gof=True gives it (its own bootstrap stream)"
+    )
+    assert best.best_fits == fams.best_fits and best.n_boot_used == {
+        best.best_candidate: fams.n_boot_used[fams.best_candidate]
+    }
     with pytest.raises(ValueError, match="gof must be"):
         fit_step_lengths(l, 1.0, gof="yes")
     with pytest.raises(ValueError, match="n_boot"):
