@@ -522,19 +522,22 @@ def s6_ensemble(
 
 
 def s6_fits(
-    ens: Ensemble, sizes: Sizes, drop_ballistic: bool = False
+    ens: Ensemble, sizes: Sizes, drop_ballistic: bool = False, progress: bool = False
 ) -> dict[tuple[int, float], StepLengthFit]:
     """Fig. S6: ``(N_p, T_max)`` -> fit, for the first ``N_p`` members at ``s6_t`` and for all
     at ``s6_tmax``; ``drop_ballistic``: without the :func:`ballistic_members` (found per cut
-    time)."""
+    time). ``progress``: a line on stderr per fit."""
     n = max(sizes.s6_np)
     keys = [(k, sizes.s6_t) for k in sizes.s6_np] + [(n, sizes.s6_tmax)]
+    label = "without" if drop_ballistic else "with"
+    bar = Progress(f"transport, Fig. S6 fits ({label} ballistic tracks)", len(keys), show=progress)
     out = {}
     for k, t in keys:
         keep = ~ballistic_members(ens, sizes.s6_factor, t) if drop_ballistic else None
-        out[(k, t)] = fit_steps(
+        out[(k, t)] = fit = fit_steps(
             ens, sizes.s6_factor, k, t, gof=True, n_boot=sizes.gof_boot, keep=keep
         )
+        bar.step(f"N_p = {k}, T = {t:g}: best {fit.best_candidate} ({fit.n} steps)")
     return out
 
 
@@ -1360,8 +1363,10 @@ def make(out: Path, quick: bool) -> Section:
     fits = fig2a(ens, sizes, progress=True)
     scan = fig2a_scan(ens, sizes, progress=True)
     s6_ens = s6_ensemble(sizes, progress=True)
-    s6 = s6_fits(s6_ens, sizes)
-    s6_text = s6_ballistic_text(s6_ens, sizes, s6, s6_fits(s6_ens, sizes, drop_ballistic=True))
+    s6 = s6_fits(s6_ens, sizes, progress=True)
+    s6_text = s6_ballistic_text(
+        s6_ens, sizes, s6, s6_fits(s6_ens, sizes, drop_ballistic=True, progress=True)
+    )
     s8 = figs8(sizes, base=ens, progress=True)
     names = [
         save(plot_fig2b(ens, sizes), out / "fig2b_nu.png"),
