@@ -149,3 +149,176 @@ def test_fit_bad_input():
         fit_sticking(np.arange(1.0, 100.0), t_min=1e3)
     with pytest.raises(ValueError, match="min_tail"):
         fit_sticking(np.arange(1.0, 10.0))
+
+
+# ------------------------------------------------- box events vs the dense-output oracle
+class _FinalStates:
+    """Engine driver: plain integration to ``t_end``; the members' final states."""
+
+    def __init__(self, t_end, n):
+        self.t_end, self.z = t_end, np.full((n, 3), np.nan)
+
+    def form(self, model, batch):
+        return model.plain(batch)
+
+    def advance(self, lanes):
+        lanes.until(self.t_end)
+
+    def finish(self, lanes):
+        self.z[lanes.members[: lanes.n]] = lanes.state[:3, : lanes.n].T
+
+
+class _DenseOutput:
+    """Engine driver: plain integration to ``t_end`` keeping heyoka's continuous output (the
+    Taylor polynomials of x, y over every step) of each lane."""
+
+    def __init__(self, t_end, n):
+        self.t_end, self.steps = t_end, [None] * n
+
+    def form(self, model, batch):
+        return model.plain(batch)
+
+    def advance(self, lanes):
+        # the engine's own call (same theta reduction after each step), plus c_output
+        c_out = lanes.ta.propagate_until(self.t_end, callback=lanes._cb, c_output=True)[0]
+        tcs, times = np.asarray(c_out.tcs), np.asarray(c_out.times)
+        for i in range(lanes.n):
+            self.steps[int(lanes.members[i])] = (times[:, i], tcs[:, :2, :, i])
+
+
+def _poly(c, tau):
+    """Horner: c (..., order + 1) at tau (...)."""
+    v = c[..., -1].copy()
+    for j in range(c.shape[-1] - 2, -1, -1):
+        v = v * tau + c[..., j]
+    return v
+
+
+def _oracle_visits(times, tcs, W, h, t_end, sub=32):
+    """Complete and censored visits ``(t_in, t_out, n, m)`` of one member, "even" lattice, from
+    the dense output: the box indicator on ``sub`` points per step, each change refined by
+    bisection (60 halvings) of ``max(|x/W - n|, |y/W - m|) - h`` on the step's polynomial."""
+    dt = np.diff(times)
+    keep = dt > 0
+    t0, dt, c = times[:-1][keep], dt[keep], tcs[keep]  # c: (steps, 2, order + 1)
+    frac = np.arange(sub) / sub
+    tau = dt[:, None] * frac  # (steps, sub)
+    xy = _poly(c[:, :, None, :], tau[:, None, :]) / W  # (steps, 2, sub)
+    pts_t = (t0[:, None] + tau).ravel()
+    u, v = xy[:, 0].ravel(), xy[:, 1].ravel()
+    step = np.repeat(np.arange(t0.size), sub)
+    end = _poly(c[-1], dt[-1]) / W  # the state at t_end
+    pts_t, u, v = np.append(pts_t, t_end), np.append(u, end[0]), np.append(v, end[1])
+    n, m = np.rint(u), np.rint(v)
+    ins = (np.maximum(np.abs(u - n), np.abs(v - m)) < h) & ((n + m) % 2 == 0)
+    edges = np.flatnonzero(np.diff(ins.astype(np.int8)))
+    j = np.where(ins[edges], edges, edges + 1)  # the inside sample names the box
+    bn, bm, k = n[j], m[j], step[np.minimum(edges, step.size - 1)]
+    lo, hi = pts_t[edges] - t0[k], pts_t[edges + 1] - t0[k]  # tau bracket in step k
+
+    def outside(tt):
+        p = _poly(c[k], tt[:, None]) / W  # (edges, 2)
+        return np.maximum(np.abs(p[:, 0] - bn), np.abs(p[:, 1] - bm)) - h > 0
+
+    out_lo = ~ins[edges]
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        same = outside(mid) == out_lo
+        lo, hi = np.where(same, mid, lo), np.where(same, hi, mid)
+    tc = t0[k] + 0.5 * (lo + hi)
+    visits, t_in = [], (0.0 if ins[0] else None)
+    for e, t in zip(edges, tc, strict=True):
+        if not ins[e]:
+            t_in = t
+        else:
+            visits.append((t_in, t, int(n[e]), int(m[e])))
+    if ins[-1]:
+        visits.append((t_in, t_end, int(n[-1]), int(m[-1])))
+    return visits
+
+
+@pytest.mark.parametrize("gamma", [0.7, 1.0, 1.4])
+def test_box_events_match_dense_output_oracle(gamma):
+    """16 random members to T = 200: the event detector's visits are those found by bisection
+    on the plain integration's dense output (to 1e-11 in time), and the event integration is the
+    plain one bit for bit (the scaled events stay out of the step-size control)."""
+    from chaosfil.chaos.sticking import _BoxDriver
+    from chaosfil.engine import Engine
+    from chaosfil.rigid_model import rigid_model
+
+    t_end, n, h = 200.0, 16, 0.1
+    flow = CellularFlow(gamma)
+    sc = Scene(flow, ic=RandomIC(n, seed=11), t_end=t_end, tol=1e-10)
+    st = sticking_times(sc, definition="continuous", half_width=h, include_censored=True)
+    model = rigid_model(flow, tol=sc.tol)
+    engine = Engine(model, flow.param_values)
+    z0 = sc.initial_states()
+
+    class Boxes(_BoxDriver):  # the detector's driver, keeping the final states too
+        def finish(self, lanes):
+            super().finish(lanes)
+            _FinalStates.finish(self, lanes)
+
+    boxes = Boxes(t_end, flow.W, h, n)
+    boxes.z = np.full((n, 3), np.nan)
+    plain, dense = _FinalStates(t_end, n), _DenseOutput(t_end, n)
+    for drv in (boxes, plain, dense):
+        engine.run(z0, drv)
+    np.testing.assert_array_equal(boxes.z, plain.z)
+
+    got = list(
+        zip(
+            st.member.values.tolist(),
+            st.t_enter.values.tolist(),
+            st.t_exit.values.tolist(),
+            st.box_x.values.tolist(),
+            st.box_y.values.tolist(),
+            strict=True,
+        )
+    )
+    want = [(i, *v) for i in range(n) for v in _oracle_visits(*dense.steps[i], flow.W, h, t_end)]
+    assert len(want) > 2 * n  # the comparison covers many visits
+    unmatched = list(want)
+    for g in got:
+        match = [
+            w for w in unmatched if w[0] == g[0] and w[3:] == g[3:] and abs(w[1] - g[1]) < 1e-11
+        ]
+        if match:
+            assert abs(match[0][2] - g[2]) < 1e-11, (g, match[0])
+            unmatched.remove(match[0])
+            continue
+        # a corner clip shorter than the oracle's sampling: inside at its midpoint, by the
+        # dense output
+        times, tcs = dense.steps[g[0]]
+        assert g[2] - g[1] < np.diff(times).max() / 32, g
+        k = np.searchsorted(times, 0.5 * (g[1] + g[2]), side="right") - 1
+        u, v = _poly(tcs[k], np.full(2, 0.5 * (g[1] + g[2]) - times[k])) / flow.W
+        assert max(abs(u - g[3]), abs(v - g[4])) < h, g
+    assert unmatched == []
+
+
+def test_box_events_scalar_integrator_agrees():
+    """The same detector on scalar integrators (their own callback path) finds the same visits
+    as on SIMD batches: equal counts and boxes, times to 1e-8 (differently rounded runs)."""
+    from chaosfil.chaos.sticking import _BoxDriver, _visits_from_events
+    from chaosfil.engine import Engine
+    from chaosfil.rigid_model import rigid_model
+
+    flow, n, t_end = CellularFlow(1.0), 6, 30.0
+    z0 = Scene(flow, ic=RandomIC(n, seed=3), t_end=t_end, tol=1e-10).initial_states()
+    model = rigid_model(flow, tol=1e-10)
+    visits = []
+    for scalar in (False, True):
+        drv = _BoxDriver(t_end, flow.W, 0.1, n)
+        Engine(model, flow.param_values, scalar=scalar).run(z0, drv)
+        visits.append(
+            [
+                v
+                for i in range(n)
+                for v in _visits_from_events(z0[i], flow.W, 0.1, "even", t_end, drv.out[i])
+            ]
+        )
+    batch, scalar = visits
+    assert len(batch) == len(scalar) >= n
+    assert [v[2:] for v in batch] == [v[2:] for v in scalar]
+    np.testing.assert_allclose([v[:2] for v in batch], [v[:2] for v in scalar], rtol=0, atol=1e-8)
