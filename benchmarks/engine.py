@@ -188,6 +188,10 @@ def _before_drivers() -> tuple[type, type]:
             lanes.ta.reset_cooldowns()
 
     class BoxesBefore(_BoxDriver):
+        def __init__(self, *a: Any) -> None:
+            super().__init__(*a)
+            self.extra_pars = (self.h,)  # h itself: cos(2 pi v/W) - cos(2 pi par)
+
         def form(self, model: Any, batch: int | None) -> Any:
             g = model.par_index("gamma")
 
@@ -211,6 +215,96 @@ def _before_drivers() -> tuple[type, type]:
             lanes.ta.reset_cooldowns()
 
     return SectionBefore, BoxesBefore
+
+
+def _box_variants() -> tuple[type, type]:
+    """The box drivers the detector was measured against: *two-event*, the detector before
+    the scaled events (``cos(2 pi gamma v) - cos(2 pi h)``, their own cosine series, callbacks
+    recording x and y, :class:`chaosfil.chaos.poincare._EventRecorder`); *product*, the one
+    event ``(cos 2 pi x/W - c)(cos 2 pi y/W - c)`` with everything else of the detector
+    (scaled by 2^-30, the field's phases, ``c = cos 2 pi h`` a parameter, the same buffers),
+    recording x and y at each root (which factor crossed is read from them)."""
+    import heyoka as hy
+
+    from chaosfil.chaos.poincare import _EventRecorder
+    from chaosfil.chaos.sticking import _EVENT_SCALE, _Boundary, _BoxDriver, _lattice_phases
+
+    class XY(_Boundary):
+        """:class:`~chaosfil.chaos.sticking._Boundary` keeping both coordinates' coefficients
+        (``tc[:2]``); the flush evaluates x, y at the roots (no polishing)."""
+
+        def bind(self, ta: Any) -> None:
+            self._flush()
+            tc = np.asarray(ta.tc)[:2]
+            self._hi, self._lh = memoryview(ta.dtime[0]), memoryview(ta.last_h)
+            if self._c is None or self._c.shape[1:] != tc.shape:
+                self._c = np.empty((self._BLOCK, *tc.shape))
+                self._dst = memoryview(self._c).cast("B")
+            self._src = memoryview(tc).cast("B")
+
+        def _flush(self) -> None:
+            k = len(self._t)
+            if k == 0:
+                return
+            lane, sgn = (np.frombuffer(a, dtype=np.int64).copy() for a in (self._lane, self._sgn))
+            c = self._c[np.arange(k), :, :, lane]  # type: ignore[index]  # (k, 2, order + 1)
+            tau = (np.frombuffer(self._t) - np.frombuffer(self._t0))[:, None]
+            v = c[:, :, -1].copy()
+            for j in range(c.shape[2] - 2, -1, -1):
+                v *= tau
+                v += c[:, :, j]
+            self._done.append((lane, np.frombuffer(self._t).copy(), sgn, v))
+            self._new()
+
+    class BoxesTwoEvent(_BoxDriver):
+        def __init__(self, *a: Any) -> None:
+            super().__init__(*a)
+            self.extra_pars = (self.h,)
+
+        def form(self, model: Any, batch: int | None) -> Any:
+            g = model.par_index("gamma")
+            make = hy.nt_event if batch is None else hy.nt_event_batch
+
+            def events(vars_: list[Any], npar: int) -> list[Any]:
+                two_pi_g = 2 * math.pi * hy.par[g]
+                ch = hy.cos(2 * math.pi * hy.par[npar])
+                return [
+                    make(
+                        hy.cos(two_pi_g * v) - ch,
+                        _EventRecorder(2),
+                        direction=hy.event_direction.any,
+                    )
+                    for v in vars_[:2]
+                ]
+
+            return model.events("sticking-boxes-two-event", events, batch=batch)
+
+        def begin(self, lanes: Any) -> None:
+            for e in lanes.ta.nt_events:
+                e.callback.reset()
+                e.callback.bind(lanes.ta)
+            lanes.ta.reset_cooldowns()
+
+    class BoxesProduct(BoxesTwoEvent):
+        def __init__(self, *a: Any) -> None:
+            _BoxDriver.__init__(self, *a)  # extra_pars: cos(2 pi h)
+
+        def form(self, model: Any, batch: int | None) -> Any:
+            make = hy.nt_event if batch is None else hy.nt_event_batch
+
+            def events(vars_: list[Any], npar: int) -> list[Any]:
+                a, b = _lattice_phases(model, *vars_[:2])  # type: ignore[misc]
+                cc, ss = hy.cos(a) * hy.cos(b), hy.sin(a) * hy.sin(b)
+                c = hy.par[npar]
+                g = _EVENT_SCALE * ((cc - ss - c) * (cc + ss - c))
+                return [make(g, XY(0), direction=hy.event_direction.any)]
+
+            return model.events("sticking-boxes-product", events, batch=batch)
+
+        def begin(self, lanes: Any) -> None:
+            _BoxDriver.begin(self, lanes)
+
+    return BoxesTwoEvent, BoxesProduct
 
 
 def _sin_minus_driver() -> type:
@@ -243,6 +337,7 @@ def _events_one(gamma: float, n: int, t_end: float, rounds: int, tol: float) -> 
 
     SectionBefore, BoxesBefore = _before_drivers()
     SectionSinMinus = _sin_minus_driver()
+    BoxesTwoEvent, BoxesProduct = _box_variants()
     flow = cf.CellularFlow(gamma)
     z0 = cf.Scene(flow, ic=cf.RandomIC(n, seed=5), t_end=t_end, tol=tol).initial_states()
     model = rigid_model(flow, tol=tol)
@@ -255,13 +350,15 @@ def _events_one(gamma: float, n: int, t_end: float, rounds: int, tol: float) -> 
         Engine(model, pars, scalar=scalar).run(z0, cls(model, t_end, math.pi / 4, None, 0.0, 0, n))
 
     def boxes(scalar: bool = False, cls: type = _BoxDriver) -> None:
-        Engine(model, pars, scalar=scalar).run(z0, cls(t_end, 0.1, n))
+        Engine(model, pars, scalar=scalar).run(z0, cls(t_end, flow.W, 0.1, n))
 
     tm = _interleave(
         {
             "plain": plain,
             "section": section,
             "boxes": boxes,
+            "boxes_two-event": lambda: boxes(cls=BoxesTwoEvent),
+            "boxes_product": lambda: boxes(cls=BoxesProduct),
             "section_sin(theta-a)": lambda: section(cls=SectionSinMinus),
             "section_before": lambda: section(cls=SectionBefore),
             "boxes_before": lambda: boxes(cls=BoxesBefore),
@@ -276,6 +373,8 @@ def _events_one(gamma: float, n: int, t_end: float, rounds: int, tol: float) -> 
         "section",
         "section_sin(theta-a)",
         "boxes",
+        "boxes_two-event",
+        "boxes_product",
         "section_before",
         "boxes_before",
         "section_scalar",
@@ -310,6 +409,19 @@ _EVENTS_RECORDER = """| gamma | integrator | × plain (wall) | × plain (CPU) |
 | 1.0 | boxes | 1.96 | 1.96 |
 | 1.4 | section | 1.54 | 1.52 |
 | 1.4 | boxes | 2.22 | 2.20 |"""
+
+
+#: The event rows before the scaled box events (this page, 2026-12-15 afternoon; same sizes,
+#: section event ``sin theta cos a - cos theta sin a``, boxes the two unscaled cosine events
+#: recording x and y, load 7.1), kept beside the new numbers.
+_EVENTS_TWO_EVENT = """| gamma | integrator | × plain (wall) | × plain (CPU) |
+|---|---|---|---|
+| 0.7 | section | 1.43 | 1.44 |
+| 0.7 | boxes | 1.71 | 1.69 |
+| 1.0 | section | 1.43 | 1.46 |
+| 1.0 | boxes | 1.94 | 2.00 |
+| 1.4 | section | 1.38 | 1.46 |
+| 1.4 | boxes | 2.20 | 2.27 |"""
 
 
 #: Where the time beyond plain integration goes (profiled once, by hand, December 2026).
@@ -348,6 +460,39 @@ of every step), which heyoka's event API does not offer. A variant of the box ev
 (2.47x vs 2.28x plain at gamma 1.4, load ~8)."""
 
 
+#: The box detector against the 1.5x target (variants measured by hand, December 22).
+_EVENTS_BOXES = """The sticking boxes, against the issue-10 target of 1.5x (December 22).
+heyoka sizes each step from the norms of the Taylor coefficients of the state *and* of the
+event functions: with `cos(2 pi x/W) - cos(2 pi h)` and the same in y the batches took 0.2%,
+10% and 18% more steps than plain integration at gamma 0.7, 1.0, 1.4 (64 members, T = 200).
+The detector now (i) scales both events by 2^-30 (a power of two: the same roots and signs),
+so the event integration is the plain one bit for bit (checked at tol 1e-6 to 1e-15, gamma
+0.1 to 5, closed form and quadrature); the events' series are then no longer under error
+control and heyoka's roots of them lie up to 1e-9 from the roots of the trajectory's own dense
+output (tol 1e-10), so each root is polished by two Newton steps on the crossed coordinate's
+Taylor polynomial (agreement with bisection on the plain dense output: 6e-14,
+`tests/chaos/test_sticking.py`); (ii) writes `cos(2 pi x/W) = cos A cos B - sin A sin B` and
+`cos(2 pi y/W) = cos A cos B + sin A sin B` with the field's own phases `A, B = pi gamma
+(x +- y)` (two products per Taylor order instead of two cosine series; `cos 2 pi h` a
+parameter); (iii) keeps per root four numbers in typed arrays and the coordinate's
+coefficients by one `memoryview` copy, no numpy call per root. The one product event (row
+*boxes product*, tried first) has the same roots and one root isolation per step instead of
+two, but a product series and both coordinates to record: it measures the same as the two
+events, which stay (no corner ambiguity). Variants, one worker thread, T = 200, load ~3.4
+(CPU ratios, gamma 0.7 / 1.0 / 1.4): events that never fire 1.15 / 1.14 / 1.14x plain (their
+series and the per-step exclusion test); firing, callbacks that do nothing 1.21 / 1.34 /
+1.34x (heyoka's root isolation and one Python call per root: 0.46, 1.0, 1.5 roots per
+filament·L/U0); callbacks that only append the four numbers 1.25 / 1.39 / 1.45x; the detector
+1.35 / 1.53 / 1.63x; with (i), (ii) and the section's recorder instead of (iii) 1.36 / 1.63 /
+1.73x; the detector before all three 1.51 / 1.92 / 2.10x. So 1.5x is reached at gamma 0.7
+(1.35 to 1.40x in the runs of that day), about at 1.0 (1.51 to 1.60x) and not at 1.4 (1.63 to
+1.70x): what is left there is the Python call and the copy of each of 1.5 roots per time unit
+(~0.5x above events that never fire). Below that needs roots without a Python call each,
+e.g. a plain propagation with heyoka's continuous output (`c_output`, the Taylor coefficients
+of every step) and the crossings isolated afterwards, vectorised; the engine's `Lanes` has no
+call for that yet."""
+
+
 def events_vs_plain(n: int = 64, t_end: float = 200.0, rounds: int = 5, tol: float = 1e-10) -> str:
     rows = "\n".join(r for g in (0.7, 1.0, 1.4) for r in _events_one(g, n, t_end, rounds, tol))
     head = (
@@ -362,13 +507,19 @@ Machine: {_machine()} at the start of this table.
 x{rounds} (medians). *section*: `theta = pi/4 (mod pi)` events, *boxes*: the sticking-box
 boundary events, both on SIMD batches through the engine (what `poincare_section` and
 `sticking_times(..., definition="continuous")` integrate, without their post-processing).
-The event callbacks write each root's time, lane, direction and the step's Taylor
+The section callback writes each root's time, lane, direction and the step's Taylor
 coefficients into preallocated buffers; the states at the roots are evaluated afterwards,
-all at once (`chaosfil.chaos.poincare._EventRecorder`). *before*: the same drivers with the
-previous callbacks (one `update_d_output` from Python and four list appends per root),
-measured in the same process; *scalar*: the same drivers on scalar integrators (how the
-package ran them before the engine: about 5x plain). Where the wall and CPU columns agree,
-the process had about one core (other jobs on the machine).
+all at once (`chaosfil.chaos.poincare._EventRecorder`). The box events are scaled by 2^-30
+(out of heyoka's step-size control: the plain integration's steps), written with the field's
+own phases, and their callbacks keep four numbers and one coefficient block per root, the
+roots polished afterwards on the trajectory's polynomial (`chaosfil.chaos.sticking._Boundary`;
+below). *boxes two-event*: the box detector before that (unscaled cosine events, the section's
+recorder of x and y); *boxes product*: the one event `(cos 2 pi x/W - c)(cos 2 pi y/W - c)`
+with everything else of the new detector. *before*: the drivers with the first callbacks (one
+`update_d_output` from Python and four list appends per root), measured in the same process;
+*scalar*: the same drivers on scalar integrators (how the package ran them before the engine).
+Where the wall and CPU columns agree, the process had about one core (other jobs on the
+machine).
 
 {head}
 |---|---|---|---|---|---|
@@ -382,7 +533,13 @@ Previous measurement (same sizes, recording callback, event `sin(theta - angle)`
 
 {_EVENTS_RECORDER}
 
+Previous measurement (same sizes, before the scaled box events; load 7.1):
+
+{_EVENTS_TWO_EVENT}
+
 {_EVENTS_PROFILE}
+
+{_EVENTS_BOXES}
 """
 
 
