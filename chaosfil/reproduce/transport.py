@@ -16,10 +16,10 @@ chooses sizes, runs ensembles in member chunks (so that the paper's sizes fit in
 pools, plots and compares. Units: lengths in ``L``, time in ``L/U0``, ``W = 1/gamma``.
 
 Turning-point threshold. The supplement takes ``l_min`` "slightly larger than the vortex size
-W" and fits on ``l >= l_min``. With the default ``l_min = 1.1 W`` our step lengths pile up
-between ``W`` and ``sqrt(2) W`` (the undulations of a filament riding a diagonal conveyor belt,
-one vortex diagonal apart), and that pile-up decides the fits; we therefore report the fits at
-several thresholds ``l_min = f W`` (:attr:`Sizes.factors`), scan ``f`` over
+W" and fits on ``l >= l_min``. With ``l_min = 1.1 W`` our step lengths pile up between ``W``
+and ``sqrt(2) W`` (the undulations of a filament riding a diagonal conveyor belt, one vortex
+diagonal apart), and that pile-up decides the fits; we therefore report the fits at several
+thresholds ``l_min = f W`` (:attr:`Sizes.factors`), scan ``f`` over
 :attr:`Sizes.scan_factors` (steps re-extracted at each threshold, :func:`fig2a_scan`) and say
 which range reproduces the paper's ordering (:func:`paper_order_range`).
 

@@ -283,7 +283,7 @@ def read_tracks_csv(
         unit (``> 0``): e.g. ``length_scale=24.0`` for a 24 mm ribbon tracked in millimetres.
         ``x`` and ``y`` are divided by it, so the result is in units of ``L`` like a
         :func:`chaosfil.run` result and goes through the same analysis (step lengths in ``L``,
-        ``l_min = 1.1 W`` with ``W = 1/gamma``; the experiment's ``W = 19 mm`` and ``L = 24
+        ``l_min = 1.5 W`` with ``W = 1/gamma``; the experiment's ``W = 19 mm`` and ``L = 24
         mm`` give ``gamma = L/W = 1.26``). Default: positions kept in the file's units.
     time_scale
         The time unit of chaosfil, ``L/U0``, in the file's time unit (``> 0``; e.g. seconds:

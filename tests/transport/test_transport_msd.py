@@ -148,8 +148,12 @@ def test_msd_errors(rng):
 
 # ------------------------------------------------------------------ MSD Dataset as input
 def _assert_same_exponent(a, b, what):
-    assert a.nu == b.nu and a.ci == b.ci, f"{what}: nu {a.nu} {a.ci} vs {b.nu} {b.ci}"
-    np.testing.assert_array_equal(a.nu_boot, b.nu_boot, err_msg=f"{what}: bootstrap replicates")
+    # the same estimator on the same resamples; the two paths sum the curves in different
+    # orders, so equal to rounding (bitwise on one CPU, last-digit differences on another)
+    close = dict(rtol=1e-13, atol=0)
+    np.testing.assert_allclose(a.nu, b.nu, **close, err_msg=f"{what}: nu")
+    np.testing.assert_allclose(a.ci, b.ci, **close, err_msg=f"{what}: interval")
+    np.testing.assert_allclose(a.nu_boot, b.nu_boot, **close, err_msg=f"{what}: replicates")
     np.testing.assert_array_equal(a.lags, b.lags, err_msg=f"{what}: lags")
     assert a.window == b.window and a.n_members == b.n_members, what
 

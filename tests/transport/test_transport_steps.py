@@ -117,10 +117,10 @@ def test_step_lengths_on_dataset_pool_members_and_gamma_default():
         },
         coords={"time": np.arange(x.size) * 0.1, "member": [0, 1]},
     )
-    l = step_lengths(ds, gamma=1.0)  # l_min = 1.1
+    l = step_lengths(ds, gamma=1.0)  # l_min = 1.5 (the default 1.5 W)
     expected = np.r_[np.full(4, np.hypot(5, 1)), np.full(4, 2 * np.hypot(5, 1))]
     np.testing.assert_allclose(l, expected, rtol=1e-12, err_msg="pooled member by member")
-    np.testing.assert_array_equal(step_lengths(ds, l_min=1.1), l, err_msg="gamma=1 -> 1.1")
+    np.testing.assert_array_equal(step_lengths(ds, l_min=1.5), l, err_msg="gamma=1 -> 1.5")
     np.testing.assert_array_equal(
         step_lengths((x, y), l_min=1.1), l[:4], err_msg="(x, y) pair == x, y arrays"
     )

@@ -148,15 +148,15 @@ def test_csv_in_mm_read_with_scales_equals_the_L_unit_tracks(tmp_path, L_mm, T_s
         np.testing.assert_allclose(tr.y[k], y, rtol=1e-14, atol=1e-13, err_msg="y in L")
     # the same analysis path: steps and fits equal those of the L-unit tracks
     gamma = L_mm / 19.0  # the experiment's W = 19 mm
-    ref = np.concatenate([step_lengths((x, y), l_min=1.1 / gamma) for _, x, y in tracks])
+    ref = np.concatenate([step_lengths((x, y), l_min=1.5 / gamma) for _, x, y in tracks])
     got = step_lengths(ds, gamma=gamma)
     np.testing.assert_allclose(np.sort(got), np.sort(ref), rtol=1e-12, err_msg="step lengths")
     raw = read_tracks_csv(p, **kw)  # unscaled: the file's millimetres
     np.testing.assert_allclose(
-        np.sort(step_lengths(raw, l_min=1.1 * 19.0)), np.sort(ref) * L_mm, rtol=1e-12
+        np.sort(step_lengths(raw, l_min=1.5 * 19.0)), np.sort(ref) * L_mm, rtol=1e-12
     )
-    f1 = fit_step_lengths(got, 1.1 / gamma, models=("tpl", "te"))
-    f2 = fit_step_lengths(ref, 1.1 / gamma, models=("tpl", "te"))
+    f1 = fit_step_lengths(got, 1.5 / gamma, models=("tpl", "te"))
+    f2 = fit_step_lengths(ref, 1.5 / gamma, models=("tpl", "te"))
     assert f1.weights == pytest.approx(f2.weights, abs=1e-9), "same fits"
     if T_s:
         m1 = msd(ds, lags=[0.5, 5.0])["msd_mean"].values
