@@ -58,8 +58,7 @@ def default_l_min(gamma: float) -> float:
 def _resolve_l_min(l_min: float | None, gamma: float | None) -> float:
     if l_min is None and gamma is None:
         raise ValueError(
-            f"give l_min (> 0, length units) or gamma (> 0; then l_min = "
-            f"{L_MIN_FACTOR:g}/gamma)"
+            f"give l_min (> 0, length units) or gamma (> 0; then l_min = {L_MIN_FACTOR:g}/gamma)"
         )
     if l_min is not None and gamma is not None:
         raise ValueError("give either l_min or gamma, not both")
