@@ -66,8 +66,11 @@ def measured_rate(
     """``eta sigma`` of the odd part of theta - pi/2, fitted on a t in [1/a, 6/a].
 
     The next odd mode decays at ``eta sigma ~ -1.4e4``, gone by t = 1/a for zeta <= 300.
-    The even (rigid-rotation) mode, decoupled at linear order, grows at 2a from rounding
-    (~1e-14) and must stay far below the perturbation.
+    The even (rigid-rotation) mode, decoupled at linear order, grows at 2a from rounding by
+    ``e^12 ~ 1.6e5`` over t = 6/a: to ~2e-9 from a 1e-14 seed on one CPU, ~4e-8 from the
+    ~2e-13 seed of another (AMD EPYC, other SIMD paths). It must stay well below the
+    perturbation, here < 10 %, so that its coupling into the odd part (second order, < 1e-7
+    relative) leaves the fitted rate untouched.
     """
     eta, t_end = zeta / a, 6.0 / a
     s = arclength(n)
@@ -87,7 +90,7 @@ def measured_rate(
     amp_t = np.sqrt((odd**2).sum(axis=1))
     t = ds.time.values
     sel = t >= 1.0 / a
-    assert np.abs(even).max() < 1e-2 * amp, "the rigid-rotation mode stays at rounding level"
+    assert np.abs(even).max() < 0.1 * amp, "the rigid-rotation mode stays far below the C-mode"
     slope = np.polyfit(t[sel], np.log(amp_t[sel]), 1)[0]
     return slope * eta
 
