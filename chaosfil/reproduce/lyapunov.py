@@ -241,7 +241,7 @@ def _percentile_note(values: np.ndarray, paper: float) -> str:
     v = v[np.isfinite(v)]
     if v.size == 0:
         return "no finite-time value"
-    return f"the paper's value is at the {100.0 * np.mean(v < paper):.0f}th percentile of ours"
+    return f"the paper's value is at percentile {100.0 * np.mean(v < paper):.0f} of ours"
 
 
 def table_rows(table: dict[float, dict[str, Any]], sizes: Sizes) -> list[Row]:
