@@ -159,6 +159,26 @@ class _ListCallback:
         )
 
 
+def _cosine_box_events(model: Any, batch: int | None, callback: Callable[[], Any]) -> Any:
+    """The unscaled box events of the detectors before the current one:
+    ``cos(2 pi gamma v) - cos(2 pi h)`` for ``v = x, y`` (their own cosine series; ``h`` is the
+    extra parameter), each with a fresh ``callback()``."""
+    import heyoka as hy
+
+    g = model.par_index("gamma")
+    make = hy.nt_event if batch is None else hy.nt_event_batch
+
+    def events(vars_: list[Any], npar: int) -> list[Any]:
+        two_pi_g = 2 * math.pi * hy.par[g]
+        ch = hy.cos(2 * math.pi * hy.par[npar])
+        return [
+            make(hy.cos(two_pi_g * v) - ch, callback(), direction=hy.event_direction.any)
+            for v in vars_[:2]
+        ]
+
+    return events
+
+
 def _before_drivers() -> tuple[type, type]:
     """The section and box drivers with the list callbacks (own compiled templates)."""
     import heyoka as hy
@@ -193,20 +213,7 @@ def _before_drivers() -> tuple[type, type]:
             self.extra_pars = (self.h,)  # h itself: cos(2 pi v/W) - cos(2 pi par)
 
         def form(self, model: Any, batch: int | None) -> Any:
-            g = model.par_index("gamma")
-
-            def events(vars_: list[Any], npar: int) -> list[Any]:
-                two_pi_g = 2 * math.pi * hy.par[g]
-                ch = hy.cos(2 * math.pi * hy.par[npar])
-                return [
-                    hy.nt_event_batch(
-                        hy.cos(two_pi_g * v) - ch,
-                        _ListCallback(2),
-                        direction=hy.event_direction.any,
-                    )
-                    for v in vars_[:2]
-                ]
-
+            events = _cosine_box_events(model, batch, lambda: _ListCallback(2))
             return model.events("sticking-boxes-lists", events, batch=batch)
 
         def begin(self, lanes: Any) -> None:
@@ -227,7 +234,13 @@ def _box_variants() -> tuple[type, type]:
     import heyoka as hy
 
     from chaosfil.chaos.poincare import _EventRecorder
-    from chaosfil.chaos.sticking import _EVENT_SCALE, _Boundary, _BoxDriver, _lattice_phases
+    from chaosfil.chaos.sticking import (
+        _EVENT_SCALE,
+        _Boundary,
+        _BoxDriver,
+        _horner,
+        _lattice_phases,
+    )
 
     class XY(_Boundary):
         """:class:`~chaosfil.chaos.sticking._Boundary` keeping both coordinates' coefficients
@@ -248,11 +261,8 @@ def _box_variants() -> tuple[type, type]:
                 return
             lane, sgn = (np.frombuffer(a, dtype=np.int64).copy() for a in (self._lane, self._sgn))
             c = self._c[np.arange(k), :, :, lane]  # type: ignore[index]  # (k, 2, order + 1)
-            tau = (np.frombuffer(self._t) - np.frombuffer(self._t0))[:, None]
-            v = c[:, :, -1].copy()
-            for j in range(c.shape[2] - 2, -1, -1):
-                v *= tau
-                v += c[:, :, j]
+            tau = np.frombuffer(self._t) - np.frombuffer(self._t0)
+            v = _horner(c.reshape(2 * k, -1), np.repeat(tau, 2))[0].reshape(k, 2)
             self._done.append((lane, np.frombuffer(self._t).copy(), sgn, v))
             self._new()
 
@@ -262,21 +272,7 @@ def _box_variants() -> tuple[type, type]:
             self.extra_pars = (self.h,)
 
         def form(self, model: Any, batch: int | None) -> Any:
-            g = model.par_index("gamma")
-            make = hy.nt_event if batch is None else hy.nt_event_batch
-
-            def events(vars_: list[Any], npar: int) -> list[Any]:
-                two_pi_g = 2 * math.pi * hy.par[g]
-                ch = hy.cos(2 * math.pi * hy.par[npar])
-                return [
-                    make(
-                        hy.cos(two_pi_g * v) - ch,
-                        _EventRecorder(2),
-                        direction=hy.event_direction.any,
-                    )
-                    for v in vars_[:2]
-                ]
-
+            events = _cosine_box_events(model, batch, lambda: _EventRecorder(2))
             return model.events("sticking-boxes-two-event", events, batch=batch)
 
         def begin(self, lanes: Any) -> None:
