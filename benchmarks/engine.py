@@ -7,9 +7,10 @@ threads for both sides):
 1. ``chaosfil.run`` on 256 rigid members to T = 10 (gamma = 1) against the paper's method
    (RK4 + Simpson 101 in numba, :mod:`benchmarks._paper_method`, 2 threads), at the loosest
    tolerance whose median error (vs a long-double reference) is no worse than the paper's.
-2. Poincaré sections and sticking boxes (batch event integrators through the engine) against
-   plain integration of the same members to the same time, per filament-time-unit; the scalar
-   event integrators the package used before (same driver, ``scalar=True``) beside them.
+2. Poincaré sections (batch event integrators through the engine) and sticking boxes (plain
+   propagation with continuous output and a numba crossing kernel) against plain integration
+   of the same members to the same time, per filament-time-unit; the section's scalar event
+   integrators the package used before (same driver, ``scalar=True``) beside them.
 3. One Fig. 3a point: 400 ICs x T = 2e4, lambda_1 only (k = 1, tol 1e-8, tau = 1); measured at
    T = 500 and extrapolated, or in full with ``--fig3a-full``.
 """
@@ -159,32 +160,30 @@ class _ListCallback:
         )
 
 
-def _cosine_box_events(model: Any, batch: int | None, callback: Callable[[], Any]) -> Any:
-    """The unscaled box events of the detectors before the current one:
-    ``cos(2 pi gamma v) - cos(2 pi h)`` for ``v = x, y`` (their own cosine series; ``h`` is the
-    extra parameter), each with a fresh ``callback()``."""
-    import heyoka as hy
+class _DenseOutputOnly:
+    """The box driver's propagation (plain, heyoka's continuous output, the same stops) without
+    the crossing kernel: what the continuous output itself costs."""
 
-    g = model.par_index("gamma")
-    make = hy.nt_event if batch is None else hy.nt_event_batch
+    def __init__(self, t_end: float, *_: Any) -> None:
+        self.t_end = t_end
 
-    def events(vars_: list[Any], npar: int) -> list[Any]:
-        two_pi_g = 2 * math.pi * hy.par[g]
-        ch = hy.cos(2 * math.pi * hy.par[npar])
-        return [
-            make(hy.cos(two_pi_g * v) - ch, callback(), direction=hy.event_direction.any)
-            for v in vars_[:2]
-        ]
+    def form(self, m: Any, b: Any) -> Any:
+        return m.plain(b)
 
-    return events
+    def advance(self, lanes: Any) -> None:
+        from chaosfil.chaos.sticking import _CHUNK
+
+        t0, k = lanes.t, 1
+        while lanes.t < self.t_end:
+            lanes.until_dense(min(t0 + k * _CHUNK, self.t_end))
+            k += 1
 
 
-def _before_drivers() -> tuple[type, type]:
-    """The section and box drivers with the list callbacks (own compiled templates)."""
+def _before_drivers() -> type:
+    """The section driver with the list callbacks (its own compiled template)."""
     import heyoka as hy
 
     from chaosfil.chaos.poincare import _SectionDriver
-    from chaosfil.chaos.sticking import _BoxDriver
 
     class SectionBefore(_SectionDriver):
         def __init__(self, *a: Any) -> None:
@@ -207,100 +206,7 @@ def _before_drivers() -> tuple[type, type]:
             lanes.ta.nt_events[0].callback.reset()
             lanes.ta.reset_cooldowns()
 
-    class BoxesBefore(_BoxDriver):
-        def __init__(self, *a: Any) -> None:
-            super().__init__(*a)
-            self.extra_pars = (self.h,)  # h itself: cos(2 pi v/W) - cos(2 pi par)
-
-        def form(self, model: Any, batch: int | None) -> Any:
-            events = _cosine_box_events(model, batch, lambda: _ListCallback(2))
-            return model.events("sticking-boxes-lists", events, batch=batch)
-
-        def begin(self, lanes: Any) -> None:
-            for e in lanes.ta.nt_events:
-                e.callback.reset()
-            lanes.ta.reset_cooldowns()
-
-    return SectionBefore, BoxesBefore
-
-
-def _box_variants() -> tuple[type, type]:
-    """The box drivers the detector was measured against: *two-event*, the detector before
-    the scaled events (``cos(2 pi gamma v) - cos(2 pi h)``, their own cosine series, callbacks
-    recording x and y, :class:`chaosfil.chaos.poincare._EventRecorder`); *product*, the one
-    event ``(cos 2 pi x/W - c)(cos 2 pi y/W - c)`` with everything else of the detector
-    (scaled by 2^-30, the field's phases, ``c = cos 2 pi h`` a parameter, the same buffers),
-    recording x and y at each root (which factor crossed is read from them)."""
-    import heyoka as hy
-
-    from chaosfil.chaos.poincare import _EventRecorder
-    from chaosfil.chaos.sticking import (
-        _EVENT_SCALE,
-        _Boundary,
-        _BoxDriver,
-        _horner,
-        _lattice_phases,
-    )
-
-    class XY(_Boundary):
-        """:class:`~chaosfil.chaos.sticking._Boundary` keeping both coordinates' coefficients
-        (``tc[:2]``); the flush evaluates x, y at the roots (no polishing)."""
-
-        def bind(self, ta: Any) -> None:
-            self._flush()
-            tc = np.asarray(ta.tc)[:2]
-            self._hi, self._lh = memoryview(ta.dtime[0]), memoryview(ta.last_h)
-            if self._c is None or self._c.shape[1:] != tc.shape:
-                self._c = np.empty((self._BLOCK, *tc.shape))
-                self._dst = memoryview(self._c).cast("B")
-            self._src = memoryview(tc).cast("B")
-
-        def _flush(self) -> None:
-            k = len(self._t)
-            if k == 0:
-                return
-            lane, sgn = (np.frombuffer(a, dtype=np.int64).copy() for a in (self._lane, self._sgn))
-            c = self._c[np.arange(k), :, :, lane]  # type: ignore[index]  # (k, 2, order + 1)
-            tau = np.frombuffer(self._t) - np.frombuffer(self._t0)
-            v = _horner(c.reshape(2 * k, -1), np.repeat(tau, 2))[0].reshape(k, 2)
-            self._done.append((lane, np.frombuffer(self._t).copy(), sgn, v))
-            self._new()
-
-    class BoxesTwoEvent(_BoxDriver):
-        def __init__(self, *a: Any) -> None:
-            super().__init__(*a)
-            self.extra_pars = (self.h,)
-
-        def form(self, model: Any, batch: int | None) -> Any:
-            events = _cosine_box_events(model, batch, lambda: _EventRecorder(2))
-            return model.events("sticking-boxes-two-event", events, batch=batch)
-
-        def begin(self, lanes: Any) -> None:
-            for e in lanes.ta.nt_events:
-                e.callback.reset()
-                e.callback.bind(lanes.ta)
-            lanes.ta.reset_cooldowns()
-
-    class BoxesProduct(BoxesTwoEvent):
-        def __init__(self, *a: Any) -> None:
-            _BoxDriver.__init__(self, *a)  # extra_pars: cos(2 pi h)
-
-        def form(self, model: Any, batch: int | None) -> Any:
-            make = hy.nt_event if batch is None else hy.nt_event_batch
-
-            def events(vars_: list[Any], npar: int) -> list[Any]:
-                a, b = _lattice_phases(model, *vars_[:2])  # type: ignore[misc]
-                cc, ss = hy.cos(a) * hy.cos(b), hy.sin(a) * hy.sin(b)
-                c = hy.par[npar]
-                g = _EVENT_SCALE * ((cc - ss - c) * (cc + ss - c))
-                return [make(g, XY(0), direction=hy.event_direction.any)]
-
-            return model.events("sticking-boxes-product", events, batch=batch)
-
-        def begin(self, lanes: Any) -> None:
-            _BoxDriver.begin(self, lanes)
-
-    return BoxesTwoEvent, BoxesProduct
+    return SectionBefore
 
 
 def _sin_minus_driver() -> type:
@@ -331,9 +237,8 @@ def _events_one(gamma: float, n: int, t_end: float, rounds: int, tol: float) -> 
     from chaosfil.engine import Engine
     from chaosfil.rigid_model import rigid_model
 
-    SectionBefore, BoxesBefore = _before_drivers()
+    SectionBefore = _before_drivers()
     SectionSinMinus = _sin_minus_driver()
-    BoxesTwoEvent, BoxesProduct = _box_variants()
     flow = cf.CellularFlow(gamma)
     z0 = cf.Scene(flow, ic=cf.RandomIC(n, seed=5), t_end=t_end, tol=tol).initial_states()
     model = rigid_model(flow, tol=tol)
@@ -345,21 +250,18 @@ def _events_one(gamma: float, n: int, t_end: float, rounds: int, tol: float) -> 
     def section(scalar: bool = False, cls: type = _SectionDriver) -> None:
         Engine(model, pars, scalar=scalar).run(z0, cls(model, t_end, math.pi / 4, None, 0.0, 0, n))
 
-    def boxes(scalar: bool = False, cls: type = _BoxDriver) -> None:
-        Engine(model, pars, scalar=scalar).run(z0, cls(t_end, flow.W, 0.1, n))
+    def boxes(cls: type = _BoxDriver) -> None:
+        Engine(model, pars).run(z0, cls(t_end, flow.W, 0.1, n))
 
     tm = _interleave(
         {
             "plain": plain,
             "section": section,
             "boxes": boxes,
-            "boxes_two-event": lambda: boxes(cls=BoxesTwoEvent),
-            "boxes_product": lambda: boxes(cls=BoxesProduct),
+            "boxes_dense_output_only": lambda: boxes(_DenseOutputOnly),
             "section_sin(theta-a)": lambda: section(cls=SectionSinMinus),
             "section_before": lambda: section(cls=SectionBefore),
-            "boxes_before": lambda: boxes(cls=BoxesBefore),
             "section_scalar": lambda: section(True),
-            "boxes_scalar": lambda: boxes(True),
         },
         rounds,
     )
@@ -368,14 +270,13 @@ def _events_one(gamma: float, n: int, t_end: float, rounds: int, tol: float) -> 
     names = (
         "section",
         "section_sin(theta-a)",
-        "boxes",
-        "boxes_two-event",
-        "boxes_product",
         "section_before",
-        "boxes_before",
         "section_scalar",
+        "boxes",
+        "boxes_dense_output_only",
+        "plain",
     )
-    for k in names + ("boxes_scalar", "plain"):
+    for k in names:
         out.append(
             f"| {gamma} | {k.replace('_', ' ')} | {tm[k]['wall'] / work * 1e6:.2f} | "
             f"{tm[k]['cpu'] / work * 1e6:.2f} | "
@@ -456,8 +357,10 @@ of every step), which heyoka's event API does not offer. A variant of the box ev
 (2.47x vs 2.28x plain at gamma 1.4, load ~8)."""
 
 
-#: The box detector against the 1.5x target (variants measured by hand, December 22).
-_EVENTS_BOXES = """The sticking boxes, against the issue-10 target of 1.5x (December 22).
+#: The box detector on event integrators against the 1.5x target (variants measured by hand,
+#: December 22, before the continuous output replaced it).
+_EVENTS_BOXES = """The sticking boxes on event integrators, against the issue-10 target of 1.5x
+(December 22, before the continuous output).
 heyoka sizes each step from the norms of the Taylor coefficients of the state *and* of the
 event functions: with `cos(2 pi x/W) - cos(2 pi h)` and the same in y the batches took 0.2%,
 10% and 18% more steps than plain integration at gamma 0.7, 1.0, 1.4 (64 members, T = 200).
@@ -483,10 +386,46 @@ filament·L/U0); callbacks that only append the four numbers 1.25 / 1.39 / 1.45x
 1.73x; the detector before all three 1.51 / 1.92 / 2.10x. So 1.5x is reached at gamma 0.7
 (1.35 to 1.40x in the runs of that day), about at 1.0 (1.51 to 1.60x) and not at 1.4 (1.63 to
 1.70x): what is left there is the Python call and the copy of each of 1.5 roots per time unit
-(~0.5x above events that never fire). Below that needs roots without a Python call each,
-e.g. a plain propagation with heyoka's continuous output (`c_output`, the Taylor coefficients
-of every step) and the crossings isolated afterwards, vectorised; the engine's `Lanes` has no
-call for that yet."""
+(~0.5x above events that never fire). Below that needs roots without a Python call each:
+what the boxes do now."""
+
+
+#: The box rows of the last event-integrator detector (this page, 2026-12-22 morning, AMD
+#: EPYC, 64 members, T = 200, tol 1e-10, interleaved x5, load 3.3), kept beside the new ones.
+_EVENTS_SCALED = """| gamma | integrator | × plain (wall) | × plain (CPU) |
+|---|---|---|---|
+| 0.7 | boxes (scaled events, Newton-polished roots) | 1.39 | 1.39 |
+| 0.7 | boxes two-event | 1.55 | 1.55 |
+| 0.7 | boxes product | 1.39 | 1.39 |
+| 0.7 | boxes before | 1.94 | 1.93 |
+| 0.7 | boxes scalar | 3.47 | 3.46 |
+| 1.0 | boxes (scaled events, Newton-polished roots) | 1.51 | 1.52 |
+| 1.0 | boxes two-event | 1.87 | 1.87 |
+| 1.0 | boxes product | 1.55 | 1.55 |
+| 1.0 | boxes before | 2.67 | 2.68 |
+| 1.0 | boxes scalar | 3.78 | 3.80 |
+| 1.4 | boxes (scaled events, Newton-polished roots) | 1.69 | 1.70 |
+| 1.4 | boxes two-event | 2.24 | 2.25 |
+| 1.4 | boxes product | 1.67 | 1.68 |
+| 1.4 | boxes before | 3.19 | 3.21 |
+| 1.4 | boxes scalar | 4.12 | 4.15 |"""
+
+
+#: How the continuous-output boxes spend their time (measured by hand, 2026-12-22).
+_EVENTS_DENSE = """The boxes now (December 22, afternoon): no event functions at all. A plain
+propagation keeps heyoka's continuous output (`Lanes.until_dense`: the Taylor coefficients of
+every step, heyoka stores them as it goes) and the numba kernel
+`chaosfil.chaos._box_crossings.line_crossings` finds the crossings of the lines `x, y = (n +-
+h) W` on them, after the call, without the GIL: a bound on each step's deviation from its
+chord (all coefficients are read, so no crossing is missed on monotone steps, and a
+non-monotone step near a line is sampled at 33 points), then Newton's method safeguarded by
+bisection to machine precision (`tests/chaos/test_sticking.py` checks the visits against
+bisection of the box indicator on the dense output, to 1e-11, and the kernel against the
+roots of random cubics). The trajectory is the plain integration bit for bit. Its cost is
+the continuous output (row *boxes dense output only*: storing the coefficients, and a fixed
+1-3 ms per call for building heyoka's continuous-output object, so the driver propagates
+500 time units per call) plus the kernel (the difference to row *boxes*): about 10 ns per
+step, lane and coordinate for the deviation bound, about 0.2 µs per root."""
 
 
 def events_vs_plain(n: int = 64, t_end: float = 200.0, rounds: int = 5, tol: float = 1e-10) -> str:
@@ -500,22 +439,18 @@ def events_vs_plain(n: int = 64, t_end: float = 200.0, rounds: int = 5, tol: flo
 Machine: {_machine()} at the start of this table.
 
 {n} members (RandomIC seed 5) to T = {t_end:g}, tol {tol:.0e}, closed form, interleaved
-x{rounds} (medians). *section*: `theta = pi/4 (mod pi)` events, *boxes*: the sticking-box
-boundary events, both on SIMD batches through the engine (what `poincare_section` and
-`sticking_times(..., definition="continuous")` integrate, without their post-processing).
-The section callback writes each root's time, lane, direction and the step's Taylor
-coefficients into preallocated buffers; the states at the roots are evaluated afterwards,
-all at once (`chaosfil.chaos.poincare._EventRecorder`). The box events are scaled by 2^-30
-(out of heyoka's step-size control: the plain integration's steps), written with the field's
-own phases, and their callbacks keep four numbers and one coefficient block per root, the
-roots polished afterwards on the trajectory's polynomial (`chaosfil.chaos.sticking._Boundary`;
-below). *boxes two-event*: the box detector before that (unscaled cosine events, the section's
-recorder of x and y); *boxes product*: the one event `(cos 2 pi x/W - c)(cos 2 pi y/W - c)`
-with everything else of the new detector. *before*: the drivers with the first callbacks (one
-`update_d_output` from Python and four list appends per root), measured in the same process;
-*scalar*: the same drivers on scalar integrators (how the package ran them before the engine).
-Where the wall and CPU columns agree, the process had about one core (other jobs on the
-machine).
+x{rounds} (medians). *section*: `theta = pi/4 (mod pi)` events on SIMD batches through the
+engine (what `poincare_section` integrates, without its post-processing). The section
+callback writes each root's time, lane, direction and the step's Taylor coefficients into
+preallocated buffers; the states at the roots are evaluated afterwards, all at once
+(`chaosfil.chaos.poincare._EventRecorder`). *before*: the section driver with the first
+callback (one `update_d_output` from Python and four list appends per root), measured in the
+same process; *scalar*: the same driver on scalar integrators (how the package ran it before
+the engine). *boxes*: the sticking-box crossings (`sticking_times(...,
+definition="continuous")` without the visits' bookkeeping): a plain propagation with heyoka's
+continuous output and the crossings found on it by a numba kernel (below); *boxes dense output
+only*: that propagation without the kernel. Where the wall and CPU columns agree, the process
+had about one core (other jobs on the machine).
 
 {head}
 |---|---|---|---|---|---|
@@ -532,6 +467,14 @@ Previous measurement (same sizes, recording callback, event `sin(theta - angle)`
 Previous measurement (same sizes, before the scaled box events; load 7.1):
 
 {_EVENTS_TWO_EVENT}
+
+Previous measurement (same sizes, the box detector on event integrators and its variants:
+*two-event* unscaled cosine events recording x and y, *product* one product event,
+*before* the first callbacks, *scalar* on scalar integrators; AMD EPYC, load 3.3):
+
+{_EVENTS_SCALED}
+
+{_EVENTS_DENSE}
 
 {_EVENTS_PROFILE}
 

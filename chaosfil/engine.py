@@ -285,6 +285,27 @@ class Lanes:
         res = self.ta.propagate_until(t, callback=self._cb)
         self._check(res, t)
 
+    def until_dense(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Propagate every lane to time ``t`` keeping heyoka's continuous output.
+
+        Returns
+        -------
+        times, tcs
+            ``(S + 1, B)`` the boundaries of the call's ``S`` steps and ``(S, nvars, order + 1,
+            B)`` the Taylor coefficients of every variable over each step, in powers of ``t -
+            times[k]`` (views of heyoka's buffers; a scalar integrator gives ``B = 1``). The
+            steps are those of :meth:`until` to ``t``, bit for bit.
+        """
+        if self.stop_word is not None:
+            raise ValueError("until_dense does not take terminal events (the driver's stop_word)")
+        res = self.ta.propagate_until(t, callback=self._cb, c_output=True)
+        c_out = res[4] if self.scalar else res[0]
+        self._check(res, t)
+        times, tcs = np.asarray(c_out.times), np.asarray(c_out.tcs)
+        if self.scalar:
+            return times[:, None], tcs[..., None]
+        return times, tcs
+
     def step(self, dt: float) -> None:
         """Propagate every lane by ``dt``."""
         self.until(self.t + dt)

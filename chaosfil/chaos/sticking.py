@@ -27,14 +27,12 @@ lattice points carry a box:
 
 For ``"section"`` the crossings come from :func:`chaosfil.chaos.poincare.poincare_section`
 (or a section Dataset passed in). For ``"continuous"`` from a :class:`~chaosfil.scene.Scene`
-the entry and exit times are roots of heyoka non-terminal events
-``cos(2 pi x/W) - cos(2 pi h)`` and the same in y (simple roots exactly at ``|x/W - n| = h``,
-positive inside), polished by Newton's method on the trajectory's own Taylor polynomial of
-the crossed coordinate, so durations carry no sampling error and nothing is stored but the
-visits. The events are scaled by ``2^-30`` so that they stay out of heyoka's step-size
-control: the trajectory is the plain integration's, step for step and bit for bit. From a
-trajectory Dataset (``x, y`` on ``(member, time)``) they are linearly interpolated between
-samples.
+the entry and exit times are the roots, on the plain integration's own Taylor polynomials
+(heyoka's continuous output), of ``x - (n +- h) W`` and the same in y, polished to machine
+precision (:mod:`chaosfil.chaos._box_crossings`), so durations carry no sampling error and
+nothing is stored but the visits. The trajectory is that of a plain integration with a stop
+every :data:`_CHUNK` time units. From a trajectory Dataset (``x, y`` on ``(member, time)``)
+they are linearly interpolated between samples.
 
 The tail is fitted by the continuous power-law maximum-likelihood estimator (Clauset, Shalizi
 & Newman 2009): for ``t >= t_min``, ``P(T > t) = (t/t_min)^(-beta)``,
@@ -52,7 +50,6 @@ Phys. Rev. Lett. 118, 228102 (2017); G. Ariel et al. (2020), the supplement's Re
 from __future__ import annotations
 
 import math
-from array import array
 from dataclasses import dataclass
 from typing import Any
 
@@ -70,221 +67,37 @@ __all__ = ["sticking_times", "fit_sticking", "ccdf", "PowerLawFit", "LATTICES"]
 LATTICES = ("even", "cell", "all")
 
 
-#: Scale of the box-boundary event functions (a power of two: the scaled event polynomials
-#: have the roots and derivative signs of the unscaled ones, exactly). heyoka sizes each step
-#: from the norms of the Taylor coefficients of the state *and* of the event functions; scaled
-#: down, the events never set the norm, so the event integrator takes the plain integrator's
-#: steps bit for bit (unscaled, the batches took 18% more steps at gamma = 1.4, tol 1e-10).
-_EVENT_SCALE = 2.0**-30
-
-
-class _Boundary:
-    """A box-boundary event's callback: records each root's time, lane and direction and the
-    Taylor coefficients of the crossed coordinate (``axis`` 0: x, 1: y) over the root's step.
-
-    Per root it appends four numbers (time, lane, direction, the step's start) to typed arrays
-    and copies the step's coefficients of that coordinate, all lanes (``tc[axis]``,
-    contiguous), into a preallocated buffer by one ``memoryview`` slice assignment (a memcpy,
-    cheaper than a numpy copy of the lane's strided column; the buffer is reused, as fresh
-    memory per root costs a page fault every few roots). Every ``_BLOCK`` roots, and in
-    :meth:`records`, all at once: the coordinate ``v`` at each root names the line crossed,
-    ``v = (n +- h) W``, and two Newton steps on the coordinate's polynomial polish the root
-    time to that line (:data:`_EVENT_SCALE` leaves the event functions' series out of the
-    step-size control, so heyoka's roots of them are up to ~1e-9 from the roots of the
-    trajectory's own dense output; polished, ~1e-13). The step start is taken in plain double
-    precision (``time - last_h``, ~1e-14 from heyoka's double-length time), which only moves
-    the point where the polynomial is evaluated.
-
-    heyoka deep-copies callbacks with their integrator: a copy starts unbound and empty, so read
-    the records from ``ta.nt_events[i].callback``; :meth:`bind` takes views of the integrator's
-    buffers (heyoka never reallocates them).
-    """
-
-    _BLOCK = 1024
-    #: Polishing is kept when Newton converges and its first correction is below this (units
-    #: L/U0; heyoka's roots are ~1e-9 off at tol 1e-10, ~1e-3 at tol 1e-3); otherwise (a
-    #: near-tangency) heyoka's root is kept.
-    _MAX_SHIFT = 1e-2
-
-    def __init__(self, axis: int) -> None:
-        self.axis = axis
-        self._src: memoryview | None = None  # bytes of tc[axis] (order + 1, lanes)
-        self._c: np.ndarray | None = None  # tc[axis] at the buffered roots
-        self._dst: memoryview | None = None  # its bytes
-        self._hi: Any = None
-        self._lh: Any = None
-        self.reset(math.nan, math.nan)
-
-    def __deepcopy__(self, memo: dict[int, Any]) -> _Boundary:
-        return type(self)(self.axis)
-
-    def reset(self, W: float, h: float) -> None:
-        """Forget all records (keeps the views of the integrator); the next roots are crossings
-        of the lines ``(n +- h) W`` (``W`` units L, ``h`` units W)."""
-        self._lattice = (W, h)
-        self._new()
-        self._done: list[tuple[np.ndarray, ...]] = []
-
-    def _new(self) -> None:
-        self._t, self._t0 = array("d"), array("d")  # root time, start of its step
-        self._lane, self._sgn = array("q"), array("q")
-
-    def bind(self, ta: Any) -> None:
-        """Take the views of ``ta``'s Taylor coefficients, time and step size."""
-        self._flush()
-        tc = np.asarray(ta.tc)[self.axis]
-        if tc.ndim == 1:  # scalar integrator
-            tc = tc[:, None]
-            self._hi = self._lh = None
-        else:
-            self._hi, self._lh = memoryview(ta.dtime[0]), memoryview(ta.last_h)
-        if self._c is None or self._c.shape[1:] != tc.shape:
-            self._c = np.empty((self._BLOCK, *tc.shape))
-            self._dst = memoryview(self._c).cast("B")
-        self._src = memoryview(tc).cast("B")
-
-    def __call__(self, ta: Any, t: float, d_sgn: int, batch_idx: int = 0) -> None:
-        if self._src is None:
-            self.bind(ta)
-        nb = self._src.nbytes  # type: ignore[union-attr]
-        off = len(self._t) * nb
-        self._dst[off : off + nb] = self._src  # type: ignore[index]
-        self._t.append(t)
-        self._lane.append(batch_idx)
-        self._sgn.append(d_sgn)
-        if self._hi is None:
-            self._t0.append(ta.dtime[0] - ta.last_h)
-        else:
-            self._t0.append(self._hi[batch_idx] - self._lh[batch_idx])
-        if len(self._t) == self._BLOCK:
-            self._flush()
-
-    def _flush(self) -> None:
-        """Name the line of each buffered root, polish its time, drop the coefficients."""
-        k = len(self._t)
-        if k == 0:
-            return
-        W, h = self._lattice
-        lane = np.frombuffer(self._lane, dtype=np.int64).copy()
-        c = self._c[np.arange(k), :, lane]  # type: ignore[index]  # (k, order + 1)
-        t = np.frombuffer(self._t).copy()
-        tau = t - np.frombuffer(self._t0)
-        v, dv = _horner(c, tau)
-        cell = np.rint(v / W)
-        line = W * (cell + h * np.sign(v / W - cell))
-        with np.errstate(all="ignore"):
-            s1 = (line - v) / dv
-            v, dv = _horner(c, tau + s1)
-            s2 = (line - v) / dv
-            # converging (quadratically: the second correction is ~|v''/v'| s1^2) and small
-            ok = (np.abs(s2) <= 0.1 * np.abs(s1)) & (np.abs(s1) < self._MAX_SHIFT)
-        t = t + np.where(ok, s1 + s2, 0.0)
-        sgn = np.frombuffer(self._sgn, dtype=np.int64).copy()
-        self._done.append((lane, t, sgn, cell.astype(np.int64)))
-        self._new()
-
-    def records(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """``(lane, t, sgn, cell)`` of the roots so far, in order, each ``(k,)``: ``cell`` the
-        lattice index ``n`` of the line ``(n +- h) W`` crossed."""
-        self._flush()
-        if not self._done:
-            e = np.empty(0, dtype=np.int64)
-            return e, np.empty(0), e, e
-        if len(self._done) > 1:
-            self._done = [tuple(np.concatenate(z) for z in zip(*self._done, strict=True))]
-        return self._done[0]  # type: ignore[return-value]
-
-
-def _horner(c: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Polynomials ``c (k, order + 1)`` (increasing powers) and their derivatives at
-    ``x (k,)``."""
-    v, dv = c[:, -1].copy(), np.zeros(x.shape)
-    for j in range(c.shape[1] - 2, -1, -1):
-        dv *= x
-        dv += v
-        v *= x
-        v += c[:, j]
-    return v, dv
-
-
-def _lattice_phases(model: Any, x: Any, y: Any) -> tuple[Any, Any] | None:
-    """The closed-form field's phases ``pi gamma (x + y)``, ``pi gamma (x - y)`` built as
-    :mod:`chaosfil.rigid_model` builds them (the mode pairs of ``Phi``), so that heyoka's
-    decomposition shares their sine and cosine with the field; None if ``Phi`` has no such
-    pair of modes."""
-    import sympy as sp
-
-    from chaosfil.rigid_model import _heyoka_ops, _pairs
-
-    found = _pairs(model.flow)
-    if found is None:
-        return None
-    k = sp.pi * sp.Symbol("gamma", real=True)
-    plus = [p for p in found[0] if p.a == k and p.b == k]
-    minus = [p for p in found[0] if p.a == k and p.b == -k]
-    if not (plus and minus):
-        return None
-    par = _heyoka_ops(model.flow, model.tol).par
-    return tuple(par(p.a) * x + par(p.b) * y for p in (plus[0], minus[0]))  # type: ignore
-
-
-def _box_events(model: Any, batch: int | None) -> Any:
-    """Events ``2^-30 (cos(2 pi v / W) - cos(2 pi h))`` for ``v = x, y`` (``W = 1/gamma``,
-    ``cos(2 pi h) = hy.par[npar]``): simple roots exactly at ``|v/W - n| = h``, positive
-    inside. With ``A = pi gamma (x + y)``, ``B = pi gamma (x - y)`` (the field's own phases,
-    :func:`_lattice_phases`) ``cos(2 pi x/W) = cos A cos B - sin A sin B`` and ``cos(2 pi y/W)
-    = cos A cos B + sin A sin B``: two products per Taylor order instead of two cosine series.
-    Scaled by :data:`_EVENT_SCALE` so that they leave the steps to the field."""
-    import heyoka as hy
-
-    make = hy.nt_event if batch is None else hy.nt_event_batch
-
-    def events(vars_: list[Any], npar: int) -> list[Any]:
-        x, y = vars_[:2]
-        phases = _lattice_phases(model, x, y)
-        if phases is None:
-            two_pi_g = 2 * math.pi * hy.par[model.par_index("gamma")]
-            bands = [hy.cos(two_pi_g * x), hy.cos(two_pi_g * y)]
-        else:
-            a, b = phases
-            cc, ss = hy.cos(a) * hy.cos(b), hy.sin(a) * hy.sin(b)
-            bands = [cc - ss, cc + ss]
-        return [
-            make(
-                _EVENT_SCALE * (f - hy.par[npar]),
-                _Boundary(axis),
-                direction=hy.event_direction.any,
-            )
-            for axis, f in enumerate(bands)
-        ]
-
-    return events
+#: Length of one propagation of the box driver (units L/U0). Its continuous output holds three
+#: variables' Taylor coefficients over every step of a batch: about 15 MB per batch of 8 at
+#: gamma = 1.4, tol 1e-10; each call also costs about 1-3 ms whatever its length (heyoka 7.13).
+_CHUNK = 500.0
 
 
 class _BoxDriver:
-    """Engine driver: integrate to ``t_end``; collect each lane's boundary roots."""
+    """Engine driver: plain integration to ``t_end`` in calls of :data:`_CHUNK` with heyoka's
+    continuous output; each lane's crossings of the box-boundary lines, found on it
+    (:func:`chaosfil.chaos._box_crossings.line_crossings`)."""
 
     def __init__(self, t_end: float, W: float, h: float, n: int) -> None:
         self.t_end, self.W, self.h = t_end, W, h
-        self.extra_pars = (math.cos(2 * math.pi * h),)
         self.out: list[list[tuple[np.ndarray, np.ndarray, np.ndarray]] | None] = [None] * n
 
     def form(self, model: Any, batch: int | None) -> Any:
-        return model.events("sticking-boxes", _box_events(model, batch), batch=batch)
-
-    def begin(self, lanes: Any) -> None:
-        for e in lanes.ta.nt_events:
-            e.callback.reset(self.W, self.h)
-            e.callback.bind(lanes.ta)
+        return model.plain(batch)
 
     def advance(self, lanes: Any) -> None:
-        lanes.until(self.t_end)
+        from chaosfil.chaos._box_crossings import line_crossings
 
-    def finish(self, lanes: Any) -> None:
-        recs = [e.callback.records() for e in lanes.ta.nt_events]
+        found = []  # (axis, lane, t, sgn, cell) per call
+        t0, k = lanes.t, 1
+        while lanes.t < self.t_end:
+            times, tcs = lanes.until_dense(min(t0 + k * _CHUNK, self.t_end))
+            k += 1
+            found.append(line_crossings(times, tcs, lanes.state, lanes.n, self.W, self.h))
+        ax, ln, t, sg, c = (np.concatenate(z) for z in zip(*found, strict=True))
         for i in range(lanes.n):
             self.out[int(lanes.members[i])] = [
-                (t[ln == i], sg[ln == i], c[ln == i]) for ln, t, sg, c in recs
+                (t[sel], sg[sel], c[sel]) for sel in ((ln == i) & (ax == 0), (ln == i) & (ax == 1))
             ]
 
 
@@ -319,12 +132,8 @@ def _visits_from_events(
     near = [bool(abs(u[0] - round(u[0])) < h), bool(abs(u[1] - round(u[1])) < h)]
     cell = [round(u[0]), round(u[1])]
 
-    def ok(n: int, m: int) -> bool:  # _lattice_ok for one box
-        if lattice == "even":
-            return (n + m) % 2 == 0
-        if lattice == "cell":
-            return n % 2 == 0 and m % 2 == 0
-        return True
+    def ok(n: int, m: int) -> bool:
+        return bool(_lattice_ok(n, m, lattice))  # type: ignore[arg-type]
 
     state = near[0] and near[1] and ok(cell[0], cell[1])
     out, t_in = [], (0.0 if state else None)

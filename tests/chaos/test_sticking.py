@@ -7,6 +7,8 @@ import math
 import numpy as np
 import pytest
 import xarray as xr
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 
 from chaosfil import CellularFlow, RandomIC, Scene
 from chaosfil.chaos.sticking import ccdf, fit_sticking, sticking_times
@@ -103,8 +105,8 @@ def test_continuous_visit_of_a_straight_track():
     assert int(st.box_x[0]) == 2 and int(st.box_y[0]) == 0
 
 
-def test_continuous_events_agree_with_dense_samples():
-    """Event-based residences vs samples every 1e-3 of the same scalar integration."""
+def test_continuous_crossings_agree_with_dense_samples():
+    """Residences from the Taylor polynomials vs samples every 1e-3 of the same integration."""
     from chaosfil import run
 
     sc = Scene(CellularFlow(0.7), ic=[[0.05, 0.02, 0.4]], t_end=40.0, dt_sample=1e-3, tol=1e-12)
@@ -151,9 +153,17 @@ def test_fit_bad_input():
         fit_sticking(np.arange(1.0, 10.0))
 
 
-# ------------------------------------------------- box events vs the dense-output oracle
+# ---------------------------------------------- box crossings vs the dense-output oracle
+def _chunk_ends(t_end):
+    """The box driver's stops: every ``_CHUNK`` time units, and ``t_end``."""
+    from chaosfil.chaos.sticking import _CHUNK
+
+    return [min(k * _CHUNK, t_end) for k in range(1, int(np.ceil(t_end / _CHUNK)) + 1)]
+
+
 class _FinalStates:
-    """Engine driver: plain integration to ``t_end``; the members' final states."""
+    """Engine driver: plain integration to ``t_end`` with the box driver's stops; the members'
+    final states."""
 
     def __init__(self, t_end, n):
         self.t_end, self.z = t_end, np.full((n, 3), np.nan)
@@ -162,15 +172,16 @@ class _FinalStates:
         return model.plain(batch)
 
     def advance(self, lanes):
-        lanes.until(self.t_end)
+        for t in _chunk_ends(self.t_end):
+            lanes.until(t)
 
     def finish(self, lanes):
         self.z[lanes.members[: lanes.n]] = lanes.state[:3, : lanes.n].T
 
 
 class _DenseOutput:
-    """Engine driver: plain integration to ``t_end`` keeping heyoka's continuous output (the
-    Taylor polynomials of x, y over every step) of each lane."""
+    """Engine driver: the same plain integration keeping heyoka's continuous output (the
+    Taylor polynomials of x, y over every step) of each lane, by heyoka's own call."""
 
     def __init__(self, t_end, n):
         self.t_end, self.steps = t_end, [None] * n
@@ -179,9 +190,13 @@ class _DenseOutput:
         return model.plain(batch)
 
     def advance(self, lanes):
-        # the engine's own call (same theta reduction after each step), plus c_output
-        c_out = lanes.ta.propagate_until(self.t_end, callback=lanes._cb, c_output=True)[0]
-        tcs, times = np.asarray(c_out.tcs), np.asarray(c_out.times)
+        parts = []
+        for t in _chunk_ends(self.t_end):
+            # the engine's theta reduction after each step, plus c_output
+            c_out = lanes.ta.propagate_until(t, callback=lanes._cb, c_output=True)[0]
+            parts.append((np.asarray(c_out.times).copy(), np.asarray(c_out.tcs).copy()))
+        times = np.concatenate([parts[0][0][:1]] + [p[0][1:] for p in parts])
+        tcs = np.concatenate([p[1] for p in parts])
         for i in range(lanes.n):
             self.steps[int(lanes.members[i])] = (times[:, i], tcs[:, :2, :, i])
 
@@ -237,11 +252,14 @@ def _oracle_visits(times, tcs, W, h, t_end, sub=32):
     return visits
 
 
-@pytest.mark.parametrize("gamma", [0.7, 1.0, 1.4])
-def test_box_events_match_dense_output_oracle(gamma):
-    """16 random members to T = 200: the event detector's visits are those found by bisection
-    on the plain integration's dense output (to 1e-11 in time), and the event integration is the
-    plain one bit for bit (the scaled events stay out of the step-size control)."""
+@pytest.mark.parametrize(("gamma", "chunk"), [(0.7, None), (1.0, 60.0), (1.4, None)])
+def test_box_crossings_match_dense_output_oracle(gamma, chunk, monkeypatch):
+    """16 random members to T = 200: the detector's visits are those found by bisection of the
+    box indicator on the plain integration's dense output (to 1e-11 in time), and its
+    integration is the plain one bit for bit (continuous output changes no step); at gamma = 1
+    in four propagations (a visit may span two)."""
+    if chunk is not None:
+        monkeypatch.setattr("chaosfil.chaos.sticking._CHUNK", chunk)
     from chaosfil.chaos.sticking import _BoxDriver
     from chaosfil.engine import Engine
     from chaosfil.rigid_model import rigid_model
@@ -256,7 +274,6 @@ def test_box_events_match_dense_output_oracle(gamma):
 
     class Boxes(_BoxDriver):  # the detector's driver, keeping the final states too
         def finish(self, lanes):
-            super().finish(lanes)
             _FinalStates.finish(self, lanes)
 
     boxes = Boxes(t_end, flow.W, h, n)
@@ -297,9 +314,9 @@ def test_box_events_match_dense_output_oracle(gamma):
     assert unmatched == []
 
 
-def test_box_events_scalar_integrator_agrees():
-    """The same detector on scalar integrators (their own callback path) finds the same visits
-    as on SIMD batches: equal counts and boxes, times to 1e-8 (differently rounded runs)."""
+def test_box_crossings_scalar_integrator_agrees():
+    """The same detector on scalar integrators (their own continuous output) finds the same
+    visits as on SIMD batches: equal counts and boxes, times to 1e-8 (differently rounded runs)."""
     from chaosfil.chaos.sticking import _BoxDriver, _visits_from_events
     from chaosfil.engine import Engine
     from chaosfil.rigid_model import rigid_model
@@ -322,3 +339,67 @@ def test_box_events_scalar_integrator_agrees():
     assert len(batch) == len(scalar) >= n
     assert [v[2:] for v in batch] == [v[2:] for v in scalar]
     np.testing.assert_allclose([v[:2] for v in batch], [v[:2] for v in scalar], rtol=0, atol=1e-8)
+
+
+# ------------------------------------------------ the crossing kernel vs closed-form roots
+def _kernel(coeffs, H, W, h):
+    """line_crossings of x on one lane, one step of size ``H`` with coefficients ``coeffs``
+    (y stays at 0.3 W, inside no band's boundary)."""
+    from chaosfil.chaos._box_crossings import line_crossings
+
+    tcs = np.zeros((1, 3, len(coeffs), 1))
+    tcs[0, 0, :, 0] = coeffs
+    tcs[0, 1, 0, 0] = 0.3 * W
+    end = np.array([[np.polynomial.polynomial.polyval(H, coeffs)], [0.3 * W], [0.0]])
+    axis, lane, t, sgn, cell = line_crossings(np.array([[0.0], [H]]), tcs, end, 1, W, h)
+    assert np.all(axis == 0)
+    return lane, t, sgn, cell
+
+
+def test_kernel_finds_both_roots_of_a_turning_step():
+    """p = 0.05 + 0.4 t - 0.4 t^2 (W = 1, h = 0.1) leaves the band |x| < 0.1 through x = 0.1 at
+    t = 0.5 - sqrt(0.08)/0.8 and comes back at 0.5 + sqrt(0.08)/0.8, within one step."""
+    lane, t, sgn, cell = _kernel([0.05, 0.4, -0.4], 1.0, 1.0, 0.1)
+    r = math.sqrt(0.08) / 0.8
+    np.testing.assert_allclose(t, [0.5 - r, 0.5 + r], rtol=0, atol=1e-15)
+    assert sgn.tolist() == [-1, 1] and cell.tolist() == [0, 0] and lane.tolist() == [0, 0]
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    c0=st.floats(-3.0, 3.0),
+    c1=st.floats(-4.0, 4.0),
+    c2=st.floats(-4.0, 4.0),
+    c3=st.floats(-4.0, 4.0),
+    H=st.floats(0.01, 1.0),
+    W=st.floats(0.2, 2.0),
+    h=st.floats(0.02, 0.45),
+)
+def test_kernel_matches_polynomial_roots(c0, c1, c2, c3, H, W, h):
+    """Every crossing of a line ``(n +- h) W`` by a cubic over one step, against the real roots
+    of ``p - line`` in ``[0, H]`` (numpy's companion-matrix eigenvalues, Newton-polished);
+    cases with two roots closer than the kernel's sampling (or at the step's ends) are outside
+    its contract."""
+    coeffs = [c0, c1, c2, c3]
+    P = np.polynomial.Polynomial(coeffs)
+    grid = P(np.linspace(0.0, H, 2001)) / W
+    want = []
+    for s in (1.0, -1.0):
+        for n in range(int(np.floor(grid.min() - s * h)) - 1, int(np.ceil(grid.max() - s * h)) + 2):
+            line = (n + s * h) * W
+            r = (P - line).trim(1e-12).roots()  # tiny leading terms: Newton restores them
+            r = r.real[np.abs(r.imag) < 1e-6]
+            for _ in range(4):  # Newton: eigenvalues of an ill-conditioned companion matrix
+                r = r - (P(r) - line) / P.deriv()(r)
+            r = np.sort(r[(r >= 0) & (r <= H)])
+            assume(np.all(np.diff(r) > H / 16))  # not two roots within the kernel's sampling
+            assume(np.all((r > 1e-6) & (r < H - 1e-6)))
+            assume(np.all(np.abs(P.deriv()(r)) > 1e-3))  # simple roots
+            for x in r:
+                going_up = P.deriv()(x) > 0
+                want.append((x, 1 if (s > 0) != going_up else -1, n))
+    _, t, sgn, cell = _kernel(coeffs, H, W, h)
+    got = sorted(zip(t.tolist(), sgn.tolist(), cell.tolist(), strict=True))
+    want.sort()
+    assert [g[1:] for g in got] == [w[1:] for w in want]
+    np.testing.assert_allclose([g[0] for g in got], [w[0] for w in want], rtol=0, atol=1e-10)
