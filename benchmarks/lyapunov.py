@@ -2,11 +2,11 @@
 variational system vs the plain one, and the time of one Fig. 3a point (400 ICs x T = 2e4).
 
 Run ``python -m benchmarks.lyapunov [--quick]``; writes the section ``lyapunov`` of
-``docs/accuracy.md``. ``--fig3a`` instead measures the k = 1 path of a Fig. 3a point side by
-side with the previous one (interleaved; where the cost goes, the ratio at a reduced T, the
-accuracy check on the same ICs and one full-size point of each) and writes the section
-``lyapunov-fig3a``. Times are wall clock and process CPU (all threads); the machine's load
-average is printed beside them, since other jobs share the cores.
+``docs/accuracy.md``. ``--fig3a`` instead measures the lambda_1 path of a Fig. 3a point at its
+tolerance now against the previous one (interleaved: the candidates for its cost, the ratio at
+a reduced T, full-size points at ``--gammas`` and the paired accuracy check on the same ICs)
+and writes the section ``lyapunov-fig3a``. Times are wall clock and process CPU (all
+threads); the machine's load average is printed beside them, since other jobs share the cores.
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ import numpy as np
 from benchmarks._report import write_section
 from chaosfil import CellularFlow, RandomIC, Scene
 from chaosfil.chaos.lyapunov import lyapunov_spectrum
+from chaosfil.reproduce.lyapunov import TOL_FIG3A
 
 GAMMA = 1.0
 
@@ -32,8 +33,8 @@ def _timed(fn: Any, *a: Any, **kw: Any) -> tuple[Any, float, float]:
     return out, time.perf_counter() - w0, time.process_time() - c0
 
 
-def _scene(n: int, t_end: float, tol: float, seed: int = 11) -> Scene:
-    return Scene(CellularFlow(GAMMA), ic=RandomIC(n, seed), t_end=t_end, tol=tol)
+def _scene(n: int, t_end: float, tol: float, seed: int = 11, gamma: float = GAMMA) -> Scene:
+    return Scene(CellularFlow(gamma), ic=RandomIC(n, seed), t_end=t_end, tol=tol)
 
 
 def tol_tau_table(n: int, t_end: float) -> str:
@@ -126,25 +127,16 @@ def fig3a_point(
     return text
 
 
-# ------------------------------------------------------------ Fig. 3a: k = 1, new vs before
-FORMS = ("linear", "normalised")
-FORM_LABEL = {
-    "linear": "linear tangent (now)",
-    "normalised": "normalised tangent (before)",
-}
+# ------------------------------------------------------- Fig. 3a: lambda_1, tol now vs before
+#: Tolerance of the Fig. 3a lambda_1 ensembles before (issue 10) and now.
+TOL_BEFORE, TOL_NOW = 1e-8, TOL_FIG3A
 
 
-def _k1(form: str, sc: Scene, workers: int = 2) -> Any:
-    """lambda_1 of ``sc`` through the k = 1 form ``form`` (the Fig. 3a settings)."""
-    from chaosfil.chaos import lyapunov as L
-
-    L._K1_FORM = form
-    try:
-        return lyapunov_spectrum(
-            sc, tau=1.0, k=1, div=False, compact_mode=False, workers=workers, n_history=1
-        )
-    finally:
-        L._K1_FORM = "linear"
+def _k1(sc: Scene, workers: int = 2) -> Any:
+    """lambda_1 of ``sc`` at its tolerance with the Fig. 3a settings (k = 1)."""
+    return lyapunov_spectrum(
+        sc, tau=1.0, k=1, div=False, compact_mode=False, workers=workers, n_history=1
+    )
 
 
 def _interleave(fns: dict[str, Any], rounds: int) -> dict[str, dict[str, Any]]:
@@ -158,160 +150,207 @@ def _interleave(fns: dict[str, Any], rounds: int) -> dict[str, dict[str, Any]]:
     return out
 
 
-def _raw_cost(n: int = 80, t_end: float = 200.0, rounds: int = 3) -> str:
-    """Where a step's cost goes: the bare integrators (one thread, batches of 8, chunks of 10,
-    no driver), CPU per filament-time-unit, interleaved."""
+def _vector_isa() -> str:
+    """The widest x86 vector extension of this CPU, as ``/proc/cpuinfo`` lists it."""
+    try:
+        flags = next(
+            ln for ln in open("/proc/cpuinfo").read().splitlines() if ln.startswith("flags")
+        ).split()
+    except (OSError, StopIteration):
+        return "vector extensions unknown"
+    if "avx512f" in flags:
+        return "AVX-512"
+    return "AVX2, no AVX-512" if "avx2" in flags else "no AVX2"
+
+
+def _bare_tangent(
+    tol: float, batch: int, sinc: tuple[Any, ...] | None = None, **llvm: Any
+) -> tuple[Any, list[float]]:
+    """The closed-form linear tangent system ``[Z' = F, v' = J v]`` at ``tol`` as a batch
+    integrator with heyoka's ``llvm`` options (``compact_mode`` too), and its parameter values;
+    ``sinc`` replaces the sinc branches (``chaosfil.rigid_model._SINC_BRANCHES``)."""
     import heyoka as hy
 
-    from chaosfil.flows import to_heyoka
-    from chaosfil.rigid_model import normalised_tangent_system, rigid_model, variational_system
+    from chaosfil import rigid_model as rm
 
     flow = CellularFlow(GAMMA)
-    model = rigid_model(flow, "auto", None, 1e-8)
-    vars_, exprs = model.heyoka_field()
-    tf = model.tangent_field()
-    b = 8
-    derived = list(model.tangent_pars(flow.param_values))
-    sym = flow._symbols[flow.param_names[0]]
-    as_gamma = {hy.par[1 + j]: to_heyoka(e, {sym: hy.par[0]}) for j, e in enumerate(tf.derived)}
+    if sinc is None:
+        model = rm.rigid_model(flow, "auto", None, tol)
+        tf = model.tangent_field()
+    else:
+        old, rm._SINC_BRANCHES = rm._SINC_BRANCHES, sinc
+        try:
+            model = rm.RigidModel(flow, "closed", 0, tol)  # uncached: its own sinc
+            tf = model.tangent_field()
+        finally:
+            rm._SINC_BRANCHES = old
+    sys_ = [*zip(tf.variables, tf.exprs, strict=True), *zip(tf.tangent, tf.jv, strict=True)]
+    npar = 1 + len(tf.derived)
+    ta = hy.taylor_adaptive_batch(
+        sys_, np.zeros((len(sys_), batch)), tol=tol, pars=np.ones((npar, batch)), **llvm
+    )
+    return ta, [GAMMA, *model.tangent_pars(flow.param_values)]
 
-    def build(sys: list[Any], npar: int) -> Any:
-        return hy.taylor_adaptive_batch(
-            sys, np.zeros((len(sys), b)), tol=1e-8, pars=np.ones((npar, b))
-        )
 
-    dual_plain = [*zip(tf.variables, tf.exprs, strict=True), *zip(tf.tangent, tf.jv, strict=True)]
-    cases = {
-        "plain field (3 vars)": (model.plain(b), [GAMMA], 0),
-        "normalised tangent, var_ode_sys J v (before)": (
-            build(normalised_tangent_system(vars_, exprs), 1),
-            [GAMMA],
-            2,
-        ),
-        "linear tangent, var_ode_sys J v": (
-            build(variational_system(vars_, exprs, k=1), 1),
-            [GAMMA],
-            1,
-        ),
-        "linear tangent, forward-mode J v, factors as expressions of gamma": (
-            build([(v, hy.subs(e, as_gamma)) for v, e in dual_plain], 1),
-            [GAMMA],
-            1,
-        ),
-        "linear tangent, forward-mode J v, derived parameters (now)": (
-            model.linear_tangent(False, b, False),
-            [GAMMA, *derived],
-            1,
-        ),
-    }
-    z0 = _scene(n, t_end, 1e-8).initial_states()
+def _run_bare(ta: Any, pars: list[float], z0: np.ndarray, t_end: float) -> int:
+    """Integrate ``z0`` in batches to ``t_end`` in chunks of 10 as the k = 1 driver does (x, y
+    to the cell, tangent back to 1e-3; theta by heyoka's angle reducer); batch steps."""
+    import heyoka as hy
+
     red = hy.callback.angle_reducer([hy.expression("theta")])
+    n, b, steps = z0.shape[0], ta.batch_size, 0
+    for i0 in range(0, n, b):
+        idx = np.minimum(np.arange(i0, i0 + b), n - 1)
+        ta.set_time(np.zeros(b))
+        st = ta.state
+        st[:] = 0.0
+        st[:3] = z0[idx].T
+        st[2] %= 2 * math.pi
+        st[3] = 1e-3
+        ta.pars[:] = np.asarray(pars)[:, None]
+        t = 0.0
+        while t < t_end:
+            t += 10.0
+            ta.propagate_until(t, callback=red)
+            steps += max(r[3] for r in ta.propagate_res)
+            st[:2] -= 2.0 * np.floor(st[:2] / 2.0 + 0.5)
+            st[3:6] *= 1e-3 / np.sqrt(np.sum(st[3:6] ** 2, axis=0))
+    return steps
 
-    def run(ta: Any, pars: list[float], kind: int) -> int:
-        steps = 0
-        for i0 in range(0, n, b):
-            ta.set_time(np.zeros(b))
-            st = ta.state
-            st[:] = 0.0
-            st[:3] = z0[i0 : i0 + b].T
-            st[2] %= 2 * math.pi
-            if kind:
-                st[3] = 1e-3
-            ta.pars[:] = np.asarray(pars)[:, None]
-            t = 0.0
-            while t < t_end:
-                t += 10.0
-                ta.propagate_until(t, callback=red)
-                steps += max(r[3] for r in ta.propagate_res)
-                st[:2] -= 2.0 * np.floor(st[:2] / 2.0 + 0.5)
-                if kind == 1:
-                    st[3:6] *= 1e-3 / np.sqrt(np.sum(st[3:6] ** 2, axis=0))
-                elif kind == 2:
-                    st[6:] = 0.0
-        return steps
 
-    fns = {k: (lambda c=c: run(*c)) for k, c in cases.items()}
+#: The bare-integrator candidates: label -> (tol, batch, sinc branches, heyoka options).
+#: The entire sinc takes its Taylor polynomial for |z| < 2.5 (beyond |z| = pi gamma/sqrt 2 at
+#: gamma = 1; truncation 2e-18), so no 1/z pole is left in the field.
+CANDIDATES: dict[str, tuple[float, int, Any, dict[str, Any]]] = {
+    "tol 1e-8, batch 8 (before)": (1e-8, 8, None, {}),
+    "tol 1e-8, fast_math=True": (1e-8, 8, None, {"fast_math": True}),
+    "tol 1e-8, slp_vectorize=True": (1e-8, 8, None, {"slp_vectorize": True}),
+    "tol 1e-8, compact mode": (1e-8, 8, None, {"compact_mode": True}),
+    "tol 1e-8, batch 4": (1e-8, 4, None, {}),
+    "tol 1e-8, batch 16": (1e-8, 16, None, {}),
+    "tol 1e-8, entire sinc (Taylor branch for abs(z) < 2.5, degree 12)": (
+        1e-8,
+        8,
+        ((0.0, 6.25, 12),),
+        {},
+    ),
+    "tol 1e-7": (1e-7, 8, None, {}),
+    "tol 5e-7": (5e-7, 8, None, {}),
+    "tol 1e-6, batch 8 (now)": (1e-6, 8, None, {}),
+    "tol 1e-6, batch 4": (1e-6, 4, None, {}),
+    "tol 1e-6, batch 16": (1e-6, 16, None, {}),
+    "tol 1e-6, fast_math=True": (1e-6, 8, None, {"fast_math": True}),
+    "tol 1e-5": (1e-5, 8, None, {}),
+}
+DRIVER = "tol 1e-6 through lyapunov_spectrum (engine + k = 1 driver, 1 thread)"
+
+
+def _candidates(n: int = 80, t_end: float = 200.0, rounds: int = 5) -> str:
+    """The bare integrators of :data:`CANDIDATES` (one thread), interleaved, and the same
+    work through ``lyapunov_spectrum`` (what the engine and driver add)."""
+    z0 = _scene(n, t_end, TOL_NOW).initial_states()
+    built = {k: _bare_tangent(tol, b, s, **o) for k, (tol, b, s, o) in CANDIDATES.items()}
+    fns: dict[str, Any] = {k: (lambda c=c: _run_bare(*c, z0, t_end)) for k, c in built.items()}
+    sc = _scene(n, t_end, TOL_NOW)
+    _k1(sc.replace(t_end=4.0), workers=1)  # compile
+    fns[DRIVER] = lambda: _k1(sc, workers=1).steps
+    _interleave(fns, 1)  # warm-up round, discarded
     tm = _interleave(fns, rounds)
+    before = float(np.median(tm["tol 1e-8, batch 8 (before)"]["cpu"]))
     rows = [
-        "| integrator | heyoka decomposition (ops) | steps per batch · L/U0 | "
-        "µs CPU per filament · L/U0 | × plain |",
-        "|---|---:|---:|---:|---:|",
+        "| linear tangent integrator (closed form, 6 variables) | Taylor order | ops | "
+        "steps per batch · L/U0 | µs CPU per filament · L/U0, median (min) | × before |",
+        "|---|---:|---:|---:|---:|---:|",
     ]
-    plain = float(np.median(tm["plain field (3 vars)"]["cpu"]))
-    for k, (ta, _, _) in cases.items():
-        c = float(np.median(tm[k]["cpu"]))
+    for k in fns:
+        ta, b = (built[k][0], built[k][0].batch_size) if k in built else (None, 8)
+        c = np.asarray(tm[k]["cpu"])
+        per = 1e6 / (n * t_end)
         rows.append(
-            f"| {k} | {len(ta.decomposition)} | {tm[k]['res'] / (n // b) / t_end:.2f} | "
-            f"{c / (n * t_end) * 1e6:.2f} | {c / plain:.2f} |"
+            f"| {k} | {ta.order if ta else '8'} | {len(ta.decomposition) if ta else '–'} | "
+            f"{tm[k]['res'] / math.ceil(n / b) / t_end:.2f} | {np.median(c) * per:.2f} "
+            f"({c.min() * per:.2f}) | {np.median(c) / before:.2f} |"
         )
     return "\n".join(rows)
 
 
-def fig3a_compare(t_meas: float = 200.0, rounds: int = 3, full: bool = True) -> str:
-    """The Fig. 3a point's k = 1 path now vs before, interleaved, same ICs."""
+def fig3a_compare(
+    t_meas: float = 200.0, rounds: int = 5, full: bool = True, gammas: tuple[float, ...] = (1.0,)
+) -> str:
+    """The Fig. 3a point's lambda_1 at tol :data:`TOL_NOW` vs :data:`TOL_BEFORE`: the
+    candidates measured, the ratio at a reduced T, full points and the paired check."""
     n = 400
     load0 = os.getloadavg()
+    import heyoka as hy
+
     parts = [
-        "## Fig. 3a point: lambda_1 path, now vs before (benchmarks/lyapunov.py --fig3a)",
+        "## Fig. 3a point: lambda_1, now vs before (benchmarks/lyapunov.py --fig3a)",
         "",
-        f"*{time.strftime('%Y-%m-%d %H:%M')} UTC · {os.cpu_count()} cores, {_cpu()} (AVX-512; "
-        f"heyoka's recommended SIMD size 4, batches of 8 = two vectors); load average "
-        f"{load0[0]:.1f} / {load0[1]:.1f} / {load0[2]:.1f} (1/5/15 min) at the start — the "
-        "machine is shared (the lead's `reproduce --full` runs beside it), so CPU/2 is the "
-        "estimate for two otherwise idle cores.*",
+        f"*{time.strftime('%Y-%m-%d %H:%M')} UTC · {os.cpu_count()} cores, {_cpu()} "
+        f"({_vector_isa()}; heyoka {hy.__version__}, recommended SIMD size "
+        f"{hy.recommended_simd_size()}); load average {load0[0]:.1f} / {load0[1]:.1f} / "
+        f"{load0[2]:.1f} (1/5/15 min) at the start — the machine is shared (the lead's jobs "
+        "run beside it), so CPU/2 is the estimate for two otherwise idle cores.*",
         "",
         "Fig. 3a point: 400 ICs (RandomIC seed 11) × T = 2e4, gamma = 1, lambda_1 only "
-        "(k = 1), tol 1e-8, tau = 1, closed-form field, non-compact, SIMD batches of 8 on "
-        "2 threads.",
+        f"(k = 1, the linear tangent), tau = 1, closed-form field, non-compact, SIMD batches "
+        f"of 8 on 2 threads; tol {TOL_BEFORE:g} before, {TOL_NOW:g} now "
+        "(`chaosfil.reproduce.lyapunov.TOL_FIG3A`).",
         "",
-        "### Where the cost went",
+        "### Candidates",
         "",
-        "The bare integrators (one thread, 80 ICs × T = 200 in chunks of 10, no driver), "
-        "interleaved x3, medians. The step count is set by the base trajectory (the tangent "
-        "is carried at length 1e-3, below the state's scale); the cost per step by the "
-        "number of Taylor operations, where heyoka's var_ode_sys of the closed form spent "
-        "~140 on the tangent (the derivative of each `select` multiplies both sinc branches, "
-        "`z**-2` runs the general power recurrence), and every product with a "
-        "parameter-only factor such as `pi gamma` or `1/(2 pi gamma)` was a full series "
-        "product (heyoka does not fold `par * number` into a constant; a product by a bare "
-        "`hy.par` costs O(1) per order).",
+        f"The bare integrators (one thread, 80 ICs × T = 200 in chunks of 10, no driver), "
+        f"interleaved x{rounds} after a warm-up round, medians (minimum in brackets: the "
+        "machine is shared), and the "
+        "same work through `lyapunov_spectrum`. The step count does not follow the "
+        "tolerance: heyoka's step is the radius of convergence of the trajectory's Taylor "
+        "series (estimated from its last two coefficients) over e², and that radius is set "
+        "by the solution's complex-time singularities, not by the sinc's 1/z (the entire "
+        "sinc takes the same steps). The tolerance sets the Taylor order "
+        "(ceil(−ln(tol)/2) + 1: 11 at 1e-8, 8 at 1e-6), and the cost of a step grows about "
+        "as its square. fast_math lets LLVM assume that no value is NaN or infinite "
+        "(heyoka sets every fast-math flag) and changes the bits; batches of 8 (two AVX2 "
+        "vectors) stay the fastest; heyoka's opt_level is already its maximum, 3. For "
+        "k = 1 the tangent is renormalised between propagation chunks (at most 10 L/U0, "
+        "e^4 of growth) whatever tau is, and exactly (the linear flow commutes with the "
+        "scaling): tau only places the running estimates, so a larger tau saves nothing, "
+        "and the Python per chunk is the driver row's difference.",
         "",
-        _raw_cost(),
+        _candidates(rounds=rounds),
         "",
     ]
     print("\n".join(parts), flush=True)
-    sc = _scene(n, t_meas, 1e-8)
-    for f in FORMS:
-        _k1(f, sc.replace(ic=RandomIC(16, 0), t_end=4.0))  # compile / warm the thread copies
-    tm = _interleave({f: (lambda f=f: _k1(f, sc)) for f in FORMS}, rounds)
-    med = {f: (float(np.median(tm[f]["wall"])), float(np.median(tm[f]["cpu"]))) for f in FORMS}
+    sc = _scene(n, t_meas, TOL_BEFORE)
+    cases = {TOL_BEFORE: sc, TOL_NOW: sc.replace(tol=TOL_NOW)}
+    for s in cases.values():
+        _k1(s.replace(ic=RandomIC(16, 0), t_end=4.0))  # compile / warm the thread copies
+    tm = _interleave({t: (lambda s=s: _k1(s)) for t, s in cases.items()}, rounds)
+    med = {t: (float(np.median(tm[t]["wall"])), float(np.median(tm[t]["cpu"]))) for t in cases}
     rows = [
-        f"| k = 1 path | wall s (median) | CPU s (median) | steps | lambda_1 (T = {t_meas:g}) |",
+        f"| tol | wall s (median) | CPU s (median) | steps | lambda_1 (T = {t_meas:g}) |",
         "|---|---:|---:|---:|---|",
     ]
-    for f in FORMS:
-        r = tm[f]["res"]
+    for t in cases:
+        r = tm[t]["res"]
         rows.append(
-            f"| {FORM_LABEL[f]} | {med[f][0]:.2f} | {med[f][1]:.2f} | {r.steps} | "
-            f"{r.mean[0]:.4f} ± {r.stderr[0]:.4f} |"
+            f"| {t:g}{' (now)' if t == TOL_NOW else ' (before)'} | {med[t][0]:.2f} | "
+            f"{med[t][1]:.2f} | {r.steps} | {r.mean[0]:.4f} ± {r.stderr[0]:.4f} |"
         )
-    ratio_w = med["normalised"][0] / med["linear"][0]
-    ratio_c = med["normalised"][1] / med["linear"][1]
-    load = os.getloadavg()[0]
     parts += [
         f"### Ratio at T = {t_meas:g} (400 ICs, {100 * t_meas / 2e4:.0f} % of the work)",
         "",
         f"Through `lyapunov_spectrum`, interleaved x{rounds} (alternating, same 2 threads), "
-        f"load average {load:.1f} at the end:",
+        f"load average {os.getloadavg()[0]:.1f} at the end:",
         "",
         "\n".join(rows),
         "",
-        f"**{ratio_c:.2f}x less CPU** ({ratio_w:.2f}x wall).",
+        f"**{med[TOL_BEFORE][1] / med[TOL_NOW][1]:.2f}x less CPU** "
+        f"({med[TOL_BEFORE][0] / med[TOL_NOW][0]:.2f}x wall).",
         "",
     ]
-    print("\n".join(parts[-7:]), flush=True)
+    print("\n".join(parts[-8:]), flush=True)
     if full:
-        parts += _full_points()
+        parts += _full_points(gammas)
     return "\n".join(parts)
 
 
@@ -321,61 +360,89 @@ def _cpu() -> str:
     return cpu_model()
 
 
-def _full_points() -> list[str]:
-    """One full Fig. 3a point each way (before first), and the accuracy check on them."""
-    sc = _scene(400, 2e4, 1e-8)
+def _full_points(gammas: tuple[float, ...]) -> list[str]:
+    """Full Fig. 3a points (400 × 2e4) per gamma, before then now, and the paired check of
+    lambda_1 on the same ICs."""
     rows = [
-        "| k = 1 path | wall s | CPU s | CPU/2 s | load (1 min) before → after | lambda_1 ± s.e. |",
-        "|---|---:|---:|---:|---|---|",
+        "| gamma | tol | wall s | CPU s | CPU/2 s | load (1 min) before → after | steps | "
+        "lambda_1 ± s.e. |",
+        "|---|---|---:|---:|---:|---|---:|---|",
     ]
-    res = {}
-    for f in ("normalised", "linear"):
-        l0 = os.getloadavg()[0]
-        r, w, c = _timed(_k1, f, sc)
-        res[f] = r
-        rows.append(
-            f"| {FORM_LABEL[f]} | {w:.1f} | {c:.1f} | {c / 2:.1f} | {l0:.1f} → "
-            f"{os.getloadavg()[0]:.1f} | {r.mean[0]:.4f} ± {r.stderr[0]:.4f} |"
+    paired = [
+        "| gamma | lambda_1 now − before | s.e. of the paired differences | |difference| / s.e. "
+        "| std of the per-IC exponents (before, now) | s.e. as if independent |",
+        "|---|---:|---:|---:|---|---:|",
+    ]
+    for g in gammas:
+        res = {}
+        for tol in (TOL_BEFORE, TOL_NOW):
+            sc = _scene(400, 2e4, tol, gamma=g)
+            _k1(sc.replace(ic=RandomIC(16, 0), t_end=4.0))  # compile / warm
+            l0 = os.getloadavg()[0]
+            r, w, c = _timed(_k1, sc)
+            res[tol] = r
+            rows.append(
+                f"| {g:g} | {tol:g} | {w:.1f} | {c:.1f} | {c / 2:.1f} | {l0:.1f} → "
+                f"{os.getloadavg()[0]:.1f} | {r.steps} | {r.mean[0]:.4f} ± {r.stderr[0]:.4f} |"
+            )
+            print(rows[-1], flush=True)
+        a, b = res[TOL_NOW].exponents[:, 0], res[TOL_BEFORE].exponents[:, 0]
+        d = a - b
+        se_d = d.std(ddof=1) / math.sqrt(d.size)
+        se = math.hypot(res[TOL_NOW].stderr[0], res[TOL_BEFORE].stderr[0])
+        paired.append(
+            f"| {g:g} | {d.mean():+.5f} | {se_d:.5f} | {abs(d.mean()) / se_d:.2f} | "
+            f"{b.std(ddof=1):.4f}, {a.std(ddof=1):.4f} | {se:.4f} |"
         )
-        print(rows[-1], flush=True)
-    a, b = res["linear"].exponents[:, 0], res["normalised"].exponents[:, 0]
-    d = a - b
-    se_d = d.std(ddof=1) / math.sqrt(d.size)
-    se = math.hypot(res["linear"].stderr[0], res["normalised"].stderr[0])
+        print(paired[-1], flush=True)
     return [
-        "### One full Fig. 3a point each (400 × 2e4), before then now",
+        "### Full Fig. 3a points (400 × 2e4), before then now",
         "",
         "\n".join(rows),
         "",
-        "Earlier measurements of the same point, kept: 78 s on a quiet machine (issue 10: "
-        "Benettin QR every tau in Python, batches of 4); 3.3 min wall / 5.1 min CPU "
-        "(section 'full_runs', QR path, load 1.7–2.0); 59.0 s wall / 65.4 s CPU, CPU/2 = "
-        "32.7 s (section 'engine', the normalised tangent, loaded machine).",
+        "Accuracy check on the same 400 ICs (paired: the two integrations separate by chaos "
+        "within ~100 time units, yet each IC's finite-time exponent keeps part of its start, "
+        "time spent near sticky regions, so the paired differences are smaller than the "
+        "spread; the criterion is that the difference lies within its statistical error):",
         "",
-        f"Accuracy check on the same 400 ICs: lambda_1 now − before = {d.mean():+.4f}; "
-        f"standard error of the paired differences {se_d:.4f} (of the difference of the two "
-        f"means, as if independent, {se:.4f}); |difference| / s.e. = "
-        f"{abs(d.mean()) / se_d:.2f}. Per-IC finite-time exponents: std {a.std(ddof=1):.4f} "
-        f"(now), {b.std(ddof=1):.4f} (before). The two integrations separate by chaos "
-        "within ~100 time units, yet each IC's finite-time exponent keeps part of its start "
-        "(time spent near sticky regions), so the paired differences are smaller than the "
-        "spread; the criterion is the paired one: the difference must be within its "
-        "statistical error.",
+        "\n".join(paired),
+        "",
+        "Earlier measurements of the same point at tol 1e-8, kept. Intel Xeon (AVX-512), "
+        "2026-12-15, load 5–10: bare integrators 2.50 µs CPU per filament·L/U0 (plain "
+        "field), 7.26 (normalised tangent), 3.97 (linear tangent); full point, linear "
+        "tangent, 100.1 s wall / 37.9 s CPU (CPU/2 19.0 s), lambda_1 = 0.3642 ± 0.0030; "
+        "normalised tangent 109.7 s / 55.3 s, 0.3647 ± 0.0030 (paired difference −0.0005, "
+        "s.e. 0.0013). AMD EPYC, `reproduce --full` of 2026-12-22 (seed 0, idle machine): "
+        "27.6–49.1 s wall per point, 41.3 s at gamma = 1.0. Before those: 78 s on a quiet "
+        "machine (issue 10: Benettin QR every tau in Python, batches of 4); 3.3 min wall / "
+        "5.1 min CPU (section 'full_runs', QR path, load 1.7–2.0); 59.0 s wall / 65.4 s CPU "
+        "(section 'engine', the normalised tangent, loaded machine).",
     ]
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--quick", action="store_true", help="small sizes (smoke test)")
-    ap.add_argument("--fig3a", action="store_true", help="k = 1 now vs before (see above)")
+    ap.add_argument("--fig3a", action="store_true", help="lambda_1 tol now vs before")
     ap.add_argument("--no-full", action="store_true", help="with --fig3a: skip the full points")
+    ap.add_argument(
+        "--gammas",
+        default="1.0",
+        help="with --fig3a: comma-separated gammas of the full points (default 1.0)",
+    )
     a = ap.parse_args()
     if a.fig3a:
         t0 = time.perf_counter()
         md = fig3a_compare(
-            t_meas=20.0 if a.quick else 200.0, rounds=1 if a.quick else 3, full=not a.no_full
+            t_meas=20.0 if a.quick else 200.0,
+            rounds=1 if a.quick else 5,
+            full=not a.no_full,
+            gammas=tuple(float(g) for g in a.gammas.split(",")),
         )
-        md += f"\n\n_total {time.perf_counter() - t0:.0f} s_"
+        md += (
+            f"\n\n_total {time.perf_counter() - t0:.0f} s; load average "
+            f"{' / '.join(f'{x:.1f}' for x in os.getloadavg())} when done_"
+        )
         if not a.quick:
             write_section("lyapunov-fig3a", md)
         return

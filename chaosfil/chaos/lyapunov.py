@@ -351,8 +351,7 @@ class _BenettinDriver:
 #: Benchmarks set this to run k = 1 through the QR loop too (to compare the two paths).
 _FORCE_QR = False
 #: The k = 1 form: ``"linear"`` (:class:`_TangentDriver`, the default) or ``"normalised"``
-#: (:class:`_NormalisedDriver`, the previous method; kept for benchmarks and as a second
-#: method in the tests).
+#: (:class:`_NormalisedDriver`, the previous method; kept as a second method in the tests).
 _K1_FORM = "linear"
 
 #: Length (time units) of the propagation chunks of the k = 1 path: x, y are reduced to the

@@ -56,11 +56,19 @@ __all__ = [
     "SIZES",
     "TOL_TABLE",
     "TOL_FIG3",
+    "TOL_FIG3A",
 ]
 
-#: Integrator tolerance of Table S2 (protocol and ensembles) and of Fig. 3a / C_v.
+#: Integrator tolerance of Table S2 (protocol and ensembles) and of C_v (Fig. 3b).
 TOL_TABLE = 1e-10
 TOL_FIG3 = 1e-8
+#: Integrator tolerance of the Fig. 3a lambda_1 ensembles. heyoka's step is set by the
+#: trajectory's radius of convergence, not by ``tol``, which sets the Taylor order (11 at
+#: 1e-8, 8 at 1e-6): 1e-6 takes 0.95x the steps at ~0.55x the cost per step, and lambda_1 of
+#: 400 ICs x T = 2e4 moves by +0.0005 +- 0.0010 (gamma = 1, paired over the same ICs; +0.0006
+#: +- 0.0016 at 0.7, -0.0001 +- 0.0002 at 1.4), within its statistical error (docs/accuracy.md,
+#: "Fig. 3a point"; docs/chaos_lyapunov.md).
+TOL_FIG3A = 1e-6
 #: Finite-time values needed before their central 95 % range is trusted to contain or exclude
 #: the paper's single-trajectory value (the 2.5 % tails need >= 1 value each on average).
 MIN_FINITE = 40
@@ -169,14 +177,14 @@ def fig3a(
     n: int,
     t_end: float,
     tau: float = 1.0,
-    tol: float = TOL_FIG3,
+    tol: float = TOL_FIG3A,
     seed: int = 0,
     show_progress: bool = False,
     progress: Progress | None = None,
 ) -> dict[str, np.ndarray]:
     """lambda_1 vs gamma (Fig. 3a): ``k = 1`` tangent vector, no div F, per gamma an ensemble
-    of ``n`` random ICs. Returns arrays ``gamma``, ``mean``, ``stderr``, ``std``.
-    ``progress``: one step per gamma."""
+    of ``n`` random ICs at tolerance ``tol`` (:data:`TOL_FIG3A`). Returns arrays ``gamma``,
+    ``mean``, ``stderr``, ``std``. ``progress``: one step per gamma."""
     rows = []
     for g in gammas:
         r = ensemble(
@@ -445,7 +453,7 @@ def make(out: Path, quick: bool) -> Section:
         "such a number irreproducible digit for digit (trajectories separate like "
         "e^{λ1 t}), so each is compared to the central 95 % of our finite-time values at "
         f"the same T over {sizes.n_table} random ICs in the unit cell. Fig. 3a: λ1 from "
-        f"{sizes.fig3a_n} ICs × T = {sizes.fig3a_t:g} per γ (tol {TOL_FIG3:g}, τ = 1). "
+        f"{sizes.fig3a_n} ICs × T = {sizes.fig3a_t:g} per γ (tol {TOL_FIG3A:g}, τ = 1). "
         "Fig. 3b–e: Var(U[r]) (exact quadrature) and C_v along trajectories; u_c maps at "
         "θ = 3π/4."
     )

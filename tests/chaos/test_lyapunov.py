@@ -265,6 +265,55 @@ def test_k1_linear_tangent_statistics_match_normalised() -> None:
     assert 0.25 < res["linear"].mean[0] < 0.5, f"lambda_1(gamma=1) = {res['linear'].mean[0]}"
 
 
+def test_fig3a_tolerance_early_matches_tight_qr() -> None:
+    # Fig. 3a runs lambda_1 at TOL_FIG3A (Taylor order 8 instead of 11 at 1e-8, same steps):
+    # before chaos separates the step sequences, its running lambda_1 must follow Benettin's QR
+    # at tol 1e-12 (second method, tight tolerance). Local truncation ~e^-16 ~ 1e-7 per step,
+    # ~130 steps, grown like e^(lambda t) ~ e^4.4 by T = 12: ~1e-4 in log|v|, ~1e-5 in
+    # log|v|/t (measured 5e-5 at worst); bound 5e-4, still 100x below the per-IC spread.
+    from chaosfil.chaos import lyapunov as L
+    from chaosfil.reproduce.lyapunov import TOL_FIG3A
+
+    ic = RandomIC(8, seed=2)
+    L._FORCE_QR = True
+    try:
+        ref = lyapunov_spectrum(rigid_scene(1.0, 12.0, 1e-12, ic=ic), tau=0.5, k=1, div=False)
+    finally:
+        L._FORCE_QR = False
+    res = lyapunov_spectrum(rigid_scene(1.0, 12.0, TOL_FIG3A, ic=ic), tau=0.5, k=1, div=False)
+    assert res.success and ref.success, (res.status, ref.status)
+    np.testing.assert_allclose(
+        res.history,
+        ref.history,
+        rtol=0,
+        atol=5e-4,
+        err_msg=f"running lambda_1 at tol {TOL_FIG3A:g} vs QR at tol 1e-12",
+    )
+
+
+@pytest.mark.parametrize("gamma", [1.0, 1.4])
+def test_fig3a_tolerance_statistics_match_tol_1e8(gamma: float) -> None:
+    # After chaos has decorrelated the integrations (T = 300), per-IC finite-time exponents at
+    # TOL_FIG3A and at the former 1e-8 are two draws of one distribution: the paired mean
+    # difference must lie within 4 standard errors of the paired differences (same ICs).
+    # gamma = 1.4 has no islands and a narrow spread, so the check is the most sensitive there.
+    from chaosfil.reproduce.lyapunov import TOL_FIG3A
+
+    res = {
+        tol: lyapunov_spectrum(
+            rigid_scene(gamma, 300.0, tol, ic=RandomIC(48, seed=4)),
+            tau=1.0,
+            k=1,
+            div=False,
+            n_history=1,
+        )
+        for tol in (1e-8, TOL_FIG3A)
+    }
+    d = res[TOL_FIG3A].exponents[:, 0] - res[1e-8].exponents[:, 0]
+    se = d.std(ddof=1) / math.sqrt(d.size)
+    assert abs(d.mean()) < 4 * se, f"mean difference {d.mean():.4f} vs paired s.e. {se:.4f}"
+
+
 @pytest.mark.slow
 def test_rigid_T1e5_no_overflow() -> None:
     # 1e5 intervals: deviations renormalised every tau, theta and x, y reduced, so nothing
