@@ -369,7 +369,7 @@ def _full_points(gammas: tuple[float, ...]) -> list[str]:
         "|---|---|---:|---:|---:|---|---:|---|",
     ]
     paired = [
-        "| gamma | lambda_1 now − before | s.e. of the paired differences | |difference| / s.e. "
+        "| gamma | lambda_1 now − before | s.e. of the paired differences | abs(difference) / s.e. "
         "| std of the per-IC exponents (before, now) | s.e. as if independent |",
         "|---|---:|---:|---:|---|---:|",
     ]
