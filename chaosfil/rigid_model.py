@@ -737,10 +737,11 @@ def variational_system(
 
 #: Length at which :func:`normalised_tangent_system` carries its tangent vector, and the
 #: scale of its log-growth variable. heyoka's error control is on the whole state; carrying
-#: the tangent part at 1e-3 makes its relative accuracy 1000 tol (1e-5 at the tol 1e-8 of
-#: Fig. 3a, far below the finite-time spread of lambda_1) and saves ~28 % of the steps
-#: (measured, gamma = 1, tol 1e-8, 64 ICs x T = 20: 1924 vs 2687 steps at length 1; 2052 at
-#: 1e-2).
+#: the tangent part at 1e-3 bounds its relative error by 1000 tol (the linear tangent's own
+#: truncation error is relative to its size: at Fig. 3a's tol 1e-6 its running lambda_1
+#: follows a tol 1e-12 QR to 5e-5 by T = 12, tests/chaos/test_lyapunov.py) and saves ~28 % of
+#: the steps (measured, gamma = 1, tol 1e-8, 64 ICs x T = 20: 1924 vs 2687 steps at length 1;
+#: 2052 at 1e-2).
 TANGENT_LENGTH = 1e-3
 
 
