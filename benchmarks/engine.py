@@ -414,21 +414,26 @@ _EVENTS_SCALED = """| gamma | integrator | × plain (wall) | × plain (CPU) |
 #: How the continuous-output boxes spend their time (measured by hand, 2026-12-22).
 _EVENTS_DENSE = """The boxes now (December 22, afternoon): no event functions at all. A plain
 propagation keeps heyoka's continuous output (`Lanes.until_dense`: the Taylor coefficients of
-every step, heyoka stores them as it goes) and the numba kernel
+every step, stored by heyoka as it goes) and the numba kernel
 `chaosfil.chaos._box_crossings.line_crossings` finds the crossings of the lines `x, y = (n +-
-h) W` on them, after the call, without the GIL: a bound on each step's deviation from its
+h) W` on them after each call, without the GIL: a bound on each step's deviation from its
 chord (all coefficients are read, so no crossing is missed on monotone steps, and a
 non-monotone step near a line is sampled at 33 points), then Newton's method safeguarded by
 bisection to machine precision (`tests/chaos/test_sticking.py` checks the visits against
 bisection of the box indicator on the dense output, to 1e-11, and the kernel against the
-roots of random cubics). The trajectory is the plain integration bit for bit. Its cost is
-the continuous output (row *boxes dense output only*: storing the coefficients, and a fixed
-1-3 ms per call for building heyoka's continuous-output object, so the driver propagates
-500 time units per call) plus the kernel (the difference to row *boxes*): about 10 ns per
-step, lane and coordinate for the deviation bound, about 0.2 µs per root."""
+roots of random cubics). The trajectory is the plain integration's bit for bit. Measured by
+hand (one thread, gamma = 1.4, 8 lanes to T = 400, interleaved x15): heyoka's continuous
+output costs a fixed 1.4 ms per call (building its continuous-output object) plus about 1 µs
+per batch step (storing 2.7 KB of coefficients), 0.23x plain in all at 400 time units per
+call; the kernel about 14 ns per step, lane and coordinate for the deviation bound and about
+0.12 µs per root on coefficients in cache, twice that on coefficients read back from memory.
+With two threads the second effect dominates: of 100, 200, 500 and 1000 time units per call,
+200 (the driver's `_CHUNK`) was the cheapest at gamma = 1.0 and 1.4 (1.47x and 1.49x plain,
+64 members to T = 1000, against 1.53-1.56x at 500 and 1.66-1.67x at 1000). Row *boxes dense
+output only* is the continuous output alone; the difference to row *boxes* is the kernel."""
 
 
-def events_vs_plain(n: int = 64, t_end: float = 200.0, rounds: int = 5, tol: float = 1e-10) -> str:
+def events_vs_plain(n: int = 64, t_end: float = 1000.0, rounds: int = 9, tol: float = 1e-10) -> str:
     rows = "\n".join(r for g in (0.7, 1.0, 1.4) for r in _events_one(g, n, t_end, rounds, tol))
     head = (
         "| gamma | integrator | µs wall per filament·L/U0 | µs CPU per filament·L/U0 "
@@ -555,7 +560,7 @@ def main() -> None:
     )
     a = ap.parse_args()
     if a.events_only:
-        md = events_vs_plain(t_end=50.0 if a.quick else 200.0, rounds=3 if a.quick else 5)
+        md = events_vs_plain(t_end=50.0 if a.quick else 1000.0, rounds=3 if a.quick else 9)
         print(md, flush=True)
         if not a.quick:
             _replace_events(md)
@@ -573,7 +578,7 @@ def main() -> None:
     ]
     parts += ["", run_vs_paper(rounds=5 if a.quick else 15)]
     print(parts[-1], flush=True)
-    parts += ["", events_vs_plain(t_end=50.0 if a.quick else 200.0, rounds=3 if a.quick else 5)]
+    parts += ["", events_vs_plain(t_end=50.0 if a.quick else 1000.0, rounds=3 if a.quick else 9)]
     print(parts[-1], flush=True)
     parts += ["", fig3a_point(2e4 if a.fig3a_full else (50.0 if a.quick else 500.0))]
     print(parts[-1], flush=True)

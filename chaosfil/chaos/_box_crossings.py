@@ -63,10 +63,13 @@ def _root(
 ) -> float:  # pragma: no cover
     """The root of ``p - line`` (``p`` as in :func:`_poly`) in ``[ta, tb]`` (``fa``, ``fb``
     its values there, of opposite signs or zero): Newton's method from the chord, bisection
-    whenever a step leaves the bracket."""
+    whenever a step leaves the bracket. A Newton correction below ``1e-8`` of the bracket
+    ends it: converging quadratically, its own error is ``|p''/2p'| 1e-16`` times the bracket
+    squared, below 1e-16 of the bracket while ``|p''/p'|`` times the bracket is below 2."""
     if fa == 0.0:
         return ta
-    tau = ta + (tb - ta) * fa / (fa - fb) if fa != fb else 0.5 * (ta + tb)
+    width = tb - ta
+    tau = ta + width * fa / (fa - fb) if fa != fb else 0.5 * (ta + tb)
     for _ in range(100):
         f, df = _poly(tcs, k, ax, b, tau)
         f -= line
@@ -77,7 +80,10 @@ def _root(
         else:
             tb = tau
         new = tau - f / df if df != 0.0 else math.nan
-        if not (ta < new < tb):
+        if ta < new < tb:
+            if abs(new - tau) <= 1e-8 * width:
+                return new
+        else:
             new = 0.5 * (ta + tb)
         if abs(new - tau) <= 4e-16 * max(abs(tau), tb - ta, 1e-300):
             return new
@@ -126,13 +132,10 @@ def line_crossings(
     cell = np.empty(cap, np.int64)
     m = 0
     n_steps, order, n_b = tcs.shape[0], tcs.shape[2] - 1, tcs.shape[3]
-    w_at = np.empty(_SAMPLES + 1)
+    iw = 1.0 / W
+    p_at = np.empty(_SAMPLES + 1)  # the coordinate / W at the sample points of one step
     H = np.empty(n_b)
-    dev = np.empty(n_b)  # sum_{j>=2} |c_j| H^j / W
-    slope = np.empty(n_b)  # sum_{j>=2} j |c_j| H^(j-1)
-    u0 = np.empty(n_b)
-    u1 = np.empty(n_b)
-    near = np.empty(n_b, np.bool_)
+    dev = np.empty(n_b)  # sum_{j>=2} |c_j| H^(j-2): the deviation bound over H^2 (units L)
     for k in range(n_steps):
         for b in range(n_b):
             H[b] = times[k + 1, b] - times[k, b]
@@ -140,34 +143,32 @@ def line_crossings(
             # the lanes innermost: contiguous, vectorised
             for b in range(n_b):
                 dev[b] = 0.0
-                slope[b] = 0.0
             for j in range(order, 1, -1):
                 for b in range(n_b):
-                    a = abs(tcs[k, ax, j, b])
-                    dev[b] = dev[b] * H[b] + a
-                    slope[b] = slope[b] * H[b] + j * a
-            for b in range(n_b):
-                dev[b] *= H[b] * H[b] / W
-                slope[b] *= H[b]
-                u0[b] = tcs[k, ax, 0, b] / W
-                u1[b] = (tcs[k + 1, ax, 0, b] if k + 1 < n_steps else state[ax, b]) / W
-                lo, hi = min(u0[b], u1[b]) - dev[b], max(u0[b], u1[b]) + dev[b]
+                    dev[b] = dev[b] * H[b] + abs(tcs[k, ax, j, b])
+            nxt = tcs[k + 1, ax, 0] if k + 1 < n_steps else state[ax]
+            for b in range(n_lanes):
+                d = dev[b] * H[b] * H[b] * iw
+                u0, u1 = tcs[k, ax, 0, b] * iw, nxt[b] * iw
+                lo, hi = min(u0, u1) - d, max(u0, u1) + d
                 # a line n + h or n - h within reach (False for NaN: a failed lane, reported
                 # by the engine)
-                near[b] = (math.floor(hi - h) != math.floor(lo - h)) | (
-                    math.floor(hi + h) != math.floor(lo + h)
-                )
-            for b in range(n_lanes):
-                if not near[b] or not H[b] > 0.0:
+                reach_p = math.floor(hi - h) != math.floor(lo - h)
+                reach_m = math.floor(hi + h) != math.floor(lo + h)
+                if not (reach_p or reach_m) or not H[b] > 0.0:
                     continue
-                monotone = abs(tcs[k, ax, 1, b]) > slope[b]
-                n_sub = 1 if monotone else _SAMPLES
+                slope = 0.0  # sum_{j>=2} j |c_j| H^(j-1)
+                for j in range(order, 1, -1):
+                    slope = slope * H[b] + j * abs(tcs[k, ax, j, b])
+                n_sub = 1 if abs(tcs[k, ax, 1, b]) > slope * H[b] else _SAMPLES
+                p_at[0], p_at[n_sub] = u0, u1
+                for i in range(1, n_sub):
+                    p_at[i] = _poly(tcs, k, ax, b, H[b] * i / n_sub)[0] * iw
                 for s in (1.0, -1.0):  # lines n + h, then n - h
-                    w_at[0], w_at[n_sub] = u0[b] - s * h, u1[b] - s * h
-                    for i in range(1, n_sub):
-                        w_at[i] = _poly(tcs, k, ax, b, H[b] * i / n_sub)[0] / W - s * h
+                    if not (reach_p if s > 0 else reach_m):
+                        continue
                     for i in range(n_sub):
-                        a0, a1 = w_at[i], w_at[i + 1]
+                        a0, a1 = p_at[i] - s * h, p_at[i + 1] - s * h
                         up = a1 > a0
                         first = int(math.floor(min(a0, a1))) + 1
                         for n in range(first, int(math.floor(max(a0, a1))) + 1):

@@ -68,9 +68,11 @@ LATTICES = ("even", "cell", "all")
 
 
 #: Length of one propagation of the box driver (units L/U0). Its continuous output holds three
-#: variables' Taylor coefficients over every step of a batch: about 15 MB per batch of 8 at
-#: gamma = 1.4, tol 1e-10; each call also costs about 1-3 ms whatever its length (heyoka 7.13).
-_CHUNK = 500.0
+#: variables' Taylor coefficients over every step of a batch (about 6 MB per batch of 8 at
+#: gamma = 1.4, tol 1e-10), and each call costs about 1.4 ms whatever its length (heyoka 7.13):
+#: 200 was the cheapest of 100, 200, 500 and 1000 at gamma = 1.0 and 1.4 (2 threads, 64
+#: members to T = 1000; longer calls leave the kernel reading coefficients out of cache).
+_CHUNK = 200.0
 
 
 class _BoxDriver:
