@@ -111,25 +111,25 @@ def _lattice_ok(n: np.ndarray, m: np.ndarray, lattice: str) -> np.ndarray:
     return np.ones(np.shape(n), dtype=bool)
 
 
-def _visits_from_events(
+def _visits_from_crossings(
     z0: np.ndarray,
     W: float,
     h: float,
     lattice: str,
     t_end: float,
-    ev: list[tuple[np.ndarray, np.ndarray, np.ndarray]],
+    crossings: list[tuple[np.ndarray, np.ndarray, np.ndarray]],
 ) -> list[tuple]:
     """Visits ``(t_in, t_out, n, m, left_censored, right_censored)`` of one member.
 
-    ``ev`` holds, per axis (x, then y), the boundary roots' times, directions (+1 entering the
-    band ``|v/W - n| < h``, -1 leaving it, 0 a tangency, skipped) and the band's index ``n``.
+    ``crossings`` holds, per axis (x, then y), the boundary crossings' times, directions (+1
+    entering the band ``|v/W - n| < h``, -1 leaving it) and the band's index ``n``.
     """
-    times = np.concatenate([e[0] for e in ev])
+    times = np.concatenate([e[0] for e in crossings])
     order = np.argsort(times, kind="stable")
-    which = np.concatenate([np.full(e[0].size, k) for k, e in enumerate(ev)])[order]
-    sgn = np.concatenate([e[1] for e in ev])[order]
+    which = np.concatenate([np.full(e[0].size, k) for k, e in enumerate(crossings)])[order]
+    sgn = np.concatenate([e[1] for e in crossings])[order]
     times = times[order]
-    cells = np.concatenate([e[2] for e in ev])[order]
+    cells = np.concatenate([e[2] for e in crossings])[order]
     u = z0[:2] / W
     near = [bool(abs(u[0] - round(u[0])) < h), bool(abs(u[1] - round(u[1])) < h)]
     cell = [round(u[0]), round(u[1])]
@@ -141,8 +141,6 @@ def _visits_from_events(
     out, t_in = [], (0.0 if state else None)
     rows = zip(times.tolist(), which.tolist(), sgn.tolist(), cells.tolist(), strict=True)
     for t, k, s, c in rows:
-        if s == 0:
-            continue  # tangency: touches the boundary without crossing
         near[k] = s > 0
         cell[k] = c
         new = near[0] and near[1] and ok(cell[0], cell[1])
@@ -181,14 +179,14 @@ def _from_scene(
     )
     visits = [
         (
-            _visits_from_events(z0s[i], flow.W, h, lattice, scene.t_end, ev)  # type: ignore
+            _visits_from_crossings(z0s[i], flow.W, h, lattice, scene.t_end, ev)  # type: ignore
             if status[i] == "success"
             else []
         )
         for i, ev in enumerate(drv.out)
     ]
     return visits, {
-        "source": "heyoka events",
+        "source": "heyoka continuous output",
         "method": model.method,
         "n_nodes": model.n_nodes,
         "tol": scene.tol,

@@ -317,7 +317,7 @@ def test_box_crossings_match_dense_output_oracle(gamma, chunk, monkeypatch):
 def test_box_crossings_scalar_integrator_agrees():
     """The same detector on scalar integrators (their own continuous output) finds the same
     visits as on SIMD batches: equal counts and boxes, times to 1e-8 (differently rounded runs)."""
-    from chaosfil.chaos.sticking import _BoxDriver, _visits_from_events
+    from chaosfil.chaos.sticking import _BoxDriver, _visits_from_crossings
     from chaosfil.engine import Engine
     from chaosfil.rigid_model import rigid_model
 
@@ -332,7 +332,7 @@ def test_box_crossings_scalar_integrator_agrees():
             [
                 v
                 for i in range(n)
-                for v in _visits_from_events(z0[i], flow.W, 0.1, "even", t_end, drv.out[i])
+                for v in _visits_from_crossings(z0[i], flow.W, 0.1, "even", t_end, drv.out[i])
             ]
         )
     batch, scalar = visits
