@@ -809,11 +809,16 @@ class _SampleDriver:
         # reduced values (differences mapped into [-pi, pi)) is exact
         self.sub = max(1, math.ceil(dt_out * rate / (0.9 * math.pi)))
         chunk = max(1, 4096 // self.sub)
+        frac = np.arange(1, self.sub + 1, dtype=fp_type) / self.sub
         self.chunks = []
         for i0 in range(0, self.times.size - 1, chunk):
             i1 = min(i0 + chunk, self.times.size - 1)
-            fine = np.linspace(self.times[i0], self.times[i1], (i1 - i0) * self.sub + 1)
-            self.chunks.append((i0, i1, fine))
+            # sub points in each sample interval (the intervals may differ), the last one the
+            # sample time itself
+            t = self.times[i0 : i1 + 1]
+            fine = t[:-1, None] + (t[1:] - t[:-1])[:, None] * frac[None]
+            fine[:, -1] = t[1:]
+            self.chunks.append((i0, i1, np.concatenate([t[:1], fine.ravel()])))
         self.on_samples = on_samples
         self._grids: dict[tuple[int, int], np.ndarray] = {}  # fine grids repeated over lanes
 

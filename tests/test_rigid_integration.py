@@ -212,6 +212,29 @@ def test_point_limit_follows_streamline():
     assert 3.6 < ratio < 4.4, f"drift ratio d(0.04)/d(0.02) = {ratio:.3f}, expected ~4"
 
 
+def test_non_uniform_sample_times(flow, reference):
+    """Sample times at uneven intervals (a subset of the reference grid, gaps from 0.25 to 5.5)
+    give the reference states there, theta unwrapped over the long gaps too (the fine grid that
+    makes unwrapping exact is laid per interval)."""
+    pick = np.array([0, 1, 3, 4, 11, 12, 33, 40])
+    got = integrate(flow, ICS, TIMES[pick], tol=1e-13)["states"]
+    np.testing.assert_allclose(got, reference[:, pick], rtol=0, atol=1e-10)
+
+
+def test_scene_with_a_short_last_interval():
+    """A rigid scene whose t_end is not a multiple of dt_sample (allowed: the last interval is
+    shorter) samples at 0, 1, 2 and 2.5: the same states as a scene sampled every 0.5."""
+    from chaosfil import RandomIC, Scene, run
+
+    sc = Scene(CellularFlow(1.3), ic=RandomIC(4, seed=2), t_end=2.5, dt_sample=1.0, tol=1e-12)
+    coarse, fine = run(sc), run(sc.replace(dt_sample=0.5))
+    np.testing.assert_array_equal(coarse.time.values, [0.0, 1.0, 2.0, 2.5])
+    for v in ("x", "y", "theta"):
+        np.testing.assert_allclose(
+            coarse[v].values, fine[v].sel(time=coarse.time).values, rtol=0, atol=1e-10
+        )
+
+
 def test_sample_times_and_bad_shapes():
     t = sample_times(1.0, 0.3)
     np.testing.assert_allclose(t, [0, 0.3, 0.6, 0.9, 1.0], err_msg="sample grid")

@@ -138,6 +138,53 @@ def test_success_rule():
     assert not lane_ok(hy.taylor_outcome.err_nf_state, 3.0, 3.0, True)
 
 
+@pytest.mark.parametrize("scalar", [False, True])
+def test_until_dense_polynomials_are_the_integration(scalar):
+    """``Lanes.until_dense``: the final states are those of ``Lanes.until`` bit for bit, and the
+    returned Taylor polynomials, evaluated at times inside their steps, give the states of an
+    independent tol 1e-15 integration (``rigid.integrate``) to the tolerance's accuracy."""
+    from chaosfil.engine import Engine
+    from chaosfil.rigid import integrate
+
+    flow = CellularFlow(1.2)
+    z0 = Scene(flow, ic=RandomIC(5, seed=9)).initial_states()
+    model = rigid_model(flow, tol=1e-12)
+    t_end, t_probe = 3.0, np.array([0.37, 1.5, 2.91])
+    got = {}
+
+    class Drive:
+        def __init__(self, dense):
+            self.dense, self.z = dense, np.full((5, 3), np.nan)
+            self.probe = np.full((5, t_probe.size, 2), np.nan)
+
+        def form(self, m, batch):
+            return m.plain(batch)
+
+        def advance(self, lanes):
+            if not self.dense:
+                lanes.until(t_end)
+                return
+            times, tcs = lanes.until_dense(t_end)
+            assert times.shape == (tcs.shape[0] + 1, lanes.batch) and tcs.shape[1] == 3
+            for b in range(lanes.n):
+                k = np.searchsorted(times[:, b], t_probe, side="right") - 1
+                tau = t_probe - times[k, b]
+                for j, (kk, tt) in enumerate(zip(k, tau, strict=True)):
+                    c = tcs[kk, :2, :, b]
+                    self.probe[lanes.members[b], j] = np.polynomial.polynomial.polyval(tt, c.T)
+
+        def finish(self, lanes):
+            self.z[lanes.members[: lanes.n]] = lanes.state[:3, : lanes.n].T
+
+    for dense in (False, True):
+        got[dense] = Drive(dense)
+        Engine(model, flow.param_values, scalar=scalar).run(z0, got[dense])
+    np.testing.assert_array_equal(got[True].z, got[False].z)
+    ref = integrate(flow, z0, np.concatenate([[0.0], t_probe]), tol=1e-15)["states"]
+    want = ref[:, 1:, :2]  # (member, probe, x/y)
+    np.testing.assert_allclose(got[True].probe, want, rtol=0, atol=1e-10)
+
+
 def test_run_shares_one_integration_for_samples_and_section():
     """run() with trajectory + poincare integrates once (the section events ride on the
     sampling run). The event integrator rounds differently from the plain one (~1e-14 per
