@@ -135,7 +135,7 @@ def line_crossings(
     iw = 1.0 / W
     p_at = np.empty(_SAMPLES + 1)  # the coordinate / W at the sample points of one step
     H = np.empty(n_b)
-    dev = np.empty(n_b)  # sum_{j>=2} |c_j| H^(j-2): the deviation bound over H^2 (units L)
+    dev = np.empty(n_b)  # sum_{j>=2} |c_j| H^(j-2); times H^2: the bound on |p - chord|
     for k in range(n_steps):
         for b in range(n_b):
             H[b] = times[k + 1, b] - times[k, b]
@@ -151,13 +151,14 @@ def line_crossings(
                 d = dev[b] * H[b] * H[b] * iw
                 u0, u1 = tcs[k, ax, 0, b] * iw, nxt[b] * iw
                 lo, hi = min(u0, u1) - d, max(u0, u1) + d
-                # a line n + h or n - h within reach (False for NaN: a failed lane, reported
-                # by the engine)
+                if not (H[b] > 0.0 and math.isfinite(lo + hi)):
+                    continue  # a lane at its end, or a failed one (the engine reports it)
+                # a line n + h or n - h within reach
                 reach_p = math.floor(hi - h) != math.floor(lo - h)
                 reach_m = math.floor(hi + h) != math.floor(lo + h)
-                if not (reach_p or reach_m) or not H[b] > 0.0:
+                if not (reach_p or reach_m):
                     continue
-                slope = 0.0  # sum_{j>=2} j |c_j| H^(j-1)
+                slope = 0.0  # sum_{j>=2} j |c_j| H^(j-2); monotone if |c_1| > slope H
                 for j in range(order, 1, -1):
                     slope = slope * H[b] + j * abs(tcs[k, ax, j, b])
                 n_sub = 1 if abs(tcs[k, ax, 1, b]) > slope * H[b] else _SAMPLES

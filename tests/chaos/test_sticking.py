@@ -365,6 +365,15 @@ def test_kernel_finds_both_roots_of_a_turning_step():
     assert sgn.tolist() == [-1, 1] and cell.tolist() == [0, 0] and lane.tolist() == [0, 0]
 
 
+def test_kernel_skips_non_finite_and_empty_steps():
+    """A failed lane (NaN coefficients) and a lane that has stopped (zero-length steps) give no
+    crossings, and the kernel returns."""
+    lane, t, _, _ = _kernel([math.nan, 1.0, 0.0], 1.0, 1.0, 0.1)
+    assert lane.size == 0
+    lane, t, _, _ = _kernel([0.05, 1.0, 0.0], 0.0, 1.0, 0.1)
+    assert lane.size == 0
+
+
 @settings(max_examples=300, deadline=None)
 @given(
     c0=st.floats(-3.0, 3.0),
