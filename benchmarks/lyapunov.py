@@ -234,15 +234,15 @@ CANDIDATES: dict[str, tuple[float, int, Any, dict[str, Any]]] = {
         ((0.0, 6.25, 12),),
         {},
     ),
-    "tol 1e-7": (1e-7, 8, None, {}),
+    "tol 1e-7, batch 8 (now)": (1e-7, 8, None, {}),
     "tol 5e-7": (5e-7, 8, None, {}),
-    "tol 1e-6, batch 8 (now)": (1e-6, 8, None, {}),
+    "tol 1e-6, batch 8": (1e-6, 8, None, {}),
     "tol 1e-6, batch 4": (1e-6, 4, None, {}),
     "tol 1e-6, batch 16": (1e-6, 16, None, {}),
     "tol 1e-6, fast_math=True": (1e-6, 8, None, {"fast_math": True}),
     "tol 1e-5": (1e-5, 8, None, {}),
 }
-DRIVER = "tol 1e-6 through lyapunov_spectrum (engine + k = 1 driver, 1 thread)"
+DRIVER = f"tol {TOL_NOW:g} through lyapunov_spectrum (engine + k = 1 driver, 1 thread)"
 
 
 def _candidates(n: int = 80, t_end: float = 200.0, rounds: int = 5) -> str:

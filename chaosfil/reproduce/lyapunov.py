@@ -64,11 +64,12 @@ TOL_TABLE = 1e-10
 TOL_FIG3 = 1e-8
 #: Integrator tolerance of the Fig. 3a lambda_1 ensembles. heyoka's step is set by the
 #: trajectory's radius of convergence, not by ``tol``, which sets the Taylor order (11 at
-#: 1e-8, 8 at 1e-6): 1e-6 takes 0.95x the steps at ~0.55x the cost per step, and lambda_1 of
-#: 400 ICs x T = 2e4 moves by +0.0005 +- 0.0010 (gamma = 1, paired over the same ICs; +0.0006
-#: +- 0.0016 at 0.7, -0.0001 +- 0.0002 at 1.4), within its statistical error (docs/accuracy.md,
-#: "Fig. 3a point"; docs/chaos_lyapunov.md).
-TOL_FIG3A = 1e-6
+#: 1e-8, 10 at 1e-7): 1e-7 costs ~0.7x of 1e-8. lambda_1 of 400 ICs x T = 2e4, paired over the
+#: same ICs against tol 1e-10 at gamma = 0.5 (the most regular end of Fig. 3a): -0.0009 +-
+#: 0.0012 at 1e-7, -0.0020 +- 0.0012 at 1e-8, but -0.020 +- 0.001 at 1e-6 (its errors over
+#: 2e5 steps keep trajectories out of the thin chaotic layers: 0.0130 against 0.0338), which
+#: is therefore not used (docs/accuracy.md, "Fig. 3a point"; docs/chaos_lyapunov.md).
+TOL_FIG3A = 1e-7
 #: Finite-time values needed before their central 95 % range is trusted to contain or exclude
 #: the paper's single-trajectory value (the 2.5 % tails need >= 1 value each on average).
 MIN_FINITE = 40

@@ -266,11 +266,11 @@ def test_k1_linear_tangent_statistics_match_normalised() -> None:
 
 
 def test_fig3a_tolerance_early_matches_tight_qr() -> None:
-    # Fig. 3a runs lambda_1 at TOL_FIG3A (Taylor order 8 instead of 11 at 1e-8, same steps):
+    # Fig. 3a runs lambda_1 at TOL_FIG3A (a lower Taylor order than 1e-8, the same steps):
     # before chaos separates the step sequences, its running lambda_1 must follow Benettin's QR
-    # at tol 1e-12 (second method, tight tolerance). Local truncation ~e^-16 ~ 1e-7 per step,
+    # at tol 1e-12 (second method, tight tolerance). Local truncation <~ 1e-7 per step,
     # ~130 steps, grown like e^(lambda t) ~ e^4.4 by T = 12: ~1e-4 in log|v|, ~1e-5 in
-    # log|v|/t (measured 5e-5 at worst); bound 5e-4, still 100x below the per-IC spread.
+    # log|v|/t (measured 5e-5 at worst at tol 1e-6); bound 5e-4, 100x below the per-IC spread.
     from chaosfil.chaos import lyapunov as L
     from chaosfil.reproduce.lyapunov import TOL_FIG3A
 
@@ -310,6 +310,29 @@ def test_fig3a_tolerance_statistics_match_tol_1e8(gamma: float) -> None:
         for tol in (1e-8, TOL_FIG3A)
     }
     d = res[TOL_FIG3A].exponents[:, 0] - res[1e-8].exponents[:, 0]
+    se = d.std(ddof=1) / math.sqrt(d.size)
+    assert abs(d.mean()) < 4 * se, f"mean difference {d.mean():.4f} vs paired s.e. {se:.4f}"
+
+
+def test_fig3a_tolerance_at_the_regular_end() -> None:
+    # gamma = 0.5, the most regular point of Fig. 3a: thin chaotic layers between islands, and
+    # a tolerance's errors over 2e5 steps can keep trajectories out of them. At full T = 2e4,
+    # 100 ICs, lambda_1 at TOL_FIG3A must match tol 1e-10 on the same ICs within 4 paired
+    # standard errors (measured at 400 ICs: -0.0009 +- 0.0012 at 1e-7; tol 1e-6 gives
+    # -0.020 +- 0.001, 16 s.e., so this check fails for it).
+    from chaosfil.reproduce.lyapunov import TOL_FIG3A
+
+    res = {
+        tol: lyapunov_spectrum(
+            rigid_scene(0.5, 2e4, tol, ic=RandomIC(100, seed=0)),
+            tau=1.0,
+            k=1,
+            div=False,
+            n_history=1,
+        )
+        for tol in (1e-10, TOL_FIG3A)
+    }
+    d = res[TOL_FIG3A].exponents[:, 0] - res[1e-10].exponents[:, 0]
     se = d.std(ddof=1) / math.sqrt(d.size)
     assert abs(d.mean()) < 4 * se, f"mean difference {d.mean():.4f} vs paired s.e. {se:.4f}"
 
