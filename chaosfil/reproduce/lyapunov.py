@@ -66,7 +66,7 @@ TOL_FIG3 = 1e-8
 #: trajectory's radius of convergence, not by ``tol``, which sets the Taylor order (11 at
 #: 1e-8, 10 at 1e-7): 1e-7 costs ~0.7x of 1e-8. lambda_1 of 400 ICs x T = 2e4, paired over the
 #: same ICs against tol 1e-10 at gamma = 0.5 (the most regular end of Fig. 3a): -0.0009 +-
-#: 0.0012 at 1e-7, -0.0020 +- 0.0012 at 1e-8, but -0.020 +- 0.001 at 1e-6 (its errors over
+#: 0.0012 at 1e-7, -0.0020 +- 0.0012 at 1e-8, but -0.021 +- 0.001 at 1e-6 (its errors over
 #: 2e5 steps keep trajectories out of the thin chaotic layers: 0.0130 against 0.0338), which
 #: is therefore not used (docs/accuracy.md, "Fig. 3a point"; docs/chaos_lyapunov.md).
 TOL_FIG3A = 1e-7

@@ -291,6 +291,19 @@ def test_fig3a_tolerance_early_matches_tight_qr() -> None:
     )
 
 
+def _paired_lambda1(gamma: float, t_end: float, ic: RandomIC, tol: float, ref: float):
+    """Mean and standard error of the per-IC lambda_1 differences (``tol`` minus ``ref``) on
+    the same ICs (k = 1, tau = 1)."""
+    exps = [
+        lyapunov_spectrum(
+            rigid_scene(gamma, t_end, t, ic=ic), tau=1.0, k=1, div=False, n_history=1
+        ).exponents[:, 0]
+        for t in (tol, ref)
+    ]
+    d = exps[0] - exps[1]
+    return float(d.mean()), float(d.std(ddof=1) / math.sqrt(d.size))
+
+
 @pytest.mark.parametrize("gamma", [1.0, 1.4])
 def test_fig3a_tolerance_statistics_match_tol_1e8(gamma: float) -> None:
     # After chaos has decorrelated the integrations (T = 300), per-IC finite-time exponents at
@@ -299,19 +312,8 @@ def test_fig3a_tolerance_statistics_match_tol_1e8(gamma: float) -> None:
     # gamma = 1.4 has no islands and a narrow spread, so the check is the most sensitive there.
     from chaosfil.reproduce.lyapunov import TOL_FIG3A
 
-    res = {
-        tol: lyapunov_spectrum(
-            rigid_scene(gamma, 300.0, tol, ic=RandomIC(48, seed=4)),
-            tau=1.0,
-            k=1,
-            div=False,
-            n_history=1,
-        )
-        for tol in (1e-8, TOL_FIG3A)
-    }
-    d = res[TOL_FIG3A].exponents[:, 0] - res[1e-8].exponents[:, 0]
-    se = d.std(ddof=1) / math.sqrt(d.size)
-    assert abs(d.mean()) < 4 * se, f"mean difference {d.mean():.4f} vs paired s.e. {se:.4f}"
+    mean, se = _paired_lambda1(gamma, 300.0, RandomIC(48, seed=4), TOL_FIG3A, 1e-8)
+    assert abs(mean) < 4 * se, f"mean difference {mean:.4f} vs paired s.e. {se:.4f}"
 
 
 def test_fig3a_tolerance_at_the_regular_end() -> None:
@@ -319,22 +321,11 @@ def test_fig3a_tolerance_at_the_regular_end() -> None:
     # a tolerance's errors over 2e5 steps can keep trajectories out of them. At full T = 2e4,
     # 100 ICs, lambda_1 at TOL_FIG3A must match tol 1e-10 on the same ICs within 4 paired
     # standard errors (measured at 400 ICs: -0.0009 +- 0.0012 at 1e-7; tol 1e-6 gives
-    # -0.020 +- 0.001, 16 s.e., so this check fails for it).
+    # -0.021 +- 0.001, 16 s.e., so this check fails for it).
     from chaosfil.reproduce.lyapunov import TOL_FIG3A
 
-    res = {
-        tol: lyapunov_spectrum(
-            rigid_scene(0.5, 2e4, tol, ic=RandomIC(100, seed=0)),
-            tau=1.0,
-            k=1,
-            div=False,
-            n_history=1,
-        )
-        for tol in (1e-10, TOL_FIG3A)
-    }
-    d = res[TOL_FIG3A].exponents[:, 0] - res[1e-10].exponents[:, 0]
-    se = d.std(ddof=1) / math.sqrt(d.size)
-    assert abs(d.mean()) < 4 * se, f"mean difference {d.mean():.4f} vs paired s.e. {se:.4f}"
+    mean, se = _paired_lambda1(0.5, 2e4, RandomIC(100, seed=0), TOL_FIG3A, 1e-10)
+    assert abs(mean) < 4 * se, f"mean difference {mean:.4f} vs paired s.e. {se:.4f}"
 
 
 @pytest.mark.slow
