@@ -514,8 +514,8 @@ def fig3a_point(t_meas: float, n: int = 400, gamma: float = 1.0) -> str:
     what = "in full" if scale == 1 else f"at T = {t_meas:g}, extrapolated linearly in T"
     return f"""### One Fig. 3a point
 
-{n} ICs × T = 2e4, gamma = {gamma}, lambda_1 only (k = 1: the normalised tangent system of
-`chaosfil.rigid_model.normalised_tangent_system`, no Python per tau), tol 1e-8, tau = 1,
+{n} ICs × T = 2e4, gamma = {gamma}, lambda_1 only (k = 1: the path `lyapunov_spectrum` takes,
+no Python per tau; `benchmarks.lyapunov --fig3a` compares its forms), tol 1e-8, tau = 1,
 SIMD batches of 8 on 2 threads; measured {what}: wall {wall * scale:.1f} s, CPU
 {cpu * scale:.1f} s (CPU/2 = {cpu * scale / 2:.1f} s: the wall time on two otherwise idle
 cores). lambda_1 = {r.mean[0]:.4f} ± {r.stderr[0]:.4f}. Before (issue 10): 78 s at gamma = 1
