@@ -171,12 +171,10 @@ class _DenseOutputOnly:
         return m.plain(b)
 
     def advance(self, lanes: Any) -> None:
-        from chaosfil.chaos.sticking import _CHUNK
+        from chaosfil.chaos.sticking import _chunk_ends
 
-        t0, k = lanes.t, 1
-        while lanes.t < self.t_end:
-            lanes.until_dense(min(t0 + k * _CHUNK, self.t_end))
-            k += 1
+        for t in _chunk_ends(lanes.t, self.t_end):
+            lanes.until_dense(t)
 
 
 def _before_drivers() -> type:

@@ -75,6 +75,15 @@ LATTICES = ("even", "cell", "all")
 _CHUNK = 200.0
 
 
+def _chunk_ends(t0: float, t_end: float) -> list[float]:
+    """The times at which the box driver stops (every :data:`_CHUNK` after ``t0``, then
+    ``t_end``; units L/U0)."""
+    if t_end <= t0:
+        return []
+    n = max(1, math.ceil((t_end - t0) / _CHUNK - 1e-12))
+    return [min(t0 + k * _CHUNK, t_end) for k in range(1, n + 1)]
+
+
 class _BoxDriver:
     """Engine driver: plain integration to ``t_end`` in calls of :data:`_CHUNK` with heyoka's
     continuous output; each lane's crossings of the box-boundary lines, found on it
@@ -91,10 +100,8 @@ class _BoxDriver:
         from chaosfil.chaos._box_crossings import line_crossings
 
         found = []  # (axis, lane, t, sgn, cell) per call
-        t0, k = lanes.t, 1
-        while lanes.t < self.t_end:
-            times, tcs = lanes.until_dense(min(t0 + k * _CHUNK, self.t_end))
-            k += 1
+        for t in _chunk_ends(lanes.t, self.t_end):
+            times, tcs = lanes.until_dense(t)
             found.append(line_crossings(times, tcs, lanes.state, lanes.n, self.W, self.h))
         ax, ln, t, sg, c = (np.concatenate(z) for z in zip(*found, strict=True))
         for i in range(lanes.n):

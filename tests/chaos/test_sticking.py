@@ -11,7 +11,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from chaosfil import CellularFlow, RandomIC, Scene
-from chaosfil.chaos.sticking import ccdf, fit_sticking, sticking_times
+from chaosfil.chaos.sticking import _chunk_ends, ccdf, fit_sticking, sticking_times
 
 
 def _pareto(rng, beta, t_min, n):
@@ -154,13 +154,6 @@ def test_fit_bad_input():
 
 
 # ---------------------------------------------- box crossings vs the dense-output oracle
-def _chunk_ends(t_end):
-    """The box driver's stops: every ``_CHUNK`` time units, and ``t_end``."""
-    from chaosfil.chaos.sticking import _CHUNK
-
-    return [min(k * _CHUNK, t_end) for k in range(1, int(np.ceil(t_end / _CHUNK)) + 1)]
-
-
 class _FinalStates:
     """Engine driver: plain integration to ``t_end`` with the box driver's stops; the members'
     final states."""
@@ -172,7 +165,7 @@ class _FinalStates:
         return model.plain(batch)
 
     def advance(self, lanes):
-        for t in _chunk_ends(self.t_end):
+        for t in _chunk_ends(0.0, self.t_end):
             lanes.until(t)
 
     def finish(self, lanes):
@@ -191,7 +184,7 @@ class _DenseOutput:
 
     def advance(self, lanes):
         parts = []
-        for t in _chunk_ends(self.t_end):
+        for t in _chunk_ends(0.0, self.t_end):
             # the engine's theta reduction after each step, plus c_output
             c_out = lanes.ta.propagate_until(t, callback=lanes._cb, c_output=True)[0]
             parts.append((np.asarray(c_out.times).copy(), np.asarray(c_out.tcs).copy()))
