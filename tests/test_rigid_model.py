@@ -185,6 +185,26 @@ def test_until_dense_polynomials_are_the_integration(scalar):
     np.testing.assert_allclose(got[True].probe, want, rtol=0, atol=1e-10)
 
 
+def test_until_dense_refuses_terminal_events():
+    """A driver with terminal events (a ``stop_word``) gets a clear error from
+    ``Lanes.until_dense``, which cannot resume a batch after a stop."""
+    from chaosfil.engine import Engine
+
+    class Stopping:
+        stop_word = "exited"
+
+        def form(self, m, batch):
+            return m.plain(batch)
+
+        def advance(self, lanes):
+            lanes.until_dense(1.0)
+
+    flow = CellularFlow(1.0)
+    z0 = Scene(flow, ic=RandomIC(2, seed=0)).initial_states()
+    with pytest.raises(ValueError, match="until_dense does not take terminal events"):
+        Engine(rigid_model(flow), flow.param_values).run(z0, Stopping())
+
+
 def test_run_shares_one_integration_for_samples_and_section():
     """run() with trajectory + poincare integrates once (the section events ride on the
     sampling run). The event integrator rounds differently from the plain one (~1e-14 per
