@@ -126,40 +126,6 @@ class _Plain:
         lanes.until(self.t_end)
 
 
-class _ListCallback:
-    """The event callback before the buffers (kept to measure the change side by side): one
-    ``update_d_output`` per root, read from Python, and four list appends."""
-
-    def __init__(self, nvars: int) -> None:
-        self.nvars = nvars
-        self.reset()
-
-    def reset(self) -> None:
-        self.lane: list[int] = []
-        self.t: list[float] = []
-        self.z: list[np.ndarray] = []
-        self.sgn: list[int] = []
-
-    def __call__(self, ta: Any, t: float, d_sgn: Any, batch_idx: int = 0) -> None:
-        if hasattr(ta, "batch_size"):
-            tv = np.array(ta.time)
-            tv[batch_idx] = t
-            self.z.append(ta.update_d_output(tv)[: self.nvars, batch_idx].copy())
-        else:
-            self.z.append(ta.update_d_output(t)[: self.nvars].copy())
-        self.lane.append(batch_idx)
-        self.t.append(t)
-        self.sgn.append(d_sgn)
-
-    def records(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        return (
-            np.asarray(self.lane, dtype=np.int64),
-            np.asarray(self.t, dtype=float),
-            np.asarray(self.sgn, dtype=np.int64),
-            np.asarray(self.z, dtype=float).reshape(-1, self.nvars),
-        )
-
-
 class _DenseOutputOnly:
     """The box driver's propagation (plain, heyoka's continuous output, the same stops) without
     the crossing kernel: what the continuous output itself costs."""
@@ -171,62 +137,35 @@ class _DenseOutputOnly:
         return m.plain(b)
 
     def advance(self, lanes: Any) -> None:
-        from chaosfil.chaos.sticking import _chunk_ends
+        from chaosfil.chaos._line_crossings import chunk_ends
 
-        for t in _chunk_ends(lanes.t, self.t_end):
+        for t in chunk_ends(lanes.t, self.t_end):
             lanes.until_dense(t)
 
 
-def _before_drivers() -> type:
-    """The section driver with the list callbacks (its own compiled template)."""
-    import heyoka as hy
+class _EventSectionDriver:
+    """The section as the package found it before the continuous output (December 22): a
+    non-terminal heyoka event ``sin theta cos a - cos theta sin a`` on the field with the
+    recording callback (:class:`chaosfil.chaos.poincare._EventSection`), to ``t_end`` in one
+    call."""
 
-    from chaosfil.chaos.poincare import _SectionDriver
+    def __init__(self, t_end: float, angle: float, n: int) -> None:
+        from chaosfil.chaos.poincare import _EventSection
 
-    class SectionBefore(_SectionDriver):
-        def __init__(self, *a: Any) -> None:
-            super().__init__(*a)
-            self.extra_pars = (self.angle,)  # the angle itself: sin(theta - par)
+        self.t_end, self._section = t_end, _EventSection(angle, n)
+        self.extra_pars = self._section.extra_pars
 
-        def form(self, model: Any, batch: int | None) -> Any:
-            def events(vars_: list[Any], npar: int) -> list[Any]:
-                return [
-                    hy.nt_event_batch(
-                        hy.sin(vars_[2] - hy.par[npar]),
-                        _ListCallback(3),
-                        direction=hy.event_direction.any,
-                    )
-                ]
+    def form(self, m: Any, b: Any) -> Any:
+        return self._section.form(m, b)
 
-            return model.events("section-lists", events, batch=batch)
+    def begin(self, lanes: Any) -> None:
+        self._section.begin(lanes)
 
-        def begin(self, lanes: Any) -> None:
-            lanes.ta.nt_events[0].callback.reset()
-            lanes.ta.reset_cooldowns()
+    def advance(self, lanes: Any) -> None:
+        lanes.until(self.t_end)
 
-    return SectionBefore
-
-
-def _sin_minus_driver() -> type:
-    """The section driver with the recording callback and the previous event function
-    ``sin(theta - angle)`` (its own sine and cosine series; the angle as the parameter)."""
-    import heyoka as hy
-
-    from chaosfil.chaos.poincare import _Crossings, _SectionDriver
-
-    class SectionSinMinus(_SectionDriver):
-        def __init__(self, *a: Any) -> None:
-            super().__init__(*a)
-            self.extra_pars = (self.angle,)
-
-        def form(self, model: Any, batch: int | None) -> Any:
-            def events(vars_: list[Any], npar: int) -> list[Any]:
-                ev = hy.sin(vars_[2] - hy.par[npar])
-                return [hy.nt_event_batch(ev, _Crossings(), direction=hy.event_direction.any)]
-
-            return model.events("section-sin-minus", events, batch=batch)
-
-    return SectionSinMinus
+    def finish(self, lanes: Any) -> None:
+        self._section.finish(lanes)
 
 
 def _events_one(gamma: float, n: int, t_end: float, rounds: int, tol: float) -> list[str]:
@@ -235,8 +174,6 @@ def _events_one(gamma: float, n: int, t_end: float, rounds: int, tol: float) -> 
     from chaosfil.engine import Engine
     from chaosfil.rigid_model import rigid_model
 
-    SectionBefore = _before_drivers()
-    SectionSinMinus = _sin_minus_driver()
     flow = cf.CellularFlow(gamma)
     z0 = cf.Scene(flow, ic=cf.RandomIC(n, seed=5), t_end=t_end, tol=tol).initial_states()
     model = rigid_model(flow, tol=tol)
@@ -245,8 +182,11 @@ def _events_one(gamma: float, n: int, t_end: float, rounds: int, tol: float) -> 
     def plain() -> None:
         Engine(model, pars).run(z0, _Plain(t_end))
 
-    def section(scalar: bool = False, cls: type = _SectionDriver) -> None:
-        Engine(model, pars, scalar=scalar).run(z0, cls(model, t_end, math.pi / 4, None, 0.0, 0, n))
+    def section() -> None:
+        Engine(model, pars).run(z0, _SectionDriver(model, t_end, math.pi / 4, None, 0.0, 0, n))
+
+    def section_events() -> None:
+        Engine(model, pars).run(z0, _EventSectionDriver(t_end, math.pi / 4, n))
 
     def boxes(cls: type = _BoxDriver) -> None:
         Engine(model, pars).run(z0, cls(t_end, flow.W, 0.1, n))
@@ -255,25 +195,15 @@ def _events_one(gamma: float, n: int, t_end: float, rounds: int, tol: float) -> 
         {
             "plain": plain,
             "section": section,
+            "section_events": section_events,
             "boxes": boxes,
             "boxes_dense_output_only": lambda: boxes(_DenseOutputOnly),
-            "section_sin(theta-a)": lambda: section(cls=SectionSinMinus),
-            "section_before": lambda: section(cls=SectionBefore),
-            "section_scalar": lambda: section(True),
         },
         rounds,
     )
     work = n * t_end
     out = []
-    names = (
-        "section",
-        "section_sin(theta-a)",
-        "section_before",
-        "section_scalar",
-        "boxes",
-        "boxes_dense_output_only",
-        "plain",
-    )
+    names = ("section", "section_events", "boxes", "boxes_dense_output_only", "plain")
     for k in names:
         out.append(
             f"| {gamma} | {k.replace('_', ' ')} | {tm[k]['wall'] / work * 1e6:.2f} | "
@@ -282,6 +212,37 @@ def _events_one(gamma: float, n: int, t_end: float, rounds: int, tol: float) -> 
             f"{tm[k]['cpu'] / tm['plain']['cpu']:.2f} |"
         )
     return out
+
+
+#: The rows of the section on event integrators and its variants, with the first box kernel
+#: (this page, 2026-12-22 morning, AMD EPYC, 64 members, T = 1000, tol 1e-10, interleaved x9,
+#: load 1.66), kept beside the new ones.
+_EVENTS_HEAD = (
+    "| gamma | integrator | µs wall per filament·L/U0 | µs CPU per filament·L/U0 "
+    "| × plain (wall) | × plain (CPU) |\n|---|---|---|---|---|---|"
+)
+_EVENTS_SECTION_EVENTS = f"""{_EVENTS_HEAD}
+| 0.7 | section | 6.07 | 10.72 | 1.41 | 1.31 |
+| 0.7 | section sin(theta-a) | 5.79 | 10.79 | 1.34 | 1.32 |
+| 0.7 | section before | 7.39 | 13.47 | 1.71 | 1.65 |
+| 0.7 | section scalar | 13.04 | 24.07 | 3.02 | 2.94 |
+| 0.7 | boxes | 6.20 | 11.73 | 1.44 | 1.43 |
+| 0.7 | boxes dense output only | 4.78 | 9.45 | 1.11 | 1.16 |
+| 0.7 | plain | 4.32 | 8.18 | 1.00 | 1.00 |
+| 1.0 | section | 6.39 | 11.32 | 1.42 | 1.35 |
+| 1.0 | section sin(theta-a) | 7.30 | 12.43 | 1.63 | 1.48 |
+| 1.0 | section before | 9.42 | 16.16 | 2.10 | 1.93 |
+| 1.0 | section scalar | 16.81 | 31.23 | 3.74 | 3.73 |
+| 1.0 | boxes | 5.63 | 11.17 | 1.25 | 1.33 |
+| 1.0 | boxes dense output only | 4.65 | 9.10 | 1.03 | 1.09 |
+| 1.0 | plain | 4.49 | 8.38 | 1.00 | 1.00 |
+| 1.4 | section | 10.45 | 18.12 | 1.96 | 1.73 |
+| 1.4 | section sin(theta-a) | 10.98 | 18.11 | 2.06 | 1.73 |
+| 1.4 | section before | 12.39 | 20.77 | 2.32 | 1.99 |
+| 1.4 | section scalar | 19.41 | 35.80 | 3.64 | 3.42 |
+| 1.4 | boxes | 8.43 | 15.99 | 1.58 | 1.53 |
+| 1.4 | boxes dense output only | 7.60 | 13.79 | 1.42 | 1.32 |
+| 1.4 | plain | 5.33 | 10.46 | 1.00 | 1.00 |"""
 
 
 #: The event rows as measured before the callbacks wrote into buffers (this page, December
@@ -409,55 +370,65 @@ _EVENTS_SCALED = """| gamma | integrator | × plain (wall) | × plain (CPU) |
 | 1.4 | boxes scalar | 4.12 | 4.15 |"""
 
 
-#: How the continuous-output boxes spend their time (measured by hand, 2026-12-22).
-_EVENTS_DENSE = """The boxes now (December 22, afternoon): no event functions at all. A plain
+#: How the continuous-output section and boxes spend their time (measured by hand, 2026-12-22).
+_EVENTS_DENSE = """The section and the boxes now (December 22): no event functions. A plain
 propagation keeps heyoka's continuous output (`Lanes.until_dense`: the Taylor coefficients of
 every step, stored by heyoka as it goes) and the numba kernel
-`chaosfil.chaos._box_crossings.line_crossings` finds the crossings of the lines `x, y = (n +-
-h) W` on them after each call, without the GIL: a bound on each step's deviation from its
-chord (all coefficients are read, so no crossing is missed on monotone steps, and a
-non-monotone step near a line is sampled at 33 points), then Newton's method safeguarded by
-bisection to machine precision (`tests/chaos/test_sticking.py` checks the visits against
-bisection of the box indicator on the dense output, to 1e-11, and the kernel against the
-roots of random cubics). The trajectory is the plain integration's bit for bit. Measured by
-hand (one thread, gamma = 1.4, 8 lanes to T = 400, interleaved x15): heyoka's continuous
-output costs a fixed 1.4 ms per call (building its continuous-output object) plus about 1 µs
-per batch step (storing 2.7 KB of coefficients), 0.23x plain in all at 400 time units per
+`chaosfil.chaos._line_crossings.line_crossings` finds the crossings of the lines `theta =
+pi/4 + n pi` (theta reduced modulo 2 pi after every step), resp. `x, y = (n +- h) W`, on them
+after each call, without the GIL: a bound on each step's deviation from its chord (all
+coefficients are read, so no crossing is missed), one root per line on monotone steps and, on
+the others, each line's roots isolated by bisection with Taylor-expansion bounds (so a graze
+is resolved as two crossings down to 1e-13 of a step; the first version of the kernel, in
+the previous table, sampled such steps at 33 points and missed pairs closer than 1/32 of a
+step), then Newton's method safeguarded by bisection to machine precision
+(`tests/chaos/test_line_crossings.py`: random cubics against their companion-matrix roots,
+forward and backward, a wrapped coordinate; `tests/chaos/test_poincare.py`: brute-force
+roots, grazes of 1e-6 and 1e-9, the event section; `tests/chaos/test_sticking.py`: the visits
+against bisection of the box indicator on the dense output, to 1e-11). The trajectory is the
+plain integration's bit for bit. Measured by hand (one thread, gamma = 1.4, 8 lanes to T =
+400, interleaved x15): heyoka's continuous output costs a fixed 1.4 ms per call plus about 1
+µs per batch step (storing 2.7 KB of coefficients), 0.23x plain in all at 400 time units per
 call; the kernel about 14 ns per step, lane and coordinate for the deviation bound and about
-0.12 µs per root on coefficients in cache, twice that on coefficients read back from memory.
-With two threads the second effect dominates: of 100, 200, 500 and 1000 time units per call,
-200 (the driver's `_CHUNK`) was the cheapest at gamma = 1.0 and 1.4 (1.47x and 1.49x plain,
-64 members to T = 1000, against 1.53-1.56x at 500 and 1.66-1.67x at 1000). Row *boxes dense
-output only* is the continuous output alone; the difference to row *boxes* is the kernel."""
+0.12 µs per root. Of 100, 200, 500 and 1000 time units per call, 200 (`CHUNK`) was the
+cheapest for the boxes at gamma = 1.0 and 1.4 (2 threads, 64 members to T = 1000). One
+more effect, found with the section (gamma = 1.4, 64 members to T = 1000, 2 threads, CPU
+time in `until_dense` summed over the threads, three alternating runs): while the driver held
+the previous call's coefficient arrays (views of heyoka's buffers) during the next
+propagation, that propagation took 0.70-0.75 s against 0.61 s without the kernel; releasing
+them first (`del times, tcs`) brought it to 0.59-0.60 s, the kernel itself 0.05 s. Row *boxes
+dense output only* is the continuous output alone; the difference to rows *section* and
+*boxes* is the kernel."""
 
 
 def events_vs_plain(n: int = 64, t_end: float = 1000.0, rounds: int = 9, tol: float = 1e-10) -> str:
     rows = "\n".join(r for g in (0.7, 1.0, 1.4) for r in _events_one(g, n, t_end, rounds, tol))
-    head = (
-        "| gamma | integrator | µs wall per filament·L/U0 | µs CPU per filament·L/U0 "
-        "| × plain (wall) | × plain (CPU) |"
-    )
     return f"""### Event integrators vs plain integration
 
 Machine: {_machine()} at the start of this table.
 
 {n} members (RandomIC seed 5) to T = {t_end:g}, tol {tol:.0e}, closed form, interleaved
-x{rounds} (medians). *section*: `theta = pi/4 (mod pi)` events on SIMD batches through the
-engine (what `poincare_section` integrates, without its post-processing). The section
-callback writes each root's time, lane, direction and the step's Taylor coefficients into
-preallocated buffers; the states at the roots are evaluated afterwards, all at once
-(`chaosfil.chaos.poincare._EventRecorder`). *before*: the section driver with the first
-callback (one `update_d_output` from Python and four list appends per root), measured in the
-same process; *scalar*: the same driver on scalar integrators (how the package ran it before
-the engine). *boxes*: the sticking-box crossings (`sticking_times(...,
-definition="continuous")` without the visits' bookkeeping): a plain propagation with heyoka's
-continuous output and the crossings found on it by a numba kernel (below); *boxes dense output
-only*: that propagation without the kernel. Where the wall and CPU columns agree, the process
-had about one core (other jobs on the machine).
+x{rounds} (medians). *section*: the Poincaré section `theta = pi/4 (mod pi)` as
+`poincare_section` integrates it (its driver, without the post-processing): a plain
+propagation with heyoka's continuous output and the crossings found on it by the numba kernel
+`chaosfil.chaos._line_crossings.line_crossings` (below); *section events*: the section as it
+was found before, a non-terminal heyoka event on SIMD batches whose callback writes each
+root's time, lane, direction and the step's Taylor coefficients into preallocated buffers
+(`chaosfil.chaos.poincare._EventSection`, still what `sampled_section` and the section beside
+a Lyapunov spectrum use). *boxes*: the sticking-box crossings (`sticking_times(...,
+definition="continuous")` without the visits' bookkeeping), the same kernel on x and y;
+*boxes dense output only*: that propagation without the kernel. Where the wall and CPU
+columns agree, the process had about one core (other jobs on the machine).
 
-{head}
-|---|---|---|---|---|---|
+{_EVENTS_HEAD}
 {rows}
+
+Previous measurement (same sizes and load conditions, 2026-12-22 morning: the section by
+events; *before* the first callbacks, *scalar* on scalar integrators, *sin(theta-a)* the
+event function before it reused the field's `sin theta`, `cos theta`; the boxes with the first
+continuous-output kernel, which sampled non-monotone steps at 33 points):
+
+{_EVENTS_SECTION_EVENTS}
 
 Previous measurement (64 members, T = 200, tol 1e-10, before the buffers):
 

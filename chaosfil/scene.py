@@ -30,7 +30,7 @@ __all__ = ["Scene", "Rigid", "RandomIC", "OBSERVABLES", "OPTIONS"]
 OBSERVABLES: dict[str, str] = {
     "trajectory": "sampled CoM position and unwrapped angle every dt_sample",
     "msd": "time- and ensemble-averaged mean-square displacement from samples every dt_sample",
-    "poincare": "crossings of theta = angle (mod pi) by heyoka non-terminal events",
+    "poincare": "crossings of theta = angle (mod pi) on heyoka's Taylor polynomials",
     "lyapunov": "Lyapunov spectrum from the variational equations with QR every tau",
 }
 

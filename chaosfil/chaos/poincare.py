@@ -1,12 +1,19 @@
-"""Poincaré sections of the rigid filament at ``theta = angle (mod pi)`` by heyoka events.
+"""Poincaré sections of the rigid filament at ``theta = angle (mod pi)``.
 
 The section is the surface ``theta = angle + n pi`` (``n`` integer) of the phase space
 ``Z = (x, y, theta)``: a rod and the same rod turned by ``pi`` are one configuration and the
-field is ``pi``-periodic in ``theta``. Crossings are found by a non-terminal heyoka event on
-``g(Z) = sin(theta - angle)``, which vanishes exactly on the section with simple roots
-(``dg/dtheta = cos(theta - angle) = +-1`` there; no double root, unlike ``1 - cos``), and their
-states are read from the Taylor dense output of the step that contains them (Biscani & Izzo
-2021), then projected onto the section by one Newton step along the flow, so that
+field is ``pi``-periodic in ``theta``. :func:`section_crossings` (and so
+:func:`poincare_section`) runs a plain integration that keeps heyoka's continuous output, the
+Taylor polynomials of every step (Biscani & Izzo 2021), and finds the roots of ``theta -
+(angle + n pi)`` on them with a numba kernel (:mod:`chaosfil.chaos._line_crossings`: a bound
+on each step's deviation from its chord, sampling of non-monotone steps, safeguarded Newton to
+machine precision); the state at a root is the polynomials' value there. Drivers that sample
+the trajectory on a grid as well (:func:`sampled_section`, and the section that
+:func:`chaosfil.run` records beside a Lyapunov spectrum) find the same roots by a non-terminal
+heyoka event on ``g(Z) = sin(theta - angle)``, which vanishes exactly on the section with
+simple roots (``dg/dtheta = cos(theta - angle) = +-1`` there; no double root, unlike ``1 -
+cos``), its states read from the step's dense output. Either way each crossing is then
+projected onto the section by one Newton step along the flow, so that
 ``|theta - angle| mod pi`` of the (reduced) crossing state is at the rounding level (checked
 ``<= 1e-12``) even at large times, where ``ulp(t)`` limits the root time itself.
 
@@ -224,17 +231,6 @@ class _Crossings(_EventRecorder):
         super().__init__(nvars)
 
 
-def _template(
-    flow: StreamFunction, method: str, n: int, tol: float, batch: int | None = None
-) -> Any:
-    """The compiled integrator with the section event (``pars = flow params +
-    section_pars(angle)``); ``batch=None`` a scalar one, else SIMD lanes."""
-    from chaosfil.rigid_model import rigid_model
-
-    model = rigid_model(flow, method, n if method == "quadrature" else None, tol)
-    return model.events("section", _section_events(batch), n_extra=2, batch=batch)
-
-
 def section_pars(angle: float) -> tuple[float, float]:
     """The section event's two parameters for ``theta = angle (mod pi)``: ``(cos, sin)``."""
     return (math.cos(angle), math.sin(angle))
@@ -280,9 +276,13 @@ def _project(model: Any, pars: np.ndarray, z: np.ndarray, angle: float) -> np.nd
 
 
 class _SectionDriver:
-    """Engine driver: integrate to ``t_end`` (in chunks when ``max_crossings`` is set) and
-    collect each lane's crossings (per-batch records live on the integrator's own callback
-    copy, so concurrent batches never share them)."""
+    """Engine driver: plain integration to ``t_end`` in calls of
+    :data:`chaosfil.chaos._line_crossings.CHUNK` with heyoka's continuous output; each lane's
+    crossings of ``theta = angle + n pi``, found on it by
+    :func:`chaosfil.chaos._line_crossings.line_crossings` (theta is reduced modulo ``2 pi``
+    after every step) and reported as the section event would (``sgn``: the sign of ``d/dt
+    sin(theta - angle)``). With ``max_crossings`` it stops after the first call in which every
+    healthy lane has that many kept crossings."""
 
     def __init__(
         self,
@@ -295,9 +295,46 @@ class _SectionDriver:
         n: int,
     ) -> None:
         self.model, self.t_end, self.angle = model, t_end, angle
-        self.extra_pars = section_pars(angle)
         self.max_crossings, self.t_transient, self.want = max_crossings, t_transient, want
-        self.chunk = max(10.0, abs(t_end) / 50)
+        self.offset = np.array([(angle / math.pi) % 1.0])  # the lines (n + offset) pi
+        self.out: list[dict[str, np.ndarray] | None] = [None] * n
+
+    def form(self, model: Any, batch: int | None) -> Any:
+        return model.plain(batch)
+
+    def advance(self, lanes: Any) -> None:
+        from chaosfil.chaos._line_crossings import chunk_ends, line_crossings
+
+        found = []
+        for t in chunk_ends(lanes.t, self.t_end):
+            times, tcs = lanes.until_dense(t)
+            lane, tt, up, n, _, z = line_crossings(
+                times, tcs, lanes.state, lanes.n, 2, math.pi, self.offset, 2 * math.pi, 3
+            )
+            del times, tcs  # heyoka's buffers, freed before the next call allocates its own
+            # dg/dt = cos(theta - angle) thetadot, cos = (-1)^m on the line angle + m pi
+            m = np.rint((z[:, 2] - self.angle) / math.pi).astype(np.int64)
+            found.append((lane, tt, up * np.where(m % 2 == 0, 1, -1), z))
+            if self.max_crossings is not None:
+                so_far = (np.concatenate(c) for c in zip(*found, strict=True))
+                counts = _kept(*so_far, self, lanes.batch)[: lanes.n]
+                if np.all((counts >= self.max_crossings) | ~lanes.alive[: lanes.n]):
+                    break
+        lane, t, sgn, z = (np.concatenate(c) for c in zip(*found, strict=True))
+        order = np.argsort(t if self.t_end > 0 else -t, kind="stable")  # integration order
+        lane, t, sgn, z = lane[order], t[order], sgn[order], z[order]
+        for i in range(lanes.n):
+            sel = lane == i
+            self.out[int(lanes.members[i])] = {"t": t[sel], "z": z[sel], "sgn": sgn[sel]}
+
+
+class _EventSection:
+    """The section as a non-terminal heyoka event on a driver's own integration (for drivers
+    that sample on a grid, which heyoka's continuous output does not give): the form with the
+    event, the callback's reset at each batch and each lane's records at its end."""
+
+    def __init__(self, angle: float, n: int) -> None:
+        self.extra_pars = section_pars(angle)
         self.out: list[dict[str, np.ndarray] | None] = [None] * n
 
     def form(self, model: Any, batch: int | None) -> Any:
@@ -308,24 +345,6 @@ class _SectionDriver:
         cb.reset()
         cb.bind(lanes.ta)
         lanes.ta.reset_cooldowns()
-
-    def advance(self, lanes: Any) -> None:
-        if self.max_crossings is None:
-            lanes.until(self.t_end)
-            return
-        sign = 1.0 if self.t_end >= 0 else -1.0
-        while True:
-            lanes.until(sign * min(abs(self.t_end), abs(lanes.t) + self.chunk))
-            if lanes.t == self.t_end:
-                return
-            counts = _kept(
-                lanes.ta.nt_events[0].callback, self.angle, self.t_transient, self.want, lanes.batch
-            )
-            if all(
-                c >= self.max_crossings or not a
-                for c, a in zip(counts[: lanes.n], lanes.alive[: lanes.n], strict=True)
-            ):
-                return
 
     def finish(self, lanes: Any) -> None:
         lane, t, sgn, z = lanes.ta.nt_events[0].callback.records()
@@ -387,14 +406,18 @@ def _dedupe(t: np.ndarray, s: np.ndarray, m: np.ndarray) -> np.ndarray:
     return keep
 
 
-def _kept(cb: _Crossings, angle: float, t_transient: float, want: int, batch: int) -> np.ndarray:
-    """Per lane: crossings recorded so far that pass the transient and direction filters."""
-    lane, t, sgn, z = cb.records()
-    if not t.size:
-        return np.zeros(batch, dtype=np.int64)
-    m = np.rint((z[:, 2] - angle) / math.pi).astype(np.int64)
+def _kept(
+    lane: np.ndarray,
+    t: np.ndarray,
+    sgn: np.ndarray,
+    z: np.ndarray,
+    drv: _SectionDriver,
+    batch: int,
+) -> np.ndarray:
+    """Per lane: crossings so far that pass the driver's transient and direction filters."""
+    m = np.rint((z[:, 2] - drv.angle) / math.pi).astype(np.int64)
     s = sgn * np.where(m % 2 == 0, 1, -1)
-    ok = (np.abs(t) >= t_transient) & ((s == want) if want else True)
+    ok = (np.abs(t) >= drv.t_transient) & ((s == drv.want) if drv.want else True)
     return np.bincount(lane[ok], minlength=batch)
 
 
@@ -589,7 +612,7 @@ def sampled_section(
     flow = scene.flow
     model = rigid_model(flow, scene.filament.method, scene.filament.n_nodes, scene.tol)
     z0 = scene.initial_states()
-    drv = _SampledSectionDriver(model, times, theta_rate_bound(flow), angle, z0.shape[0])
+    drv = _SampledSectionDriver(times, theta_rate_bound(flow), angle, z0.shape[0])
     status, steps = Engine(model, flow.param_values).run(z0, drv, progress=show_progress)
     samples = {
         "states": drv.states,
@@ -607,16 +630,15 @@ def sampled_section(
 class _SampledSectionDriver:
     """Sampling on a grid (as :func:`chaosfil.rigid.integrate`) with the section events on."""
 
-    def __init__(self, model: Any, times: np.ndarray, rate: float, angle: float, n: int) -> None:
+    def __init__(self, times: np.ndarray, rate: float, angle: float, n: int) -> None:
         from chaosfil.engine import sample_grid_driver
 
-        self.extra_pars = section_pars(angle)
+        self._section = _EventSection(angle, n)
+        self.extra_pars = self._section.extra_pars
         self.states = np.empty((n, times.size, 3))
         self.steps = np.zeros(n, dtype=np.int64)
-        self.out: list[dict[str, np.ndarray] | None] = [None] * n
+        self.out = self._section.out
         self._sampler = sample_grid_driver(times, rate, self._on_samples)
-        self._section = _SectionDriver(model, float(times[-1]), angle, None, 0.0, 0, n)
-        self._section.out = self.out
 
     def _on_samples(self, lanes: Any, i0: int, i1: int, block: np.ndarray) -> None:
         k = lanes.n
@@ -767,7 +789,7 @@ def poincare_section(
         ``direction`` (sign of thetadot, int8); along ``section_member``: ``member_status``.
         ``attrs``: section settings, ``W``, ``steps``, ``max_section_deviation`` (max of
         ``|theta - angle| mod pi`` of the reported, reduced state), ``max_root_deviation``
-        (the same at heyoka's root, before the projection), ``inconsistent`` (crossing
+        (the same at the root as found, before the projection), ``inconsistent`` (crossing
         transitions that contradict
         continuity of theta; 0 means none lost or doubled), ``duplicates_dropped``.
 
@@ -778,21 +800,21 @@ def poincare_section(
 
     Notes
     -----
-    Crossings are roots of ``sin(theta - angle)`` found by heyoka's event detection on the Taylor
-    polynomial of each step (Biscani & Izzo 2021), so crossings between output samples and
-    grazing crossings (theta turning close to the section) are found without a sampling grid;
-    the state is the dense output at the root, projected onto the section by one Newton step
-    along the flow. The time ``t`` is the root as found (its own rounding, ``ulp(t)``, is
+    Crossings are roots of ``theta - (angle + n pi)`` found on the Taylor polynomial of each
+    step of a plain integration (heyoka's continuous output, Biscani & Izzo 2021) by
+    :mod:`chaosfil.chaos._line_crossings`, so crossings between output samples and grazing
+    crossings (theta turning close to the section) are found without a sampling grid; the state
+    is the polynomials' value at the root, projected onto the section by one Newton step along
+    the flow. The time ``t`` is the root as found (its own rounding, ``ulp(t)``, is
     ~4e-12 at ``t = 2e4``). ``theta`` (unwrapped) carries the rounding of its magnitude,
     ``ulp(|theta|)``; ``line`` gives the exact section line.
 
     Positions in L (``x_cell``, ``y_cell`` in units of W), times in L/U0, angles in rad; the
-    sections of supplement Fig. S3 of Hu, Chu, Shelley & Zhang, found by heyoka's event detection
-    (Biscani & Izzo 2021); docs/chaos_sections.md.
+    sections of supplement Fig. S3 of Hu, Chu, Shelley & Zhang; docs/chaos_sections.md.
 
     Examples
     --------
-    Crossings of ``theta = pi/4 (mod pi)`` (supplement Fig. S3), found by heyoka events:
+    Crossings of ``theta = pi/4 (mod pi)`` (supplement Fig. S3):
 
     >>> import numpy as np
     >>> import chaosfil as cf

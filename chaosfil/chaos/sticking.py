@@ -29,10 +29,10 @@ For ``"section"`` the crossings come from :func:`chaosfil.chaos.poincare.poincar
 (or a section Dataset passed in). For ``"continuous"`` from a :class:`~chaosfil.scene.Scene`
 the entry and exit times are the roots, on the plain integration's own Taylor polynomials
 (heyoka's continuous output), of ``x - (n +- h) W`` and the same in y, polished to machine
-precision (:mod:`chaosfil.chaos._box_crossings`), so durations carry no sampling error and
+precision (:mod:`chaosfil.chaos._line_crossings`), so durations carry no sampling error and
 nothing is stored but the visits. The trajectory is that of a plain integration with a stop
-every :data:`_CHUNK` time units. From a trajectory Dataset (``x, y`` on ``(member, time)``)
-they are linearly interpolated between samples.
+every :data:`chaosfil.chaos._line_crossings.CHUNK` time units. From a trajectory Dataset
+(``x, y`` on ``(member, time)``) they are linearly interpolated between samples.
 
 The tail is fitted by the continuous power-law maximum-likelihood estimator (Clauset, Shalizi
 & Newman 2009): for ``t >= t_min``, ``P(T > t) = (t/t_min)^(-beta)``,
@@ -67,27 +67,11 @@ __all__ = ["sticking_times", "fit_sticking", "ccdf", "PowerLawFit", "LATTICES"]
 LATTICES = ("even", "cell", "all")
 
 
-#: Length of one propagation of the box driver (units L/U0). Its continuous output holds three
-#: variables' Taylor coefficients over every step of a batch (about 6 MB per batch of 8 at
-#: gamma = 1.4, tol 1e-10), and each call costs about 1.4 ms whatever its length (heyoka 7.13):
-#: 200 was the cheapest of 100, 200, 500 and 1000 at gamma = 1.0 and 1.4 (2 threads, 64
-#: members to T = 1000; longer calls leave the kernel reading coefficients out of cache).
-_CHUNK = 200.0
-
-
-def _chunk_ends(t0: float, t_end: float) -> list[float]:
-    """The times at which the box driver stops (every :data:`_CHUNK` after ``t0``, then
-    ``t_end``; units L/U0)."""
-    if t_end <= t0:
-        return []
-    n = max(1, math.ceil((t_end - t0) / _CHUNK - 1e-12))
-    return [min(t0 + k * _CHUNK, t_end) for k in range(1, n + 1)]
-
-
 class _BoxDriver:
-    """Engine driver: plain integration to ``t_end`` in calls of :data:`_CHUNK` with heyoka's
-    continuous output; each lane's crossings of the box-boundary lines, found on it
-    (:func:`chaosfil.chaos._box_crossings.line_crossings`)."""
+    """Engine driver: plain integration to ``t_end`` in calls of
+    :data:`chaosfil.chaos._line_crossings.CHUNK` with heyoka's continuous output; each lane's
+    crossings of the box-boundary lines, found on it
+    (:func:`chaosfil.chaos._line_crossings.line_crossings`)."""
 
     def __init__(self, t_end: float, W: float, h: float, n: int) -> None:
         self.t_end, self.W, self.h = t_end, W, h
@@ -97,16 +81,24 @@ class _BoxDriver:
         return model.plain(batch)
 
     def advance(self, lanes: Any) -> None:
-        from chaosfil.chaos._box_crossings import line_crossings
+        from chaosfil.chaos._line_crossings import chunk_ends, line_crossings
 
-        found = []  # (axis, lane, t, sgn, cell) per call
-        for t in _chunk_ends(lanes.t, self.t_end):
+        offsets = np.array([self.h, -self.h])  # the lines (n + h) W, then (n - h) W
+        found: list[list[tuple[np.ndarray, ...]]] = [[], []]  # per axis, per call
+        for t in chunk_ends(lanes.t, self.t_end):
             times, tcs = lanes.until_dense(t)
-            found.append(line_crossings(times, tcs, lanes.state, lanes.n, self.W, self.h))
-        ax, ln, t, sg, c = (np.concatenate(z) for z in zip(*found, strict=True))
+            for ax in (0, 1):
+                lane, tt, up, n, which, _ = line_crossings(
+                    times, tcs, lanes.state, lanes.n, ax, self.W, offsets, 0.0, 0
+                )
+                # entering the band |v/W - n| < h: down through n + h, up through n - h
+                sgn = np.where((which == 0) != (up > 0), 1, -1)
+                found[ax].append((lane, tt, sgn, n))
+            del times, tcs  # heyoka's buffers, freed before the next call allocates its own
+        per_axis = [[np.concatenate(z) for z in zip(*f, strict=True)] for f in found]
         for i in range(lanes.n):
             self.out[int(lanes.members[i])] = [
-                (t[sel], sg[sel], c[sel]) for sel in ((ln == i) & (ax == 0), (ln == i) & (ax == 1))
+                (t[ln == i], sg[ln == i], c[ln == i]) for ln, t, sg, c in per_axis
             ]
 
 
@@ -348,7 +340,7 @@ def sticking_times(
         sec = poincare_section(source, angle=angle, show_progress=show_progress)
         visits = _from_section(sec, source.flow.W, h, lattice)
         attrs = {
-            "source": "Poincare section (heyoka events)",
+            "source": "Poincare section (heyoka continuous output)",
             "W": source.flow.W,
             "section_angle": angle,
             "t_end": source.t_end,

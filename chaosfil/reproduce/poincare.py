@@ -44,7 +44,7 @@ __all__ = [
 ]
 
 GAMMAS = (0.7, 1.0, 1.4)
-#: Integrator tolerance of the sections (heyoka; crossings found by event detection).
+#: Integrator tolerance of the sections (heyoka; crossings found on its continuous output).
 TOL = 1e-10
 
 
@@ -274,8 +274,8 @@ def make(out: Path, quick: bool) -> Section:
     plot_s4(res["sticking"][0.7], res["fits"][0.7], out / "fig_s4_sticking.png")
     text = (
         f"{res['n']} trajectories of {res['t_end']:g} L/U0 per gamma, random initial "
-        f"states in the unit cell, heyoka tol {TOL:g}; crossings by events, mapped to "
-        "[-W, W)^2 in units of W."
+        f"states in the unit cell, heyoka tol {TOL:g}; crossings on the Taylor polynomials, "
+        "mapped to [-W, W)^2 in units of W."
     )
     return Section(
         "Poincaré sections and sticking times (Figs. S3, S4)",

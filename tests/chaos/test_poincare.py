@@ -32,18 +32,18 @@ def _dense(flow, z0, t_end, reduce=True):
     by ~tol e^(lambda t)); theta then jumps by 2 pi between steps, which sin(theta - angle)
     does not see. Without it theta stays unwrapped (used over short spans only).
     """
-    from chaosfil.chaos import poincare as P
     from chaosfil.engine import default_batch
+    from chaosfil.rigid_model import rigid_model
 
     # production runs SIMD batches whose lanes integrate independently: lane 0 of the same
     # batch form follows the same steps
     b = default_batch()
-    ta = copy.deepcopy(P._template(flow, "closed", 0, TOL, b))
+    ta = copy.deepcopy(rigid_model(flow, "closed", None, TOL).plain(b))
     ta.set_time(np.zeros(b))
     st = np.repeat(np.asarray(z0, float)[:, None], b, axis=1)
     st[2] = z0[2] % (2 * math.pi) if reduce else z0[2]
     ta.state[:] = st
-    ta.pars[:] = np.repeat(np.array([*flow.param_values, *P.section_pars(A)])[:, None], b, axis=1)
+    ta.pars[:] = np.repeat(np.asarray(flow.param_values)[:, None], b, axis=1)
     cb = hy.callback.angle_reducer([hy.expression("theta")]) if reduce else None
     co = ta.propagate_until(t_end, c_output=True, callback=cb)
     co = co[0] if isinstance(co, tuple) else co  # (c_output, callback)
@@ -65,7 +65,7 @@ def test_section_accuracy_and_brute_force_match():
     ds = section_crossings(flow, z0, T, tol=TOL)
     # the dense-output state lies on the section to rounding (theta ~ 4: ulp 9e-16)
     assert ds.attrs["max_section_deviation"] <= 1e-12, ds.attrs["max_section_deviation"]
-    # heyoka's own root, before the projection, is already on the section to ~1e-13 (t < 60)
+    # the kernel's root, before the projection, is already on the section to rounding
     assert ds.attrs["max_root_deviation"] <= 1e-12, ds.attrs["max_root_deviation"]
     assert ds.attrs["inconsistent"] == 0 and ds.attrs["duplicates_dropped"] == 0
     for i in range(3):
@@ -208,19 +208,31 @@ def test_bad_scene_and_states():
         to_cell([0.0], -1.0)
 
 
-def test_template_callbacks_are_not_shared():
-    """Each member reads its own callback copy (heyoka deep-copies callbacks)."""
-    from chaosfil.chaos import poincare as P
+def test_event_section_matches_the_kernel_and_keeps_callbacks_apart():
+    """``sampled_section`` finds the section by a heyoka event on its own integration: each
+    batch reads its own callback copy (a member alone gives the crossings it gives among four),
+    and they are the crossings the kernel finds for ``poincare_section`` (a plain integration,
+    rounded differently: over T = 20 at gamma = 1 the two trajectories stay within 1e-6)."""
+    from chaosfil.chaos.poincare import _EventSection, sampled_section
+    from chaosfil.rigid_model import rigid_model
 
     flow = CellularFlow(1.0)
-    tpl = P._template(flow, "closed", 0, 1e-10)
+    tpl = _EventSection(A, 1).form(rigid_model(flow, "closed", None, 1e-10), None)
     a, b = copy.deepcopy(tpl), copy.deepcopy(tpl)
     assert a.nt_events[0].callback is not b.nt_events[0].callback
-    sc = Scene(flow, ic=RandomIC(4, seed=0), t_end=50.0, tol=1e-10)
-    one = [section_crossings(flow, z, 50.0, tol=1e-10, workers=1) for z in sc.initial_states()]
-    both = poincare_section(sc)
-    for i, o in enumerate(one):
-        np.testing.assert_array_equal(both.where(both.member == i, drop=True).t.values, o.t.values)
+    sc = Scene(flow, ic=RandomIC(4, seed=0), t_end=20.0, tol=1e-10)
+    times = np.linspace(0.0, 20.0, 41)
+    _, events = sampled_section(sc, times)
+    kernel = poincare_section(sc)
+    assert events.sizes["crossing"] == kernel.sizes["crossing"] >= 25
+    for i, z in enumerate(sc.initial_states()):
+        _, one = sampled_section(sc.replace(ic=z), times)
+        mine = events.where(events.member == i, drop=True)
+        np.testing.assert_array_equal(mine.t.values, one.t.values)
+        k = kernel.where(kernel.member == i, drop=True)
+        for v in ("t", "x", "y", "theta"):
+            np.testing.assert_allclose(k[v].values, mine[v].values, rtol=0, atol=1e-6)
+        np.testing.assert_array_equal(k.direction.values, mine.direction.values)
     assert tpl.nt_events[0].callback.t == [], "the template's callback must stay empty"
 
 

@@ -7,11 +7,10 @@ import math
 import numpy as np
 import pytest
 import xarray as xr
-from hypothesis import assume, given, settings
-from hypothesis import strategies as st
 
 from chaosfil import CellularFlow, RandomIC, Scene
-from chaosfil.chaos.sticking import _chunk_ends, ccdf, fit_sticking, sticking_times
+from chaosfil.chaos._line_crossings import chunk_ends
+from chaosfil.chaos.sticking import ccdf, fit_sticking, sticking_times
 
 
 def _pareto(rng, beta, t_min, n):
@@ -165,7 +164,7 @@ class _FinalStates:
         return model.plain(batch)
 
     def advance(self, lanes):
-        for t in _chunk_ends(0.0, self.t_end):
+        for t in chunk_ends(0.0, self.t_end):
             lanes.until(t)
 
     def finish(self, lanes):
@@ -184,7 +183,7 @@ class _DenseOutput:
 
     def advance(self, lanes):
         parts = []
-        for t in _chunk_ends(0.0, self.t_end):
+        for t in chunk_ends(0.0, self.t_end):
             # the engine's theta reduction after each step, plus c_output
             c_out = lanes.ta.propagate_until(t, callback=lanes._cb, c_output=True)[0]
             parts.append((np.asarray(c_out.times).copy(), np.asarray(c_out.tcs).copy()))
@@ -252,7 +251,7 @@ def test_box_crossings_match_dense_output_oracle(gamma, chunk, monkeypatch):
     integration is the plain one bit for bit (continuous output changes no step); at gamma = 1
     in four propagations (a visit may span two)."""
     if chunk is not None:
-        monkeypatch.setattr("chaosfil.chaos.sticking._CHUNK", chunk)
+        monkeypatch.setattr("chaosfil.chaos._line_crossings.CHUNK", chunk)
     from chaosfil.chaos.sticking import _BoxDriver
     from chaosfil.engine import Engine
     from chaosfil.rigid_model import rigid_model
@@ -332,76 +331,3 @@ def test_box_crossings_scalar_integrator_agrees():
     assert len(batch) == len(scalar) >= n
     assert [v[2:] for v in batch] == [v[2:] for v in scalar]
     np.testing.assert_allclose([v[:2] for v in batch], [v[:2] for v in scalar], rtol=0, atol=1e-8)
-
-
-# ------------------------------------------------ the crossing kernel vs closed-form roots
-def _kernel(coeffs, H, W, h):
-    """line_crossings of x on one lane, one step of size ``H`` with coefficients ``coeffs``
-    (y stays at 0.3 W, inside no band's boundary)."""
-    from chaosfil.chaos._box_crossings import line_crossings
-
-    tcs = np.zeros((1, 3, len(coeffs), 1))
-    tcs[0, 0, :, 0] = coeffs
-    tcs[0, 1, 0, 0] = 0.3 * W
-    end = np.array([[np.polynomial.polynomial.polyval(H, coeffs)], [0.3 * W], [0.0]])
-    axis, lane, t, sgn, cell = line_crossings(np.array([[0.0], [H]]), tcs, end, 1, W, h)
-    assert np.all(axis == 0)
-    return lane, t, sgn, cell
-
-
-def test_kernel_finds_both_roots_of_a_turning_step():
-    """p = 0.05 + 0.4 t - 0.4 t^2 (W = 1, h = 0.1) leaves the band |x| < 0.1 through x = 0.1 at
-    t = 0.5 - sqrt(0.08)/0.8 and comes back at 0.5 + sqrt(0.08)/0.8, within one step."""
-    lane, t, sgn, cell = _kernel([0.05, 0.4, -0.4], 1.0, 1.0, 0.1)
-    r = math.sqrt(0.08) / 0.8
-    np.testing.assert_allclose(t, [0.5 - r, 0.5 + r], rtol=0, atol=1e-15)
-    assert sgn.tolist() == [-1, 1] and cell.tolist() == [0, 0] and lane.tolist() == [0, 0]
-
-
-def test_kernel_skips_non_finite_and_empty_steps():
-    """A failed lane (NaN coefficients) and a lane that has stopped (zero-length steps) give no
-    crossings, and the kernel returns."""
-    lane, t, _, _ = _kernel([math.nan, 1.0, 0.0], 1.0, 1.0, 0.1)
-    assert lane.size == 0
-    lane, t, _, _ = _kernel([0.05, 1.0, 0.0], 0.0, 1.0, 0.1)
-    assert lane.size == 0
-
-
-@settings(max_examples=300, deadline=None)
-@given(
-    c0=st.floats(-3.0, 3.0),
-    c1=st.floats(-4.0, 4.0),
-    c2=st.floats(-4.0, 4.0),
-    c3=st.floats(-4.0, 4.0),
-    H=st.floats(0.01, 1.0),
-    W=st.floats(0.2, 2.0),
-    h=st.floats(0.02, 0.45),
-)
-def test_kernel_matches_polynomial_roots(c0, c1, c2, c3, H, W, h):
-    """Every crossing of a line ``(n +- h) W`` by a cubic over one step, against the real roots
-    of ``p - line`` in ``[0, H]`` (numpy's companion-matrix eigenvalues, Newton-polished);
-    cases with two roots closer than the kernel's sampling (or at the step's ends) are outside
-    its contract."""
-    coeffs = [c0, c1, c2, c3]
-    P = np.polynomial.Polynomial(coeffs)
-    grid = P(np.linspace(0.0, H, 2001)) / W
-    want = []
-    for s in (1.0, -1.0):
-        for n in range(int(np.floor(grid.min() - s * h)) - 1, int(np.ceil(grid.max() - s * h)) + 2):
-            line = (n + s * h) * W
-            r = (P - line).trim(1e-12).roots()  # tiny leading terms: Newton restores them
-            r = r.real[np.abs(r.imag) < 1e-6]
-            for _ in range(4):  # Newton: eigenvalues of an ill-conditioned companion matrix
-                r = r - (P(r) - line) / P.deriv()(r)
-            r = np.sort(r[(r >= 0) & (r <= H)])
-            assume(np.all(np.diff(r) > H / 16))  # not two roots within the kernel's sampling
-            assume(np.all((r > 1e-6) & (r < H - 1e-6)))
-            assume(np.all(np.abs(P.deriv()(r)) > 1e-3))  # simple roots
-            for x in r:
-                going_up = P.deriv()(x) > 0
-                want.append((x, 1 if (s > 0) != going_up else -1, n))
-    _, t, sgn, cell = _kernel(coeffs, H, W, h)
-    got = sorted(zip(t.tolist(), sgn.tolist(), cell.tolist(), strict=True))
-    want.sort()
-    assert [g[1:] for g in got] == [w[1:] for w in want]
-    np.testing.assert_allclose([g[0] for g in got], [w[0] for w in want], rtol=0, atol=1e-10)

@@ -1,0 +1,117 @@
+"""The line-crossing kernel on constructed Taylor polynomials: closed-form roots, random
+cubics against their companion-matrix roots, backward steps and a wrapped coordinate."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+
+from chaosfil.chaos._line_crossings import chunk_ends, line_crossings
+
+
+# ------------------------------------------------ the crossing kernel vs closed-form roots
+def _kernel(coeffs, H, W, h):
+    """line_crossings of x on one lane, one step of size ``H`` with coefficients ``coeffs``
+    (y stays at 0.3 W, inside no band's boundary)."""
+    tcs = np.zeros((1, 3, len(coeffs), 1))
+    tcs[0, 0, :, 0] = coeffs
+    tcs[0, 1, 0, 0] = 0.3 * W
+    end = np.array([[np.polynomial.polynomial.polyval(H, coeffs)], [0.3 * W], [0.0]])
+    offsets = np.array([h, -h])
+    times = np.array([[0.0], [H]])
+    lane, t, up, cell, which, z = line_crossings(times, tcs, end, 1, 0, W, offsets, 0.0, 1)
+    np.testing.assert_allclose(z[:, 0], (cell + offsets[which]) * W, rtol=0, atol=1e-12)
+    assert line_crossings(times, tcs, end, 1, 1, W, offsets, 0.0, 0)[0].size == 0  # y
+    return lane, t, np.where((which == 0) != (up > 0), 1, -1), cell
+
+
+def test_kernel_finds_both_roots_of_a_turning_step():
+    """p = 0.05 + 0.4 t - 0.4 t^2 (W = 1, h = 0.1) leaves the band |x| < 0.1 through x = 0.1 at
+    t = 0.5 - sqrt(0.08)/0.8 and comes back at 0.5 + sqrt(0.08)/0.8, within one step."""
+    lane, t, sgn, cell = _kernel([0.05, 0.4, -0.4], 1.0, 1.0, 0.1)
+    r = math.sqrt(0.08) / 0.8
+    np.testing.assert_allclose(t, [0.5 - r, 0.5 + r], rtol=0, atol=1e-15)
+    assert sgn.tolist() == [-1, 1] and cell.tolist() == [0, 0] and lane.tolist() == [0, 0]
+
+
+def test_kernel_skips_non_finite_and_empty_steps():
+    """A failed lane (NaN coefficients) and a lane that has stopped (zero-length steps) give no
+    crossings, and the kernel returns."""
+    lane, t, _, _ = _kernel([math.nan, 1.0, 0.0], 1.0, 1.0, 0.1)
+    assert lane.size == 0
+    lane, t, _, _ = _kernel([0.05, 1.0, 0.0], 0.0, 1.0, 0.1)
+    assert lane.size == 0
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    c0=st.floats(-3.0, 3.0),
+    c1=st.floats(-4.0, 4.0),
+    c2=st.floats(-4.0, 4.0),
+    c3=st.floats(-4.0, 4.0),
+    H=st.floats(0.01, 1.0),
+    backward=st.booleans(),
+    W=st.floats(0.2, 2.0),
+    h=st.floats(0.02, 0.45),
+)
+def test_kernel_matches_polynomial_roots(c0, c1, c2, c3, H, backward, W, h):
+    """Every crossing of a line ``(n +- h) W`` by a cubic over one step, against the real roots
+    of ``p - line`` in ``[0, H]`` (numpy's companion-matrix eigenvalues, Newton-polished), and
+    in ``[-H, 0]`` for a step integrated backward (directions in physical time); cases with
+    double roots (or roots at the step's ends) are outside its contract."""
+    coeffs = [c0, c1, c2, c3]
+    lo, hi = (-H, 0.0) if backward else (0.0, H)
+    P = np.polynomial.Polynomial(coeffs)
+    grid = P(np.linspace(lo, hi, 2001)) / W
+    want = []
+    for s in (1.0, -1.0):
+        for n in range(int(np.floor(grid.min() - s * h)) - 1, int(np.ceil(grid.max() - s * h)) + 2):
+            line = (n + s * h) * W
+            r = (P - line).trim(1e-12).roots()  # tiny leading terms: Newton restores them
+            r = r.real[np.abs(r.imag) < 1e-6]
+            for _ in range(4):  # Newton: eigenvalues of an ill-conditioned companion matrix
+                r = r - (P(r) - line) / P.deriv()(r)
+            r = np.sort(r[(r >= lo) & (r <= hi)])
+            assume(np.all(np.diff(r) > 1e-9))  # distinct roots
+            assume(np.all((r > lo + 1e-6) & (r < hi - 1e-6)))
+            assume(np.all(np.abs(P.deriv()(r)) > 1e-3))  # simple roots
+            for x in r:
+                going_up = P.deriv()(x) > 0
+                want.append((x, 1 if (s > 0) != going_up else -1, n))
+    _, t, sgn, cell = _kernel(coeffs, -H if backward else H, W, h)
+    got = sorted(zip(t.tolist(), sgn.tolist(), cell.tolist(), strict=True))
+    want.sort()
+    assert [g[1:] for g in got] == [w[1:] for w in want]
+    np.testing.assert_allclose([g[0] for g in got], [w[0] for w in want], rtol=0, atol=1e-10)
+
+
+def test_kernel_follows_a_wrapped_coordinate():
+    """theta = 6.9 + 0.5 t over [0, 1], reduced by 2 pi to 1.1168... for the next step (0.5
+    t more to t = 2): the one crossing of the lines pi/4 + n pi is 7.0686 = pi/4 + 2 pi at t =
+    (pi/4 + 2 pi - 6.9)/0.5, found with ``wrap = 2 pi``; without it the reduction reads as a
+    fall through pi/4 + pi instead."""
+    tcs = np.zeros((2, 3, 3, 1))
+    tcs[0, 2, :2, 0] = [6.9, 0.5]
+    tcs[1, 2, :2, 0] = [7.4 - 2 * math.pi, 0.5]
+    end = np.array([[0.0], [0.0], [7.9 - 2 * math.pi]])
+    times = np.array([[0.0], [1.0], [2.0]])
+    args = (times, tcs, end, 1, 2, math.pi, np.array([0.25]))
+    lane, t, up, n, which, z = line_crossings(*args, 2 * math.pi, 3)
+    np.testing.assert_allclose(t, [(math.pi / 4 + 2 * math.pi - 6.9) / 0.5], rtol=0, atol=4e-15)
+    assert up.tolist() == [1] and n.tolist() == [2] and which.tolist() == [0]
+    np.testing.assert_allclose(z[0, 2], math.pi / 4 + 2 * math.pi, rtol=0, atol=4e-15)
+    _, _, up, n, _, _ = line_crossings(*args, 0.0, 0)  # unwrapped: a fall through pi/4 + pi
+    assert up.tolist() == [-1] and n.tolist() == [1]
+
+
+def test_chunk_ends_forward_and_backward():
+    """Stops every CHUNK from t0 and at t_end, in either direction; none for an empty span."""
+    from chaosfil.chaos._line_crossings import CHUNK
+
+    assert chunk_ends(5.0, 5.0 + 2.5 * CHUNK) == [5.0 + CHUNK, 5.0 + 2 * CHUNK, 5.0 + 2.5 * CHUNK]
+    assert chunk_ends(0.0, -CHUNK) == [-CHUNK]
+    assert chunk_ends(0.0, -1.5 * CHUNK) == [-CHUNK, -1.5 * CHUNK]
+    assert chunk_ends(1.0, 1.0) == []
