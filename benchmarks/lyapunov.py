@@ -231,7 +231,7 @@ CANDIDATES: dict[str, tuple[float, int, Any, dict[str, Any]]] = {
     "tol 1e-8, entire sinc (Taylor branch for abs(z) < 2.5, degree 12)": (
         1e-8,
         8,
-        ((0.0, 6.25, 12),),
+        ((0.0, 6.25, 12, False),),
         {},
     ),
     "tol 1e-7, batch 8 (now)": (1e-7, 8, None, {}),

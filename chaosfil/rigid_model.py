@@ -32,7 +32,7 @@ Forms, each compiled on first use and kept in the model (the one cache is
 * :meth:`RigidModel.events` — batch integrator with non-terminal events (sections, boxes);
 * :meth:`RigidModel.terminal` — integrator with terminal events (the exit of a bounded domain);
 * :meth:`RigidModel.variational` — batch/scalar variational system (Lyapunov, round trips);
-* :meth:`RigidModel.linear_tangent` — ``[Z, v]`` with the forward-mode tangent map of
+* :meth:`RigidModel.linear_tangent` — ``[Z, v]`` with the closed-form tangent map of
   :meth:`RigidModel.tangent_field` (Lyapunov ``k = 1``);
 * :meth:`RigidModel.cfunc` — the compiled field (:func:`chaosfil.rigid.rigid_rhs`);
 * :meth:`RigidModel.sympy_field` — the same definition in sympy.
@@ -45,6 +45,7 @@ import math
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from fractions import Fraction
 from typing import Any
 
 import numpy as np
@@ -75,10 +76,13 @@ THETA = sp.Symbol("theta", real=True)
 #: Smallest quadrature tolerance the node rule is asked for (the field is then exact to rounding).
 _FIELD_TOL_FLOOR = 1e-20
 
-#: Taylor branch of sinc: (tolerance threshold, z^2 bound, polynomial degree in z^2) for
-#: integrator tolerances >= 1e-8 and below. Truncation at the branch edge:
-#: (1e-2)^4/9! = 3e-14 and 1/25! = 6e-26.
-_SINC_BRANCHES = ((1e-8, 1e-2, 3), (0.0, 1.0, 11))
+#: Taylor branch of sinc: (tolerance threshold, z^2 bound, polynomial degree d in z^2, whether
+#: sinc' near 0 is the derivative of that polynomial, formed from its Horner partial sums) for
+#: integrator tolerances >= 1e-8 and below (:func:`_safe_sinc`, :func:`_safe_sinc_pair`).
+#: Truncation at the branch edge, sinc: (1e-2)^4/9! = 3e-14 and 1/25! = 6e-26; sinc':
+#: 8 (0.1)^7/9! = 2.2e-12 (the derivative's tail 2 (d+1) z^(2d+1)/(2d+3)!; 2.2e-4 of the
+#: tolerance at 1e-8) and, with one more term of its own, 26/27! = 2.4e-27.
+_SINC_BRANCHES = ((1e-8, 1e-2, 3, True), (0.0, 1.0, 11, False))
 
 
 # ------------------------------------------------------------------------- mode analysis
@@ -210,44 +214,65 @@ class _Ops:
     half: Any  # 1/2
 
 
+@dataclass(frozen=True)
+class _PairTerms:
+    """One conjugate pair's pieces of the closed form (:func:`_pair_terms`), in one backend."""
+
+    a: Any  # wave vector components (None where the component is 0)
+    b: Any
+    w: Any  # q . p / 2
+    val: Any  # C_r cos u - C_i sin u, u = q . r_c
+    dval: Any  # d val / du = -C_r sin u - C_i cos u
+
+
+def _pair_terms(ops: _Ops, x: Any, y: Any, c: Any, s: Any, p: _Pair) -> _PairTerms | None:
+    """The pieces of pair ``p`` at ``(x, y)``, ``cos theta = c``, ``sin theta = s``; None when
+    its amplitude is zero."""
+    a = None if p.a == 0 else ops.par(p.a)
+    b = None if p.b == 0 else ops.par(p.b)
+    if a is None:
+        u, w = b * y, ops.half * (b * s)
+    elif b is None:
+        u, w = a * x, ops.half * (a * c)
+    else:
+        u, w = a * x + b * y, ops.half * (a * c + b * s)
+    cu, su = ops.cos(u), ops.sin(u)
+    val = dval = None
+    if p.cr != 0:
+        cr = ops.par(p.cr)
+        val, dval = _acc(val, cr * cu), _acc(dval, -(cr * su))
+    if p.ci != 0:
+        ci = ops.par(p.ci)
+        val, dval = _acc(val, -(ci * su)), _acc(dval, -(ci * cu))
+    if val is None:
+        return None
+    return _PairTerms(a, b, w, val, dval)
+
+
+def _acc(total: Any, term: Any) -> Any:
+    return term if total is None else total + term
+
+
 def _closed_field(
     ops: _Ops, x: Any, y: Any, th: Any, pairs: tuple[_Pair, ...], const: sp.Expr
 ) -> list[Any]:
     """The closed-form field from the conjugate mode pairs of Phi (module docstring)."""
     c, s = ops.cos(th), ops.sin(th)
     h = hx = hy_ = ends = None
-
-    def acc(total: Any, term: Any) -> Any:
-        return term if total is None else total + term
-
     for p in pairs:
-        a, b = ops.par(p.a), ops.par(p.b)
-        if p.a == 0:
-            u, w = b * y, ops.half * (b * s)
-        elif p.b == 0:
-            u, w = a * x, ops.half * (a * c)
-        else:
-            u, w = a * x + b * y, ops.half * (a * c + b * s)
-        sw = ops.sinc(w)
-        cu, su = ops.cos(u), ops.sin(u)
-        val = dval = None
-        if p.cr != 0:
-            cr = ops.par(p.cr)
-            val, dval = acc(val, cr * cu), acc(dval, -(cr * su))
-        if p.ci != 0:
-            ci = ops.par(p.ci)
-            val, dval = acc(val, -(ci * su)), acc(dval, -(ci * cu))
-        if val is None:
+        t = _pair_terms(ops, x, y, c, s, p)
+        if t is None:
             continue
-        h = acc(h, val * sw)
-        if p.a != 0:
-            hx = acc(hx, a * (dval * sw))
-        if p.b != 0:
-            hy_ = acc(hy_, b * (dval * sw))
-        ends = acc(ends, val * ops.cos(w))
+        sw = ops.sinc(t.w)
+        h = _acc(h, t.val * sw)
+        if t.a is not None:
+            hx = _acc(hx, t.a * (t.dval * sw))
+        if t.b is not None:
+            hy_ = _acc(hy_, t.b * (t.dval * sw))
+        ends = _acc(ends, t.val * ops.cos(t.w))
     if const != 0:
-        h = acc(h, ops.par(const))
-        ends = acc(ends, ops.par(const))
+        h = _acc(h, ops.par(const))
+        ends = _acc(ends, ops.par(const))
     zero = ops.num(0.0)
     hx, hy_ = (zero if hx is None else hx), (zero if hy_ is None else hy_)
     # ends holds (Phi(r+) + Phi(r-))/2 mode by mode: 2 cos(w) per mode, halved
@@ -271,6 +296,26 @@ def _quadrature_field(
     return [h_y, -h_x, 12 * h - 6 * (phi_p + phi_m)]
 
 
+def _sinc_coeffs(n: int) -> list[float]:
+    """The first ``n`` Taylor coefficients of sinc in ``z^2``: ``(-1)^k/(2k+1)!``."""
+    return [(-1.0) ** k / math.factorial(2 * k + 1) for k in range(n)]
+
+
+def _sinc_horner(z2: Any, deg: int) -> list[Any]:
+    """Horner's partial sums ``h_k = sum_{k<=i<=deg} c_i z2^(i-k)``, ``k = 0 .. deg``, of
+    sinc's Taylor polynomial ``h_0 = sum_{i<=deg} c_i z2^i`` (:func:`_sinc_coeffs`)."""
+    coeffs = _sinc_coeffs(deg + 1)
+    h = [coeffs[-1]]
+    for co in reversed(coeffs[:-1]):
+        h.append(co + z2 * h[-1])
+    return h[::-1]
+
+
+def _sinc_branch(tol: float) -> tuple[float, int, bool]:
+    """The z^2 bound, degree and derivative rule of the sinc branch for ``tol``."""
+    return next(row[1:] for row in _SINC_BRANCHES if tol >= row[0])
+
+
 def _safe_sinc(z: Any, tol: float = 0.0) -> Any:
     """``sin(z)/z`` as a heyoka expression, finite with well-conditioned Taylor coefficients.
 
@@ -284,14 +329,10 @@ def _safe_sinc(z: Any, tol: float = 0.0) -> Any:
     """
     import heyoka as hy
 
-    r2, deg = next((r, d) for t, r, d in _SINC_BRANCHES if tol >= t)
+    r2, deg, _ = _sinc_branch(tol)
     z2 = z * z
     near = hy.lt(z2, r2)
-    coeffs = [(-1.0) ** n / math.factorial(2 * n + 1) for n in range(deg + 1)]
-    poly = coeffs[-1]
-    for co in reversed(coeffs[:-1]):
-        poly = co + z2 * poly
-    return hy.select(near, poly, hy.sin(z) / hy.select(near, 1.0, z))
+    return hy.select(near, _sinc_horner(z2, deg)[0], hy.sin(z) / hy.select(near, 1.0, z))
 
 
 def _heyoka_ops(flow: StreamFunction, tol: float, fp_type: Any = float) -> _Ops:
@@ -608,9 +649,11 @@ class RigidModel:
     def tangent_field(self) -> TangentField:
         """The field and its tangent map ``J(Z) v`` along one tangent vector ``v``.
 
-        Closed form: ``J v`` is the forward-mode derivative of the same field definition
-        (:func:`_closed_field` on dual numbers, :class:`_Dual`), with ``sinc'`` written with the
-        same Taylor branch as ``sinc``, and every parameter-only factor (``pi gamma``,
+        Closed form: ``J v`` is the directional derivative of the same field definition, written
+        per conjugate mode pair (:func:`_closed_tangent`) on the pieces it shares with
+        :func:`_closed_field` (:func:`_pair_terms`) and grouped so that a pair costs nine
+        products of two series; ``sinc'`` takes the same Taylor branch as ``sinc``
+        (:func:`_safe_sinc_pair`), and every parameter-only factor (``pi gamma``,
         ``1/(2 pi gamma)``, ...) is a parameter of its own after the flow's
         (:attr:`TangentField.derived`), so that heyoka multiplies by it in O(1) per Taylor order
         instead of forming a product of two series. Quadrature: heyoka's ``var_ode_sys``
@@ -775,75 +818,98 @@ def normalised_tangent_system(
     return out
 
 
-class _Dual:
-    """A heyoka expression with its directional derivative (``d is None``: zero), for
-    forward-mode differentiation of the field definition through :class:`_Ops`."""
-
-    __slots__ = ("v", "d")
-
-    def __init__(self, v: Any, d: Any = None) -> None:
-        self.v, self.d = v, d
-
-    @staticmethod
-    def _split(a: Any) -> tuple[Any, Any]:
-        return (a.v, a.d) if isinstance(a, _Dual) else (a, None)
-
-    @staticmethod
-    def _sum(a: Any, b: Any) -> Any:
-        return b if a is None else a if b is None else a + b
-
-    def __add__(self, o: Any) -> _Dual:
-        ov, od = self._split(o)
-        return _Dual(self.v + ov, self._sum(self.d, od))
-
-    def __radd__(self, o: Any) -> _Dual:
-        ov, od = self._split(o)
-        return _Dual(ov + self.v, self._sum(od, self.d))
-
-    def __neg__(self) -> _Dual:
-        return _Dual(-self.v, None if self.d is None else -self.d)
-
-    def __sub__(self, o: Any) -> _Dual:
-        ov, od = self._split(o)
-        return _Dual(self.v - ov, self._sum(self.d, None if od is None else -od))
-
-    def __rsub__(self, o: Any) -> _Dual:
-        ov, od = self._split(o)
-        return _Dual(ov - self.v, self._sum(od, None if self.d is None else -self.d))
-
-    def __mul__(self, o: Any) -> _Dual:
-        ov, od = self._split(o)
-        d1 = None if self.d is None else self.d * ov
-        d2 = None if od is None else self.v * od
-        return _Dual(self.v * ov, self._sum(d1, d2))
-
-    def __rmul__(self, o: Any) -> _Dual:
-        ov, od = self._split(o)
-        d1 = None if od is None else od * self.v
-        d2 = None if self.d is None else ov * self.d
-        return _Dual(ov * self.v, self._sum(d1, d2))
+@functools.lru_cache(maxsize=8)
+def _derivative_weights(deg: int) -> tuple[float, ...]:
+    """``beta_k`` (``k = 1 .. deg``) with ``P'(z2) = sum_k beta_k h_k`` for sinc's polynomial
+    ``P`` of degree ``deg`` in ``z2`` and its Horner partial sums ``h_k`` (:func:`_sinc_horner`),
+    solved exactly (``h_k`` has degree ``deg - k`` and leading coefficient ``c_deg``)."""
+    c = [Fraction((-1) ** n, math.factorial(2 * n + 1)) for n in range(deg + 1)]
+    rest = [n * c[n] for n in range(1, deg + 1)]  # coefficients of P' in powers of z2
+    beta = []
+    for k in range(1, deg + 1):
+        top = deg - k
+        beta.append(rest[top] / c[deg])
+        for j in range(top + 1):
+            rest[j] -= beta[-1] * c[k + j]
+    return tuple(float(b) for b in beta)
 
 
 def _safe_sinc_pair(z: Any, tol: float) -> tuple[Any, Any]:
     """``sinc z`` exactly as :func:`_safe_sinc` builds it, and ``sinc' z = (cos z - sinc z)/z``
-    with the same branch: near 0 the derivative of the Taylor polynomial with one more term
-    (truncation at the branch edge ``2 (d+1) z^(2d+1)/(2d+3)!``: 2.5e-16, resp. 1e-27)."""
+    with the same branch. Near 0 (:data:`_SINC_BRANCHES`): narrow branch, ``2 z P'(z^2)`` for
+    the branch's polynomial ``P``, a fixed combination of its Horner partial sums (which the
+    field already forms), so one product of series (combination error <= 5.2 ulp of ``P'``
+    on the branch); wide branch, its own Horner polynomial with one more term (the same
+    combination of the degree-11 sums would lose 2e4 ulp)."""
     import heyoka as hy
 
-    r2, deg = next((r, d) for t, r, d in _SINC_BRANCHES if tol >= t)
+    r2, deg, from_sums = _sinc_branch(tol)
     z2 = z * z
     near = hy.lt(z2, r2)
-    coeffs = [(-1.0) ** n / math.factorial(2 * n + 1) for n in range(deg + 2)]
-    poly = coeffs[deg]
-    for co in reversed(coeffs[:deg]):
-        poly = co + z2 * poly
+    h = _sinc_horner(z2, deg)
     guard = hy.select(near, 1.0, z)
-    s = hy.select(near, poly, hy.sin(z) / guard)
-    dco = [2 * n * coeffs[n] for n in range(1, deg + 2)]
-    dpoly = dco[-1]
-    for co in reversed(dco[:-1]):
-        dpoly = co + z2 * dpoly
+    s = hy.select(near, h[0], hy.sin(z) / guard)
+    if from_sums:
+        beta = _derivative_weights(deg)
+        dpoly = 2 * beta[-1] * h[deg]  # h[deg] is the constant c_deg
+        for k in range(deg - 1, 0, -1):
+            dpoly = dpoly + (2 * beta[k - 1]) * h[k]
+    else:
+        coeffs = _sinc_coeffs(deg + 2)
+        dco = [2 * n * coeffs[n] for n in range(1, deg + 2)]
+        dpoly = dco[-1]
+        for co in reversed(dco[:-1]):
+            dpoly = co + z2 * dpoly
     return s, hy.select(near, z * dpoly, (hy.cos(z) - s) / guard)
+
+
+def _closed_tangent(
+    ops: _Ops,
+    x: Any,
+    y: Any,
+    th: Any,
+    v: list[Any],
+    pairs: tuple[_Pair, ...],
+    sinc_pair: Callable[[Any], tuple[Any, Any]],
+) -> list[Any]:
+    """``J v`` of :func:`_closed_field` (same ``ops``, so its subexpressions are the field's).
+
+    Per pair, with ``du = a v_x + b v_y``, ``dw = (b cos theta - a sin theta) v_theta / 2`` and
+    ``ds = sinc'(w) dw``: ``d(dval sinc w) = dval ds - (val sinc w) du`` (``val sinc w`` is a
+    term of ``H``), which ``a`` and ``b`` weight in ``dH_x`` and ``dH_y``, and
+    ``d(val (sinc w - cos w)) = (dval (sinc w - cos w)) du + val (ds + sin(w) dw)``, since
+    ``d val/du = dval`` and ``d dval/du = -val``. Nine products of two series per pair and
+    ``cos theta v_theta``, ``sin theta v_theta``; the constant mode drops out.
+    """
+    vx, vy, vth = v
+    c, s = ops.cos(th), ops.sin(th)
+    cv, sv = c * vth, s * vth
+    jx = jy = j3 = None
+    for p in pairs:
+        t = _pair_terms(ops, x, y, c, s, p)
+        if t is None:
+            continue
+        if t.a is None:
+            du, dw = t.b * vy, ops.half * (t.b * cv)
+        elif t.b is None:
+            du, dw = t.a * vx, -(ops.half * (t.a * sv))
+        else:
+            du, dw = t.a * vx + t.b * vy, ops.half * (t.b * cv - t.a * sv)
+        sw, dsw = sinc_pair(t.w)
+        ds = dsw * dw
+        grad = t.dval * ds - (t.val * sw) * du
+        if t.a is not None:
+            jx = _acc(jx, t.a * grad)
+        if t.b is not None:
+            jy = _acc(jy, t.b * grad)
+        ends = (t.dval * (sw - ops.cos(t.w))) * du + t.val * (ds + ops.sin(t.w) * dw)
+        j3 = _acc(j3, ends)
+    zero = ops.num(0.0)
+    return [
+        zero if jy is None else jy,
+        zero if jx is None else -jx,
+        zero if j3 is None else 12 * j3,
+    ]
 
 
 @dataclass(frozen=True)
@@ -893,39 +959,14 @@ def _tangent_field(model: RigidModel) -> TangentField:
             derived[key] = len(index) + len(derived)
         return hy.par[derived[key]]
 
-    def lift(fn: Callable[[Any], Any], dfn: Callable[[Any], Any]) -> Callable[[Any], Any]:
-        def op(a: Any) -> Any:
-            if not isinstance(a, _Dual):
-                return fn(a)
-            return _Dual(fn(a.v), None if a.d is None else dfn(a.v) * a.d)
-
-        return op
-
     def _no_phi(*_: Any) -> Any:
         raise ValueError("the closed form does not evaluate Phi at points")
 
-    def sinc(a: Any) -> Any:
-        if not isinstance(a, _Dual):
-            return _safe_sinc(a, tol)
-        s, ds = _safe_sinc_pair(a.v, tol)
-        return _Dual(s, None if a.d is None else ds * a.d)
-
-    ops = _Ops(
-        lift(hy.cos, lambda v: -hy.sin(v)),
-        lift(hy.sin, hy.cos),
-        sinc,
-        float,
-        par,
-        _no_phi,
-        0.5,
-    )
+    ops = _Ops(hy.cos, hy.sin, lambda z: _safe_sinc(z, tol), float, par, _no_phi, 0.5)
     pairs, const = _pairs(flow)  # type: ignore[misc]
-    f = _closed_field(
-        ops, _Dual(x, tangent[0]), _Dual(y, tangent[1]), _Dual(th, tangent[2]), pairs, const
-    )
-    zero = hy.expression(0.0)
-    exprs = [a.v if isinstance(a, _Dual) else a for a in f]
-    jv = [(a.d if a.d is not None else zero) if isinstance(a, _Dual) else zero for a in f]
+    exprs = _closed_field(ops, x, y, th, pairs, const)
+    jv = _closed_tangent(ops, x, y, th, tangent, pairs, lambda z: _safe_sinc_pair(z, tol))
+    jv = [hy.expression(0.0) if isinstance(e, float) else e for e in jv]
     order = sorted(derived, key=derived.get)
     return TangentField([x, y, th], exprs, tangent, jv, tuple(order))
 

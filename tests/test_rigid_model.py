@@ -319,20 +319,24 @@ def test_run_shares_one_integration_for_samples_and_lyapunov(k):
 @pytest.mark.parametrize("gamma, eps", [(1.0, 0.0), (1.4, 0.0), (1.08, 0.5), (0.9, -0.3)])
 @pytest.mark.parametrize("tol", [1e-8, 1e-12])
 def test_tangent_field_matches_var_ode_sys(rng, gamma, eps, tol):
-    """The forward-mode tangent map J v (dual numbers through the one field definition, with
-    derived parameters) against heyoka's own var_ode_sys of the plain field of a tol-1e-14 model
-    (wide sinc branch, accurate to rounding), at random states and at the sinc's removable
-    points. Narrow branch (tol >= 1e-8): the field's sinc truncation is 3e-14 (x12 on
-    thetadot) and its derivative's 2.5e-16 x |q|^2; relative 1e-13 of |J v| bounds both."""
+    """The closed-form tangent map J v (derived parameters) against heyoka's own var_ode_sys,
+    at random states and at the sinc's removable points, (1) of the same model's plain field:
+    J v is the Jacobian of the field that is integrated (its sinc' near 0 is the derivative of
+    the branch polynomial), to rounding; (2) of a tol-1e-14 model's field (wide sinc branch,
+    accurate to rounding). Narrow branch (tol >= 1e-8): the field's sinc truncation is 3e-14
+    (x12 on thetadot); its derivative's, 2.2e-12, enters J v as 12 val sinc'(w) dw with
+    |val| <= |C| = 1/(2 pi gamma), |dw| <= pi gamma |v_theta| / sqrt 2 (one pair at a time
+    near w = 0): <= 1.5e-12 of |J v| here, 3e-12 bounds it; wide branch: rounding, 1e-13."""
     import heyoka as hy
 
     from chaosfil.rigid_model import variational_system
 
+    def jacobian(model):
+        v, e = model.heyoka_field()
+        vs = variational_system(v, e, k=1)
+        return hy.cfunc([x for _, x in vs], [x for x, _ in vs])
+
     flow = CellularFlow(gamma, eps=eps)
-    ref_model = rigid_model(flow, "closed", None, 1e-14)
-    v, e = ref_model.heyoka_field()
-    vs = variational_system(v, e, k=1)
-    ref = hy.cfunc([x for _, x in vs], [x for x, _ in vs])
     model = rigid_model(flow, "closed", None, tol)
     tf = model.tangent_field()
     mine = hy.cfunc([*tf.exprs, *tf.jv], [*tf.variables, *tf.tangent])
@@ -341,13 +345,22 @@ def test_tangent_field_matches_var_ode_sys(rng, gamma, eps, tol):
     n = z.shape[0]
     p_ref = np.repeat(flow.param_values[:, None], n, axis=1)
     p = np.concatenate([flow.param_values, model.tangent_pars(flow.param_values)])
-    a = ref(inputs, pars=p_ref)
     b = mine(inputs, pars=np.repeat(p[:, None], n, axis=1))
     assert len(tf.derived) > 0, "parameter-only factors are parameters of their own"
-    np.testing.assert_allclose(b[:3], a[:3], rtol=0, atol=5e-13, err_msg="field values")
-    scale = np.abs(a[3:]).max()
+    same = jacobian(model)(inputs, pars=p_ref)
+    scale = np.abs(same[3:]).max()
+    np.testing.assert_allclose(b[:3], same[:3], rtol=0, atol=1e-14 * scale, err_msg="field")
     np.testing.assert_allclose(
-        b[3:], a[3:], rtol=0, atol=1e-13 * scale, err_msg=f"J v, gamma={gamma}, eps={eps}"
+        b[3:], same[3:], rtol=0, atol=1e-14 * scale, err_msg=f"J v of the integrated field, {flow}"
+    )
+    a = jacobian(rigid_model(flow, "closed", None, 1e-14))(inputs, pars=p_ref)
+    np.testing.assert_allclose(b[:3], a[:3], rtol=0, atol=5e-13, err_msg="field values")
+    np.testing.assert_allclose(
+        b[3:],
+        a[3:],
+        rtol=0,
+        atol=(3e-12 if tol >= 1e-8 else 1e-13) * scale,
+        err_msg=f"J v, gamma={gamma}, eps={eps}",
     )
 
 
