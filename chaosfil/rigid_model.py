@@ -874,12 +874,16 @@ def _closed_tangent(
 ) -> list[Any]:
     """``J v`` of :func:`_closed_field` (same ``ops``, so its subexpressions are the field's).
 
-    Per pair, with ``du = a v_x + b v_y``, ``dw = (b cos theta - a sin theta) v_theta / 2`` and
-    ``ds = sinc'(w) dw``: ``d(dval sinc w) = dval ds - (val sinc w) du`` (``val sinc w`` is a
-    term of ``H``), which ``a`` and ``b`` weight in ``dH_x`` and ``dH_y``, and
-    ``d(val (sinc w - cos w)) = (dval (sinc w - cos w)) du + val (ds + sin(w) dw)``, since
-    ``d val/du = dval`` and ``d dval/du = -val``. Nine products of two series per pair and
-    ``cos theta v_theta``, ``sin theta v_theta``; the constant mode drops out.
+    Per pair, with ``du = a v_x + b v_y``, ``dw = (b cos(theta) - a sin(theta)) v_theta / 2`` and
+    ``ds = sinc'(w) dw``, and since ``d val/du = dval``, ``d dval/du = -val``:
+
+    * ``d(dval sinc w) = dval ds - (val sinc w) du`` (``val sinc w`` is a term of ``H``),
+      weighted by ``a`` in ``dH_x`` and by ``b`` in ``dH_y``;
+    * ``d(val (sinc w - cos w)) = val (ds + sin(w) dw) - (dval (cos w - sinc w)) du``
+      (``cos w - sinc w`` is also the numerator of ``sinc'``).
+
+    Nine products of two series per pair and ``cos(theta) v_theta``, ``sin(theta) v_theta``;
+    the constant mode drops out.
     """
     vx, vy, vth = v
     c, s = ops.cos(th), ops.sin(th)
@@ -902,7 +906,7 @@ def _closed_tangent(
             jx = _acc(jx, t.a * grad)
         if t.b is not None:
             jy = _acc(jy, t.b * grad)
-        ends = (t.dval * (sw - ops.cos(t.w))) * du + t.val * (ds + ops.sin(t.w) * dw)
+        ends = t.val * (ds + ops.sin(t.w) * dw) - (t.dval * (ops.cos(t.w) - sw)) * du
         j3 = _acc(j3, ends)
     zero = ops.num(0.0)
     return [
