@@ -490,33 +490,31 @@ class _TangentDriver(_K1Driver):
         rows = lanes.members[:n]
         per = self.per_chunk
         v = st[d : 2 * d]
-        while i < self.n_tau:
-            i1 = min(self.n_tau, i + per)
-            if j < keep.size and keep[j] < i1 - 1:  # running estimates inside the chunk
-                vals = lanes.grid(self.tt + tau * np.arange(i, i1 + 1))
-                with np.errstate(divide="ignore"):
-                    growth = np.log(
-                        np.sqrt(np.sum(vals[:, d : 2 * d] ** 2, axis=1)) / TANGENT_LENGTH
-                    )
-            else:  # only the chunk's end is needed
-                lanes.until(self.tt + tau * i1)
-                with np.errstate(divide="ignore"):
-                    growth = np.log(np.sqrt(np.sum(v * v, axis=0)) / TANGENT_LENGTH)[None]
-            while j < keep.size and keep[j] < i1:
-                g = growth[keep[j] - i1]  # row of instant keep[j] (the last row is i1)
-                self.hist[rows, j, 0] = (logs + g)[:n] / ((keep[j] + 1) * tau)
-                j += 1
-            logs += growth[-1]
-            if self.div:
-                div += st[2 * d]
-            alive = lanes.alive
-            rate = float(np.mean(logs[alive])) / (i1 * tau) if alive.any() else 0.0
-            if rate > 0:  # chunks of ~_CHUNK_GROWTH mean log growth (see there)
-                per = min(self.per_chunk, max(1, int(_CHUNK_GROWTH / (rate * tau))))
-            st[2 * d :] = 0.0
-            _to_cell(st, self.spec.period)
-            v *= np.exp(-growth[-1])  # back to length TANGENT_LENGTH
-            i = i1
+        log_len = math.log(TANGENT_LENGTH)
+        with np.errstate(divide="ignore"):  # log |v| of a zero vector is -inf
+            while i < self.n_tau:
+                i1 = min(self.n_tau, i + per)
+                if j < keep.size and keep[j] < i1 - 1:  # running estimates inside the chunk
+                    vals = lanes.grid(self.tt + tau * np.arange(i, i1 + 1))
+                    growth = 0.5 * np.log(np.sum(vals[:, d : 2 * d] ** 2, axis=1)) - log_len
+                else:  # only the chunk's end is needed
+                    lanes.until(self.tt + tau * i1)
+                    growth = (0.5 * np.log(np.einsum("ij,ij->j", v, v)) - log_len)[None]
+                while j < keep.size and keep[j] < i1:
+                    g = growth[keep[j] - i1]  # row of instant keep[j] (the last row is i1)
+                    self.hist[rows, j, 0] = (logs + g)[:n] / ((keep[j] + 1) * tau)
+                    j += 1
+                logs += growth[-1]
+                if self.div:
+                    div += st[2 * d]
+                    st[2 * d :] = 0.0
+                live = logs[lanes.alive]
+                rate = float(live.sum()) / live.size / (i1 * tau) if live.size else 0.0
+                if rate > 0:  # chunks of ~_CHUNK_GROWTH mean log growth (see there)
+                    per = min(self.per_chunk, max(1, int(_CHUNK_GROWTH / (rate * tau))))
+                _to_cell(st, self.spec.period)
+                v *= np.exp(-growth[-1])  # back to length TANGENT_LENGTH
+                i = i1
         self._store(rows, n, logs, div)
 
 
