@@ -373,3 +373,41 @@ def test_tangent_pars_follow_the_flow_parameters():
         k = math.pi * g
         np.testing.assert_allclose(vals, sorted([k, -k, 0.5 / k, -0.5 / k]), rtol=1e-15)
     assert rigid_model(CellularFlow(1.3), "closed", None, 1e-8) is model, "one model per structure"
+
+
+@pytest.mark.parametrize("tol", [1e-7, 1e-12])
+def test_sinc_pair_within_its_truncation_bounds(tol):
+    """sinc and sinc' as the tangent builds them (_safe_sinc_pair) against 30-digit mpmath, on
+    and off the Taylor branch: within the truncation bounds of _SINC_BRANCHES (narrow branch,
+    z^2 < 1e-2: z^8/9! and 8 |z|^7/9! for sinc'; wide, z^2 < 1: z^24/25!, 26 |z|^25/27!) plus
+    rounding."""
+    import heyoka as hy
+    import mpmath
+
+    from chaosfil.rigid_model import _safe_sinc_pair
+
+    z = hy.make_vars("z")
+    s, ds = _safe_sinc_pair(z, tol)
+    fn = hy.cfunc([s, ds], [z])
+    r2 = 1e-2 if tol >= 1e-8 else 1.0
+    zs = np.concatenate([np.linspace(0.0, 1.2 * math.sqrt(r2), 401), [1e-300, 1e-8, 2.2, -0.07]])
+    got = fn(zs[None, :])
+    with mpmath.workdps(30):
+        want_s = [1.0 if v == 0 else float(mpmath.sin(v) / v) for v in zs]
+        want_ds = [0.0 if v == 0 else float((mpmath.cos(v) - mpmath.sin(v) / v) / v) for v in zs]
+    a = np.abs(zs)
+    near = a * a < r2
+    if tol >= 1e-8:
+        bound_s, bound_ds = a**8 / math.factorial(9), 8 * a**7 / math.factorial(9)
+    else:
+        bound_s, bound_ds = a**24 / math.factorial(25), 26 * a**25 / math.factorial(27)
+    # rounding: 1e-15; off the branch (cos z - sinc z)/z also divides their rounding by z
+    off = np.where(near, 0.0, 1e-15 / np.maximum(a, 1e-300))
+    np.testing.assert_array_less(np.abs(got[0] - want_s), np.where(near, bound_s, 0.0) + 1e-15)
+    np.testing.assert_array_less(
+        np.abs(got[1] - want_ds), np.where(near, bound_ds, 0.0) + 1e-15 + off
+    )
+    # the bounds are tight: the narrow branch's sinc' error at its edge is most of 2.2e-12
+    if tol >= 1e-8:
+        edge = near & (a > 0.099)
+        assert np.abs(got[1] - want_ds)[edge].max() > 0.5 * 8 * 0.099**7 / math.factorial(9)
