@@ -235,6 +235,7 @@ CANDIDATES: dict[str, tuple[float, int, Any, dict[str, Any]]] = {
         {},
     ),
     "tol 1e-7, batch 8 (now)": (1e-7, 8, None, {}),
+    "tol 1e-7, batch 4": (1e-7, 4, None, {}),
     "tol 5e-7": (5e-7, 8, None, {}),
     "tol 1e-6, batch 8": (1e-6, 8, None, {}),
     "tol 1e-6, batch 4": (1e-6, 4, None, {}),
