@@ -838,9 +838,9 @@ def _safe_sinc_pair(z: Any, tol: float) -> tuple[Any, Any]:
     """``sinc z`` exactly as :func:`_safe_sinc` builds it, and ``sinc' z = (cos z - sinc z)/z``
     with the same branch. Near 0 (:data:`_SINC_BRANCHES`): narrow branch, ``2 z P'(z^2)`` for
     the branch's polynomial ``P``, a fixed combination of its Horner partial sums (which the
-    field already forms), so one product of series (combination error <= 5.2 ulp of ``P'``
-    on the branch); wide branch, its own Horner polynomial with one more term (the same
-    combination of the degree-11 sums would lose 2e4 ulp)."""
+    field already forms), so one product of series (the sum of the absolute terms is at most
+    5.2 |P'| on the branch, so a few ulp of rounding); wide branch, its own Horner polynomial
+    with one more term (the same combination of the degree-11 sums: up to 2e4 |P'|)."""
     import heyoka as hy
 
     r2, deg, from_sums = _sinc_branch(tol)
