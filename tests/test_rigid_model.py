@@ -364,6 +364,33 @@ def test_tangent_field_matches_var_ode_sys(rng, gamma, eps, tol):
     )
 
 
+@pytest.mark.parametrize(
+    "expr", ["sin(3*x) + 0.3*cos(2*y)", "0.2*sin(x + 2*y) + 0.5*cos(3*x - y) + 0.1"]
+)
+@pytest.mark.parametrize("tol", [1e-7, 1e-12])
+def test_tangent_field_of_other_fourier_flows(rng, expr, tol):
+    """The per-pair tangent map for modes along one axis only (a = 0 or b = 0), sine modes
+    (C_i != 0) and a constant mode, against heyoka's var_ode_sys of the same model's field (the
+    Jacobian of the integrated field), to rounding."""
+    import heyoka as hy
+
+    from chaosfil.rigid_model import variational_system
+
+    model = rigid_model(StreamFunction(expr, wavenumber=3.0, amplitude=1.0), "closed", None, tol)
+    tf = model.tangent_field()
+    mine = hy.cfunc([*tf.exprs, *tf.jv], [*tf.variables, *tf.tangent])
+    v, e = model.heyoka_field()
+    vs = variational_system(v, e, k=1)
+    ref = hy.cfunc([x for _, x in vs], [x for x, _ in vs])
+    z = _states(rng, 1000)
+    inputs = np.concatenate([z.T, rng.standard_normal((3, z.shape[0]))])
+    a, b = ref(inputs), mine(inputs)
+    np.testing.assert_allclose(b[:3], a[:3], rtol=0, atol=1e-14 * np.abs(a[:3]).max())
+    np.testing.assert_allclose(
+        b[3:], a[3:], rtol=0, atol=1e-14 * np.abs(a[3:]).max(), err_msg=f"J v of {expr}"
+    )
+
+
 def test_tangent_pars_follow_the_flow_parameters():
     """One compiled tangent form serves every gamma: its derived parameters are evaluated from
     the parameter values given (pi gamma and 1/(2 pi gamma) and their negatives here)."""
