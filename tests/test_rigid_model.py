@@ -319,20 +319,24 @@ def test_run_shares_one_integration_for_samples_and_lyapunov(k):
 @pytest.mark.parametrize("gamma, eps", [(1.0, 0.0), (1.4, 0.0), (1.08, 0.5), (0.9, -0.3)])
 @pytest.mark.parametrize("tol", [1e-8, 1e-12])
 def test_tangent_field_matches_var_ode_sys(rng, gamma, eps, tol):
-    """The forward-mode tangent map J v (dual numbers through the one field definition, with
-    derived parameters) against heyoka's own var_ode_sys of the plain field of a tol-1e-14 model
-    (wide sinc branch, accurate to rounding), at random states and at the sinc's removable
-    points. Narrow branch (tol >= 1e-8): the field's sinc truncation is 3e-14 (x12 on
-    thetadot) and its derivative's 2.5e-16 x |q|^2; relative 1e-13 of |J v| bounds both."""
+    """The closed-form tangent map J v (derived parameters) against heyoka's own var_ode_sys,
+    at random states and at the sinc's removable points, (1) of the same model's plain field:
+    J v is the Jacobian of the field that is integrated (its sinc' near 0 is the derivative of
+    the branch polynomial), to rounding; (2) of a tol-1e-14 model's field (wide sinc branch,
+    accurate to rounding). Narrow branch (tol >= 1e-8): the field's sinc truncation is 3e-14
+    (x12 on thetadot); its derivative's, 2.2e-12, enters J v as 12 val sinc'(w) dw with
+    |val| <= |C| = 1/(2 pi gamma), |dw| <= pi gamma |v_theta| / sqrt 2 (one pair at a time
+    near w = 0): <= 1.5e-12 of |J v| here, 3e-12 bounds it; wide branch: rounding, 1e-13."""
     import heyoka as hy
 
     from chaosfil.rigid_model import variational_system
 
+    def jacobian(model):
+        v, e = model.heyoka_field()
+        vs = variational_system(v, e, k=1)
+        return hy.cfunc([x for _, x in vs], [x for x, _ in vs])
+
     flow = CellularFlow(gamma, eps=eps)
-    ref_model = rigid_model(flow, "closed", None, 1e-14)
-    v, e = ref_model.heyoka_field()
-    vs = variational_system(v, e, k=1)
-    ref = hy.cfunc([x for _, x in vs], [x for x, _ in vs])
     model = rigid_model(flow, "closed", None, tol)
     tf = model.tangent_field()
     mine = hy.cfunc([*tf.exprs, *tf.jv], [*tf.variables, *tf.tangent])
@@ -341,13 +345,49 @@ def test_tangent_field_matches_var_ode_sys(rng, gamma, eps, tol):
     n = z.shape[0]
     p_ref = np.repeat(flow.param_values[:, None], n, axis=1)
     p = np.concatenate([flow.param_values, model.tangent_pars(flow.param_values)])
-    a = ref(inputs, pars=p_ref)
     b = mine(inputs, pars=np.repeat(p[:, None], n, axis=1))
     assert len(tf.derived) > 0, "parameter-only factors are parameters of their own"
-    np.testing.assert_allclose(b[:3], a[:3], rtol=0, atol=5e-13, err_msg="field values")
-    scale = np.abs(a[3:]).max()
+    same = jacobian(model)(inputs, pars=p_ref)
+    scale = np.abs(same[3:]).max()
+    np.testing.assert_allclose(b[:3], same[:3], rtol=0, atol=1e-14 * scale, err_msg="field")
     np.testing.assert_allclose(
-        b[3:], a[3:], rtol=0, atol=1e-13 * scale, err_msg=f"J v, gamma={gamma}, eps={eps}"
+        b[3:], same[3:], rtol=0, atol=1e-14 * scale, err_msg=f"J v of the integrated field, {flow}"
+    )
+    a = jacobian(rigid_model(flow, "closed", None, 1e-14))(inputs, pars=p_ref)
+    np.testing.assert_allclose(b[:3], a[:3], rtol=0, atol=5e-13, err_msg="field values")
+    np.testing.assert_allclose(
+        b[3:],
+        a[3:],
+        rtol=0,
+        atol=(3e-12 if tol >= 1e-8 else 1e-13) * scale,
+        err_msg=f"J v, gamma={gamma}, eps={eps}",
+    )
+
+
+@pytest.mark.parametrize(
+    "expr", ["sin(3*x) + 0.3*cos(2*y)", "0.2*sin(x + 2*y) + 0.5*cos(3*x - y) + 0.1"]
+)
+@pytest.mark.parametrize("tol", [1e-7, 1e-12])
+def test_tangent_field_of_other_fourier_flows(rng, expr, tol):
+    """The per-pair tangent map for modes along one axis only (a = 0 or b = 0), sine modes
+    (C_i != 0) and a constant mode, against heyoka's var_ode_sys of the same model's field (the
+    Jacobian of the integrated field), to rounding."""
+    import heyoka as hy
+
+    from chaosfil.rigid_model import variational_system
+
+    model = rigid_model(StreamFunction(expr, wavenumber=3.0, amplitude=1.0), "closed", None, tol)
+    tf = model.tangent_field()
+    mine = hy.cfunc([*tf.exprs, *tf.jv], [*tf.variables, *tf.tangent])
+    v, e = model.heyoka_field()
+    vs = variational_system(v, e, k=1)
+    ref = hy.cfunc([x for _, x in vs], [x for x, _ in vs])
+    z = _states(rng, 1000)
+    inputs = np.concatenate([z.T, rng.standard_normal((3, z.shape[0]))])
+    a, b = ref(inputs), mine(inputs)
+    np.testing.assert_allclose(b[:3], a[:3], rtol=0, atol=1e-14 * np.abs(a[:3]).max())
+    np.testing.assert_allclose(
+        b[3:], a[3:], rtol=0, atol=1e-14 * np.abs(a[3:]).max(), err_msg=f"J v of {expr}"
     )
 
 
@@ -360,3 +400,41 @@ def test_tangent_pars_follow_the_flow_parameters():
         k = math.pi * g
         np.testing.assert_allclose(vals, sorted([k, -k, 0.5 / k, -0.5 / k]), rtol=1e-15)
     assert rigid_model(CellularFlow(1.3), "closed", None, 1e-8) is model, "one model per structure"
+
+
+@pytest.mark.parametrize("tol", [1e-7, 1e-12])
+def test_sinc_pair_within_its_truncation_bounds(tol):
+    """sinc and sinc' as the tangent builds them (_safe_sinc_pair) against 30-digit mpmath, on
+    and off the Taylor branch: within the truncation bounds of _SINC_BRANCHES (narrow branch,
+    z^2 < 1e-2: z^8/9! and 8 |z|^7/9! for sinc'; wide, z^2 < 1: z^24/25!, 26 |z|^25/27!) plus
+    rounding."""
+    import heyoka as hy
+    import mpmath
+
+    from chaosfil.rigid_model import _safe_sinc_pair
+
+    z = hy.make_vars("z")
+    s, ds = _safe_sinc_pair(z, tol)
+    fn = hy.cfunc([s, ds], [z])
+    r2 = 1e-2 if tol >= 1e-8 else 1.0
+    zs = np.concatenate([np.linspace(0.0, 1.2 * math.sqrt(r2), 401), [1e-300, 1e-8, 2.2, -0.07]])
+    got = fn(zs[None, :])
+    with mpmath.workdps(30):
+        want_s = [1.0 if v == 0 else float(mpmath.sin(v) / v) for v in zs]
+        want_ds = [0.0 if v == 0 else float((mpmath.cos(v) - mpmath.sin(v) / v) / v) for v in zs]
+    a = np.abs(zs)
+    near = a * a < r2
+    if tol >= 1e-8:
+        bound_s, bound_ds = a**8 / math.factorial(9), 8 * a**7 / math.factorial(9)
+    else:
+        bound_s, bound_ds = a**24 / math.factorial(25), 26 * a**25 / math.factorial(27)
+    # rounding: 1e-15; off the branch (cos z - sinc z)/z also divides their rounding by z
+    off = np.where(near, 0.0, 1e-15 / np.maximum(a, 1e-300))
+    np.testing.assert_array_less(np.abs(got[0] - want_s), np.where(near, bound_s, 0.0) + 1e-15)
+    np.testing.assert_array_less(
+        np.abs(got[1] - want_ds), np.where(near, bound_ds, 0.0) + 1e-15 + off
+    )
+    # the bounds are tight: the narrow branch's sinc' error at its edge is most of 2.2e-12
+    if tol >= 1e-8:
+        edge = near & (a > 0.099)
+        assert np.abs(got[1] - want_ds)[edge].max() > 0.5 * 8 * 0.099**7 / math.factorial(9)
