@@ -168,7 +168,10 @@ class _EventSectionDriver:
         self._section.finish(lanes)
 
 
-def _events_one(gamma: float, n: int, t_end: float, rounds: int, tol: float) -> list[str]:
+def _events_one(
+    gamma: float, n: int, t_end: float, rounds: int, tol: float
+) -> tuple[list[str], dict[str, float]]:
+    """Table rows of one gamma and each driver's CPU time over plain integration's."""
     from chaosfil.chaos.poincare import _SectionDriver
     from chaosfil.chaos.sticking import _BoxDriver
     from chaosfil.engine import Engine
@@ -211,7 +214,7 @@ def _events_one(gamma: float, n: int, t_end: float, rounds: int, tol: float) -> 
             f"{tm[k]['wall'] / tm['plain']['wall']:.2f} | "
             f"{tm[k]['cpu'] / tm['plain']['cpu']:.2f} |"
         )
-    return out
+    return out, {k: tm[k]["cpu"] / tm["plain"]["cpu"] for k in names}
 
 
 #: The rows of the section on event integrators and its variants, with the first box kernel
@@ -402,7 +405,29 @@ dense output only* is the continuous output alone; the difference to rows *secti
 
 
 def events_vs_plain(n: int = 64, t_end: float = 1000.0, rounds: int = 9, tol: float = 1e-10) -> str:
-    rows = "\n".join(r for g in (0.7, 1.0, 1.4) for r in _events_one(g, n, t_end, rounds, tol))
+    gammas = (0.7, 1.0, 1.4)
+    runs = [_events_one(g, n, t_end, rounds, tol) for g in gammas]
+    rows = "\n".join(r for lines, _ in runs for r in lines)
+
+    def span(k: str) -> str:
+        v = [ratio[k] for _, ratio in runs]
+        worst = gammas[int(np.argmax(v))]
+        return f"{min(v):.2f}–{max(v):.2f}x (the most at gamma = {worst})"
+
+    worst = max(ratio[k] for _, ratio in runs for k in ("section", "boxes"))
+    met = (
+        "met in this run"
+        if worst <= 1.5
+        else "missed in this run by less than that noise"
+        if worst <= 1.65
+        else "not met in this run"
+    )
+    verdict = (
+        f"Against the issue-10 target of 1.5x plain integration (CPU, this run): the section "
+        f"{span('section')}, the boxes {span('boxes')}; the section by events "
+        f"{span('section_events')}, the continuous output alone "
+        f"{span('boxes_dense_output_only')}. So the target is {met}."
+    )
     return f"""### Event integrators vs plain integration
 
 Machine: {_machine()} at the start of this table.
@@ -422,6 +447,11 @@ columns agree, the process had about one core (other jobs on the machine).
 
 {_EVENTS_HEAD}
 {rows}
+
+{verdict} The ratios of this two-thread benchmark moved by up to about ±0.15 from run to
+run on this machine (December 22; e.g. the section at gamma = 1.4: 1.30, 1.42, 1.53 and 1.58
+in four runs of the same code, other jobs beside some of them); what is left above plain
+integration is mostly heyoka's continuous output itself (below).
 
 Previous measurement (same sizes and load conditions, 2026-12-22 morning: the section by
 events; *before* the first callbacks, *scalar* on scalar integrators, *sin(theta-a)* the

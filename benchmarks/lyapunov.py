@@ -258,6 +258,9 @@ def _candidates(n: int = 80, t_end: float = 200.0, rounds: int = 5) -> str:
     _interleave(fns, 1)  # warm-up round, discarded
     tm = _interleave(fns, rounds)
     before = float(np.median(tm["tol 1e-8, batch 8 (before)"]["cpu"]))
+    from chaosfil import rigid_model as rm
+
+    d_order = rm.rigid_model(sc.flow, tol=TOL_NOW).linear_tangent(batch=8).order
     rows = [
         "| linear tangent integrator (closed form, 6 variables) | Taylor order | ops | "
         "steps per batch · L/U0 | µs CPU per filament · L/U0, median (min) | × before |",
@@ -268,7 +271,7 @@ def _candidates(n: int = 80, t_end: float = 200.0, rounds: int = 5) -> str:
         c = np.asarray(tm[k]["cpu"])
         per = 1e6 / (n * t_end)
         rows.append(
-            f"| {k} | {ta.order if ta else '8'} | {len(ta.decomposition) if ta else '–'} | "
+            f"| {k} | {ta.order if ta else d_order} | {len(ta.decomposition) if ta else '–'} | "
             f"{tm[k]['res'] / math.ceil(n / b) / t_end:.2f} | {np.median(c) * per:.2f} "
             f"({c.min() * per:.2f}) | {np.median(c) / before:.2f} |"
         )
@@ -418,6 +421,17 @@ def _full_points(gammas: tuple[float, ...]) -> list[str]:
         "machine (issue 10: Benettin QR every tau in Python, batches of 4); 3.3 min wall / "
         "5.1 min CPU (section 'full_runs', QR path, load 1.7–2.0); 59.0 s wall / 65.4 s CPU "
         "(section 'engine', the normalised tangent, loaded machine).",
+        "",
+        "Earlier measurements with the forward-mode (dual-number) tangent system, before J v "
+        "was written per mode pair (AMD EPYC, 2026-12-22 03:29 UTC, load 1.3–1.9): bare "
+        "integrators 8.78 (8.54) µs CPU per filament·L/U0 at tol 1e-8, 7.13 (7.10) at 1e-7, "
+        "5.23 (4.99) at 1e-6; through lyapunov_spectrum (1 thread) 8.05 at 1e-7; full points "
+        "at gamma = 0.5: 31.6 s wall / 60.3 s CPU at 1e-8, 24.8 s / 47.4 s at 1e-7; at gamma "
+        "= 1: 45.9 s / 88.7 s at 1e-8, 36.2 s / 70.8 s at 1e-7 (lambda_1 0.3651 ± 0.0028 and "
+        "0.3654 ± 0.0029). The two tangent forms side by side in one process (full point, "
+        "gamma = 1, tol 1e-7, alternating, 2026-12-22 during the change, load 1.1 → 1.9): 40.1 s "
+        "wall before, 31.0 s now (60.8 s CPU against 78.0 s); a second pair, disturbed by other "
+        "load, 0.81x by medians.",
     ]
 
 

@@ -256,6 +256,7 @@ class Lanes:
                 ta.pars[:] = pars.T
         self._initial: np.ndarray | None = None
         self._healthy = True
+        self._time = None if self.scalar else ta.time  # a view: heyoka never reallocates it
 
     @property
     def state(self) -> np.ndarray:
@@ -428,9 +429,10 @@ class Lanes:
             # fast path: every lane reached the target with an accepted outcome
             pr = ta.propagate_res
             ok = _ok_outcomes()
-            if all(r[0] in ok for r in pr) and bool(np.all(ta.time == target)):
-                self.lane_steps = np.array([r[3] for r in pr])
-                self.steps += int(self.lane_steps.max())
+            if all(r[0] in ok for r in pr) and (self._time == target).all():
+                steps = [r[3] for r in pr]
+                self.lane_steps = np.array(steps)
+                self.steps += max(steps)
                 self.t = target
                 return
         if self.scalar:
