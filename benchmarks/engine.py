@@ -393,13 +393,14 @@ plain integration's bit for bit. Measured by hand (one thread, gamma = 1.4, 8 la
 400, interleaved x15): heyoka's continuous output costs a fixed 1.4 ms per call plus about 1
 µs per batch step (storing 2.7 KB of coefficients), 0.23x plain in all at 400 time units per
 call; the kernel about 14 ns per step, lane and coordinate for the deviation bound and about
-0.12 µs per root. Of 100, 200, 500 and 1000 time units per call, 200 (`CHUNK`) was the
-cheapest for the boxes at gamma = 1.0 and 1.4 (2 threads, 64 members to T = 1000). One
-more effect, found with the section (gamma = 1.4, 64 members to T = 1000, 2 threads, CPU
-time in `until_dense` summed over the threads, three alternating runs): while the driver held
-the previous call's coefficient arrays (views of heyoka's buffers) during the next
-propagation, that propagation took 0.70-0.75 s against 0.61 s without the kernel; releasing
-them first (`del times, tcs`) brought it to 0.59-0.60 s, the kernel itself 0.05 s. Row *boxes
+0.12 µs per root. One more effect, found with the section (gamma = 1.4, 64 members to T =
+1000, 2 threads, CPU time in `until_dense` summed over the threads, three alternating runs):
+while the driver held the previous call's coefficient arrays (views of heyoka's buffers)
+during the next propagation, that propagation took 0.70-0.75 s against 0.61 s without the
+kernel; releasing them first (`del times, tcs`) brought it to 0.59-0.60 s, the kernel itself
+0.05 s. With the buffers held, 200 time units per call had been the cheapest of 100, 200, 500
+and 1000 for the boxes; released, 500 (`CHUNK`) is cheaper than 200 (its comment has the
+numbers). Row *boxes
 dense output only* is the continuous output alone; the difference to rows *section* and
 *boxes* is the kernel."""
 
