@@ -12,7 +12,9 @@ H^j``). Its value is bracketed by the start value ``d_0`` and the next step's st
 sequence, so a line at a step boundary is crossed exactly once; for a coordinate that the
 integrator reduces modulo ``wrap`` after every step, the next start is moved back by the
 multiple of ``wrap`` nearest to ``p(1)`` minus it, ``p(1)`` estimated by its linear part
-``d_0 + d_1`` while the deviation bound below is under a quarter of ``wrap``). The deviation
+``d_0 + d_1`` while the deviation bound below is under a quarter of ``wrap``; its side of each
+line is read in the next step's frame and moved by that whole number of lines, so that both
+steps agree on it). The deviation
 from the chord is at most ``D = sum_{j>=2} |d_j|``, and ``p`` is monotone on the step when
 ``|d_1| > sum_{j>=2} j |d_j|``:
 
@@ -22,8 +24,8 @@ from the chord is at most ``D = sum_{j>=2} |d_j|``, and ``p`` is monotone on the
   proves it free of the line (``|p(m) - line| > sum_{j>=1} |q_j| r^j``, ``r`` its half-width)
   or monotone (``|q_1| > sum_{j>=2} j |q_j| r^(j-1)``), and a leaf whose two ends lie on
   opposite sides holds one crossing. So close pairs of roots (a graze of the line) are
-  resolved down to intervals of :data:`_RESOLUTION` of the step; only a double root at the
-  rounding level is a touch without a crossing;
+  resolved down to intervals of :data:`_RESOLUTION` of the step; a double root at the rounding
+  level is a touch (a pair that the rounding puts at one time cancels) or one crossing;
 * each root is polished by Newton's method safeguarded by bisection in its bracket, to machine
   precision.
 
@@ -145,9 +147,13 @@ def _isolate(
         fb = f1 if sb == 1.0 else _horner(e, sb)[0]
         if (fb >= 0.0) != above:
             fa = f0 if sa == 0.0 else _horner(e, sa)[0]
-            out[n_out, 0] = _root(e, sa, sb, fa, fb)
-            out[n_out, 1] = 1.0 if fb >= 0.0 else -1.0
-            n_out += 1
+            s = _root(e, sa, sb, fa, fb)
+            up = 1.0 if fb >= 0.0 else -1.0
+            if n_out > 0 and out[n_out - 1, 0] == s and out[n_out - 1, 1] != up:
+                n_out -= 1  # a touch at the rounding level: the two roots cancel
+            elif n_out < out.shape[0]:
+                out[n_out, 0], out[n_out, 1] = s, up
+                n_out += 1
             above = fb >= 0.0
     return n_out
 
@@ -238,10 +244,11 @@ def line_crossings(
                 dev[b] = dev[b] * aH[b] + abs(tcs[k, ax, j, b])
         nxt = tcs[k + 1, ax, 0] if k + 1 < n_steps else state[ax]
         for b in range(n_lanes):
-            if not (H[b] != 0.0):
-                continue  # a lane at its end (or NaN times)
+            if H[b] == 0.0:
+                continue  # a lane at its end (NaN times fail the finiteness test below)
             dv = dev[b] * aH[b] * aH[b] * ip
-            u0, u1 = tcs[k, ax, 0, b] * ip, nxt[b] * ip
+            u0, u1r = tcs[k, ax, 0, b] * ip, nxt[b] * ip  # u1r: the next step's own start
+            shift = 0  # lines between the next step's frame and this one's (wrap)
             if wrap > 0.0:  # p(1) is within dv of its linear part c_0 + c_1 H
                 w = wrap * ip
                 p1 = u0 + tcs[k, ax, 1, b] * H[b] * ip
@@ -251,13 +258,15 @@ def line_crossings(
                     for j in range(1, order + 1):
                         p1 += tcs[k, ax, j, b] * hj * ip
                         hj *= H[b]
-                u1 += w * round((p1 - u1) / w)
+                shift = int(round((p1 - u1r) / w)) * int(round(w))
+            u1 = u1r + shift
             lo, hi = min(u0, u1) - dv, max(u0, u1) + dv
             if not math.isfinite(lo + hi):
                 continue  # a failed lane (the engine reports it)
             reach = False
-            for o in offsets:  # a line within reach
+            for o in offsets:  # a line within reach (or at the end, as the next step sees it)
                 reach = reach or math.floor(hi - o) != math.floor(lo - o)
+                reach = reach or math.floor(u0 - o) != math.floor(u1r - o) + shift
             if not reach:
                 continue
             hj = 1.0
@@ -270,21 +279,25 @@ def line_crossings(
             monotone = abs(d[1]) > slope
             for jo in range(offsets.size):
                 o = offsets[jo]
-                a0, a1 = u0 - o, u1 - o
+                # the end's side of each line as the next step sees its start: its floor in
+                # the next step's frame, moved by the whole number of lines in between
+                a0, a1r = u0 - o, u1r - o
+                f0, f1 = math.floor(a0), math.floor(a1r) + shift
                 if monotone:
-                    n_lo, n_hi = math.floor(min(a0, a1)) + 1, math.floor(max(a0, a1))
+                    n_lo, n_hi = min(f0, f1) + 1, max(f0, f1)
                 else:
                     n_lo, n_hi = math.floor(lo - o) + 1, math.floor(hi - o)
                 for n in range(n_lo, n_hi + 1):
                     for j in range(order + 1):
                         e[j] = d[j]
                     e[0] -= n + o
+                    fb = a1r - (n - shift)
                     if monotone:
-                        found[0, 0] = _root(e, 0.0, 1.0, a0 - n, a1 - n)
-                        found[0, 1] = 1.0 if a1 > a0 else -1.0
+                        found[0, 0] = _root(e, 0.0, 1.0, a0 - n, fb)
+                        found[0, 1] = 1.0 if f1 > f0 else -1.0
                         n_found = 1
                     else:
-                        n_found = _isolate(e, a0 - n, a1 - n, q, stack, found)
+                        n_found = _isolate(e, a0 - n, fb, q, stack, found)
                     for i in range(n_found):
                         if m == lane.size:
                             lane, tt, up_out = _grow(lane), _grow(tt), _grow(up_out)

@@ -6,8 +6,9 @@ field is ``pi``-periodic in ``theta``. :func:`section_crossings` (and so
 :func:`poincare_section`) runs a plain integration that keeps heyoka's continuous output, the
 Taylor polynomials of every step (Biscani & Izzo 2021), and finds the roots of ``theta -
 (angle + n pi)`` on them with a numba kernel (:mod:`chaosfil.chaos._line_crossings`: a bound
-on each step's deviation from its chord, sampling of non-monotone steps, safeguarded Newton to
-machine precision); the state at a root is the polynomials' value there. Drivers that sample
+on each step's deviation from its chord, roots of non-monotone steps isolated by bisection
+with Taylor-expansion bounds, safeguarded Newton to machine precision); the state at a root
+is the polynomials' value there. Drivers that sample
 the trajectory on a grid as well (:func:`sampled_section`, and the section that
 :func:`chaosfil.run` records beside a Lyapunov spectrum) find the same roots by a non-terminal
 heyoka event on ``g(Z) = sin(theta - angle)``, which vanishes exactly on the section with
@@ -733,7 +734,7 @@ def _dataset(
             "section_direction": direction,
             "section_t_transient": t_transient,
             "section_t_end": t_end,
-            "section": "theta = angle (mod pi); heyoka nt_event sin(theta - angle)",
+            "section": "theta = angle (mod pi); roots on each step's Taylor polynomials (heyoka)",
             "cell": "fundamental cell [-W, W)^2 around the origin, x_cell/y_cell in units of W",
             "W": W,
             "n_members": n_members,
@@ -762,7 +763,7 @@ def poincare_section(
     Call form: ``poincare_section(scene; angle=pi/4, direction="any", t_transient=0,
     max_crossings=None, show_progress=False) -> Dataset``. Integrates every member of
     ``scene`` from ``0`` to ``scene.t_end`` with heyoka (tolerance ``scene.tol``, the model of
-    ``scene.filament``), detecting the section by a non-terminal event.
+    ``scene.filament``), finding the section on the Taylor polynomials of every step.
 
     Parameters
     ----------

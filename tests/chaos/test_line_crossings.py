@@ -115,3 +115,85 @@ def test_chunk_ends_forward_and_backward():
     assert chunk_ends(0.0, -CHUNK) == [-CHUNK]
     assert chunk_ends(0.0, -1.5 * CHUNK) == [-CHUNK, -1.5 * CHUNK]
     assert chunk_ends(1.0, 1.0) == []
+
+
+def _section_step_end_on_line(x, angle):
+    """Two steps of theta (reduced mod 2 pi in between): 6.2 -> 2 pi + x, then x -> x + 0.1;
+    the line angle + 2 pi is at (or within rounding of) the first step's end."""
+    tcs = np.zeros((2, 3, 3, 1))
+    tcs[0, 2, :2, 0] = [6.2, 2 * math.pi + x - 6.2]
+    tcs[1, 2, :2, 0] = [x, 0.1]
+    end = np.array([[0.0], [0.0], [x + 0.1]])
+    o = np.array([(angle / math.pi) % 1.0])
+    return line_crossings(
+        np.array([[0.0], [1.0], [2.0]]), tcs, end, 1, 2, math.pi, o, 2 * math.pi, 0
+    )
+
+
+def test_wrapped_line_at_a_step_end_is_crossed_once():
+    """theta rises through a line exactly at a wrapping step's end (review inputs: once the
+    end's side was read in the step's own frame, once in the next step's; the two disagreed by
+    rounding and the crossing was lost, resp. doubled). Both steps now read it in the next
+    step's frame."""
+    for x, angle in (
+        (0.1385444233131158, 0.1385444233131158),
+        (0.30528470900475396, 0.305284709004754),
+    ):
+        lane, t, up, n, _, _ = _section_step_end_on_line(x, angle)
+        assert lane.size == 1 and up.tolist() == [1], (x, t, n, up)
+        np.testing.assert_allclose(t, [1.0], rtol=0, atol=1e-12)
+
+
+def test_a_touch_at_the_rounding_level_gives_no_spurious_pair():
+    """A quadratic whose two roots lie 1.7e-8 apart (review input): the isolation once returned
+    four crossings, a spurious pair at one time in the middle; now at most the two real ones,
+    in alternating directions."""
+    e = [0.02244229180369762, -0.06640443413736426, 0.049120973380011757]
+    tcs = np.zeros((1, 3, 3, 1))
+    tcs[0, 0, :, 0] = e
+    end = np.array([[np.polynomial.polynomial.polyval(1.0, e)], [0.0], [0.0]])
+    lane, t, up, n, _, _ = line_crossings(
+        np.array([[0.0], [1.0]]), tcs, end, 1, 0, 1.0, np.array([0.0]), 0.0, 0
+    )
+    assert lane.size in (0, 2) and (lane.size == 0 or up.tolist() == [-1, 1]), (t, up)
+
+
+def test_chains_of_steps_keep_every_band_consistent():
+    """Random chains of steps (orders 1-13, several lanes and padding lanes, forward and
+    backward, step ends snapped onto lines): in time order every upward crossing of line n
+    starts in band n - 1 and every downward one in band n, and the last band is the final
+    state's, so no crossing is lost or doubled, at step ends included."""
+    rng = np.random.default_rng(7)
+    offs = np.array([0.1, -0.1])
+    for case in range(150):
+        order, n_steps, B = int(rng.integers(1, 14)), int(rng.integers(1, 12)), 8
+        n_lanes = int(rng.integers(1, B + 1))
+        sign = -1.0 if case % 2 else 1.0
+        H = sign * rng.uniform(0.05, 1.0, (n_steps, B))
+        times = np.concatenate([np.zeros((1, B)), np.cumsum(H, axis=0)])
+        tcs = np.zeros((n_steps, 3, order + 1, B))
+        start = rng.uniform(-3, 3, B)
+        for k in range(n_steps):
+            tcs[k, 0, 0] = start
+            tcs[k, 0, 1:] = (
+                rng.normal(0, 1, (order, B)) / np.abs(H[k]) ** np.arange(1, order + 1)[:, None]
+            )
+            end = np.array(
+                [np.polynomial.polynomial.polyval(H[k, b], tcs[k, 0, :, b]) for b in range(B)]
+            )
+            snap = rng.random(B) < 0.3  # the end exactly on a line n + 0.1
+            end[snap] = np.floor(end[snap]) + 0.1
+            start = end
+        state = np.zeros((3, B))
+        state[0] = start
+        lane, t, up, n, which, _ = line_crossings(times, tcs, state, n_lanes, 0, 1.0, offs, 0.0, 0)
+        assert np.all(lane < n_lanes)
+        for b in range(n_lanes):
+            for j, o in enumerate(offs):
+                sel = (lane == b) & (which == j)
+                order_t = np.argsort(sign * t[sel], kind="stable")
+                band = math.floor(tcs[0, 0, 0, b] - o)
+                for u, line in zip(up[sel][order_t] * sign, n[sel][order_t], strict=True):
+                    assert line == (band + 1 if u > 0 else band), (case, b, j)
+                    band = line if u > 0 else line - 1
+                assert band == math.floor(state[0, b] - o), (case, b, j)
