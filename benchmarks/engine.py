@@ -186,7 +186,7 @@ def _events_one(
         Engine(model, pars).run(z0, _Plain(t_end))
 
     def section() -> None:
-        Engine(model, pars).run(z0, _SectionDriver(model, t_end, math.pi / 4, None, 0.0, 0, n))
+        Engine(model, pars).run(z0, _SectionDriver(t_end, math.pi / 4, None, 0.0, 0, n))
 
     def section_events() -> None:
         Engine(model, pars).run(z0, _EventSectionDriver(t_end, math.pi / 4, n))

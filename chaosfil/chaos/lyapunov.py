@@ -576,22 +576,20 @@ class _WithSection:
     copy and the driver's lattice reductions of ``x, y`` are undone in them."""
 
     def __init__(self, inner: Any, angle: float, n: int) -> None:
+        from chaosfil.chaos.poincare import _EventSection
+
         self.inner = inner
         inner.section = True
-        from chaosfil.chaos.poincare import section_pars
-
-        self.extra_pars = (*getattr(inner, "extra_pars", ()), *section_pars(angle))
-        self.out: list[dict[str, np.ndarray] | None] = [None] * n
+        self._section = _EventSection(angle, n)
+        self.extra_pars = (*getattr(inner, "extra_pars", ()), *self._section.extra_pars)
+        self.out = self._section.out
         self._proxy: dict[int, _ShiftLanes] = {}
 
     def form(self, model: Any, batch: int | None) -> Any:
         return self.inner.form(model, batch)
 
     def begin(self, lanes: Any) -> None:
-        cb = lanes.ta.nt_events[0].callback
-        cb.reset()
-        cb.bind(lanes.ta)
-        lanes.ta.reset_cooldowns()
+        self._section.begin(lanes)
         if hasattr(self.inner, "begin"):
             self.inner.begin(lanes)
 
@@ -603,13 +601,7 @@ class _WithSection:
     def finish(self, lanes: Any) -> None:
         if hasattr(self.inner, "finish"):
             self.inner.finish(lanes)
-        lane, t, sgn, z = lanes.ta.nt_events[0].callback.records()
-        proxy = self._proxy.pop(id(lanes.ta))
-        z = z.copy()
-        z[:, :2] += proxy.shifts_at(t, lane)
-        for i in range(lanes.n):
-            sel = lane == i
-            self.out[int(lanes.members[i])] = {"t": t[sel], "z": z[sel], "sgn": sgn[sel]}
+        self._section.finish(lanes, self._proxy.pop(id(lanes.ta)).shifts_at)
 
 
 class _EngineTangent:

@@ -287,7 +287,6 @@ class _SectionDriver:
 
     def __init__(
         self,
-        model: Any,
         t_end: float,
         angle: float,
         max_crossings: int | None,
@@ -295,7 +294,7 @@ class _SectionDriver:
         want: int,
         n: int,
     ) -> None:
-        self.model, self.t_end, self.angle = model, t_end, angle
+        self.t_end, self.angle = t_end, angle
         self.max_crossings, self.t_transient, self.want = max_crossings, t_transient, want
         self.offset = np.array([(angle / math.pi) % 1.0])  # the lines (n + offset) pi
         self.out: list[dict[str, np.ndarray] | None] = [None] * n
@@ -307,6 +306,7 @@ class _SectionDriver:
         from chaosfil.chaos._line_crossings import chunk_ends, line_crossings
 
         found = []
+        kept = np.zeros(lanes.batch, dtype=np.int64)  # crossings past the filters, per lane
         for t in chunk_ends(lanes.t, self.t_end):
             times, tcs = lanes.until_dense(t)
             lane, tt, up, n, _, z = line_crossings(
@@ -316,17 +316,29 @@ class _SectionDriver:
             # dg/dt = cos(theta - angle) thetadot, cos = (-1)^m on the line angle + m pi
             m = np.rint((z[:, 2] - self.angle) / math.pi).astype(np.int64)
             found.append((lane, tt, up * np.where(m % 2 == 0, 1, -1), z))
-            if self.max_crossings is not None:
-                so_far = (np.concatenate(c) for c in zip(*found, strict=True))
-                counts = _kept(*so_far, self, lanes.batch)[: lanes.n]
-                if np.all((counts >= self.max_crossings) | ~lanes.alive[: lanes.n]):
+            if self.max_crossings is not None:  # up is the sign of thetadot
+                ok = (np.abs(tt) >= self.t_transient) & ((up == self.want) if self.want else True)
+                kept += np.bincount(lane[ok], minlength=lanes.batch)
+                if np.all((kept[: lanes.n] >= self.max_crossings) | ~lanes.alive[: lanes.n]):
                     break
         lane, t, sgn, z = (np.concatenate(c) for c in zip(*found, strict=True))
         order = np.argsort(t if self.t_end > 0 else -t, kind="stable")  # integration order
-        lane, t, sgn, z = lane[order], t[order], sgn[order], z[order]
-        for i in range(lanes.n):
-            sel = lane == i
-            self.out[int(lanes.members[i])] = {"t": t[sel], "z": z[sel], "sgn": sgn[sel]}
+        _store(self.out, lanes, lane[order], t[order], sgn[order], z[order])
+
+
+def _store(
+    out: list[dict[str, np.ndarray] | None],
+    lanes: Any,
+    lane: np.ndarray,
+    t: np.ndarray,
+    sgn: np.ndarray,
+    z: np.ndarray,
+) -> None:
+    """Each real lane's records (root time, heyoka's ``d_sgn``, state) into ``out`` at its
+    member's index."""
+    for i in range(lanes.n):
+        sel = lane == i
+        out[int(lanes.members[i])] = {"t": t[sel], "z": z[sel], "sgn": sgn[sel]}
 
 
 class _EventSection:
@@ -347,11 +359,14 @@ class _EventSection:
         cb.bind(lanes.ta)
         lanes.ta.reset_cooldowns()
 
-    def finish(self, lanes: Any) -> None:
+    def finish(self, lanes: Any, shift: Any = None) -> None:
+        """Store the batch's records; ``shift(t, lane) -> (k, 2)`` is added to their ``x, y``
+        (a driver's lattice reductions undone)."""
         lane, t, sgn, z = lanes.ta.nt_events[0].callback.records()
-        for i in range(lanes.n):
-            sel = lane == i
-            self.out[int(lanes.members[i])] = {"t": t[sel], "z": z[sel], "sgn": sgn[sel]}
+        if shift is not None:
+            z = z.copy()
+            z[:, :2] += shift(t, lane)
+        _store(self.out, lanes, lane, t, sgn, z)
 
 
 def _unwrap(
@@ -405,21 +420,6 @@ def _dedupe(t: np.ndarray, s: np.ndarray, m: np.ndarray) -> np.ndarray:
     if t.size > 1:
         keep[1:] = ~((np.abs(np.diff(t)) < _DUPLICATE_DT) & (s[1:] == s[:-1]) & (m[1:] == m[:-1]))
     return keep
-
-
-def _kept(
-    lane: np.ndarray,
-    t: np.ndarray,
-    sgn: np.ndarray,
-    z: np.ndarray,
-    drv: _SectionDriver,
-    batch: int,
-) -> np.ndarray:
-    """Per lane: crossings so far that pass the driver's transient and direction filters."""
-    m = np.rint((z[:, 2] - drv.angle) / math.pi).astype(np.int64)
-    s = sgn * np.where(m % 2 == 0, 1, -1)
-    ok = (np.abs(t) >= drv.t_transient) & ((s == drv.want) if drv.want else True)
-    return np.bincount(lane[ok], minlength=batch)
 
 
 def section_crossings(
@@ -498,7 +498,7 @@ def section_crossings(
     from chaosfil.rigid_model import rigid_model
 
     model = rigid_model(flow, method, n_nodes, tol)
-    drv = _SectionDriver(model, t_end, angle, max_crossings, t_transient, want, z0.shape[0])
+    drv = _SectionDriver(t_end, angle, max_crossings, t_transient, want, z0.shape[0])
     status, steps = Engine(model, flow.param_values, workers=workers).run(
         z0, drv, progress=show_progress, label="poincare section"
     )
