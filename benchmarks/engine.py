@@ -7,10 +7,9 @@ threads for both sides):
 1. ``chaosfil.run`` on 256 rigid members to T = 10 (gamma = 1) against the paper's method
    (RK4 + Simpson 101 in numba, :mod:`benchmarks._paper_method`, 2 threads), at the loosest
    tolerance whose median error (vs a long-double reference) is no worse than the paper's.
-2. Poincaré sections (batch event integrators through the engine) and sticking boxes (plain
-   propagation with continuous output and a numba crossing kernel) against plain integration
-   of the same members to the same time, per filament-time-unit; the section's scalar event
-   integrators the package used before (same driver, ``scalar=True``) beside them.
+2. Poincaré sections and sticking boxes (plain propagation with continuous output and a numba
+   crossing kernel) against plain integration of the same members to the same time, per
+   filament-time-unit.
 3. One Fig. 3a point: 400 ICs x T = 2e4, lambda_1 only (k = 1, tol 1e-8, tau = 1); measured at
    T = 500 and extrapolated, or in full with ``--fig3a-full``.
 """
@@ -143,31 +142,6 @@ class _DenseOutputOnly:
             lanes.until_dense(t)
 
 
-class _EventSectionDriver:
-    """The section as the package found it before the continuous output (December 22): a
-    non-terminal heyoka event ``sin theta cos a - cos theta sin a`` on the field with the
-    recording callback (:class:`chaosfil.chaos.poincare._EventSection`), to ``t_end`` in one
-    call."""
-
-    def __init__(self, t_end: float, angle: float, n: int) -> None:
-        from chaosfil.chaos.poincare import _EventSection
-
-        self.t_end, self._section = t_end, _EventSection(angle, n)
-        self.extra_pars = self._section.extra_pars
-
-    def form(self, m: Any, b: Any) -> Any:
-        return self._section.form(m, b)
-
-    def begin(self, lanes: Any) -> None:
-        self._section.begin(lanes)
-
-    def advance(self, lanes: Any) -> None:
-        lanes.until(self.t_end)
-
-    def finish(self, lanes: Any) -> None:
-        self._section.finish(lanes)
-
-
 def _events_one(
     gamma: float, n: int, t_end: float, rounds: int, tol: float
 ) -> tuple[list[str], dict[str, float]]:
@@ -188,9 +162,6 @@ def _events_one(
     def section() -> None:
         Engine(model, pars).run(z0, _SectionDriver(t_end, math.pi / 4, None, 0.0, 0, n))
 
-    def section_events() -> None:
-        Engine(model, pars).run(z0, _EventSectionDriver(t_end, math.pi / 4, n))
-
     def boxes(cls: type = _BoxDriver) -> None:
         Engine(model, pars).run(z0, cls(t_end, flow.W, 0.1, n))
 
@@ -198,7 +169,6 @@ def _events_one(
         {
             "plain": plain,
             "section": section,
-            "section_events": section_events,
             "boxes": boxes,
             "boxes_dense_output_only": lambda: boxes(_DenseOutputOnly),
         },
@@ -206,7 +176,7 @@ def _events_one(
     )
     work = n * t_end
     out = []
-    names = ("section", "section_events", "boxes", "boxes_dense_output_only", "plain")
+    names = ("section", "boxes", "boxes_dense_output_only", "plain")
     for k in names:
         out.append(
             f"| {gamma} | {k.replace('_', ' ')} | {tm[k]['wall'] / work * 1e6:.2f} | "
@@ -303,9 +273,9 @@ with `sin(theta - a)` the crossing times are bitwise those of the previous callb
 states agree to 4e-15, the sticking visits exactly.
 
 Later (the same day): the section event is now written `sin theta cos a - cos theta sin a`
-with `cos a`, `sin a` as two parameters (`chaosfil.chaos.poincare.section_pars`), so it adds two
-O(1) products per Taylor order to the field's own `sin theta`, `cos theta` instead of a sine
-and a cosine series; the row *section sin(theta-a)* is the previous event function with the
+with `cos a`, `sin a` as two parameters (then `chaosfil.chaos.poincare.section_pars`), so it
+adds two O(1) products per Taylor order to the field's own `sin theta`, `cos theta` instead of a
+sine and a cosine series; the row *section sin(theta-a)* is the previous event function with the
 same recording callback. The crossings are those of an equally accurate, differently rounded
 integration (the section tests compare against brute-force roots and the reversibility
 round trips, not against bits). What is left above plain integration for the section is
@@ -425,8 +395,7 @@ def events_vs_plain(n: int = 64, t_end: float = 1000.0, rounds: int = 9, tol: fl
     )
     verdict = (
         f"Against the issue-10 target of 1.5x plain integration (CPU, this run): the section "
-        f"{span('section')}, the boxes {span('boxes')}; the section by events "
-        f"{span('section_events')}, the continuous output alone "
+        f"{span('section')}, the boxes {span('boxes')}; the continuous output alone "
         f"{span('boxes_dense_output_only')}. So the target is {met}."
     )
     return f"""### Event integrators vs plain integration
@@ -437,14 +406,12 @@ Machine: {_machine()} at the start of this table.
 x{rounds} (medians). *section*: the Poincaré section `theta = pi/4 (mod pi)` as
 `poincare_section` integrates it (its driver, without the post-processing): a plain
 propagation with heyoka's continuous output and the crossings found on it by the numba kernel
-`chaosfil.chaos._line_crossings.line_crossings` (below); *section events*: the section as it
-was found before, a non-terminal heyoka event on SIMD batches whose callback writes each
-root's time, lane, direction and the step's Taylor coefficients into preallocated buffers
-(`chaosfil.chaos.poincare._EventSection`, still what `sampled_section` and the section beside
-a Lyapunov spectrum use). *boxes*: the sticking-box crossings (`sticking_times(...,
-definition="continuous")` without the visits' bookkeeping), the same kernel on x and y;
-*boxes dense output only*: that propagation without the kernel. Where the wall and CPU
-columns agree, the process had about one core (other jobs on the machine).
+`chaosfil.chaos._line_crossings.line_crossings` (below; `sampled_section` and the section
+beside a Lyapunov spectrum record through the same proxy). *boxes*: the sticking-box
+crossings (`sticking_times(..., definition="continuous")` without the visits'
+bookkeeping), the same kernel on x and y; *boxes dense output only*: that propagation
+without the kernel. Where the wall and CPU columns agree, the process had about one core
+(other jobs on the machine).
 
 {_EVENTS_HEAD}
 {rows}

@@ -2,11 +2,13 @@
 variational system vs the plain one, and the time of one Fig. 3a point (400 ICs x T = 2e4).
 
 Run ``python -m benchmarks.lyapunov [--quick]``; writes the section ``lyapunov`` of
-``docs/accuracy.md``. ``--fig3a`` instead measures the lambda_1 path of a Fig. 3a point at its
-tolerance now against the previous one (interleaved: the candidates for its cost, the ratio at
-a reduced T, full-size points at ``--gammas`` and the paired accuracy check on the same ICs)
-and writes the section ``lyapunov-fig3a``. Times are wall clock and process CPU (all
-threads); the machine's load average is printed beside them, since other jobs share the cores.
+``docs/accuracy.md``. ``--fig3a`` instead measures the lambda_1 path of a Fig. 3a point now
+(cell coordinates) against the previous one (physical coordinates), both at its tolerance
+(interleaved: the candidates for its cost, the ratio at a reduced T; full-size points at
+``--gammas``, with ``--seeds`` IC sets at the first, and the paired accuracy check of both
+against tol 1e-10 on the same ICs) and writes the section ``lyapunov-fig3a``. Times are wall
+clock and process CPU (all threads); the machine's load average is printed beside them, since
+other jobs share the cores.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from benchmarks._report import write_section
 from chaosfil import CellularFlow, RandomIC, Scene
 from chaosfil.chaos.lyapunov import lyapunov_spectrum
 from chaosfil.reproduce.lyapunov import TOL_FIG3A
+from chaosfil.rigid_model import TANGENT_LENGTH
 
 GAMMA = 1.0
 
@@ -243,7 +246,10 @@ CANDIDATES: dict[str, tuple[float, int, Any, dict[str, Any]]] = {
     "tol 1e-6, fast_math=True": (1e-6, 8, None, {"fast_math": True}),
     "tol 1e-5": (1e-5, 8, None, {}),
 }
-DRIVER = f"tol {TOL_NOW:g} through lyapunov_spectrum (engine + k = 1 driver, 1 thread)"
+DRIVERS = {
+    False: f"tol {TOL_NOW:g} through lyapunov_spectrum, physical coordinates (before; 1 thread)",
+    True: f"tol {TOL_NOW:g} through lyapunov_spectrum, cell coordinates (now; 1 thread)",
+}
 
 
 def _candidates(n: int = 80, t_end: float = 200.0, rounds: int = 5) -> str:
@@ -253,8 +259,9 @@ def _candidates(n: int = 80, t_end: float = 200.0, rounds: int = 5) -> str:
     built = {k: _bare_tangent(tol, b, s, **o) for k, (tol, b, s, o) in CANDIDATES.items()}
     fns: dict[str, Any] = {k: (lambda c=c: _run_bare(*c, z0, t_end)) for k, c in built.items()}
     sc = _scene(n, t_end, TOL_NOW)
-    _k1(sc.replace(t_end=4.0), workers=1)  # compile
-    fns[DRIVER] = lambda: _k1(sc, workers=1).steps
+    for cell, label in DRIVERS.items():
+        _k1_path(sc.replace(t_end=4.0), cell, workers=1)  # compile
+        fns[label] = lambda cell=cell: _k1_path(sc, cell, workers=1).steps
     _interleave(fns, 1)  # warm-up round, discarded
     tm = _interleave(fns, rounds)
     before = float(np.median(tm["tol 1e-8, batch 8 (before)"]["cpu"]))
@@ -278,14 +285,43 @@ def _candidates(n: int = 80, t_end: float = 200.0, rounds: int = 5) -> str:
     return "\n".join(rows)
 
 
+def _path(cell: bool) -> Any:
+    """A context that runs the k = 1 path in cell coordinates (now) or physical ones (before)."""
+    import contextlib
+
+    from chaosfil.chaos import lyapunov as L
+
+    @contextlib.contextmanager
+    def ctx() -> Any:
+        old, L._CELL_COORDINATES = L._CELL_COORDINATES, cell
+        try:
+            yield
+        finally:
+            L._CELL_COORDINATES = old
+
+    return ctx()
+
+
+def _k1_path(sc: Scene, cell: bool, workers: int = 2) -> Any:
+    with _path(cell):
+        return _k1(sc, workers)
+
+
 def fig3a_compare(
-    t_meas: float = 200.0, rounds: int = 5, full: bool = True, gammas: tuple[float, ...] = (1.0,)
+    t_meas: float = 200.0,
+    rounds: int = 5,
+    full: bool = True,
+    gammas: tuple[float, ...] = (1.0,),
+    seeds: tuple[int, ...] = (11,),
 ) -> str:
-    """The Fig. 3a point's lambda_1 at tol :data:`TOL_NOW` vs :data:`TOL_BEFORE`: the
-    candidates measured, the ratio at a reduced T, full points and the paired check."""
+    """The Fig. 3a point's lambda_1 path now (cell coordinates) vs before (physical ones), at
+    tol :data:`TOL_NOW`: the candidates measured, the ratio at a reduced T, full points and
+    the paired check of both against tol 1e-10 on the same ICs."""
     n = 400
     load0 = os.getloadavg()
     import heyoka as hy
+
+    from chaosfil.chaos import lyapunov as L
 
     parts = [
         "## Fig. 3a point: lambda_1, now vs before (benchmarks/lyapunov.py --fig3a)",
@@ -296,17 +332,21 @@ def fig3a_compare(
         f"{load0[2]:.1f} (1/5/15 min) at the start — the machine is shared (the lead's jobs "
         "run beside it), so CPU/2 is the estimate for two otherwise idle cores.*",
         "",
-        "Fig. 3a point: 400 ICs (RandomIC seed 11) × T = 2e4, gamma = 1, lambda_1 only "
-        f"(k = 1, the linear tangent), tau = 1, closed-form field, non-compact, SIMD batches "
-        f"of 8 on 2 threads; tol {TOL_BEFORE:g} before, {TOL_NOW:g} now "
-        "(`chaosfil.reproduce.lyapunov.TOL_FIG3A`).",
+        "Fig. 3a point: 400 ICs (RandomIC seed 11) × T = 2e4, lambda_1 only (k = 1, the "
+        f"linear tangent), tau = 1, closed-form field, non-compact, SIMD batches of 8 on 2 "
+        f"threads, tol {TOL_NOW:g} (`chaosfil.reproduce.lyapunov.TOL_FIG3A`). Before: "
+        "physical coordinates, x, y mapped into the cell between chunks of at most "
+        f"{L._CHUNK:g} L/U0 (tangent at {TANGENT_LENGTH:g}, e^{L._CHUNK_GROWTH:g} of growth "
+        "in the fastest lane). Now: cell coordinates (x, y kept in the cell by heyoka's angle "
+        f"reducer after every step), so chunks of up to {L._CELL_CHUNK:g} L/U0 (tangent at "
+        f"{L._CELL_LENGTH:g}, e^{L._CELL_GROWTH:g} of growth).",
         "",
         "### Candidates",
         "",
-        f"The bare integrators (one thread, 80 ICs × T = 200 in chunks of 10, no driver), "
-        f"interleaved x{rounds} after a warm-up round, medians (minimum in brackets: the "
-        "machine is shared), and the "
-        "same work through `lyapunov_spectrum`. The step count does not follow the "
+        f"The bare integrators (one thread, 80 ICs × T = 200 in chunks of 10, physical "
+        f"coordinates, no driver), interleaved x{rounds} after a warm-up round, medians "
+        "(minimum in brackets: the machine is shared), and the same work through "
+        "`lyapunov_spectrum` on both paths. The step count does not follow the "
         "tolerance: heyoka's step is the radius of convergence of the trajectory's Taylor "
         "series (estimated from its last two coefficients) over e², and that radius is set "
         "by the solution's complex-time singularities, not by the sinc's 1/z (the entire "
@@ -315,46 +355,45 @@ def fig3a_compare(
         "as its square. fast_math lets LLVM assume that no value is NaN or infinite "
         "(heyoka sets every fast-math flag) and changes the bits; batches of 8 (two AVX2 "
         "vectors) stay the fastest; heyoka's opt_level is already its maximum, 3. For "
-        "k = 1 the tangent is renormalised between propagation chunks (at most 10 L/U0, "
-        "e^4 of growth) whatever tau is, and exactly (the linear flow commutes with the "
-        "scaling): tau only places the running estimates, so a larger tau saves nothing, "
-        "and the Python per chunk is the driver row's difference.",
+        "k = 1 the tangent is renormalised between propagation chunks whatever tau is, and "
+        "exactly (the linear flow commutes with the scaling): tau only places the running "
+        "estimates, so a larger tau saves nothing.",
         "",
         _candidates(rounds=rounds),
         "",
     ]
     print("\n".join(parts), flush=True)
-    sc = _scene(n, t_meas, TOL_BEFORE)
-    cases = {TOL_BEFORE: sc, TOL_NOW: sc.replace(tol=TOL_NOW)}
-    for s in cases.values():
-        _k1(s.replace(ic=RandomIC(16, 0), t_end=4.0))  # compile / warm the thread copies
-    tm = _interleave({t: (lambda s=s: _k1(s)) for t, s in cases.items()}, rounds)
-    med = {t: (float(np.median(tm[t]["wall"])), float(np.median(tm[t]["cpu"]))) for t in cases}
+    sc = _scene(n, t_meas, TOL_NOW)
+    for cell in (False, True):
+        _k1_path(sc.replace(ic=RandomIC(16, 0), t_end=4.0), cell)  # compile / warm
+    tm = _interleave({c: (lambda c=c: _k1_path(sc, c)) for c in (False, True)}, rounds)
+    med = {c: (float(np.median(tm[c]["wall"])), float(np.median(tm[c]["cpu"]))) for c in tm}
     rows = [
-        f"| tol | wall s (median) | CPU s (median) | steps | lambda_1 (T = {t_meas:g}) |",
+        f"| path | wall s (median) | CPU s (median) | steps | lambda_1 (T = {t_meas:g}) |",
         "|---|---:|---:|---:|---|",
     ]
-    for t in cases:
-        r = tm[t]["res"]
+    for c in (False, True):
+        r = tm[c]["res"]
         rows.append(
-            f"| {t:g}{' (now)' if t == TOL_NOW else ' (before)'} | {med[t][0]:.2f} | "
-            f"{med[t][1]:.2f} | {r.steps} | {r.mean[0]:.4f} ± {r.stderr[0]:.4f} |"
+            f"| {'cell coordinates (now)' if c else 'physical coordinates (before)'} | "
+            f"{med[c][0]:.2f} | {med[c][1]:.2f} | {r.steps} | "
+            f"{r.mean[0]:.4f} ± {r.stderr[0]:.4f} |"
         )
     parts += [
-        f"### Ratio at T = {t_meas:g} (400 ICs, {100 * t_meas / 2e4:.0f} % of the work)",
+        f"### Ratio at T = {t_meas:g} (400 ICs, gamma = 1, {100 * t_meas / 2e4:.0f} % of the work)",
         "",
         f"Through `lyapunov_spectrum`, interleaved x{rounds} (alternating, same 2 threads), "
         f"load average {os.getloadavg()[0]:.1f} at the end:",
         "",
         "\n".join(rows),
         "",
-        f"**{med[TOL_BEFORE][1] / med[TOL_NOW][1]:.2f}x less CPU** "
-        f"({med[TOL_BEFORE][0] / med[TOL_NOW][0]:.2f}x wall).",
+        f"**{med[False][1] / med[True][1]:.2f}x less CPU** "
+        f"({med[False][0] / med[True][0]:.2f}x wall).",
         "",
     ]
     print("\n".join(parts[-8:]), flush=True)
     if full:
-        parts += _full_points(gammas)
+        parts += _full_points(gammas, seeds)
     return "\n".join(parts)
 
 
@@ -364,86 +403,120 @@ def _cpu() -> str:
     return cpu_model()
 
 
-def _full_points(gammas: tuple[float, ...]) -> list[str]:
-    """Full Fig. 3a points (400 × 2e4) per gamma, before then now, and the paired check of
-    lambda_1 on the same ICs."""
+#: The reference tolerance of the paired accuracy check (order 13).
+TOL_REF = 1e-10
+
+
+def _full_points(gammas: tuple[float, ...], seeds: tuple[int, ...]) -> list[str]:
+    """Full Fig. 3a points (400 × 2e4) per gamma: the reference at :data:`TOL_REF`, then
+    before and now at :data:`TOL_NOW` (timed one after the other), and the paired check of
+    both against the reference on the same ICs, per IC seed (the first gamma takes every seed,
+    the others the first) and pooled over the seeds."""
     rows = [
-        "| gamma | tol | wall s | CPU s | CPU/2 s | load (1 min) before → after | steps | "
-        "lambda_1 ± s.e. |",
-        "|---|---|---:|---:|---:|---|---:|---|",
+        "| gamma | seed | run | wall s | CPU s | CPU/2 s | load (1 min) before → after | "
+        "steps | lambda_1 ± s.e. |",
+        "|---|---:|---|---:|---:|---:|---|---:|---|",
     ]
     paired = [
-        "| gamma | lambda_1 now − before | s.e. of the paired differences | abs(difference) / s.e. "
-        "| std of the per-IC exponents (before, now) | s.e. as if independent |",
-        "|---|---:|---:|---:|---|---:|",
+        "| gamma | seed | run | lambda_1 − reference | s.e. of the paired differences | "
+        "difference / s.e. |",
+        "|---|---|---|---:|---:|---:|",
     ]
-    for g in gammas:
-        res = {}
-        for tol in (TOL_BEFORE, TOL_NOW):
-            sc = _scene(400, 2e4, tol, gamma=g)
-            _k1(sc.replace(ic=RandomIC(16, 0), t_end=4.0))  # compile / warm
-            l0 = os.getloadavg()[0]
-            r, w, c = _timed(_k1, sc)
-            res[tol] = r
-            rows.append(
-                f"| {g:g} | {tol:g} | {w:.1f} | {c:.1f} | {c / 2:.1f} | {l0:.1f} → "
-                f"{os.getloadavg()[0]:.1f} | {r.steps} | {r.mean[0]:.4f} ± {r.stderr[0]:.4f} |"
-            )
-            print(rows[-1], flush=True)
-        a, b = res[TOL_NOW].exponents[:, 0], res[TOL_BEFORE].exponents[:, 0]
-        d = a - b
-        se_d = d.std(ddof=1) / math.sqrt(d.size)
-        se = math.hypot(res[TOL_NOW].stderr[0], res[TOL_BEFORE].stderr[0])
-        paired.append(
-            f"| {g:g} | {d.mean():+.5f} | {se_d:.5f} | {abs(d.mean()) / se_d:.2f} | "
-            f"{b.std(ddof=1):.4f}, {a.std(ddof=1):.4f} | {se:.4f} |"
-        )
-        print(paired[-1], flush=True)
+    runs = {"reference": (TOL_REF, False), "before": (TOL_NOW, False), "now": (TOL_NOW, True)}
+    for gi, g in enumerate(gammas):
+        diffs: dict[str, list[np.ndarray]] = {"before": [], "now": []}
+        for seed in seeds if gi == 0 else seeds[:1]:
+            res = {}
+            for name, (tol, cell) in runs.items():
+                sc = _scene(400, 2e4, tol, seed=seed, gamma=g)
+                _k1_path(sc.replace(ic=RandomIC(16, 0), t_end=4.0), cell)  # compile / warm
+                l0 = os.getloadavg()[0]
+                r, w, c = _timed(_k1_path, sc, cell)
+                res[name] = r
+                rows.append(
+                    f"| {g:g} | {seed} | {name} (tol {tol:g}) | {w:.1f} | {c:.1f} | "
+                    f"{c / 2:.1f} | {l0:.1f} → {os.getloadavg()[0]:.1f} | {r.steps} | "
+                    f"{r.mean[0]:.4f} ± {r.stderr[0]:.4f} |"
+                )
+                print(rows[-1], flush=True)
+            ref = res["reference"].exponents[:, 0]
+            for name in diffs:
+                d = res[name].exponents[:, 0] - ref
+                diffs[name].append(d)
+                paired.append(_paired_row(g, str(seed), name, d))
+                print(paired[-1], flush=True)
+        if len(diffs["now"]) > 1:
+            for name, ds in diffs.items():
+                paired.append(_paired_row(g, "pooled", name, np.concatenate(ds)))
+                print(paired[-1], flush=True)
     return [
-        "### Full Fig. 3a points (400 × 2e4), before then now",
+        "### Full Fig. 3a points (400 × 2e4): reference, before, now",
         "",
         "\n".join(rows),
         "",
-        "Accuracy check on the same 400 ICs (paired: the two integrations separate by chaos "
+        "Accuracy check on the same 400 ICs (paired: the integrations separate by chaos "
         "within ~100 time units, yet each IC's finite-time exponent keeps part of its start, "
         "time spent near sticky regions, so the paired differences are smaller than the "
-        "spread; the criterion is that the difference lies within its statistical error):",
+        f"spread), against the physical path at tol {TOL_REF:g}; the criterion is that each "
+        "difference lies within about two of its standard errors:",
         "",
         "\n".join(paired),
         "",
-        "Earlier measurements of the same point at tol 1e-8, kept. Intel Xeon (AVX-512), "
-        "2026-12-15, load 5–10: bare integrators 2.50 µs CPU per filament·L/U0 (plain "
-        "field), 7.26 (normalised tangent), 3.97 (linear tangent); full point, linear "
-        "tangent, 100.1 s wall / 37.9 s CPU (CPU/2 19.0 s), lambda_1 = 0.3642 ± 0.0030; "
-        "normalised tangent 109.7 s / 55.3 s, 0.3647 ± 0.0030 (paired difference −0.0005, "
-        "s.e. 0.0013). AMD EPYC, `reproduce --full` of 2026-12-22 (seed 0, idle machine): "
-        "27.6–49.1 s wall per point, 41.3 s at gamma = 1.0. Before those: 78 s on a quiet "
-        "machine (issue 10: Benettin QR every tau in Python, batches of 4); 3.3 min wall / "
-        "5.1 min CPU (section 'full_runs', QR path, load 1.7–2.0); 59.0 s wall / 65.4 s CPU "
-        "(section 'engine', the normalised tangent, loaded machine).",
-        "",
-        "Earlier measurements with the forward-mode (dual-number) tangent system, before J v "
-        "was written per mode pair (AMD EPYC, 2026-12-22 03:29 UTC, load 1.3–1.9): bare "
-        "integrators 8.78 (8.54) µs CPU per filament·L/U0 at tol 1e-8, 7.13 (7.10) at 1e-7, "
-        "5.23 (4.99) at 1e-6; through lyapunov_spectrum (1 thread) 8.05 at 1e-7; full points "
-        "at gamma = 0.5: 31.6 s wall / 60.3 s CPU at 1e-8, 24.8 s / 47.4 s at 1e-7; at gamma "
-        "= 1: 45.9 s / 88.7 s at 1e-8, 36.2 s / 70.8 s at 1e-7 (lambda_1 0.3651 ± 0.0028 and "
-        "0.3654 ± 0.0029). The two tangent forms side by side in one process (full point, "
-        "gamma = 1, tol 1e-7, alternating, 2026-12-22 during the change, load 1.1 → 1.9): 40.1 s "
-        "wall before, 31.0 s now (60.8 s CPU against 78.0 s); a second pair, disturbed by other "
-        "load, 0.81x by medians.",
+        _EARLIER,
     ]
+
+
+def _paired_row(g: float, seed: str, name: str, d: np.ndarray) -> str:
+    se = d.std(ddof=1) / math.sqrt(d.size)
+    return f"| {g:g} | {seed} | {name} | {d.mean():+.5f} | {se:.5f} | {d.mean() / se:+.2f} |"
+
+
+#: Earlier measurements of the point, kept beside the new ones.
+_EARLIER = (
+    "Earlier measurements of the same point at tol 1e-8, kept. Intel Xeon (AVX-512), "
+    "2026-12-15, load 5–10: bare integrators 2.50 µs CPU per filament·L/U0 (plain "
+    "field), 7.26 (normalised tangent), 3.97 (linear tangent); full point, linear "
+    "tangent, 100.1 s wall / 37.9 s CPU (CPU/2 19.0 s), lambda_1 = 0.3642 ± 0.0030; "
+    "normalised tangent 109.7 s / 55.3 s, 0.3647 ± 0.0030 (paired difference −0.0005, "
+    "s.e. 0.0013). AMD EPYC, `reproduce --full` of 2026-12-22 (seed 0, idle machine): "
+    "27.6–49.1 s wall per point, 41.3 s at gamma = 1.0. Before those: 78 s on a quiet "
+    "machine (issue 10: Benettin QR every tau in Python, batches of 4); 3.3 min wall / "
+    "5.1 min CPU (section 'full_runs', QR path, load 1.7–2.0); 59.0 s wall / 65.4 s CPU "
+    "(section 'engine', the normalised tangent, loaded machine)."
+    "\n\n"
+    "Earlier measurements with the forward-mode (dual-number) tangent system, before J v "
+    "was written per mode pair (AMD EPYC, 2026-12-22 03:29 UTC, load 1.3–1.9): bare "
+    "integrators 8.78 (8.54) µs CPU per filament·L/U0 at tol 1e-8, 7.13 (7.10) at 1e-7, "
+    "5.23 (4.99) at 1e-6; through lyapunov_spectrum (1 thread) 8.05 at 1e-7; full points "
+    "at gamma = 0.5: 31.6 s wall / 60.3 s CPU at 1e-8, 24.8 s / 47.4 s at 1e-7; at gamma "
+    "= 1: 45.9 s / 88.7 s at 1e-8, 36.2 s / 70.8 s at 1e-7 (lambda_1 0.3651 ± 0.0028 and "
+    "0.3654 ± 0.0029). The two tangent forms side by side in one process (full point, "
+    "gamma = 1, tol 1e-7, alternating, 2026-12-22 during the change, load 1.1 → 1.9): 40.1 s "
+    "wall before, 31.0 s now (60.8 s CPU against 78.0 s); a second pair, disturbed by other "
+    "load, 0.81x by medians."
+    "\n\n"
+    "The block this one replaced (2026-12-22 05:47 UTC, load 0.8–1.8, tol 1e-8 before "
+    "and 1e-7 now, both in physical coordinates, seed 11): full points at gamma = 0.5 "
+    "32.3 s wall / 61.8 s CPU at 1e-8 and 22.4 s / 42.8 s at 1e-7; at gamma = 1 41.4 s "
+    "/ 81.4 s and 37.4 s / 72.1 s; lambda_1 at 1e-7 minus at 1e-8 on the same ICs "
+    "−0.00172 ± 0.00126 (gamma = 0.5) and +0.00047 ± 0.00154 (gamma = 1)."
+)
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--quick", action="store_true", help="small sizes (smoke test)")
-    ap.add_argument("--fig3a", action="store_true", help="lambda_1 tol now vs before")
+    ap.add_argument("--fig3a", action="store_true", help="the Fig. 3a lambda_1 path now vs before")
     ap.add_argument("--no-full", action="store_true", help="with --fig3a: skip the full points")
     ap.add_argument(
         "--gammas",
         default="1.0",
         help="with --fig3a: comma-separated gammas of the full points (default 1.0)",
+    )
+    ap.add_argument(
+        "--seeds",
+        default="11",
+        help="with --fig3a: IC seeds of the first gamma's full points (default 11)",
     )
     a = ap.parse_args()
     if a.fig3a:
@@ -453,6 +526,7 @@ def main() -> None:
             rounds=1 if a.quick else 5,
             full=not a.no_full,
             gammas=tuple(float(g) for g in a.gammas.split(",")),
+            seeds=tuple(int(x) for x in a.seeds.split(",")),
         )
         md += (
             f"\n\n_total {time.perf_counter() - t0:.0f} s; load average "

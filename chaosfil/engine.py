@@ -21,14 +21,19 @@ Driver hooks (all optional except ``form``), called per batch on a worker thread
 ``form(model, batch)``
     the compiled template to copy (e.g. ``model.plain(batch)``);
 ``extra_pars``
-    attribute: parameters appended after the flow's (event thresholds), or ``()``;
+    attribute: parameters appended after the flow's (derived parameters, event thresholds),
+    or ``()``;
 ``begin(lanes)``
-    after time, state and parameters are set (reset event records, tangent vectors);
+    after time, state and parameters are set (tangent vectors, coordinates);
 ``advance(lanes)``
     the propagation plan: calls :meth:`Lanes.until`, :meth:`Lanes.grid` or :meth:`Lanes.step`
     and does what the analysis needs between them (store samples, renormalise);
 ``finish(lanes)``
     read what the batch produced into the driver's own arrays (rows ``lanes.members``).
+``reduced``
+    attribute (optional): the variables heyoka's angle reducer keeps in ``[0, 2 pi)`` after
+    every step (default ``("theta",)``; the Lyapunov ``k = 1`` driver adds ``x, y`` in cell
+    coordinates);
 ``stop_word``, ``stop_pars``
     attributes (optional): a form with *terminal* events stops a lane where one fires; the
     lane gets the status word ``stop_word`` (e.g. ``"exited"``,
@@ -109,11 +114,13 @@ def _ok_outcomes() -> tuple[Any, ...]:
     return (hy.taylor_outcome.time_limit, hy.taylor_outcome.success)
 
 
-def _reducer() -> Any:
-    """heyoka's angle reducer on the rigid model's ``theta`` (a stateless C++ step callback)."""
+def _reducer(names: Sequence[str] = ("theta",)) -> Any:
+    """heyoka's angle reducer (a stateless C++ step callback) on the variables ``names``: the
+    rigid model's ``theta``, and ``x, y`` in cell coordinates
+    (:func:`chaosfil.rigid_model.cell_scale`)."""
     import heyoka as hy
 
-    return hy.callback.angle_reducer([hy.expression("theta")])
+    return hy.callback.angle_reducer([hy.expression(v) for v in names])
 
 
 def terminal_index(outcome: Any) -> int:
@@ -734,6 +741,7 @@ class Engine:
         key = (id(self.model), id(template))
         stop_word = getattr(driver, "stop_word", None)
         stop_pars = getattr(driver, "stop_pars", None)
+        reduced = getattr(driver, "reduced", ("theta",))
         extra = np.asarray(getattr(driver, "extra_pars", ()), dtype=float)
         pars = self.pars
         if pars.ndim == 1:
@@ -748,7 +756,7 @@ class Engine:
 
         def job(task: list[int]) -> int:
             ta = _thread_copy(key, template)
-            red = None if self.angle is None else _reducer()
+            red = None if self.angle is None else _reducer(reduced)
             steps = 0
             for s in task:
                 idx = np.minimum(np.arange(s, s + b), nmem - 1)

@@ -29,7 +29,6 @@ Forms, each compiled on first use and kept in the model (the one cache is
 :data:`_MODELS`, keyed by flow structure, method, nodes and tolerance):
 
 * :meth:`RigidModel.plain` — scalar or SIMD-batch integrator (optionally another float type);
-* :meth:`RigidModel.events` — batch integrator with non-terminal events (sections, boxes);
 * :meth:`RigidModel.terminal` — integrator with terminal events (the exit of a bounded domain);
 * :meth:`RigidModel.variational` — batch/scalar variational system (Lyapunov, round trips);
 * :meth:`RigidModel.linear_tangent` — ``[Z, v]`` with the closed-form tangent map of
@@ -66,9 +65,6 @@ __all__ = [
 
 #: The accepted ``method`` words.
 METHODS = ("auto", "quadrature", "closed")
-
-#: Non-terminal events added to a form: ``(tag, make_events(vars_, first_event_par), n_extra)``.
-Events = tuple[str, Callable[[list[Any], int], list[Any]], int]
 
 #: The sympy symbol of the orientation in :meth:`RigidModel.sympy_field`.
 THETA = sp.Symbol("theta", real=True)
@@ -220,22 +216,33 @@ class _PairTerms:
 
     a: Any  # wave vector components (None where the component is 0)
     b: Any
+    ua: Any  # the phase's coefficients of x and y: a, b (a k, b k in cell units k)
+    ub: Any
+    ra: Any  # the components weighting the x and y rows: a, b (a / k, b / k in cell units)
+    rb: Any
     w: Any  # q . p / 2
     val: Any  # C_r cos u - C_i sin u, u = q . r_c
     dval: Any  # d val / du = -C_r sin u - C_i cos u
 
 
-def _pair_terms(ops: _Ops, x: Any, y: Any, c: Any, s: Any, p: _Pair) -> _PairTerms | None:
+def _pair_terms(
+    ops: _Ops, x: Any, y: Any, c: Any, s: Any, p: _Pair, k: sp.Expr | None = None
+) -> _PairTerms | None:
     """The pieces of pair ``p`` at ``(x, y)``, ``cos theta = c``, ``sin theta = s``; None when
-    its amplitude is zero."""
+    its amplitude is zero. With ``k``, ``x`` and ``y`` are in units of ``k`` L (the phase is
+    ``(a k) x + (b k) y``; the row weights are ``a / k``, ``b / k``)."""
     a = None if p.a == 0 else ops.par(p.a)
     b = None if p.b == 0 else ops.par(p.b)
+    ua, ub, ra, rb = a, b, a, b
+    if k is not None:
+        ua, ub = _coef(ops, p.a * k), _coef(ops, p.b * k)
+        ra, rb = _coef(ops, p.a / k), _coef(ops, p.b / k)
     if a is None:
-        u, w = b * y, ops.half * (b * s)
+        u, w = _times(ub, y), ops.half * (b * s)
     elif b is None:
-        u, w = a * x, ops.half * (a * c)
+        u, w = _times(ua, x), ops.half * (a * c)
     else:
-        u, w = a * x + b * y, ops.half * (a * c + b * s)
+        u, w = _times(ua, x) + _times(ub, y), ops.half * (a * c + b * s)
     cu, su = ops.cos(u), ops.sin(u)
     val = dval = None
     if p.cr != 0:
@@ -246,7 +253,19 @@ def _pair_terms(ops: _Ops, x: Any, y: Any, c: Any, s: Any, p: _Pair) -> _PairTer
         val, dval = _acc(val, -(ci * su)), _acc(dval, -(ci * cu))
     if val is None:
         return None
-    return _PairTerms(a, b, w, val, dval)
+    return _PairTerms(a, b, ua, ub, ra, rb, w, val, dval)
+
+
+def _coef(ops: _Ops, e: sp.Expr) -> Any:
+    """``ops.par(e)``, None for a zero coefficient."""
+    return None if e == 0 else ops.par(e)
+
+
+def _times(coef: Any, v: Any) -> Any:
+    """``coef * v`` without the product for a unit coefficient (``+-1.0``)."""
+    if isinstance(coef, float) and abs(coef) == 1.0:
+        return v if coef > 0 else -v
+    return coef * v
 
 
 def _acc(total: Any, term: Any) -> Any:
@@ -254,21 +273,28 @@ def _acc(total: Any, term: Any) -> Any:
 
 
 def _closed_field(
-    ops: _Ops, x: Any, y: Any, th: Any, pairs: tuple[_Pair, ...], const: sp.Expr
+    ops: _Ops,
+    x: Any,
+    y: Any,
+    th: Any,
+    pairs: tuple[_Pair, ...],
+    const: sp.Expr,
+    k: sp.Expr | None = None,
 ) -> list[Any]:
-    """The closed-form field from the conjugate mode pairs of Phi (module docstring)."""
+    """The closed-form field from the conjugate mode pairs of Phi (module docstring); with
+    ``k``, in cell coordinates ``(x, y) / k`` (:func:`cell_scale`)."""
     c, s = ops.cos(th), ops.sin(th)
     h = hx = hy_ = ends = None
     for p in pairs:
-        t = _pair_terms(ops, x, y, c, s, p)
+        t = _pair_terms(ops, x, y, c, s, p, k)
         if t is None:
             continue
         sw = ops.sinc(t.w)
         h = _acc(h, t.val * sw)
         if t.a is not None:
-            hx = _acc(hx, t.a * (t.dval * sw))
+            hx = _acc(hx, t.ra * (t.dval * sw))
         if t.b is not None:
-            hy_ = _acc(hy_, t.b * (t.dval * sw))
+            hy_ = _acc(hy_, t.rb * (t.dval * sw))
         ends = _acc(ends, t.val * ops.cos(t.w))
     if const != 0:
         h = _acc(h, ops.par(const))
@@ -521,39 +547,6 @@ class RigidModel:
 
         return self._build(("plain", batch, np.dtype(fp_type).str, compact_mode), make)
 
-    def events(
-        self,
-        tag: str,
-        make_events: Callable[[list[Any], int], list[Any]],
-        n_extra: int = 1,
-        batch: int | None = None,
-    ) -> Any:
-        """A compiled integrator with non-terminal events, one per ``tag``.
-
-        ``make_events(vars_, npar)`` returns the ``hy.nt_event`` (scalar) or
-        ``hy.nt_event_batch`` (``batch`` lanes) list; events may use ``n_extra`` parameters
-        ``hy.par[npar:]`` after the flow's. Event callbacks are deep-copied with the template.
-        """
-        import heyoka as hy
-
-        def make() -> Any:
-            vars_, _ = self.heyoka_field()
-            evs = make_events(vars_, self.n_pars)
-            npar = self.n_pars + n_extra
-            if batch is None:
-                return hy.taylor_adaptive(
-                    self._system(), np.zeros(3), tol=self.tol, pars=np.ones(npar), nt_events=evs
-                )
-            return hy.taylor_adaptive_batch(
-                self._system(),
-                np.zeros((3, batch)),
-                tol=self.tol,
-                pars=np.ones((npar, batch)),
-                nt_events=evs,
-            )
-
-        return self._build(("events", tag, batch), make)
-
     def terminal(
         self,
         tag: str,
@@ -595,41 +588,18 @@ class RigidModel:
         div: bool = False,
         batch: int | None = None,
         compact_mode: bool = True,
-        events: Events | None = None,
     ) -> Any:
         """The compiled variational integrator (template).
 
         State layout ``[Z (3), M (3 k, row-major: M[i, j] = dZ_i/dZ0_j), w]`` with
         ``w' = div F`` when ``div`` (heyoka ``var_ode_sys``, forward mode, order 1).
-        ``events = (tag, make_events, n_extra)`` adds non-terminal events as in :meth:`events`
-        (their parameters follow the flow's).
         """
-        import heyoka as hy
 
         def make() -> Any:
             vsys = variational_system(*self.heyoka_field(), k=k, div=div)
-            nv = len(vsys)
-            if events is not None:
-                evs = events[1](self.heyoka_field()[0], self.n_pars)
-                return _compile(vsys, self.tol, self.n_pars + events[2], batch, compact_mode, evs)
-            if batch is None:
-                return hy.taylor_adaptive(
-                    vsys,
-                    np.zeros(nv),
-                    tol=self.tol,
-                    pars=np.ones(self.n_pars),
-                    compact_mode=compact_mode,
-                )
-            return hy.taylor_adaptive_batch(
-                vsys,
-                np.zeros((nv, batch)),
-                tol=self.tol,
-                pars=np.ones((self.n_pars, batch)),
-                compact_mode=compact_mode,
-            )
+            return _compile(vsys, self.tol, self.n_pars, batch, compact_mode)
 
-        tag = None if events is None else events[0]
-        return self._build(("variational", k, div, batch, compact_mode, tag), make)
+        return self._build(("variational", k, div, batch, compact_mode), make)
 
     def normalised_tangent(
         self, div: bool = False, batch: int | None = None, compact_mode: bool = False
@@ -646,8 +616,10 @@ class RigidModel:
             ),
         )
 
-    def tangent_field(self) -> TangentField:
-        """The field and its tangent map ``J(Z) v`` along one tangent vector ``v``.
+    def tangent_field(self, cell: bool = False) -> TangentField:
+        """The field and its tangent map ``J(Z) v`` along one tangent vector ``v``; with
+        ``cell``, in the cell coordinates of :func:`cell_scale` (``x, y, v_x, v_y`` in units of
+        ``k = P / (2 pi)``, the field's lattice period ``P``; closed form only).
 
         Closed form: ``J v`` is the directional derivative of the same field definition, written
         per conjugate mode pair (:func:`_closed_tangent`) on the pieces it shares with
@@ -660,9 +632,9 @@ class RigidModel:
         (``k = 1``) of :meth:`heyoka_field`, no derived parameters.
         """
         with self._lock:
-            key = ("tangent_field",)
+            key = ("tangent_field", cell)
             if key not in self._forms:
-                self._forms[key] = _tangent_field(self)
+                self._forms[key] = _tangent_field(self, cell)
             return self._forms[key]
 
     def linear_tangent(
@@ -670,17 +642,17 @@ class RigidModel:
         div: bool = False,
         batch: int | None = None,
         compact_mode: bool = False,
-        events: Events | None = None,
+        cell: bool = False,
     ) -> Any:
         """The compiled system ``[Z' = F(Z), v' = J(Z) v]`` (and ``w' = div F`` with ``div``)
         of :meth:`tangent_field` (template). Parameters: the flow's, then
-        :meth:`tangent_pars` (set them from ``tangent_pars(flow.param_values)``), then those of
-        ``events = (tag, make_events, n_extra)`` (non-terminal events as in :meth:`events`;
-        ``make_events(vars_, npar)`` gets the index of the first event parameter)."""
+        :meth:`tangent_pars` (set them from ``tangent_pars(flow.param_values, cell)``). With
+        ``cell`` the system is in cell coordinates (:func:`cell_scale`): ``x, y`` and ``v_x,
+        v_y`` divided by ``k``, which an angle reducer on ``x, y`` can then keep in one cell."""
         import heyoka as hy
 
         def make() -> Any:
-            tf = self.tangent_field()
+            tf = self.tangent_field(cell)
             sys = [*zip(tf.variables, tf.exprs, strict=True), *zip(tf.tangent, tf.jv, strict=True)]
             if div:
                 tr = sum(
@@ -688,19 +660,14 @@ class RigidModel:
                     hy.expression(0.0),
                 )
                 sys.append((hy.expression("_chaosfil_div"), tr))
-            npar = self.n_pars + len(tf.derived)
-            if events is None:
-                return _compile(sys, self.tol, npar, batch, compact_mode)
-            evs = events[1](tf.variables, npar)
-            return _compile(sys, self.tol, npar + events[2], batch, compact_mode, evs)
+            return _compile(sys, self.tol, self.n_pars + len(tf.derived), batch, compact_mode)
 
-        tag = None if events is None else events[0]
-        return self._build(("linear_tangent", div, batch, compact_mode, tag), make)
+        return self._build(("linear_tangent", div, batch, compact_mode, cell), make)
 
-    def tangent_pars(self, values: Any) -> np.ndarray:
-        """Values of the derived parameters of :meth:`tangent_field` at the flow parameter
-        values ``values (n_pars,)`` (in ``flow.param_names`` order)."""
-        derived = self.tangent_field().derived
+    def tangent_pars(self, values: Any, cell: bool = False) -> np.ndarray:
+        """Values of the derived parameters of :meth:`tangent_field` (``cell`` as there) at
+        the flow parameter values ``values (n_pars,)`` (in ``flow.param_names`` order)."""
+        derived = self.tangent_field(cell).derived
         vals = np.asarray(values, dtype=float).reshape(-1)
         subs = {
             self.flow._symbols[k]: float(v)
@@ -750,12 +717,30 @@ class RigidModel:
         return self._build(("cfunc",), make)
 
 
+def _period_expr(flow: StreamFunction) -> sp.Expr | None:
+    """The lattice period in x and y of the rigid field of ``flow`` in its parameter symbols,
+    where known (the unperturbed cellular flow: ``2W = 2/gamma``), else None."""
+    if isinstance(flow, CellularFlow) and flow.eps == 0.0:
+        return 2 / flow._symbols["gamma"]
+    return None
+
+
 def periodic_cell(flow: StreamFunction) -> float | None:
     """Lattice period (units L) in x and y of the rigid field of ``flow``, where known (the
     unperturbed cellular flow: ``2W``), else None."""
-    if isinstance(flow, CellularFlow) and flow.eps == 0.0:
-        return 2.0 / flow.gamma
-    return None
+    e = _period_expr(flow)
+    if e is None:
+        return None
+    return float(e.xreplace({flow._symbols[k]: v for k, v in flow.params.items()}))
+
+
+def cell_scale(flow: StreamFunction) -> float | None:
+    """The unit ``k = P / (2 pi)`` (units L) of the cell coordinates ``X = x / k``,
+    ``Y = y / k`` in which the lattice period ``P`` (:func:`periodic_cell`) is ``2 pi``, so
+    that heyoka's angle reducer keeps them in ``[0, 2 pi)`` (see
+    :meth:`RigidModel.linear_tangent`); None where the period is not known."""
+    p = periodic_cell(flow)
+    return None if p is None else p / (2 * math.pi)
 
 
 def variational_system(
@@ -871,8 +856,10 @@ def _closed_tangent(
     v: list[Any],
     pairs: tuple[_Pair, ...],
     sinc_pair: Callable[[Any], tuple[Any, Any]],
+    k: sp.Expr | None = None,
 ) -> list[Any]:
-    """``J v`` of :func:`_closed_field` (same ``ops``, so its subexpressions are the field's).
+    """``J v`` of :func:`_closed_field` (same ``ops`` and ``k``, so its subexpressions are the
+    field's; with ``k``, ``v_x`` and ``v_y`` are in the cell units too).
 
     Per pair, with ``du = a v_x + b v_y``, ``dw = (b cos(theta) - a sin(theta)) v_theta / 2`` and
     ``ds = sinc'(w) dw``, and since ``d val/du = dval``, ``d dval/du = -val``:
@@ -890,22 +877,22 @@ def _closed_tangent(
     cv, sv = c * vth, s * vth
     jx = jy = j3 = None
     for p in pairs:
-        t = _pair_terms(ops, x, y, c, s, p)
+        t = _pair_terms(ops, x, y, c, s, p, k)
         if t is None:
             continue
         if t.a is None:
-            du, dw = t.b * vy, ops.half * (t.b * cv)
+            du, dw = _times(t.ub, vy), ops.half * (t.b * cv)
         elif t.b is None:
-            du, dw = t.a * vx, -(ops.half * (t.a * sv))
+            du, dw = _times(t.ua, vx), -(ops.half * (t.a * sv))
         else:
-            du, dw = t.a * vx + t.b * vy, ops.half * (t.b * cv - t.a * sv)
+            du, dw = _times(t.ua, vx) + _times(t.ub, vy), ops.half * (t.b * cv - t.a * sv)
         sw, dsw = sinc_pair(t.w)
         ds = dsw * dw
         grad = t.dval * ds - (t.val * sw) * du
         if t.a is not None:
-            jx = _acc(jx, t.a * grad)
+            jx = _acc(jx, t.ra * grad)
         if t.b is not None:
-            jy = _acc(jy, t.b * grad)
+            jy = _acc(jy, t.rb * grad)
         ends = t.val * (ds + ops.sin(t.w) * dw) - (t.dval * (ops.cos(t.w) - sw)) * du
         j3 = _acc(j3, ends)
     zero = ops.num(0.0)
@@ -932,11 +919,17 @@ class TangentField:
     derived: tuple[sp.Expr, ...]
 
 
-def _tangent_field(model: RigidModel) -> TangentField:
+def _tangent_field(model: RigidModel, cell: bool = False) -> TangentField:
     import heyoka as hy
 
     x, y, th = hy.make_vars("x", "y", "theta")
     tangent = list(hy.make_vars("_chaosfil_vx", "_chaosfil_vy", "_chaosfil_vtheta"))
+    period = _period_expr(model.flow)
+    if cell and (model.method != "closed" or period is None):
+        raise ValueError(
+            "cell coordinates need the closed form of a flow with a known lattice period (the "
+            f"unperturbed cellular flow); got {model.flow!r} with method {model.method!r}"
+        )
     if model.method != "closed":
         vars_, exprs = model.heyoka_field()
         vsys = variational_system(vars_, exprs, k=1)
@@ -968,8 +961,9 @@ def _tangent_field(model: RigidModel) -> TangentField:
 
     ops = _Ops(hy.cos, hy.sin, lambda z: _safe_sinc(z, tol), float, par, _no_phi, 0.5)
     pairs, const = _pairs(flow)  # type: ignore[misc]
-    exprs = _closed_field(ops, x, y, th, pairs, const)
-    jv = _closed_tangent(ops, x, y, th, tangent, pairs, lambda z: _safe_sinc_pair(z, tol))
+    k = period / (2 * sp.pi) if cell else None
+    exprs = _closed_field(ops, x, y, th, pairs, const, k)
+    jv = _closed_tangent(ops, x, y, th, tangent, pairs, lambda z: _safe_sinc_pair(z, tol), k)
     jv = [hy.expression(0.0) if isinstance(e, float) else e for e in jv]
     order = sorted(derived, key=derived.get)
     return TangentField([x, y, th], exprs, tangent, jv, tuple(order))
@@ -981,15 +975,13 @@ def _compile(
     n_pars: int,
     batch: int | None,
     compact_mode: bool,
-    nt_events: list[Any] | None = None,
 ) -> Any:
     import heyoka as hy
 
     nv = len(sys)
-    evs = {"nt_events": nt_events} if nt_events else {}
     if batch is None:
         return hy.taylor_adaptive(
-            sys, np.zeros(nv), tol=tol, pars=np.ones(n_pars), compact_mode=compact_mode, **evs
+            sys, np.zeros(nv), tol=tol, pars=np.ones(n_pars), compact_mode=compact_mode
         )
     return hy.taylor_adaptive_batch(
         sys,
@@ -997,7 +989,6 @@ def _compile(
         tol=tol,
         pars=np.ones((n_pars, batch)),
         compact_mode=compact_mode,
-        **evs,
     )
 
 

@@ -3,11 +3,11 @@
 Each observable is one function of the scene; :func:`run` calls exactly those the scene
 observes, so nothing is built or integrated that the scene does not call for. A rigid scene is
 integrated **once** for all its observables: its samples and its Poincaré section together
-(the section events ride on the sampling integration), its samples and its Lyapunov spectrum
+(both from the plain integrator's continuous output), its samples and its Lyapunov spectrum
 together (samples taken from the tangent or variational system's trajectory), and a section
-with a spectrum (with or without samples) on the tangent or variational system carrying the
-section event (:func:`chaosfil.chaos.lyapunov.lyapunov_with_section`). Only a section with
-``max_crossings`` (which stops the integration early) runs separately.
+with a spectrum (with or without samples) on the tangent or variational system, the section
+found on its continuous output (:func:`chaosfil.chaos.lyapunov.lyapunov_with_section`). Only
+a section with ``max_crossings`` (which stops the integration early) runs separately.
 
 Trajectory schema (rigid and flexible alike): ``x, y, theta`` on ``(member, time)``, the time
 grid :func:`chaosfil.rigid.sample_times` (``0, dt_sample, ..., t_end``, a short last step when
@@ -237,7 +237,7 @@ def _samples_and_lyapunov(scene: Scene, progress: bool) -> tuple[xr.Dataset, xr.
 def _section_and_lyapunov(
     scene: Scene, progress: bool, with_samples: bool
 ) -> tuple[xr.Dataset | None, xr.Dataset, xr.Dataset]:
-    """One integration (the tangent or variational system's, with the section event) for the
+    """One integration (the tangent or variational system's, the section found on it) for the
     spectrum, the section and, ``with_samples``, the samples."""
     from chaosfil.chaos.lyapunov import lyapunov_with_section
 

@@ -206,10 +206,10 @@ def test_until_dense_refuses_terminal_events():
 
 
 def test_run_shares_one_integration_for_samples_and_section():
-    """run() with trajectory + poincare integrates once (the section events ride on the
-    sampling run). The event integrator rounds differently from the plain one (~1e-14 per
-    step), so it is compared with the separate analyses before chaos amplifies that
-    (t <= 6: growth < e^3), and the crossings must lie between samples of its own run."""
+    """run() with trajectory + poincare integrates once (samples and section from one plain
+    run's continuous output). Its propagation calls end elsewhere than the separate analyses'
+    (other steps, ~1e-14 apart per step), so it is compared with them before chaos amplifies
+    that (t <= 6: growth < e^3), and the crossings must lie between samples of its own run."""
     from chaosfil.runner import sample_trajectories
 
     sc = Scene(
@@ -288,7 +288,7 @@ def test_run_shares_one_integration_for_samples_and_lyapunov(k):
     """trajectory + lyapunov: the samples come from the variational system's own trajectory
     (lattice reductions undone). Against the plain run before chaos amplifies the different
     rounding (t <= 8, tol 1e-12: growth ~e^3 x 1e-12); the exponents equal a separate
-    lyapunov_spectrum to rounding."""
+    lyapunov_spectrum to rounding (in the same, physical, coordinates)."""
     from chaosfil.runner import sample_trajectories
 
     sc = Scene(
@@ -312,7 +312,13 @@ def test_run_shares_one_integration_for_samples_and_lyapunov(k):
             err_msg=f"{v}: samples of the variational run",
         )
     assert np.all(ds.status.values == "success")
-    lam = cf.lyapunov_spectrum(sc, tau=1.0, k=k)
+    from chaosfil.chaos import lyapunov as L
+
+    L._CELL_COORDINATES = False  # alone, k = 1 would run in cell coordinates
+    try:
+        lam = cf.lyapunov_spectrum(sc, tau=1.0, k=k)
+    finally:
+        L._CELL_COORDINATES = True
     np.testing.assert_allclose(ds.lyapunov_exponents.values, lam.exponents, rtol=0, atol=1e-10)
 
 
@@ -400,6 +406,50 @@ def test_tangent_pars_follow_the_flow_parameters():
         k = math.pi * g
         np.testing.assert_allclose(vals, sorted([k, -k, 0.5 / k, -0.5 / k]), rtol=1e-15)
     assert rigid_model(CellularFlow(1.3), "closed", None, 1e-8) is model, "one model per structure"
+
+
+@pytest.mark.parametrize("gamma", [0.3, 1.0, 1.7])
+def test_cell_coordinates_are_the_scaled_field(rng, gamma):
+    """The tangent system in cell coordinates (X = x / k, Y = y / k, v likewise, k = P/(2 pi),
+    P = 2/gamma the lattice period) is the physical one under the linear change of variables
+    S = diag(1/k, 1/k, 1): F_cell(S Z) = S F(Z) and J_cell(S Z) S v = S J(Z) v, to rounding
+    (the cell form multiplies by pi^2 gamma^2 where the physical one multiplies by pi gamma
+    twice); one model serves every gamma (k and the row weights are derived parameters)."""
+    import heyoka as hy
+
+    from chaosfil.rigid_model import cell_scale
+
+    flow = CellularFlow(gamma)
+    model = rigid_model(CellularFlow(1.0), "closed", None, 1e-7)
+    k = cell_scale(flow)
+    assert k == pytest.approx(1.0 / (math.pi * gamma), rel=1e-15)
+    out = []
+    for cell in (False, True):
+        tf = model.tangent_field(cell)
+        f = hy.cfunc([*tf.exprs, *tf.jv], [*tf.variables, *tf.tangent])
+        p = np.concatenate([flow.param_values, model.tangent_pars(flow.param_values, cell)])
+        out.append((f, p))
+    z = _states(rng, 1000)
+    phys = np.concatenate([z.T, rng.standard_normal((3, z.shape[0]))])
+    scaled = phys.copy()
+    scaled[[0, 1, 3, 4]] /= k
+    n = z.shape[0]
+    a = out[0][0](phys, pars=np.repeat(out[0][1][:, None], n, axis=1))
+    b = out[1][0](scaled, pars=np.repeat(out[1][1][:, None], n, axis=1))
+    b[[0, 1, 3, 4]] *= k  # back to physical units
+    for rows, what in (([0, 1, 2], "field"), ([3, 4, 5], "J v")):
+        np.testing.assert_allclose(
+            b[rows], a[rows], rtol=0, atol=1e-14 * np.abs(a[rows]).max(), err_msg=what
+        )
+
+
+def test_cell_coordinates_need_a_known_period():
+    """The perturbed flow has no known lattice period and the quadrature form no cell
+    variant: asking for either is a clear error, not a silently wrong system."""
+    with pytest.raises(ValueError, match="lattice period"):
+        rigid_model(CellularFlow(1.0, eps=0.3), "closed", None, 1e-7).tangent_field(cell=True)
+    with pytest.raises(ValueError, match="lattice period"):
+        rigid_model(CellularFlow(1.0), "quadrature", None, 1e-7).tangent_field(cell=True)
 
 
 @pytest.mark.parametrize("tol", [1e-7, 1e-12])

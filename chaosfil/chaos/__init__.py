@@ -2,8 +2,9 @@
 
 * :func:`lyapunov_spectrum`, :func:`lyapunov_dataset` — variational equations with QR every tau
   (``docs/chaos_lyapunov.md``);
-* :func:`poincare_section`, :func:`section_crossings` — event-based sections at
-  ``theta = angle (mod pi)``; :func:`check_reversibility` — the reversing symmetry ``G``;
+* :func:`poincare_section`, :func:`section_crossings` — sections at ``theta = angle
+  (mod pi)`` (roots on heyoka's continuous output); :func:`check_reversibility` — the
+  reversing symmetry ``G``;
   :func:`sticking_times`, :func:`fit_sticking` — stickiness to islands
   (``docs/chaos_sections.md``).
 """

@@ -331,13 +331,10 @@ class _BenettinDriver:
         self.expo = np.full((n, k), np.nan)
         self.divm = np.full(n, np.nan)
 
-    #: With :class:`_WithSection`: the form carries the section event.
-    section = False
     extra_pars: tuple[float, ...] = ()
 
     def form(self, model: Any, batch: int | None) -> Any:
-        ev = {"events": _section_form_events(batch)} if self.section else {}
-        return model.variational(self.k, self.div, batch, self.compact, **ev)
+        return model.variational(self.k, self.div, batch, self.compact)
 
     def advance(self, lanes: Any) -> None:
         tg = _BatchTangent(lanes, self.spec.dimension, self.k, self.div, self.spec.period)
@@ -353,6 +350,9 @@ _FORCE_QR = False
 #: The k = 1 form: ``"linear"`` (:class:`_TangentDriver`, the default) or ``"normalised"``
 #: (:class:`_NormalisedDriver`, the previous method; kept as a second method in the tests).
 _K1_FORM = "linear"
+#: Whether the linear k = 1 path runs in cell coordinates where it can (:class:`_TangentDriver`);
+#: tests switch it off to compare the two coordinate systems.
+_CELL_COORDINATES = True
 
 #: Length (time units) of the propagation chunks of the k = 1 path: x, y are reduced to the
 #: lattice cell and the log-growth variable is reset between chunks (so the state stays O(10)
@@ -445,9 +445,20 @@ class _NormalisedDriver(_K1Driver):
 _CHUNK_GROWTH = 4.0
 
 
+#: The linear ``k = 1`` path in cell coordinates (the unperturbed cellular flow,
+#: :func:`chaosfil.rigid_model.cell_scale`): heyoka's angle reducer keeps x, y in one cell after
+#: every step, so a chunk is bounded by the tangent's growth alone. The tangent starts at
+#: :data:`_CELL_LENGTH` and chunks (at most :data:`_CELL_CHUNK`) aim at a log growth of
+#: :data:`_CELL_GROWTH` in the fastest lane: ``|v|`` stays near ``1e-8 e^12 = 1.6e-3``, below
+#: the state's O(1) (docs/accuracy.md, section lyapunov-fig3a, measures them).
+_CELL_CHUNK = 50.0
+_CELL_LENGTH = 1e-8
+_CELL_GROWTH = 12.0
+
+
 class _TangentDriver(_K1Driver):
     """Engine driver for ``k = 1``: ``[Z' = F, v' = J v]`` with the model's tangent map
-    (:meth:`chaosfil.rigid_model.RigidModel.linear_tangent`, forward-mode ``J v`` and derived
+    (:meth:`chaosfil.rigid_model.RigidModel.linear_tangent`, closed-form ``J v`` and derived
     parameters), sampled at every QR instant ``t_i = t_transient + i tau`` and renormalised
     between chunks of several ``tau`` (Python runs once per chunk, not per ``tau``).
 
@@ -455,7 +466,13 @@ class _TangentDriver(_K1Driver):
     linear flow commutes with it, so ``log |v(t_i)|`` read on the grid, plus the logs of the
     norms removed at earlier chunk ends, is exactly Benettin's sum of ``log R_11`` up to
     ``t_i``; the running estimate is that sum over ``t_i - t_transient``. Chunks are at most
-    :data:`_CHUNK` long and shortened where the exponent is large (:data:`_CHUNK_GROWTH`)."""
+    :data:`_CHUNK` long and shortened where the exponent is large (:data:`_CHUNK_GROWTH`).
+
+    With ``cell`` (a field with a known lattice period, nothing read on the way) the system
+    runs in cell coordinates ``X = x / k``, ``Y = y / k`` (``v`` likewise) that heyoka's angle
+    reducer keeps in ``[0, 2 pi)``; ``|v|`` is measured in the physical coordinates (``k^2
+    (v_X^2 + v_Y^2) + v_theta^2``), so the estimate is the same quantity, and the chunks follow
+    :data:`_CELL_CHUNK`, :data:`_CELL_LENGTH`, :data:`_CELL_GROWTH`."""
 
     def __init__(
         self,
@@ -467,39 +484,83 @@ class _TangentDriver(_K1Driver):
         tau: float,
         tt: float,
         keep: np.ndarray,
+        cell: bool = False,
     ) -> None:
         super().__init__(spec, n, div, compact, n_tau, tau, tt, keep)
-        self.extra_pars = spec.model.tangent_pars(spec.pars)
-
-    #: With :class:`_WithSection`: the form carries the section event.
-    section = False
+        self.cell = cell
+        kw = {"cell": True} if cell else {}  # a user ODE has no cell form
+        self.extra_pars = spec.model.tangent_pars(spec.pars, **kw)
+        self.length, self.growth_target = TANGENT_LENGTH, _CHUNK_GROWTH
+        self._w2: np.ndarray | None = None  # weights of |v|^2 (None: all 1)
+        if cell:
+            k = spec.period / (2 * math.pi)  # type: ignore[operator]
+            self.scale = k
+            self.reduced = ("x", "y", "theta")
+            self.length, self.growth_target = _CELL_LENGTH, _CELL_GROWTH
+            self.per_chunk = max(1, int(round(_CELL_CHUNK / tau)))
+            self._w2 = np.array([k * k, k * k, 1.0])
 
     def form(self, model: Any, batch: int | None) -> Any:
-        ev = {"events": _section_form_events(batch)} if self.section else {}
-        return model.linear_tangent(self.div, batch, self.compact, **ev)
+        kw = {"cell": True} if self.cell else {}  # a user ODE has no cell form
+        return model.linear_tangent(self.div, batch, self.compact, **kw)
+
+    def begin(self, lanes: Any) -> None:
+        if self.cell:  # to cell coordinates, which the reducer keeps in [0, 2 pi)
+            st = lanes.state
+            st[:2] = np.mod(st[:2] / self.scale, 2 * math.pi)
+        self._reset(lanes)
+
+    def _reset(self, lanes: Any) -> None:
+        if not self.cell:
+            super()._reset(lanes)
+            return
+        st = lanes.state
+        st[self.spec.dimension :] = 0.0
+        st[self.spec.dimension] = self.length / self.scale
+
+    def _rate(
+        self, logs: np.ndarray, last: np.ndarray, alive: np.ndarray, t: float, dt: float
+    ) -> float:
+        """The growth rate the next chunk is sized for, from the lanes' log growth ``logs``
+        over ``t`` and ``last`` over the last chunk ``dt``: the mean running rate in physical
+        coordinates; in cell coordinates, whose chunks are long enough for one fast lane's
+        ``|v|`` to take over the error control, the fastest lane's running or last rate."""
+        if not alive.any():
+            return 0.0
+        if not self.cell:
+            return float(logs[alive].sum()) / int(alive.sum()) / t
+        return max(float(logs[alive].max()) / t, float(last[alive].max()) / dt)
+
+    def _log_norm(self, v: np.ndarray) -> np.ndarray:
+        """``log |v|`` over the tangent rows ``v (d, B)`` or ``(T, d, B)``."""
+        if self._w2 is None:
+            sq = np.einsum("ij,ij->j", v, v) if v.ndim == 2 else np.sum(v**2, axis=1)
+        else:
+            sq = np.einsum("i,...ij->...j", self._w2, v * v)
+        return 0.5 * np.log(sq)
 
     def advance(self, lanes: Any) -> None:
         d, tau, st = self.spec.dimension, self.tau, lanes.state
-        chunk = self.per_chunk * tau
+        per = min(self.per_chunk, max(1, int(round(_CHUNK / tau))))  # until a rate is known
         while lanes.t < self.tt:
-            lanes.until(min(self.tt, lanes.t + chunk))
+            lanes.until(min(self.tt, lanes.t + per * tau))
             self._reset(lanes)
         self._reset(lanes)
         logs, div = np.zeros(lanes.batch), np.zeros(lanes.batch)
         n, keep, j, i = lanes.n, self.keep, 0, 0
         rows = lanes.members[:n]
-        per = self.per_chunk
         v = st[d : 2 * d]
-        log_len = math.log(TANGENT_LENGTH)
+        log_len = math.log(self.length)
+        period = None if self.cell else self.spec.period  # cell coordinates: reduced by heyoka
         with np.errstate(divide="ignore"):  # log |v| of a zero vector is -inf
             while i < self.n_tau:
                 i1 = min(self.n_tau, i + per)
                 if j < keep.size and keep[j] < i1 - 1:  # running estimates inside the chunk
                     vals = lanes.grid(self.tt + tau * np.arange(i, i1 + 1))
-                    growth = 0.5 * np.log(np.sum(vals[:, d : 2 * d] ** 2, axis=1)) - log_len
+                    growth = self._log_norm(vals[:, d : 2 * d]) - log_len
                 else:  # only the chunk's end is needed
                     lanes.until(self.tt + tau * i1)
-                    growth = (0.5 * np.log(np.einsum("ij,ij->j", v, v)) - log_len)[None]
+                    growth = (self._log_norm(v) - log_len)[None]
                 while j < keep.size and keep[j] < i1:
                     g = growth[keep[j] - i1]  # row of instant keep[j] (the last row is i1)
                     self.hist[rows, j, 0] = (logs + g)[:n] / ((keep[j] + 1) * tau)
@@ -508,28 +569,19 @@ class _TangentDriver(_K1Driver):
                 if self.div:
                     div += st[2 * d]
                     st[2 * d :] = 0.0
-                live = logs[lanes.alive]
-                rate = float(live.sum()) / live.size / (i1 * tau) if live.size else 0.0
-                if rate > 0:  # chunks of ~_CHUNK_GROWTH mean log growth (see there)
-                    per = min(self.per_chunk, max(1, int(_CHUNK_GROWTH / (rate * tau))))
-                _to_cell(st, self.spec.period)
-                v *= np.exp(-growth[-1])  # back to length TANGENT_LENGTH
+                rate = self._rate(logs, growth[-1], lanes.alive, i1 * tau, (i1 - i) * tau)
+                if rate > 0:  # chunks of ~growth_target log growth (see _rate)
+                    per = min(self.per_chunk, max(1, int(self.growth_target / (rate * tau))))
+                _to_cell(st, period)
+                v *= np.exp(-growth[-1])  # back to length self.length
                 i = i1
         self._store(rows, n, logs, div)
-
-
-def _section_form_events(batch: int | None) -> Any:
-    """The Poincaré section's event for a tangent or variational form (``theta = angle (mod
-    pi)``, the angle the parameter after the form's own)."""
-    from chaosfil.chaos.poincare import _section_events
-
-    return ("section", _section_events(batch), 2)
 
 
 class _ShiftLanes:
     """A :class:`~chaosfil.engine.Lanes` proxy that logs, at the start of every propagation
     call, the lattice shift the driver has applied to ``x, y`` so far (per lane), so that
-    event records taken during the call can be put back on the unreduced trajectory."""
+    crossings recorded during the call can be put back on the unreduced trajectory."""
 
     def __init__(self, lanes: Any) -> None:
         self._lanes = lanes
@@ -571,37 +623,42 @@ class _ShiftLanes:
 
 class _WithSection:
     """Wrap a Lyapunov driver so that its own integration also records the Poincaré section
-    ``theta = angle (mod pi)``: its form carries the section event (heyoka's non-terminal
-    events do not change the steps), the crossings are read from the batch's own callback
-    copy and the driver's lattice reductions of ``x, y`` are undone in them."""
+    ``theta = angle (mod pi)``: its propagations run through
+    :class:`chaosfil.chaos.poincare._SectionLanes` (heyoka's continuous output, the same steps
+    as without it) and the driver's lattice reductions of ``x, y`` are undone in the
+    crossings (:class:`_ShiftLanes`)."""
 
     def __init__(self, inner: Any, angle: float, n: int) -> None:
-        from chaosfil.chaos.poincare import _EventSection
-
-        self.inner = inner
-        inner.section = True
-        self._section = _EventSection(angle, n)
-        self.extra_pars = (*getattr(inner, "extra_pars", ()), *self._section.extra_pars)
-        self.out = self._section.out
-        self._proxy: dict[int, _ShiftLanes] = {}
+        self.inner, self.angle = inner, angle
+        self.extra_pars = getattr(inner, "extra_pars", ())
+        self.out: list[dict[str, np.ndarray] | None] = [None] * n
+        self._proxy: dict[int, tuple[_ShiftLanes, Any]] = {}
 
     def form(self, model: Any, batch: int | None) -> Any:
         return self.inner.form(model, batch)
 
     def begin(self, lanes: Any) -> None:
-        self._section.begin(lanes)
         if hasattr(self.inner, "begin"):
             self.inner.begin(lanes)
 
     def advance(self, lanes: Any) -> None:
-        proxy = _ShiftLanes(lanes)
-        self._proxy[id(lanes.ta)] = proxy
+        from chaosfil.chaos.poincare import _SectionLanes
+
+        sec = _SectionLanes(lanes, self.angle)
+        proxy = _ShiftLanes(sec)
+        self._proxy[id(lanes.ta)] = (proxy, sec)
         self.inner.advance(proxy)
 
     def finish(self, lanes: Any) -> None:
+        from chaosfil.chaos.poincare import _store
+
         if hasattr(self.inner, "finish"):
             self.inner.finish(lanes)
-        self._section.finish(lanes, self._proxy.pop(id(lanes.ta)).shifts_at)
+        proxy, sec = self._proxy.pop(id(lanes.ta))
+        lane, t, sgn, z = sec.records()
+        z = z.copy()
+        z[:, :2] += proxy.shifts_at(t, lane)  # the driver's lattice reductions undone
+        _store(self.out, lanes, lane, t, sgn, z)
 
 
 class _EngineTangent:
@@ -651,26 +708,37 @@ class _EngineTangent:
         drv: Any
         if self.k == 1 and not _FORCE_QR:
             k1 = _TangentDriver if _K1_FORM == "linear" else _NormalisedDriver
-            drv = k1(self.spec, n, self.div, self.compact, n_tau, tau, tt, keep)
+            # cell coordinates where the period is known and nothing else is read on the way
+            cell = (
+                _CELL_COORDINATES
+                and k1 is _TangentDriver
+                and self.spec.period is not None
+                and getattr(self.spec.model, "method", None) == "closed"
+                and self.samples is None
+                and self.section is None
+            )
+            kw = {"cell": True} if cell else {}
+            drv = k1(self.spec, n, self.div, self.compact, n_tau, tau, tt, keep, **kw)
         else:
             drv = _BenettinDriver(
                 self.spec, n, self.k, self.div, self.compact, n_tau, tau, tt, keep
             )
         inner = drv
-        if self.section is not None:  # record the Poincaré section on the way (chaosfil.run)
-            drv = _WithSection(inner, self.section["angle"], n)
         if self.samples is not None:  # sample the trajectory on the way (chaosfil.run)
             from chaosfil.engine import SamplingDriver
 
             drv = SamplingDriver(drv, self.samples["times"], self.samples["theta_rate"], n)
+        sampler = drv
+        if self.section is not None:  # record the Poincaré section on the way (chaosfil.run)
+            # outermost: every propagation, the sampler's grid calls too, reaches its proxy
+            drv = _WithSection(drv, self.section["angle"], n)
         self._status, self.steps = eng.run(
             u0, drv, progress=show_progress, label="Lyapunov (batches)", per_task=1
         )
         if self.samples is not None:
-            self.samples.update(states=drv.states, steps=drv.steps, status=self.status())
+            self.samples.update(states=sampler.states, steps=sampler.steps, status=self.status())
         if self.section is not None:
-            sec = drv.inner if self.samples is not None else drv
-            self.section.update(out=sec.out, status=self.status(), steps=self.steps)
+            self.section.update(out=drv.out, status=self.status(), steps=self.steps)
         return inner.hist, inner.expo, inner.divm
 
     def status(self) -> np.ndarray:
@@ -1047,12 +1115,12 @@ def lyapunov_with_section(
     **kwargs: Any,
 ) -> tuple[dict[str, Any] | None, xr.Dataset, xr.Dataset]:
     """The ``"lyapunov"`` and ``"poincare"`` observables, and the trajectory samples at
-    ``times`` (``None``: none), from **one** integration: the tangent (``k = 1``) or
-    variational system carries the section event (``theta = angle (mod pi)``; non-terminal
-    events do not change heyoka's steps, so the spectrum is the one
-    :func:`lyapunov_spectrum` gives), and the samples are taken from its trajectory as
-    :func:`sampled_lyapunov` takes them. Crossings get the driver's lattice reductions of
-    ``x, y`` undone, as the samples do.
+    ``times`` (``None``: none), from **one** integration: the section ``theta = angle (mod
+    pi)`` is found on the tangent (``k = 1``) or variational system's continuous output (the
+    steps are those without it, in physical coordinates: the spectrum is the one
+    :func:`lyapunov_spectrum` gives with ``_CELL_COORDINATES`` off), and the samples are
+    taken from its trajectory as :func:`sampled_lyapunov` takes them. Crossings get the
+    driver's lattice reductions of ``x, y`` undone, as the samples do.
 
     Parameters
     ----------

@@ -8,13 +8,11 @@ Taylor polynomials of every step (Biscani & Izzo 2021), and finds the roots of `
 (angle + n pi)`` on them with a numba kernel (:mod:`chaosfil.chaos._line_crossings`: a bound
 on each step's deviation from its chord, roots of non-monotone steps isolated by bisection
 with Taylor-expansion bounds, safeguarded Newton to machine precision); the state at a root
-is the polynomials' value there. Drivers that sample
-the trajectory on a grid as well (:func:`sampled_section`, and the section that
-:func:`chaosfil.run` records beside a Lyapunov spectrum) find the same roots by a non-terminal
-heyoka event on ``g(Z) = sin(theta - angle)``, which vanishes exactly on the section with
-simple roots (``dg/dtheta = cos(theta - angle) = +-1`` there; no double root, unlike ``1 -
-cos``), its states read from the step's dense output. Either way each crossing is then
-projected onto the section by one Newton step along the flow, so that
+is the polynomials' value there. Drivers that sample the trajectory on a grid as well
+(:func:`sampled_section`, and the section that :func:`chaosfil.run` records beside a Lyapunov
+spectrum) run their propagations through the same proxy (:class:`_SectionLanes`), which
+evaluates their grid values from the same polynomials: the section rule exists once. Each
+crossing is then projected onto the section by one Newton step along the flow, so that
 ``|theta - angle| mod pi`` of the (reduced) crossing state is at the rounding level (checked
 ``<= 1e-12``) even at large times, where ``ulp(t)`` limits the root time itself.
 
@@ -118,144 +116,7 @@ def to_cell(coord: Any, W: float) -> np.ndarray:
     return np.where(out >= 1.0, out - 2.0, out)  # guard the rounding edge of mod
 
 
-# ------------------------------------------------------------------------------ kernels
-class _EventRecorder:
-    """Event callback (scalar ``cb(ta, t, d_sgn)`` or batch ``cb(ta, t, d_sgn, batch_idx)``)
-    that records lane, root time ``t``, ``d_sgn`` and the state of the first ``nvars``
-    variables at the root, at the cost of one buffer write and one list append per root.
-
-    The callback does not evaluate the dense output (``ta.update_d_output`` called from
-    Python costs more than the event detection itself): it copies the step's Taylor
-    coefficients ``ta.tc[:nvars, :, lane]`` into a preallocated buffer and keeps the step's end
-    time (double-length) and size; the states are evaluated afterwards, a block of roots at
-    once, by Horner's rule at the root's offset from the step's start (``h = t - (time -
-    last_h)`` in double-length time, as heyoka's own dense output; :meth:`records`), which
-    agrees with ``update_d_output`` to rounding (~1e-15). Views of the integrator's buffers
-    are taken once per integrator (:meth:`bind`; heyoka never reallocates them).
-
-    heyoka deep-copies callbacks with their integrator: a copy starts unbound and empty, so
-    read the records from ``ta.nt_events[i].callback``.
-    """
-
-    _BLOCK = 2048  # roots whose Taylor coefficients are buffered before they are evaluated
-
-    def __init__(self, nvars: int) -> None:
-        self.nvars = nvars
-        self._lanes: list[np.ndarray] | None = None  # per lane: view of tc[:nvars, :, lane]
-        self._times: tuple[Any, ...] = ()
-        self._batch = False
-        self._tc: np.ndarray | None = None
-        self.reset()
-
-    def __deepcopy__(self, memo: dict[int, Any]) -> _EventRecorder:
-        return type(self)(self.nvars)
-
-    def reset(self) -> None:
-        """Forget all records (keeps the views of the integrator and the buffer)."""
-        # per root: t, the step's end time (hi, lo parts), the step size, lane, d_sgn
-        self._rec: list[tuple[Any, ...]] = []
-        self._z: list[np.ndarray] = []  # evaluated states, blocks in root order
-        self._done = 0  # roots whose states are in self._z
-
-    def bind(self, ta: Any) -> None:
-        """Take the views of ``ta``'s time, step size and Taylor coefficients."""
-        self._flush()
-        self._batch = hasattr(ta, "batch_size")
-        tc = ta.tc[: self.nvars]
-        if self._batch:
-            hi, lo = ta.dtime
-            self._times = (hi, lo, ta.last_h)
-            self._lanes = [tc[:, :, i] for i in range(tc.shape[2])]
-        else:
-            self._times = ()
-            self._lanes = [tc]
-        if self._tc is None or self._tc.shape[1:] != tc.shape[:2]:
-            self._tc = np.empty((self._BLOCK,) + tc.shape[:2])
-
-    def __call__(self, ta: Any, t: float, d_sgn: Any, batch_idx: int = 0) -> None:
-        lanes = self._lanes
-        if lanes is None:
-            self.bind(ta)
-            lanes = self._lanes
-        rec = self._rec
-        k = len(rec) - self._done
-        if k == self._BLOCK:
-            self._flush()
-            k = 0
-        self._tc[k] = lanes[batch_idx]  # type: ignore[index]
-        if self._batch:
-            hi, lo, lh = self._times
-            rec.append((t, hi[batch_idx], lo[batch_idx], lh[batch_idx], batch_idx, d_sgn))
-        else:
-            th, tl = ta.dtime
-            rec.append((t, th, tl, ta.last_h, batch_idx, d_sgn))
-
-    def _flush(self) -> None:
-        """Evaluate the buffered roots' states (Horner, all at once)."""
-        k = len(self._rec) - self._done
-        if k <= 0:
-            return
-        tc = self._tc[:k]  # type: ignore[index]
-        # t, the step's end time (hi, lo) and size, as heyoka's dense output: h = t - t_start
-        r = np.array([r[:4] for r in self._rec[self._done :]], dtype=float)
-        h = (((r[:, 0] - r[:, 1]) - r[:, 2]) + r[:, 3])[:, None]
-        z = tc[:, :, -1].copy()
-        for j in range(tc.shape[2] - 2, -1, -1):
-            z *= h
-            z += tc[:, :, j]
-        self._z.append(z)
-        self._done += k
-
-    def records(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """``(lane (k,), t (k,), sgn (k,), z (k, nvars))`` of the roots so far, in order."""
-        self._flush()
-        if not self._rec:
-            e = np.empty(0)
-            return e.astype(np.int64), e, e.astype(np.int64), np.empty((0, self.nvars))
-        z = np.concatenate(self._z) if len(self._z) > 1 else self._z[0]
-        self._z = [z]
-        t = np.array([r[0] for r in self._rec], dtype=float)
-        lane = np.array([r[4] for r in self._rec], dtype=np.int64)
-        sgn = np.array([int(r[5]) for r in self._rec], dtype=np.int64)
-        return lane, t, sgn, z
-
-    @property
-    def t(self) -> list[float]:
-        """Root times so far (a list, as the callbacks before the buffers kept them)."""
-        return [r[0] for r in self._rec]
-
-
-class _Crossings(_EventRecorder):
-    """The section event's callback: an :class:`_EventRecorder` of ``(x, y, theta)``."""
-
-    def __init__(self, nvars: int = 3) -> None:
-        super().__init__(nvars)
-
-
-def section_pars(angle: float) -> tuple[float, float]:
-    """The section event's two parameters for ``theta = angle (mod pi)``: ``(cos, sin)``."""
-    return (math.cos(angle), math.sin(angle))
-
-
-def _section_events(batch: int | None) -> Any:
-    """``sin(theta - angle) = sin theta cos(angle) - cos theta sin(angle)``, with ``cos``,
-    ``sin`` of the angle as the parameters ``hy.par[npar], hy.par[npar + 1]``
-    (:func:`section_pars`): the event reuses the field's own ``sin theta``, ``cos theta`` and
-    costs two O(1) products per Taylor order instead of a sine and a cosine series (measured
-    1.48–1.54x plain integration before, 1.40–1.46x with it, gamma 0.7–1.4). Simple roots:
-    the derivative at a root is ``+-thetadot``."""
-    import heyoka as hy
-
-    make = hy.nt_event if batch is None else hy.nt_event_batch
-
-    def events(vars_: list[Any], npar: int) -> list[Any]:
-        th = vars_[2]
-        ev = hy.sin(th) * hy.par[npar] - hy.cos(th) * hy.par[npar + 1]
-        return [make(ev, _Crossings(), direction=hy.event_direction.any)]
-
-    return events
-
-
+# ------------------------------------------------------------------------------ drivers
 def _project(model: Any, pars: np.ndarray, z: np.ndarray, angle: float) -> np.ndarray:
     """One Newton step along the flow onto ``theta = angle (mod pi)``: ``z - F(z) dev/thetadot``
     (F from the model's compiled field; a step in state space is not limited by ``ulp(t)``)."""
@@ -276,14 +137,86 @@ def _project(model: Any, pars: np.ndarray, z: np.ndarray, angle: float) -> np.nd
     return out
 
 
+class _SectionLanes:
+    """A :class:`~chaosfil.engine.Lanes` proxy whose propagations run on heyoka's continuous
+    output and record every lane's crossings of ``theta = angle + n pi`` on the way.
+
+    :meth:`until` and :meth:`step` propagate in calls of at most
+    :data:`chaosfil.chaos._line_crossings.CHUNK`; the crossings of each call are found on
+    theta's polynomials by :func:`chaosfil.chaos._line_crossings.line_crossings` (theta is
+    reduced modulo ``2 pi`` after every step) and reported as the section event ``sin(theta -
+    angle)`` would report them (``sgn``: the sign of its time derivative, heyoka's ``d_sgn``).
+    :meth:`grid` evaluates the states at its times from the same polynomials
+    (:func:`~chaosfil.chaos._line_crossings.dense_values`), so a driver that samples on a grid
+    (the trajectory, Lyapunov running estimates) and the section share one integration. The
+    section rule lives here once: :func:`poincare_section`, :func:`sampled_section` and the
+    section beside a Lyapunov spectrum all record through it."""
+
+    def __init__(self, lanes: Any, angle: float) -> None:
+        self._lanes, self.angle = lanes, angle
+        self.offset = np.array([(angle / math.pi) % 1.0])  # the lines (n + offset) pi
+        self.found: list[tuple[np.ndarray, ...]] = []  # per call: lane, t, sgn, up, z
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._lanes, name)
+
+    def _call(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        from chaosfil.chaos._line_crossings import line_crossings
+
+        times, tcs = self._lanes.until_dense(t)
+        lane, tt, up, _, _, z = line_crossings(
+            times, tcs, self._lanes.state, self._lanes.n, 2, math.pi, self.offset, 2 * math.pi, 3
+        )
+        # d/dt sin(theta - angle) = cos(theta - angle) thetadot, cos = (-1)^m on angle + m pi
+        m = np.rint((z[:, 2] - self.angle) / math.pi).astype(np.int64)
+        self.found.append((lane, tt, up * np.where(m % 2 == 0, 1, -1), up, z))
+        return times, tcs
+
+    def until(self, t: float) -> None:
+        from chaosfil.chaos._line_crossings import chunk_ends
+
+        for te in chunk_ends(self._lanes.t, t):
+            times, tcs = self._call(te)
+            del times, tcs  # heyoka's buffers, freed before the next call allocates its own
+
+    def step(self, dt: float) -> None:
+        self.until(self._lanes.t + dt)
+
+    def grid(self, times: np.ndarray) -> np.ndarray:
+        """States at ``times`` (``times[0]`` the current time; ``(T,)`` or ``(T, B)``, the same
+        in every lane), ``(T, nvars, B)``, as :meth:`chaosfil.engine.Lanes.grid`."""
+        from chaosfil.chaos._line_crossings import chunk_ends, dense_values
+
+        lanes = self._lanes
+        g = np.asarray(times, dtype=float)
+        if g.ndim == 1:
+            g = np.repeat(g[:, None], lanes.batch, axis=1)
+        out = np.empty((g.shape[0], lanes.state.shape[0], lanes.batch))
+        out[0] = lanes.state
+        sign = 1.0 if g[-1, 0] >= g[0, 0] else -1.0
+        r0 = 1
+        for te in chunk_ends(lanes.t, float(g[-1, 0])):
+            r1 = r0 + int(np.count_nonzero(sign * (g[r0:, 0] - te) <= 0.0))
+            times_, tcs = self._call(te)
+            out[r0:r1] = dense_values(times_, tcs, np.ascontiguousarray(g[r0:r1]))
+            del times_, tcs
+            r0 = r1
+        return out
+
+    def records(self, forward: bool = True) -> tuple[np.ndarray, ...]:
+        """``(lane, t, sgn, z)`` of every crossing so far, in the integration's order."""
+        if not self.found:
+            e = np.empty(0)
+            return e.astype(np.int64), e, e.astype(np.int64), np.empty((0, 3))
+        lane, t, sgn, _, z = (np.concatenate(c) for c in zip(*self.found, strict=True))
+        order = np.argsort(t if forward else -t, kind="stable")
+        return lane[order], t[order], sgn[order], z[order]
+
+
 class _SectionDriver:
-    """Engine driver: plain integration to ``t_end`` in calls of
-    :data:`chaosfil.chaos._line_crossings.CHUNK` with heyoka's continuous output; each lane's
-    crossings of ``theta = angle + n pi``, found on it by
-    :func:`chaosfil.chaos._line_crossings.line_crossings` (theta is reduced modulo ``2 pi``
-    after every step) and reported as the section event would (``sgn``: the sign of ``d/dt
-    sin(theta - angle)``). With ``max_crossings`` it stops after the first call in which every
-    healthy lane has that many kept crossings."""
+    """Engine driver: plain integration to ``t_end`` through :class:`_SectionLanes` (calls of
+    :data:`chaosfil.chaos._line_crossings.CHUNK`). With ``max_crossings`` it stops after the
+    first call in which every healthy lane has that many kept crossings."""
 
     def __init__(
         self,
@@ -296,34 +229,25 @@ class _SectionDriver:
     ) -> None:
         self.t_end, self.angle = t_end, angle
         self.max_crossings, self.t_transient, self.want = max_crossings, t_transient, want
-        self.offset = np.array([(angle / math.pi) % 1.0])  # the lines (n + offset) pi
         self.out: list[dict[str, np.ndarray] | None] = [None] * n
 
     def form(self, model: Any, batch: int | None) -> Any:
         return model.plain(batch)
 
     def advance(self, lanes: Any) -> None:
-        from chaosfil.chaos._line_crossings import chunk_ends, line_crossings
+        from chaosfil.chaos._line_crossings import chunk_ends
 
-        found = []
+        sec = _SectionLanes(lanes, self.angle)
         kept = np.zeros(lanes.batch, dtype=np.int64)  # crossings past the filters, per lane
         for t in chunk_ends(lanes.t, self.t_end):
-            times, tcs = lanes.until_dense(t)
-            lane, tt, up, n, _, z = line_crossings(
-                times, tcs, lanes.state, lanes.n, 2, math.pi, self.offset, 2 * math.pi, 3
-            )
-            del times, tcs  # heyoka's buffers, freed before the next call allocates its own
-            # dg/dt = cos(theta - angle) thetadot, cos = (-1)^m on the line angle + m pi
-            m = np.rint((z[:, 2] - self.angle) / math.pi).astype(np.int64)
-            found.append((lane, tt, up * np.where(m % 2 == 0, 1, -1), z))
+            sec.until(t)
             if self.max_crossings is not None:  # up is the sign of thetadot
+                lane, tt, _, up, _ = sec.found[-1]
                 ok = (np.abs(tt) >= self.t_transient) & ((up == self.want) if self.want else True)
                 kept += np.bincount(lane[ok], minlength=lanes.batch)
                 if np.all((kept[: lanes.n] >= self.max_crossings) | ~lanes.alive[: lanes.n]):
                     break
-        lane, t, sgn, z = (np.concatenate(c) for c in zip(*found, strict=True))
-        order = np.argsort(t if self.t_end > 0 else -t, kind="stable")  # integration order
-        _store(self.out, lanes, lane[order], t[order], sgn[order], z[order])
+        _store(self.out, lanes, *sec.records(self.t_end > 0))
 
 
 def _store(
@@ -339,34 +263,6 @@ def _store(
     for i in range(lanes.n):
         sel = lane == i
         out[int(lanes.members[i])] = {"t": t[sel], "z": z[sel], "sgn": sgn[sel]}
-
-
-class _EventSection:
-    """The section as a non-terminal heyoka event on a driver's own integration (for drivers
-    that sample on a grid, which heyoka's continuous output does not give): the form with the
-    event, the callback's reset at each batch and each lane's records at its end."""
-
-    def __init__(self, angle: float, n: int) -> None:
-        self.extra_pars = section_pars(angle)
-        self.out: list[dict[str, np.ndarray] | None] = [None] * n
-
-    def form(self, model: Any, batch: int | None) -> Any:
-        return model.events("section", _section_events(batch), n_extra=2, batch=batch)
-
-    def begin(self, lanes: Any) -> None:
-        cb = lanes.ta.nt_events[0].callback
-        cb.reset()
-        cb.bind(lanes.ta)
-        lanes.ta.reset_cooldowns()
-
-    def finish(self, lanes: Any, shift: Any = None) -> None:
-        """Store the batch's records; ``shift(t, lane) -> (k, 2)`` is added to their ``x, y``
-        (a driver's lattice reductions undone)."""
-        lane, t, sgn, z = lanes.ta.nt_events[0].callback.records()
-        if shift is not None:
-            z = z.copy()
-            z[:, :2] += shift(t, lane)
-        _store(self.out, lanes, lane, t, sgn, z)
 
 
 def _unwrap(
@@ -593,10 +489,10 @@ def sampled_section(
     show_progress: bool = False,
 ) -> tuple[dict[str, Any], xr.Dataset]:
     """Trajectory samples at ``times`` *and* the section ``theta = angle (mod pi)`` from one
-    integration of ``scene`` (the event integrator samples on the same grid as
-    :func:`chaosfil.rigid.integrate`; its rounding differs from the plain integrator's at the
-    1e-14 level per step, so over chaotic times the two are different, equally accurate,
-    trajectories).
+    integration of ``scene``: the plain integrator's continuous output, on which the section
+    is found as in :func:`poincare_section` and the samples are evaluated (on the same grid as
+    :func:`chaosfil.rigid.integrate`, whose ``propagate_grid`` calls end elsewhere, so over
+    chaotic times the two are different, equally accurate, trajectories).
 
     Returns ``(samples, section)``: ``samples`` as :func:`chaosfil.rigid.integrate` returns
     them, ``section`` as :func:`poincare_section`.
@@ -629,16 +525,16 @@ def sampled_section(
 
 
 class _SampledSectionDriver:
-    """Sampling on a grid (as :func:`chaosfil.rigid.integrate`) with the section events on."""
+    """Sampling on a grid (as :func:`chaosfil.rigid.integrate`) through :class:`_SectionLanes`:
+    the samples come from the continuous output that the section is found on."""
 
     def __init__(self, times: np.ndarray, rate: float, angle: float, n: int) -> None:
         from chaosfil.engine import sample_grid_driver
 
-        self._section = _EventSection(angle, n)
-        self.extra_pars = self._section.extra_pars
+        self.angle = angle
         self.states = np.empty((n, times.size, 3))
         self.steps = np.zeros(n, dtype=np.int64)
-        self.out = self._section.out
+        self.out: list[dict[str, np.ndarray] | None] = [None] * n
         self._sampler = sample_grid_driver(times, rate, self._on_samples)
 
     def _on_samples(self, lanes: Any, i0: int, i1: int, block: np.ndarray) -> None:
@@ -648,17 +544,17 @@ class _SampledSectionDriver:
         self.states[lanes.members[:k], i0 + 1 : i1 + 1] = np.moveaxis(blk, 2, 0)
 
     def form(self, model: Any, batch: int | None) -> Any:
-        return self._section.form(model, batch)
+        return self._sampler.form(model, batch)
 
     def begin(self, lanes: Any) -> None:
-        self._section.begin(lanes)
         self.states[lanes.members[: lanes.n], 0] = lanes.z0[: lanes.n]
 
     def advance(self, lanes: Any) -> None:
-        self._sampler.advance(lanes)
+        sec = _SectionLanes(lanes, self.angle)
+        self._sampler.advance(sec)
+        _store(self.out, lanes, *sec.records())
 
     def finish(self, lanes: Any) -> None:
-        self._section.finish(lanes)
         self.steps[lanes.members[: lanes.n]] = lanes.steps
 
 

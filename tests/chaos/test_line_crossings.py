@@ -197,3 +197,71 @@ def test_chains_of_steps_keep_every_band_consistent():
                     assert line == (band + 1 if u > 0 else band), (case, b, j)
                     band = line if u > 0 else line - 1
                 assert band == math.floor(state[0, b] - o), (case, b, j)
+
+
+# --------------------------------------------------------- values from continuous output
+@given(
+    coeffs=st.lists(st.floats(-2.0, 2.0), min_size=1, max_size=6),
+    hs=st.lists(st.floats(0.05, 2.0), min_size=1, max_size=5),
+    backward=st.booleans(),
+)
+@settings(max_examples=60, deadline=None)
+def test_dense_values_evaluate_the_step_that_holds_each_time(coeffs, hs, backward):
+    """dense_values against numpy's polyval on random chains of steps (each step its own
+    polynomial in t - times[k]), forward and backward, at the step boundaries too; NaN outside
+    the steps."""
+    from chaosfil.chaos._line_crossings import dense_values
+
+    sign = -1.0 if backward else 1.0
+    bounds = np.concatenate([[0.0], np.cumsum(hs)]) * sign
+    n = len(hs)
+    tcs = np.zeros((n, 2, len(coeffs), 2))
+    for k in range(n):
+        c = np.asarray(coeffs) * (k + 1)
+        tcs[k, 0, :, :] = c[:, None]
+        tcs[k, 1, 0, :] = k  # variable 1: the step's index
+    times = np.repeat(bounds[:, None], 2, axis=1)
+    grid = np.concatenate([np.linspace(0.0, bounds[-1], 23), bounds])
+    grid = grid[np.argsort(sign * grid, kind="stable")]
+    out = dense_values(times, tcs, np.repeat(grid[:, None], 2, axis=1))
+    for i, g in enumerate(grid):
+        k = min(int(np.searchsorted(sign * bounds, sign * g, side="right")) - 1, n - 1)
+        k = max(k, 0)
+        if k > 0 and g == bounds[k]:  # a boundary: either step's polynomial holds it
+            k_ok = {k - 1, k}
+        else:
+            k_ok = {k}
+        assert int(out[i, 1, 0]) in k_ok
+        kk = int(out[i, 1, 0])
+        want = np.polynomial.polynomial.polyval(g - bounds[kk], np.asarray(coeffs) * (kk + 1))
+        assert out[i, 0, 1] == out[i, 0, 0]
+        np.testing.assert_allclose(out[i, 0, 0], want, rtol=1e-12, atol=1e-12)
+    outside = dense_values(times, tcs, np.full((1, 2), bounds[-1] + sign))
+    assert np.isnan(outside).all()
+
+
+def test_dense_values_match_propagate_grid():
+    """On a real heyoka batch: the continuous output's values at a grid agree with
+    ``propagate_grid`` of an identical integrator to rounding (theta in the step's reduced
+    frame in both)."""
+    import copy
+
+    import heyoka as hy
+
+    import chaosfil as cf
+    from chaosfil.chaos._line_crossings import dense_values
+    from chaosfil.rigid_model import rigid_model
+
+    flow = cf.CellularFlow(1.0)
+    ta = copy.deepcopy(rigid_model(flow, "closed", None, 1e-10).plain(4))
+    z0 = cf.Scene(flow, ic=cf.RandomIC(4, seed=1)).initial_states()
+    ta.state[:] = z0.T
+    ta.state[2] %= 2 * math.pi
+    ta.pars[:] = flow.param_values[:, None]
+    tb = copy.deepcopy(ta)
+    red = hy.callback.angle_reducer([hy.expression("theta")])
+    grid = np.repeat(np.linspace(0.0, 30.0, 301)[:, None], 4, axis=1)
+    res = ta.propagate_until(30.0, callback=red, c_output=True)
+    vals = dense_values(np.asarray(res[0].times), np.asarray(res[0].tcs), grid)
+    ref = tb.propagate_grid(grid, callback=red)[-1]
+    np.testing.assert_allclose(vals[1:], ref[1:], rtol=0, atol=1e-11)

@@ -245,6 +245,30 @@ def test_k1_linear_tangent_matches_qr_and_normalised_early(gamma: float) -> None
         )
 
 
+@pytest.mark.parametrize("gamma", [0.5, 1.0, 1.6])
+def test_k1_cell_coordinates_match_physical_early(gamma: float) -> None:
+    # The unperturbed flow's k = 1 path runs in cell coordinates (x, y kept in one cell by
+    # heyoka's angle reducer, |v| measured in physical units, chunks to e^12 of growth): its
+    # running lambda_1 and div_mean follow the physical-coordinate path at tol 1e-12 before
+    # chaos separates the two step sequences (T = 12); the two differ (another path).
+    from chaosfil.chaos import lyapunov as L
+
+    sc = rigid_scene(gamma, t_end=12.0, tol=1e-12, ic=RandomIC(6, seed=5))
+    out = {}
+    for cell in (True, False):
+        L._CELL_COORDINATES = cell
+        try:
+            out[cell] = lyapunov_spectrum(sc, tau=0.5, k=1, div=True)
+        finally:
+            L._CELL_COORDINATES = True
+        assert out[cell].success, out[cell].status
+    np.testing.assert_allclose(
+        out[True].history, out[False].history, rtol=0, atol=1e-8, err_msg="running lambda_1"
+    )
+    np.testing.assert_allclose(out[True].div_mean, out[False].div_mean, rtol=0, atol=1e-9)
+    assert not np.array_equal(out[True].history, out[False].history), "one path twice"
+
+
 def test_k1_linear_tangent_statistics_match_normalised() -> None:
     # After chaos has decorrelated the two integrations (T = 300, lambda_1 T ~ 100), per-IC
     # finite-time exponents are two draws of one distribution: the paired mean difference
@@ -438,9 +462,9 @@ def test_run_observable_lyapunov() -> None:
 def test_run_integrates_once_for_samples_section_and_spectrum(monkeypatch, k, observe) -> None:
     """run() on a scene observing a section and a spectrum (and samples) propagates once (a
     spy on the engine), and each observable equals its separate computation before chaos
-    separates the step sequences (the form with the event compiles to different code, so
-    rounding differs: t <= 6, tol 1e-10, growth ~e^3): the running spectrum and the
-    crossings; the final exponents at T = 40 differ only by that amplified rounding
+    separates the step sequences (alone, k = 1 runs in cell coordinates and a section's calls
+    end elsewhere, so rounding differs: t <= 6, tol 1e-10, growth ~e^3): the running spectrum
+    and the crossings; the final exponents at T = 40 differ only by that amplified rounding
     (measured <= 3e-7; bound 1e-4). Every crossing, over the whole run and across the
     driver's lattice reductions of x, y (chunks of 10), lies on the run's own sampled
     trajectory (|U| <= 1, so within dt_sample of the samples around it; a missed shift is off

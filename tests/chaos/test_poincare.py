@@ -208,36 +208,28 @@ def test_bad_scene_and_states():
         to_cell([0.0], -1.0)
 
 
-def test_event_section_matches_the_kernel_and_keeps_callbacks_apart():
-    """``sampled_section`` finds the section by a heyoka event on its own integration: each
-    batch reads its own callback copy (a member alone gives the crossings it gives among four),
-    and they are the crossings the kernel finds for ``poincare_section`` (a plain integration,
-    rounded differently: over T = 20 at gamma = 1 the two trajectories stay within 1e-6)."""
-    from chaosfil.chaos.poincare import _EventSection, sampled_section
-    from chaosfil.rigid_model import rigid_model
+def test_sampled_section_matches_the_section_and_the_samples():
+    """``sampled_section`` samples the trajectory and finds the section on one plain
+    integration's continuous output: its crossings are those of ``poincare_section`` (the same
+    kernel on an integration whose calls end elsewhere: over T = 20 at gamma = 1 the two stay
+    within 1e-6), its samples those of ``rigid.integrate`` (to 1e-9), each member alone gives
+    what it gives among four (bit for bit)."""
+    from chaosfil.chaos.poincare import sampled_section
+    from chaosfil.rigid import integrate
 
     flow = CellularFlow(1.0)
-    tpl = _EventSection(A, 1).form(rigid_model(flow, "closed", None, 1e-10), None)
-    a, b = copy.deepcopy(tpl), copy.deepcopy(tpl)
-    assert a.nt_events[0].callback is not b.nt_events[0].callback
     sc = Scene(flow, ic=RandomIC(4, seed=0), t_end=20.0, tol=1e-10)
     times = np.linspace(0.0, 20.0, 41)
-    _, events = sampled_section(sc, times)
+    samples, sec = sampled_section(sc, times)
     kernel = poincare_section(sc)
-    assert events.sizes["crossing"] == kernel.sizes["crossing"] >= 25
+    assert sec.sizes["crossing"] == kernel.sizes["crossing"] >= 25
+    ref = integrate(flow, sc.initial_states(), times, tol=1e-10)
+    np.testing.assert_allclose(samples["states"], ref["states"], rtol=0, atol=1e-9)
     for i, z in enumerate(sc.initial_states()):
         _, one = sampled_section(sc.replace(ic=z), times)
-        mine = events.where(events.member == i, drop=True)
+        mine = sec.where(sec.member == i, drop=True)
         np.testing.assert_array_equal(mine.t.values, one.t.values)
         k = kernel.where(kernel.member == i, drop=True)
         for v in ("t", "x", "y", "theta"):
             np.testing.assert_allclose(k[v].values, mine[v].values, rtol=0, atol=1e-6)
         np.testing.assert_array_equal(k.direction.values, mine.direction.values)
-    assert tpl.nt_events[0].callback.t == [], "the template's callback must stay empty"
-
-
-def test_event_function_has_simple_roots():
-    """d/dtheta sin(theta - angle) = +-1 on the section: no double root (heyoka note)."""
-    th = A + math.pi * np.arange(-3, 4)
-    assert np.allclose(np.abs(np.cos(th - A)), 1.0)
-    assert hy.event_direction.any is not None
