@@ -421,6 +421,11 @@ run on this machine (December 22; e.g. the section at gamma = 1.4: 1.30, 1.42, 1
 in four runs of the same code, other jobs beside some of them); what is left above plain
 integration is mostly heyoka's continuous output itself (below).
 
+The run this table replaced (2026-12-22, session 6, same code for the section and the boxes,
+with the section by events beside them), CPU over plain at gamma = 0.7 / 1.0 / 1.4: the
+section 1.30 / 1.39 / 1.32x, the boxes 1.34 / 1.51 / 1.43x, the section by events 1.28 / 1.45
+/ 1.49x, the continuous output alone 1.06 / 1.32 / 1.31x.
+
 Previous measurement (same sizes and load conditions, 2026-12-22 morning: the section by
 events; *before* the first callbacks, *scalar* on scalar integrators, *sin(theta-a)* the
 event function before it reused the field's `sin theta`, `cos theta`; the boxes with the first

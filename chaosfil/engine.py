@@ -795,6 +795,15 @@ class Engine:
 
 
 # ------------------------------------------------------------------------ standard drivers
+def _unwrap_theta(start: np.ndarray, reduced: np.ndarray) -> np.ndarray:
+    """Unwrapped theta ``(T, B)`` from its reduced values ``reduced (T, B)`` at points after
+    the unwrapped ``start (B,)``, between which theta moves by less than ``pi`` (so each
+    difference mapped into ``[-pi, pi)`` is the true one; radians)."""
+    seq = np.concatenate([start[None], reduced], axis=0)
+    d = (np.diff(seq, axis=0) + np.pi) % (2 * np.pi) - np.pi
+    return start[None] + np.cumsum(d, axis=0)
+
+
 def sample_grid_driver(
     times: np.ndarray, theta_rate: float, on_samples: Callable[..., None], fp_type: Any = float
 ) -> Any:
@@ -857,9 +866,7 @@ class _SampleDriver:
                     g = self._grids[key] = np.repeat(fine[:, None], lanes.batch, axis=1)
                 fine = g
             vals = lanes.grid(fine)
-            seq = np.concatenate([theta_prev[None], vals[1:, 2, :]], axis=0)
-            d = (np.diff(seq, axis=0) + np.pi) % (2 * np.pi) - np.pi
-            th = theta_prev[None] + np.cumsum(d, axis=0)
+            th = _unwrap_theta(theta_prev, vals[1:, 2, :])
             theta_prev = th[-1]
             block = np.empty((i1 - i0, 3, lanes.batch), dtype=vals.dtype)
             block[:, :2] = vals[1:][sel, :2]
@@ -911,9 +918,7 @@ class SampledLanes:
         samples = self._times[self._next : j1]
         pts = np.unique(np.concatenate([times, np.linspace(t0, t1, nfine + 1), samples]))
         vals = lanes.grid(pts)
-        seq = np.concatenate([self._theta[None], vals[1:, 2, :]], axis=0)
-        d = (np.diff(seq, axis=0) + np.pi) % (2 * np.pi) - np.pi
-        th = self._theta[None] + np.cumsum(d, axis=0)
+        th = _unwrap_theta(self._theta, vals[1:, 2, :])
         self._theta = th[-1]
         if samples.size:
             k = np.searchsorted(pts, samples)
