@@ -423,6 +423,8 @@ def _full_points(gammas: tuple[float, ...], seeds: tuple[int, ...]) -> list[str]
         "|---|---|---|---:|---:|---:|",
     ]
     runs = {"reference": (TOL_REF, False), "before": (TOL_NOW, False), "now": (TOL_NOW, True)}
+    walls: dict[float, list[float]] = {}  # gamma -> wall s of the "now" runs
+    worst_z = 0.0  # the largest |difference| / s.e. of the "now" rows
     for gi, g in enumerate(gammas):
         diffs: dict[str, list[np.ndarray]] = {"before": [], "now": []}
         for seed in seeds if gi == 0 else seeds[:1]:
@@ -433,6 +435,8 @@ def _full_points(gammas: tuple[float, ...], seeds: tuple[int, ...]) -> list[str]
                 l0 = os.getloadavg()[0]
                 r, w, c = _timed(_k1_path, sc, cell)
                 res[name] = r
+                if name == "now":
+                    walls.setdefault(g, []).append(w)
                 rows.append(
                     f"| {g:g} | {seed} | {name} (tol {tol:g}) | {w:.1f} | {c:.1f} | "
                     f"{c / 2:.1f} | {l0:.1f} → {os.getloadavg()[0]:.1f} | {r.steps} | "
@@ -445,6 +449,8 @@ def _full_points(gammas: tuple[float, ...], seeds: tuple[int, ...]) -> list[str]
                 diffs[name].append(d)
                 paired.append(_paired_row(g, str(seed), name, d))
                 print(paired[-1], flush=True)
+                if name == "now":
+                    worst_z = max(worst_z, abs(_z(d)))
         if len(diffs["now"]) > 1:
             for name, ds in diffs.items():
                 paired.append(_paired_row(g, "pooled", name, np.concatenate(ds)))
@@ -462,8 +468,34 @@ def _full_points(gammas: tuple[float, ...], seeds: tuple[int, ...]) -> list[str]
         "",
         "\n".join(paired),
         "",
+        _verdict(walls, worst_z),
+        "",
         _EARLIER,
     ]
+
+
+#: The issue-10 target for one Fig. 3a point (wall s on this machine's 2 cores).
+TARGET_S = 30.0
+
+
+def _verdict(walls: dict[float, list[float]], worst_z: float) -> str:
+    """The sentence on the targets, from the runs of this block."""
+    slowest = max(walls, key=lambda g: max(walls[g]))
+    t_max = max(walls[slowest])
+    met = "met" if t_max <= TARGET_S else "not met"
+    acc = "within" if worst_z <= 2.0 else "outside"
+    return (
+        f"**Against the target of {TARGET_S:g} s per point (this run):** the slowest full "
+        f"point of the path now took {t_max:.1f} s wall (gamma = {slowest:g}; "
+        + ", ".join(f"gamma = {g:g}: {max(w):.1f} s" for g, w in walls.items())
+        + f"), so the target is **{met}** in this run. The largest paired difference of the "
+        f"path now from the reference is {worst_z:.2f} standard errors, {acc} the criterion of "
+        "about two."
+    )
+
+
+def _z(d: np.ndarray) -> float:
+    return float(d.mean() / (d.std(ddof=1) / math.sqrt(d.size)))
 
 
 def _paired_row(g: float, seed: str, name: str, d: np.ndarray) -> str:
@@ -495,11 +527,18 @@ _EARLIER = (
     "wall before, 31.0 s now (60.8 s CPU against 78.0 s); a second pair, disturbed by other "
     "load, 0.81x by medians."
     "\n\n"
-    "The block this one replaced (2026-12-22 05:47 UTC, load 0.8–1.8, tol 1e-8 before "
+    "The block of 2026-12-22 05:47 UTC (load 0.8–1.8, tol 1e-8 before "
     "and 1e-7 now, both in physical coordinates, seed 11): full points at gamma = 0.5 "
     "32.3 s wall / 61.8 s CPU at 1e-8 and 22.4 s / 42.8 s at 1e-7; at gamma = 1 41.4 s "
     "/ 81.4 s and 37.4 s / 72.1 s; lambda_1 at 1e-7 minus at 1e-8 on the same ICs "
     "−0.00172 ± 0.00126 (gamma = 0.5) and +0.00047 ± 0.00154 (gamma = 1)."
+    "\n\n"
+    "The block of 2026-12-22 07:52 UTC (the cell path's code of the 08:47 UTC run, seeds "
+    "11–13, load 1.3–2.0; its reference rows ran 1.3–1.9x faster than those of 08:47): at "
+    "gamma = 0.5 the reference 53.3 / 44.6 / 50.4 s wall, before 22.1 / 19.1 / 19.0 s, now "
+    "18.2 / 14.6 / 13.9 s; at gamma = 1 the reference 65.7 s, before 28.9 s, now 25.3 s "
+    "(49.8 s CPU); at T = 200 1.14x less CPU now than before. Every run's steps, lambda_1 "
+    "and paired differences were those of the 08:47 run, to the digits shown."
 )
 
 
