@@ -1,7 +1,8 @@
 """What the one model / one engine change buys (issue 10), measured side by side in one process.
 
 Run ``python -m benchmarks.engine [--quick] [--fig3a-full]``; writes the section ``engine`` of
-``docs/accuracy.md``. Three measurements, each interleaved (alternating repeats, medians, same
+``docs/accuracy.md`` (``--run-only`` / ``--events-only``: measurement 1 / 2 alone, replacing
+its subsection). Three measurements, each interleaved (alternating repeats, medians, same
 threads for both sides):
 
 1. ``chaosfil.run`` on 256 rigid members to T = 10 (gamma = 1) against the paper's method
@@ -59,6 +60,19 @@ def _interleave(fns: dict[str, Callable[[], Any]], rounds: int) -> dict[str, dic
 
 
 # ----------------------------------------------------------------- 1. run vs the paper
+#: The issue-10 target and stretch for ``chaosfil.run`` against the paper's method.
+TARGET_RUN, STRETCH_RUN = 100.0, 200.0
+
+_RUN_EARLIER = """Earlier runs of this table: two on the AMD EPYC machine
+on 2026-12-22, 09:04-09:12 UTC (the same code, without the
+table of layers): 80x by medians (paper 3829 ms, `run` 47.9 ms;
+97x by minima, 128x by CPU time) and 68x (3158 ms, 46.7 ms; 86x, 120x). After the one-engine
+change, on the Intel Xeon machine (AVX-512; load average 3.08 at the start): paper 2173 ms
+(CPU 2517 ms), `chaosfil.run` 13.4 ms (CPU 14.1 ms), 162x by medians (158x by minima), 179x by
+CPU time, at tol 1e-07. Before the change (issue 10, measured on the old main): 69x (paper
+1125 ms, `run` 16.3 ms; 79x in a quieter run)."""
+
+
 def run_vs_paper(n: int = 256, rounds: int = 15) -> str:
     import numba
 
@@ -92,6 +106,8 @@ def run_vs_paper(n: int = 256, rounds: int = 15) -> str:
     rows = "\n".join(
         f"| {t:.0e} | {e:.2e} | {'yes' if e <= err_paper else 'no'} |" for t, e in errs.items()
     )
+    machine = _machine()
+    layers = _run_layers(flow, ic, tol, 2 * rounds, tm["run"]["wall"], tm["paper"]["wall"])
     return f"""### 256 members to T = 10 through `chaosfil.run` vs the paper's method
 
 gamma = 1, {n} members uniform in the unit cell (seed of `benchmarks.rigid_trajectory`), error
@@ -105,10 +121,103 @@ Paper's method: RK4 dt = 0.01 + Simpson 101, numba, 2 threads: median error {err
 Interleaved x{rounds} at tol {tol:.0e} (the loosest that qualifies): paper
 {tm["paper"]["wall"] * 1e3:.0f} ms (CPU {tm["paper"]["cpu"] * 1e3:.0f} ms), `chaosfil.run`
 {tm["run"]["wall"] * 1e3:.1f} ms (CPU {tm["run"]["cpu"] * 1e3:.1f} ms):
-**{ratio:.0f}x** by medians ({ratio_min:.0f}x by minima), **{ratio_cpu:.0f}x** by CPU time.
-Before this change (issue 10, measured on the old main): 69x (paper 1125 ms, `run`
-16.3 ms; 79x in a quieter run).
+**{ratio:.0f}x** by medians ({ratio_min:.0f}x by minima), **{ratio_cpu:.0f}x** by CPU time
+({machine}). Against the issue-10 target of >= {TARGET_RUN:g}x (stretch {STRETCH_RUN:g}x) by
+medians: **{"met" if ratio >= TARGET_RUN else "not met"}** in this run, the stretch
+{"met" if ratio >= STRETCH_RUN else "not met"}.
+
+{layers}
+
+{_RUN_EARLIER}
 """
+
+
+class _FinalStates:
+    """Engine driver: integrate to ``t``, keep the final states (no samples on the way)."""
+
+    def __init__(self, n: int, t: float) -> None:
+        self.out, self.t = np.full((n, 3), np.nan), t
+
+    def form(self, model: Any, batch: Any) -> Any:
+        return model.plain(batch)
+
+    def advance(self, lanes: Any) -> None:
+        lanes.until(self.t)
+
+    def finish(self, lanes: Any) -> None:
+        self.out[lanes.members[: lanes.n]] = lanes.state[:3, : lanes.n].T
+
+
+def _run_layers(
+    flow: Any, ic: np.ndarray, tol: float, rounds: int, after_paper: float, paper: float
+) -> str:
+    """Where the time of ``chaosfil.run`` goes: the same members to T through each layer,
+    interleaved without the paper's method between the calls (so in a steady loop);
+    ``after_paper`` and ``paper`` are the medians (s) of the interleaving with the paper."""
+    import copy
+    from concurrent.futures import ThreadPoolExecutor
+
+    from chaosfil.engine import Engine, _reducer, default_batch
+    from chaosfil.rigid import integrate
+    from chaosfil.rigid_model import rigid_model
+
+    model = rigid_model(flow, tol=tol)
+    z0 = cf.Scene(flow, ic=ic).initial_states()
+    b, pars = default_batch(), np.asarray(flow.param_values, dtype=float)
+    template = model.plain(b)
+    pool = ThreadPoolExecutor(2)
+    copies = [copy.deepcopy(template) for _ in range(2)]
+
+    def heyoka_alone() -> None:
+        def job(w: int) -> None:
+            ta, red = copies[w], _reducer()
+            for s0 in range(w * b, len(z0), 2 * b):
+                ta.set_time(0.0)
+                ta.state[:] = z0[s0 : s0 + b].T
+                ta.state[2] %= 2 * math.pi
+                ta.pars[:] = pars[:, None]
+                ta.propagate_until(T_END, callback=red)
+
+        list(pool.map(job, range(2)))
+
+    eng = Engine(model, pars)
+    times = np.array([0.0, T_END])
+    tm = _interleave(
+        {
+            "heyoka alone (batches of the same integrator on 2 threads, angle reducer)": (
+                heyoka_alone
+            ),
+            "engine, final states only (`Engine.run`, no samples)": lambda: eng.run(
+                z0, _FinalStates(len(z0), T_END)
+            ),
+            "`rigid.integrate`, samples at 0 and T (theta unwrapped on the fine grid)": (
+                lambda: integrate(flow, z0, times, tol=tol)
+            ),
+            "`chaosfil.run` (+ the Dataset, the scene as TOML, provenance)": lambda: cf.run(
+                cf.Scene(flow, ic=ic, t_end=T_END, dt_sample=T_END, tol=tol)
+            ),
+        },
+        rounds,
+    )
+    pool.shutdown()
+    base = next(iter(tm.values()))["wall"]
+    rows = "\n".join(
+        f"| {name} | {t['wall'] * 1e3:.1f} | {t['min'] * 1e3:.1f} | {t['cpu'] * 1e3:.1f} | "
+        f"{t['wall'] / base:.2f} |"
+        for name, t in tm.items()
+    )
+    steady = tm[next(k for k in tm if k.startswith("`chaosfil.run`"))]["wall"]
+    return f"""Where the time of `run` goes: the same {len(z0)} members at tol {tol:.0e} through
+each layer, interleaved x{rounds} without the paper's method between the calls (a steady
+loop; above, each `run` call follows a call of the paper's method):
+
+| layer | wall [ms] median | wall min | CPU [ms] | × heyoka alone |
+|---|---:|---:|---:|---:|
+{rows}
+
+In this loop `run` took {steady * 1e3:.1f} ms, {after_paper / steady:.2f}x less than right
+after the paper's method above ({after_paper * 1e3:.1f} ms); the paper's median over the
+steady `run` would be {paper / steady:.0f}x."""
 
 
 # ---------------------------------------------------------------- 2. events vs plain
@@ -459,15 +568,15 @@ Previous measurement (same sizes, the box detector on event integrators and its 
 """
 
 
-def _replace_events(markdown: str) -> None:
-    """Put a new events subsection into the engine section of docs/accuracy.md, keeping the
-    rest of the section."""
+def _replace_subsection(markdown: str) -> None:
+    """Put ``markdown`` (which starts with its ``### `` heading) in place of the subsection of
+    that heading in the engine section of docs/accuracy.md, keeping the rest of the section."""
     from benchmarks._report import DOCS
 
     text = (DOCS / "accuracy.md").read_text()
     begin, end = "<!-- begin engine -->", "<!-- end engine -->"
     sec = text.split(begin, 1)[1].split(end, 1)[0]
-    h = "### Event integrators vs plain integration"
+    h = markdown.lstrip().split("\n", 1)[0]
     head, rest = sec.split(h, 1)
     nxt = rest.find("\n### ")
     tail = rest[nxt:] if nxt >= 0 else "\n"
@@ -530,18 +639,30 @@ def main() -> None:
         action="store_true",
         help="only measurement 2; replaces its subsection of the engine section",
     )
+    ap.add_argument(
+        "--run-only",
+        action="store_true",
+        help="only measurement 1; replaces its subsection of the engine section",
+    )
     a = ap.parse_args()
+    if a.run_only:
+        md = run_vs_paper(rounds=5 if a.quick else 15)
+        print(md, flush=True)
+        if not a.quick:
+            _replace_subsection(md)
+        return
     if a.events_only:
         md = events_vs_plain(t_end=50.0 if a.quick else 1000.0, rounds=3 if a.quick else 9)
         print(md, flush=True)
         if not a.quick:
-            _replace_events(md)
+            _replace_subsection(md)
         return
     t0 = time.perf_counter()
     parts = [
         "## One model, one engine (benchmarks/engine.py)",
         "",
-        f"Machine: {_machine()} at the start.",
+        f"Machine of the full run: {_machine()} at the start (a subsection measured again "
+        "alone states its own).",
         "",
         "The machine is shared with other jobs: when the load average exceeds the core "
         "count, a process gets less than two cores and wall times (and wall ratios) "
