@@ -116,7 +116,6 @@ def sample_trajectories(scene: Scene, progress: bool = False) -> xr.Dataset:
     (:data:`STATUS_WORDS`) and ``steps`` how many steps it took. With a ``domain``:
     ``exit_time`` and ``exit_side`` per member (:func:`chaosfil.domain.exit_vars`), NaN
     samples after an exit.
-    (:data:`STATUS_WORDS`) and ``steps`` how many steps it took.
 
     Notes
     -----
