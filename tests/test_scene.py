@@ -3,9 +3,13 @@
 from __future__ import annotations
 
 import math
+import tomllib
 
 import numpy as np
 import pytest
+import tomli_w
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import chaosfil as cf
 from chaosfil import rigid
@@ -29,6 +33,23 @@ def test_toml_round_trip_all_ic_kinds(tmp_path):
         s.to_toml(path)
         assert Scene.from_toml(path) == s, f"file round trip changed {s}"
         assert Scene.from_toml(s.to_toml()) == s, "text round trip changed the scene"
+
+
+finite = st.floats(-1e6, 1e6)  # the coordinates Scene accepts (chaosfil.limits.COORD)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.tuples(finite, finite, finite), min_size=1, max_size=12))
+def test_explicit_states_toml_is_tomli_w_values_one_state_per_line(rows):
+    """The fast writer of explicit states gives the values tomli_w gives (an independent TOML
+    writer), read back bit for bit (subnormals and -0.0 included), one state per line."""
+    scene = Scene(cf.CellularFlow(1.0), ic=np.array(rows, dtype=float), t_end=1.0)
+    text = scene.to_toml()
+    assert tomllib.loads(text) == tomllib.loads(tomli_w.dumps(scene.to_dict()))
+    back = np.asarray(Scene.from_toml(text).ic)
+    assert back.tobytes() == np.asarray(scene.ic).tobytes()
+    lines = text.split("states = [\n", 1)[1].split("\n]", 1)[0].splitlines()
+    assert len(lines) == len(rows)
 
 
 @pytest.mark.parametrize(
