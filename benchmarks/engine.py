@@ -63,10 +63,13 @@ def _interleave(fns: dict[str, Callable[[], Any]], rounds: int) -> dict[str, dic
 #: The issue-10 target and stretch for ``chaosfil.run`` against the paper's method.
 TARGET_RUN, STRETCH_RUN = 100.0, 200.0
 
-_RUN_EARLIER = """Earlier runs of this table: two on the AMD EPYC machine
-on 2026-12-22, 09:04-09:12 UTC (the same code, without the
-table of layers): 80x by medians (paper 3829 ms, `run` 47.9 ms;
-97x by minima, 128x by CPU time) and 68x (3158 ms, 46.7 ms; 86x, 120x). After the one-engine
+_RUN_EARLIER = """Earlier runs of this table on the AMD EPYC machine on 2026-12-22: at 09:15 UTC,
+before explicit states were written to TOML one row per line (tomli_w alone: 4.2 ms for the
+256 states, now 2.7 ms), 73x by medians (paper 2868 ms, `run` 39.2 ms; 126x by minima, 114x
+by CPU time), and in the steady loop heyoka alone 9.0 ms, engine 12.5, `rigid.integrate`
+16.7, `run` 21.7 (132x); at 09:04-09:12 UTC (without the table of layers) 80x (paper 3829 ms,
+`run` 47.9 ms; 97x by minima, 128x by CPU time) and 68x (3158 ms, 46.7 ms; 86x, 120x). After
+the one-engine
 change, on the Intel Xeon machine (AVX-512; load average 3.08 at the start): paper 2173 ms
 (CPU 2517 ms), `chaosfil.run` 13.4 ms (CPU 14.1 ms), 162x by medians (158x by minima), 179x by
 CPU time, at tol 1e-07. Before the change (issue 10, measured on the old main): 69x (paper

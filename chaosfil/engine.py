@@ -809,7 +809,7 @@ def sample_grid_driver(
 ) -> Any:
     """A driver that samples every lane at ``times`` with theta unwrapped.
 
-    Internally the grid is refined so that theta moves by less than ``pi/2`` between points
+    Internally the grid is refined so that theta moves by less than ``0.9 pi`` between points
     (``theta_rate`` bounds ``|thetadot|``), which makes unwrapping exact;
     ``on_samples(lanes, i0, i1, block)`` receives the states at ``times[i0+1 : i1+1]`` as
     ``block (i1 - i0, 3, B)`` (theta unwrapped).
