@@ -231,8 +231,7 @@ def _pair_terms(
     """The pieces of pair ``p`` at ``(x, y)``, ``cos theta = c``, ``sin theta = s``; None when
     its amplitude is zero. With ``k``, ``x`` and ``y`` are in units of ``k`` L (the phase is
     ``(a k) x + (b k) y``; the row weights are ``a / k``, ``b / k``)."""
-    a = None if p.a == 0 else ops.par(p.a)
-    b = None if p.b == 0 else ops.par(p.b)
+    a, b = _coef(ops, p.a), _coef(ops, p.b)
     ua, ub, ra, rb = a, b, a, b
     if k is not None:
         ua, ub = _coef(ops, p.a * k), _coef(ops, p.b * k)
@@ -453,6 +452,12 @@ class RigidModel:
         """Number of flow parameters (``hy.par[0 .. n_pars-1]``); extra event parameters
         follow them."""
         return len(self.flow.param_names)
+
+    @property
+    def has_cell_form(self) -> bool:
+        """Whether the tangent system has a cell-coordinate form (:func:`cell_scale`): the
+        closed form of a flow with a known lattice period (the unperturbed cellular flow)."""
+        return self.method == "closed" and _period_expr(self.flow) is not None
 
     def par_index(self, name: str) -> int:
         """Index of the flow parameter ``name`` in ``hy.par``."""
@@ -924,8 +929,7 @@ def _tangent_field(model: RigidModel, cell: bool = False) -> TangentField:
 
     x, y, th = hy.make_vars("x", "y", "theta")
     tangent = list(hy.make_vars("_chaosfil_vx", "_chaosfil_vy", "_chaosfil_vtheta"))
-    period = _period_expr(model.flow)
-    if cell and (model.method != "closed" or period is None):
+    if cell and not model.has_cell_form:
         raise ValueError(
             "cell coordinates need the closed form of a flow with a known lattice period (the "
             f"unperturbed cellular flow); got {model.flow!r} with method {model.method!r}"
@@ -961,7 +965,7 @@ def _tangent_field(model: RigidModel, cell: bool = False) -> TangentField:
 
     ops = _Ops(hy.cos, hy.sin, lambda z: _safe_sinc(z, tol), float, par, _no_phi, 0.5)
     pairs, const = _pairs(flow)  # type: ignore[misc]
-    k = period / (2 * sp.pi) if cell else None
+    k = _period_expr(flow) / (2 * sp.pi) if cell else None
     exprs = _closed_field(ops, x, y, th, pairs, const, k)
     jv = _closed_tangent(ops, x, y, th, tangent, pairs, lambda z: _safe_sinc_pair(z, tol), k)
     jv = [hy.expression(0.0) if isinstance(e, float) else e for e in jv]

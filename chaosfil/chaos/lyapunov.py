@@ -488,11 +488,12 @@ class _TangentDriver(_K1Driver):
     ) -> None:
         super().__init__(spec, n, div, compact, n_tau, tau, tt, keep)
         self.cell = cell
-        kw = {"cell": True} if cell else {}  # a user ODE has no cell form
-        self.extra_pars = spec.model.tangent_pars(spec.pars, **kw)
+        self._cell_kw = {"cell": True} if cell else {}  # a user ODE has no cell form
+        self.extra_pars = spec.model.tangent_pars(spec.pars, **self._cell_kw)
         self.length, self.growth_target = TANGENT_LENGTH, _CHUNK_GROWTH
         self._w2: np.ndarray | None = None  # weights of |v|^2 (None: all 1)
         if cell:
+            # from this flow's period (the model's flow is only its structure: not cell_scale)
             k = spec.period / (2 * math.pi)  # type: ignore[operator]
             self.scale = k
             self.reduced = ("x", "y", "theta")
@@ -501,8 +502,7 @@ class _TangentDriver(_K1Driver):
             self._w2 = np.array([k * k, k * k, 1.0])
 
     def form(self, model: Any, batch: int | None) -> Any:
-        kw = {"cell": True} if self.cell else {}  # a user ODE has no cell form
-        return model.linear_tangent(self.div, batch, self.compact, **kw)
+        return model.linear_tangent(self.div, batch, self.compact, **self._cell_kw)
 
     def begin(self, lanes: Any) -> None:
         if self.cell:  # to cell coordinates, which the reducer keeps in [0, 2 pi)
@@ -712,8 +712,7 @@ class _EngineTangent:
             cell = (
                 _CELL_COORDINATES
                 and k1 is _TangentDriver
-                and self.spec.period is not None
-                and getattr(self.spec.model, "method", None) == "closed"
+                and getattr(self.spec.model, "has_cell_form", False)  # a user ODE has none
                 and self.samples is None
                 and self.section is None
             )
