@@ -711,13 +711,13 @@ class Scene:
 
         Explicit initial states are written one state per line, each float in its shortest
         round-trip form (as tomli_w writes floats): the same TOML values as tomli_w's layout,
-        about ten times faster for hundreds of states (``chaosfil.run`` stores the scene with
-        every result).
+        in about two thirds of its time for hundreds of states (``chaosfil.run`` stores the
+        scene with every result).
         """
         import tomli_w
 
         d = self.to_dict()
-        rows = d["ic"].get("states") if d["ic"].get("kind") == "states" else None
+        rows = d["ic"].get("states")  # only explicit states have them
         if rows is not None:
             d["ic"]["states"] = _STATES_MARK
         text = tomli_w.dumps(d)
