@@ -494,13 +494,17 @@ def _verdict(walls: dict[float, list[float]], worst_z: float) -> str:
     )
 
 
+def _se(d: np.ndarray) -> float:
+    """Standard error of the mean of the paired differences ``d``."""
+    return float(d.std(ddof=1) / math.sqrt(d.size))
+
+
 def _z(d: np.ndarray) -> float:
-    return float(d.mean() / (d.std(ddof=1) / math.sqrt(d.size)))
+    return float(d.mean()) / _se(d)
 
 
 def _paired_row(g: float, seed: str, name: str, d: np.ndarray) -> str:
-    se = d.std(ddof=1) / math.sqrt(d.size)
-    return f"| {g:g} | {seed} | {name} | {d.mean():+.5f} | {se:.5f} | {d.mean() / se:+.2f} |"
+    return f"| {g:g} | {seed} | {name} | {d.mean():+.5f} | {_se(d):.5f} | {_z(d):+.2f} |"
 
 
 #: Earlier measurements of the point, kept beside the new ones.
