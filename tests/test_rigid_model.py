@@ -443,6 +443,22 @@ def test_cell_coordinates_are_the_scaled_field(rng, gamma):
         )
 
 
+def test_has_cell_form_is_the_rule_tangent_field_applies():
+    """has_cell_form is True exactly where tangent_field(cell=True) builds a system."""
+    for model in (
+        rigid_model(CellularFlow(1.0), "closed", None, 1e-7),
+        rigid_model(CellularFlow(1.0, eps=0.3), "closed", None, 1e-7),
+        rigid_model(CellularFlow(1.0), "quadrature", None, 1e-7),
+    ):
+        try:
+            model.tangent_field(cell=True)
+            built = True
+        except ValueError:
+            built = False
+        assert model.has_cell_form == built
+    assert rigid_model(CellularFlow(1.0), "closed", None, 1e-7).has_cell_form
+
+
 def test_cell_coordinates_need_a_known_period():
     """The perturbed flow has no known lattice period and the quadrature form no cell
     variant: asking for either is a clear error, not a silently wrong system."""
