@@ -246,16 +246,17 @@ class Lanes:
         self._cb = None if angle is None else (reducer or _reducer())
         self.z0 = z0
         d = z0.shape[1]
-        fp = np.asarray(ta.state).dtype.type
+        s = ta.state
+        fp = s.dtype.type
         if self.scalar:
             ta.time = fp(t0)
         else:
-            ta.set_time(np.full(self.batch, t0))
-        st = self.state
+            ta.set_time(t0)  # a scalar sets every lane
+        st = s.reshape(s.shape[0], -1)
         st[:] = 0
-        st[:d] = z0.T.astype(fp)
+        st[:d] = z0.T
         if angle is not None:
-            st[angle] = st[angle] % fp(2 * math.pi)
+            st[angle] %= fp(2 * math.pi)
         if pars.size:
             if self.scalar:
                 ta.pars[:] = pars[0].astype(fp)
@@ -279,6 +280,19 @@ class Lanes:
     def failed(self) -> np.ndarray:
         """``(B,)`` True for lanes that failed (not those stopped by a terminal event)."""
         return ~self.alive & (self.stop_event < 0)
+
+    def store(
+        self, out: np.ndarray, j0: int, block: np.ndarray, keep_stopped: bool = False
+    ) -> None:
+        """Write the real lanes' ``block (T, nvars, B)`` into ``out[members, j0 : j0 + T]``
+        (``out (N, T_all, nvars)``): NaN for a lane that failed and, unless ``keep_stopped``,
+        for one stopped by a terminal event."""
+        k = self.n
+        rows = block[:, :, :k].transpose(2, 0, 1)
+        if not self._healthy:
+            rows = rows.copy()
+            rows[self.failed[:k] if keep_stopped else ~self.alive[:k]] = np.nan
+        out[self.members[:k], j0 : j0 + block.shape[0]] = rows
 
     def remember(self) -> None:
         """Keep the current full state as the parking state of failed lanes."""
@@ -753,6 +767,7 @@ class Engine:
             per_task = max(1, min(16, len(starts) // (4 * self.workers)))
         tasks = [starts[i : i + per_task] for i in range(0, len(starts), per_task)]
         status = np.empty(nmem, dtype=object)
+        begin, finish = getattr(driver, "begin", None), getattr(driver, "finish", None)
 
         def job(task: list[int]) -> int:
             ta = _thread_copy(key, template)
@@ -772,12 +787,12 @@ class Engine:
                     stop_word,
                     stop_pars,
                 )
-                if hasattr(driver, "begin"):
-                    driver.begin(lanes)
+                if begin is not None:
+                    begin(lanes)
                 lanes.remember()
                 driver.advance(lanes)
-                if hasattr(driver, "finish"):
-                    driver.finish(lanes)
+                if finish is not None:
+                    finish(lanes)
                 status[s : s + lanes.n] = lanes.member_status()
                 steps += lanes.steps
             return steps
@@ -951,10 +966,7 @@ class SamplingDriver:
             self.inner.begin(lanes)
 
     def _store(self, lanes: Lanes, j0: int, block: np.ndarray) -> None:
-        k = lanes.n
-        blk = block[:, :, :k].copy()
-        blk[:, :, ~lanes.alive[:k]] = np.nan
-        self.states[lanes.members[:k], j0 : j0 + blk.shape[0]] = np.moveaxis(blk, 2, 0)
+        lanes.store(self.states, j0, block)
 
     def advance(self, lanes: Lanes) -> None:
         proxy = SampledLanes(lanes, self.times, self.spacing, self._store)

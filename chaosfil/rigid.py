@@ -292,12 +292,8 @@ def integrate(
     exit_side = np.full(nmem, -1, dtype=np.int64)
 
     def on_samples(lanes: Any, i0: int, i1: int, block: np.ndarray) -> None:
-        k = lanes.n
-        blk = block[:, :, :k].astype(float)
-        dead = lanes.failed[:k]  # exited lanes keep their samples up to the exit (masked below)
-        if dead.any():
-            blk[:, :, dead] = np.nan
-        states[lanes.members[:k], i0 + 1 : i1 + 1] = np.moveaxis(blk, 2, 0)
+        # exited lanes keep their samples up to the exit (masked below)
+        lanes.store(states, i0 + 1, block, keep_stopped=True)
 
     class _Steps:
         def __init__(self, inner: Any) -> None:

@@ -185,6 +185,34 @@ def test_until_dense_polynomials_are_the_integration(scalar):
     np.testing.assert_allclose(got[True].probe, want, rtol=0, atol=1e-10)
 
 
+def test_lanes_store_writes_nan_for_a_failed_lane_only():
+    """``Lanes.store``: a lane that fails (x' = x^2 blows up at t = 1 from x0 = 1) gets NaN rows,
+    its batch-mates the grid values as propagated (x(t) = x0 / (1 - x0 t), y = y0 e^-t)."""
+    import heyoka as hy
+
+    from chaosfil.engine import Engine, OdeModel
+
+    x, y = hy.make_vars("x", "y")
+    model = OdeModel.of([x, y], [x * x, -1.0 * y], 0, 1e-12)
+    z0 = np.array([[1.0, 1.0], [-1.0, 1.0], [-2.0, 0.5]])
+    times = np.array([0.0, 0.5, 2.0])
+    out = np.full((3, times.size, 2), -7.0)
+
+    class Grid:
+        def form(self, m, batch):
+            return m.variational(1, batch=batch)
+
+        def advance(self, lanes):
+            lanes.store(out, 0, lanes.grid(times)[:, :2])
+
+    status, _ = Engine(model, np.zeros(0), angle=None).run(z0, Grid())
+    assert status[0].startswith("failed") and list(status[1:]) == ["success", "success"]
+    assert np.isnan(out[0]).all(), "every row of the failed lane is NaN"
+    x0, y0 = z0[1:, :1], z0[1:, 1:]
+    np.testing.assert_allclose(out[1:, :, 0], x0 / (1 - x0 * times), rtol=1e-10)
+    np.testing.assert_allclose(out[1:, :, 1], y0 * np.exp(-times), rtol=1e-10)
+
+
 def test_until_dense_refuses_terminal_events():
     """A driver with terminal events (a ``stop_word``) gets a clear error from
     ``Lanes.until_dense``, which cannot resume a batch after a stop."""

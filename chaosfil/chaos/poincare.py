@@ -538,10 +538,7 @@ class _SampledSectionDriver:
         self._sampler = sample_grid_driver(times, rate, self._on_samples)
 
     def _on_samples(self, lanes: Any, i0: int, i1: int, block: np.ndarray) -> None:
-        k = lanes.n
-        blk = block[:, :, :k].copy()
-        blk[:, :, ~lanes.alive[:k]] = np.nan
-        self.states[lanes.members[:k], i0 + 1 : i1 + 1] = np.moveaxis(blk, 2, 0)
+        lanes.store(self.states, i0 + 1, block)
 
     def form(self, model: Any, batch: int | None) -> Any:
         return self._sampler.form(model, batch)
