@@ -431,10 +431,6 @@ def test_failed_member_is_reported_not_raised() -> None:
 def test_run_observable_lyapunov() -> None:
     # chaosfil.run dispatches "lyapunov" to chaosfil.chaos.lyapunov_dataset (package __init__
     # owned by the chaos package); only the variational system is built.
-    import chaosfil.chaos
-
-    if not hasattr(chaosfil.chaos, "lyapunov_dataset"):
-        pytest.skip("chaosfil.chaos does not export lyapunov_dataset yet")
     from chaosfil import run
 
     sc = Scene(
