@@ -562,6 +562,16 @@ def overhead_probe(gamma: float = 1.0, tol: float = 1e-8) -> dict[str, float]:
 
 
 # ---------------------------------------------------------------------------- report
+def _fine_points(gamma: float) -> int:
+    """Points of the internal grid ``rigid.integrate`` propagates over per batch, samples at
+    ``[0, T]`` (the engine's sampler refines the grid for exact theta unwrapping)."""
+    from chaosfil.engine import sample_grid_driver
+
+    rate = rigid.theta_rate_bound(chaosfil.CellularFlow(gamma))
+    driver = sample_grid_driver(np.array([0.0, T_END]), rate, lambda *_: None)
+    return sum(grid.size for _, _, grid in driver.chunks)
+
+
 def machine_info() -> dict[str, str]:
     """CPU model, core count, package versions and the date."""
     import heyoka
@@ -740,6 +750,15 @@ def rk4(results: list[Result], label: str) -> Result:
     return next(r for r in results if r.group.startswith("paper") and r.label == label)
 
 
+#: The headline of the runs before this page's, kept beside it.
+EARLIER = (
+    "Earlier run, before the one-engine change (issue 10), Intel Xeon (AVX-512), 2026-12-14 "
+    "18:25, load average 0.53 → 1.75: the paper's method 2671 ms (interleaved, median of 7); "
+    "the fastest heyoka configuration (*direct reused, tol 1e-07*) 11.7 ms, 228x; through "
+    "`rigid.integrate` (tol 1e-07) 19.9 ms, 134x."
+)
+
+
 def headline_text(h: dict[str, Any], il: dict[str, Any], n: int, gamma: float = 1.0) -> str:
     """The headline paragraph: speed-ups from the interleaved re-timing, sweep figures beside."""
     base, best, bi = h["base"], h["best"], h["best_integrate"]
@@ -807,6 +826,8 @@ def markdown(
         "",
         headline_text(h, info["interleaved"], n),
         "",
+        EARLIER,
+        "",
         *(
             [
                 "**Caveat: this run shared the 2 cores with other jobs** (load average "
@@ -854,7 +875,8 @@ def markdown(
         "steps (their errors are identical). Against the *reused* direct driver, `integrate` "
         f"costs a median {ovh * 1e3:.0f} ms more wall time and {ovh_cpu * 1e3:.0f} ms more CPU "
         "time per call over the tolerance sweep. That is what it does beyond propagating to T: "
-        "a dense-output grid of ~50 points per batch (the internal sampling that makes the "
+        f"a dense-output grid of {_fine_points(1.0)} points per batch (the internal sampling "
+        "that makes the "
         "theta unwrapping exact), the unwrapping itself and per-lane status checks, in Python "
         "between heyoka calls (each worker thread keeps its own integrator copy between calls, "
         f"so the {probe['deepcopy_ms']:.2f} ms `copy.deepcopy` of a batch integrator is paid "
