@@ -63,7 +63,11 @@ def _interleave(fns: dict[str, Callable[[], Any]], rounds: int) -> dict[str, dic
 #: The issue-10 target and stretch for ``chaosfil.run`` against the paper's method.
 TARGET_RUN, STRETCH_RUN = 100.0, 200.0
 
-_RUN_EARLIER = """Earlier runs of this table on the AMD EPYC machine on 2026-12-22: at 09:15 UTC,
+_RUN_EARLIER = """Earlier runs of this table on the AMD EPYC machine on 2026-12-22:
+before 10:07 UTC, before the engine's per-batch bookkeeping was trimmed (`Lanes.store`, a
+scalar `set_time`), 108x by medians (paper 2761 ms, `run` 25.5 ms; 134x by minima, 146x by
+CPU time), and in the steady loop heyoka alone 10.0 ms, engine 13.0, `rigid.integrate`
+19.6, `run` 22.8 (121x); at 09:15 UTC,
 before explicit states were written to TOML one row per line (tomli_w alone: 4.2 ms for the
 256 states, now 2.7 ms), 73x by medians (paper 2868 ms, `run` 39.2 ms; 126x by minima, 114x
 by CPU time), and in the steady loop heyoka alone 9.0 ms, engine 12.5, `rigid.integrate`
