@@ -1,7 +1,8 @@
 """The documentation site builds with ``sphinx-build -W`` (a warning fails), and shows it all.
 
 Builds ``docs/`` into a temporary directory exactly as documented (the notebooks execute at
-their QUICK size), then checks the result: every public object of ``public_api`` is in the
+their QUICK size: this build is the suite's one run of ``notebooks/``, and a failing cell fails
+it), then checks the result: every public object of ``public_api`` is in the
 site's inventory (so autodoc really rendered it), and every tutorial page shows executed
 output. Skips only when Sphinx is not installed; ``.ci/run`` installs the ``docs`` extra, so
 CI always builds. The build time is printed (it must stay under 5 minutes on 2 cores; see
