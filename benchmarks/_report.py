@@ -1,14 +1,17 @@
-"""Write one benchmark's section into a shared Markdown page between markers.
+"""Write one benchmark's section into a shared Markdown page between markers, and time runs.
 
 Each benchmark owns the text between ``<!-- begin NAME -->`` and ``<!-- end NAME -->`` in the
 page (``docs/accuracy.md`` by default), so benchmarks can be rerun one at a time;
-:func:`cpu_model` names the machine.
+:func:`cpu_model` names the machine; :func:`timed` and :func:`interleave_runs` time calls.
 """
 
 from __future__ import annotations
 
 import platform
+import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 DOCS = Path(__file__).resolve().parent.parent / "docs"
 
@@ -35,3 +38,23 @@ def write_section(name: str, markdown: str, page: Path = DOCS / "accuracy.md") -
     else:
         text = text.rstrip() + "\n\n" + block + "\n"
     page.write_text(text)
+
+
+def timed(fn: Callable[..., Any], *a: Any, **kw: Any) -> tuple[Any, float, float]:
+    """``(fn(*a, **kw), wall s, process CPU s)`` (CPU time of all threads)."""
+    w0, c0 = time.perf_counter(), time.process_time()
+    out = fn(*a, **kw)
+    return out, time.perf_counter() - w0, time.process_time() - c0
+
+
+def interleave_runs(fns: dict[str, Callable[[], Any]], rounds: int) -> dict[str, dict[str, Any]]:
+    """Call each of ``fns`` in turn, ``rounds`` times: per name the lists ``wall`` and ``cpu``
+    (s, one entry per round) and ``res``, the last result."""
+    out: dict[str, dict[str, Any]] = {k: {"wall": [], "cpu": [], "res": None} for k in fns}
+    for _ in range(rounds):
+        for k, f in fns.items():
+            r, w, c = timed(f)
+            out[k]["wall"].append(w)
+            out[k]["cpu"].append(c)
+            out[k]["res"] = r
+    return out

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import atexit
+import functools
 import importlib
 import math
 import os
@@ -36,7 +37,7 @@ from typing import Any
 import numpy as np
 
 import chaosfil as cf
-from benchmarks._report import cpu_model, write_section
+from benchmarks._report import cpu_model, interleave_runs, timed, write_section
 from chaosfil.reproduce.lyapunov import TOL_FIG3A
 
 #: The main the issue measured (the parent of 2e3f59b, the one-engine change).
@@ -54,8 +55,9 @@ FASTEST_POINT_SECONDS = 25.3
 _IMPORT = re.compile(r"^(\s*)(from|import) chaosfil\b", re.MULTILINE)
 
 
+@functools.cache
 def baseline_package(commit: str = BASELINE, name: str = "chaosfil_base") -> ModuleType:
-    """Import ``commit``'s ``chaosfil`` package under the name ``name``.
+    """Import ``commit``'s ``chaosfil`` package under the name ``name`` (once per process).
 
     The tree comes from ``git archive`` of this repository into a temporary directory (removed
     when the interpreter exits), its package directory renamed and its import statements
@@ -78,12 +80,6 @@ def baseline_package(commit: str = BASELINE, name: str = "chaosfil_base") -> Mod
         py.write_text(_IMPORT.sub(rf"\1\2 {name}", src))
     sys.path.insert(0, str(dest))
     return importlib.import_module(name)
-
-
-def _timed(fn: Any) -> tuple[Any, float, float]:
-    t0, c0 = time.perf_counter(), time.process_time()
-    out = fn()
-    return out, time.perf_counter() - t0, time.process_time() - c0
 
 
 def fig3a_vs_baseline(t_end: float = 2e4, n: int = 400, rounds: int = 3) -> dict[str, Any]:
@@ -116,7 +112,7 @@ def fig3a_vs_baseline(t_end: float = 2e4, n: int = 400, rounds: int = 3) -> dict
     }
     for i in range(rounds):
         for k, fn in sides.items():
-            r, w, c = _timed(fn)
+            r, w, c = timed(fn)
             out["runs"].append((i + 1, k, w, c, os.getloadavg()[0]))
             out[f"lambda_{k}"] = (float(r.mean[0]), float(r.stderr[0]))
             print(out["runs"][-1], flush=True)
@@ -198,16 +194,12 @@ def run_vs_baseline(n: int = 256, rounds: int = 15, tol: float = 1e-7) -> dict[s
         "machine": f"{os.cpu_count()} cores, {cpu_model()}",
         "load0": os.getloadavg()[0],
         "started": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
-        "wall": {k: [] for k in sides},
-        "cpu": {k: [] for k in sides},
     }
     for f in sides.values():
         f()  # warm-up
-    for _ in range(rounds):
-        for k, f in sides.items():
-            _, wt, ct = _timed(f)
-            out["wall"][k].append(wt)
-            out["cpu"][k].append(ct)
+    tm = interleave_runs(sides, rounds)
+    out["wall"] = {k: t["wall"] for k, t in tm.items()}
+    out["cpu"] = {k: t["cpu"] for k, t in tm.items()}
     return out
 
 

@@ -21,19 +21,13 @@ from typing import Any
 
 import numpy as np
 
-from benchmarks._report import write_section
+from benchmarks._report import interleave_runs, timed, write_section
 from chaosfil import CellularFlow, RandomIC, Scene
 from chaosfil.chaos.lyapunov import lyapunov_spectrum
 from chaosfil.reproduce.lyapunov import TOL_FIG3A
 from chaosfil.rigid_model import TANGENT_LENGTH
 
 GAMMA = 1.0
-
-
-def _timed(fn: Any, *a: Any, **kw: Any) -> tuple[Any, float, float]:
-    w0, c0 = time.perf_counter(), time.process_time()
-    out = fn(*a, **kw)
-    return out, time.perf_counter() - w0, time.process_time() - c0
 
 
 def _scene(n: int, t_end: float, tol: float, seed: int = 11, gamma: float = GAMMA) -> Scene:
@@ -50,7 +44,7 @@ def tol_tau_table(n: int, t_end: float) -> str:
     for tol, tau in cases:
         sc = _scene(n, t_end, tol)
         lyapunov_spectrum(sc.replace(t_end=2 * tau), tau=tau, compact_mode=False)  # compile
-        r, wall, cpu = _timed(lyapunov_spectrum, sc, tau=tau, compact_mode=False)
+        r, wall, cpu = timed(lyapunov_spectrum, sc, tau=tau, compact_mode=False)
         gap = np.max(np.abs(r.exponents.sum(axis=1) - r.div_mean))
         rows.append(
             f"| {tol:.0e} | {tau:g} | {r.mean[0]:.4f} ± {r.stderr[0]:.4f} | "
@@ -99,7 +93,7 @@ def cost_table(n: int, t_end: float, tol: float = 1e-10, tau: float = 1.0) -> st
         for cm in (False, True):
             sc = _scene(n, t_end, tol)
             lyapunov_spectrum(sc.replace(t_end=2 * tau), tau=tau, compact_mode=cm, workers=1, **kw)
-            _, w, c = _timed(lyapunov_spectrum, sc, tau=tau, compact_mode=cm, workers=1, **kw)
+            _, w, c = timed(lyapunov_spectrum, sc, tau=tau, compact_mode=cm, workers=1, **kw)
             rows.append(
                 f"| {label}{', compact' if cm else ''} | {c / work * 1e6:.1f} | {c / base:.1f} |"
             )
@@ -113,7 +107,7 @@ def fig3a_point(
     sc = _scene(n, t_meas, tol)
     kw = {"tau": tau, "k": 1, "div": False, "compact_mode": False, "workers": 2, "n_history": 10}
     lyapunov_spectrum(sc.replace(ic=RandomIC(8, 0), t_end=2 * tau), **kw)  # compile / cache
-    r, wall, cpu = _timed(lyapunov_spectrum, sc, **kw)
+    r, wall, cpu = timed(lyapunov_spectrum, sc, **kw)
     scale = t_full / t_meas
     load = os.getloadavg()[0]
     text = (
@@ -140,17 +134,6 @@ def _k1(sc: Scene, workers: int = 2) -> Any:
     return lyapunov_spectrum(
         sc, tau=1.0, k=1, div=False, compact_mode=False, workers=workers, n_history=1
     )
-
-
-def _interleave(fns: dict[str, Any], rounds: int) -> dict[str, dict[str, Any]]:
-    out: dict[str, dict[str, Any]] = {k: {"wall": [], "cpu": [], "res": None} for k in fns}
-    for _ in range(rounds):
-        for k, f in fns.items():
-            r, w, c = _timed(f)
-            out[k]["wall"].append(w)
-            out[k]["cpu"].append(c)
-            out[k]["res"] = r
-    return out
 
 
 def _vector_isa() -> str:
@@ -262,8 +245,8 @@ def _candidates(n: int = 80, t_end: float = 200.0, rounds: int = 5) -> str:
     for cell, label in DRIVERS.items():
         _k1_path(sc.replace(t_end=4.0), cell, workers=1)  # compile
         fns[label] = lambda cell=cell: _k1_path(sc, cell, workers=1).steps
-    _interleave(fns, 1)  # warm-up round, discarded
-    tm = _interleave(fns, rounds)
+    interleave_runs(fns, 1)  # warm-up round, discarded
+    tm = interleave_runs(fns, rounds)
     before = float(np.median(tm["tol 1e-8, batch 8 (before)"]["cpu"]))
     from chaosfil import rigid_model as rm
 
@@ -366,7 +349,7 @@ def fig3a_compare(
     sc = _scene(n, t_meas, TOL_NOW)
     for cell in (False, True):
         _k1_path(sc.replace(ic=RandomIC(16, 0), t_end=4.0), cell)  # compile / warm
-    tm = _interleave({c: (lambda c=c: _k1_path(sc, c)) for c in (False, True)}, rounds)
+    tm = interleave_runs({c: (lambda c=c: _k1_path(sc, c)) for c in (False, True)}, rounds)
     med = {c: (float(np.median(tm[c]["wall"])), float(np.median(tm[c]["cpu"]))) for c in tm}
     rows = [
         f"| path | wall s (median) | CPU s (median) | steps | lambda_1 (T = {t_meas:g}) |",
@@ -433,7 +416,7 @@ def _full_points(gammas: tuple[float, ...], seeds: tuple[int, ...]) -> list[str]
                 sc = _scene(400, 2e4, tol, seed=seed, gamma=g)
                 _k1_path(sc.replace(ic=RandomIC(16, 0), t_end=4.0), cell)  # compile / warm
                 l0 = os.getloadavg()[0]
-                r, w, c = _timed(_k1_path, sc, cell)
+                r, w, c = timed(_k1_path, sc, cell)
                 res[name] = r
                 if name == "now":
                     walls.setdefault(g, []).append(w)

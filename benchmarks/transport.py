@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
-from benchmarks._report import DOCS, cpu_model, write_section
+from benchmarks._report import DOCS, cpu_model, timed, write_section
 from chaosfil.reproduce.transport import Ensemble, fit_steps, pooled_steps, simulate
 from chaosfil.transport import fit_step_lengths, sample_step_lengths
 from chaosfil.transport.models import WRW
@@ -45,9 +45,7 @@ def _load() -> float:
 
 def _timed(fn: Any, *a: Any, **kw: Any) -> tuple[Any, float, float, float]:
     """``(result, wall s, CPU s, load average at the end)``."""
-    w0, c0 = time.perf_counter(), time.process_time()
-    out = fn(*a, **kw)
-    return out, time.perf_counter() - w0, time.process_time() - c0, _load()
+    return (*timed(fn, *a, **kw), _load())
 
 
 def _fit_cells(ens: Ensemble) -> tuple[str, str]:
