@@ -816,7 +816,7 @@ def phase_diagram(
     ax: Axes | None = None,
 ) -> Axes:
     """Transport state per ``(gamma, eta)`` point: dominant state (colour), coexisting states
-    circled (Fig. 5a).
+    circled (Fig. 5a); a point whose ``dominant`` is empty (not computed yet) is left blank.
 
     Parameters
     ----------
@@ -865,7 +865,7 @@ def phase_diagram(
     dom = pd["dominant"].transpose("gamma", "eta").values.astype(str)
     coex = np.asarray(pd["coexisting"].transpose("gamma", "eta").values, dtype=bool)
     states = list(STATES) + sorted(set(np.unique(dom)) - set(STATES))
-    missing = [s for s in np.unique(dom) if s not in colors]
+    missing = [s for s in np.unique(dom) if s and s not in colors]
     if missing:
         raise ValueError(f"colors has no colour for the states {missing}")
     ax = _axes(ax, (5.2, 3.8))

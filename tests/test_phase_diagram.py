@@ -21,6 +21,7 @@ from chaosfil.pipelines.phase_diagram import (
     PointRecord,
     cost_estimate,
     phase_scenes,
+    read_phase_diagram,
     store_status,
 )
 from chaosfil.results import read_netcdf, write_netcdf
@@ -299,3 +300,27 @@ def test_disputed_points_are_the_reports_and_on_the_paper_grid():
     for g, e in DISPUTED:
         assert g in full.gammas and e in full.etas
         assert np.isclose(PAPER_SIZES.gammas, g).any() and e in PAPER_SIZES.etas, (g, e)
+
+
+def test_a_partly_finished_store_reads_its_finished_points_only(in_process, tmp_path):
+    """Reading computes nothing: a point whose chunk is gone reads as unfinished, the others
+    as the in-process run has them."""
+    cf.phase_diagram(**GRID, **KW, store=tmp_path)
+    (tmp_path / "point0002" / "chunks" / "s000-c00000.nc").unlink()
+    pd = read_phase_diagram(
+        GRID["gammas"], GRID["etas"], GRID["n_ic"], GRID["t_end"], tmp_path, **KW
+    )
+    assert pd.finished.values.tolist() == [[True, True], [False, True]]
+    assert not (tmp_path / "point0002" / "chunks" / "s000-c00000.nc").exists()
+    done = pd.finished.values
+    for v in PER_MEMBER + ["fraction", "dominant", "nu_median"]:
+        np.testing.assert_array_equal(pd[v].values[done], in_process[v].values[done], err_msg=v)
+    assert pd.dominant.values[1, 0] == "" and np.isnan(pd.fraction.values[1, 0]).all()
+    assert set(pd.state_member.values[1, 0]) == {""}
+    # a store read with other settings is refused, as phase_diagram refuses it
+    with pytest.raises(ValueError, match="different"):
+        read_phase_diagram(
+            GRID["gammas"], GRID["etas"], GRID["n_ic"], 2 * GRID["t_end"], tmp_path, **KW
+        )
+    with pytest.raises(ValueError, match="no point"):
+        read_phase_diagram([0.7], [0.0], 2, 40.0, tmp_path / "empty")

@@ -174,6 +174,7 @@ def _parser() -> argparse.ArgumentParser:
         "--only",
         nargs="*",
         default=None,
-        help="names of reproduction modules to run (default: all)",
+        help="names of reproduction modules to run (default: all but paper_diagram, the "
+        "paper-size Fig. 5a read from its long run, which runs only when named, with --full)",
     )
     return p

@@ -94,12 +94,13 @@ def _reproduce(args: argparse.Namespace) -> int:
     matplotlib.use("Agg")  # figures go to files only: no windows, whatever the default backend
     # loaded when the command runs, so `chaosfil --help` answers at once
     from chaosfil.reproduce import run_all
-    from chaosfil.reproduce.report import MODULES
+    from chaosfil.reproduce.report import MODULES, OPTIONAL_MODULES
 
     if args.only:
-        bad = [m for m in args.only if m not in MODULES]
+        known = MODULES + OPTIONAL_MODULES
+        bad = [m for m in args.only if m not in known]
         if bad:
-            raise ValueError(f"--only: unknown modules {bad}; choose from {list(MODULES)}")
+            raise ValueError(f"--only: unknown modules {bad}; choose from {list(known)}")
     if args.output.exists() and not args.output.is_dir():
         raise ValueError(f"output {str(args.output)!r} exists and is not a folder")
     try:

@@ -29,7 +29,7 @@ import xarray as xr
 from chaosfil import limits
 from chaosfil._validate import choice, format_duration
 from chaosfil.classification import STATES, Rules, classify
-from chaosfil.ensemble import Store, plan_chunks, reduce_spec, run_ensembles
+from chaosfil.ensemble import Store, open_ensemble, plan_chunks, reduce_spec, run_ensembles
 from chaosfil.flexible import Flexible
 from chaosfil.flows import CellularFlow
 from chaosfil.results import read_netcdf
@@ -40,6 +40,7 @@ __all__ = [
     "phase_scenes",
     "cost_estimate",
     "store_status",
+    "read_phase_diagram",
     "PointRecord",
     "MEMBER_VARS",
 ]
@@ -285,19 +286,46 @@ def phase_diagram(
     e = np.asarray(etas, dtype=float)
     order = _order(g, e, first)
     records = _simulate(scenes, order, store, client, PointRecord(rules, window), progress)
-    frac = np.zeros((g.size, e.size, len(STATES)))
+    return _diagram(records, g, e, n_ic, rules, window, (t_end, dt_sample, tol, seed, n_points))
+
+
+def _diagram(
+    records: Sequence[xr.Dataset | None],
+    g: np.ndarray,
+    e: np.ndarray,
+    n_ic: int,
+    rules: Rules,
+    window: tuple[float, float] | None,
+    settings: tuple[float, float, float, int, int],
+) -> xr.Dataset:
+    """The diagram Dataset of :func:`phase_diagram` from one :class:`PointRecord` result per
+    point (grid order, gamma-major); ``None`` for a point not finished (its fractions and
+    medians NaN, its member states empty, ``finished`` false)."""
+    done = [r for r in records if r is not None]
+    if not done:
+        raise ValueError("no point of the phase diagram is finished")
+    template = done[0]
+    frac = np.full((g.size, e.size, len(STATES)), np.nan)
     nu_med = np.full((g.size, e.size), np.nan)
     seconds = np.full((g.size, e.size), np.nan)
     estimated = np.full((g.size, e.size), np.nan)
+    finished = np.zeros((g.size, e.size), dtype=bool)
     members: dict[str, np.ndarray] = {}
+    for v in MEMBER_VARS:
+        vals = template[v].values
+        if vals.dtype.kind in "OSU":  # strings as objects: no truncation to the first's width
+            members[v] = np.full((g.size, e.size, n_ic), "", dtype=object)
+        elif vals.dtype.kind == "f":
+            members[v] = np.full((g.size, e.size, n_ic), np.nan)
+        else:
+            members[v] = np.zeros((g.size, e.size, n_ic), dtype=vals.dtype)
     for k, rec in enumerate(records):
+        if rec is None:
+            continue
         i, j = divmod(k, e.size)
+        finished[i, j] = True
         for v in MEMBER_VARS:
-            vals = rec[v].values
-            if v not in members:  # strings as objects: no truncation to the first's width
-                kind = object if vals.dtype.kind in "OSU" else vals.dtype
-                members[v] = np.empty((g.size, e.size, n_ic), dtype=kind)
-            members[v][i, j] = vals
+            members[v][i, j] = rec[v].values
         st = rec.state.values
         frac[i, j] = [np.mean(st == s) for s in STATES]
         free = rec.nu.values[st != "trapped"]
@@ -305,16 +333,14 @@ def phase_diagram(
             nu_med[i, j] = float(np.median(free))
         seconds[i, j] = float(rec.attrs["chunk_seconds_total"])
         estimated[i, j] = float(rec.attrs["estimated_seconds"])
-    dominant = np.array(STATES)[np.argmax(frac, axis=-1)]
+    dominant = np.where(finished, np.array(STATES)[np.argmax(np.nan_to_num(frac), axis=-1)], "")
     coexist = (frac >= 0.1).sum(axis=-1) > 1
     dims3 = ("gamma", "eta", "member")
-    per_member = {
-        f"{v}_member": (dims3, members[v], dict(records[0][v].attrs)) for v in MEMBER_VARS
-    }
+    per_member = {f"{v}_member": (dims3, members[v], dict(template[v].attrs)) for v in MEMBER_VARS}
     for v in ("state", "status"):
         name = f"{v}_member"
         per_member[name] = (dims3, members[v].astype(str), per_member[name][2])
-    first_attrs = records[0].attrs
+    t_end, dt_sample, tol, seed, n_points = settings
     return xr.Dataset(
         {
             "fraction": (
@@ -339,6 +365,11 @@ def phase_diagram(
                 seconds,
                 {"units": "s", "long_name": "measured wall time of the point (run + classify)"},
             ),
+            "finished": (
+                ("gamma", "eta"),
+                finished,
+                {"long_name": "point computed (false: not yet finished in the store)"},
+            ),
             "estimated_seconds": (
                 ("gamma", "eta"),
                 estimated,
@@ -360,7 +391,7 @@ def phase_diagram(
             "n_points": n_points,
             "rules": json.dumps(rules.__dict__),
             "window": json.dumps(None if window is None else [float(w) for w in window]),
-            **{k: v for k, v in first_attrs.items() if k.startswith("version_")},
+            **{k: v for k, v in template.attrs.items() if k.startswith("version_")},
         },
     )
 
@@ -539,6 +570,28 @@ class _Progress:
             )
 
 
+def _stores(
+    gammas: Sequence[float],
+    etas: Sequence[float],
+    n_ic: int,
+    t_end: float,
+    store: str | Path,
+    settings: dict[str, Any],
+) -> list[tuple[Store, list[Any]]]:
+    """The checkpoint store of every point (grid order) opened for reading, with its chunks;
+    a store made for other settings is refused (``ValueError``) as :func:`phase_diagram`
+    would."""
+    rules = settings.pop("rules", None)
+    window = settings.pop("window", None)
+    scenes = phase_scenes(gammas, etas, n_ic, t_end, **settings)
+    spec = reduce_spec(PointRecord(Rules() if rules is None else rules, window))
+    out = []
+    for sc, path in zip(scenes, _point_stores(store, len(scenes)), strict=True):
+        chunks = plan_chunks([sc], n_ic)
+        out.append((Store(path, [sc], n_ic, chunks, reduce=spec, create=False), chunks))
+    return out
+
+
 def store_status(
     gammas: Sequence[float],
     etas: Sequence[float],
@@ -567,12 +620,12 @@ def store_status(
     [None]
     """
 
-    scenes = phase_scenes(gammas, etas, n_ic, t_end, dt_sample, tol, seed, n_points, scheme)
-    spec = reduce_spec(PointRecord(Rules() if rules is None else rules, window))
+    settings = dict(dt_sample=dt_sample, tol=tol, seed=seed, n_points=n_points, scheme=scheme)
+    opened = _stores(
+        gammas, etas, n_ic, t_end, store, {**settings, "rules": rules, "window": window}
+    )
     out: list[dict[str, Any] | None] = []
-    for sc, path in zip(scenes, _point_stores(store, len(scenes)), strict=True):
-        chunks = plan_chunks([sc], n_ic)
-        st = Store(path, [sc], n_ic, chunks, reduce=spec, create=False)
+    for st, chunks in opened:
         if st.pending():
             out.append(None)
             continue
@@ -584,3 +637,59 @@ def store_status(
             }
         )
     return out
+
+
+def read_phase_diagram(
+    gammas: Sequence[float],
+    etas: Sequence[float],
+    n_ic: int,
+    t_end: float,
+    store: str | Path,
+    *,
+    dt_sample: float = 1.0,
+    tol: float = 1e-8,
+    seed: int = 0,
+    n_points: int = 51,
+    scheme: str = "bdf2",
+    rules: Rules | None = None,
+    window: tuple[float, float] | None = None,
+) -> xr.Dataset:
+    """The finished points of a checkpointed :func:`phase_diagram`, computing nothing.
+
+    Takes the arguments :func:`phase_diagram` was called with (a store made for other
+    settings is refused, ``ValueError``) and returns its Dataset, in which the points still to
+    compute have ``finished`` false, NaN fractions and medians, an empty ``dominant`` and
+    empty member states. Raises ``ValueError`` when no point is finished yet.
+
+    Notes
+    -----
+    For reading a long run while it goes on (the paper-size diagram of Hu, Chu, Shelley &
+    Zhang, Fig. 5a: docs/phase_diagram_cluster.md); gamma = L/W, times in L/U0.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import chaosfil as cf
+    >>> from chaosfil.pipelines.phase_diagram import read_phase_diagram
+    >>> store = os.path.join(tempfile.mkdtemp(), "pd")
+    >>> full = cf.phase_diagram([1.2], [0.0], 2, 40.0, window=(2.0, 4.0), store=store)
+    >>> pd = read_phase_diagram([1.2], [0.0], 2, 40.0, store, window=(2.0, 4.0))
+    >>> bool(pd.finished.all()), pd.dominant.equals(full.dominant)
+    (True, True)
+    """
+
+    settings = dict(dt_sample=dt_sample, tol=tol, seed=seed, n_points=n_points, scheme=scheme)
+    opened = _stores(
+        gammas, etas, n_ic, t_end, store, {**settings, "rules": rules, "window": window}
+    )
+    records = [None if st.pending() else open_ensemble(st.path) for st, _ in opened]
+    g, e = np.asarray(gammas, dtype=float), np.asarray(etas, dtype=float)
+    return _diagram(
+        records,
+        g,
+        e,
+        n_ic,
+        Rules() if rules is None else rules,
+        window,
+        (t_end, dt_sample, tol, seed, n_points),
+    )

@@ -29,6 +29,7 @@ __all__ = [
     "convergence_text",
     "plot_phase_diagram",
     "phase_rows",
+    "paper_regions",
     "make",
 ]
 
@@ -124,18 +125,13 @@ def _dominant(pd: xr.Dataset, where: np.ndarray) -> str:
     return ", ".join(f"{v} at {c}/{sel.size} points" for v, c in zip(vals, counts, strict=True))
 
 
-def phase_rows(pd: xr.Dataset, sizes: Sizes, checks: Sequence[Check] = ()) -> list[Row]:
-    """The paper's regions of Fig. 5a: per point, the fraction of members in the region's
-    state must exceed 1/2 (95 % Wilson interval). A region holding a checked point whose
-    dominant state moves when T or the member count doubles says so in its note."""
-    e = pd.eta.values[None, :] * np.ones_like(pd.gamma.values)[:, None]
-    g = pd.gamma.values[:, None] * np.ones_like(pd.eta.values)[None, :]
-    small = []
-    if sizes.t_end < PAPER_T:
-        small.append(f"tracks of T = {sizes.t_end:g} (paper {PAPER_T:g})")
-    if sizes.n_points < PAPER_N:
-        small.append(f"n = {sizes.n_points} grid points per filament (paper {PAPER_N})")
-    regions = [
+def paper_regions(g: np.ndarray, e: np.ndarray) -> list[tuple[str, str, str, np.ndarray]]:
+    """The regions of the paper's Fig. 5a on a grid (``g``, ``e``: gamma and eta of every
+    point, same shape): ``(name, the paper's words, state, mask)`` for trapping at
+    ``eta >~ 100``, the ballistic band ``10 <~ eta < 100`` and, below ``eta ~ 10``, Lévy walks
+    for ``gamma <`` :data:`GAMMA_C` and Brownian ones above it (main text, "Flexible filament
+    simulations")."""
+    return [
         ("η ≳ 100", "trapped for all γ", "trapped", e >= 100),
         (
             "10 ≲ η < 100",
@@ -151,13 +147,34 @@ def phase_rows(pd: xr.Dataset, sizes: Sizes, checks: Sequence[Check] = ()) -> li
             (e < 10) & (g > GAMMA_C),
         ),
     ]
+
+
+def phase_rows(pd: xr.Dataset, sizes: Sizes, checks: Sequence[Check] = ()) -> list[Row]:
+    """The paper's regions of Fig. 5a: per point, the fraction of members in the region's
+    state must exceed 1/2 (95 % Wilson interval). A region holding a checked point whose
+    dominant state moves when T or the member count doubles says so in its note. Only the
+    ``finished`` points of a partly computed diagram (:func:`read_phase_diagram
+    <chaosfil.pipelines.phase_diagram.read_phase_diagram>`) are compared, and the note says
+    how many of the region's points that is."""
+    e = pd.eta.values[None, :] * np.ones_like(pd.gamma.values)[:, None]
+    g = pd.gamma.values[:, None] * np.ones_like(pd.eta.values)[None, :]
+    small = []
+    if sizes.t_end < PAPER_T:
+        small.append(f"tracks of T = {sizes.t_end:g} (paper {PAPER_T:g})")
+    if sizes.n_points < PAPER_N:
+        small.append(f"n = {sizes.n_points} grid points per filament (paper {PAPER_N})")
+    regions = paper_regions(g, e)
+    finished = pd.finished.values if "finished" in pd else np.ones(e.shape, dtype=bool)
     rows = []
-    for name, paper, state, where in regions:
+    for name, paper, state, region in regions:
+        where = region & finished
         if not where.any():
             continue
         ours = _share(pd, state, where)
         crit = Each(Threshold(0.5))
         note = [f"dominant: {_dominant(pd, where)}"]
+        if not finished[region].all():
+            note.append(f"{int(where.sum())} of {int(region.sum())} points of the region finished")
         coex = int(pd.coexisting.values[where].sum())
         if coex:
             note.append(f"coexisting states at {coex} point(s)")

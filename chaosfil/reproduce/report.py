@@ -25,6 +25,7 @@ from chaosfil.results import provenance
 
 __all__ = [
     "MODULES",
+    "OPTIONAL_MODULES",
     "Row",
     "Section",
     "Progress",
@@ -51,6 +52,10 @@ MODULES: tuple[str, ...] = (
     "orbits",
     "experiment",
 )
+#: Modules run only when named (``--only``): the paper-size Fig. 5a, read from its long
+#: checkpointed run (``paper_diagram``, full mode only). They follow :data:`MODULES` in the
+#: report.
+OPTIONAL_MODULES: tuple[str, ...] = ("paper_diagram",)
 
 
 def mode_of(quick: bool) -> str:
@@ -322,9 +327,13 @@ def _records(folder: Path, quick: bool) -> list[dict[str, Any]]:
             r = json.loads(f.read_text())
         except (OSError, ValueError):
             continue
-        if isinstance(r, dict) and r.get("mode") == mode_of(quick) and r.get("module") in MODULES:
+        if (
+            isinstance(r, dict)
+            and r.get("mode") == mode_of(quick)
+            and r.get("module") in MODULES + OPTIONAL_MODULES
+        ):
             found[r["module"]] = r
-    return [found[m] for m in MODULES if m in found]
+    return [found[m] for m in MODULES + OPTIONAL_MODULES if m in found]
 
 
 def _pending(folder: Path) -> list[str]:
@@ -337,7 +346,7 @@ def _pending(folder: Path) -> list[str]:
             out.update(f.read_text().split())
         except (ValueError, OSError):
             continue
-    return [m for m in MODULES if m in out]
+    return [m for m in MODULES + OPTIONAL_MODULES if m in out]
 
 
 class Progress:
@@ -384,7 +393,7 @@ def run_all(out: Path, quick: bool = True, only: Sequence[str] | None = None) ->
     out = Path(out)
     folder = out / "sections"
     folder.mkdir(parents=True, exist_ok=True)
-    names = [m for m in MODULES if not only or m in only]
+    names = [m for m in MODULES + OPTIONAL_MODULES if m in only] if only else list(MODULES)
     page = out / "report.md"
     plan = folder / f"_pending_{os.getpid()}.txt"
     line = machine()
