@@ -186,18 +186,27 @@ def test_memory_estimate_and_summary_mention_the_domain():
     assert "9 x 9 vortices" in line and "[-4W, 5W]" in line and "exited" in line, line
 
 
-def test_every_outcome_is_worded_once_in_the_status_words(rigid_exits):
-    """The flexible solver's outcome codes (``_kernel_build``) index its flag names (``simulate``,
-    the netCDF ``flag_meanings``) by their own names, and ``run`` words each code as a
-    different one of ``STATUS_WORDS``, the exit code as the rigid engine words an exit."""
+def test_every_outcome_is_worded_once_in_the_status_words(rigid_exits, flexible_exits):
+    """The flexible solver's outcome codes (``_kernel_build``, numba constants) are the indices
+    of its flag names (``STATUS_NAMES``, read here, not retyped); ``run`` words each code as a
+    different one of ``STATUS_WORDS``; and in a bounded run a member's code, its word and its
+    exit time agree: the members that left carry the exit word of the rigid engine."""
     from chaosfil.flexible import _kernel_build as D
     from chaosfil.flexible.simulate import STATUS_NAMES
     from chaosfil.runner import _FLEXIBLE_WORDS
 
-    for code in ("OK", "ADAPTED", "FAILED", "UNSTABLE", "EXITED"):
-        assert STATUS_NAMES[getattr(D, code)] == code.lower(), code
+    for code, name in enumerate(STATUS_NAMES):
+        assert getattr(D, name.upper()) == code, name
     words = [_FLEXIBLE_WORDS.get(name, name) for name in STATUS_NAMES]
     assert len(set(words)) == len(words) and set(words) <= set(STATUS_WORDS), words
+    ds = flexible_exits
+    meanings = ds.status_code.attrs["flag_meanings"].split()
+    codes = ds.status_code.values.astype(int)
+    status = ds.status.values.astype(str)
+    assert [words[STATUS_NAMES.index(meanings[c])] for c in codes] == status.tolist(), codes
+    left = np.isfinite(ds.exit_time.values)
+    assert left.any() and not left.all(), "the case must have members that leave and stay"
+    assert (status[left] == words[D.EXITED]).all() and (status[~left] != EXITED).all(), status
     rigid = set(rigid_exits[0].status.values)
     assert words[D.EXITED] in rigid and rigid <= set(STATUS_WORDS), rigid
 
@@ -236,6 +245,21 @@ def _hermite_root(t0, t1, p0, p1, v0, v1, edge):
         return h00 * p0 + h10 * h * v0 + h01 * p1 + h11 * h * v1 - edge
 
     return brentq(f, t0, t1, xtol=1e-15, rtol=1e-15)
+
+
+FLEXIBLE_BOUNDED = Scene(
+    FLOW,
+    filament=cf.Flexible(5.0, n=21),
+    ic=cf.RandomIC(3, seed=4),
+    t_end=4.0,
+    dt_sample=0.5,
+    domain=SMALL,
+)
+
+
+@pytest.fixture(scope="module")
+def flexible_exits():
+    return cf.run(FLEXIBLE_BOUNDED)
 
 
 @pytest.fixture(scope="module")
@@ -367,18 +391,10 @@ def test_bounded_member_does_not_depend_on_chunk_size(split_case, chunk):
         np.testing.assert_array_equal(got[v], ref[v], err_msg=f"chunk_size={chunk}: {v}")
 
 
-def test_bounded_flexible_member_does_not_depend_on_chunk_size():
-    base = Scene(
-        FLOW,
-        filament=cf.Flexible(5.0, n=21),
-        ic=cf.RandomIC(3, seed=4),
-        t_end=4.0,
-        dt_sample=0.5,
-        domain=SMALL,
-    )
-    ref = _members(cf.run(base))
+def test_bounded_flexible_member_does_not_depend_on_chunk_size(flexible_exits):
+    ref = _members(flexible_exits)
     assert EXITED in set(ref["status"]), "the case must exercise an exit"
-    got = _members(run_ensemble(base, chunk_size=1, progress=False))
+    got = _members(run_ensemble(FLEXIBLE_BOUNDED, chunk_size=1, progress=False))
     for v in VARS:
         np.testing.assert_array_equal(got[v], ref[v], err_msg=f"flexible chunk_size=1: {v}")
 
