@@ -245,7 +245,7 @@ class _DenseOutputOnly:
     """The box pass's propagation (plain, heyoka's continuous output, the same stops) without
     the crossing kernel: what the continuous output itself costs."""
 
-    def __init__(self, t_end: float, *_: Any) -> None:
+    def __init__(self, t_end: float) -> None:
         self.t_end = t_end
 
     def form(self, m: Any, b: Any) -> Any:
@@ -263,7 +263,7 @@ def _events_one(
 ) -> tuple[list[str], dict[str, float]]:
     """Table rows of one gamma and each pass's CPU time over plain integration's."""
     from chaosfil.chaos.poincare import section_part
-    from chaosfil.chaos.sticking import _BoxPass
+    from chaosfil.chaos.sticking import box_part
     from chaosfil.engine import Engine, observe
     from chaosfil.rigid_model import rigid_model
 
@@ -278,15 +278,18 @@ def _events_one(
     def section() -> None:
         observe(model, pars, z0, [section_part(cf.RigidFilament(flow), z0, t_end, tol=tol)])
 
-    def boxes(cls: type = _BoxPass) -> None:
-        Engine(model, pars).run(z0, cls(t_end, flow.W, 0.1, n))
+    def boxes() -> None:
+        observe(model, pars, z0, [box_part(cf.RigidFilament(flow), z0, t_end, tol=tol)])
+
+    def dense_output_only() -> None:
+        Engine(model, pars).run(z0, _DenseOutputOnly(t_end))
 
     tm = _interleave(
         {
             "plain": plain,
             "section": section,
             "boxes": boxes,
-            "boxes_dense_output_only": lambda: boxes(_DenseOutputOnly),
+            "boxes_dense_output_only": dense_output_only,
         },
         rounds,
     )

@@ -52,6 +52,7 @@ Phys. Rev. Lett. 118, 228102 (2017); G. Ariel et al. (2020), the supplement's Re
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -59,51 +60,201 @@ import numpy as np
 import xarray as xr
 
 from chaosfil._validate import finite_float, state_array
-from chaosfil.chaos._line_crossings import chunk_ends, line_crossings
+from chaosfil.chaos._line_crossings import CHUNK, line_crossings
 from chaosfil.chaos.poincare import _opt_int, poincare_section
-from chaosfil.engine import Engine
+from chaosfil.engine import Call, observe
 from chaosfil.flows import CellularFlow
 from chaosfil.results import result_attrs, status_variables
 from chaosfil.scene import Scene
 from chaosfil.systems import RigidFilament, rigid_filament
 
-__all__ = ["sticking_times", "box_visits", "fit_sticking", "ccdf", "PowerLawFit", "LATTICES"]
+__all__ = [
+    "sticking_times",
+    "box_visits",
+    "box_part",
+    "BoxPart",
+    "fit_sticking",
+    "ccdf",
+    "PowerLawFit",
+    "LATTICES",
+]
 
 #: Lattice choices for the boxes (see the module docstring).
 LATTICES = ("even", "cell", "all")
 
 
-class _BoxPass:
-    """Engine pass: plain integration to ``t_end`` in calls of
-    :data:`chaosfil.chaos._line_crossings.CHUNK` with heyoka's continuous output; each lane's
-    crossings of the box-boundary lines, found on it
-    (:func:`chaosfil.chaos._line_crossings.line_crossings`)."""
+class BoxPart:
+    """The observer part of the sticking boxes (:mod:`chaosfil.engine`): every call of the pass
+    keeps heyoka's continuous output (in calls of at most
+    :data:`chaosfil.chaos._line_crossings.CHUNK`), on which each lane's crossings of the
+    box-boundary lines ``x, y = (n +- h) W`` are found
+    (:func:`chaosfil.chaos._line_crossings.line_crossings`), with the pacing part's lattice
+    reductions of ``x, y`` undone; :meth:`visits` turns them into each member's visits.
 
-    def __init__(self, t_end: float, W: float, h: float, n: int) -> None:
-        self.t_end, self.W, self.h = t_end, W, h
-        self.out: list[list[tuple[np.ndarray, np.ndarray, np.ndarray]] | None] = [None] * n
+    Build it with :func:`box_part`; alone (``sticking_times(..., definition="continuous")``) or
+    beside other parts (samples, a section) on one integration (:func:`chaosfil.engine.observe`).
+
+    Notes
+    -----
+    Times in L/U0, boxes in units of W; the visits of supplement Fig. S4 of Hu, Chu, Shelley &
+    Zhang read as residences (``definition="continuous"``, module docstring).
+    """
+
+    rank = 0
+    dense = True
+    span = CHUNK
+
+    def __init__(
+        self, fil: RigidFilament, model: Any, z0: np.ndarray, t_end: float, h: float, lattice: str
+    ) -> None:
+        self.fil, self.model, self.z0, self.end = fil, model, z0, t_end
+        self.W, self.h, self.lattice = fil.flow.W, h, lattice  # type: ignore[attr-defined]
+        self.offsets = np.array([h, -h])  # the lines (n + h) W, then (n - h) W
+        self.out: list[list[tuple[np.ndarray, np.ndarray, np.ndarray]] | None] = [None] * len(z0)
+        self._found: dict[int, list[list[tuple[np.ndarray, ...]]]] = {}  # per integrator copy
 
     def form(self, model: Any, batch: int | None) -> Any:
         return model.plain(batch)
 
-    def advance(self, lanes: Any) -> None:
-        offsets = np.array([self.h, -self.h])  # the lines (n + h) W, then (n - h) W
-        found: list[list[tuple[np.ndarray, ...]]] = [[], []]  # per axis, per call
-        for t in chunk_ends(lanes.t, self.t_end):
-            times, tcs = lanes.until_dense(t)
-            for ax in (0, 1):
-                lane, tt, up, n, which, _ = line_crossings(
-                    times, tcs, lanes.state, lanes.n, ax, self.W, offsets, 0.0, 0
-                )
-                # entering the band |v/W - n| < h: down through n + h, up through n - h
-                sgn = np.where((which == 0) != (up > 0), 1, -1)
-                found[ax].append((lane, tt, sgn, n))
-            del times, tcs  # heyoka's buffers, freed before the next call allocates its own
-        per_axis = [[np.concatenate(z) for z in zip(*f, strict=True)] for f in found]
+    def begin(self, lanes: Any) -> None:
+        self._found[id(lanes.ta)] = [[], []]  # per axis, per call
+
+    def on_call(self, lanes: Any, call: Call) -> None:
+        assert call.dense is not None
+        times, tcs = call.dense
+        found = self._found[id(lanes.ta)]
+        for ax in (0, 1):
+            lane, tt, up, n, which, _ = line_crossings(
+                times, tcs, lanes.state, lanes.n, ax, self.W, self.offsets, 0.0, 0
+            )
+            # entering the band |v/W - n| < h: down through n + h, up through n - h
+            sgn = np.where((which == 0) != (up > 0), 1, -1)
+            # the pacing part's lattice reductions (whole multiples of W) undone
+            n = n + np.rint(call.shift[ax, lane] / self.W).astype(np.int64)
+            found[ax].append((lane, tt, sgn, n))
+
+    def finish(self, lanes: Any) -> None:
+        found = self._found.pop(id(lanes.ta))
+        e = np.empty(0)
+        per_axis = [
+            [np.concatenate(z) for z in zip(*f, strict=True)]
+            if f
+            else [e.astype(np.int64), e, e.astype(np.int64), e.astype(np.int64)]
+            for f in found
+        ]
         for i in range(lanes.n):
             self.out[int(lanes.members[i])] = [
                 (t[ln == i], sg[ln == i], c[ln == i]) for ln, t, sg, c in per_axis
             ]
+
+    def visits(self, status: Sequence[str]) -> list[list[tuple]]:
+        """Each member's visits ``(t_in, t_out, n, m, left_censored, right_censored)`` after
+        the pass that ran this part (none for a member whose ``status`` is not ``"ok"``)."""
+        return [
+            (
+                _visits_from_crossings(self.z0[i], self.W, self.h, self.lattice, self.end, ev)  # type: ignore[arg-type]
+                if status[i] == "ok"
+                else []
+            )
+            for i, ev in enumerate(self.out)
+        ]
+
+    def dataset(
+        self,
+        status: Sequence[str],
+        *,
+        t_transient: float = 0.0,
+        include_censored: bool = False,
+        tol: float | None = None,
+    ) -> xr.Dataset:
+        """The :func:`sticking_times` Dataset (``definition="continuous"``) of the pass that ran
+        this part; ``status`` the pass's per-member outcomes, ``tol`` the model's tolerance."""
+        settings = {
+            "W": self.W,
+            "t_end": self.end,
+            "tol": self.model.tol if tol is None else tol,
+            "source": "box-boundary crossings (heyoka continuous output)",
+        }
+        return _visits_dataset(
+            self.visits(status),
+            list(status),
+            self.fil,
+            self.h,
+            self.lattice,
+            "continuous",
+            t_transient,
+            include_censored,
+            settings,
+        )
+
+
+def box_part(
+    system: Any,
+    ic: Any = None,
+    t_end: float | None = None,
+    *,
+    half_width: float = 0.1,
+    lattice: str = "even",
+    tol: float | None = None,
+) -> BoxPart:
+    """The validated :class:`BoxPart` of ``sticking_times(..., definition="continuous")``
+    (the same arguments), for a pass of its own or beside other parts.
+
+    Raises
+    ------
+    ValueError
+        As :func:`sticking_times`.
+
+    Notes
+    -----
+    Units as in :func:`sticking_times`; docs/chaos_sections.md.
+
+    Examples
+    --------
+    Samples and box visits of two filaments from one integration:
+
+    >>> import numpy as np
+    >>> import chaosfil as cf
+    >>> from chaosfil.chaos.sticking import box_part
+    >>> from chaosfil.engine import TrajectoryPart, observe
+    >>> scene = cf.Scene(cf.CellularFlow(1.0), ic=cf.RandomIC(2, seed=0), t_end=50.0, tol=1e-8)
+    >>> boxes = box_part(scene)
+    >>> samples = TrajectoryPart(np.linspace(0.0, 50.0, 51), 24 / np.pi, 2)
+    >>> status, _ = observe(boxes.model, scene.system.param_values, scene.initial_states(),
+    ...                     [samples, boxes])
+    >>> st = boxes.dataset(status)
+    >>> samples.states.shape, st.attrs["definition"], st.member_status.values.tolist()
+    ((2, 51, 3), 'continuous', ['ok', 'ok'])
+    """
+    h, _ = _options(half_width, lattice, 0.0)
+    fil, z0, t_end, tol = _inputs(system, ic, t_end, tol)
+    return BoxPart(fil, fil.model(tol), z0, t_end, h, lattice)
+
+
+def _inputs(
+    system: Any, ic: Any, t_end: float | None, tol: float | None
+) -> tuple[RigidFilament, np.ndarray, float, float]:
+    """The validated filament, initial states, final time and tolerance of a sticking analysis
+    (a scene's where not given)."""
+    if isinstance(system, Scene):
+        ic = system.initial_states() if ic is None else ic
+        t_end = system.t_end if t_end is None else t_end
+        tol = system.tol if tol is None else tol
+        system = system.system
+    fil = rigid_filament(system, "sticking_times", CellularFlow)
+    if fil.flow.eps != 0.0:  # type: ignore[attr-defined]
+        raise ValueError(
+            "sticking_times needs the unperturbed CellularFlow (eps = 0: its lattice "
+            f"W = 1/gamma places the boxes), got {fil.flow!r}"
+        )
+    if ic is None or t_end is None:
+        raise ValueError("sticking_times: ic and t_end are required unless system is a Scene")
+    z0 = state_array("ic", ic)
+    t_end = finite_float("t_end", t_end)
+    if t_end <= 0:
+        raise ValueError(f"t_end must be > 0 (units L/U0), got {t_end!r}")
+    tol = fil.default_tol if tol is None else finite_float("tol", tol)
+    return fil, z0, t_end, tol
 
 
 def _lattice_ok(n: np.ndarray, m: np.ndarray, lattice: str) -> np.ndarray:
@@ -155,34 +306,6 @@ def _visits_from_crossings(
     if state:
         out.append((t_in, t_end, cell[0], cell[1], t_in == 0.0, True))
     return out
-
-
-def _continuous_visits(
-    fil: RigidFilament,
-    z0s: np.ndarray,
-    t_end: float,
-    tol: float,
-    h: float,
-    lattice: str,
-    workers: int,
-    show_progress: bool,
-) -> tuple[list[list[tuple]], list[str]]:
-    """Each member's visits from the box-boundary crossings on heyoka's continuous output,
-    and the engine's outcome per member (a failed member has no visits)."""
-    flow = fil.flow
-    drv = _BoxPass(t_end, flow.W, h, len(z0s))
-    status, _ = Engine(fil.model(tol), flow.param_values, workers=workers).run(
-        z0s, drv, progress=show_progress, label="sticking times"
-    )
-    visits = [
-        (
-            _visits_from_crossings(z0s[i], flow.W, h, lattice, t_end, ev)  # type: ignore
-            if status[i] == "ok"
-            else []
-        )
-        for i, ev in enumerate(drv.out)
-    ]
-    return visits, list(status)
 
 
 def _from_tracks(ds: xr.Dataset, W: float, h: float, lattice: str) -> list[list[tuple]]:
@@ -344,42 +467,43 @@ def sticking_times(
     h, t_transient = _options(half_width, lattice, t_transient)
     if definition not in ("section", "continuous"):
         raise ValueError(f"definition must be 'section' or 'continuous', got {definition!r}")
-    if isinstance(system, Scene):
-        ic = system.initial_states() if ic is None else ic
-        t_end = system.t_end if t_end is None else t_end
-        tol = system.tol if tol is None else tol
-        system = system.system
-    fil = rigid_filament(system, "sticking_times", CellularFlow)
-    flow = fil.flow
-    if flow.eps != 0.0:  # type: ignore[attr-defined]
-        raise ValueError(
-            "sticking_times needs the unperturbed CellularFlow (eps = 0: its lattice "
-            f"W = 1/gamma places the boxes), got {flow!r}"
-        )
-    if ic is None or t_end is None:
-        raise ValueError("sticking_times: ic and t_end are required unless system is a Scene")
-    z0 = state_array("ic", ic)
-    t_end = finite_float("t_end", t_end)
-    if t_end <= 0:
-        raise ValueError(f"t_end must be > 0 (units L/U0), got {t_end!r}")
-    tol = fil.default_tol if tol is None else finite_float("tol", tol)
+    fil, z0, t_end, tol = _inputs(system, ic, t_end, tol)
     workers = _opt_int("workers", workers) or 1
-    W = flow.W  # type: ignore[attr-defined]
-    if definition == "section":
-        sec = poincare_section(
-            fil, z0, t_end, angle=angle, tol=tol, workers=workers, show_progress=show_progress
+    if definition == "continuous":
+        part = BoxPart(fil, fil.model(tol), z0, t_end, h, lattice)
+        status, _ = observe(
+            part.model,
+            fil.param_values,
+            z0,
+            [part],
+            workers=workers,
+            progress=show_progress,
+            label="sticking times",
         )
-        visits = _from_section(sec, W, h, lattice)
-        status = _section_status(sec)
-        source = "Poincare section (heyoka continuous output)"
-    else:
-        visits, status = _continuous_visits(fil, z0, t_end, tol, h, lattice, workers, show_progress)
-        source = "box-boundary crossings (heyoka continuous output)"
-    settings = {"W": W, "t_end": t_end, "tol": tol, "source": source}
-    if definition == "section":
-        settings["section_angle"] = angle
+        return part.dataset(
+            list(status), t_transient=t_transient, include_censored=include_censored, tol=tol
+        )
+    W = fil.flow.W  # type: ignore[attr-defined]
+    sec = poincare_section(
+        fil, z0, t_end, angle=angle, tol=tol, workers=workers, show_progress=show_progress
+    )
+    settings = {
+        "W": W,
+        "t_end": t_end,
+        "tol": tol,
+        "source": "Poincare section (heyoka continuous output)",
+        "section_angle": angle,
+    }
     return _visits_dataset(
-        visits, status, fil, h, lattice, definition, t_transient, include_censored, settings
+        _from_section(sec, W, h, lattice),
+        _section_status(sec),
+        fil,
+        h,
+        lattice,
+        definition,
+        t_transient,
+        include_censored,
+        settings,
     )
 
 

@@ -10,8 +10,9 @@ import xarray as xr
 
 import chaosfil as cf
 from chaosfil import CellularFlow, RandomIC, Scene
-from chaosfil.chaos._line_crossings import chunk_ends
-from chaosfil.chaos.sticking import box_visits, ccdf, fit_sticking, sticking_times
+from chaosfil.chaos._line_crossings import CHUNK
+from chaosfil.chaos.sticking import box_part, box_visits, ccdf, fit_sticking, sticking_times
+from chaosfil.engine import span_ends
 
 
 def _pareto(rng, beta, t_min, n):
@@ -199,17 +200,20 @@ def test_fit_bad_input():
 
 # ---------------------------------------------- box crossings vs the dense-output oracle
 class _FinalStates:
-    """Engine pass: plain integration to ``t_end`` with the box pass's stops; the members'
-    final states."""
+    """Engine pass: plain integration to ``t_end`` with the box part's stops (every ``span``);
+    the members' final states. Also an observer part beside the box part (``finish`` only)."""
 
-    def __init__(self, t_end, n):
-        self.t_end, self.z = t_end, np.full((n, 3), np.nan)
+    rank = 0
+
+    def __init__(self, t_end, n, span=CHUNK):
+        self.t_end, self.end, self.span = t_end, t_end, span
+        self.z = np.full((n, 3), np.nan)
 
     def form(self, model, batch):
         return model.plain(batch)
 
     def advance(self, lanes):
-        for t in chunk_ends(0.0, self.t_end):
+        for t in span_ends(0.0, self.t_end, self.span):
             lanes.until(t)
 
     def finish(self, lanes):
@@ -220,15 +224,15 @@ class _DenseOutput:
     """Engine pass: the same plain integration keeping heyoka's continuous output (the
     Taylor polynomials of x, y over every step) of each lane, by heyoka's own call."""
 
-    def __init__(self, t_end, n):
-        self.t_end, self.steps = t_end, [None] * n
+    def __init__(self, t_end, n, span=CHUNK):
+        self.t_end, self.span, self.steps = t_end, span, [None] * n
 
     def form(self, model, batch):
         return model.plain(batch)
 
     def advance(self, lanes):
         parts = []
-        for t in chunk_ends(0.0, self.t_end):
+        for t in span_ends(0.0, self.t_end, self.span):
             # the engine's theta reduction after each step, plus c_output
             c_out = lanes.ta.propagate_until(t, callback=lanes._cb, c_output=True)[0]
             parts.append((np.asarray(c_out.times).copy(), np.asarray(c_out.tcs).copy()))
@@ -289,36 +293,35 @@ def _oracle_visits(times, tcs, W, h, t_end, sub=32):
     return visits
 
 
-@pytest.mark.parametrize(("gamma", "chunk"), [(0.7, None), (1.0, 60.0), (1.4, None)])
-def test_box_crossings_match_dense_output_oracle(gamma, chunk, monkeypatch):
-    """16 random members to T = 200: the detector's visits are those found by bisection of the
+@pytest.mark.parametrize(("gamma", "chunk"), [(0.7, CHUNK), (1.0, 60.0), (1.4, CHUNK)])
+def test_box_crossings_match_dense_output_oracle(gamma, chunk):
+    """16 random members to T = 200: the box part's visits are those found by bisection of the
     box indicator on the plain integration's dense output (to 1e-11 in time), and its
     integration is the plain one bit for bit (continuous output changes no step); at gamma = 1
-    in four propagations (a visit may span two)."""
-    if chunk is not None:
-        monkeypatch.setattr("chaosfil.chaos._line_crossings.CHUNK", chunk)
-    from chaosfil.chaos.sticking import _BoxPass
-    from chaosfil.engine import Engine
+    in calls of 60 (a visit may span two)."""
+    from chaosfil.engine import Engine, observe
     from chaosfil.rigid_model import rigid_model
 
     t_end, n, h = 200.0, 16, 0.1
     flow = CellularFlow(gamma)
     sc = Scene(flow, ic=RandomIC(n, seed=11), t_end=t_end, tol=1e-10)
-    st = sticking_times(sc, definition="continuous", half_width=h, include_censored=True)
+    boxes = box_part(sc, half_width=h)
+    boxes.span = chunk
+    final = _FinalStates(t_end, n)
+    final.finish = lambda lanes: _FinalStates.finish(final, lanes)
+    status, _ = observe(boxes.model, flow.param_values, sc.initial_states(), [boxes, final])
+    st = boxes.dataset(status, include_censored=True)
+    if chunk == CHUNK:  # the part as sticking_times runs it
+        alone = sticking_times(sc, definition="continuous", half_width=h, include_censored=True)
+        for v in ("t_enter", "t_exit", "member", "box_x", "box_y", "censored"):
+            np.testing.assert_array_equal(st[v].values, alone[v].values, err_msg=v)
     model = rigid_model(flow, tol=sc.tol)
     engine = Engine(model, flow.param_values)
     z0 = sc.initial_states()
-
-    class Boxes(_BoxPass):  # the detector's pass, keeping the final states too
-        def finish(self, lanes):
-            _FinalStates.finish(self, lanes)
-
-    boxes = Boxes(t_end, flow.W, h, n)
-    boxes.z = np.full((n, 3), np.nan)
-    plain, dense = _FinalStates(t_end, n), _DenseOutput(t_end, n)
-    for drv in (boxes, plain, dense):
+    plain, dense = _FinalStates(t_end, n, chunk), _DenseOutput(t_end, n, chunk)
+    for drv in (plain, dense):
         engine.run(z0, drv)
-    np.testing.assert_array_equal(boxes.z, plain.z)
+    np.testing.assert_array_equal(final.z, plain.z)
 
     got = list(
         zip(
@@ -352,27 +355,78 @@ def test_box_crossings_match_dense_output_oracle(gamma, chunk, monkeypatch):
 
 
 def test_box_crossings_scalar_integrator_agrees():
-    """The same detector on scalar integrators (their own continuous output) finds the same
+    """The same part on scalar integrators (their own continuous output) finds the same
     visits as on SIMD batches: equal counts and boxes, times to 1e-8 (differently rounded runs)."""
-    from chaosfil.chaos.sticking import _BoxPass, _visits_from_crossings
-    from chaosfil.engine import Engine
-    from chaosfil.rigid_model import rigid_model
+    from chaosfil.engine import Engine, ObserverPass
 
     flow, n, t_end = CellularFlow(1.0), 6, 30.0
     z0 = Scene(flow, ic=RandomIC(n, seed=3), t_end=t_end, tol=1e-10).initial_states()
-    model = rigid_model(flow, tol=1e-10)
     visits = []
     for scalar in (False, True):
-        drv = _BoxPass(t_end, flow.W, 0.1, n)
-        Engine(model, flow.param_values, scalar=scalar).run(z0, drv)
-        visits.append(
-            [
-                v
-                for i in range(n)
-                for v in _visits_from_crossings(z0[i], flow.W, 0.1, "even", t_end, drv.out[i])
-            ]
+        part = box_part(flow, z0, t_end, tol=1e-10)
+        status, _ = Engine(part.model, flow.param_values, scalar=scalar).run(
+            z0, ObserverPass([part])
         )
+        visits.append([v for mv in part.visits(list(status)) for v in mv])
     batch, scalar = visits
     assert len(batch) == len(scalar) >= n
     assert [v[2:] for v in batch] == [v[2:] for v in scalar]
     np.testing.assert_allclose([v[:2] for v in batch], [v[:2] for v in scalar], rtol=0, atol=1e-8)
+
+
+def test_boxes_beside_samples_and_a_section_in_one_integration(monkeypatch):
+    """The box part beside the samples and a section: one propagation pass (the engine runs
+    once), the visits those of the part alone (other stops, so the steps differ: times to
+    1e-7 over T = 60 at tol 1e-12), the samples those of ``run`` and the section's crossings
+    those of ``poincare_section`` to the same tolerance."""
+    from chaosfil.chaos.poincare import section_part
+    from chaosfil.engine import Engine, TrajectoryPart, observe
+    from chaosfil.rigid import sample_times
+
+    flow = CellularFlow(0.7)
+    sc = Scene(flow, ic=RandomIC(4, seed=5), t_end=60.0, dt_sample=0.5, tol=1e-12)
+    z0 = sc.initial_states()
+    boxes, section = box_part(sc, lattice="all"), section_part(sc)
+    samples = TrajectoryPart(sample_times(60.0, 0.5), 24 / np.pi, len(z0))
+    runs = []
+    real_run = Engine.run
+
+    def counting(self, *a, **k):
+        runs.append(1)
+        return real_run(self, *a, **k)
+
+    monkeypatch.setattr(Engine, "run", counting)
+    status, steps = observe(boxes.model, flow.param_values, z0, [samples, section, boxes])
+    monkeypatch.undo()
+    assert len(runs) == 1, "one integration for the three parts"
+    st = boxes.dataset(status, include_censored=True)
+    alone = sticking_times(sc, definition="continuous", lattice="all", include_censored=True)
+    assert st.sizes["visit"] == alone.sizes["visit"] > 10
+    for v in ("member", "box_x", "box_y", "censored"):
+        np.testing.assert_array_equal(st[v].values, alone[v].values, err_msg=v)
+    for v in ("t_enter", "t_exit"):
+        np.testing.assert_allclose(st[v].values, alone[v].values, rtol=0, atol=1e-7, err_msg=v)
+    ds = cf.run(sc)
+    np.testing.assert_allclose(samples.states[..., 0], ds.x.values, rtol=0, atol=1e-7)
+    sec, ref = section.dataset(status, steps), cf.poincare_section(sc)
+    np.testing.assert_allclose(sec.t.values, ref.t.values, rtol=0, atol=1e-7)
+
+
+def test_boxes_beside_a_lyapunov_part_undo_its_lattice_reductions():
+    """The Lyapunov part paces the pass and moves x, y back into the lattice cell ``[-W, W)``
+    every tau; the box part adds those shifts back, so the boxes far from the cell (``|n| >
+    1``) are those of the part alone (the tangent system's steps differ: times to 1e-6 over
+    T = 40 at tol 1e-12)."""
+    from chaosfil.chaos.lyapunov import lyapunov_part
+    from chaosfil.engine import observe
+
+    flow = CellularFlow(0.7)
+    sc = Scene(flow, ic=RandomIC(4, seed=5), t_end=40.0, tol=1e-12)
+    boxes, lyap = box_part(sc, lattice="all"), lyapunov_part(sc, tau=1.0)
+    status, _ = observe(boxes.model, flow.param_values, sc.initial_states(), [lyap, boxes])
+    st = boxes.dataset(status, include_censored=True)
+    alone = sticking_times(sc, definition="continuous", lattice="all", include_censored=True)
+    assert np.abs(alone.box_x.values).max() > 1, "the case must leave the first cell"
+    for v in ("member", "box_x", "box_y", "censored"):
+        np.testing.assert_array_equal(st[v].values, alone[v].values, err_msg=v)
+    np.testing.assert_allclose(st.t_enter.values, alone.t_enter.values, rtol=0, atol=1e-6)
