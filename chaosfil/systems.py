@@ -10,14 +10,18 @@ and where it sits among the layers: docs/architecture.md ("Systems").
 
 from __future__ import annotations
 
+import functools
+import itertools
+import math
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 import sympy as sp
 
 from chaosfil import limits
-from chaosfil._validate import describe, integer, real
+from chaosfil._validate import describe, finite_array, integer, real
 from chaosfil.expressions import (
     check_expression,
     check_param_name,
@@ -25,13 +29,17 @@ from chaosfil.expressions import (
     parse_expression,
 )
 from chaosfil.flexible import Flexible
-from chaosfil.flows import StreamFunction, flow_from_dict, to_heyoka
+from chaosfil.flows import CellularFlow, StreamFunction, flow_from_dict, to_heyoka
 from chaosfil.ode_model import OdeModel
 from chaosfil.rigid_model import periodic_cell, resolve_method, rigid_model
 
 __all__ = [
     "rigid_filament",
     "System",
+    "Symmetry",
+    "filament_map",
+    "filament_symmetries",
+    "screen_filament_maps",
     "ODE",
     "RigidFilament",
     "FlexibleFilament",
@@ -64,6 +72,9 @@ class System(Protocol):
     lattice
         Period of the field in the first two state variables (a lattice shift by it maps
         solutions to solutions), or None.
+    symmetries
+        The :class:`Symmetry` maps (symmetries and reversing symmetries) the system is known
+        to have, possibly none.
     default_tol
         The tolerance an analysis uses when none is given.
 
@@ -84,6 +95,7 @@ class System(Protocol):
     params: Mapping[str, float]
     angle: int | None
     lattice: float | None
+    symmetries: tuple[Symmetry, ...]
     default_tol: float
 
     @property
@@ -132,6 +144,323 @@ def _flow_with(flow: StreamFunction, values: Mapping[str, float]) -> StreamFunct
     return flow_from_dict({**d, **values})
 
 
+# ------------------------------------------------------------------------------ symmetries
+@dataclass(frozen=True)
+class Symmetry:
+    """An affine map ``S Z = A Z + b`` of a system's state that maps solutions to solutions:
+    a *symmetry* when ``A F(Z) = F(S Z)``, a *reversing symmetry* (with ``t -> -t``) when
+    ``A F(Z) = -F(S Z)`` (Lamb & Roberts, Physica D 112, 1 (1998)).
+
+    Attributes
+    ----------
+    name
+        A label.
+    matrix
+        ``A``, the linear part, as ``d`` rows of ``d`` numbers.
+    offset
+        ``b``, in the units of each state variable (an angle's in rad; angles modulo their
+        period).
+    reversing = False
+        True for a reversing symmetry.
+
+    Notes
+    -----
+    Build one with :meth:`from_formulas` (images in the safe formula language of
+    :mod:`chaosfil.expressions`, affine in the state) or :meth:`from_matrix`; a system checks
+    the ones it is given (:class:`ODE`). docs/architecture.md ("Systems").
+
+    Examples
+    --------
+    The symmetry ``(x, y, z) -> (-x, -y, z)`` of the Lorenz equations:
+
+    >>> import numpy as np
+    >>> from chaosfil.systems import Symmetry
+    >>> s = Symmetry.from_formulas("flip", {"x": "-x", "y": "-y"}, ("x", "y", "z"))
+    >>> s.matrix, s.is_linear, s.formula(("x", "y", "z"))
+    (((-1.0, 0.0, 0.0), (0.0, -1.0, 0.0), (0.0, 0.0, 1.0)), True, '(x, y, z) -> (-x, -y, z)')
+    >>> s.apply(np.array([1.0, 2.0, 3.0])).tolist()
+    [-1.0, -2.0, 3.0]
+    """
+
+    name: str
+    matrix: tuple[tuple[float, ...], ...]
+    offset: tuple[float, ...]
+    reversing: bool = False
+
+    @property
+    def is_linear(self) -> bool:
+        """True when ``b = 0``."""
+        return not any(self.offset)
+
+    def apply(self, Z: Any) -> np.ndarray:
+        """``S Z`` for states ``(..., d)``."""
+        Z = np.asarray(Z, dtype=float)
+        return Z @ np.array(self.matrix).T + np.array(self.offset)
+
+    def formula(self, names: Sequence[str]) -> str:
+        """The map as text in the state names, e.g. ``(x, y, z) -> (-x, -y, z)``."""
+        images = []
+        for row, b in zip(self.matrix, self.offset, strict=True):
+            terms = [
+                ("" if a == 1 else "-" if a == -1 else f"{a:g}*") + n
+                for a, n in zip(row, names, strict=True)
+                if a
+            ]
+            if b:
+                terms.append(f"{b:.6g}")
+            images.append(" + ".join(terms).replace("+ -", "- ") or "0")
+        return f"({', '.join(names)}) -> ({', '.join(images)})"
+
+    def describe(self, names: Sequence[str]) -> str:
+        """``name: formula``, with ``(reversing)`` for a reversing symmetry."""
+        return f"{self.name}: {self.formula(names)}" + (" (reversing)" if self.reversing else "")
+
+    @classmethod
+    def from_formulas(
+        cls,
+        name: str,
+        images: Mapping[str, str] | Sequence[str],
+        names: Sequence[str],
+        reversing: bool = False,
+    ) -> Symmetry:
+        """The map whose image of each state variable is a formula in the state names
+        (numbers and ``pi``; a variable left out of a mapping is unchanged).
+
+        Raises
+        ------
+        ValueError
+            One line naming the variable for a formula outside the language or not affine in
+            the state.
+        """
+        names = tuple(names)
+        if isinstance(images, Mapping):
+            unknown = sorted(set(images) - set(names))
+            if unknown:
+                raise ValueError(
+                    f"symmetries.{name}: {unknown[0]!r} is not a state variable {names}"
+                )
+            texts = [images.get(n, n) for n in names]
+        else:
+            texts = list(images)
+            if len(texts) != len(names) or not all(isinstance(t, str) for t in texts):
+                raise ValueError(
+                    f"symmetries.{name} must give {len(names)} formulas (one per state "
+                    f"variable {', '.join(names)}), got {images!r}"
+                )
+        syms = [sp.Symbol(n, real=True) for n in names]
+        zero = dict.fromkeys(syms, 0)
+        rows, offset = [], []
+        for n, text in zip(names, texts, strict=True):
+            field = f"symmetries.{name}.{n}"
+            e = parse_expression(text, (), field=field, variables=names)
+            row = [sp.diff(e, s) for s in syms]
+            if any(r.free_symbols for r in row):
+                raise ValueError(f"{field}: {text!r} must be affine in the state (a A Z + b)")
+            rows.append(tuple(float(r) for r in row))
+            offset.append(float(e.xreplace(zero)))
+        return cls(name, tuple(rows), tuple(offset), bool(reversing))
+
+    @classmethod
+    def from_matrix(
+        cls, name: str, matrix: Any, offset: Any = None, reversing: bool = False
+    ) -> Symmetry:
+        """The map ``Z -> matrix @ Z + offset`` (``offset`` default 0).
+
+        Raises
+        ------
+        ValueError
+            For a matrix that is not square and finite, or an offset of another length.
+        """
+        A = finite_array(f"symmetries.{name}", matrix, 2)
+        if A.shape[0] != A.shape[1]:
+            raise ValueError(f"symmetries.{name} must be a square matrix, got shape {A.shape}")
+        b = np.zeros(A.shape[0]) if offset is None else finite_array("offset", offset, 1)
+        if b.shape != (A.shape[0],):
+            raise ValueError(
+                f"symmetries.{name}: offset must have {A.shape[0]} entries, got {b.shape}"
+            )
+        return cls(
+            name,
+            tuple(tuple(float(v) for v in r) for r in A),
+            tuple(float(v) for v in b),
+            bool(reversing),
+        )
+
+
+def _symmetries_of(names: tuple[str, ...], spec: Any) -> tuple[Symmetry, ...]:
+    """An :class:`ODE`'s ``symmetries=`` as :class:`Symmetry` objects: a mapping ``{name:
+    images}`` (formulas by variable, one formula per variable, or a matrix) or a sequence of
+    :class:`Symmetry`."""
+    if spec is None:
+        return ()
+    if isinstance(spec, Mapping):
+        out = []
+        for name, images in spec.items():
+            if isinstance(images, Symmetry):
+                out.append(images)
+            elif isinstance(images, Mapping) or (
+                isinstance(images, Sequence) and images and isinstance(images[0], str)
+            ):
+                out.append(Symmetry.from_formulas(str(name), images, names))
+            else:
+                out.append(Symmetry.from_matrix(str(name), images))
+    elif isinstance(spec, Sequence) and all(isinstance(s, Symmetry) for s in spec):
+        out = list(spec)
+    else:
+        raise ValueError(
+            "symmetries must be a mapping {name: images} (formulas or a matrix) or a sequence "
+            f"of chaosfil.Symmetry, got {describe(spec)}"
+        )
+    d = len(names)
+    for s in out:
+        if len(s.matrix) != d:
+            raise ValueError(
+                f"symmetries.{s.name} must act on the {d} state variables, got a "
+                f"{len(s.matrix)} x {len(s.matrix)} map"
+            )
+    return tuple(out)
+
+
+def _check_symmetries(system: ODE) -> None:
+    """Each declared symmetry maps solutions to solutions: ``A F(Z) = +-F(S Z)`` at random
+    states (relative 1e-9: the compiled field in float64)."""
+    if not system.symmetries:
+        return
+    d, pv = system.dimension, system.param_values
+    field = system.model().cfunc()
+    Z = np.random.default_rng(0).standard_normal((8, d))
+
+    def F(Z: np.ndarray) -> np.ndarray:
+        flat = np.ascontiguousarray(Z.T)
+        out = (
+            field(flat, pars=np.repeat(pv[:, None], Z.shape[0], axis=1)) if pv.size else field(flat)
+        )
+        return np.asarray(out).T
+
+    F0 = F(Z)
+    for s in system.symmetries:
+        lhs = F0 @ np.array(s.matrix).T
+        rhs = F(s.apply(Z)) * (-1.0 if s.reversing else 1.0)
+        err = np.abs(lhs - rhs).max(axis=1)
+        bad = np.flatnonzero(err > 1e-9 * np.maximum(1.0, np.abs(lhs).max(axis=1)))
+        if bad.size:
+            kind = "reversing symmetry (A F(Z) = -F(S Z))" if s.reversing else "symmetry"
+            raise ValueError(
+                f"symmetries.{s.name}: {s.formula(system.names)} is not a {kind} of the "
+                f"equations: A F(Z) != {'-' if s.reversing else ''}F(S Z) at "
+                f"Z = {np.round(Z[bad[0]], 6).tolist()}"
+            )
+
+
+#: Offsets of the filament maps tried, in units of W (representatives modulo the lattice).
+_OFFSETS = (0.0, 0.5, 1.0, 1.5)
+#: Relative residual below which the numeric screen keeps a map of the filament.
+_SCREEN_TOL = 1e-9
+
+
+def filament_map(
+    R: Any, offset: Sequence[float], sign: int, theta_offset: float, reversing: bool, W: float
+) -> Symmetry:
+    """The map ``(x, y, theta) -> (R (x, y) + offset W, sign theta + theta_offset)`` of the
+    filament's state as a :class:`Symmetry` (``R`` a 2x2 integer matrix, ``offset`` in units
+    of the vortex side ``W``, angles in rad), named by its formula in units of W.
+
+    Examples
+    --------
+    >>> from chaosfil.systems import filament_map
+    >>> import math
+    >>> filament_map(((0, 1), (1, 0)), (0.0, 0.0), -1, math.pi / 2, True, 1.0).name
+    'reversing: (x, y, theta) -> (y, x, 0.5 pi - theta)'
+    """
+    R = [[int(v) for v in row] for row in R]
+    names = ("x", "y")
+    parts = []
+    for i in range(2):
+        terms = [("" if r == 1 else "-") + names[j] for j, r in enumerate(R[i]) if r]
+        if offset[i]:
+            terms.append(f"{offset[i]:+g} W".replace("+", "+ ").replace("-", "- ").strip())
+        parts.append(" ".join(terms).replace("  ", " "))
+    th = ("" if sign == 1 else "-") + "theta"
+    if abs(theta_offset) > 1e-12:
+        th = f"{theta_offset / math.pi:g} pi {'+' if sign == 1 else '-'} theta"
+    kind = "reversing" if reversing else "symmetry"
+    matrix = ((*map(float, R[0]), 0.0), (*map(float, R[1]), 0.0), (0.0, 0.0, float(sign)))
+    b = (float(offset[0]) * W, float(offset[1]) * W, float(theta_offset))
+    name = f"{kind}: (x, y, theta) -> ({parts[0]}, {parts[1]}, {th})"
+    return Symmetry(name, matrix, b, bool(reversing))
+
+
+def _point_group() -> list[tuple[tuple[tuple[int, int], tuple[int, int]], int, float]]:
+    """``(R, s, phi)``: the 8 orthogonal maps of the square and their action on theta."""
+    out = []
+    for k in range(4):
+        a = k * math.pi / 2
+        rot = np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]]).round()
+        out.append((rot, 1, a))
+        b = k * math.pi / 4
+        ref = np.array(
+            [[math.cos(2 * b), math.sin(2 * b)], [math.sin(2 * b), -math.cos(2 * b)]]
+        ).round()
+        out.append((ref, -1, 2 * b))
+    return [(tuple(tuple(int(v) for v in row) for row in R), s, p) for R, s, p in out]  # type: ignore[misc]
+
+
+def screen_filament_maps(
+    flow: StreamFunction, maps: Sequence[Symmetry], rng: np.random.Generator
+) -> list[Symmetry]:
+    """The maps of the filament's state that pass the numeric screen ``A F(Z) = +-F(S Z)``
+    (relative :data:`_SCREEN_TOL`) at 16 random states of ``[-2W, 2W]^2 x [-pi, pi]``, the
+    rigid field of ``flow`` by 24-point Gauss–Legendre quadrature (Eqs. 3-4 of Hu, Chu,
+    Shelley & Zhang)."""
+    W = flow.W  # type: ignore[attr-defined]
+    Z = np.column_stack([rng.uniform(-2 * W, 2 * W, (16, 2)), rng.uniform(-math.pi, math.pi, 16)])
+    field = rigid_model(flow, "quadrature", 24, 1e-15).cfunc()
+    pars = flow.param_values
+
+    def F(Z: np.ndarray) -> np.ndarray:
+        flat = np.ascontiguousarray(Z.T)
+        p = np.repeat(pars[:, None], flat.shape[1], axis=1)
+        return np.asarray(field(flat, pars=p) if flow.param_names else field(flat)).T
+
+    F0 = F(Z)
+    scale = float(np.max(np.abs(F0)))
+    keep = []
+    for c in maps:
+        lhs = F0 @ np.array(c.matrix).T
+        rhs = F(c.apply(Z))
+        if np.max(np.abs(lhs - (-rhs if c.reversing else rhs))) < _SCREEN_TOL * scale:
+            keep.append(c)
+    return keep
+
+
+@functools.lru_cache(maxsize=32)
+def filament_symmetries(flow: CellularFlow) -> tuple[Symmetry, ...]:
+    """The symmetries and reversing symmetries of the rigid filament in ``flow`` with offsets
+    in ``{0, W/2, W, 3W/2}^2`` (representatives modulo the lattice), each a map of the square's
+    point group carried to the rod's angle, found by :func:`screen_filament_maps`
+    (:func:`chaosfil.orbits.flow_symmetries` confirms each on the symbolic field). Angle
+    offsets modulo pi; the identity first.
+
+    Examples
+    --------
+    >>> import chaosfil as cf
+    >>> from chaosfil.systems import filament_symmetries
+    >>> syms = filament_symmetries(cf.CellularFlow(1.0))
+    >>> len(syms), sum(s.reversing for s in syms), syms[0].name
+    (32, 16, 'symmetry: (x, y, theta) -> (x, y, theta)')
+    """
+    cands = [
+        filament_map(R, (cx, cy), s, phi, rev, flow.W)
+        for (R, s, phi), cx, cy in itertools.product(_point_group(), _OFFSETS, _OFFSETS)
+        for rev in (False, True)
+    ]
+    unique: dict[tuple, Symmetry] = {}
+    for c in screen_filament_maps(flow, cands, np.random.default_rng(20261215)):
+        key = (c.matrix, c.offset[:2], round(math.remainder(c.offset[2], math.pi), 12), c.reversing)
+        unique.setdefault(key, c)
+    return tuple(unique.values())
+
+
 # ---------------------------------------------------------------------------------------- ODE
 class ODE:
     """An autonomous ODE ``dZ/dt = F(Z; p)`` in its own units.
@@ -150,6 +479,11 @@ class ODE:
         Name of a state variable that is an angle (kept in ``[0, 2 pi)`` during integration).
     units = None
         The unit of each state variable (default ``"1"``: dimensionless).
+    symmetries = None
+        Known symmetries: a mapping ``{name: images}``, the images the new value of each
+        state variable as a formula in the state (``{"x": "-x", "y": "-y"}``; a variable left
+        out is unchanged), or a square matrix; or a sequence of :class:`Symmetry` (also
+        reversing ones). Each is checked against the equations (:class:`Symmetry`).
     tol = 1e-12
         Default integrator tolerance (:data:`chaosfil.limits.TOL`).
 
@@ -157,7 +491,8 @@ class ODE:
     ------
     ValueError
         One line naming the equation or parameter for a formula outside the language, an
-        unknown name, a parameter out of range or an empty system.
+        unknown name, a parameter out of range or an empty system; naming the symmetry for
+        one that is not affine or does not map solutions to solutions.
 
     Notes
     -----
@@ -175,6 +510,9 @@ class ODE:
     (('x', 'y', 'z'), ('sigma', 'rho', 'beta'))
     >>> lorenz.with_params(rho=24.0).params["rho"]
     24.0
+    >>> cf.ODE(lorenz.equations, params=lorenz.params,
+    ...        symmetries={"flip": {"x": "-x", "y": "-y"}}).describe()["system_symmetries"]
+    'flip: (x, y, z) -> (-x, -y, z)'
     >>> cf.ODE({"x": "__import__('os')"})
     Traceback (most recent call last):
     ...
@@ -188,6 +526,7 @@ class ODE:
         *,
         angle: str | None = None,
         units: Sequence[str] | None = None,
+        symmetries: Any = None,
         tol: float = ODE_TOL,
     ) -> None:
         params = {} if params is None else params
@@ -212,6 +551,8 @@ class ODE:
                 f"got {units!r}"
             )
         self.units: tuple[str, ...] = u
+        self.symmetries: tuple[Symmetry, ...] = _symmetries_of(self.names, symmetries)
+        _check_symmetries(self)
 
     def _init_formulas(self, equations: Mapping[str, Any], params: Mapping[str, float]) -> None:
         if not equations:
@@ -274,6 +615,14 @@ class ODE:
         return len(self.names)
 
     @property
+    def equations(self) -> dict[str, str] | list[tuple[Any, Any]]:
+        """The equations as given: ``{name: formula}`` (the parsed formulas' text) or the
+        heyoka pairs."""
+        if self._pairs is not None:
+            return list(self._pairs)
+        return dict(zip(self.names, self._text, strict=True))
+
+    @property
     def param_names(self) -> tuple[str, ...]:
         """Parameter names in ``hy.par`` order."""
         return tuple(self.params)
@@ -305,7 +654,8 @@ class ODE:
     def with_params(self, **values: float) -> ODE:
         """The same system with some parameters changed (nothing is recompiled).
 
-        Raises ``ValueError`` for a name the system does not have.
+        Raises ``ValueError`` for a name the system does not have, or a declared symmetry
+        that the new values break.
         """
         new = object.__new__(ODE)
         new.__dict__.update(self.__dict__)
@@ -313,6 +663,7 @@ class ODE:
         new.params = {
             k: real(f"params.{k}", values.get(k, v), *limits.PARAM) for k, v in self.params.items()
         }
+        _check_symmetries(new)
         return new
 
     def describe(self) -> dict[str, Any]:
@@ -324,12 +675,21 @@ class ODE:
                 f"d{n}/dt = {t}" for n, t in zip(self.names, self._text, strict=True)
             ),
             "system_params": ", ".join(f"{k}={v!r}" for k, v in self.params.items()),
+            **_symmetry_attrs(self),
         }
 
     def __repr__(self) -> str:
         eqs = ", ".join(f"{n!r}: {t!r}" for n, t in zip(self.names, self._text, strict=True))
         ps = f", params={self.params!r}" if self.params else ""
         return f"ODE({{{eqs}}}{ps})"
+
+
+def _symmetry_attrs(system: Any) -> dict[str, str]:
+    """``system_symmetries``: each symmetry's :meth:`Symmetry.describe`, joined by ``"; "``
+    (absent when there is none)."""
+    if not system.symmetries:
+        return {}
+    return {"system_symmetries": "; ".join(s.describe(system.names) for s in system.symmetries)}
 
 
 def _sympy_formula(f: Any, pnames: Sequence[str], name: str, names: Sequence[str]) -> sp.Expr:
@@ -397,8 +757,8 @@ class RigidFilament(_FilamentSystem):
     --------
     >>> import chaosfil as cf
     >>> fil = cf.RigidFilament(cf.CellularFlow(1.0))
-    >>> fil.names, fil.units, fil.lattice
-    (('x', 'y', 'theta'), ('L', 'L', 'rad'), 2.0)
+    >>> fil.names, fil.units, fil.lattice, len(fil.symmetries)
+    (('x', 'y', 'theta'), ('L', 'L', 'rad'), 2.0, 32)
     >>> fil.with_params(gamma=0.5).flow
     CellularFlow(gamma=0.5)
     """
@@ -410,6 +770,12 @@ class RigidFilament(_FilamentSystem):
         self.method = resolve_method(flow, method)
         self.n_nodes = None if n_nodes is None else integer("n_nodes", n_nodes, *limits.N_NODES)
         self.lattice = periodic_cell(flow)
+
+    @property
+    def symmetries(self) -> tuple[Symmetry, ...]:
+        """The filament's symmetries and reversing symmetries in a :class:`CellularFlow`
+        (:func:`filament_symmetries`, computed on first use), none in another flow."""
+        return filament_symmetries(self.flow) if isinstance(self.flow, CellularFlow) else ()
 
     def model(self, tol: float | None = None) -> Any:
         """The cached :class:`~chaosfil.rigid_model.RigidModel` at ``tol``."""
@@ -426,6 +792,8 @@ class RigidFilament(_FilamentSystem):
             "system_names": ",".join(self.names),
             "system_flow": repr(self.flow),
             "system_method": self.method,
+            **({} if self.lattice is None else {"system_lattice": self.lattice}),
+            **_symmetry_attrs(self),
         }
 
     def __repr__(self) -> str:
@@ -469,6 +837,7 @@ class FlexibleFilament(_FilamentSystem):
         self.flow = _check_flow(flow)
         self.filament = Flexible(eta, n=n, dt=dt, adapt=adapt, scheme=scheme, trig=trig)
         self.lattice: float | None = None
+        self.symmetries: tuple[Symmetry, ...] = ()
 
     def model(self, tol: float | None = None) -> Any:
         raise ValueError(

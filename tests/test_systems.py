@@ -177,3 +177,125 @@ def test_a_scene_of_a_system_holds_its_flow_and_filament():
         cf.Scene(rigid, filament=cf.Flexible(10.0))
     with pytest.raises(ValueError, match="pass an ODE to the analyses directly"):
         cf.Scene(lorenz())
+
+
+# ------------------------------------------------------------------ symmetries
+HALF_TURN = {"x": "-x", "y": "-y"}  # (x, y, z) -> (-x, -y, z), Lorenz (1963)
+
+
+def test_a_declared_symmetry_is_read_the_same_from_formulas_and_from_a_matrix():
+    by_text = cf.ODE(LORENZ, params=LORENZ_PARAMS, symmetries={"half_turn": HALF_TURN})
+    by_matrix = cf.ODE(
+        LORENZ, params=LORENZ_PARAMS, symmetries={"half_turn": np.diag([-1.0, -1.0, 1.0])}
+    )
+    assert by_text.symmetries == by_matrix.symmetries
+    (s,) = by_text.symmetries
+    assert s.is_linear and not s.reversing
+    assert by_text.describe()["system_symmetries"] == "half_turn: (x, y, z) -> (-x, -y, z)"
+    assert "system_symmetries" not in lorenz().describe()
+    # parameters that keep the symmetry keep it
+    assert by_text.with_params(rho=24.0).symmetries == by_text.symmetries
+
+
+def test_a_declared_symmetry_maps_solutions_to_solutions_symbolically():
+    """An oracle independent of the compiled check: the parsed equations, substituted
+    exactly (sympy), satisfy ``A F(Z) = F(S Z)`` identically for every parameter value."""
+    import sympy as sp
+
+    from chaosfil.expressions import parse_expression
+
+    ode = cf.ODE(LORENZ, params=LORENZ_PARAMS, symmetries={"half_turn": HALF_TURN})
+    (s,) = ode.symmetries
+    Z = sp.symbols("x y z", real=True)
+    F = [parse_expression(f, LORENZ_PARAMS, variables=("x", "y", "z")) for f in LORENZ.values()]
+    image = dict(zip(Z, sp.Matrix(s.matrix) * sp.Matrix(Z) + sp.Matrix(s.offset), strict=True))
+    residual = sp.Matrix(s.matrix) * sp.Matrix(F) - sp.Matrix([f.xreplace(image) for f in F])
+    assert sp.simplify(residual) == sp.zeros(3, 1)
+
+
+def test_a_reversing_symmetry_is_told_from_a_symmetry():
+    """The pendulum is reversible under ``(theta, omega) -> (theta, -omega)`` with ``t -> -t``
+    (``A F(Z) = -F(S Z)``); declared as a plain symmetry it is refused."""
+    from chaosfil.systems import Symmetry
+
+    eqs = {"theta": "omega", "omega": "-sin(theta)"}
+    flip = Symmetry.from_formulas("flip", {"omega": "-omega"}, ("theta", "omega"), True)
+    ode = cf.ODE(eqs, symmetries=[flip])
+    assert ode.describe()["system_symmetries"].endswith("(reversing)")
+    with pytest.raises(ValueError, match=r"symmetries\.flip: .* is not a symmetry of the eq"):
+        cf.ODE(eqs, symmetries={"flip": {"omega": "-omega"}})
+
+
+@pytest.mark.parametrize(
+    ("symmetries", "match"),
+    [
+        ({"s": {"x": "-x"}}, r"symmetries\.s: \(x, y, z\) -> \(-x, y, z\) is not a symmetry"),
+        ({"s": {"x": "x**2"}}, r"symmetries\.s\.x: 'x\*\*2' must be affine in the state"),
+        ({"s": {"x": "__import__('os')"}}, r"symmetries\.s\.x: .* is not allowed"),
+        ({"s": {"w": "-x"}}, r"symmetries\.s: 'w' is not a state variable"),
+        ({"s": np.eye(2)}, r"symmetries\.s must act on the 3 state variables"),
+        ({"s": ["-x", "-y"]}, r"symmetries\.s must give 3 formulas"),
+        ("x -> -x", "symmetries must be a mapping"),
+    ],
+)
+def test_a_bad_symmetry_is_refused_in_one_line(symmetries, match):
+    with pytest.raises(ValueError, match=match) as e:
+        cf.ODE(LORENZ, params=LORENZ_PARAMS, symmetries=symmetries)
+    assert "\n" not in str(e.value)
+
+
+def test_parameters_that_break_a_symmetry_are_refused():
+    """``x' = y, y' = -x + a x^2`` has the half-turn only at ``a = 0``."""
+    ode = cf.ODE({"x": "y", "y": "-x + a*x**2"}, params={"a": 0.0}, symmetries={"h": HALF_TURN})
+    with pytest.raises(ValueError, match=r"symmetries\.h: .* is not a symmetry"):
+        ode.with_params(a=1.0)
+
+
+def test_the_protocols_symmetries_are_what_periodic_orbit_takes():
+    """The declared half-turn, as the matrices ``periodic_orbit(..., symmetries=...)`` takes,
+    closes Viswanath's AB orbit (its own image) after one crossing of z = 27, two legs."""
+    from benchmark_modules import load
+
+    x, y, period = load("validation").VISWANATH["AB"]
+    ode = cf.ODE(LORENZ, params=LORENZ_PARAMS, symmetries={"half_turn": HALF_TURN})
+    matrices = [s.matrix for s in ode.symmetries if s.is_linear and not s.reversing]
+    orbit = cf.periodic_orbit(
+        ode, (x + 1e-3, y, 27.0), surface="z - 27", tol=1e-15, symmetries=matrices
+    )
+    assert orbit.status == "ok", orbit.status_reason
+    assert (orbit.crossings, orbit.legs) == (1, 2)
+    assert orbit.period == pytest.approx(period, rel=1e-9)
+
+
+def test_the_rigid_filament_carries_its_flow_group():
+    """The filament's maps are those the flow group confirms symbolically
+    (``flow_symmetries``), among them the reversing symmetry ``G: (x, y, theta) -> (y, x,
+    pi/2 - theta)`` and the translation by ``(W, W)`` of the paper's setting; each holds on the
+    closed-form field (a second form of the field from the screen's quadrature); the perturbed
+    flow keeps fewer; a flow without a lattice declares none."""
+    from chaosfil.orbits import flow_symmetries
+
+    flow = cf.CellularFlow(0.7)
+    fil = cf.RigidFilament(flow)
+    syms = fil.symmetries
+    group = flow_symmetries(flow)
+    assert len(syms) == len(group) == 32
+    for s, g in zip(syms, group, strict=True):
+        np.testing.assert_allclose(s.apply([[0.1, 0.2, 0.3]]), g.apply([[0.1, 0.2, 0.3]]))
+        assert s.reversing == g.reversing
+    W = flow.W
+    G = [s for s in syms if s.matrix == ((0, 1, 0), (1, 0, 0), (0, 0, -1)) and s.reversing]
+    assert any(abs(s.offset[2] - np.pi / 2) < 1e-15 and s.offset[:2] == (0, 0) for s in G)
+    shifts = [s.offset[:2] for s in syms if s.matrix == ((1, 0, 0), (0, 1, 0), (0, 0, 1))]
+    assert (W, W) in shifts
+    Z = np.random.default_rng(3).uniform(-2, 2, (20, 3))
+    F = cf.rigid_rhs(flow, Z, method="closed")
+    for s in syms:
+        FS = cf.rigid_rhs(flow, s.apply(Z), method="closed")
+        np.testing.assert_allclose(
+            F @ np.array(s.matrix).T, -FS if s.reversing else FS, atol=1e-13, err_msg=s.name
+        )
+    assert len(fil.describe()["system_symmetries"].split("; ")) == 32
+    assert 0 < len(cf.RigidFilament(cf.CellularFlow(0.7, eps=0.1)).symmetries) < 32
+    psi = cf.StreamFunction("sin(x)*sin(y)")
+    assert cf.RigidFilament(psi).symmetries == ()

@@ -7,11 +7,12 @@ offset in units of the vortex side ``W``, and the rod's direction carried along 
 symmetry* when ``DS F(Z) = -F(S Z)`` (Lamb & Roberts 1998). Angles are modulo pi: a rod at
 ``theta`` and at ``theta + pi`` is the same rod.
 
-:func:`flow_symmetries` finds them for a :class:`~chaosfil.flows.CellularFlow` by screening every
-candidate with the compiled field at random states, then confirms each survivor on the
-symbolic field (:func:`chaosfil.chaos.reversibility.symbolic_field`) evaluated with 30 digits at
-other random states; the pure translations among them are the lattice of
-:func:`lattice_vectors`.
+:func:`flow_symmetries` finds them for a :class:`~chaosfil.flows.CellularFlow`: the candidates
+that pass the numeric screen of the system layer (:func:`chaosfil.systems.filament_symmetries`,
+the compiled field at random states; they are the :class:`~chaosfil.RigidFilament`'s
+``symmetries``), each confirmed on the symbolic field
+(:func:`chaosfil.chaos.reversibility.symbolic_field`) evaluated with 30 digits at other random
+states; the pure translations among them are the lattice of :func:`lattice_vectors`.
 
 Reference: J. S. W. Lamb and J. A. G. Roberts, "Time-reversal symmetry in dynamical systems: a
 survey", Physica D 112, 1 (1998), doi:10.1016/S0167-2789(97)00199-1.
@@ -36,31 +37,12 @@ from chaosfil.chaos.reversibility import (
     symbolic_field,
 )
 from chaosfil.flows import CellularFlow, X, Y
-from chaosfil.rigid import rigid_rhs
+from chaosfil.systems import Symmetry, filament_map, filament_symmetries, screen_filament_maps
 
 __all__ = ["FlowSymmetry", "flow_symmetries", "lattice_vectors", "reversing_involutions"]
 
-#: Offsets tried, in units of W (representatives modulo the lattice are among them).
-_OFFSETS = (0.0, 0.5, 1.0, 1.5)
-#: Relative residual below which the numeric screen keeps a candidate.
-_SCREEN_TOL = 1e-9
-#: Residual (30-digit evaluation) below which the symbolic confirmation accepts it.
+#: Residual (30-digit evaluation) below which the symbolic confirmation accepts a map.
 _CONFIRM_TOL = 1e-20
-
-
-def _point_group() -> list[tuple[np.ndarray, int, float]]:
-    """``(R, s, phi)``: the 8 orthogonal maps of the square and their action on theta."""
-    out = []
-    for k in range(4):
-        a = k * math.pi / 2
-        rot = np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]]).round()
-        out.append((rot, 1, a))
-        b = k * math.pi / 4
-        ref = np.array(
-            [[math.cos(2 * b), math.sin(2 * b)], [math.sin(2 * b), -math.cos(2 * b)]]
-        ).round()
-        out.append((ref, -1, 2 * b))
-    return out
 
 
 @dataclass(frozen=True)
@@ -185,29 +167,13 @@ class FlowSymmetry:
         return f"{kind}: (x, y, theta) -> ({parts[0]}, {parts[1]}, {th})"
 
 
-def _candidates(W: float) -> list[FlowSymmetry]:
-    out = []
-    for (R, s, phi), cx, cy in itertools.product(_point_group(), _OFFSETS, _OFFSETS):
-        Rt = tuple(tuple(int(v) for v in row) for row in R)
-        for rev in (False, True):
-            out.append(FlowSymmetry(Rt, (cx, cy), s, phi, rev, W))  # type: ignore[arg-type]
-    return out
-
-
-def _screen(
-    flow: CellularFlow, cands: list[FlowSymmetry], rng: np.random.Generator
-) -> list[FlowSymmetry]:
-    W = flow.W
-    Z = np.column_stack([rng.uniform(-2 * W, 2 * W, (16, 2)), rng.uniform(-math.pi, math.pi, 16)])
-    F = rigid_rhs(flow, Z, method="quadrature", n_nodes=24)
-    scale = float(np.max(np.abs(F)))
-    keep = []
-    for c in cands:
-        lhs = F @ c.jacobian.T
-        rhs = rigid_rhs(flow, c.apply(Z), method="quadrature", n_nodes=24)
-        if np.max(np.abs(lhs - (-rhs if c.reversing else rhs))) < _SCREEN_TOL * scale:
-            keep.append(c)
-    return keep
+def _flow_symmetry(s: Symmetry, W: float) -> FlowSymmetry:
+    """A map of :func:`chaosfil.systems.filament_map` (offsets, multiples of W/2, in L) as a
+    :class:`FlowSymmetry`."""
+    m = s.matrix
+    R = ((int(m[0][0]), int(m[0][1])), (int(m[1][0]), int(m[1][1])))
+    off = (round(2 * s.offset[0] / W) / 2, round(2 * s.offset[1] / W) / 2)
+    return FlowSymmetry(R, off, int(m[2][2]), s.offset[2], s.reversing, W)
 
 
 def _confirm(flow: CellularFlow, c: FlowSymmetry, rng: np.random.Generator) -> bool:
@@ -235,18 +201,8 @@ def _confirm(flow: CellularFlow, c: FlowSymmetry, rng: np.random.Generator) -> b
 @functools.lru_cache(maxsize=32)
 def _find(flow: CellularFlow) -> tuple[FlowSymmetry, ...]:
     rng = np.random.default_rng(20261215)
-    found = _screen(flow, _candidates(flow.W), rng)
-    unique: dict[tuple, FlowSymmetry] = {}
-    for c in found:
-        key = (
-            c.R,
-            c.offset,
-            c.sign,
-            round(math.remainder(c.theta_offset, math.pi), 12),
-            c.reversing,
-        )
-        unique.setdefault(key, c)
-    return tuple(c for c in unique.values() if _confirm(flow, c, rng))
+    found = [_flow_symmetry(s, flow.W) for s in filament_symmetries(flow)]
+    return tuple(c for c in found if _confirm(flow, c, rng))
 
 
 def flow_symmetries(flow: CellularFlow) -> list[FlowSymmetry]:
@@ -287,11 +243,11 @@ def flow_symmetries(flow: CellularFlow) -> list[FlowSymmetry]:
 @functools.lru_cache(maxsize=32)
 def _lattice(flow: CellularFlow) -> tuple[tuple[int, int], ...]:
     cands = [
-        FlowSymmetry(((1, 0), (0, 1)), (float(p), float(q)), 1, 0.0, False, flow.W)
+        filament_map(((1, 0), (0, 1)), (float(p), float(q)), 1, 0.0, False, flow.W)
         for p, q in itertools.product(range(-8, 9), repeat=2)
     ]
-    found = _screen(flow, cands, np.random.default_rng(7))
-    return tuple(sorted((int(c.offset[0]), int(c.offset[1])) for c in found))
+    found = screen_filament_maps(flow, cands, np.random.default_rng(7))
+    return tuple(sorted((round(c.offset[0] / flow.W), round(c.offset[1] / flow.W)) for c in found))
 
 
 def lattice_vectors(flow: CellularFlow) -> np.ndarray:
