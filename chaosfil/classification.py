@@ -19,7 +19,7 @@ import xarray as xr
 from scipy import stats
 
 from chaosfil.flows import CellularFlow
-from chaosfil.results import result_attrs
+from chaosfil.results import index_coord, result_attrs
 from chaosfil.scene import Scene
 from chaosfil.transport import as_tracks, msd_exponent
 from chaosfil.transport.msd import default_window
@@ -230,7 +230,7 @@ def classify(
     data["rule"] = ("member", rule.astype(str), {"long_name": "rule that decided the state"})
     return xr.Dataset(
         data,
-        coords={"member": ("member", tr.member)},
+        coords={"member": index_coord("member", tr.member)},
         attrs={
             **result_attrs(),
             "rules": json.dumps(asdict(rules)),

@@ -27,6 +27,7 @@ __all__ = [
     "status_variables",
     "result_attrs",
     "status_scalars",
+    "index_coord",
 ]
 
 #: The per-member outcome words of every result: ``"ok"`` (integrated to the end),
@@ -210,6 +211,23 @@ def status_variables(
             {"long_name": "why the outcome is not ok (empty when it is)"},
         ),
     }
+
+
+def index_coord(
+    dim: str, values: Any = None, long_name: str = "ensemble member", n: int | None = None
+) -> tuple[str, np.ndarray, dict[str, str]]:
+    """A coordinate that counts things (members, steps, replicates): ``(dim, values,
+    {"units": "1", "long_name": ...})``, ``values`` default ``0 .. n - 1``.
+
+    Examples
+    --------
+    >>> from chaosfil.results import index_coord
+    >>> dim, values, attrs = index_coord("member", n=3)
+    >>> values.tolist(), attrs
+    ([0, 1, 2], {'units': '1', 'long_name': 'ensemble member'})
+    """
+    v = np.arange(n) if values is None else np.asarray(values)
+    return (dim, v, {"units": "1", "long_name": long_name})
 
 
 def result_attrs(system: Any = None, **settings: Any) -> dict[str, Any]:

@@ -1,7 +1,7 @@
 """One result protocol: every public analysis returns an xarray.Dataset (or a result whose
-``.dataset`` is one) with the provenance attrs, a long_name on every variable (and units on
-every numeric one), status words from one vocabulary, and a NetCDF round trip that keeps its
-values."""
+``.dataset`` is one) with the provenance attrs, a long_name on every variable and coordinate
+(and units on every numeric one), status words from one vocabulary, and a NetCDF round trip
+that keeps its values."""
 
 from __future__ import annotations
 
@@ -13,8 +13,9 @@ import pytest
 import xarray as xr
 
 import chaosfil as cf
-from chaosfil.chaos import box_visits
-from chaosfil.results import STATUS_WORDS
+from chaosfil.chaos import box_visits, lyapunov_dataset
+from chaosfil.pipelines.dispersal import angular_mass, diagonal_profile, isotropy
+from chaosfil.results import STATUS_WORDS, provenance
 from chaosfil.transport import sample_step_lengths
 
 FLOW = cf.CellularFlow(1.0)
@@ -34,8 +35,16 @@ def _step_fit() -> xr.Dataset:
     return cf.fit_step_lengths(l, l_min=1.0, gof="best", n_boot=20).dataset
 
 
+def _dispersal() -> xr.Dataset:
+    return cf.dispersal(1.0, n=200, t_end=10.0, times=(5.0, 10.0), bins=1.0, progress=False)
+
+
 RESULTS = {
     "run": lambda: cf.run(SCENE.replace(observe=["trajectory", "poincare", "lyapunov", "msd"])),
+    "run_rigid": lambda: cf.run(SCENE),
+    "run_section": lambda: cf.run(SCENE.replace(observe=["trajectory", "poincare"])),
+    "run_lyapunov": lambda: cf.run(SCENE.replace(observe=["lyapunov"])),
+    "lyapunov_dataset": lambda: lyapunov_dataset(SCENE, tau=1.0),
     "run_flexible": lambda: cf.run(
         SCENE.replace(filament=cf.Flexible(30.0, n=21), ic=cf.RandomIC(2, seed=1), t_end=5.0)
     ),
@@ -72,14 +81,47 @@ RESULTS = {
         ).dataset
     ),
     "classify": lambda: cf.classify(cf.run(SCENE), window=(1.0, 5.0)),
+    "dispersal": _dispersal,
+    "dispersal_isotropy": lambda: isotropy(computed("dispersal")),
+    "dispersal_diagonal_profile": lambda: diagonal_profile(computed("dispersal")),
+    "dispersal_angular_mass": lambda: angular_mass(computed("dispersal")),
+    "phase_diagram": lambda: cf.phase_diagram(
+        [1.0], [0.0, 100.0], n_ic=2, t_end=20.0, window=(1.0, 5.0), n_points=21
+    ),
 }
 
-
-#: Results whose counters and flags have no units yet (their modules are written elsewhere);
-#: the units check runs on the others.
-WITHOUT_UNITS = {"run", "run_flexible", "poincare_section"}
+_RUN = {"steps", "cell_x", "cell_y", "member"}  # runner.py, engine.py
+_SECTION = {"crossing_member", "section_direction", "section_line"}  # chaos/poincare.py
+_ORBIT_ODE = {"variable", "multiplier", "floquet", "row", "column", "orbit"}  # ode_shooting.py
+#: Variables still without units or long_name, in modules being rewritten elsewhere (named in
+#: the comments above); the checks hold every other variable of these results.
+KNOWN_GAPS = {
+    "run": _RUN | _SECTION | {"exponent"},  # exponent: chaos/lyapunov.py
+    "run_rigid": _RUN,
+    "run_section": _RUN | _SECTION,
+    "run_lyapunov": {"member", "exponent"},
+    "lyapunov_dataset": {"member", "exponent"},
+    "lyapunov_spectrum": {"member", "exponent"},
+    "lyapunov_spectrum_one": {"member", "exponent"},
+    "run_flexible": _RUN | {"rollbacks", "status_code"},
+    "poincare_section": {"member", "direction", "line"},
+    "periodic_orbit_ode": _ORBIT_ODE,
+    "continue_orbit": {"component", "multiplier", "gamma"},  # orbits/continuation.py
+}
+#: Results that report no outcome (aggregates and statistics of other results).
+WITHOUT_STATUS = {
+    "classify",
+    "msd",
+    "dispersal",
+    "dispersal_isotropy",
+    "dispersal_diagonal_profile",
+    "dispersal_angular_mass",
+    "phase_diagram",
+}
 #: Results of an analysis that reports an outcome per member (or per fit, orbit, candidate).
-WITH_STATUS = sorted(set(RESULTS) - {"classify", "msd"})
+WITH_STATUS = sorted(set(RESULTS) - WITHOUT_STATUS)
+#: The provenance attributes (package versions, Python, platform, time), from their one source.
+PROVENANCE = sorted(provenance())
 
 
 @functools.cache
@@ -96,22 +138,23 @@ def result(request):
 def test_is_a_dataset_with_provenance(result):
     name, ds = result
     assert isinstance(ds, xr.Dataset), f"{name} returns {type(ds).__name__}"
-    for key in ("version_chaosfil", "version_heyoka", "created_utc"):
-        assert key in ds.attrs, f"{name}: no {key} in attrs"
+    missing = [key for key in PROVENANCE if key not in ds.attrs]
+    assert missing == [], f"{name}: no {missing} in attrs"
 
 
-def test_every_variable_has_a_long_name(result):
+def test_every_variable_and_coordinate_has_a_long_name(result):
     name, ds = result
-    missing = [v for v in ds.data_vars if "long_name" not in ds[v].attrs]
-    assert missing == [], f"{name}: variables without long_name: {missing}"
+    missing = {v for v in ds.variables if "long_name" not in ds[v].attrs}
+    new = sorted(missing - KNOWN_GAPS.get(name, set()))
+    assert new == [], f"{name}: variables and coordinates without long_name: {new}"
 
 
-@pytest.mark.parametrize("name", sorted(set(RESULTS) - WITHOUT_UNITS))
-def test_every_numeric_variable_has_units(name):
-    ds = computed(name)
-    numeric = [v for v in ds.variables if ds[v].dtype.kind in "iufc" and v not in ds.dims]
-    missing = [v for v in numeric if "units" not in ds[v].attrs]
-    assert missing == [], f"{name}: numeric variables without units: {missing}"
+def test_every_numeric_variable_and_coordinate_has_units(result):
+    name, ds = result
+    numeric = [v for v in ds.variables if ds[v].dtype.kind in "iufc"]
+    missing = {v for v in numeric if "units" not in ds[v].attrs}
+    new = sorted(missing - KNOWN_GAPS.get(name, set()))
+    assert new == [], f"{name}: numeric variables and coordinates without units: {new}"
 
 
 @pytest.mark.parametrize("name", WITH_STATUS)

@@ -686,7 +686,7 @@ def _visits_dataset(
             "sticking_member": (
                 "sticking_member",
                 np.arange(len(visits)),
-                {"long_name": "ensemble member"},
+                {"units": "1", "long_name": "ensemble member"},
             )
         },
         attrs=result_attrs(

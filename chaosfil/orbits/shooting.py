@@ -34,7 +34,7 @@ from chaosfil.orbits._newton import UNIT_MARGIN, newton
 from chaosfil.orbits._section import SectionFlow
 from chaosfil.orbits.flow_group import FlowSymmetry, flow_symmetries, lattice_vectors
 from chaosfil.orbits.ode_shooting import ODEOrbit, ode_orbit
-from chaosfil.results import complex_variables, result_attrs, status_variables
+from chaosfil.results import complex_variables, index_coord, result_attrs, status_variables
 from chaosfil.systems import ODE, RigidFilament, as_system
 
 __all__ = ["PeriodicOrbit", "periodic_orbit"]
@@ -272,12 +272,12 @@ def _orbits_dataset(
             ),
         },
         coords={
-            "orbit": ("orbit", np.arange(n), {"long_name": "orbit"}),
-            "component": ["x", "y"],
-            "multiplier": [0, 1],
-            "floquet": [0, 1, 2],
-            "row": ["x", "y", "theta"],
-            "column": ["x", "y", "theta"],
+            "orbit": index_coord("orbit", n=n, long_name="orbit"),
+            "component": ("component", ["x", "y"], {"long_name": "component in the plane"}),
+            "multiplier": index_coord("multiplier", n=2, long_name="section multiplier index"),
+            "floquet": index_coord("floquet", n=3, long_name="Floquet multiplier index"),
+            "row": ("row", ["x", "y", "theta"], {"long_name": "state variable at the period"}),
+            "column": ("column", ["x", "y", "theta"], {"long_name": "state variable at 0"}),
         },
         attrs=result_attrs(
             RigidFilament(flow, method),

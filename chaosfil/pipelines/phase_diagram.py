@@ -32,7 +32,7 @@ from chaosfil.classification import STATES, Rules, classify
 from chaosfil.ensemble import Store, plan_chunks, reduce_spec, run_ensembles
 from chaosfil.flexible import Flexible
 from chaosfil.flows import CellularFlow
-from chaosfil.results import read_netcdf
+from chaosfil.results import index_coord, read_netcdf, result_attrs
 from chaosfil.scene import RandomIC, Rigid, Scene
 
 __all__ = [
@@ -320,9 +320,13 @@ def phase_diagram(
             "fraction": (
                 ("gamma", "eta", "state"),
                 frac,
-                {"long_name": "fraction of members in each state"},
+                {"units": "1", "long_name": "fraction of members in each state"},
             ),
-            "dominant": (("gamma", "eta"), dominant.astype(str)),
+            "dominant": (
+                ("gamma", "eta"),
+                dominant.astype(str),
+                {"long_name": "the state of the most members"},
+            ),
             "coexisting": (
                 ("gamma", "eta"),
                 coexist,
@@ -331,7 +335,7 @@ def phase_diagram(
             "nu_median": (
                 ("gamma", "eta"),
                 nu_med,
-                {"long_name": "median MSD exponent of untrapped members"},
+                {"units": "1", "long_name": "median MSD exponent of untrapped members"},
             ),
             **per_member,
             "seconds": (
@@ -346,20 +350,23 @@ def phase_diagram(
             ),
         },
         coords={
-            "gamma": ("gamma", g, {"long_name": "L/W"}),
-            "eta": ("eta", e, {"long_name": "effective flexibility (0 = rigid)"}),
-            "state": ("state", list(STATES)),
-            "member": ("member", np.arange(n_ic)),
+            "gamma": ("gamma", g, {"units": "1", "long_name": "L/W"}),
+            "eta": ("eta", e, {"units": "1", "long_name": "effective flexibility (0 = rigid)"}),
+            "state": ("state", list(STATES), {"long_name": "transport state"}),
+            "member": index_coord("member", n=n_ic),
         },
         attrs={
-            "n_ic": n_ic,
-            "t_end": t_end,
-            "dt_sample": dt_sample,
-            "tol": tol,
-            "seed": seed,
-            "n_points": n_points,
-            "rules": json.dumps(rules.__dict__),
-            "window": json.dumps(None if window is None else [float(w) for w in window]),
+            **result_attrs(
+                n_ic=n_ic,
+                t_end=t_end,
+                dt_sample=dt_sample,
+                tol=tol,
+                seed=seed,
+                n_points=n_points,
+                rules=json.dumps(rules.__dict__),
+                window=json.dumps(None if window is None else [float(w) for w in window]),
+            ),
+            # the versions that computed the points (a store may be older than this process)
             **{k: v for k, v in first_attrs.items() if k.startswith("version_")},
         },
     )

@@ -16,7 +16,7 @@ import numpy as np
 import xarray as xr
 
 from chaosfil._validate import choice, describe, finite_array, positive_float, positive_int
-from chaosfil.results import result_attrs, status_variables
+from chaosfil.results import index_coord, result_attrs, status_variables
 from chaosfil.transport import _stats
 from chaosfil.transport.gof import GOF_LEVEL, bootstrap_ks, model_ks, rng_for
 from chaosfil.transport.models import FAMILIES, WRW, Model, get_model
@@ -281,7 +281,7 @@ class StepLengthFit:
             },
             coords={
                 "candidate": ("candidate", names, {"long_name": "candidate model"}),
-                "step": ("step", np.arange(self.data.size), {"long_name": "step (sorted)"}),
+                "step": index_coord("step", n=self.data.size, long_name="step (sorted)"),
             },
             attrs=result_attrs(
                 method="maximum likelihood, AICc weights (Burnham & Anderson 2002)",

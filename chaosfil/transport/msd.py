@@ -15,7 +15,7 @@ import numpy as np
 import xarray as xr
 
 from chaosfil._validate import finite_array, positive_float, positive_int
-from chaosfil.results import result_attrs, status_scalars
+from chaosfil.results import index_coord, result_attrs, status_scalars
 from chaosfil.transport.tracks import Tracks, as_tracks
 
 __all__ = ["msd", "msd_exponent", "MSDExponent", "default_window", "LAGS_PER_DECADE"]
@@ -172,7 +172,7 @@ def msd(tracks: Any, lags: Any = None, *, dt: float | None = None, t: Any = None
             ),
         },
         coords={
-            "member": ("member", tr.member, {"long_name": "ensemble member"}),
+            "member": index_coord("member", tr.member),
             "lag": ("lag", steps * step, {"long_name": "lag tau", "units": "time"}),
             "lag_steps": (
                 "lag",
@@ -281,10 +281,8 @@ class MSDExponent:
             },
             coords={
                 "lag": ("lag", self.lags, {"units": "time", "long_name": "lag tau"}),
-                "bootstrap": (
-                    "bootstrap",
-                    np.arange(self.nu_boot.size),
-                    {"long_name": "bootstrap resample"},
+                "bootstrap": index_coord(
+                    "bootstrap", n=self.nu_boot.size, long_name="bootstrap resample"
                 ),
             },
             attrs=result_attrs(

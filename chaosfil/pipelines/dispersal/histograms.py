@@ -290,7 +290,11 @@ def _build(
     area = np.outer(np.diff(e), np.diff(e))
     ds = xr.Dataset(
         {
-            "counts": (("time", "x", "y"), acc.counts, {"long_name": "filaments per bin"}),
+            "counts": (
+                ("time", "x", "y"),
+                acc.counts,
+                {"units": "1", "long_name": "filaments per bin"},
+            ),
             "density": (
                 ("time", "x", "y"),
                 acc.counts / (n * area),
@@ -298,8 +302,16 @@ def _build(
             ),
             "x_edges": ("x_edge", e, {"units": "W", "long_name": "bin edges in x"}),
             "y_edges": ("y_edge", e.copy(), {"units": "W", "long_name": "bin edges in y"}),
-            "outside": ("time", acc.outside, {"long_name": "filaments beyond the bin edges"}),
-            "failed": ("time", failed, {"long_name": "filaments whose integration failed"}),
+            "outside": (
+                "time",
+                acc.outside,
+                {"units": "1", "long_name": "filaments beyond the bin edges"},
+            ),
+            "failed": (
+                "time",
+                failed,
+                {"units": "1", "long_name": "filaments whose integration failed"},
+            ),
             "moments": (
                 ("time", "moment"),
                 acc.sums,

@@ -20,6 +20,8 @@ import xarray as xr
 from scipy import stats
 from scipy.optimize import minimize
 
+from chaosfil.results import result_attrs
+
 __all__ = [
     "diagonal_profile",
     "fit_levy_walk",
@@ -202,13 +204,17 @@ def diagonal_profile(ds: xr.Dataset) -> xr.Dataset:
     return xr.Dataset(
         {
             "density": (("time", "d1"), dens, {"units": "1/W^2", "long_name": "P on the diagonal"}),
-            "counts": (("time", "d1"), four, {"long_name": "counts, four half-branches"}),
+            "counts": (
+                ("time", "d1"),
+                four,
+                {"units": "1", "long_name": "counts, four half-branches"},
+            ),
         },
         coords={
             "time": ds["time"],
             "d1": ("d1", math.sqrt(2) * xc, {"units": "W", "long_name": "distance along d1"}),
         },
-        attrs={"gamma": ds.attrs["gamma"], "n": ds.attrs["n"], "bin_width": width},
+        attrs=result_attrs(gamma=ds.attrs["gamma"], n=ds.attrs["n"], bin_width=width),
     )
 
 
@@ -336,11 +342,11 @@ def fit_levy_walk(
     )
     out["model"] = (("time", "d1"), np.array(models), {"units": "1/W^2"})
     out["density"] = prof.density.sel(time=tt)
-    out.attrs = {
-        "gamma": ds.attrs["gamma"],
-        "d_min": d_min,
-        "method": "Poisson MLE (Nelder-Mead) on diagonal counts",
-    }
+    out.attrs = result_attrs(
+        gamma=ds.attrs["gamma"],
+        d_min=d_min,
+        method="Poisson MLE (Nelder-Mead) on diagonal counts",
+    )
     return out
 
 
@@ -398,7 +404,7 @@ def isotropy(ds: xr.Dataset) -> xr.Dataset:
     )
     for v in ("msd_x", "msd_y", "cov_xy", "msd"):
         out[v].attrs["units"] = "W^2"
-    out.attrs = {"gamma": ds.attrs["gamma"], "n": ds.attrs["n"]}
+    out.attrs = result_attrs(gamma=ds.attrs["gamma"], n=ds.attrs["n"])
     return out
 
 
@@ -437,12 +443,28 @@ def angular_mass(ds: xr.Dataset, r_min: float = 3.0, half_width: float = 11.25) 
     share = half_width / 45.0  # each of diagonal/axes covers 8 half_width of 360 degrees
     out = xr.Dataset(
         {
-            "diagonal": ("time", c[:, diag].sum(axis=1) / total / share),
-            "axes": ("time", c[:, axes].sum(axis=1) / total / share),
-            "between": ("time", c[:, between].sum(axis=1) / total / (1 - 2 * share)),
-            "n_far": ("time", total),
+            "diagonal": (
+                "time",
+                c[:, diag].sum(axis=1) / total / share,
+                {"units": "1", "long_name": "mass near the diagonals over an even share"},
+            ),
+            "axes": (
+                "time",
+                c[:, axes].sum(axis=1) / total / share,
+                {"units": "1", "long_name": "mass near the axes over an even share"},
+            ),
+            "between": (
+                "time",
+                c[:, between].sum(axis=1) / total / (1 - 2 * share),
+                {"units": "1", "long_name": "mass between them over an even share"},
+            ),
+            "n_far": (
+                "time",
+                total,
+                {"units": "1", "long_name": "filaments beyond r_min"},
+            ),
         },
         coords={"time": ds["time"]},
     )
-    out.attrs = {"r_min": r_min, "half_width_deg": half_width, "gamma": ds.attrs["gamma"]}
+    out.attrs = result_attrs(r_min=r_min, half_width_deg=half_width, gamma=ds.attrs["gamma"])
     return out
