@@ -411,7 +411,22 @@ def screen_filament_maps(
     """The maps of the filament's state that pass the numeric screen ``A F(Z) = +-F(S Z)``
     (relative :data:`_SCREEN_TOL`) at 16 random states of ``[-2W, 2W]^2 x [-pi, pi]``, the
     rigid field of ``flow`` by 24-point Gauss–Legendre quadrature (Eqs. 3-4 of Hu, Chu,
-    Shelley & Zhang)."""
+    Shelley & Zhang).
+
+    Examples
+    --------
+    The translation by ``(W, W)`` maps solutions to solutions, the one by ``(W, 0)`` reverses
+    them:
+
+    >>> import numpy as np
+    >>> import chaosfil as cf
+    >>> from chaosfil.systems import filament_map, screen_filament_maps
+    >>> flow = cf.CellularFlow(1.0)
+    >>> maps = [filament_map(((1, 0), (0, 1)), c, 1, 0.0, False, flow.W)
+    ...         for c in ((1.0, 1.0), (1.0, 0.0))]
+    >>> [m.name for m in screen_filament_maps(flow, maps, np.random.default_rng(0))]
+    ['symmetry: (x, y, theta) -> (x + 1 W, y + 1 W, theta)']
+    """
     W = flow.W  # type: ignore[attr-defined]
     Z = np.column_stack([rng.uniform(-2 * W, 2 * W, (16, 2)), rng.uniform(-math.pi, math.pi, 16)])
     field = rigid_model(flow, "quadrature", 24, 1e-15).cfunc()
