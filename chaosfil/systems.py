@@ -212,8 +212,10 @@ class Symmetry:
         return f"({', '.join(names)}) -> ({', '.join(images)})"
 
     def describe(self, names: Sequence[str]) -> str:
-        """``name: formula``, with ``(reversing)`` for a reversing symmetry."""
-        return f"{self.name}: {self.formula(names)}" + (" (reversing)" if self.reversing else "")
+        """``name: formula`` (the name alone when it is a formula itself, ``->`` in it), with
+        ``(reversing)`` for a reversing symmetry."""
+        text = self.name if "->" in self.name else f"{self.name}: {self.formula(names)}"
+        return text + (" (reversing)" if self.reversing else "")
 
     @classmethod
     def from_formulas(
@@ -367,10 +369,13 @@ def filament_map(
 
     Examples
     --------
+    The reversing symmetry ``G`` of Eqs. 3-4:
+
     >>> from chaosfil.systems import filament_map
     >>> import math
-    >>> filament_map(((0, 1), (1, 0)), (0.0, 0.0), -1, math.pi / 2, True, 1.0).name
-    'reversing: (x, y, theta) -> (y, x, 0.5 pi - theta)'
+    >>> G = filament_map(((0, 1), (1, 0)), (0.0, 0.0), -1, math.pi / 2, True, 1.0)
+    >>> G.describe(("x", "y", "theta"))
+    '(x, y, theta) -> (y, x, 0.5 pi - theta) (reversing)'
     """
     R = [[int(v) for v in row] for row in R]
     names = ("x", "y")
@@ -383,10 +388,9 @@ def filament_map(
     th = ("" if sign == 1 else "-") + "theta"
     if abs(theta_offset) > 1e-12:
         th = f"{theta_offset / math.pi:g} pi {'+' if sign == 1 else '-'} theta"
-    kind = "reversing" if reversing else "symmetry"
     matrix = ((*map(float, R[0]), 0.0), (*map(float, R[1]), 0.0), (0.0, 0.0, float(sign)))
     b = (float(offset[0]) * W, float(offset[1]) * W, float(theta_offset))
-    name = f"{kind}: (x, y, theta) -> ({parts[0]}, {parts[1]}, {th})"
+    name = f"(x, y, theta) -> ({parts[0]}, {parts[1]}, {th})"
     return Symmetry(name, matrix, b, bool(reversing))
 
 
@@ -425,7 +429,7 @@ def screen_filament_maps(
     >>> maps = [filament_map(((1, 0), (0, 1)), c, 1, 0.0, False, flow.W)
     ...         for c in ((1.0, 1.0), (1.0, 0.0))]
     >>> [m.name for m in screen_filament_maps(flow, maps, np.random.default_rng(0))]
-    ['symmetry: (x, y, theta) -> (x + 1 W, y + 1 W, theta)']
+    ['(x, y, theta) -> (x + 1 W, y + 1 W, theta)']
     """
     W = flow.W  # type: ignore[attr-defined]
     Z = np.column_stack([rng.uniform(-2 * W, 2 * W, (16, 2)), rng.uniform(-math.pi, math.pi, 16)])
@@ -462,7 +466,7 @@ def filament_symmetries(flow: CellularFlow) -> tuple[Symmetry, ...]:
     >>> from chaosfil.systems import filament_symmetries
     >>> syms = filament_symmetries(cf.CellularFlow(1.0))
     >>> len(syms), sum(s.reversing for s in syms), syms[0].name
-    (32, 16, 'symmetry: (x, y, theta) -> (x, y, theta)')
+    (32, 16, '(x, y, theta) -> (x, y, theta)')
     """
     cands = [
         filament_map(R, (cx, cy), s, phi, rev, flow.W)
