@@ -32,7 +32,7 @@ from chaosfil.classification import STATES, Rules, classify
 from chaosfil.ensemble import Store, open_ensemble, plan_chunks, reduce_spec, run_ensembles
 from chaosfil.flexible import Flexible
 from chaosfil.flows import CellularFlow
-from chaosfil.results import read_netcdf
+from chaosfil.results import index_coord, read_netcdf, result_attrs
 from chaosfil.scene import RandomIC, Rigid, Scene
 
 __all__ = [
@@ -346,9 +346,13 @@ def _diagram(
             "fraction": (
                 ("gamma", "eta", "state"),
                 frac,
-                {"long_name": "fraction of members in each state"},
+                {"units": "1", "long_name": "fraction of members in each state"},
             ),
-            "dominant": (("gamma", "eta"), dominant.astype(str)),
+            "dominant": (
+                ("gamma", "eta"),
+                dominant.astype(str),
+                {"long_name": "the state of the most members"},
+            ),
             "coexisting": (
                 ("gamma", "eta"),
                 coexist,
@@ -357,7 +361,7 @@ def _diagram(
             "nu_median": (
                 ("gamma", "eta"),
                 nu_med,
-                {"long_name": "median MSD exponent of untrapped members"},
+                {"units": "1", "long_name": "median MSD exponent of untrapped members"},
             ),
             **per_member,
             "seconds": (
@@ -377,20 +381,23 @@ def _diagram(
             ),
         },
         coords={
-            "gamma": ("gamma", g, {"long_name": "L/W"}),
-            "eta": ("eta", e, {"long_name": "effective flexibility (0 = rigid)"}),
-            "state": ("state", list(STATES)),
-            "member": ("member", np.arange(n_ic)),
+            "gamma": ("gamma", g, {"units": "1", "long_name": "L/W"}),
+            "eta": ("eta", e, {"units": "1", "long_name": "effective flexibility (0 = rigid)"}),
+            "state": ("state", list(STATES), {"long_name": "transport state"}),
+            "member": index_coord("member", n=n_ic),
         },
         attrs={
-            "n_ic": n_ic,
-            "t_end": t_end,
-            "dt_sample": dt_sample,
-            "tol": tol,
-            "seed": seed,
-            "n_points": n_points,
-            "rules": json.dumps(rules.__dict__),
-            "window": json.dumps(None if window is None else [float(w) for w in window]),
+            **result_attrs(
+                n_ic=n_ic,
+                t_end=t_end,
+                dt_sample=dt_sample,
+                tol=tol,
+                seed=seed,
+                n_points=n_points,
+                rules=json.dumps(rules.__dict__),
+                window=json.dumps(None if window is None else [float(w) for w in window]),
+            ),
+            # the versions that computed the points (a store may be older than this process)
             **{k: v for k, v in template.attrs.items() if k.startswith("version_")},
         },
     )
