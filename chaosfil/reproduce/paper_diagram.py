@@ -207,6 +207,7 @@ def section(out: Path, sz: Sizes, disputed: tuple[tuple[float, float], ...]) -> 
     axes[0, 0].set_title(f"ours: {n_done} of {n_all} points, {sz.n_ic} ICs, T = {sz.t_end:g}")
     plot_phase_diagram(_paper_panel(pd), axes[0, 1])
     axes[0, 1].set_title("the paper's regions (main text)")
+    axes[0, 0].set(xlim=axes[0, 1].get_xlim(), ylim=axes[0, 1].get_ylim())  # the whole grid
     name = save(fig, out / "fig5a_paper.png")
     states = ", ".join(STATES)
     text = (
