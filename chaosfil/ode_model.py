@@ -11,10 +11,99 @@ import threading
 from typing import Any
 
 import numpy as np
+import sympy as sp
 
+from chaosfil._validate import describe, real
+from chaosfil.expressions import parse_expression
+from chaosfil.flows import to_heyoka
 from chaosfil.rigid_model import compile_system, normalised_tangent_system, variational_system
 
-__all__ = ["OdeModel"]
+__all__ = ["OdeModel", "SURFACE_SCALE", "state_formula", "surface_text"]
+
+#: Factor (a power of two, so exact) on the surface variable of :meth:`OdeModel.surface_plain`:
+#: its Taylor coefficients then stay below the state's and leave heyoka's step-size control,
+#: which takes the norm over all variables, to the state alone (the plain run's steps).
+SURFACE_SCALE = 2.0**-30
+
+
+def state_formula(system: Any, text: Any, name: str) -> Any:
+    """The heyoka expression of a formula in an ODE's state and parameters.
+
+    Parameters
+    ----------
+    system
+        A :class:`chaosfil.ODE` (its ``names`` and ``param_names``).
+    text
+        The formula, in the safe language of :mod:`chaosfil.expressions` (parsed, never
+        evaluated); it must depend on a state variable.
+    name
+        The argument's name in error messages.
+
+    Raises
+    ------
+    ValueError
+        One line naming ``name``: not text, outside the language, an unknown name, or no
+        state variable in it.
+
+    Examples
+    --------
+    >>> import chaosfil as cf
+    >>> from chaosfil.ode_model import state_formula
+    >>> osc = cf.ODE({"x": "y", "y": "-w**2*x"}, params={"w": 2.0})
+    >>> str(state_formula(osc, "x - w", "surface"))
+    '(x - p0)'
+    """
+    # heyoka loads on first integration, so `import chaosfil` stays light
+    import heyoka as hy
+
+    if not isinstance(text, str):
+        raise ValueError(
+            f"{name} must be a formula in the state variables {', '.join(system.names)} "
+            f"(text), got {describe(text)}"
+        )
+    expr = parse_expression(text, system.param_names, field=name, variables=system.names)
+    used = {str(s) for s in expr.free_symbols}
+    if not used & set(system.names):
+        raise ValueError(
+            f"{name} must depend on the state variables {', '.join(system.names)}, got {text!r}"
+        )
+    syms = {sp.Symbol(n, real=True): hy.expression(n) for n in system.names}
+    syms.update({sp.Symbol(p, real=True): hy.par[i] for i, p in enumerate(system.param_names)})
+    return to_heyoka(expr, syms)
+
+
+def surface_text(system: Any, surface: Any) -> str:
+    """``surface`` (a formula, or a pair ``(variable, value)``) as formula text.
+
+    Raises
+    ------
+    ValueError
+        One line for a pair whose variable is not a state variable or whose value is not a
+        finite real, or a surface that is neither text nor such a pair.
+
+    Examples
+    --------
+    >>> import chaosfil as cf
+    >>> from chaosfil.ode_model import surface_text
+    >>> lorenz = cf.ODE({"x": "10*(y - x)", "y": "x*(28 - z) - y", "z": "x*y - 8/3*z"})
+    >>> surface_text(lorenz, ("z", 27)), surface_text(lorenz, "z - 27")
+    ('z - (27.0)', 'z - 27')
+    """
+    if isinstance(surface, tuple | list) and len(surface) == 2 and isinstance(surface[0], str):
+        name, value = surface
+        if name not in system.names:
+            raise ValueError(
+                f"surface variable must be one of the state variables "
+                f"{', '.join(system.names)}, got {name!r}"
+            )
+        v = real("surface value", value)
+        return f"{name} - ({v!r})"
+    if not isinstance(surface, str):
+        raise ValueError(
+            f"surface must be a formula in the state variables (e.g. 'z - 27') or a pair "
+            f"(variable, value), got {describe(surface)}"
+        )
+    return surface
 
 
 class OdeModel:
@@ -143,6 +232,27 @@ class OdeModel:
             if key not in self._forms:
                 self._forms[key] = make()
             return self._forms[key]
+
+    def surface_plain(
+        self, surface: Any, batch: int | None = None, compact_mode: bool = False
+    ) -> Any:
+        """The plain system followed by the surface variable ``s = SURFACE_SCALE * g(Z)``,
+        ``s' = SURFACE_SCALE * grad g . F`` (``surface``: the heyoka expression ``g`` of the
+        state; scalar for ``batch=None``, else a SIMD batch): the Taylor polynomials of ``s``
+        over each step locate the crossings of ``g = 0`` (:func:`chaosfil.poincare_section`).
+        The engine sets ``s`` to zero; the caller sets it to ``SURFACE_SCALE * g(Z0)``."""
+        # heyoka loads on first integration, so `import chaosfil` stays light
+        import heyoka as hy
+
+        def sys() -> list[tuple[Any, Any]]:
+            rate = hy.sum(
+                [hy.diff(surface, v) * f for v, f in zip(self.variables, self.exprs, strict=True)]
+            )
+            s = hy.expression("surface_s")
+            pairs = list(zip(self.variables, self.exprs, strict=True))
+            return [*pairs, (s, SURFACE_SCALE * rate)]
+
+        return self._build(("surface", str(surface), batch, compact_mode), sys)
 
     def cfunc(self, extra: Any = ()) -> Any:
         """The compiled field followed by the expressions ``extra`` of the state and

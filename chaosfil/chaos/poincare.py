@@ -56,14 +56,16 @@ import numpy as np
 import xarray as xr
 
 from chaosfil import limits
-from chaosfil._validate import finite_float, state_array
+from chaosfil._validate import finite_array, finite_float, state_array
 from chaosfil.chaos._line_crossings import CHUNK, line_crossings
+from chaosfil.chaos._surface import RESERVED, SurfacePart
 from chaosfil.engine import Call, observe
 from chaosfil.flows import CellularFlow, StreamFunction
 from chaosfil.limits import SECTION_DIRECTIONS
+from chaosfil.ode_model import state_formula, surface_text
 from chaosfil.results import result_attrs, status_variables
 from chaosfil.scene import Scene, flag, one_of, ranged, register_options, transient
-from chaosfil.systems import rigid_filament
+from chaosfil.systems import ODE, as_system, rigid_filament
 
 __all__ = ["poincare_section", "section_part", "SectionPart", "to_cell"]
 
@@ -250,12 +252,13 @@ def section_part(
     ic: Any = None,
     t_end: float | None = None,
     *,
-    angle: float = math.pi / 4,
+    angle: float | None = None,
+    surface: Any = None,
     direction: str = "any",
     t_transient: float = 0.0,
     max_crossings: int | None = None,
     tol: float | None = None,
-) -> SectionPart:
+) -> SectionPart | SurfacePart:
     """The validated :class:`SectionPart` of :func:`poincare_section` (the same arguments but
     ``workers`` and ``show_progress``), for a pass of its own or beside other parts.
 
@@ -277,25 +280,90 @@ def section_part(
         t_end = system.t_end if t_end is None else t_end
         tol = system.tol if tol is None else tol
         system = system.system
-    fil = rigid_filament(system, "poincare_section")
+    system = as_system(system, "poincare_section")
     if ic is None or t_end is None:
         raise ValueError("poincare_section: ic and t_end are required unless system is a Scene")
+    if isinstance(system, ODE):
+        if angle is not None:
+            raise ValueError(
+                f"angle is the filament's section theta = angle (mod pi); a section of an ODE "
+                f"takes surface= (e.g. 'z - 27'), got angle={angle!r}"
+            )
+        return _surface_part(system, ic, t_end, surface, direction, t_transient, max_crossings, tol)
+    if surface is not None:
+        raise ValueError(
+            f"surface applies to an ODE; the filament's section is theta = angle (mod pi), "
+            f"got surface={surface!r}"
+        )
+    fil = rigid_filament(system, "poincare_section")
     z0 = state_array("ic", ic)
-    t_end = finite_float("t_end", t_end)
-    if t_end == 0:
-        raise ValueError("t_end must be nonzero (units L/U0), got 0")
-    angle = finite_float("angle", angle)
+    t_end, t_transient, max_crossings = _times(t_end, t_transient, max_crossings, "L/U0")
+    angle = math.pi / 4 if angle is None else finite_float("angle", angle)
     _direction(direction)
-    t_transient = finite_float("t_transient", t_transient)
-    if not 0 <= t_transient < abs(t_end):
-        raise ValueError(f"t_transient must be in [0, |t_end|={abs(t_end):g}), got {t_transient!r}")
-    max_crossings = _opt_int("max_crossings", max_crossings)
-    tol = fil.default_tol if tol is None else finite_float("tol", tol)
-    if not 0 < tol <= 1e-2:
-        raise ValueError(f"tol must be in (0, 1e-2], got {tol!r}")
+    tol = _tol(fil, tol)
     return SectionPart(
         fil.flow, fil.model(tol), z0, t_end, angle, direction, t_transient, max_crossings
     )
+
+
+def _times(
+    t_end: Any, t_transient: Any, max_crossings: Any, unit: str
+) -> tuple[float, float, int | None]:
+    """``t_end``, ``t_transient`` and ``max_crossings`` validated (times in ``unit``)."""
+    t_end = finite_float("t_end", t_end)
+    if t_end == 0:
+        raise ValueError(f"t_end must be nonzero (units {unit}), got 0")
+    t_transient = finite_float("t_transient", t_transient)
+    if not 0 <= t_transient < abs(t_end):
+        raise ValueError(f"t_transient must be in [0, |t_end|={abs(t_end):g}), got {t_transient!r}")
+    return t_end, t_transient, _opt_int("max_crossings", max_crossings)
+
+
+def _tol(system: Any, tol: Any) -> float:
+    tol = system.default_tol if tol is None else finite_float("tol", tol)
+    if not 0 < tol <= 1e-2:
+        raise ValueError(f"tol must be in (0, 1e-2], got {tol!r}")
+    return tol
+
+
+def _surface_part(
+    system: ODE,
+    ic: Any,
+    t_end: Any,
+    surface: Any,
+    direction: str,
+    t_transient: Any,
+    max_crossings: Any,
+    tol: Any,
+) -> SurfacePart:
+    """The validated :class:`chaosfil.chaos._surface.SurfacePart` of an ODE's section."""
+    if surface is None:
+        raise ValueError(
+            "surface is required for a section of an ODE: a formula in the state variables "
+            f"{', '.join(system.names)} (e.g. '{system.names[-1]} - 1') or a pair "
+            "(variable, value), got None"
+        )
+    clash = [n for n in system.names if n in RESERVED]
+    if clash:
+        raise ValueError(
+            f"poincare_section: the state variable {clash[0]!r} takes the name of a variable of "
+            f"the section's result ({', '.join(RESERVED)}); rename it"
+        )
+    text = surface_text(system, surface)
+    g = state_formula(system, text, "surface")
+    d = system.dimension
+    z0 = np.atleast_2d(finite_array("ic", ic, (1, 2)))
+    if z0.shape[1] != d:
+        raise ValueError(
+            f"ic must be one state ({', '.join(system.names)}) or an (N, {d}) array, got shape "
+            f"{np.shape(ic)}"
+        )
+    t_end, t_transient, max_crossings = _times(
+        t_end, t_transient, max_crossings, "the system's time unit"
+    )
+    _direction(direction)
+    model = system.model(_tol(system, tol))
+    return SurfacePart(system, model, g, text, z0, t_end, direction, t_transient, max_crossings)
 
 
 def _store(
@@ -371,7 +439,8 @@ def poincare_section(
     ic: Any = None,
     t_end: float | None = None,
     *,
-    angle: float = math.pi / 4,
+    angle: float | None = None,
+    surface: Any = None,
     direction: str = "any",
     t_transient: float = 0.0,
     max_crossings: int | None = None,
@@ -474,14 +543,16 @@ def poincare_section(
         ic,
         t_end,
         angle=angle,
+        surface=surface,
         direction=direction,
         t_transient=t_transient,
         max_crossings=max_crossings,
         tol=tol,
     )
+    pars = part.system if isinstance(part, SurfacePart) else part.flow
     status, steps = observe(
         part.model,
-        part.flow.param_values,
+        pars.param_values,
         part.z0,
         [part],
         workers=workers,

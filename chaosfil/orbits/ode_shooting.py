@@ -25,12 +25,10 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import sympy as sp
 import xarray as xr
 
-from chaosfil._validate import describe, finite_array, real
-from chaosfil.expressions import parse_expression
-from chaosfil.flows import to_heyoka
+from chaosfil._validate import describe, finite_array
+from chaosfil.ode_model import state_formula, surface_text
 from chaosfil.orbits._newton import UNIT_MARGIN, newton
 from chaosfil.orbits._section import Crossings, Segment
 from chaosfil.results import complex_variables, result_attrs, status_variables
@@ -260,46 +258,6 @@ class _Formulas:
         return out[:d], rest[:, 0], rest[:, 1:]
 
 
-def _formula(system: ODE, text: Any, name: str) -> Any:
-    """The heyoka expression of a formula in the system's state and parameters."""
-    # heyoka loads on first integration, so `import chaosfil` stays light
-    import heyoka as hy
-
-    if not isinstance(text, str):
-        raise ValueError(
-            f"{name} must be a formula in the state variables {', '.join(system.names)} "
-            f"(text), got {describe(text)}"
-        )
-    expr = parse_expression(text, system.param_names, field=name, variables=system.names)
-    used = {str(s) for s in expr.free_symbols}
-    if not used & set(system.names):
-        raise ValueError(
-            f"{name} must depend on the state variables {', '.join(system.names)}, got {text!r}"
-        )
-    syms = {sp.Symbol(n, real=True): hy.expression(n) for n in system.names}
-    syms.update({sp.Symbol(p, real=True): hy.par[i] for i, p in enumerate(system.param_names)})
-    return to_heyoka(expr, syms)
-
-
-def _surface_text(system: ODE, surface: Any) -> str:
-    """``surface`` (a formula, or ``(variable, value)``) as formula text."""
-    if isinstance(surface, tuple | list) and len(surface) == 2 and isinstance(surface[0], str):
-        name, value = surface
-        if name not in system.names:
-            raise ValueError(
-                f"surface variable must be one of the state variables "
-                f"{', '.join(system.names)}, got {name!r}"
-            )
-        v = real("surface value", value)
-        return f"{name} - ({v!r})"
-    if not isinstance(surface, str):
-        raise ValueError(
-            f"surface must be a formula in the state variables (e.g. 'z - 27') or a pair "
-            f"(variable, value), got {describe(surface)}"
-        )
-    return surface
-
-
 def _symmetries(system: ODE, symmetries: Any, check: _Formulas, z: np.ndarray) -> list[Any]:
     """The identity and the user's symmetry matrices, each checked to map solutions to
     solutions (``F(S Z) = S F(Z)``) and the surface to itself at random states near ``z``."""
@@ -458,13 +416,13 @@ def _ode_orbit(
     fixes = [] if fix is None else [fix] if isinstance(fix, str) else list(fix)
     fixed = tuple(_fix_text(f) for f in fixes)
     model = system.model(tol)
-    text = "" if surface is None else _surface_text(system, surface)
-    s_expr = _formula(system, text, "surface") if text else None
+    text = "" if surface is None else surface_text(system, surface)
+    s_expr = state_formula(system, text, "surface") if text else None
     # heyoka loads on first integration, so `import chaosfil` stays light
     import heyoka as hy
 
     f_exprs = [s_expr if s_expr is not None else hy.expression(0.0)]
-    f_exprs += [_formula(system, f, f"fix[{i}]") for i, f in enumerate(fixed)]
+    f_exprs += [state_formula(system, f, f"fix[{i}]") for i, f in enumerate(fixed)]
     formulas = _Formulas(system, model, f_exprs)
     syms = _symmetries(system, symmetries, formulas, z)
     flows = Crossings(
