@@ -584,12 +584,226 @@ def benchmark(t_end: float, rounds: int, profile: bool = False) -> str:
     return "\n".join(md)
 
 
+# ----------------------------------------------------------------------------- sections
+#: Hénon–Heiles at E = 1/12 (regular: errors grow slowly, so every crossing can be compared).
+HH_ENERGY = 1.0 / 12.0
+HH_Y0 = np.linspace(-0.25, 0.35, 8)
+#: Positive crossings of x = 0 kept per orbit.
+HH_CROSSINGS = 500
+#: chaosfil's tolerance ladder (its ODE default is 1e-12) and the reference tolerance.
+CF_LADDER = (1e-6, 1e-8, 1e-10, 1e-12)
+SEC_TOL_REF = 1e-15
+
+
+def _hh_energy(z: np.ndarray) -> np.ndarray:
+    x, y, px, py = np.moveaxis(z, -1, 0)
+    return 0.5 * (px**2 + py**2) + 0.5 * (x**2 + y**2) + x**2 * y - y**3 / 3
+
+
+def _hh_ics() -> np.ndarray:
+    """States on x = 0, py = 0 with px > 0 at energy :data:`HH_ENERGY`."""
+    pot = 0.5 * HH_Y0**2 - HH_Y0**3 / 3
+    return np.column_stack(
+        [np.zeros_like(HH_Y0), HH_Y0, np.sqrt(2 * (HH_ENERGY - pot)), np.zeros_like(HH_Y0)]
+    )
+
+
+def _cf_section(system: Any, ics: np.ndarray, tol: float) -> np.ndarray:
+    """chaosfil's positive crossings of x = 0: ``(N, HH_CROSSINGS, 4)``."""
+    import chaosfil as cf
+
+    ds = cf.poincare_section(
+        system, ics, 10.0 * HH_CROSSINGS, surface="x", direction="positive",
+        max_crossings=HH_CROSSINGS, tol=tol, workers=1,
+    )  # fmt: skip
+    z = np.column_stack([ds[v].values for v in ("x", "y", "px", "py")])
+    return z.reshape(ics.shape[0], HH_CROSSINGS, 4)
+
+
+class _EventSection:
+    """The same section with heyoka's event machinery by hand: one scalar integrator with a
+    non-terminal event ``x`` (positive direction) whose Python callback keeps the dense-output
+    state at each root."""
+
+    def __init__(self, tol: float) -> None:
+        import heyoka as hy
+
+        x, y, px, py = hy.make_vars("x", "y", "px", "py")
+        self.found: list[np.ndarray] = []
+
+        def cb(ta: Any, t: float, d_sgn: int) -> None:
+            if t > 0.0:  # the start lies on the surface: not a crossing
+                self.found.append(ta.update_d_output(t).copy())
+
+        ev = hy.nt_event(x, cb, direction=hy.event_direction.positive)
+        sys = [(x, px), (y, py), (px, -x - 2 * x * y), (py, -y - x * x + y * y)]
+        self.ta = hy.taylor_adaptive(sys, np.zeros(4), tol=tol, nt_events=[ev])
+
+    def run(self, ics: np.ndarray) -> np.ndarray:
+        out = np.empty((ics.shape[0], HH_CROSSINGS, 4))
+        for i, z0 in enumerate(ics):
+            self.found = []
+            self.ta.time, self.ta.state[:] = 0.0, z0
+            while len(self.found) < HH_CROSSINGS:
+                self.ta.propagate_for(100.0)
+            out[i] = np.array(self.found[:HH_CROSSINGS])
+        return out
+
+
+def _pyn_hh() -> Any:
+    from numba import njit
+    from pynamicalsys import ContinuousDynamicalSystem
+
+    @njit
+    def field(t: float, u: np.ndarray, p: np.ndarray) -> np.ndarray:
+        f = np.empty(4)
+        f[0], f[1] = u[2], u[3]
+        f[2] = -u[0] - 2.0 * u[0] * u[1]
+        f[3] = -u[1] - u[0] * u[0] + u[1] * u[1]
+        return f
+
+    @njit
+    def jac(t: float, u: np.ndarray, p: np.ndarray) -> np.ndarray:
+        j = np.zeros((4, 4))
+        j[0, 2], j[1, 3] = 1.0, 1.0
+        j[2, 0], j[2, 1] = -1.0 - 2.0 * u[1], -2.0 * u[0]
+        j[3, 0], j[3, 1] = -2.0 * u[0], -1.0 + 2.0 * u[1]
+        return j
+
+    return ContinuousDynamicalSystem(
+        equations_of_motion=field, jacobian=jac, system_dimension=4, number_of_parameters=0
+    )
+
+
+def _pyn_section(ds: Any, ics: np.ndarray, rtol: float) -> np.ndarray:
+    ds.integrator("rk45", atol=rtol / 100, rtol=rtol)
+    out = [np.asarray(ds.poincare_section(z0, HH_CROSSINGS, 0, 0.0, crossing=1)) for z0 in ics]
+    return np.stack(out)[..., 1:]
+
+
+def sections_benchmark(rounds: int) -> str:
+    """Sections of Hénon–Heiles (x = 0, positive, E = 1/12, 8 orbits x 500 crossings):
+    chaosfil's tolerance ladder, heyoka's events by hand and pynamicalsys's rtol ladder,
+    interleaved; errors against chaosfil at tol 1e-15 and the energy on the section."""
+    import chaosfil as cf
+
+    stamp = time.strftime("%Y-%m-%d %H:%M", time.gmtime())
+    load0 = os.getloadavg()
+    hh = cf.ODE({"x": "px", "y": "py", "px": "-x - 2*x*y", "py": "-y - x**2 + y**2"})
+    ics = _hh_ics()
+    ref = _cf_section(hh, ics, SEC_TOL_REF)
+    pyn = _pyn_hh()
+    _pyn_section(pyn, ics[:1], 1e-6)  # numba compiles outside the timed runs
+    events = {tol: _EventSection(tol) for tol in (1e-12,)}
+    rows: dict[str, tuple[str, str, Callable[[], Any]]] = {}
+    for tol in CF_LADDER:
+        rows[f"c{tol:g}"] = (
+            "chaosfil `poincare_section`",
+            f"tol {tol:g}{' (default)' if tol == 1e-12 else ''}, `workers=1`",
+            lambda tol=tol: _cf_section(hh, ics, tol),
+        )
+        _cf_section(hh, ics[:2], tol)  # the batch form compiles outside the timed runs
+    for tol, ev in events.items():
+        rows[f"e{tol:g}"] = (
+            "heyoka events by hand",
+            f"scalar `nt_event` + Python callback, tol {tol:g}",
+            lambda ev=ev: ev.run(ics),
+        )
+    for rt in PYN_LADDER:
+        rows[f"p{rt:g}"] = (
+            "pynamicalsys `poincare_section`",
+            f"rk45, rtol {rt:g}, atol {rt / 100:g}",
+            lambda rt=rt: _pyn_section(pyn, ics, rt),
+        )
+    tm = interleave_runs({k: v[2] for k, v in rows.items()}, rounds)
+    err = {k: float(np.abs(tm[k]["res"] - ref).max()) for k in rows}
+    herr = {k: float(np.abs(_hh_energy(tm[k]["res"]) - HH_ENERGY).max()) for k in rows}
+    wall = {k: _med(tm[k]["wall"]) for k in rows}
+    base = wall["c1e-12"]
+    table = [
+        "| method | settings | median wall s | min wall s | max state error vs tol 1e-15 "
+        "| max abs(H − E) on the section | wall / chaosfil default |",
+        "|---|---|---:|---:|---:|---:|---:|",
+    ]
+    for k, (method, settings, _) in rows.items():
+        table.append(
+            f"| {method} | {settings} | {wall[k]:.3f} | {min(tm[k]['wall']):.3f} | "
+            f"{err[k]:.1e} | {herr[k]:.1e} | {wall[k] / base:.2f} |"
+        )
+
+    def matched(p: str) -> str | None:
+        """The loosest chaosfil tolerance at least as accurate as row ``p`` (both errors)."""
+        return next(
+            (
+                f"c{t:g}"
+                for t in CF_LADDER
+                if err[f"c{t:g}"] <= err[p] and herr[f"c{t:g}"] <= herr[p]
+            ),
+            None,
+        )
+
+    lines = []
+    best_ratio = math.inf
+    for rt in PYN_LADDER:
+        p, c = f"p{rt:g}", matched(f"p{rt:g}")
+        if c is None:
+            lines.append(f"rtol {rt:g}: no chaosfil tolerance of the ladder is as inaccurate")
+            continue
+        r = wall[p] / wall[c]
+        best_ratio = min(best_ratio, r)
+        lines.append(f"rtol {rt:g} ({err[p]:.0e}, H {herr[p]:.0e}): {r:.0f}x against {c[1:]}")
+    verdict = "met" if best_ratio >= TARGET_PYN else "not met"
+    ev_ratio = wall["e1e-12"] / base
+    return "\n".join(
+        [
+            "## Poincaré sections: chaosfil vs heyoka's events by hand vs pynamicalsys "
+            f"(measured {stamp} UTC)",
+            "",
+            f"Hénon–Heiles, the surface x = 0 crossed with px > 0, E = 1/12, {ics.shape[0]} "
+            f"orbits (y0 from {HH_Y0[0]:g} to {HH_Y0[-1]:g}, py0 = 0) x {HH_CROSSINGS} "
+            "crossings each; one thread everywhere (`workers=1`, NUMBA_NUM_THREADS=1). Rounds "
+            f"alternate the methods ({rounds} rounds, medians). Errors: the largest state "
+            f"difference over all crossings from chaosfil at tol {SEC_TOL_REF:g} (the "
+            "orbits are regular, so the crossings can be compared one by one), and the largest "
+            "energy error of the section points (an invariant, independent of any reference). "
+            "pynamicalsys compiled (numba) before the timed runs. Machine: "
+            f"{cpu_model()}, {os.cpu_count()} cores (shared; load {load0[0]:.1f} at the start); "
+            f"{_versions()}.",
+            "",
+            *table,
+            "",
+            f"**Target (≥ {TARGET_PYN:g}x faster than pynamicalsys at matched accuracy): "
+            f"{verdict}.** For each pynamicalsys tolerance, the loosest chaosfil tolerance whose "
+            "two errors are both no larger, and the ratio of median wall times: "
+            + "; ".join(lines)
+            + f". The smallest ratio is {best_ratio:.0f}x.",
+            "",
+            "**Surface variable or heyoka events.** chaosfil integrates the surface function as "
+            "one more Taylor variable (scaled by 2^-30, out of the step-size control) and finds "
+            "its roots on every step's polynomial in a numba kernel; heyoka's non-terminal "
+            "event does the root finding in C++ but calls back into Python for each crossing. "
+            f"At tol 1e-12 the events by hand took {ev_ratio:.2f}x chaosfil's wall time "
+            "on this workload (scalar integrator, one callback per crossing).",
+        ]
+    )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--quick", action="store_true", help="T = 200, 2 rounds; writes nothing")
     ap.add_argument("--profile", action="store_true", help="print cProfile of both sides")
     ap.add_argument("--rounds", type=int, default=5, help="interleaved rounds (default 5)")
+    ap.add_argument(
+        "--sections", action="store_true", help="only the sections comparison (systems-sections)"
+    )
     a = ap.parse_args()
+    if a.sections:
+        md = sections_benchmark(1 if a.quick else min(a.rounds, 3))
+        print(md)
+        if not a.quick:
+            write_section("systems-sections", md)
+            print("wrote section 'systems-sections' of docs/accuracy.md")
+        return
     md = benchmark(200.0 if a.quick else T_END, 2 if a.quick else a.rounds, a.profile)
     print(md)
     if not a.quick:

@@ -90,7 +90,7 @@ class SurfacePart:
         self.d = system.dimension
         self.compact = bool(model.compiles_slowly)
         angle = system.angle
-        self.engine = {"angle": angle}
+        self.engine = {"angle": angle, "scalar": z0.shape[0] == 1}
         self.reduced = () if angle is None else (system.names[angle],)
         self._g = model.cfunc([g, _dgdt(model, g)])
         self.span = self._span()
