@@ -591,7 +591,7 @@ HH_Y0 = np.linspace(-0.25, 0.35, 8)
 #: Positive crossings of x = 0 kept per orbit.
 HH_CROSSINGS = 500
 #: chaosfil's tolerance ladder (its ODE default is 1e-12) and the reference tolerance.
-CF_LADDER = (1e-6, 1e-8, 1e-10, 1e-12)
+CF_LADDER = (1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-12)
 SEC_TOL_REF = 1e-15
 
 

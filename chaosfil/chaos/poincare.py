@@ -1,4 +1,5 @@
-"""Poincaré sections of the rigid filament at ``theta = angle (mod pi)``.
+"""Poincaré sections: of the rigid filament at ``theta = angle (mod pi)``, of any ODE on a
+surface ``g(Z) = 0`` (:mod:`chaosfil.chaos._surface`, the part :class:`SurfacePart`).
 
 The section is the surface ``theta = angle + n pi`` (``n`` integer) of the phase space ``Z = (x,
 y, theta)``: a rod and the same rod turned by ``pi`` are one configuration and the field is
@@ -448,7 +449,8 @@ def poincare_section(
     workers: int = 2,
     show_progress: bool = False,
 ) -> xr.Dataset:
-    """Poincaré section ``theta = angle (mod pi)`` of rigid filaments.
+    """Poincaré section of rigid filaments at ``theta = angle (mod pi)``, or of any ODE on a
+    surface ``g(Z) = 0``.
 
     ``poincare_section(scene)`` or ``poincare_section(system, ic, t_end)``: integrates every
     member from ``0`` to ``t_end`` with heyoka, finding the section on the Taylor polynomials
@@ -457,18 +459,26 @@ def poincare_section(
     Parameters
     ----------
     system
-        A :class:`~chaosfil.systems.RigidFilament` (or a flow, its filament), or a
+        A :class:`~chaosfil.systems.RigidFilament` (or a flow, its filament), a
         :class:`~chaosfil.scene.Scene` with a rigid filament (its system, initial states,
-        ``t_end`` and ``tol``).
+        ``t_end`` and ``tol``), or a :class:`~chaosfil.systems.ODE` (with ``surface``).
     ic
-        Initial states ``(x, y, theta)`` or ``(N, 3)`` (units L, rad); a scene's by default.
+        Initial states: ``(x, y, theta)`` or ``(N, 3)`` (units L, rad) for the filament, a
+        scene's by default; one state or ``(N, d)`` in the ODE's state order and units.
     t_end
-        Final time (units L/U0, nonzero; negative integrates backward, as the reversibility
-        check does); a scene's by default.
-    angle = pi/4
-        Section angle (rad); the section is ``theta = angle + n pi``.
+        Final time (units L/U0, or the ODE's time unit; nonzero; negative integrates
+        backward, as the reversibility check does); a scene's by default.
+    angle = None
+        The filament's section angle (rad; ``None``: ``pi/4``); the section is ``theta =
+        angle + n pi``. Not for an ODE.
+    surface = None
+        An ODE's surface: a formula ``g`` in its state variables and parameters (the safe
+        language of :mod:`chaosfil.expressions`, e.g. ``"z - 27"``; parsed, never evaluated)
+        or a pair ``(variable, value)`` (``g = variable - value``); required for an ODE, not
+        for the filament.
     direction = "any"
-        ``"any"``, ``"positive"`` (thetadot > 0 at the crossing) or ``"negative"``.
+        ``"any"``, ``"positive"`` or ``"negative"``: the sign at the crossing of thetadot
+        (filament) or of ``dg/dt`` (ODE).
     t_transient = 0.0
         Crossings before this time (units L/U0; ``|t|`` backward) are dropped; in
         ``[0, |t_end|)``.
@@ -500,11 +510,20 @@ def poincare_section(
         projection), ``section_inconsistent`` (crossing transitions that contradict continuity
         of theta; 0 means none lost or doubled), ``section_duplicates_dropped``.
 
+        For an ODE, along ``crossing``: ``t``, every state variable (its units), ``member``,
+        ``direction`` (sign of ``dg/dt``, int8); along ``section_member``:
+        ``member_status``, ``member_status_reason``, ``member_crossings``; ``attrs``: the
+        provenance with the system's ``system_*``, ``section_surface``, the settings,
+        ``section_steps``, ``section_tol``, ``section_max_deviation`` (max ``|g|`` of the
+        reported states), ``section_max_root_deviation`` (before the projection),
+        ``section_inconsistent``, ``section_duplicates_dropped``,
+        ``section_members_without_crossings`` (docs/chaos_sections.md).
+
     Raises
     ------
     ValueError
-        For a system other than the rigid filament, or an invalid argument (the message
-        names it).
+        For a system that is neither the rigid filament nor an ODE, an invalid argument (the
+        message names it), or an ODE surface that no healthy member crosses.
 
     Notes
     -----
@@ -534,6 +553,13 @@ def poincare_section(
     True
     >>> bool(((-1 <= ds.x_cell) & (ds.x_cell < 1)).all())   # in the unit cell, units of W
     True
+
+    Any ODE: the harmonic oscillator ``x = cos t`` crosses ``x = 0`` at ``t = pi/2 + n pi``:
+
+    >>> osc = cf.ODE({"x": "y", "y": "-x"})
+    >>> ds = cf.poincare_section(osc, [1.0, 0.0], 10.0, surface="x", direction="negative")
+    >>> np.round(ds.t.values / np.pi, 12).tolist()
+    [0.5, 2.5]
     """
     if not isinstance(show_progress, bool):
         raise ValueError(f"show_progress must be True or False, got {show_progress!r}")
