@@ -681,6 +681,52 @@ def _pyn_section(ds: Any, ics: np.ndarray, rtol: float) -> np.ndarray:
     return np.stack(out)[..., 1:]
 
 
+def _surface_costs(z0: np.ndarray, t_end: float, rounds: int) -> tuple[list[str], str]:
+    """One orbit, scalar, tol 1e-12: what the surface variable, the continuous output and
+    heyoka's events cost in the integrator alone, beside chaosfil's whole call. Rows of a
+    markdown table and a sentence on the steps."""
+    import heyoka as hy
+
+    import chaosfil as cf
+    from chaosfil.ode_model import SURFACE_SCALE
+
+    x, y, px, py, s = hy.make_vars("x", "y", "px", "py", "s")
+    field = [(x, px), (y, py), (px, -x - 2 * x * y), (py, -y - x * x + y * y)]
+    z1 = np.r_[z0, 0.0]
+    plain = hy.taylor_adaptive(field, z0, tol=1e-12)
+    aux = hy.taylor_adaptive([*field, (s, SURFACE_SCALE * px)], z1, tol=1e-12)
+    ev = _EventSection(1e-12)
+    hh = cf.ODE({"x": "px", "y": "py", "px": "-x - 2*x*y", "py": "-y - x**2 + y**2"})
+
+    def run(ta: Any, st: np.ndarray, **kw: Any) -> Any:
+        ta.time, ta.state[:] = 0.0, st
+        return ta.propagate_until(t_end, **kw)
+
+    def events() -> Any:
+        ev.found = []
+        return run(ev.ta, z0)
+
+    fns = {
+        "plain `propagate_until`": lambda: run(plain, z0),
+        "plain + the surface variable": lambda: run(aux, z1),
+        "plain + the surface variable, continuous output (`c_output=True`)": lambda: run(
+            aux, z1, c_output=True
+        ),
+        "plain + `nt_event(x)`, Python callback per crossing": events,
+        "chaosfil `poincare_section` (the whole call, one member: scalar)": lambda: (
+            cf.poincare_section(hh, z0, t_end, surface="x", direction="positive", workers=1)
+        ),
+    }
+    for f in fns.values():
+        f()
+    tm = interleave_runs(fns, rounds)
+    rows = [f"| {k} | {_med(v['wall']) * 1e3:.1f} |" for k, v in tm.items()]
+    steps = (
+        f"steps: plain {int(run(plain, z0)[3])}, with the surface variable {int(run(aux, z1)[3])}"
+    )
+    return rows, steps
+
+
 def sections_benchmark(rounds: int) -> str:
     """Sections of Hénon–Heiles (x = 0, positive, E = 1/12, 8 orbits x 500 crossings):
     chaosfil's tolerance ladder, heyoka's events by hand and pynamicalsys's rtol ladder,
@@ -754,6 +800,8 @@ def sections_benchmark(rounds: int) -> str:
         lines.append(f"rtol {rt:g} ({err[p]:.0e}, H {herr[p]:.0e}): {r:.0f}x against {c[1:]}")
     verdict = "met" if best_ratio >= TARGET_PYN else "not met"
     ev_ratio = wall["e1e-12"] / base
+    t_one = 6.6 * HH_CROSSINGS
+    cost_rows, steps = _surface_costs(ics[0], t_one, 2 * rounds + 1)
     return "\n".join(
         [
             "## Poincaré sections: chaosfil vs heyoka's events by hand vs pynamicalsys "
@@ -783,7 +831,19 @@ def sections_benchmark(rounds: int) -> str:
             "its roots on every step's polynomial in a numba kernel; heyoka's non-terminal "
             "event does the root finding in C++ but calls back into Python for each crossing. "
             f"At tol 1e-12 the events by hand took {ev_ratio:.2f}x chaosfil's wall time "
-            "on this workload (scalar integrator, one callback per crossing).",
+            "on this workload (scalar integrator, one callback per crossing). In the "
+            f"integrator alone (one orbit, scalar, tol 1e-12, T = {t_one:g}, medians of "
+            f"{2 * rounds + 1} interleaved rounds):",
+            "",
+            "| what | median wall ms |",
+            "|---|---:|",
+            *cost_rows,
+            "",
+            f"The surface variable adds no step ({steps}) and no measurable time; what costs "
+            "is keeping the continuous output that the engine's one pass hands its parts, and "
+            "the fixed costs of one call (the engine, the kernel, the Dataset). For one orbit "
+            "heyoka's events are the cheaper way; over an ensemble the SIMD batch of the one "
+            "pass makes up for it (the table above).",
         ]
     )
 
