@@ -152,7 +152,6 @@ def test_a_flow_a_filament_and_a_scene_give_the_same_section():
 @pytest.mark.parametrize(
     ("analysis", "args"),
     [
-        (cf.poincare_section, ([1.0, 1.0, 20.0], 10.0)),
         (cf.symmetric_orbits, ()),
         (cf.indicator_map, ([0.0], [0.0])),
         (cf.check_reversibility, ()),

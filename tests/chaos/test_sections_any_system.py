@@ -190,3 +190,6 @@ def test_bad_input_is_one_line_naming_the_argument():
         cf.poincare_section(osc, [1.0, 0.0, 2.0], 10.0, surface="x")
     with pytest.raises(ValueError, match="surface applies to an ODE"):
         cf.poincare_section(cf.CellularFlow(1.0), [0.1, 0.1, 0.5], 10.0, surface="x")
+    flexible = cf.FlexibleFilament(cf.CellularFlow(1.0), eta=10.0)
+    with pytest.raises(ValueError, match="^poincare_section takes the rigid filament[^\n]*$"):
+        cf.poincare_section(flexible, [0.1, 0.1, 0.5], 10.0)
