@@ -57,6 +57,18 @@ def test_pendulum_crossings_at_quarter_periods(a):
     np.testing.assert_allclose(ds.t, T / 4 + n * T / 2, rtol=1e-12)
 
 
+def test_an_angle_kept_reduced_gives_the_crossings_of_the_unreduced_system():
+    # a rotating pendulum: theta grows without bound unless the system declares it an angle
+    eq = {"theta": "omega", "omega": "-sin(theta)"}
+    kw = {"surface": "sin(theta - 1)", "tol": 1e-14}
+    red = cf.poincare_section(cf.ODE(eq, angle="theta"), [0.3, 2.5], 200.0, **kw)
+    raw = cf.poincare_section(cf.ODE(eq), [0.3, 2.5], 200.0, **kw)
+    assert red.sizes["crossing"] == raw.sizes["crossing"] > 100
+    np.testing.assert_allclose(red.t, raw.t, rtol=0, atol=1e-10)
+    assert float(red.theta.max()) < 2 * math.pi < float(raw.theta.max())
+    np.testing.assert_allclose(np.sin(red.theta - 1), 0, atol=1e-14)
+
+
 def test_lorenz_crossings_lie_on_the_surface_and_close_the_ab_orbit():
     ds = cf.poincare_section(_lorenz(), AB_POINT, 2.2 * AB_PERIOD, surface="z - 27", tol=1e-15)
     assert np.abs(ds.z - 27).max() <= 1e-12
