@@ -24,8 +24,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from benchmarks._report import DOCS, cpu_model, write_section  # noqa: E402
+from chaosfil.chaos import indicator_map  # noqa: E402
 from chaosfil.flows import CellularFlow  # noqa: E402
-from chaosfil.orbits import indicator_map  # noqa: E402
 
 FLOW = CellularFlow(0.7)
 T_END = 100.0
@@ -54,22 +54,24 @@ def main() -> None:
     n, repeats = (16, 2) if args.quick else (32, 3)
     xs = _grid(n)
     for tol in (*TOLS, REFERENCE_TOL):  # compile every integrator before timing
-        indicator_map(FLOW, xs[:2], xs[:2], t_end=1.0, kind="megno", tol=tol)
+        indicator_map(FLOW, {"x": xs[:2], "y": xs[:2]}, t_end=1.0, kind="megno", tol=tol)
     times: dict[float, list[float]] = {t: [] for t in TOLS}
     maps: dict[float, np.ndarray] = {}
     for _ in range(repeats):
         for tol in TOLS:
             t0 = time.perf_counter()
-            m = indicator_map(FLOW, xs, xs, t_end=T_END, kind="megno", tol=tol)
+            m = indicator_map(FLOW, {"x": xs, "y": xs}, t_end=T_END, kind="megno", tol=tol)
             times[tol].append(time.perf_counter() - t0)
             maps[tol] = m["megno"].values
-    ref_m = indicator_map(FLOW, xs, xs, t_end=T_END, kind="megno", tol=REFERENCE_TOL)[
+    ref_m = indicator_map(FLOW, {"x": xs, "y": xs}, t_end=T_END, kind="megno", tol=REFERENCE_TOL)[
         "megno"
     ].values
-    ref_f = indicator_map(FLOW, xs, xs, t_end=T_END, kind="fli", tol=REFERENCE_TOL)["fli"].values
+    ref_f = indicator_map(FLOW, {"x": xs, "y": xs}, t_end=T_END, kind="fli", tol=REFERENCE_TOL)[
+        "fli"
+    ].values
     rows = []
     for tol in TOLS:
-        f = indicator_map(FLOW, xs, xs, t_end=T_END, kind="fli", tol=tol)["fli"].values
+        f = indicator_map(FLOW, {"x": xs, "y": xs}, t_end=T_END, kind="fli", tol=tol)["fli"].values
         flips = float(np.mean((maps[tol] < 3.0) != (ref_m < 3.0)))
         dfli = float(np.median(np.abs(f - ref_f) / np.maximum(np.abs(ref_f), 1e-12)))
         per_point = 1e3 * float(np.median(times[tol])) / xs.size**2

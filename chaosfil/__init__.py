@@ -15,10 +15,9 @@ result I/O (:func:`write_netcdf`, :func:`read_netcdf`), transport statistics (:f
 (:func:`run_ensemble`, :func:`open_ensemble`, :func:`sweep`), the (gamma, eta) phase diagram
 (:func:`phase_diagram`), dispersal histograms (:func:`dispersal`) and the chaos analyses
 (:func:`lyapunov_spectrum`, :func:`poincare_section`, :func:`check_reversibility`,
-:func:`sticking_times`; all of :mod:`chaosfil.chaos`), step-length fits over thresholds
-(:func:`scan_l_min`), and periodic orbits with chaos-indicator maps (:func:`periodic_orbit`,
-:func:`symmetric_orbits`, :func:`continue_orbit`, :func:`indicator_map`; all of
-:mod:`chaosfil.orbits`).
+:func:`sticking_times`, :func:`indicator_map`; all of :mod:`chaosfil.chaos`), step-length fits
+over thresholds (:func:`scan_l_min`), and periodic orbits (:func:`periodic_orbit`,
+:func:`symmetric_orbits`, :func:`continue_orbit`; all of :mod:`chaosfil.orbits`).
 
 Figures: :mod:`chaosfil.plots` (trajectories, Poincaré sections, MSD, step-length CCDFs, the
 phase diagram, dispersal PDFs), loaded on first use of ``chaosfil.plots`` so that
@@ -30,6 +29,7 @@ import importlib
 from chaosfil import chaos, orbits
 from chaosfil.chaos import (
     check_reversibility,
+    indicator_map,
     lyapunov_spectrum,
     poincare_section,
     sticking_times,
@@ -39,7 +39,7 @@ from chaosfil.domain import BoundedArray
 from chaosfil.ensemble import open_ensemble, run_ensemble, sweep
 from chaosfil.flexible import Flexible
 from chaosfil.flows import CellularFlow, StreamFunction
-from chaosfil.orbits import continue_orbit, indicator_map, periodic_orbit, symmetric_orbits
+from chaosfil.orbits import continue_orbit, periodic_orbit, symmetric_orbits
 from chaosfil.pipelines.dispersal import dispersal
 from chaosfil.pipelines.phase_diagram import phase_diagram
 from chaosfil.results import read_netcdf, write_netcdf

@@ -62,7 +62,7 @@ RESULTS = {
     ),
     "fit_step_lengths": _step_fit,
     "msd_exponent": lambda: cf.msd_exponent(cf.run(SCENE), window=(1.0, 5.0), n_boot=50).dataset,
-    "indicator_map": lambda: cf.indicator_map(FLOW, [0.1, 0.2], [0.1], t_end=5.0),
+    "indicator_map": lambda: cf.indicator_map(FLOW, {"x": [0.1, 0.2], "y": [0.1]}, t_end=5.0),
     "continue_orbit": _orbit_branch,
     "msd": lambda: cf.msd(cf.run(SCENE)),
     "lyapunov_spectrum": lambda: cf.lyapunov_spectrum(SCENE, tau=1.0).dataset,

@@ -154,14 +154,11 @@ def test_a_flow_a_filament_and_a_scene_give_the_same_section():
     [
         (cf.poincare_section, ([1.0, 1.0, 20.0], 10.0)),
         (cf.symmetric_orbits, ()),
-        (cf.indicator_map, ([0.0], [0.0])),
-        (cf.check_reversibility, ()),
     ],
 )
 def test_filament_analyses_refuse_another_system_in_one_line(analysis, args):
-    kwargs = {"t_end": 1.0} if analysis is cf.indicator_map else {}
     with pytest.raises(ValueError, match=f"{analysis.__name__} takes the rigid filament") as e:
-        analysis(lorenz(), *args, **kwargs)
+        analysis(lorenz(), *args)
     assert "\n" not in str(e.value)
 
 

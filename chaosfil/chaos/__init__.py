@@ -5,9 +5,11 @@
 * :func:`poincare_section` — sections at ``theta = angle (mod pi)`` (roots on heyoka's
   continuous output); :func:`check_reversibility` — the reversing symmetry ``G``;
   :func:`sticking_times`, :func:`box_visits`, :func:`fit_sticking` — stickiness to islands
-  (``docs/chaos_sections.md``).
+  (``docs/chaos_sections.md``);
+* :func:`indicator_map` — FLI, MEGNO or FTLE on a grid of starts of any system.
 """
 
+from chaosfil.chaos.indicators import KINDS, IndicatorPart, indicator_map
 from chaosfil.chaos.lyapunov import (
     LyapunovResult,
     TangentIntegrator,
@@ -19,6 +21,9 @@ from chaosfil.chaos.reversibility import SWAP, Involution, ReversibilityResult, 
 from chaosfil.chaos.sticking import PowerLawFit, box_visits, fit_sticking, sticking_times
 
 __all__ = [
+    "indicator_map",
+    "IndicatorPart",
+    "KINDS",
     "LyapunovResult",
     "TangentIntegrator",
     "lyapunov_dataset",

@@ -1,4 +1,4 @@
-"""Periodic orbits of any ODE and of the rigid filament, and chaos-indicator maps.
+"""Periodic orbits of any ODE and of the rigid filament.
 
 * :func:`periodic_orbit` — Newton shooting on a Poincaré surface (or over the period) for
   orbits of any :class:`~chaosfil.ODE` (:class:`ODEOrbit`), and for the filament's orbits that
@@ -7,7 +7,6 @@
 * :func:`symmetric_orbits` — whole families of symmetric orbits from a reversing involution
   (DeVogelaere's method), without a guess;
 * :func:`continue_orbit` — continuation in gamma with stability and bifurcations;
-* :func:`indicator_map` — FLI, MEGNO or FTLE on a grid of the section plane;
 * :func:`flow_symmetries`, :func:`reversing_involutions`, :func:`lattice_vectors` — the
   symmetries these use, found and confirmed symbolically.
 
@@ -22,7 +21,6 @@ from chaosfil.orbits.flow_group import (
     lattice_vectors,
     reversing_involutions,
 )
-from chaosfil.orbits.indicators import KINDS, indicator_map
 from chaosfil.orbits.ode_shooting import ODEOrbit
 from chaosfil.orbits.shooting import PeriodicOrbit, periodic_orbit, reduce_state
 
@@ -33,8 +31,6 @@ __all__ = [
     "symmetric_orbits",
     "SymmetricOrbits",
     "continue_orbit",
-    "indicator_map",
-    "KINDS",
     "FlowSymmetry",
     "flow_symmetries",
     "lattice_vectors",

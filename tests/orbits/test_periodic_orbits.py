@@ -19,11 +19,10 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import chaosfil as cf
-from chaosfil.chaos import poincare_section
+from chaosfil.chaos import indicator_map, poincare_section
 from chaosfil.orbits import (
     continue_orbit,
     flow_symmetries,
-    indicator_map,
     lattice_vectors,
     periodic_orbit,
     reversing_involutions,
@@ -151,7 +150,9 @@ def test_an_elliptic_orbit_sits_in_an_island(symmetric_07):
     assert ell, "gamma = 0.7 has islands around elliptic orbits (Fig. S3)"
     o = ell[0]
     W = o.flow.W
-    m = indicator_map(o.flow, [o.state[0]], [o.state[1]], t_end=100.0, kind="megno", tol=1e-8)
+    m = indicator_map(
+        o.flow, {"x": [o.state[0]], "y": [o.state[1]]}, t_end=100.0, kind="megno", tol=1e-8
+    )
     assert float(m["megno"].values[0, 0]) < 2.5, "MEGNO must read regular at an elliptic orbit"
     assert abs(o.state[0]) < W and abs(o.state[1]) < W
 
@@ -204,7 +205,8 @@ def test_regular_regions_of_the_map_are_the_islands_of_the_section():
     W, nb = flow.W, 24
     edges = np.linspace(-W, W, nb + 1)
     xs = 0.5 * (edges[1:] + edges[:-1])
-    reg = indicator_map(flow, xs, xs, t_end=100.0, kind="megno", tol=1e-8)["megno"].values < 3.0
+    megno = indicator_map(flow, {"x": xs, "y": xs}, t_end=100.0, kind="megno", tol=1e-8)
+    reg = megno["megno"].values < 3.0
     X, Y = np.meshgrid(xs, xs)
     sea = np.flatnonzero(~reg.ravel())
     pick = np.random.default_rng(0).choice(sea, 32, replace=False)
@@ -227,7 +229,12 @@ def test_ftle_of_a_chaotic_start_is_near_the_lyapunov_exponent():
     flow = cf.CellularFlow(1.0)
     W = flow.W
     m = indicator_map(
-        flow, [0.1 * W], [0.1 * W], theta=math.pi / 6, t_end=2000.0, kind="ftle", tol=1e-9
+        flow,
+        {"x": [0.1 * W], "y": [0.1 * W]},
+        fixed={"theta": math.pi / 6},
+        t_end=2000.0,
+        kind="ftle",
+        tol=1e-9,
     )
     lam = float(m["ftle"].values[0, 0])
     # Table S2: lambda_1 = 0.392 at gamma = 1 from this start (finite-time values scatter)
@@ -236,9 +243,9 @@ def test_ftle_of_a_chaotic_start_is_near_the_lyapunov_exponent():
 
 def test_indicator_map_validates_input():
     with pytest.raises(ValueError, match="kind"):
-        indicator_map(G109, [0.0], [0.0], t_end=1.0, kind="lyapunov")
+        indicator_map(G109, {"x": [0.0], "y": [0.0]}, t_end=1.0, kind="lyapunov")
     with pytest.raises(ValueError, match="t_end"):
-        indicator_map(G109, [0.0], [0.0], t_end=-1.0)
+        indicator_map(G109, {"x": [0.0], "y": [0.0]}, t_end=-1.0)
 
 
 def test_orbits_closing_up_to_a_rotation_symmetry(symmetric_07, oracles):
