@@ -1,18 +1,21 @@
-"""Reversibility checks of the rigid-filament dynamics: symbolic, numeric and statistical.
+"""Reversibility checks of any system: symbolic, numeric and statistical.
 
 A flow ``Zdot = F(Z)`` is *reversible* under an involution ``G`` (``G o G = id``) when
 ``(t, Z) -> (-t, G Z)`` maps solutions to solutions, i.e. ``DG F(Z) = -F(G Z)``
-(Roberts & Quispel 1992); the paper's involution is :data:`SWAP`,
+(Roberts & Quispel 1992). An involution is an :class:`Involution`, formulas per state
+variable in the safe language (``{"q": "q", "p": "-p"}``) or a matrix ``M`` (``G Z = M Z``);
+the paper's involution of the rigid filament is :data:`SWAP`,
 ``G: (x, y, theta) -> (y, x, pi/2 - theta)``. Three checks, each with a pass/fail, the
 measured number and the bound it is held to:
 
-(a) ``identity``: ``F(G Z) + DG F(Z) = 0`` for the model in use, flow parameters symbolic
-    (sympy, with a 30-digit mpmath evaluation at random states);
+(a) ``identity``: ``F(G Z) + DG F(Z) = 0``; for the filament's model with the flow parameters
+    symbolic (sympy, with a 30-digit mpmath evaluation at random states), for an ODE on the
+    compiled field at random states (float64, relative to the size of the terms);
 (b) ``round_trip``: ``T`` forward, ``G``, ``T`` forward must give ``G Z0``, within the
     first-order propagation of heyoka's local error through the round trip's tangent maps;
-(c) ``section``: the Poincaré section of a forward ensemble against the G-image of a backward
-    one (``mode="reversed"``) or of itself (``mode="self"``, approximate when ``div F != 0``),
-    by a permutation test over whole members.
+(c) ``section`` (rigid filament only): the Poincaré section ``theta = angle`` of a forward
+    ensemble against the G-image of a backward one (``mode="reversed"``) or of itself
+    (``mode="self"``, approximate when ``div F != 0``), by a permutation test over whole members.
 
 The derivation for the filament, the bounds and the caveats are in docs/chaos_sections.md
 ("Reversibility").
@@ -28,7 +31,7 @@ Y.-N. Hu, H. Chu, M. J. Shelley and J. Zhang, supplement (reversal symmetry para
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -36,16 +39,18 @@ import mpmath
 import numpy as np
 import sympy as sp
 
-from chaosfil._validate import finite_float
+from chaosfil._validate import describe, finite_array, finite_float
 from chaosfil.chaos.poincare import _opt_int, poincare_section, to_cell
 from chaosfil.engine import Engine
+from chaosfil.expressions import parse_expression
 from chaosfil.flows import CellularFlow, StreamFunction, X, Y
 from chaosfil.rigid_model import rigid_model
 from chaosfil.scene import RandomIC, Scene
-from chaosfil.systems import RigidFilament, rigid_filament
+from chaosfil.systems import FlexibleFilament, RigidFilament, as_system
 
 __all__ = [
     "Involution",
+    "involution_of",
     "SWAP",
     "CheckResult",
     "ReversibilityResult",
@@ -70,10 +75,13 @@ class Involution:
     name
         A label.
     apply
-        ``apply(Z) -> G Z`` on arrays ``(..., 3)`` of states ``(x, y, theta)`` (units L, rad).
+        ``apply(Z) -> G Z`` on arrays ``(..., d)`` of states (the filament's ``(x, y, theta)``
+        in units L, rad).
     symbolic
-        ``symbolic(x, y, theta) -> (x', y', theta')`` with sympy expressions; its Jacobian is
-        ``DG`` in the identity ``DG F(Z) = -F(G Z)``.
+        ``symbolic(*Z) -> G Z`` with sympy expressions; its Jacobian is ``DG`` in the identity
+        ``DG F(Z) = -F(G Z)``.
+    variables = ("x", "y", "theta")
+        The state names, in state order.
 
     Notes
     -----
@@ -91,12 +99,102 @@ class Involution:
 
     name: str
     apply: Callable[[np.ndarray], np.ndarray]
-    symbolic: Callable[[Any, Any, Any], Sequence[Any]]
+    symbolic: Callable[..., Sequence[Any]]
+    variables: tuple[str, ...] = ("x", "y", "theta")
+
+    @property
+    def symbols(self) -> tuple[sp.Symbol, ...]:
+        """The real sympy symbols of :attr:`variables` (``X, Y, THETA`` for the filament)."""
+        return tuple(sp.Symbol(n, real=True) for n in self.variables)
 
     def jacobian(self) -> sp.Matrix:
-        """``DG`` as a sympy matrix in ``(X, Y, THETA)``."""
-        img = sp.Matrix(list(self.symbolic(X, Y, THETA)))
-        return img.jacobian(sp.Matrix([X, Y, THETA]))
+        """``DG`` as a sympy matrix in :attr:`symbols`."""
+        s = self.symbols
+        return sp.Matrix(list(self.symbolic(*s))).jacobian(sp.Matrix(s))
+
+    def jacobian_at(self, z: np.ndarray) -> np.ndarray:
+        """``DG`` at the states ``z (N, d)``, ``(N, d, d)``."""
+        f = sp.lambdify(self.symbols, self.jacobian(), "numpy")
+        z = np.atleast_2d(np.asarray(z, dtype=float))
+        return np.stack([np.asarray(f(*row), dtype=float) for row in z])
+
+
+def involution_of(system: Any, spec: Any) -> Involution:
+    """``spec`` as an :class:`Involution` of ``system``'s state: an :class:`Involution` on
+    the same variables, a mapping ``{name: formula}`` for every state variable (the safe
+    language of :mod:`chaosfil.expressions`, in the state names; e.g. momentum reversal
+    ``{"x": "x", "y": "y", "px": "-px", "py": "-py"}``) or a matrix ``M (d, d)``,
+    ``G Z = M Z``.
+
+    Raises
+    ------
+    ValueError
+        One line for a missing or unknown variable, a formula outside the language, a matrix
+        of another shape or an object of another kind.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import chaosfil as cf
+    >>> from chaosfil.chaos.reversibility import involution_of
+    >>> pendulum = cf.ODE({"theta": "omega", "omega": "-sin(theta)"})
+    >>> g = involution_of(pendulum, {"theta": "theta", "omega": "-omega"})
+    >>> g.apply(np.array([0.5, 0.2])).tolist(), g.name
+    ([0.5, -0.2], 'G: (theta, omega) -> (theta, -omega)')
+    """
+    names = tuple(system.names)
+    if isinstance(spec, Involution):
+        if tuple(spec.variables) != names:
+            raise ValueError(
+                f"involution acts on {spec.variables}, but the system's state is {names}"
+            )
+        return spec
+    syms = tuple(sp.Symbol(n, real=True) for n in names)
+    if isinstance(spec, Mapping):
+        unknown = [k for k in spec if k not in names]
+        missing = [n for n in names if n not in spec]
+        if unknown or missing:
+            raise ValueError(
+                f"involution must give a formula for each state variable {list(names)}: "
+                f"unknown {unknown}, missing {missing}"
+            )
+        exprs = [
+            parse_expression(spec[n], (), field=f"involution.{n}", variables=names)
+            if isinstance(spec[n], str)
+            else sp.Float(finite_float(f"involution.{n}", spec[n]))
+            for n in names
+        ]
+        label = ", ".join(str(e) for e in exprs)
+        name = f"G: ({', '.join(names)}) -> ({label})"
+    else:
+        try:
+            M = finite_array("involution", spec, 2)
+        except ValueError:
+            raise ValueError(
+                "involution must be an Involution, a mapping {state name: formula} or a "
+                f"{len(names)} x {len(names)} matrix, got {describe(spec)}"
+            ) from None
+        if M.shape != (len(names), len(names)):
+            raise ValueError(
+                f"involution matrix must have shape {(len(names), len(names))}, got {M.shape}"
+            )
+        exprs = list(sp.Matrix(M.tolist()) * sp.Matrix(syms))
+        name = f"G Z = M Z, M = {M.tolist()}"
+    # the expressions come from the safe parser or a float matrix: lambdify prints only those
+    f = sp.lambdify(syms, exprs, "numpy")
+
+    def apply(z: np.ndarray) -> np.ndarray:
+        z = np.asarray(z, dtype=float)
+        cols = [
+            np.broadcast_to(np.asarray(v, float), z.shape[:-1]) for v in f(*np.moveaxis(z, -1, 0))
+        ]
+        return np.stack(cols, axis=-1)
+
+    def symbolic(*args: Any) -> list[Any]:
+        sub = dict(zip(syms, args, strict=True))
+        return [e.xreplace(sub) for e in exprs]
+
+    return Involution(name, apply, symbolic, names)
 
 
 def _swap(z: np.ndarray) -> np.ndarray:
@@ -250,14 +348,57 @@ def _identity_check(
     )
 
 
+#: Bound of the numeric identity check, relative to the size of its terms: the compiled field
+#: is exact to a few ulp, a broken symmetry leaves a residual of the order of the terms.
+_NUMERIC_BOUND = 1e-10
+
+
+def _numeric_identity_check(
+    system: Any, model: Any, inv: Involution, states: np.ndarray
+) -> CheckResult:
+    """``F(G Z) + DG F(Z)`` on the compiled field at ``states (N, d)``, relative to
+    ``|F(G Z)| + |DG F(Z)|`` (componentwise maximum)."""
+    n = states.shape[0]
+    field = model.cfunc()
+    pars = np.repeat(system.param_values[:, None], n, axis=1)
+
+    def F(z: np.ndarray) -> np.ndarray:
+        kw = {"pars": pars} if pars.size else {}
+        return np.asarray(field(np.ascontiguousarray(z.T), **kw)).T
+
+    FG = F(inv.apply(states))
+    DGF = np.einsum("nij,nj->ni", inv.jacobian_at(states), F(states))
+    res = np.abs(FG + DGF).max(axis=1)
+    size = np.maximum(np.abs(FG).max(axis=1) + np.abs(DGF).max(axis=1), 1e-300)
+    rel = res / size
+    worst = int(np.argmax(rel))
+    ok = bool(rel[worst] <= _NUMERIC_BOUND)
+    msg = (
+        f"max |F(GZ) + DG F(Z)| / (|F(GZ)| + |DG F(Z)|) = {rel[worst]:.3e} at {n} random "
+        f"states (compiled field, float64) {'<=' if ok else '>'} {_NUMERIC_BOUND:g}"
+    )
+    return CheckResult(
+        "identity",
+        ok,
+        float(rel[worst]),
+        _NUMERIC_BOUND,
+        msg,
+        {"proof": "numeric" if ok else "counterexample", "worst_state": states[worst].tolist()},
+    )
+
+
 # ----------------------------------------------------------------------- (b) round trip
 def _wrap(d: np.ndarray) -> np.ndarray:
     return (d + math.pi) % (2 * math.pi) - math.pi
 
 
-def _distance(a: np.ndarray, b: np.ndarray) -> float:
+def _distance(a: np.ndarray, b: np.ndarray, angle: int | None = 2) -> float:
+    """Largest componentwise difference of states, the angle variable (index ``angle``)
+    compared modulo 2 pi."""
     d = np.abs(np.asarray(a, float) - np.asarray(b, float))
-    d[..., 2] = np.abs(_wrap(np.asarray(a, float)[..., 2] - np.asarray(b, float)[..., 2]))
+    if angle is not None:
+        a_, b_ = np.asarray(a, float)[..., angle], np.asarray(b, float)[..., angle]
+        d[..., angle] = np.abs(_wrap(a_ - b_))
     return float(d.max())
 
 
@@ -266,42 +407,42 @@ class _RoundTripPass:
     ``n_seg`` segments per leg on the variational integrator (tangent map of each segment
     restarted at the identity)."""
 
-    def __init__(self, inv: Involution, T: float, n_seg: int, n: int) -> None:
-        self.inv, self.T, self.n_seg = inv, T, n_seg
+    def __init__(self, inv: Involution, T: float, n_seg: int, n: int, d: int) -> None:
+        self.inv, self.T, self.n_seg, self.d = inv, T, n_seg, d
         self.out: list[dict[str, Any] | None] = [None] * n
 
     def form(self, model: Any, batch: int | None) -> Any:
-        return model.variational(3, False, batch, True)
+        return model.variational(self.d, False, batch, True)
 
     def advance(self, lanes: Any) -> None:
-        st, b = lanes.state, lanes.batch
-        DG = np.array(self.inv.jacobian().subs({X: 0, Y: 0, THETA: 0}), dtype=float)
+        st, b, d = lanes.state, lanes.batch, self.d
         dt = self.T / self.n_seg
         segs: list[np.ndarray] = []
         steps: list[np.ndarray] = []
         scale: list[np.ndarray] = []
-        eye = np.eye(3).ravel()[:, None]
+        eye = np.eye(d).ravel()[:, None]
         for leg in range(2):
             if leg == 1:
-                st[:3] = self.inv.apply(st[:3].T.copy()).T
-                segs.append(np.broadcast_to(DG, (b, 3, 3)))
+                z = st[:d].T.copy()
+                segs.append(self.inv.jacobian_at(z))
+                st[:d] = self.inv.apply(z).T
                 steps.append(np.zeros(b))
                 scale.append(np.zeros(b))
             for _ in range(self.n_seg):
-                z = st[:3].copy()
-                st[3:12] = eye
+                z = st[:d].copy()
+                st[d : d + d * d] = eye
                 lanes.step(dt)
-                segs.append(st[3:12].T.reshape(b, 3, 3).copy())
+                segs.append(st[d : d + d * d].T.reshape(b, d, d).copy())
                 steps.append(lanes.lane_steps.astype(float))
                 scale.append(
-                    np.maximum(1.0, np.maximum(np.abs(st[:3]).max(axis=0), np.abs(z).max(axis=0)))
+                    np.maximum(1.0, np.maximum(np.abs(st[:d]).max(axis=0), np.abs(z).max(axis=0)))
                 )
         self._store(lanes, np.stack(segs, 1), np.stack(steps, 1), np.stack(scale, 1))
 
     def _store(self, lanes: Any, segs: np.ndarray, steps: np.ndarray, scale: np.ndarray) -> None:
         for i in range(lanes.n):
             self.out[int(lanes.members[i])] = {
-                "z": lanes.state[:3, i].copy(),
+                "z": lanes.state[: self.d, i].copy(),
                 "segs": segs[i],
                 "steps": steps[i],
                 "scale": scale[i],
@@ -309,13 +450,20 @@ class _RoundTripPass:
 
 
 def _round_trip_stats(
-    r: dict[str, Any], z0: np.ndarray, inv: Involution, T: float, n_seg: int, tol: float
+    r: dict[str, Any],
+    z0: np.ndarray,
+    inv: Involution,
+    T: float,
+    n_seg: int,
+    tol: float,
+    angle: int | None,
 ) -> dict[str, Any]:
     """Error of one round trip and its first-order bound (module docstring, check b)."""
     segs, steps, scale = r["segs"], r["steps"], r["scale"]
-    err = _distance(r["z"], inv.apply(np.asarray(z0, float)))
+    d = len(r["z"])
+    err = _distance(r["z"], inv.apply(np.asarray(z0, float)), angle)
     # tangent map from the start of segment j to the end: products from the right end
-    tail = np.eye(3)
+    tail = np.eye(d)
     weights = np.zeros(len(segs))
     for j in range(len(segs) - 1, -1, -1):
         tail = tail @ segs[j]
@@ -323,7 +471,7 @@ def _round_trip_stats(
     # a local error committed inside segment j is propagated by at most ~||M(t_j -> end)||
     eps = (tol + 2.3e-16) * np.asarray(scale)
     bound = _SAFETY * float(np.sum(np.asarray(steps) * eps * np.maximum(weights, 1.0)))
-    leg1 = np.eye(3)
+    leg1 = np.eye(d)
     for S in segs[:n_seg]:
         leg1 = S @ leg1
     lam = math.log(np.linalg.norm(leg1, 2)) / T
@@ -337,21 +485,23 @@ def _round_trip_stats(
 
 
 def _round_trip_check(
-    flow: StreamFunction,
+    model: Any,
+    pars: np.ndarray,
+    angle: int | None,
     inv: Involution,
     ics: np.ndarray,
     T: float,
-    method: str,
-    n: int,
     tol: float,
 ) -> CheckResult:
     n_seg = max(4, math.ceil(T))
-    model = rigid_model(flow, method, n if method == "quadrature" else None, tol)
-    drv = _RoundTripPass(inv, T, n_seg, len(ics))
-    status, _ = Engine(model, flow.param_values).run(ics, drv, label="round trips")
+    drv = _RoundTripPass(inv, T, n_seg, len(ics), ics.shape[1])
+    status, _ = Engine(model, pars, angle=angle).run(ics, drv, label="round trips")
     if any(st != "ok" for st in status):
         raise RuntimeError(f"round trip integration failed: {sorted(set(status))}")
-    out = [_round_trip_stats(r, z, inv, T, n_seg, tol) for r, z in zip(drv.out, ics, strict=True)]
+    out = [
+        _round_trip_stats(r, z, inv, T, n_seg, tol, angle)
+        for r, z in zip(drv.out, ics, strict=True)
+    ]
     err = np.array([o["error"] for o in out])
     bnd = np.array([o["bound"] for o in out])
     ratio = err / bnd
@@ -502,9 +652,9 @@ def _section_check(
 # ---------------------------------------------------------------------------- public
 def check_reversibility(
     system: Any,
-    involution: Involution | None = None,
+    involution: Involution | Mapping[str, Any] | Any = None,
     *,
-    checks: Sequence[str] = ("identity", "round_trip", "section"),
+    checks: Sequence[str] | None = None,
     tol: float = 1e-13,
     ic: Any = None,
     n_round_trips: int = 4,
@@ -521,29 +671,35 @@ def check_reversibility(
     seed: int = 0,
     workers: int = 2,
 ) -> ReversibilityResult:
-    """Check the reversal symmetry ``(t, Z) -> (-t, G Z)`` of the rigid-filament model.
+    """Check the reversal symmetry ``(t, Z) -> (-t, G Z)`` of a system under an involution.
 
-    Call form: ``check_reversibility(system, involution=SWAP; ...) -> result`` with
+    Call form: ``check_reversibility(system, involution; ...) -> result`` with
     ``result.passed`` and ``result["identity" | "round_trip" | "section"]``.
 
     Parameters
     ----------
     system
-        The rigid filament (:class:`~chaosfil.systems.RigidFilament`, or its flow), or a
-        rigid-filament :class:`~chaosfil.scene.Scene` (its system and initial states).
+        A :class:`~chaosfil.systems.System` with a heyoka field (an :class:`~chaosfil.ODE`, the
+        :class:`~chaosfil.systems.RigidFilament` or its flow), or a rigid-filament
+        :class:`~chaosfil.scene.Scene` (its system and initial states).
     involution = None
-        An :class:`Involution`; ``None`` is the paper's ``G`` (:data:`SWAP`).
-    checks = ("identity", "round_trip", "section")
-        Which checks to run.
+        An :class:`Involution`, formulas for every state variable in the state names
+        (``{"x": "x", "y": "y", "px": "-px", "py": "-py"}``) or a matrix ``M`` (``G Z = M Z``);
+        :func:`involution_of`. ``None`` is the paper's ``G`` (:data:`SWAP`) of the filament
+        (required for other systems).
+    checks = None
+        Which checks to run; ``None``: all three for the filament, ``("identity",
+        "round_trip")`` for other systems (``"section"`` is the filament's only).
     tol = 1e-13
         heyoka tolerance of the round trips (the bound scales with it).
     ic = None
-        Round-trip initial states ``(N, 3)`` (units L, rad); ``None``: the scene's first
-        ``n_round_trips`` states, or random states in the cell.
+        Round-trip initial states ``(N, d)`` (the system's units); ``None``: the scene's first
+        ``n_round_trips`` states, or random states in the cell (give them for a system whose
+        orbits escape from ``[-cell, cell)^d``).
     n_round_trips = 4, t_round_trip = 10.0
-        Number of round trips and the duration ``T`` of each leg (units L/U0).
+        Number of round trips and the duration ``T`` of each leg (time units of the system).
     angle = pi/4
-        Section angle; the section must be mapped onto itself by the involution.
+        Section angle (filament); the section must be mapped onto itself by the involution.
     section_mode = "reversed"
         ``"reversed"`` (forward ensemble vs G-image of a backward ensemble; exact) or ``"self"``
         (forward section vs its own G-image; approximate when ``div F != 0``).
@@ -554,10 +710,12 @@ def check_reversibility(
     alpha = 0.01, n_permutations = 999
         Significance level and permutation count of the section test.
     cell = None
-        Half-side ``W`` (units L) of the square ``[-W, W)^2`` that holds the random initial
-        states and into which crossings are folded for binning; ``None``: ``flow.W`` of a
-        :class:`~chaosfil.flows.CellularFlow` (required for other flows). Use the flow's true
-        period: folding a flow with another period washes out differences (less power).
+        Half-side ``W`` of the box ``[-W, W)`` per state variable (an angle in ``[0, 2 pi)``)
+        that holds the random states; for the filament (units L) also the square into which
+        crossings are folded for binning, ``None``: ``flow.W`` of a
+        :class:`~chaosfil.flows.CellularFlow` (required for other flows; use the flow's true
+        period: folding a flow with another period washes out differences, less power);
+        ``None`` is 1 for other systems.
     seed = 0
         Seed of the random states and permutations.
     workers = 2
@@ -572,8 +730,8 @@ def check_reversibility(
     Raises
     ------
     ValueError
-        For invalid arguments, a flexible filament, an ``involution`` whose numeric and
-        symbolic forms disagree or that is not an involution.
+        For invalid arguments, a flexible filament, the section check of another system, an
+        ``involution`` whose numeric and symbolic forms disagree or that is not an involution.
 
     Examples
     --------
@@ -584,22 +742,41 @@ def check_reversibility(
     >>> res = cf.check_reversibility(cf.CellularFlow(0.7), checks=("identity",))
     >>> res.passed, list(res.checks)
     (True, ['identity'])
+
+    The pendulum under momentum reversal, on the compiled field and by round trips:
+
+    >>> pendulum = cf.ODE({"theta": "omega", "omega": "-sin(theta)"})
+    >>> res = cf.check_reversibility(pendulum, {"theta": "theta", "omega": "-omega"})
+    >>> res.passed, list(res.checks)
+    (True, ['identity', 'round_trip'])
     """
     if isinstance(system, Scene):
         if ic is None:
             ic = system.initial_states()[:n_round_trips]
         system = system.system
-    fil = rigid_filament(system, "check_reversibility")
-    flow, method, n_nodes = fil.flow, fil.method, fil.n_nodes
-    inv = SWAP if involution is None else involution
-    if not isinstance(inv, Involution):
+    system = as_system(system, "check_reversibility")
+    if isinstance(system, FlexibleFilament):
         raise ValueError(
-            "involution must be a chaosfil.chaos.reversibility.Involution, got "
-            f"{type(inv).__name__}"
+            "check_reversibility needs a heyoka vector field (an ODE or a RigidFilament), got "
+            f"{system!r}"
         )
     known = ("identity", "round_trip", "section")
+    rigid = isinstance(system, RigidFilament)
+    if checks is None:
+        checks = known if rigid else ("identity", "round_trip")
     if isinstance(checks, str) or not checks or any(c not in known for c in checks):
         raise ValueError(f"checks must be a non-empty list from {known}, got {checks!r}")
+    if "section" in checks and not rigid:
+        raise ValueError(
+            "checks: 'section' is the rigid filament's check (sections theta = angle); for "
+            f"{system!r} use checks=('identity', 'round_trip')"
+        )
+    if involution is None and not rigid:
+        raise ValueError(
+            "involution is required for a system other than the rigid filament: formulas per "
+            f"state variable of {system.names}, a matrix or an Involution, got None"
+        )
+    inv = SWAP if involution is None else involution_of(system, involution)
     if section_mode not in ("reversed", "self"):
         raise ValueError(f"section_mode must be 'reversed' or 'self', got {section_mode!r}")
     tol, angle = finite_float("tol", tol), finite_float("angle", angle)
@@ -609,7 +786,7 @@ def check_reversibility(
     t_section = finite_float("t_section", t_section)
     if t_round_trip <= 0 or t_section <= 0:
         raise ValueError(
-            "t_round_trip and t_section must be > 0 (units L/U0), got "
+            "t_round_trip and t_section must be > 0 (time units of the system), got "
             f"{t_round_trip!r}, {t_section!r}"
         )
     alpha = finite_float("alpha", alpha)
@@ -619,35 +796,42 @@ def check_reversibility(
     n_section = _opt_int("n_section", n_section, 2)
     bins = _opt_int("bins", bins, 1)
     n_permutations = _opt_int("n_permutations", n_permutations, 19)
-    model = rigid_model(flow, method, n_nodes, tol)
-    m, n = model.method, model.n_nodes
     rng = np.random.default_rng(seed)
     if cell is not None:
         W = finite_float("cell", cell)
         if W <= 0:
-            raise ValueError(f"cell must be > 0 (units L), got {cell!r}")
-    elif isinstance(flow, CellularFlow):
-        W = flow.W
+            raise ValueError(f"cell must be > 0 (units of the state), got {cell!r}")
+    elif not rigid:
+        W = 1.0
+    elif isinstance(system.flow, CellularFlow):
+        W = system.flow.W
     elif "section" in checks or ic is None:
         raise ValueError(
             "cell (half-side W of the fundamental square, units L) is required "
-            f"for a flow other than CellularFlow, got None for {flow!r}"
+            f"for a flow other than CellularFlow, got None for {system.flow!r}"
         )
     else:
         W = 1.0
-    _validate_involution(inv, rng)
+    d, ang = system.dimension, system.angle
+    _validate_involution(inv, rng, d, ang)
     if ic is None:
-        ic = np.c_[
-            rng.uniform(-W, W, (n_round_trips, 2)), rng.uniform(0, 2 * math.pi, n_round_trips)
-        ]
+        ic = _random_states(rng, n_round_trips, d, ang, W)
     ics = np.atleast_2d(np.asarray(ic, dtype=float))
-    if ics.shape[1] != 3 or not np.all(np.isfinite(ics)):
-        raise ValueError(f"ic must be finite states of shape (N, 3), got shape {ics.shape}")
+    if ics.shape[1] != d or not np.all(np.isfinite(ics)):
+        raise ValueError(f"ic must be finite states of shape (N, {d}), got shape {ics.shape}")
+    if not rigid:
+        return _check_ode(system, inv, checks, tol, ics, t_round_trip, rng, W)
+    flow, method, n_nodes = system.flow, system.method, system.n_nodes
+    model = rigid_model(flow, method, n_nodes, tol)
+    m, n = model.method, model.n_nodes
     out: dict[str, CheckResult] = {}
     if "identity" in checks:
         out["identity"] = _identity_check(flow, inv, m, n_nodes, tol, rng)
     if "round_trip" in checks:
-        out["round_trip"] = _round_trip_check(flow, inv, ics, t_round_trip, m, n, tol)
+        trip = rigid_model(flow, m, n if m == "quadrature" else None, tol)
+        out["round_trip"] = _round_trip_check(
+            trip, flow.param_values, ang, inv, ics, t_round_trip, tol
+        )
     if "section" in checks:
         out["section"] = _section_check(
             flow,
@@ -669,22 +853,62 @@ def check_reversibility(
     return ReversibilityResult(inv.name, {"flow": repr(flow), "method": m, "n_nodes": n}, out)
 
 
-def _validate_involution(inv: Involution, rng: np.random.Generator) -> None:
+def _check_ode(
+    system: Any,
+    inv: Involution,
+    checks: Sequence[str],
+    tol: float,
+    ics: np.ndarray,
+    T: float,
+    rng: np.random.Generator,
+    W: float,
+) -> ReversibilityResult:
+    """The identity (numeric) and round-trip checks of a system other than the filament."""
+    out: dict[str, CheckResult] = {}
+    if "identity" in checks:
+        states = _random_states(rng, _IDENTITY_POINTS, system.dimension, system.angle, W)
+        out["identity"] = _numeric_identity_check(system, system.model(tol), inv, states)
+    if "round_trip" in checks:
+        model = system.model(tol)
+        out["round_trip"] = _round_trip_check(
+            model, system.param_values, system.angle, inv, ics, T, tol
+        )
+    return ReversibilityResult(inv.name, system.describe(), out)
+
+
+#: Random states of the numeric identity check.
+_IDENTITY_POINTS = 64
+
+
+def _random_states(
+    rng: np.random.Generator, n: int, d: int, angle: int | None, W: float
+) -> np.ndarray:
+    """``n`` states uniform in ``[-W, W)`` per variable, the angle variable in ``[0, 2 pi)``
+    (drawn after the others)."""
+    if angle is None:
+        return rng.uniform(-W, W, (n, d))
+    rest = rng.uniform(-W, W, (n, d - 1))
+    return np.insert(rest, angle, rng.uniform(0, 2 * math.pi, n), axis=1)
+
+
+def _validate_involution(
+    inv: Involution, rng: np.random.Generator, d: int = 3, angle: int | None = 2
+) -> None:
     """The numeric and symbolic forms must agree and square to the identity (mod 2 pi)."""
-    z = np.c_[rng.uniform(-2, 2, (5, 2)), rng.uniform(0, 2 * math.pi, 5)]
+    z = _random_states(rng, 5, d, angle, 2.0)
     try:
         gz = np.asarray(inv.apply(z.copy()), dtype=float)
         ggz = np.asarray(inv.apply(gz.copy()), dtype=float)
     except Exception as e:  # user callable
-        raise ValueError(f"involution.apply failed on a (5, 3) array: {e}") from None
+        raise ValueError(f"involution.apply failed on a (5, {d}) array: {e}") from None
     if gz.shape != z.shape:
-        raise ValueError(f"involution.apply must map (N, 3) to (N, 3), got {gz.shape}")
-    if _distance(ggz, z) > 1e-12:
+        raise ValueError(f"involution.apply must map (N, {d}) to (N, {d}), got {gz.shape}")
+    if _distance(ggz, z, angle) > 1e-12:
         raise ValueError(f"involution {inv.name!r} is not an involution: G(G(Z)) != Z")
-    f = sp.lambdify((X, Y, THETA), list(inv.symbolic(X, Y, THETA)), "numpy")
+    f = sp.lambdify(inv.symbols, list(inv.symbolic(*inv.symbols)), "numpy")
     sym = np.array([np.broadcast_to(np.asarray(v, float), (5,)) for v in f(*z.T)]).T
-    if _distance(sym, gz) > 1e-12:
+    if _distance(sym, gz, angle) > 1e-12:
         raise ValueError(
             f"involution {inv.name!r}: apply and symbolic disagree "
-            f"(max difference {_distance(sym, gz):.3g})"
+            f"(max difference {_distance(sym, gz, angle):.3g})"
         )

@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
+import chaosfil as cf
 from chaosfil import CellularFlow, RigidFilament, Scene, StreamFunction
 from chaosfil.chaos.reversibility import SWAP, Involution, check_reversibility, symbolic_field
 from chaosfil.flows import X, Y
@@ -168,3 +169,73 @@ def test_bad_input_names_the_parameter(kw, name):
 def test_non_cellular_flow_needs_cell():
     with pytest.raises(ValueError, match="cell"):
         check_reversibility(StreamFunction(BROKEN, gamma=1.0, eps=0.1), checks=("section",))
+
+
+# ------------------------------------------------------------------ any system
+PENDULUM = {"theta": "omega", "omega": "-sin(theta)"}
+HENON_HEILES = {"x": "px", "y": "py", "px": "-x - 2*x*y", "py": "-y - x**2 + y**2"}
+LORENZ = {"x": "sigma*(y - x)", "y": "x*(rho - z) - y", "z": "x*y - beta*z"}
+MOMENTUM_REVERSAL = {"x": "x", "y": "y", "px": "-px", "py": "-py"}
+#: bounded Hénon–Heiles starts (energies 0.02-0.12, below the escape energy 1/6)
+HH_STARTS = [[0.0, 0.1, 0.2, 0.0], [0.1, -0.2, 0.3, 0.1], [0.0, -0.25, 0.42081, 0.0]]
+
+
+@pytest.mark.parametrize(
+    ("equations", "involution", "ic"),
+    [
+        (PENDULUM, {"theta": "theta", "omega": "-omega"}, None),
+        (PENDULUM, {"theta": "-theta", "omega": "omega"}, None),  # the other reversor
+        (HENON_HEILES, MOMENTUM_REVERSAL, HH_STARTS),
+        (HENON_HEILES, np.diag([1.0, 1.0, -1.0, -1.0]), HH_STARTS),  # the same as a matrix
+    ],
+)
+def test_reversible_odes_pass(equations, involution, ic):
+    system = cf.ODE(equations)
+    r = check_reversibility(system, involution, ic=ic, t_round_trip=10.0)
+    assert r.passed, str(r)
+    assert list(r.checks) == ["identity", "round_trip"]
+    assert r["identity"].details["proof"] == "numeric"
+    # the round trips measure a real, nonzero error below their bound
+    trips = r["round_trip"].details
+    assert all(0 < e <= b for e, b in zip(trips["errors"], trips["bounds"], strict=True))
+
+
+def test_damped_pendulum_and_lorenz_fail():
+    damped = cf.ODE({"theta": "omega", "omega": "-sin(theta) - 0.1*omega"})
+    r = check_reversibility(damped, {"theta": "theta", "omega": "-omega"})
+    # the damping term breaks the identity by 2 * 0.1 |omega|: O(0.1) of the terms
+    assert not r["identity"].passed and r["identity"].value > 1e-3, str(r)
+    assert not r["round_trip"].passed and r["round_trip"].value / r["round_trip"].bound > 1e3
+    lorenz = cf.ODE(LORENZ, params={"sigma": 10.0, "rho": 28.0, "beta": 8 / 3})
+    # (x, y, z) -> (-x, -y, z) is a symmetry of Lorenz, not a reversing one
+    r = check_reversibility(
+        lorenz, {"x": "-x", "y": "-y", "z": "z"}, ic=[[1.0, 1.0, 20.0]], t_round_trip=1.0
+    )
+    assert not r["identity"].passed and not r["round_trip"].passed, str(r)
+
+
+def test_an_ode_involution_is_checked_and_the_section_is_the_filaments():
+    pendulum = cf.ODE(PENDULUM)
+    with pytest.raises(ValueError, match="not an involution"):
+        check_reversibility(pendulum, {"theta": "omega + 1", "omega": "theta"})
+    with pytest.raises(ValueError, match=r"missing \['omega'\]"):
+        check_reversibility(pendulum, {"theta": "theta"})
+    with pytest.raises(ValueError, match="involution.omega"):
+        check_reversibility(pendulum, {"theta": "theta", "omega": "__import__('os')"})
+    with pytest.raises(ValueError, match=r"shape \(2, 2\)"):
+        check_reversibility(pendulum, np.eye(3))
+    with pytest.raises(ValueError, match="involution is required"):
+        check_reversibility(pendulum)
+    with pytest.raises(ValueError, match="'section' is the rigid filament's") as e:
+        check_reversibility(pendulum, {"theta": "theta", "omega": "-omega"}, checks=("section",))
+    assert "\n" not in str(e.value)
+
+
+def test_the_filament_takes_its_involution_as_formulas():
+    formulas = {"x": "y", "y": "x", "theta": "pi/2 - theta"}
+    a = check_reversibility(CellularFlow(G07), formulas, checks=("identity",))
+    assert a.passed and a["identity"].details["proof"] == "sympy", str(a)
+    b = check_reversibility(
+        CellularFlow(G07), {"x": "x", "y": "y", "theta": "-theta"}, checks=("identity",)
+    )
+    assert not b.passed, str(b)
