@@ -1,7 +1,7 @@
 """Chaos-indicator maps: cost per grid point and what the tolerance changes.
 
 Run from the repository root: ``python -m benchmarks.orbits`` (``--quick`` for fewer repeats).
-Writes the ``indicator-map`` section of ``docs/periodic_orbits.md``.
+Writes the ``indicator-map`` section of ``docs/chaos_indicators.md``.
 
 The map is MEGNO (and FLI, from the same integrations) at gamma = 0.7 on a grid of the section
 plane ``theta = pi/4`` over the unit cell, ``T = 100``. Timings: medians of repeats with the
@@ -95,7 +95,7 @@ def main() -> None:
             "Run: `python -m benchmarks.orbits`.",
         ]
     )
-    write_section("indicator-map", md, page=DOCS / "periodic_orbits.md")
+    write_section("indicator-map", md, page=DOCS / "chaos_indicators.md")
     print(md)
 
 
