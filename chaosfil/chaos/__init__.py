@@ -6,10 +6,10 @@
   continuous output); :func:`check_reversibility` — a reversing involution of any system;
   :func:`sticking_times`, :func:`box_visits`, :func:`fit_sticking` — stickiness to islands
   (``docs/chaos_sections.md``);
-* :func:`indicator_map` — FLI, MEGNO or FTLE on a grid of starts of any system.
+* :func:`indicator_map` — FLI, MEGNO, FTLE or SALI on a grid of starts of any system.
 """
 
-from chaosfil.chaos.indicators import KINDS, IndicatorPart, indicator_map
+from chaosfil.chaos.indicators import KINDS, IndicatorPart, SaliPart, indicator_map
 from chaosfil.chaos.lyapunov import (
     LyapunovResult,
     TangentIntegrator,
@@ -29,6 +29,7 @@ from chaosfil.chaos.sticking import PowerLawFit, box_visits, fit_sticking, stick
 __all__ = [
     "indicator_map",
     "IndicatorPart",
+    "SaliPart",
     "KINDS",
     "LyapunovResult",
     "TangentIntegrator",

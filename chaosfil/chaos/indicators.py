@@ -10,7 +10,12 @@ time grid:
 * MEGNO, ``<Y>(T) = T^-1 int_0^T Y dt`` with ``Y(t) = (2/t) int_0^t s a(s) ds`` (Cincotta &
   Simó 2000): it tends to 2 on quasi-periodic tori, to 0 on stable periodic orbits and on
   attracting ones, and grows like ``lambda T / 2`` in chaos;
-* FTLE, ``L(T)/T``.
+* FTLE, ``L(T)/T``;
+* SALI, the smaller alignment index ``min(|u1 + u2|, |u1 - u2|)`` of two deviation vectors
+  renormalised at every sample (Skokos 2001): it tends to 0 exponentially in chaos and stays
+  away from 0 on the tori of two-degree-of-freedom Hamiltonians. Asking for it runs the
+  variational form with two vectors (:class:`SaliPart`) instead of the normalised tangent
+  form, and the other kinds then come from its first vector.
 
 ``w(0) = (1, ..., 1)/sqrt(d)`` in the state variables (their own units). The indicator is an
 observer part of the engine's one pass (:class:`IndicatorPart`); the MEGNO integrals are
@@ -19,7 +24,8 @@ the samples must resolve the orbit's oscillations (``n_times``).
 
 References: C. Froeschlé, E. Lega and R. Gonczi, Celest. Mech. Dyn. Astron. 67, 41 (1997),
 doi:10.1023/A:1008276418601; P. M. Cincotta and C. Simó, Astron. Astrophys. Suppl. Ser. 147,
-205 (2000), doi:10.1051/aas:2000108.
+205 (2000), doi:10.1051/aas:2000108; Ch. Skokos, J. Phys. A 34, 10029 (2001),
+doi:10.1088/0305-4470/34/47/309.
 """
 
 from __future__ import annotations
@@ -40,15 +46,16 @@ from chaosfil.results import result_attrs, status_variables
 from chaosfil.rigid_model import TANGENT_LENGTH
 from chaosfil.systems import RigidFilament, as_system
 
-__all__ = ["KINDS", "IndicatorPart", "indicator_map"]
+__all__ = ["KINDS", "IndicatorPart", "SaliPart", "indicator_map"]
 
 #: Indicators :func:`indicator_map` computes.
-KINDS = ("fli", "megno", "ftle")
+KINDS = ("fli", "megno", "ftle", "sali")
 
 _LONG_NAMES = {
     "fli": "fast Lyapunov indicator",
     "megno": "mean MEGNO <Y>",
     "ftle": "finite-time Lyapunov exponent",
+    "sali": "smaller alignment index SALI",
 }
 
 #: Samples per propagation call; longer sample grids are cut into calls of this many.
@@ -139,6 +146,11 @@ class IndicatorPart:
         assert call.times is not None and call.values is not None
         ts = self.times[j0:j1]
         logw = call.values[np.searchsorted(call.times, ts), 2 * self.dim, :] / TANGENT_LENGTH
+        self._add(acc, j0, j1, logw)
+
+    def _add(self, acc: dict[str, Any], j0: int, j1: int, logw: np.ndarray) -> None:
+        """Add the samples ``logw (j1 - j0, B)`` of ``L`` at ``times[j0:j1]`` to the sums."""
+        ts = self.times[j0:j1]
         dt = np.diff(self.times[j0 - 1 : j1])[:, None]
         prev = np.concatenate([acc["L"][None], logw[:-1]])
         int_L = acc["int_L"] + np.cumsum(0.5 * (logw + prev) * dt, axis=0)
@@ -161,6 +173,77 @@ class IndicatorPart:
             vals = v[:k].copy()
             vals[bad] = np.nan
             getattr(self, name)[rows] = vals
+        if "sali" in acc:
+            vals = acc["sali"][:k].copy()
+            vals[bad] = np.nan
+            self.sali[rows] = vals
+
+
+class SaliPart(IndicatorPart):
+    """The indicators with a second deviation vector, for the SALI (Skokos 2001): the part
+    asks for the variational form with two tangent vectors, ``w1(0)`` as for
+    :class:`IndicatorPart` and ``w2(0)`` along ``(1, -1, 1, ...)/sqrt(d)``, and paces the
+    pass: at every sample time it renormalises both to their start length, adds
+    ``ln |w1|`` to ``L`` (so FLI, MEGNO and FTLE follow from the first vector as before) and
+    keeps ``SALI = min(|u1 + u2|, |u1 - u2|)`` of the unit vectors.
+
+    Attributes
+    ----------
+    sali
+        ``(n,)`` SALI at the last sample (NaN for a member that failed); besides
+        :attr:`fli`, :attr:`megno`, :attr:`ftle`.
+
+    Examples
+    --------
+    The rotation of ``q'' = -q`` keeps the angle between the vectors: SALI stays sqrt(2):
+
+    >>> import numpy as np
+    >>> import chaosfil as cf
+    >>> from chaosfil.chaos.indicators import SaliPart
+    >>> from chaosfil.engine import observe
+    >>> osc = cf.ODE({"q": "p", "p": "-q"})
+    >>> part = SaliPart(np.linspace(0.0, 50.0, 501), 1, osc.names)
+    >>> status, _ = observe(osc.model(), osc.param_values, np.array([[0.5, 0.0]]), [part])
+    >>> status.tolist(), np.round(part.sali, 9).tolist()
+    (['ok'], [1.414213562])
+    """
+
+    rank = FORMS.index("variational")
+    pace = 3
+
+    def __init__(
+        self, times: np.ndarray, n: int, names: Sequence[str], angle: int | None = None
+    ) -> None:
+        super().__init__(times, n, names, angle)
+        self.sali = np.full(n, np.nan)
+
+    def form(self, model: Any, batch: int | None) -> Any:
+        # compact mode for a field that is slow to compile (the filament's), as the QR loop
+        return model.variational(2, False, batch, getattr(model, "compiles_slowly", True))
+
+    def begin(self, lanes: Lanes) -> None:
+        super().begin(lanes)
+        d = self.dim
+        signs = np.where(np.arange(d) % 2 == 0, 1.0, -1.0)
+        w = np.stack([np.ones(d), signs], axis=1) * (TANGENT_LENGTH / math.sqrt(d))
+        lanes.state[d : 3 * d] = w.reshape(2 * d, 1)
+        self._per[id(lanes.ta)]["sali"] = np.full(lanes.batch, math.sqrt(2.0))
+
+    def plan(self, lanes: Any) -> None:
+        d, acc = self.dim, self._per[id(lanes.ta)]
+        L = np.zeros(lanes.batch)
+        for j in range(1, self.times.size):
+            lanes.until(float(self.times[j]))
+            st = lanes.state
+            w = st[d : 3 * d].reshape(d, 2, -1)
+            norms = np.linalg.norm(w, axis=0)  # (2, B)
+            u = w / norms[None]
+            L = L + np.log(norms[0] / TANGENT_LENGTH)
+            self._add(acc, j, j + 1, L[None])
+            acc["sali"] = np.minimum(
+                np.linalg.norm(u[:, 0] + u[:, 1], axis=0), np.linalg.norm(u[:, 0] - u[:, 1], axis=0)
+            )
+            st[d : 3 * d] = (u * TANGENT_LENGTH).reshape(2 * d, -1)
 
 
 # ---------------------------------------------------------------------------- validation
@@ -290,7 +373,8 @@ def indicator_map(
     t_end
         Integration time (time units of the system), in ``(0, 1e5]``.
     kind = "fli"
-        ``"fli"``, ``"megno"``, ``"ftle"`` or a list of them (one pass computes all).
+        ``"fli"``, ``"megno"``, ``"ftle"``, ``"sali"`` or a list of them (one pass computes
+        all; with ``"sali"`` on the variational form with two deviation vectors).
     tol = None
         heyoka tolerance; ``None``: the system's ``default_tol``.
     n_times = 400
@@ -348,7 +432,8 @@ def indicator_map(
     z0 = _starts(system, keys, axes, numbers, formulas)
     ok = np.isfinite(z0).all(axis=1)
     times = np.linspace(0.0, t_end, n_times)
-    part = IndicatorPart(times, int(ok.sum()), system.names, system.angle)
+    kind_part = SaliPart if "sali" in kinds else IndicatorPart
+    part = kind_part(times, int(ok.sum()), system.names, system.angle)
     status = np.full(z0.shape[0], "failed no start: a fixed formula is not real here", object)
     if ok.any():
         status[ok], _ = observe(model, system.param_values, z0[ok], [part], workers=workers)

@@ -163,3 +163,27 @@ def test_bad_numbers_name_the_parameter():
     for kw, name in (({"t_end": -1.0}, "t_end"), ({"t_end": 1.0, "n_times": 1}, "n_times")):
         with pytest.raises(ValueError, match=name):
             cf.indicator_map(HH, g, fixed=f, **kw)
+
+
+def test_sali_of_the_saddle_matches_its_closed_form():
+    """``w1, w2 = (e^{at}, +-e^{-bt})/sqrt 2``: ``SALI = 2 e^{-bT} / |(e^{aT}, e^{-bT})|``."""
+    a, b, T = 1.0, 0.5, 6.0
+    saddle = cf.ODE({"u": "a*u", "v": "-b*v"}, params={"a": a, "b": b})
+    ds = cf.indicator_map(saddle, {"u": [0.3], "v": [0.1]}, t_end=T, kind=("sali", "ftle"))
+    A, B = math.exp(a * T), math.exp(-b * T)
+    assert float(ds.sali[0, 0]) == pytest.approx(2 * B / math.hypot(A, B), rel=1e-9)
+    assert float(ds.ftle[0, 0]) == pytest.approx(_saddle_L(T, a, b) / T, rel=1e-9)
+
+
+def test_sali_tells_the_chaotic_orbit_from_the_torus():
+    """Hénon–Heiles at T = 1000: SALI -> 0 exponentially in chaos (below 1e-8, Skokos 2001's
+    threshold), stays O(1) on the torus; the MEGNO of the two-vector pass (renormalised at every
+    sample) equals that of the normalised tangent form on the torus (two methods)."""
+    qp, ch = (0.0, 0.483, 0.27898039, 0.0), CHAOTIC
+    kw = {"fixed": {"x": 0.0, "py": 0.0}, "t_end": 1000.0, "n_times": 10001}
+    both = cf.indicator_map(HH, {"y": [qp[1]], "px": [qp[2]]}, kind=("sali", "megno"), **kw)
+    torus = cf.indicator_map(HH, {"y": [qp[1]], "px": [qp[2]]}, kind="megno", **kw)
+    chaos = cf.indicator_map(HH, {"y": [ch[1]], "px": [ch[2]]}, kind="sali", **kw)
+    assert float(both.sali[0, 0]) > 1e-2, both.sali.values
+    assert float(chaos.sali[0, 0]) < 1e-8, chaos.sali.values
+    assert float(both.megno[0, 0]) == pytest.approx(float(torus.megno[0, 0]), abs=1e-6)
