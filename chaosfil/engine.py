@@ -182,26 +182,68 @@ def lane_ok(outcome: Any, t_reached: float, t_target: float, finite: bool) -> bo
 
 #: Steps below which :meth:`Lanes.until_dense` records the Taylor coefficients in a step
 #: callback instead of asking heyoka for its continuous output: recorded steps are cheaper for
-#: calls of up to ~100 steps, continuous output for calls of ~1000 (benchmarks/one_pass.py,
+#: calls of up to ~1000 steps, continuous output for calls of ~5000 (benchmarks/one_pass.py,
 #: docs/accuracy.md section one-pass).
-RECORD_STEPS = 150
+RECORD_STEPS = 2000
 
 #: Steps per time unit assumed before a batch has taken any (the cellular flow at gamma ~ 1,
 #: tol 1e-8 to 1e-12, takes 10-25).
 _FIRST_RATE = 20.0
 
 
-class _StepRecorder:
-    """A heyoka step callback keeping each step's Taylor coefficients and end time."""
+class _Tape:
+    """A heyoka step callback copying each step's Taylor coefficients and end time into
+    buffers that grow as needed: it holds views of the integrator's own ``tc`` and ``time``
+    and copies their bytes by ``memoryview`` (no numpy call and no heyoka attribute lookup per
+    step). :meth:`start` begins a call, :meth:`result` returns views of what it recorded."""
 
-    def __init__(self) -> None:
-        self.tcs: list[np.ndarray] = []
-        self.times: list[np.ndarray] = []
+    def __init__(self, ta: Any, scalar: bool) -> None:
+        tc = ta.tc
+        self._src = memoryview(tc.reshape(-1)).cast("B")
+        self._tsrc = None if scalar else memoryview(np.ravel(ta.time)).cast("B")
+        self.batch = 1 if scalar else int(ta.batch_size)
+        self._shape = (*tc.shape[:2], self.batch)
+        self._dtype = tc.dtype
+        self._nb = tc.nbytes
+        self._tb = self.batch * tc.dtype.itemsize
+        self.n = 0
+        self._alloc(0)
+
+    def _alloc(self, cap: int) -> None:
+        tcs = np.empty((cap, *self._shape), dtype=self._dtype)
+        times = np.empty((cap + 1, self.batch), dtype=self._dtype)
+        if self.n:
+            tcs[: self.n] = self.tcs[: self.n]
+        if cap:
+            times[: self.n + 1] = self.times[: self.n + 1]
+        self.tcs, self.times, self.cap = tcs, times, cap
+        self._m = memoryview(tcs.reshape(-1)).cast("B")
+        self._mt = memoryview(times.reshape(-1)).cast("B")
+
+    def start(self, t0: Any, expected: int) -> None:
+        """Begin a call at times ``t0`` (per lane) expecting about ``expected`` steps."""
+        self.n = 0
+        if expected > self.cap:
+            self._alloc(max(64, int(1.25 * expected)))
+        self.times[0] = t0
 
     def __call__(self, ta: Any) -> bool:
-        self.tcs.append(np.array(ta.tc))
-        self.times.append(np.ravel(ta.time).copy())
+        n = self.n
+        if n == self.cap:
+            self._alloc(2 * self.cap)
+        o = n * self._nb
+        self._m[o : o + self._nb] = self._src
+        if self._tsrc is None:
+            self.times[n + 1, 0] = ta.time
+        else:
+            o = (n + 1) * self._tb
+            self._mt[o : o + self._tb] = self._tsrc
+        self.n = n + 1
         return True
+
+    def result(self) -> tuple[np.ndarray, np.ndarray]:
+        """``times (S + 1, B)``, ``tcs (S, nvars, order + 1, B)`` of the call (views)."""
+        return self.times[: self.n + 1], self.tcs[: self.n]
 
 
 class Lanes:
@@ -305,6 +347,7 @@ class Lanes:
         self._initial: np.ndarray | None = None
         self._healthy = True
         self._time = None if self.scalar else ta.time  # a view: heyoka never reallocates it
+        self._tape: _Tape | None = None
 
     @property
     def state(self) -> np.ndarray:
@@ -356,33 +399,36 @@ class Lanes:
             ``(S + 1, B)`` the boundaries of the call's ``S`` steps and ``(S, nvars, order + 1,
             B)`` the Taylor coefficients of every variable over each step, in powers of ``t -
             times[k]`` (a scalar integrator gives ``B = 1``). The steps are those of
-            :meth:`until` to ``t``, bit for bit.
+            :meth:`until` to ``t``, bit for bit. Both may be views of buffers that the next
+            call overwrites: copy what must outlive it.
 
         Notes
         -----
         A call expected to take fewer than :data:`RECORD_STEPS` steps (from the steps per
         time unit so far) records each step's Taylor coefficients in a step callback (heyoka's
-        ``write_tc``); a longer one asks heyoka for its continuous output (``c_output``),
-        whose fixed cost per call is larger and whose cost per step is smaller (measured by
-        benchmarks/one_pass.py). Both give the same numbers, bit for bit.
+        ``write_tc``, copied from views of the integrator's buffers); a longer one asks heyoka
+        for its continuous output (``c_output``), whose fixed cost per call is larger and
+        whose cost per step is smaller (measured by benchmarks/one_pass.py). Both give the
+        same numbers, bit for bit.
         """
         if self.stop_word is not None:
             raise ValueError("until_dense does not take terminal events (the pass's stop_word)")
         ta = self.ta
         rate = self.steps / abs(self.t - self._t0) if self.t != self._t0 else _FIRST_RATE
-        if rate * abs(t - self.t) < RECORD_STEPS:
-            t_start = np.ravel(ta.time).copy()
-            rec = _StepRecorder()
-            cbs = [rec] if self._cb is None else [self._cb, rec]
+        expected = rate * abs(t - self.t)
+        if expected < RECORD_STEPS:
+            if self._tape is None:
+                self._tape = _Tape(ta, self.scalar)
+            tape = self._tape
+            tape.start(ta.time, int(expected) + 16)
+            cbs = [tape] if self._cb is None else [self._cb, tape]
             res = ta.propagate_until(t, callback=cbs, write_tc=True)
             self._check(res, t)
-            tcs = np.stack(rec.tcs) if rec.tcs else np.empty((0, *ta.tc.shape))
-            times = np.stack([t_start, *rec.times])
-        else:
-            res = ta.propagate_until(t, callback=self._cb, c_output=True)
-            c_out = res[4] if self.scalar else res[0]
-            self._check(res, t)
-            times, tcs = np.asarray(c_out.times), np.asarray(c_out.tcs)
+            return tape.result()
+        res = ta.propagate_until(t, callback=self._cb, c_output=True)
+        c_out = res[4] if self.scalar else res[0]
+        self._check(res, t)
+        times, tcs = np.asarray(c_out.times), np.asarray(c_out.tcs)
         if self.scalar:
             return times.reshape(-1, 1), tcs.reshape(*tcs.shape[:3], 1)
         return times, tcs
@@ -913,34 +959,72 @@ def dense_values(
     return out
 
 
+@njit(cache=True, nogil=True)
+def _from_cell(
+    times: np.ndarray, tcs: np.ndarray, end: np.ndarray, offset: np.ndarray, cell: float
+) -> None:  # pragma: no cover
+    """Cell coordinates ``X = x / cell`` (which heyoka's angle reducer maps into ``[0, 2 pi)``
+    after every step) to physical ``x, y`` in the steps' coefficients ``tcs (S, d, order + 1,
+    B)`` (rows 0, 1), in place: a step's reduction is the multiple of ``2 pi`` between the
+    end of the step before (``end (2, B)``, its own frame, on entry that of the last step
+    before ``tcs``) and its start, an integer read exactly; ``x = cell X + offset`` with
+    ``offset (2, B)`` growing by ``2 pi cell`` per turn. ``end`` and ``offset`` are updated
+    for the next steps."""
+    n_steps, order, n_b = tcs.shape[0], tcs.shape[2] - 1, tcs.shape[3]
+    turn = 2.0 * math.pi
+    for k in range(n_steps):  # in memory order (lanes innermost)
+        for v in range(2):
+            for b in range(n_b):
+                offset[v, b] += turn * cell * np.rint((end[v, b] - tcs[k, v, 0, b]) / turn)
+                h = times[k + 1, b] - times[k, b]
+                acc = tcs[k, v, order, b]
+                for j in range(order - 1, -1, -1):
+                    acc = acc * h + tcs[k, v, j, b]
+                end[v, b] = acc
+            for j in range(order + 1):
+                for b in range(n_b):
+                    tcs[k, v, j, b] *= cell
+            for b in range(n_b):
+                tcs[k, v, 0, b] += offset[v, b]
+
+
 @dataclass
 class Call:
-    """One propagation call as the observing parts see it (on the worker thread, right after
-    the call, before any part changes the state).
+    """A stretch of the integration as the observing parts see it (on the worker thread, after
+    the propagation calls it covers, before the pacing part changes the state again).
+
+    With continuous output it covers one or several of the pacing part's calls (gathered up to
+    :data:`GATHER_STEPS` steps, so that the parts' Python runs once per stretch, not per call),
+    without it exactly one.
 
     Attributes
     ----------
     t0, t1
-        Start and end time of the call.
+        Start and end time of the stretch.
     times
         ``(T,)`` the times of :attr:`values`, ``times[0] == t0`` (``None``: no values).
     values
-        ``(T, nvars, B)`` every variable at :attr:`times` (the reduced angle as the integrator
-        keeps it).
+        ``(T, d, B)`` the state variables at :attr:`times` (the reduced angle as the
+        integrator keeps it).
     dense
-        ``(times, tcs)`` heyoka's continuous output of the call (:meth:`Lanes.until_dense`)
-        when a part asked for it, else ``None``.
+        ``(times, tcs)`` the continuous output of the stretch, ``(S + 1, B)`` step boundaries
+        and ``(S, d, order + 1, B)`` Taylor coefficients of the state variables, when a part
+        asked for it, else ``None`` (views of buffers reused once ``on_call`` returns).
     shift
-        ``(2, B)`` what to add to the first two variables (``x, y``) read in this call to undo
-        the lattice reductions that the pacing part made since the start.
+        ``(2, B)`` what to add to the first two variables (``x, y``) read in this stretch to
+        undo the lattice reductions that the pacing part made since the start (zero with
+        continuous output: the shifts are then already in :attr:`dense` and :attr:`values`).
+    valid
+        ``(B,)`` False for a lane that failed before or during the stretch (its values are not
+        the integration's).
 
     Examples
     --------
-    What an observing part receives (see :class:`ObserverPart`), e.g. a call without values:
+    What an observing part receives (see :class:`ObserverPart`), e.g. a stretch without values:
 
     >>> import numpy as np
     >>> from chaosfil.engine import Call
-    >>> call = Call(0.0, 1.0, None, None, None, np.zeros((2, 4)))
+    >>> call = Call(0.0, 1.0, None, None, None, np.zeros((2, 4)), np.ones(4, dtype=bool))
     >>> call.t1 - call.t0, call.shift.shape
     (1.0, (2, 4))
     """
@@ -951,6 +1035,12 @@ class Call:
     values: np.ndarray | None
     dense: tuple[np.ndarray, np.ndarray] | None
     shift: np.ndarray
+    valid: np.ndarray
+
+
+#: Steps of continuous output that :class:`PassLanes` gathers over the pacing part's calls
+#: before showing them to the observing parts (about 2.3 kB per step of an 8-lane batch).
+GATHER_STEPS = 2048
 
 
 class ObserverPart(Protocol):
@@ -961,15 +1051,16 @@ class ObserverPart(Protocol):
     ``reduced``, ``stop_word``, ``stop_pars`` (as for :class:`Pass`; read from the part of
     the highest rank), ``dense`` (True: every call keeps heyoka's continuous output),
     ``span`` (longest call it accepts), ``pace`` (priority of its :meth:`plan`), ``engine``
-    (engine settings it asks for: ``batch``, ``scalar``, ``angle``, ``per_task``).
+    (engine settings it asks for: ``batch``, ``scalar``, ``angle``, ``per_task``),
+    ``cell_scale`` (a pacing part that runs ``x, y`` in cell coordinates ``x / cell_scale``,
+    reduced into ``[0, 2 pi)`` by heyoka: the observing parts then read physical ``x, y``).
 
     Hooks (all optional but ``form``), called per batch on its worker thread: ``form(model,
-    batch)``; ``bind(shared)`` once, when the pass is built (``shared``: other parts read the
-    state on the way); ``begin(lanes)``; ``plan(lanes)`` (the propagation plan of the pacing
-    part, which may change the state between calls); ``points(t0, t1)`` (times in ``(t0,
-    t1]`` at which it needs the state during a call); ``on_call(lanes, call)`` (every call,
-    a :class:`Call`); ``done(lanes)`` (True: it needs no more integration); ``finish(lanes)``
-    (read the batch's results into its own arrays).
+    batch)``; ``begin(lanes)``; ``plan(lanes)`` (the propagation plan of the pacing part,
+    which may change the state between calls); ``points(t0, t1)`` (times in ``(t0, t1]`` at
+    which it needs the state during a stretch); ``on_call(lanes, call)`` (every stretch of
+    the integration, a :class:`Call`); ``done(lanes)`` (True: it needs no more integration);
+    ``finish(lanes)`` (read the batch's results into its own arrays).
 
     Notes
     -----
@@ -1005,14 +1096,32 @@ class ObserverPart(Protocol):
 
 class PassLanes:
     """The :class:`Lanes` that the pacing part propagates: every call is run once, in the
-    mode the observing parts need (continuous output when one asks for it, split into calls
-    of at most their ``span``; a grid holding the times they need), and shown to each of them
-    (:class:`Call`). Everything else is the wrapped :class:`Lanes`."""
+    mode the observing parts need, and shown to each of them (:class:`Call`). With continuous
+    output (a part asked for it) the calls are split at the parts' ``span``, the state
+    variables' Taylor coefficients of their steps are gathered (the lattice shifts of ``x, y``
+    folded into them) and shown to the parts every :data:`GATHER_STEPS` steps, when a lane
+    fails, and at :meth:`flush`; without it each call is a grid holding the times the parts
+    need, shown at once. Everything else is the wrapped :class:`Lanes`."""
 
-    def __init__(self, lanes: Lanes, observers: Sequence[Any], dense: bool, span: float) -> None:
+    def __init__(
+        self,
+        lanes: Lanes,
+        observers: Sequence[Any],
+        dense: bool,
+        span: float,
+        cell: float | None = None,
+    ) -> None:
         self._lanes, self._observers, self._dense, self._span = lanes, observers, dense, span
         self._last = lanes.z0[:, :2].T.astype(float).copy()  # the unreduced start
         self._shift = np.zeros((2, lanes.batch))
+        self._d = lanes.z0.shape[1]
+        self._cell = cell
+        self._cell_end: np.ndarray | None = None  # x, y at the end of the last step, cell frame
+        self._cell_offset = np.zeros((2, lanes.batch))  # physical = cell * X + offset
+        self._n = 0  # gathered steps
+        self._t0 = self._t1 = lanes.t
+        self._times: np.ndarray | None = None
+        self._tcs: np.ndarray | None = None
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self._lanes, name)
@@ -1022,7 +1131,7 @@ class PassLanes:
         if not self._observers:
             self._lanes.until(t)
             return
-        self._call(np.array([self._lanes.t, t]))
+        self._call(np.array([self._lanes.t, t]), False)
 
     def step(self, dt: float) -> None:
         """Propagate every lane by ``dt``."""
@@ -1036,11 +1145,11 @@ class PassLanes:
         g = np.asarray(times, dtype=float)
         return self._call(g if g.ndim == 1 else g[:, 0])
 
-    def _call(self, times: np.ndarray) -> np.ndarray:
+    def _call(self, times: np.ndarray, values: bool = True) -> np.ndarray:
+        """Propagate over ``times`` (``values``: return the states at them)."""
         lanes = self._lanes
         st = lanes.state
         self._shift += self._last - st[:2]  # what the pacing part moved since the last call
-        shift = self._shift.copy()
         sign = 1.0 if times[-1] >= times[0] else -1.0
         out = np.empty((times.size, st.shape[0], lanes.batch))
         out[0] = st
@@ -1049,28 +1158,100 @@ class PassLanes:
         for te in span_ends(lanes.t, float(times[-1]), span):
             t0 = lanes.t
             r1 = r0 + int(np.count_nonzero(sign * (times[r0:] - te) <= 0.0))
-            wanted = [times[r0:r1]] + [
-                o.points(t0, te) for o in self._observers if hasattr(o, "points")
-            ]
-            pts = np.unique(np.concatenate([[t0, te], *wanted]))
-            if sign < 0:
-                pts = pts[::-1]
-            dense = None
             if self._dense:
-                dense = lanes.until_dense(te)
-                g = np.repeat(pts[:, None], lanes.batch, axis=1)
-                vals = dense_values(dense[0], dense[1], g)
+                valid = ~lanes.failed if not lanes._healthy else None
+                dt, dc = lanes.until_dense(te)
+                if values and r1 > r0:
+                    g = np.repeat(times[r0:r1, None], lanes.batch, axis=1)
+                    out[r0:r1] = dense_values(dt, dc, g)
+                self._gather(dt, dc, t0, valid)
             else:
+                wanted = [times[r0:r1]] + [
+                    o.points(t0, te) for o in self._observers if hasattr(o, "points")
+                ]
+                pts = np.unique(np.concatenate([[t0, te], *wanted]))
+                if sign < 0:
+                    pts = pts[::-1]
                 vals = lanes.grid(pts)
-            call = Call(t0, te, pts, vals, dense, shift)
-            for o in self._observers:
-                if hasattr(o, "on_call"):
-                    o.on_call(lanes, call)
-            del dense, call  # heyoka's buffers, freed before the next call allocates its own
-            out[r0:r1] = vals[np.searchsorted(sign * pts, sign * times[r0:r1])]
+                call = Call(t0, te, pts, vals, None, self._shift.copy(), ~lanes.failed)
+                self._show(call)
+                out[r0:r1] = vals[np.searchsorted(sign * pts, sign * times[r0:r1])]
             r0 = r1
         self._last = st[:2].copy()
         return out
+
+    def _gather(
+        self, times: np.ndarray, tcs: np.ndarray, t0: float, valid: np.ndarray | None
+    ) -> None:
+        """Add a call's steps (from ``t0``; ``valid``: the lanes healthy before it, ``None``:
+        all) to the gathered ones, showing these first if a lane failed in the call."""
+        s, d = tcs.shape[0], self._d
+        if valid is None and not self._lanes._healthy:
+            valid = np.ones(self._lanes.batch, dtype=bool)
+        if s and valid is not None and not np.array_equal(valid, ~self._lanes.failed):
+            # what came before the failure, with the lanes valid and the state as they were
+            self.flush(valid, tcs[0, :, 0])
+        n = self._n
+        if self._times is None or n + s > self._tcs.shape[0]:  # type: ignore[union-attr]
+            cap = max(GATHER_STEPS, n + s) + 64
+            tb = np.empty((cap + 1, times.shape[1]), dtype=times.dtype)
+            cb = np.empty((cap, d, *tcs.shape[2:]), dtype=tcs.dtype)
+            if self._times is not None:
+                tb[: n + 1], cb[:n] = self._times[: n + 1], self._tcs[:n]  # type: ignore[index]
+            self._times, self._tcs = tb, cb
+        if n == 0:
+            self._times[0], self._t0 = times[0], t0
+        self._times[n + 1 : n + s + 1] = times[1:]
+        block = self._tcs[n : n + s]  # type: ignore[index]
+        block[:] = tcs[:, :d]
+        if self._cell is None:
+            block[:, :2, 0] += self._shift[None]  # the pacing part's lattice reductions undone
+        self._n, self._t1 = n + s, self._lanes.t
+        if self._n >= GATHER_STEPS:
+            self.flush()
+
+    def _from_cell(self, times: np.ndarray, tcs: np.ndarray) -> None:
+        """Cell coordinates to physical ``x, y`` in the gathered steps (:func:`_from_cell`)."""
+        if self._cell_end is None:  # the first step starts at the start (X0, Y0)
+            self._cell_end = tcs[0, :2, 0].copy()
+            self._cell_offset = self._lanes.z0[:, :2].T - self._cell * self._cell_end
+        _from_cell(times, tcs, self._cell_end, self._cell_offset, self._cell)
+
+    def flush(self, valid: np.ndarray | None = None, state: np.ndarray | None = None) -> None:
+        """Show the gathered steps to the observing parts (``valid``: the lanes healthy over
+        them, ``state`` the full state at their end; default both now)."""
+        n = self._n
+        if n == 0:
+            return
+        lanes = self._lanes
+        times, tcs = self._times[: n + 1], self._tcs[:n]  # type: ignore[index]
+        t0, t1 = self._t0, self._t1
+        if self._cell is not None:
+            self._from_cell(times, tcs)
+        wanted = [o.points(t0, t1) for o in self._observers if hasattr(o, "points")]
+        pts = np.unique(np.concatenate([[t0, t1], *wanted]))
+        if t1 < t0:
+            pts = pts[::-1]
+        vals = dense_values(times, tcs, np.repeat(pts[:, None], lanes.batch, axis=1))
+        ok = ~lanes.failed if valid is None else valid
+        seen = lanes if state is None else _HeldLanes(lanes, state)
+        self._show(Call(t0, t1, pts, vals, (times, tcs), np.zeros((2, lanes.batch)), ok), seen)
+        self._n = 0
+
+    def _show(self, call: Call, lanes: Any = None) -> None:
+        for o in self._observers:
+            if hasattr(o, "on_call"):
+                o.on_call(self._lanes if lanes is None else lanes, call)
+
+
+class _HeldLanes:
+    """:class:`Lanes` as they were at the end of a stretch shown late: ``state`` then."""
+
+    def __init__(self, lanes: Lanes, state: np.ndarray) -> None:
+        self._lanes, self.state = lanes, state
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._lanes, name)
 
 
 class ObserverPass:
@@ -1124,13 +1305,15 @@ class ObserverPass:
                 f"one pass carries one {FORMS[top]} system; got {len(owners)} parts asking for it"
             )
         self.owner = owners[0]
-        for p in self.parts:
-            if hasattr(p, "bind"):
-                p.bind(len(self.parts) > 1)
         pacers = [p for p in self.parts if hasattr(p, "plan")]
         self.pacer = max(pacers, key=lambda p: p.pace) if pacers else None
         self.observers = [p for p in self.parts if p is not self.pacer]
-        self.dense = any(getattr(p, "dense", False) for p in self.observers)
+        # a pacing part in cell coordinates (x, y reduced by heyoka after every step) is
+        # observed on its continuous output, where the reductions are read exactly
+        self.cell = getattr(self.pacer, "cell_scale", None) if self.observers else None
+        self.dense = self.cell is not None or any(
+            getattr(p, "dense", False) for p in self.observers
+        )
         self.span = min([getattr(p, "span", math.inf) for p in self.parts] + [math.inf])
         ends = [float(p.end) for p in self.parts]
         self.end = max(ends, key=abs)
@@ -1155,17 +1338,20 @@ class ObserverPass:
                 p.begin(lanes)
 
     def advance(self, lanes: Lanes) -> None:
-        pl = PassLanes(lanes, self.observers, self.dense, self.span)
+        pl = PassLanes(lanes, self.observers, self.dense, self.span, self.cell)
         if self.pacer is not None:
             self.pacer.plan(pl)
+            pl.flush()
         sign = 1.0 if self.end >= lanes.t else -1.0
         done = [getattr(p, "done", None) for p in self.parts]
         for te in span_ends(lanes.t, self.end, self.span):
             if sign * (te - lanes.t) <= 0:
                 continue
             pl.until(te)
+            pl.flush()
             if all(d is not None and d(lanes) for d in done):
                 break
+        pl.flush()
 
     def finish(self, lanes: Lanes) -> None:
         for p in self.parts:
@@ -1340,10 +1526,12 @@ class TrajectoryPart:
         samples = self.times[nxt:j1]
         if samples.size:
             k = np.searchsorted(call.times, samples)
-            block = np.empty((samples.size, 3, lanes.batch))
-            block[:, :2] = call.values[k, :2] + call.shift[None]
-            block[:, 2] = th[k - 1]
-            lanes.store(self.states, nxt, block, keep_stopped=self.edges is not None)
+            n = lanes.n
+            block = np.empty((n, samples.size, 3))
+            block[..., :2] = (call.values[k, :2, :n] + call.shift[None, :, :n]).transpose(2, 0, 1)
+            block[..., 2] = th[k - 1, :n].T
+            block[~call.valid[:n]] = np.nan
+            self.states[lanes.members[:n], nxt:j1] = block
             per[0] = j1
 
     def finish(self, lanes: Lanes) -> None:

@@ -30,12 +30,13 @@ def _count_passes(monkeypatch) -> list[str]:
 def test_samples_section_and_spectrum_in_one_pass_equal_each_alone(monkeypatch, k):
     """A scene observing samples, a section and a spectrum integrates once, and each observable
     is what its analysis gives alone. The spectrum: the Lyapunov part paces the pass with the
-    same calls as alone (k = 1 in physical coordinates, ``tangent="linear"``, as beside other
-    parts), so its exponents and history agree to rounding (1e-12; the history is read from
-    the continuous output here, from ``propagate_grid`` alone). The samples and crossings come
-    from the tangent system's trajectory, whose steps differ from the plain run's (the error
-    control sees the tangent too): over T = 10 at gamma = 1 (lambda_1 ~ 0.4, growth ~e^4) and
-    tol 1e-12 they agree with the plain run to 1e-9, crossing by crossing."""
+    same calls as alone (k = 1 in cell coordinates, as alone), so its exponents and history
+    agree to rounding (1e-12; the history is read from the continuous output here, from
+    ``propagate_grid`` alone). The samples and crossings come from the tangent system's
+    trajectory (for k = 1 in cell coordinates, mapped back through heyoka's reductions), whose
+    steps differ from the plain run's (the error control sees the tangent too): over T = 10 at
+    gamma = 1 (lambda_1 ~ 0.4, growth ~e^4) and tol 1e-12 they agree with the plain run to
+    1e-9, crossing by crossing."""
     sc = cf.Scene(
         cf.CellularFlow(1.0),
         ic=cf.RandomIC(5, seed=7),
@@ -50,7 +51,7 @@ def test_samples_section_and_spectrum_in_one_pass_equal_each_alone(monkeypatch, 
     assert calls == ["ObserverPass"], f"one integration for all observables, got {calls}"
     monkeypatch.undo()
 
-    lam = cf.lyapunov_spectrum(sc, tau=0.5, k=k, tangent="linear" if k == 1 else "qr")
+    lam = cf.lyapunov_spectrum(sc, tau=0.5, k=k)
     np.testing.assert_allclose(
         ds.lyapunov_exponents.values, lam.exponents, rtol=0, atol=1e-12, err_msg="spectrum"
     )
@@ -82,15 +83,16 @@ def test_two_parts_asking_for_a_tangent_system_cannot_share_a_pass():
 
 
 def test_the_highest_form_and_the_highest_paced_plan_are_chosen():
-    """The form is the Lyapunov part's (variational for k = 3, tangent for k = 1, in physical
-    coordinates beside other parts: no cell reducer); its plan paces, the others observe; the
-    pass reaches the farthest end of its parts."""
+    """The form is the Lyapunov part's (variational for k = 3, tangent for k = 1, in cell
+    coordinates alone and beside other parts); its plan paces, the others observe on the
+    continuous output; the pass reaches the farthest end of its parts."""
     sc = cf.Scene(cf.CellularFlow(1.0), ic=cf.RandomIC(2, seed=0), t_end=5.0)
     samples = TrajectoryPart(np.linspace(0.0, 5.0, 6), 24 / np.pi, 2)
     lyap = lyapunov_part(sc, tau=2.0, k=1)  # its plan ends at 4.0
     one = ObserverPass([samples, section_part(sc), lyap])
     assert one.owner is lyap and one.pacer is lyap and samples in one.observers
-    assert one.reduced == ("theta",), "beside other parts the tangent runs in physical x, y"
+    assert one.reduced == ("x", "y", "theta"), "beside other parts too, cell coordinates"
+    assert one.cell == lyap.cell_scale == 1 / np.pi, "gamma = 1: period 2, x = X / pi"
     assert one.dense and one.end == 5.0 and lyap.end == 4.0
     alone = ObserverPass([lyapunov_part(sc, tau=2.0, k=1)])
     assert alone.reduced == ("x", "y", "theta"), "alone, k = 1 runs in cell coordinates"
@@ -142,7 +144,7 @@ def test_each_observable_keeps_its_attrs_in_the_merged_result():
         lost = sorted(set(part.attrs) - set(ds.attrs))
         assert lost == [], f"{name}: attrs dropped by the merge: {lost}"
     assert ds.attrs["section_tol"] == ds.attrs["lyapunov_tol"] == 1e-10
-    assert "linear" in ds.attrs["lyapunov_tangent"], "beside other parts: physical coordinates"
+    assert "cell coordinates" in ds.attrs["lyapunov_tangent"], "beside other parts too"
 
     sec = runner._section_vars(cf.poincare_section(sc, tol=1e-8))
     lyap = lyapunov_dataset(sc.replace(observe=["lyapunov"]), k=1)
@@ -150,3 +152,53 @@ def test_each_observable_keeps_its_attrs_in_the_merged_result():
     assert (both.attrs["section_tol"], both.attrs["lyapunov_tol"]) == (1e-8, 1e-10)
     assert both.attrs["section_method"] == "closed"
     assert "cell coordinates" in both.attrs["lyapunov_tangent"], "alone: cell coordinates"
+
+
+def test_observers_see_the_stretch_before_a_failure_with_its_lanes_valid():
+    """Continuous output gathered over several calls is shown before a call in which a lane
+    fails, with every lane valid and the values of the integration (x' = x^2 blows up at t = 1
+    from x0 = 1: x = x0 / (1 - x0 t), y = y0 e^-t); the stretch after it marks the lane."""
+    import heyoka as hy
+
+    from chaosfil.engine import observe
+    from chaosfil.ode_model import OdeModel
+
+    x, y = hy.make_vars("x", "y")
+    model = OdeModel.of([x, y], [x * x, -1.0 * y], 0, 1e-12)
+    z0 = np.array([[1.0, 1.0], [-1.0, 1.0], [-2.0, 0.5]])
+
+    class Pacer:
+        rank, end, pace, engine = 0, 2.0, 1, {"angle": None}
+
+        def form(self, m, batch):
+            return m.variational(1, batch=batch)
+
+        def plan(self, lanes):
+            for t in (0.5, 0.9, 2.0):
+                lanes.until(t)
+
+    class Watch:
+        rank, end, dense = 0, 2.0, True
+
+        def __init__(self):
+            self.seen = []
+
+        def form(self, m, batch):
+            return m.variational(1, batch=batch)
+
+        def points(self, t0, t1):
+            return np.array([0.5]) if t0 < 0.5 <= t1 else np.empty(0)
+
+        def on_call(self, lanes, call):
+            self.seen.append((call.t0, call.t1, call.valid[: lanes.n].copy(), call))
+
+    watch = Watch()
+    status, _ = observe(model, np.zeros(0), z0, [Pacer(), watch])
+    assert status[0].startswith("failed") and list(status[1:]) == ["ok", "ok"]
+    (a0, a1, ok_a, first), (b0, b1, ok_b, _) = watch.seen
+    assert (a0, a1, b0, b1) == (0.0, 0.9, 0.9, 2.0), "split at the failing call"
+    assert ok_a.all() and ok_b.tolist() == [False, True, True]
+    half = first.values[list(first.times).index(0.5), :, : z0.shape[0]]
+    x0, y0 = z0[:, 0], z0[:, 1]
+    np.testing.assert_allclose(half[0], x0 / (1 - 0.5 * x0), rtol=1e-10)
+    np.testing.assert_allclose(half[1], y0 * np.exp(-0.5), rtol=1e-10)

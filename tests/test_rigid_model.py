@@ -356,10 +356,11 @@ def test_provenance_versions_are_the_installed_ones():
 
 @pytest.mark.parametrize("k", [1, 3])
 def test_run_shares_one_integration_for_samples_and_lyapunov(k):
-    """trajectory + lyapunov: the samples come from the variational system's own trajectory
-    (lattice reductions undone). Against the plain run before chaos amplifies the different
-    rounding (t <= 8, tol 1e-12: growth ~e^3 x 1e-12); the exponents equal a separate
-    lyapunov_spectrum to rounding (in the same, physical, coordinates)."""
+    """trajectory + lyapunov: the samples come from the tangent or variational system's own
+    trajectory (lattice reductions undone; for k = 1 in cell coordinates, mapped back). Against
+    the plain run before chaos amplifies the different rounding (t <= 8, tol 1e-12: growth ~e^3
+    x 1e-12); the exponents equal a separate lyapunov_spectrum to rounding (the same
+    coordinates, the same calls)."""
     from chaosfil.runner import sample_trajectories
 
     sc = Scene(
@@ -383,7 +384,7 @@ def test_run_shares_one_integration_for_samples_and_lyapunov(k):
             err_msg=f"{v}: samples of the variational run",
         )
     assert np.all(ds.status.values == "ok")
-    lam = cf.lyapunov_spectrum(sc, tau=1.0, k=k, tangent="linear" if k == 1 else "auto")
+    lam = cf.lyapunov_spectrum(sc, tau=1.0, k=k)
     np.testing.assert_allclose(ds.lyapunov_exponents.values, lam.exponents, rtol=0, atol=1e-10)
 
 

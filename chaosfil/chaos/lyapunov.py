@@ -603,9 +603,9 @@ class LyapunovPart:
     tangent form (``k = 1``, :class:`_TangentLoop`, :class:`_NormalisedLoop`) or the
     variational system (:class:`_BenettinLoop`) and paces the pass with the algorithm's own
     plan (renormalisations every ``tau`` or every chunk); the parts beside it observe those
-    propagations. Alone, ``tangent="auto"`` runs ``k = 1`` in cell coordinates where the model
-    has them (:attr:`chaosfil.rigid_model.RigidModel.has_cell_form`); beside other parts, which
-    read the state on the way, in physical coordinates (``"linear"``).
+    propagations. ``tangent="auto"`` runs ``k = 1`` in cell coordinates where the model has
+    them (:attr:`chaosfil.rigid_model.RigidModel.has_cell_form`), alone and beside other parts
+    (which then read ``x, y`` mapped back from heyoka's reductions, :attr:`cell_scale`).
 
     Build it with :func:`lyapunov_part`; :meth:`result` and :meth:`dataset` read the pass.
     """
@@ -651,25 +651,19 @@ class LyapunovPart:
             "angle": spec.angle,
             "per_task": 1,
         }
-        self.loop: Any = None
-
-    def bind(self, shared: bool) -> None:
-        """Choose the algorithm's loop (``shared``: other parts read the state on the way,
-        so no cell coordinates)."""
         spec, n, args = self.spec, self.z0.shape[0], (self.n_tau, self.tau, self.tt, self.keep)
+        self.loop: Any
         if self.rank == FORMS.index("variational"):
             self.loop = _BenettinLoop(spec, n, self.k, self.div, self.compact, *args)
             self.algorithm = "qr"
         else:
-            cell = (
-                self.tangent in ("auto", "cell")
-                and getattr(spec.model, "has_cell_form", False)  # a user ODE has none
-                and not shared
-            )
+            cell = self.tangent in ("auto", "cell") and getattr(
+                spec.model, "has_cell_form", False
+            )  # a user ODE has none
             if self.tangent == "cell" and not cell:
                 raise ValueError(
                     "tangent='cell' needs the closed-form field of a flow with a known lattice "
-                    "period and no other observable on the way; use tangent='linear'"
+                    "period; use tangent='linear'"
                 )
             k1 = _NormalisedLoop if self.tangent == "normalised" else _TangentLoop
             kw = {"cell": True} if cell else {}
@@ -678,6 +672,7 @@ class LyapunovPart:
             self.algorithm = "normalised" if normalised else ("cell" if cell else "linear")
         self.extra_pars = getattr(self.loop, "extra_pars", ())
         self.reduced = getattr(self.loop, "reduced", ("theta",))
+        self.cell_scale = self.loop.scale if self.algorithm == "cell" else None
 
     def form(self, model: Any, batch: int | None) -> Any:
         return self.loop.form(model, batch)
