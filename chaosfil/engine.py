@@ -80,6 +80,7 @@ __all__ = [
     "ObserverPart",
     "ObserverPass",
     "TrajectoryPart",
+    "ExitPart",
     "dense_values",
     "observe",
     "span_ends",
@@ -1300,14 +1301,25 @@ class ObserverPass:
         self.parts = list(parts)
         top = max(p.rank for p in self.parts)
         owners = [p for p in self.parts if p.rank == top]
+        stops = [p for p in self.parts if getattr(p, "stop_word", None) is not None]
         if top > 0 and len(owners) > 1:
             raise ValueError(
                 f"one pass carries one {FORMS[top]} system; got {len(owners)} parts asking for it"
             )
-        self.owner = owners[0]
+        if len(stops) > 1 or (stops and stops[0].rank < top):
+            raise ValueError(
+                "one pass carries one set of terminal events, on the plain field; got "
+                f"{len(stops)} parts with terminal events beside a {FORMS[top]} system"
+            )
+        self.owner = stops[0] if stops else owners[0]  # the events' form holds the plain one
         pacers = [p for p in self.parts if hasattr(p, "plan")]
         self.pacer = max(pacers, key=lambda p: p.pace) if pacers else None
-        self.observers = [p for p in self.parts if p is not self.pacer]
+        # the parts that read the integration on the way (an exit part only sets the form)
+        self.observers = [
+            p
+            for p in self.parts
+            if p is not self.pacer and (hasattr(p, "on_call") or hasattr(p, "points"))
+        ]
         # a pacing part in cell coordinates (x, y reduced by heyoka after every step) is
         # observed on its continuous output, where the reductions are read exactly
         self.cell = getattr(self.pacer, "cell_scale", None) if self.observers else None
@@ -1419,10 +1431,8 @@ class TrajectoryPart:
 
     Alone it paces the pass with the plan of :func:`sample_grid_pass` (the fine grid on
     which theta moves by less than ``0.9 pi`` between points); beside a pacing part it adds to
-    each call the sample times and a fine grid of the same spacing. With ``edges`` (a
-    bounded domain, :meth:`chaosfil.domain.BoundedArray.edges`) the form carries the terminal
-    exit events: a member that leaves stops with status ``"exited"``, ``exit_time`` and
-    ``exit_side (N,)`` say when and where, its samples after the exit are NaN.
+    each call the sample times and a fine grid of the same spacing. A member stopped by a
+    terminal event (:class:`ExitPart` beside it) keeps its samples up to its stop, NaN after.
 
     Parameters
     ----------
@@ -1432,16 +1442,9 @@ class TrajectoryPart:
         A bound on ``|thetadot|`` (rad per time unit).
     n
         Number of members.
-    edges = None
-        ``(x_lo, x_hi, y_lo, y_hi)`` (units L) or ``None``.
     fp_type = float
         The integrator's floating-point type; another than float64 (e.g.
-        ``numpy.longdouble`` for references) runs scalar integrators and needs no ``edges``.
-
-    Raises
-    ------
-    ValueError
-        For ``edges`` with an ``fp_type`` other than float.
+        ``numpy.longdouble`` for references) runs scalar integrators.
 
     Notes
     -----
@@ -1469,14 +1472,8 @@ class TrajectoryPart:
         times: np.ndarray,
         theta_rate: float,
         n: int,
-        edges: Any = None,
         fp_type: Any = float,
     ) -> None:
-        if edges is not None and fp_type is not float:
-            raise ValueError(
-                "edges (a bounded domain) need fp_type=float (SIMD float64 integrators), "
-                f"got fp_type={getattr(fp_type, '__name__', fp_type)}"
-            )
         self.times = np.asarray(times, dtype=float)
         self.fp_type = fp_type
         if fp_type is not float:
@@ -1486,18 +1483,9 @@ class TrajectoryPart:
         self.spacing = 0.9 * math.pi / max(theta_rate, 1e-300)
         self.states = np.full((n, self.times.size, 3), np.nan)
         self.steps = np.zeros(n, dtype=np.int64)
-        self.edges = edges
-        self.exit_time = np.full(n, np.nan)
-        self.exit_side = np.full(n, -1, dtype=np.int64)
-        if edges is not None:
-            self.stop_word = EXITED
-            self.extra_pars = event_pars(edges)
-            self.stop_pars = PARKED_EVENT_PARS
         self._per: dict[int, list[Any]] = {}  # per integrator: next sample, theta, lanes
 
     def form(self, model: Any, batch: int | None) -> Any:
-        if self.edges is not None:
-            return model.terminal("exit", exit_events, N_EVENT_PARS, batch)
         return model.plain(batch, self.fp_type, self.fp_type is not float)
 
     def plan(self, lanes: Any) -> None:
@@ -1505,7 +1493,7 @@ class TrajectoryPart:
         sampler.advance(lanes)
 
     def _on_samples(self, lanes: Any, i0: int, i1: int, block: np.ndarray) -> None:
-        lanes.store(self.states, i0 + 1, block, keep_stopped=self.edges is not None)
+        lanes.store(self.states, i0 + 1, block, keep_stopped=True)
 
     def begin(self, lanes: Lanes) -> None:
         self.states[lanes.members[: lanes.n], 0] = lanes.z0[: lanes.n, :3]
@@ -1538,8 +1526,64 @@ class TrajectoryPart:
         del self._per[id(lanes.ta)]
         rows = lanes.members[: lanes.n]
         self.steps[rows] = lanes.steps
-        if self.edges is not None:
-            self.exit_time[rows] = lanes.stop_time[: lanes.n]
-            self.exit_side[rows] = lanes.stop_event[: lanes.n]
-            late = self.times[None, :] > self.exit_time[rows, None]
+        stop = lanes.stop_time[: lanes.n]
+        if np.isfinite(stop).any():  # members stopped by a terminal event: NaN after the stop
+            late = self.times[None, :] > stop[:, None]
             self.states[rows] = np.where(late[..., None], np.nan, self.states[rows])
+
+
+class ExitPart:
+    """The exits of a bounded domain (:class:`chaosfil.domain.BoundedArray`): its form carries
+    the terminal exit events (:func:`chaosfil.domain.exit_events`, the plain field's steps bit
+    for bit), so a member whose centre of mass leaves the block ``edges`` stops there with
+    the status ``"exited"`` (:data:`chaosfil.domain.EXITED`; the rest of its batch goes on);
+    ``exit_time (N,)`` (NaN: did not exit) and ``exit_side (N,)`` (index into
+    :data:`chaosfil.domain.SIDES`, -1: none) say when and where.
+
+    Parameters
+    ----------
+    edges
+        ``(x_lo, x_hi, y_lo, y_hi)`` (units L; :meth:`chaosfil.domain.BoundedArray.edges`).
+    n
+        Number of members.
+    t_end
+        The end of the integration (units L/U0).
+
+    Notes
+    -----
+    Times in L/U0, positions in L; docs/scenes.md (bounded arrays), docs/chaos_engine.md.
+
+    Examples
+    --------
+    A filament started near the right edge of a one-vortex block leaves it:
+
+    >>> import numpy as np
+    >>> import chaosfil as cf
+    >>> from chaosfil.engine import ExitPart, TrajectoryPart, observe
+    >>> from chaosfil.rigid_model import rigid_model
+    >>> flow = cf.CellularFlow(1.0)
+    >>> exits = ExitPart((-0.5, 0.5, -0.5, 0.5), 1, 10.0)
+    >>> samples = TrajectoryPart(np.linspace(0.0, 10.0, 11), 24 / np.pi, 1)
+    >>> status, _ = observe(rigid_model(flow), flow.param_values, np.array([[0.45, 0.0, 0.3]]),
+    ...                     [samples, exits])
+    >>> status.tolist(), bool(exits.exit_time[0] < 10.0), int(exits.exit_side[0]) >= 0
+    (['exited'], True, True)
+    """
+
+    rank = 0
+    stop_word = EXITED
+    stop_pars = PARKED_EVENT_PARS
+
+    def __init__(self, edges: Any, n: int, t_end: float) -> None:
+        self.edges, self.end = edges, float(t_end)
+        self.extra_pars = event_pars(edges)
+        self.exit_time = np.full(n, np.nan)
+        self.exit_side = np.full(n, -1, dtype=np.int64)
+
+    def form(self, model: Any, batch: int | None) -> Any:
+        return model.terminal("exit", exit_events, N_EVENT_PARS, batch)
+
+    def finish(self, lanes: Lanes) -> None:
+        rows = lanes.members[: lanes.n]
+        self.exit_time[rows] = lanes.stop_time[: lanes.n]
+        self.exit_side[rows] = lanes.stop_event[: lanes.n]

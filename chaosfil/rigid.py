@@ -20,7 +20,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from chaosfil.engine import TrajectoryPart, observe
+from chaosfil.engine import ExitPart, TrajectoryPart, observe
 from chaosfil.flows import StreamFunction
 from chaosfil.rigid_model import (
     closed_form_available,
@@ -198,13 +198,14 @@ def _integrate(
     Returns a dict with ``states (N, T, 3)`` (theta unwrapped; NaN from the failing chunk on
     for a failed member), ``status`` (N,) (``"ok"`` or ``"failed near t=...: ..."``),
     ``steps`` (N,) (integrator steps of each member's batch), ``method`` and ``n_nodes``.
-    These are the samples of :class:`chaosfil.engine.TrajectoryPart` alone on one engine pass
-    (the one sampling path of the package). Members run in SIMD batches on the engine's
-    persistent pool of ``workers`` threads; ``fp_type`` other than float64 (e.g.
-    ``numpy.longdouble`` for references) uses scalar integrators.
+    These are the samples of :class:`chaosfil.engine.TrajectoryPart` on one engine pass (the
+    one sampling path of the package), beside :class:`chaosfil.engine.ExitPart` with
+    ``edges``. Members run in SIMD batches on the engine's persistent pool of ``workers``
+    threads; ``fp_type`` other than float64 (e.g. ``numpy.longdouble`` for references) uses
+    scalar integrators.
 
     ``edges = (x_lo, x_hi, y_lo, y_hi)`` (units L; a bounded domain,
-    :meth:`chaosfil.domain.BoundedArray.edges`) adds the terminal exit events
+    :meth:`chaosfil.domain.BoundedArray.edges`) adds the exit part's terminal exit events
     (:func:`chaosfil.domain.exit_events`): a member whose centre of mass leaves the block
     stops there with status ``"exited"``, its samples at times after the exit are NaN, and the
     dict also holds ``exit_time (N,)`` (NaN for members that did not exit) and
@@ -229,9 +230,22 @@ def _integrate(
     model = rigid_model(flow, method, n_nodes, tol)
     ic = np.asarray(ic, dtype=float)
     scalar = fp_type is not float
-    part = TrajectoryPart(times, theta_rate_bound(flow), ic.shape[0], edges, fp_type)
+    if edges is not None and scalar:
+        raise ValueError(
+            "edges (a bounded domain) need fp_type=float (SIMD float64 integrators), "
+            f"got fp_type={getattr(fp_type, '__name__', fp_type)}"
+        )
+    part = TrajectoryPart(times, theta_rate_bound(flow), ic.shape[0], fp_type)
+    exits = None if edges is None else ExitPart(edges, ic.shape[0], float(times[-1]))
     z0 = ic.astype(fp_type) if scalar else ic
-    status, _ = observe(model, flow.param_values, z0, [part], workers=workers, progress=progress)
+    status, _ = observe(
+        model,
+        flow.param_values,
+        z0,
+        [part] if exits is None else [part, exits],
+        workers=workers,
+        progress=progress,
+    )
     out = {
         "states": part.states,
         "status": status,
@@ -239,9 +253,9 @@ def _integrate(
         "method": model.method,
         "n_nodes": model.n_nodes,
     }
-    if edges is not None:
-        out["exit_time"] = part.exit_time
-        out["exit_side"] = part.exit_side
+    if exits is not None:
+        out["exit_time"] = exits.exit_time
+        out["exit_side"] = exits.exit_side
     return out
 
 

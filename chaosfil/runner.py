@@ -2,12 +2,12 @@
 
 Each observable that is computed on the integration is an observer part of the engine
 (:class:`chaosfil.engine.TrajectoryPart`, :class:`chaosfil.chaos.poincare.SectionPart`,
-:class:`chaosfil.chaos.lyapunov.LyapunovPart`); :func:`run` builds the parts its scene
-observes and integrates a rigid scene **once** for all of them (one engine pass,
-:func:`chaosfil.engine.observe`), then merges their Datasets; ``msd`` is computed from the
-samples. Nothing is built or integrated that the scene does not call for. A section's
-``max_crossings`` keeps the first crossings of each member; only a section observed alone stops
-its integration once they are found.
+:class:`chaosfil.chaos.lyapunov.LyapunovPart`, and :class:`chaosfil.engine.ExitPart` for a
+scene with a domain); :func:`run` builds the parts its scene observes and integrates a rigid
+scene **once** for all of them (one engine pass, :func:`chaosfil.engine.observe`), then
+merges their Datasets; ``msd`` is computed from the samples. Nothing is built or integrated
+that the scene does not call for. A section's ``max_crossings`` keeps the first crossings of
+each member; only a section observed alone stops its integration once they are found.
 
 Trajectory schema (rigid and flexible alike): ``x, y, theta`` on ``(member, time)``, the time
 grid :func:`chaosfil.rigid.sample_times` (``0, dt_sample, ..., t_end``, a short last step when
@@ -31,7 +31,7 @@ from chaosfil._validate import finite_array
 from chaosfil.chaos.lyapunov import lyapunov_part
 from chaosfil.chaos.poincare import section_part
 from chaosfil.domain import EXITED, exit_vars
-from chaosfil.engine import TrajectoryPart, observe
+from chaosfil.engine import ExitPart, TrajectoryPart, observe
 from chaosfil.flexible import simulate
 from chaosfil.flexible.simulate import STATUS_NAMES
 from chaosfil.flows import CellularFlow
@@ -71,11 +71,8 @@ def _cell_vars(scene: Scene, x: np.ndarray, y: np.ndarray) -> dict[str, Any]:
     }
 
 
-def _rigid_dataset(
-    part: TrajectoryPart, status: np.ndarray, model: Any, scene: Scene
-) -> xr.Dataset:
+def _rigid_dataset(part: TrajectoryPart, status: np.ndarray, scene: Scene) -> xr.Dataset:
     st = part.states
-    exits = exit_vars(part.exit_time, part.exit_side) if part.edges is not None else {}
     return xr.Dataset(
         {
             "x": (("member", "time"), st[..., 0], {"units": "L", "long_name": "CoM x"}),
@@ -92,7 +89,6 @@ def _rigid_dataset(
                 {"long_name": "integrator steps (of the member's SIMD batch)"},
             ),
             **_cell_vars(scene, st[..., 0], st[..., 1]),
-            **exits,
         },
         coords=_coords(st.shape[0], part.times),
     )
@@ -104,17 +100,23 @@ def _with_cells(scene: Scene, ds: xr.Dataset) -> xr.Dataset:
 
 
 def _trajectory_part(scene: Scene, options: dict[str, Any]) -> TrajectoryPart:
-    edges = None if scene.domain is None else scene.domain.edges(scene.flow)
     return TrajectoryPart(
         rigid.sample_times(scene.t_end, scene.dt_sample),
         rigid.theta_rate_bound(scene.flow),
         scene.initial_states().shape[0],
-        edges,
     )
 
 
+def _exit_part(scene: Scene) -> ExitPart | None:
+    """The exit part of a scene with a domain (its members stop at the block's edges)."""
+    if scene.domain is None:
+        return None
+    return ExitPart(scene.domain.edges(scene.flow), scene.initial_states().shape[0], scene.t_end)
+
+
 #: The observer part of each observable computed on a rigid scene's integration, built from
-#: the scene and the observable's options (``msd`` reads the trajectory's samples).
+#: the scene and the observable's options (``msd`` reads the trajectory's samples); a scene
+#: with a domain adds its exit part (:func:`_exit_part`).
 _PARTS: dict[str, Callable[[Scene, dict[str, Any]], Any]] = {
     "trajectory": _trajectory_part,
     "poincare": lambda scene, options: section_part(scene, **options),
@@ -156,13 +158,14 @@ def _rigid_pass(scene: Scene, names: Sequence[str], progress: bool) -> dict[str,
     for o in opts.values():
         progress = o.pop("show_progress", False) or progress
     parts = {n: _PARTS[n](scene, opts[n]) for n in names}
+    exits = _exit_part(scene)
     model = scene.system.model(scene.tol)
     t0 = time.perf_counter()
     status, steps = observe(
         model,
         scene.system.param_values,
         scene.initial_states(),
-        list(parts.values()),
+        [*parts.values(), *([] if exits is None else [exits])],
         workers=workers,
         progress=progress,
         label=" + ".join(names),
@@ -172,7 +175,9 @@ def _rigid_pass(scene: Scene, names: Sequence[str], progress: bool) -> dict[str,
     pass_attrs = {"method": model.method, "n_nodes": model.n_nodes, "steps": int(steps)}
     for n, part in parts.items():
         if n == "trajectory":
-            out[n] = _rigid_dataset(part, status, model, scene)
+            out[n] = _rigid_dataset(part, status, scene)
+            if exits is not None:  # a domain's exits go with the trajectory
+                out[n] = out[n].assign(exit_vars(exits.exit_time, exits.exit_side))
         elif n == "poincare":
             # in a scene's result the crossing variables are prefixed so that they cannot clash
             # with the trajectory's x, y, theta (poincare_section itself keeps the plain names);

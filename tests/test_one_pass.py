@@ -202,3 +202,38 @@ def test_observers_see_the_stretch_before_a_failure_with_its_lanes_valid():
     x0, y0 = z0[:, 0], z0[:, 1]
     np.testing.assert_allclose(half[0], x0 / (1 - 0.5 * x0), rtol=1e-10)
     np.testing.assert_allclose(half[1], y0 * np.exp(-0.5), rtol=1e-10)
+
+
+def test_exits_are_a_part_of_the_one_pass(monkeypatch):
+    """A scene with a domain adds the exit part to its pass (one integration, the events'
+    form); its exits are those of the trajectory run alone through ``rigid._integrate``, and
+    terminal events cannot ride on a tangent system or come twice."""
+    from chaosfil.engine import ExitPart
+    from chaosfil.rigid import _integrate
+
+    sc = cf.Scene(
+        cf.CellularFlow(1.0),
+        ic=cf.RandomIC(6, seed=4, box=(-0.9, 0.9, -0.9, 0.9)),
+        t_end=20.0,
+        dt_sample=0.5,
+        tol=1e-10,
+        domain=cf.BoundedArray(nx=3, ny=3),
+    )
+    calls = _count_passes(monkeypatch)
+    ds = cf.run(sc)
+    assert calls == ["ObserverPass"]
+    monkeypatch.undo()
+    out = _integrate(
+        sc.flow, sc.initial_states(), ds.time.values, tol=1e-10, edges=sc.domain.edges(sc.flow)
+    )
+    exited = ds.status.values == "exited"
+    assert exited.any() and not exited.all(), "some members leave the 3 x 3 block in T = 20"
+    np.testing.assert_array_equal(exited, out["status"] == "exited")
+    np.testing.assert_allclose(ds.exit_time.values, out["exit_time"], rtol=0, atol=1e-12)
+    assert np.isnan(ds.x.values[exited, -1]).all() and np.isfinite(ds.x.values[~exited]).all()
+
+    edges = sc.domain.edges(sc.flow)
+    with pytest.raises(ValueError, match="one set of terminal events, on the plain field"):
+        ObserverPass([ExitPart(edges, 6, 20.0), lyapunov_part(sc, k=1)])
+    with pytest.raises(ValueError, match="got 2 parts with terminal events"):
+        ObserverPass([ExitPart(edges, 6, 20.0), ExitPart(edges, 6, 20.0)])
