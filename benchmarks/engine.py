@@ -63,22 +63,6 @@ def _interleave(fns: dict[str, Callable[[], Any]], rounds: int) -> dict[str, dic
 #: The target and stretch for ``chaosfil.run`` against the paper's method.
 TARGET_RUN, STRETCH_RUN = 100.0, 200.0
 
-_RUN_EARLIER = """Earlier runs of this table on the AMD EPYC machine on 2026-12-22:
-before 10:07 UTC, before the engine's per-batch bookkeeping was trimmed (`Lanes.store`, a
-scalar `set_time`), 108x by medians (paper 2761 ms, `run` 25.5 ms; 134x by minima, 146x by
-CPU time), and in the steady loop heyoka alone 10.0 ms, engine 13.0, `rigid._integrate`
-19.6, `run` 22.8 (121x); at 09:15 UTC,
-before explicit states were written to TOML one row per line (tomli_w alone: 4.2 ms for the
-256 states, now 2.7 ms), 73x by medians (paper 2868 ms, `run` 39.2 ms; 126x by minima, 114x
-by CPU time), and in the steady loop heyoka alone 9.0 ms, engine 12.5, `rigid._integrate`
-16.7, `run` 21.7 (132x); at 09:04-09:12 UTC (without the table of layers) 80x (paper 3829 ms,
-`run` 47.9 ms; 97x by minima, 128x by CPU time) and 68x (3158 ms, 46.7 ms; 86x, 120x). After
-the one-engine
-change, on the Intel Xeon machine (AVX-512; load average 3.08 at the start): paper 2173 ms
-(CPU 2517 ms), `chaosfil.run` 13.4 ms (CPU 14.1 ms), 162x by medians (158x by minima), 179x by
-CPU time, at tol 1e-07. Before the change (measured on the old main): 69x (paper
-1125 ms, `run` 16.3 ms; 79x in a quieter run)."""
-
 
 def run_vs_paper(n: int = 256, rounds: int = 15) -> str:
     import numba
@@ -134,8 +118,6 @@ medians: **{"met" if ratio >= TARGET_RUN else "not met"}** in this run, the stre
 {"met" if ratio >= STRETCH_RUN else "not met"}.
 
 {layers}
-
-{_RUN_EARLIER}
 """
 
 
@@ -303,164 +285,15 @@ def _events_one(
     return out, {k: tm[k]["cpu"] / tm["plain"]["cpu"] for k in names}
 
 
-#: The rows of the section on event integrators and its variants, with the first box kernel
-#: (this page, 2026-12-22 morning, AMD EPYC, 64 members, T = 1000, tol 1e-10, interleaved x9,
-#: load 1.66), kept beside the new ones.
+#: The head of the table of event passes against plain integration.
 _EVENTS_HEAD = (
     "| gamma | integrator | µs wall per filament·L/U0 | µs CPU per filament·L/U0 "
     "| × plain (wall) | × plain (CPU) |\n|---|---|---|---|---|---|"
 )
-_EVENTS_SECTION_EVENTS = f"""{_EVENTS_HEAD}
-| 0.7 | section | 6.07 | 10.72 | 1.41 | 1.31 |
-| 0.7 | section sin(theta-a) | 5.79 | 10.79 | 1.34 | 1.32 |
-| 0.7 | section before | 7.39 | 13.47 | 1.71 | 1.65 |
-| 0.7 | section scalar | 13.04 | 24.07 | 3.02 | 2.94 |
-| 0.7 | boxes | 6.20 | 11.73 | 1.44 | 1.43 |
-| 0.7 | boxes dense output only | 4.78 | 9.45 | 1.11 | 1.16 |
-| 0.7 | plain | 4.32 | 8.18 | 1.00 | 1.00 |
-| 1.0 | section | 6.39 | 11.32 | 1.42 | 1.35 |
-| 1.0 | section sin(theta-a) | 7.30 | 12.43 | 1.63 | 1.48 |
-| 1.0 | section before | 9.42 | 16.16 | 2.10 | 1.93 |
-| 1.0 | section scalar | 16.81 | 31.23 | 3.74 | 3.73 |
-| 1.0 | boxes | 5.63 | 11.17 | 1.25 | 1.33 |
-| 1.0 | boxes dense output only | 4.65 | 9.10 | 1.03 | 1.09 |
-| 1.0 | plain | 4.49 | 8.38 | 1.00 | 1.00 |
-| 1.4 | section | 10.45 | 18.12 | 1.96 | 1.73 |
-| 1.4 | section sin(theta-a) | 10.98 | 18.11 | 2.06 | 1.73 |
-| 1.4 | section before | 12.39 | 20.77 | 2.32 | 1.99 |
-| 1.4 | section scalar | 19.41 | 35.80 | 3.64 | 3.42 |
-| 1.4 | boxes | 8.43 | 15.99 | 1.58 | 1.53 |
-| 1.4 | boxes dense output only | 7.60 | 13.79 | 1.42 | 1.32 |
-| 1.4 | plain | 5.33 | 10.46 | 1.00 | 1.00 |"""
 
 
-#: The event rows as measured before the callbacks wrote into buffers (this page, December
-#: 2026; 64 members, T = 200, tol 1e-10, interleaved x5), kept beside the new numbers.
-_EVENTS_BEFORE = """| gamma | integrator | × plain (wall) | × plain (CPU) |
-|---|---|---|---|
-| 0.7 | section | 2.69 | 2.32 |
-| 0.7 | boxes | 4.02 | 3.33 |
-| 1.4 | section | 1.96 | 1.96 |
-| 1.4 | boxes | 3.50 | 3.47 |"""
-
-
-#: The event rows measured with the recording callback and the event sin(theta - angle)
-#: (this page, 2026-12-15 morning, 64 members, T = 200, tol 1e-10, interleaved x5, load ~2).
-_EVENTS_RECORDER = """| gamma | integrator | × plain (wall) | × plain (CPU) |
-|---|---|---|---|
-| 0.7 | section | 1.47 | 1.47 |
-| 0.7 | boxes | 1.51 | 1.52 |
-| 1.0 | section | 1.49 | 1.49 |
-| 1.0 | boxes | 1.96 | 1.96 |
-| 1.4 | section | 1.54 | 1.52 |
-| 1.4 | boxes | 2.22 | 2.20 |"""
-
-
-#: The event rows before the scaled box events (this page, 2026-12-15 afternoon; same sizes,
-#: section event ``sin theta cos a - cos theta sin a``, boxes the two unscaled cosine events
-#: recording x and y, load 7.1), kept beside the new numbers.
-_EVENTS_TWO_EVENT = """| gamma | integrator | × plain (wall) | × plain (CPU) |
-|---|---|---|---|
-| 0.7 | section | 1.43 | 1.44 |
-| 0.7 | boxes | 1.71 | 1.69 |
-| 1.0 | section | 1.43 | 1.46 |
-| 1.0 | boxes | 1.94 | 2.00 |
-| 1.4 | section | 1.38 | 1.46 |
-| 1.4 | boxes | 2.20 | 2.27 |"""
-
-
-#: Where the time beyond plain integration goes (profiled once, by hand, December 2026).
-_EVENTS_PROFILE = """Where the rest goes (cProfile and variants of the callback, one worker thread,
-256 members, gamma = 1, T = 200, tol 1e-8: 19 329 section crossings, 58 087 box-boundary
-roots). With a callback that does nothing the section already costs 1.36x plain: heyoka's
-event detection (about 1.18x) plus one Python call per root through pybind11. The old
-callback added ~4 µs per root (`np.array(ta.time)`, `update_d_output` from Python, the copy,
-four list appends: 2.3x plain in all); the recording callback adds ~0.8 µs (one copy of the
-step's Taylor coefficients into a buffer, one tuple append: 1.64x). For the boxes the
-propagation with its two events and three times as many roots is 2.1x plain before any
-callback body, so 1.5x is out of reach for them while every root calls Python. Outside the
-engine, the section's post-processing (projection onto the section, dedupe, theta
-unwrapping) went from 51 to 27 ms (one projection call for all crossings, the strip rule
-as array operations) and the visits from box roots from 110 to 27 ms. An event function
-that reuses the field's `sin theta`, `cos theta` (`sin theta cos a - cos theta sin a`) saves
-another ~0.05x but changes the Taylor decomposition and hence the rounding of every
-trajectory (after T = 200 the crossings are no longer the same ones), so it is not used:
-with `sin(theta - a)` the crossing times are bitwise those of the previous callbacks and the
-states agree to 4e-15, the sticking visits exactly.
-
-Later (the same day): the section event is now written `sin theta cos a - cos theta sin a`
-with `cos a`, `sin a` as two parameters (then `chaosfil.chaos.poincare.section_pars`), so it
-adds two O(1) products per Taylor order to the field's own `sin theta`, `cos theta` instead of a
-sine and a cosine series; the row *section sin(theta-a)* is the previous event function with the
-same recording callback. The crossings are those of an equally accurate, differently rounded
-integration (the section tests compare against brute-force roots and the reversibility
-round trips, not against bits). What is left above plain integration for the section is
-heyoka's event detection (the event's Taylor coefficients and the root isolation on every
-step) and one Python call per root through pybind11 (~0.5 µs); with the recording callback
-(~0.8 µs per root in all) that is the floor of this design, about 0.4x. For the boxes, two
-event functions and three times as many roots keep them at ~2x: below 1.5x needs roots found
-without a Python call each (e.g. isolating them afterwards on the stored Taylor coefficients
-of every step), which heyoka's event API does not offer. A variant of the box events with
-`2 pi gamma` and `cos 2 pi h` as parameters of their own (O(1) products) measured no faster
-(2.47x vs 2.28x plain at gamma 1.4, load ~8)."""
-
-
-#: The box detector on event integrators against the 1.5x target (variants measured by hand,
-#: December 22, before the continuous output replaced it).
-_EVENTS_BOXES = """The sticking boxes on event integrators, against the target of 1.5x
-(December 22, before the continuous output).
-heyoka sizes each step from the norms of the Taylor coefficients of the state *and* of the
-event functions: with `cos(2 pi x/W) - cos(2 pi h)` and the same in y the batches took 0.2%,
-10% and 18% more steps than plain integration at gamma 0.7, 1.0, 1.4 (64 members, T = 200).
-The detector now (i) scales both events by 2^-30 (a power of two: the same roots and signs),
-so the event integration is the plain one bit for bit (checked at tol 1e-6 to 1e-15, gamma
-0.1 to 5, closed form and quadrature); the events' series are then no longer under error
-control and heyoka's roots of them lie up to 1e-9 from the roots of the trajectory's own dense
-output (tol 1e-10), so each root is polished by two Newton steps on the crossed coordinate's
-Taylor polynomial (agreement with bisection on the plain dense output: 6e-14,
-`tests/chaos/test_sticking.py`); (ii) writes `cos(2 pi x/W) = cos A cos B - sin A sin B` and
-`cos(2 pi y/W) = cos A cos B + sin A sin B` with the field's own phases `A, B = pi gamma
-(x +- y)` (two products per Taylor order instead of two cosine series; `cos 2 pi h` a
-parameter); (iii) keeps per root four numbers in typed arrays and the coordinate's
-coefficients by one `memoryview` copy, no numpy call per root. The one product event (row
-*boxes product*, tried first) has the same roots and one root isolation per step instead of
-two, but a product series and both coordinates to record: it measures the same as the two
-events, which stay (no corner ambiguity). Variants, one worker thread, T = 200, load ~3.4
-(CPU ratios, gamma 0.7 / 1.0 / 1.4): events that never fire 1.15 / 1.14 / 1.14x plain (their
-series and the per-step exclusion test); firing, callbacks that do nothing 1.21 / 1.34 /
-1.34x (heyoka's root isolation and one Python call per root: 0.46, 1.0, 1.5 roots per
-filament·L/U0); callbacks that only append the four numbers 1.25 / 1.39 / 1.45x; the detector
-1.35 / 1.53 / 1.63x; with (i), (ii) and the section's recorder instead of (iii) 1.36 / 1.63 /
-1.73x; the detector before all three 1.51 / 1.92 / 2.10x. So 1.5x is reached at gamma 0.7
-(1.35 to 1.40x in the runs of that day), about at 1.0 (1.51 to 1.60x) and not at 1.4 (1.63 to
-1.70x): what is left there is the Python call and the copy of each of 1.5 roots per time unit
-(~0.5x above events that never fire). Below that needs roots without a Python call each:
-what the boxes do now."""
-
-
-#: The box rows of the last event-integrator detector (this page, 2026-12-22 morning, AMD
-#: EPYC, 64 members, T = 200, tol 1e-10, interleaved x5, load 3.3), kept beside the new ones.
-_EVENTS_SCALED = """| gamma | integrator | × plain (wall) | × plain (CPU) |
-|---|---|---|---|
-| 0.7 | boxes (scaled events, Newton-polished roots) | 1.39 | 1.39 |
-| 0.7 | boxes two-event | 1.55 | 1.55 |
-| 0.7 | boxes product | 1.39 | 1.39 |
-| 0.7 | boxes before | 1.94 | 1.93 |
-| 0.7 | boxes scalar | 3.47 | 3.46 |
-| 1.0 | boxes (scaled events, Newton-polished roots) | 1.51 | 1.52 |
-| 1.0 | boxes two-event | 1.87 | 1.87 |
-| 1.0 | boxes product | 1.55 | 1.55 |
-| 1.0 | boxes before | 2.67 | 2.68 |
-| 1.0 | boxes scalar | 3.78 | 3.80 |
-| 1.4 | boxes (scaled events, Newton-polished roots) | 1.69 | 1.70 |
-| 1.4 | boxes two-event | 2.24 | 2.25 |
-| 1.4 | boxes product | 1.67 | 1.68 |
-| 1.4 | boxes before | 3.19 | 3.21 |
-| 1.4 | boxes scalar | 4.12 | 4.15 |"""
-
-
-#: How the continuous-output section and boxes spend their time (measured by hand, 2026-12-22).
-_EVENTS_DENSE = """The section and the boxes now (December 22): no event functions. A plain
+#: How the continuous-output section and boxes spend their time (measured by hand).
+_EVENTS_DENSE = """How the section and the boxes work: no event functions. A plain
 propagation keeps heyoka's continuous output (`Lanes.until_dense`: the Taylor coefficients of
 every step, stored by heyoka as it goes) and the numba kernel
 `chaosfil.chaos._line_crossings.line_crossings` finds the crossings of the lines `theta =
@@ -468,9 +301,8 @@ pi/4 + n pi` (theta reduced modulo 2 pi after every step), resp. `x, y = (n +- h
 after each call, without the GIL: a bound on each step's deviation from its chord (all
 coefficients are read, so no crossing is missed), one root per line on monotone steps and, on
 the others, each line's roots isolated by bisection with Taylor-expansion bounds (so a graze
-is resolved as two crossings down to 1e-13 of a step; the first version of the kernel, in
-the previous table, sampled such steps at 33 points and missed pairs closer than 1/32 of a
-step), then Newton's method safeguarded by bisection to machine precision
+is resolved as two crossings down to 1e-13 of a step), then Newton's method safeguarded by
+bisection to machine precision
 (`tests/chaos/test_line_crossings.py`: random cubics against their companion-matrix roots,
 forward and backward, a wrapped coordinate; `tests/chaos/test_poincare.py`: brute-force
 roots, grazes of 1e-6 and 1e-9, the event section; `tests/chaos/test_sticking.py`: the visits
@@ -532,46 +364,11 @@ without the kernel. Where the wall and CPU columns agree, the process had about 
 {_EVENTS_HEAD}
 {rows}
 
-{verdict} The ratios of this two-thread benchmark moved by up to about ±0.15 from run to
-run on this machine (December 22; e.g. the section at gamma = 1.4: 1.30, 1.42, 1.53 and 1.58
-in four runs of the same code, other jobs beside some of them); what is left above plain
-integration is mostly heyoka's continuous output itself (below).
-
-The run this table replaced (2026-12-22, session 6, same code for the section and the boxes,
-with the section by events beside them), CPU over plain at gamma = 0.7 / 1.0 / 1.4: the
-section 1.30 / 1.39 / 1.32x, the boxes 1.34 / 1.51 / 1.43x, the section by events 1.28 / 1.45
-/ 1.49x, the continuous output alone 1.06 / 1.32 / 1.31x.
-
-Previous measurement (same sizes and load conditions, 2026-12-22 morning: the section by
-events; *before* the first callbacks, *scalar* on scalar integrators, *sin(theta-a)* the
-event function before it reused the field's `sin theta`, `cos theta`; the boxes with the first
-continuous-output kernel, which sampled non-monotone steps at 33 points):
-
-{_EVENTS_SECTION_EVENTS}
-
-Previous measurement (64 members, T = 200, tol 1e-10, before the buffers):
-
-{_EVENTS_BEFORE}
-
-Previous measurement (same sizes, recording callback, event `sin(theta - angle)`):
-
-{_EVENTS_RECORDER}
-
-Previous measurement (same sizes, before the scaled box events; load 7.1):
-
-{_EVENTS_TWO_EVENT}
-
-Previous measurement (same sizes, the box detector on event integrators and its variants:
-*two-event* unscaled cosine events recording x and y, *product* one product event,
-*before* the first callbacks, *scalar* on scalar integrators; AMD EPYC, load 3.3):
-
-{_EVENTS_SCALED}
+{verdict} The ratios of this two-thread benchmark move by up to about ±0.15 from run to
+run on this shared machine; what is left above plain integration is mostly heyoka's
+continuous output itself (below).
 
 {_EVENTS_DENSE}
-
-{_EVENTS_PROFILE}
-
-{_EVENTS_BOXES}
 """
 
 
@@ -606,10 +403,7 @@ def fig3a_point(t_meas: float, n: int = 400, gamma: float = 1.0) -> str:
 no Python per tau; `benchmarks.lyapunov --fig3a` compares its forms), tol 1e-8, tau = 1,
 SIMD batches of 8 on 2 threads; measured {what}: wall {wall * scale:.1f} s, CPU
 {cpu * scale:.1f} s (CPU/2 = {cpu * scale / 2:.1f} s: the wall time on two otherwise idle
-cores). lambda_1 = {r.mean[0]:.4f} ± {r.stderr[0]:.4f}. Before the one-engine change: 78 s at
-gamma = 1
-on a quiet machine (Benettin QR every tau in Python over batches of 4; this page's older
-section: 2.3 min as measured, 1.8 min CPU/2).
+cores). lambda_1 = {r.mean[0]:.4f} ± {r.stderr[0]:.4f}.
 """
 
 

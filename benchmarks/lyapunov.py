@@ -300,10 +300,10 @@ def fig3a_compare(
     parts = [
         "## Fig. 3a point: lambda_1, now vs before (benchmarks/lyapunov.py --fig3a)",
         "",
-        f"*{time.strftime('%Y-%m-%d %H:%M')} UTC · {os.cpu_count()} cores, {_cpu()} "
+        f"*{os.cpu_count()} cores, {_cpu()} "
         f"({_vector_isa()}; heyoka {hy.__version__}, recommended SIMD size "
         f"{hy.recommended_simd_size()}); load average {load0[0]:.1f} / {load0[1]:.1f} / "
-        f"{load0[2]:.1f} (1/5/15 min) at the start — the machine is shared (the lead's jobs "
+        f"{load0[2]:.1f} (1/5/15 min) at the start — the machine is shared (other jobs "
         "run beside it), so CPU/2 is the estimate for two otherwise idle cores.*",
         "",
         "Fig. 3a point: 400 ICs (RandomIC seed 11) × T = 2e4, lambda_1 only (k = 1, the "
@@ -443,8 +443,6 @@ def _full_points(gammas: tuple[float, ...], seeds: tuple[int, ...]) -> list[str]
         "\n".join(paired),
         "",
         _verdict(walls, worst_z),
-        "",
-        _EARLIER,
     ]
 
 
@@ -479,46 +477,6 @@ def _z(d: np.ndarray) -> float:
 
 def _paired_row(g: float, seed: str, name: str, d: np.ndarray) -> str:
     return f"| {g:g} | {seed} | {name} | {d.mean():+.5f} | {_se(d):.5f} | {_z(d):+.2f} |"
-
-
-#: Earlier measurements of the point, kept beside the new ones.
-_EARLIER = (
-    "Earlier measurements of the same point at tol 1e-8, kept. Intel Xeon (AVX-512), "
-    "2026-12-15, load 5–10: bare integrators 2.50 µs CPU per filament·L/U0 (plain "
-    "field), 7.26 (normalised tangent), 3.97 (linear tangent); full point, linear "
-    "tangent, 100.1 s wall / 37.9 s CPU (CPU/2 19.0 s), lambda_1 = 0.3642 ± 0.0030; "
-    "normalised tangent 109.7 s / 55.3 s, 0.3647 ± 0.0030 (paired difference −0.0005, "
-    "s.e. 0.0013). AMD EPYC, `reproduce --full` of 2026-12-22 (seed 0, idle machine): "
-    "27.6–49.1 s wall per point, 41.3 s at gamma = 1.0. Before those: 78 s on a quiet "
-    "machine (before the one-engine change: Benettin QR every tau in Python, batches of 4); "
-    "3.3 min wall / "
-    "5.1 min CPU (section 'full_runs', QR path, load 1.7–2.0); 59.0 s wall / 65.4 s CPU "
-    "(section 'engine', the normalised tangent, loaded machine)."
-    "\n\n"
-    "Earlier measurements with the forward-mode (dual-number) tangent system, before J v "
-    "was written per mode pair (AMD EPYC, 2026-12-22 03:29 UTC, load 1.3–1.9): bare "
-    "integrators 8.78 (8.54) µs CPU per filament·L/U0 at tol 1e-8, 7.13 (7.10) at 1e-7, "
-    "5.23 (4.99) at 1e-6; through lyapunov_spectrum (1 thread) 8.05 at 1e-7; full points "
-    "at gamma = 0.5: 31.6 s wall / 60.3 s CPU at 1e-8, 24.8 s / 47.4 s at 1e-7; at gamma "
-    "= 1: 45.9 s / 88.7 s at 1e-8, 36.2 s / 70.8 s at 1e-7 (lambda_1 0.3651 ± 0.0028 and "
-    "0.3654 ± 0.0029). The two tangent forms side by side in one process (full point, "
-    "gamma = 1, tol 1e-7, alternating, 2026-12-22 during the change, load 1.1 → 1.9): 40.1 s "
-    "wall before, 31.0 s now (60.8 s CPU against 78.0 s); a second pair, disturbed by other "
-    "load, 0.81x by medians."
-    "\n\n"
-    "The block of 2026-12-22 05:47 UTC (load 0.8–1.8, tol 1e-8 before "
-    "and 1e-7 now, both in physical coordinates, seed 11): full points at gamma = 0.5 "
-    "32.3 s wall / 61.8 s CPU at 1e-8 and 22.4 s / 42.8 s at 1e-7; at gamma = 1 41.4 s "
-    "/ 81.4 s and 37.4 s / 72.1 s; lambda_1 at 1e-7 minus at 1e-8 on the same ICs "
-    "−0.00172 ± 0.00126 (gamma = 0.5) and +0.00047 ± 0.00154 (gamma = 1)."
-    "\n\n"
-    "The block of 2026-12-22 07:52 UTC (the cell path's code of the 08:47 UTC run, seeds "
-    "11–13, load 1.3–2.0; its reference rows ran 1.3–1.9x faster than those of 08:47): at "
-    "gamma = 0.5 the reference 53.3 / 44.6 / 50.4 s wall, before 22.1 / 19.1 / 19.0 s, now "
-    "18.2 / 14.6 / 13.9 s; at gamma = 1 the reference 65.7 s, before 28.9 s, now 25.3 s "
-    "(49.8 s CPU); at T = 200 1.14x less CPU now than before. Every run's steps, lambda_1 "
-    "and paired differences were those of the 08:47 run, to the digits shown."
-)
 
 
 def main() -> None:

@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import argparse
 import copy
-import datetime as _dt
 import math
 import os
 import pickle
@@ -588,7 +587,6 @@ def machine_info() -> dict[str, str]:
         "numba": numba.__version__,
         "scipy": scipy.__version__,
         "chaosfil": chaosfil.__version__,
-        "date": _dt.datetime.now().strftime("%Y-%m-%d %H:%M"),
         "simd": str(heyoka.recommended_simd_size()),
         "load": load_average(),
     }
@@ -751,15 +749,6 @@ def rk4(results: list[Result], label: str) -> Result:
     return next(r for r in results if r.group.startswith("paper") and r.label == label)
 
 
-#: The headline of the runs before this page's, kept beside it.
-EARLIER = (
-    "Earlier run, before the one-engine change, Intel Xeon (AVX-512), 2026-12-14 "
-    "18:25, load average 0.53 → 1.75: the paper's method 2671 ms (interleaved, median of 7); "
-    "the fastest heyoka configuration (*direct reused, tol 1e-07*) 11.7 ms, 228x; through "
-    "`rigid._integrate` (tol 1e-07) 19.9 ms, 134x."
-)
-
-
 def headline_text(h: dict[str, Any], il: dict[str, Any], n: int, gamma: float = 1.0) -> str:
     """The headline paragraph: speed-ups from the interleaved re-timing, sweep figures beside."""
     base, best, bi = h["base"], h["best"], h["best_integrate"]
@@ -817,7 +806,7 @@ def markdown(
     parts = [
         "## Rigid filament: work-precision of the trajectory to T = 10",
         "",
-        f"*{mach['date']} · {mach['cpu']}, {mach['cores']} cores (every parallel method uses 2 "
+        f"*{mach['cpu']}, {mach['cores']} cores (every parallel method uses 2 "
         f"threads; heyoka SIMD batch size {mach['simd']}) · Python {mach['python']}, numpy "
         f"{mach['numpy']}, heyoka {mach['heyoka']}, numba {mach['numba']}, scipy "
         f"{mach['scipy']}, chaosfil {mach['chaosfil']}; load average {mach['load']} at the "
@@ -826,8 +815,6 @@ def markdown(
         + (" (quick mode: fewer members and repeats)." if args.quick else "."),
         "",
         headline_text(h, info["interleaved"], n),
-        "",
-        EARLIER,
         "",
         *(
             [
