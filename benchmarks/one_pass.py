@@ -208,6 +208,82 @@ def targets(rounds: int, quick: bool) -> str:
     return "\n".join(lines)
 
 
+class _Silent:
+    """An observing part that asks for the continuous output and does nothing with it: what
+    recording and gathering the steps cost beside a pacing part."""
+
+    rank, dense = 0, True
+
+    def __init__(self, end: float) -> None:
+        self.end = end
+
+    def form(self, m: Any, b: Any) -> Any:
+        return m.plain(b)
+
+    def on_call(self, lanes: Any, call: Any) -> None:
+        """Nothing: the stretch is only recorded."""
+
+
+def floor(rounds: int, quick: bool) -> str:
+    """Where the one pass's time goes: the spectrum's engine pass alone, the same pass with
+    every step recorded and gathered for an observer that does nothing, and ``run``."""
+    from chaosfil.chaos.lyapunov import lyapunov_part  # the part whose pass is timed
+
+    rows = []
+    for k, (n, t_end) in (
+        (1, (8, 50.0) if quick else (32, 200.0)),
+        (3, (8, 20.0) if quick else (16, 50.0)),
+    ):
+        sc = cf.Scene(
+            cf.CellularFlow(1.0),
+            ic=cf.RandomIC(n, seed=3),
+            t_end=t_end,
+            dt_sample=1.0,
+            tol=1e-8,
+            observe=["trajectory", "poincare", "lyapunov"],
+            options={"lyapunov": {"tau": 1.0, "k": k}},
+        )
+
+        def pass_of(silent: bool, sc: Any = sc, k: int = k, t_end: float = t_end) -> None:
+            p = lyapunov_part(sc, tau=1.0, k=k)
+            parts = [p, _Silent(t_end)] if silent else [p]
+            engine.observe(p.spec.model, p.spec.pars, p.z0, parts)
+
+        fns = {
+            "the spectrum's engine pass alone": lambda f=pass_of: f(False),
+            "the same, every step recorded and gathered (no observer work)": (
+                lambda f=pass_of: f(True)
+            ),
+            "run: trajectory + poincare + lyapunov": lambda sc=sc: cf.run(sc),
+        }
+        for f in fns.values():
+            f()
+        tm = interleave_runs(fns, rounds)
+        cpu = {name: statistics.median(v["cpu"]) for name, v in tm.items()}
+        base = cpu["the spectrum's engine pass alone"]
+        rows += [
+            f"| {k} | {n} × {t_end:g} | {name} | {c:.3f} | {c / base:.2f} |"
+            for name, c in cpu.items()
+        ]
+    return "\n".join(
+        [
+            "### Where the one pass's time goes",
+            "",
+            f"Process CPU time (all threads), medians of {rounds} interleaved rounds, the same "
+            "scenes as above at smaller sizes. Recording the steps is a Python step callback "
+            "per step (heyoka offers no compiled one that keeps the Taylor coefficients short "
+            "of its continuous output, whose fixed cost per call is larger, table below): it "
+            "is the floor of a pass that reads sections and samples from the spectrum's own "
+            "integration, and what the observers themselves add is the difference to the "
+            "last row.",
+            "",
+            "| k | members × T | what | CPU s | × the pass alone |",
+            "|---|---|---|---:|---:|",
+            *rows,
+        ]
+    )
+
+
 class _Calls:
     """A pass that propagates in calls of ``span`` to ``t_end`` keeping every call's Taylor
     polynomials (``Lanes.until_dense``), and counts the steps."""
@@ -287,7 +363,11 @@ def main() -> None:
     args = ap.parse_args()
     rounds = 2 if args.quick else 5
     text = "\n\n".join(
-        [targets(rounds, args.quick), dense_modes(rounds, 100.0 if args.quick else 500.0)]
+        [
+            targets(rounds, args.quick),
+            floor(3 if args.quick else rounds, args.quick),
+            dense_modes(rounds, 100.0 if args.quick else 500.0),
+        ]
     )
     print(text)
     if not args.quick:

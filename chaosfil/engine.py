@@ -183,7 +183,7 @@ def lane_ok(outcome: Any, t_reached: float, t_target: float, finite: bool) -> bo
 
 #: Steps below which :meth:`Lanes.until_dense` records the Taylor coefficients in a step
 #: callback instead of asking heyoka for its continuous output: recorded steps are cheaper for
-#: calls of up to ~1000 steps, continuous output for calls of ~5000 (benchmarks/one_pass.py,
+#: calls of up to ~1000 steps, the two cost about the same at ~5000 (benchmarks/one_pass.py,
 #: docs/accuracy.md section one-pass).
 RECORD_STEPS = 2000
 
