@@ -88,6 +88,7 @@ class SurfacePart:
         self.t_transient, self.max_crossings = t_transient, max_crossings
         self.want = SECTION_DIRECTIONS[direction]
         self.d = system.dimension
+        self.dense_vars = self.d + 1  # the state and the surface variable
         self.compact = bool(model.compiles_slowly)
         angle = system.angle
         self.engine = {"angle": angle, "scalar": z0.shape[0] == 1}
