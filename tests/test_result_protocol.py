@@ -26,7 +26,7 @@ RUNNING = (0.890851, 0.147301, math.pi / 4)  # the running orbit at gamma = 1.09
 
 def _orbit_branch() -> xr.Dataset:
     orbit = cf.periodic_orbit(cf.CellularFlow(1.09), RUNNING)
-    return cf.continue_orbit(orbit, [1.09, 1.085])
+    return cf.continue_orbit(orbit, "gamma", [1.09, 1.085])
 
 
 def _step_fit() -> xr.Dataset:
@@ -155,7 +155,7 @@ def test_a_periodic_orbit_that_did_not_converge_says_so():
     assert ds.status.values.tolist() == ["not_converged"]
     assert "residual" in str(ds.status_reason.values[0]), ds.status_reason.values
     with pytest.raises(ValueError, match="converged"):
-        cf.continue_orbit(short, [1.085])
+        cf.continue_orbit(short, "gamma", [1.085])
     assert cf.periodic_orbit(cf.CellularFlow(1.09), guess).dataset.status.values.tolist() == ["ok"]
 
 

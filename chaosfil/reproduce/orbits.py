@@ -87,13 +87,7 @@ def branches(sizes: OrbitSizes) -> dict[str, xr.Dataset]:
     out = {}
     for name, guess in GUESSES.items():
         orbit = periodic_orbit(flow, guess)
-        here = continue_orbit(orbit, [START_GAMMA])
-        parts = [
-            continue_orbit(orbit, down).isel(gamma=slice(None, None, -1)),
-            here,
-            continue_orbit(orbit, up),
-        ]
-        out[name] = xr.concat(parts, dim="gamma")
+        out[name] = continue_orbit(orbit, "gamma", np.concatenate([down[::-1], [START_GAMMA], up]))
     return out
 
 

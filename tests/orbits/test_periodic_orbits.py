@@ -29,7 +29,6 @@ from chaosfil.orbits import (
     reversing_involutions,
     symmetric_orbits,
 )
-from chaosfil.orbits.continuation import _bifurcation
 
 G109 = cf.CellularFlow(1.09)
 # section points of the two attracting running orbits at gamma = 1.09 (6 digits, as a user
@@ -157,36 +156,14 @@ def test_an_elliptic_orbit_sits_in_an_island(symmetric_07):
 
 
 # ------------------------------------------------------------------ continuation
-def test_continuation_follows_the_branch_and_marks_period_doubling(running):
+def test_continuation_agrees_with_direct_shooting(running):
     ox = running[0]
-    ds = continue_orbit(ox, [1.0925, 1.095])
-    assert bool((ds.status == "ok").all())
-    assert ds.period.values[0] == pytest.approx(
-        periodic_orbit(
-            cf.CellularFlow(1.0925), (float(ds.x[0]), float(ds.y[0]), math.pi / 4)
-        ).period,
-        rel=1e-8,
-    ), "continuation and direct shooting agree"
-    # the (2, 0) orbit's multiplier passes -1 between 1.09 (-0.98) and 1.095
-    assert "-1" in list(ds.bifurcation.values)
-    assert not bool(ds.stable.values[-1])
-    back = continue_orbit(ox, [1.085])
-    assert str(back.status.values[0]) == "ok" and bool(back.stable[0])
-    # starting at the orbit's own gamma repeats it, then goes on (no zero-length secant)
-    again = continue_orbit(ox, [1.09, 1.085])
-    assert bool((again.status == "ok").all())
-    assert float(again.period[0]) == pytest.approx(ox.period, rel=1e-8)
-    assert float(again.period[1]) == pytest.approx(float(back.period[0]), rel=1e-8)
-
-
-def test_bifurcation_classifier():
-    assert _bifurcation(np.array([0.5, 0.9]), np.array([0.5, 1.1])) == "+1"
-    assert _bifurcation(np.array([-0.9, 0.2]), np.array([-1.1, 0.2])) == "-1"
-    assert (
-        _bifurcation(np.array([0.5 + 0.8j, 0.5 - 0.8j]), np.array([0.6 + 0.9j, 0.6 - 0.9j]))
-        == "torus"
-    )
-    assert _bifurcation(np.array([0.5, 0.6]), np.array([0.4, 0.7])) == ""
+    ds = continue_orbit(ox, "gamma", [1.0925, 1.09])
+    assert ds.status.values.tolist() == ["ok", "ok"], ds.status_reason.values
+    direct = periodic_orbit(cf.CellularFlow(1.0925), (float(ds.x[0]), float(ds.y[0]), math.pi / 4))
+    assert float(ds.period[0]) == pytest.approx(direct.period, rel=1e-8)
+    # the orbit's own value is the orbit itself (no step taken)
+    assert float(ds.period[1]) == ox.period and int(ds.steps[1]) == 0
 
 
 # ------------------------------------------------------------------ indicator maps

@@ -1,0 +1,183 @@
+"""Continuation of periodic orbits (`continue_orbit`) in a named parameter, against oracles.
+
+Oracles: equivariance (the image of an orbit under a symmetry of the cellular flow must give
+the image of its branch: the same periods and bifurcations, whichever section point it starts
+from); a monodromy matrix computed independently, by central finite differences of scipy's
+DOP853 flow of the numpy closed-form field (``conftest.py``), on both sides of the period
+doubling; Liouville's formula; the closed-form Hopf value of the Lorenz equilibria.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+import chaosfil as cf
+from chaosfil.orbits import continue_orbit, flow_symmetries, periodic_orbit
+from chaosfil.orbits._section import SectionFlow
+from chaosfil.orbits.continuation import _crossed
+from chaosfil.orbits.shooting import reduce_state
+
+G109 = cf.CellularFlow(1.09)
+# section points at gamma = 1.09, 6 digits as read off settled trajectories
+RUNNING_X = (0.890851, 0.147301, math.pi / 4)  # lattice (2, 0), period 6.142
+RUNNING_Y4 = (-0.773995, 0.893429, math.pi / 4)  # lattice (0, 4), period 12.43
+LORENZ = cf.ODE(
+    {"x": "sigma*(y - x)", "y": "x*(rho - z) - y", "z": "x*y - beta*z"},
+    params={"sigma": 10.0, "rho": 28.0, "beta": 8 / 3},
+)
+
+
+@pytest.fixture(scope="module")
+def doubled():
+    """The doubled running orbit (0, 4) from its 6-digit point, and its image (4, 0) from the
+    6-digit image of that point under the quarter turn ``(y, x + W, pi/2 - theta)``."""
+    oy = periodic_orbit(G109, RUNNING_Y4)
+    turn = next(
+        s
+        for s in flow_symmetries(G109)
+        if not s.reversing and s.R == ((0, 1), (1, 0)) and s.offset == (0.0, 1.0)
+    )
+    ox = periodic_orbit(G109, np.round(turn.apply(np.array(RUNNING_Y4)), 6))
+    return oy, ox
+
+
+def test_the_image_of_the_doubled_orbit_continues_to_the_image_branch(doubled):
+    """The two images, and the (0, 4) orbit started from another of its four section points
+    (the start that followed another orbit under the earlier fixed-step corrector), give the
+    same periods to 1e-8 and the same bifurcations at 1.095 and 1.1."""
+    oy, ox = doubled
+    assert oy.lattice == (0, 4) and ox.lattice == (4, 0), (oy, ox)
+    assert ox.period == pytest.approx(oy.period, rel=1e-10)
+    third = SectionFlow(G109, 1e-12).crossings(oy.state, 3, 100.0)[-1].Z
+    o3 = periodic_orbit(G109, reduce_state(G109, third, math.pi / 4))
+    assert o3.period == pytest.approx(oy.period, rel=1e-10) and o3.lattice == (0, 4)
+    runs = [continue_orbit(o, "gamma", [1.095, 1.1]) for o in (oy, ox, o3)]
+    ref = runs[0]
+    assert ref.status.values.tolist() == ["ok", "ok"], ref.status_reason.values
+    for ds in runs[1:]:
+        assert ds.status.values.tolist() == ["ok", "ok"], ds.status_reason.values
+        np.testing.assert_allclose(ds.period.values, ref.period.values, rtol=1e-8)
+        assert ds.bifurcation.values.tolist() == ref.bifurcation.values.tolist()
+        assert ds.event_kind.values.tolist() == ref.event_kind.values.tolist()
+        np.testing.assert_allclose(ds.event_value.values, ref.event_value.values, atol=2e-6)
+        np.testing.assert_allclose(ds.multiplier_abs.values, ref.multiplier_abs.values, rtol=1e-5)
+    # the image's lattice vector is the quarter turn of the branch's
+    assert list(runs[1].attrs["lattice"]) == [4, 0] and list(ref.attrs["lattice"]) == [0, 4]
+
+
+def _fd_multipliers(oracles, gamma: float, z0: np.ndarray, period: float) -> np.ndarray:
+    """Non-trivial multipliers of the monodromy matrix by central differences of the DOP853
+    flow of the closed-form field: no heyoka and no variational equations. The step 1e-7
+    keeps the O(h^2) error of the eigenvalues near 1e-5 (it is 1e-3 at 1e-6: the flow over a
+    period is strongly nonlinear) and the rounding error (1e-13 / 1e-7) at 1e-6."""
+
+    def flow(z: np.ndarray) -> np.ndarray:
+        sol = solve_ivp(
+            lambda t, y: oracles.closed_field(y, gamma),
+            (0.0, period),
+            z,
+            method="DOP853",
+            rtol=1e-13,
+            atol=1e-13,
+        )
+        return sol.y[:, -1]
+
+    h = 1e-7
+    M = np.column_stack([(flow(z0 + h * e) - flow(z0 - h * e)) / (2 * h) for e in np.eye(3)])
+    mu = np.linalg.eigvals(M)
+    return np.sort_complex(np.delete(mu, int(np.argmin(np.abs(mu - 1)))))
+
+
+def test_the_primary_orbit_doubles_its_period_between_1085_and_1095(oracles):
+    """Continued both ways from 1.09, the (2, 0) orbit is stable at 1.085 and has a multiplier
+    beyond -1 at 1.095; the period doubling is located between them to 1e-6, with a multiplier
+    at -1 there, and the multipliers agree with the finite-difference monodromy."""
+    orbit = periodic_orbit(G109, RUNNING_X)
+    ds = continue_orbit(orbit, "gamma", [1.095, 1.085])
+    assert ds.status.values.tolist() == ["ok", "ok"], ds.status_reason.values
+    assert ds.bifurcation.values.tolist() == ["period_doubling", ""]
+    assert not bool(ds.stable[0]) and bool(ds.stable[1])
+    assert ds.event_kind.values.tolist() == ["period_doubling"]
+    at = float(ds.event_value[0])
+    assert 1.09 < at < 1.095 and float(ds.event_uncertainty[0]) <= 5e-7, at
+    mu_at = ds.event_multiplier_real.values[0]
+    assert np.min(np.abs(mu_at + 1)) < 1e-4, mu_at
+    fd = {}
+    for i, g in enumerate((1.095, 1.085)):
+        z0 = np.array([float(ds.x[i]), float(ds.y[i]), math.pi / 4])
+        fd[g] = _fd_multipliers(oracles, g, z0, float(ds.period[i]))
+        ours = ds.multiplier_real.values[i] + 1j * ds.multiplier_imag.values[i]
+        np.testing.assert_allclose(np.sort_complex(ours), fd[g], atol=1e-4, err_msg=str(g))
+    assert np.min(fd[1.085].real) > -1 and np.max(np.abs(fd[1.085])) < 1, fd[1.085]
+    assert np.min(fd[1.095].real) < -1, fd[1.095]
+
+
+def test_a_corrector_far_from_its_predictor_halves_the_step():
+    """A jump bound 20 times tighter refuses the default's steps and halves them: more steps,
+    the same orbit at the end (the answer does not depend on the step control)."""
+    orbit = periodic_orbit(G109, RUNNING_X)
+    default = continue_orbit(orbit, "gamma", [1.0875])
+    strict = continue_orbit(orbit, "gamma", [1.0875], max_jump=1e-4)
+    assert int(strict.steps[0]) > int(default.steps[0]), (strict.steps, default.steps)
+    assert float(strict.period[0]) == pytest.approx(float(default.period[0]), rel=1e-9)
+
+
+def test_the_lorenz_ab_orbit_continues_in_rho():
+    """AB (Viswanath's period at rho = 28) continued both ways: its period at rho = 24 and 30
+    by direct shooting at those values, Liouville's formula at each, and no bifurcation on
+    the way (its multipliers stay real, one above 1)."""
+    ab = periodic_orbit(LORENZ, (-13.7636, -19.5788, 27.0), surface="z - 27", tol=1e-15)
+    ds = continue_orbit(ab, "rho", [24.0, 30.0])
+    assert ds.status.values.tolist() == ["ok", "ok"], ds.status_reason.values
+    assert ds.bifurcation.values.tolist() == ["", ""] and ds.sizes["event"] == 0
+    for i, rho in enumerate((24.0, 30.0)):
+        direct = periodic_orbit(
+            LORENZ.with_params(rho=rho), ds.state.values[i], period=float(ds.period[i]), tol=1e-15
+        )
+        assert direct.status == "ok", direct.status_reason
+        assert float(ds.period[i]) == pytest.approx(direct.period, rel=1e-10)
+        mu = ds.multiplier_real.values[i]
+        beta = 8 / 3
+        assert np.prod(mu) == pytest.approx(math.exp(-(11 + beta) * float(ds.period[i])), rel=1e-6)
+    assert ds.sizes["multiplier"] == 2 and ds.attrs["continuation_parameter"] == "rho"
+
+
+def test_the_test_functions_mark_only_crossings():
+    """The test functions see a crossing only when a multiplier passes +1, -1 or the unit
+    circle: a saddle whose multipliers stay real and off +-1 crosses nothing."""
+    assert _crossed(np.array([4.7, 1e-10]), np.array([5.2, 1e-11])) == []
+    assert _crossed(np.array([-0.9, 0.2]), np.array([-1.1, 0.2])) == ["period_doubling"]
+    assert _crossed(np.array([0.9, 0.2]), np.array([1.1, 0.2])) == ["branch_point"]
+    pair = np.array([0.5 + 0.8j, 0.5 - 0.8j])
+    assert _crossed(pair, pair * 1.2) == ["torus"]
+
+
+@pytest.mark.parametrize(
+    ("args", "kw", "match"),
+    [
+        (("rho", [27.0]), {}, "parameter must be one of 'gamma'"),
+        (("gamma", [1.0, math.nan]), {}, "values must contain only finite values"),
+        (("gamma", []), {}, "values must hold at least one value"),
+        (("gamma", [1.0]), {"max_jump": 0.0}, "max_jump"),
+        (("gamma", [1.0]), {"segments": 4}, "segments is for an ODE orbit"),
+    ],
+)
+def test_bad_input_is_one_line(args, kw, match):
+    orbit = periodic_orbit(G109, RUNNING_X)
+    with pytest.raises(ValueError, match=match) as e:
+        continue_orbit(orbit, *args, **kw)
+    assert "\n" not in str(e.value)
+
+
+def test_an_unknown_ode_parameter_and_an_unconverged_orbit_are_refused():
+    ab = periodic_orbit(LORENZ, (-13.7636, -19.5788, 27.0), surface="z - 27")
+    with pytest.raises(ValueError, match=r"parameter must be one of 'sigma', 'rho', 'beta', got 'r'"):
+        continue_orbit(ab, "r", [27.0])
+    short = periodic_orbit(LORENZ, (-13.7, -19.5, 27.0), surface="z - 27", max_iter=1)
+    assert not short.converged
+    with pytest.raises(ValueError, match="must be a converged orbit"):
+        continue_orbit(short, "rho", [27.0])
