@@ -29,6 +29,7 @@ from scipy.special import ellipk
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from benchmarks import validation_continuation  # noqa: E402
 from benchmarks._report import DOCS, cpu_model, write_section  # noqa: E402
 from chaosfil import ODE, lyapunov_spectrum, periodic_orbit  # noqa: E402
 
@@ -256,6 +257,7 @@ def main() -> None:
     t0 = time.perf_counter()
     rows = [spectrum_row(s, 2e3 if args.quick else t_ends[s.name.split()[0]]) for s in SPECTRA]
     write_section("spectra", _spectra_markdown(rows, time.perf_counter() - t0), PAGE)
+    validation_continuation.main()
     print(PAGE.read_text())
 
 

@@ -131,9 +131,7 @@ class _ODEBranch:
 
     unit = "relative"
 
-    def __init__(
-        self, orbit: ODEOrbit, parameter: str, xtol: float, segments: int | None
-    ) -> None:
+    def __init__(self, orbit: ODEOrbit, parameter: str, xtol: float, segments: int | None) -> None:
         self.orbit, self.parameter, self.xtol = orbit, parameter, xtol
         self.system = orbit.system
         self.p0 = float(orbit.system.params[parameter])
@@ -153,13 +151,10 @@ class _ODEBranch:
         prob = self.problem(self.p0)
         self.u0 = prob.mesh(orbit.state, t_leg, segments)
         self.ref = np.asarray(orbit.state, dtype=float)
-        self.f_ref = self._field(self.p0)(self.ref)
+        self.f_ref = prob.field(self.ref)
 
     def _system(self, p: float) -> ODE:
         return self.system.with_params(**{self.parameter: p})
-
-    def _field(self, p: float) -> Any:
-        return lambda z, f=_Formulas(self._system(p), self.model, []): f(z)[0]
 
     def problem(self, p: float) -> MultipleShooting:
         if p not in self._problems:
@@ -323,9 +318,7 @@ class _Follower:
         _, J, _ = self.b.residual(u, p)
         return np.linalg.lstsq(J, -self.d_param(u, p), rcond=None)[0]
 
-    def step(
-        self, a: _Point, v: np.ndarray, dtdp: float | None, h: float
-    ) -> tuple[_Point, float]:
+    def step(self, a: _Point, v: np.ndarray, dtdp: float | None, h: float) -> tuple[_Point, float]:
         """One predictor-corrector step of size ``h`` from ``a``: the new point and the
         predictor's error, or ``ValueError`` where the corrector fails the checks."""
         p = a.p + h
@@ -451,7 +444,9 @@ class _Follower:
                                 labels.append("fold")
                     continue
                 steps += 1
-                for kind in _crossed(a.orbit[0].section_multipliers, new.orbit[0].section_multipliers):
+                for kind in _crossed(
+                    a.orbit[0].section_multipliers, new.orbit[0].section_multipliers
+                ):
                     events.append(self.locate(kind, a, new))
                     labels.append(kind)
                 new.u = b.accepted(new.u, new.p, new.orbit[1])
@@ -561,8 +556,8 @@ def continue_orbit(
     known = ("gamma",) if isinstance(orbit, PeriodicOrbit) else orbit.system.param_names
     if not isinstance(parameter, str) or parameter not in known:
         raise ValueError(
-            f"parameter must be one of {', '.join(map(repr, known)) or 'none (the system has no parameters)'}, "
-            f"got {describe(parameter)}"
+            f"parameter must be one of {', '.join(map(repr, known)) or 'none (no parameters)'}"
+            f", got {describe(parameter)}"
         )
     vals = finite_array("values", values, 1)
     if vals.size == 0:
@@ -576,8 +571,15 @@ def continue_orbit(
         if segments is not None:
             raise ValueError(f"segments is for an ODE orbit, got segments={segments!r}")
         leg = orbit.period / orbit.legs
-        mp = 4 * leg if max_period is None else real("max_period", max_period, 0.0, 1e6, lo_open=True)
-        make = lambda: _FilamentBranch(orbit, mp, xtol)  # noqa: E731
+        mp = (
+            4 * leg
+            if max_period is None
+            else real("max_period", max_period, 0.0, 1e6, lo_open=True)
+        )
+
+        def make() -> Any:
+            return _FilamentBranch(orbit, mp, xtol)
+
         p0 = orbit.flow.gamma
     else:
         for i, v in enumerate(vals):
@@ -585,7 +587,10 @@ def continue_orbit(
         if max_period is not None:
             raise ValueError(f"max_period is for the filament, got max_period={max_period!r}")
         segs = None if segments is None else integer("segments", segments, 1, 10_000)
-        make = lambda: _ODEBranch(orbit, parameter, xtol, segs)  # noqa: E731
+
+        def make() -> Any:
+            return _ODEBranch(orbit, parameter, xtol, segs)
+
         p0 = float(orbit.system.params[parameter])
     results: list[Any] = [None] * vals.size
     marks, counts = [""] * vals.size, [0] * vals.size
@@ -758,7 +763,11 @@ def _ode_dataset(
     return xr.Dataset(
         data,
         coords={
-            parameter: (parameter, p, {"units": "parameter", "long_name": f"parameter {parameter}"}),
+            parameter: (
+                parameter,
+                p,
+                {"units": "parameter", "long_name": f"parameter {parameter}"},
+            ),
             "variable": names,
             "multiplier": np.arange(d - 1),
             "event": ("event", np.arange(len(events)), {"long_name": "bifurcation located"}),
@@ -773,4 +782,3 @@ def _ode_dataset(
             tol=orbit.tol,
         ),
     )
-

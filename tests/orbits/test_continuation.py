@@ -175,7 +175,9 @@ def test_bad_input_is_one_line(args, kw, match):
 
 def test_an_unknown_ode_parameter_and_an_unconverged_orbit_are_refused():
     ab = periodic_orbit(LORENZ, (-13.7636, -19.5788, 27.0), surface="z - 27")
-    with pytest.raises(ValueError, match=r"parameter must be one of 'sigma', 'rho', 'beta', got 'r'"):
+    with pytest.raises(
+        ValueError, match=r"parameter must be one of 'sigma', 'rho', 'beta', got 'r'"
+    ):
         continue_orbit(ab, "r", [27.0])
     short = periodic_orbit(LORENZ, (-13.7, -19.5, 27.0), surface="z - 27", max_iter=1)
     assert not short.converged
