@@ -359,10 +359,57 @@ class _Follower:
         mu = np.sort_complex(best.orbit[0].section_multipliers)
         return _Event(kind, 0.5 * (a.p + b.p), 0.5 * abs(b.p - a.p), mu)
 
-    def fold(self, a: _Point, b: _Point, target: float) -> tuple[str, float]:
-        """Pseudo-arclength steps from the solutions ``a``, ``b``: ``("fold", p)`` where the
-        parameter turns back before ``target`` (the vertex of the parabola through the last
-        three points), else ``("lost", p reached)``."""
+    def _plane(self, Xp: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, Any]:
+        """The solution ``X = (u, p)`` on the hyperplane through ``Xp`` normal to ``tau``
+        (pseudo-arclength corrector) and the orbit there; ``ValueError`` if it fails."""
+        X = Xp.copy()
+        for _ in range(CORRECTOR_STEPS + 1):
+            R, J, extra = self.b.residual(X[:-1], X[-1])
+            rhs = -np.concatenate([R, [tau @ (X - Xp)]])
+            if np.linalg.norm(rhs) < self.b.xtol:
+                res = float(np.linalg.norm(R))
+                return X, self.b.characterise(X[:-1], X[-1], extra, res)
+            A = np.vstack([np.column_stack([J, self.d_param(X[:-1], X[-1])]), tau])
+            X = X + np.linalg.lstsq(A, rhs, rcond=None)[0]
+        raise ValueError("the arclength corrector did not converge")
+
+    def _fold_point(self, X1: np.ndarray, X: np.ndarray) -> _Event:
+        """The fold between the arclength solutions ``X1`` and ``X`` (the parameter turns back
+        between them): bisection along the chord on the sign of ``prod (mu - 1)``, each point
+        solved on the hyperplane normal to the chord, until the vertex of the parabola through
+        the bracket and its midpoint lies within ``locate_tol`` of the bracket's parameters."""
+        chord = X - X1
+        tau = chord / np.linalg.norm(chord)
+        ends = [self._plane(Y, tau) for Y in (X1, X)]
+        (sa, (Xa, oa)), (sb, (Xb, ob)) = (0.0, ends[0]), (float(np.linalg.norm(chord)), ends[1])
+        fa = _tests(oa.section_multipliers)["branch_point"]
+        fb = _tests(ob.section_multipliers)["branch_point"]
+        f_best, best = min(((fa, oa), (fb, ob)), key=lambda q: abs(q[0]))
+        vertex, unc = max(Xa[-1], Xb[-1]), abs(Xa[-1] - Xb[-1])
+        for _ in range(60):
+            sm = 0.5 * (sa + sb)
+            try:
+                Xm, om = self._plane(X1 + sm * tau, tau)
+            except (ValueError, RuntimeError, np.linalg.LinAlgError):
+                break
+            fm = _tests(om.section_multipliers)["branch_point"]
+            c = np.polyfit([sa, sm, sb], [Xa[-1], Xm[-1], Xb[-1]], 2)
+            top = float(np.polyval(c, -c[1] / (2 * c[0]))) if c[0] != 0 else float(Xm[-1])
+            vertex = top
+            unc = max(abs(top - p) for p in (Xa[-1], Xm[-1], Xb[-1]))
+            if abs(fm) < abs(f_best):
+                f_best, best = fm, om
+            if unc < self.locate_tol or fa * fb > 0:
+                break
+            if fm * fa > 0:
+                sa, Xa, fa = sm, Xm, fm
+            else:
+                sb, Xb, fb = sm, Xm, fm
+        return _Event("fold", vertex, unc, np.sort_complex(best.section_multipliers))
+
+    def fold(self, a: _Point, b: _Point, target: float) -> tuple[str, Any]:
+        """Pseudo-arclength steps from the solutions ``a``, ``b``: ``("fold", event)`` where
+        the parameter turns back before ``target``, else ``("lost", p reached)``."""
         if a.u.shape != b.u.shape:  # the mesh was refined between them
             return "lost", b.p
         X0, X1 = np.r_[a.u, a.p], np.r_[b.u, b.p]
@@ -372,27 +419,18 @@ class _Follower:
         direction = math.copysign(1.0, target - b.p)
         for _ in range(60):
             tau = (X1 - X0) / np.linalg.norm(X1 - X0)
-            Xp = X1 + h * tau
-            X = Xp.copy()
             try:
-                for _ in range(CORRECTOR_STEPS):
-                    R, J, _ = self.b.residual(X[:-1], X[-1])
-                    A = np.vstack([np.column_stack([J, self.d_param(X[:-1], X[-1])]), tau])
-                    rhs = -np.concatenate([R, [tau @ (X - Xp)]])
-                    X = X + np.linalg.lstsq(A, rhs, rcond=None)[0]
-                    if np.linalg.norm(rhs) < self.b.xtol:
-                        break
-                else:
-                    raise ValueError("no convergence")
+                X, _ = self._plane(X1 + h * tau, tau)
             except (ValueError, RuntimeError, np.linalg.LinAlgError):
                 h /= 2
                 if h < 1e-12:
                     return "lost", float(X1[-1])
                 continue
             if (X[-1] - X1[-1]) * direction < 0 < (X1[-1] - X0[-1]) * direction:
-                s = np.array([-np.linalg.norm(X1 - X0), 0.0, np.linalg.norm(X - X1)])
-                c = np.polyfit(s, [X0[-1], X1[-1], X[-1]], 2)
-                return "fold", float(np.polyval(c, -c[1] / (2 * c[0])))
+                try:
+                    return "fold", self._fold_point(X1, X)
+                except (ValueError, RuntimeError, np.linalg.LinAlgError):
+                    return "lost", float(X1[-1])
             X0, X1 = X1, X
             if (X1[-1] - target) * direction >= 0:
                 return "lost", float(X1[-1])
@@ -433,15 +471,12 @@ class _Follower:
                             ended = f"lost at {a.p:.10g}: {e}"
                         else:
                             kind, where = self.fold(prev, a, target)
-                            ended = (
-                                f"fold: the branch turns back at {where:.10g}"
-                                if kind == "fold"
-                                else f"lost at {a.p:.10g}: {e}"
-                            )
                             if kind == "fold":
-                                mu = np.sort_complex(a.orbit[0].section_multipliers)
-                                events.append(_Event("fold", where, abs(where - a.p), mu))
+                                ended = f"fold: the branch turns back at {where.value:.10g}"
+                                events.append(where)
                                 labels.append("fold")
+                            else:
+                                ended = f"lost at {a.p:.10g}: {e}"
                     continue
                 steps += 1
                 for kind in _crossed(

@@ -183,3 +183,26 @@ def test_an_unknown_ode_parameter_and_an_unconverged_orbit_are_refused():
     assert not short.converged
     with pytest.raises(ValueError, match="must be a converged orbit"):
         continue_orbit(short, "rho", [27.0])
+
+
+@pytest.mark.slow
+def test_the_doubled_orbit_is_born_in_a_fold(doubled):
+    """Followed down from 1.09 the (0, 4) orbit turns back: the fold is located to 1e-6 with
+    a multiplier at +1, no orbit of the branch is found a little beyond it (Newton from the
+    last solution's point converges to another orbit or not at all), and one is just inside."""
+    oy, _ = doubled
+    ds = continue_orbit(oy, "gamma", [1.0899, 1.0895])
+    assert str(ds.status.values[0]) == "ok" and str(ds.status.values[1]) == "not_converged"
+    assert "fold" in str(ds.status_reason.values[1]) and ds.bifurcation.values[1] == "fold"
+    at = float(ds.event_value[0])
+    assert 1.0898 < at < 1.0899 and float(ds.event_uncertainty[0]) < 1e-6, at
+    assert np.min(np.abs(ds.event_multiplier_real.values[0] - 1)) < 1e-2
+    start = (float(ds.x[0]), float(ds.y[0]), math.pi / 4)
+    # four crossings, as the branch: near the fold the orbit also nearly closes after two
+    inside = periodic_orbit(cf.CellularFlow(at + 1e-4), start, crossings=4)
+    assert inside.converged and abs(inside.period - float(ds.period[0])) < 0.05, inside
+    try:
+        beyond = periodic_orbit(cf.CellularFlow(at - 1e-4), start, crossings=4)
+    except ValueError:
+        return
+    assert not beyond.converged or abs(beyond.period - inside.period) > 0.05, beyond
