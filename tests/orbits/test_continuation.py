@@ -47,8 +47,8 @@ def doubled():
 
 def test_the_image_of_the_doubled_orbit_continues_to_the_image_branch(doubled):
     """The two images, and the (0, 4) orbit started from another of its four section points
-    (the start that followed another orbit under the earlier fixed-step corrector), give the
-    same periods to 1e-8 and the same bifurcations at 1.095 and 1.1."""
+    (from which a constant predictor with a 0.02 W jump bound reaches another orbit), give
+    the same periods to 1e-8 and the same bifurcations at 1.095 and 1.1."""
     oy, ox = doubled
     assert oy.lattice == (0, 4) and ox.lattice == (4, 0), (oy, ox)
     assert ox.period == pytest.approx(oy.period, rel=1e-10)
