@@ -259,6 +259,17 @@ def make(out: Path, quick: bool) -> Section:
     ]
     if merged:
         text += " Beyond its own range, " + "; ".join(merged) + "."
+    located = [
+        f"orbit {k}: "
+        + ", ".join(
+            f"{kind.replace('_', ' ')} at γ = {v:.6f}"
+            for kind, v in zip(ds.event_kind.values, ds.event_value.values, strict=True)
+        )
+        for k, ds in br.items()
+        if ds.sizes["event"]
+    ]
+    if located:
+        text += " Bifurcations located on the way (to 1e-6 in γ): " + "; ".join(located) + "."
     return Section(
         title="Beyond the paper: running periodic orbits and the ballistic window",
         figures=[name],

@@ -10,6 +10,7 @@ doubling; Liouville's formula; the closed-form Hopf value of the Lorenz equilibr
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -18,7 +19,7 @@ from scipy.integrate import solve_ivp
 import chaosfil as cf
 from chaosfil.orbits import continue_orbit, flow_symmetries, periodic_orbit
 from chaosfil.orbits._section import SectionFlow
-from chaosfil.orbits.continuation import _crossed
+from chaosfil.orbits.continuation import _crossed, _Follower
 from chaosfil.orbits.shooting import reduce_state
 
 G109 = cf.CellularFlow(1.09)
@@ -206,3 +207,46 @@ def test_the_doubled_orbit_is_born_in_a_fold(doubled):
     except ValueError:
         return
     assert not beyond.converged or abs(beyond.period - inside.period) > 0.05, beyond
+
+
+class _FoldModel:
+    """The shooting problem ``R(u, g) = (u1^2 + g - 1, u2)`` with ``J = DP - I``, so the
+    multipliers are ``1 + eig J = (1 + 2 u1, 2)``: a fold at g = 1 exactly, where one
+    multiplier passes +1."""
+
+    xtol, unit, p0 = 1e-12, "1", 0.8
+    u0 = np.array([math.sqrt(0.2), 0.0])
+
+    def residual(self, u, g):
+        return np.array([u[0] ** 2 + g - 1.0, u[1]]), np.array([[2 * u[0], 0.0], [0.0, 1.0]]), g
+
+    def characterise(self, u, g, extra, res):
+        mu = np.array([1 + 2 * u[0], 2.0], dtype=complex)
+        return SimpleNamespace(section_multipliers=mu, period=1.0, legs=1, stable=False)
+
+    def leg_time(self, extra):
+        return 1.0
+
+    def distance(self, u, v):
+        return float(np.linalg.norm(u - v))
+
+    def changed(self, orbit):
+        return ""
+
+    def accepted(self, u, g, extra):
+        return u
+
+
+def test_the_driver_stops_at_a_fold_located_to_1e6():
+    """On the closed-form fold model the branch from g = 0.8 reaches 0.95 and 0.99 (u1 =
+    sqrt(1 - g)), cannot pass g = 1, and locates the fold there to 1e-6 with a multiplier +1."""
+    model = _FoldModel()
+    start = model.characterise(model.u0, model.p0, None, 0.0)
+    follower = _Follower(model, start, max_jump=2e-3, locate_tol=1e-6, min_step=1e-8)
+    results, marks, _, events = follower.run([0.95, 0.99, 1.1])
+    assert not isinstance(results[0], str) and not isinstance(results[1], str), results
+    assert isinstance(results[2], str) and results[2].startswith("fold"), results[2]
+    assert marks == ["", "", "fold"], marks
+    (fold,) = events
+    assert abs(fold.value - 1.0) < 1e-6 and fold.uncertainty < 1e-6, fold
+    assert np.min(np.abs(fold.multipliers - 1)) < 1e-2, fold.multipliers

@@ -238,28 +238,6 @@ def test_orbits_closing_up_to_a_rotation_symmetry(symmetric_07, oracles):
     assert abs(math.remainder(leg[2] - want[2], math.pi)) < 1e-7
 
 
-def test_pseudo_arclength_turns_a_fold():
-    """On a model problem with a fold, R(u, g) = (u1^2 + g - 1, u2), the branch from g < 1
-    cannot pass g = 1: pseudo-arclength must report the fold, not a solution beyond it."""
-    from chaosfil.orbits.continuation import _Branch
-
-    branch = object.__new__(_Branch)
-    branch.xtol = 1e-12
-
-    def residual(u, g):
-        return np.array([u[0] ** 2 + g - 1.0, u[1]]), np.array([[2 * u[0], 0.0], [0.0, 1.0]]), None
-
-    branch.residual = residual
-    branch.d_gamma = lambda u, g: np.array([1.0, 0.0])
-    X0, X1 = np.array([math.sqrt(0.2), 0.0, 0.8]), np.array([math.sqrt(0.1), 0.0, 0.9])
-    status, where, u = branch.arclength(X0, X1, target=1.2)
-    assert status == "fold" and 0.9 < where <= 1.0 + 1e-9, (status, where)
-    status, where, u = branch.arclength(X0, X1, target=0.95)
-    assert status == "passed" and abs(u[0] - math.sqrt(0.05)) < 0.02, (status, where, u)
-    u, _ = branch.solve(u, 0.95)  # the predictor, corrected at the target
-    assert abs(u[0] - math.sqrt(0.05)) < 1e-10
-
-
 def test_reversing_involutions_pass_check_reversibility_and_symmetries_do_not():
     flow = cf.CellularFlow(0.7)
     invs = reversing_involutions(flow)
