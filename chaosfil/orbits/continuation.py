@@ -780,7 +780,7 @@ def _ode_dataset(
             state[i], resid[i] = r.state, r.residual
     units = set(orbit.system.units)
     unit = units.pop() if len(units) == 1 else ", ".join(orbit.system.units)
-    data = _common(parameter, results, marks, counts, events, d - 1, "time", "parameter")
+    data = _common(parameter, results, marks, counts, events, d - 1, "time", "1")
     data.update(
         {
             "state": (

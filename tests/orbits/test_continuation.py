@@ -147,6 +147,21 @@ def test_the_lorenz_ab_orbit_continues_in_rho():
     assert ds.sizes["multiplier"] == 2 and ds.attrs["continuation_parameter"] == "rho"
 
 
+def test_an_ode_branch_round_trips_through_netcdf(tmp_path):
+    """The ODE branch's Dataset (with its located events) is netCDF-safe: every variable
+    carries units and a long name, and a write/read keeps the values."""
+    ab = periodic_orbit(LORENZ, (-13.7636, -19.5788, 27.0), surface="z - 27", tol=1e-15)
+    ds = continue_orbit(ab, "rho", [27.0, 29.0])
+    for name, var in ds.data_vars.items():
+        assert "long_name" in var.attrs, name
+        if var.dtype.kind == "f":
+            assert "units" in var.attrs, name
+    back = cf.read_netcdf(cf.write_netcdf(ds, tmp_path / "branch.nc"))
+    np.testing.assert_array_equal(back.period.values, ds.period.values)
+    assert back.status.values.tolist() == ds.status.values.tolist()
+    assert back.attrs["system_kind"] == "ode" and "version_chaosfil" in back.attrs
+
+
 def test_the_test_functions_mark_only_crossings():
     """The test functions see a crossing only when a multiplier passes +1, -1 or the unit
     circle: a saddle whose multipliers stay real and off +-1 crosses nothing."""
