@@ -801,7 +801,7 @@ def _ode_dataset(
             parameter: (
                 parameter,
                 p,
-                {"units": "parameter", "long_name": f"parameter {parameter}"},
+                {"units": "1", "long_name": f"parameter {parameter}"},
             ),
             "variable": names,
             "multiplier": np.arange(d - 1),
