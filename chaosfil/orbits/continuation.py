@@ -261,14 +261,24 @@ def _has_pair(mu: np.ndarray) -> bool:
     return bool(np.any(np.abs(mu.imag) > 1e-9))
 
 
+def _clear(mu: np.ndarray) -> dict[str, bool]:
+    """Per test function, whether ``mu`` is off its zero set by more than
+    :data:`UNIT_MARGIN` (a multiplier at +1 or -1, a pair on the unit circle as on an
+    elliptic orbit of a reversible flow): only there is the test function's sign known."""
+    pairs = [abs(mu[i] * mu[j] - 1) for i in range(mu.size) for j in range(i + 1, mu.size)]
+    return {
+        "branch_point": bool(np.min(np.abs(mu - 1)) > UNIT_MARGIN),
+        "period_doubling": bool(np.min(np.abs(mu + 1)) > UNIT_MARGIN),
+        "torus": _has_pair(mu) and bool(pairs) and min(pairs) > UNIT_MARGIN,
+    }
+
+
 def _crossed(mu_a: np.ndarray, mu_b: np.ndarray) -> list[str]:
-    """The bifurcations crossed between two solutions (test functions that change sign; a
-    torus only where both have a complex pair)."""
+    """The bifurcations crossed between two solutions: test functions clear of zero at both
+    and of opposite signs (a torus only where both have a complex pair)."""
     ta, tb = _tests(mu_a), _tests(mu_b)
-    out = [k for k in ("branch_point", "period_doubling") if ta[k] * tb[k] < 0]
-    if ta["torus"] * tb["torus"] < 0 and _has_pair(mu_a) and _has_pair(mu_b):
-        out.append("torus")
-    return out
+    ca, cb = _clear(mu_a), _clear(mu_b)
+    return [k for k in ta if ca[k] and cb[k] and ta[k] * tb[k] < 0]
 
 
 @dataclass
@@ -340,6 +350,9 @@ class _Follower:
 
     def locate(self, kind: str, a: _Point, b: _Point) -> _Event:
         """Bisection on the sign of ``kind``'s test function between ``a`` and ``b``."""
+        if a.u.shape != b.u.shape:  # the mesh was refined between them: no interpolation
+            mu = np.sort_complex(b.orbit[0].section_multipliers)
+            return _Event(kind, 0.5 * (a.p + b.p), 0.5 * abs(b.p - a.p), mu)
         fa = _tests(a.orbit[0].section_multipliers)[kind]
         best = min((a, b), key=lambda q: abs(_tests(q.orbit[0].section_multipliers)[kind]))
         while abs(b.p - a.p) > self.locate_tol:
@@ -450,6 +463,8 @@ class _Follower:
         counts: list[int] = []
         events: list[_Event] = []
         ended = ""
+        # per test function, the last solution where its sign is known
+        refs = {k: a for k, c in _clear(self.start.section_multipliers).items() if c}
         for target in targets:
             labels: list[str] = []
             steps = 0
@@ -479,11 +494,17 @@ class _Follower:
                                 ended = f"lost at {a.p:.10g}: {e}"
                     continue
                 steps += 1
-                for kind in _crossed(
-                    a.orbit[0].section_multipliers, new.orbit[0].section_multipliers
-                ):
-                    events.append(self.locate(kind, a, new))
-                    labels.append(kind)
+                mu_new = new.orbit[0].section_multipliers
+                for kind, clear in _clear(mu_new).items():
+                    if not clear:
+                        continue
+                    ref = refs.get(kind)
+                    if ref is not None and kind in _crossed(
+                        ref.orbit[0].section_multipliers, mu_new
+                    ):
+                        events.append(self.locate(kind, ref, new))
+                        labels.append(kind)
+                    refs[kind] = new
                 new.u = b.accepted(new.u, new.p, new.orbit[1])
                 prev, a = a, new
                 v = self.tangent(a.u, a.p)

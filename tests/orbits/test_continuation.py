@@ -170,6 +170,10 @@ def test_the_test_functions_mark_only_crossings():
     assert _crossed(np.array([0.9, 0.2]), np.array([1.1, 0.2])) == ["branch_point"]
     pair = np.array([0.5 + 0.8j, 0.5 - 0.8j])
     assert _crossed(pair, pair * 1.2) == ["torus"]
+    # a pair on the unit circle (an elliptic orbit of the reversible flow) to rounding: the
+    # sign of |mu|^2 - 1 is noise there, and no torus is reported
+    circle = np.exp(1j * np.array([1.2, -1.2]))
+    assert _crossed(circle * (1 + 1e-13), circle * (1 - 1e-13)) == []
 
 
 @pytest.mark.parametrize(
