@@ -598,6 +598,15 @@ def continue_orbit(
     >>> ds = cf.continue_orbit(orbit, "gamma", [1.085, 1.08])
     >>> ds.status.values.tolist(), bool((ds.period < orbit.period).all())
     (['ok', 'ok'], True)
+
+    The Lorenz orbit AB in rho (no bifurcation between 28 and 26):
+
+    >>> lorenz = cf.ODE({"x": "sigma*(y - x)", "y": "x*(rho - z) - y", "z": "x*y - beta*z"},
+    ...                 params={"sigma": 10.0, "rho": 28.0, "beta": 8 / 3})
+    >>> ab = cf.periodic_orbit(lorenz, (-13.7636, -19.5788, 27.0), surface="z - 27", tol=1e-15)
+    >>> br = cf.continue_orbit(ab, "rho", [27.0, 26.0])
+    >>> br.period.values.round(9).tolist(), br.sizes["event"]
+    ([1.599599381, 1.644306321], 0)
     """
     if not isinstance(orbit, PeriodicOrbit | ODEOrbit):
         raise ValueError(
