@@ -260,7 +260,7 @@ def _fractions_markdown(rows: list[dict[str, Any]], seconds: float) -> str:
     return "\n".join(lines)
 
 
-def write_sections(quick: bool = False) -> None:
+def write(quick: bool = False) -> None:
     """Compute the rows, write both sections of :data:`PAGE` and the figure."""
     write_section("henon-heiles-megno", _orbits_markdown(megno_orbit_rows()), PAGE)
     t0 = time.perf_counter()
@@ -274,7 +274,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--quick", action="store_true", help="a 24 x 24 grid instead of 48 x 48")
     args = ap.parse_args()
-    write_sections(args.quick)
+    write(args.quick)
     print(PAGE.read_text())
 
 

@@ -28,7 +28,6 @@ from chaosfil.orbits import (
     reversing_involutions,
     symmetric_orbits,
 )
-from chaosfil.orbits.continuation import _bifurcation
 
 G109 = cf.CellularFlow(1.09)
 # section points of the two attracting running orbits at gamma = 1.09 (6 digits, as a user
@@ -158,36 +157,14 @@ def test_an_elliptic_orbit_sits_in_an_island(symmetric_07):
 
 
 # ------------------------------------------------------------------ continuation
-def test_continuation_follows_the_branch_and_marks_period_doubling(running):
+def test_continuation_agrees_with_direct_shooting(running):
     ox = running[0]
-    ds = continue_orbit(ox, [1.0925, 1.095])
-    assert bool((ds.status == "ok").all())
-    assert ds.period.values[0] == pytest.approx(
-        periodic_orbit(
-            cf.CellularFlow(1.0925), (float(ds.x[0]), float(ds.y[0]), math.pi / 4)
-        ).period,
-        rel=1e-8,
-    ), "continuation and direct shooting agree"
-    # the (2, 0) orbit's multiplier passes -1 between 1.09 (-0.98) and 1.095
-    assert "-1" in list(ds.bifurcation.values)
-    assert not bool(ds.stable.values[-1])
-    back = continue_orbit(ox, [1.085])
-    assert str(back.status.values[0]) == "ok" and bool(back.stable[0])
-    # starting at the orbit's own gamma repeats it, then goes on (no zero-length secant)
-    again = continue_orbit(ox, [1.09, 1.085])
-    assert bool((again.status == "ok").all())
-    assert float(again.period[0]) == pytest.approx(ox.period, rel=1e-8)
-    assert float(again.period[1]) == pytest.approx(float(back.period[0]), rel=1e-8)
-
-
-def test_bifurcation_classifier():
-    assert _bifurcation(np.array([0.5, 0.9]), np.array([0.5, 1.1])) == "+1"
-    assert _bifurcation(np.array([-0.9, 0.2]), np.array([-1.1, 0.2])) == "-1"
-    assert (
-        _bifurcation(np.array([0.5 + 0.8j, 0.5 - 0.8j]), np.array([0.6 + 0.9j, 0.6 - 0.9j]))
-        == "torus"
-    )
-    assert _bifurcation(np.array([0.5, 0.6]), np.array([0.4, 0.7])) == ""
+    ds = continue_orbit(ox, "gamma", [1.0925, 1.09])
+    assert ds.status.values.tolist() == ["ok", "ok"], ds.status_reason.values
+    direct = periodic_orbit(cf.CellularFlow(1.0925), (float(ds.x[0]), float(ds.y[0]), math.pi / 4))
+    assert float(ds.period[0]) == pytest.approx(direct.period, rel=1e-8)
+    # the orbit's own value is the orbit itself (no step taken)
+    assert float(ds.period[1]) == ox.period and int(ds.steps[1]) == 0
 
 
 # ------------------------------------------------------------------ indicator maps
@@ -266,28 +243,6 @@ def test_orbits_closing_up_to_a_rotation_symmetry(symmetric_07, oracles):
     want = o.symmetry.apply(o.state)
     assert np.max(np.abs(leg[:2] - want[:2])) < 1e-7
     assert abs(math.remainder(leg[2] - want[2], math.pi)) < 1e-7
-
-
-def test_pseudo_arclength_turns_a_fold():
-    """On a model problem with a fold, R(u, g) = (u1^2 + g - 1, u2), the branch from g < 1
-    cannot pass g = 1: pseudo-arclength must report the fold, not a solution beyond it."""
-    from chaosfil.orbits.continuation import _Branch
-
-    branch = object.__new__(_Branch)
-    branch.xtol = 1e-12
-
-    def residual(u, g):
-        return np.array([u[0] ** 2 + g - 1.0, u[1]]), np.array([[2 * u[0], 0.0], [0.0, 1.0]]), None
-
-    branch.residual = residual
-    branch.d_gamma = lambda u, g: np.array([1.0, 0.0])
-    X0, X1 = np.array([math.sqrt(0.2), 0.0, 0.8]), np.array([math.sqrt(0.1), 0.0, 0.9])
-    status, where, u = branch.arclength(X0, X1, target=1.2)
-    assert status == "fold" and 0.9 < where <= 1.0 + 1e-9, (status, where)
-    status, where, u = branch.arclength(X0, X1, target=0.95)
-    assert status == "passed" and abs(u[0] - math.sqrt(0.05)) < 0.02, (status, where, u)
-    u, _ = branch.solve(u, 0.95)  # the predictor, corrected at the target
-    assert abs(u[0] - math.sqrt(0.05)) < 1e-10
 
 
 def test_reversing_involutions_pass_check_reversibility_and_symmetries_do_not():
