@@ -23,11 +23,14 @@ library's sines (a run that differs from the default only in rounding: the null)
   converge in dt).
 
 Run from the repository root: ``NUMBA_NUM_THREADS=1 python -m benchmarks.flexible_schemes``
-(``--runs LABEL,...`` computes only those runs, ``--cache DIR`` keeps the tracks, ``--t-end``;
-~10 min CPU for all runs, 2-3x that in wall time on a loaded machine). Each run is cached as a
+(``--runs LABEL,...`` computes only those runs, ``--runs none`` none, so that the page is
+rewritten from the cache; ``--cache DIR`` keeps the tracks, ``--stores DIR`` holds the
+paper-size stores, ``--t-end``;
+~12 min CPU for all runs, 2-4x that in wall time on a loaded machine). Each run is cached as a
 ``.npz`` of its tracks, so the page can be rewritten without recomputing them; the section
 ``flexible-schemes`` of ``docs/flexible.md`` is written from the cached runs (a run cached to
-the paper's T = 2e4 is also reported there). Units: lengths in L (W = L/gamma the vortex
+the paper's T = 2e4, e.g. by ``--t-end 20000 --runs bdf3-vector-0.025 --no-write``, is also
+reported there). Units: lengths in L (W = L/gamma the vortex
 side), time in L/U0.
 """
 
@@ -77,6 +80,7 @@ class Run:
 
     @property
     def label(self) -> str:
+        """``scheme-trig-dt``, the run's name in the tables and the cache."""
         return f"{self.scheme}-{self.trig}-{self.dt:g}"
 
 
@@ -109,7 +113,8 @@ def cached(run: Run, t_end: float, cache: Path) -> bool:
 
 def compute(run: Run, t_end: float, cache: Path) -> dict[str, np.ndarray]:
     """Tracks ``x, y`` (member, time; samples every L/U0) of ``run`` to ``t_end``, from the
-    cache when a run at least as long is there; ``cpu`` the process CPU seconds of the run."""
+    cache when a run at least as long is there; ``cpu`` the process CPU seconds of the run
+    (of a longer cached run, scaled to ``t_end``). Refuses a run that adapted ``dt``."""
     for f in sorted(cache.glob(f"{run.label}-T*.npz")):
         if float(f.stem.rsplit("-T", 1)[1]) >= t_end:
             d = dict(np.load(f))
