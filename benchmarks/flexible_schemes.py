@@ -90,6 +90,7 @@ RUNS = (
     Run("bdf3", "vector", 0.025),
     Run("bdf3", "vector", 0.0125),
     Run("bdf3", "vector", 0.01),
+    Run("bdf3", "vector", 0.00625),
     Run("bdf2", "vector", 0.01),
     Run("bdf2", "libm", 0.01),
     Run("bdf2", "vector", 0.005),
