@@ -3,9 +3,9 @@
 At the paper's size the ``"auto"`` scheme (BDF3 at its automatic dt = 2.5e-2 there) trapped 18
 of 32 filaments where the paper's BDF2 (dt = 1e-2) trapped 6. This study reruns the same 32
 starts (``RandomIC(32, seed=0)`` of the phase diagram's scene, n = 101, samples every L/U0) with
-each scheme at its automatic dt, at dt/2 and at the other scheme's dt, and BDF2 with the C
-library's sines (a run that differs from the default only in rounding: the null), to ``T``
-(default 6000 L/U0), and compares
+each scheme at its automatic dt, at dt/2 (BDF3 also at dt/4) and at the other scheme's dt, and
+BDF2 with the C library's sines (a run that differs from the default only in rounding: the
+null), to ``T`` (default 6000 L/U0), and compares
 
 * the states by :func:`chaosfil.classify` (the phase diagram's rules) at ``T``, member by member;
 * the capture rate: a member is *captured* at the end of its last excursion farther than
@@ -26,7 +26,7 @@ Run from the repository root: ``NUMBA_NUM_THREADS=1 python -m benchmarks.flexibl
 (``--runs LABEL,...`` computes only those runs, ``--runs none`` none, so that the page is
 rewritten from the cache; ``--cache DIR`` keeps the tracks, ``--stores DIR`` holds the
 paper-size stores, ``--t-end``;
-~12 min CPU for all runs, 2-4x that in wall time on a loaded machine). Each run is cached as a
+~14 min CPU for all runs, 2-4x that in wall time on a loaded machine). Each run is cached as a
 ``.npz`` of its tracks, so the page can be rewritten without recomputing them; the section
 ``flexible-schemes`` of ``docs/flexible.md`` is written from the cached runs (a run cached to
 the paper's T = 2e4, e.g. by ``--t-end 20000 --runs bdf3-vector-0.025 --no-write``, is also
