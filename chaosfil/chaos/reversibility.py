@@ -496,8 +496,13 @@ def _round_trip_check(
     n_seg = max(4, math.ceil(T))
     drv = _RoundTripPass(inv, T, n_seg, len(ics), ics.shape[1])
     status, _ = Engine(model, pars, angle=angle).run(ics, drv, label="round trips")
-    if any(st != "ok" for st in status):
-        raise RuntimeError(f"round trip integration failed: {sorted(set(status))}")
+    bad = [i for i, st in enumerate(status) if st != "ok"]
+    if bad:
+        raise ValueError(
+            f"ic: the round trip from start {bad[0]} ({ics[bad[0]].tolist()}) failed "
+            f"({status[bad[0]]}); {len(bad)} of {len(status)} starts failed: pass starts whose "
+            "orbits stay bounded (ic=...)"
+        )
     out = [
         _round_trip_stats(r, z, inv, T, n_seg, tol, angle)
         for r, z in zip(drv.out, ics, strict=True)
@@ -508,9 +513,9 @@ def _round_trip_check(
     ok = bool(np.all(err <= bnd))
     worst = int(np.argmax(ratio))
     msg = (
-        f"{len(out)} round trips of 2 x {T:g} L/U0: max error/bound = {ratio.max():.3g} "
-        f"(error {err[worst]:.3e}, bound {bnd[worst]:.3e}); finite-time Lyapunov growth "
-        f"{np.mean([o['ftle'] for o in out]):.3f} per L/U0"
+        f"{len(out)} round trips of 2 x {T:g} time units: max error/bound = "
+        f"{ratio.max():.3g} (error {err[worst]:.3e}, bound {bnd[worst]:.3e}); finite-time "
+        f"Lyapunov growth {np.mean([o['ftle'] for o in out]):.3f} per time unit"
     )
     return CheckResult(
         "round_trip",

@@ -239,3 +239,13 @@ def test_the_filament_takes_its_involution_as_formulas():
         CellularFlow(G07), {"x": "x", "y": "y", "theta": "-theta"}, checks=("identity",)
     )
     assert not b.passed, str(b)
+
+
+def test_a_round_trip_that_escapes_names_its_start():
+    # above the escape energy 1/6 the Hénon–Heiles orbit leaves to infinity in finite time
+    hh = cf.ODE(HENON_HEILES)
+    with pytest.raises(ValueError, match=r"^ic: the round trip from start 1 ") as e:
+        cf.check_reversibility(
+            hh, MOMENTUM_REVERSAL, checks=("round_trip",), ic=[HH_STARTS[0], [0.0, 0.0, 3.0, 3.0]]
+        )
+    assert "\n" not in str(e.value)
