@@ -27,6 +27,8 @@ from chaosfil.reproduce.phase_diagram import (
     DISPUTED,
     PAPER_SIZES,
     Sizes,
+    dominant_state,
+    grid_index,
     paper_regions,
     phase_rows,
     plot_phase_diagram,
@@ -74,15 +76,10 @@ class HalfCheck:
     full: tuple[str, ...]
     half: tuple[str, ...]
 
-    @staticmethod
-    def _dominant(states: tuple[str, ...]) -> str:
-        vals, counts = np.unique(np.asarray(states, dtype=str), return_counts=True)
-        return str(vals[np.argmax(counts)])
-
     @property
     def dominant(self) -> tuple[str, str]:
         """Dominant state at T and at T/2."""
-        return self._dominant(self.full), self._dominant(self.half)
+        return dominant_state(self.full), dominant_state(self.half)
 
     @property
     def switched(self) -> int:
@@ -97,10 +94,7 @@ def half_checks(
     ``t_end / 2``, each checkpointed under ``out`` (resumable)."""
     checks = []
     for g, e in points:
-        i = int(np.argmin(np.abs(pd.gamma.values - g)))
-        j = int(np.argmin(np.abs(pd.eta.values - e)))
-        if not (np.isclose(pd.gamma.values[i], g) and np.isclose(pd.eta.values[j], e)):
-            raise ValueError(f"check point (gamma {g:g}, eta {e:g}) is not on the grid")
+        i, j = grid_index(pd, g, e)
         if not bool(pd.finished.values[i, j]):
             continue
         half = phase_diagram(

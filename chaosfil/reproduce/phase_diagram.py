@@ -25,6 +25,8 @@ __all__ = [
     "CHECK_POINTS",
     "DISPUTED",
     "Check",
+    "dominant_state",
+    "grid_index",
     "convergence",
     "convergence_text",
     "plot_phase_diagram",
@@ -208,6 +210,22 @@ def phase_rows(pd: xr.Dataset, sizes: Sizes, checks: Sequence[Check] = ()) -> li
     return rows
 
 
+def dominant_state(states: Sequence[str]) -> str:
+    """The most frequent of ``states`` (the first in sorted order on a tie)."""
+    vals, counts = np.unique(np.asarray(states, dtype=str), return_counts=True)
+    return str(vals[np.argmax(counts)])
+
+
+def grid_index(pd: xr.Dataset, gamma: float, eta: float) -> tuple[int, int]:
+    """Indices ``(i, j)`` of the point ``(gamma, eta)`` in the diagram ``pd``; ``ValueError``
+    when it is not a point of its grid."""
+    i = int(np.argmin(np.abs(pd.gamma.values - gamma)))
+    j = int(np.argmin(np.abs(pd.eta.values - eta)))
+    if not (np.isclose(pd.gamma.values[i], gamma) and np.isclose(pd.eta.values[j], eta)):
+        raise ValueError(f"point (gamma {gamma:g}, eta {eta:g}) is not on the diagram's grid")
+    return i, j
+
+
 @dataclass(frozen=True)
 class Check:
     """States at one point of the diagram at its sizes and with one size doubled.
@@ -223,18 +241,13 @@ class Check:
     longer: tuple[str, ...]
     extra: tuple[str, ...]
 
-    @staticmethod
-    def _dominant(states: Sequence[str]) -> str:
-        vals, counts = np.unique(np.asarray(states, dtype=str), return_counts=True)
-        return str(vals[np.argmax(counts)])
-
     @property
     def dominant(self) -> tuple[str, str, str]:
         """Dominant state at (n, T), (n, 2T) and (2n, T)."""
         return (
-            self._dominant(self.base),
-            self._dominant(self.longer),
-            self._dominant(self.base + self.extra),
+            dominant_state(self.base),
+            dominant_state(self.longer),
+            dominant_state(self.base + self.extra),
         )
 
     @property
@@ -260,10 +273,7 @@ def convergence(
     member count doubled (:class:`Check`); checkpointed under ``out`` when given."""
     checks = []
     for g, e in points:
-        i = int(np.argmin(np.abs(pd.gamma.values - g)))
-        j = int(np.argmin(np.abs(pd.eta.values - e)))
-        if not (np.isclose(pd.gamma.values[i], g) and np.isclose(pd.eta.values[j], e)):
-            raise ValueError(f"convergence point (gamma {g:g}, eta {e:g}) is not on the grid")
+        i, j = grid_index(pd, g, e)
         runs = {}
         for tag, t_end, seed in (("longer", 2 * sizes.t_end, 0), ("extra", sizes.t_end, 1)):
             store = None if out is None else out / f"check_{tag}_g{g:g}_e{e:g}"
