@@ -35,7 +35,7 @@ from chaosfil.engine import ExitPart, TrajectoryPart, observe
 from chaosfil.flexible import simulate
 from chaosfil.flexible.simulate import STATUS_NAMES
 from chaosfil.flows import CellularFlow
-from chaosfil.results import cell_index, provenance, status_variables
+from chaosfil.results import cell_index, index_coord, provenance, status_variables
 from chaosfil.scene import Option, Scene, register_options
 from chaosfil.transport import msd
 
@@ -53,7 +53,7 @@ _FLEXIBLE_WORDS = {
 
 def _coords(n: int, times: np.ndarray) -> dict[str, Any]:
     return {
-        "member": ("member", np.arange(n), {"long_name": "ensemble member"}),
+        "member": index_coord("member", n=n),
         "time": ("time", times, {"units": "L/U0", "long_name": "time"}),
     }
 
@@ -65,7 +65,7 @@ def _cell_vars(scene: Scene, x: np.ndarray, y: np.ndarray) -> dict[str, Any]:
         f"cell_{c}": (
             ("member", "time"),
             cell_index(v, scene.flow.W),
-            {"long_name": f"unit-cell index along {c} (cell side 2W)"},
+            {"units": "1", "long_name": f"unit-cell index along {c} (cell side 2W)"},
         )
         for c, v in (("x", x), ("y", y))
     }
@@ -86,7 +86,7 @@ def _rigid_dataset(part: TrajectoryPart, status: np.ndarray, scene: Scene) -> xr
             "steps": (
                 "member",
                 part.steps,
-                {"long_name": "integrator steps (of the member's SIMD batch)"},
+                {"units": "1", "long_name": "integrator steps (of the member's SIMD batch)"},
             ),
             **_cell_vars(scene, st[..., 0], st[..., 1]),
         },
@@ -147,7 +147,7 @@ def _section_vars(ds: xr.Dataset) -> xr.Dataset:
         member_status_reason="section_status_reason",
     )
     ds = ds.rename(names).rename_dims(section_member="member")
-    return ds.assign_coords(member=np.arange(ds.sizes["member"]))
+    return ds.assign_coords(member=index_coord("member", n=ds.sizes["member"]))
 
 
 def _rigid_pass(scene: Scene, names: Sequence[str], progress: bool) -> dict[str, xr.Dataset]:

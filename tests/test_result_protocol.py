@@ -90,24 +90,6 @@ RESULTS = {
     ),
 }
 
-_RUN = {"steps", "cell_x", "cell_y", "member"}  # runner.py, engine.py
-_SECTION = {"crossing_member", "section_direction", "section_line"}  # chaos/poincare.py
-_ORBIT_ODE = {"variable", "multiplier", "floquet", "row", "column", "orbit"}  # ode_shooting.py
-#: Variables still without units or long_name, in modules being rewritten elsewhere (named in
-#: the comments above); the checks hold every other variable of these results.
-KNOWN_GAPS = {
-    "run": _RUN | _SECTION | {"exponent"},  # exponent: chaos/lyapunov.py
-    "run_rigid": _RUN,
-    "run_section": _RUN | _SECTION,
-    "run_lyapunov": {"member", "exponent"},
-    "lyapunov_dataset": {"member", "exponent"},
-    "lyapunov_spectrum": {"member", "exponent"},
-    "lyapunov_spectrum_one": {"member", "exponent"},
-    "run_flexible": _RUN | {"rollbacks", "status_code"},
-    "poincare_section": {"member", "direction", "line"},
-    "periodic_orbit_ode": _ORBIT_ODE,
-    "continue_orbit": {"component", "multiplier", "gamma"},  # orbits/continuation.py
-}
 #: Results that report no outcome (aggregates and statistics of other results).
 WITHOUT_STATUS = {
     "classify",
@@ -145,16 +127,14 @@ def test_is_a_dataset_with_provenance(result):
 def test_every_variable_and_coordinate_has_a_long_name(result):
     name, ds = result
     missing = {v for v in ds.variables if "long_name" not in ds[v].attrs}
-    new = sorted(missing - KNOWN_GAPS.get(name, set()))
-    assert new == [], f"{name}: variables and coordinates without long_name: {new}"
+    assert sorted(missing) == [], f"{name}: variables and coordinates without long_name"
 
 
 def test_every_numeric_variable_and_coordinate_has_units(result):
     name, ds = result
     numeric = [v for v in ds.variables if ds[v].dtype.kind in "iufc"]
     missing = {v for v in numeric if "units" not in ds[v].attrs}
-    new = sorted(missing - KNOWN_GAPS.get(name, set()))
-    assert new == [], f"{name}: numeric variables and coordinates without units: {new}"
+    assert sorted(missing) == [], f"{name}: numeric variables and coordinates without units"
 
 
 @pytest.mark.parametrize("name", WITH_STATUS)

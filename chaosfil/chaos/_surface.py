@@ -257,17 +257,21 @@ class SurfacePart:
             {
                 "t": (c, t, {"units": "1", "long_name": "crossing time (the system's time unit)"}),
                 **state,
-                "member": (c, member.astype(np.int64), {"long_name": "ensemble member"}),
+                "member": (
+                    c,
+                    member.astype(np.int64),
+                    {"units": "1", "long_name": "ensemble member"},
+                ),
                 "direction": (
                     c,
                     up.astype(np.int8),
-                    {"long_name": f"sign of d/dt ({self.text}) at the crossing"},
+                    {"units": "1", "long_name": f"sign of d/dt ({self.text}) at the crossing"},
                 ),
                 **status_variables(status, dim="section_member", prefix="member_"),
                 "member_crossings": (
                     "section_member",
                     counts.astype(np.int64),
-                    {"long_name": "crossings kept per member"},
+                    {"units": "1", "long_name": "crossings kept per member"},
                 ),
             },
             attrs={

@@ -38,7 +38,7 @@ from chaosfil._progress import progress_bar
 from chaosfil._validate import finite_float, real
 from chaosfil.chaos._qr import qr_logs
 from chaosfil.engine import FORMS, default_batch, observe
-from chaosfil.results import result_attrs, status_variables
+from chaosfil.results import index_coord, result_attrs, status_variables
 from chaosfil.rigid_model import TANGENT_LENGTH
 from chaosfil.scene import Option, Scene, flag, one_of, ranged, register_options, transient
 from chaosfil.systems import as_system
@@ -1152,11 +1152,9 @@ def _as_dataset(
             ),
         },
         coords={
-            "member": ("member", np.arange(n), {"long_name": "ensemble member"}),
-            "exponent": (
-                "exponent",
-                np.arange(1, k + 1),
-                {"long_name": "exponent index (1 = largest)"},
+            "member": index_coord("member", n=n),
+            "exponent": index_coord(
+                "exponent", np.arange(1, k + 1), long_name="exponent index (1 = largest)"
             ),
             "tau_time": (
                 "tau_time",

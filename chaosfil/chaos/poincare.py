@@ -715,16 +715,20 @@ def _dataset(
                     "long_name": "CoM y mapped to the fundamental cell [-W, W), units of W",
                 },
             ),
-            "member": (d, c["member"].astype(np.int64), {"long_name": "ensemble member"}),
+            "member": (
+                d,
+                c["member"].astype(np.int64),
+                {"units": "1", "long_name": "ensemble member"},
+            ),
             "direction": (
                 d,
                 c["dir"].astype(np.int8),
-                {"long_name": "sign of dtheta/dt at the crossing"},
+                {"units": "1", "long_name": "sign of dtheta/dt at the crossing"},
             ),
             "line": (
                 d,
                 c["line"].astype(np.int64),
-                {"long_name": "section line n: theta = angle + n pi at the crossing"},
+                {"units": "1", "long_name": "section line n: theta = angle + n pi at the crossing"},
             ),
             **status_variables(status, dim="section_member", prefix="member_"),
         },

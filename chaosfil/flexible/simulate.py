@@ -24,6 +24,7 @@ from chaosfil.flexible.stability import (
     strain_rate_bound,
 )
 from chaosfil.flows import StreamFunction
+from chaosfil.results import index_coord
 
 #: Largest number of halvings of dt below the initial one before a member is declared failed.
 KMAX = 10
@@ -327,16 +328,21 @@ def _to_dataset(flow, filament, out, shapes, diag, dt_sample, nsamp, m0, keep, o
             ),
             "dt": (mem, diag[:, D.D_DTMIN], {"units": "L/U0", "long_name": "smallest step"}),
             "dt_initial": (mem, np.full(nm, dt0), {"units": "L/U0", "long_name": "first step"}),
-            "steps": (mem, diag[:, D.D_STEPS].astype(np.int64), {"long_name": "time steps"}),
+            "steps": (
+                mem,
+                diag[:, D.D_STEPS].astype(np.int64),
+                {"units": "1", "long_name": "time steps"},
+            ),
             "rollbacks": (
                 mem,
                 diag[:, D.D_ROLLBACK].astype(np.int64),
-                {"long_name": "sampling intervals redone with a smaller dt"},
+                {"units": "1", "long_name": "sampling intervals redone with a smaller dt"},
             ),
             "status": (
                 mem,
                 status,
                 {
+                    "units": "1",
                     "long_name": "solver outcome flag",
                     "flag_values": np.arange(len(STATUS_NAMES), dtype=np.int8),
                     "flag_meanings": " ".join(STATUS_NAMES),
@@ -345,7 +351,7 @@ def _to_dataset(flow, filament, out, shapes, diag, dt_sample, nsamp, m0, keep, o
             "message": (mem, messages, {"long_name": "what the solver reports"}),
         },
         coords={
-            "member": np.arange(nm),
+            "member": index_coord("member", n=nm),
             "time": ("time", time, {"units": "L/U0", "long_name": "time"}),
         },
         attrs={

@@ -775,8 +775,8 @@ def _filament_dataset(
         data,
         coords={
             "gamma": ("gamma", g, {"units": "1", "long_name": "L/W"}),
-            "component": ["x", "y"],
-            "multiplier": [0, 1],
+            "component": ("component", ["x", "y"], {"long_name": "velocity component"}),
+            "multiplier": index_coord("multiplier", n=2, long_name="non-trivial multiplier index"),
             "event": index_coord("event", long_name="bifurcation located", n=len(events)),
         },
         attrs=result_attrs(
@@ -834,8 +834,10 @@ def _ode_dataset(
                 p,
                 {"units": "1", "long_name": f"parameter {parameter}"},
             ),
-            "variable": names,
-            "multiplier": np.arange(d - 1),
+            "variable": ("variable", names, {"long_name": "state variable"}),
+            "multiplier": index_coord(
+                "multiplier", n=d - 1, long_name="non-trivial multiplier index"
+            ),
             "event": index_coord("event", long_name="bifurcation located", n=len(events)),
         },
         attrs=result_attrs(

@@ -31,7 +31,7 @@ from chaosfil._validate import describe, finite_array
 from chaosfil.ode_model import state_formula, surface_text
 from chaosfil.orbits._newton import UNIT_MARGIN, newton
 from chaosfil.orbits._section import Crossings, Segment
-from chaosfil.results import complex_variables, result_attrs, status_variables
+from chaosfil.results import complex_variables, index_coord, result_attrs, status_variables
 from chaosfil.systems import ODE
 
 __all__ = ["ODEOrbit"]
@@ -205,12 +205,18 @@ class ODEOrbit:
                 ),
             },
             coords={
-                "orbit": ("orbit", [0], {"long_name": "orbit"}),
-                "variable": names,
-                "multiplier": np.arange(len(names) - 1),
-                "floquet": np.arange(len(names)),
-                "row": names,
-                "column": names,
+                "orbit": index_coord("orbit", n=1, long_name="orbit"),
+                "variable": ("variable", names, {"long_name": "state variable"}),
+                "multiplier": index_coord(
+                    "multiplier", n=len(names) - 1, long_name="non-trivial multiplier index"
+                ),
+                "floquet": index_coord("floquet", n=len(names), long_name="multiplier index"),
+                "row": ("row", names, {"long_name": "monodromy matrix row (state variable)"}),
+                "column": (
+                    "column",
+                    names,
+                    {"long_name": "monodromy matrix column (state variable)"},
+                ),
             },
             attrs=result_attrs(
                 self.system,
