@@ -216,8 +216,10 @@ def status_variables(
 def index_coord(
     dim: str, values: Any = None, long_name: str = "ensemble member", n: int | None = None
 ) -> tuple[str, np.ndarray, dict[str, str]]:
-    """A coordinate that counts things (members, steps, replicates): ``(dim, values,
-    {"units": "1", "long_name": ...})``, ``values`` default ``0 .. n - 1``.
+    """A coordinate that counts things (members, steps, replicates), with units ``"1"``.
+
+    Returns ``(dim, values, {"units": "1", "long_name": long_name})``, ``values`` by default
+    ``0 .. n - 1``.
 
     Examples
     --------
