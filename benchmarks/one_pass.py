@@ -41,6 +41,7 @@ import chaosfil as cf
 import chaosfil.engine as engine
 from benchmarks import _paper_method as pm
 from benchmarks._report import cpu_model, interleave_runs, write_section
+from benchmarks.engine import _Plain
 from benchmarks.rigid_trajectory import initial_conditions, member_errors, references
 
 #: The targets: the one pass within this factor of the spectrum alone, ``run`` at least this
@@ -65,21 +66,10 @@ def _passes(fn: Callable[[], Any]) -> int:
     return len(calls)
 
 
-class _Plain:
-    """Plain integration to ``t_end``, nothing kept (the section's baseline)."""
-
-    def __init__(self, t_end: float) -> None:
-        self.t_end = t_end
-
-    def form(self, m: Any, b: Any) -> Any:
-        return m.plain(b)
-
-    def advance(self, lanes: Any) -> None:
-        lanes.until(self.t_end)
-
-
-def _one_pass_fns(n: int, t_end: float, k: int) -> dict[str, Callable[[], Any]]:
-    scene = cf.Scene(
+def _scene(n: int, t_end: float, k: int) -> cf.Scene:
+    """The benchmarked scene: ``n`` filaments at gamma = 1 observing a trajectory, a section
+    and ``k`` Lyapunov exponents to ``t_end``."""
+    return cf.Scene(
         cf.CellularFlow(1.0),
         ic=cf.RandomIC(n, seed=3),
         t_end=t_end,
@@ -88,6 +78,10 @@ def _one_pass_fns(n: int, t_end: float, k: int) -> dict[str, Callable[[], Any]]:
         observe=["trajectory", "poincare", "lyapunov"],
         options={"lyapunov": {"tau": 1.0, "k": k}},
     )
+
+
+def _one_pass_fns(n: int, t_end: float, k: int) -> dict[str, Callable[[], Any]]:
+    scene = _scene(n, t_end, k)
     return {
         f"k{k} one pass": lambda: cf.run(scene),
         f"k{k} spectrum alone": lambda: cf.lyapunov_spectrum(scene, tau=1.0, k=k),
@@ -234,15 +228,7 @@ def floor(rounds: int, quick: bool) -> str:
         (1, (8, 50.0) if quick else (32, 200.0)),
         (3, (8, 20.0) if quick else (16, 50.0)),
     ):
-        sc = cf.Scene(
-            cf.CellularFlow(1.0),
-            ic=cf.RandomIC(n, seed=3),
-            t_end=t_end,
-            dt_sample=1.0,
-            tol=1e-8,
-            observe=["trajectory", "poincare", "lyapunov"],
-            options={"lyapunov": {"tau": 1.0, "k": k}},
-        )
+        sc = _scene(n, t_end, k)
 
         def pass_of(silent: bool, sc: Any = sc, k: int = k, t_end: float = t_end) -> None:
             p = lyapunov_part(sc, tau=1.0, k=k)
