@@ -22,7 +22,7 @@ Pass hooks (all optional except ``form``), called per batch on a worker thread:
     the compiled template to copy (e.g. ``model.plain(batch)``);
 ``extra_pars``
     attribute: parameters appended after the flow's (derived parameters, event thresholds),
-    or ``()``;
+    shared ``(n_extra,)`` or per member ``(N, n_extra)``, or ``()``;
 ``begin(lanes)``
     after time, state and parameters are set (tangent vectors, coordinates);
 ``advance(lanes)``
@@ -761,8 +761,9 @@ class Engine:
         pars = self.pars
         if pars.ndim == 1:
             pars = np.broadcast_to(pars, (nmem, pars.size))
-        if extra.size:
-            pars = np.concatenate([pars, np.broadcast_to(extra, (nmem, extra.size))], axis=1)
+        if extra.size:  # shared (n_extra,) or per member (N, n_extra)
+            extra = np.broadcast_to(extra, (nmem, extra.shape[-1]))
+            pars = np.concatenate([pars, extra], axis=1)
         starts = list(range(0, nmem, b))
         if per_task is None:
             per_task = max(1, min(16, len(starts) // (4 * self.workers)))

@@ -191,14 +191,18 @@ class OdeModel:
         )
 
     def linear_tangent(
-        self, div: bool = False, batch: int | None = None, compact_mode: bool = False
+        self,
+        div: bool = False,
+        batch: int | None = None,
+        compact_mode: bool = False,
+        vectors: int = 1,
     ) -> Any:
-        """``[Z' = F, v' = J v]`` (and ``w' = div F``): heyoka's ``var_ode_sys`` with one
-        tangent vector (the first variable's column), as
+        """``[Z' = F, M' = J M]`` (and ``w' = div F``): heyoka's ``var_ode_sys`` with
+        ``vectors`` tangent vectors (the first variables' columns), as
         :meth:`chaosfil.rigid_model.RigidModel.linear_tangent`."""
         return self._build(
-            ("linear_tangent", div, batch, compact_mode),
-            lambda: variational_system(self.variables, self.exprs, k=1, div=div),
+            ("linear_tangent", vectors, div, batch, compact_mode),
+            lambda: variational_system(self.variables, self.exprs, k=vectors, div=div),
         )
 
     def section_tangent(self, surface: Any = None, direction: int = 1) -> Any:

@@ -659,18 +659,29 @@ class RigidModel:
         batch: int | None = None,
         compact_mode: bool = False,
         cell: bool = False,
+        vectors: int = 1,
     ) -> Any:
-        """The compiled system ``[Z' = F(Z), v' = J(Z) v]`` (and ``w' = div F`` with ``div``)
-        of :meth:`tangent_field` (template). Parameters: the flow's, then
-        :meth:`tangent_pars` (set them from ``tangent_pars(flow.param_values, cell)``). With
-        ``cell`` the system is in cell coordinates (:func:`cell_scale`): ``x, y`` and ``v_x,
-        v_y`` divided by ``k``, which an angle reducer on ``x, y`` can then keep in one cell."""
+        """The compiled system ``[Z' = F(Z), M' = J(Z) M]`` (and ``w' = div F`` with ``div``)
+        of :meth:`tangent_field` (template), ``M`` the ``3 x vectors`` tangent vectors in
+        columns, stored row-major after ``Z`` (``M[i, j] = dZ_i/dZ0_j``, the layout of
+        :meth:`variational`). Parameters: the flow's, then :meth:`tangent_pars` (set them from
+        ``tangent_pars(flow.param_values, cell)``). With ``cell`` the system is in cell
+        coordinates (:func:`cell_scale`): ``x, y`` and the tangents' ``v_x, v_y`` divided by
+        ``k``, which an angle reducer on ``x, y`` can then keep in one cell. The columns share
+        the field's pieces (heyoka's decomposition forms each once)."""
         # heyoka loads on first integration, so `import chaosfil` stays light
         import heyoka as hy
 
         def make() -> Any:
             tf = self.tangent_field(cell)
-            sys = [*zip(tf.variables, tf.exprs, strict=True), *zip(tf.tangent, tf.jv, strict=True)]
+            cols = [tf.tangent] + [
+                hy.make_vars(*(f"_chaosfil_m{i}_{j}" for i in range(3))) for j in range(1, vectors)
+            ]
+            jvs = [tf.jv] + [
+                hy.subs(tf.jv, dict(zip(tf.tangent, c, strict=True))) for c in cols[1:]
+            ]
+            sys = [*zip(tf.variables, tf.exprs, strict=True)]
+            sys += [(cols[j][i], jvs[j][i]) for i in range(3) for j in range(vectors)]
             if div:
                 tr = sum(
                     (hy.diff(e, v) for e, v in zip(tf.exprs, tf.variables, strict=True)),
@@ -679,13 +690,17 @@ class RigidModel:
                 sys.append((hy.expression("_chaosfil_div"), tr))
             return compile_system(sys, self.tol, self.n_pars + len(tf.derived), batch, compact_mode)
 
-        return self._build(("linear_tangent", div, batch, compact_mode, cell), make)
+        return self._build(("linear_tangent", div, batch, compact_mode, cell, vectors), make)
 
     def tangent_pars(self, values: Any, cell: bool = False) -> np.ndarray:
         """Values of the derived parameters of :meth:`tangent_field` (``cell`` as there) at
-        the flow parameter values ``values (n_pars,)`` (in ``flow.param_names`` order)."""
+        the flow parameter values ``values``, ``(n_pars,)`` or per member ``(N, n_pars)`` (in
+        ``flow.param_names`` order): ``(n_derived,)`` or ``(N, n_derived)``."""
         derived = self.tangent_field(cell).derived
-        vals = np.asarray(values, dtype=float).reshape(-1)
+        vals = np.asarray(values, dtype=float)
+        if vals.ndim == 2:
+            rows, back = np.unique(vals, axis=0, return_inverse=True)
+            return np.stack([self.tangent_pars(r, cell) for r in rows])[back.reshape(-1)]
         subs = {
             self.flow.symbols[k]: float(v) for k, v in zip(self.flow.param_names, vals, strict=True)
         }

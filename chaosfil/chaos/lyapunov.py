@@ -36,7 +36,7 @@ import xarray as xr
 from chaosfil import limits
 from chaosfil._progress import progress_bar
 from chaosfil._validate import finite_float, real
-from chaosfil.chaos._qr import qr_logs
+from chaosfil.chaos._qr import qr_logs, qr_rows
 from chaosfil.engine import FORMS, default_batch, observe
 from chaosfil.results import index_coord, result_attrs, status_variables
 from chaosfil.rigid_model import TANGENT_LENGTH
@@ -235,12 +235,16 @@ def _benettin(
     logs, div = np.zeros((n, k)), np.zeros(n)
     hist = np.empty((n, keep.size, k))
     j = 0
+    renormalise = getattr(tg, "renormalise", None)  # in place, for the engine's batches
     with progress_bar(n_tau, "Lyapunov (tau intervals)", show_progress) as bar:
         for i in range(n_tau):
             tg.step(tau)
-            q, log_r = qr_logs(tg.deviations())
-            logs += log_r
-            tg.set_deviations(q)
+            if renormalise is not None:
+                logs += renormalise()
+            else:
+                q, log_r = qr_logs(tg.deviations())
+                logs += log_r
+                tg.set_deviations(q)
             div += tg.pop_div()
             if j < keep.size and keep[j] == i:
                 hist[:, j] = logs / ((i + 1) * tau)
@@ -277,6 +281,7 @@ class _BatchTangent:
         self.lanes, self.dimension, self.n_deviations = lanes, d, k
         self._div, self._period = div, period
         self._rows = slice(d, d + d * k)
+        self._state, self._n = lanes.state, lanes.n  # a view of the integrator's own state
 
     def reinit(self, u0: np.ndarray) -> None:  # the engine has set states, time and pars
         self.set_deviations(
@@ -291,7 +296,7 @@ class _BatchTangent:
         self.lanes.remember()
 
     def _reduce(self) -> None:
-        _to_cell(self.lanes.state, self._period)
+        _to_cell(self._state, self._period)
 
     def step(self, dt: float) -> None:
         self.lanes.step(dt)
@@ -312,14 +317,19 @@ class _BatchTangent:
             q = q[np.minimum(np.arange(b), n - 1)]
         self.lanes.state[self._rows] = q.T
 
+    def renormalise(self) -> np.ndarray:
+        """The Benettin step on the batch state in place (:func:`~chaosfil.chaos._qr.qr_rows`:
+        the deviations replaced by their ``Q``); ``(N, k)`` the logarithms of ``diag R``. The
+        same numbers as :func:`qr_logs` of :meth:`deviations` and :meth:`set_deviations`,
+        without their copies; a failed member's are those of its parked lane, which the
+        result discards by the member's status (as :meth:`pop_div`'s)."""
+        return qr_rows(self._state, self.dimension, self.n_deviations, self._n)
+
     def pop_div(self) -> np.ndarray:
-        n = self.lanes.n
         if not self._div:
-            return np.full(n, np.nan)
-        st = self.lanes.state
-        w = st[-1, :n].copy()
-        st[-1] = 0.0
-        w[~self.lanes.alive[:n]] = np.nan
+            return np.full(self._n, np.nan)
+        w = self._state[-1, : self._n].copy()
+        self._state[-1] = 0.0
         return w
 
     def status(self) -> np.ndarray:
@@ -327,8 +337,12 @@ class _BatchTangent:
 
 
 class _BenettinLoop:
-    """The Lyapunov part's plan for ``k > 1``: the whole Benettin loop for each batch on its
-    worker thread (one task per batch, so QR and renormalisation cost no thread hand-offs)."""
+    """The Lyapunov part's plan for ``k > 1`` (or ``tangent="qr"``): the whole Benettin loop
+    for each batch on its worker thread (one task per batch, so QR and renormalisation cost no
+    thread hand-offs), on heyoka's variational system or, with ``linear``, on the model's
+    linear tangent system with ``k`` columns
+    (:meth:`chaosfil.rigid_model.RigidModel.linear_tangent`: the closed-form ``J`` and its
+    derived parameters; the same state layout)."""
 
     def __init__(
         self,
@@ -341,16 +355,19 @@ class _BenettinLoop:
         tau: float,
         tt: float,
         keep: np.ndarray,
+        linear: bool = False,
     ) -> None:
         self.spec, self.k, self.div, self.compact = spec, k, div, compact
         self.n_tau, self.tau, self.tt, self.keep = n_tau, tau, tt, keep
+        self.linear = linear
+        self.extra_pars = spec.model.tangent_pars(spec.pars) if linear else ()
         self.hist = np.full((n, keep.size, k), np.nan)
         self.expo = np.full((n, k), np.nan)
         self.divm = np.full(n, np.nan)
 
-    extra_pars: tuple[float, ...] = ()
-
     def form(self, model: Any, batch: int | None) -> Any:
+        if self.linear:
+            return model.linear_tangent(self.div, batch, self.compact, vectors=self.k)
         return model.variational(self.k, self.div, batch, self.compact)
 
     def advance(self, lanes: Any) -> None:
@@ -654,8 +671,9 @@ class LyapunovPart:
         spec, n, args = self.spec, self.z0.shape[0], (self.n_tau, self.tau, self.tt, self.keep)
         self.loop: Any
         if self.rank == FORMS.index("variational"):
-            self.loop = _BenettinLoop(spec, n, self.k, self.div, self.compact, *args)
-            self.algorithm = "qr"
+            linear = self.tangent != "qr"
+            self.loop = _BenettinLoop(spec, n, self.k, self.div, self.compact, *args, linear)
+            self.algorithm = "linear_qr" if linear else "qr"
         else:
             cell = self.tangent in ("auto", "cell") and getattr(
                 spec.model, "has_cell_form", False
@@ -720,6 +738,18 @@ def _system_spec(system: Any, pars: Any, tol: float) -> _OdeSpec:
             f"{len(system.param_names)} ({', '.join(system.param_names) or 'none'}), got "
             f"shape {p.shape}"
         )
+    if p.ndim == 2 and system.lattice is not None:
+        # the lattice reductions between intervals use one period: values that change it
+        # would move members by a non-period of their own field
+        for row in np.unique(p, axis=0):
+            values = dict(zip(system.param_names, row.tolist(), strict=True))
+            other = system.with_params(**values)
+            if other.lattice != system.lattice:
+                raise ValueError(
+                    f"pars: per-member values must keep the field's lattice period "
+                    f"{system.lattice:g}; {values} gives {other.lattice:g} (run one ensemble "
+                    "per period)"
+                )
     return _OdeSpec(model, system.dimension, p, angle=system.angle, period=system.lattice)
 
 
@@ -828,12 +858,14 @@ def lyapunov_spectrum(
         ``div_mean = NaN``.
     tangent = "auto"
         How the tangent vectors are carried (:data:`TANGENTS`): ``"qr"``, heyoka's variational
-        system with a QR every ``tau`` (any ``k``); for ``k = 1`` alone, ``"linear"`` (the
-        linear tangent system ``[Z, v]``, renormalised between chunks), ``"cell"`` (the same in
-        cell coordinates, for a closed-form field with a known lattice period) or
-        ``"normalised"`` (the norm-preserving tangent of Dieci, Russell & Van Vleck 1997).
-        ``"auto"``: ``"cell"`` where available, else ``"linear"``, for ``k = 1``; ``"qr"``
-        otherwise. All give the same exponents up to integration error.
+        system with a QR every ``tau`` (any ``k``); ``"linear"``, the model's linear tangent
+        system ``[Z, M' = J M]`` (the filament's closed-form ``J``, about half the cost per step
+        of ``"qr"`` at ``k = 3``; heyoka's variational system for an ODE), renormalised between
+        chunks for ``k = 1`` and with a QR every ``tau`` for ``k > 1``; for ``k = 1`` alone,
+        ``"cell"`` (the linear system in cell coordinates, for a closed-form field with a known
+        lattice period) or ``"normalised"`` (the norm-preserving tangent of Dieci, Russell &
+        Van Vleck 1997). ``"auto"``: ``"cell"`` where available, else ``"linear"``. All give
+        the same exponents up to integration error.
 
     Returns
     -------
@@ -1014,7 +1046,7 @@ def _validate_k(k: Any, tangent: Any, d: int) -> int:
         raise ValueError(f"k must be in [1, {d}], got {k!r}")
     if tangent not in TANGENTS:
         raise ValueError(f"tangent must be one of {TANGENTS}, got {tangent!r}")
-    if k_ > 1 and tangent not in ("auto", "qr"):
+    if k_ > 1 and tangent not in ("auto", "qr", "linear"):
         raise ValueError(f"tangent={tangent!r} computes lambda_1 alone (k = 1), got k={k_}")
     return k_
 
@@ -1109,6 +1141,7 @@ def lyapunov_dataset(
 #: What each tangent method of :data:`TANGENTS` computes (``attrs["lyapunov_tangent"]``).
 _TANGENT_METHODS = {
     "qr": "k tangent vectors (heyoka variational equations), Householder QR every tau",
+    "linear_qr": "k tangent vectors (the model's linear tangent system), Householder QR every tau",
     "linear": "one tangent vector (the linear tangent system), renormalised between chunks",
     "cell": "one tangent vector in cell coordinates, renormalised between chunks",
     "normalised": "one tangent vector kept at unit length by the ODE, its log growth integrated",

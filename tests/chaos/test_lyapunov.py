@@ -14,7 +14,16 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from chaosfil import CellularFlow, RandomIC, Rigid, Scene, read_netcdf, write_netcdf
+from chaosfil import (
+    ODE,
+    CellularFlow,
+    RandomIC,
+    Rigid,
+    RigidFilament,
+    Scene,
+    read_netcdf,
+    write_netcdf,
+)
 from chaosfil.chaos.lyapunov import LyapunovResult, lyapunov_dataset, lyapunov_spectrum
 
 # A block upper-triangular matrix: a scaled rotation (0.3 +- 2i) coupled non-normally to a
@@ -238,6 +247,60 @@ def test_k1_linear_tangent_matches_qr_and_normalised_early(gamma: float) -> None
         np.testing.assert_allclose(
             out["linear"].div_mean, out[other].div_mean, atol=1e-9, err_msg="div_mean"
         )
+
+
+@pytest.mark.parametrize("gamma", [0.7, 1.4])
+def test_k3_linear_tangent_matches_variational_early(gamma: float) -> None:
+    # k = 3 on the linear tangent system [Z, M' = J M] with the closed-form J (the default)
+    # against heyoka's var_ode_sys, both with a QR every tau: the same running spectrum and
+    # div_mean before chaos separates the two step sequences (T = 12, tol 1e-12).
+    sc = rigid_scene(gamma, t_end=12.0, tol=1e-12, ic=RandomIC(6, seed=4))
+    out = {t: lyapunov_spectrum(sc, tau=0.25, div=True, tangent=t) for t in ("auto", "qr")}
+    assert all(r.success for r in out.values())
+    np.testing.assert_allclose(
+        out["auto"].history, out["qr"].history, rtol=0, atol=1e-8, err_msg="running spectrum"
+    )
+    np.testing.assert_allclose(out["auto"].div_mean, out["qr"].div_mean, rtol=0, atol=1e-10)
+    assert not np.array_equal(out["auto"].history, out["qr"].history), "one path twice"
+    ds = lyapunov_dataset(sc, tau=0.25, t_transient=0.0)
+    assert "linear tangent system" in ds.attrs["lyapunov_tangent"], ds.attrs["lyapunov_tangent"]
+
+
+def test_ode_linear_tangent_is_the_variational_system() -> None:
+    # an ODE has no closed-form J of its own: "linear" (the default for k > 1) integrates
+    # heyoka's variational system, the numbers of "qr" bit for bit
+    lorenz = ODE(
+        {"x": "sigma*(y - x)", "y": "x*(rho - z) - y", "z": "x*y - beta*z"},
+        params={"sigma": 10.0, "rho": 28.0, "beta": 8 / 3},
+    )
+    ic = np.array([[1.0, 1.0, 1.0], [0.5, -1.0, 20.0], [2.0, 3.0, 4.0]])
+    a = lyapunov_spectrum(lorenz, ic, 50.0, tangent="qr")
+    b = lyapunov_spectrum(lorenz, ic, 50.0)
+    np.testing.assert_array_equal(a.history, b.history)
+
+
+def test_per_member_parameters() -> None:
+    # per-member values run each member at its own parameters (the ODE's rho); for the
+    # filament, values that keep the lattice period give the shared run's numbers bit for
+    # bit, and values that change it are refused (the reductions between intervals use one
+    # period)
+    lorenz = ODE(
+        {"x": "sigma*(y - x)", "y": "x*(rho - z) - y", "z": "x*y - beta*z"},
+        params={"sigma": 10.0, "rho": 28.0, "beta": 8 / 3},
+    )
+    ic = np.array([[1.0, 1.0, 1.0], [1.0, 1.0, 1.0]])
+    both = lyapunov_spectrum(lorenz, ic, 5.0, pars=[[10.0, 28.0, 8 / 3], [10.0, 24.0, 8 / 3]])
+    for i, rho in enumerate((28.0, 24.0)):
+        one = lyapunov_spectrum(lorenz.with_params(rho=rho), ic, 5.0)
+        np.testing.assert_allclose(both.history[i], one.history[0], rtol=0, atol=1e-9)
+    fil = RigidFilament(CellularFlow(1.0))
+    z0 = np.array([[0.1, 0.1, 0.5], [0.2, -0.3, 1.0]])
+    for k in (1, 3):
+        shared = lyapunov_spectrum(fil, z0, 20.0, k=k, tol=1e-8)
+        each = lyapunov_spectrum(fil, z0, 20.0, k=k, tol=1e-8, pars=[[1.0], [1.0]])
+        np.testing.assert_array_equal(each.history, shared.history)
+        with pytest.raises(ValueError, match="lattice period 2; .*gamma.*1.2.* gives 1.66667"):
+            lyapunov_spectrum(fil, z0, 20.0, k=k, tol=1e-8, pars=[[1.0], [1.2]])
 
 
 @pytest.mark.parametrize("gamma", [0.5, 1.0, 1.6])

@@ -1,4 +1,5 @@
-"""The Benettin step's QR (chaosfil.chaos._qr.qr_logs) against LAPACK's (numpy.linalg.qr)."""
+"""The Benettin step's QR (chaosfil.chaos._qr: qr_logs, qr_rows) against LAPACK's
+(numpy.linalg.qr)."""
 
 import numpy as np
 import pytest
@@ -6,7 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from chaosfil.chaos._qr import qr_logs
+from chaosfil.chaos._qr import qr_logs, qr_rows
 
 
 def _reference(m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -77,3 +78,45 @@ def test_non_finite_member_is_nan_and_others_are_untouched():
 def test_shape_is_checked():
     with pytest.raises(ValueError, match=r"shape \(n, d, k\) with k <= d"):
         qr_logs(np.zeros((1, 2, 3)))
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.integers(1, 5)
+    .flatmap(lambda d: st.tuples(st.just(d), st.integers(1, d), st.integers(1, 6)))
+    .flatmap(
+        lambda dkb: st.tuples(
+            st.just(dkb),
+            arrays(
+                np.float64,
+                (dkb[0] + dkb[0] * dkb[1] + 1, dkb[2]),
+                elements=st.floats(-1e3, 1e3, allow_nan=False, allow_subnormal=False),
+            ),
+        )
+    )
+)
+def test_rows_in_place_are_qr_logs_bit_for_bit(case):
+    """``qr_rows`` on a batch state (``Z``, row-major ``M``, one more row) gives ``qr_logs`` of
+    the same matrices, bit for bit, and leaves the other rows alone."""
+    (d, k, b), state = case
+    m = state[d : d + d * k].T.reshape(b, d, k)
+    q_ref, logs_ref = qr_logs(m)
+    out = state.copy()
+    logs = qr_rows(out, d, k, b)
+    np.testing.assert_array_equal(logs, logs_ref)
+    np.testing.assert_array_equal(out[d : d + d * k], q_ref.reshape(b, d * k).T)
+    np.testing.assert_array_equal(out[:d], state[:d])
+    np.testing.assert_array_equal(out[d + d * k :], state[d + d * k :])
+
+
+def test_rows_non_finite_lane_gets_zeros_and_nan_logs_padding_lanes_none():
+    state = np.zeros((3 + 9, 3))
+    state[3:] = np.eye(3).reshape(-1)[:, None]
+    state[5, 1] = np.inf
+    logs = qr_rows(state, 3, 3, 2)  # lane 2 pads the batch: transformed, no logs
+    assert logs.shape == (2, 3) and np.isnan(logs[1]).all()
+    np.testing.assert_array_equal(logs[0], 0.0)
+    np.testing.assert_array_equal(state[3:, 1], 0.0)
+    np.testing.assert_array_equal(state[3:, 2], np.eye(3).reshape(-1))
+    with pytest.raises(ValueError, match="state must have shape"):
+        qr_rows(np.zeros((5, 2)), 2, 2, 2)
