@@ -94,7 +94,8 @@ class Sizes:
     """``n_traj`` trajectories per case from ``RandomIC`` in the centre vortex, flexible
     filaments of ``n_points`` grid points, sampled every ``dt_sample`` up to ``t_cap`` (L/U0);
     turning points with ``l_min = factor W``; ``n_boot`` bootstrap resamples of trajectories;
-    the scan over ``scan_gammas`` at ``scan_eta`` with ``scan_traj`` trajectories each."""
+    the scan over ``scan_gammas`` at ``scan_eta`` with ``scan_traj`` trajectories each; the
+    solver's time stepping ``scheme`` (``Flexible.scheme``, as the flexible section's)."""
 
     n_traj: int
     t_cap: float
@@ -106,6 +107,7 @@ class Sizes:
     scan_eta: float
     scan_traj: int
     seed: int = 0
+    scheme: str = "auto"
 
 
 SIZES: dict[str, Sizes] = {
@@ -156,7 +158,7 @@ def _scene(gamma: float, eta: float, n: int, sizes: Sizes, bounded: bool) -> Sce
         ic=RandomIC(n, sizes.seed, box=box),
         t_end=sizes.t_cap,
         dt_sample=sizes.dt_sample,
-        filament=Flexible(eta, n=sizes.n_points),
+        filament=Flexible(eta, n=sizes.n_points, scheme=sizes.scheme),
         domain=ARRAY if bounded else None,
         observe=["trajectory"],
     )

@@ -92,6 +92,10 @@ class Sizes:
         Filaments per ``(gamma, eta)`` of Fig. S7, duration, and the three snapshot times.
     seed
         Generator seed of the random initial conditions.
+    scheme
+        The solver's time stepping for every run of the section (``Flexible.scheme``; the
+        ``"auto"`` scheme, about 4x cheaper than the paper's BDF2 at matched accuracy,
+        docs/flexible.md).
     """
 
     n: int
@@ -107,6 +111,7 @@ class Sizes:
     s7_times: tuple[float, float, float]
     s2a_scan: int = 32
     seed: int = 0
+    scheme: str = "auto"
 
 
 #: Quick mode: shorter runs of fewer members on a coarser grid.
@@ -258,6 +263,7 @@ def run_videos(
             n=sizes.n,
             dt_sample=sizes.video_dt_sample,
             seed=sizes.seed,
+            scheme=sizes.scheme,
             cases=tuple(cases),
             progress=None if progress is None else progress.step,
         )
@@ -269,7 +275,7 @@ def run_videos(
         t_shape = min(sizes.video_t_end, sizes.shape_t_end)
         shapes = _quiet_simulate(
             CellularFlow(case.gamma),
-            Flexible(case.eta, n=sizes.n),
+            Flexible(case.eta, n=sizes.n, scheme=sizes.scheme),
             ic,
             t_shape,
             sizes.video_dt_sample,
@@ -455,7 +461,7 @@ def run_s2a(sizes: Sizes) -> xr.Dataset:
     (vortex changes of every scanned start), ``chosen`` (its index) and ``ic``.
     """
     flow = CellularFlow(S2A["gamma"])
-    fil = Flexible(S2A["eta"], n=sizes.n)
+    fil = Flexible(S2A["eta"], n=sizes.n, scheme=sizes.scheme)
     ic = s2a_scan_starts(sizes)
     scan = _quiet_simulate(flow, fil, ic, sizes.s2a_t_end, 0.5)
     W = flow.W
@@ -654,7 +660,9 @@ def run_s7(sizes: Sizes, progress: Progress | None = None) -> list[xr.Dataset]:
         rng = np.random.default_rng(sizes.seed + k)
         W, m = 1.0 / g, sizes.s7_members
         ic = np.column_stack([rng.uniform(-W / 2, W / 2, (m, 2)), rng.uniform(0, np.pi, m)])
-        ds = _quiet_simulate(CellularFlow(g), Flexible(eta, n=sizes.n), ic, sizes.s7_t_end, 0.1)
+        ds = _quiet_simulate(
+            CellularFlow(g), Flexible(eta, n=sizes.n, scheme=sizes.scheme), ic, sizes.s7_t_end, 0.1
+        )
         ds.attrs.update(gamma=g, eta=eta)
         out.append(ds)
         if progress is not None:

@@ -55,6 +55,7 @@ def run_video_cases(
     seed: int = 0,
     cases: tuple[VideoCase, ...] = VIDEO_CASES,
     progress: Callable[[str], None] | None = None,
+    scheme: str = "bdf2",
 ) -> dict[str, xr.Dataset]:
     """Run each case and return ``{name: Dataset}`` of CoM tracks.
 
@@ -71,6 +72,8 @@ def run_video_cases(
         Generator seed; which cases to run.
     progress
         Called with the case name after each case (e.g. a progress line).
+    scheme
+        The solver's time stepping (``Flexible.scheme``).
 
     Returns
     -------
@@ -85,7 +88,9 @@ def run_video_cases(
     for case in cases:
         w = 1.0 / case.gamma
         ic = np.column_stack([rng.uniform(0, w, (members, 2)), rng.uniform(0, np.pi, members)])
-        ds = simulate(CellularFlow(case.gamma), Flexible(case.eta, n=n), ic, t_end, dt_sample)
+        ds = simulate(
+            CellularFlow(case.gamma), Flexible(case.eta, n=n, scheme=scheme), ic, t_end, dt_sample
+        )
         try:
             nu = float(msd_exponent(ds, n_boot=1).nu)
         except ValueError:
