@@ -882,8 +882,9 @@ def lyapunov_spectrum(
     Notes
     -----
     Method: Benettin et al. (1980) / Shimada & Nagashima (1979) — the tangent vectors (columns
-    of ``M``, initially the first ``k`` unit vectors) obey ``M' = J M`` (heyoka
-    ``var_ode_sys``, forward mode, order 1); every ``tau`` they are replaced by the ``Q`` of a
+    of ``M``, initially the first ``k`` unit vectors) obey ``M' = J M`` (the model's linear
+    tangent system, or heyoka's ``var_ode_sys``, forward mode, order 1, with
+    ``tangent="qr"``); every ``tau`` they are replaced by the ``Q`` of a
     Householder QR with the signs of ``diag R`` absorbed (``Q R``, ``R_ii > 0``) and
     ``log R_ii`` is accumulated: ``lambda_i = sum log R_ii / (n_tau tau)``. The paper used
     Gram–Schmidt (same ``Q`` and ``R`` in exact arithmetic) and RK4. ``div F`` is integrated
