@@ -836,7 +836,9 @@ def lyapunov_spectrum(
         heyoka tolerance; ``None`` takes ``scene.tol`` or the system's ``default_tol``.
     pars = None
         Parameter values ``(npars,)`` or per member ``(N, npars)`` in the system's
-        ``param_names`` order; ``None`` takes the system's own values.
+        ``param_names`` order; ``None`` takes the system's own values. Per-member values
+        must keep a lattice system's period (the filament's ``gamma``, for instance, may
+        not vary: one ensemble per ``gamma``).
     show_progress = False
         A progress bar over the tau intervals.
     k = None
