@@ -131,6 +131,8 @@ class StepLengthFit:
         fewer with ``gof_stop``).
     gof_stop
         Whether the bootstrap stopped early once the verdict was settled.
+    seed
+        Seed of the bootstrap (``None``: fresh entropy), see :func:`fit_step_lengths`.
     gof_failed
         Candidate -> replicates whose refit did not converge (left out of its p-value).
     best_fits
@@ -173,6 +175,7 @@ class StepLengthFit:
     n_boot_used: dict[str, int] = field(default_factory=dict)
     gof_stop: bool = False
     l_max_source: str = "none"
+    seed: int | None = 0
 
     def ccdf(self, name: str, l: Any) -> np.ndarray:
         """Fitted ``C(l) = P(L >= l)`` of candidate ``name`` (``wrw`` = best tier) at ``l``."""
@@ -222,7 +225,8 @@ class StepLengthFit:
         parameter); ``data`` (length) on ``step``: the sorted step lengths fitted. attrs: the
         provenance of :func:`chaosfil.results.result_attrs`, ``best``, ``best_candidate``,
         ``criterion``, ``n``, ``n_excluded``, ``l_min``, ``l_max`` (length), ``l_max_source``,
-        ``n_boot``, ``gof_stop``, ``best_fits`` (1, 0, or -1 without ``gof``).
+        ``n_boot``, ``gof_stop``, ``seed`` (``"none"`` for fresh entropy), ``best_fits`` (1, 0,
+        or -1 without ``gof``).
         """
         rows = self.rows()
         names = [r["model"] for r in rows]
@@ -295,6 +299,7 @@ class StepLengthFit:
                 l_max_source=self.l_max_source,
                 n_boot=self.n_boot,
                 gof_stop=self.gof_stop,
+                seed="none" if self.seed is None else self.seed,
                 best_fits=-1 if self.best_fits is None else int(self.best_fits),
             ),
         )
@@ -499,23 +504,15 @@ def fit_step_lengths(
     above_l_max = choice("above_l_max", above_l_max, ("error", "exclude"))
     if l_max is not None:
         l_max = _check_l_max(l_max, l_min)
-        above = data > l_max
-        if above_l_max == "error" and np.any(above):
-            raise ValueError(
-                f"l (step lengths) must be <= l_max = {l_max:.10g} (the largest admissible "
-                f"step); {int(above.sum())} of {data.size} exceed it, the largest "
-                f"{float(data.max()):.10g}. Check l_max and the length units, pass "
-                f"l_max=None to use the sample maximum, or above_l_max='exclude' to leave "
-                f"them out"
-            )
+        if above_l_max == "error":
+            _refuse_above(data, l_max)
     inside = data[(data >= l_min) & (data <= (np.inf if l_max is None else l_max))]
     if inside.size < MIN_STEPS:
         raise ValueError(
             f"need at least {MIN_STEPS} step lengths in [l_min, l_max] to fit, got "
             f"{inside.size} (of {data.size})"
         )
-    if gof not in GOF_CHOICES:
-        raise ValueError(f"gof must be False, True, 'best' or 'all', got {gof!r}")
+    _check_gof(gof)
     n_boot = positive_int("n_boot", n_boot)
     source = "given" if l_max is not None else ("sample maximum" if truncated else "none")
     if l_max is None:
@@ -571,16 +568,7 @@ def fit_step_lengths(
     used: dict[str, int] = {}
     best_fits = None
     if gof:
-        todo = list(weights)
-        if gof is True:  # each family's best weighted candidate
-            todo = [
-                max(c, key=weights.get)
-                for f in fam
-                if (c := [nm for nm in weights if get_model(nm).family == f])
-            ]
-        elif gof == "best":
-            todo = [best_c]
-        for nm in todo:
+        for nm in _gof_candidates(gof, weights):
             d, failed[nm] = bootstrap_ks(
                 get_model(nm),
                 theta[nm],
@@ -621,7 +609,45 @@ def fit_step_lengths(
         n_boot_used=used,
         gof_stop=bool(gof and gof_stop),
         l_max_source=source,
+        seed=None if seed is None else int(seed),
     )
+
+
+def _check_gof(gof: Any) -> None:
+    """``ValueError`` unless ``gof`` is one of :data:`GOF_CHOICES`."""
+    if gof not in GOF_CHOICES:
+        raise ValueError(f"gof must be False, True, 'best' or 'all', got {gof!r}")
+
+
+def _gof_candidates(gof: bool | str, weights: dict[str, float]) -> list[str]:
+    """The candidates that ``gof`` (:func:`fit_step_lengths`) gives a bootstrap p-value, from
+    the Akaike ``weights`` of the weighted candidates: none for ``False``, every one for
+    ``"all"``, each family's highest-weighted one for ``True``, the highest for ``"best"``."""
+    if not gof:
+        return []
+    if gof == "all":
+        return list(weights)
+    if gof == "best":
+        return [max(weights, key=weights.get)]
+    return [
+        max(c, key=weights.get)
+        for f in FAMILIES
+        if (c := [nm for nm in weights if get_model(nm).family == f])
+    ]
+
+
+def _refuse_above(data: np.ndarray, l_max: float) -> None:
+    """``ValueError`` when a step of ``data`` exceeds the given ``l_max`` (``above_l_max="error"``
+    of :func:`fit_step_lengths`)."""
+    above = data > l_max
+    if np.any(above):
+        raise ValueError(
+            f"l (step lengths) must be <= l_max = {l_max:.10g} (the largest admissible "
+            f"step); {int(above.sum())} of {data.size} exceed it, the largest "
+            f"{float(data.max()):.10g}. Check l_max and the length units, pass "
+            f"l_max=None to use the sample maximum, or above_l_max='exclude' to leave "
+            f"them out"
+        )
 
 
 def _check_l_max(l_max: Any, l_min: float) -> float:

@@ -5,6 +5,7 @@ import pytest
 import xarray as xr
 
 from chaosfil.transport import fit_step_lengths, sample_step_lengths, scan_l_min
+from chaosfil.transport import scan as scan_module
 
 BETA, L_TAIL = 1.5, 8.0
 
@@ -67,3 +68,75 @@ def test_scan_default_models_few_steps_and_netcdf(tmp_path):
         assert back["best"].values.tolist() == ds["best"].values.tolist()
     with pytest.raises(ValueError, match="l_mins"):
         scan_l_min(l, [])
+
+
+REUSE_MODELS = ["power_law", "exponential", "wrw_J1", "wrw_J2"]
+
+
+@pytest.fixture(scope="module")
+def wrw_steps():
+    """2000 WRW J = 2 steps and the Fig. 2a-style fits (every family's best candidate
+    bootstrapped, early stop) at two of three lower bounds."""
+    l = sample_step_lengths("wrw_J2", 2000, l_min=1.0, q=3.0, b=0.3, rng=4)
+    kw = {"gof_stop": True, "n_boot": 100}
+    fits = [fit_step_lengths(l, lm, models=REUSE_MODELS, gof=True, **kw) for lm in (1.0, 3.0)]
+    return l, fits, kw
+
+
+def _counting(monkeypatch):
+    """Record the l_min of every fit_step_lengths call that scan_l_min makes."""
+    calls = []
+    real = scan_module.fit_step_lengths
+
+    def spy(l, l_min, *args, **kw):
+        calls.append(l_min)
+        return real(l, l_min, *args, **kw)
+
+    monkeypatch.setattr(scan_module, "fit_step_lengths", spy)
+    return calls
+
+
+def test_reused_rows_equal_refitted_rows_and_are_not_refitted(wrw_steps, monkeypatch):
+    """A row taken from a gof=True fit is the row scan_l_min computes itself with gof="best":
+    same steps, candidates, weights and the best candidate's bootstrap stream (child of
+    SeedSequence(seed) keyed by its name); the other families' p-values are dropped."""
+    l, fits, kw = wrw_steps
+    grid = [1.0, 2.0, 3.0]
+    calls = _counting(monkeypatch)
+    fresh = scan_l_min(l, grid, models=REUSE_MODELS, gof="best", **kw)
+    assert calls == grid, calls
+    calls.clear()
+    reused = scan_l_min(l, grid, models=REUSE_MODELS, gof="best", fits=fits, **kw)
+    assert calls == [2.0], f"only the l_min without a fit is refitted, got {calls}"
+    xr.testing.assert_equal(reused, fresh)
+    for fit in fits:
+        row = reused.sel(l_min=fit.l_min)
+        c = fit.best_candidate
+        assert row["best_candidate"].item() == c and int(row["n"]) == fit.n
+        assert row["p_value"].sel(candidate=c).item() == fit.p_value[c], "the fit's p-value"
+        assert bool(row["best_fits"]) == fit.best_fits
+        others = [m for m in REUSE_MODELS if m != c and np.isfinite(fit.p_value[m])]
+        assert others, "gof=True bootstrapped other families too"
+        assert row["p_value"].sel(candidate=others).isnull().all(), "gof='best' keeps one p"
+
+
+def test_reuse_refuses_a_fit_of_other_steps_or_settings(wrw_steps):
+    l, fits, kw = wrw_steps
+    scan = {"models": REUSE_MODELS, "gof": "best", **kw}
+    with pytest.raises(ValueError, match=r"fits: each fit's l_min must be one of l_mins"):
+        scan_l_min(l, [2.0], fits=fits[:1], **scan)
+    with pytest.raises(ValueError, match=r"fitted 2000 of 2000 steps, not the scan's 1999"):
+        scan_l_min(l[1:], [1.0], fits=fits[:1], **scan)
+    with pytest.raises(ValueError, match=r"has candidates"):
+        scan_l_min(l, [1.0], fits=fits[:1], **{**scan, "models": REUSE_MODELS[:3]})
+    with pytest.raises(ValueError, match=r"\(n_boot, seed, gof_stop\) = \(100, 0, True\)"):
+        scan_l_min(l, [1.0], fits=fits[:1], **{**scan, "seed": 1})
+    with pytest.raises(ValueError, match=r"no bootstrap p-value of .* which gof='all' needs"):
+        scan_l_min(l, [1.0], fits=fits[:1], **{**scan, "gof": "all"})
+    with pytest.raises(ValueError, match=r"at most one fit per l_min"):
+        scan_l_min(l, [1.0], fits=fits[:1] * 2, **scan)
+    no_gof = fit_step_lengths(l, 1.0, models=REUSE_MODELS)
+    with pytest.raises(ValueError, match=r"no bootstrap p-value"):
+        scan_l_min(l, [1.0], fits=[no_gof], **scan)
+    plain = scan_l_min(l, [1.0], models=REUSE_MODELS, fits=[no_gof])
+    assert plain["p_value"].isnull().all() and "best_fits" not in plain, "gof=False: no p"
