@@ -451,7 +451,10 @@ def fig2a(
 
 
 def fig2a_scan(
-    ensembles: dict[float, Ensemble], sizes: Sizes, progress: bool = False
+    ensembles: dict[float, Ensemble],
+    sizes: Sizes,
+    progress: bool = False,
+    fits: dict[tuple[float, float], StepLengthFit] | None = None,
 ) -> dict[float, xr.Dataset]:
     """The Fig. 2a fits over the thresholds ``l_min = f W``, ``f`` in ``sizes.scan_factors``.
 
@@ -460,6 +463,17 @@ def fig2a_scan(
     of the best candidate (``gof="best"``: the scan's verdicts read no other p-value; at most
     ``sizes.gof_boot`` refits, early stop).
 
+    Parameters
+    ----------
+    ensembles, sizes
+        As for :func:`fig2a`.
+    progress
+        A line on stderr per gamma.
+    fits
+        The fits of :func:`fig2a` (``(gamma, f)`` -> fit): at the thresholds they hold, the
+        scan takes its row from them instead of refitting (the same steps, candidates and
+        bootstrap stream of the best candidate, so the same row; ``scan_l_min(fits=...)``).
+
     Returns
     -------
     dict
@@ -467,6 +481,7 @@ def fig2a_scan(
         with the extra coordinate ``factor`` (``l_min / W``): ``best``, ``best_candidate``,
         ``weight``, ``family_weight``, ``ks``, ``p_value``, ``best_fits``, ``n``, ...
     """
+    fits = fits or {}
     out = {}
     bar = Progress(
         f"transport, Fig. 2a l_min scan ({len(sizes.scan_factors)} thresholds)",
@@ -475,16 +490,26 @@ def fig2a_scan(
     )
     for g in sizes.step_gammas:
         e = ensembles[g]
+        reused = [f for f in sizes.scan_factors if (g, f) in fits]
         parts = [
             scan_l_min(
-                pooled_steps(e, f), [f / g], gof="best", n_boot=sizes.gof_boot, gof_stop=True
+                pooled_steps(e, f),
+                [f / g],
+                gof="best",
+                n_boot=sizes.gof_boot,
+                gof_stop=True,
+                fits=[fits[(g, f)]] if f in reused else [],
             )
             for f in sizes.scan_factors
         ]
         out[g] = xr.concat(parts, "l_min").assign_coords(
             factor=("l_min", [float(f) for f in sizes.scan_factors], {"long_name": "l_min / W"})
         )
-        bar.step(f"γ = {g:g}: best " + " ".join(str(b) or "-" for b in out[g]["best"].values))
+        bar.step(
+            f"γ = {g:g}: best "
+            + " ".join(str(b) or "-" for b in out[g]["best"].values)
+            + f" ({len(reused)} of {len(sizes.scan_factors)} rows from the Fig. 2a fits)"
+        )
     return out
 
 
@@ -1348,6 +1373,17 @@ def paper_rows(
     )
 
 
+def _shared_text(sizes: Sizes) -> str:
+    """The methods sentence on the scan thresholds whose rows are the Fig. 2a fits."""
+    shared = sorted(set(sizes.factors) & set(sizes.scan_factors))
+    if not shared:
+        return "every threshold is fitted anew"
+    return (
+        f"at f = {_runs(shared, sizes.scan_factors)} its rows are the Fig. 2a fits (the same "
+        f"steps, candidates and bootstrap stream of the best model), the others are fitted anew"
+    )
+
+
 def make(out: Path, quick: bool) -> Section:
     """Figs. 2a (with its ``l_min`` scan), 2b, S6, S8 as PNGs in ``out`` and the paper-vs-ours
     rows."""
@@ -1355,7 +1391,7 @@ def make(out: Path, quick: bool) -> Section:
     out = Path(out)
     ens = fig2b(sizes, progress=True)
     fits = fig2a(ens, sizes, progress=True)
-    scan = fig2a_scan(ens, sizes, progress=True)
+    scan = fig2a_scan(ens, sizes, progress=True, fits=fits)
     s6_ens = s6_ensemble(sizes, progress=True)
     s6 = s6_fits(s6_ens, sizes, progress=True)
     s6_text = s6_ballistic_text(
@@ -1386,7 +1422,9 @@ def make(out: Path, quick: bool) -> Section:
         f"{GOF_LEVEL:g} or p ≥ {GOF_LEVEL:g} is settled at 99 %); p < {GOF_LEVEL:g}: the "
         f"model does not fit, and the row cannot agree. The l_min scan re-extracts the "
         f"steps at f = {_runs(sizes.scan_factors, sizes.scan_factors)} "
-        f"({len(sizes.scan_factors)} thresholds). Fig. S6: first N_p of "
+        f"({len(sizes.scan_factors)} thresholds), with the goodness of fit of the best "
+        f"model only; "
+        f"{_shared_text(sizes)}. Fig. S6: first N_p of "
         f"{max(sizes.s6_np)} tracks, γ = 1; the WRW tier's uncertainty is the smallest "
         f"set of tiers holding {TIER_MASS:.0%} of the WRW Akaike weight."
         + (f" Failed integrations: {failed}." if failed else " No integration failed.")

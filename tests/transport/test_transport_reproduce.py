@@ -13,12 +13,14 @@ import math
 
 import numpy as np
 import pytest
+import xarray as xr
 
 from chaosfil.reproduce import transport as T
 from chaosfil.reproduce.criteria import AGREES, DIFFERS, VERDICTS
 from chaosfil.reproduce.report import Section
 from chaosfil.rigid import closed_form_available
 from chaosfil.transport import sample_step_lengths
+from chaosfil.transport import scan as scan_module
 
 
 def _tiny() -> T.Sizes:
@@ -59,6 +61,7 @@ def test_make_writes_figures_and_finite_rows(tmp_path, monkeypatch):
     steps = [r for r in sec.rows if r.quantity.startswith(("Fig. 2a", "Fig. S6")) and r not in scan]
     assert steps and all(r.gof and " D = " in r.gof for r in steps), [r.gof for r in steps]
     assert len(scan) == 1 and "f in [1.2, 1.5]" in scan[0].quantity, scan
+    assert "at f = 1.5 its rows are the Fig. 2a fits" in sec.text, sec.text
 
 
 def test_fig2a_scan_reextracts_steps_per_threshold():
@@ -80,6 +83,35 @@ def test_fig2a_scan_reextracts_steps_per_threshold():
     # the steps at 1.5 W are not those at 1.1 W cut at 1.5 W: turning points differ
     cut = T.pooled_steps(ens[1.0], 1.1)
     assert not np.array_equal(np.sort(cut[cut >= 1.5]), np.sort(T.pooled_steps(ens[1.0], 1.5)))
+
+
+def test_fig2a_scan_takes_the_shared_thresholds_from_the_fig2a_fits(monkeypatch):
+    """At the thresholds Fig. 2a also fits, the scan's row is built from that fit and equals
+    the row it computes itself (same steps, candidates, weights, best candidate's bootstrap
+    stream); only the other thresholds are fitted by the scan."""
+    s = T.Sizes(**{**_tiny().__dict__, "factors": (1.1, 1.5), "scan_factors": (1.1, 1.3, 1.5)})
+    ens = {1.0: T.simulate(1.0, 8, 300.0, dt_sample=0.2, factors=(1.1, 1.3, 1.5))}
+    fits = T.fig2a(ens, s)
+    calls = []
+    real = scan_module.fit_step_lengths
+
+    def spy(l, l_min, *args, **kw):
+        calls.append(l_min)
+        return real(l, l_min, *args, **kw)
+
+    monkeypatch.setattr(scan_module, "fit_step_lengths", spy)
+    fresh = T.fig2a_scan(ens, s)[1.0]
+    assert calls == [1.1, 1.3, 1.5], calls
+    calls.clear()
+    reused = T.fig2a_scan(ens, s, fits=fits)[1.0]
+    assert calls == [1.3], f"only l_min = 1.3 W is refitted, got {calls}"
+    xr.testing.assert_equal(reused, fresh)
+    for f in (1.1, 1.5):
+        fit, row = fits[(1.0, f)], reused.sel(l_min=f)
+        c = fit.best_candidate
+        assert row["best_candidate"].item() == c and int(row["n"]) == fit.n, f
+        assert row["p_value"].sel(candidate=c).item() == fit.p_value[c], f
+        assert bool(row["best_fits"]) == fit.best_fits, f
 
 
 def test_perturbed_flow_uses_the_closed_form_unless_nodes_are_given(monkeypatch):
