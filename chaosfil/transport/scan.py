@@ -15,7 +15,7 @@ import numpy as np
 import xarray as xr
 
 from chaosfil._progress import progress_bar
-from chaosfil._validate import finite_array, positive_int
+from chaosfil._validate import choice, finite_array, positive_int
 from chaosfil.results import result_attrs
 from chaosfil.transport.fits import (
     GOF_LEVEL,
@@ -121,6 +121,7 @@ def scan_l_min(
         raise ValueError(f"l_mins must be a non-empty list of positive lengths, got {grid}")
     _check_gof(gof)
     n_boot = positive_int("n_boot", n_boot)
+    above_l_max = choice("above_l_max", above_l_max, ("error", "exclude"))
     names = _expand(default_models(l_max is not None) if models is None else models)
     fams = [f for f in FAMILIES if any(get_model(m).family == f for m in names)]
     given = _place(fits, grid)
