@@ -281,7 +281,7 @@ def _check_reuse(
         )
 
 
-def _row(fit: StepLengthFit, names: list[str], fams: list[str], gof: bool | str) -> dict:
+def _row(fit: StepLengthFit, names: list[str], fams: list[str], gof: bool | str) -> dict[str, Any]:
     """One ``l_min`` row of :func:`scan_l_min` from ``fit``: its values on ``candidate``,
     ``family`` and ``param``, with p-values only of the candidates ``gof`` asks for."""
     keep = set(_gof_candidates(gof, fit.weights))
