@@ -20,7 +20,6 @@ from chaosfil.reproduce.criteria import AGREES, DIFFERS, VERDICTS
 from chaosfil.reproduce.report import Section
 from chaosfil.rigid import closed_form_available
 from chaosfil.transport import sample_step_lengths
-from chaosfil.transport import scan as scan_module
 
 
 def _tiny() -> T.Sizes:
@@ -85,21 +84,14 @@ def test_fig2a_scan_reextracts_steps_per_threshold():
     assert not np.array_equal(np.sort(cut[cut >= 1.5]), np.sort(T.pooled_steps(ens[1.0], 1.5)))
 
 
-def test_fig2a_scan_takes_the_shared_thresholds_from_the_fig2a_fits(monkeypatch):
+def test_fig2a_scan_takes_the_shared_thresholds_from_the_fig2a_fits(scan_fit_calls):
     """At the thresholds Fig. 2a also fits, the scan's row is built from that fit and equals
     the row it computes itself (same steps, candidates, weights, best candidate's bootstrap
     stream); only the other thresholds are fitted by the scan."""
     s = T.Sizes(**{**_tiny().__dict__, "factors": (1.1, 1.5), "scan_factors": (1.1, 1.3, 1.5)})
     ens = {1.0: T.simulate(1.0, 8, 300.0, dt_sample=0.2, factors=(1.1, 1.3, 1.5))}
     fits = T.fig2a(ens, s)
-    calls = []
-    real = scan_module.fit_step_lengths
-
-    def spy(l, l_min, *args, **kw):
-        calls.append(l_min)
-        return real(l, l_min, *args, **kw)
-
-    monkeypatch.setattr(scan_module, "fit_step_lengths", spy)
+    calls = scan_fit_calls
     fresh = T.fig2a_scan(ens, s)[1.0]
     assert calls == [1.1, 1.3, 1.5], calls
     calls.clear()

@@ -5,7 +5,6 @@ import pytest
 import xarray as xr
 
 from chaosfil.transport import fit_step_lengths, sample_step_lengths, scan_l_min
-from chaosfil.transport import scan as scan_module
 
 BETA, L_TAIL = 1.5, 8.0
 
@@ -83,26 +82,13 @@ def wrw_steps():
     return l, fits, kw
 
 
-def _counting(monkeypatch):
-    """Record the l_min of every fit_step_lengths call that scan_l_min makes."""
-    calls = []
-    real = scan_module.fit_step_lengths
-
-    def spy(l, l_min, *args, **kw):
-        calls.append(l_min)
-        return real(l, l_min, *args, **kw)
-
-    monkeypatch.setattr(scan_module, "fit_step_lengths", spy)
-    return calls
-
-
-def test_reused_rows_equal_refitted_rows_and_are_not_refitted(wrw_steps, monkeypatch):
+def test_reused_rows_equal_refitted_rows_and_are_not_refitted(wrw_steps, scan_fit_calls):
     """A row taken from a gof=True fit is the row scan_l_min computes itself with gof="best":
     same steps, candidates, weights and the best candidate's bootstrap stream (child of
     SeedSequence(seed) keyed by its name); the other families' p-values are dropped."""
     l, fits, kw = wrw_steps
     grid = [1.0, 2.0, 3.0]
-    calls = _counting(monkeypatch)
+    calls = scan_fit_calls
     fresh = scan_l_min(l, grid, models=REUSE_MODELS, gof="best", **kw)
     assert calls == grid, calls
     calls.clear()
