@@ -59,7 +59,9 @@ def test_disputed_points_rerun_to_half_the_time_on_the_same_starts(made):
 def test_rows_compare_the_finished_points_of_each_region_only(made):
     _, sec = made
     names = [r.quantity for r in sec.rows]
-    assert len(names) == 3 and not any("η ≳ 100" in n for n in names), names
+    regions = [n for n in names if "region" in n]
+    assert len(regions) == 3 and not any("η ≳ 100" in n for n in regions), names
+    assert sum("coexistence" in n for n in names) == 1, names
     ballistic = next(r for r in sec.rows if "10 ≲ η < 100" in r.quantity)
     assert "1 of 2 points of the region finished" in ballistic.note
     assert sorted(ballistic.ours) == ["(γ 1, η 30)"], ballistic.ours

@@ -18,6 +18,7 @@ from chaosfil.reproduce.criteria import (
     Interval,
     Ranking,
     Sign,
+    Some,
     Threshold,
     combine,
     difference,
@@ -103,6 +104,17 @@ def test_each_and_combine():
     assert c.explain({"x": E(2.5, 2.6), "y": E(2.7, 2.8)}) == ""  # all the same: nothing to add
     assert c.verdict({"x": E(1.2, 1.4), "z": E(1.9, 2.1)}) == INCONCLUSIVE
     assert combine([]) == INCONCLUSIVE
+
+
+def test_some_is_an_existence_claim():
+    c = Some(Interval(1.0, 2.0), label="point ")
+    ours = {"x": E(2.5, 2.6), "y": E(1.5, 1.6), "z": E(1.9, 2.1)}
+    assert c.verdict(ours) == AGREES, "one item inside is enough"
+    assert c.explain(ours) == "agrees at point y"
+    assert c.verdict({"x": E(2.5, 2.6), "z": E(1.9, 2.1)}) == INCONCLUSIVE
+    assert c.verdict({"x": E(2.5, 2.6), "w": E(0.1, 0.2)}) == DIFFERS
+    assert c.explain({"x": E(2.5, 2.6)}) == ""
+    assert c.verdict({}) == INCONCLUSIVE, "nothing measured settles nothing"
 
 
 def test_wilson_interval_matches_closed_form_and_covers():

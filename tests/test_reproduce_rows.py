@@ -643,7 +643,10 @@ def test_phase_rows_flip_and_caveat():
     full = dataclasses.replace(PD.SIZES["full"], t_end=PD.PAPER_T, n_points=PD.PAPER_N)
     quick = PD.SIZES["quick"]
     rows = PD.phase_rows(_pd(_paper_states()), full)
-    assert [r.verdict for r in rows] == [AGREES] * 4
+    assert [r.verdict for r in rows[:4]] == [AGREES] * 4
+    coexistence = by_name(rows, "coexistence")
+    assert coexistence.verdict == INCONCLUSIVE and coexistence.ours == {}
+    assert coexistence.note == "none of 6 points holds both states"
     st = _paper_states()
     st[(1.4, 1000.0)] = ["ballistic"] * 8
     st[(1.4, 0.5)] = ["levy"] * 8
@@ -655,7 +658,15 @@ def test_phase_rows_flip_and_caveat():
     assert "not settled at tracks of T = 300" in by_name(rows, "γ > 1.15").note
     assert "not settled" not in by_name(rows, "10 ≲ η").note, "agreeing rows carry no caveat"
     st[(0.8, 50.0)] = ["ballistic"] * 4 + ["trapped"] * 4
-    assert "coexisting states at 1" in by_name(PD.phase_rows(_pd(st), full), "10 ≲ η").note
+    rows = PD.phase_rows(_pd(st), full)
+    assert "coexisting states at 1" in by_name(rows, "10 ≲ η").note
+    # 4 of 8 each: the smaller share's Wilson interval lies above the coexistence share
+    assert by_name(rows, "coexistence").verdict == AGREES
+    assert list(by_name(rows, "coexistence").ours) == ["(γ 0.8, η 50)"]
+    st[(0.8, 50.0)] = ["ballistic"] * 7 + ["trapped"]
+    coexistence = by_name(PD.phase_rows(_pd(st), full), "coexistence")
+    assert coexistence.verdict == INCONCLUSIVE, "one trapped member of 8 cannot settle it"
+    assert coexistence.ours["(γ 0.8, η 50)"].value == 1 / 8
 
 
 def test_phase_convergence_check_reports_a_moved_state():

@@ -43,6 +43,7 @@ __all__ = [
     "read_phase_diagram",
     "PointRecord",
     "MEMBER_VARS",
+    "COEXIST_SHARE",
 ]
 
 #: Wall seconds per 100 L/U0 of one point of 32 filaments on a 2-core machine, the rates of
@@ -57,6 +58,9 @@ COST_PER_100 = {"rigid": 240.0 / 12 / 200, "flexible_soft": 1.6, "flexible_stiff
 SCHEME_SPEEDUP = {"flexible_soft": 2.75 / 0.56, "flexible_stiff": 3.49 / 1.82}
 #: The flexibilities at which the two flexible costs were measured.
 COST_ETAS = (50.0, 1000.0)
+#: Share of a point's members (0-1) that each of two states must hold for the point to be
+#: ``coexisting``.
+COEXIST_SHARE = 0.1
 
 
 def _check_axis(name: str, values: Sequence[float], allow_zero: bool) -> np.ndarray:
@@ -254,8 +258,9 @@ def phase_diagram(
     xarray.Dataset
         ``fraction (gamma, eta, state)``: fraction of members in each of
         :data:`~chaosfil.classification.STATES`; ``dominant (gamma, eta)`` the most frequent state;
-        ``coexisting (gamma, eta)`` true where more than one state holds at least 10 % of the
-        members; ``nu_median (gamma, eta)`` median MSD exponent of the untrapped members;
+        ``coexisting (gamma, eta)`` true where more than one state holds at least
+        :data:`COEXIST_SHARE` of the members; ``nu_median (gamma, eta)`` median MSD exponent
+        of the untrapped members;
         ``<v>_member (gamma, eta, member)`` for every ``v`` of :data:`MEMBER_VARS` (the
         member's state, MSD exponent with its interval, trapping evidence, run status);
         ``seconds (gamma, eta)`` the measured wall time of each point beside
@@ -334,7 +339,7 @@ def _diagram(
         seconds[i, j] = float(rec.attrs["chunk_seconds_total"])
         estimated[i, j] = float(rec.attrs["estimated_seconds"])
     dominant = np.where(finished, np.array(STATES)[np.argmax(np.nan_to_num(frac), axis=-1)], "")
-    coexist = (frac >= 0.1).sum(axis=-1) > 1
+    coexist = (frac >= COEXIST_SHARE).sum(axis=-1) > 1
     dims3 = ("gamma", "eta", "member")
     per_member = {f"{v}_member": (dims3, members[v], dict(template[v].attrs)) for v in MEMBER_VARS}
     for v in ("state", "status"):

@@ -40,6 +40,7 @@ __all__ = [
     "Ranking",
     "Best",
     "Each",
+    "Some",
     "wilson",
     "combine",
     "show",
@@ -417,3 +418,28 @@ class Each(Criterion):
 
     def describe(self) -> str:
         return f"each: {self.criterion.describe()}"
+
+
+@dataclass(frozen=True)
+class Some(Criterion):
+    """An existence claim ("at some point ..."): ``criterion`` applied to every item of a
+    mapping (keys name the items): ``agrees`` if any item agrees, ``differs`` if every item
+    differs (and there is one), otherwise inconclusive."""
+
+    criterion: Criterion
+    label: str = ""
+
+    def verdict(self, ours: Mapping[Any, Any]) -> str:
+        verdicts = [self.criterion.verdict(v) for v in ours.values()]
+        if AGREES in verdicts:
+            return AGREES
+        if verdicts and all(v == DIFFERS for v in verdicts):
+            return DIFFERS
+        return INCONCLUSIVE
+
+    def explain(self, ours: Mapping[Any, Any]) -> str:
+        hits = [str(k) for k, v in ours.items() if self.criterion.verdict(v) == AGREES]
+        return f"agrees at {self.label}{', '.join(hits)}" if hits else ""
+
+    def describe(self) -> str:
+        return f"some item: {self.criterion.describe()}"

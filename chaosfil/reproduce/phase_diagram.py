@@ -13,9 +13,9 @@ import xarray as xr
 
 from chaosfil import plots
 from chaosfil.classification import STATES
-from chaosfil.pipelines.phase_diagram import phase_diagram
+from chaosfil.pipelines.phase_diagram import COEXIST_SHARE, phase_diagram
 from chaosfil.plots import figure, save
-from chaosfil.reproduce.criteria import Each, Threshold, wilson
+from chaosfil.reproduce.criteria import Each, Some, Threshold, wilson
 from chaosfil.reproduce.report import Row, Section, mode_of
 
 __all__ = [
@@ -207,7 +207,33 @@ def phase_rows(pd: xr.Dataset, sizes: Sizes, checks: Sequence[Check] = ()) -> li
                 note="; ".join(note),
             )
         )
+    rows.append(_coexistence_row(pd, finished))
     return rows
+
+
+def _coexistence_row(pd: xr.Dataset, finished: np.ndarray) -> Row:
+    """The paper's circles: ballistic and trapped members at one point. Per finished point
+    holding both, the smaller of the two fractions (95 % Wilson interval); the claim holds
+    where that share's whole interval exceeds :data:`COEXIST_SHARE`."""
+    st = pd.state_member.values
+    ours = {}
+    for i, j in zip(*np.nonzero(finished), strict=True):
+        members = [str(s) for s in st[i, j] if s is not None and s == s]
+        k = min(members.count("ballistic"), members.count("trapped"))
+        if k:
+            ours[f"(γ {float(pd.gamma[i]):g}, η {float(pd.eta[j]):g})"] = wilson(k, len(members))
+    note = (
+        f"{len(ours)} of {int(finished.sum())} points hold both states"
+        if ours
+        else f"none of {int(finished.sum())} points holds both states"
+    )
+    return Row(
+        "Fig. 5a coexistence: smaller of the ballistic and trapped fractions at a point",
+        "ballistic states coexist with trapping, depending on the ICs (circles)",
+        ours,
+        Some(Threshold(COEXIST_SHARE)),
+        note=note,
+    )
 
 
 def dominant_state(states: Sequence[str]) -> str:
