@@ -30,7 +30,7 @@ import numpy as np
 from scipy import stats
 
 from benchmarks._report import DOCS, cpu_model, timed, write_section
-from chaosfil.reproduce.transport import Ensemble, fit_steps, pooled_steps, simulate
+from chaosfil.reproduce.transport import TOL, Ensemble, fit_steps, pooled_steps, simulate
 from chaosfil.transport import fit_step_lengths, sample_step_lengths
 from chaosfil.transport.models import WRW
 
@@ -54,57 +54,127 @@ def _fit_cells(ens: Ensemble) -> tuple[str, str]:
     return f"{fit.best_candidate} ({fit.weights[fit.best_candidate]:.2f})", f"{fw}; n = {fit.n}"
 
 
+#: The gammas of the tolerance study: Lévy walks, the ballistic window, Brownian walks.
+GAMMAS = (0.7, 1.0, 1.085, 1.4)
+#: Level of the two tests of a row (the difference of nu, the KS test of the steps), divided
+#: by the number of gammas (Bonferroni), since every tolerance is tested at each of them.
+LEVEL = 0.05
+
+
+def _nu_z(a: Ensemble, b: Ensemble) -> float:
+    """``|nu_a - nu_b| / sqrt(se_a^2 + se_b^2)``, each ``se`` the half-width of its 95 %
+    bootstrap interval over 1.96: two independent draws (tracks at two tolerances separate)."""
+    se = [(e.nu.ci[1] - e.nu.ci[0]) / (2 * 1.96) for e in (a, b)]
+    return abs(a.nu.nu - b.nu.nu) / float(np.hypot(*se))
+
+
 def tolerance_table(
     gammas: tuple[float, ...], n: int, t_end: float, tols: tuple[float, ...]
-) -> tuple[str, str]:
-    """Statistics vs tolerance: same ICs, dt_sample 0.2 (steps) and 1 (MSD).
+) -> tuple[str, str, str, float | None]:
+    """Statistics vs tolerance: same ICs, dt_sample 0.2 (steps) and 1 (MSD), against the
+    tightest tolerance, with the tightest tolerance on other ICs (seed 1) as the size of a
+    difference between two draws.
 
-    Returns the Markdown table and a one-paragraph verdict computed from it."""
+    A row passes when the difference of ``nu`` from the tightest tolerance's (z) and the KS
+    test of the steps are both not significant at ``LEVEL / len(gammas)`` and the best
+    family is the same; a test that fails for seed 1 at a gamma (it tells two draws of ICs
+    apart there) is not used at that gamma. Returns the Markdown table, the verdict per
+    gamma, the summary per tolerance (all computed from the rows) and the loosest tolerance
+    that passes at every gamma (``None``: none but the tightest)."""
     rows = [
-        "| γ | tol | ν [95 % CI] | best fit (weight) | family weights; steps | "
+        "| γ | tol | ν [95 % CI] | z of Δν | best fit (weight) | family weights; steps | "
         "KS p vs tightest | wall s | CPU s | load |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
+    tight, level = min(tols), LEVEL / len(gammas)
+    z_crit = float(stats.norm.ppf(1 - level / 2))
+    runs = [(t, 0) for t in tols if t != tight] + [(tight, 1)]
+    passed = {r: True for r in runs}
+    z_max = {r: 0.0 for r in runs}
+    p_min = {r: 1.0 for r in runs}
     verdict = []
     for g in gammas:
-        res = {}
-        for tol in tols:
-            res[tol] = _timed(
-                simulate, g, n, t_end, tol=tol, dt_sample=0.2, dt_msd=1.0, factors=(FACTOR,)
+        res = {
+            (tol, seed): _timed(
+                simulate,
+                g,
+                n,
+                t_end,
+                tol=tol,
+                seed=seed,
+                dt_sample=0.2,
+                dt_msd=1.0,
+                factors=(FACTOR,),
             )
-        ref = pooled_steps(res[min(tols)][0], FACTOR)
-        for tol in tols:
-            ens, wall, cpu, load = res[tol]
+            for tol, seed in [*runs[:-1], (tight, 0), runs[-1]]
+        }
+        ref_ens = res[tight, 0][0]
+        ref = pooled_steps(ref_ens, FACTOR)
+        ref_family = fit_steps(ref_ens, FACTOR).best
+        tests = {}
+        for r in runs:
+            ens = res[r][0]
+            tests[r] = (
+                _nu_z(ens, ref_ens),
+                float(stats.ks_2samp(pooled_steps(ens, FACTOR), ref).pvalue),
+                fit_steps(ens, FACTOR).best == ref_family,
+            )
+        zb, pb, fb = tests[tight, 1]
+        use = (zb < z_crit, pb > level, fb)
+        for (tol, seed), (ens, wall, cpu, load) in res.items():
             best, fw = _fit_cells(ens)
-            p = stats.ks_2samp(pooled_steps(ens, FACTOR), ref).pvalue
+            label = f"{tol:.0e}" + (f", seed {seed}" if seed else "")
+            z, p = tests[tol, seed][:2] if (tol, seed) in tests else (None, None)
             rows.append(
-                f"| {g} | {tol:.0e} | {ens.nu.nu:.3f} [{ens.nu.ci[0]:.3f}, "
-                f"{ens.nu.ci[1]:.3f}] | {best} | {fw} | "
-                f"{'—' if tol == min(tols) else f'{p:.2f}'} | {wall:.1f} | {cpu:.1f} | "
-                f"{load:.1f} |"
+                f"| {g} | {label} | {ens.nu.nu:.3f} [{ens.nu.ci[0]:.3f}, "
+                f"{ens.nu.ci[1]:.3f}] | {'—' if z is None else f'{z:.1f}'} | {best} | {fw} | "
+                f"{'—' if p is None else f'{p:.2g}'} | {wall:.1f} | {cpu:.1f} | {load:.1f} |"
             )
             print(rows[-1], flush=True)
-        ref_ens = res[min(tols)][0]
-        lo, hi = ref_ens.nu.ci
-        inside = all(lo <= res[t][0].nu.nu <= hi for t in tols)
-        dnu = max(abs(res[t][0].nu.nu - ref_ens.nu.nu) for t in tols)
-        fams = {fit_steps(res[t][0], FACTOR).best for t in tols}
-        p_min = min(
-            stats.ks_2samp(pooled_steps(res[t][0], FACTOR), ref).pvalue
-            for t in tols
-            if t != min(tols)
-        )
-        cpu = {t: res[t][2] for t in tols}
+        fails = []
+        for r in runs[:-1]:
+            z, p, same = tests[r]
+            if use[0]:
+                z_max[r] = max(z_max[r], z)
+            if use[1]:
+                p_min[r] = min(p_min[r], p)
+            ok = (not use[0] or z < z_crit) and (not use[1] or p > level) and (not use[2] or same)
+            passed[r] = passed[r] and ok
+            if not ok:
+                fails.append(f"{r[0]:.0e}")
+        if use[0]:
+            z_max[tight, 1] = max(z_max[tight, 1], zb)
+        if use[1]:
+            p_min[tight, 1] = min(p_min[tight, 1], pb)
+        unused = [
+            f"the {what} test (seed 1: {val})"
+            for what, val, u in (
+                ("ν", f"z = {zb:.1f}", use[0]),
+                ("KS", f"p = {pb:.2g}", use[1]),
+                ("family", "another family", use[2]),
+            )
+            if not u
+        ]
+        cpu = {t: res[t, 0][2] for t in tols}
         verdict.append(
-            f"γ = {g}: largest |Δν| = {dnu:.3f}; every ν "
-            f"{'inside' if inside else 'NOT inside'} the 95 % CI of the tightest "
-            f"tolerance [{lo:.3f}, {hi:.3f}]; best family "
-            f"{'/'.join(sorted(fams))}{' at every tolerance' if len(fams) == 1 else ''}"
-            f"; smallest KS p = {p_min:.2f}; CPU "
+            f"γ = {g}: "
+            + (f"fails at {', '.join(fails)}" if fails else "every tolerance passes")
+            + (
+                f"; not used here, since it tells two draws of ICs apart: {', '.join(unused)}"
+                if unused
+                else ""
+            )
+            + "; CPU "
             + ", ".join(f"{cpu[t]:.1f} s at {t:.0e}" for t in tols)
             + "."
         )
-    return "\n".join(rows), " ".join(verdict)
+    summary = "Over the γ, the largest z of Δν and the smallest KS p (where used): " + "; ".join(
+        f"{r[0]:.0e}{', seed 1 (two draws of ICs)' if r[1] else ''}: z {z_max[r]:.1f}, "
+        f"p {p_min[r]:.2g}"
+        for r in runs
+    )
+    loosest = max((r[0] for r in runs[:-1] if passed[r]), default=None)
+    return "\n".join(rows), " ".join(verdict), summary + ".", loosest
 
 
 def sampling_table(gamma: float, n: int, t_end: float, dts: tuple[float, ...], tol: float) -> str:
@@ -226,14 +296,15 @@ def main() -> None:
         print(md)
         return
     n_pt, t_pt = (48, 2000.0) if a.quick else (400, 2e4)
-    n_tol, t_tol = (24, 2000.0) if a.quick else (100, 1e4)
-    tols = (1e-6, 1e-8, 1e-10)
+    n_tol, t_tol = (24, 2000.0) if a.quick else (200, 2e4)
+    n_dt, t_dt = (24, 1000.0) if a.quick else (100, 5000.0)
+    tols = (1e-6, 1e-7, 1e-8, 1e-10)
     t0, load0 = time.perf_counter(), _load()
     print(f"load average {load0:.1f} at start", flush=True)
-    ens, wall, cpu, load = point_cost(1.0, n_pt, t_pt, 1e-8)
+    ens, wall, cpu, load = point_cost(1.0, n_pt, t_pt, TOL)
     frac = n_pt * t_pt / (400 * 2e4)
     cost = (
-        f"One Fig. 2b point: γ = 1.0, {n_pt} tracks × T = {t_pt:g}, dt_sample 1, tol 1e-8, "
+        f"One Fig. 2b point: γ = 1.0, {n_pt} tracks × T = {t_pt:g}, dt_sample 1, tol {TOL:g}, "
         f"closed-form field, SIMD batches of 4 on 2 threads, including the MSD (FFT) and "
         f"1000 bootstrap resamples: **wall {wall:.0f} s, CPU {cpu:.0f} s** (load average "
         f"{load:.1f} on 2 cores at the end); on two otherwise idle cores about CPU/2 = "
@@ -246,8 +317,14 @@ def main() -> None:
             f"{cpu / 2 / frac / 60:.1f} min idle."
         )
     print(cost, flush=True)
-    tol_md, verdict = tolerance_table((1.0, 1.4), n_tol, t_tol, tols)
-    samp_md = sampling_table(1.0, n_tol, t_tol / 2, (0.1, 0.2, 0.5, 1.0), 1e-8)
+    tol_md, verdict, summary, loosest = tolerance_table(GAMMAS, n_tol, t_tol, tols)
+    choice = (
+        "No tolerance looser than the tightest passes at every γ."
+        if loosest is None
+        else f"The loosest tolerance that passes at every γ is {loosest:.0e}."
+    )
+    choice += f" The reproduction runs at tol {TOL:g} (`chaosfil.reproduce.transport.TOL`)."
+    samp_md = sampling_table(1.0, n_dt, t_dt, (0.1, 0.2, 0.5, 1.0), TOL)
     md = f"""## Transport statistics (benchmarks/transport.py)
 
 *{platform.processor() or platform.machine()}, \
@@ -268,26 +345,29 @@ without shortening a step, and the step-length reduction is added.
 
 ### Statistics vs tolerance
 
-Same {n_tol} random ICs × T = {t_tol:g} per row, turning points on samples every 0.2 with
-l_min = {FACTOR} W, MSD on samples every 1, fit window τ ∈ [10, T/10]. Tracks at different
-tolerances separate after a few Lyapunov times (λ₁ ≈ 0.4–0.7), so each row is in effect a new
-draw of the same statistics: the check is that ν moves by less than its bootstrap interval,
-the fit ranking does not change, and the KS test does not distinguish the step-length samples
-(p is the two-sample Kolmogorov–Smirnov p-value against the tightest tolerance).
+Same {n_tol} random ICs × T = {t_tol:g} per row (the paper's track length), turning points
+on samples every 0.2 with l_min = {FACTOR} W, MSD on samples every 1, fit window
+τ ∈ [10, T/10]; γ = {", ".join(f"{g:g}" for g in GAMMAS)}: Lévy walks, the ballistic window,
+Brownian walks. Tracks at different tolerances separate after a few Lyapunov times
+(λ₁ ≈ 0.4–0.7), so each row is in effect a new draw of the same statistics; the row
+"seed 1" is the tightest tolerance on other ICs, the size of a difference between two draws.
+A tolerance passes at a γ when neither test against the tightest tolerance is significant at
+{LEVEL:g}/{len(GAMMAS)} (Bonferroni over the γ): the difference of ν (z of Δν: the difference
+over the two bootstrap standard errors combined, each from its 95 % interval, below
+{stats.norm.ppf(1 - LEVEL / len(GAMMAS) / 2):.2f}) and the two-sample Kolmogorov–Smirnov test
+between the step-length samples (p; the steps of one track are not independent, so p is only
+a guide); and the best family is the same. A test that tells seed 1 from the tightest
+tolerance at a γ (two draws of ICs) cannot tell tolerances apart there and is not used.
 
 {tol_md}
 
 {verdict}
 
-Verdict: where every ν lies inside the tightest tolerance's interval, the family is the same and
-the KS p-values exceed 0.05 (all stated above), the statistics do not resolve a difference
-between 1e-6 and 1e-10 — the differences are those between two draws of chaotic tracks. The
-reproduction uses tol 1e-8 (`chaosfil.reproduce.transport.TOL`) as a margin, at a CPU cost
-between those of 1e-6 and 1e-10.
+{summary} {choice}
 
 ### Step lengths vs sampling interval
 
-γ = 1.0, {n_tol} tracks × T = {t_tol / 2:g}, tol 1e-8, l_min = {FACTOR} W. Turning points are
+γ = 1.0, {n_dt} tracks × T = {t_dt:g}, tol {TOL:g}, l_min = {FACTOR} W. Turning points are
 extrema of the sampled x(t), y(t); a grid as coarse as the time to cross a vortex (~1) aliases
 the undulations inside cells into spurious extrema (more, shorter steps), so Fig. 2a and S6 use
 0.2, where the step count and the fits no longer change with the grid.

@@ -106,8 +106,8 @@ __all__ = [
     "make",
 ]
 
-#: Integrator tolerance of every run here: statistics at 1e-6, 1e-8, 1e-10 agree within their
-#: bootstrap intervals (benchmarks/transport.py, docs/accuracy.md section "transport").
+#: Integrator tolerance of every run here: a decade inside 1e-6, the loosest tolerance whose
+#: statistics pass against 1e-10 (benchmarks/transport.py, docs/accuracy.md, "transport").
 TOL = 1e-8
 
 #: The paper's statements (main text, Fig. 2 and its discussion; supplement, Figs. S6, S8).
