@@ -40,6 +40,7 @@ for _var in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MK
 
 import argparse  # noqa: E402
 import cProfile  # noqa: E402
+import inspect  # noqa: E402
 import io  # noqa: E402
 import math  # noqa: E402
 import platform  # noqa: E402
@@ -67,6 +68,9 @@ T_SHORT = 10.0
 #: rtol=1e-8)``), and the ladder searched for matched accuracy (atol = rtol / 100 likewise).
 PYN_RTOL = 1e-8
 PYN_LADDER = (1e-8, 1e-9, 1e-10, 1e-11, 1e-12, 1e-13)
+#: chaosfil's default call at looser tolerances than :data:`TOL`, searched for the loosest one
+#: as accurate as pynamicalsys at :data:`PYN_RTOL`.
+CF_LYAP_LADDER = (1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11)
 #: Targets of the issue.
 TARGET_HAND, TARGET_PYN = 1.3, 20.0
 
@@ -90,36 +94,42 @@ def _lorenz() -> Any:
     )
 
 
-def _chaosfil(system: Any, t_end: float, div: bool, compact: bool | None) -> Any:
+def _chaosfil(system: Any, t_end: float, div: bool, compact: bool | None, tol: float = TOL) -> Any:
     import chaosfil as cf
 
     return cf.lyapunov_spectrum(
-        system, list(IC), t_end=t_end, tau=TAU, tol=TOL, div=div, compact_mode=compact, workers=1
+        system, list(IC), t_end=t_end, tau=TAU, tol=tol, div=div, compact_mode=compact, workers=1
     )
 
 
 def _auto_mode(system: Any, t_end: float) -> bool:
     """The heyoka mode that ``compact_mode=None`` picks for the timed call: the
-    ``compact_mode`` the call asks the model's ``variational`` for (recorded by wrapping that
-    method of the cached model for one call), else the documented rule ``N * t_end < 3e4``."""
+    ``compact_mode`` the call passes to the model's tangent forms (``linear_tangent``, the
+    default for k > 1, and ``variational``), recorded by wrapping them for one call."""
     model = system.model(TOL)
     seen: list[Any] = []
-    orig = getattr(model, "variational", None)
-    if orig is None:
-        return 1 * t_end < 3e4
 
-    def rec(*a: Any, **kw: Any) -> Any:
-        seen.append(a[3] if len(a) > 3 else kw.get("compact_mode"))
-        return orig(*a, **kw)
+    def wrap(name: str) -> None:
+        orig = getattr(model, name)
+        sig = inspect.signature(orig)
 
-    model.variational = rec
+        def rec(*a: Any, **kw: Any) -> Any:
+            seen.append(sig.bind(*a, **kw).arguments.get("compact_mode"))
+            return orig(*a, **kw)
+
+        setattr(model, name, rec)
+
+    names = ("linear_tangent", "variational")
+    for name in names:
+        wrap(name)
     try:
         _chaosfil(system, t_end, True, None)
     finally:
-        del model.variational
-    if len(seen) == 1 and isinstance(seen[0], bool):
-        return seen[0]
-    return 1 * t_end < 3e4
+        for name in names:
+            delattr(model, name)
+    if len(seen) != 1 or not isinstance(seen[0], bool):
+        raise RuntimeError(f"the default call built {len(seen)} tangent forms, modes {seen}")
+    return seen[0]
 
 
 # --------------------------------------------------------------------------- by hand
@@ -351,6 +361,19 @@ def benchmark(t_end: float, rounds: int, profile: bool = False) -> str:
 
     match_worst = loosest(lambda e: e.max() <= target.max())
     match_l1 = loosest(lambda e: e[0] <= target[0])
+    # the other way round: chaosfil's default call at the loosest tolerance that is as accurate
+    # as pynamicalsys at its documented rtol, in the worst exponent and in lambda_1
+    e_doc = short[f"p{PYN_RTOL:g}"]
+    for t in CF_LYAP_LADDER:
+        short[f"m{t:g}"] = np.abs(_chaosfil(lorenz, T_SHORT, True, None, t).exponents - ref_id)
+    cf_match = next(
+        (
+            t
+            for t in CF_LYAP_LADDER
+            if short[f"m{t:g}"].max() <= e_doc.max() and short[f"m{t:g}"][0] <= e_doc[0]
+        ),
+        None,
+    )
 
     # ---- the long-T runs at tol 1e-15 (the 'reference' of the last error column)
     refs = {cm: Hand(cm, False, TOL_REF) for cm in (False, True)}
@@ -397,6 +420,13 @@ def benchmark(t_end: float, rounds: int, profile: bool = False) -> str:
     cs(auto_compact, True, default=True)
     hs(auto_compact, True)
     ps(PYN_RTOL, "its docstring example")
+    if cf_match is not None:
+        rows[f"m{cf_match:g}"] = (
+            "chaosfil `lyapunov_spectrum`",
+            f"default call at tol {cf_match:g} (as accurate as pynamicalsys at rtol "
+            f"{PYN_RTOL:g}), `workers=1`",
+            lambda: _chaosfil(lorenz, t_end, True, None, cf_match),
+        )
     cs(auto_compact, False)
     hs(auto_compact, False)
     ps(match_worst, "matched, worst exponent" if match_worst else "tightest of the ladder")
@@ -417,7 +447,7 @@ def benchmark(t_end: float, rounds: int, profile: bool = False) -> str:
     expo: dict[str, np.ndarray] = {}
     for key, (method, settings, _) in rows.items():
         res = tm[key]["res"]
-        if key[0] == "c":
+        if key[0] in "cm":
             ex, steps = np.asarray(res.exponents), f"{res.steps}"
         elif key[0] == "h":
             ex, steps = np.asarray(res[0]), f"{res[2]}"
@@ -487,16 +517,34 @@ def benchmark(t_end: float, rounds: int, profile: bool = False) -> str:
         return f"{met(pyn_ratio(rt))} at its tightest rtol, which still does not match"
 
     r_doc = pyn_ratio(PYN_RTOL)
-    e_doc = short[f"p{PYN_RTOL:g}"]
+    if cf_match is None:
+        doc_matched = (
+            f"No chaosfil tolerance of {', '.join(f'{t:g}' for t in CF_LYAP_LADDER)} is as "
+            f"accurate as pynamicalsys at rtol {PYN_RTOL:g}."
+        )
+        doc_word = "no chaosfil tolerance matches it"
+    else:
+        e_m = short[f"m{cf_match:g}"]
+        r_m = _med(tm[f"p{PYN_RTOL:g}"]["wall"]) / _med(tm[f"m{cf_match:g}"]["wall"])
+        doc_matched = (
+            f"Against chaosfil at the loosest tolerance as accurate as pynamicalsys at rtol "
+            f"{PYN_RTOL:g} (tol {cf_match:g}: short-horizon error {e_m.max():.0e} in the worst "
+            f"exponent, {e_m[0]:.0e} in λ1), pynamicalsys took {r_m:.1f}x (CPU "
+            f"{_med(tm[f'p{PYN_RTOL:g}']['cpu']) / _med(tm[f'm{cf_match:g}']['cpu']):.1f}x)."
+        )
+        doc_word = f"{met(r_m)} against chaosfil at matched accuracy"
     verdict2 = (
-        f"**Target 2 (≥ {TARGET_PYN:g}x faster than pynamicalsys): {met(r_doc)} at its "
-        f"documented tolerance; in the worst exponent {matched_word(match_worst)}; in λ1 "
+        f"**Target 2 (≥ {TARGET_PYN:g}x faster than pynamicalsys): at its documented "
+        f"tolerance {met(r_doc)} against chaosfil's default tolerance and {doc_word}; in the "
+        f"worst exponent {matched_word(match_worst)}; in λ1 "
         f"{matched_word(match_l1)}.** At rtol {PYN_RTOL:g} "
         f"pynamicalsys took {r_doc:.1f}x the wall time of chaosfil's default call (CPU "
         f"{_med(tm[f'p{PYN_RTOL:g}']['cpu']) / _med(tm[base_key]['cpu']):.1f}x) and is "
         f"{'less' if e_doc.max() > target.max() else 'no less'} accurate: short-horizon error "
         f"{e_doc.max():.0e} in the worst exponent and {e_doc[0]:.0e} in λ1, against "
         f"chaosfil's {target.max():.0e} and {target[0]:.0e}. "
+        + doc_matched
+        + " "
         + matched_txt(
             match_worst, "the worst exponent", target.max(), lambda r: short[f"p{r:g}"].max()
         )
