@@ -667,6 +667,24 @@ def test_phase_rows_flip_and_caveat():
     coexistence = by_name(PD.phase_rows(_pd(st), full), "coexistence")
     assert coexistence.verdict == INCONCLUSIVE, "one trapped member of 8 cannot settle it"
     assert coexistence.ours["(γ 0.8, η 50)"].value == 1 / 8
+    st[(0.8, 50.0)] = ["ballistic"] * 4 + ["levy"] * 4
+    coexistence = by_name(PD.phase_rows(_pd(st), full), "coexistence")
+    assert coexistence.ours == {}, "ballistic beside Lévy walks is not the paper's circle"
+
+
+def test_coexistence_intervals_widen_with_the_points_tested():
+    full = dataclasses.replace(PD.SIZES["full"], t_end=PD.PAPER_T, n_points=PD.PAPER_N)
+    one = _paper_states(32)
+    one[(0.8, 50.0)] = ["ballistic"] * 26 + ["trapped"] * 6
+    alone = by_name(PD.phase_rows(_pd(one), full), "coexistence").ours["(γ 0.8, η 50)"]
+    many = dict(one)
+    for g in (0.8, 1.4):  # five more points holding both states
+        for e in (1000.0, 0.5):
+            many[(g, e)] = ["ballistic"] * 3 + ["trapped"] * 29
+    many[(1.4, 50.0)] = ["ballistic"] * 29 + ["trapped"] * 3
+    wide = by_name(PD.phase_rows(_pd(many), full), "coexistence").ours["(γ 0.8, η 50)"]
+    assert wide.value == alone.value == 6 / 32
+    assert wide.lo < alone.lo and wide.hi > alone.hi, "more points tested: a wider interval"
 
 
 def test_phase_convergence_check_reports_a_moved_state():

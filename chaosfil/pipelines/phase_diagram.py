@@ -361,7 +361,7 @@ def _diagram(
             "coexisting": (
                 ("gamma", "eta"),
                 coexist,
-                {"long_name": ">1 state with >= 10% of the members"},
+                {"long_name": f">1 state with >= {COEXIST_SHARE:.0%} of the members"},
             ),
             "nu_median": (
                 ("gamma", "eta"),

@@ -11,9 +11,11 @@ The verdict is one of :data:`VERDICTS`:
 
 Measured values are :class:`Estimate` objects (a value with an optional interval ``[lo, hi]``,
 e.g. a 95 % bootstrap interval, ±2 standard errors, or a Wilson interval of a fraction) or,
-for :class:`Ranking`, :class:`Best` and :class:`Each`, mappings of them. One criterion class
-per kind of claim: :class:`Interval`, :class:`Threshold`, :class:`Sign`, :class:`Contains`,
-:class:`Ranking`, :class:`Best`, :class:`Each`.
+for :class:`Ranking`, :class:`Best`, :class:`Each` and :class:`Some`, mappings of them. One
+criterion class per kind of claim: :class:`Interval`, :class:`Threshold`, :class:`Sign`,
+:class:`Contains`, :class:`Ranking`, :class:`Best`, :class:`Each` (a claim about every item),
+:class:`Some` (a claim that some item exists; its items' intervals must carry the correction
+for testing many, e.g. :func:`wilson` with a larger ``z``).
 """
 
 from __future__ import annotations

@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 import xarray as xr
+from scipy import stats
 
 from chaosfil import plots
 from chaosfil.classification import STATES
@@ -109,16 +110,25 @@ def plot_phase_diagram(pd: xr.Dataset, ax: Any = None) -> Any:
     return plots.phase_diagram(pd, colors=_COLORS, ax=ax)
 
 
+def _point_states(pd: xr.Dataset, where: np.ndarray) -> dict[str, list[str]]:
+    """Per point of ``where`` (gamma, eta mask), named ``(γ g, η e)``: its members' states
+    (members without one, ``None`` or NaN, left out)."""
+    st = pd.state_member.values
+    return {
+        f"(γ {float(pd.gamma[i]):g}, η {float(pd.eta[j]):g})": [
+            str(s) for s in st[i, j] if s is not None and s == s
+        ]
+        for i, j in zip(*np.nonzero(where), strict=True)
+    }
+
+
 def _share(pd: xr.Dataset, state: str, where: np.ndarray) -> dict[str, Any]:
     """Per point of ``where`` (gamma, eta mask): fraction of members in ``state`` with its
     Wilson interval."""
-    out = {}
-    st = pd.state_member.values
-    for i, j in zip(*np.nonzero(where), strict=True):
-        members = [s for s in st[i, j] if s is not None and s == s]
-        k = sum(str(s) == state for s in members)
-        out[f"(γ {float(pd.gamma[i]):g}, η {float(pd.eta[j]):g})"] = wilson(k, len(members))
-    return out
+    return {
+        name: wilson(members.count(state), len(members))
+        for name, members in _point_states(pd, where).items()
+    }
 
 
 def _dominant(pd: xr.Dataset, where: np.ndarray) -> str:
@@ -213,19 +223,23 @@ def phase_rows(pd: xr.Dataset, sizes: Sizes, checks: Sequence[Check] = ()) -> li
 
 def _coexistence_row(pd: xr.Dataset, finished: np.ndarray) -> Row:
     """The paper's circles: ballistic and trapped members at one point. Per finished point
-    holding both, the smaller of the two fractions (95 % Wilson interval); the claim holds
-    where that share's whole interval exceeds :data:`COEXIST_SHARE`."""
-    st = pd.state_member.values
-    ours = {}
-    for i, j in zip(*np.nonzero(finished), strict=True):
-        members = [str(s) for s in st[i, j] if s is not None and s == s]
-        k = min(members.count("ballistic"), members.count("trapped"))
-        if k:
-            ours[f"(γ {float(pd.gamma[i]):g}, η {float(pd.eta[j]):g})"] = wilson(k, len(members))
+    holding both, the smaller of the two fractions, with a Wilson interval at the 95 % level
+    corrected for the number of points tested (Bonferroni: ``z`` at ``1 - 0.05 / (2 M)``);
+    the claim holds where that share's whole interval exceeds :data:`COEXIST_SHARE`. A point
+    without one of the two states is not tested, so the row agrees or stays open."""
+    counts = {
+        name: (min(members.count("ballistic"), members.count("trapped")), len(members))
+        for name, members in _point_states(pd, finished).items()
+    }
+    tested = {name: kn for name, kn in counts.items() if kn[0]}
+    z = float(stats.norm.ppf(1 - 0.05 / (2 * max(len(tested), 1))))
+    ours = {name: wilson(k, n, z=z) for name, (k, n) in tested.items()}
+    n_fin = int(finished.sum())
     note = (
-        f"{len(ours)} of {int(finished.sum())} points hold both states"
+        f"{len(ours)} of {n_fin} points hold both states; intervals at z = {z:.2f} for "
+        f"{len(ours)} points tested"
         if ours
-        else f"none of {int(finished.sum())} points holds both states"
+        else f"none of {n_fin} points holds both states"
     )
     return Row(
         "Fig. 5a coexistence: smaller of the ballistic and trapped fractions at a point",

@@ -106,8 +106,9 @@ __all__ = [
     "make",
 ]
 
-#: Integrator tolerance of every run here: a decade inside 1e-6, the loosest tolerance whose
-#: statistics pass against 1e-10 (benchmarks/transport.py, docs/accuracy.md, "transport").
+#: Integrator tolerance of every run here, a margin inside the tolerances whose statistics
+#: the tolerance study tells apart from 1e-10 (benchmarks/transport.py; docs/transport.md,
+#: "Tolerance").
 TOL = 1e-8
 
 #: The paper's statements (main text, Fig. 2 and its discussion; supplement, Figs. S6, S8).
