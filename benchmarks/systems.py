@@ -110,7 +110,9 @@ def _auto_mode(system: Any, t_end: float) -> bool:
     seen: list[Any] = []
 
     def wrap(name: str) -> None:
-        orig = getattr(model, name)
+        orig = getattr(model, name, None)
+        if orig is None:
+            return
         sig = inspect.signature(orig)
 
         def rec(*a: Any, **kw: Any) -> Any:
@@ -126,9 +128,11 @@ def _auto_mode(system: Any, t_end: float) -> bool:
         _chaosfil(system, t_end, True, None)
     finally:
         for name in names:
-            delattr(model, name)
-    if len(seen) != 1 or not isinstance(seen[0], bool):
-        raise RuntimeError(f"the default call built {len(seen)} tangent forms, modes {seen}")
+            if name in vars(model):
+                delattr(model, name)
+    modes = set(seen)
+    if len(modes) != 1 or not isinstance(seen[0], bool):
+        raise RuntimeError(f"the default call asked for the tangent forms' modes {seen}")
     return seen[0]
 
 
@@ -597,6 +601,11 @@ def benchmark(t_end: float, rounds: int, profile: bool = False) -> str:
         + "; ".join(
             f"rtol {rt:g}: " + " / ".join(f"{e:.0e}" for e in short[f"p{rt:g}"])
             for rt in PYN_LADDER
+        )
+        + ". chaosfil's default call at looser tolerances (λ1 / λ2 / λ3): "
+        + "; ".join(
+            f"tol {t:g}: " + " / ".join(f"{e:.0e}" for e in short[f"m{t:g}"])
+            for t in CF_LYAP_LADDER
         )
         + f". The hand loop's short-horizon error at tol {TOL_REF:g} is "
         + " / ".join(f"{e:.0e}" for e in short_15)

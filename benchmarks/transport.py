@@ -56,15 +56,20 @@ def _fit_cells(ens: Ensemble) -> tuple[str, str]:
 
 #: The gammas of the tolerance study: Lévy walks, the ballistic window, Brownian walks.
 GAMMAS = (0.7, 1.0, 1.085, 1.4)
-#: Level of the two tests of a row (the difference of nu, the KS test of the steps), divided
-#: by the number of gammas (Bonferroni), since every tolerance is tested at each of them.
+#: Level of each test of a tolerance at a gamma (the difference of nu, the KS test of the
+#: steps), uncorrected for the number of tests: a screen for a difference, where a correction
+#: would only make a tolerance pass more easily.
 LEVEL = 0.05
 
 
 def _nu_z(a: Ensemble, b: Ensemble) -> float:
     """``|nu_a - nu_b| / sqrt(se_a^2 + se_b^2)``, each ``se`` the half-width of its 95 %
-    bootstrap interval over 1.96: two independent draws (tracks at two tolerances separate)."""
-    se = [(e.nu.ci[1] - e.nu.ci[0]) / (2 * 1.96) for e in (a, b)]
+    bootstrap interval on the side facing the other estimate, over 1.96 (NaN where an
+    interval is not finite or has no width)."""
+    hi, lo = (a, b) if a.nu.nu >= b.nu.nu else (b, a)
+    se = np.array([hi.nu.nu - hi.nu.ci[0], lo.nu.ci[1] - lo.nu.nu]) / 1.96
+    if not np.all(np.isfinite(se)) or not np.any(se > 0):
+        return float("nan")
     return abs(a.nu.nu - b.nu.nu) / float(np.hypot(*se))
 
 
@@ -75,23 +80,24 @@ def tolerance_table(
     tightest tolerance, with the tightest tolerance on other ICs (seed 1) as the size of a
     difference between two draws.
 
-    A row passes when the difference of ``nu`` from the tightest tolerance's (z) and the KS
-    test of the steps are both not significant at ``LEVEL / len(gammas)`` and the best
-    family is the same; a test that fails for seed 1 at a gamma (it tells two draws of ICs
-    apart there) is not used at that gamma. Returns the Markdown table, the verdict per
-    gamma, the summary per tolerance (all computed from the rows) and the loosest tolerance
-    that passes at every gamma (``None``: none but the tightest)."""
+    A tolerance passes at a gamma when the difference of ``nu`` from the tightest
+    tolerance's (z) and the KS test of the steps are both not significant at ``LEVEL`` and
+    the best family is the same. Where seed 1 itself fails a test at a gamma (the test tells
+    two draws of ICs apart there), a tolerance passes it if it is no farther from the
+    tightest tolerance than seed 1 (z, the KS distance D). Returns the Markdown table, the
+    verdict per gamma, the summary per tolerance (all computed from the rows) and the
+    loosest tolerance that passes at every gamma (``None``: none but the tightest)."""
     rows = [
         "| γ | tol | ν [95 % CI] | z of Δν | best fit (weight) | family weights; steps | "
-        "KS p vs tightest | wall s | CPU s | load |",
+        "KS D, p vs tightest | wall s | CPU s | load |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
-    tight, level = min(tols), LEVEL / len(gammas)
-    z_crit = float(stats.norm.ppf(1 - level / 2))
+    tight = min(tols)
+    z_crit = float(stats.norm.ppf(1 - LEVEL / 2))
     runs = [(t, 0) for t in tols if t != tight] + [(tight, 1)]
     passed = {r: True for r in runs}
-    z_max = {r: 0.0 for r in runs}
-    p_min = {r: 1.0 for r in runs}
+    z_max: dict[tuple[float, int], float] = {r: 0.0 for r in runs}
+    p_min: dict[tuple[float, int], float] = {r: 1.0 for r in runs}
     verdict = []
     for g in gammas:
         res = {
@@ -114,61 +120,51 @@ def tolerance_table(
         tests = {}
         for r in runs:
             ens = res[r][0]
-            tests[r] = (
-                _nu_z(ens, ref_ens),
-                float(stats.ks_2samp(pooled_steps(ens, FACTOR), ref).pvalue),
-                fit_steps(ens, FACTOR).best == ref_family,
-            )
-        zb, pb, fb = tests[tight, 1]
-        use = (zb < z_crit, pb > level, fb)
+            ks = stats.ks_2samp(pooled_steps(ens, FACTOR), ref)
+            same = fit_steps(ens, FACTOR).best == ref_family
+            tests[r] = (_nu_z(ens, ref_ens), float(ks.statistic), float(ks.pvalue), same)
+        zb, db, pb, fb = tests[tight, 1]
+        z_ok, ks_ok = zb < z_crit, pb > LEVEL
         for (tol, seed), (ens, wall, cpu, load) in res.items():
             best, fw = _fit_cells(ens)
             label = f"{tol:.0e}" + (f", seed {seed}" if seed else "")
-            z, p = tests[tol, seed][:2] if (tol, seed) in tests else (None, None)
+            t = tests.get((tol, seed))
             rows.append(
                 f"| {g} | {label} | {ens.nu.nu:.3f} [{ens.nu.ci[0]:.3f}, "
-                f"{ens.nu.ci[1]:.3f}] | {'—' if z is None else f'{z:.1f}'} | {best} | {fw} | "
-                f"{'—' if p is None else f'{p:.2g}'} | {wall:.1f} | {cpu:.1f} | {load:.1f} |"
+                f"{ens.nu.ci[1]:.3f}] | {'—' if t is None else f'{t[0]:.1f}'} | {best} | "
+                f"{fw} | {'—' if t is None else f'{t[1]:.3f}, {t[2]:.2g}'} | {wall:.1f} | "
+                f"{cpu:.1f} | {load:.1f} |"
             )
             print(rows[-1], flush=True)
         fails = []
-        for r in runs[:-1]:
-            z, p, same = tests[r]
-            if use[0]:
-                z_max[r] = max(z_max[r], z)
-            if use[1]:
-                p_min[r] = min(p_min[r], p)
-            ok = (not use[0] or z < z_crit) and (not use[1] or p > level) and (not use[2] or same)
+        for r in runs:
+            z, d, p, same = tests[r]
+            z_max[r], p_min[r] = max(z_max[r], z), min(p_min[r], p)
+            if r == (tight, 1):
+                continue
+            ok = (z < z_crit if z_ok else z <= zb) and (p > LEVEL if ks_ok else d <= db)
+            ok = ok and (same or not fb)
             passed[r] = passed[r] and ok
             if not ok:
                 fails.append(f"{r[0]:.0e}")
-        if use[0]:
-            z_max[tight, 1] = max(z_max[tight, 1], zb)
-        if use[1]:
-            p_min[tight, 1] = min(p_min[tight, 1], pb)
-        unused = [
-            f"the {what} test (seed 1: {val})"
+        relaxed = [
+            f"{what} (seed 1: {val}), so a tolerance there must be no farther than seed 1"
             for what, val, u in (
-                ("ν", f"z = {zb:.1f}", use[0]),
-                ("KS", f"p = {pb:.2g}", use[1]),
-                ("family", "another family", use[2]),
+                ("the ν test", f"z = {zb:.1f}", z_ok),
+                ("the KS test", f"D = {db:.3f}, p = {pb:.2g}", ks_ok),
             )
             if not u
-        ]
+        ] + ([] if fb else ["the family (seed 1: another family), which is not compared here"])
         cpu = {t: res[t, 0][2] for t in tols}
         verdict.append(
             f"γ = {g}: "
             + (f"fails at {', '.join(fails)}" if fails else "every tolerance passes")
-            + (
-                f"; not used here, since it tells two draws of ICs apart: {', '.join(unused)}"
-                if unused
-                else ""
-            )
+            + ("; two draws of ICs differ here in " + "; ".join(relaxed) if relaxed else "")
             + "; CPU "
             + ", ".join(f"{cpu[t]:.1f} s at {t:.0e}" for t in tols)
             + "."
         )
-    summary = "Over the γ, the largest z of Δν and the smallest KS p (where used): " + "; ".join(
+    summary = "Over the γ, the largest z of Δν and the smallest KS p: " + "; ".join(
         f"{r[0]:.0e}{', seed 1 (two draws of ICs)' if r[1] else ''}: z {z_max[r]:.1f}, "
         f"p {p_min[r]:.2g}"
         for r in runs
@@ -352,12 +348,17 @@ Brownian walks. Tracks at different tolerances separate after a few Lyapunov tim
 (λ₁ ≈ 0.4–0.7), so each row is in effect a new draw of the same statistics; the row
 "seed 1" is the tightest tolerance on other ICs, the size of a difference between two draws.
 A tolerance passes at a γ when neither test against the tightest tolerance is significant at
-{LEVEL:g}/{len(GAMMAS)} (Bonferroni over the γ): the difference of ν (z of Δν: the difference
-over the two bootstrap standard errors combined, each from its 95 % interval, below
-{stats.norm.ppf(1 - LEVEL / len(GAMMAS) / 2):.2f}) and the two-sample Kolmogorov–Smirnov test
-between the step-length samples (p; the steps of one track are not independent, so p is only
-a guide); and the best family is the same. A test that tells seed 1 from the tightest
-tolerance at a γ (two draws of ICs) cannot tell tolerances apart there and is not used.
+{LEVEL:g} (uncorrected for the number of tests: a screen, where a correction would only make
+passing easier): the difference of ν (z of Δν: the difference over the two bootstrap standard
+errors combined, each from the side of its 95 % interval that faces the other estimate; below
+{stats.norm.ppf(1 - LEVEL / 2):.2f}) and the two-sample Kolmogorov–Smirnov test between the
+step-length samples (D and p; the steps of one track are not independent, so p is only a
+guide); and the best family is the same. Where seed 1 fails a test at a γ, two draws of ICs
+differ there by more than the test allows, and a tolerance passes it if it is no farther from
+the tightest tolerance than seed 1. The rows at other tolerances share the tightest's starts:
+tracks that stay regular do not separate, so those rows are correlated with it and their z
+is smaller than that of two independent draws. Passing is therefore a necessary condition, not
+proof that a tolerance is as good as the tightest.
 
 {tol_md}
 
