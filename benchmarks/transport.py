@@ -31,7 +31,7 @@ from scipy import stats
 
 from benchmarks._report import DOCS, cpu_model, timed, write_section
 from chaosfil.reproduce.transport import TOL, Ensemble, fit_steps, pooled_steps, simulate
-from chaosfil.transport import fit_step_lengths, sample_step_lengths
+from chaosfil.transport import StepLengthFit, fit_step_lengths, sample_step_lengths
 from chaosfil.transport.models import WRW
 
 #: Threshold factor (l_min = f W) of the step-length statistics compared here (the smallest one
@@ -48,8 +48,7 @@ def _timed(fn: Any, *a: Any, **kw: Any) -> tuple[Any, float, float, float]:
     return (*timed(fn, *a, **kw), _load())
 
 
-def _fit_cells(ens: Ensemble) -> tuple[str, str]:
-    fit = fit_steps(ens, FACTOR)
+def _fit_cells(fit: StepLengthFit) -> tuple[str, str]:
     fw = ", ".join(f"{k} {v:.2f}" for k, v in fit.family_weights.items())
     return f"{fit.best_candidate} ({fit.weights[fit.best_candidate]:.2f})", f"{fw}; n = {fit.n}"
 
@@ -60,6 +59,8 @@ GAMMAS = (0.7, 1.0, 1.085, 1.4)
 #: steps), uncorrected for the number of tests: a screen for a difference, where a correction
 #: would only make a tolerance pass more easily.
 LEVEL = 0.05
+#: The two-sided critical z of :data:`LEVEL`.
+Z_CRIT = float(stats.norm.ppf(1 - LEVEL / 2))
 
 
 def _nu_z(a: Ensemble, b: Ensemble) -> float:
@@ -93,7 +94,6 @@ def tolerance_table(
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     tight = min(tols)
-    z_crit = float(stats.norm.ppf(1 - LEVEL / 2))
     runs = [(t, 0) for t in tols if t != tight] + [(tight, 1)]
     passed = {r: True for r in runs}
     z_max: dict[tuple[float, int], float] = {r: 0.0 for r in runs}
@@ -114,19 +114,20 @@ def tolerance_table(
             )
             for tol, seed in [*runs[:-1], (tight, 0), runs[-1]]
         }
+        fits = {r: fit_steps(out[0], FACTOR) for r, out in res.items()}
         ref_ens = res[tight, 0][0]
         ref = pooled_steps(ref_ens, FACTOR)
-        ref_family = fit_steps(ref_ens, FACTOR).best
+        ref_family = fits[tight, 0].best
         tests = {}
         for r in runs:
             ens = res[r][0]
             ks = stats.ks_2samp(pooled_steps(ens, FACTOR), ref)
-            same = fit_steps(ens, FACTOR).best == ref_family
+            same = fits[r].best == ref_family
             tests[r] = (_nu_z(ens, ref_ens), float(ks.statistic), float(ks.pvalue), same)
         zb, db, pb, fb = tests[tight, 1]
-        z_ok, ks_ok = zb < z_crit, pb > LEVEL
+        z_ok, ks_ok = zb < Z_CRIT, pb > LEVEL
         for (tol, seed), (ens, wall, cpu, load) in res.items():
-            best, fw = _fit_cells(ens)
+            best, fw = _fit_cells(fits[tol, seed])
             label = f"{tol:.0e}" + (f", seed {seed}" if seed else "")
             t = tests.get((tol, seed))
             rows.append(
@@ -142,7 +143,7 @@ def tolerance_table(
             z_max[r], p_min[r] = max(z_max[r], z), min(p_min[r], p)
             if r == (tight, 1):
                 continue
-            ok = (z < z_crit if z_ok else z <= zb) and (p > LEVEL if ks_ok else d <= db)
+            ok = (z < Z_CRIT if z_ok else z <= zb) and (p > LEVEL if ks_ok else d <= db)
             ok = ok and (same or not fb)
             passed[r] = passed[r] and ok
             if not ok:
@@ -183,7 +184,7 @@ def sampling_table(gamma: float, n: int, t_end: float, dts: tuple[float, ...], t
         ens, wall, _, _ = _timed(
             simulate, gamma, n, t_end, tol=tol, dt_sample=dt, dt_msd=None, factors=(FACTOR,)
         )
-        best, fw = _fit_cells(ens)
+        best, fw = _fit_cells(fit_steps(ens, FACTOR))
         rows.append(f"| {dt:g} | {best} | {fw} | {wall:.1f} |")
         print(rows[-1], flush=True)
     return "\n".join(rows)
@@ -351,7 +352,7 @@ A tolerance passes at a γ when neither test against the tightest tolerance is s
 {LEVEL:g} (uncorrected for the number of tests: a screen, where a correction would only make
 passing easier): the difference of ν (z of Δν: the difference over the two bootstrap standard
 errors combined, each from the side of its 95 % interval that faces the other estimate; below
-{stats.norm.ppf(1 - LEVEL / 2):.2f}) and the two-sample Kolmogorov–Smirnov test between the
+{Z_CRIT:.2f}) and the two-sample Kolmogorov–Smirnov test between the
 step-length samples (D and p; the steps of one track are not independent, so p is only a
 guide); and the best family is the same. Where seed 1 fails a test at a γ, two draws of ICs
 differ there by more than the test allows, and a tolerance passes it if it is no farther from
