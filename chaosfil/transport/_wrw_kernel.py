@@ -251,7 +251,9 @@ def wrw_refit_ks(
             if stalled:
                 conv = dec < 1e4 * dec_tol
                 break
-        _mean_nll_derivs(v, phi[0], phi[1], m, lw, rates, g, H)  # weights and rates at phi
+        _log_weights(phi[0], m, lw)  # weights and rates at phi, as _mean_nll_derivs sets them
+        for j in range(m):
+            rates[j] = math.exp((j + 1) * phi[1])
         w = np.exp(lw)
         dmax = 0.0
         for i in range(n):
