@@ -279,28 +279,7 @@ class Lanes:
 
     Examples
     --------
-    >>> import numpy as np
-    >>> import chaosfil as cf
-    >>> from chaosfil.engine import Engine
-    >>> from chaosfil.rigid_model import rigid_model
-    >>> class ToTime:                       # a pass: integrate to t, keep the final states
-    ...     def __init__(self, n, t):
-    ...         self.out, self.t = np.full((n, 3), np.nan), t
-    ...     def form(self, model, batch):
-    ...         return model.plain(batch)
-    ...     def advance(self, lanes):
-    ...         lanes.until(self.t)
-    ...     def finish(self, lanes):
-    ...         self.out[lanes.members[: lanes.n]] = lanes.state[:3, : lanes.n].T
-    >>> flow = cf.CellularFlow(1.0)
-    >>> z0 = cf.Scene(flow, ic=cf.RandomIC(5, seed=0)).initial_states()
-    >>> one = ToTime(5, 1.0)
-    >>> status, steps = Engine(rigid_model(flow), flow.param_values).run(z0, one)
-    >>> status.tolist()
-    ['ok', 'ok', 'ok', 'ok', 'ok']
-
-    >>> bool(np.isfinite(one.out).all()), steps > 0
-    (True, True)
+    A pass written out, and what its lanes hold at the end: :class:`Engine`.
     """
 
     def __init__(
@@ -627,28 +606,7 @@ class Pass(Protocol):
 
     Examples
     --------
-    >>> import numpy as np
-    >>> import chaosfil as cf
-    >>> from chaosfil.engine import Engine
-    >>> from chaosfil.rigid_model import rigid_model
-    >>> class ToTime:                       # a pass: integrate to t, keep the final states
-    ...     def __init__(self, n, t):
-    ...         self.out, self.t = np.full((n, 3), np.nan), t
-    ...     def form(self, model, batch):
-    ...         return model.plain(batch)
-    ...     def advance(self, lanes):
-    ...         lanes.until(self.t)
-    ...     def finish(self, lanes):
-    ...         self.out[lanes.members[: lanes.n]] = lanes.state[:3, : lanes.n].T
-    >>> flow = cf.CellularFlow(1.0)
-    >>> z0 = cf.Scene(flow, ic=cf.RandomIC(5, seed=0)).initial_states()
-    >>> one = ToTime(5, 1.0)
-    >>> status, steps = Engine(rigid_model(flow), flow.param_values).run(z0, one)
-    >>> status.tolist()
-    ['ok', 'ok', 'ok', 'ok', 'ok']
-
-    >>> bool(((0 <= one.out[:, 2]) & (one.out[:, 2] < 2 * np.pi)).all())   # theta reduced
-    True
+    A pass written out and run: :class:`Engine`.
     """
 
     def form(self, model: Any, batch: int | None) -> Any: ...
@@ -710,6 +668,10 @@ class Engine:
     >>> status, steps = Engine(rigid_model(flow), flow.param_values).run(z0, one)
     >>> status.tolist()
     ['ok', 'ok', 'ok', 'ok', 'ok']
+    >>> bool(np.isfinite(one.out).all()), steps > 0
+    (True, True)
+    >>> bool(((0 <= one.out[:, 2]) & (one.out[:, 2] < 2 * np.pi)).all())   # theta reduced
+    True
 
     The same states as the sampled integration (theta compared modulo 2 pi; units L and rad):
 
