@@ -43,6 +43,18 @@ def test_interval_inside_outside_across():
     assert "(1, 2)" in c.describe()
 
 
+def test_interval_open_ends_reads_a_one_sided_bracket():
+    inf, nan = math.inf, math.nan
+    c = Interval(1.05, 1.25, open_ends=True)
+    assert c.verdict(Estimate(nan, 1.3, inf)) == DIFFERS  # bound above the range
+    assert c.verdict(Estimate(nan, -inf, 1.0)) == DIFFERS  # bound below it
+    assert c.verdict(Estimate(1.15, 1.1, 1.2)) == AGREES
+    assert c.verdict(Estimate(nan, 1.2, inf)) == INCONCLUSIVE
+    assert c.verdict(Estimate(nan, -inf, inf)) == INCONCLUSIVE
+    assert c.verdict(Estimate(1.15, nan, 1.2)) == INCONCLUSIVE
+    assert Interval(1.05, 1.25).verdict(Estimate(nan, 1.3, inf)) == INCONCLUSIVE, "closed"
+
+
 def test_min_n_turns_any_verdict_inconclusive():
     c = Interval(1.0, 2.0, min_n=40)
     assert c.verdict(E(1.2, 1.8, n=39)) == INCONCLUSIVE

@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import importlib
 import inspect
+import math
 from collections import Counter
 from types import SimpleNamespace
 
@@ -670,6 +671,40 @@ def test_phase_rows_flip_and_caveat():
     st[(0.8, 50.0)] = ["ballistic"] * 4 + ["levy"] * 4
     coexistence = by_name(PD.phase_rows(_pd(st), full), "coexistence")
     assert coexistence.ours == {}, "ballistic beside Lévy walks is not the paper's circle"
+
+
+def _walkers(shares: dict[float, int], eta: float = 0.0, n: int = 32) -> dict:
+    """Points at ``eta`` whose members are ``k`` Brownian walkers of ``n``, the rest Lévy."""
+    return {(g, eta): ["brownian"] * k + ["levy"] * (n - k) for g, k in shares.items()}
+
+
+def test_boundary_row_brackets_the_crossing():
+    full = dataclasses.replace(PD.SIZES["full"], t_end=PD.PAPER_T, n_points=PD.PAPER_N)
+
+    def row(states: dict) -> Row:
+        return by_name(PD.phase_rows(_pd(states), full), "boundary")
+
+    near = row(_walkers({1.0: 0, 1.1: 8, 1.2: 24, 1.3: 32}))
+    est = near.ours["η 0"]
+    assert (est.lo, est.hi) == (1.1, 1.2)  # 8/32 settled Lévy, 24/32 settled Brownian
+    assert est.value == pytest.approx(1.15)  # 0.25 -> 0.75 over 1.1 -> 1.2
+    assert near.verdict == AGREES
+    late = row(_walkers({1.0: 0, 1.2: 0, 1.3: 0, 1.4: 32}))
+    assert (late.ours["η 0"].lo, late.ours["η 0"].hi) == (1.3, 1.4)
+    assert late.verdict == DIFFERS
+    assert row(_walkers({1.0: 0, 1.1: 0, 1.3: 0})).ours["η 0"].hi == math.inf
+    assert row(_walkers({1.0: 0, 1.1: 0, 1.3: 0})).verdict == DIFFERS, "Lévy beyond the window"
+    early = row(_walkers({0.8: 32, 1.0: 32, 1.4: 32}))
+    assert early.ours["η 0"].lo == -math.inf and early.verdict == DIFFERS
+    wide = row(_walkers({0.8: 0, 1.4: 32}))
+    assert (wide.ours["η 0"].lo, wide.ours["η 0"].hi) == (0.8, 1.4)
+    assert wide.verdict == INCONCLUSIVE, "a bracket wider than the window"
+    st = _walkers({1.0: 0, 1.1: 8, 1.2: 24, 1.3: 32})
+    st[(1.2, 0.0)] = ["trapped"] * 8 + ["brownian"] * 24  # not walkers: left out
+    st.update(_walkers({1.0: 32, 1.1: 32, 1.2: 32, 1.3: 32}, eta=50.0))
+    mixed = row(st)
+    assert list(mixed.ours) == ["η 0"], "rows at eta >= 10 are not the boundary's"
+    assert mixed.ours["η 0"].hi == 1.2 and mixed.verdict == AGREES
 
 
 def test_coexistence_intervals_widen_with_the_points_tested():

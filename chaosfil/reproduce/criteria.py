@@ -207,10 +207,11 @@ class Criterion:
         """Which parts decided the verdict (empty unless the criterion has parts)."""
         return ""
 
-    def _too_small(self, est: Estimate) -> bool:
-        return (not est.finite) or (
-            self.min_n is not None and est.n is not None and est.n < self.min_n
-        )
+    def _too_small(self, est: Estimate, open_ends: bool = False) -> bool:
+        """Not decidable: a non-finite value or bound (only a NaN bound with ``open_ends``)
+        or a sample smaller than ``min_n``."""
+        bad = any(math.isnan(v) for v in est.interval) if open_ends else not est.finite
+        return bad or (self.min_n is not None and est.n is not None and est.n < self.min_n)
 
     def _size_text(self) -> str:
         return f" (needs n ≥ {self.min_n})" if self.min_n is not None else ""
@@ -219,16 +220,19 @@ class Criterion:
 @dataclass(frozen=True)
 class Interval(Criterion):
     """The paper's claim is a range ``lo < x < hi``: ours' interval inside it agrees, disjoint
-    from it differs, across a boundary is inconclusive."""
+    from it differs, across a boundary is inconclusive. With ``open_ends`` ours may be a
+    bracket open on one side (``±inf``: a bound not found) and without a point value; a NaN
+    bound is still inconclusive."""
 
     lo: float
     hi: float
     fmt: str = "g"
     min_n: int | None = None
     label: str = ""
+    open_ends: bool = False
 
     def verdict(self, ours: Estimate) -> str:
-        if self._too_small(ours):
+        if self._too_small(ours, self.open_ends):
             return INCONCLUSIVE
         a, b = ours.interval
         if self.lo < a and b < self.hi:

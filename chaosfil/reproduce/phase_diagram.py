@@ -16,7 +16,7 @@ from chaosfil import plots
 from chaosfil.classification import STATES
 from chaosfil.pipelines.phase_diagram import COEXIST_SHARE, phase_diagram
 from chaosfil.plots import figure, save
-from chaosfil.reproduce.criteria import Each, Some, Threshold, wilson
+from chaosfil.reproduce.criteria import Each, Estimate, Interval, Some, Threshold, wilson
 from chaosfil.reproduce.report import Row, Section, mode_of
 
 __all__ = [
@@ -94,7 +94,9 @@ DISPUTED: tuple[tuple[float, float], ...] = (
 #: The paper's track length and grid behind Fig. 5a; smaller runs get a caveat on the rows
 #: they fail to settle.
 PAPER_T, PAPER_N = PAPER_SIZES.t_end, PAPER_SIZES.n_points
-GAMMA_C = 1.15
+#: The paper's Lévy/Brownian boundary below eta ~ 10 ("around 1.15", main text), and how near
+#: counts as near it: one step of the paper's gamma grid either side.
+GAMMA_C, GAMMA_C_NEAR = 1.15, 0.1
 
 
 _COLORS = plots.STATE_COLORS
@@ -217,8 +219,64 @@ def phase_rows(pd: xr.Dataset, sizes: Sizes, checks: Sequence[Check] = ()) -> li
                 note="; ".join(note),
             )
         )
+    rows.append(_boundary_row(pd, finished))
     rows.append(_coexistence_row(pd, finished))
     return rows
+
+
+def _boundary(gammas: np.ndarray, shares: list[Estimate]) -> Estimate:
+    """Where the Brownian share of one eta row's walkers crosses 1/2 (``gammas`` ascending,
+    ``shares`` their Wilson estimates): bracketed by the largest gamma settled Lévy (whole
+    interval below 1/2; −∞ without one) and the smallest larger gamma settled Brownian (whole
+    interval above; ∞ without one); the value is the first crossing of the shares inside the
+    bracket, linear in gamma (NaN without one)."""
+    lo = max(
+        (g for g, s in zip(gammas, shares, strict=True) if s.interval[1] < 0.5), default=-np.inf
+    )
+    hi = min(
+        (g for g, s in zip(gammas, shares, strict=True) if g > lo and s.interval[0] > 0.5),
+        default=np.inf,
+    )
+    value = float("nan")
+    inside = [(g, s.value) for g, s in zip(gammas, shares, strict=True) if lo <= g <= hi]
+    for (g0, p0), (g1, p1) in zip(inside, inside[1:], strict=False):
+        if p0 < 0.5 <= p1:
+            value = float(g0 + (0.5 - p0) / (p1 - p0) * (g1 - g0))
+            break
+    return Estimate(value, float(lo), float(hi), sum(s.n or 0 for s in shares))
+
+
+def _boundary_row(pd: xr.Dataset, finished: np.ndarray) -> Row:
+    """The paper's Lévy/Brownian boundary near :data:`GAMMA_C` for eta < 10: per eta row, the
+    crossing of the Brownian share among its walkers (members Lévy or Brownian; 95 % Wilson
+    intervals per point) bracketed by settled points (:func:`_boundary`). The bracket must lie
+    within ``GAMMA_C ± GAMMA_C_NEAR``; a settled Lévy point above that window, or a settled
+    Brownian one below it, differs."""
+    ours: dict[str, Estimate] = {}
+    st = pd.state_member.values
+    for j, eta in enumerate(pd.eta.values):
+        if eta >= 10:
+            continue
+        gammas, shares = [], []
+        for i, g in enumerate(pd.gamma.values):
+            walkers = [m for m in st[i, j] if m in ("levy", "brownian")] if finished[i, j] else []
+            if walkers:
+                gammas.append(float(g))
+                shares.append(wilson(walkers.count("brownian"), len(walkers)))
+        if gammas:
+            ours[f"η {float(eta):g}"] = _boundary(np.array(gammas), shares)
+    return Row(
+        "Fig. 5a Lévy/Brownian boundary γ_c below η ≈ 10 (walkers' Brownian share = 1/2)",
+        f"near γ = {GAMMA_C:g}, for every η ≲ 10",
+        ours,
+        Each(Interval(GAMMA_C - GAMMA_C_NEAR, GAMMA_C + GAMMA_C_NEAR, open_ends=True)),
+        note=(
+            "bracket: the largest γ whose walkers (Lévy or Brownian members) are Lévy with the "
+            "whole 95 % interval of the Brownian share below 1/2, and the next γ above it "
+            "that is Brownian with the whole interval above 1/2; value: the first crossing of "
+            "the shares in the bracket, linear in γ"
+        ),
+    )
 
 
 def _coexistence_row(pd: xr.Dataset, finished: np.ndarray) -> Row:
