@@ -274,7 +274,8 @@ def _boundary_row(pd: xr.Dataset, finished: np.ndarray) -> Row:
             "bracket: the largest γ whose walkers (Lévy or Brownian members) are Lévy with the "
             "whole 95 % interval of the Brownian share below 1/2, and the next γ above it "
             "that is Brownian with the whole interval above 1/2; value: the first crossing of "
-            "the shares in the bracket, linear in γ"
+            "the shares in the bracket, linear in γ (nan: no crossing inside it; ∞: no "
+            "settled Brownian point above)"
         ),
     )
 
