@@ -136,6 +136,15 @@ def test_fit_levy_walk_recovers_known_parameters(rng) -> None:
     assert float(f.deviance_per_dof[0]) < 2.0, "a correct model should fit to ~1 per dof"
 
 
+def _isotropy_of(pos: np.ndarray, edges: np.ndarray):
+    """:func:`isotropy` of positions ``pos (n, 2 times, 2)`` at t = 250, 500 (gamma 1.4)."""
+    acc = _Accumulator(edges, 2)
+    acc.add(pos)
+    n = pos.shape[0]
+    times = np.array([250.0, 500.0])
+    return isotropy(_build(acc, np.zeros(2, np.int64), times, 1.4, n, 0, 1e-3, 8, 0, 0.0, 0.0, 0.0))
+
+
 def test_isotropy_on_gaussian_samples(rng) -> None:
     """Isotropic Gaussian with Var = 2 D t: z ~ N(0,1), kurtosis 2, var ratio = time ratio;
     an anisotropic one (sd_x = 1.2 sd_y) is flagged."""
@@ -144,47 +153,13 @@ def test_isotropy_on_gaussian_samples(rng) -> None:
     pos = np.empty((n, 2, 2))
     for j, t in enumerate((250.0, 500.0)):
         pos[:, j] = rng.normal(0, math.sqrt(0.1 * t), (n, 2))
-    acc = _Accumulator(edges, 2)
-    acc.add(pos)
-    iso = isotropy(
-        _build(
-            acc,
-            np.zeros(2, np.int64),
-            np.array([250.0, 500.0]),
-            1.4,
-            n,
-            0,
-            1e-3,
-            8,
-            0,
-            0.0,
-            0.0,
-            0.0,
-        )
-    )
+    iso = _isotropy_of(pos, edges)
     assert np.all(np.abs(iso.z_aniso) < 4) and np.all(np.abs(iso.z_xy) < 4), iso
     np.testing.assert_allclose(iso.kurtosis, 2.0, atol=0.05)
     r, se = float(iso.var_ratio[1]), float(iso.var_ratio_se[1])
     assert abs(r - 2.0) < 4 * se, f"var ratio {r} +- {se}"
     pos[:, :, 0] *= 1.2
-    acc = _Accumulator(edges, 2)
-    acc.add(pos)
-    aniso = isotropy(
-        _build(
-            acc,
-            np.zeros(2, np.int64),
-            np.array([250.0, 500.0]),
-            1.4,
-            n,
-            0,
-            1e-3,
-            8,
-            0,
-            0.0,
-            0.0,
-            0.0,
-        )
-    )
+    aniso = _isotropy_of(pos, edges)
     assert np.all(np.abs(aniso.z_aniso) > 10), "a 20 % anisotropy must be detected"
 
 

@@ -219,15 +219,22 @@ def test_fig2a_rows_gof_column_and_a_best_model_that_does_not_fit():
         assert T.fig2a_rows(split, s)[1].verdict == INCONCLUSIVE
 
 
+_WRW = {"wrw": 1.0, "power_law": 0.0, "exponential": 0.0}
+
+
+def _s6_paper_fits() -> dict:
+    """Fig. S6 fits whose WRW tiers follow the paper's (3 at N_p = 50, 4-5 above)."""
+    return {
+        (50, 2e4): _fit(_WRW, {3: 0.97, 4: 0.03}),
+        (200, 2e4): _fit(_WRW, {4: 0.6, 5: 0.4}),
+        (400, 2e4): _fit(_WRW, {4: 0.5, 5: 0.5}),
+        (400, 1e5): _fit(_WRW, {5: 0.7, 4: 0.3}),
+    }
+
+
 def test_s6_rows_paper_tiers_flip_and_trend():
     s = _sizes()
-    wrw = {"wrw": 1.0, "power_law": 0.0, "exponential": 0.0}
-    good = {
-        (50, 2e4): _fit(wrw, {3: 0.97, 4: 0.03}),
-        (200, 2e4): _fit(wrw, {4: 0.6, 5: 0.4}),
-        (400, 2e4): _fit(wrw, {4: 0.5, 5: 0.5}),
-        (400, 1e5): _fit(wrw, {5: 0.7, 4: 0.3}),
-    }
+    wrw, good = _WRW, _s6_paper_fits()
     rows = T.s6_rows(good, s)
     assert [r.verdict for r in rows] == [AGREES] * 5, [(r.quantity, r.verdict) for r in rows]
     cap = {k: _fit(wrw, {8: 0.99, 7: 0.01}) for k in good}
@@ -251,13 +258,7 @@ def test_s6_rows_paper_tiers_flip_and_trend():
 
 def test_s6_rows_flip_when_the_best_model_or_tier_does_not_fit():
     s = _sizes()
-    wrw = {"wrw": 1.0, "power_law": 0.0, "exponential": 0.0}
-    good = {
-        (50, 2e4): _fit(wrw, {3: 0.97, 4: 0.03}),
-        (200, 2e4): _fit(wrw, {4: 0.6, 5: 0.4}),
-        (400, 2e4): _fit(wrw, {4: 0.5, 5: 0.5}),
-        (400, 1e5): _fit(wrw, {5: 0.7, 4: 0.3}),
-    }
+    wrw, good = _WRW, _s6_paper_fits()
     rows = T.s6_rows(good, s)
     assert [r.verdict for r in rows] == [AGREES] * 5
     assert rows[0].gof.startswith("wrw_J3: D = 0.010, p = 0.50"), rows[0].gof
