@@ -3,6 +3,7 @@ its checkpointed store of per-member classifications (resume, refusal, Dask, ord
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import signal
@@ -15,10 +16,13 @@ import pytest
 import xarray as xr
 
 import chaosfil as cf
+from chaosfil._validate import format_duration
 from chaosfil.ensemble import read_log
 from chaosfil.pipelines.phase_diagram import (
     MEMBER_VARS,
     PointRecord,
+    _Progress,
+    _slots,
     cost_estimate,
     phase_scenes,
     read_phase_diagram,
@@ -251,6 +255,41 @@ def test_first_points_run_first_and_change_nothing_else(in_process, tmp_path, ca
     assert "4 points, 0 already done, 4 to compute" in err
     with pytest.raises(ValueError, match="not a point of the grid"):
         cf.phase_diagram(**GRID, **KW, first=[(0.7, 0.0)])
+
+
+def test_time_left_shares_the_rest_among_the_workers():
+    """The time left: the points left's estimates, times the measured/estimated ratio so far,
+    over the points that can run at once (never more than are left)."""
+    scenes = phase_scenes([1.0, 1.3], [0.0, 30.0], n_ic=2, t_end=40.0, n_points=31)
+    out = io.StringIO()
+    rep = _Progress(scenes, [0, 1, 2, 3], PointRecord(), out, slots=lambda: 2)
+    rep.start([1, 1, 1, 1])
+    est = rep.estimates
+
+    def done(k: int, ratio: float) -> str:
+        ds = xr.Dataset(
+            {"state": ("member", np.array(["levy", "levy"]))},
+            attrs={"chunk_seconds": ratio * est[k], "estimated_seconds": est[k]},
+        )
+        rep.done(k, None, ds)
+        return out.getvalue().splitlines()[-1]
+
+    line = done(0, 3.0)  # three times its estimate; three points left on two workers
+    assert f"about {format_duration(3.0 * (est[1] + est[2] + est[3]) / 2)} left" in line
+    assert line.endswith("on 2 workers")
+    line = done(1, 1.0)  # all so far: (3 e0 + e1) / (e0 + e1)
+    r = (3.0 * est[0] + est[1]) / (est[0] + est[1])
+    assert f"about {format_duration(r * (est[2] + est[3]) / 2)} left" in line
+    line = done(2, 1.0)  # one point left: one worker's worth
+    r = (3.0 * est[0] + est[1] + est[2]) / (est[0] + est[1] + est[2])
+    assert line.endswith(f"about {format_duration(r * est[3])} left at this pace")
+    assert _slots(None)() == 1
+
+    class Client:  # what dask.distributed's Client.scheduler_info() holds about workers
+        def scheduler_info(self) -> dict:
+            return {"workers": {"a": {"nthreads": 1}, "b": {"nthreads": 2}}}
+
+    assert _slots(Client())() == 3
 
 
 @pytest.mark.slow

@@ -18,7 +18,7 @@ from __future__ import annotations
 import json
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
@@ -498,7 +498,9 @@ def _simulate(
         list(_point_stores(store, len(scenes))) if store is not None else [None] * len(scenes)
     )
     n_ic = max(s.n_members for s in scenes)
-    report = _Progress(scenes, order, record, stream=sys.stderr if progress else None)
+    report = _Progress(
+        scenes, order, record, stream=sys.stderr if progress else None, slots=_slots(client)
+    )
     out = run_ensembles(
         [(scenes[k], stores[k]) for k in order],
         chunk_size=n_ic,
@@ -515,14 +517,30 @@ def _simulate(
     return records
 
 
+def _slots(client: Any) -> Callable[[], int]:
+    """How many points can run at once, asked when needed: the worker threads that ``client``
+    has at that moment (workers of a batch system come and go), 1 without a client (one point
+    after another)."""
+    if client is None:
+        return lambda: 1
+    return lambda: sum(int(w["nthreads"]) for w in client.scheduler_info()["workers"].values())
+
+
 class _Progress:
     """Progress lines of a phase diagram: one per finished point, with its measured wall
-    time against :func:`cost_estimate`'s and the time left at the pace so far."""
+    time against :func:`cost_estimate`'s, and the time left: the estimates of the points
+    left, scaled by the measured-over-estimated ratio so far, shared by the ``slots()``
+    points that can run at once."""
 
     def __init__(
-        self, scenes: list[Scene], order: list[int], record: PointRecord, stream: Any
+        self,
+        scenes: list[Scene],
+        order: list[int],
+        record: PointRecord,
+        stream: Any,
+        slots: Callable[[], int] = lambda: 1,
     ) -> None:
-        self.scenes, self.order, self.stream = scenes, order, stream
+        self.scenes, self.order, self.stream, self.slots = scenes, order, stream, slots
         self.estimates = []
         for s in scenes:
             eta = 0.0 if s.is_rigid else float(s.filament.eta)
@@ -558,9 +576,10 @@ class _Progress:
         self.measured += secs
         self.predicted += est
         states, counts = np.unique(ds["state"].values.astype(str), return_counts=True)
-        left = sum(self.estimates[j] for j in self.todo if j not in self.finished)
+        rest = [j for j in self.todo if j not in self.finished]
+        par = max(1, min(self.slots(), len(rest)))
+        left = self.measured / self.predicted * sum(self.estimates[j] for j in rest) / par
         wall = time.perf_counter() - self.t0
-        pace = wall / self.predicted if self.predicted > 0 else float("nan")
         eta = 0.0 if sc.is_rigid else float(sc.filament.eta)
         self._say(
             f"[{len(self.finished)}/{len(self.todo)}] point {k} (gamma {sc.flow.gamma:g}, "
@@ -568,7 +587,8 @@ class _Progress:
             + ", ".join(f"{c} {s}" for s, c in zip(states, counts, strict=True))
             + f"; {format_duration(secs)}, estimate {format_duration(est)} (x{secs / est:.2f}); "
             f"all so far x{self.measured / self.predicted:.2f}; elapsed {format_duration(wall)}, "
-            f"about {format_duration(pace * left)} left at this pace"
+            f"about {format_duration(left)} left at this pace"
+            + (f" on {par} workers" if par > 1 else "")
         )
 
     def finish(self) -> None:
