@@ -259,12 +259,14 @@ def test_first_points_run_first_and_change_nothing_else(in_process, tmp_path, ca
 
 def test_time_left_shares_the_rest_among_the_workers():
     """The time left: the points left's estimates, times the measured/estimated ratio so far,
-    over the points that can run at once (never more than are left)."""
+    over the points that can run at once (never more than are left), and never less than the
+    longest point left."""
     scenes = phase_scenes([1.0, 1.3], [0.0, 30.0], n_ic=2, t_end=40.0, n_points=31)
     out = io.StringIO()
     rep = _Progress(scenes, [0, 1, 2, 3], PointRecord(), out, slots=lambda: 2)
     rep.start([1, 1, 1, 1])
     est = rep.estimates
+    assert est[1] != est[0], "a flexible point costs more than a rigid one"
 
     def done(k: int, ratio: float) -> str:
         ds = xr.Dataset(
@@ -274,22 +276,30 @@ def test_time_left_shares_the_rest_among_the_workers():
         rep.done(k, None, ds)
         return out.getvalue().splitlines()[-1]
 
-    line = done(0, 3.0)  # three times its estimate; three points left on two workers
-    assert f"about {format_duration(3.0 * (est[1] + est[2] + est[3]) / 2)} left" in line
-    assert line.endswith("on 2 workers")
+    def left(r: float, rest: list[float], par: int) -> str:
+        return f"about {format_duration(r * max(sum(rest) / par, max(rest)))} left"
+
+    line = done(0, 3.0)  # three times its estimate; three points left on two threads
+    assert left(3.0, [est[1], est[2], est[3]], 2) in line
+    assert line.endswith("on 2 worker threads")
     line = done(1, 1.0)  # all so far: (3 e0 + e1) / (e0 + e1)
     r = (3.0 * est[0] + est[1]) / (est[0] + est[1])
-    assert f"about {format_duration(r * (est[2] + est[3]) / 2)} left" in line
-    line = done(2, 1.0)  # one point left: one worker's worth
+    assert left(r, [est[2], est[3]], 2) in line
+    line = done(2, 1.0)  # one point left: its own estimate, on one thread
     r = (3.0 * est[0] + est[1] + est[2]) / (est[0] + est[1] + est[2])
-    assert line.endswith(f"about {format_duration(r * est[3])} left at this pace")
+    assert line.endswith(left(r, [est[3]], 1) + " at this pace")
     assert _slots(None)() == 1
 
-    class Client:  # what dask.distributed's Client.scheduler_info() holds about workers
-        def scheduler_info(self) -> dict:
-            return {"workers": {"a": {"nthreads": 1}, "b": {"nthreads": 2}}}
+    class Client:  # what dask.distributed's Client.nthreads() returns: threads per worker
+        def nthreads(self) -> dict:
+            return {"tcp://a": 1, "tcp://b": 2}
+
+    class Gone:
+        def nthreads(self) -> dict:
+            raise OSError("scheduler unreachable")
 
     assert _slots(Client())() == 3
+    assert _slots(Gone())() == 1, "a scheduler error must not end the run"
 
 
 @pytest.mark.slow

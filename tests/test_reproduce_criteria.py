@@ -12,6 +12,7 @@ from chaosfil.reproduce.criteria import (
     DIFFERS,
     INCONCLUSIVE,
     Best,
+    Bracket,
     Contains,
     Each,
     Estimate,
@@ -43,16 +44,21 @@ def test_interval_inside_outside_across():
     assert "(1, 2)" in c.describe()
 
 
-def test_interval_open_ends_reads_a_one_sided_bracket():
+def test_bracket_near_a_switch():
     inf, nan = math.inf, math.nan
-    c = Interval(1.05, 1.25, open_ends=True)
-    assert c.verdict(Estimate(nan, 1.3, inf)) == DIFFERS  # bound above the range
-    assert c.verdict(Estimate(nan, -inf, 1.0)) == DIFFERS  # bound below it
+    c = Bracket(1.15, 0.1)
     assert c.verdict(Estimate(1.15, 1.1, 1.2)) == AGREES
+    assert c.verdict(Estimate(nan, 1.3, inf)) == DIFFERS  # settled A above the window
+    assert c.verdict(Estimate(nan, 1.25, inf)) == DIFFERS  # at its edge
+    assert c.verdict(Estimate(nan, -inf, 1.0)) == DIFFERS  # settled B below it
+    assert c.verdict(Estimate(1.1, 1.0, 1.2)) == INCONCLUSIVE  # wider than the window
     assert c.verdict(Estimate(nan, 1.2, inf)) == INCONCLUSIVE
     assert c.verdict(Estimate(nan, -inf, inf)) == INCONCLUSIVE
+    assert c.verdict(Estimate(1.15, 1.2, 1.1)) == INCONCLUSIVE, "interleaved states"
+    assert c.verdict(Estimate(1.15, 1.4, 0.9)) == DIFFERS, "interleaved beyond the window"
     assert c.verdict(Estimate(1.15, nan, 1.2)) == INCONCLUSIVE
-    assert Interval(1.05, 1.25).verdict(Estimate(nan, 1.3, inf)) == INCONCLUSIVE, "closed"
+    assert Bracket(1.15, 0.1, min_n=40).verdict(Estimate(1.15, 1.1, 1.2, n=39)) == INCONCLUSIVE
+    assert "1.15 ± 0.1" in c.describe()
 
 
 def test_min_n_turns_any_verdict_inconclusive():

@@ -17,6 +17,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 import xarray as xr
+from scipy import stats
 
 from chaosfil.reproduce import dispersal as D
 from chaosfil.reproduce import flexible as F
@@ -682,30 +683,48 @@ def _walkers(shares: dict[float, int], eta: float = 0.0, n: int = 32) -> dict:
 def test_boundary_row_brackets_the_crossing():
     full = dataclasses.replace(PD.SIZES["full"], t_end=PD.PAPER_T, n_points=PD.PAPER_N)
 
-    def row(states: dict) -> Row:
-        return by_name(PD.phase_rows(_pd(states), full), "boundary")
+    def row(states: dict, sizes: PD.Sizes = full) -> Row:
+        return by_name(PD.phase_rows(_pd(states), sizes), "boundary")
 
-    near = row(_walkers({1.0: 0, 1.1: 8, 1.2: 24, 1.3: 32}))
+    near = row(_walkers({1.0: 0, 1.1: 2, 1.2: 30, 1.3: 32}))
     est = near.ours["η 0"]
-    assert (est.lo, est.hi) == (1.1, 1.2)  # 8/32 settled Lévy, 24/32 settled Brownian
-    assert est.value == pytest.approx(1.15)  # 0.25 -> 0.75 over 1.1 -> 1.2
-    assert near.verdict == AGREES
+    assert (est.lo, est.hi) == (1.1, 1.2)  # 2/32 settled Lévy, 30/32 settled Brownian
+    assert est.value == pytest.approx(1.1 + (0.5 - 2 / 32) / (28 / 32) * 0.1)
+    z = stats.norm.ppf(1 - 0.05 / (2 * 4))  # Bonferroni over the 4 points tested
+    assert near.verdict == AGREES and f"z = {z:.2f} for 4 points tested" in near.note
     late = row(_walkers({1.0: 0, 1.2: 0, 1.3: 0, 1.4: 32}))
     assert (late.ours["η 0"].lo, late.ours["η 0"].hi) == (1.3, 1.4)
     assert late.verdict == DIFFERS
-    assert row(_walkers({1.0: 0, 1.1: 0, 1.3: 0})).ours["η 0"].hi == math.inf
-    assert row(_walkers({1.0: 0, 1.1: 0, 1.3: 0})).verdict == DIFFERS, "Lévy beyond the window"
+    lone = row(_walkers({1.0: 0, 1.1: 0, 1.3: 0}))
+    assert lone.ours["η 0"].hi == math.inf and lone.verdict == DIFFERS, "Lévy beyond the window"
     early = row(_walkers({0.8: 32, 1.0: 32, 1.4: 32}))
     assert early.ours["η 0"].lo == -math.inf and early.verdict == DIFFERS
     wide = row(_walkers({0.8: 0, 1.4: 32}))
     assert (wide.ours["η 0"].lo, wide.ours["η 0"].hi) == (0.8, 1.4)
     assert wide.verdict == INCONCLUSIVE, "a bracket wider than the window"
-    st = _walkers({1.0: 0, 1.1: 8, 1.2: 24, 1.3: 32})
-    st[(1.2, 0.0)] = ["trapped"] * 8 + ["brownian"] * 24  # not walkers: left out
-    st.update(_walkers({1.0: 32, 1.1: 32, 1.2: 32, 1.3: 32}, eta=50.0))
+    # a settled Brownian point below a settled Lévy one is kept: interleaved, and it differs
+    inter = row(_walkers({1.0: 32, 1.1: 0, 1.2: 32}))
+    assert (inter.ours["η 0"].lo, inter.ours["η 0"].hi) == (1.1, 1.0)
+    assert inter.verdict == DIFFERS and "interleaved states) at η 0" in inter.note
+    # only walkers count: 8 Brownian of 8 walkers is settled Brownian (of 32 members, Lévy)
+    st = _walkers({1.0: 0, 1.1: 2, 1.3: 32})
+    st[(1.2, 0.0)] = ["trapped"] * 24 + ["brownian"] * 8
+    assert row(st).ours["η 0"].hi == 1.2
+    st[(1.2, 0.0)] = ["trapped"] * 32
+    assert row(st).ours["η 0"].hi == 1.3, "a point without walkers is left out"
+    # rows at eta >= 10 are not the boundary's; a row without walkers is named
+    st = _walkers({1.0: 0, 1.1: 2, 1.2: 30, 1.3: 32})
+    st.update(_walkers({1.0: 32, 1.1: 32, 1.2: 32, 1.3: 32}, eta=10.0))
+    st.update({(g, 5.0): ["trapped"] * 32 for g in (1.0, 1.1, 1.2, 1.3)})
     mixed = row(st)
-    assert list(mixed.ours) == ["η 0"], "rows at eta >= 10 are not the boundary's"
-    assert mixed.ours["η 0"].hi == 1.2 and mixed.verdict == AGREES
+    assert list(mixed.ours) == ["η 0"] and "no walkers at η 5" in mixed.note
+    # unfinished points are left out and counted
+    pd = _pd(_walkers({1.0: 0, 1.1: 2, 1.2: 30, 1.3: 32}))
+    pd["finished"] = (("gamma", "eta"), np.array([[True], [True], [False], [True]]))
+    part = by_name(PD.phase_rows(pd, full), "boundary")
+    assert part.ours["η 0"].hi == 1.3 and "3 of 4 points below η = 10 finished" in part.note
+    # a smaller run says why a row that does not agree is not settled
+    assert "not settled at tracks of T = 300" in row(_walkers({1.0: 0}), PD.SIZES["quick"]).note
 
 
 def test_coexistence_intervals_widen_with_the_points_tested():

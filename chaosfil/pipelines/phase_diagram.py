@@ -523,14 +523,22 @@ def _slots(client: Any) -> Callable[[], int]:
     after another)."""
     if client is None:
         return lambda: 1
-    return lambda: sum(int(w["nthreads"]) for w in client.scheduler_info()["workers"].values())
+
+    def threads() -> int:
+        try:
+            return int(sum(client.nthreads().values()))
+        except Exception:  # a progress line must not end a run of hours: count one
+            return 1
+
+    return threads
 
 
 class _Progress:
     """Progress lines of a phase diagram: one per finished point, with its measured wall
     time against :func:`cost_estimate`'s, and the time left: the estimates of the points
     left, scaled by the measured-over-estimated ratio so far, shared by the ``slots()``
-    points that can run at once."""
+    points that can run at once (never less than the longest of them; points in flight
+    count whole, so it errs long by up to one point per slot)."""
 
     def __init__(
         self,
@@ -576,9 +584,9 @@ class _Progress:
         self.measured += secs
         self.predicted += est
         states, counts = np.unique(ds["state"].values.astype(str), return_counts=True)
-        rest = [j for j in self.todo if j not in self.finished]
+        rest = [self.estimates[j] for j in self.todo if j not in self.finished]
         par = max(1, min(self.slots(), len(rest)))
-        left = self.measured / self.predicted * sum(self.estimates[j] for j in rest) / par
+        left = self.measured / self.predicted * max(sum(rest) / par, max(rest, default=0.0))
         wall = time.perf_counter() - self.t0
         eta = 0.0 if sc.is_rigid else float(sc.filament.eta)
         self._say(
@@ -588,7 +596,7 @@ class _Progress:
             + f"; {format_duration(secs)}, estimate {format_duration(est)} (x{secs / est:.2f}); "
             f"all so far x{self.measured / self.predicted:.2f}; elapsed {format_duration(wall)}, "
             f"about {format_duration(left)} left at this pace"
-            + (f" on {par} workers" if par > 1 else "")
+            + (f" on {par} worker threads" if par > 1 else "")
         )
 
     def finish(self) -> None:

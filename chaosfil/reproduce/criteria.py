@@ -36,6 +36,7 @@ __all__ = [
     "Estimate",
     "Criterion",
     "Interval",
+    "Bracket",
     "Threshold",
     "Sign",
     "Contains",
@@ -207,11 +208,10 @@ class Criterion:
         """Which parts decided the verdict (empty unless the criterion has parts)."""
         return ""
 
-    def _too_small(self, est: Estimate, open_ends: bool = False) -> bool:
-        """Not decidable: a non-finite value or bound (only a NaN bound with ``open_ends``)
-        or a sample smaller than ``min_n``."""
-        bad = any(math.isnan(v) for v in est.interval) if open_ends else not est.finite
-        return bad or (self.min_n is not None and est.n is not None and est.n < self.min_n)
+    def _too_small(self, est: Estimate) -> bool:
+        return (not est.finite) or (
+            self.min_n is not None and est.n is not None and est.n < self.min_n
+        )
 
     def _size_text(self) -> str:
         return f" (needs n ≥ {self.min_n})" if self.min_n is not None else ""
@@ -220,19 +220,16 @@ class Criterion:
 @dataclass(frozen=True)
 class Interval(Criterion):
     """The paper's claim is a range ``lo < x < hi``: ours' interval inside it agrees, disjoint
-    from it differs, across a boundary is inconclusive. With ``open_ends`` ours may be a
-    bracket open on one side (``±inf``: a bound not found) and without a point value; a NaN
-    bound is still inconclusive."""
+    from it differs, across a boundary is inconclusive."""
 
     lo: float
     hi: float
     fmt: str = "g"
     min_n: int | None = None
     label: str = ""
-    open_ends: bool = False
 
     def verdict(self, ours: Estimate) -> str:
-        if self._too_small(ours, self.open_ends):
+        if self._too_small(ours):
             return INCONCLUSIVE
         a, b = ours.interval
         if self.lo < a and b < self.hi:
@@ -247,6 +244,39 @@ class Interval(Criterion):
         lo = _num(self.lo, self.fmt)
         hi = _num(self.hi, self.fmt)
         return f"in ({lo}, {hi}), whole interval" + self._size_text()
+
+
+@dataclass(frozen=True)
+class Bracket(Criterion):
+    """The paper's claim is a switch between two states near ``center``: state A below, state
+    B above. Ours is a bracket ``lo, hi`` (:class:`Estimate`): ``lo`` the largest coordinate
+    settled in A, ``hi`` the smallest settled in B (``-inf``, ``inf``: none settled; ``lo >
+    hi`` when the states interleave). Agrees when ``center - near < lo < hi < center +
+    near``; differs when a settled point lies on the wrong side of that window (``lo >=
+    center + near`` or ``hi <= center - near``); otherwise inconclusive, as with a NaN bound."""
+
+    center: float
+    near: float
+    fmt: str = "g"
+    min_n: int | None = None
+
+    def verdict(self, ours: Estimate) -> str:
+        lo, hi = float(ours.lo), float(ours.hi)  # type: ignore[arg-type]
+        small = self.min_n is not None and ours.n is not None and ours.n < self.min_n
+        if math.isnan(lo) or math.isnan(hi) or small:
+            return INCONCLUSIVE
+        a, b = self.center - self.near, self.center + self.near
+        if lo >= b or hi <= a:
+            return DIFFERS
+        if a < lo < hi < b:
+            return AGREES
+        return INCONCLUSIVE
+
+    def describe(self) -> str:
+        c, d = _num(self.center, self.fmt), _num(self.near, self.fmt)
+        return f"bracket within {c} ± {d}; a settled point beyond it on the wrong side differs" + (
+            self._size_text()
+        )
 
 
 @dataclass(frozen=True)

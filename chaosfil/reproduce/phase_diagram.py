@@ -16,7 +16,7 @@ from chaosfil import plots
 from chaosfil.classification import STATES
 from chaosfil.pipelines.phase_diagram import COEXIST_SHARE, phase_diagram
 from chaosfil.plots import figure, save
-from chaosfil.reproduce.criteria import Each, Estimate, Interval, Some, Threshold, wilson
+from chaosfil.reproduce.criteria import AGREES, Bracket, Each, Estimate, Some, Threshold, wilson
 from chaosfil.reproduce.report import Row, Section, mode_of
 
 __all__ = [
@@ -204,12 +204,8 @@ def phase_rows(pd: xr.Dataset, sizes: Sizes, checks: Sequence[Check] = ()) -> li
         if state in ("levy", "brownian"):
             nu = pd.nu_median.values[where]
             note.append("median ν " + ", ".join(f"{v:.2f}" for v in nu))
-        if small and crit.verdict(ours) != "agrees":
-            note.append(
-                "not settled at "
-                + " and ".join(small)
-                + ": finite-time exponents of short tracks are biased"
-            )
+        if small and crit.verdict(ours) != AGREES:
+            note.append(_caveat(small))
         rows.append(
             Row(
                 f"Fig. 5a region {name}: fraction of members {state}",
@@ -219,64 +215,96 @@ def phase_rows(pd: xr.Dataset, sizes: Sizes, checks: Sequence[Check] = ()) -> li
                 note="; ".join(note),
             )
         )
-    rows.append(_boundary_row(pd, finished))
+    rows.append(_boundary_row(pd, finished, small))
     rows.append(_coexistence_row(pd, finished))
     return rows
 
 
+def _caveat(small: Sequence[str]) -> str:
+    """The note of a row that a run smaller than the paper's (``small``: how) fails to
+    settle."""
+    return (
+        "not settled at "
+        + " and ".join(small)
+        + ": finite-time exponents of short tracks are biased"
+    )
+
+
 def _boundary(gammas: np.ndarray, shares: list[Estimate]) -> Estimate:
-    """Where the Brownian share of one eta row's walkers crosses 1/2 (``gammas`` ascending,
-    ``shares`` their Wilson estimates): bracketed by the largest gamma settled Lévy (whole
-    interval below 1/2; −∞ without one) and the smallest larger gamma settled Brownian (whole
-    interval above; ∞ without one); the value is the first crossing of the shares inside the
-    bracket, linear in gamma (NaN without one)."""
-    lo = max(
-        (g for g, s in zip(gammas, shares, strict=True) if s.interval[1] < 0.5), default=-np.inf
-    )
-    hi = min(
-        (g for g, s in zip(gammas, shares, strict=True) if g > lo and s.interval[0] > 0.5),
-        default=np.inf,
-    )
+    """Where the Brownian share of one eta row's walkers crosses 1/2 (``gammas`` and their
+    share estimates): the bracket of :class:`~chaosfil.reproduce.criteria.Bracket`, ``lo``
+    the largest gamma settled Lévy (whole interval below 1/2; −∞ without one) and ``hi`` the
+    smallest settled Brownian (whole interval above; ∞ without one; ``lo > hi`` where the
+    states interleave); the value is the first crossing of the point shares through 1/2 in
+    gamma order, linear in gamma (NaN without one)."""
+    order = np.argsort(gammas)
+    g = [float(gammas[k]) for k in order]
+    sh = [shares[k] for k in order]
+    lo = max((x for x, s in zip(g, sh, strict=True) if s.interval[1] < 0.5), default=-np.inf)
+    hi = min((x for x, s in zip(g, sh, strict=True) if s.interval[0] > 0.5), default=np.inf)
     value = float("nan")
-    inside = [(g, s.value) for g, s in zip(gammas, shares, strict=True) if lo <= g <= hi]
-    for (g0, p0), (g1, p1) in zip(inside, inside[1:], strict=False):
+    for k in range(len(g) - 1):
+        p0, p1 = sh[k].value, sh[k + 1].value
         if p0 < 0.5 <= p1:
-            value = float(g0 + (0.5 - p0) / (p1 - p0) * (g1 - g0))
+            value = g[k] + (0.5 - p0) / (p1 - p0) * (g[k + 1] - g[k])
             break
-    return Estimate(value, float(lo), float(hi), sum(s.n or 0 for s in shares))
+    return Estimate(value, float(lo), float(hi), sum(s.n or 0 for s in sh))
 
 
-def _boundary_row(pd: xr.Dataset, finished: np.ndarray) -> Row:
+def _boundary_row(pd: xr.Dataset, finished: np.ndarray, small: Sequence[str] = ()) -> Row:
     """The paper's Lévy/Brownian boundary near :data:`GAMMA_C` for eta < 10: per eta row, the
-    crossing of the Brownian share among its walkers (members Lévy or Brownian; 95 % Wilson
-    intervals per point) bracketed by settled points (:func:`_boundary`). The bracket must lie
-    within ``GAMMA_C ± GAMMA_C_NEAR``; a settled Lévy point above that window, or a settled
-    Brownian one below it, differs."""
-    ours: dict[str, Estimate] = {}
+    walkers' (Lévy or Brownian members') Brownian share at each finished gamma, bracketed by
+    :func:`_boundary` from Wilson intervals corrected for the number of points tested
+    (Bonferroni: ``z`` at ``1 - 0.05 / (2 M)``), judged by
+    :class:`~chaosfil.reproduce.criteria.Bracket` within ``GAMMA_C ± GAMMA_C_NEAR``.
+    ``small``: what makes the run smaller than the paper's (a caveat where it does not
+    agree)."""
     st = pd.state_member.values
+    rows: dict[str, tuple[list[float], list[tuple[int, int]]]] = {}
+    empty, n_row = [], 0
     for j, eta in enumerate(pd.eta.values):
         if eta >= 10:
             continue
-        gammas, shares = [], []
+        n_row += pd.gamma.size
+        gammas, counts = [], []
         for i, g in enumerate(pd.gamma.values):
             walkers = [m for m in st[i, j] if m in ("levy", "brownian")] if finished[i, j] else []
             if walkers:
                 gammas.append(float(g))
-                shares.append(wilson(walkers.count("brownian"), len(walkers)))
+                counts.append((walkers.count("brownian"), len(walkers)))
         if gammas:
-            ours[f"η {float(eta):g}"] = _boundary(np.array(gammas), shares)
+            rows[f"η {float(eta):g}"] = (gammas, counts)
+        elif finished[:, j].any():
+            empty.append(f"η {float(eta):g}")
+    m = sum(len(g) for g, _ in rows.values())
+    z = float(stats.norm.ppf(1 - 0.05 / (2 * max(m, 1))))
+    ours = {
+        name: _boundary(np.array(g), [wilson(k, n, z=z) for k, n in c])
+        for name, (g, c) in rows.items()
+    }
+    crit = Each(Bracket(GAMMA_C, GAMMA_C_NEAR))
+    note = [
+        f"bracket: the largest γ whose walkers (Lévy or Brownian members) are settled Lévy "
+        f"(the Brownian share's whole interval below 1/2) and the smallest settled Brownian "
+        f"(whole interval above), intervals at z = {z:.2f} for {m} points tested; ±∞: none "
+        "settled; value: the first crossing of the shares through 1/2, linear in γ (nan: none)"
+    ]
+    inverted = [name for name, e in ours.items() if e.lo > e.hi]  # type: ignore[operator]
+    if inverted:
+        note.append("Lévy above Brownian (interleaved states) at " + ", ".join(inverted))
+    if empty:
+        note.append("no walkers at " + ", ".join(empty))
+    fin = int(sum(finished[:, j].sum() for j, e in enumerate(pd.eta.values) if e < 10))
+    if fin < n_row:
+        note.append(f"{fin} of {n_row} points below η = 10 finished")
+    if small and crit.verdict(ours) != AGREES:
+        note.append(_caveat(small))
     return Row(
         "Fig. 5a Lévy/Brownian boundary γ_c below η ≈ 10 (walkers' Brownian share = 1/2)",
         f"near γ = {GAMMA_C:g}, for every η ≲ 10",
         ours,
-        Each(Interval(GAMMA_C - GAMMA_C_NEAR, GAMMA_C + GAMMA_C_NEAR, open_ends=True)),
-        note=(
-            "bracket: the largest γ whose walkers (Lévy or Brownian members) are Lévy with the "
-            "whole 95 % interval of the Brownian share below 1/2, and the next γ above it "
-            "that is Brownian with the whole interval above 1/2; value: the first crossing of "
-            "the shares in the bracket, linear in γ (nan: no crossing inside it; ∞: no "
-            "settled Brownian point above)"
-        ),
+        crit,
+        note="; ".join(note),
     )
 
 
