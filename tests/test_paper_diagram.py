@@ -3,6 +3,8 @@ its disputed points on the same starts."""
 
 from __future__ import annotations
 
+import shutil
+
 import matplotlib
 import numpy as np
 import pytest
@@ -29,14 +31,25 @@ def made(tmp_path_factory):
         window=SZ.window,
         store=out / paper_diagram.STORE,
     )
+    whole = tmp_path_factory.mktemp("paper_whole")
+    shutil.copytree(out / paper_diagram.STORE, whole / paper_diagram.STORE)
     # point 3 is (gamma 1.3, eta 30), gamma-major: as if still to compute
     (out / paper_diagram.STORE / "point0003" / "chunks" / "s000-c00000.nc").unlink()
     sec = paper_diagram.section(out, SZ, ((1.0, 30.0), (1.3, 30.0)))
-    return out, sec
+    return out, sec, whole
+
+
+def test_the_text_says_how_far_the_store_is(made):
+    _, sec, whole = made
+    assert sec.text.startswith("3 of 4 points of the paper-size diagram are finished")
+    assert "resume it with `chaosfil phase-diagram`" in sec.text.split("\n")[0]
+    done = paper_diagram.section(whole, SZ, ())
+    assert done.text.startswith("All 4 points of the paper-size diagram are finished")
+    assert "resume" not in done.text.split("\n")[0]
 
 
 def test_disputed_points_rerun_to_half_the_time_on_the_same_starts(made):
-    out, sec = made
+    out, sec, _ = made
     half = cf.phase_diagram(
         [1.0], [30.0], SZ.n_ic, SZ.t_end / 2, n_points=SZ.n_points, window=SZ.window
     )
@@ -57,7 +70,7 @@ def test_disputed_points_rerun_to_half_the_time_on_the_same_starts(made):
 
 
 def test_rows_compare_the_finished_points_of_each_region_only(made):
-    _, sec = made
+    _, sec, _ = made
     names = [r.quantity for r in sec.rows]
     regions = [n for n in names if "region" in n]
     assert len(regions) == 3 and not any("η ≳ 100" in n for n in regions), names

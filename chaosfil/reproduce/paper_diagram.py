@@ -198,15 +198,18 @@ def section(out: Path, sz: Sizes, disputed: tuple[tuple[float, float], ...]) -> 
     fig, axes = figure(2, size=(5.6, 3.8))
     plot_phase_diagram(pd, axes[0, 0])
     n_done, n_all = int(pd.finished.sum()), int(pd.finished.size)
-    axes[0, 0].set_title(f"ours: {n_done} of {n_all} points, {sz.n_ic} ICs, T = {sz.t_end:g}")
+    count = f"all {n_all}" if n_done == n_all else f"{n_done} of {n_all}"
+    axes[0, 0].set_title(f"ours: {count} points, {sz.n_ic} ICs, T = {sz.t_end:g}")
     plot_phase_diagram(_paper_panel(pd), axes[0, 1])
     axes[0, 1].set_title("the paper's regions (main text)")
     axes[0, 0].set(xlim=axes[0, 1].get_xlim(), ylim=axes[0, 1].get_ylim())  # the whole grid
     name = save(fig, out / "fig5a_paper.png")
     states = ", ".join(STATES)
     text = (
-        f"{n_done} of {n_all} points of the paper-size diagram are finished (store "
-        f"`{STORE}`; resume it with `chaosfil phase-diagram`, docs/phase_diagram_cluster.md). "
+        f"{count.capitalize()} points of the paper-size diagram are finished (store "
+        f"`{STORE}`"
+        + ("" if n_done == n_all else "; resume it with `chaosfil phase-diagram`")
+        + ", docs/phase_diagram_cluster.md). "
         f"States ({states}) by the MSD exponent and trapping evidence (`chaosfil.classify`), "
         f"the criteria of the affordable diagram. The right panel draws the paper's regions "
         "as its text states them; its coexistence circles are not reproduced there.\n\n"
