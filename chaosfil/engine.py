@@ -279,7 +279,24 @@ class Lanes:
 
     Examples
     --------
-    A pass written out, and what its lanes hold at the end: :class:`Engine`.
+    A pass that only looks at its lanes: three members in one batch of four lanes (the last
+    lane pads), all at the time they were propagated to:
+
+    >>> import chaosfil as cf
+    >>> from chaosfil.engine import Engine
+    >>> from chaosfil.rigid_model import rigid_model
+    >>> class Seen:
+    ...     def form(self, model, batch):
+    ...         return model.plain(batch)
+    ...     def advance(self, lanes):
+    ...         lanes.until(0.5)
+    ...         self.seen = (lanes.n, lanes.batch, lanes.t, lanes.state.shape)
+    >>> flow = cf.CellularFlow(1.0)
+    >>> z0 = cf.Scene(flow, ic=cf.RandomIC(3, seed=0)).initial_states()
+    >>> seen = Seen()
+    >>> _ = Engine(rigid_model(flow), flow.param_values, batch=4).run(z0, seen)
+    >>> seen.seen
+    (3, 4, 0.5, (3, 4))
     """
 
     def __init__(
@@ -606,7 +623,31 @@ class Pass(Protocol):
 
     Examples
     --------
-    A pass written out and run: :class:`Engine`.
+    The hooks in the order the engine calls them, once per batch of lanes (a pass written out
+    against a reference: :class:`Engine`):
+
+    >>> import chaosfil as cf
+    >>> from chaosfil.engine import Engine
+    >>> from chaosfil.rigid_model import rigid_model
+    >>> class Hooks:
+    ...     def __init__(self):
+    ...         self.calls = []
+    ...     def form(self, model, batch):
+    ...         return model.plain(batch)
+    ...     def begin(self, lanes):
+    ...         self.calls.append("begin")
+    ...     def advance(self, lanes):
+    ...         lanes.step(0.25)
+    ...         lanes.step(0.25)
+    ...         self.calls.append(f"advance to t = {lanes.t:g}")
+    ...     def finish(self, lanes):
+    ...         self.calls.append("finish")
+    >>> flow = cf.CellularFlow(1.0)
+    >>> z0 = cf.Scene(flow, ic=cf.RandomIC(3, seed=0)).initial_states()
+    >>> hooks = Hooks()
+    >>> _ = Engine(rigid_model(flow), flow.param_values).run(z0, hooks)
+    >>> hooks.calls
+    ['begin', 'advance to t = 0.5', 'finish']
     """
 
     def form(self, model: Any, batch: int | None) -> Any: ...
