@@ -220,6 +220,12 @@ def phase_rows(pd: xr.Dataset, sizes: Sizes, checks: Sequence[Check] = ()) -> li
     return rows
 
 
+def _bonferroni_z(m: int) -> float:
+    """``z`` of two-sided 95 % intervals over ``m`` points tested together (Bonferroni:
+    ``1 - 0.05 / (2 m)``; ``m = 0`` as one)."""
+    return float(stats.norm.ppf(1 - 0.05 / (2 * max(m, 1))))
+
+
 def _caveat(small: Sequence[str]) -> str:
     """The note of a row that a run smaller than the paper's (``small``: how) fails to
     settle."""
@@ -277,7 +283,7 @@ def _boundary_row(pd: xr.Dataset, finished: np.ndarray, small: Sequence[str] = (
         elif finished[:, j].any():
             empty.append(f"η {float(eta):g}")
     m = sum(len(g) for g, _ in rows.values())
-    z = float(stats.norm.ppf(1 - 0.05 / (2 * max(m, 1))))
+    z = _bonferroni_z(m)
     ours = {
         name: _boundary(np.array(g), [wilson(k, n, z=z) for k, n in c])
         for name, (g, c) in rows.items()
@@ -319,7 +325,7 @@ def _coexistence_row(pd: xr.Dataset, finished: np.ndarray) -> Row:
         for name, members in _point_states(pd, finished).items()
     }
     tested = {name: kn for name, kn in counts.items() if kn[0]}
-    z = float(stats.norm.ppf(1 - 0.05 / (2 * max(len(tested), 1))))
+    z = _bonferroni_z(len(tested))
     ours = {name: wilson(k, n, z=z) for name, (k, n) in tested.items()}
     n_fin = int(finished.sum())
     note = (
