@@ -63,15 +63,23 @@ LEVEL = 0.05
 Z_CRIT = float(stats.norm.ppf(1 - LEVEL / 2))
 
 
-def _nu_z(a: Ensemble, b: Ensemble) -> float:
-    """``|nu_a - nu_b| / sqrt(se_a^2 + se_b^2)``, each ``se`` the half-width of its 95 %
-    bootstrap interval on the side facing the other estimate, over 1.96 (NaN where an
-    interval is not finite or has no width)."""
-    hi, lo = (a, b) if a.nu.nu >= b.nu.nu else (b, a)
-    se = np.array([hi.nu.nu - hi.nu.ci[0], lo.nu.ci[1] - lo.nu.nu]) / 1.96
-    if not np.all(np.isfinite(se)) or not np.any(se > 0):
-        return float("nan")
-    return abs(a.nu.nu - b.nu.nu) / float(np.hypot(*se))
+def _dnu(a: Ensemble, b: Ensemble) -> tuple[float, float, float, float]:
+    """``(nu_a - nu_b, low, high, z)``: the difference with its paired 95 % bootstrap interval
+    and ``z = |nu_a - nu_b| / sd``, ``sd`` the standard deviation of the paired replicates.
+
+    The two ensembles have the same number of tracks and ``msd_exponent``'s fixed bootstrap
+    seed, so replicate ``k`` of both resamples the same track indices: the differences of
+    their replicates are a bootstrap of the difference over pairs of tracks, valid whether the
+    pairs are correlated (same starts, tracks that stay regular) or not (other starts). NaN
+    where the ensembles differ in size or the replicates have no spread."""
+    d = a.nu.nu - b.nu.nu
+    ra, rb = a.nu.nu_boot, b.nu.nu_boot
+    if a.nu.n_members != b.nu.n_members or ra.size != rb.size or ra.size < 2:
+        return d, float("nan"), float("nan"), float("nan")
+    diff = ra - rb
+    sd = float(np.std(diff, ddof=1))
+    lo, hi = (float(q) for q in np.percentile(diff, (2.5, 97.5)))
+    return d, lo, hi, abs(d) / sd if sd > 0 else float("nan")
 
 
 def tolerance_table(
@@ -89,15 +97,17 @@ def tolerance_table(
     verdict per gamma, the summary per tolerance (all computed from the rows) and the
     loosest tolerance that passes at every gamma (``None``: none but the tightest)."""
     rows = [
-        "| γ | tol | ν [95 % CI] | z of Δν | best fit (weight) | family weights; steps | "
+        "| γ | tol | ν [95 % CI] | Δν [paired 95 %] | z of Δν | best fit (weight) | "
+        "family weights; steps | "
         "KS D, p vs tightest | wall s | CPU s | load |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     tight = min(tols)
     runs = [(t, 0) for t in tols if t != tight] + [(tight, 1)]
     passed = {r: True for r in runs}
     z_max: dict[tuple[float, int], float] = {r: 0.0 for r in runs}
     p_min: dict[tuple[float, int], float] = {r: 1.0 for r in runs}
+    half: dict[tuple[float, int], float] = {r: 0.0 for r in runs}
     verdict = []
     for g in gammas:
         res = {
@@ -123,8 +133,9 @@ def tolerance_table(
             ens = res[r][0]
             ks = stats.ks_2samp(pooled_steps(ens, FACTOR), ref)
             same = fits[r].best == ref_family
-            tests[r] = (_nu_z(ens, ref_ens), float(ks.statistic), float(ks.pvalue), same)
-        zb, db, pb, fb = tests[tight, 1]
+            dnu = _dnu(ens, ref_ens)
+            tests[r] = (dnu[3], float(ks.statistic), float(ks.pvalue), same, dnu)
+        zb, db, pb, fb, _ = tests[tight, 1]
         z_ok, ks_ok = zb < Z_CRIT, pb > LEVEL
         for (tol, seed), (ens, wall, cpu, load) in res.items():
             best, fw = _fit_cells(fits[tol, seed])
@@ -132,14 +143,16 @@ def tolerance_table(
             t = tests.get((tol, seed))
             rows.append(
                 f"| {g} | {label} | {ens.nu.nu:.3f} [{ens.nu.ci[0]:.3f}, "
-                f"{ens.nu.ci[1]:.3f}] | {'—' if t is None else f'{t[0]:.1f}'} | {best} | "
+                f"{ens.nu.ci[1]:.3f}] | {'—' if t is None else _dnu_cell(t[4])} | "
+                f"{'—' if t is None else f'{t[0]:.1f}'} | {best} | "
                 f"{fw} | {'—' if t is None else f'{t[1]:.3f}, {t[2]:.2g}'} | {wall:.1f} | "
                 f"{cpu:.1f} | {load:.1f} |"
             )
             print(rows[-1], flush=True)
         fails = []
         for r in runs:
-            z, d, p, same = tests[r]
+            z, d, p, same, dnu = tests[r]
+            half[r] = max(half[r], (dnu[2] - dnu[1]) / 2)
             z_max[r], p_min[r] = max(z_max[r], z), min(p_min[r], p)
             if r == (tight, 1):
                 continue
@@ -165,13 +178,21 @@ def tolerance_table(
             + ", ".join(f"{cpu[t]:.1f} s at {t:.0e}" for t in tols)
             + "."
         )
-    summary = "Over the γ, the largest z of Δν and the smallest KS p: " + "; ".join(
+    summary = (
+        "Over the γ, the largest z of Δν, the widest paired interval of Δν (its half-width: "
+        "the smallest change of ν the comparison resolves) and the smallest KS p: "
+    ) + "; ".join(
         f"{r[0]:.0e}{', seed 1 (two draws of ICs)' if r[1] else ''}: z {z_max[r]:.1f}, "
-        f"p {p_min[r]:.2g}"
+        f"± {half[r]:.3f}, p {p_min[r]:.2g}"
         for r in runs
     )
     loosest = max((r[0] for r in runs[:-1] if passed[r]), default=None)
     return "\n".join(rows), " ".join(verdict), summary + ".", loosest
+
+
+def _dnu_cell(dnu: tuple[float, float, float, float]) -> str:
+    d, lo, hi, _ = dnu
+    return f"{d:+.3f} [{lo:+.3f}, {hi:+.3f}]"
 
 
 def sampling_table(gamma: float, n: int, t_end: float, dts: tuple[float, ...], tol: float) -> str:
@@ -350,16 +371,15 @@ Brownian walks. Tracks at different tolerances separate after a few Lyapunov tim
 "seed 1" is the tightest tolerance on other ICs, the size of a difference between two draws.
 A tolerance passes at a γ when neither test against the tightest tolerance is significant at
 {LEVEL:g} (uncorrected for the number of tests: a screen, where a correction would only make
-passing easier): the difference of ν (z of Δν: the difference over the two bootstrap standard
-errors combined, each from the side of its 95 % interval that faces the other estimate; below
+passing easier): the difference of ν (Δν with its paired 95 % bootstrap interval: replicate k
+of both runs resamples the same tracks, so the interval counts the correlation of rows on the
+same starts; z of Δν: |Δν| over the standard deviation of the paired replicates, below
 {Z_CRIT:.2f}) and the two-sample Kolmogorov–Smirnov test between the
 step-length samples (D and p; the steps of one track are not independent, so p is only a
 guide); and the best family is the same. Where seed 1 fails a test at a γ, two draws of ICs
 differ there by more than the test allows, and a tolerance passes it if it is no farther from
-the tightest tolerance than seed 1. The rows at other tolerances share the tightest's starts:
-tracks that stay regular do not separate, so those rows are correlated with it and their z
-is smaller than that of two independent draws. Passing is therefore a necessary condition, not
-proof that a tolerance is as good as the tightest.
+the tightest tolerance than seed 1. Passing is a screen, not proof that a tolerance is as good
+as the tightest: a change of ν smaller than the half-width of the paired interval goes unseen.
 
 {tol_md}
 

@@ -14,6 +14,8 @@ ROOT = Path(__file__).resolve().parents[1]
 def load(name: str) -> types.ModuleType:
     """``benchmarks/<name>.py`` as a module (loaded once per process)."""
     key = f"benchmarks_{name}"
+    if str(ROOT) not in sys.path:  # for the modules that import ``benchmarks._report``
+        sys.path.append(str(ROOT))
     if key not in sys.modules:
         spec = importlib.util.spec_from_file_location(key, ROOT / "benchmarks" / f"{name}.py")
         module = importlib.util.module_from_spec(spec)
