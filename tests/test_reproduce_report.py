@@ -68,7 +68,7 @@ def test_report_is_rewritten_after_every_section(tmp_path: Path, monkeypatch):
     final = page.read_text()
     assert "not yet run" not in final and "## section three" in final
     assert "cores (" in final.split("Machine: ")[1] and "load average" in final
-    assert "| wall (s) | CPU (s) | finished |" in final
+    assert "| wall (s) | CPU (s) | CPU/2 (min) | CPU model | load when done | finished |" in final
     assert sorted(p.name for p in (tmp_path / "sections").iterdir()) == [
         "one.json",
         "three.json",
@@ -104,3 +104,37 @@ def test_sections_run_apart_make_one_page(tmp_path: Path, monkeypatch):
         "**Not in this report** (no finished run of these modules in this folder and mode): `two`"
         in page
     )
+
+
+def test_section_table_gives_each_section_its_cpu_over_two_cores_and_machine():
+    """CPU/2 in minutes per section and in the total, the CPU model read from the section's
+    machine line and the load when it finished, from the records alone."""
+    from chaosfil.reproduce.report import render_records
+
+    def rec(module: str, cpu: float, model: str, load: str) -> dict:
+        return {
+            "module": module,
+            "title": f"section {module}",
+            "figures": [],
+            "text": "",
+            "gof": False,
+            "rows": [],
+            "counts": {"agrees": 0, "differs": 0, "inconclusive at this size": 0},
+            "seconds": cpu / 2 + 7.0,
+            "cpu_seconds": cpu,
+            "sizes": None,
+            "machine": f"2 cores ({model}), load average 0.3; Python 3.11.7",
+            "load_end": load,
+            "finished_utc": "now",
+        }
+
+    page = render_records(
+        [rec("one", 1530.0, "Intel(R) Xeon(R) Processor", "2.1"), rec("two", 90.0, "EPYC", "0.4")],
+        quick=False,
+    )
+    lines = page.splitlines()
+    one = next(x for x in lines if x.startswith("| section one |"))
+    two = next(x for x in lines if x.startswith("| section two |"))
+    assert one.split(" | ")[5:9] == ["1530", "12.8", "Intel(R) Xeon(R) Processor", "2.1"]
+    assert two.split(" | ")[5:9] == ["90", "0.8", "EPYC", "0.4"]
+    assert "1620 s CPU, 13.5 min of CPU/2" in page

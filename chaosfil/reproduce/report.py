@@ -13,6 +13,7 @@ import importlib
 import json
 import math
 import os
+import re
 import sys
 import time
 from collections.abc import Sequence
@@ -36,6 +37,7 @@ __all__ = [
     "describe_sizes",
     "mode_of",
     "machine",
+    "cpu_model",
     "load_average",
 ]
 
@@ -190,6 +192,19 @@ def machine() -> str:
     )
 
 
+def cpu_model(line: str) -> str:
+    """The CPU model of a :func:`machine` line (``"unknown CPU"`` if it names none).
+
+    Examples
+    --------
+    >>> from chaosfil.reproduce.report import cpu_model
+    >>> cpu_model("2 cores (Intel(R) Xeon(R) Processor), load average 4.7; Python 3.11.7")
+    'Intel(R) Xeon(R) Processor'
+    """
+    m = re.search(r"cores \((.*?)\), load average", line)
+    return m.group(1) if m else "unknown CPU"
+
+
 def record(sec: Section, module: str, quick: bool, machine_line: str = "") -> dict[str, Any]:
     """A finished section as plain data (JSON-safe): everything :func:`render_records` needs.
 
@@ -275,21 +290,25 @@ def render_records(
     counts = {v: sum(r["counts"][v] for r in records) for v in VERDICTS}
     out += ["Verdicts: " + ", ".join(f"{n} {v}" for v, n in counts.items()) + ".", ""]
     out += [
-        "| section | agrees | differs | inconclusive | wall (s) | CPU (s) | finished |",
-        "|---|---|---|---|---|---|---|",
+        "| section | agrees | differs | inconclusive | wall (s) | CPU (s) | CPU/2 (min) "
+        "| CPU model | load when done | finished |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in records:
         c = [r["counts"][v] for v in VERDICTS]
         out.append(
             f"| {_cell(r['title'])} | {c[0]} | {c[1]} | {c[2]} | {r['seconds']:.0f} "
-            f"| {r['cpu_seconds']:.0f} | {r['finished_utc']} |"
+            f"| {r['cpu_seconds']:.0f} | {r['cpu_seconds'] / 120:.1f} "
+            f"| {_cell(cpu_model(r['machine']))} | {r['load_end']} | {r['finished_utc']} |"
         )
     total = sum(r["seconds"] for r in records)
     cpu = sum(r["cpu_seconds"] for r in records)
     out += [
         "",
-        f"Total: {total:.0f} s wall, {cpu:.0f} s CPU (all threads of each process; sections "
-        "run in separate processes add up although they overlapped in time).",
+        f"Total: {total:.0f} s wall, {cpu:.0f} s CPU, {cpu / 120:.1f} min of CPU/2 (all threads "
+        "of each process; sections run in separate processes add up although they overlapped "
+        "in time). CPU/2 is the CPU time over the two cores of this kind of machine: the wall "
+        "time of a section on two idle cores.",
         "",
     ]
     out += ["Run sizes (set per mode in each module's `SIZES` table; times in L/U0):", ""]
