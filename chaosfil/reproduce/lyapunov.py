@@ -448,8 +448,10 @@ def make(out: Path, quick: bool) -> Section:
 
     plt.close("all")
     text = (
-        "Lyapunov spectra from heyoka variational equations with QR every τ "
-        f"(chaosfil.chaos.lyapunov), tol {TOL_TABLE:g}. The paper's Table S2 values are "
+        "Lyapunov spectra by Benettin's method (chaosfil.chaos.lyapunov, tangent='auto'): "
+        "Table S2's three exponents on the linear tangent system [Z, M' = J M] with the "
+        f"closed-form J and a QR every τ, tol {TOL_TABLE:g}; Fig. 3a's λ1 on one tangent "
+        "vector in cell coordinates. The paper's Table S2 values are "
         "single finite-time trajectories from (0.1W, 0.1W, π/6) over T = Jτ; chaos makes "
         "such a number irreproducible digit for digit (trajectories separate like "
         "e^{λ1 t}), so each is compared to the central 95 % of our finite-time values at "
