@@ -18,10 +18,10 @@ One seeded ensemble (uniform in the unit cell ``[-W, W]^2``, ``W = 1/gamma``, an
 * scipy's ``solve_ivp`` DOP853 (closed-form field compiled with numba), serial loop.
 
 The error of a member is ``max(|dx|, |dy|, |dtheta|)`` at ``T`` against a long-double heyoka
-reference (:func:`chaosfil.rigid.reference_states`, tol 1e-18, cached under /tmp); tables show the
-median over members. Times are wall-clock for the whole ensemble, median of several repeats after
-one untimed warm-up run (so JIT compilation of heyoka and numba is excluded). The result goes to
-``docs/accuracy.md`` (section ``rigid``) and ``docs/accuracy_rigid*.png``.
+reference (:func:`chaosfil.rigid.reference_states`, tol 1e-18, cached in :data:`CACHE`); tables
+show the median over members. Times are wall-clock for the whole ensemble, median of several
+repeats after one untimed warm-up run (so JIT compilation of heyoka and numba is excluded). The
+result goes to ``docs/accuracy.md`` (section ``rigid``) and ``docs/accuracy_rigid*.png``.
 """
 
 from __future__ import annotations
@@ -30,7 +30,6 @@ import argparse
 import copy
 import math
 import os
-import pickle
 import platform
 import sys
 import time
@@ -50,7 +49,8 @@ from chaosfil.rigid_model import rigid_model
 
 T_END = 10.0
 SEED = 20261214
-CACHE = Path("/tmp/chaosfil-bench")
+#: The long-double references (``.npz``, read without pickle) in the user's cache directory.
+CACHE = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "chaosfil-bench"
 WORKERS = 2
 COMMAND = "python -m benchmarks.rigid_trajectory"
 
@@ -89,7 +89,7 @@ def initial_conditions(n: int, gamma: float, seed: int = SEED) -> np.ndarray:
 
 
 def references(flow: chaosfil.CellularFlow, ic: np.ndarray, t_end: float = T_END) -> np.ndarray:
-    """Long-double reference states at ``t_end`` ``(N, 3)``, cached in an .npz under /tmp."""
+    """Long-double reference states at ``t_end`` ``(N, 3)``, cached in an .npz in :data:`CACHE`."""
     CACHE.mkdir(parents=True, exist_ok=True)
     path = CACHE / f"rigid_ref_g{flow.gamma:g}_T{t_end:g}_N{len(ic)}_s{SEED}.npz"
     if path.exists():
@@ -975,18 +975,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="with --quick: write docs/ anyway (by default a quick run leaves the "
         "full run's page alone)",
     )
-    p.add_argument(
-        "--replot",
-        action="store_true",
-        help="rewrite docs/ from the last run's saved results (no timing)",
-    )
     args = p.parse_args(argv)
-    saved = CACHE / f"rigid_last{'_quick' if args.quick else ''}.pkl"
-    if args.replot:
-        with saved.open("rb") as fh:
-            state = pickle.load(fh)
-        write_docs(**state)
-        return 0
     n = args.members or (64 if args.quick else 256)
     args.repeats = args.repeats or (3 if args.quick else 5)
     t_start = time.perf_counter()
@@ -1006,21 +995,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"ratio {h['ratio']:.0f}x; via integrate {h['ratio_integrate']:.0f}x",
         flush=True,
     )
-    for r in [*main_res, *(r for rs, _ in others.values() for r in rs)]:
-        r.fn = None  # closures do not pickle
-    state = {
-        "main_res": main_res,
-        "info": info,
-        "others": others,
-        "mach": mach,
-        "probe": probe,
-        "args": args,
-    }
-    CACHE.mkdir(parents=True, exist_ok=True)
-    with saved.open("wb") as fh:
-        pickle.dump(state, fh)
     if not args.no_docs and (args.docs or not args.quick):
-        write_docs(**state)
+        write_docs(main_res, info, others, mach, probe, args)
     print(f"total {time.perf_counter() - t_start:.0f} s", flush=True)
     return 0
 
