@@ -446,6 +446,84 @@ def _full_points(gammas: tuple[float, ...], seeds: tuple[int, ...]) -> list[str]
     ]
 
 
+#: The tolerances of :func:`fig3a_tolerance` (5e-7: Taylor order 9, between 1e-7's 10 and
+#: 1e-6's 8).
+FIG3A_TOLS = (1e-6, 5e-7, 1e-7, 1e-8)
+
+
+def fig3a_tolerance(
+    gamma: float = 0.5,
+    seed: int = 11,
+    n: int = 400,
+    t_end: float = 2e4,
+    tols: tuple[float, ...] = FIG3A_TOLS,
+) -> str:
+    """How loose Fig. 3a's tolerance can be: lambda_1 of the path now (cell coordinates) at
+    each of ``tols`` paired against the physical path at :data:`TOL_REF` on the same ``n``
+    ICs, at the most regular end of Fig. 3a (``gamma = 0.5``: thin chaotic layers between
+    islands, where an integration error shows first). A tolerance passes when its paired
+    difference is within two standard errors; the block ends on the loosest that passes with
+    every tighter one."""
+    from chaosfil.rigid_model import rigid_model
+
+    rows = [
+        "| tol | Taylor order | steps | CPU s | lambda_1 ± s.e. | lambda_1 − reference | "
+        "s.e. of the paired differences | difference / s.e. |",
+        "|---|---:|---:|---:|---|---:|---:|---:|",
+    ]
+    flow = CellularFlow(gamma)
+    runs = {TOL_REF: False, **{t: True for t in tols}}
+    res = {}
+    for tol, cell in runs.items():
+        sc = _scene(n, t_end, tol, seed=seed, gamma=gamma)
+        _k1_path(sc.replace(ic=RandomIC(16, 0), t_end=4.0), cell)  # compile / warm
+        res[tol] = timed(_k1_path, sc, cell)
+        r, _, c = res[tol]
+        order = rigid_model(flow, tol=tol).linear_tangent(batch=8).order
+        if tol == TOL_REF:
+            ref = r.exponents[:, 0]
+            rows.append(
+                f"| {tol:g} (reference, physical coordinates) | {order} | {r.steps} | {c:.1f} "
+                f"| {r.mean[0]:.4f} ± {r.stderr[0]:.4f} | – | – | – |"
+            )
+        else:
+            d = r.exponents[:, 0] - ref
+            rows.append(
+                f"| {tol:g} | {order} | {r.steps} | {c:.1f} | {r.mean[0]:.4f} ± "
+                f"{r.stderr[0]:.4f} | {d.mean():+.5f} | {_se(d):.5f} | {_z(d):+.2f} |"
+            )
+        print(rows[-1], flush=True)
+    passing = []  # from the tightest: the tolerances that pass with every tighter one
+    for t in sorted(tols):
+        if abs(_z(res[t][0].exponents[:, 0] - ref)) > 2.0:
+            break
+        passing.append(t)
+    loosest = (
+        f"The loosest tolerance that passes, with every tighter one, is **{max(passing):g}**"
+        if passing
+        else "**No tolerance** of this table is within two standard errors"
+    )
+    return "\n".join(
+        [
+            "## Fig. 3a's tolerance (benchmarks/lyapunov.py --fig3a-tol)",
+            "",
+            f"*{_cpu()}, {os.cpu_count()} cores; load average "
+            f"{' / '.join(f'{x:.1f}' for x in os.getloadavg())} when done.*",
+            "",
+            f"gamma = {gamma:g}, {n} ICs (RandomIC seed {seed}) × T = {t_end:g}, lambda_1 (k = 1) "
+            f"on the path now (cell coordinates, tau = 1), each tolerance paired against the "
+            f"physical path at tol {TOL_REF:g} on the same ICs (CPU: all threads of the "
+            "process). The paired differences are smaller than the spread of the exponents: "
+            "each IC's finite-time exponent keeps part of its start.",
+            "",
+            "\n".join(rows),
+            "",
+            f"{loosest}; the reproduction runs Fig. 3a at tol {TOL_NOW:g} "
+            "(`chaosfil.reproduce.lyapunov.TOL_FIG3A`).",
+        ]
+    )
+
+
 #: The target for one Fig. 3a point (wall s on this machine's 2 cores).
 TARGET_S = 30.0
 
@@ -494,7 +572,18 @@ def main() -> None:
         default="11",
         help="with --fig3a: IC seeds of the first gamma's full points (default 11)",
     )
+    ap.add_argument(
+        "--fig3a-tol",
+        action="store_true",
+        help="Fig. 3a's lambda_1 at looser tolerances, paired against 1e-10 at gamma = 0.5",
+    )
     a = ap.parse_args()
+    if a.fig3a_tol:
+        md = fig3a_tolerance(n=16 if a.quick else 400, t_end=200.0 if a.quick else 2e4)
+        print(md)
+        if not a.quick:
+            write_section("lyapunov-fig3a-tol", md)
+        return
     if a.fig3a:
         t0 = time.perf_counter()
         md = fig3a_compare(
