@@ -250,7 +250,7 @@ def section_rows(res: dict[str, Any]) -> list[Row]:
     tol = 10 * TOL
     rows.append(
         Row(
-            "section accuracy: heyoka's event root, max |θ − π/4| mod π",
+            "section accuracy: the crossings' roots on the Taylor polynomials, max |θ − π/4| mod π",
             "— (accuracy check, not a number of the paper)",
             Estimate(raw, fmt=".1e"),
             Threshold(tol, above=False),
