@@ -308,7 +308,8 @@ def render_records(
         f"Total: {total:.0f} s wall, {cpu:.0f} s CPU, {cpu / 120:.1f} min of CPU/2 (all threads "
         "of each process; sections run in separate processes add up although they overlapped "
         "in time). CPU/2 is the CPU time over the two cores of this kind of machine: the wall "
-        "time of a section on two idle cores.",
+        "time of a section on two idle cores if it kept both busy (one that runs on one thread "
+        "for part of its time takes longer).",
         "",
     ]
     out += ["Run sizes (set per mode in each module's `SIZES` table; times in L/U0):", ""]
