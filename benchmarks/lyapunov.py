@@ -473,12 +473,11 @@ def fig3a_tolerance(
     ]
     flow = CellularFlow(gamma)
     runs = {TOL_REF: False, **{t: True for t in tols}}
-    res = {}
+    diffs: dict[float, np.ndarray] = {}  # paired differences from the reference, per tol
     for tol, cell in runs.items():
         sc = _scene(n, t_end, tol, seed=seed, gamma=gamma)
         _k1_path(sc.replace(ic=RandomIC(16, 0), t_end=4.0), cell)  # compile / warm
-        res[tol] = timed(_k1_path, sc, cell)
-        r, _, c = res[tol]
+        r, _, c = timed(_k1_path, sc, cell)
         order = rigid_model(flow, tol=tol).linear_tangent(batch=8).order
         if tol == TOL_REF:
             ref = r.exponents[:, 0]
@@ -487,7 +486,7 @@ def fig3a_tolerance(
                 f"| {r.mean[0]:.4f} ± {r.stderr[0]:.4f} | – | – | – |"
             )
         else:
-            d = r.exponents[:, 0] - ref
+            d = diffs[tol] = r.exponents[:, 0] - ref
             rows.append(
                 f"| {tol:g} | {order} | {r.steps} | {c:.1f} | {r.mean[0]:.4f} ± "
                 f"{r.stderr[0]:.4f} | {d.mean():+.5f} | {_se(d):.5f} | {_z(d):+.2f} |"
@@ -495,7 +494,7 @@ def fig3a_tolerance(
         print(rows[-1], flush=True)
     passing = []  # from the tightest: the tolerances that pass with every tighter one
     for t in sorted(tols):
-        if abs(_z(res[t][0].exponents[:, 0] - ref)) > 2.0:
+        if abs(_z(diffs[t])) > 2.0:
             break
         passing.append(t)
     loosest = (

@@ -133,9 +133,8 @@ def tolerance_table(
             ens = res[r][0]
             ks = stats.ks_2samp(pooled_steps(ens, FACTOR), ref)
             same = fits[r].best == ref_family
-            dnu = _dnu(ens, ref_ens)
-            tests[r] = (dnu[3], float(ks.statistic), float(ks.pvalue), same, dnu)
-        zb, db, pb, fb, _ = tests[tight, 1]
+            tests[r] = (_dnu(ens, ref_ens), float(ks.statistic), float(ks.pvalue), same)
+        (*_, zb), db, pb, fb = tests[tight, 1]
         z_ok, ks_ok = zb < Z_CRIT, pb > LEVEL
         for (tol, seed), (ens, wall, cpu, load) in res.items():
             best, fw = _fit_cells(fits[tol, seed])
@@ -143,16 +142,16 @@ def tolerance_table(
             t = tests.get((tol, seed))
             rows.append(
                 f"| {g} | {label} | {ens.nu.nu:.3f} [{ens.nu.ci[0]:.3f}, "
-                f"{ens.nu.ci[1]:.3f}] | {'—' if t is None else _dnu_cell(t[4])} | "
-                f"{'—' if t is None else f'{t[0]:.1f}'} | {best} | "
+                f"{ens.nu.ci[1]:.3f}] | {'—' if t is None else _dnu_cell(t[0])} | "
+                f"{'—' if t is None else f'{t[0][3]:.1f}'} | {best} | "
                 f"{fw} | {'—' if t is None else f'{t[1]:.3f}, {t[2]:.2g}'} | {wall:.1f} | "
                 f"{cpu:.1f} | {load:.1f} |"
             )
             print(rows[-1], flush=True)
         fails = []
         for r in runs:
-            z, d, p, same, dnu = tests[r]
-            half[r] = max(half[r], (dnu[2] - dnu[1]) / 2)
+            (_, lo, hi, z), d, p, same = tests[r]
+            half[r] = max(half[r], (hi - lo) / 2)
             z_max[r], p_min[r] = max(z_max[r], z), min(p_min[r], p)
             if r == (tight, 1):
                 continue
