@@ -12,8 +12,16 @@ import math
 import numba
 import numpy as np
 
-#: Largest Newton step of the bootstrap refits in ``(ln(q-1), ln b)`` (a factor e^2 in b).
+#: Largest Newton step of the bootstrap refits in ``(1/q, ln b)`` (a factor e^2 in b; ``1/q``
+#: lies in ``(0, 1)``, so only ``ln b`` is ever capped).
 MAX_STEP = 2.0
+#: Double-precision machine epsilon: the refits stop where the decrease they predict is lost
+#: in the round-off of the mean nll.
+EPS = float(np.finfo(float).eps)
+#: Newton fits (:func:`wrw_newton`) stop at a squared decrement of ``NEWTON_DEC_TOL / n``
+#: (within ~1e-5 standard errors of the MLE) or after ``NEWTON_MAX_ITER`` iterations.
+NEWTON_DEC_TOL = 1e-10
+NEWTON_MAX_ITER = 50
 
 
 @numba.njit(cache=True)
@@ -168,6 +176,123 @@ def _mean_nll_derivs(
     return -ll / n
 
 
+@numba.njit(cache=True)
+def _tier_probs(s: float) -> tuple[float, float]:
+    """``(p, 1 - p)`` with ``p = 1/q = 1/(1 + e^s)``, each to full relative precision."""
+    if s > 0.0:
+        e = math.exp(-s)
+        return e / (1.0 + e), 1.0 / (1.0 + e)
+    e = math.exp(s)
+    return 1.0 / (1.0 + e), e / (1.0 + e)
+
+
+@numba.njit(cache=True)
+def _moved_s(s: float, p: float, u: float, dp: float, lo: float, hi: float) -> float:
+    """``s = ln(u/p)`` after the step ``p -> p + dp`` (``p = 1/(1 + e^s)``, ``u = 1 - p``),
+    projected onto ``[lo, hi]``: ``s + log1p(-dp/u) - log1p(dp/p)``, a bound where ``p + dp``
+    leaves ``(0, 1)``."""
+    if 1.0 + dp / p <= 0.0:
+        return hi
+    if 1.0 - dp / u <= 0.0:
+        return lo
+    return min(max(s + math.log1p(-dp / u) - math.log1p(dp / p), lo), hi)
+
+
+@numba.njit(cache=True)
+def wrw_newton(
+    v: np.ndarray,
+    phi0: np.ndarray,
+    m: int,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    dec_tol: float,
+    max_iter: int,
+):
+    """Maximum-likelihood fit of the ``m``-tier WRW to ``v = l - l_min`` from ``phi0``:
+    ``(phi, converged)``, ``phi = (s, t) = (ln(q-1), ln b)`` inside the box ``[lo, hi]``.
+
+    Projected Newton with the analytic Hessian (:func:`_mean_nll_derivs`) shifted to positive
+    definite where it is not, steps capped at :data:`MAX_STEP` and Armijo backtracking. The
+    steps are taken in ``(p, t)`` with ``p = 1/q``: the likelihood is smooth in ``p`` on
+    ``[0, 1]`` (tier weights ``∝ p^(j+1)``), while in ``s`` it flattens exponentially towards
+    both ends of the box (``q -> 1`` and ``q -> inf``), where Newton in ``s`` creeps. Converged
+    when the squared Newton decrement ``-g . d`` of the mean nll (twice the predicted decrease)
+    is below ``dec_tol`` (``dec_tol = 1e-10 / n`` stops within ~1e-5 standard errors of the
+    MLE), when the free gradient of ``ln L`` in ``(p, t)`` is below 1e-5 (a move across the
+    whole range of ``p`` changes ``ln L`` by less than that), or, with the decrement below
+    ``1e4 dec_tol``, when the decrease it predicts or the one the line search finds is lost in
+    the round-off of ``f``.
+    """
+    n = v.size
+    lw, rates = np.empty(m), np.empty(m)
+    g, gp = np.empty(2), np.empty(2)
+    H, Hp = np.empty((2, 2)), np.empty((2, 2))
+    phi = phi0.copy()
+    f = _mean_nll_derivs(v, phi[0], phi[1], m, lw, rates, g, H)
+    conv = False
+    for _ in range(max_iter):
+        # derivatives in (p, t): p' = dp/ds = -p u, p'' = p u (u - p)
+        p, u = _tier_probs(phi[0])
+        dp_ds = -p * u
+        g0 = g[0] / dp_ds
+        h00 = (H[0, 0] - g0 * p * u * (u - p)) / (dp_ds * dp_ds)
+        h01 = H[0, 1] / dp_ds
+        h11 = H[1, 1]
+        # the bounds of s are bounds of p (reversed): s = lo is p at its largest
+        free0 = not ((phi[0] <= lo[0] and g0 < 0) or (phi[0] >= hi[0] and g0 > 0))
+        free1 = not ((phi[1] <= lo[1] and g[1] > 0) or (phi[1] >= hi[1] and g[1] < 0))
+        d0, d1 = 0.0, 0.0
+        if free0 and free1:
+            tr, det = h00 + h11, h00 * h11 - h01 * h01
+            lmin = 0.5 * tr - math.sqrt(max(0.25 * tr * tr - det, 0.0))
+            sh = max(0.0, -lmin) + 1e-10 * (abs(h00) + abs(h11)) + 1e-300
+            a00, a11 = h00 + sh, h11 + sh
+            det = a00 * a11 - h01 * h01
+            d0 = -(a11 * g0 - h01 * g[1]) / det
+            d1 = -(a00 * g[1] - h01 * g0) / det
+        elif free0:
+            d0 = -g0 / (h00 if h00 > 0 else 1.0)
+        elif free1:
+            d1 = -g[1] / (h11 if h11 > 0 else 1.0)
+        dec = -(g0 * d0 + g[1] * d1)  # Newton decrement^2: predicted decrease x 2
+        gmax = max(abs(g0) if free0 else 0.0, abs(g[1]) if free1 else 0.0)
+        if dec < dec_tol or gmax * n < 1e-5:
+            conv = True
+            break
+        if dec < 1e4 * dec_tol and 0.5 * dec < 64 * EPS * abs(f):
+            conv = True  # the predicted decrease is below the round-off of f
+            break
+        big = max(abs(d0), abs(d1))
+        if big > MAX_STEP:
+            d0, d1 = d0 * MAX_STEP / big, d1 * MAX_STEP / big
+        a = 1.0
+        moved = False
+        fn, s_new, t_new = f, phi[0], phi[1]
+        while a > 1e-12:
+            s_new = _moved_s(phi[0], p, u, a * d0, lo[0], hi[0])
+            t_new = min(max(phi[1] + a * d1, lo[1]), hi[1])
+            p_new, u_new = _tier_probs(s_new)
+            step_p = p_new - p if p < 0.5 else u - u_new
+            fn = _mean_nll_derivs(v, s_new, t_new, m, lw, rates, gp, Hp)
+            if fn <= f + 1e-4 * (g0 * step_p + g[1] * (t_new - phi[1])):
+                moved = True
+                break
+            a *= 0.5
+        if not moved:
+            conv = dec < 1e4 * dec_tol  # at the round-off floor of f
+            break
+        stalled = f - fn <= 4e-16 * abs(f)  # no decrease above round-off
+        phi[0], phi[1], f = s_new, t_new, fn
+        g[0], g[1] = gp[0], gp[1]
+        for r in range(2):
+            for q in range(2):
+                H[r, q] = Hp[r, q]
+        if stalled:
+            conv = dec < 1e4 * dec_tol
+            break
+    return phi, conv
+
+
 @numba.njit(cache=True, parallel=True)
 def wrw_refit_ks(
     V: np.ndarray,
@@ -178,80 +303,18 @@ def wrw_refit_ks(
     dec_tol: float,
     max_iter: int,
 ):
-    """Refit the ``m``-tier WRW to each (sorted) row of ``V = l - l_min`` and return its
-    Kolmogorov-Smirnov distance: ``(D (B,), phi (B, 2), converged (B,))``.
-
-    Projected Newton in ``phi = (s, t)`` inside the box ``[lo, hi]`` from ``phi0`` with the
-    analytic Hessian (:func:`_mean_nll_derivs`), shifted to positive definite where it is not,
-    steps capped at :data:`MAX_STEP` and Armijo backtracking. Converged when the squared Newton
-    decrement ``-g . d`` of the mean nll (twice the predicted decrease) is below ``dec_tol``
-    (its square root is the distance to the optimum in units of ``sqrt(n)`` standard errors,
-    so ``dec_tol = 1e-10 / n`` stops within ~1e-5 standard errors of the MLE), when the
-    gradient of ``ln L`` is below 1e-5 (flat ridges towards ``q -> 1``, where Newton creeps),
-    or when ``f`` stops decreasing above round-off with the decrement below ``1e4 dec_tol``.
-    """
+    """Refit the ``m``-tier WRW to each (sorted) row of ``V = l - l_min`` by
+    :func:`wrw_newton` from ``phi0`` and return its Kolmogorov-Smirnov distance:
+    ``(D (B,), phi (B, 2), converged (B,))``."""
     B, n = V.shape
     D = np.empty(B)
     PHI = np.empty((B, 2))
     ok = np.zeros(B, dtype=np.bool_)
     for b in numba.prange(B):
         v = V[b]
+        phi, conv = wrw_newton(v, phi0, m, lo, hi, dec_tol, max_iter)
         lw, rates = np.empty(m), np.empty(m)
-        g, gp, p = np.empty(2), np.empty(2), np.empty(2)
-        H, Hp = np.empty((2, 2)), np.empty((2, 2))
-        phi = phi0.copy()
-        f = _mean_nll_derivs(v, phi[0], phi[1], m, lw, rates, g, H)
-        conv = False
-        for _ in range(max_iter):
-            free0 = not ((phi[0] <= lo[0] and g[0] > 0) or (phi[0] >= hi[0] and g[0] < 0))
-            free1 = not ((phi[1] <= lo[1] and g[1] > 0) or (phi[1] >= hi[1] and g[1] < 0))
-            d0, d1 = 0.0, 0.0
-            if free0 and free1:
-                tr, det = H[0, 0] + H[1, 1], H[0, 0] * H[1, 1] - H[0, 1] * H[1, 0]
-                lmin = 0.5 * tr - math.sqrt(max(0.25 * tr * tr - det, 0.0))
-                sh = max(0.0, -lmin) + 1e-10 * (abs(H[0, 0]) + abs(H[1, 1])) + 1e-300
-                h00, h11 = H[0, 0] + sh, H[1, 1] + sh
-                det = h00 * h11 - H[0, 1] * H[1, 0]
-                d0 = -(h11 * g[0] - H[0, 1] * g[1]) / det
-                d1 = -(h00 * g[1] - H[1, 0] * g[0]) / det
-            elif free0:
-                d0 = -g[0] / (H[0, 0] if H[0, 0] > 0 else 1.0)
-            elif free1:
-                d1 = -g[1] / (H[1, 1] if H[1, 1] > 0 else 1.0)
-            dec = -(g[0] * d0 + g[1] * d1)  # Newton decrement^2: predicted decrease x 2
-            gmax = max(abs(g[0]) if free0 else 0.0, abs(g[1]) if free1 else 0.0)
-            # converged: within ~1e-5 SE of the optimum, or so flat (q -> 1 ridges, where the
-            # likelihood saturates in s) that a unit move changes ln L by < 1e-5
-            if dec < dec_tol or gmax * n < 1e-5:
-                conv = True
-                break
-            big = max(abs(d0), abs(d1))
-            if big > MAX_STEP:  # flat directions (q -> 1): cap the step, not halve 20 times
-                d0, d1 = d0 * MAX_STEP / big, d1 * MAX_STEP / big
-            a = 1.0
-            moved = False
-            fn = f
-            while a > 1e-12:
-                p[0] = min(max(phi[0] + a * d0, lo[0]), hi[0])
-                p[1] = min(max(phi[1] + a * d1, lo[1]), hi[1])
-                fn = _mean_nll_derivs(v, p[0], p[1], m, lw, rates, gp, Hp)
-                if fn <= f + 1e-4 * (g[0] * (p[0] - phi[0]) + g[1] * (p[1] - phi[1])):
-                    moved = True
-                    break
-                a *= 0.5
-            if not moved:
-                conv = dec < 1e4 * dec_tol  # at the round-off floor of f
-                break
-            stalled = f - fn <= 4e-16 * abs(f)  # no decrease above round-off
-            phi[0], phi[1], f = p[0], p[1], fn
-            g[0], g[1] = gp[0], gp[1]
-            for r in range(2):
-                for q in range(2):
-                    H[r, q] = Hp[r, q]
-            if stalled:
-                conv = dec < 1e4 * dec_tol
-                break
-        _log_weights(phi[0], m, lw)  # weights and rates at phi, as _mean_nll_derivs sets them
+        _log_weights(phi[0], m, lw)
         for j in range(m):
             rates[j] = math.exp((j + 1) * phi[1])
         w = np.exp(lw)

@@ -16,10 +16,11 @@ Everything is vectorised over replicates: power laws and exponentials are expone
 scale variable ``z`` (``ln(l/l_min)`` or ``l - l_min``), so the synthetic samples, their MLEs
 (closed form; truncated models by a vectorised bisection of the score equation) and their KS
 distances (``D`` is invariant under the monotone map ``l -> z``) are array operations; WRW tiers
-are refitted by a projected Newton method in a parallel numba kernel
-(:func:`chaosfil.transport._wrw_kernel.wrw_refit_ks`) started from the fitted parameters; the
-few replicates where it does not converge within 50 iterations (likelihoods that creep along
-the flat ``q -> 1`` ridge) are finished by BFGS, as in the fit itself.
+are refitted in a parallel numba kernel (:func:`chaosfil.transport._wrw_kernel.wrw_refit_ks`)
+by the projected Newton method that also finishes the fit itself
+(:func:`~chaosfil.transport._wrw_kernel.wrw_newton`), started from the fitted parameters; the
+rare replicates where it does not converge within
+:data:`~chaosfil.transport._wrw_kernel.NEWTON_MAX_ITER` iterations are finished by BFGS.
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ import zlib
 
 import numpy as np
 
-from chaosfil.transport._wrw_kernel import wrw_refit_ks
+from chaosfil.transport._wrw_kernel import NEWTON_DEC_TOL, NEWTON_MAX_ITER, wrw_refit_ks
 from chaosfil.transport.models import WRW, ExpOnScale, Model
 
 __all__ = ["ks_distance", "model_ks", "bootstrap_ks", "decided", "GOF_LEVEL", "rng_for"]
@@ -163,7 +164,7 @@ def bootstrap_ks(
     if isinstance(model, WRW):
         lo, hi = np.array(model._bounds()).T
         phi0 = np.clip(model.to_free(theta, l_min, l_max), lo, hi)
-        dec_tol = 1e-10 / n  # within ~1e-5 standard errors of the MLE
+        dec_tol = NEWTON_DEC_TOL / n
     for b0 in range(0, n_boot, per):
         B = min(per, n_boot - b0)
         l = np.sort(model.sample(rng, B * n, theta, l_min, l_max).reshape(B, n), axis=1)
@@ -175,12 +176,12 @@ def bootstrap_ks(
             )
         elif isinstance(model, WRW) and model.J > 0:
             D, phi, ok = wrw_refit_ks(
-                np.ascontiguousarray(l - l_min), phi0, model.J + 1, lo, hi, dec_tol, 50
+                np.ascontiguousarray(l - l_min), phi0, model.J + 1, lo, hi, dec_tol, NEWTON_MAX_ITER
             )
             # scipy loads on first use, so `import chaosfil` and the CLI start fast
             from scipy import optimize
 
-            for b in np.flatnonzero(~ok):  # rare (creeping along q -> 1): BFGS as in the fit
+            for b in np.flatnonzero(~ok):  # rare: BFGS, as the fit starts
                 res = optimize.minimize(
                     model._nll(l[b] - l_min),
                     phi[b],

@@ -33,7 +33,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from chaosfil._validate import positive_float, positive_int
-from chaosfil.transport._wrw_kernel import wrw_grid_loglik, wrw_loglik_terms, wrw_logpdf
+from chaosfil.transport._wrw_kernel import (
+    NEWTON_DEC_TOL,
+    NEWTON_MAX_ITER,
+    wrw_grid_loglik,
+    wrw_loglik_terms,
+    wrw_logpdf,
+    wrw_newton,
+)
 
 __all__ = ["Model", "ExpOnScale", "WRW", "get_model", "FAMILIES", "sample_step_lengths"]
 
@@ -349,7 +356,7 @@ class WRW(Model):
             key=lambda r: r.fun,
         )
         if sub is v:
-            return self.from_free(np.clip(pre.x, lo, hi), l_min, l_max)
+            return self._polish(v, pre.x, l_min, l_max)
         h0 = 0.5 * (pre.hess_inv + pre.hess_inv.T)
         if np.all(np.linalg.eigvalsh(h0) > 0):
             opts["hess_inv0"] = h0
@@ -359,7 +366,23 @@ class WRW(Model):
         res = optimize.minimize(
             self._nll(v), np.clip(pre.x, lo, hi), jac=True, method="BFGS", options=opts
         )
-        return self.from_free(np.clip(res.x, lo, hi), l_min, l_max)
+        return self._polish(v, res.x, l_min, l_max)
+
+    def _polish(self, v: np.ndarray, phi: np.ndarray, l_min: float, l_max: float) -> np.ndarray:
+        """``theta`` after Newton from the BFGS optimum ``phi`` (:func:`wrw_newton`, steps in
+        ``1/q``): BFGS in ``ln(q-1)`` can stop on the flat ends of the box, and the bootstrap
+        refits the replicates with the same Newton method."""
+        lo, hi = np.array(self._bounds()).T
+        out, _ = wrw_newton(
+            np.ascontiguousarray(v, dtype=float),
+            np.clip(np.asarray(phi, dtype=float), lo, hi),
+            self.J + 1,
+            lo,
+            hi,
+            NEWTON_DEC_TOL / v.size,
+            NEWTON_MAX_ITER,
+        )
+        return self.from_free(out, l_min, l_max)
 
     def loglik_grad_free(self, l, phi, l_min, l_max):
         return self._terms(np.asarray(l, dtype=float) - l_min, np.asarray(phi), grad=True)[1]

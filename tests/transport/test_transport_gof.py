@@ -217,3 +217,48 @@ def test_early_stop_settles_the_same_verdict_with_fewer_refits():
     assert gof.decided(0, 51) and not gof.decided(0, 50), "0 of m: upper bound 1 - 0.005^(1/m)"
     assert 1 - 0.005 ** (1 / 51) < 0.1 < 1 - 0.005 ** (1 / 50), "closed-form oracle"
     assert gof.decided(25, 50) and not gof.decided(5, 50), "0.5 clear of 0.1; 0.1 is not"
+
+
+def _profile_optimum(m, v):
+    """Largest ``ln L`` of ``m`` on ``v = l - l_min`` by nested bounded scalar searches: over
+    ``t = ln b`` for each ``p = 1/q``, then over ``p`` (an oracle independent of the Newton
+    kernel and of BFGS)."""
+    from scipy import optimize
+
+    lo, hi = np.array(m._bounds()).T
+
+    def profile(p):
+        s = np.log((1.0 - p) / p)
+        r = optimize.minimize_scalar(
+            lambda t: -np.sum(m._terms(v, np.array([s, t]))[0]),
+            bounds=(lo[1], hi[1]),
+            method="bounded",
+            options={"xatol": 1e-10},
+        )
+        return r.fun
+
+    p_lo, p_hi = 1.0 / (1.0 + np.exp(hi[0])), 1.0 / (1.0 + np.exp(lo[0]))
+    r = optimize.minimize_scalar(profile, bounds=(p_lo, p_hi), method="bounded")
+    return -r.fun
+
+
+@pytest.mark.parametrize("J, q, b", [(1, 1.0 + 1e-6, 1.8), (6, 300.0, 0.65)])
+def test_newton_reaches_the_optimum_on_the_flat_ends_of_q(J, q, b):
+    """Near ``q -> 1`` and ``q -> inf`` the likelihood is flat in ``ln(q-1)``: the refits (steps
+    in ``1/q``) converge within 10 iterations and the fit reaches the same optimum, each at
+    least the profile-likelihood oracle's ``ln L``."""
+    from chaosfil.transport._wrw_kernel import wrw_refit_ks
+
+    m, n = WRW(J), 20000
+    rng = np.random.default_rng(J)
+    V = np.sort(m.sample(rng, 6 * n, np.array([q, b]), L_MIN, np.inf).reshape(6, n), axis=1)
+    lo, hi = np.array(m._bounds()).T
+    phi0 = np.clip(m.to_free(np.array([q, b]), L_MIN, np.inf), lo, hi)
+    D, phi, ok = wrw_refit_ks(V - L_MIN, phi0, J + 1, lo, hi, 1e-10 / n, 10)
+    assert ok.all(), "every refit converged within 10 Newton iterations"
+    for r in range(6):
+        oracle = _profile_optimum(m, V[r] - L_MIN)
+        refit = m.loglik(V[r], m.from_free(phi[r], L_MIN, np.inf), L_MIN, np.inf)
+        fit = m.loglik(V[r], m.mle(V[r], L_MIN, np.inf), L_MIN, np.inf)
+        assert refit >= oracle - 1e-6, f"row {r}: refit ln L {refit} below the oracle {oracle}"
+        assert fit == pytest.approx(refit, abs=1e-6), f"row {r}: fit and refit optima"
