@@ -36,8 +36,8 @@ __all__ = [
 
 #: Fewest step lengths (inside the support) that we fit: asymptotic SEs and AICc need n >> k.
 MIN_STEPS = 10
-#: A WRW tier whose maximised log-likelihood exceeds the exponential's by less than this has
-#: collapsed onto the exponential (q -> inf, tier 0 only); see :func:`fit_step_lengths`.
+#: A WRW tier whose maximised log-likelihood exceeds the exponential's by less than this, or
+#: lies within this of a lower weighted tier's, adds nothing to that simpler model.
 DEGENERATE_TOL = 1e-3
 #: Values of ``gof`` (:func:`fit_step_lengths`): which candidates get a bootstrap p-value.
 GOF_CHOICES = (False, True, "best", "all")
@@ -90,9 +90,10 @@ class StepLengthFit:
         Akaike weight of every candidate (``wrw_J1``..``wrw_J8`` separately) except the
         degenerate ones; sums to 1.
     degenerate
-        WRW tiers whose fit collapsed onto the exponential (no gain in log-likelihood); they
-        are left out of ``weights`` when ``exponential`` is a candidate (their ``params``,
-        ``loglik``, ``aicc`` are still reported).
+        WRW tiers collapsed onto a simpler candidate: a log-likelihood gain below
+        :data:`DEGENERATE_TOL` over the exponential, or a log-likelihood within it of a lower
+        weighted tier's; they are left out of ``weights`` (their ``params``, ``loglik``,
+        ``aicc`` are still reported).
     family_weights
         Weights summed per family (``wrw`` = sum over its tiers).
     params
@@ -256,7 +257,7 @@ class StepLengthFit:
                 "degenerate": (
                     "candidate",
                     np.array([m in self.degenerate for m in names]),
-                    {"long_name": "WRW tier collapsed onto the exponential"},
+                    {"long_name": "WRW tier collapsed onto a simpler candidate"},
                 ),
                 "ks": per("ks", {**one, "long_name": "Kolmogorov-Smirnov distance to the fit"}),
                 "p_value": per("p_value", {**one, "long_name": "bootstrap p-value of ks"}),
@@ -345,7 +346,7 @@ class StepLengthFit:
         if self.degenerate:
             lines.append(
                 f"weight nan: {', '.join(self.degenerate)} collapsed onto the "
-                f"exponential (no likelihood gain) and are not weighted"
+                f"exponential or a lower tier (no likelihood gain) and are not weighted"
             )
         if self.best_fits is not None:
             p = self.p_value[self.best_candidate]
@@ -545,13 +546,7 @@ def fit_step_lengths(
         kk = m.k + (1 if from_sample and m.truncated else 0)  # l_max estimated: counted
         ll[name], k[name] = m.loglik(x, th, l_min, l_max), kk
         a[name], ac[name] = _stats.aic(ll[name], kk), _stats.aicc(ll[name], kk, n)
-    degenerate: tuple[str, ...] = ()
-    if "exponential" in ll:
-        degenerate = tuple(
-            nm
-            for nm in names
-            if get_model(nm).family == "wrw" and ll[nm] - ll["exponential"] < DEGENERATE_TOL
-        )
+    degenerate = _degenerate_tiers(ll)
     weights = _stats.akaike_weights({nm: v for nm, v in ac.items() if nm not in degenerate})
     fam = {
         f: sum(weights.get(nm, 0.0) for nm in names if get_model(nm).family == f)
@@ -611,6 +606,24 @@ def fit_step_lengths(
         l_max_source=source,
         seed=None if seed is None else int(seed),
     )
+
+
+def _degenerate_tiers(ll: dict[str, float]) -> tuple[str, ...]:
+    """The WRW tiers of ``ll`` (candidate -> maximised ``ln L``) that collapse onto a simpler
+    candidate (Arnold 2010: the simpler model with an uninformative extension): a gain below
+    :data:`DEGENERATE_TOL` over the exponential (``q`` at its bound, tier 0 only), or an
+    ``ln L`` within it of a lower tier that is weighted (``q`` so large that the tiers above
+    that one carry no weight)."""
+    tiers = sorted((m for m in ll if get_model(m).family == "wrw"), key=lambda m: get_model(m).J)
+    kept: list[float] = []
+    out = []
+    for m in tiers:
+        onto_exp = "exponential" in ll and ll[m] - ll["exponential"] < DEGENERATE_TOL
+        if onto_exp or any(abs(ll[m] - v) < DEGENERATE_TOL for v in kept):
+            out.append(m)
+        else:
+            kept.append(ll[m])
+    return tuple(out)
 
 
 def _check_gof(gof: Any) -> None:

@@ -176,7 +176,7 @@ def scan_l_min(
             "degenerate": (
                 lc,
                 cols["degenerate"],
-                {"long_name": "WRW tier collapsed onto the exponential"},
+                {"long_name": "WRW tier collapsed onto a simpler candidate"},
             ),
             "loglik": (lc, cols["loglik"], {"long_name": "maximised log-likelihood"}),
             "aicc": (lc, cols["aicc"], {"long_name": "AICc"}),

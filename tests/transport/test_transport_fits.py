@@ -122,6 +122,18 @@ def test_degenerate_wrw_tiers_are_not_weighted(unbounded_fits):
     assert fit.weights["exponential"] > 0.95, f"exponential weight {fit.weights}"
 
 
+def test_tiers_that_equal_a_lower_tier_are_not_weighted():
+    """At ``q`` ~ 200 the tiers above the second carry weights ``q^-(j+1) < 1e-6``: tiers 3-8
+    reach the same ``ln L`` (to < 1e-3) as tier 2 and would each take its weight again."""
+    l = sample_step_lengths("wrw_J1", 50000, l_min=1.0, rng=3, q=50.0, b=0.65)
+    fit = fit_step_lengths(l, 1.0)
+    copies = {f"wrw_J{j}" for j in range(3, 9)}
+    assert set(fit.degenerate) == copies, f"degenerate {fit.degenerate}"
+    assert all(abs(fit.loglik[m] - fit.loglik["wrw_J2"]) < 1e-3 for m in copies), fit.table()
+    assert set(fit.weights) == {"power_law", "exponential", "wrw_J1", "wrw_J2"}
+    assert sum(fit.weights.values()) == pytest.approx(1.0, abs=1e-12), "weights sum to 1"
+
+
 def test_wrw_J0_is_the_exponential():
     rng = np.random.default_rng(5)
     l = sample_step_lengths("exponential", 300, l_min=1.0, b=0.7, rng=rng)
