@@ -328,9 +328,9 @@ def test_local_dask_processes_give_the_in_process_result(in_process, tmp_path, c
     assert done == ["2", "0", "1", "3"], done
 
 
-def test_disputed_points_are_the_reports_and_on_the_paper_grid():
-    """DISPUTED is what the committed report record of the affordable diagram says: the
-    points its Fig. 5a verdicts call "differs at" or "open at"."""
+def test_disputed_points_hold_the_reports_and_lie_on_the_paper_grid():
+    """Every point that the committed report record of the affordable diagram calls "differs
+    at" or "open at" in its Fig. 5a verdicts is in DISPUTED (rerun at the paper's size)."""
     import re
     from pathlib import Path
 
@@ -345,7 +345,8 @@ def test_disputed_points_are_the_reports_and_on_the_paper_grid():
         for part in re.findall(r"(?:differs|open) at " + points, row[4]):
             pairs = re.findall(r"γ ([\d.]+), η ([\d.]+)", part)
             listed += [(float(g), float(e)) for g, e in pairs]
-    assert sorted(DISPUTED) == sorted(listed), set(DISPUTED) ^ set(listed)
+    assert listed, "the record lists disputed points"
+    assert set(listed) <= set(DISPUTED), set(listed) - set(DISPUTED)
     assert len(set(DISPUTED)) == len(DISPUTED)
     full = SIZES["full"]
     for g, e in DISPUTED:

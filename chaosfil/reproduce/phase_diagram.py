@@ -79,11 +79,12 @@ CHECK_POINTS: dict[str, tuple[tuple[float, float], ...]] = {
     "full": ((0.8, 1.0), (1.4, 1.0), (1.0, 30.0), (1.0, 1000.0)),
 }
 #: Points (gamma, eta) of the affordable diagram (``SIZES["full"]``) where its Fig. 5a rows
-#: differ from the paper or are inconclusive at the point (the "differs at" and "open at"
-#: points of the report's verdicts, region by region: trapped, ballistic, Lévy, Brownian).
-#: All lie on the paper's grid; the paper-size run computes them first
-#: (``chaosfil phase-diagram --first-disputed``). The test suite checks this list against
-#: the committed report record.
+#: differed from the paper or were inconclusive at the point (the "differs at" and "open at"
+#: points of the report's verdicts, region by region: trapped, ballistic, Lévy, Brownian) in
+#: the run that ordered the paper-size one, which computes them first (``chaosfil
+#: phase-diagram --first-disputed``) and reruns them to T/2. All lie on the paper's grid. The
+#: test suite checks that they include every such point of the committed report record (a
+#: later realization of the chaotic members may settle some of them).
 DISPUTED: tuple[tuple[float, float], ...] = (
     (1.2, 100.0), (1.4, 100.0), (0.6, 100.0), (1.0, 100.0), (1.1, 100.0),
     (0.6, 10.0), (0.6, 30.0), (0.8, 10.0), (0.8, 30.0), (1.0, 10.0),
