@@ -15,12 +15,17 @@ machine's load average is printed beside them, since other jobs share the cores.
 ``transport-fits`` of ``docs/transport.md``): ``fit_step_lengths`` with the WRW start grid in
 one kernel against the per-point loop it replaced (``WRW._grid_start_reference``), interleaved
 in one process (medians of alternating repeats), with the largest change of any result, and
-the cost of the goodness-of-fit bootstrap (``gof=True``).
+the cost of the goodness-of-fit bootstrap (``gof=True``). ``--refits`` times the fits with
+their goodness of fit as the reproduction runs them, with the code before the WRW Newton steps
+moved to ``1/q`` (:data:`BEFORE_REFITS`, imported from git by
+:func:`benchmarks.baseline.baseline_package`) and now, alternating in one process (section
+``transport-refits`` of ``docs/transport.md``).
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import os
 import platform
 import time
@@ -29,7 +34,7 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
-from benchmarks._report import DOCS, cpu_model, timed, write_section
+from benchmarks._report import DOCS, cpu_model, interleave_runs, timed, write_section
 from chaosfil.reproduce.transport import TOL, Ensemble, fit_steps, pooled_steps, simulate
 from chaosfil.transport import StepLengthFit, fit_step_lengths, sample_step_lengths
 from chaosfil.transport.models import WRW
@@ -294,6 +299,77 @@ def fits_table(quick: bool, repeats: int = 5) -> str:
     return head + "\n\n" + "\n".join(rows)
 
 
+#: The main before the WRW Newton steps moved from ``ln(q-1)`` to ``1/q`` (the refits crept
+#: along the flat ends of the box) and the fits began to finish with the same Newton.
+BEFORE_REFITS = "481e865"
+
+
+def _refit_datasets(quick: bool) -> list[tuple[str, np.ndarray, float]]:
+    """``(label, steps, l_min)``: the pooled step lengths of Fig. 2a's gammas at l_min = 1.1 W
+    and 2 W, from ensembles of the paper's size (400 tracks x 2e4; quick: 24 x 2000), the
+    sample sizes whose fits the reproduction pays for."""
+    n, t_end = (24, 2000.0) if quick else (400, 2e4)
+    out = []
+    for g in (1.0, 1.4):
+        ens = simulate(g, n, t_end, dt_sample=0.2, dt_msd=None, factors=(1.1, 2.0))
+        out += [
+            (f"γ = {g}, l_min = {f} W ({n} × {t_end:g})", pooled_steps(ens, f), f / g)
+            for f in (1.1, 2.0)
+        ]
+    return out
+
+
+def refits_table(quick: bool, rounds: int = 2) -> str:
+    """Markdown: ``fit_step_lengths(..., gof=True, gof_stop=True)`` of the reproduction's fits,
+    with the code of :data:`BEFORE_REFITS` and now, alternating ``rounds`` times in one
+    process (medians), with what each finds."""
+    from benchmarks.baseline import baseline_package
+
+    base = baseline_package(BEFORE_REFITS, "chaosfil_refits_before")
+    base_fit = importlib.import_module(f"{base.__name__}.transport").fit_step_lengths
+    kw = {"gof": True, "n_boot": 1000, "gof_stop": True}
+    load0 = _load()
+    rows = [
+        "| data | n | before s (CPU s) | now s (CPU s) | wall ratio | best before → now | "
+        "p of best before → now | largest ln L gain of a WRW tier |",
+        "|---|---:|---:|---:|---:|---|---|---:|",
+    ]
+    for label, l, lm in _refit_datasets(quick):
+        base_fit(l[:2000], lm, **kw)  # compile both (numba) before timing
+        fit_step_lengths(l[:2000], lm, **kw)
+        runs = interleave_runs(
+            {
+                "before": lambda l=l, lm=lm: base_fit(l, lm, **kw),
+                "now": lambda l=l, lm=lm: fit_step_lengths(l, lm, **kw),
+            },
+            rounds,
+        )
+        med = {
+            k: (float(np.median(r["wall"])), float(np.median(r["cpu"]))) for k, r in runs.items()
+        }
+        old, new = runs["before"]["res"], runs["now"]["res"]
+        gain = max(new.loglik[m] - old.loglik[m] for m in new.loglik if m.startswith("wrw"))
+        rows.append(
+            f"| {label} | {new.n} | {med['before'][0]:.1f} ({med['before'][1]:.1f}) | "
+            f"{med['now'][0]:.1f} ({med['now'][1]:.1f}) | "
+            f"{med['before'][0] / med['now'][0]:.1f}× | "
+            f"{old.best_candidate} → {new.best_candidate} | "
+            f"{old.p_value[old.best_candidate]:.3f} → {new.p_value[new.best_candidate]:.3f} | "
+            f"{gain:.3f} |"
+        )
+        print(rows[-1], flush=True)
+    head = (
+        f"*{cpu_model()}, {os.cpu_count()} cores · load average {load0:.1f} at the start, "
+        f"{_load():.1f} at the end (shared machine); medians of {rounds} alternating rounds "
+        f"per side in one process, wall s with process CPU s (all threads).* The fits of "
+        f"Fig. 2a with the goodness of fit of each family's best candidate (at most 1000 "
+        f"refits, early stop), with the code of {BEFORE_REFITS} (refits stepping in "
+        f"ln(q-1)) and now (steps in 1/q; the fit finished by the same Newton). Rerun: "
+        f"`python -m benchmarks.transport --refits`."
+    )
+    return head + "\n\n" + "\n".join(rows)
+
+
 def best_same(fits: dict[str, Any]) -> bool:
     return fits["new"].best_candidate == fits["old"].best_candidate
 
@@ -304,7 +380,19 @@ def main() -> None:
     ap.add_argument(
         "--fits", action="store_true", help="only the step-length fit timings (docs/transport.md)"
     )
+    ap.add_argument(
+        "--refits",
+        action="store_true",
+        help="only the goodness-of-fit refits before and now (docs/transport.md)",
+    )
     a = ap.parse_args()
+    if a.refits:
+        md = "### Cost of the goodness of fit (benchmarks/transport.py --refits)\n\n"
+        md += refits_table(a.quick)
+        if not a.quick:
+            write_section("transport-refits", md, page=DOCS / "transport.md")
+        print(md)
+        return
     if a.fits:
         md = "### Cost of the step-length fits (benchmarks/transport.py --fits)\n\n"
         md += fits_table(a.quick)

@@ -470,8 +470,11 @@ def fit_step_lengths(
     score equation (``E[z] = mean(z)``, monotone in the rate) by Brent's method; each WRW tier
     maximises its likelihood over ``(ln(q-1), ln b)`` by BFGS with the analytic gradient (box
     ``|ln(q-1)| <= 15``, every rate ``b^(j+1)`` in ``e^[-40, 40]``), started from the best point
-    of a coarse grid and from the previous tier's optimum. Standard errors come from the
-    observed Fisher information (numerical Hessian of the log-likelihood at the MLE).
+    of a coarse grid and from the previous tier's optimum, and is finished by projected Newton
+    steps in ``(1/q, ln b)`` (the likelihood flattens in ``ln(q-1)`` towards both ends of the
+    box, where BFGS can stop early; the bootstrap refits use the same Newton). Standard errors
+    come from the observed Fisher information (numerical Hessian of the log-likelihood at the
+    MLE).
 
     The conventions behind the fits (the truncated models of Eq. S11, how ``l_min`` and
     ``l_max`` are counted in ``k``, degenerate WRW tiers, AICc weights, the bootstrap
