@@ -242,10 +242,21 @@ def _fit_datasets(quick: bool) -> list[tuple[str, np.ndarray, float]]:
             1.0,
         )
     )
-    for g in (1.0,) if quick else (0.7, 1.0, 1.4):
-        ens = simulate(g, 24, 2000.0, dt_sample=0.2, dt_msd=None, factors=(1.1, 1.5))
+    gammas = (1.0,) if quick else (0.7, 1.0, 1.4)
+    return out + _turning_point_steps(gammas, (1.1, 1.5), 24, 2000.0)
+
+
+def _turning_point_steps(
+    gammas: tuple[float, ...], factors: tuple[float, ...], n: int, t_end: float
+) -> list[tuple[str, np.ndarray, float]]:
+    """``(label, steps, l_min)`` per gamma and threshold factor: the pooled turning-point
+    steps (l_min = f W) of ``n`` rigid filaments to ``t_end``, sampled every 0.2."""
+    out = []
+    for g in gammas:
+        ens = simulate(g, n, t_end, dt_sample=0.2, dt_msd=None, factors=factors)
         out += [
-            (f"γ = {g}, l_min = {f} W (24 × 2000)", pooled_steps(ens, f), f / g) for f in (1.1, 1.5)
+            (f"γ = {g}, l_min = {f} W ({n} × {t_end:g})", pooled_steps(ens, f), f / g)
+            for f in factors
         ]
     return out
 
@@ -309,14 +320,7 @@ def _refit_datasets(quick: bool) -> list[tuple[str, np.ndarray, float]]:
     and 2 W, from ensembles of the paper's size (400 tracks x 2e4; quick: 24 x 2000), the
     sample sizes whose fits the reproduction pays for."""
     n, t_end = (24, 2000.0) if quick else (400, 2e4)
-    out = []
-    for g in (1.0, 1.4):
-        ens = simulate(g, n, t_end, dt_sample=0.2, dt_msd=None, factors=(1.1, 2.0))
-        out += [
-            (f"γ = {g}, l_min = {f} W ({n} × {t_end:g})", pooled_steps(ens, f), f / g)
-            for f in (1.1, 2.0)
-        ]
-    return out
+    return _turning_point_steps((1.0, 1.4), (1.1, 2.0), n, t_end)
 
 
 def refits_table(quick: bool, rounds: int = 2) -> str:
