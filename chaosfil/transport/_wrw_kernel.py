@@ -130,7 +130,9 @@ def _mean_nll_derivs(
     ``dc_j/ds = sig (m1 - (j+1))``, ``dc_j/dt = (j+1)(1 - b^(j+1) v)``,
     ``d2c_j/ds2 = sig (1 - sig)(m1 - (j+1)) - sig^2 Var_w``, ``d2c_j/dt2 = -(j+1)^2 b^(j+1) v``,
     ``d2c_j/dsdt = 0``; ``sig = (q-1)/q``, ``m1, Var_w`` the mean and variance of ``j+1``
-    under the tier weights ``w``.
+    under the tier weights ``w``. ``ln L`` is summed with Neumaier's compensation: a plain
+    sum of 1e6 terms is off by ~1e-14 of its value, more than the decreases that the last
+    Newton steps' line search has to see.
     """
     _log_weights(s, m, lw)
     logr = np.empty(m)
@@ -145,6 +147,7 @@ def _mean_nll_derivs(
     sig = 1.0 / (1.0 + math.exp(-s))
     c = np.empty(m)
     ll, gs, gt, hss, hst, htt = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    err = 0.0  # Neumaier's compensation of the ln L sum
     for i in range(v.size):
         cmax = -np.inf
         for j in range(m):
@@ -163,7 +166,10 @@ def _mean_nll_derivs(
             rab += e * k * bj
             rt2 += e * k * k * rates[j] * v[i]
         ra, ra2, rb, rb2, rab, rt2 = ra / z, ra2 / z, rb / z, rb2 / z, rab / z, rt2 / z
-        ll += cmax + math.log(z)
+        term = cmax + math.log(z)
+        tot = ll + term
+        err += (ll - tot) + term if abs(ll) >= abs(term) else (term - tot) + ll
+        ll = tot
         gs += sig * (m1 - ra)
         gt += rb
         hss += sig * (1.0 - sig) * (m1 - ra) + sig * sig * (ra2 - ra * ra)
@@ -173,7 +179,7 @@ def _mean_nll_derivs(
     hss -= n * sig * sig * (m2 - m1 * m1)
     g[0], g[1] = -gs / n, -gt / n
     H[0, 0], H[0, 1], H[1, 0], H[1, 1] = -hss / n, -hst / n, -hst / n, -htt / n
-    return -ll / n
+    return -(ll + err) / n
 
 
 @numba.njit(cache=True)
@@ -209,13 +215,17 @@ def wrw_newton(
     max_iter: int,
 ):
     """Maximum-likelihood fit of the ``m``-tier WRW to ``v = l - l_min`` from ``phi0``:
-    ``(phi, converged)``, ``phi = (s, t) = (ln(q-1), ln b)`` inside the box ``[lo, hi]``.
+    ``(phi, converged, passes)``, ``phi = (s, t) = (ln(q-1), ln b)`` inside the box
+    ``[lo, hi]``, ``passes`` the likelihood passes over ``v`` it took.
 
     Projected Newton with the analytic Hessian (:func:`_mean_nll_derivs`) shifted to positive
     definite where it is not, steps capped at :data:`MAX_STEP` and Armijo backtracking. The
     steps are taken in ``(p, t)`` with ``p = 1/q``: the likelihood is smooth in ``p`` on
     ``[0, 1]`` (tier weights ``∝ p^(j+1)``), while in ``s`` it flattens exponentially towards
-    both ends of the box (``q -> 1`` and ``q -> inf``), where Newton in ``s`` creeps. Converged
+    both ends of the box (``q -> 1`` and ``q -> inf``), where Newton in ``s`` creeps. A step
+    that would carry ``p`` past a bound stops ``p`` on it and takes ``t`` to the minimum of
+    the quadratic model there (a descent direction, so one pass usually accepts it; halving the
+    whole step instead takes 20-30 passes before ``p`` stops crossing). Converged
     when the squared Newton decrement ``-g . d`` of the mean nll (twice the predicted decrease)
     is below ``dec_tol`` (``dec_tol = 1e-10 / n`` stops within ~1e-5 standard errors of the
     MLE), when the free gradient of ``ln L`` in ``(p, t)`` is below 1e-5 (a move across the
@@ -229,6 +239,9 @@ def wrw_newton(
     H, Hp = np.empty((2, 2)), np.empty((2, 2))
     phi = phi0.copy()
     f = _mean_nll_derivs(v, phi[0], phi[1], m, lw, rates, g, H)
+    passes = 1
+    _, u_min = _tier_probs(lo[0])  # 1 - p at its largest (s = lo)
+    p_min, _ = _tier_probs(hi[0])  # p at its smallest (s = hi)
     conv = False
     for _ in range(max_iter):
         # derivatives in (p, t): p' = dp/ds = -p u, p'' = p u (u - p)
@@ -250,6 +263,11 @@ def wrw_newton(
             det = a00 * a11 - h01 * h01
             d0 = -(a11 * g0 - h01 * g[1]) / det
             d1 = -(a00 * g[1] - h01 * g0) / det
+            # a step past a bound of p: p to that bound and t to the model's minimum there
+            room_up, room_down = u - u_min, p - p_min
+            if d0 > room_up or d0 < -room_down:
+                d0 = room_up if d0 > 0.0 else -room_down
+                d1 = -(g[1] + h01 * d0) / a11
         elif free0:
             d0 = -g0 / (h00 if h00 > 0 else 1.0)
         elif free1:
@@ -274,6 +292,7 @@ def wrw_newton(
             p_new, u_new = _tier_probs(s_new)
             step_p = p_new - p if p < 0.5 else u - u_new
             fn = _mean_nll_derivs(v, s_new, t_new, m, lw, rates, gp, Hp)
+            passes += 1
             if fn <= f + 1e-4 * (g0 * step_p + g[1] * (t_new - phi[1])):
                 moved = True
                 break
@@ -290,7 +309,7 @@ def wrw_newton(
         if stalled:
             conv = dec < 1e4 * dec_tol
             break
-    return phi, conv
+    return phi, conv, passes
 
 
 @numba.njit(cache=True, parallel=True)
@@ -312,7 +331,7 @@ def wrw_refit_ks(
     ok = np.zeros(B, dtype=np.bool_)
     for b in numba.prange(B):
         v = V[b]
-        phi, conv = wrw_newton(v, phi0, m, lo, hi, dec_tol, max_iter)
+        phi, conv, _ = wrw_newton(v, phi0, m, lo, hi, dec_tol, max_iter)
         lw, rates = np.empty(m), np.empty(m)
         _log_weights(phi[0], m, lw)
         for j in range(m):

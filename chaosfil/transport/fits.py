@@ -468,11 +468,12 @@ def fit_step_lengths(
     MLEs: closed form for ``power_law`` (``beta = n / sum ln(l/l_min)``, Clauset et al. 2009,
     Eq. 3.1) and ``exponential`` (``b = 1/mean(l - l_min)``); the truncated models solve their
     score equation (``E[z] = mean(z)``, monotone in the rate) by Brent's method; each WRW tier
-    maximises its likelihood over ``(ln(q-1), ln b)`` by BFGS with the analytic gradient (box
-    ``|ln(q-1)| <= 15``, every rate ``b^(j+1)`` in ``e^[-40, 40]``), started from the best point
-    of a coarse grid and from the previous tier's optimum, and is finished by projected Newton
-    steps in ``(1/q, ln b)`` (the likelihood flattens in ``ln(q-1)`` towards both ends of the
-    box, where BFGS can stop early; the bootstrap refits use the same Newton). Standard errors
+    maximises its likelihood over ``(ln(q-1), ln b)`` (box ``|ln(q-1)| <= 15``, every rate
+    ``b^(j+1)`` in ``e^[-40, 40]``) by BFGS with the analytic gradient on a quantile subsample,
+    started from the best point of a coarse grid and from the previous tier's optimum, then by
+    projected Newton steps in ``(1/q, ln b)`` on all data (the likelihood flattens in
+    ``ln(q-1)`` towards both ends of the box, where BFGS can stop early; the bootstrap refits
+    use the same Newton). Standard errors
     come from the observed Fisher information (numerical Hessian of the log-likelihood at the
     MLE).
 

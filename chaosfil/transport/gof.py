@@ -178,17 +178,8 @@ def bootstrap_ks(
             D, phi, ok = wrw_refit_ks(
                 np.ascontiguousarray(l - l_min), phi0, model.J + 1, lo, hi, dec_tol, NEWTON_MAX_ITER
             )
-            # scipy loads on first use, so `import chaosfil` and the CLI start fast
-            from scipy import optimize
-
-            for b in np.flatnonzero(~ok):  # rare: BFGS, as the fit starts
-                res = optimize.minimize(
-                    model._nll(l[b] - l_min),
-                    phi[b],
-                    jac=True,
-                    method="BFGS",
-                    options={"gtol": 1e-4 / np.sqrt(n), "maxiter": 1000},
-                )
+            for b in np.flatnonzero(~ok):  # rare: BFGS, as for the fit
+                res = model._bfgs(l[b] - l_min, phi[b])
                 if res.success:
                     th = model.from_free(np.clip(res.x, lo, hi), l_min, l_max)
                     D[b], ok[b] = model_ks(model, l[b], th, l_min, l_max), True

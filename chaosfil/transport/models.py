@@ -29,6 +29,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -333,8 +334,8 @@ class WRW(Model):
 
     def mle(self, l, l_min, l_max, start: np.ndarray | None = None):
         """MLE in two stages: BFGS on a quantile subsample (<= 2000 order statistics) from the
-        best grid point and from ``start`` (the previous tier's optimum), then BFGS on all data
-        from the better one, seeded with the subsample's inverse Hessian."""
+        best grid point and from ``start`` (the previous tier's optimum), then projected
+        Newton on all data (:meth:`_polish`) from the better one."""
         # scipy loads on first use, so `import chaosfil` and the CLI start fast
         from scipy import optimize
 
@@ -355,25 +356,14 @@ class WRW(Model):
             (optimize.minimize(f_sub, p0, jac=True, method="BFGS", options=opts) for p0 in starts),
             key=lambda r: r.fun,
         )
-        if sub is v:
-            return self._polish(v, pre.x, l_min, l_max)
-        h0 = 0.5 * (pre.hess_inv + pre.hess_inv.T)
-        if np.all(np.linalg.eigvalsh(h0) > 0):
-            opts["hess_inv0"] = h0
-        # gradient of the mean nll below 1e-4/sqrt(n): the remaining error in phi is ~1e-3 of
-        # its standard error even for weakly determined parameters (curvature ~ 1e-2)
-        opts["gtol"] = 1e-4 / np.sqrt(v.size)
-        res = optimize.minimize(
-            self._nll(v), np.clip(pre.x, lo, hi), jac=True, method="BFGS", options=opts
-        )
-        return self._polish(v, res.x, l_min, l_max)
+        return self._polish(v, pre.x, l_min, l_max)
 
     def _polish(self, v: np.ndarray, phi: np.ndarray, l_min: float, l_max: float) -> np.ndarray:
-        """``theta`` after Newton from the BFGS optimum ``phi`` (:func:`wrw_newton`, steps in
-        ``1/q``): BFGS in ``ln(q-1)`` can stop on the flat ends of the box, and the bootstrap
-        refits the replicates with the same Newton method."""
+        """``theta`` after projected Newton on ``v`` from ``phi`` (:func:`wrw_newton`, steps in
+        ``1/q``), the method of the bootstrap refits, then BFGS where Newton did not converge
+        (:meth:`_bfgs`)."""
         lo, hi = np.array(self._bounds()).T
-        out, _ = wrw_newton(
+        out, conv, _ = wrw_newton(
             np.ascontiguousarray(v, dtype=float),
             np.clip(np.asarray(phi, dtype=float), lo, hi),
             self.J + 1,
@@ -382,7 +372,22 @@ class WRW(Model):
             NEWTON_DEC_TOL / v.size,
             NEWTON_MAX_ITER,
         )
+        if not conv:
+            res = self._bfgs(v, out)
+            if res.fun < self._nll(v)(out)[0]:
+                out = np.clip(res.x, lo, hi)
         return self.from_free(out, l_min, l_max)
+
+    def _bfgs(self, v: np.ndarray, phi0: np.ndarray) -> Any:
+        """BFGS on all of ``v = l - l_min`` from ``phi0``, for a fit or a refit that Newton
+        leaves unconverged: scipy's ``OptimizeResult``, stopped at a gradient of the mean nll
+        below ``1e-4/sqrt(n)`` (the remaining error in ``phi`` is ~1e-3 of its standard error
+        even for weakly determined parameters)."""
+        # scipy loads on first use, so `import chaosfil` and the CLI start fast
+        from scipy import optimize
+
+        opts = {"gtol": 1e-4 / np.sqrt(v.size), "maxiter": 1000}
+        return optimize.minimize(self._nll(v), phi0, jac=True, method="BFGS", options=opts)
 
     def loglik_grad_free(self, l, phi, l_min, l_max):
         return self._terms(np.asarray(l, dtype=float) - l_min, np.asarray(phi), grad=True)[1]

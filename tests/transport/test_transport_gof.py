@@ -262,3 +262,63 @@ def test_newton_reaches_the_optimum_on_the_flat_ends_of_q(J, q, b):
         fit = m.loglik(V[r], m.mle(V[r], L_MIN, np.inf), L_MIN, np.inf)
         assert refit >= oracle - 1e-6, f"row {r}: refit ln L {refit} below the oracle {oracle}"
         assert fit == pytest.approx(refit, abs=1e-6), f"row {r}: fit and refit optima"
+
+
+@pytest.mark.parametrize("inside", [3e-10, 1e-3, 0.5])
+def test_newton_stops_a_step_in_q_at_the_bound_it_would_cross(inside):
+    """Data that put more weight on the slower tier than any ``q > 1`` allows have their WRW J1
+    optimum on the ``q -> 1`` bound. From a start ``inside`` it (3e-10 is the round trip of
+    ``ln(q-1)`` through ``q`` at the bound), the Newton step in ``1/q`` would cross the bound:
+    it stops there and takes ``t`` to the model's minimum on the bound, instead of halving the
+    whole step until it no longer crosses (20-30 likelihood passes per refit before). The
+    optimum is the profile oracle's, the same as from the bound itself."""
+    from chaosfil.transport._wrw_kernel import wrw_newton
+
+    rng, n = np.random.default_rng(11), 20000
+    rates = np.where(rng.random(n) < 0.3, 0.5, 0.25)  # weights 0.3, 0.7 on b, b^2 (b = 0.5)
+    v = np.sort(rng.exponential(1.0 / rates))
+    m = WRW(1)
+    lo, hi = np.array(m._bounds()).T
+    ref, conv, _ = wrw_newton(v, np.array([lo[0], 0.0]), 2, lo, hi, 1e-10 / n, 50)
+    assert conv and ref[0] == lo[0], "the optimum is on the q -> 1 bound"
+    oracle = _profile_optimum(m, v)
+    ll_ref = m.loglik(v + L_MIN, m.from_free(ref, L_MIN, np.inf), L_MIN, np.inf)
+    assert ll_ref >= oracle - 1e-6
+    phi, conv, passes = wrw_newton(v, np.array([lo[0] + inside, ref[1]]), 2, lo, hi, 1e-10 / n, 50)
+    assert conv and passes <= 4, f"{passes} likelihood passes from {inside} inside the bound"
+    ll = m.loglik(v + L_MIN, m.from_free(phi, L_MIN, np.inf), L_MIN, np.inf)
+    assert ll == pytest.approx(ll_ref, abs=1e-8)
+
+
+def test_a_fit_that_newton_leaves_unconverged_is_finished_by_bfgs(monkeypatch):
+    """With no Newton iterations allowed, ``WRW.mle`` still reaches the optimum (BFGS on all
+    data), where the subsample's optimum alone falls short by ~0.05 in ln L."""
+    from chaosfil.transport import models
+
+    l = sample_step_lengths("wrw_J3", 20000, l_min=L_MIN, q=2.0, b=0.3, rng=4)
+    m = WRW(3)
+    best = m.loglik(l, m.mle(l, L_MIN, np.inf), L_MIN, np.inf)
+    monkeypatch.setattr(models, "NEWTON_MAX_ITER", 0)
+    assert m.loglik(l, m.mle(l, L_MIN, np.inf), L_MIN, np.inf) == pytest.approx(best, abs=1e-6)
+    monkeypatch.setattr(WRW, "_bfgs", lambda self, v, phi0: type("R", (), {"fun": np.inf})())
+    short = m.loglik(l, m.mle(l, L_MIN, np.inf), L_MIN, np.inf)
+    assert best - short > 1e-3, "the oracle: without the fallback the fit stops short"
+
+
+def test_the_newton_objective_is_summed_to_round_off():
+    """The mean nll that the Newton line search compares, at 1e6 steps, against ``math.fsum``
+    of the per-step log-densities: within a few ulps (a plain running sum is off by ~1e-14 of
+    its value here, more than the decreases the last Newton steps must see)."""
+    import math
+
+    from chaosfil.transport._wrw_kernel import _mean_nll_derivs, wrw_logpdf
+
+    m, n = WRW(3), 10**6
+    v = np.sort(m.sample(np.random.default_rng(5), n, np.array([2.0, 0.3]), 0.0, np.inf))
+    s, t = np.log(2.0 - 1.0), np.log(0.3)
+    lw, rates, g, H = np.empty(4), np.empty(4), np.empty(2), np.empty((2, 2))
+    f = _mean_nll_derivs(v, s, t, 4, lw, rates, g, H)
+    ref = -math.fsum(wrw_logpdf(v, lw, rates)) / n
+    assert abs(f - ref) <= 8 * np.finfo(float).eps * abs(ref), f"{f!r} vs {ref!r}"
+    naive = -float(np.cumsum(wrw_logpdf(v, lw, rates))[-1]) / n
+    assert abs(naive - ref) > 8 * np.finfo(float).eps * abs(ref), "the oracle tells them apart"
