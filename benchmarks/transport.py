@@ -17,7 +17,7 @@ one kernel against the per-point loop it replaced (``WRW._grid_start_reference``
 in one process (medians of alternating repeats), with the largest change of any result, and
 the cost of the goodness-of-fit bootstrap (``gof=True``). ``--refits`` times the fits with
 their goodness of fit as the reproduction runs them, with the code before the WRW Newton steps
-moved to ``1/q`` (:data:`BEFORE_REFITS`, imported from git by
+stopped at the bounds of ``1/q`` (:data:`BEFORE_REFITS`, imported from git by
 :func:`benchmarks.baseline.baseline_package`) and now, alternating in one process (section
 ``transport-refits`` of ``docs/transport.md``).
 """
@@ -310,17 +310,20 @@ def fits_table(quick: bool, repeats: int = 5) -> str:
     return head + "\n\n" + "\n".join(rows)
 
 
-#: The main before the WRW Newton steps moved from ``ln(q-1)`` to ``1/q`` (the refits crept
-#: along the flat ends of the box) and the fits began to finish with the same Newton.
-BEFORE_REFITS = "481e865"
+#: The main before the WRW Newton steps stopped at the bound of ``1/q`` they would cross
+#: (they halved the whole step instead) and before ``ln L`` was summed with compensation.
+BEFORE_REFITS = "cf1d720"
 
 
 def _refit_datasets(quick: bool) -> list[tuple[str, np.ndarray, float]]:
     """``(label, steps, l_min)``: the pooled step lengths of Fig. 2a's gammas at l_min = 1.1 W
-    and 2 W, from ensembles of the paper's size (400 tracks x 2e4; quick: 24 x 2000), the
-    sample sizes whose fits the reproduction pays for."""
+    and 2 W, from ensembles of the paper's size (400 tracks x 2e4; quick: 24 x 2000), and of
+    Fig. S6's longest run (gamma 1, l_min 1.5 W, 400 x 1e5; quick: 24 x 4000), the sample
+    sizes whose fits the reproduction pays for."""
     n, t_end = (24, 2000.0) if quick else (400, 2e4)
-    return _turning_point_steps((1.0, 1.4), (1.1, 2.0), n, t_end)
+    return _turning_point_steps((1.0, 1.4), (1.1, 2.0), n, t_end) + _turning_point_steps(
+        (1.0,), (1.5,), n, 2 * t_end if quick else 5 * t_end
+    )
 
 
 def refits_table(quick: bool, rounds: int = 2) -> str:
@@ -367,8 +370,9 @@ def refits_table(quick: bool, rounds: int = 2) -> str:
         f"{_load():.1f} at the end (shared machine); medians of {rounds} alternating rounds "
         f"per side in one process, wall s with process CPU s (all threads).* The fits of "
         f"Fig. 2a with the goodness of fit of each family's best candidate (at most 1000 "
-        f"refits, early stop), with the code of {BEFORE_REFITS} (refits stepping in "
-        f"ln(q-1)) and now (steps in 1/q; the fit finished by the same Newton). Rerun: "
+        f"refits, early stop), and Fig. S6's longest, with the code of {BEFORE_REFITS} "
+        f"(a Newton step in 1/q that would cross a bound halved as a whole; ln L summed "
+        f"plainly; BFGS on all data before the Newton) and now. Rerun: "
         f"`python -m benchmarks.transport --refits`."
     )
     return head + "\n\n" + "\n".join(rows)
