@@ -64,7 +64,7 @@ KINDS = {
 
 @pytest.fixture(scope="module")
 def labelled():
-    rng = np.random.default_rng(20261214)
+    rng = np.random.default_rng(7)
     xs, ys, truth = [], [], []
     for kind, make in KINDS.items():
         for _ in range(N_PER_KIND):

@@ -162,7 +162,7 @@ def bootstrap_ks(
         per = min(per, STOP_BATCH)
     out, failed = [], 0
     if isinstance(model, WRW):
-        lo, hi = np.array(model._bounds()).T
+        lo, hi = model._box()
         phi0 = np.clip(model.to_free(theta, l_min, l_max), lo, hi)
         dec_tol = NEWTON_DEC_TOL / n
     for b0 in range(0, n_boot, per):

@@ -280,14 +280,18 @@ class WRW(Model):
         tier = rng.choice(self.J + 1, size=n, p=w)
         return l_min + rng.exponential(1.0 / rates[tier])
 
-    def _bounds(self) -> list[tuple[float, float]]:
-        tb = (-40.0 / (self.J + 1), 40.0 / (self.J + 1))  # every rate b^(j+1) in e^[-40, 40]
-        return [tb] if self.J == 0 else [(-15.0, 15.0), tb]
+    def _box(self) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper bounds of the free parameters: ``|s| <= 15`` (``s = ln(q-1)``, absent
+        for ``J = 0``) and every rate ``b^(j+1)`` in ``e^[-40, 40]``."""
+        tb = 40.0 / (self.J + 1)
+        if self.J == 0:
+            return np.array([-tb]), np.array([tb])
+        return np.array([-15.0, -tb]), np.array([15.0, tb])
 
     def _grid(self) -> tuple[np.ndarray, np.ndarray]:
         """The coarse start grid: 9 values of ``s = ln(q-1)``, 25 of ``t = ln b``."""
-        tb = self._bounds()[-1]
-        return (np.log(np.geomspace(0.02, 200.0, 9)), np.linspace(tb[0] * 0.9, tb[1] * 0.9, 25))
+        lo, hi = self._box()
+        return (np.log(np.geomspace(0.02, 200.0, 9)), np.linspace(lo[-1] * 0.9, hi[-1] * 0.9, 25))
 
     def _grid_start(self, sub: np.ndarray) -> np.ndarray:
         """Best point of the coarse ``(s, t)`` grid (9 x 25) for the sample ``sub``, all grid
@@ -321,9 +325,9 @@ class WRW(Model):
         return arg
 
     def _nll(self, v: np.ndarray):
-        """Mean negative log-likelihood and gradient in ``phi``; the box :meth:`_bounds` is
+        """Mean negative log-likelihood and gradient in ``phi``; the box :meth:`_box` is
         imposed by clipping (flat outside), so that BFGS can run unconstrained."""
-        lo, hi = np.array(self._bounds()).T
+        lo, hi = self._box()
 
         def f(phi):
             p = np.clip(phi, lo, hi)
@@ -345,7 +349,7 @@ class WRW(Model):
             raise ValueError("all step lengths equal l_min; the rate is not identifiable")
         if self.J == 0:
             return np.array([np.nan, 1.0 / vbar])  # the exponential's closed form
-        lo, hi = np.array(self._bounds()).T
+        lo, hi = self._box()
         sub = np.quantile(v, (np.arange(2000) + 0.5) / 2000) if v.size > 4000 else v
         f_sub = self._nll(sub)
         starts = [self._grid_start(sub)]
@@ -362,7 +366,7 @@ class WRW(Model):
         """``theta`` after projected Newton on ``v`` from ``phi`` (:func:`wrw_newton`, steps in
         ``1/q``), the method of the bootstrap refits, then BFGS where Newton did not converge
         (:meth:`_bfgs`)."""
-        lo, hi = np.array(self._bounds()).T
+        lo, hi = self._box()
         out, conv, _ = wrw_newton(
             np.ascontiguousarray(v, dtype=float),
             np.clip(np.asarray(phi, dtype=float), lo, hi),

@@ -86,7 +86,7 @@ def test_wrw_bootstrap_refit_reaches_the_bfgs_optimum(J):
     theta = np.array([2.5, 0.4])
     rng = np.random.default_rng(J)
     V = np.sort(m.sample(rng, 6 * 1500, theta, L_MIN, np.inf).reshape(6, 1500), axis=1)
-    lo, hi = np.array(m._bounds()).T
+    lo, hi = m._box()
     D, phi, ok = wrw_refit_ks(
         V - L_MIN, m.to_free(theta, L_MIN, np.inf), J + 1, lo, hi, 1e-10 / 1500, 50
     )
@@ -225,7 +225,7 @@ def _profile_optimum(m, v):
     kernel and of BFGS)."""
     from scipy import optimize
 
-    lo, hi = np.array(m._bounds()).T
+    lo, hi = m._box()
 
     def profile(p):
         s = np.log((1.0 - p) / p)
@@ -252,7 +252,7 @@ def test_newton_reaches_the_optimum_on_the_flat_ends_of_q(J, q, b):
     m, n = WRW(J), 20000
     rng = np.random.default_rng(J)
     V = np.sort(m.sample(rng, 6 * n, np.array([q, b]), L_MIN, np.inf).reshape(6, n), axis=1)
-    lo, hi = np.array(m._bounds()).T
+    lo, hi = m._box()
     phi0 = np.clip(m.to_free(np.array([q, b]), L_MIN, np.inf), lo, hi)
     D, phi, ok = wrw_refit_ks(V - L_MIN, phi0, J + 1, lo, hi, 1e-10 / n, 10)
     assert ok.all(), "every refit converged within 10 Newton iterations"
@@ -278,7 +278,7 @@ def test_newton_stops_a_step_in_q_at_the_bound_it_would_cross(inside):
     rates = np.where(rng.random(n) < 0.3, 0.5, 0.25)  # weights 0.3, 0.7 on b, b^2 (b = 0.5)
     v = np.sort(rng.exponential(1.0 / rates))
     m = WRW(1)
-    lo, hi = np.array(m._bounds()).T
+    lo, hi = m._box()
     ref, conv, _ = wrw_newton(v, np.array([lo[0], 0.0]), 2, lo, hi, 1e-10 / n, 50)
     assert conv and ref[0] == lo[0], "the optimum is on the q -> 1 bound"
     oracle = _profile_optimum(m, v)
