@@ -473,9 +473,8 @@ def fit_step_lengths(
     started from the best point of a coarse grid and from the previous tier's optimum, then by
     projected Newton steps in ``(1/q, ln b)`` on all data (the likelihood flattens in
     ``ln(q-1)`` towards both ends of the box, where BFGS can stop early; the bootstrap refits
-    use the same Newton). Standard errors
-    come from the observed Fisher information (numerical Hessian of the log-likelihood at the
-    MLE).
+    use the same Newton). Standard errors come from the observed Fisher information (numerical
+    Hessian of the log-likelihood at the MLE).
 
     The conventions behind the fits (the truncated models of Eq. S11, how ``l_min`` and
     ``l_max`` are counted in ``k``, degenerate WRW tiers, AICc weights, the bootstrap
